@@ -1,0 +1,126 @@
+//! The `cobot` command line. `main.rs` only calls [`main`]; everything here is
+//! testable without the binary.
+
+mod run;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exit code of a bad input (nothing ran).
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code of a run that failed (divergence, NaN, singularity).
+pub const EXIT_RUN_FAILED: u8 = 1;
+
+#[derive(Parser, Debug)]
+#[command(name = "cobot", version, about = "Simulation testbed for cobot control: path following and virtual fixtures on kinematic cobot plants", long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a world and print a summary.
+    #[command(after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3")]
+    Run(RunArgs),
+    /// Validate world files without running them; one line per problem.
+    #[command(after_help = "Example:\n  cobot check worlds/*.toml")]
+    Check {
+        /// World files (or bundled world names).
+        #[arg(required = true)]
+        worlds: Vec<String>,
+        /// Overrides applied before validation, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = crate::world::parse_override)]
+        set: Vec<(String, String)>,
+    },
+    /// List the bundled worlds.
+    #[command(after_help = "Example:\n  cobot worlds")]
+    Worlds,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// A world file, or the name of a bundled world (see `cobot worlds`).
+    pub world: String,
+    /// Change a world field for this run (repeatable): `--set controller.lambda=3`.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = crate::world::parse_override)]
+    pub set: Vec<(String, String)>,
+    /// Write one CSV row per logged step (written as FILE.partial until the run completes).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Log every N-th step (overrides sim.log_every).
+    #[arg(long, value_name = "N")]
+    pub log_every: Option<u64>,
+}
+
+/// The bundled worlds, compiled into the binary so `cobot run NAME` works anywhere.
+pub const BUNDLED: &[(&str, &str)] = &[
+    ("jib_line", include_str!("../../worlds/jib_line.toml")),
+    ("jib_circle", include_str!("../../worlds/jib_circle.toml")),
+    ("scooter_helix", include_str!("../../worlds/scooter_helix.toml")),
+    ("unicycle_waypoints", include_str!("../../worlds/unicycle_waypoints.toml")),
+];
+
+/// Reads a world by path, or by bundled name when no such file exists.
+pub fn load_world(name: &str, set: &[(String, String)]) -> Result<crate::world::World, crate::world::WorldError> {
+    let path = std::path::Path::new(name);
+    if !path.exists() {
+        let stem = name.strip_suffix(".toml").unwrap_or(name);
+        if let Some((n, text)) = BUNDLED.iter().find(|(n, _)| *n == stem) {
+            return crate::world::World::from_text(&format!("<bundled {n}>"), text, set);
+        }
+    }
+    crate::world::World::load(path, set)
+}
+
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_BAD_INPUT } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Check { worlds, set } => check(&worlds, &set),
+        Command::Worlds => {
+            for (name, text) in BUNDLED {
+                let desc = text.parse::<toml::Table>().ok().and_then(|t| t.get("description").and_then(|d| d.as_str()).map(str::to_string)).unwrap_or_default();
+                println!("{name:<22} {desc}");
+            }
+            ExitCode::SUCCESS
+        }
+    }
+}
+
+fn check(worlds: &[String], set: &[(String, String)]) -> ExitCode {
+    let mut bad = false;
+    for w in worlds {
+        match load_world(w, set) {
+            Ok(world) => {
+                if let Some(warn) = world.warnings_display() {
+                    println!("{warn}");
+                }
+                println!("{}: ok", world.file);
+            }
+            Err(e) => {
+                bad = true;
+                println!("{e}");
+            }
+        }
+    }
+    if bad {
+        ExitCode::from(EXIT_BAD_INPUT)
+    } else {
+        ExitCode::SUCCESS
+    }
+}

@@ -1,0 +1,142 @@
+//! `cobot run`.
+
+use super::{load_world, RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
+use crate::cobot::Architecture;
+use crate::sim::{CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
+use crate::world::{AnyScenario, Scenario};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+pub fn run(args: &RunArgs) -> ExitCode {
+    let world = match load_world(&args.world, &args.set) {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if let Some(w) = world.warnings_display() {
+        eprintln!("{w}");
+    }
+    let scenario = match world.build() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if args.log_every == Some(0) {
+        eprintln!("--log-every: must be at least 1");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C while the first is handled falls through to the default.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let outcome = match scenario {
+        AnyScenario::Jib(s) => execute(&s, args, &stop),
+        AnyScenario::Scooter(s) => execute(&s, args, &stop),
+        AnyScenario::Unicycle(s) => execute(&s, args, &stop),
+    };
+    match outcome {
+        Ok(summary) => {
+            if args.json {
+                println!("{}", serde_json::to_string(&summary).unwrap_or_default());
+            } else if !args.quiet {
+                print!("{}", table(&summary));
+            }
+            ExitCode::SUCCESS
+        }
+        Err(Failure::Setup(msg)) => {
+            eprintln!("{msg}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+        Err(Failure::Run { error, summary, kept }) => {
+            eprintln!("run failed: {error}");
+            for k in kept {
+                eprintln!("kept what was recorded up to the failure: {k}");
+            }
+            if args.json {
+                println!("{}", serde_json::to_string(&summary).unwrap_or_default());
+            } else if !args.quiet {
+                print!("{}", table(&summary));
+            }
+            ExitCode::from(if matches!(error, RunError::Interrupted { .. }) { 130 } else { EXIT_RUN_FAILED })
+        }
+    }
+}
+
+enum Failure {
+    Setup(String),
+    Run { error: RunError, summary: Summary, kept: Vec<String> },
+}
+
+fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>, args: &RunArgs, stop: &AtomicBool) -> Result<Summary, Failure> {
+    let mut settings = s.settings;
+    if let Some(n) = args.log_every {
+        settings.log_every = n;
+    }
+    let mut metrics = Metrics::new(s.metrics);
+    let mut csv = match &args.csv {
+        Some(path) => {
+            let (file, w) = PartialFile::create(path).map_err(|e| Failure::Setup(format!("--csv {}: cannot create the file: {e}", path.display())))?;
+            let sink = CsvSink::new(w, &s.coordinates()).map_err(|e| Failure::Setup(format!("--csv {}: {e}", path.display())))?;
+            Some((file, sink))
+        }
+        None => None,
+    };
+    let start = Instant::now();
+    let result = {
+        let mut sinks: Vec<&mut dyn Sink<N, C>> = vec![&mut metrics];
+        if let Some((_, sink)) = csv.as_mut() {
+            sinks.push(sink);
+        }
+        let mut fan = Fanout(sinks);
+        crate::sim::run_kinematic(&s.follower, s.plant.clone(), &s.operator, s.state, &settings, &mut fan, Some(stop))
+    };
+    let summary = metrics.summary(start.elapsed().as_secs_f64());
+    match result {
+        Ok(_) => {
+            if let Some((file, sink)) = csv {
+                file.commit(sink.into_inner()).map_err(|e| Failure::Setup(format!("--csv {}: {e}", file.target.display())))?;
+            }
+            Ok(summary)
+        }
+        Err(error) => {
+            let mut kept = Vec::new();
+            if let Some((file, sink)) = csv {
+                let mut w = sink.into_inner();
+                let _ = std::io::Write::flush(&mut w);
+                kept.push(file.partial.display().to_string());
+            }
+            Err(Failure::Run { error, summary, kept })
+        }
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:.3e}")).unwrap_or_else(|| "never settled".into())
+}
+
+/// The end-of-run table.
+pub fn table(s: &Summary) -> String {
+    let mut out = String::new();
+    let mut line = |k: &str, v: String| out.push_str(&format!("  {k:<34} {v}\n"));
+    line("steps", s.steps.to_string());
+    line("simulated time [s]", format!("{:.3}", s.simulated_time));
+    line("pathlength travelled", format!("{:.4}", s.pathlength));
+    line("wall time [s]", format!("{:.3}", s.wall_time));
+    line("real-time factor", format!("{:.1}", s.real_time_factor));
+    line("error at the end |dR|", format!("{:.3e}", s.final_error));
+    line(&format!("settling pathlength (|dR| < {:.0e})", s.settle_tolerance), s.settling_pathlength.map(|v| format!("{v:.4}")).unwrap_or_else(|| "never settled".into()));
+    line("largest |dR| after settling", opt(s.max_error_after_settling));
+    line("rms distance to path after settling", opt(s.rms_distance_after_settling));
+    line("largest steering rate [rad/s]", format!("{:.3}", s.max_steering_rate));
+    line("largest CVT disagreement", format!("{:.2e}", s.max_disagreement));
+    line("reversals", s.reversals.to_string());
+    out
+}

@@ -1,0 +1,148 @@
+//! The path-following controller of SPEC section 6 (paper section III):
+//! feedback linearisation with dynamic extension on the reference pathlength.
+
+use super::{ControlError, Gains, Sensors, SteeringCommand};
+use crate::cobot::{Architecture, Kinematics};
+use crate::math::wrap_half_pi;
+use crate::path::{Path, PathPoint};
+use nalgebra::{SMatrix, SVector};
+use std::sync::Arc;
+
+/// The follower's state. `sp` and `dsp` are the dynamic extension (the reference
+/// point and its rate per unit pathlength `s_p'`); `tc` is the commanded tangent
+/// the heading loop steers to; `heading` remembers the last direction of motion so
+/// that the sign of `T` stays continuous and a reversal is noticed.
+#[derive(Clone, Copy, Debug)]
+pub struct FollowerState<const N: usize> {
+    pub sp: f64,
+    pub dsp: f64,
+    pub tc: SVector<f64, N>,
+    pub heading: SVector<f64, N>,
+}
+
+impl<const N: usize> FollowerState<N> {
+    /// Derivative of the continuous part per unit pathlength, given the law's output.
+    #[inline]
+    pub fn rate_per_length(&self, law: &LawOutput<N>) -> (f64, f64, SVector<f64, N>) {
+        // T_c' = kN, projected so that T_c stays a unit vector.
+        let kn_c = law.kn - self.tc * self.tc.dot(&law.kn);
+        (self.dsp, law.spp, kn_c)
+    }
+}
+
+/// One evaluation of the control law (39).
+#[derive(Clone, Copy, Debug)]
+pub struct LawOutput<const N: usize> {
+    /// Direction of motion `T` the law used (from the forward transformation).
+    pub tangent: SVector<f64, N>,
+    pub reference: PathPoint<N>,
+    /// `dR = R - R_p(s_p)`.
+    pub error: SVector<f64, N>,
+    /// `dR' = T - s_p' T_p`.
+    pub error_rate: SVector<f64, N>,
+    /// Commanded curvature `kN = (I - T T^T) U` (37).
+    pub kn: SVector<f64, N>,
+    /// `s_p'' = T^T U` (36).
+    pub spp: f64,
+    /// `T . T_p`; `det M = -T . T_p`.
+    pub alignment: f64,
+    /// Wheels' disagreement: the forward transformation's smallest singular value.
+    pub disagreement: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct PathFollower<A, const N: usize, const C: usize> {
+    /// The controller's (nominal) model of the cobot.
+    pub model: A,
+    pub path: Arc<dyn Path<N>>,
+    pub gains: Gains<N>,
+    /// Heading loop gain, 1/s: steers each CVT toward the heading of `J_i T_c`.
+    pub heading_gain: f64,
+    /// `|T . T_p|` below which the law reports a singularity.
+    pub min_alignment: f64,
+}
+
+impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C> {
+    /// The initial state: `s_p(0)` given or the closest point, `s_p'(0) = T(0) . T_p`.
+    pub fn initial_state(&self, config: &SVector<f64, N>, tangent: &SVector<f64, N>, sp0: Option<f64>) -> FollowerState<N> {
+        let sp = sp0.unwrap_or_else(|| self.path.closest(config, None));
+        let tp = self.path.eval(sp).tangent;
+        FollowerState { sp, dsp: tangent.dot(&tp), tc: *tangent, heading: *tangent }
+    }
+
+    /// The sensed direction of motion: the model's forward transformation of the
+    /// measured steering angles, signed to continue the remembered heading.
+    #[inline]
+    pub fn sensed_tangent(&self, sensors: &Sensors<N, C>, state: &FollowerState<N>) -> (SVector<f64, N>, f64) {
+        let fwd = self.model.forward(&sensors.config, &sensors.steering);
+        let t = if fwd.direction.dot(&state.heading) < 0.0 { -fwd.direction } else { fwd.direction };
+        (t, fwd.disagreement)
+    }
+
+    /// The discrete part of the update, at the start of a control step: flips the
+    /// state when the operator reverses the rolling direction (SPEC section 6).
+    /// Returns true on a reversal.
+    pub fn observe(&self, sensors: &Sensors<N, C>, state: &mut FollowerState<N>) -> bool {
+        let (t, _) = self.sensed_tangent(sensors, state);
+        let along = t.dot(&sensors.velocity);
+        let reversed = along < -1e-9 * (1.0 + sensors.velocity.norm()) && along < 0.0;
+        let t = if reversed { -t } else { t };
+        if reversed {
+            // T flips with the motion; so do s_p' and T_c, which keeps dR' = T - s_p' T_p
+            // expressed in the new pathlength.
+            state.dsp = -state.dsp;
+            state.tc = -state.tc;
+        }
+        state.heading = t;
+        reversed
+    }
+
+    /// The control law (39) at the sensed state.
+    #[inline]
+    pub fn law(&self, sensors: &Sensors<N, C>, state: &FollowerState<N>) -> Result<LawOutput<N>, ControlError> {
+        let (t, disagreement) = self.sensed_tangent(sensors, state);
+        let reference = self.path.eval(state.sp);
+        let tp = reference.tangent;
+        let alignment = t.dot(&tp);
+        if !alignment.is_finite() || !sensors.config.iter().all(|v| v.is_finite()) {
+            return Err(ControlError::NonFinite);
+        }
+        if alignment.abs() < self.min_alignment {
+            return Err(ControlError::Perpendicular { alignment, s: state.sp });
+        }
+        let error = sensors.config - reference.point;
+        let error_rate = t - tp * state.dsp;
+        let v = -(self.gains.kp * error) - self.gains.kd * error_rate;
+        let b = -reference.curvature * (state.dsp * state.dsp);
+        // Sherman-Morrison: M^-1 = I - (T + T_p) T^T / (T . T_p).
+        let w = v - b;
+        let u = w - (t + tp) * (t.dot(&w) / alignment);
+        let spp = t.dot(&u);
+        let kn = u - t * spp;
+        Ok(LawOutput { tangent: t, reference, error, error_rate, kn, spp, alignment, disagreement })
+    }
+
+    /// Steering commands that realise the law's curvature at the sensed speed
+    /// `s_dot`: the feed-forward rates of (18), (22)/(26), plus the heading loop
+    /// toward `J_i T_c` that keeps redundant CVTs consistent.
+    #[inline]
+    pub fn steer(&self, sensors: &Sensors<N, C>, law: &LawOutput<N>, state: &FollowerState<N>, s_dot: f64) -> (SteeringCommand<C>, bool) {
+        let rates = self.model.steering_rates(&sensors.config, &law.tangent, &law.kn, &sensors.steering);
+        let angle = self.model.steering_for(&sensors.config, &state.tc, &sensors.steering);
+        let mut rate = rates.per_length * s_dot;
+        for i in 0..C {
+            rate[i] += self.heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
+        }
+        (SteeringCommand { rate, angle }, rates.singular)
+    }
+
+    /// The inverse of M (closed form), exposed for tests.
+    pub fn m_inverse(t: &SVector<f64, N>, tp: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        SMatrix::<f64, N, N>::identity() - (t + tp) * t.transpose() / t.dot(tp)
+    }
+
+    /// `M = I - T T^T - T_p T^T` (38).
+    pub fn m_matrix(t: &SVector<f64, N>, tp: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        SMatrix::<f64, N, N>::identity() - t * t.transpose() - tp * t.transpose()
+    }
+}

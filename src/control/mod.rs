@@ -1,0 +1,66 @@
+//! The controller block of Fig. 7: from sensed configuration, velocity and
+//! steering angles to steering commands, through the task-space law and the
+//! tangent, curvature and steering transformations.
+
+mod follower;
+mod gains;
+
+pub use follower::{FollowerState, LawOutput, PathFollower};
+pub use gains::Gains;
+
+use nalgebra::SVector;
+use std::fmt;
+
+/// What the controller sees. It never sees which plant produced it.
+#[derive(Clone, Copy, Debug)]
+pub struct Sensors<const N: usize, const C: usize> {
+    pub time: f64,
+    /// Configuration `R`.
+    pub config: SVector<f64, N>,
+    /// Velocity `R_dot`.
+    pub velocity: SVector<f64, N>,
+    /// Measured steering angles (the servos' outputs, not their commands).
+    pub steering: SVector<f64, C>,
+    /// Generalised handle force in task coordinates (force, and torque for Scooter).
+    pub force: SVector<f64, N>,
+}
+
+/// What the controller sends to the steering servos.
+#[derive(Clone, Copy, Debug)]
+pub struct SteeringCommand<const C: usize> {
+    /// Commanded steering rates, rad/s (feed-forward plus the heading loop).
+    pub rate: SVector<f64, C>,
+    /// The angles the heading loop steers toward.
+    pub angle: SVector<f64, C>,
+}
+
+impl<const C: usize> SteeringCommand<C> {
+    /// Hold the steering where it is: the passive response.
+    pub fn hold(steering: &SVector<f64, C>) -> Self {
+        SteeringCommand { rate: SVector::zeros(), angle: *steering }
+    }
+}
+
+/// Why the control law could not be evaluated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ControlError {
+    /// `T` is (nearly) perpendicular to `T_p`: `det M = -T . T_p` vanishes.
+    Perpendicular { alignment: f64, s: f64 },
+    /// A sensed value was not finite.
+    NonFinite,
+}
+
+impl fmt::Display for ControlError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ControlError::Perpendicular { alignment, s } => write!(
+                f,
+                "the direction of motion is perpendicular to the path (T . T_p = {alignment:.2e} at s = {s:.4}): \
+                 the path-following law is singular there (det M = -T . T_p)"
+            ),
+            ControlError::NonFinite => write!(f, "a sensed value is not finite"),
+        }
+    }
+}
+
+impl std::error::Error for ControlError {}

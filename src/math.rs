@@ -1,0 +1,150 @@
+//! Small f64 helpers shared by the kinematics and the controller.
+
+use nalgebra::{SMatrix, SVector, Vector2};
+
+/// The 90 degree counter-clockwise rotation `W = [[0, -1], [1, 0]]` of the paper.
+#[inline]
+pub fn perp(v: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
+}
+
+/// Wraps an angle to (-pi, pi].
+#[inline]
+pub fn wrap_pi(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let mut w = a % two_pi;
+    if w > std::f64::consts::PI {
+        w -= two_pi;
+    } else if w <= -std::f64::consts::PI {
+        w += two_pi;
+    }
+    w
+}
+
+/// Wraps an angle difference to (-pi/2, pi/2]: a CVT's line of motion has period pi.
+#[inline]
+pub fn wrap_half_pi(a: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let mut w = a % pi;
+    if w > pi / 2.0 {
+        w -= pi;
+    } else if w <= -pi / 2.0 {
+        w += pi;
+    }
+    w
+}
+
+/// Result of [`null_vector`]: the unit null direction of a stack of constraint rows
+/// and the smallest singular value (zero when the rows agree exactly).
+#[derive(Clone, Copy, Debug)]
+pub struct NullVector<const N: usize> {
+    pub direction: SVector<f64, N>,
+    pub smallest_singular_value: f64,
+    pub second_singular_value: f64,
+}
+
+/// Right singular vector of the smallest singular value of the `C x N` matrix `a`,
+/// by one-sided (Hestenes) Jacobi SVD. Works for any shape, allocates nothing, and has
+/// the high relative accuracy of Jacobi methods, so the residual of rows that agree
+/// exactly is at rounding level. For `C < N` the missing rows are zero, which the
+/// algorithm handles naturally (zero columns pair with zero singular values).
+pub fn null_vector<const C: usize, const N: usize>(a: &SMatrix<f64, C, N>) -> NullVector<N> {
+    let mut u = *a; // columns are rotated until mutually orthogonal
+    let mut v = SMatrix::<f64, N, N>::identity();
+    for _sweep in 0..30 {
+        let mut rotated = false;
+        for p in 0..N {
+            for q in (p + 1)..N {
+                let alpha = u.column(p).norm_squared();
+                let beta = u.column(q).norm_squared();
+                let gamma = u.column(p).dot(&u.column(q));
+                if gamma.abs() <= 1e-300 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let t = if zeta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = c * t;
+                for k in 0..C {
+                    let up = u[(k, p)];
+                    let uq = u[(k, q)];
+                    u[(k, p)] = c * up - s * uq;
+                    u[(k, q)] = s * up + c * uq;
+                }
+                for k in 0..N {
+                    let vp = v[(k, p)];
+                    let vq = v[(k, q)];
+                    v[(k, p)] = c * vp - s * vq;
+                    v[(k, q)] = s * vp + c * vq;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let mut sigma = [0.0; N];
+    for (j, s) in sigma.iter_mut().enumerate() {
+        *s = u.column(j).norm();
+    }
+    let mut smallest = 0;
+    for j in 1..N {
+        if sigma[j] < sigma[smallest] {
+            smallest = j;
+        }
+    }
+    let second = (0..N)
+        .filter(|&j| j != smallest)
+        .map(|j| sigma[j])
+        .fold(f64::INFINITY, f64::min);
+    NullVector {
+        direction: v.column(smallest).into_owned(),
+        smallest_singular_value: sigma[smallest],
+        second_singular_value: second,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix1x2, Matrix2x3, Matrix3};
+
+    #[test]
+    fn null_vector_of_one_row_in_the_plane_is_the_cofactor() {
+        let a = Matrix1x2::new(0.3, -1.7);
+        let n = null_vector(&a);
+        let cof = nalgebra::Vector2::new(1.7, 0.3).normalize();
+        assert!((n.direction.dot(&cof).abs() - 1.0).abs() < 1e-15);
+        assert!(n.smallest_singular_value < 1e-15);
+    }
+
+    #[test]
+    fn null_vector_of_two_rows_in_space_is_the_cross_product() {
+        let a = Matrix2x3::new(0.2, -1.0, 0.7, 1.3, 0.4, -0.9);
+        let n = null_vector(&a);
+        let r0 = a.row(0).transpose();
+        let r1 = a.row(1).transpose();
+        let cross = r0.cross(&r1).normalize();
+        assert!((n.direction.dot(&cross).abs() - 1.0).abs() < 1e-14);
+        assert!(n.smallest_singular_value < 1e-14);
+    }
+
+    #[test]
+    fn smallest_singular_value_matches_nalgebra_svd() {
+        let a = Matrix3::new(0.2, -1.0, 0.7, 1.3, 0.4, -0.9, 1.5, -0.6, -0.2);
+        let n = null_vector(&a);
+        let svd = a.svd(false, true);
+        let min = svd.singular_values.min();
+        assert!((n.smallest_singular_value - min).abs() < 1e-13);
+        let residual = (a * n.direction).norm();
+        assert!((residual - min).abs() < 1e-13);
+    }
+
+    #[test]
+    fn wraps() {
+        assert!((wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+        assert!((wrap_half_pi(3.0) - (3.0 - std::f64::consts::PI)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,211 @@
+use super::{closest_by_sampling, refine_closest, Path, PathPoint};
+use nalgebra::SVector;
+
+/// Gauss-Legendre nodes and weights on [0, 1] (8 points): exact for polynomials of
+/// degree 15, and the speed of a cubic is smooth, so segment lengths are accurate
+/// to rounding for reasonable waypoints.
+const GL_X: [f64; 8] = [
+    0.019855071751231856, 0.10166676129318664, 0.2372337950418355, 0.4082826787521751,
+    0.5917173212478249, 0.7627662049581645, 0.8983332387068134, 0.9801449282487681,
+];
+const GL_W: [f64; 8] = [
+    0.05061426814518813, 0.11119051722668724, 0.15685332293894363, 0.18134189168918100,
+    0.18134189168918100, 0.15685332293894363, 0.11119051722668724, 0.05061426814518813,
+];
+
+/// A natural cubic spline through waypoints (C2: continuous curvature), built on a
+/// chord-length parameter and reparameterised by arclength. Beyond its ends it
+/// continues along the end tangents.
+#[derive(Clone, Debug)]
+pub struct Spline<const N: usize> {
+    /// Per segment: coefficients `a + b u + c u^2 + d u^3`, `u` in [0, h].
+    coeffs: Vec<[SVector<f64, N>; 4]>,
+    knots: Vec<f64>,
+    /// Cumulative arclength at each knot.
+    lengths: Vec<f64>,
+    max_curvature: f64,
+}
+
+#[derive(Debug, PartialEq)]
+pub enum SplineError {
+    TooFewPoints,
+    RepeatedPoint(usize),
+}
+
+impl<const N: usize> Spline<N> {
+    pub fn new(points: &[SVector<f64, N>]) -> Result<Self, SplineError> {
+        let n = points.len();
+        if n < 3 {
+            return Err(SplineError::TooFewPoints);
+        }
+        let mut knots = vec![0.0; n];
+        for i in 1..n {
+            let h = (points[i] - points[i - 1]).norm();
+            if !(h > 1e-9) {
+                return Err(SplineError::RepeatedPoint(i));
+            }
+            knots[i] = knots[i - 1] + h;
+        }
+        // Natural spline second derivatives m_i: tridiagonal system (Thomas algorithm).
+        let h: Vec<f64> = (0..n - 1).map(|i| knots[i + 1] - knots[i]).collect();
+        let mut m = vec![SVector::<f64, N>::zeros(); n];
+        let mut diag = vec![1.0; n];
+        let mut rhs = vec![SVector::<f64, N>::zeros(); n];
+        let mut upper = vec![0.0; n];
+        for i in 1..n - 1 {
+            diag[i] = 2.0 * (h[i - 1] + h[i]);
+            upper[i] = h[i];
+            rhs[i] = 6.0 * ((points[i + 1] - points[i]) / h[i] - (points[i] - points[i - 1]) / h[i - 1]);
+        }
+        // forward sweep (lower coefficient of row i is h[i-1]; rows 0 and n-1 are m = 0)
+        for i in 1..n - 1 {
+            let lower = if i >= 2 { h[i - 1] } else { 0.0 };
+            let w = lower / diag[i - 1];
+            diag[i] -= w * upper[i - 1];
+            let prev = rhs[i - 1];
+            rhs[i] -= prev * w;
+        }
+        for i in (1..n - 1).rev() {
+            m[i] = (rhs[i] - m[i + 1] * upper[i]) / diag[i];
+        }
+        let mut coeffs = Vec::with_capacity(n - 1);
+        for i in 0..n - 1 {
+            let hi = h[i];
+            let a = points[i];
+            let b = (points[i + 1] - points[i]) / hi - (m[i + 1] + m[i] * 2.0) * (hi / 6.0);
+            let c = m[i] / 2.0;
+            let d = (m[i + 1] - m[i]) / (6.0 * hi);
+            coeffs.push([a, b, c, d]);
+        }
+        let mut spline = Spline { coeffs, knots, lengths: vec![0.0; n], max_curvature: 0.0 };
+        for i in 0..n - 1 {
+            spline.lengths[i + 1] = spline.lengths[i] + spline.segment_length(i, h[i]);
+        }
+        let total = spline.lengths[n - 1];
+        let samples = 64 * (n - 1);
+        spline.max_curvature = (0..=samples).map(|k| spline.eval(total * k as f64 / samples as f64).curvature.norm()).fold(0.0, f64::max);
+        Ok(spline)
+    }
+
+    fn derivs(&self, seg: usize, u: f64) -> [SVector<f64, N>; 3] {
+        let [a, b, c, d] = &self.coeffs[seg];
+        [a + (b + (c + d * u) * u) * u, b + (c * 2.0 + d * (3.0 * u)) * u, c * 2.0 + d * (6.0 * u)]
+    }
+
+    fn segment_length(&self, seg: usize, u: f64) -> f64 {
+        GL_X.iter().zip(GL_W).map(|(&x, w)| w * self.derivs(seg, x * u)[1].norm()).sum::<f64>() * u
+    }
+
+    fn total(&self) -> f64 {
+        *self.lengths.last().unwrap()
+    }
+
+    fn point_of(&self, seg: usize, u: f64) -> PathPoint<N> {
+        let [p, d1, d2] = self.derivs(seg, u);
+        let speed = d1.norm();
+        let tangent = d1 / speed;
+        let curvature = (d2 - tangent * tangent.dot(&d2)) / (speed * speed);
+        PathPoint { point: p, tangent, curvature }
+    }
+}
+
+impl<const N: usize> Path<N> for Spline<N> {
+    fn eval(&self, s: f64) -> PathPoint<N> {
+        let last = self.coeffs.len() - 1;
+        if s <= 0.0 {
+            let mut p = self.point_of(0, 0.0);
+            p.point += p.tangent * s;
+            p.curvature = SVector::zeros();
+            return p;
+        }
+        let total = self.total();
+        if s >= total {
+            let h = self.knots[last + 1] - self.knots[last];
+            let mut p = self.point_of(last, h);
+            p.point += p.tangent * (s - total);
+            p.curvature = SVector::zeros();
+            return p;
+        }
+        let seg = match self.lengths.binary_search_by(|l| l.partial_cmp(&s).unwrap()) {
+            Ok(i) => i.min(last),
+            Err(i) => i - 1,
+        };
+        let h = self.knots[seg + 1] - self.knots[seg];
+        let target = s - self.lengths[seg];
+        let seg_len = self.lengths[seg + 1] - self.lengths[seg];
+        let mut u = h * target / seg_len;
+        for _ in 0..20 {
+            let err = self.segment_length(seg, u) - target;
+            let speed = self.derivs(seg, u)[1].norm();
+            let du = err / speed;
+            u = (u - du).clamp(0.0, h);
+            if du.abs() < 1e-15 * h {
+                break;
+            }
+        }
+        self.point_of(seg, u)
+    }
+
+    fn span(&self) -> Option<(f64, f64)> {
+        Some((0.0, self.total()))
+    }
+
+    fn closest(&self, r: &SVector<f64, N>, hint: Option<f64>) -> f64 {
+        match hint {
+            Some(h) => refine_closest(self, r, h),
+            None => closest_by_sampling(self, r, 0.0, self.total(), 64 * self.coeffs.len()),
+        }
+    }
+
+    fn max_curvature(&self) -> f64 {
+        self.max_curvature
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::path::testing::check_differential;
+    use nalgebra::Vector2;
+
+    fn wiggle() -> Spline<2> {
+        let pts: Vec<_> = [(0.0, 0.0), (1.0, 0.5), (2.0, -0.3), (3.0, 0.8), (4.5, 0.0)].iter().map(|&(x, y)| Vector2::new(x, y)).collect();
+        Spline::new(&pts).unwrap()
+    }
+
+    #[test]
+    fn spline_is_arclength_parameterised_and_curvature_is_exact() {
+        let sp = wiggle();
+        let total = sp.span().unwrap().1;
+        for k in 1..60 {
+            check_differential(&sp, total * k as f64 / 60.0, 1e-6);
+        }
+    }
+
+    #[test]
+    fn spline_curvature_is_continuous_across_knots() {
+        let sp = wiggle();
+        for i in 1..sp.lengths.len() - 1 {
+            let s = sp.lengths[i];
+            let a = sp.eval(s - 1e-7).curvature;
+            let b = sp.eval(s + 1e-7).curvature;
+            assert!((a - b).norm() < 1e-4, "curvature jumps at knot {i}: {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn spline_passes_through_its_waypoints() {
+        let sp = wiggle();
+        let expect = [(1.0, 0.5), (2.0, -0.3), (3.0, 0.8)];
+        for (i, (x, y)) in expect.iter().enumerate() {
+            let p = sp.eval(sp.lengths[i + 1]).point;
+            assert!((p - Vector2::new(*x, *y)).norm() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn repeated_points_are_rejected() {
+        let pts = [Vector2::new(0.0, 0.0), Vector2::new(1.0, 0.0), Vector2::new(1.0, 0.0)];
+        assert_eq!(Spline::new(&pts).unwrap_err(), SplineError::RepeatedPoint(2));
+    }
+}

@@ -1,0 +1,7 @@
+//! Plants: what the controller drives. The kinematic plant is the paper's own
+//! simulation; it shares the cobot model type with the controller (the true
+//! parameters here, the nominal ones there).
+
+pub mod kinematic;
+
+pub use kinematic::KinematicPlant;

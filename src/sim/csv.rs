@@ -1,0 +1,88 @@
+//! The per-step CSV, streamed as the run goes. It is written under a `.partial`
+//! name and renamed only when the run completes, so a failed or interrupted run
+//! never leaves a file that looks complete.
+
+use super::{Columns, Sink, StepRow};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+pub struct CsvSink<W: Write> {
+    out: W,
+}
+
+impl<W: Write> CsvSink<W> {
+    pub fn new(mut out: W, columns: &Columns) -> std::io::Result<Self> {
+        let mut header = String::from("step,t,s,sp,dsp");
+        for c in &columns.coordinates {
+            header.push(',');
+            header.push_str(c);
+        }
+        for c in &columns.coordinates {
+            header.push_str(",ref_");
+            header.push_str(c);
+        }
+        header.push_str(",err_norm");
+        for c in &columns.coordinates {
+            header.push_str(",err_");
+            header.push_str(c);
+        }
+        header.push_str(",distance");
+        for i in 0..columns.cvts {
+            header.push_str(&format!(",phi_{i}"));
+        }
+        for i in 0..columns.cvts {
+            header.push_str(&format!(",phi_rate_{i}"));
+        }
+        header.push_str(",speed,alignment,disagreement\n");
+        out.write_all(header.as_bytes())?;
+        Ok(CsvSink { out })
+    }
+
+    pub fn into_inner(self) -> W {
+        self.out
+    }
+}
+
+impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
+    fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
+        let o = &mut self.out;
+        // `{}` prints the shortest representation that round-trips: exact and deterministic.
+        write!(o, "{},{},{},{},{}", r.step, r.time, r.s, r.sp, r.dsp)?;
+        for v in r.config.iter().chain(r.reference.iter()) {
+            write!(o, ",{v}")?;
+        }
+        write!(o, ",{}", r.error.norm())?;
+        for v in r.error.iter() {
+            write!(o, ",{v}")?;
+        }
+        write!(o, ",{}", r.distance)?;
+        for v in r.steering.iter().chain(r.steering_rate.iter()) {
+            write!(o, ",{v}")?;
+        }
+        writeln!(o, ",{},{},{}", r.speed, r.alignment, r.disagreement)
+    }
+}
+
+/// A file written under `NAME.partial` and renamed to `NAME` by [`PartialFile::commit`].
+pub struct PartialFile {
+    pub target: PathBuf,
+    pub partial: PathBuf,
+}
+
+impl PartialFile {
+    pub fn create(target: &Path) -> std::io::Result<(Self, BufWriter<File>)> {
+        let mut partial = target.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        let file = File::create(&partial)?;
+        Ok((PartialFile { target: target.to_owned(), partial }, BufWriter::with_capacity(1 << 16, file)))
+    }
+
+    pub fn commit(&self, mut w: BufWriter<File>) -> std::io::Result<()> {
+        w.flush()?;
+        w.get_ref().sync_all()?;
+        drop(w);
+        std::fs::rename(&self.partial, &self.target)
+    }
+}

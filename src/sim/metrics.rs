@@ -1,0 +1,134 @@
+//! Run metrics (docs/metrics.md), accumulated step by step without storing the run.
+
+use super::{Event, Sink, StepRow};
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug)]
+pub struct MetricsConfig {
+    /// `|dR|` below which the run counts as settled, task units.
+    pub settle_tolerance: f64,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        MetricsConfig { settle_tolerance: 1e-3 }
+    }
+}
+
+/// Streaming accumulator. "Settled" is decided at the end: the settling pathlength is
+/// the first `s` after which `|dR|` stays below the tolerance, so the accumulator keeps
+/// the steady-state statistics since the last time the error was above it.
+#[derive(Clone, Debug)]
+pub struct Metrics {
+    cfg: MetricsConfig,
+    pub steps: u64,
+    pub last: Option<(f64, f64, f64)>, // (t, s, |dR|)
+    settle_s: Option<f64>,
+    ss_count: u64,
+    ss_sum_err2: f64,
+    ss_max_err: f64,
+    ss_sum_dist2: f64,
+    ss_max_dist: f64,
+    max_disagreement: f64,
+    max_abs_rate: f64,
+    pub events: Vec<Event>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub steps: u64,
+    pub simulated_time: f64,
+    pub pathlength: f64,
+    pub wall_time: f64,
+    pub real_time_factor: f64,
+    pub final_error: f64,
+    /// First pathlength after which `|dR|` stays below the tolerance; `None` if never.
+    pub settling_pathlength: Option<f64>,
+    pub settle_tolerance: f64,
+    /// Largest and rms `|dR|` after settling.
+    pub max_error_after_settling: Option<f64>,
+    pub rms_error_after_settling: Option<f64>,
+    /// Largest and rms distance to the planned path after settling.
+    pub max_distance_after_settling: Option<f64>,
+    pub rms_distance_after_settling: Option<f64>,
+    pub max_disagreement: f64,
+    pub max_steering_rate: f64,
+    pub reversals: usize,
+    pub events: Vec<Event>,
+}
+
+impl Metrics {
+    pub fn new(cfg: MetricsConfig) -> Self {
+        Metrics {
+            cfg,
+            steps: 0,
+            last: None,
+            settle_s: None,
+            ss_count: 0,
+            ss_sum_err2: 0.0,
+            ss_max_err: 0.0,
+            ss_sum_dist2: 0.0,
+            ss_max_dist: 0.0,
+            max_disagreement: 0.0,
+            max_abs_rate: 0.0,
+            events: Vec::new(),
+        }
+    }
+
+    pub fn summary(&self, wall_time: f64) -> Summary {
+        let (t, s, e) = self.last.unwrap_or((0.0, 0.0, f64::NAN));
+        let settled = self.settle_s.is_some() && self.ss_count > 0;
+        let n = self.ss_count.max(1) as f64;
+        Summary {
+            steps: self.steps,
+            simulated_time: t,
+            pathlength: s,
+            wall_time,
+            real_time_factor: if wall_time > 0.0 { t / wall_time } else { f64::INFINITY },
+            final_error: e,
+            settling_pathlength: self.settle_s.filter(|_| settled),
+            settle_tolerance: self.cfg.settle_tolerance,
+            max_error_after_settling: settled.then_some(self.ss_max_err),
+            rms_error_after_settling: settled.then(|| (self.ss_sum_err2 / n).sqrt()),
+            max_distance_after_settling: settled.then_some(self.ss_max_dist),
+            rms_distance_after_settling: settled.then(|| (self.ss_sum_dist2 / n).sqrt()),
+            max_disagreement: self.max_disagreement,
+            max_steering_rate: self.max_abs_rate,
+            reversals: self.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).count(),
+            events: self.events.clone(),
+        }
+    }
+}
+
+impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
+    fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
+        let e = r.error.norm();
+        self.steps = r.step;
+        self.last = Some((r.time, r.s, e));
+        if e >= self.cfg.settle_tolerance || !e.is_finite() {
+            self.settle_s = None;
+            self.ss_count = 0;
+            self.ss_sum_err2 = 0.0;
+            self.ss_max_err = 0.0;
+            self.ss_sum_dist2 = 0.0;
+            self.ss_max_dist = 0.0;
+        } else {
+            if self.settle_s.is_none() {
+                self.settle_s = Some(r.s);
+            }
+            self.ss_count += 1;
+            self.ss_sum_err2 += e * e;
+            self.ss_max_err = self.ss_max_err.max(e);
+            self.ss_sum_dist2 += r.distance * r.distance;
+            self.ss_max_dist = self.ss_max_dist.max(r.distance);
+        }
+        self.max_disagreement = self.max_disagreement.max(r.disagreement);
+        self.max_abs_rate = self.max_abs_rate.max(r.steering_rate.amax());
+        Ok(())
+    }
+
+    fn event(&mut self, event: &Event) -> std::io::Result<()> {
+        self.events.push(event.clone());
+        Ok(())
+    }
+}

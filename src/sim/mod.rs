@@ -1,0 +1,155 @@
+//! The diagram and the simulator: wires operator, plant, sensors, controller and
+//! actuators, steps them, and hands every step to the recording sinks.
+
+mod csv;
+mod kinematic_loop;
+mod metrics;
+
+pub use csv::{CsvSink, PartialFile};
+pub use kinematic_loop::run_kinematic;
+pub use metrics::{Metrics, MetricsConfig, Summary};
+
+use nalgebra::SVector;
+use serde::Serialize;
+use std::fmt;
+
+/// Everything known about one logged step. Fixed-size: building one allocates nothing.
+#[derive(Clone, Copy, Debug)]
+pub struct StepRow<const N: usize, const C: usize> {
+    pub step: u64,
+    pub time: f64,
+    /// Pathlength travelled.
+    pub s: f64,
+    /// Reference pathlength `s_p` and its rate `s_p'`.
+    pub sp: f64,
+    pub dsp: f64,
+    pub config: SVector<f64, N>,
+    pub reference: SVector<f64, N>,
+    pub error: SVector<f64, N>,
+    /// Distance from `R` to the closest point of the planned path.
+    pub distance: f64,
+    pub steering: SVector<f64, C>,
+    pub steering_rate: SVector<f64, C>,
+    /// Operator speed along the allowed direction (signed).
+    pub speed: f64,
+    /// `T . T_p`.
+    pub alignment: f64,
+    /// The CVTs' disagreement on one allowed direction (plant).
+    pub disagreement: f64,
+}
+
+/// Things worth a line in the event log.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Event {
+    Start { time: f64 },
+    /// The rolling direction reversed.
+    Reversal { time: f64, s: f64 },
+    /// A CVT passed its steering singularity (a wheel on the centre of rotation).
+    CvtSingular { time: f64, s: f64 },
+    /// The control law could not be evaluated.
+    Singularity { time: f64, s: f64, message: String },
+    End { time: f64 },
+}
+
+impl fmt::Display for Event {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Event::Start { time } => write!(f, "t={time:.3}s start"),
+            Event::Reversal { time, s } => write!(f, "t={time:.3}s rolling direction reversed at s={s:.4}"),
+            Event::CvtSingular { time, s } => write!(f, "t={time:.3}s a CVT is at its steering singularity at s={s:.4}"),
+            Event::Singularity { time, message, .. } => write!(f, "t={time:.3}s {message}"),
+            Event::End { time } => write!(f, "t={time:.3}s end"),
+        }
+    }
+}
+
+/// Column names of a run, shared by every sink.
+#[derive(Clone, Debug)]
+pub struct Columns {
+    pub coordinates: Vec<&'static str>,
+    pub cvts: usize,
+}
+
+/// A consumer of a run's steps: CSV, metrics, recordings, tests.
+pub trait Sink<const N: usize, const C: usize> {
+    fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()>;
+    fn event(&mut self, _event: &Event) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Fans a step out to several sinks.
+pub struct Fanout<'a, const N: usize, const C: usize>(pub Vec<&'a mut dyn Sink<N, C>>);
+
+impl<const N: usize, const C: usize> Sink<N, C> for Fanout<'_, N, C> {
+    fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
+        for s in self.0.iter_mut() {
+            s.row(row)?;
+        }
+        Ok(())
+    }
+    fn event(&mut self, event: &Event) -> std::io::Result<()> {
+        for s in self.0.iter_mut() {
+            s.event(event)?;
+        }
+        Ok(())
+    }
+}
+
+/// Keeps every row in memory (tests, sweeps).
+#[derive(Default)]
+pub struct MemorySink<const N: usize, const C: usize> {
+    pub rows: Vec<StepRow<N, C>>,
+    pub events: Vec<Event>,
+}
+
+impl<const N: usize, const C: usize> Sink<N, C> for MemorySink<N, C> {
+    fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
+        self.rows.push(*row);
+        Ok(())
+    }
+    fn event(&mut self, event: &Event) -> std::io::Result<()> {
+        self.events.push(event.clone());
+        Ok(())
+    }
+}
+
+/// Simulation settings.
+#[derive(Clone, Copy, Debug)]
+pub struct SimSettings {
+    /// Step, s.
+    pub dt: f64,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Log every n-th step to the sinks (the first and last are always logged).
+    pub log_every: u64,
+}
+
+/// Why a run stopped early.
+#[derive(Debug)]
+pub enum RunError {
+    Control { time: f64, error: crate::control::ControlError },
+    NonFinite { time: f64, what: &'static str },
+    Io(std::io::Error),
+    Interrupted { time: f64 },
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunError::Control { time, error } => write!(f, "at t = {time:.4} s: {error}"),
+            RunError::NonFinite { time, what } => write!(f, "at t = {time:.4} s: the {what} became NaN or infinite (the run diverged)"),
+            RunError::Io(e) => write!(f, "writing output: {e}"),
+            RunError::Interrupted { time } => write!(f, "interrupted at t = {time:.4} s"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<std::io::Error> for RunError {
+    fn from(e: std::io::Error) -> Self {
+        RunError::Io(e)
+    }
+}

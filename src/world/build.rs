@@ -1,0 +1,435 @@
+//! From a typed world to a runnable scenario, checking everything a run relies on.
+
+use super::schema::*;
+use super::Problem;
+use crate::cobot::{Architecture, Jib, Kinematics, Scooter, Unicycle};
+use crate::control::{FollowerState, Gains, PathFollower};
+use crate::operator::{Profile, ProfileError, SpeedOperator};
+use crate::path::{Helix, Line, Path, Spline};
+use crate::plant::KinematicPlant;
+use crate::sim::{MetricsConfig, SimSettings};
+use nalgebra::{SMatrix, SVector, Vector2};
+use std::sync::Arc;
+
+/// Closest approach of a jib path to the pivot, m: the jib is singular at r = 0.
+pub const JIB_MIN_RADIUS: f64 = 0.05;
+
+/// Everything one run needs, for one architecture.
+#[derive(Clone, Debug)]
+pub struct Scenario<A, const N: usize, const C: usize> {
+    pub follower: PathFollower<A, N, C>,
+    pub plant: KinematicPlant<A, N, C>,
+    pub operator: SpeedOperator,
+    pub state: FollowerState<N>,
+    pub settings: SimSettings,
+    pub metrics: MetricsConfig,
+}
+
+#[derive(Clone, Debug)]
+pub enum AnyScenario {
+    Jib(Scenario<Jib, 2, 1>),
+    Scooter(Scenario<Scooter, 3, 3>),
+    Unicycle(Scenario<Unicycle, 2, 1>),
+}
+
+/// Collects problems while building.
+struct Check(Vec<Problem>);
+
+impl Check {
+    fn err(&mut self, key: &str, msg: String) {
+        self.0.push(Problem::error(key, msg));
+    }
+    fn finite(&mut self, key: &str, v: f64) -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            self.err(key, format!("must be a finite number (got {v})"));
+            false
+        }
+    }
+    fn positive(&mut self, key: &str, v: f64) -> bool {
+        if self.finite(key, v) && v <= 0.0 {
+            self.err(key, format!("must be positive (got {v})"));
+            return false;
+        }
+        v.is_finite()
+    }
+    fn vector<const N: usize>(&mut self, key: &str, v: &[f64]) -> Option<SVector<f64, N>> {
+        if v.len() != N {
+            self.err(key, format!("must have {N} components for this cobot (got {})", v.len()));
+            return None;
+        }
+        let mut ok = true;
+        for (i, x) in v.iter().enumerate() {
+            ok &= self.finite(&format!("{key}.{i}"), *x);
+        }
+        ok.then(|| SVector::<f64, N>::from_column_slice(v))
+    }
+}
+
+pub fn validate(spec: &WorldFile) -> Vec<Problem> {
+    match build(spec) {
+        Ok(_) => Vec::new(),
+        Err(p) => p,
+    }
+}
+
+pub fn build(spec: &WorldFile) -> Result<AnyScenario, Vec<Problem>> {
+    let mut c = Check(Vec::new());
+    let out = match spec.cobot {
+        CobotKind::Jib => {
+            let plant = jib(&mut c, "plant", spec.plant.rho, spec.plant.pivot);
+            let model = jib(&mut c, "model", spec.model.rho.or(spec.plant.rho), spec.model.pivot.or(spec.plant.pivot));
+            if spec.plant.wheels.is_some() || spec.model.wheels.is_some() {
+                c.err("plant.wheels", "the jib has no wheels (wheels belong to a scooter)".into());
+            }
+            assemble(&mut c, spec, plant, model).map(AnyScenario::Jib)
+        }
+        CobotKind::Scooter => {
+            let plant = scooter(&mut c, spec);
+            let model = scooter_model(&mut c, spec, &plant);
+            if spec.plant.rho.is_some() || spec.plant.pivot.is_some() {
+                c.err("plant.rho", "rho and pivot belong to the jib, not to a scooter".into());
+            }
+            assemble(&mut c, spec, plant, model).map(AnyScenario::Scooter)
+        }
+        CobotKind::Unicycle => {
+            if spec.plant.wheels.is_some() || spec.plant.rho.is_some() || spec.plant.pivot.is_some() {
+                c.err("plant", "the unicycle has no geometry to set".into());
+            }
+            assemble(&mut c, spec, Unicycle, Unicycle).map(AnyScenario::Unicycle)
+        }
+    };
+    match out {
+        Some(s) if c.0.is_empty() => Ok(s),
+        _ => {
+            if c.0.is_empty() {
+                c.err("", "the world could not be built".into());
+            }
+            Err(c.0)
+        }
+    }
+}
+
+fn jib(c: &mut Check, section: &str, rho: Option<f64>, pivot: Option<[f64; 2]>) -> Jib {
+    let rho = rho.unwrap_or(1.0);
+    c.positive(&format!("{section}.rho"), rho);
+    let p = pivot.unwrap_or([0.0, 0.0]);
+    c.finite(&format!("{section}.pivot.0"), p[0]);
+    c.finite(&format!("{section}.pivot.1"), p[1]);
+    Jib { rho, pivot: Vector2::new(p[0], p[1]) }
+}
+
+fn scooter(c: &mut Check, spec: &WorldFile) -> Scooter {
+    let mut s = Scooter::default();
+    if let Some(w) = &spec.plant.wheels {
+        if w.len() != 3 {
+            c.err("plant.wheels", format!("Scooter has exactly 3 wheels (got {})", w.len()));
+            return s;
+        }
+        for (i, wheel) in w.iter().enumerate() {
+            c.finite(&format!("plant.wheels.{i}.x"), wheel.x);
+            c.finite(&format!("plant.wheels.{i}.y"), wheel.y);
+            s.wheels[i] = Vector2::new(wheel.x, wheel.y);
+        }
+    }
+    check_wheels(c, "plant.wheels", &s);
+    s
+}
+
+fn scooter_model(c: &mut Check, spec: &WorldFile, plant: &Scooter) -> Scooter {
+    let mut s = plant.clone();
+    if let Some(w) = &spec.model.wheels {
+        if w.len() != 3 {
+            c.err("model.wheels", format!("Scooter has exactly 3 wheels (got {})", w.len()));
+            return s;
+        }
+        for (i, wheel) in w.iter().enumerate() {
+            if let Some(x) = wheel.x {
+                c.finite(&format!("model.wheels.{i}.x"), x);
+                s.wheels[i].x = x;
+            }
+            if let Some(y) = wheel.y {
+                c.finite(&format!("model.wheels.{i}.y"), y);
+                s.wheels[i].y = y;
+            }
+        }
+        check_wheels(c, "model.wheels", &s);
+    }
+    s
+}
+
+/// Wheels that coincide or stand on one line leave the chassis free to turn about
+/// that line's normal: the forward transformation loses rank.
+fn check_wheels(c: &mut Check, key: &str, s: &Scooter) {
+    let w = &s.wheels;
+    for i in 0..3 {
+        for j in (i + 1)..3 {
+            if (w[i] - w[j]).norm() < 1e-3 {
+                c.err(&format!("{key}.{j}"), format!("wheels {i} and {j} coincide (closer than 1 mm)"));
+                return;
+            }
+        }
+    }
+    let area2 = (w[1] - w[0]).perp(&(w[2] - w[0]));
+    let size = (w[1] - w[0]).norm().max((w[2] - w[0]).norm());
+    if area2.abs() < 1e-3 * size * size {
+        c.err(key, "the three wheels stand on one line: the chassis could not be steered about every centre of rotation".into());
+    }
+}
+
+fn path<const N: usize>(c: &mut Check, spec: &PathSpec) -> Option<Arc<dyn Path<N>>> {
+    match spec {
+        PathSpec::Line { point, direction } => {
+            let p = c.vector::<N>("path.point", point)?;
+            let d = c.vector::<N>("path.direction", direction)?;
+            match Line::new(p, d) {
+                Some(l) => Some(Arc::new(l)),
+                None => {
+                    c.err("path.direction", "must not be zero".into());
+                    None
+                }
+            }
+        }
+        PathSpec::Circle { center, radius, start_angle, theta, turn } => {
+            let ok = c.positive("path.radius", *radius) & c.finite("path.center.0", center[0]) & c.finite("path.center.1", center[1]) & c.finite("path.start_angle", *start_angle) & c.finite("path.theta", *theta);
+            ok.then(|| Arc::new(Helix::<N> { center: *center, radius: *radius, start_angle: *start_angle, start_height: *theta, pitch: 0.0, turn: turn_sign(*turn) }) as Arc<dyn Path<N>>)
+        }
+        PathSpec::Helix { center, radius, pitch, start_angle, start_theta, turn } => {
+            if N != 3 {
+                c.err("path.kind", "a helix climbs in theta: only Scooter has a third task coordinate (use a circle)".into());
+                return None;
+            }
+            let ok = c.positive("path.radius", *radius) & c.finite("path.pitch", *pitch) & c.finite("path.center.0", center[0]) & c.finite("path.center.1", center[1]) & c.finite("path.start_angle", *start_angle) & c.finite("path.start_theta", *start_theta);
+            ok.then(|| Arc::new(Helix::<N> { center: *center, radius: *radius, start_angle: *start_angle, start_height: *start_theta, pitch: *pitch, turn: turn_sign(*turn) }) as Arc<dyn Path<N>>)
+        }
+        PathSpec::Waypoints { points } => {
+            let mut pts = Vec::with_capacity(points.len());
+            for (i, p) in points.iter().enumerate() {
+                pts.push(c.vector::<N>(&format!("path.points.{i}"), p)?);
+            }
+            match Spline::new(&pts) {
+                Ok(s) => {
+                    // The spline is C2, but sharp turns between waypoints need a curvature the
+                    // cobot cannot steer smoothly: flag radii under 1 cm.
+                    if s.max_curvature() > 100.0 {
+                        c.err("path.points", format!("the waypoints turn too sharply: the smooth path through them bends to a radius of {:.4} (under 0.01); space the points out or smooth the corner", 1.0 / s.max_curvature()));
+                        return None;
+                    }
+                    Some(Arc::new(s))
+                }
+                Err(crate::path::spline::SplineError::TooFewPoints) => {
+                    c.err("path.points", format!("a waypoint path needs at least 3 points (got {})", pts.len()));
+                    None
+                }
+                Err(crate::path::spline::SplineError::RepeatedPoint(i)) => {
+                    c.err(&format!("path.points.{i}"), format!("waypoint {i} repeats waypoint {}", i - 1));
+                    None
+                }
+            }
+        }
+    }
+}
+
+fn turn_sign(t: Turn) -> f64 {
+    match t {
+        Turn::Ccw => 1.0,
+        Turn::Cw => -1.0,
+    }
+}
+
+fn gains<const N: usize>(c: &mut Check, spec: &ControllerSpec) -> Option<Gains<N>> {
+    match (&spec.kp, &spec.kd) {
+        (None, None) => c.positive("controller.lambda", spec.lambda).then(|| Gains::double_pole(spec.lambda)),
+        (Some(kp), Some(kd)) => {
+            let kp = c.vector::<N>("controller.kp", kp)?;
+            let kd = c.vector::<N>("controller.kd", kd)?;
+            let mut ok = true;
+            for i in 0..N {
+                ok &= c.positive(&format!("controller.kp.{i}"), kp[i]);
+                ok &= c.positive(&format!("controller.kd.{i}"), kd[i]);
+            }
+            ok.then(|| Gains { kp: SMatrix::from_diagonal(&kp), kd: SMatrix::from_diagonal(&kd) })
+        }
+        (Some(_), None) => {
+            c.err("controller.kd", "kp is given without kd: give both, or lambda alone".into());
+            None
+        }
+        (None, Some(_)) => {
+            c.err("controller.kp", "kd is given without kp: give both, or lambda alone".into());
+            None
+        }
+    }
+}
+
+fn operator(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedOperator> {
+    match spec {
+        OperatorSpec::Speed { speed, profile } => match (speed, profile) {
+            (Some(v), None) => c.finite("operator.speed", *v).then(|| SpeedOperator { profile: Profile::constant(*v) }),
+            (None, Some(p)) => match Profile::new(p.iter().map(|k| (k[0], k[1])).collect()) {
+                Ok(profile) => Some(SpeedOperator { profile }),
+                Err(ProfileError::Empty) => {
+                    c.err("operator.profile", "the speed profile has no knots".into());
+                    None
+                }
+                Err(ProfileError::NotFinite(i)) => {
+                    c.err(&format!("operator.profile.{i}"), "must be finite numbers [t, speed]".into());
+                    None
+                }
+                Err(ProfileError::Unsorted(i)) => {
+                    c.err(&format!("operator.profile.{i}"), format!("knot times must increase (knot {i} is not after knot {})", i - 1));
+                    None
+                }
+            },
+            (Some(_), Some(_)) => {
+                c.err("operator.speed", "give either speed or profile, not both".into());
+                None
+            }
+            (None, None) => {
+                c.err("operator", "the speed operator needs `speed` (constant) or `profile` ([[t, speed], ...])".into());
+                None
+            }
+        },
+    }
+}
+
+fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile, plant_arch: A, model: A) -> Option<Scenario<A, N, C>> {
+    let path = path::<N>(c, &spec.path);
+    let gains = gains::<N>(c, &spec.controller);
+    let operator = operator(c, &spec.operator);
+    if c.finite("controller.heading_gain", spec.controller.heading_gain) && spec.controller.heading_gain < 0.0 {
+        c.err("controller.heading_gain", format!("must not be negative (got {})", spec.controller.heading_gain));
+    }
+    if !(spec.controller.min_alignment.is_finite() && spec.controller.min_alignment > 0.0 && spec.controller.min_alignment < 1.0) {
+        c.err("controller.min_alignment", format!("must be between 0 and 1 (got {})", spec.controller.min_alignment));
+    }
+    let sim_ok = c.positive("sim.dt", spec.sim.dt) & c.positive("sim.duration", spec.sim.duration);
+    if spec.sim.log_every == 0 {
+        c.err("sim.log_every", "must be at least 1".into());
+    }
+    if sim_ok && spec.sim.duration / spec.sim.dt > 1e9 {
+        c.err("sim.dt", format!("{} steps is more than this tool runs ({} s at dt = {} s)", (spec.sim.duration / spec.sim.dt) as u64, spec.sim.duration, spec.sim.dt));
+    }
+    if !(spec.metrics.settle_tolerance.is_finite() && spec.metrics.settle_tolerance > 0.0) {
+        c.err("metrics.settle_tolerance", format!("must be positive (got {})", spec.metrics.settle_tolerance));
+    }
+    let config = c.vector::<N>("initial.config", &spec.initial.config)?;
+    // The initial direction of motion and the steering that realises it.
+    let (direction, steering) = match (&spec.initial.direction, &spec.initial.steering) {
+        (Some(d), None) => {
+            let d = c.vector::<N>("initial.direction", d)?;
+            if !(d.norm() > 0.0) {
+                c.err("initial.direction", "must not be zero".into());
+                return None;
+            }
+            let t = d.normalize();
+            let phi = plant_arch.steering_for(&config, &t, &SVector::zeros());
+            let fwd = plant_arch.forward(&config, &phi);
+            if fwd.disagreement > 1e-9 || fwd.direction.dot(&t).abs() < 1.0 - 1e-9 {
+                c.err("initial.direction", "this cobot cannot move in that direction from the initial configuration".into());
+                return None;
+            }
+            (t, phi)
+        }
+        (None, Some(s)) => {
+            let phi = c.vector::<C>("initial.steering", s)?;
+            let fwd = plant_arch.forward(&config, &phi);
+            if fwd.disagreement > 1e-6 {
+                c.err("initial.steering", format!("the steering angles do not agree on one allowed motion (disagreement {:.3e}): the wheels would scrub", fwd.disagreement));
+                return None;
+            }
+            // Sign: CVT 0 rolls forward along its steering tangent.
+            let cvt0 = plant_arch.cvts()[0];
+            let w = plant_arch.coupling_jacobian(&config, 0) * fwd.direction;
+            let t = if w.dot(&cvt0.tangent(phi[0])) < 0.0 { -fwd.direction } else { fwd.direction };
+            (t, phi)
+        }
+        (Some(_), Some(_)) => {
+            c.err("initial.steering", "give either direction or steering, not both".into());
+            return None;
+        }
+        (None, None) => {
+            c.err("initial", "give the initial `direction` of motion or the `steering` angles".into());
+            return None;
+        }
+    };
+    let (path, gains, operator) = (path?, gains?, operator?);
+    if let Some(sp) = spec.initial.sp {
+        c.finite("initial.sp", sp);
+    }
+    let follower = PathFollower { model, path: path.clone(), gains, heading_gain: spec.controller.heading_gain, min_alignment: spec.controller.min_alignment };
+    let state = follower.initial_state(&config, &direction, spec.initial.sp);
+    let tp = path.eval(state.sp).tangent;
+    if direction.dot(&tp).abs() < spec.controller.min_alignment.max(1e-3) {
+        c.err("initial.direction", format!("the initial direction of motion is perpendicular to the path at s_p = {:.4} (T . T_p = {:.2e}): the path-following law is singular there; start moving along the path", state.sp, direction.dot(&tp)));
+    }
+    if spec.cobot == CobotKind::Jib {
+        check_jib_reach(c, spec, &plant_arch_pivot(spec), &*path, &state, &direction, &operator, &config);
+    }
+    let plant = KinematicPlant::new(plant_arch, config, steering, direction);
+    Some(Scenario {
+        follower,
+        plant,
+        operator,
+        state,
+        settings: SimSettings { dt: spec.sim.dt, duration: spec.sim.duration, log_every: spec.sim.log_every.max(1) },
+        metrics: MetricsConfig { settle_tolerance: spec.metrics.settle_tolerance },
+    })
+}
+
+fn plant_arch_pivot(spec: &WorldFile) -> Vector2<f64> {
+    let p = spec.plant.pivot.unwrap_or([0.0, 0.0]);
+    Vector2::new(p[0], p[1])
+}
+
+/// The jib is singular at the pivot (r = 0): check the stretch of path the run can
+/// reach, given how far the operator pushes each way.
+#[allow(clippy::too_many_arguments)]
+fn check_jib_reach<const N: usize>(c: &mut Check, _spec: &WorldFile, pivot: &Vector2<f64>, path: &dyn Path<N>, state: &FollowerState<N>, t0: &SVector<f64, N>, op: &SpeedOperator, config: &SVector<f64, N>) {
+    if (Vector2::new(config[0], config[1]) - pivot).norm() < JIB_MIN_RADIUS {
+        c.err("initial.config", format!("the cart starts within {JIB_MIN_RADIUS} m of the pivot, where the jib is singular (r -> 0)"));
+    }
+    let (mut fwd, mut back) = (0.0, 0.0);
+    let k = op.profile.knots();
+    for w in k.windows(2) {
+        let (t0k, v0) = w[0];
+        let (t1k, v1) = w[1];
+        // Split the segment at a sign change so each part integrates one way.
+        let dt = t1k - t0k;
+        let (pos, neg) = if v0 * v1 >= 0.0 {
+            let a = 0.5 * (v0 + v1) * dt;
+            (a.max(0.0), (-a).max(0.0))
+        } else {
+            let tz = dt * v0.abs() / (v0.abs() + v1.abs());
+            let a0 = 0.5 * v0 * tz;
+            let a1 = 0.5 * v1 * (dt - tz);
+            (a0.max(0.0) + a1.max(0.0), (-a0).max(0.0) + (-a1).max(0.0))
+        };
+        fwd += pos;
+        back += neg;
+    }
+    // Before the first and after the last knot the speed is held.
+    let first = k[0];
+    let last = k[k.len() - 1];
+    let tail = (_spec.sim.duration - last.0).max(0.0);
+    fwd += first.0.max(0.0) * first.1.max(0.0) + tail * last.1.max(0.0);
+    back += first.0.max(0.0) * (-first.1).max(0.0) + tail * (-last.1).max(0.0);
+    let sign = if t0.dot(&path.eval(state.sp).tangent) >= 0.0 { 1.0 } else { -1.0 };
+    let (a, b) = if sign > 0.0 { (state.sp - back, state.sp + fwd) } else { (state.sp - fwd, state.sp + back) };
+    let n = (((b - a) / 0.01).ceil() as usize).clamp(10, 1_000_000);
+    for i in 0..=n {
+        let s = a + (b - a) * i as f64 / n as f64;
+        let p = path.eval(s).point;
+        let r = (Vector2::new(p[0], p[1]) - pivot).norm();
+        if r < JIB_MIN_RADIUS {
+            c.err("path", format!("the path passes within {r:.3} m of the jib's pivot at s = {s:.3}, inside the stretch this run can reach; the jib is singular at r = 0 (keep the path at least {JIB_MIN_RADIUS} m away)"));
+            return;
+        }
+    }
+}
+
+impl<A: Architecture<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
+    pub fn coordinates(&self) -> crate::sim::Columns {
+        crate::sim::Columns { coordinates: A::COORDINATES.to_vec(), cvts: C }
+    }
+}

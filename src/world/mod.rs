@@ -1,0 +1,256 @@
+//! World files: loading, `--set` overrides, validation with file, line and key,
+//! and building the runnable scenario.
+
+mod build;
+mod locate;
+pub mod schema;
+
+pub use build::{AnyScenario, Scenario};
+pub use locate::Locator;
+pub use schema::WorldFile;
+
+use std::fmt;
+use std::path::Path;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Severity {
+    Error,
+    Warning,
+}
+
+/// One thing wrong with a world, in words a user understands.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Problem {
+    pub severity: Severity,
+    /// Dotted key path (`plant.wheels.1.x`); empty for the file as a whole.
+    pub key: String,
+    pub message: String,
+    /// 1-based line in the file, when the key (or its table) is there.
+    pub line: Option<usize>,
+    /// The key's value came from a `--set` override.
+    pub overridden: bool,
+}
+
+impl Problem {
+    pub fn error(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Problem { severity: Severity::Error, key: key.into(), message: message.into(), line: None, overridden: false }
+    }
+    pub fn warning(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Problem { severity: Severity::Warning, key: key.into(), message: message.into(), line: None, overridden: false }
+    }
+}
+
+/// All the problems of one world file.
+#[derive(Clone, Debug)]
+pub struct WorldError {
+    pub file: String,
+    pub problems: Vec<Problem>,
+}
+
+impl WorldError {
+    pub fn errors(&self) -> impl Iterator<Item = &Problem> {
+        self.problems.iter().filter(|p| p.severity == Severity::Error)
+    }
+}
+
+impl fmt::Display for WorldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, p) in self.problems.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            let sev = match p.severity {
+                Severity::Error => "error",
+                Severity::Warning => "warning",
+            };
+            write!(f, "{}", self.file)?;
+            if let Some(l) = p.line {
+                write!(f, ":{l}")?;
+            }
+            write!(f, ": {sev}: ")?;
+            if !p.key.is_empty() {
+                write!(f, "{}: ", p.key)?;
+            }
+            write!(f, "{}", p.message)?;
+            if p.overridden {
+                write!(f, " (value set by --set {})", p.key)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for WorldError {}
+
+/// A world as read: the file's text, the document after overrides, the typed spec.
+#[derive(Clone, Debug)]
+pub struct World {
+    pub file: String,
+    pub text: String,
+    pub overrides: Vec<(String, String)>,
+    pub spec: WorldFile,
+    pub warnings: Vec<Problem>,
+}
+
+/// Parses `key=value` as given to `--set`.
+pub fn parse_override(s: &str) -> Result<(String, String), String> {
+    let (k, v) = s.split_once('=').ok_or_else(|| format!("--set {s}: expected key=value"))?;
+    let k = k.trim();
+    if k.is_empty() || k.split('.').any(|p| p.is_empty()) {
+        return Err(format!("--set {s}: the key is empty or has an empty part"));
+    }
+    Ok((k.to_string(), v.trim().to_string()))
+}
+
+impl World {
+    /// Reads, overrides, validates. Every problem found is reported at once.
+    pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<World, WorldError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| WorldError { file: file.clone(), problems: vec![Problem::error("", format!("cannot read the world file: {e}"))] })?;
+        World::from_text(&file, &text, overrides)
+    }
+
+    pub fn from_text(file: &str, text: &str, overrides: &[(String, String)]) -> Result<World, WorldError> {
+        let fail = |problems: Vec<Problem>| WorldError { file: file.to_string(), problems };
+        let locator = Locator::new(text);
+        let mut doc = match text.parse::<toml::Table>() {
+            Ok(t) => toml::Value::Table(t),
+            Err(e) => {
+                let line = e.span().map(|s| locator.line_of_offset(s.start));
+                let mut p = Problem::error("", format!("TOML syntax error: {}", e.message().trim()));
+                p.line = line;
+                return Err(fail(vec![p]));
+            }
+        };
+        let mut problems = Vec::new();
+        for (k, v) in overrides {
+            if let Err(msg) = apply_override(&mut doc, k, v) {
+                let mut p = Problem::error(k.clone(), msg);
+                p.overridden = true;
+                problems.push(p);
+            }
+        }
+        if !problems.is_empty() {
+            return Err(fail(problems));
+        }
+        let spec: WorldFile = match serde_path_to_error::deserialize(doc) {
+            Ok(s) => s,
+            Err(e) => {
+                let key = path_to_key(e.path());
+                let msg = e.inner().message().trim().to_string();
+                // A missing or unknown field is named in the message; the path is its table.
+                let field = field_in_message(&msg);
+                let full = match (&field, key.is_empty()) {
+                    (Some(f), true) => f.clone(),
+                    (Some(f), false) if !key.ends_with(f.as_str()) => format!("{key}.{f}"),
+                    _ => key.clone(),
+                };
+                let mut p = Problem::error(full.clone(), explain_serde(&msg));
+                p.overridden = overrides.iter().any(|(k, _)| full.starts_with(k.as_str()) || k.starts_with(full.as_str()) && !full.is_empty());
+                p.line = locator.line(&full).map(|l| l.0);
+                return Err(fail(vec![p]));
+            }
+        };
+        let mut world = World { file: file.to_string(), text: text.to_string(), overrides: overrides.to_vec(), spec, warnings: Vec::new() };
+        let mut problems = build::validate(&world.spec);
+        for p in problems.iter_mut() {
+            p.overridden = overrides.iter().any(|(k, _)| p.key == *k || p.key.starts_with(&format!("{k}.")));
+            if !p.overridden {
+                p.line = locator.line(&p.key).map(|l| l.0);
+            }
+        }
+        if problems.iter().any(|p| p.severity == Severity::Error) {
+            return Err(fail(problems));
+        }
+        world.warnings = problems;
+        Ok(world)
+    }
+
+    pub fn warnings_display(&self) -> Option<String> {
+        (!self.warnings.is_empty()).then(|| WorldError { file: self.file.clone(), problems: self.warnings.clone() }.to_string())
+    }
+
+    pub fn build(&self) -> Result<AnyScenario, WorldError> {
+        build::build(&self.spec).map_err(|problems| WorldError { file: self.file.clone(), problems })
+    }
+}
+
+fn path_to_key(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut parts = Vec::new();
+    for seg in path.iter() {
+        match seg {
+            Segment::Seq { index } => parts.push(index.to_string()),
+            Segment::Map { key } => parts.push(key.clone()),
+            Segment::Enum { variant } => parts.push(variant.clone()),
+            Segment::Unknown => {}
+        }
+    }
+    parts.join(".")
+}
+
+fn field_in_message(msg: &str) -> Option<String> {
+    for lead in ["unknown field `", "missing field `"] {
+        if let Some(rest) = msg.strip_prefix(lead) {
+            return rest.split('`').next().map(str::to_string);
+        }
+    }
+    None
+}
+
+fn explain_serde(msg: &str) -> String {
+    if msg.starts_with("unknown field") {
+        format!("{msg} (unknown keys are errors: check the spelling against docs/worlds.md)")
+    } else if msg.starts_with("missing field") {
+        format!("{msg}: this field is required")
+    } else if msg.starts_with("unknown variant") {
+        format!("{msg}")
+    } else if msg.starts_with("invalid type") {
+        format!("wrong type: {msg}")
+    } else {
+        msg.to_string()
+    }
+}
+
+/// Sets `key` (dotted, array indices as numbers) to `value` (a TOML value; a bare
+/// word is taken as a string) in the document, creating tables as needed. An index
+/// one past the end of a list appends an entry.
+fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), String> {
+    let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.to_string())),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = doc;
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        let here = parts[..i].join(".");
+        let fresh = || if parts.get(i + 1).is_some_and(|p| p.parse::<usize>().is_ok()) { toml::Value::Array(Vec::new()) } else { toml::Value::Table(Default::default()) };
+        cur = match cur {
+            toml::Value::Table(t) => {
+                if last {
+                    t.insert(part.to_string(), parsed);
+                    return Ok(());
+                }
+                t.entry(part.to_string()).or_insert_with(fresh)
+            }
+            toml::Value::Array(a) => {
+                let idx: usize = part.parse().map_err(|_| format!("`{part}` is not an index: {here} is a list"))?;
+                if idx > a.len() {
+                    return Err(format!("index {idx} is out of range: {here} has {} entries", a.len()));
+                }
+                if idx == a.len() {
+                    a.push(if last { parsed.clone() } else { fresh() });
+                }
+                if last {
+                    a[idx] = parsed;
+                    return Ok(());
+                }
+                &mut a[idx]
+            }
+            _ => return Err(format!("{here} is a single value; it has no field `{part}`")),
+        };
+    }
+    Ok(())
+}

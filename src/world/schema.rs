@@ -1,0 +1,224 @@
+//! The world file format (docs/worlds.md): plain serde data, every field in the
+//! units the documentation gives. Unknown keys are errors.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldFile {
+    /// One line saying what the world shows (listed by `cobot worlds`).
+    #[serde(default)]
+    pub description: String,
+    /// The architecture: "jib", "scooter" or "unicycle".
+    pub cobot: CobotKind,
+    /// The true machine.
+    #[serde(default)]
+    pub plant: PlantSpec,
+    /// The controller's model of the machine; omitted fields take the plant's.
+    #[serde(default)]
+    pub model: ModelSpec,
+    pub path: PathSpec,
+    #[serde(default)]
+    pub controller: ControllerSpec,
+    pub operator: OperatorSpec,
+    #[serde(default)]
+    pub sim: SimSpec,
+    pub initial: InitialSpec,
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CobotKind {
+    Jib,
+    Scooter,
+    Unicycle,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WheelSpec {
+    /// Contact point in the chassis frame, m.
+    pub x: f64,
+    pub y: f64,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// Jib: cable ratio (dimensionless); default 1.
+    pub rho: Option<f64>,
+    /// Jib: pivot position, m; default [0, 0].
+    pub pivot: Option<[f64; 2]>,
+    /// Scooter: the three wheels' contact points; default an equilateral triangle
+    /// 0.25 m from the chassis reference point.
+    pub wheels: Option<Vec<WheelSpec>>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelWheelSpec {
+    pub x: Option<f64>,
+    pub y: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    pub rho: Option<f64>,
+    pub pivot: Option<[f64; 2]>,
+    pub wheels: Option<Vec<ModelWheelSpec>>,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Turn {
+    #[default]
+    Ccw,
+    Cw,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PathSpec {
+    /// A straight line through `point` along `direction` (task units).
+    Line { point: Vec<f64>, direction: Vec<f64> },
+    /// A circle in the plane (for Scooter: at constant heading `theta`).
+    Circle {
+        center: [f64; 2],
+        radius: f64,
+        #[serde(default)]
+        start_angle: f64,
+        #[serde(default)]
+        theta: f64,
+        #[serde(default)]
+        turn: Turn,
+    },
+    /// Scooter: the (x, y, theta) helix; theta climbs `pitch` rad per rad of circle.
+    Helix {
+        center: [f64; 2],
+        radius: f64,
+        pitch: f64,
+        #[serde(default)]
+        start_angle: f64,
+        start_theta: f64,
+        #[serde(default)]
+        turn: Turn,
+    },
+    /// A C2 spline through waypoints, reparameterised by arclength.
+    Waypoints { points: Vec<Vec<f64>> },
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Double pole at -lambda per unit pathlength (K_p = lambda^2, K_d = 2 lambda).
+    #[serde(default = "default_lambda")]
+    pub lambda: f64,
+    /// Full diagonal gains, overriding lambda when both are given.
+    pub kp: Option<Vec<f64>>,
+    pub kd: Option<Vec<f64>>,
+    /// Heading loop gain, 1/s.
+    #[serde(default = "default_heading_gain")]
+    pub heading_gain: f64,
+    /// |T . T_p| below which the law is reported singular.
+    #[serde(default = "default_min_alignment")]
+    pub min_alignment: f64,
+}
+
+fn default_lambda() -> f64 {
+    2.0
+}
+fn default_heading_gain() -> f64 {
+    20.0
+}
+fn default_min_alignment() -> f64 {
+    1e-3
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        ControllerSpec { lambda: default_lambda(), kp: None, kd: None, heading_gain: default_heading_gain(), min_alignment: default_min_alignment() }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum OperatorSpec {
+    /// The human sets the speed along the allowed direction: `speed` constant, or a
+    /// piecewise-linear `profile` of `[t, speed]` knots (s, task units per s).
+    Speed { speed: Option<f64>, profile: Option<Vec<[f64; 2]>> },
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    #[default]
+    Kinematic,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSpec {
+    #[serde(default)]
+    pub plant: PlantKind,
+    /// Step, s.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Simulated time, s.
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    #[serde(default)]
+    pub seed: u64,
+    /// Log every n-th step.
+    #[serde(default = "default_log_every")]
+    pub log_every: u64,
+}
+
+fn default_dt() -> f64 {
+    1e-3
+}
+fn default_duration() -> f64 {
+    10.0
+}
+fn default_log_every() -> u64 {
+    1
+}
+
+impl Default for SimSpec {
+    fn default() -> Self {
+        SimSpec { plant: PlantKind::Kinematic, dt: default_dt(), duration: default_duration(), seed: 0, log_every: 1 }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// Configuration R(0) in task coordinates.
+    pub config: Vec<f64>,
+    /// Initial direction of motion (task space; steering is set to realise it) ...
+    pub direction: Option<Vec<f64>>,
+    /// ... or the initial steering angles, rad.
+    pub steering: Option<Vec<f64>>,
+    /// Initial reference pathlength; default: the closest point of the path.
+    pub sp: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    /// |dR| below which the run counts as settled, task units.
+    #[serde(default = "default_settle")]
+    pub settle_tolerance: f64,
+}
+
+fn default_settle() -> f64 {
+    1e-3
+}
+
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        MetricsSpec { settle_tolerance: default_settle() }
+    }
+}

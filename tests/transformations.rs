@@ -82,7 +82,10 @@ fn check_steering<A: Architecture<N, C>, const N: usize, const C: usize>(a: &A, 
         a.steering_for(&r, &ts, &phi0)
     };
     let rates = a.steering_rates(&r0, &t, &kn, &phi0);
-    let fd = (angle_at(H) - angle_at(-H)) / (2.0 * H);
+    // Richardson-extrapolated central difference: fourth order, since near a wheel on
+    // the centre of rotation the angle's higher derivatives are large.
+    let d = |h: f64| (angle_at(h) - angle_at(-h)) / (2.0 * h);
+    let fd = (d(H / 2.0) * 4.0 - d(H)) / 3.0;
     for i in 0..C {
         let _ = cvts[i];
         assert!((rates.per_length[i] - fd[i]).abs() < 1e-6 * fd[i].abs().max(1.0), "steering rate cvt {i}: {} vs {}", rates.per_length[i], fd[i]);

@@ -8,6 +8,9 @@ const GL_X: [f64; 8] = [
     0.019855071751231856, 0.10166676129318664, 0.2372337950418355, 0.4082826787521751,
     0.5917173212478249, 0.7627662049581645, 0.8983332387068134, 0.9801449282487681,
 ];
+/// Parameter sub-intervals per segment in the arclength table.
+const SUB: usize = 16;
+
 const GL_W: [f64; 8] = [
     0.05061426814518813, 0.11119051722668724, 0.15685332293894363, 0.18134189168918100,
     0.18134189168918100, 0.15685332293894363, 0.11119051722668724, 0.05061426814518813,
@@ -23,6 +26,9 @@ pub struct Spline<const N: usize> {
     knots: Vec<f64>,
     /// Cumulative arclength at each knot.
     lengths: Vec<f64>,
+    /// Cumulative arclength at `SUB` equal parameter steps inside each segment, so that
+    /// inverting the arclength integrates only a short stretch (accurate to rounding).
+    sub_lengths: Vec<f64>,
     max_curvature: f64,
 }
 
@@ -77,9 +83,14 @@ impl<const N: usize> Spline<N> {
             let d = (m[i + 1] - m[i]) / (6.0 * hi);
             coeffs.push([a, b, c, d]);
         }
-        let mut spline = Spline { coeffs, knots, lengths: vec![0.0; n], max_curvature: 0.0 };
+        let mut spline = Spline { coeffs, knots, lengths: vec![0.0; n], sub_lengths: vec![0.0; (n - 1) * SUB + 1], max_curvature: 0.0 };
         for i in 0..n - 1 {
-            spline.lengths[i + 1] = spline.lengths[i] + spline.segment_length(i, h[i]);
+            let du = h[i] / SUB as f64;
+            for j in 0..SUB {
+                let k = i * SUB + j;
+                spline.sub_lengths[k + 1] = spline.sub_lengths[k] + spline.length_between(i, j as f64 * du, (j + 1) as f64 * du);
+            }
+            spline.lengths[i + 1] = spline.sub_lengths[(i + 1) * SUB];
         }
         let total = spline.lengths[n - 1];
         let samples = 64 * (n - 1);
@@ -92,8 +103,10 @@ impl<const N: usize> Spline<N> {
         [a + (b + (c + d * u) * u) * u, b + (c * 2.0 + d * (3.0 * u)) * u, c * 2.0 + d * (6.0 * u)]
     }
 
-    fn segment_length(&self, seg: usize, u: f64) -> f64 {
-        GL_X.iter().zip(GL_W).map(|(&x, w)| w * self.derivs(seg, x * u)[1].norm()).sum::<f64>() * u
+    /// Arclength of segment `seg` between parameters `u0` and `u1`.
+    fn length_between(&self, seg: usize, u0: f64, u1: f64) -> f64 {
+        let du = u1 - u0;
+        GL_X.iter().zip(GL_W).map(|(&x, w)| w * self.derivs(seg, u0 + x * du)[1].norm()).sum::<f64>() * du
     }
 
     fn total(&self) -> f64 {
@@ -126,20 +139,19 @@ impl<const N: usize> Path<N> for Spline<N> {
             p.curvature = SVector::zeros();
             return p;
         }
-        let seg = match self.lengths.binary_search_by(|l| l.partial_cmp(&s).unwrap()) {
-            Ok(i) => i.min(last),
-            Err(i) => i - 1,
-        };
+        // Sub-interval of the arclength table holding s, then Newton from its start.
+        let k = (self.sub_lengths.partition_point(|&l| l <= s) - 1).min(self.sub_lengths.len() - 2);
+        let seg = (k / SUB).min(last);
         let h = self.knots[seg + 1] - self.knots[seg];
-        let target = s - self.lengths[seg];
-        let seg_len = self.lengths[seg + 1] - self.lengths[seg];
-        let mut u = h * target / seg_len;
+        let du = h / SUB as f64;
+        let u0 = (k - seg * SUB) as f64 * du;
+        let target = s - self.sub_lengths[k];
+        let mut u = u0 + du * target / (self.sub_lengths[k + 1] - self.sub_lengths[k]);
         for _ in 0..20 {
-            let err = self.segment_length(seg, u) - target;
-            let speed = self.derivs(seg, u)[1].norm();
-            let du = err / speed;
-            u = (u - du).clamp(0.0, h);
-            if du.abs() < 1e-15 * h {
+            let err = self.length_between(seg, u0, u) - target;
+            let step = err / self.derivs(seg, u)[1].norm();
+            u = (u - step).clamp(u0, u0 + du);
+            if step.abs() < 1e-15 * h {
                 break;
             }
         }
@@ -178,7 +190,13 @@ mod tests {
         let sp = wiggle();
         let total = sp.span().unwrap().1;
         for k in 1..60 {
-            check_differential(&sp, total * k as f64 / 60.0, 1e-6);
+            let s = total * k as f64 / 60.0;
+            // The third derivative jumps at knots (the spline is C2, not C3), which a
+            // second difference straddling a knot sees as an O(h) error: stay clear.
+            if sp.lengths.iter().any(|l| (l - s).abs() < 1e-3) {
+                continue;
+            }
+            check_differential(&sp, s, 1e-6);
         }
     }
 

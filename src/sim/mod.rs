@@ -98,7 +98,7 @@ impl<const N: usize, const C: usize> Sink<N, C> for Fanout<'_, N, C> {
 }
 
 /// Keeps every row in memory (tests, sweeps).
-#[derive(Default)]
+#[derive(Default, Debug)]
 pub struct MemorySink<const N: usize, const C: usize> {
     pub rows: Vec<StepRow<N, C>>,
     pub events: Vec<Event>,

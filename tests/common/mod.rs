@@ -1,0 +1,47 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use cobot::cobot::Architecture;
+use cobot::sim::{run_kinematic, MemorySink, RunError, StepRow};
+use cobot::world::{AnyScenario, Scenario, World};
+
+pub fn bundled(name: &str) -> &'static str {
+    cobot::cli::BUNDLED.iter().find(|(n, _)| *n == name).unwrap_or_else(|| panic!("no bundled world {name}")).1
+}
+
+pub fn world(name: &str, set: &[(&str, &str)]) -> World {
+    let set: Vec<(String, String)> = set.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    World::from_text(name, bundled(name), &set).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn scenario(name: &str, set: &[(&str, &str)]) -> AnyScenario {
+    world(name, set).build().unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn run<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>) -> Result<MemorySink<N, C>, (RunError, MemorySink<N, C>)> {
+    let mut sink = MemorySink::default();
+    match run_kinematic(&s.follower, s.plant.clone(), &s.operator, s.state, &s.settings, &mut sink, None) {
+        Ok(_) => Ok(sink),
+        Err(e) => Err((e, sink)),
+    }
+}
+
+/// Configuration at pathlength `s` by four-point Lagrange interpolation in s.
+pub fn config_at<const N: usize, const C: usize>(rows: &[StepRow<N, C>], s: f64) -> Option<nalgebra::SVector<f64, N>> {
+    let i = rows.partition_point(|r| r.s < s);
+    if i < 2 || i + 2 > rows.len() {
+        return None;
+    }
+    let idx = [i - 2, i - 1, i, i + 1];
+    let mut out = nalgebra::SVector::<f64, N>::zeros();
+    for &a in &idx {
+        let mut w = 1.0;
+        for &b in &idx {
+            if a != b {
+                w *= (s - rows[b].s) / (rows[a].s - rows[b].s);
+            }
+        }
+        out += rows[a].config * w;
+    }
+    Some(out)
+}

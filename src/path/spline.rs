@@ -92,9 +92,14 @@ impl<const N: usize> Spline<N> {
             }
             spline.lengths[i + 1] = spline.sub_lengths[(i + 1) * SUB];
         }
-        let total = spline.lengths[n - 1];
-        let samples = 64 * (n - 1);
-        spline.max_curvature = (0..=samples).map(|k| spline.eval(total * k as f64 / samples as f64).curvature.norm()).fold(0.0, f64::max);
+        // Sample every sub-interval, so that a short, sharp segment is not missed.
+        spline.max_curvature = (0..spline.sub_lengths.len() - 1)
+            .flat_map(|k| (0..4).map(move |j| (k, j)))
+            .map(|(k, j)| {
+                let (a, b) = (spline.sub_lengths[k], spline.sub_lengths[k + 1]);
+                spline.eval(a + (b - a) * (j as f64 + 0.5) / 4.0).curvature.norm()
+            })
+            .fold(0.0, f64::max);
         Ok(spline)
     }
 

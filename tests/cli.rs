@@ -1,0 +1,215 @@
+//! The command line as a user meets it: exit codes, messages that name the
+//! problem, outputs, overrides, determinism.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn cobot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cobot")).args(args).output().expect("run cobot")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cobot-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+#[test]
+fn every_bundled_world_checks_and_runs_to_completion() {
+    for (name, _) in cobot::cli::BUNDLED {
+        let file = format!("worlds/{name}.toml");
+        let o = cobot(&["check", &file]);
+        assert!(o.status.success(), "check {file}: {}", text(&o));
+        let o = cobot(&["run", &file, "--json"]);
+        assert!(o.status.success(), "run {file}: {}", text(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let duration: f64 = common::world(name, &[]).spec.sim.duration;
+        assert!((v["simulated_time"].as_f64().unwrap() - duration).abs() < 1e-9, "{name}: {v}");
+        assert!(v["final_error"].as_f64().unwrap() < 1e-5, "{name}: {v}");
+    }
+}
+
+#[test]
+fn summary_table_names_its_figures() {
+    let o = cobot(&["run", "jib_line"]);
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    for k in ["steps", "simulated time", "wall time", "real-time factor", "error at the end", "after settling"] {
+        assert!(out.contains(k), "summary lacks {k}: {out}");
+    }
+}
+
+#[test]
+fn csv_has_the_documented_columns_and_one_row_per_step() {
+    let path = tmp("scooter.csv");
+    let o = cobot(&["run", "scooter_helix", "--csv", path.to_str().unwrap(), "--set", "sim.duration=0.5", "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(o.stdout.is_empty(), "--quiet printed {}", text(&o));
+    let csv = std::fs::read_to_string(&path).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in ["t", "s", "sp", "x", "y", "theta", "err_norm", "err_x", "err_y", "err_theta", "phi_0", "phi_1", "phi_2", "speed"] {
+        assert!(header.contains(&col), "missing column {col}: {header:?}");
+    }
+    assert_eq!(csv.lines().count(), 1 + 501, "header plus one row per step");
+    // err_norm is the norm of the err_ columns.
+    let idx = |c: &str| header.iter().position(|h| *h == c).unwrap();
+    for line in csv.lines().skip(1).step_by(50) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let n = (v[idx("err_x")].powi(2) + v[idx("err_y")].powi(2) + v[idx("err_theta")].powi(2)).sqrt();
+        assert!((n - v[idx("err_norm")]).abs() < 1e-12);
+    }
+    assert!(!path.with_extension("csv.partial").exists());
+}
+
+#[test]
+fn the_same_world_twice_gives_byte_identical_csv() {
+    let (a, b) = (tmp("det_a.csv"), tmp("det_b.csv"));
+    for p in [&a, &b] {
+        let o = cobot(&["run", "scooter_helix", "--csv", p.to_str().unwrap(), "--quiet"]);
+        assert!(o.status.success());
+    }
+    let (x, y) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert!(x.len() > 100_000);
+    assert!(x == y, "the two CSVs differ");
+}
+
+#[test]
+fn a_changed_gain_changes_the_result() {
+    let settle = |lambda: &str| {
+        let o = cobot(&["run", "jib_line", "--json", "--set", &format!("controller.lambda={lambda}")]);
+        assert!(o.status.success(), "{}", text(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["settling_pathlength"].as_f64().unwrap()
+    };
+    let (slow, fast) = (settle("1"), settle("2"));
+    // A double pole at -lambda: settling pathlength scales like 1/lambda.
+    assert!(fast < 0.6 * slow, "lambda 2 settles at s = {fast}, lambda 1 at s = {slow}");
+}
+
+#[test]
+fn log_every_thins_the_csv() {
+    let path = tmp("thin.csv");
+    let o = cobot(&["run", "jib_line", "--csv", path.to_str().unwrap(), "--log-every", "10", "--quiet"]);
+    assert!(o.status.success());
+    assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 1 + 801);
+}
+
+#[test]
+fn a_failed_run_keeps_its_csv_under_a_partial_name_and_exits_1() {
+    // Gains too high for this start: the law swings T until it is perpendicular to
+    // T_p (at t = 0.1 s), where the law is singular. The run stops there.
+    let path = tmp("fail.csv");
+    let _ = std::fs::remove_file(&path);
+    let world = tmp("fail.toml");
+    std::fs::write(&world, common::bundled("jib_line").replace("lambda = 2.0", "lambda = 4.0")).unwrap();
+    let o = cobot(&["run", world.to_str().unwrap(), "--csv", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let msg = text(&o);
+    assert!(msg.contains("perpendicular") && msg.contains("fail.csv.partial"), "{msg}");
+    assert!(!path.exists(), "a failed run left a complete-looking CSV");
+    let partial = std::fs::read_to_string(path.with_extension("csv.partial")).unwrap();
+    assert!(partial.lines().count() > 1, "nothing kept");
+}
+
+/// Malformed and non-physical worlds and bad arguments: each exits 2 and names
+/// the problem; none panics.
+#[test]
+fn bad_input_is_rejected_with_exit_code_2_and_the_problem_named() {
+    let jib = common::bundled("jib_line");
+    let scooter = common::bundled("scooter_helix");
+    let uni = common::bundled("unicycle_waypoints");
+    let cases: Vec<(&str, String, Vec<&str>, &str)> = vec![
+        ("toml syntax", jib.replace("rho = 1.0", "rho = = 1.0"), vec![], "syntax"),
+        ("unknown key", jib.replace("rho = 1.0", "rho = 1.0\nrhoo = 2.0"), vec![], "rhoo"),
+        ("unknown section", format!("{jib}\n[plantt]\nx = 1\n"), vec![], "plantt"),
+        ("wrong type", jib.replace("rho = 1.0", "rho = \"one\""), vec![], "plant.rho"),
+        ("missing path", jib.replace("[path]\nkind = \"line\"\npoint = [0.0, 0.0]\ndirection = [1.0, 1.0]", ""), vec![], "path"),
+        ("missing cobot", jib.replace("cobot = \"jib\"", ""), vec![], "cobot"),
+        ("unknown cobot", jib.replace("cobot = \"jib\"", "cobot = \"tricycle\""), vec![], "tricycle"),
+        ("unknown path kind", jib.replace("kind = \"line\"", "kind = \"spiral\""), vec![], "spiral"),
+        ("negative rho", jib.replace("rho = 1.0", "rho = -1.0"), vec![], "plant.rho"),
+        ("nan rho", jib.replace("rho = 1.0", "rho = nan"), vec![], "plant.rho"),
+        ("infinite dt", jib.replace("dt = 0.001", "dt = inf"), vec![], "sim.dt"),
+        ("zero dt", jib.replace("dt = 0.001", "dt = 0.0"), vec![], "sim.dt"),
+        ("negative duration", jib.replace("duration = 8.0", "duration = -8.0"), vec![], "sim.duration"),
+        ("zero lambda", jib.replace("lambda = 2.0", "lambda = 0.0"), vec![], "controller.lambda"),
+        ("kp without kd", jib.replace("lambda = 2.0", "kp = [1.0, 1.0]"), vec![], "controller.kd"),
+        ("wrong dimension", jib.replace("config = [1.5, 0.0]", "config = [1.5, 0.0, 0.0]"), vec![], "initial.config"),
+        ("zero direction", jib.replace("direction = [0.0, 1.0]", "direction = [0.0, 0.0]"), vec![], "initial.direction"),
+        ("perpendicular start", jib.replace("direction = [1.0, 1.0]", "direction = [1.0, 0.0]"), vec![], "perpendicular"),
+        ("jib path through the pivot", jib.replace("direction = [0.0, 1.0]", "direction = [0.0, -1.0]"), vec![], "pivot"),
+        ("cart on the pivot", jib.replace("config = [1.5, 0.0]", "config = [0.01, 0.0]"), vec![], "pivot"),
+        ("unsorted profile", jib.replace("[4.0, 2.5]", "[9.0, 2.5]"), vec![], "operator.profile.2"),
+        ("speed and profile", jib.replace("kind = \"speed\"", "kind = \"speed\"\nspeed = 1.0"), vec![], "operator.speed"),
+        ("coincident wheels", scooter.replace("x = -0.125\ny = -0.2165", "x = -0.125\ny = 0.2165"), vec![], "coincide"),
+        ("collinear wheels", scooter.replace("x = -0.125\ny = 0.2165", "x = 0.0\ny = 0.0").replace("y = -0.2165", "y = 0.0"), vec![], "one line"),
+        ("two wheels", scooter.replace("[[plant.wheels]]\nx = 0.25\ny = 0.0\n", ""), vec![], "exactly 3 wheels"),
+        ("helix for the jib", jib.replace("kind = \"line\"\npoint = [0.0, 0.0]\ndirection = [1.0, 1.0]", "kind = \"helix\"\ncenter = [0.0, 0.0]\nradius = 1.0\npitch = 1.0\nstart_theta = 0.0"), vec![], "helix"),
+        ("repeated waypoint", uni.replace("[1.0, 0.6], [2.0, 0.2]", "[1.0, 0.6], [1.0, 0.6]"), vec![], "path.points.2"),
+        ("sharp waypoints", uni.replace("[1.0, 0.6], [2.0, 0.2]", "[1.0, 0.6], [1.01, 0.6], [1.0, 0.602]"), vec![], "too sharply"),
+        ("steering that disagrees", scooter.replace("steering = [1.5707963267948966, 1.5707963267948966, 1.5707963267948966]", "steering = [1.5707963267948966, 0.0, 1.5707963267948966]"), vec![], "disagree"),
+        ("bad --set value", jib.to_string(), vec!["--set", "controller.lambda=-3"], "controller.lambda"),
+        ("unknown --set key", jib.to_string(), vec!["--set", "controller.lamda=3"], "lamda"),
+        ("--set into a value", jib.to_string(), vec!["--set", "plant.rho.x=3"], "plant.rho"),
+        ("--set out of range", scooter.to_string(), vec!["--set", "plant.wheels.7.x=3"], "out of range"),
+        ("--set without =", jib.to_string(), vec!["--set", "controller.lambda"], "key=value"),
+        ("--log-every 0", jib.to_string(), vec!["--log-every", "0"], "log-every"),
+    ];
+    assert!(cases.len() >= 25);
+    for (what, world, extra, needle) in &cases {
+        let path = tmp(&format!("bad_{}.toml", what.replace(' ', "_").replace('-', "")));
+        std::fs::write(&path, world).unwrap();
+        let mut args = vec!["run", path.to_str().unwrap()];
+        args.extend(extra.iter());
+        let o = cobot(&args);
+        let msg = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{what}: exit {:?}: {msg}", o.status.code());
+        assert!(msg.contains(needle), "{what}: message does not name `{needle}`: {msg}");
+        assert!(!msg.contains("panicked"), "{what}: {msg}");
+    }
+    // A missing file and an unknown subcommand.
+    let o = cobot(&["run", "no/such/world.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("cannot read"));
+    let o = cobot(&["fly"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn problems_name_file_and_line() {
+    let path = tmp("lines.toml");
+    std::fs::write(&path, common::bundled("jib_line").replace("rho = 1.0", "rho = -1.0")).unwrap();
+    let o = cobot(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = text(&o);
+    // rho is on line 5 of the bundled jib_line world.
+    assert!(msg.contains("lines.toml:5: error: plant.rho: must be positive (got -1)"), "{msg}");
+}
+
+#[test]
+fn worlds_lists_every_bundled_world_with_its_description() {
+    let o = cobot(&["worlds"]);
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    for (name, _) in cobot::cli::BUNDLED {
+        let line = out.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{name} not listed"));
+        assert!(line.len() > name.len() + 10, "no description: {line}");
+    }
+}
+
+#[test]
+fn help_and_version() {
+    let o = cobot(&["--version"]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains(env!("CARGO_PKG_VERSION")));
+    for sub in ["run", "check", "worlds"] {
+        let o = cobot(&[sub, "--help"]);
+        assert!(o.status.success());
+        assert!(String::from_utf8_lossy(&o.stdout).contains("Example"), "{sub} --help has no example");
+    }
+}

@@ -1,0 +1,119 @@
+//! Random and mutated TOML thrown at the parser, the validator and the builder:
+//! every input gives a world or a list of problems, never a panic.
+
+mod common;
+
+use cobot::world::World;
+use proptest::prelude::*;
+
+fn mutate(base: &str, ops: &[(usize, u8, String)]) -> String {
+    let mut s = base.as_bytes().to_vec();
+    for (pos, kind, text) in ops {
+        if s.is_empty() {
+            break;
+        }
+        let p = pos % s.len();
+        match kind % 4 {
+            0 => {
+                let end = (p + text.len().max(1)).min(s.len());
+                s.drain(p..end);
+            }
+            1 => {
+                s.splice(p..p, text.bytes());
+            }
+            2 => {
+                // Replace a number-ish run with the text.
+                let end = s[p..].iter().position(|b| !(b.is_ascii_digit() || *b == b'.' || *b == b'-')).map_or(s.len(), |e| p + e);
+                s.splice(p..end, text.bytes());
+            }
+            _ => {
+                let line_start = s[..p].iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+                let line_end = s[p..].iter().position(|&b| b == b'\n').map_or(s.len(), |e| p + e);
+                s.drain(line_start..line_end);
+            }
+        }
+    }
+    String::from_utf8_lossy(&s).into_owned()
+}
+
+fn token() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("-inf".to_string()),
+        Just("0".to_string()),
+        Just("-0.0".to_string()),
+        Just("1e308".to_string()),
+        Just("-1e-320".to_string()),
+        Just("[]".to_string()),
+        Just("[1.0]".to_string()),
+        Just("[[0.0, 1.0], [0.0, 2.0]]".to_string()),
+        Just("{}".to_string()),
+        Just("\"x\"".to_string()),
+        Just("[[plant.wheels]]\n".to_string()),
+        Just("\n[path]\n".to_string()),
+        "[ -~]{0,12}",
+        (-1e6..1e6f64).prop_map(|v| v.to_string()),
+    ]
+}
+
+fn try_world(text: &str) {
+    if let Ok(w) = World::from_text("fuzz.toml", text, &[]) {
+        let _ = w.build();
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn mutated_bundled_worlds_never_panic(which in 0usize..4, ops in prop::collection::vec((0usize..5000, 0u8..4, token()), 1..6)) {
+        let base = cobot::cli::BUNDLED[which % cobot::cli::BUNDLED.len()].1;
+        try_world(&mutate(base, &ops));
+    }
+
+    #[test]
+    fn random_text_never_panics(text in "[ -~\n]{0,400}") {
+        try_world(&text);
+    }
+
+    #[test]
+    fn random_overrides_never_panic(which in 0usize..4, key in "(plant|model|path|controller|operator|sim|initial|metrics)(\\.[a-z_0-9]{1,8}){0,3}", value in token()) {
+        let base = cobot::cli::BUNDLED[which % cobot::cli::BUNDLED.len()].1;
+        if let Ok(w) = World::from_text("fuzz.toml", base, &[(key, value)]) {
+            let _ = w.build();
+        }
+    }
+}
+
+/// The runs themselves on mutated-but-valid worlds: a short run either completes or
+/// stops with an error, and nothing it logged is NaN.
+#[test]
+fn short_runs_of_overridden_worlds_never_panic() {
+    let overrides = [("controller.lambda", "50"), ("controller.heading_gain", "1e6"), ("operator.speed", "1e3"), ("sim.dt", "0.5"), ("initial.sp", "1e9")];
+    for (name, _) in cobot::cli::BUNDLED {
+        for (k, v) in overrides {
+            let mut set = vec![(k.to_string(), v.to_string()), ("sim.duration".to_string(), "1.0".to_string())];
+            if k == "operator.speed" {
+                set.push(("operator.profile".into(), "[[0.0, 1e3]]".into()));
+            }
+            let Ok(w) = World::from_text(name, common::bundled(name), &set) else { continue };
+            let Ok(s) = w.build() else { continue };
+            match s {
+                cobot::world::AnyScenario::Jib(s) => check(common::run(&s)),
+                cobot::world::AnyScenario::Scooter(s) => check(common::run(&s)),
+                cobot::world::AnyScenario::Unicycle(s) => check(common::run(&s)),
+            }
+        }
+    }
+}
+
+fn check<const N: usize, const C: usize>(r: Result<cobot::sim::MemorySink<N, C>, (cobot::sim::RunError, cobot::sim::MemorySink<N, C>)>) {
+    let sink = match r {
+        Ok(s) => s,
+        Err((_, s)) => s,
+    };
+    for row in &sink.rows {
+        assert!(row.config.iter().all(|v| v.is_finite()), "a NaN was logged at t = {}", row.time);
+    }
+}

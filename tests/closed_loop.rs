@@ -179,6 +179,7 @@ fn a_perpendicular_configuration_stops_with_a_clear_error_and_no_nan() {
             assert!(alignment.abs() < 1e-12 && time == 0.0);
             assert!(e.to_string().contains("perpendicular"), "{e}");
             assert!(sink.rows.iter().all(|r| r.error.iter().all(|v| v.is_finite())));
+            assert!(sink.events.iter().any(|e| matches!(e, Event::Singularity { .. })), "no singularity event: {:?}", sink.events);
         }
         other => panic!("expected a singularity error, got {:?}", other.map(|s| s.rows.len()).map_err(|e| e.0.to_string())),
     }

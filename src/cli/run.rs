@@ -90,14 +90,17 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
         None => None,
     };
     let start = Instant::now();
+    let total_steps = (settings.duration / settings.dt).round() as u64;
+    let mut progress = Progress::new(total_steps, args.quiet);
     let result = {
-        let mut sinks: Vec<&mut dyn Sink<N, C>> = vec![&mut metrics];
+        let mut sinks: Vec<&mut dyn Sink<N, C>> = vec![&mut metrics, &mut progress];
         if let Some((_, sink)) = csv.as_mut() {
             sinks.push(sink);
         }
         let mut fan = Fanout(sinks);
         crate::sim::run_kinematic(&s.follower, s.plant.clone(), &s.operator, s.state, &settings, &mut fan, Some(stop))
     };
+    progress.bar.finish_and_clear();
     let summary = metrics.summary(start.elapsed().as_secs_f64());
     match result {
         Ok(_) => {
@@ -115,6 +118,38 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
             }
             Err(Failure::Run { error, summary, kept })
         }
+    }
+}
+
+/// A progress bar on stderr, shown only once a run has taken two seconds (and never
+/// with `--quiet` or when stderr is not a terminal).
+struct Progress {
+    bar: indicatif::ProgressBar,
+    start: Instant,
+    quiet: bool,
+    shown: bool,
+}
+
+impl Progress {
+    fn new(total: u64, quiet: bool) -> Self {
+        let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, {eta} left") {
+            bar.set_style(style);
+        }
+        Progress { bar, start: Instant::now(), quiet, shown: false }
+    }
+}
+
+impl<const N: usize, const C: usize> Sink<N, C> for Progress {
+    fn row(&mut self, row: &crate::sim::StepRow<N, C>) -> std::io::Result<()> {
+        if row.step >= self.bar.position() + 4096 {
+            if !self.shown && !self.quiet && self.start.elapsed().as_secs_f64() > 2.0 {
+                self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr_with_hz(4));
+                self.shown = true;
+            }
+            self.bar.set_position(row.step);
+        }
+        Ok(())
     }
 }
 

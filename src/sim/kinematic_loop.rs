@@ -89,8 +89,29 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
     }
 }
 
-/// Runs the kinematic loop for `settings.duration`, logging to `sink`.
+/// Runs the kinematic loop for `settings.duration`, logging to `sink`. A run that
+/// stops on a singularity logs it as an event before returning the error.
 pub fn run_kinematic<A: Architecture<N, C>, const N: usize, const C: usize>(
+    follower: &PathFollower<A, N, C>,
+    plant: KinematicPlant<A, N, C>,
+    operator: &SpeedOperator,
+    state: FollowerState<N>,
+    settings: &SimSettings,
+    sink: &mut dyn Sink<N, C>,
+    stop: Option<&AtomicBool>,
+) -> Result<(KinematicPlant<A, N, C>, FollowerState<N>), RunError> {
+    let result = run_steps(follower, plant, operator, state, settings, sink, stop);
+    if let Err(RunError::Control { time, error }) = &result {
+        let s = match error {
+            crate::control::ControlError::Perpendicular { s, .. } => *s,
+            _ => f64::NAN,
+        };
+        sink.event(&Event::Singularity { time: *time, s, message: error.to_string() })?;
+    }
+    result
+}
+
+fn run_steps<A: Architecture<N, C>, const N: usize, const C: usize>(
     follower: &PathFollower<A, N, C>,
     plant: KinematicPlant<A, N, C>,
     operator: &SpeedOperator,

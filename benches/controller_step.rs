@@ -2,9 +2,11 @@
 //! control law (39) with its closed-form M^-1, and the tangent, curvature and
 //! steering transformations to steering rates. Target: under 1 us for Scooter.
 
+use cobot::cobot::Architecture;
 use cobot::control::Sensors;
-use cobot::world::{AnyScenario, World};
-use criterion::{criterion_group, criterion_main, Criterion};
+use cobot::world::{AnyScenario, Scenario, World};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use nalgebra::SVector;
 use std::hint::black_box;
 
@@ -13,31 +15,23 @@ fn scenario(name: &str) -> AnyScenario {
     World::from_text(name, text, &[]).unwrap().build().unwrap()
 }
 
+fn step<A: Architecture<N, C>, const N: usize, const C: usize>(g: &mut BenchmarkGroup<WallTime>, name: &str, s: &Scenario<A, N, C>) {
+    let sensors = Sensors { time: 0.0, config: s.plant.config, velocity: s.state.heading * 0.5, steering: s.plant.steering, force: SVector::zeros() };
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            let law = s.follower.law(black_box(&sensors), black_box(&s.state)).unwrap();
+            black_box(s.follower.steer(&sensors, &law, &s.state, 0.5))
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
-    match scenario("scooter_helix") {
-        AnyScenario::Scooter(s) => {
-            let sensors = Sensors { time: 0.0, config: s.plant.config, velocity: s.state.heading * 0.5, steering: s.plant.steering, force: SVector::zeros() };
-            g.bench_function("scooter", |b| {
-                b.iter(|| {
-                    let law = s.follower.law(black_box(&sensors), black_box(&s.state)).unwrap();
-                    black_box(s.follower.steer(&sensors, &law, &s.state, 0.5))
-                })
-            });
-        }
-        _ => unreachable!(),
+    if let AnyScenario::Scooter(s) = scenario("scooter_helix") {
+        step(&mut g, "scooter", &s);
     }
-    match scenario("jib_circle") {
-        AnyScenario::Jib(s) => {
-            let sensors = Sensors { time: 0.0, config: s.plant.config, velocity: s.state.heading * 0.5, steering: s.plant.steering, force: SVector::zeros() };
-            g.bench_function("jib", |b| {
-                b.iter(|| {
-                    let law = s.follower.law(black_box(&sensors), black_box(&s.state)).unwrap();
-                    black_box(s.follower.steer(&sensors, &law, &s.state, 0.5))
-                })
-            });
-        }
-        _ => unreachable!(),
+    if let AnyScenario::Jib(s) = scenario("jib_circle") {
+        step(&mut g, "jib", &s);
     }
     g.finish();
 }

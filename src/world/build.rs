@@ -140,7 +140,8 @@ fn scooter(c: &mut Check, spec: &WorldFile) -> Scooter {
 fn scooter_model(c: &mut Check, spec: &WorldFile, plant: &Scooter) -> Scooter {
     let mut s = plant.clone();
     if let Some(w) = &spec.model.wheels {
-        if w.len() != 3 {
+        // Entries set the model's wheels by index; the rest are the plant's.
+        if w.len() > 3 {
             c.err("model.wheels", format!("Scooter has exactly 3 wheels (got {})", w.len()));
             return s;
         }

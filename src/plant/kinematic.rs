@@ -29,7 +29,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
     /// The allowed direction at `(config, steering)`, signed like the remembered one.
     #[inline]
     pub fn allowed_direction(&self, config: &SVector<f64, N>, steering: &SVector<f64, C>) -> SVector<f64, N> {
-        let d = self.arch.forward(config, steering).direction;
+        self.signed(self.arch.forward(config, steering).direction)
+    }
+
+    #[inline]
+    fn signed(&self, d: SVector<f64, N>) -> SVector<f64, N> {
         if d.dot(&self.direction) < 0.0 {
             -d
         } else {
@@ -40,7 +44,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
     /// Ends a step: remembers the new direction and the CVTs' disagreement.
     pub fn settle(&mut self) {
         let fwd = self.arch.forward(&self.config, &self.steering);
-        self.direction = if fwd.direction.dot(&self.direction) < 0.0 { -fwd.direction } else { fwd.direction };
+        self.direction = self.signed(fwd.direction);
         self.disagreement = fwd.disagreement;
     }
 }

@@ -386,7 +386,7 @@ fn plant_arch_pivot(spec: &WorldFile) -> Vector2<f64> {
 /// The jib is singular at the pivot (r = 0): check the stretch of path the run can
 /// reach, given how far the operator pushes each way.
 #[allow(clippy::too_many_arguments)]
-fn check_jib_reach<const N: usize>(c: &mut Check, _spec: &WorldFile, pivot: &Vector2<f64>, path: &dyn Path<N>, state: &FollowerState<N>, t0: &SVector<f64, N>, op: &SpeedOperator, config: &SVector<f64, N>) {
+fn check_jib_reach<const N: usize>(c: &mut Check, spec: &WorldFile, pivot: &Vector2<f64>, path: &dyn Path<N>, state: &FollowerState<N>, t0: &SVector<f64, N>, op: &SpeedOperator, config: &SVector<f64, N>) {
     if (Vector2::new(config[0], config[1]) - pivot).norm() < JIB_MIN_RADIUS {
         c.err("initial.config", format!("the cart starts within {JIB_MIN_RADIUS} m of the pivot, where the jib is singular (r -> 0)"));
     }
@@ -412,7 +412,7 @@ fn check_jib_reach<const N: usize>(c: &mut Check, _spec: &WorldFile, pivot: &Vec
     // Before the first and after the last knot the speed is held.
     let first = k[0];
     let last = k[k.len() - 1];
-    let tail = (_spec.sim.duration - last.0).max(0.0);
+    let tail = (spec.sim.duration - last.0).max(0.0);
     fwd += first.0.max(0.0) * first.1.max(0.0) + tail * last.1.max(0.0);
     back += first.0.max(0.0) * (-first.1).max(0.0) + tail * (-last.1).max(0.0);
     let sign = if t0.dot(&path.eval(state.sp).tangent) >= 0.0 { 1.0 } else { -1.0 };

@@ -6,6 +6,7 @@
 //! models of the cobots in [`cobot`], the planned paths in [`path`], the wiring and
 //! stepping in [`sim`], and world files in [`world`].
 
+pub mod actuators;
 pub mod cobot;
 pub mod math;
 pub mod path;

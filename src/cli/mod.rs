@@ -13,7 +13,7 @@ pub const EXIT_BAD_INPUT: u8 = 2;
 pub const EXIT_RUN_FAILED: u8 = 1;
 
 #[derive(Parser, Debug)]
-#[command(name = "cobot", version, about = "Simulation testbed for cobot control: path following and virtual fixtures on kinematic cobot plants", long_about = None)]
+#[command(name = "cobot", version, about = "Simulation testbed for cobot control: the path-following framework on kinematic and rigid-body cobot plants", long_about = None)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -22,7 +22,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run a world and print a summary.
-    #[command(after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3")]
+    #[command(after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3\n  cobot run scooter_helix --plant physics --csv helix.csv")]
     Run(RunArgs),
     /// Validate world files without running them; one line per problem.
     #[command(after_help = "Example:\n  cobot check worlds/*.toml")]
@@ -55,6 +55,10 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// The plant: `physics` (rapier rigid bodies; the default where the cobot has a
+    /// physics model) or `kinematic` (the paper's ideal simulation). Overrides sim.plant.
+    #[arg(long, value_parser = ["physics", "kinematic"])]
+    pub plant: Option<String>,
     /// Log every N-th step (overrides sim.log_every).
     #[arg(long, value_name = "N")]
     pub log_every: Option<u64>,

@@ -10,7 +10,11 @@ use std::sync::Arc;
 use std::time::Instant;
 
 pub fn run(args: &RunArgs) -> ExitCode {
-    let world = match load_world(&args.world, &args.set) {
+    let mut set = args.set.clone();
+    if let Some(p) = &args.plant {
+        set.push(("sim.plant".into(), format!("\"{p}\"")));
+    }
+    let world = match load_world(&args.world, &set) {
         Ok(w) => w,
         Err(e) => {
             eprintln!("{e}");
@@ -98,7 +102,7 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
             sinks.push(sink);
         }
         let mut fan = Fanout(sinks);
-        crate::sim::run_kinematic(&s.follower, s.plant.clone(), &s.operator, s.state, &settings, &mut fan, Some(stop))
+        s.run(&settings, &mut fan, Some(stop))
     };
     progress.bar.finish_and_clear();
     let summary = metrics.summary(start.elapsed().as_secs_f64());
@@ -173,5 +177,11 @@ pub fn table(s: &Summary) -> String {
     line("largest steering rate [rad/s]", format!("{:.3}", s.max_steering_rate));
     line("largest CVT disagreement", format!("{:.2e}", s.max_disagreement));
     line("reversals", s.reversals.to_string());
+    if s.max_slip > 0.0 || s.skids > 0 || s.max_constraint_force > 0.0 {
+        line("lateral slip rms / peak [m/s]", format!("{:.2e} / {:.2e}", s.rms_slip, s.max_slip));
+        line("largest constraint force [N]", format!("{:.2}", s.max_constraint_force));
+        line("skids (steps skidding)", format!("{} ({})", s.skids, s.skid_steps));
+        line("kinetic energy at the end [J]", format!("{:.4}", s.final_kinetic_energy));
+    }
     out
 }

@@ -89,3 +89,6 @@ mod tests {
         assert_eq!(Profile::new(vec![(1.0, 0.0), (1.0, 1.0)]).unwrap_err(), ProfileError::Unsorted(1));
     }
 }
+
+pub mod force;
+pub use force::{ForceOperator, Frame, OperatorView};

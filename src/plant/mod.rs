@@ -3,5 +3,6 @@
 //! parameters here, the nominal ones there).
 
 pub mod kinematic;
+pub mod physics;
 
 pub use kinematic::KinematicPlant;

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 pub struct CsvSink<W: Write> {
     out: W,
+    physics: bool,
 }
 
 impl<W: Write> CsvSink<W> {
@@ -34,9 +35,23 @@ impl<W: Write> CsvSink<W> {
         for i in 0..columns.cvts {
             header.push_str(&format!(",phi_rate_{i}"));
         }
-        header.push_str(",speed,alignment,disagreement\n");
+        header.push_str(",speed,alignment,disagreement");
+        if columns.physics {
+            for i in 0..columns.cvts {
+                header.push_str(&format!(",slip_{i}"));
+            }
+            for i in 0..columns.cvts {
+                header.push_str(&format!(",force_{i}"));
+            }
+            for i in 0..columns.cvts {
+                header.push_str(&format!(",skid_{i}"));
+            }
+            header.push_str(if columns.coordinates.len() >= 3 { ",fx,fy,tz" } else { ",fx,fy" });
+            header.push_str(",kinetic_energy");
+        }
+        header.push('\n');
         out.write_all(header.as_bytes())?;
-        Ok(CsvSink { out })
+        Ok(CsvSink { out, physics: columns.physics })
     }
 
     pub fn into_inner(self) -> W {
@@ -60,7 +75,14 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
         for v in r.steering.iter().chain(r.steering_rate.iter()) {
             write!(o, ",{v}")?;
         }
-        writeln!(o, ",{},{},{}", r.speed, r.alignment, r.disagreement)
+        write!(o, ",{},{},{}", r.speed, r.alignment, r.disagreement)?;
+        if self.physics {
+            for v in r.slip.iter().chain(r.constraint_force.iter()).chain(r.skid.iter()).chain(r.wrench.iter()) {
+                write!(o, ",{v}")?;
+            }
+            write!(o, ",{}", r.kinetic_energy)?;
+        }
+        writeln!(o)
     }
 }
 

@@ -85,6 +85,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             speed: e.speed,
             alignment: e.alignment,
             disagreement: self.plant.disagreement,
+            slip: SVector::zeros(),
+            constraint_force: SVector::zeros(),
+            skid: SVector::zeros(),
+            wrench: SVector::zeros(),
+            kinetic_energy: 0.0,
         }
     }
 }

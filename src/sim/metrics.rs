@@ -31,6 +31,12 @@ pub struct Metrics {
     ss_max_dist: f64,
     max_disagreement: f64,
     max_abs_rate: f64,
+    max_slip: f64,
+    sum_slip2: f64,
+    slip_samples: u64,
+    max_force: f64,
+    skid_steps: u64,
+    last_kinetic_energy: f64,
     pub events: Vec<Event>,
 }
 
@@ -54,6 +60,15 @@ pub struct Summary {
     pub max_disagreement: f64,
     pub max_steering_rate: f64,
     pub reversals: usize,
+    /// Physics plant: largest and rms lateral slip speed over all CVTs, m/s.
+    pub max_slip: f64,
+    pub rms_slip: f64,
+    /// Largest constraint force, N.
+    pub max_constraint_force: f64,
+    /// Times a CVT started to skid, and steps with any CVT skidding.
+    pub skids: usize,
+    pub skid_steps: u64,
+    pub final_kinetic_energy: f64,
     pub events: Vec<Event>,
 }
 
@@ -71,6 +86,12 @@ impl Metrics {
             ss_max_dist: 0.0,
             max_disagreement: 0.0,
             max_abs_rate: 0.0,
+            max_slip: 0.0,
+            sum_slip2: 0.0,
+            slip_samples: 0,
+            max_force: 0.0,
+            skid_steps: 0,
+            last_kinetic_energy: 0.0,
             events: Vec::new(),
         }
     }
@@ -95,6 +116,12 @@ impl Metrics {
             max_disagreement: self.max_disagreement,
             max_steering_rate: self.max_abs_rate,
             reversals: self.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).count(),
+            max_slip: self.max_slip,
+            rms_slip: if self.slip_samples > 0 { (self.sum_slip2 / self.slip_samples as f64).sqrt() } else { 0.0 },
+            max_constraint_force: self.max_force,
+            skids: self.events.iter().filter(|e| matches!(e, Event::Skid { .. })).count(),
+            skid_steps: self.skid_steps,
+            final_kinetic_energy: self.last_kinetic_energy,
             events: self.events.clone(),
         }
     }
@@ -124,6 +151,14 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
         }
         self.max_disagreement = self.max_disagreement.max(r.disagreement);
         self.max_abs_rate = self.max_abs_rate.max(r.steering_rate.amax());
+        self.max_slip = self.max_slip.max(r.slip.amax());
+        self.sum_slip2 += r.slip.norm_squared();
+        self.slip_samples += C as u64;
+        self.max_force = self.max_force.max(r.constraint_force.amax());
+        if r.skid.amax() > 0.0 {
+            self.skid_steps += 1;
+        }
+        self.last_kinetic_energy = r.kinetic_energy;
         Ok(())
     }
 

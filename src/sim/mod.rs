@@ -4,10 +4,12 @@
 mod csv;
 mod kinematic_loop;
 mod metrics;
+mod sampled_loop;
 
 pub use csv::{CsvSink, PartialFile};
 pub use kinematic_loop::run_kinematic;
 pub use metrics::{Metrics, MetricsConfig, Summary};
+pub use sampled_loop::run_sampled;
 
 use nalgebra::SVector;
 use serde::Serialize;
@@ -36,6 +38,14 @@ pub struct StepRow<const N: usize, const C: usize> {
     pub alignment: f64,
     /// The CVTs' disagreement on one allowed direction (plant).
     pub disagreement: f64,
+    /// Physics plant: lateral slip speed (m/s), constraint force (N) and skid flag
+    /// per CVT, the human's generalised force, kinetic energy (J). Zero on the
+    /// kinematic plant.
+    pub slip: SVector<f64, C>,
+    pub constraint_force: SVector<f64, C>,
+    pub skid: SVector<f64, C>,
+    pub wrench: SVector<f64, N>,
+    pub kinetic_energy: f64,
 }
 
 /// Things worth a line in the event log.
@@ -49,6 +59,10 @@ pub enum Event {
     CvtSingular { time: f64, s: f64 },
     /// The control law could not be evaluated.
     Singularity { time: f64, s: f64, message: String },
+    /// A CVT reached its friction limit and skids.
+    Skid { time: f64, cvt: usize },
+    /// A skidding CVT grips again.
+    Grip { time: f64, cvt: usize },
     End { time: f64 },
 }
 
@@ -59,6 +73,8 @@ impl fmt::Display for Event {
             Event::Reversal { time, s } => write!(f, "t={time:.3}s rolling direction reversed at s={s:.4}"),
             Event::CvtSingular { time, s } => write!(f, "t={time:.3}s a CVT is at its steering singularity at s={s:.4}"),
             Event::Singularity { time, message, .. } => write!(f, "t={time:.3}s {message}"),
+            Event::Skid { time, cvt } => write!(f, "t={time:.3}s CVT {cvt} skids (friction limit reached)"),
+            Event::Grip { time, cvt } => write!(f, "t={time:.3}s CVT {cvt} grips again"),
             Event::End { time } => write!(f, "t={time:.3}s end"),
         }
     }
@@ -69,6 +85,8 @@ impl fmt::Display for Event {
 pub struct Columns {
     pub coordinates: Vec<&'static str>,
     pub cvts: usize,
+    /// Add the physics plant's columns.
+    pub physics: bool,
 }
 
 /// A consumer of a run's steps: CSV, metrics, recordings, tests.
@@ -133,6 +151,8 @@ pub enum RunError {
     NonFinite { time: f64, what: &'static str },
     Io(std::io::Error),
     Interrupted { time: f64 },
+    /// The plant could not be built.
+    Setup(String),
 }
 
 impl fmt::Display for RunError {
@@ -142,6 +162,7 @@ impl fmt::Display for RunError {
             RunError::NonFinite { time, what } => write!(f, "at t = {time:.4} s: the {what} became NaN or infinite (the run diverged)"),
             RunError::Io(e) => write!(f, "writing output: {e}"),
             RunError::Interrupted { time } => write!(f, "interrupted at t = {time:.4} s"),
+            RunError::Setup(e) => write!(f, "building the plant: {e}"),
         }
     }
 }

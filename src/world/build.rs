@@ -4,7 +4,8 @@ use super::schema::*;
 use super::Problem;
 use crate::cobot::{Architecture, Jib, Kinematics, Scooter, Unicycle};
 use crate::control::{FollowerState, Gains, PathFollower};
-use crate::operator::{Profile, ProfileError, SpeedOperator};
+use crate::operator::{ForceOperator, Frame, Profile, ProfileError, SpeedOperator};
+use crate::plant::physics::{PhysicsPlant, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 use crate::path::{Helix, Line, Path, Spline};
 use crate::plant::KinematicPlant;
 use crate::sim::{MetricsConfig, SimSettings};
@@ -14,12 +15,26 @@ use std::sync::Arc;
 /// Closest approach of a jib path to the pivot, m: the jib is singular at r = 0.
 pub const JIB_MIN_RADIUS: f64 = 0.05;
 
+/// Builds a fresh physics plant for a run (each run, and each sweep case, gets its own).
+#[derive(Clone)]
+pub struct PlantFactory<const N: usize, const C: usize>(pub Arc<dyn Fn() -> Result<Box<dyn PhysicsPlant<N, C>>, String> + Send + Sync>);
+
+impl<const N: usize, const C: usize> std::fmt::Debug for PlantFactory<N, C> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PlantFactory")
+    }
+}
+
 /// Everything one run needs, for one architecture.
 #[derive(Clone, Debug)]
 pub struct Scenario<A, const N: usize, const C: usize> {
     pub follower: PathFollower<A, N, C>,
+    /// The kinematic plant at the initial state (also the initial state of a physics run).
     pub plant: KinematicPlant<A, N, C>,
+    /// The speed operator of the kinematic plant.
     pub operator: SpeedOperator,
+    /// The physics plant and its force operator, when the run uses physics.
+    pub physics: Option<(PlantFactory<N, C>, ForceOperator<N>)>,
     pub state: FollowerState<N>,
     pub settings: SimSettings,
     pub metrics: MetricsConfig,
@@ -67,15 +82,16 @@ impl Check {
     }
 }
 
-pub fn validate(spec: &WorldFile) -> Vec<Problem> {
-    match build(spec) {
+pub fn validate(spec: &WorldFile, base: &std::path::Path) -> Vec<Problem> {
+    match build(spec, base) {
         Ok(_) => Vec::new(),
         Err(p) => p,
     }
 }
 
-pub fn build(spec: &WorldFile) -> Result<AnyScenario, Vec<Problem>> {
+pub fn build(spec: &WorldFile, base: &std::path::Path) -> Result<AnyScenario, Vec<Problem>> {
     let mut c = Check(Vec::new());
+    let physics = resolve_plant(&mut c, spec);
     let out = match spec.cobot {
         CobotKind::Jib => {
             let plant = jib(&mut c, "plant", spec.plant.rho, spec.plant.pivot);
@@ -91,7 +107,13 @@ pub fn build(spec: &WorldFile) -> Result<AnyScenario, Vec<Problem>> {
             if spec.plant.rho.is_some() || spec.plant.pivot.is_some() {
                 c.err("plant.rho", "rho and pivot belong to the jib, not to a scooter".into());
             }
-            assemble(&mut c, spec, plant, model).map(AnyScenario::Scooter)
+            let phys = if physics { scooter_physics(&mut c, spec) } else { None };
+            assemble(&mut c, spec, plant, model).map(|mut s| {
+                if let Some(ps) = phys {
+                    attach_scooter_physics(&mut c, &mut s, ps, spec, base);
+                }
+                AnyScenario::Scooter(s)
+            })
         }
         CobotKind::Unicycle => {
             if spec.plant.wheels.is_some() || spec.plant.rho.is_some() || spec.plant.pivot.is_some() {
@@ -101,12 +123,152 @@ pub fn build(spec: &WorldFile) -> Result<AnyScenario, Vec<Problem>> {
         }
     };
     match out {
-        Some(s) if c.0.is_empty() => Ok(s),
+        Some(s) if !c.0.iter().any(|p| p.severity == super::Severity::Error) => Ok(s),
         _ => {
             if c.0.is_empty() {
                 c.err("", "the world could not be built".into());
             }
             Err(c.0)
+        }
+    }
+}
+
+/// Physics where the cobot has a physics model (Scooter), unless the world says.
+fn resolve_plant(c: &mut Check, spec: &WorldFile) -> bool {
+    let has_physics = spec.cobot == CobotKind::Scooter;
+    match spec.sim.plant {
+        Some(PlantKind::Physics) if !has_physics => {
+            c.err("sim.plant", format!("the {} has no physics model yet: use plant = \"kinematic\"", match spec.cobot {
+                CobotKind::Jib => "jib",
+                CobotKind::Unicycle => "unicycle",
+                CobotKind::Scooter => "scooter",
+            }));
+            false
+        }
+        Some(PlantKind::Physics) => true,
+        Some(PlantKind::Kinematic) => false,
+        None => has_physics,
+    }
+}
+
+fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<ScooterPhysicsSpec> {
+    let p = &spec.plant;
+    let mass = p.mass.unwrap_or(20.0);
+    let thickness = p.thickness.unwrap_or(0.05);
+    let gravity = p.gravity.unwrap_or(9.81);
+    let mut ok = c.positive("plant.mass", mass) & c.positive("plant.thickness", thickness) & c.positive("plant.gravity", gravity);
+    let handle = p.handle.unwrap_or([0.0, 0.0]);
+    ok &= c.finite("plant.handle.0", handle[0]) & c.finite("plant.handle.1", handle[1]);
+    let mut wheels = [WheelPhysics { mu: 0.8, creep: super::schema::default_creep() }; 3];
+    if let Some(ws) = &p.wheels {
+        for (i, w) in ws.iter().enumerate().take(3) {
+            if !(w.mu.is_finite() && w.mu >= 0.0) {
+                c.err(&format!("plant.wheels.{i}.mu"), format!("friction must be a finite number >= 0 (got {})", w.mu));
+                ok = false;
+            }
+            if !(w.creep.is_finite() && w.creep >= 0.0) {
+                c.err(&format!("plant.wheels.{i}.creep"), format!("creep must be a finite number >= 0 (got {})", w.creep));
+                ok = false;
+            }
+            wheels[i] = WheelPhysics { mu: w.mu, creep: w.creep };
+        }
+    }
+    let servo = p.servo.unwrap_or_default();
+    ok &= c.positive("plant.servo.rate_limit", servo.rate_limit) & c.positive("plant.servo.accel_limit", servo.accel_limit) & c.positive("plant.servo.bandwidth", servo.bandwidth);
+    if spec.sim.substeps == 0 || spec.sim.substeps > 1000 {
+        c.err("sim.substeps", format!("must be between 1 and 1000 (got {})", spec.sim.substeps));
+        ok = false;
+    }
+    ok.then_some(ScooterPhysicsSpec { mass, thickness, wheels, servo, handle, gravity, substeps: spec.sim.substeps.max(1) })
+}
+
+fn attach_scooter_physics(c: &mut Check, s: &mut Scenario<Scooter, 3, 3>, ps: ScooterPhysicsSpec, spec: &WorldFile, base: &std::path::Path) {
+    let Some(op) = force_operator::<3>(c, spec, base) else { return };
+    let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering, s.plant.direction);
+    // Build once now, so that an impossible machine is a validation error.
+    if let Err(e) = ScooterPhysics::new(arch.clone(), ps.clone(), config, steering, direction) {
+        c.err("plant", e);
+        return;
+    }
+    if let Some(warning) = servo_warning(&*s.follower.path, &ps.servo, spec) {
+        c.0.push(Problem::warning("plant.servo.rate_limit", warning));
+    }
+    let factory = PlantFactory(Arc::new(move || ScooterPhysics::new(arch.clone(), ps.clone(), config, steering, direction).map(|p| Box::new(p) as Box<dyn PhysicsPlant<3, 3>>)));
+    s.physics = Some((factory, op));
+}
+
+/// Steering at the path's curvature and the operator's top speed needs about
+/// `kappa * v` rad/s (22): warn when the servo cannot turn that fast.
+fn servo_warning<const N: usize>(path: &dyn Path<N>, servo: &crate::actuators::ServoSpec, spec: &WorldFile) -> Option<String> {
+    let v = match &spec.operator {
+        OperatorSpec::Speed { speed, profile, .. } => speed.map(f64::abs).or_else(|| profile.as_ref().map(|p| p.iter().map(|k| k[1].abs()).fold(0.0, f64::max)))?,
+        _ => return None,
+    };
+    let need = path.max_curvature() * v;
+    (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3}) at the operator's top speed ({v:.3}) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
+}
+
+fn force_operator<const N: usize>(c: &mut Check, spec: &WorldFile, base: &std::path::Path) -> Option<ForceOperator<N>> {
+    let keys_from = |c: &mut Check, keys: &[Vec<f64>]| -> Option<Vec<(f64, [f64; 3])>> {
+        let mut out: Vec<(f64, [f64; 3])> = Vec::with_capacity(keys.len());
+        for (i, k) in keys.iter().enumerate() {
+            let key = format!("operator.keys.{i}");
+            if k.len() < 3 || k.len() > 4 {
+                c.err(&key, format!("a key is [t, fx, fy] or [t, fx, fy, tz] (got {} numbers)", k.len()));
+                return None;
+            }
+            if k.iter().any(|v| !v.is_finite()) {
+                c.err(&key, "must be finite numbers".into());
+                return None;
+            }
+            if let Some(last) = out.last() {
+                if k[0] <= last.0 {
+                    c.err(&key, format!("key times must increase ({} is not after {})", k[0], last.0));
+                    return None;
+                }
+            }
+            out.push((k[0], [k[1], k[2], k.get(3).copied().unwrap_or(0.0)]));
+        }
+        if out.is_empty() {
+            c.err("operator.keys", "the script has no keys".into());
+            return None;
+        }
+        Some(out)
+    };
+    match &spec.operator {
+        OperatorSpec::Speed { gain, .. } => {
+            let op = operator(c, &spec.operator)?;
+            let gain = gain.unwrap_or(200.0);
+            c.positive("operator.gain", gain).then_some(ForceOperator::Speed { profile: op.profile, gain })
+        }
+        OperatorSpec::Script { keys, frame, interpolation } => {
+            let keys = keys_from(c, keys)?;
+            Some(ForceOperator::Script { keys, frame: if *frame == FrameSpec::Body { Frame::Body } else { Frame::World }, hold: *interpolation == Interpolation::Step })
+        }
+        OperatorSpec::Replay { file } => {
+            let path = base.join(file);
+            let text = match std::fs::read_to_string(&path) {
+                Ok(t) => t,
+                Err(e) => {
+                    c.err("operator.file", format!("cannot read the force log {}: {e}", path.display()));
+                    return None;
+                }
+            };
+            match crate::operator::force::read_force_log(&text) {
+                Ok(keys) => Some(ForceOperator::Script { keys, frame: Frame::World, hold: false }),
+                Err(e) => {
+                    c.err("operator.file", format!("{}: {e}", path.display()));
+                    None
+                }
+            }
+        }
+        OperatorSpec::Goal { goal, stiffness, damping } => {
+            let ok = c.finite("operator.goal.0", goal[0]) & c.finite("operator.goal.1", goal[1]) & c.positive("operator.stiffness", *stiffness);
+            if !(damping.is_finite() && *damping >= 0.0) {
+                c.err("operator.damping", format!("must be a finite number >= 0 (got {damping})"));
+                return None;
+            }
+            ok.then_some(ForceOperator::Goal { goal: *goal, stiffness: *stiffness, damping: *damping })
         }
     }
 }
@@ -265,7 +427,7 @@ fn gains<const N: usize>(c: &mut Check, spec: &ControllerSpec) -> Option<Gains<N
 
 fn operator(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedOperator> {
     match spec {
-        OperatorSpec::Speed { speed, profile } => match (speed, profile) {
+        OperatorSpec::Speed { speed, profile, .. } => match (speed, profile) {
             (Some(v), None) => c.finite("operator.speed", *v).then(|| SpeedOperator { profile: Profile::constant(*v) }),
             (None, Some(p)) => match Profile::new(p.iter().map(|k| (k[0], k[1])).collect()) {
                 Ok(profile) => Some(SpeedOperator { profile }),
@@ -291,6 +453,9 @@ fn operator(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedOperator> {
                 None
             }
         },
+        // Force operators drive the physics plant; the kinematic plant's speed is
+        // then unused, but a kinematic run with a force operator is an error.
+        _ => Some(SpeedOperator { profile: Profile::constant(0.0) }),
     }
 }
 
@@ -298,6 +463,10 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
     let path = path::<N>(c, &spec.path);
     let gains = gains::<N>(c, &spec.controller);
     let operator = operator(c, &spec.operator);
+    let physics = matches!(spec.sim.plant, Some(PlantKind::Physics)) || (spec.sim.plant.is_none() && spec.cobot == CobotKind::Scooter);
+    if !physics && !matches!(spec.operator, OperatorSpec::Speed { .. }) {
+        c.err("operator.kind", "the kinematic plant is driven by a speed operator; force operators (script, replay, goal) need the physics plant".into());
+    }
     if c.finite("controller.heading_gain", spec.controller.heading_gain) && spec.controller.heading_gain < 0.0 {
         c.err("controller.heading_gain", format!("must not be negative (got {})", spec.controller.heading_gain));
     }
@@ -372,6 +541,7 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
         follower,
         plant,
         operator,
+        physics: None,
         state,
         settings: SimSettings { dt: spec.sim.dt, duration: spec.sim.duration, log_every: spec.sim.log_every.max(1) },
         metrics: MetricsConfig { settle_tolerance: spec.metrics.settle_tolerance },
@@ -430,7 +600,18 @@ fn check_jib_reach<const N: usize>(c: &mut Check, spec: &WorldFile, pivot: &Vect
 }
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
+    /// Runs the scenario on its plant (physics or kinematic) with `settings`.
+    pub fn run(&self, settings: &SimSettings, sink: &mut dyn crate::sim::Sink<N, C>, stop: Option<&std::sync::atomic::AtomicBool>) -> Result<(), crate::sim::RunError> {
+        match &self.physics {
+            Some((factory, op)) => {
+                let mut plant = (factory.0)().map_err(crate::sim::RunError::Setup)?;
+                crate::sim::run_sampled(&self.follower, plant.as_mut(), op, self.state, settings, sink, stop).map(|_| ())
+            }
+            None => crate::sim::run_kinematic(&self.follower, self.plant.clone(), &self.operator, self.state, settings, sink, stop).map(|_| ()),
+        }
+    }
+
     pub fn coordinates(&self) -> crate::sim::Columns {
-        crate::sim::Columns { coordinates: A::COORDINATES.to_vec(), cvts: C }
+        crate::sim::Columns { coordinates: A::COORDINATES.to_vec(), cvts: C, physics: self.physics.is_some() }
     }
 }

@@ -42,6 +42,23 @@ pub struct WheelSpec {
     /// Contact point in the chassis frame, m.
     pub x: f64,
     pub y: f64,
+    /// Lateral friction coefficient (physics plant).
+    #[serde(default = "default_mu")]
+    pub mu: f64,
+    /// Creep: lateral slip speed per lateral force, (m/s)/N (physics plant).
+    #[serde(default = "default_creep")]
+    pub creep: f64,
+}
+
+fn default_mu() -> f64 {
+    0.8
+}
+
+/// Stiff but not rigid: 100 N of lateral load creeps at 0.1 mm/s. Perfectly rigid
+/// wheels (creep 0) that disagree by even 1e-6 rad cannot roll together and skid;
+/// real wheels creep (SPEC section 9), which lets them share the load.
+pub fn default_creep() -> f64 {
+    1e-6
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]
@@ -54,6 +71,16 @@ pub struct PlantSpec {
     /// Scooter: the three wheels' contact points; default an equilateral triangle
     /// 0.25 m from the chassis reference point.
     pub wheels: Option<Vec<WheelSpec>>,
+    /// Physics plant: chassis mass, kg (default 20).
+    pub mass: Option<f64>,
+    /// Physics plant: chassis plate thickness, m (default 0.05).
+    pub thickness: Option<f64>,
+    /// Physics plant: handle point in the chassis frame, m (default [0, 0]).
+    pub handle: Option<[f64; 2]>,
+    /// Physics plant: gravity for the wheels' normal loads, m/s^2 (default 9.81).
+    pub gravity: Option<f64>,
+    /// Physics plant: the steering servos.
+    pub servo: Option<crate::actuators::ServoSpec>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]
@@ -147,22 +174,54 @@ impl Default for ControllerSpec {
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum OperatorSpec {
     /// The human sets the speed along the allowed direction: `speed` constant, or a
-    /// piecewise-linear `profile` of `[t, speed]` knots (s, task units per s).
-    Speed { speed: Option<f64>, profile: Option<Vec<[f64; 2]>> },
+    /// piecewise-linear `profile` of `[t, speed]` knots (s, task units per s). On the
+    /// physics plant a force controller with `gain` (N per m/s) follows it.
+    Speed { speed: Option<f64>, profile: Option<Vec<[f64; 2]>>, gain: Option<f64> },
+    /// Keyframed forces at the handle: `keys = [[t, fx, fy, tz], ...]` (N, N m).
+    Script {
+        keys: Vec<Vec<f64>>,
+        #[serde(default)]
+        frame: FrameSpec,
+        #[serde(default)]
+        interpolation: Interpolation,
+    },
+    /// A recorded force log, CSV `t,fx,fy[,tz]` (path relative to the world file).
+    Replay { file: String },
+    /// A spring-damper pull of the handle toward `goal` [x, y].
+    Goal { goal: [f64; 2], stiffness: f64, damping: f64 },
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
-pub enum PlantKind {
+pub enum FrameSpec {
     #[default]
+    World,
+    Body,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    #[default]
+    Linear,
+    Step,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
     Kinematic,
+    Physics,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimSpec {
-    #[serde(default)]
-    pub plant: PlantKind,
+    /// Default: physics where the cobot has a physics model, else kinematic.
+    pub plant: Option<PlantKind>,
+    /// Physics substeps per control step.
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
     /// Step, s.
     #[serde(default = "default_dt")]
     pub dt: f64,
@@ -176,6 +235,9 @@ pub struct SimSpec {
     pub log_every: u64,
 }
 
+fn default_substeps() -> u32 {
+    1
+}
 fn default_dt() -> f64 {
     1e-3
 }
@@ -188,7 +250,7 @@ fn default_log_every() -> u64 {
 
 impl Default for SimSpec {
     fn default() -> Self {
-        SimSpec { plant: PlantKind::Kinematic, dt: default_dt(), duration: default_duration(), seed: 0, log_every: 1 }
+        SimSpec { plant: None, substeps: 1, dt: default_dt(), duration: default_duration(), seed: 0, log_every: 1 }
     }
 }
 

@@ -1,0 +1,53 @@
+//! The physics-backed plant: rapier rigid bodies pushed by the simulated human,
+//! with each CVT's no-slip constraint imposed on the task velocity every substep.
+//!
+//! Why a velocity projection rather than a lock joint re-anchored each step: the
+//! constraint is nonholonomic, so a positional joint must be torn down and rebuilt
+//! every step and its error correction fights the steering (measured as lateral
+//! slip in early trials of the approach); the projection imposes `A(R, phi) v = 0`
+//! exactly at the velocity level, is the Lagrange-d'Alembert impulse (the smallest
+//! change of kinetic energy that satisfies the constraints), and makes the
+//! friction limit a bound on each row's impulse. Rapier integrates the poses and
+//! holds the bodies, shapes and mass properties.
+
+mod projection;
+mod scooter;
+
+pub use projection::{project, Contact, Projection};
+pub use scooter::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+
+use crate::control::Sensors;
+use crate::operator::OperatorView;
+use nalgebra::SVector;
+
+/// A plant stepped at the control rate: what the sampled loop drives.
+pub trait PhysicsPlant<const N: usize, const C: usize> {
+    fn sensors(&self, time: f64) -> Sensors<N, C>;
+    fn view(&self, time: f64) -> OperatorView<N>;
+    /// One control period under the human's generalised force and the commanded
+    /// steering rates.
+    fn step(&mut self, wrench: &SVector<f64, N>, rates: &SVector<f64, C>, dt: f64);
+    fn report(&self) -> &PlantReport<N, C>;
+}
+
+/// What a physics plant reports besides the sensors.
+#[derive(Clone, Copy, Debug)]
+pub struct PlantReport<const N: usize, const C: usize> {
+    /// Lateral slip speed at each CVT, m/s.
+    pub slip: SVector<f64, C>,
+    /// Constraint force at each CVT, N.
+    pub force: SVector<f64, C>,
+    /// 1 where the CVT skidded (friction limit reached) in the last step.
+    pub skid: SVector<f64, C>,
+    /// The generalised force the human applied.
+    pub wrench: SVector<f64, N>,
+    pub kinetic_energy: f64,
+    /// The true CVTs' disagreement on one allowed motion.
+    pub disagreement: f64,
+}
+
+impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
+    fn default() -> Self {
+        PlantReport { slip: SVector::zeros(), force: SVector::zeros(), skid: SVector::zeros(), wrench: SVector::zeros(), kinetic_energy: 0.0, disagreement: 0.0 }
+    }
+}

@@ -1,0 +1,133 @@
+//! Imposing the CVT constraints on a task velocity: the impulse that cancels each
+//! row's lateral velocity, bounded by friction, softened by creep.
+
+use crate::math::sym_pinv;
+use nalgebra::{SMatrix, SVector};
+
+/// Friction and creep of one CVT's contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// Coulomb friction coefficient (lateral).
+    pub mu: f64,
+    /// Normal load, N.
+    pub normal: f64,
+    /// Creep: lateral slip speed per unit lateral force, (m/s)/N. Zero is rigid.
+    pub creep: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Projection<const C: usize> {
+    /// Constraint impulses over the step, N s.
+    pub impulse: SVector<f64, C>,
+    /// Lateral velocity left at each row after the projection (slip), m/s.
+    pub slip: SVector<f64, C>,
+    /// Rows whose impulse reached the friction bound.
+    pub skid: [bool; C],
+}
+
+/// Projects `v` (the velocity the free body would have at the end of the step)
+/// onto the constraints `A v = -creep * f`, with `|f_i| <= mu_i N_i`: first the
+/// exact minimum-kinetic-energy projection (a pseudo-inverse, since consistent
+/// redundant CVTs give a rank-deficient A); when that needs more than friction
+/// allows, projected Gauss-Seidel with the bounds (the wheels skid).
+pub fn project<const N: usize, const C: usize>(a: &SMatrix<f64, C, N>, minv: &SMatrix<f64, N, N>, v: &mut SVector<f64, N>, h: f64, contacts: &[Contact; C]) -> Projection<C> {
+    let mut k = a * minv * a.transpose();
+    for i in 0..C {
+        k[(i, i)] += contacts[i].creep / h;
+    }
+    let mut lambda = -(sym_pinv(&k) * (a * *v));
+    let bound = |i: usize| contacts[i].mu * contacts[i].normal * h;
+    let mut skid = [false; C];
+    if (0..C).any(|i| lambda[i].abs() > bound(i)) {
+        // Projected Gauss-Seidel from zero impulse, rows bounded by friction.
+        lambda = SVector::zeros();
+        let mut vel = *v;
+        let mut diag = [0.0; C];
+        for i in 0..C {
+            diag[i] = k[(i, i)];
+        }
+        for _ in 0..200 {
+            let mut change = 0.0f64;
+            for i in 0..C {
+                if diag[i] <= 0.0 {
+                    continue;
+                }
+                let row = a.row(i);
+                let lat = (row * vel)[0] + contacts[i].creep / h * lambda[i];
+                let new = (lambda[i] - lat / diag[i]).clamp(-bound(i), bound(i));
+                let d = new - lambda[i];
+                if d != 0.0 {
+                    vel += minv * row.transpose() * d;
+                    lambda[i] = new;
+                    change = change.max(d.abs());
+                }
+            }
+            if change <= 1e-14 * (1.0 + lambda.amax()) {
+                break;
+            }
+        }
+        for i in 0..C {
+            skid[i] = (lambda[i].abs() - bound(i)).abs() <= 1e-12 * bound(i).max(1e-300);
+        }
+        *v = vel;
+    } else {
+        *v += minv * a.transpose() * lambda;
+    }
+    let slip = a * *v;
+    Projection { impulse: lambda, slip, skid }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix3, Vector3};
+
+    fn rigid(mu: f64) -> [Contact; 3] {
+        [Contact { mu, normal: 50.0, creep: 0.0 }; 3]
+    }
+
+    #[test]
+    fn consistent_rows_leave_the_allowed_direction_with_the_reduced_speed() {
+        // Three rows with the common null vector t: the result is t (t^T M v)/(t^T M t).
+        let t = Vector3::new(0.3, -0.5, 0.8).normalize();
+        let mut a = SMatrix::<f64, 3, 3>::zeros();
+        let basis = [Vector3::new(1.0, 0.2, -0.1), Vector3::new(-0.4, 1.0, 0.3), Vector3::new(0.5, 0.5, 0.1)];
+        for (i, b) in basis.iter().enumerate() {
+            let r = b - t * t.dot(b);
+            a.row_mut(i).copy_from(&r.transpose());
+        }
+        let m = Matrix3::from_diagonal(&Vector3::new(20.0, 20.0, 0.6));
+        let minv = m.try_inverse().unwrap();
+        let v0 = Vector3::new(0.7, 0.1, -0.4);
+        let mut v = v0;
+        let p = project(&a, &minv, &mut v, 1e-3, &rigid(1e9));
+        let want = t * (t.dot(&(m * v0)) / t.dot(&(m * t)));
+        assert!((v - want).norm() < 1e-12, "{v} vs {want}");
+        assert!(p.slip.amax() < 1e-12 && !p.skid.iter().any(|s| *s));
+    }
+
+    #[test]
+    fn friction_bounds_the_impulse_and_the_row_slips() {
+        let a = SMatrix::<f64, 1, 2>::new(0.0, 1.0);
+        let minv = SMatrix::<f64, 2, 2>::identity() / 10.0;
+        let mut v = nalgebra::Vector2::new(1.0, 2.0);
+        let c = [Contact { mu: 0.5, normal: 100.0, creep: 0.0 }];
+        let p = project(&a, &minv, &mut v, 1e-3, &c);
+        // The largest impulse is mu N h = 0.05 N s: it removes 0.005 m/s of the 2 m/s.
+        assert!(p.skid[0]);
+        assert!((p.impulse[0] + 0.05).abs() < 1e-12);
+        assert!((v.y - (2.0 - 0.005)).abs() < 1e-12 && v.x == 1.0);
+    }
+
+    #[test]
+    fn creep_leaves_a_slip_proportional_to_the_force() {
+        let a = SMatrix::<f64, 1, 2>::new(0.0, 1.0);
+        let minv = SMatrix::<f64, 2, 2>::identity() / 10.0;
+        let mut v = nalgebra::Vector2::new(1.0, 0.2);
+        let c = [Contact { mu: 10.0, normal: 100.0, creep: 1e-3 }];
+        let h = 1e-3;
+        let p = project(&a, &minv, &mut v, h, &c);
+        let force = p.impulse[0] / h;
+        assert!((p.slip[0] + 1e-3 * force).abs() < 1e-12, "slip {} force {force}", p.slip[0]);
+    }
+}

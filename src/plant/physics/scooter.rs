@@ -1,0 +1,249 @@
+//! Scooter on rapier: the chassis a dynamic rigid body of its triangular shape,
+//! moving in the floor plane (z translation and x, y rotations locked), each
+//! steered wheel a friction-limited no-slip constraint at its contact point.
+
+use super::{project, Contact, PlantReport};
+use crate::actuators::{Servo, ServoSpec};
+use crate::cobot::{Kinematics, Scooter};
+use crate::control::Sensors;
+use crate::math::wrap_pi;
+use crate::operator::OperatorView;
+use nalgebra::{Matrix3, SVector, Vector2, Vector3};
+use rapier3d_f64::prelude::*;
+
+/// Physical properties of one wheel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelPhysics {
+    pub mu: f64,
+    /// Lateral slip speed per unit lateral force, (m/s)/N.
+    pub creep: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScooterPhysicsSpec {
+    /// Chassis mass, kg.
+    pub mass: f64,
+    /// Chassis plate thickness, m (its shape is the wheel triangle extruded).
+    pub thickness: f64,
+    pub wheels: [WheelPhysics; 3],
+    pub servo: ServoSpec,
+    /// Handle point in the chassis frame, m.
+    pub handle: [f64; 2],
+    /// Gravity for the wheels' normal loads, m/s^2.
+    pub gravity: f64,
+    /// Physics substeps per control step.
+    pub substeps: u32,
+}
+
+/// The Scooter plant: true geometry, rapier world, servos.
+pub struct ScooterPhysics {
+    pub arch: Scooter,
+    spec: ScooterPhysicsSpec,
+    world: PhysicsWorld,
+    body: RigidBodyHandle,
+    /// Centre of mass in the chassis frame.
+    com: Vector2<f64>,
+    /// Mass matrix about the chassis reference point, and its inverse.
+    mass_matrix: Matrix3<f64>,
+    contacts: [Contact; 3],
+    pub servos: [Servo; 3],
+    /// Pose with theta unwrapped (rapier's rotation is only known modulo 2 pi).
+    theta: f64,
+    direction: Vector3<f64>,
+    report: PlantReport<3, 3>,
+}
+
+impl ScooterPhysics {
+    /// Builds the chassis at `config` with the wheels at `steering`. Errors name
+    /// what is physically impossible.
+    pub fn new(arch: Scooter, spec: ScooterPhysicsSpec, config: Vector3<f64>, steering: Vector3<f64>, direction: Vector3<f64>) -> Result<Self, String> {
+        let half = spec.thickness / 2.0;
+        let mut pts = Vec::with_capacity(6);
+        for w in &arch.wheels {
+            pts.push(Vector::new(w.x, w.y, -half));
+            pts.push(Vector::new(w.x, w.y, half));
+        }
+        let collider = ColliderBuilder::convex_hull(&pts).ok_or("the chassis shape (the wheel triangle) is degenerate")?.mass(spec.mass);
+        let body = RigidBodyBuilder::dynamic()
+            .translation(Vector::new(config.x, config.y, 0.0))
+            .rotation(Vector::new(0.0, 0.0, config.z))
+            .enabled_translations(true, true, false)
+            .enabled_rotations(false, false, true)
+            .can_sleep(false);
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.dt = 1e-3;
+        let (body, _) = world.insert(body, collider);
+        let mp = world.bodies[body].mass_properties().local_mprops;
+        let com = Vector2::new(mp.local_com.x, mp.local_com.y);
+        let inertia = mp.reconstruct_inertia_matrix();
+        let i_com = inertia.z_axis.z;
+        let normals = normal_loads(&arch, &com, spec.mass * spec.gravity)?;
+        let contacts = std::array::from_fn(|i| Contact { mu: spec.wheels[i].mu, normal: normals[i], creep: spec.wheels[i].creep });
+        let servos = std::array::from_fn(|i| Servo::new(spec.servo, steering[i]));
+        let mut p = ScooterPhysics { arch, spec, world, body, com, mass_matrix: Matrix3::zeros(), contacts, servos, theta: config.z, direction, report: PlantReport::default() };
+        p.mass_matrix = p.mass_about_reference(i_com);
+        p.direction = p.signed_direction();
+        p.report.kinetic_energy = 0.0;
+        Ok(p)
+    }
+
+    /// Inertia about the centre of mass, about z.
+    pub fn inertia(&self) -> f64 {
+        self.world.bodies[self.body].mass_properties().local_mprops.reconstruct_inertia_matrix().z_axis.z
+    }
+
+    pub fn mass(&self) -> f64 {
+        self.spec.mass
+    }
+
+    /// Centre of mass in the chassis frame.
+    pub fn center_of_mass(&self) -> Vector2<f64> {
+        self.com
+    }
+
+    fn com_offset_world(&self) -> Vector2<f64> {
+        let (s, c) = self.theta.sin_cos();
+        Vector2::new(c * self.com.x - s * self.com.y, s * self.com.x + c * self.com.y)
+    }
+
+    /// The mass matrix in task coordinates with R at the reference point o and the
+    /// centre of mass at o + d: kinetic energy `m |v_o + w x d|^2 / 2 + I w^2 / 2`.
+    fn mass_about_reference(&self, i_com: f64) -> Matrix3<f64> {
+        let d = self.com_offset_world();
+        let m = self.spec.mass;
+        Matrix3::new(m, 0.0, -m * d.y, 0.0, m, m * d.x, -m * d.y, m * d.x, i_com + m * d.norm_squared())
+    }
+
+    pub fn config(&self) -> Vector3<f64> {
+        let t = self.world.bodies[self.body].translation();
+        Vector3::new(t.x, t.y, self.theta)
+    }
+
+    /// Task velocity of the reference point: `(x_dot, y_dot, theta_dot)`.
+    pub fn velocity(&self) -> Vector3<f64> {
+        let b = &self.world.bodies[self.body];
+        let v = b.linvel();
+        let w = b.angvel().z;
+        let d = self.com_offset_world();
+        // rapier's linvel is the centre of mass's: v_o = v_com - w x d.
+        Vector3::new(v.x + w * d.y, v.y - w * d.x, w)
+    }
+
+    fn steering(&self) -> Vector3<f64> {
+        Vector3::new(self.servos[0].angle, self.servos[1].angle, self.servos[2].angle)
+    }
+
+    fn signed_direction(&self) -> Vector3<f64> {
+        let d = self.arch.forward(&self.config(), &self.steering()).direction;
+        if d.dot(&self.direction) < 0.0 {
+            -d
+        } else {
+            d
+        }
+    }
+
+    pub fn sensors(&self, time: f64) -> Sensors<3, 3> {
+        Sensors { time, config: self.config(), velocity: self.velocity(), steering: self.steering(), force: self.report.wrench }
+    }
+
+    pub fn view(&self, time: f64) -> OperatorView<3> {
+        let r = self.config();
+        let (s, c) = r.z.sin_cos();
+        let h = self.spec.handle;
+        let t = self.direction;
+        OperatorView { time, config: r, velocity: self.velocity(), direction: t, apparent_mass: t.dot(&(self.mass_matrix * t)), handle: [r.x + c * h[0] - s * h[1], r.y + s * h[0] + c * h[1]] }
+    }
+
+    pub fn report(&self) -> &PlantReport<3, 3> {
+        &self.report
+    }
+
+    pub fn kinetic_energy(&self) -> f64 {
+        let v = self.velocity();
+        0.5 * v.dot(&(self.mass_matrix * v))
+    }
+
+    /// One control period: servos follow the commanded rates, then `substeps`
+    /// physics steps under the human's generalised force `wrench`.
+    pub fn step(&mut self, wrench: &Vector3<f64>, rates: &Vector3<f64>, dt: f64) {
+        let n = self.spec.substeps.max(1);
+        let h = dt / n as f64;
+        self.world.integration_parameters.dt = h;
+        let i_com = self.inertia();
+        let mut report = PlantReport::<3, 3> { wrench: *wrench, ..Default::default() };
+        for _ in 0..n {
+            for (i, s) in self.servos.iter_mut().enumerate() {
+                s.step(rates[i], h);
+            }
+            self.mass_matrix = self.mass_about_reference(i_com);
+            let minv = self.mass_matrix.try_inverse().unwrap_or_else(Matrix3::zeros);
+            let r = self.config();
+            let mut v = self.velocity();
+            // Centripetal term of a reference point off the centre of mass.
+            let d = self.com_offset_world();
+            let w = v.z;
+            let bias = Vector3::new(self.spec.mass * w * w * d.x, self.spec.mass * w * w * d.y, 0.0);
+            let (v_before, ke_before) = (v, 0.5 * v.dot(&(self.mass_matrix * v)));
+            v += minv * (wrench + bias) * h;
+            let rows = self.arch.constraint_rows(&r, &self.steering());
+            let p = project(&rows, &minv, &mut v, h, &self.contacts);
+            if !p.skid.iter().any(|s| *s) {
+                // Ideal constraints are workless (SPEC section 10), but projecting the
+                // end-of-step velocity removes the energy of its turned part, an O(h)
+                // loss per unit time. Restore the energy balance: the human's work along
+                // the allowed motion, less what creep dissipates.
+                let creep_loss: f64 = (0..3).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
+                let target = ke_before + h * wrench.dot(&(0.5 * (v_before + v))) - creep_loss;
+                let ke_after = 0.5 * v.dot(&(self.mass_matrix * v));
+                if ke_after > 1e-12 && target > 0.0 {
+                    v *= (target / ke_after).sqrt();
+                }
+            }
+            for i in 0..3 {
+                report.force[i] = p.impulse[i] / h;
+                report.slip[i] = p.slip[i];
+                if p.skid[i] {
+                    report.skid[i] = 1.0;
+                }
+            }
+            let b = &mut self.world.bodies[self.body];
+            b.set_linvel(Vector::new(v.x - v.z * d.y, v.y + v.z * d.x, 0.0), true);
+            b.set_angvel(Vector::new(0.0, 0.0, v.z), true);
+            self.world.step();
+            let q = *self.world.bodies[self.body].rotation();
+            let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+            self.theta += wrap_pi(yaw - self.theta);
+        }
+        self.direction = self.signed_direction();
+        report.kinetic_energy = self.kinetic_energy();
+        report.disagreement = self.arch.forward(&self.config(), &self.steering()).disagreement;
+        self.report = report;
+    }
+}
+
+/// Static normal loads of three wheels carrying `weight` at the centre of mass.
+fn normal_loads(arch: &Scooter, com: &Vector2<f64>, weight: f64) -> Result<[f64; 3], String> {
+    let w = &arch.wheels;
+    let a = Matrix3::new(1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y);
+    let n = a.try_inverse().ok_or("the wheels stand on one line")? * Vector3::new(weight, weight * com.x, weight * com.y);
+    if n.iter().any(|v| *v <= 0.0) {
+        return Err("the centre of mass is outside the wheel triangle: a wheel would lift".into());
+    }
+    Ok([n[0], n[1], n[2]])
+}
+
+impl super::PhysicsPlant<3, 3> for ScooterPhysics {
+    fn sensors(&self, time: f64) -> Sensors<3, 3> {
+        ScooterPhysics::sensors(self, time)
+    }
+    fn view(&self, time: f64) -> OperatorView<3> {
+        ScooterPhysics::view(self, time)
+    }
+    fn step(&mut self, wrench: &SVector<f64, 3>, rates: &SVector<f64, 3>, dt: f64) {
+        ScooterPhysics::step(self, wrench, rates, dt)
+    }
+    fn report(&self) -> &PlantReport<3, 3> {
+        &self.report
+    }
+}

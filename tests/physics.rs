@@ -1,0 +1,103 @@
+//! The rapier-backed Scooter against exact references (SPEC section 10).
+
+use cobot::actuators::ServoSpec;
+use cobot::cobot::{Kinematics, Scooter};
+use cobot::plant::physics::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+use nalgebra::Vector3;
+
+fn rigid_spec() -> ScooterPhysicsSpec {
+    ScooterPhysicsSpec {
+        mass: 20.0,
+        thickness: 0.05,
+        wheels: [WheelPhysics { mu: 100.0, creep: 0.0 }; 3],
+        // An ideal servo: the prescribed steering is what the wheels do.
+        servo: ServoSpec { rate_limit: 1e9, accel_limit: 1e12, bandwidth: 1e9 },
+        handle: [0.0, 0.0],
+        gravity: 9.81,
+        substeps: 1,
+    }
+}
+
+/// The chassis turning about a centre of rotation fixed in the chassis (0, -1):
+/// the steering keeps every wheel perpendicular to its radius from it, and the
+/// human pushes with a constant generalised force `f T`. The reduced model is
+/// exact: `v_dot = f / (T^T M T)`, `s = f t^2 / (2 m_app)`, and the pose is the
+/// start rotated by `theta = T_theta s` about the centre of rotation.
+#[test]
+fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
+    let arch = Scooter::default();
+    let r0 = Vector3::new(0.0, 0.0, 0.0);
+    let t_body = Vector3::new(1.0, 0.0, -1.0).normalize();
+    let phi0 = arch.steering_for(&r0, &t_body, &Vector3::zeros());
+    let mut p = ScooterPhysics::new(arch.clone(), rigid_spec(), r0, phi0, t_body).unwrap();
+    let com = p.center_of_mass();
+    assert!(com.norm() < 1e-12, "the default wheel triangle has its centroid at the reference point");
+    let m_app = t_body.dot(&(Vector3::new(20.0, 20.0, p.inertia()).component_mul(&t_body)));
+    let (dt, steps, f) = (1e-3, 10_000, 2.0);
+    let mut work = 0.0;
+    for k in 0..steps {
+        let s = p.sensors(k as f64 * dt);
+        let (sn, c) = s.config.z.sin_cos();
+        let dir = Vector3::new(c * t_body.x - sn * t_body.y, sn * t_body.x + c * t_body.y, t_body.z);
+        let want = arch.steering_for(&s.config, &dir, &s.steering);
+        let rates = (want - s.steering) / dt;
+        let wrench = dir * f;
+        let v0 = s.velocity;
+        p.step(&wrench, &rates, dt);
+        let v1 = p.sensors(0.0).velocity;
+        work += wrench.dot(&(0.5 * (v0 + v1))) * dt;
+    }
+    let t_end = steps as f64 * dt;
+    let s_exact = f * t_end * t_end / (2.0 * m_app);
+    let ke_exact = 0.5 * m_app * (f * t_end / m_app).powi(2);
+    let ke = p.kinetic_energy();
+    // Pose: rotation by theta = T_theta s about the centre of rotation, the world
+    // point (0, -1) (v_o = w z x (o - c) with v_o along +x and w < 0).
+    let theta = t_body.z * s_exact;
+    let (sn, c) = theta.sin_cos();
+    let pose_exact = Vector3::new(-sn, -1.0 + c, theta);
+    let got = p.sensors(t_end).config;
+    let pos_err = ((got.x - pose_exact.x).powi(2) + (got.y - pose_exact.y).powi(2)).sqrt();
+    let ke_err = (ke - ke_exact).abs() / ke_exact;
+    let energy_residual = (ke - work).abs() / ke_exact;
+    eprintln!("after 10 s at 1 kHz: kinetic energy {ke:.6} J vs exact {ke_exact:.6} J (rel. error {ke_err:.2e}); position error {pos_err:.2e} m; theta error {:.2e} rad; energy balance residual {energy_residual:.2e}", (got.z - pose_exact.z).abs());
+    assert!(ke_err < 0.01, "kinetic energy off by {ke_err:.3e}");
+    assert!(pos_err < 0.005, "final position off by {pos_err:.3e} m");
+    assert!(energy_residual < 0.01, "KE - work residual {energy_residual:.3e}");
+}
+
+#[test]
+fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
+    let arch = Scooter::default();
+    let mut spec = rigid_spec();
+    spec.wheels = [WheelPhysics { mu: 0.5, creep: 0.0 }; 3];
+    let r0 = Vector3::zeros();
+    let t = Vector3::new(1.0, 0.0, 0.0);
+    let phi = arch.steering_for(&r0, &t, &Vector3::zeros());
+    let mut p = ScooterPhysics::new(arch, spec, r0, phi, t).unwrap();
+    let dt = 1e-3;
+    let mut skidded = false;
+    let mut slipped: f64 = 0.0;
+    for k in 0..3000 {
+        let time = k as f64 * dt;
+        // Push along x; from 1.0 to 1.2 s shove sideways with 150 N > mu m g = 98 N.
+        let side = if (1.0..1.2).contains(&time) { 150.0 } else { 0.0 };
+        p.step(&Vector3::new(10.0, side, 0.0), &Vector3::zeros(), dt);
+        let r = p.report();
+        assert!(r.slip.iter().chain(r.force.iter()).all(|v| v.is_finite()));
+        if (1.0..1.2).contains(&time) {
+            skidded |= r.skid.amax() > 0.0;
+            slipped = slipped.max(r.slip.amax());
+        }
+        // Once the shove ends, friction stops the sideways slide within
+        // v_lat / (mu g) (here under 0.1 s), and the wheels grip from then on.
+        if time > 1.5 {
+            assert!(r.skid.amax() == 0.0, "still skidding at t = {time}");
+            assert!(r.slip.amax() < 1e-9, "slip {} after the shove at t = {time}", r.slip.amax());
+        }
+    }
+    assert!(skidded && slipped > 0.01, "the shove did not skid: peak slip {slipped}");
+    let after = p.sensors(3.0);
+    assert!(after.config.y > 0.005, "the skid should have moved the chassis sideways: {}", after.config);
+    assert!(after.velocity.y.abs() < 1e-9, "rolling along x again: {}", after.velocity);
+}

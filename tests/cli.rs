@@ -31,7 +31,12 @@ fn every_bundled_world_checks_and_runs_to_completion() {
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let duration: f64 = common::world(name, &[]).spec.sim.duration;
         assert!((v["simulated_time"].as_f64().unwrap() - duration).abs() < 1e-9, "{name}: {v}");
-        assert!(v["final_error"].as_f64().unwrap() < 1e-5, "{name}: {v}");
+        // The kinematic plant is the paper's continuous loop: its error vanishes. The
+        // physics plant is sampled at 1 kHz through lagging servos: it holds the path
+        // to a fraction of a millimetre.
+        let physics = v["max_constraint_force"].as_f64().unwrap() > 0.0;
+        let bound = if physics { 1e-3 } else { 1e-5 };
+        assert!(v["final_error"].as_f64().unwrap() < bound, "{name}: {v}");
     }
 }
 
@@ -124,6 +129,9 @@ fn bad_input_is_rejected_with_exit_code_2_and_the_problem_named() {
     let jib = common::bundled("jib_line");
     let scooter = common::bundled("scooter_helix");
     let uni = common::bundled("unicycle_waypoints");
+    let push = common::bundled("scooter_push");
+    let shove = common::bundled("scooter_shove");
+    let replay = common::bundled("scooter_replay");
     let cases: Vec<(&str, String, Vec<&str>, &str)> = vec![
         ("toml syntax", jib.replace("rho = 1.0", "rho = = 1.0"), vec![], "syntax"),
         ("unknown key", jib.replace("rho = 1.0", "rho = 1.0\nrhoo = 2.0"), vec![], "rhoo"),
@@ -160,7 +168,18 @@ fn bad_input_is_rejected_with_exit_code_2_and_the_problem_named() {
         ("--set out of range", scooter.to_string(), vec!["--set", "plant.wheels.7.x=3"], "out of range"),
         ("--set without =", jib.to_string(), vec!["--set", "controller.lambda"], "key=value"),
         ("--log-every 0", jib.to_string(), vec!["--log-every", "0"], "log-every"),
+        ("negative friction", push.replace("mu = 0.8\n[[plant.wheels]]\nx = -0.125\ny = 0.2165", "mu = -0.8\n[[plant.wheels]]\nx = -0.125\ny = 0.2165"), vec![], "plant.wheels.0.mu"),
+        ("zero mass", push.replace("mass = 20.0", "mass = 0.0"), vec![], "plant.mass"),
+        ("zero servo bandwidth", push.replace("bandwidth = 200.0", "bandwidth = 0.0"), vec![], "plant.servo.bandwidth"),
+        ("jib on physics", jib.to_string(), vec!["--plant", "physics"], "no physics model"),
+        ("force operator on the kinematic plant", shove.to_string(), vec!["--plant", "kinematic"], "physics plant"),
+        ("unsorted script", shove.replace("[3.0, 0.0, 0.0, 0.0], [3.001", "[3.0, 0.0, 0.0, 0.0], [2.001"), vec![], "operator.keys.4"),
+        ("missing force log", replay.replace("logs/scooter_replay.csv", "logs/nope.csv"), vec![], "cannot read the force log"),
+        ("unsorted force log", replay.replace("logs/scooter_replay.csv", "bad_log.csv"), vec![], "not after the previous row"),
+        ("bad row in force log", replay.replace("logs/scooter_replay.csv", "bad_row.csv"), vec![], "line 3"),
     ];
+    std::fs::write(tmp("bad_log.csv"), "t,fx,fy\n0.0,1,0\n0.5,1,0\n0.4,1,0\n").unwrap();
+    std::fs::write(tmp("bad_row.csv"), "t,fx,fy\n0.0,1,0\n0.5,one,0\n").unwrap();
     assert!(cases.len() >= 25);
     for (what, world, extra, needle) in &cases {
         let path = tmp(&format!("bad_{}.toml", what.replace(' ', "_").replace('-', "")));
@@ -212,4 +231,38 @@ fn help_and_version() {
         assert!(o.status.success());
         assert!(String::from_utf8_lossy(&o.stdout).contains("Example"), "{sub} --help has no example");
     }
+}
+
+#[test]
+fn physics_csv_has_the_physics_columns_and_is_deterministic() {
+    let (a, b) = (tmp("phys_a.csv"), tmp("phys_b.csv"));
+    for p in [&a, &b] {
+        let o = cobot(&["run", "worlds/scooter_shove.toml", "--csv", p.to_str().unwrap(), "--quiet"]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let x = std::fs::read_to_string(&a).unwrap();
+    assert!(x == std::fs::read_to_string(&b).unwrap(), "two runs of the same physics world differ");
+    let header: Vec<&str> = x.lines().next().unwrap().split(',').collect();
+    for col in ["slip_0", "slip_1", "slip_2", "force_0", "force_1", "force_2", "skid_0", "skid_1", "skid_2", "fx", "fy", "tz", "kinetic_energy", "disagreement"] {
+        assert!(header.contains(&col), "missing column {col}");
+    }
+    // The shove (t = 3.0 to 3.2 s, 150 N > mu m g = 98 N) shows as skidding rows, and
+    // none after the wheels grip again.
+    let idx = |c: &str| header.iter().position(|h| *h == c).unwrap();
+    let rows: Vec<Vec<f64>> = x.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let skidding = |r: &Vec<f64>| (0..3).any(|i| r[idx(&format!("skid_{i}"))] > 0.0);
+    assert!(rows.iter().any(|r| r[idx("t")] > 3.0 && r[idx("t")] < 3.3 && skidding(r)));
+    assert!(!rows.iter().any(|r| r[idx("t")] > 4.0 && skidding(r)), "still skidding a second after the shove");
+    assert!(rows.iter().all(|r| r.iter().all(|v| v.is_finite())));
+}
+
+#[test]
+fn the_summary_reports_skids() {
+    let o = cobot(&["run", "worlds/scooter_shove.toml", "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["skids"].as_u64().unwrap() >= 1, "{v}");
+    assert!(v["max_slip"].as_f64().unwrap() > 0.01, "{v}");
+    let o = cobot(&["run", "worlds/scooter_shove.toml"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("skids"));
 }

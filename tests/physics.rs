@@ -40,7 +40,10 @@ fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
         let (sn, c) = s.config.z.sin_cos();
         let dir = Vector3::new(c * t_body.x - sn * t_body.y, sn * t_body.x + c * t_body.y, t_body.z);
         let want = arch.steering_for(&s.config, &dir, &s.steering);
-        let rates = (want - s.steering) / dt;
+        // The servos turn during the coming step: steer to where the headings must be
+        // now, plus the chassis rotation over the step (the wheels keep their angle in
+        // the chassis frame about the fixed centre of rotation).
+        let rates = (want - s.steering) / dt + Vector3::repeat(s.velocity.z);
         let wrench = dir * f;
         let v0 = s.velocity;
         p.step(&wrench, &rates, dt);
@@ -100,4 +103,51 @@ fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
     let after = p.sensors(3.0);
     assert!(after.config.y > 0.005, "the skid should have moved the chassis sideways: {}", after.config);
     assert!(after.velocity.y.abs() < 1e-9, "rolling along x again: {}", after.velocity);
+}
+
+mod common;
+
+#[test]
+fn the_physics_plant_follows_the_kinematic_plant_on_the_scooter_helix() {
+    // Stiff wheels and a fast servo, pushed by the speed operator.
+    let stiff = [("plant.servo.bandwidth", "1000"), ("plant.wheels.0.mu", "3"), ("plant.wheels.1.mu", "3"), ("plant.wheels.2.mu", "3")];
+    let mut phys = vec![("sim.plant", "\"physics\"")];
+    phys.extend(stiff);
+    let (k, p) = match (common::scenario("scooter_helix", &[]), common::scenario("scooter_helix", &phys)) {
+        (cobot::world::AnyScenario::Scooter(k), cobot::world::AnyScenario::Scooter(p)) => (k, p),
+        _ => unreachable!(),
+    };
+    assert!(p.physics.is_some() && k.physics.is_none());
+    let mut ks = cobot::sim::MemorySink::default();
+    k.run(&k.settings, &mut ks, None).unwrap();
+    let mut ps = cobot::sim::MemorySink::default();
+    p.run(&p.settings, &mut ps, None).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut compared = 0;
+    for r in &ps.rows {
+        if let Some(c) = common::config_at(&ks.rows, r.s) {
+            worst = worst.max((c - r.config).norm());
+            compared += 1;
+        }
+    }
+    let slip_rms = (ps.rows.iter().map(|r| r.slip.norm_squared()).sum::<f64>() / (3 * ps.rows.len()) as f64).sqrt();
+    eprintln!("physics vs kinematic on scooter_helix: largest distance at equal pathlength {worst:.3e} over {compared} points; lateral slip rms {slip_rms:.2e} m/s");
+    assert!(compared > 5000);
+    assert!(worst < 0.01, "the traced curves differ by {worst:.4} at equal pathlength");
+}
+
+#[test]
+fn a_nominal_physics_run_rolls_without_skidding_and_slips_under_1e_4_m_per_s() {
+    let s = match common::scenario("scooter_helix", &[("sim.plant", "\"physics\"")]) {
+        cobot::world::AnyScenario::Scooter(s) => s,
+        _ => unreachable!(),
+    };
+    let mut sink = cobot::sim::MemorySink::default();
+    s.run(&s.settings, &mut sink, None).unwrap();
+    let n = (3 * sink.rows.len()) as f64;
+    let rms = (sink.rows.iter().map(|r| r.slip.norm_squared()).sum::<f64>() / n).sqrt();
+    let skid = sink.rows.iter().any(|r| r.skid.amax() > 0.0);
+    eprintln!("nominal scooter_helix on the physics plant: lateral slip rms {rms:.2e} m/s, peak {:.2e}", sink.rows.iter().map(|r| r.slip.amax()).fold(0.0, f64::max));
+    assert!(!skid, "a wheel skidded in the nominal run");
+    assert!(rms < 1e-4, "lateral slip rms {rms:.3e} m/s");
 }

@@ -64,13 +64,7 @@ pub struct RunArgs {
     pub log_every: Option<u64>,
 }
 
-/// The bundled worlds, compiled into the binary so `cobot run NAME` works anywhere.
-pub const BUNDLED: &[(&str, &str)] = &[
-    ("jib_line", include_str!("../../worlds/jib_line.toml")),
-    ("jib_circle", include_str!("../../worlds/jib_circle.toml")),
-    ("scooter_helix", include_str!("../../worlds/scooter_helix.toml")),
-    ("unicycle_waypoints", include_str!("../../worlds/unicycle_waypoints.toml")),
-];
+pub use crate::world::bundled::WORLDS as BUNDLED;
 
 /// Reads a world by path, or by bundled name when no such file exists.
 pub fn load_world(name: &str, set: &[(String, String)]) -> Result<crate::world::World, crate::world::WorldError> {

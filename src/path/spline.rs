@@ -36,6 +36,8 @@ pub struct Spline<const N: usize> {
 pub enum SplineError {
     TooFewPoints,
     RepeatedPoint(usize),
+    /// The points are so far apart that the arithmetic overflows.
+    TooLarge,
 }
 
 impl<const N: usize> Spline<N> {
@@ -91,6 +93,9 @@ impl<const N: usize> Spline<N> {
                 spline.sub_lengths[k + 1] = spline.sub_lengths[k] + spline.length_between(i, j as f64 * du, (j + 1) as f64 * du);
             }
             spline.lengths[i + 1] = spline.sub_lengths[(i + 1) * SUB];
+        }
+        if !spline.lengths[n - 1].is_finite() || spline.coeffs.iter().flatten().any(|c| !c.iter().all(|v| v.is_finite())) {
+            return Err(SplineError::TooLarge);
         }
         // Sample every sub-interval, so that a short, sharp segment is not missed.
         spline.max_curvature = (0..spline.sub_lengths.len() - 1)
@@ -155,7 +160,8 @@ impl<const N: usize> Path<N> for Spline<N> {
         for _ in 0..20 {
             let err = self.length_between(seg, u0, u) - target;
             let step = err / self.derivs(seg, u)[1].norm();
-            u = (u - step).clamp(u0, u0 + du);
+            // max/min rather than clamp: a NaN step must not panic.
+            u = (u - step).max(u0).min(u0 + du);
             if step.abs() < 1e-15 * h {
                 break;
             }

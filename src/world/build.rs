@@ -82,14 +82,14 @@ impl Check {
     }
 }
 
-pub fn validate(spec: &WorldFile, base: &std::path::Path) -> Vec<Problem> {
+pub fn validate(spec: &WorldFile, base: Option<&std::path::Path>) -> Vec<Problem> {
     match build(spec, base) {
         Ok(_) => Vec::new(),
         Err(p) => p,
     }
 }
 
-pub fn build(spec: &WorldFile, base: &std::path::Path) -> Result<AnyScenario, Vec<Problem>> {
+pub fn build(spec: &WorldFile, base: Option<&std::path::Path>) -> Result<AnyScenario, Vec<Problem>> {
     let mut c = Check(Vec::new());
     let physics = resolve_plant(&mut c, spec);
     let out = match spec.cobot {
@@ -182,7 +182,7 @@ fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<ScooterPhysicsSpec
     ok.then_some(ScooterPhysicsSpec { mass, thickness, wheels, servo, handle, gravity, substeps: spec.sim.substeps.max(1) })
 }
 
-fn attach_scooter_physics(c: &mut Check, s: &mut Scenario<Scooter, 3, 3>, ps: ScooterPhysicsSpec, spec: &WorldFile, base: &std::path::Path) {
+fn attach_scooter_physics(c: &mut Check, s: &mut Scenario<Scooter, 3, 3>, ps: ScooterPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
     let Some(op) = force_operator::<3>(c, spec, base) else { return };
     let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering, s.plant.direction);
     // Build once now, so that an impossible machine is a validation error.
@@ -208,7 +208,7 @@ fn servo_warning<const N: usize>(path: &dyn Path<N>, servo: &crate::actuators::S
     (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3}) at the operator's top speed ({v:.3}) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
 }
 
-fn force_operator<const N: usize>(c: &mut Check, spec: &WorldFile, base: &std::path::Path) -> Option<ForceOperator<N>> {
+fn force_operator<const N: usize>(c: &mut Check, spec: &WorldFile, base: Option<&std::path::Path>) -> Option<ForceOperator<N>> {
     let keys_from = |c: &mut Check, keys: &[Vec<f64>]| -> Option<Vec<(f64, [f64; 3])>> {
         let mut out: Vec<(f64, [f64; 3])> = Vec::with_capacity(keys.len());
         for (i, k) in keys.iter().enumerate() {
@@ -246,18 +246,18 @@ fn force_operator<const N: usize>(c: &mut Check, spec: &WorldFile, base: &std::p
             Some(ForceOperator::Script { keys, frame: if *frame == FrameSpec::Body { Frame::Body } else { Frame::World }, hold: *interpolation == Interpolation::Step })
         }
         OperatorSpec::Replay { file } => {
-            let path = base.join(file);
-            let text = match std::fs::read_to_string(&path) {
+            let shown = base.map(|b| b.join(file).display().to_string()).unwrap_or_else(|| file.clone());
+            let text = match super::bundled::read(base, file) {
                 Ok(t) => t,
                 Err(e) => {
-                    c.err("operator.file", format!("cannot read the force log {}: {e}", path.display()));
+                    c.err("operator.file", format!("cannot read the force log {shown}: {e}"));
                     return None;
                 }
             };
             match crate::operator::force::read_force_log(&text) {
                 Ok(keys) => Some(ForceOperator::Script { keys, frame: Frame::World, hold: false }),
                 Err(e) => {
-                    c.err("operator.file", format!("{}: {e}", path.display()));
+                    c.err("operator.file", format!("{shown}: {e}"));
                     None
                 }
             }
@@ -383,6 +383,10 @@ fn path<const N: usize>(c: &mut Check, spec: &PathSpec) -> Option<Arc<dyn Path<N
                 }
                 Err(crate::path::spline::SplineError::TooFewPoints) => {
                     c.err("path.points", format!("a waypoint path needs at least 3 points (got {})", pts.len()));
+                    None
+                }
+                Err(crate::path::spline::SplineError::TooLarge) => {
+                    c.err("path.points", "the waypoints are too far apart to compute with (the path's length overflows)".into());
                     None
                 }
                 Err(crate::path::spline::SplineError::RepeatedPoint(i)) => {

@@ -1,7 +1,8 @@
 //! World files: loading, `--set` overrides, validation with file, line and key,
 //! and building the runnable scenario.
 
-mod build;
+pub mod build;
+pub mod bundled;
 mod locate;
 pub mod schema;
 
@@ -153,7 +154,7 @@ impl World {
             }
         };
         let mut world = World { file: file.to_string(), text: text.to_string(), overrides: overrides.to_vec(), spec, warnings: Vec::new() };
-        let mut problems = build::validate(&world.spec, &world.base_dir());
+        let mut problems = build::validate(&world.spec, world.base_dir().as_deref());
         for p in problems.iter_mut() {
             p.overridden = overrides.iter().any(|(k, _)| p.key == *k || p.key.starts_with(&format!("{k}.")));
             if !p.overridden {
@@ -172,12 +173,16 @@ impl World {
     }
 
     pub fn build(&self) -> Result<AnyScenario, WorldError> {
-        build::build(&self.spec, &self.base_dir()).map_err(|problems| WorldError { file: self.file.clone(), problems })
+        build::build(&self.spec, self.base_dir().as_deref()).map_err(|problems| WorldError { file: self.file.clone(), problems })
     }
 
-    /// The folder relative paths in the world (force logs) are read from.
-    pub fn base_dir(&self) -> std::path::PathBuf {
-        std::path::Path::new(&self.file).parent().map(|p| p.to_path_buf()).unwrap_or_default()
+    /// The folder relative paths in the world (force logs) are read from; `None`
+    /// for a bundled world, whose files are bundled too.
+    pub fn base_dir(&self) -> Option<std::path::PathBuf> {
+        if self.file.starts_with("<bundled ") {
+            return None;
+        }
+        Some(std::path::Path::new(&self.file).parent().map(|p| p.to_path_buf()).unwrap_or_default())
     }
 }
 

@@ -11,7 +11,7 @@ pub fn bundled(name: &str) -> &'static str {
 
 pub fn world(name: &str, set: &[(&str, &str)]) -> World {
     let set: Vec<(String, String)> = set.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-    World::from_text(name, bundled(name), &set).unwrap_or_else(|e| panic!("{e}"))
+    World::from_text(&format!("<bundled {name}>"), bundled(name), &set).unwrap_or_else(|e| panic!("{e}"))
 }
 
 pub fn scenario(name: &str, set: &[(&str, &str)]) -> AnyScenario {

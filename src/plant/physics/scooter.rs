@@ -173,9 +173,6 @@ impl ScooterPhysics {
         let i_com = self.inertia();
         let mut report = PlantReport::<3, 3> { wrench: *wrench, ..Default::default() };
         for _ in 0..n {
-            for (i, s) in self.servos.iter_mut().enumerate() {
-                s.step(rates[i], h);
-            }
             self.mass_matrix = self.mass_about_reference(i_com);
             let minv = self.mass_matrix.try_inverse().unwrap_or_else(Matrix3::zeros);
             let r = self.config();
@@ -214,6 +211,12 @@ impl ScooterPhysics {
             let q = *self.world.bodies[self.body].rotation();
             let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
             self.theta += wrap_pi(yaw - self.theta);
+            // The servos turn after the constraint was imposed at (R_k, phi_k): rows of a
+            // pose and a steering from different instants disagree by phi_dot h, which
+            // stiff wheels would fight.
+            for (i, s) in self.servos.iter_mut().enumerate() {
+                s.step(rates[i], h);
+            }
         }
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();

@@ -1,0 +1,30 @@
+//! The bundled worlds and the files they use, compiled into the binary so that
+//! `cobot run NAME` works from any folder.
+
+/// The bundled worlds, compiled into the binary so `cobot run NAME` works anywhere.
+pub const WORLDS: &[(&str, &str)] = &[
+    ("jib_line", include_str!("../../worlds/jib_line.toml")),
+    ("jib_circle", include_str!("../../worlds/jib_circle.toml")),
+    ("scooter_helix", include_str!("../../worlds/scooter_helix.toml")),
+    ("unicycle_waypoints", include_str!("../../worlds/unicycle_waypoints.toml")),
+    ("scooter_push", include_str!("../../worlds/scooter_push.toml")),
+    ("scooter_shove", include_str!("../../worlds/scooter_shove.toml")),
+    ("scooter_replay", include_str!("../../worlds/scooter_replay.toml")),
+    ("scooter_goal", include_str!("../../worlds/scooter_goal.toml")),
+];
+
+/// Files the bundled worlds refer to (force logs), by their path relative to `worlds/`.
+pub const FILES: &[(&str, &str)] = &[("logs/scooter_replay.csv", include_str!("../../worlds/logs/scooter_replay.csv"))];
+
+/// Reads a file a world refers to: relative to the world's folder, or for a
+/// bundled world from the bundled files.
+pub fn read(base: Option<&std::path::Path>, file: &str) -> std::io::Result<String> {
+    match base {
+        Some(b) => std::fs::read_to_string(b.join(file)),
+        None => FILES
+            .iter()
+            .find(|(n, _)| *n == file)
+            .map(|(_, t)| t.to_string())
+            .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::NotFound, format!("{file} is not among the bundled files"))),
+    }
+}

@@ -151,3 +151,86 @@ fn a_nominal_physics_run_rolls_without_skidding_and_slips_under_1e_4_m_per_s() {
     assert!(!skid, "a wheel skidded in the nominal run");
     assert!(rms < 1e-4, "lateral slip rms {rms:.3e} m/s");
 }
+
+#[test]
+fn the_jib_physics_plant_follows_the_kinematic_plant() {
+    for name in ["jib_line", "jib_circle"] {
+        let (k, p) = match (common::scenario(name, &[]), common::scenario(name, &[("sim.plant", "\"physics\""), ("plant.servo.bandwidth", "1000")])) {
+            (cobot::world::AnyScenario::Jib(k), cobot::world::AnyScenario::Jib(p)) => (k, p),
+            _ => unreachable!(),
+        };
+        let mut ks = cobot::sim::MemorySink::default();
+        k.run(&k.settings, &mut ks, None).unwrap();
+        let mut ps = cobot::sim::MemorySink::default();
+        p.run(&p.settings, &mut ps, None).unwrap();
+        let mut worst: f64 = 0.0;
+        for r in &ps.rows {
+            if let Some(c) = common::config_at(&ks.rows, r.s) {
+                worst = worst.max((c - r.config).norm());
+            }
+        }
+        eprintln!("{name}: physics vs kinematic, largest distance at equal pathlength {worst:.3e} m");
+        assert!(worst < 0.01, "{name}: the traced curves differ by {worst:.4} m");
+    }
+}
+
+/// The jib with its CVT held at one angle: the coupling tangent is constant, so
+/// joint space moves along the fixed direction `u = D^-1 t`, and the reduced
+/// dynamics `(u^T M u) w_dot = u^T (Q - c)` (SPEC section 10) integrated by a
+/// fine RK4 here is the exact reference.
+#[test]
+fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
+    use cobot::cobot::{Architecture, Jib, JointSpace};
+    use cobot::plant::physics::{JibPhysics, JibPhysicsSpec, PhysicsPlant};
+    use nalgebra::{Matrix2, Vector2};
+    let arch = Jib { rho: 0.8, pivot: Vector2::zeros() };
+    let spec = JibPhysicsSpec { boom_mass: 15.0, boom_length: 20.0, cart_mass: 10.0, cvt_mu: 100.0, cvt_preload: 1e4, cvt_creep: 0.0, servo: ServoSpec { rate_limit: 1e9, accel_limit: 1e12, bandwidth: 1e9 }, substeps: 1 };
+    let phi = 0.9;
+    let t = arch.cvts()[0].tangent(phi);
+    let d = arch.transmission(0);
+    let u = d.try_inverse().unwrap() * t;
+    let r0 = Vector2::new(1.5, 0.0);
+    let jac0 = arch.joint_jacobian(&r0);
+    let dir0 = (jac0.try_inverse().unwrap() * u).normalize();
+    let mut p = JibPhysics::new(arch.clone(), spec.clone(), r0, phi, dir0).unwrap();
+    let inertia = p.inertia();
+    let force = Vector2::new(3.0, 4.0);
+    let mc = spec.cart_mass;
+    // Reference: state (r, theta, w), q_dot = u w.
+    let deriv = |x: [f64; 3]| -> [f64; 3] {
+        let (r, th, w) = (x[0], x[1], x[2]);
+        let cfg = Vector2::new(r * th.cos(), r * th.sin());
+        let q_force = arch.joint_jacobian(&cfg).try_inverse().unwrap().transpose() * force;
+        let qd = u * w;
+        let c = Vector2::new(-mc * r * qd[1] * qd[1], 2.0 * mc * r * qd[0] * qd[1]);
+        let m = Matrix2::new(mc, 0.0, 0.0, inertia + mc * r * r);
+        let wd = u.dot(&(q_force - c)) / u.dot(&(m * u));
+        [u[0] * w, u[1] * w, wd]
+    };
+    let mut x = [1.5, 0.0, 0.0];
+    let h = 1e-5;
+    for _ in 0..1_000_000 {
+        let k1 = deriv(x);
+        let a = |k: &[f64; 3], s: f64| [x[0] + k[0] * s, x[1] + k[1] * s, x[2] + k[2] * s];
+        let k2 = deriv(a(&k1, h / 2.0));
+        let k3 = deriv(a(&k2, h / 2.0));
+        let k4 = deriv(a(&k3, h));
+        for i in 0..3 {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    let m_end = Matrix2::new(mc, 0.0, 0.0, inertia + mc * x[0] * x[0]);
+    let ke_exact = 0.5 * x[2] * x[2] * u.dot(&(m_end * u));
+    let pose_exact = Vector2::new(x[0] * x[1].cos(), x[0] * x[1].sin());
+    let dt = 1e-3;
+    for _ in 0..10_000 {
+        p.step(&force, &nalgebra::SVector::<f64, 1>::zeros(), dt);
+    }
+    let ke = p.kinetic_energy();
+    let pose = p.sensors(10.0).config;
+    let ke_err = (ke - ke_exact).abs() / ke_exact;
+    let pos_err = (pose - pose_exact).norm();
+    eprintln!("jib after 10 s at 1 kHz: kinetic energy {ke:.6} J vs exact {ke_exact:.6} J (rel. error {ke_err:.2e}); cart position error {pos_err:.2e} m (moved {:.3} m)", (pose_exact - r0).norm());
+    assert!(ke_err < 0.01, "kinetic energy off by {ke_err:.3e}");
+    assert!(pos_err < 0.005, "final position off by {pos_err:.3e} m");
+}

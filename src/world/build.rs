@@ -5,7 +5,7 @@ use super::Problem;
 use crate::cobot::{Architecture, Jib, Kinematics, Scooter, Unicycle};
 use crate::control::{FollowerState, Gains, PathFollower};
 use crate::operator::{ForceOperator, Frame, Profile, ProfileError, SpeedOperator};
-use crate::plant::physics::{PhysicsPlant, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+use crate::plant::physics::{JibPhysics, JibPhysicsSpec, PhysicsPlant, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 use crate::path::{Helix, Line, Path, Spline};
 use crate::plant::KinematicPlant;
 use crate::sim::{MetricsConfig, SimSettings};
@@ -99,7 +99,13 @@ pub fn build(spec: &WorldFile, base: Option<&std::path::Path>) -> Result<AnyScen
             if spec.plant.wheels.is_some() || spec.model.wheels.is_some() {
                 c.err("plant.wheels", "the jib has no wheels (wheels belong to a scooter)".into());
             }
-            assemble(&mut c, spec, plant, model).map(AnyScenario::Jib)
+            let phys = if physics { jib_physics(&mut c, spec) } else { None };
+            assemble(&mut c, spec, plant, model).map(|mut s| {
+                if let Some(ps) = phys {
+                    attach_jib_physics(&mut c, &mut s, ps, spec, base);
+                }
+                AnyScenario::Jib(s)
+            })
         }
         CobotKind::Scooter => {
             let plant = scooter(&mut c, spec);
@@ -135,7 +141,7 @@ pub fn build(spec: &WorldFile, base: Option<&std::path::Path>) -> Result<AnyScen
 
 /// Physics where the cobot has a physics model (Scooter), unless the world says.
 fn resolve_plant(c: &mut Check, spec: &WorldFile) -> bool {
-    let has_physics = spec.cobot == CobotKind::Scooter;
+    let has_physics = matches!(spec.cobot, CobotKind::Scooter | CobotKind::Jib);
     match spec.sim.plant {
         Some(PlantKind::Physics) if !has_physics => {
             c.err("sim.plant", format!("the {} has no physics model yet: use plant = \"kinematic\"", match spec.cobot {
@@ -173,13 +179,9 @@ fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<ScooterPhysicsSpec
             wheels[i] = WheelPhysics { mu: w.mu, creep: w.creep };
         }
     }
-    let servo = p.servo.unwrap_or_default();
-    ok &= c.positive("plant.servo.rate_limit", servo.rate_limit) & c.positive("plant.servo.accel_limit", servo.accel_limit) & c.positive("plant.servo.bandwidth", servo.bandwidth);
-    if spec.sim.substeps == 0 || spec.sim.substeps > 1000 {
-        c.err("sim.substeps", format!("must be between 1 and 1000 (got {})", spec.sim.substeps));
-        ok = false;
-    }
-    ok.then_some(ScooterPhysicsSpec { mass, thickness, wheels, servo, handle, gravity, substeps: spec.sim.substeps.max(1) })
+    let servo = servo_spec(c, spec);
+    let substeps = substeps(c, spec);
+    Some(ScooterPhysicsSpec { mass, thickness, wheels, servo: servo?, handle, gravity, substeps: substeps? }).filter(|_| ok)
 }
 
 fn attach_scooter_physics(c: &mut Check, s: &mut Scenario<Scooter, 3, 3>, ps: ScooterPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
@@ -206,6 +208,54 @@ fn servo_warning<const N: usize>(path: &dyn Path<N>, servo: &crate::actuators::S
     };
     let need = path.max_curvature() * v;
     (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3}) at the operator's top speed ({v:.3}) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
+}
+
+fn substeps(c: &mut Check, spec: &WorldFile) -> Option<u32> {
+    if spec.sim.substeps == 0 || spec.sim.substeps > 1000 {
+        c.err("sim.substeps", format!("must be between 1 and 1000 (got {})", spec.sim.substeps));
+        return None;
+    }
+    Some(spec.sim.substeps)
+}
+
+fn servo_spec(c: &mut Check, spec: &WorldFile) -> Option<crate::actuators::ServoSpec> {
+    let servo = spec.plant.servo.unwrap_or_default();
+    let ok = c.positive("plant.servo.rate_limit", servo.rate_limit) & c.positive("plant.servo.accel_limit", servo.accel_limit) & c.positive("plant.servo.bandwidth", servo.bandwidth);
+    ok.then_some(servo)
+}
+
+fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsSpec> {
+    let p = &spec.plant;
+    let (boom_mass, boom_length, cart_mass) = (p.boom_mass.unwrap_or(15.0), p.boom_length.unwrap_or(3.0), p.cart_mass.unwrap_or(10.0));
+    let (cvt_mu, cvt_preload, cvt_creep) = (p.cvt_mu.unwrap_or(0.8), p.cvt_preload.unwrap_or(500.0), p.cvt_creep.unwrap_or(super::schema::default_creep()));
+    let mut ok = c.positive("plant.boom_mass", boom_mass) & c.positive("plant.boom_length", boom_length) & c.positive("plant.cart_mass", cart_mass) & c.positive("plant.cvt_preload", cvt_preload);
+    for (key, v) in [("plant.cvt_mu", cvt_mu), ("plant.cvt_creep", cvt_creep)] {
+        if !(v.is_finite() && v >= 0.0) {
+            c.err(key, format!("must be a finite number >= 0 (got {v})"));
+            ok = false;
+        }
+    }
+    let servo = servo_spec(c, spec);
+    let substeps = substeps(c, spec);
+    if p.mass.is_some() || p.thickness.is_some() || p.handle.is_some() {
+        c.err("plant.mass", "mass, thickness and handle describe Scooter's chassis; the jib has boom_mass, boom_length and cart_mass".into());
+        ok = false;
+    }
+    Some(JibPhysicsSpec { boom_mass, boom_length, cart_mass, cvt_mu, cvt_preload, cvt_creep, servo: servo?, substeps: substeps? }).filter(|_| ok)
+}
+
+fn attach_jib_physics(c: &mut Check, s: &mut Scenario<Jib, 2, 1>, ps: JibPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
+    let Some(op) = force_operator::<2>(c, spec, base) else { return };
+    let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering[0], s.plant.direction);
+    if let Err(e) = JibPhysics::new(arch.clone(), ps.clone(), config, steering, direction) {
+        c.err("plant.boom_length", e);
+        return;
+    }
+    if let Some(warning) = servo_warning(&*s.follower.path, &ps.servo, spec) {
+        c.0.push(Problem::warning("plant.servo.rate_limit", warning));
+    }
+    let factory = PlantFactory(Arc::new(move || JibPhysics::new(arch.clone(), ps.clone(), config, steering, direction).map(|p| Box::new(p) as Box<dyn PhysicsPlant<2, 1>>)));
+    s.physics = Some((factory, op));
 }
 
 fn force_operator<const N: usize>(c: &mut Check, spec: &WorldFile, base: Option<&std::path::Path>) -> Option<ForceOperator<N>> {
@@ -467,7 +517,7 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
     let path = path::<N>(c, &spec.path);
     let gains = gains::<N>(c, &spec.controller);
     let operator = operator(c, &spec.operator);
-    let physics = matches!(spec.sim.plant, Some(PlantKind::Physics)) || (spec.sim.plant.is_none() && spec.cobot == CobotKind::Scooter);
+    let physics = matches!(spec.sim.plant, Some(PlantKind::Physics)) || (spec.sim.plant.is_none() && spec.cobot != CobotKind::Unicycle);
     if !physics && !matches!(spec.operator, OperatorSpec::Speed { .. }) {
         c.err("operator.kind", "the kinematic plant is driven by a speed operator; force operators (script, replay, goal) need the physics plant".into());
     }

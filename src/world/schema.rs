@@ -81,6 +81,16 @@ pub struct PlantSpec {
     pub gravity: Option<f64>,
     /// Physics plant: the steering servos.
     pub servo: Option<crate::actuators::ServoSpec>,
+    /// Jib physics: boom mass (kg, default 15) and length (m, default 3).
+    pub boom_mass: Option<f64>,
+    pub boom_length: Option<f64>,
+    /// Jib physics: cart mass, kg (default 10).
+    pub cart_mass: Option<f64>,
+    /// Jib physics: the CVT's friction coefficient (default 0.8), roller preload (N,
+    /// default 500) and creep ((m/s)/N, default 1e-6).
+    pub cvt_mu: Option<f64>,
+    pub cvt_preload: Option<f64>,
+    pub cvt_creep: Option<f64>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]

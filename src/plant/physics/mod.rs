@@ -10,10 +10,12 @@
 //! friction limit a bound on each row's impulse. Rapier integrates the poses and
 //! holds the bodies, shapes and mass properties.
 
+mod jib;
 mod projection;
 mod scooter;
 
-pub use projection::{project, Contact, Projection};
+pub use projection::{constrained_step, project, Contact, Projection};
+pub use jib::{JibPhysics, JibPhysicsSpec};
 pub use scooter::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 
 use crate::control::Sensors;

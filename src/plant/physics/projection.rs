@@ -77,6 +77,41 @@ pub fn project<const N: usize, const C: usize>(a: &SMatrix<f64, C, N>, minv: &SM
     Projection { impulse: lambda, slip, skid }
 }
 
+/// One constrained velocity update of a plant with generalised velocity `v`, mass
+/// matrix `m` and generalised force `q` (applied forces plus velocity terms, of
+/// which `work` is the applied part) over a step `h`: the free update, the
+/// constraint projection, and, while every row grips, the energy balance of
+/// workless constraints restored (SPEC section 10): projecting the end-of-step
+/// velocity removes the energy of its turned part, an O(h) loss per unit time; the
+/// kinetic energy is set to the human's work along the allowed motion, less what
+/// creep dissipates. `m_end` is the mass matrix where the step ends (it differs
+/// from `m` when the inertia depends on the configuration, as the jib's does).
+#[allow(clippy::too_many_arguments)]
+pub fn constrained_step<const N: usize, const C: usize>(
+    a: &SMatrix<f64, C, N>,
+    m: &SMatrix<f64, N, N>,
+    m_end: &SMatrix<f64, N, N>,
+    v: &mut SVector<f64, N>,
+    q: &SVector<f64, N>,
+    work: &SVector<f64, N>,
+    h: f64,
+    contacts: &[Contact; C],
+) -> Projection<C> {
+    let minv = m.try_inverse().unwrap_or_else(SMatrix::zeros);
+    let (v_before, ke_before) = (*v, 0.5 * v.dot(&(m * *v)));
+    *v += minv * q * h;
+    let p = project(a, &minv, v, h, contacts);
+    if !p.skid.iter().any(|s| *s) {
+        let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
+        let target = ke_before + h * work.dot(&(0.5 * (v_before + *v))) - creep_loss;
+        let ke_after = 0.5 * v.dot(&(m_end * *v));
+        if ke_after > 1e-12 && target > 0.0 {
+            *v *= (target / ke_after).sqrt();
+        }
+    }
+    p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

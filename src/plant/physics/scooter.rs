@@ -2,7 +2,7 @@
 //! moving in the floor plane (z translation and x, y rotations locked), each
 //! steered wheel a friction-limited no-slip constraint at its contact point.
 
-use super::{project, Contact, PlantReport};
+use super::{constrained_step, Contact, PlantReport};
 use crate::actuators::{Servo, ServoSpec};
 use crate::cobot::{Kinematics, Scooter};
 use crate::control::Sensors;
@@ -174,29 +174,14 @@ impl ScooterPhysics {
         let mut report = PlantReport::<3, 3> { wrench: *wrench, ..Default::default() };
         for _ in 0..n {
             self.mass_matrix = self.mass_about_reference(i_com);
-            let minv = self.mass_matrix.try_inverse().unwrap_or_else(Matrix3::zeros);
             let r = self.config();
             let mut v = self.velocity();
             // Centripetal term of a reference point off the centre of mass.
             let d = self.com_offset_world();
             let w = v.z;
             let bias = Vector3::new(self.spec.mass * w * w * d.x, self.spec.mass * w * w * d.y, 0.0);
-            let (v_before, ke_before) = (v, 0.5 * v.dot(&(self.mass_matrix * v)));
-            v += minv * (wrench + bias) * h;
             let rows = self.arch.constraint_rows(&r, &self.steering());
-            let p = project(&rows, &minv, &mut v, h, &self.contacts);
-            if !p.skid.iter().any(|s| *s) {
-                // Ideal constraints are workless (SPEC section 10), but projecting the
-                // end-of-step velocity removes the energy of its turned part, an O(h)
-                // loss per unit time. Restore the energy balance: the human's work along
-                // the allowed motion, less what creep dissipates.
-                let creep_loss: f64 = (0..3).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
-                let target = ke_before + h * wrench.dot(&(0.5 * (v_before + v))) - creep_loss;
-                let ke_after = 0.5 * v.dot(&(self.mass_matrix * v));
-                if ke_after > 1e-12 && target > 0.0 {
-                    v *= (target / ke_after).sqrt();
-                }
-            }
+            let p = constrained_step(&rows, &self.mass_matrix, &self.mass_matrix, &mut v, &(wrench + bias), wrench, h, &self.contacts);
             for i in 0..3 {
                 report.force[i] = p.impulse[i] / h;
                 report.slip[i] = p.slip[i];

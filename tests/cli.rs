@@ -171,7 +171,7 @@ fn bad_input_is_rejected_with_exit_code_2_and_the_problem_named() {
         ("negative friction", push.replace("mu = 0.8\n[[plant.wheels]]\nx = -0.125\ny = 0.2165", "mu = -0.8\n[[plant.wheels]]\nx = -0.125\ny = 0.2165"), vec![], "plant.wheels.0.mu"),
         ("zero mass", push.replace("mass = 20.0", "mass = 0.0"), vec![], "plant.mass"),
         ("zero servo bandwidth", push.replace("bandwidth = 200.0", "bandwidth = 0.0"), vec![], "plant.servo.bandwidth"),
-        ("jib on physics", jib.to_string(), vec!["--plant", "physics"], "no physics model"),
+        ("unicycle on physics", uni.to_string(), vec!["--plant", "physics"], "no physics model"),
         ("force operator on the kinematic plant", shove.to_string(), vec!["--plant", "kinematic"], "physics plant"),
         ("unsorted script", shove.replace("[3.0, 0.0, 0.0, 0.0], [3.001", "[3.0, 0.0, 0.0, 0.0], [2.001"), vec![], "operator.keys.4"),
         ("missing force log", replay.replace("logs/scooter_replay.csv", "logs/nope.csv"), vec![], "cannot read the force log"),

@@ -1,0 +1,43 @@
+//! The physics-backed plant: one control period of the rapier Scooter (servos,
+//! velocity projection, rapier step), and a whole 20 s Scooter run at 1 kHz
+//! through the sampled loop. Target: the run at least 100 times faster than real
+//! time on one core.
+
+use cobot::sim::{Metrics, MetricsConfig};
+use cobot::world::{AnyScenario, World};
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector3;
+use std::hint::black_box;
+
+fn scooter(set: &[(&str, &str)]) -> cobot::world::Scenario<cobot::cobot::Scooter, 3, 3> {
+    let text = cobot::cli::BUNDLED.iter().find(|(n, _)| *n == "scooter_push").unwrap().1;
+    let set: Vec<(String, String)> = set.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    match World::from_text("<bundled scooter_push>", text, &set).unwrap().build().unwrap() {
+        AnyScenario::Scooter(s) => s,
+        _ => unreachable!(),
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let s = scooter(&[]);
+    let (factory, _) = s.physics.clone().unwrap();
+    let mut plant = (factory.0)().unwrap();
+    let wrench = Vector3::new(5.0, 2.0, 0.1);
+    let rates = Vector3::new(0.1, 0.1, 0.1);
+    c.bench_function("physics_step/scooter", |b| b.iter(|| plant.step(black_box(&wrench), black_box(&rates), 1e-3)));
+
+    let run = scooter(&[("sim.duration", "20.0")]);
+    let mut g = c.benchmark_group("physics_run");
+    g.sample_size(10);
+    g.bench_function("scooter_20s_1khz", |b| {
+        b.iter(|| {
+            let mut m = Metrics::new(MetricsConfig::default());
+            run.run(&run.settings, &mut m, None).unwrap();
+            black_box(m.steps)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -266,3 +266,14 @@ fn the_summary_reports_skids() {
     let o = cobot(&["run", "worlds/scooter_shove.toml"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("skids"));
 }
+
+#[test]
+fn a_servo_too_slow_for_the_path_gives_a_warning_and_still_runs() {
+    // The push circle has curvature 1/1.5; at 0.8 m/s it needs about 0.53 rad/s.
+    let o = cobot(&["check", "worlds/scooter_push.toml", "--set", "plant.servo.rate_limit=0.3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let msg = text(&o);
+    assert!(msg.contains("warning: plant.servo.rate_limit") && msg.contains("0.53 rad/s"), "{msg}");
+    let o = cobot(&["check", "worlds/scooter_push.toml"]);
+    assert!(!text(&o).contains("warning"), "{}", text(&o));
+}

@@ -84,12 +84,13 @@ impl Check {
 
 pub fn validate(spec: &WorldFile, base: Option<&std::path::Path>) -> Vec<Problem> {
     match build(spec, base) {
-        Ok(_) => Vec::new(),
+        Ok((_, warnings)) => warnings,
         Err(p) => p,
     }
 }
 
-pub fn build(spec: &WorldFile, base: Option<&std::path::Path>) -> Result<AnyScenario, Vec<Problem>> {
+/// The scenario and the warnings, or every problem found.
+pub fn build(spec: &WorldFile, base: Option<&std::path::Path>) -> Result<(AnyScenario, Vec<Problem>), Vec<Problem>> {
     let mut c = Check(Vec::new());
     let physics = resolve_plant(&mut c, spec);
     let out = match spec.cobot {
@@ -129,7 +130,7 @@ pub fn build(spec: &WorldFile, base: Option<&std::path::Path>) -> Result<AnyScen
         }
     };
     match out {
-        Some(s) if !c.0.iter().any(|p| p.severity == super::Severity::Error) => Ok(s),
+        Some(s) if !c.0.iter().any(|p| p.severity == super::Severity::Error) => Ok((s, c.0)),
         _ => {
             if c.0.is_empty() {
                 c.err("", "the world could not be built".into());

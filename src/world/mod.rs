@@ -173,7 +173,7 @@ impl World {
     }
 
     pub fn build(&self) -> Result<AnyScenario, WorldError> {
-        build::build(&self.spec, self.base_dir().as_deref()).map_err(|problems| WorldError { file: self.file.clone(), problems })
+        build::build(&self.spec, self.base_dir().as_deref()).map(|(s, _)| s).map_err(|problems| WorldError { file: self.file.clone(), problems })
     }
 
     /// The folder relative paths in the world (force logs) are read from; `None`

@@ -1,14 +1,17 @@
 //! The physics-backed plant: rapier rigid bodies pushed by the simulated human,
 //! with each CVT's no-slip constraint imposed on the task velocity every substep.
 //!
-//! Why a velocity projection rather than a lock joint re-anchored each step: the
-//! constraint is nonholonomic, so a positional joint must be torn down and rebuilt
-//! every step and its error correction fights the steering (measured as lateral
-//! slip in early trials of the approach); the projection imposes `A(R, phi) v = 0`
-//! exactly at the velocity level, is the Lagrange-d'Alembert impulse (the smallest
-//! change of kinetic energy that satisfies the constraints), and makes the
-//! friction limit a bound on each row's impulse. Rapier integrates the poses and
-//! holds the bodies, shapes and mass properties.
+//! Why a velocity projection rather than a one-axis lock joint re-anchored at
+//! each contact point every step: the constraint is nonholonomic, so a positional
+//! joint must be rebuilt every step, and its positional error correction acts on
+//! an error that should not exist; the projection imposes `A(R, phi) v = 0`
+//! exactly at the velocity level as the Lagrange-d'Alembert impulse (the smallest
+//! change of kinetic energy that satisfies the constraints), and the friction
+//! limit becomes a bound on each row's impulse. What it achieves is measured in
+//! tests/physics.rs: kinetic energy within 1e-6 of the exact reduced models after
+//! 10 s at 1 kHz, and 5e-6 m/s rms lateral slip in a nominal run (the lock-joint
+//! alternative has not been built to compare). Rapier integrates the poses and
+//! holds the bodies, joints, shapes and mass properties.
 
 mod jib;
 mod projection;

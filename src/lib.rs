@@ -16,3 +16,4 @@ pub mod plant;
 pub mod sim;
 pub mod world;
 pub mod cli;
+pub mod sweep;

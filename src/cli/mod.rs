@@ -2,6 +2,7 @@
 //! testable without the binary.
 
 mod run;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -37,6 +38,9 @@ pub enum Command {
     /// List the bundled worlds.
     #[command(after_help = "Example:\n  cobot worlds")]
     Worlds,
+    /// Run a world many times with fields varied, in parallel; one row per case.
+    #[command(after_help = "Examples:\n  cobot sweep scooter_helix --vary model.wheels.0.x=0.24:0.26:5 --csv wheels.csv\n  cobot sweep jib_line --set \"path.point=[0.0, -1.0]\" --vary model.rho=uniform:0.9:1.1 --samples 32 --seed 1")]
+    Sweep(sweep::SweepArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -89,6 +93,7 @@ pub fn main() -> ExitCode {
     };
     match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
         Command::Check { worlds, set } => check(&worlds, &set),
         Command::Worlds => {
             for (name, text) in BUNDLED {

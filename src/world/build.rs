@@ -47,6 +47,24 @@ pub enum AnyScenario {
     Unicycle(Scenario<Unicycle, 2, 1>),
 }
 
+impl AnyScenario {
+    /// Runs with only the metrics recorded; the summary holds what was reached even
+    /// when the run fails.
+    pub fn run_with_metrics(&self, stop: Option<&std::sync::atomic::AtomicBool>) -> (Result<(), crate::sim::RunError>, crate::sim::Summary) {
+        fn go<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>, stop: Option<&std::sync::atomic::AtomicBool>) -> (Result<(), crate::sim::RunError>, crate::sim::Summary) {
+            let start = std::time::Instant::now();
+            let mut m = crate::sim::Metrics::new(s.metrics);
+            let r = s.run(&s.settings, &mut m, stop);
+            (r, m.summary(start.elapsed().as_secs_f64()))
+        }
+        match self {
+            AnyScenario::Jib(s) => go(s, stop),
+            AnyScenario::Scooter(s) => go(s, stop),
+            AnyScenario::Unicycle(s) => go(s, stop),
+        }
+    }
+}
+
 /// Collects problems while building.
 struct Check(Vec<Problem>);
 

@@ -36,6 +36,24 @@ fn bench(c: &mut Criterion) {
             black_box(m.steps)
         })
     });
+    // The same run saving every step to an .rrd (target: at most 1.5 times the plain run).
+    let path = std::env::temp_dir().join("cobot-bench.rrd");
+    let planned = run.follower.path.polyline(0.01, (0.0, 20.0));
+    g.bench_function("scooter_20s_1khz_save_rrd", |b| {
+        b.iter(|| {
+            let sinks = cobot::record::Sinks { save: Some(path.clone()), spawn: false, connect: None };
+            let rec = sinks.open("bench", cobot::record::blueprint(&["x", "y", "theta"], true)).unwrap();
+            let body = cobot::record::Body::Scooter { wheels: run.plant.arch.wheels.map(|w| [w.x, w.y]) };
+            let mut r = cobot::record::RerunSink::<3, 3>::new(rec, vec!["x", "y", "theta"], body, true, &planned, "world", "settings").unwrap();
+            let mut m = Metrics::new(MetricsConfig::default());
+            {
+                let mut fan = cobot::sim::Fanout(vec![&mut m, &mut r]);
+                run.run(&run.settings, &mut fan, None).unwrap();
+            }
+            r.finish().unwrap();
+            black_box(m.steps)
+        })
+    });
     g.finish();
 }
 

@@ -17,3 +17,4 @@ pub mod sim;
 pub mod world;
 pub mod cli;
 pub mod sweep;
+pub mod record;

@@ -23,7 +23,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run a world and print a summary.
-    #[command(after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3\n  cobot run scooter_helix --plant physics --csv helix.csv")]
+    #[command(after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3\n  cobot run scooter_helix --plant physics --csv helix.csv\n  cobot run scooter_shove --save shove.rrd --spawn")]
     Run(RunArgs),
     /// Validate world files without running them; one line per problem.
     #[command(after_help = "Example:\n  cobot check worlds/*.toml")]
@@ -66,6 +66,15 @@ pub struct RunArgs {
     /// Log every N-th step (overrides sim.log_every).
     #[arg(long, value_name = "N")]
     pub log_every: Option<u64>,
+    /// Save a Rerun recording (written as NAME.partial.rrd until the run completes).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub save: Option<PathBuf>,
+    /// Spawn a Rerun viewer (a `rerun` executable of version 0.36.3 on PATH) and stream to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Stream to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect: Option<String>,
 }
 
 pub use crate::world::bundled::WORLDS as BUNDLED;

@@ -2,6 +2,7 @@
 
 use super::{load_world, RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
 use crate::cobot::Architecture;
+use crate::record::{Body, RerunSink};
 use crate::sim::{CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
 use crate::world::{AnyScenario, Scenario};
 use std::process::ExitCode;
@@ -41,10 +42,16 @@ pub fn run(args: &RunArgs) -> ExitCode {
         // A second Ctrl-C while the first is handled falls through to the default.
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
+    let body = match &scenario {
+        AnyScenario::Jib(s) => Body::Jib { pivot: [s.plant.arch.pivot.x, s.plant.arch.pivot.y], boom_length: world.spec.plant.boom_length.unwrap_or(3.0) },
+        AnyScenario::Scooter(s) => Body::Scooter { wheels: s.plant.arch.wheels.map(|w| [w.x, w.y]) },
+        AnyScenario::Unicycle(_) => Body::Point,
+    };
+    let ctx = Context { args, world: &world, body, stop: &stop };
     let outcome = match scenario {
-        AnyScenario::Jib(s) => execute(&s, args, &stop),
-        AnyScenario::Scooter(s) => execute(&s, args, &stop),
-        AnyScenario::Unicycle(s) => execute(&s, args, &stop),
+        AnyScenario::Jib(s) => execute(&s, &ctx),
+        AnyScenario::Scooter(s) => execute(&s, &ctx),
+        AnyScenario::Unicycle(s) => execute(&s, &ctx),
     };
     match outcome {
         Ok(summary) => {
@@ -79,7 +86,31 @@ enum Failure {
     Run { error: RunError, summary: Summary, kept: Vec<String> },
 }
 
-fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>, args: &RunArgs, stop: &AtomicBool) -> Result<Summary, Failure> {
+struct Context<'a> {
+    args: &'a RunArgs,
+    world: &'a crate::world::World,
+    body: Body,
+    stop: &'a AtomicBool,
+}
+
+/// The run's settings, as recorded beside it.
+fn settings_document(ctx: &Context, settings: &crate::sim::SimSettings, physics: bool) -> String {
+    let sets: Vec<String> = ctx.world.overrides.iter().map(|(k, v)| format!("`{k}={v}`")).collect();
+    format!(
+        "# cobot run\n\n- world: `{}`\n- plant: {}\n- dt: {} s, duration: {} s, log every {} steps\n- seed: {}\n- overrides: {}\n- cobot {}\n",
+        ctx.world.file,
+        if physics { "physics (rapier)" } else { "kinematic" },
+        settings.dt,
+        settings.duration,
+        settings.log_every,
+        ctx.world.spec.sim.seed,
+        if sets.is_empty() { "none".to_string() } else { sets.join(", ") },
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
+fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>, ctx: &Context) -> Result<Summary, Failure> {
+    let (args, stop) = (ctx.args, ctx.stop);
     let mut settings = s.settings;
     if let Some(n) = args.log_every {
         settings.log_every = n;
@@ -93,6 +124,16 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
         }
         None => None,
     };
+    let sinks = crate::record::Sinks { save: args.save.clone(), spawn: args.spawn, connect: args.connect.clone() };
+    let mut recorder = if sinks.any() {
+        let columns = s.coordinates();
+        let rec = sinks.open(&ctx.world.file, crate::record::blueprint(&columns.coordinates, columns.physics)).map_err(Failure::Setup)?;
+        let planned = s.follower.path.polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
+        let doc = settings_document(ctx, &settings, columns.physics);
+        Some(RerunSink::<N, C>::new(rec, columns.coordinates.clone(), ctx.body.clone(), columns.physics, &planned, &ctx.world.text, &doc).map_err(|e| Failure::Setup(format!("recording: {e}")))?)
+    } else {
+        None
+    };
     let start = Instant::now();
     let total_steps = (settings.duration / settings.dt).round() as u64;
     let mut progress = Progress::new(total_steps, args.quiet);
@@ -101,10 +142,26 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
         if let Some((_, sink)) = csv.as_mut() {
             sinks.push(sink);
         }
+        if let Some(r) = recorder.as_mut() {
+            sinks.push(r);
+        }
         let mut fan = Fanout(sinks);
         s.run(&settings, &mut fan, Some(stop))
     };
     progress.bar.finish_and_clear();
+    // The recording is flushed on every exit path; it is renamed only when complete.
+    let mut recording_kept = None;
+    if let Some(mut r) = recorder.take() {
+        let flushed = r.finish();
+        drop(r);
+        if let (Some(partial), Some(target)) = (sinks.partial_path(), sinks.save.as_ref()) {
+            if result.is_ok() && flushed.is_ok() {
+                std::fs::rename(&partial, target).map_err(|e| Failure::Setup(format!("--save {}: {e}", target.display())))?;
+            } else {
+                recording_kept = Some(partial.display().to_string());
+            }
+        }
+    }
     let summary = metrics.summary(start.elapsed().as_secs_f64());
     match result {
         Ok(_) => {
@@ -120,6 +177,7 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
                 let _ = std::io::Write::flush(&mut w);
                 kept.push(file.partial.display().to_string());
             }
+            kept.extend(recording_kept);
             Err(Failure::Run { error, summary, kept })
         }
     }

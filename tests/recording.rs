@@ -1,0 +1,99 @@
+//! A saved recording decoded back: the entity tree of the README, one error
+//! sample per logged step equal to the CSV's, static data static, and the layout
+//! sent with it.
+
+mod common;
+
+use re_chunk::Chunk;
+use re_log_types::{LogMsg, StoreKind};
+use std::collections::BTreeMap;
+use std::process::Command;
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("cobot-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+struct Decoded {
+    /// Chunks of the recording by entity path.
+    chunks: BTreeMap<String, Vec<Chunk>>,
+    blueprint_messages: usize,
+}
+
+fn decode(path: &std::path::Path) -> Decoded {
+    let reader = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut chunks: BTreeMap<String, Vec<Chunk>> = BTreeMap::new();
+    let mut blueprint_messages = 0;
+    for msg in re_log_encoding::DecoderApp::decode_lazy(reader) {
+        let msg = msg.expect("a valid .rrd");
+        if msg.store_id().kind() == StoreKind::Blueprint {
+            blueprint_messages += 1;
+            continue;
+        }
+        if let LogMsg::ArrowMsg(_, arrow) = &msg {
+            let chunk = Chunk::from_arrow_msg(arrow).unwrap();
+            chunks.entry(chunk.entity_path().to_string()).or_default().push(chunk);
+        }
+    }
+    Decoded { chunks, blueprint_messages }
+}
+
+fn scalars(chunks: &[Chunk]) -> Vec<(i64, f64)> {
+    let id = re_chunk::ComponentIdentifier::from_static_str("Scalars:scalars");
+    let mut out = Vec::new();
+    for c in chunks {
+        let steps = c.timelines().get(&re_chunk::TimelineName::from_static_str("step")).expect("a step timeline").times_raw().to_vec();
+        let values: Vec<f64> = c.iter_slices::<f64>(id).flat_map(|s| s.iter().copied().collect::<Vec<_>>()).collect();
+        assert_eq!(steps.len(), values.len());
+        out.extend(steps.into_iter().zip(values));
+    }
+    out.sort_by_key(|p| p.0);
+    out
+}
+
+#[test]
+fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
+    let (rrd, csv) = (tmp("jib.rrd"), tmp("jib.csv"));
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "scooter_shove", "--set", "sim.duration=1.0", "--save", rrd.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!tmp("jib.partial.rrd").exists(), "the partial recording was not renamed");
+    let d = decode(&rrd);
+    for entity in ["/world/file", "/world/settings", "/task/planned", "/task/traced", "/task/R", "/task/R_p", "/floor/chassis", "/floor/chassis/outline", "/floor/wheels", "/floor/handle_force", "/plots/error/x", "/plots/error/y", "/plots/error/theta", "/plots/error/norm", "/plots/sp", "/plots/dsp", "/plots/speed", "/plots/steering/phi_0", "/plots/steering/rate_2", "/plots/slip/1", "/plots/force/0", "/plots/kinetic_energy", "/plots/disagreement", "/events"] {
+        assert!(d.chunks.contains_key(entity), "no entity {entity}; have {:?}", d.chunks.keys().collect::<Vec<_>>());
+    }
+    for entity in ["/task/planned", "/world/file", "/world/settings", "/floor/chassis/outline"] {
+        assert!(d.chunks[entity].iter().all(|c| c.is_static()), "{entity} is not static");
+    }
+    assert!(d.chunks["/plots/error/norm"].iter().all(|c| !c.is_static()));
+    assert!(d.blueprint_messages > 0, "no layout sent with the recording");
+    // One error sample per logged step, equal to the CSV's.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let (i_step, i_err) = (header.iter().position(|h| *h == "step").unwrap(), header.iter().position(|h| *h == "err_norm").unwrap());
+    let rows: Vec<(i64, f64)> = text.lines().skip(1).map(|l| {
+        let v: Vec<&str> = l.split(',').collect();
+        (v[i_step].parse().unwrap(), v[i_err].parse().unwrap())
+    }).collect();
+    let rec = scalars(&d.chunks["/plots/error/norm"]);
+    assert_eq!(rec.len(), rows.len(), "samples in the recording vs rows in the CSV");
+    for ((s1, e1), (s2, e2)) in rec.iter().zip(&rows) {
+        assert_eq!(s1, s2);
+        assert!((e1 - e2).abs() <= 1e-9, "step {s1}: {e1} vs {e2}");
+    }
+}
+
+#[test]
+fn spawn_without_a_viewer_and_a_bad_url_say_so_without_panicking() {
+    let empty = tmp("empty_path");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--spawn"]).env("PATH", &empty).output().unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert!(msg.contains("--spawn") && msg.contains("pip install rerun-sdk==0.36.3"), "{msg}");
+    assert!(!msg.contains("panicked"));
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--connect", "not a url"]).output().unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert!(msg.contains("--connect") && msg.contains("not a Rerun viewer URL"), "{msg}");
+}

@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
     let planned = run.follower.path.polyline(0.01, (0.0, 20.0));
     g.bench_function("scooter_20s_1khz_save_rrd", |b| {
         b.iter(|| {
-            let sinks = cobot::record::Sinks { save: Some(path.clone()), spawn: false, connect: None };
+            let sinks = cobot::record::Sinks { save: Some(path.clone()), ..Default::default() };
             let rec = sinks.open("bench", cobot::record::blueprint(&["x", "y", "theta"], true)).unwrap();
             let body = cobot::record::Body::Scooter { wheels: run.plant.arch.wheels.map(|w| [w.x, w.y]) };
             let mut r = cobot::record::RerunSink::<3, 3>::new(rec, vec!["x", "y", "theta"], body, true, &planned, "world", "settings").unwrap();

@@ -59,7 +59,7 @@ fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!tmp("jib.partial.rrd").exists(), "the partial recording was not renamed");
     let d = decode(&rrd);
-    for entity in ["/world/file", "/world/settings", "/task/planned", "/task/traced", "/task/R", "/task/R_p", "/floor/chassis", "/floor/chassis/outline", "/floor/wheels", "/floor/handle_force", "/plots/error/x", "/plots/error/y", "/plots/error/theta", "/plots/error/norm", "/plots/sp", "/plots/dsp", "/plots/speed", "/plots/steering/phi_0", "/plots/steering/rate_2", "/plots/slip/1", "/plots/force/0", "/plots/kinetic_energy", "/plots/disagreement", "/events"] {
+    for entity in ["/world/file", "/world/settings", "/task/planned", "/task/traced", "/task/R", "/task/R_p", "/floor/chassis", "/floor/chassis/outline", "/floor/wheels", "/floor/handle_force", "/plots/error/x", "/plots/error/y", "/plots/error/theta", "/plots/error/norm", "/plots/sp", "/plots/dsp", "/plots/speed", "/plots/steering/phi_0", "/plots/steering/rate_2", "/plots/steering/rate_measured_1", "/plots/slip/1", "/plots/force/0", "/plots/kinetic_energy", "/plots/disagreement", "/events"] {
         assert!(d.chunks.contains_key(entity), "no entity {entity}; have {:?}", d.chunks.keys().collect::<Vec<_>>());
     }
     for entity in ["/task/planned", "/world/file", "/world/settings", "/floor/chassis/outline"] {
@@ -92,6 +92,12 @@ fn spawn_without_a_viewer_and_a_bad_url_say_so_without_panicking() {
     assert_eq!(o.status.code(), Some(2), "{msg}");
     assert!(msg.contains("--spawn") && msg.contains("pip install rerun-sdk==0.36.3"), "{msg}");
     assert!(!msg.contains("panicked"));
+    // Asked to, the run goes on without the viewer and still saves.
+    let rrd = tmp("optional.rrd");
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--spawn", "--viewer-optional", "--save", rrd.to_str().unwrap(), "--quiet"]).env("PATH", &empty).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("running on without it"));
+    assert!(decode(&rrd).chunks.contains_key("/plots/error/norm"));
     let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--connect", "not a url"]).output().unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{msg}");

@@ -72,6 +72,9 @@ pub struct RunArgs {
     /// Spawn a Rerun viewer (a `rerun` executable of version 0.36.3 on PATH) and stream to it.
     #[arg(long)]
     pub spawn: bool,
+    /// With --spawn: when no viewer can be started, warn and run on (saving, if --save).
+    #[arg(long)]
+    pub viewer_optional: bool,
     /// Stream to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
     pub connect: Option<String>,

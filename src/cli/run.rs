@@ -124,7 +124,7 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
         }
         None => None,
     };
-    let sinks = crate::record::Sinks { save: args.save.clone(), spawn: args.spawn, connect: args.connect.clone() };
+    let sinks = crate::record::Sinks { save: args.save.clone(), spawn: args.spawn, connect: args.connect.clone(), viewer_optional: args.viewer_optional };
     let mut recorder = if sinks.any() {
         let columns = s.coordinates();
         let rec = sinks.open(&ctx.world.file, crate::record::blueprint(&columns.coordinates, columns.physics)).map_err(Failure::Setup)?;

@@ -10,7 +10,8 @@
 //! - `floor/...`: the cobot in the floor plane (Scooter's chassis and wheels, or the
 //!   jib's boom and cart) and `floor/handle_force`
 //! - `plots/error/<coordinate>`, `plots/error/norm`, `plots/sp`, `plots/dsp`,
-//!   `plots/speed`, `plots/steering/phi_<i>`, `plots/steering/rate_<i>`,
+//!   `plots/speed`, `plots/steering/phi_<i>`, `plots/steering/rate_<i>` (commanded),
+//!   `plots/steering/rate_measured_<i>`,
 //!   `plots/slip/<i>`, `plots/force/<i>`, `plots/kinetic_energy`, `plots/disagreement`
 //! - `events`: start, reversals, singularities, skids, end (text log)
 
@@ -90,6 +91,9 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         }
         for i in 0..C {
             names.push(format!("plots/steering/rate_{i}"));
+        }
+        for i in 0..C {
+            names.push(format!("plots/steering/rate_measured_{i}"));
         }
         if physics {
             for i in 0..C {
@@ -220,6 +224,9 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
         for i in 0..C {
             push(row.steering_rate[i]);
         }
+        for i in 0..C {
+            push(row.measured_rate[i]);
+        }
         if self.physics {
             for i in 0..C {
                 push(row.slip[i]);
@@ -285,6 +292,8 @@ pub struct Sinks {
     pub spawn: bool,
     /// Stream to a running viewer at this URL.
     pub connect: Option<String>,
+    /// When the viewer cannot be spawned, warn and run on with the other sinks.
+    pub viewer_optional: bool,
 }
 
 /// How to install a viewer, for the message when none is found.
@@ -313,9 +322,14 @@ impl Sinks {
         }
         if self.spawn {
             let opts = rerun::SpawnOptions::default();
-            rerun::spawn(&opts).map_err(|e| format!("--spawn: could not start a Rerun viewer ({e}); {VIEWER_HINT}"))?;
-            let url = format!("rerun+http://{}/proxy", opts.connect_addr());
-            sinks.push(Box::new(rerun::sink::GrpcSink::new(url.parse().map_err(|e| format!("--spawn: {e}"))?)));
+            match rerun::spawn(&opts) {
+                Ok(_) => {
+                    let url = format!("rerun+http://{}/proxy", opts.connect_addr());
+                    sinks.push(Box::new(rerun::sink::GrpcSink::new(url.parse().map_err(|e| format!("--spawn: {e}"))?)));
+                }
+                Err(e) if self.viewer_optional => eprintln!("warning: --spawn: could not start a Rerun viewer ({e}); running on without it; {VIEWER_HINT}"),
+                Err(e) => return Err(format!("--spawn: could not start a Rerun viewer ({e}); {VIEWER_HINT} (or add --viewer-optional to run without it)")),
+            }
         }
         if let Some(url) = &self.connect {
             let uri = url.parse().map_err(|e| format!("--connect {url}: not a Rerun viewer URL ({e}); the default is rerun+http://127.0.0.1:9876/proxy"))?;

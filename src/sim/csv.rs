@@ -35,6 +35,9 @@ impl<W: Write> CsvSink<W> {
         for i in 0..columns.cvts {
             header.push_str(&format!(",phi_rate_{i}"));
         }
+        for i in 0..columns.cvts {
+            header.push_str(&format!(",phi_rate_measured_{i}"));
+        }
         header.push_str(",speed,alignment,disagreement");
         if columns.physics {
             for i in 0..columns.cvts {
@@ -72,7 +75,7 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
             write!(o, ",{v}")?;
         }
         write!(o, ",{}", r.distance)?;
-        for v in r.steering.iter().chain(r.steering_rate.iter()) {
+        for v in r.steering.iter().chain(r.steering_rate.iter()).chain(r.measured_rate.iter()) {
             write!(o, ",{v}")?;
         }
         write!(o, ",{},{},{}", r.speed, r.alignment, r.disagreement)?;

@@ -31,7 +31,10 @@ pub struct StepRow<const N: usize, const C: usize> {
     /// Distance from `R` to the closest point of the planned path.
     pub distance: f64,
     pub steering: SVector<f64, C>,
+    /// Commanded steering rates.
     pub steering_rate: SVector<f64, C>,
+    /// Measured steering rates (the servos'; equal to the command on the kinematic plant).
+    pub measured_rate: SVector<f64, C>,
     /// Operator speed along the allowed direction (signed).
     pub speed: f64,
     /// `T . T_p`.

@@ -76,6 +76,7 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 distance,
                 steering: sensors.steering,
                 steering_rate: cmd.rate,
+                measured_rate: report.steering_rate,
                 speed: s_dot,
                 alignment: law.alignment,
                 disagreement: report.disagreement,

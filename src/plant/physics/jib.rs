@@ -189,6 +189,7 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
         }
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();
+        report.steering_rate = SVector::<f64, 1>::new(self.servo.rate);
         self.report = report;
     }
 

@@ -49,10 +49,12 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub kinetic_energy: f64,
     /// The true CVTs' disagreement on one allowed motion.
     pub disagreement: f64,
+    /// The servos' steering rates at the end of the step, rad/s.
+    pub steering_rate: SVector<f64, C>,
 }
 
 impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
     fn default() -> Self {
-        PlantReport { slip: SVector::zeros(), force: SVector::zeros(), skid: SVector::zeros(), wrench: SVector::zeros(), kinetic_energy: 0.0, disagreement: 0.0 }
+        PlantReport { slip: SVector::zeros(), force: SVector::zeros(), skid: SVector::zeros(), wrench: SVector::zeros(), kinetic_energy: 0.0, disagreement: 0.0, steering_rate: SVector::zeros() }
     }
 }

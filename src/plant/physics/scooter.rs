@@ -206,6 +206,7 @@ impl ScooterPhysics {
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();
         report.disagreement = self.arch.forward(&self.config(), &self.steering()).disagreement;
+        report.steering_rate = Vector3::new(self.servos[0].rate, self.servos[1].rate, self.servos[2].rate);
         self.report = report;
     }
 }

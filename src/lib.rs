@@ -18,3 +18,5 @@ pub mod world;
 pub mod cli;
 pub mod sweep;
 pub mod record;
+pub mod rng;
+pub mod sensors;

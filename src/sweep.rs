@@ -63,29 +63,7 @@ pub fn parse_vary(s: &str) -> Result<Vary, String> {
     }
 }
 
-/// A deterministic generator (SplitMix64), so that a seed gives the same cases on
-/// every machine and thread count.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Standard normal (Box-Muller).
-    fn normal(&mut self) -> f64 {
-        let u1 = 1.0 - self.unit();
-        let u2 = self.unit();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
-}
+use crate::rng::SplitMix;
 
 /// The cases: each a list of (key, value). Grids form their cartesian product; with
 /// `samples`, random variables are drawn per case (grid variables then repeat).
@@ -114,7 +92,7 @@ pub fn cases(vary: &[Vary], samples: Option<usize>, seed: u64) -> Result<Vec<Vec
         if n == 0 {
             return Err("--samples: must be at least 1".into());
         }
-        let mut rng = SplitMix(seed);
+        let mut rng = SplitMix::new(seed);
         let mut next = Vec::with_capacity(out.len() * n);
         for base in &out {
             for _ in 0..n {
@@ -145,7 +123,9 @@ pub fn prepare(load: impl Fn(&[(String, String)]) -> Result<World, WorldError>, 
         .iter()
         .map(|case| {
             let mut set = base_set.to_vec();
-            set.extend(case.iter().map(|(k, v)| (k.clone(), format!("{v:?}"))));
+            // Whole numbers go in as integers, so that integer fields (sim.delay,
+            // sim.substeps) take them; float fields accept integers too.
+            set.extend(case.iter().map(|(k, v)| (k.clone(), if v.fract() == 0.0 && v.abs() < 1e15 { format!("{}", *v as i64) } else { format!("{v:?}") })));
             let shown = case.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ");
             load(&set).and_then(|w| w.build()).map_err(|e| format!("the case {shown} is rejected:\n{e}"))
         })

@@ -69,3 +69,69 @@ fn cable_ratio_does_not_matter_on_radial_lines_and_circles_about_the_pivot() {
         assert!(d < 1e-4, "{name} with rho 20% off: steady-state distance {d:.3e}");
     }
 }
+
+#[test]
+fn a_steering_calibration_error_the_controller_does_not_know_grows_the_error() {
+    // The sensor of wheel 0 reads high by the offset; the controller believes 0.
+    let mut v = Vec::new();
+    for off in ["0.002", "0.005", "0.01", "0.02", "0.04"] {
+        v.push((off.parse::<f64>().unwrap(), steady_distance("scooter_helix", &[("plant.wheels.0.steering_offset", off), ("model.wheels.0.steering_offset", "0.0")], 2.0)));
+    }
+    assert!(v[0].1 > 1e-4, "a 2 mrad calibration error: {:.3e}", v[0].1);
+    assert_increasing("scooter wheel 0 steering offset", &v);
+    // Known to the controller, the same offset costs nothing.
+    let known = steady_distance("scooter_helix", &[("plant.wheels.0.steering_offset", "0.04")], 2.0);
+    assert!(known < 1e-4, "a calibrated offset: {known:.3e}");
+    // The jib's CVT likewise, on a path where its ratio matters.
+    let jib = |off: &str| steady_distance("jib_line", &[("path.point", "[0.0, -1.0]"), ("plant.cvt_offset", off), ("model.cvt_offset", "0.0")], 2.0);
+    let (small, large) = (jib("0.005"), jib("0.02"));
+    assert!(small > 1e-4 && large > 2.0 * small, "jib CVT offset 5 mrad: {small:.3e}, 20 mrad: {large:.3e}");
+}
+
+/// The physics plant on the helix: rms distance to the path and the final |dR|.
+fn physics_run(set: &[(&str, &str)]) -> Result<(f64, f64), String> {
+    let mut all = vec![("sim.plant", "\"physics\"")];
+    all.extend_from_slice(set);
+    let s = match scenario("scooter_helix", &all) {
+        AnyScenario::Scooter(s) => s,
+        _ => unreachable!(),
+    };
+    let sink = run(&s).map_err(|(e, _)| e.to_string())?;
+    let tail: Vec<f64> = sink.rows.iter().filter(|r| r.time >= 8.0).map(|r| r.distance).collect();
+    let rms = (tail.iter().map(|d| d * d).sum::<f64>() / tail.len() as f64).sqrt();
+    Ok((rms, sink.rows.last().unwrap().error.norm()))
+}
+
+#[test]
+fn sensor_noise_and_control_delay_grow_the_error_and_are_seeded() {
+    // Configuration noise: the loop filters it (closed in pathlength), but the
+    // distance to the path grows with it.
+    let noisy: Vec<(f64, f64)> = ["0.005", "0.01", "0.02"].iter().map(|sd| (sd.parse().unwrap(), physics_run(&[("noise.config", sd)]).unwrap().0)).collect();
+    let base = physics_run(&[]).unwrap().0;
+    assert!(noisy[0].1 > base, "noise 5 mm: rms distance {:.3e} vs none {base:.3e}", noisy[0].1);
+    assert_increasing("configuration noise", &noisy);
+    // A control delay: the reference lags by about the distance travelled in the delay.
+    let delayed: Vec<(f64, f64)> = ["2", "5", "10"].iter().map(|d| (d.parse().unwrap(), physics_run(&[("sim.delay", d)]).unwrap().1)).collect();
+    assert!(delayed[0].1 > physics_run(&[]).unwrap().1, "2 steps of delay: {:.3e}", delayed[0].1);
+    assert_increasing("control delay", &delayed);
+    // 60 ms of delay destabilises the loop: the run stops at the singularity, cleanly.
+    let err = physics_run(&[("sim.delay", "60")]).unwrap_err();
+    assert!(err.contains("perpendicular"), "{err}");
+    // Seeded: the same seed repeats, another seed differs.
+    let noise = [("noise.steering", "0.002"), ("noise.operator", "2.0")];
+    let with_seed = |seed: &'static str| {
+        let mut set = noise.to_vec();
+        set.push(("sim.seed", seed));
+        physics_run(&set).unwrap()
+    };
+    assert_eq!(with_seed("7"), with_seed("7"));
+    assert_ne!(with_seed("7"), with_seed("8"));
+}
+
+#[test]
+fn noise_and_delay_on_the_kinematic_plant_are_rejected_by_name() {
+    for (key, value) in [("noise.config", "0.001"), ("sim.delay", "3"), ("noise.operator", "1.0")] {
+        let err = cobot::world::World::from_text("x.toml", common::bundled("jib_line"), &[(key.into(), value.into())]).unwrap_err().to_string();
+        assert!(err.contains(key) && err.contains("physics"), "{key}: {err}");
+    }
+}

@@ -42,6 +42,7 @@ struct Eval<const N: usize, const C: usize> {
 
 pub struct KinematicLoop<'a, A, const N: usize, const C: usize> {
     pub follower: &'a PathFollower<A, N, C>,
+    pub calibration: &'a crate::sensors::SensorSpec<C>,
     pub plant: KinematicPlant<A, N, C>,
     pub operator: &'a SpeedOperator,
     pub state: FollowerState<N>,
@@ -59,7 +60,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
 
     #[inline]
     fn eval(&self, t: f64, x: &X<N, C>) -> Result<Eval<N, C>, RunError> {
-        let sensors = self.sensors(t, x);
+        let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &self.sensors(t, x));
         let st = FollowerState { sp: x.sp, dsp: x.dsp, tc: x.tc, heading: self.state.heading };
         let law = self.follower.law(&sensors, &st).map_err(|error| RunError::Control { time: t, error })?;
         let s_dot = law.tangent.dot(&sensors.velocity);
@@ -95,18 +96,20 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 /// Runs the kinematic loop for `settings.duration`, logging to `sink`. A run that
 /// stops on a singularity logs it as an event before returning the error.
 pub fn run_kinematic<A: Architecture<N, C>, const N: usize, const C: usize>(
     follower: &PathFollower<A, N, C>,
     plant: KinematicPlant<A, N, C>,
     operator: &SpeedOperator,
+    calibration: &crate::sensors::SensorSpec<C>,
     state: FollowerState<N>,
     settings: &SimSettings,
     sink: &mut dyn Sink<N, C>,
     stop: Option<&AtomicBool>,
 ) -> Result<(KinematicPlant<A, N, C>, FollowerState<N>), RunError> {
-    let result = run_steps(follower, plant, operator, state, settings, sink, stop);
+    let result = run_steps(follower, plant, operator, calibration, state, settings, sink, stop);
     if let Err(RunError::Control { time, error }) = &result {
         let s = match error {
             crate::control::ControlError::Perpendicular { s, .. } => *s,
@@ -117,16 +120,18 @@ pub fn run_kinematic<A: Architecture<N, C>, const N: usize, const C: usize>(
     result
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_steps<A: Architecture<N, C>, const N: usize, const C: usize>(
     follower: &PathFollower<A, N, C>,
     plant: KinematicPlant<A, N, C>,
     operator: &SpeedOperator,
+    calibration: &crate::sensors::SensorSpec<C>,
     state: FollowerState<N>,
     settings: &SimSettings,
     sink: &mut dyn Sink<N, C>,
     stop: Option<&AtomicBool>,
 ) -> Result<(KinematicPlant<A, N, C>, FollowerState<N>), RunError> {
-    let mut lp = KinematicLoop { follower, plant, operator, state };
+    let mut lp = KinematicLoop { follower, calibration, plant, operator, state };
     let dt = settings.dt;
     let steps = (settings.duration / dt).round() as u64;
     let mut closest = follower.path.closest(&lp.plant.config, Some(lp.state.sp));
@@ -168,7 +173,7 @@ fn run_steps<A: Architecture<N, C>, const N: usize, const C: usize>(
         lp.state.sp = n.sp;
         lp.state.dsp = n.dsp;
         lp.state.tc = n.tc.normalize();
-        let sensors = lp.sensors(t + dt, &lp.x());
+        let sensors = crate::sensors::SensorModel::calibrate(calibration, &lp.sensors(t + dt, &lp.x()));
         if follower.observe(&sensors, &mut lp.state) {
             sink.event(&Event::Reversal { time: t + dt, s: lp.plant.travelled })?;
         }

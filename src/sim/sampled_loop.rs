@@ -14,6 +14,8 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
     follower: &PathFollower<A, N, C>,
     plant: &mut dyn PhysicsPlant<N, C>,
     operator: &ForceOperator<N>,
+    mut sensor_model: crate::sensors::SensorModel<N, C>,
+    operator_noise: f64,
     mut state: FollowerState<N>,
     settings: &SimSettings,
     sink: &mut dyn Sink<N, C>,
@@ -24,13 +26,18 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
     let mut travelled = 0.0;
     let mut closest = follower.path.closest(&plant.sensors(0.0).config, Some(state.sp));
     let mut skidding = [false; C];
+    let mut wavering = crate::rng::SplitMix::stream(sensor_model.seed(), 2);
     sink.event(&Event::Start { time: 0.0 })?;
     for k in 0..=steps {
         let t = k as f64 * dt;
         if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Err(RunError::Interrupted { time: t });
         }
-        let sensors = plant.sensors(t);
+        let truth = plant.sensors(t);
+        if !(truth.config.iter().chain(truth.velocity.iter()).chain(truth.steering.iter()).all(|v| v.is_finite())) {
+            return Err(RunError::NonFinite { time: t, what: "plant state" });
+        }
+        let sensors = sensor_model.read(&truth);
         if !(sensors.config.iter().chain(sensors.velocity.iter()).chain(sensors.steering.iter()).all(|v| v.is_finite())) {
             return Err(RunError::NonFinite { time: t, what: "plant state" });
         }
@@ -53,8 +60,9 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
         if singular {
             sink.event(&Event::CvtSingular { time: t, s: travelled })?;
         }
-        closest = follower.path.closest(&sensors.config, Some(closest));
-        let distance = (follower.path.eval(closest).point - sensors.config).norm();
+        // Metrics and logs are of the plant's true state, not of what the sensors say.
+        closest = follower.path.closest(&truth.config, Some(closest));
+        let distance = (follower.path.eval(closest).point - truth.config).norm();
         let report = *plant.report();
         for i in 0..C {
             let now = report.skid[i] > 0.0;
@@ -70,11 +78,11 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 s: travelled,
                 sp: state.sp,
                 dsp: state.dsp,
-                config: sensors.config,
+                config: truth.config,
                 reference: law.reference.point,
-                error: law.error,
+                error: truth.config - law.reference.point,
                 distance,
-                steering: sensors.steering,
+                steering: truth.steering,
                 steering_rate: cmd.rate,
                 measured_rate: report.steering_rate,
                 speed: s_dot,
@@ -97,7 +105,12 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
         state.dsp += spp * ds;
         state.tc = (state.tc + dtc * ds).normalize();
         travelled += ds.abs();
-        let wrench = operator.wrench(&plant.view(t));
+        let mut wrench = operator.wrench(&plant.view(t));
+        if operator_noise > 0.0 {
+            for v in wrench.iter_mut() {
+                *v += operator_noise * wavering.normal();
+            }
+        }
         plant.step(&wrench, &cmd.rate, dt);
     }
     sink.event(&Event::End { time: steps as f64 * dt })?;

@@ -38,6 +38,10 @@ pub struct Scenario<A, const N: usize, const C: usize> {
     pub state: FollowerState<N>,
     pub settings: SimSettings,
     pub metrics: MetricsConfig,
+    /// What the controller's sensors make of the plant.
+    pub sensors: crate::sensors::SensorSpec<C>,
+    /// Standard deviation of the human's force wavering (physics), N.
+    pub operator_noise: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -618,7 +622,62 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
         state,
         settings: SimSettings { dt: spec.sim.dt, duration: spec.sim.duration, log_every: spec.sim.log_every.max(1) },
         metrics: MetricsConfig { settle_tolerance: spec.metrics.settle_tolerance },
+        sensors: sensor_spec::<C>(c, spec, physics),
+        operator_noise: spec.noise.operator,
     })
+}
+
+/// Offsets (the sensors' true calibration error and the controller's belief,
+/// which defaults to the truth), noise and delay.
+fn sensor_spec<const C: usize>(c: &mut Check, spec: &WorldFile, physics: bool) -> crate::sensors::SensorSpec<C> {
+    let mut s = crate::sensors::SensorSpec::<C>::ideal();
+    match spec.cobot {
+        CobotKind::Scooter => {
+            if let Some(ws) = &spec.plant.wheels {
+                for (i, w) in ws.iter().enumerate().take(C) {
+                    c.finite(&format!("plant.wheels.{i}.steering_offset"), w.steering_offset);
+                    s.steering_offset[i] = w.steering_offset;
+                }
+            }
+            s.model_offset = s.steering_offset;
+            if let Some(ws) = &spec.model.wheels {
+                for (i, w) in ws.iter().enumerate().take(C) {
+                    if let Some(o) = w.steering_offset {
+                        c.finite(&format!("model.wheels.{i}.steering_offset"), o);
+                        s.model_offset[i] = o;
+                    }
+                }
+            }
+        }
+        CobotKind::Jib => {
+            let o = spec.plant.cvt_offset.unwrap_or(0.0);
+            c.finite("plant.cvt_offset", o);
+            s.steering_offset[0] = o;
+            s.model_offset[0] = spec.model.cvt_offset.unwrap_or(o);
+            c.finite("model.cvt_offset", s.model_offset[0]);
+        }
+        CobotKind::Unicycle => {}
+    }
+    let n = &spec.noise;
+    for (key, v) in [("noise.config", n.config), ("noise.steering", n.steering), ("noise.force", n.force), ("noise.operator", n.operator)] {
+        if !(v.is_finite() && v >= 0.0) {
+            c.err(key, format!("a standard deviation must be a finite number >= 0 (got {v})"));
+        } else if v > 0.0 && !physics {
+            c.err(key, "noise needs the physics plant (the kinematic plant is the paper's continuous, noise-free loop)".into());
+        }
+    }
+    if spec.sim.delay > 0 && !physics {
+        c.err("sim.delay", "a control delay needs the physics plant (the kinematic plant closes the loop continuously)".into());
+    }
+    if spec.sim.delay > 10_000 {
+        c.err("sim.delay", format!("at most 10000 steps (got {})", spec.sim.delay));
+    }
+    s.config_noise = n.config.max(0.0);
+    s.steering_noise = n.steering.max(0.0);
+    s.force_noise = n.force.max(0.0);
+    s.delay = spec.sim.delay.min(10_000) as usize;
+    s.seed = spec.sim.seed;
+    s
 }
 
 fn plant_arch_pivot(spec: &WorldFile) -> Vector2<f64> {
@@ -678,9 +737,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
         match &self.physics {
             Some((factory, op)) => {
                 let mut plant = (factory.0)().map_err(crate::sim::RunError::Setup)?;
-                crate::sim::run_sampled(&self.follower, plant.as_mut(), op, self.state, settings, sink, stop).map(|_| ())
+                let sensors = crate::sensors::SensorModel::new(self.sensors.clone());
+                crate::sim::run_sampled(&self.follower, plant.as_mut(), op, sensors, self.operator_noise, self.state, settings, sink, stop).map(|_| ())
             }
-            None => crate::sim::run_kinematic(&self.follower, self.plant.clone(), &self.operator, self.state, settings, sink, stop).map(|_| ()),
+            None => crate::sim::run_kinematic(&self.follower, self.plant.clone(), &self.operator, &self.sensors, self.state, settings, sink, stop).map(|_| ()),
         }
     }
 

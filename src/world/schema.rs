@@ -26,6 +26,26 @@ pub struct WorldFile {
     pub initial: InitialSpec,
     #[serde(default)]
     pub metrics: MetricsSpec,
+    #[serde(default)]
+    pub noise: NoiseSpec,
+}
+
+/// Gaussian noise, seeded by `sim.seed` (physics plant).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    /// Standard deviation of each sensed configuration coordinate, task units.
+    #[serde(default)]
+    pub config: f64,
+    /// Of each sensed steering angle, rad.
+    #[serde(default)]
+    pub steering: f64,
+    /// Of each sensed handle-force component, N.
+    #[serde(default)]
+    pub force: f64,
+    /// Of each component of the human's force: the operator's wavering, N (N m).
+    #[serde(default)]
+    pub operator: f64,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
@@ -48,6 +68,9 @@ pub struct WheelSpec {
     /// Creep: lateral slip speed per lateral force, (m/s)/N (physics plant).
     #[serde(default = "default_creep")]
     pub creep: f64,
+    /// The steering sensor's calibration error: it reads the true angle plus this, rad.
+    #[serde(default)]
+    pub steering_offset: f64,
 }
 
 fn default_mu() -> f64 {
@@ -91,6 +114,8 @@ pub struct PlantSpec {
     pub cvt_mu: Option<f64>,
     pub cvt_preload: Option<f64>,
     pub cvt_creep: Option<f64>,
+    /// Jib: the CVT steering sensor's calibration error, rad (default 0).
+    pub cvt_offset: Option<f64>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]
@@ -98,6 +123,8 @@ pub struct PlantSpec {
 pub struct ModelWheelSpec {
     pub x: Option<f64>,
     pub y: Option<f64>,
+    /// The offset the controller believes the sensor has (subtracted), rad.
+    pub steering_offset: Option<f64>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]
@@ -106,6 +133,8 @@ pub struct ModelSpec {
     pub rho: Option<f64>,
     pub pivot: Option<[f64; 2]>,
     pub wheels: Option<Vec<ModelWheelSpec>>,
+    /// Jib: the CVT steering offset the controller believes (subtracted), rad.
+    pub cvt_offset: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
@@ -234,6 +263,9 @@ pub struct SimSpec {
     /// Physics substeps per control step.
     #[serde(default = "default_substeps")]
     pub substeps: u32,
+    /// Control delay, whole steps: the controller sees readings this old (physics).
+    #[serde(default)]
+    pub delay: u32,
     /// Step, s.
     #[serde(default = "default_dt")]
     pub dt: f64,
@@ -262,7 +294,7 @@ fn default_log_every() -> u64 {
 
 impl Default for SimSpec {
     fn default() -> Self {
-        SimSpec { plant: None, substeps: 1, dt: default_dt(), duration: default_duration(), seed: 0, log_every: 1 }
+        SimSpec { plant: None, substeps: 1, delay: 0, dt: default_dt(), duration: default_duration(), seed: 0, log_every: 1 }
     }
 }
 

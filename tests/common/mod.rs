@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use cobot::cobot::Architecture;
-use cobot::sim::{run_kinematic, MemorySink, RunError, StepRow};
+use cobot::sim::{MemorySink, RunError, StepRow};
 use cobot::world::{AnyScenario, Scenario, World};
 
 pub fn bundled(name: &str) -> &'static str {
@@ -20,7 +20,8 @@ pub fn scenario(name: &str, set: &[(&str, &str)]) -> AnyScenario {
 
 pub fn run<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>) -> Result<MemorySink<N, C>, (RunError, MemorySink<N, C>)> {
     let mut sink = MemorySink::default();
-    match run_kinematic(&s.follower, s.plant.clone(), &s.operator, s.state, &s.settings, &mut sink, None) {
+    // The scenario's own plant: physics when the world asks for it.
+    match s.run(&s.settings, &mut sink, None) {
         Ok(_) => Ok(sink),
         Err(e) => Err((e, sink)),
     }

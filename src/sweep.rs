@@ -132,14 +132,57 @@ pub fn prepare(load: impl Fn(&[(String, String)]) -> Result<World, WorldError>, 
         .collect()
 }
 
+/// A case's outcome: its summary (also when the run failed, with the error), and
+/// its traced path when asked for.
+pub struct Outcome {
+    pub result: Result<Summary, (String, Summary)>,
+    pub traced: Vec<[f32; 3]>,
+}
+
+/// Keeps every n-th configuration, for drawing.
+struct Trace<const N: usize> {
+    every: u64,
+    points: Vec<[f32; 3]>,
+}
+
+impl<const N: usize, const C: usize> crate::sim::Sink<N, C> for Trace<N> {
+    fn row(&mut self, r: &crate::sim::StepRow<N, C>) -> std::io::Result<()> {
+        if r.step % self.every == 0 {
+            let c = &r.config;
+            self.points.push([c[0] as f32, c[1] as f32, if N >= 3 { c[2] as f32 } else { 0.0 }]);
+        }
+        Ok(())
+    }
+}
+
+fn run_one<A: crate::cobot::Architecture<N, C>, const N: usize, const C: usize>(s: &crate::world::Scenario<A, N, C>, trace_every: Option<u64>) -> Outcome {
+    let start = std::time::Instant::now();
+    let mut m = crate::sim::Metrics::new(s.metrics);
+    let mut t = Trace::<N> { every: trace_every.unwrap_or(u64::MAX).max(1), points: Vec::new() };
+    let r = {
+        let mut sinks: Vec<&mut dyn crate::sim::Sink<N, C>> = vec![&mut m];
+        if trace_every.is_some() {
+            sinks.push(&mut t);
+        }
+        s.run(&s.settings, &mut crate::sim::Fanout(sinks), None)
+    };
+    let summary = m.summary(start.elapsed().as_secs_f64());
+    Outcome { result: r.map(|_| summary.clone()).map_err(|e| (e.to_string(), summary)), traced: t.points }
+}
+
 /// Runs every case on the current rayon pool; results come back in case order.
-pub fn run_all(scenarios: &[AnyScenario], on_done: &(dyn Fn() + Sync)) -> Vec<Result<Summary, (String, Summary)>> {
+/// With `trace_every`, each case's path is kept (every n-th step).
+pub fn run_all(scenarios: &[AnyScenario], trace_every: Option<u64>, on_done: &(dyn Fn() + Sync)) -> Vec<Outcome> {
     scenarios
         .par_iter()
         .map(|s| {
-            let (r, summary) = s.run_with_metrics(None);
+            let out = match s {
+                AnyScenario::Jib(s) => run_one(s, trace_every),
+                AnyScenario::Scooter(s) => run_one(s, trace_every),
+                AnyScenario::Unicycle(s) => run_one(s, trace_every),
+            };
             on_done();
-            r.map(|_| summary.clone()).map_err(|e| (e.to_string(), summary))
+            out
         })
         .collect()
 }
@@ -151,6 +194,7 @@ pub const METRICS: &[&str] = &[
     "settling_pathlength",
     "rms_distance_after_settling",
     "max_distance_after_settling",
+    "max_planar_distance_after_settling",
     "max_steering_rate",
     "max_disagreement",
     "max_slip",
@@ -170,6 +214,7 @@ pub fn metric_values(r: &Result<Summary, (String, Summary)>) -> Vec<String> {
         o(s.settling_pathlength),
         o(s.rms_distance_after_settling),
         o(s.max_distance_after_settling),
+        o(s.max_planar_distance_after_settling),
         format!("{}", s.max_steering_rate),
         format!("{}", s.max_disagreement),
         format!("{}", s.max_slip),

@@ -103,3 +103,20 @@ fn spawn_without_a_viewer_and_a_bad_url_say_so_without_panicking() {
     assert_eq!(o.status.code(), Some(2), "{msg}");
     assert!(msg.contains("--connect") && msg.contains("not a Rerun viewer URL"), "{msg}");
 }
+
+#[test]
+fn a_sweep_recording_overlays_every_case_and_plots_the_metrics() {
+    let rrd = tmp("sweep.rrd");
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["sweep", "jib_circle", "--set", "sim.duration=3", "--vary", "model.rho=0.9:1.1:4", "--save", rrd.to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = decode(&rrd);
+    assert!(d.chunks["/sweep/planned"].iter().all(|c| c.is_static()));
+    for i in 0..4 {
+        assert!(d.chunks.contains_key(&format!("/sweep/cases/{i}")), "case {i} not drawn");
+    }
+    let case = re_chunk::TimelineName::from_static_str("case");
+    let samples: usize = d.chunks["/metrics/final_error"].iter().map(|c| c.timelines()[&case].times_raw().len()).sum();
+    assert_eq!(samples, 4);
+    assert!(d.chunks.contains_key("/params/model.rho"));
+    assert!(d.blueprint_messages > 0);
+}

@@ -28,7 +28,7 @@ impl<W: Write> CsvSink<W> {
             header.push_str(",err_");
             header.push_str(c);
         }
-        header.push_str(",distance");
+        header.push_str(",distance,planar_distance");
         for i in 0..columns.cvts {
             header.push_str(&format!(",phi_{i}"));
         }
@@ -74,7 +74,7 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
         for v in r.error.iter() {
             write!(o, ",{v}")?;
         }
-        write!(o, ",{}", r.distance)?;
+        write!(o, ",{},{}", r.distance, r.planar_distance)?;
         for v in r.steering.iter().chain(r.steering_rate.iter()).chain(r.measured_rate.iter()) {
             write!(o, ",{v}")?;
         }

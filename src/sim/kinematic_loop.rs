@@ -70,7 +70,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
         Ok(Eval { dx, speed: self.operator.speed(t), reference: law.reference.point, error: law.error, alignment: law.alignment, singular_cvt })
     }
 
-    fn row(&self, step: u64, t: f64, e: &Eval<N, C>, distance: f64) -> StepRow<N, C> {
+    fn row(&self, step: u64, t: f64, e: &Eval<N, C>, distance: f64, planar_distance: f64) -> StepRow<N, C> {
         StepRow {
             step,
             time: t,
@@ -81,6 +81,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             reference: e.reference,
             error: e.error,
             distance,
+            planar_distance,
             steering: self.plant.steering,
             steering_rate: e.dx.phi,
             measured_rate: e.dx.phi,
@@ -144,10 +145,10 @@ fn run_steps<A: Architecture<N, C>, const N: usize, const C: usize>(
         }
         let x = lp.x();
         let k1 = lp.eval(t, &x)?;
-        closest = follower.path.closest(&lp.plant.config, Some(closest));
-        let distance = (follower.path.eval(closest).point - lp.plant.config).norm();
+        let (near, distance, planar) = super::track_closest(&*follower.path, &lp.plant.config, closest);
+        closest = near;
         if k % settings.log_every == 0 || k == steps {
-            sink.row(&lp.row(k, t, &k1, distance))?;
+            sink.row(&lp.row(k, t, &k1, distance, planar))?;
         }
         if k1.singular_cvt && !was_singular {
             sink.event(&Event::CvtSingular { time: t, s: lp.plant.travelled })?;

@@ -29,6 +29,8 @@ pub struct Metrics {
     ss_max_err: f64,
     ss_sum_dist2: f64,
     ss_max_dist: f64,
+    ss_sum_planar2: f64,
+    ss_max_planar: f64,
     max_disagreement: f64,
     max_abs_rate: f64,
     max_slip: f64,
@@ -57,6 +59,9 @@ pub struct Summary {
     /// Largest and rms distance to the planned path after settling.
     pub max_distance_after_settling: Option<f64>,
     pub rms_distance_after_settling: Option<f64>,
+    /// The same in the floor plane (metres at Scooter's chassis reference point).
+    pub max_planar_distance_after_settling: Option<f64>,
+    pub rms_planar_distance_after_settling: Option<f64>,
     pub max_disagreement: f64,
     pub max_steering_rate: f64,
     pub reversals: usize,
@@ -84,6 +89,8 @@ impl Metrics {
             ss_max_err: 0.0,
             ss_sum_dist2: 0.0,
             ss_max_dist: 0.0,
+            ss_sum_planar2: 0.0,
+            ss_max_planar: 0.0,
             max_disagreement: 0.0,
             max_abs_rate: 0.0,
             max_slip: 0.0,
@@ -113,6 +120,8 @@ impl Metrics {
             rms_error_after_settling: settled.then(|| (self.ss_sum_err2 / n).sqrt()),
             max_distance_after_settling: settled.then_some(self.ss_max_dist),
             rms_distance_after_settling: settled.then(|| (self.ss_sum_dist2 / n).sqrt()),
+            max_planar_distance_after_settling: settled.then_some(self.ss_max_planar),
+            rms_planar_distance_after_settling: settled.then(|| (self.ss_sum_planar2 / n).sqrt()),
             max_disagreement: self.max_disagreement,
             max_steering_rate: self.max_abs_rate,
             reversals: self.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).count(),
@@ -139,6 +148,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
             self.ss_max_err = 0.0;
             self.ss_sum_dist2 = 0.0;
             self.ss_max_dist = 0.0;
+            self.ss_sum_planar2 = 0.0;
+            self.ss_max_planar = 0.0;
         } else {
             if self.settle_s.is_none() {
                 self.settle_s = Some(r.s);
@@ -148,6 +159,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
             self.ss_max_err = self.ss_max_err.max(e);
             self.ss_sum_dist2 += r.distance * r.distance;
             self.ss_max_dist = self.ss_max_dist.max(r.distance);
+            self.ss_sum_planar2 += r.planar_distance * r.planar_distance;
+            self.ss_max_planar = self.ss_max_planar.max(r.planar_distance);
         }
         self.max_disagreement = self.max_disagreement.max(r.disagreement);
         self.max_abs_rate = self.max_abs_rate.max(r.steering_rate.amax());

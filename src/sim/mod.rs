@@ -28,8 +28,12 @@ pub struct StepRow<const N: usize, const C: usize> {
     pub config: SVector<f64, N>,
     pub reference: SVector<f64, N>,
     pub error: SVector<f64, N>,
-    /// Distance from `R` to the closest point of the planned path.
+    /// Distance from `R` to the closest point of the planned path (task units).
     pub distance: f64,
+    /// The same in the floor plane alone: metres at the chassis reference point for
+    /// Scooter (whose task distance mixes metres and radians); equal to `distance`
+    /// for the planar cobots.
+    pub planar_distance: f64,
     pub steering: SVector<f64, C>,
     /// Commanded steering rates.
     pub steering_rate: SVector<f64, C>,
@@ -49,6 +53,15 @@ pub struct StepRow<const N: usize, const C: usize> {
     pub skid: SVector<f64, C>,
     pub wrench: SVector<f64, N>,
     pub kinetic_energy: f64,
+}
+
+/// Tracks the closest point of the path from the previous one (Newton), and the
+/// distances to it: in task units and in the floor plane.
+#[inline]
+pub(crate) fn track_closest<const N: usize>(path: &dyn crate::path::Path<N>, config: &SVector<f64, N>, hint: f64) -> (f64, f64, f64) {
+    let s = path.closest(config, Some(hint));
+    let d = path.eval(s).point - config;
+    (s, d.norm(), (d[0] * d[0] + d[1] * d[1]).sqrt())
 }
 
 /// Things worth a line in the event log.

@@ -61,8 +61,8 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
             sink.event(&Event::CvtSingular { time: t, s: travelled })?;
         }
         // Metrics and logs are of the plant's true state, not of what the sensors say.
-        closest = follower.path.closest(&truth.config, Some(closest));
-        let distance = (follower.path.eval(closest).point - truth.config).norm();
+        let (near, distance, planar_distance) = super::track_closest(&*follower.path, &truth.config, closest);
+        closest = near;
         let report = *plant.report();
         for i in 0..C {
             let now = report.skid[i] > 0.0;
@@ -82,6 +82,7 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 reference: law.reference.point,
                 error: truth.config - law.reference.point,
                 distance,
+                planar_distance,
                 steering: truth.steering,
                 steering_rate: cmd.rate,
                 measured_rate: report.steering_rate,

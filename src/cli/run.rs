@@ -232,7 +232,10 @@ pub fn table(s: &Summary) -> String {
     line(&format!("settling pathlength (|dR| < {:.0e})", s.settle_tolerance), s.settling_pathlength.map(|v| format!("{v:.4}")).unwrap_or_else(|| "never settled".into()));
     line("largest |dR| after settling", opt(s.max_error_after_settling));
     line("rms distance to path after settling", opt(s.rms_distance_after_settling));
-    line("largest steering rate [rad/s]", format!("{:.3}", s.max_steering_rate));
+    line("largest steering rate [rad/s]", match s.steering_rate_used {
+        Some(u) => format!("{:.3} ({:.0}% of the servo limit)", s.max_steering_rate, 100.0 * u),
+        None => format!("{:.3}", s.max_steering_rate),
+    });
     line("largest CVT disagreement", format!("{:.2e}", s.max_disagreement));
     line("reversals", s.reversals.to_string());
     if s.max_slip > 0.0 || s.skids > 0 || s.max_constraint_force > 0.0 {

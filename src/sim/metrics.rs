@@ -7,11 +7,13 @@ use serde::Serialize;
 pub struct MetricsConfig {
     /// `|dR|` below which the run counts as settled, task units.
     pub settle_tolerance: f64,
+    /// The servos' rate limit, rad/s, to report the steering rate used against it.
+    pub steering_rate_limit: Option<f64>,
 }
 
 impl Default for MetricsConfig {
     fn default() -> Self {
-        MetricsConfig { settle_tolerance: 1e-3 }
+        MetricsConfig { settle_tolerance: 1e-3, steering_rate_limit: None }
     }
 }
 
@@ -64,6 +66,9 @@ pub struct Summary {
     pub rms_planar_distance_after_settling: Option<f64>,
     pub max_disagreement: f64,
     pub max_steering_rate: f64,
+    /// `max_steering_rate` over the servos' rate limit (physics plant): above 1 the
+    /// servos saturated.
+    pub steering_rate_used: Option<f64>,
     pub reversals: usize,
     /// Physics plant: largest and rms lateral slip speed over all CVTs, m/s.
     pub max_slip: f64,
@@ -124,6 +129,7 @@ impl Metrics {
             rms_planar_distance_after_settling: settled.then(|| (self.ss_sum_planar2 / n).sqrt()),
             max_disagreement: self.max_disagreement,
             max_steering_rate: self.max_abs_rate,
+            steering_rate_used: self.cfg.steering_rate_limit.map(|l| self.max_abs_rate / l),
             reversals: self.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).count(),
             max_slip: self.max_slip,
             rms_slip: if self.slip_samples > 0 { (self.sum_slip2 / self.slip_samples as f64).sqrt() } else { 0.0 },

@@ -621,7 +621,7 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
         physics: None,
         state,
         settings: SimSettings { dt: spec.sim.dt, duration: spec.sim.duration, log_every: spec.sim.log_every.max(1) },
-        metrics: MetricsConfig { settle_tolerance: spec.metrics.settle_tolerance },
+        metrics: MetricsConfig { settle_tolerance: spec.metrics.settle_tolerance, steering_rate_limit: physics.then(|| spec.plant.servo.unwrap_or_default().rate_limit) },
         sensors: sensor_spec::<C>(c, spec, physics),
         operator_noise: spec.noise.operator,
     })

@@ -35,6 +35,17 @@ pub struct SteeringRates<const C: usize> {
     pub singular: bool,
 }
 
+/// The shared step of (7)/(9), (14)/(15) and (17)/(18): a curve's image has
+/// velocity `w` and second derivative `a` with respect to the task pathlength; its
+/// unit tangent is `w / |w|` and its curvature vector, with respect to its own
+/// pathlength, `(I - t t^T) a / |w|^2`.
+#[inline]
+pub fn tangent_and_curvature<const M: usize>(w: &SVector<f64, M>, a: &SVector<f64, M>) -> (SVector<f64, M>, SVector<f64, M>) {
+    let s2 = w.norm_squared();
+    let t = w / s2.sqrt();
+    (t, (a - t * t.dot(a)) / s2)
+}
+
 /// The generic kinematics every architecture gets.
 pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     /// Coupling tangent `t_i = J_i T / |J_i T|` (17) and the ratio `|J_i T| = ds_i/ds`.
@@ -49,11 +60,7 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     #[inline]
     fn coupling_curvature(&self, r: &SVector<f64, N>, t: &SVector<f64, N>, kn: &SVector<f64, N>, i: usize) -> Vector2<f64> {
         let ji = self.coupling_jacobian(r, i);
-        let w = ji * t;
-        let s2 = w.norm_squared();
-        let ti = w / s2.sqrt();
-        let a = self.coupling_quadratic(r, t, i) + ji * kn;
-        (a - ti * ti.dot(&a)) / s2
+        tangent_and_curvature(&(ji * t), &(self.coupling_quadratic(r, t, i) + ji * kn)).1
     }
 
     /// Signed coupling curvature `k_i = (W t_i) . (k_i n_i)`.
@@ -135,11 +142,7 @@ where
     A: JointSpace<N, C, J>,
 {
     let jac = arch.joint_jacobian(r);
-    let w = jac * t;
-    let s2 = w.norm_squared();
-    let tj = w / s2.sqrt();
-    let a = arch.joint_quadratic(r, t) + jac * kn;
-    (tj, (a - tj * tj.dot(&a)) / s2)
+    tangent_and_curvature(&(jac * t), &(arch.joint_quadratic(r, t) + jac * kn))
 }
 
 /// Coupling tangent (14) and curvature (15) from the joint-space ones.
@@ -153,11 +156,7 @@ where
     A: JointSpace<N, C, J>,
 {
     let d = arch.transmission(i);
-    let w = d * tj;
-    let s2 = w.norm_squared();
-    let ti = w / s2.sqrt();
-    let a = d * kjnj;
-    (ti, (a - ti * ti.dot(&a)) / s2)
+    tangent_and_curvature(&(d * tj), &(d * kjnj))
 }
 
 /// Forward transformation from joint space (33): `T = J^-1 T_J / |J^-1 T_J|`, for

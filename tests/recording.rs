@@ -120,3 +120,33 @@ fn a_sweep_recording_overlays_every_case_and_plots_the_metrics() {
     assert!(d.chunks.contains_key("/params/model.rho"));
     assert!(d.blueprint_messages > 0);
 }
+
+#[test]
+fn an_interrupted_run_keeps_a_readable_recording_and_a_partial_csv() {
+    let (rrd, csv) = (tmp("int.rrd"), tmp("int.csv"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args(["run", "scooter_push", "--set", "sim.duration=3000", "--save", rrd.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run is under way (its partial CSV has rows), then Ctrl-C it.
+    let partial_csv = tmp("int.csv.partial");
+    let started = std::time::Instant::now();
+    while std::fs::metadata(&partial_csv).map(|m| m.len() < 200_000).unwrap_or(true) {
+        assert!(started.elapsed().as_secs() < 60, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{msg}");
+    assert!(msg.contains("interrupted") && msg.contains("int.csv.partial") && msg.contains("int.partial.rrd"), "{msg}");
+    assert!(!csv.exists() && !rrd.exists(), "an interrupted run left complete-looking files");
+    // The partial recording decodes, with the steps up to the interruption.
+    let d = decode(&tmp("int.partial.rrd"));
+    let n = scalars(&d.chunks["/plots/error/norm"]).len();
+    let rows = std::fs::read_to_string(&partial_csv).unwrap().lines().count() - 1;
+    assert!(n > 1000 && n <= rows + 1, "{n} recorded samples, {rows} CSV rows");
+}

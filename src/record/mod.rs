@@ -20,6 +20,8 @@ use rerun::{RecordingStream, TimeColumn};
 
 /// Rows buffered before a batch of columns is sent.
 const BATCH: usize = 8192;
+/// Points kept of the traced path (it is thinned beyond), so memory is bounded.
+const TRACE_CAP: usize = 50_000;
 
 /// How to draw the cobot on the floor.
 #[derive(Clone, Debug)]
@@ -44,6 +46,7 @@ pub struct RerunSink<const N: usize, const C: usize> {
     r: Vec<[f32; 3]>,
     rp: Vec<[f32; 3]>,
     traced: Vec<[f32; 3]>,
+    trace_spacing: f32,
     floor_rows: FloorRows,
 }
 
@@ -106,7 +109,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         }
         names.push("plots/disagreement".into());
         let series = names.into_iter().map(|n| (n, Vec::with_capacity(BATCH))).collect();
-        Ok(RerunSink { rec, body, physics, floor_every: 10, steps: Vec::with_capacity(BATCH), times: Vec::with_capacity(BATCH), series, r: Vec::with_capacity(BATCH), rp: Vec::with_capacity(BATCH), traced: Vec::new(), floor_rows: FloorRows::default() })
+        Ok(RerunSink { rec, body, physics, floor_every: 10, steps: Vec::with_capacity(BATCH), times: Vec::with_capacity(BATCH), series, r: Vec::with_capacity(BATCH), rp: Vec::with_capacity(BATCH), traced: Vec::new(), trace_spacing: 1e-3, floor_rows: FloorRows::default() })
     }
 
     fn flush_columns(&mut self) -> rerun::RecordingStreamResult<()> {
@@ -240,8 +243,15 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
         let p = p3(&row.config);
         self.r.push(p);
         self.rp.push(p3(&row.reference));
-        if self.traced.last().is_none_or(|q| (q[0] - p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs() > 1e-3) {
+        if self.traced.last().is_none_or(|q| (q[0] - p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs() > self.trace_spacing) {
             self.traced.push(p);
+            // Memory must not grow with the run: past the cap, keep every other point
+            // and double the spacing.
+            if self.traced.len() >= TRACE_CAP {
+                let kept: Vec<[f32; 3]> = self.traced.iter().step_by(2).copied().collect();
+                self.traced = kept;
+                self.trace_spacing *= 2.0;
+            }
         }
         if row.step % self.floor_every == 0 {
             self.floor(row);

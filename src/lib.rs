@@ -20,3 +20,4 @@ pub mod sweep;
 pub mod record;
 pub mod rng;
 pub mod sensors;
+pub mod faults;

@@ -37,17 +37,38 @@ impl<const C: usize> SensorSpec<C> {
     }
 }
 
+/// Which sensor a fault hits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    Config,
+    Steering,
+    Force,
+}
+
+/// A sensor fault (injected by the fault schedule).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SensorFault {
+    /// The channel stops updating: the controller keeps getting its last value.
+    Dropout(Channel),
+    /// A value is added to every component of the channel.
+    Spike(Channel, f64),
+    /// The channel reads NaN.
+    NotANumber(Channel),
+}
+
 pub struct SensorModel<const N: usize, const C: usize> {
     spec: SensorSpec<C>,
     rng: SplitMix,
     history: VecDeque<Sensors<N, C>>,
+    last: Option<Sensors<N, C>>,
+    pub fault: Option<SensorFault>,
 }
 
 impl<const N: usize, const C: usize> SensorModel<N, C> {
     pub fn new(spec: SensorSpec<C>) -> Self {
         let rng = SplitMix::stream(spec.seed, 1);
         let cap = spec.delay + 1;
-        SensorModel { spec, rng, history: VecDeque::with_capacity(cap) }
+        SensorModel { spec, rng, history: VecDeque::with_capacity(cap), last: None, fault: None }
     }
 
     pub fn seed(&self) -> u64 {
@@ -81,6 +102,30 @@ impl<const N: usize, const C: usize> SensorModel<N, C> {
                 *v += sp.force_noise * self.rng.normal();
             }
         }
+        if let Some(f) = self.fault {
+            let apply = |s: &mut Sensors<N, C>, ch: Channel, g: &dyn Fn(&mut f64)| match ch {
+                Channel::Config => s.config.iter_mut().for_each(g),
+                Channel::Steering => s.steering.iter_mut().for_each(g),
+                Channel::Force => s.force.iter_mut().for_each(g),
+            };
+            match f {
+                SensorFault::Dropout(ch) => {
+                    if let Some(last) = self.last {
+                        match ch {
+                            Channel::Config => {
+                                s.config = last.config;
+                                s.velocity = last.velocity;
+                            }
+                            Channel::Steering => s.steering = last.steering,
+                            Channel::Force => s.force = last.force,
+                        }
+                    }
+                }
+                SensorFault::Spike(ch, v) => apply(&mut s, ch, &|x| *x += v),
+                SensorFault::NotANumber(ch) => apply(&mut s, ch, &|x| *x = f64::NAN),
+            }
+        }
+        self.last = Some(s);
         // A ring of the last delay + 1 readings, allocated once.
         if self.history.len() == self.spec.delay + 1 {
             self.history.pop_front();

@@ -106,17 +106,21 @@ fn physics_run(set: &[(&str, &str)]) -> Result<(f64, f64), String> {
 fn sensor_noise_and_control_delay_grow_the_error_and_are_seeded() {
     // Configuration noise: the loop filters it (closed in pathlength), but the
     // distance to the path grows with it.
-    let noisy: Vec<(f64, f64)> = ["0.005", "0.01", "0.02"].iter().map(|sd| (sd.parse().unwrap(), physics_run(&[("noise.config", sd)]).unwrap().0)).collect();
+    let noisy: Vec<(f64, f64)> = ["0.002", "0.005", "0.01"].iter().map(|sd| (sd.parse().unwrap(), physics_run(&[("noise.config", sd)]).unwrap().0)).collect();
     let base = physics_run(&[]).unwrap().0;
-    assert!(noisy[0].1 > base, "noise 5 mm: rms distance {:.3e} vs none {base:.3e}", noisy[0].1);
+    assert!(noisy[0].1 > base, "noise 2 mm: rms distance {:.3e} vs none {base:.3e}", noisy[0].1);
     assert_increasing("configuration noise", &noisy);
     // A control delay: the reference lags by about the distance travelled in the delay.
     let delayed: Vec<(f64, f64)> = ["2", "5", "10"].iter().map(|d| (d.parse().unwrap(), physics_run(&[("sim.delay", d)]).unwrap().1)).collect();
     assert!(delayed[0].1 > physics_run(&[]).unwrap().1, "2 steps of delay: {:.3e}", delayed[0].1);
     assert_increasing("control delay", &delayed);
-    // 60 ms of delay destabilises the loop: the run stops at the singularity, cleanly.
-    let err = physics_run(&[("sim.delay", "60")]).unwrap_err();
-    assert!(err.contains("perpendicular"), "{err}");
+    // 60 ms of delay destabilises the loop: the cobot leaves the path (the
+    // supervisor sees the CVTs disagree and holds the steering) or the law meets its
+    // singularity; either way the run ends cleanly, far off the path.
+    match physics_run(&[("sim.delay", "60")]) {
+        Ok((_, final_error)) => assert!(final_error > 0.05, "60 steps of delay: final error {final_error:.3e}"),
+        Err(e) => assert!(e.contains("perpendicular"), "{e}"),
+    }
     // Seeded: the same seed repeats, another seed differs.
     let noise = [("noise.steering", "0.002"), ("noise.operator", "2.0")];
     let with_seed = |seed: &'static str| {

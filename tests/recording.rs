@@ -124,7 +124,7 @@ fn a_sweep_recording_overlays_every_case_and_plots_the_metrics() {
 #[test]
 fn an_interrupted_run_keeps_a_readable_recording_and_a_partial_csv() {
     let (rrd, csv) = (tmp("int.rrd"), tmp("int.csv"));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cobot"))
+    let child = Command::new(env!("CARGO_BIN_EXE_cobot"))
         .args(["run", "scooter_push", "--set", "sim.duration=3000", "--save", rrd.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--quiet"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())

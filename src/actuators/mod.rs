@@ -35,6 +35,15 @@ impl Default for ServoSpec {
     }
 }
 
+/// A servo fault (injected by the fault schedule; the controller is not told).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ServoFault {
+    /// The servo does not move.
+    Stuck,
+    /// Its rate limit is scaled by this factor (0..1).
+    Slow(f64),
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Servo {
     pub spec: ServoSpec,
@@ -42,11 +51,12 @@ pub struct Servo {
     pub rate: f64,
     /// The commanded rate exceeded the rate limit on the last step.
     pub saturated: bool,
+    pub fault: Option<ServoFault>,
 }
 
 impl Servo {
     pub fn new(spec: ServoSpec, angle: f64) -> Self {
-        Servo { spec, angle, rate: 0.0, saturated: false }
+        Servo { spec, angle, rate: 0.0, saturated: false, fault: None }
     }
 
     /// Follows the commanded rate for `dt`: exact first-order lag toward the
@@ -54,7 +64,14 @@ impl Servo {
     /// average rate over the step (trapezoid), so a steady rate is exact.
     #[inline]
     pub fn step(&mut self, commanded_rate: f64, dt: f64) {
-        let limit = self.spec.rate_limit;
+        let limit = match self.fault {
+            Some(ServoFault::Stuck) => {
+                self.rate = 0.0;
+                return;
+            }
+            Some(ServoFault::Slow(f)) => self.spec.rate_limit * f,
+            None => self.spec.rate_limit,
+        };
         self.saturated = commanded_rate.abs() > limit;
         let target = commanded_rate.clamp(-limit, limit);
         let alpha = 1.0 - (-self.spec.bandwidth * dt).exp();

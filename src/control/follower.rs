@@ -70,6 +70,16 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         FollowerState { sp, dsp: tangent.dot(&tp), tc: *tangent, heading: *tangent }
     }
 
+    /// Takes up the path again after a hold: the reference point to the closest
+    /// point near the last one, `s_p' = T . T_p`, the commanded tangent to `T`.
+    pub fn reacquire(&self, sensors: &Sensors<N, C>, state: &mut FollowerState<N>) {
+        let (t, _) = self.sensed_tangent(sensors, state);
+        state.sp = self.path.closest(&sensors.config, Some(state.sp));
+        state.dsp = t.dot(&self.path.eval(state.sp).tangent);
+        state.tc = t;
+        state.heading = t;
+    }
+
     /// The sensed direction of motion: the model's forward transformation of the
     /// measured steering angles, signed to continue the remembered heading.
     #[inline]

@@ -4,9 +4,11 @@
 
 mod follower;
 mod gains;
+pub mod supervisor;
 
 pub use follower::{FollowerState, LawOutput, PathFollower};
 pub use gains::Gains;
+pub use supervisor::{Reason, Supervisor, Verdict};
 
 use nalgebra::SVector;
 use std::fmt;

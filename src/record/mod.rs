@@ -12,7 +12,8 @@
 //! - `plots/error/<coordinate>`, `plots/error/norm`, `plots/sp`, `plots/dsp`,
 //!   `plots/speed`, `plots/steering/phi_<i>`, `plots/steering/rate_<i>` (commanded),
 //!   `plots/steering/rate_measured_<i>`,
-//!   `plots/slip/<i>`, `plots/force/<i>`, `plots/kinetic_energy`, `plots/disagreement`
+//!   `plots/slip/<i>`, `plots/force/<i>`, `plots/kinetic_energy`, `plots/disagreement`,
+//!   `plots/mode` (0 following, 1 holding after a detected fault)
 //! - `events`: start, reversals, singularities, skids, end (text log)
 
 use crate::sim::{Event, Sink, StepRow};
@@ -108,6 +109,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             names.push("plots/kinetic_energy".into());
         }
         names.push("plots/disagreement".into());
+        names.push("plots/mode".into());
         let series = names.into_iter().map(|n| (n, Vec::with_capacity(BATCH))).collect();
         Ok(RerunSink { rec, body, physics, floor_every: 10, steps: Vec::with_capacity(BATCH), times: Vec::with_capacity(BATCH), series, r: Vec::with_capacity(BATCH), rp: Vec::with_capacity(BATCH), traced: Vec::new(), trace_spacing: 1e-3, floor_rows: FloorRows::default() })
     }
@@ -240,6 +242,7 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
             push(row.kinetic_energy);
         }
         push(row.disagreement);
+        push(row.mode);
         let p = p3(&row.config);
         self.r.push(p);
         self.rp.push(p3(&row.reference));
@@ -266,10 +269,11 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
         let t = match event {
             Event::Start { time } | Event::End { time } => *time,
             Event::Reversal { time, .. } | Event::CvtSingular { time, .. } | Event::Singularity { time, .. } | Event::Skid { time, .. } | Event::Grip { time, .. } => *time,
+            Event::FaultInjected { time, .. } | Event::FaultEnded { time, .. } | Event::Hold { time, .. } | Event::Resume { time } => *time,
         };
         let level = match event {
             Event::Singularity { .. } => rerun::TextLogLevel::ERROR,
-            Event::Skid { .. } | Event::CvtSingular { .. } => rerun::TextLogLevel::WARN,
+            Event::Skid { .. } | Event::CvtSingular { .. } | Event::FaultInjected { .. } | Event::Hold { .. } => rerun::TextLogLevel::WARN,
             _ => rerun::TextLogLevel::INFO,
         };
         self.rec.set_duration_secs("sim_time", t);

@@ -38,7 +38,7 @@ impl<W: Write> CsvSink<W> {
         for i in 0..columns.cvts {
             header.push_str(&format!(",phi_rate_measured_{i}"));
         }
-        header.push_str(",speed,alignment,disagreement");
+        header.push_str(",speed,alignment,disagreement,mode");
         if columns.physics {
             for i in 0..columns.cvts {
                 header.push_str(&format!(",slip_{i}"));
@@ -78,7 +78,7 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
         for v in r.steering.iter().chain(r.steering_rate.iter()).chain(r.measured_rate.iter()) {
             write!(o, ",{v}")?;
         }
-        write!(o, ",{},{},{}", r.speed, r.alignment, r.disagreement)?;
+        write!(o, ",{},{},{},{}", r.speed, r.alignment, r.disagreement, r.mode)?;
         if self.physics {
             for v in r.slip.iter().chain(r.constraint_force.iter()).chain(r.skid.iter()).chain(r.wrench.iter()) {
                 write!(o, ",{v}")?;

@@ -93,6 +93,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             skid: SVector::zeros(),
             wrench: SVector::zeros(),
             kinetic_energy: 0.0,
+            mode: 0.0,
         }
     }
 }

@@ -41,6 +41,8 @@ pub struct Metrics {
     max_force: f64,
     skid_steps: u64,
     last_kinetic_energy: f64,
+    hold_steps: u64,
+    last_dt: f64,
     pub events: Vec<Event>,
 }
 
@@ -79,6 +81,10 @@ pub struct Summary {
     pub skids: usize,
     pub skid_steps: u64,
     pub final_kinetic_energy: f64,
+    /// Faults injected, faults detected (holds), and the time spent holding, s.
+    pub faults_injected: usize,
+    pub holds: usize,
+    pub hold_time: f64,
     pub events: Vec<Event>,
 }
 
@@ -104,6 +110,8 @@ impl Metrics {
             max_force: 0.0,
             skid_steps: 0,
             last_kinetic_energy: 0.0,
+            hold_steps: 0,
+            last_dt: 0.0,
             events: Vec::new(),
         }
     }
@@ -137,6 +145,9 @@ impl Metrics {
             skids: self.events.iter().filter(|e| matches!(e, Event::Skid { .. })).count(),
             skid_steps: self.skid_steps,
             final_kinetic_energy: self.last_kinetic_energy,
+            faults_injected: self.events.iter().filter(|e| matches!(e, Event::FaultInjected { .. })).count(),
+            holds: self.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count(),
+            hold_time: self.hold_steps as f64 * self.last_dt,
             events: self.events.clone(),
         }
     }
@@ -145,6 +156,15 @@ impl Metrics {
 impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
     fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
         let e = r.error.norm();
+        if let Some((t, _, _)) = self.last {
+            // The time one logged row stands for.
+            if r.step > self.steps {
+                self.last_dt = r.time - t;
+            }
+        }
+        if r.mode > 0.0 {
+            self.hold_steps += 1;
+        }
         self.steps = r.step;
         self.last = Some((r.time, r.s, e));
         if e >= self.cfg.settle_tolerance || !e.is_finite() {

@@ -9,7 +9,7 @@ mod sampled_loop;
 pub use csv::{CsvSink, PartialFile};
 pub use kinematic_loop::run_kinematic;
 pub use metrics::{Metrics, MetricsConfig, Summary};
-pub use sampled_loop::run_sampled;
+pub use sampled_loop::{run_sampled, Machine};
 
 use nalgebra::SVector;
 use serde::Serialize;
@@ -53,6 +53,8 @@ pub struct StepRow<const N: usize, const C: usize> {
     pub skid: SVector<f64, C>,
     pub wrench: SVector<f64, N>,
     pub kinetic_energy: f64,
+    /// 0 following the path, 1 holding the steering (a detected fault).
+    pub mode: f64,
 }
 
 /// Tracks the closest point of the path from the previous one (Newton), and the
@@ -79,6 +81,13 @@ pub enum Event {
     Skid { time: f64, cvt: usize },
     /// A skidding CVT grips again.
     Grip { time: f64, cvt: usize },
+    /// An injected fault begins, or ends.
+    FaultInjected { time: f64, what: String },
+    FaultEnded { time: f64, what: String },
+    /// The supervisor detected a fault and holds the steering (the passive response).
+    Hold { time: f64, reason: String },
+    /// The readings are sound again; the follower re-acquires the path.
+    Resume { time: f64 },
     End { time: f64 },
 }
 
@@ -91,6 +100,10 @@ impl fmt::Display for Event {
             Event::Singularity { time, message, .. } => write!(f, "t={time:.3}s {message}"),
             Event::Skid { time, cvt } => write!(f, "t={time:.3}s CVT {cvt} skids (friction limit reached)"),
             Event::Grip { time, cvt } => write!(f, "t={time:.3}s CVT {cvt} grips again"),
+            Event::FaultInjected { time, what } => write!(f, "t={time:.3}s fault injected: {what}"),
+            Event::FaultEnded { time, what } => write!(f, "t={time:.3}s fault over: {what}"),
+            Event::Hold { time, reason } => write!(f, "t={time:.3}s holding the steering: {reason}"),
+            Event::Resume { time } => write!(f, "t={time:.3}s readings sound again: following the path"),
             Event::End { time } => write!(f, "t={time:.3}s end"),
         }
     }

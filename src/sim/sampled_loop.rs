@@ -1,21 +1,32 @@
-//! The sampled loop of Fig. 7 on a physics plant: at the control rate, sensors
-//! are read, the controller computes steering rates, and the plant (servos,
-//! human, rigid bodies) runs one control period under them.
+//! The sampled loop of Fig. 7 on a physics plant: at the control rate the plant's
+//! state goes through the sensor block, the supervisor judges the readings, the
+//! path follower computes steering rates (or the supervisor holds them), and the
+//! plant (servos, human, rigid bodies) runs one control period under them. Faults
+//! are applied where they happen: servos, sensors, the human's force, the clock.
 
 use super::{Event, RunError, SimSettings, Sink, StepRow};
-use crate::cobot::Architecture;
-use crate::control::{FollowerState, PathFollower};
+use crate::cobot::{Architecture, Kinematics};
+use crate::control::{FollowerState, PathFollower, SteeringCommand, Supervisor, Verdict};
+use crate::faults::{FaultKind, FaultSchedule};
 use crate::operator::ForceOperator;
 use crate::plant::physics::PhysicsPlant;
+use crate::sensors::SensorModel;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-#[allow(clippy::too_many_arguments)]
+/// Everything between the plant and the controller's law.
+pub struct Machine<'a, const N: usize, const C: usize> {
+    pub sensors: SensorModel<N, C>,
+    /// Standard deviation of the human's force wavering, N.
+    pub operator_noise: f64,
+    pub faults: &'a FaultSchedule,
+    pub supervisor: Supervisor<N, C>,
+}
+
 pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
     follower: &PathFollower<A, N, C>,
     plant: &mut dyn PhysicsPlant<N, C>,
     operator: &ForceOperator<N>,
-    mut sensor_model: crate::sensors::SensorModel<N, C>,
-    operator_noise: f64,
+    mut machine: Machine<'_, N, C>,
     mut state: FollowerState<N>,
     settings: &SimSettings,
     sink: &mut dyn Sink<N, C>,
@@ -26,40 +37,87 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
     let mut travelled = 0.0;
     let mut closest = follower.path.closest(&plant.sensors(0.0).config, Some(state.sp));
     let mut skidding = [false; C];
-    let mut wavering = crate::rng::SplitMix::stream(sensor_model.seed(), 2);
+    let mut wavering = crate::rng::SplitMix::stream(machine.sensors.seed(), 2);
+    let mut fault_on = vec![false; machine.faults.faults.len()];
     sink.event(&Event::Start { time: 0.0 })?;
     for k in 0..=steps {
         let t = k as f64 * dt;
         if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Err(RunError::Interrupted { time: t });
         }
+        // Faults where they happen.
+        let mut skip = false;
+        let mut spike = [0.0; 3];
+        machine.sensors.fault = None;
+        for i in 0..C {
+            plant.set_servo_fault(i, None);
+        }
+        for (j, f) in machine.faults.faults.iter().enumerate() {
+            let on = f.active(t);
+            if on != fault_on[j] {
+                let what = f.describe();
+                sink.event(&if on { Event::FaultInjected { time: t, what } } else { Event::FaultEnded { time: t, what } })?;
+                fault_on[j] = on;
+            }
+            if !on {
+                continue;
+            }
+            match f.kind {
+                FaultKind::Servo { cvt, fault } => plant.set_servo_fault(cvt, Some(fault)),
+                FaultKind::Sensor(s) => machine.sensors.fault = Some(s),
+                FaultKind::ForceSpike(v) => spike = v,
+                FaultKind::SkipUpdate => skip = true,
+            }
+        }
         let truth = plant.sensors(t);
         if !(truth.config.iter().chain(truth.velocity.iter()).chain(truth.steering.iter()).all(|v| v.is_finite())) {
             return Err(RunError::NonFinite { time: t, what: "plant state" });
         }
-        let sensors = sensor_model.read(&truth);
-        if !(sensors.config.iter().chain(sensors.velocity.iter()).chain(sensors.steering.iter()).all(|v| v.is_finite())) {
-            return Err(RunError::NonFinite { time: t, what: "plant state" });
-        }
-        if follower.observe(&sensors, &mut state) {
-            sink.event(&Event::Reversal { time: t, s: travelled })?;
-        }
-        let law = match follower.law(&sensors, &state) {
-            Ok(l) => l,
-            Err(error) => {
-                let s = match error {
-                    crate::control::ControlError::Perpendicular { s, .. } => s,
-                    _ => f64::NAN,
-                };
-                sink.event(&Event::Singularity { time: t, s, message: error.to_string() })?;
-                return Err(RunError::Control { time: t, error });
+        let sensors = machine.sensors.read(&truth);
+        let held = SteeringCommand::hold(&truth.steering);
+        let mut law = None;
+        let wanted = if skip {
+            // A missed update: the servos keep the last command.
+            SteeringCommand { rate: machine.supervisor.last_rate(), angle: truth.steering }
+        } else {
+            let disagreement = follower.model.forward(&sensors.config, &sensors.steering).disagreement;
+            match machine.supervisor.check(&sensors, disagreement, dt) {
+                Verdict::Hold(reason) => {
+                    sink.event(&Event::Hold { time: t, reason: reason.to_string() })?;
+                    held
+                }
+                Verdict::Holding => held,
+                v @ (Verdict::Follow | Verdict::Resume) => {
+                    if v == Verdict::Resume {
+                        follower.reacquire(&sensors, &mut state);
+                        sink.event(&Event::Resume { time: t })?;
+                    }
+                    if follower.observe(&sensors, &mut state) {
+                        sink.event(&Event::Reversal { time: t, s: travelled })?;
+                    }
+                    match follower.law(&sensors, &state) {
+                        Ok(l) => {
+                            let s_dot = l.tangent.dot(&sensors.velocity);
+                            let (cmd, singular) = follower.steer(&sensors, &l, &state, s_dot);
+                            if singular {
+                                sink.event(&Event::CvtSingular { time: t, s: travelled })?;
+                            }
+                            law = Some((l, s_dot));
+                            cmd
+                        }
+                        Err(error) => {
+                            let s = match error {
+                                crate::control::ControlError::Perpendicular { s, .. } => s,
+                                _ => f64::NAN,
+                            };
+                            sink.event(&Event::Singularity { time: t, s, message: error.to_string() })?;
+                            return Err(RunError::Control { time: t, error });
+                        }
+                    }
+                }
             }
         };
-        let s_dot = law.tangent.dot(&sensors.velocity);
-        let (cmd, singular) = follower.steer(&sensors, &law, &state, s_dot);
-        if singular {
-            sink.event(&Event::CvtSingular { time: t, s: travelled })?;
-        }
+        let cmd = machine.supervisor.limit(&wanted);
         // Metrics and logs are of the plant's true state, not of what the sensors say.
         let (near, distance, planar_distance) = super::track_closest(&*follower.path, &truth.config, closest);
         closest = near;
@@ -71,6 +129,11 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 skidding[i] = now;
             }
         }
+        let reference = follower.path.eval(state.sp);
+        let (s_dot, alignment) = match &law {
+            Some((l, s_dot)) => (*s_dot, l.alignment),
+            None => (truth.velocity.norm(), f64::NAN),
+        };
         if k % settings.log_every == 0 || k == steps {
             sink.row(&StepRow {
                 step: k,
@@ -79,37 +142,43 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 sp: state.sp,
                 dsp: state.dsp,
                 config: truth.config,
-                reference: law.reference.point,
-                error: truth.config - law.reference.point,
+                reference: reference.point,
+                error: truth.config - reference.point,
                 distance,
                 planar_distance,
                 steering: truth.steering,
                 steering_rate: cmd.rate,
                 measured_rate: report.steering_rate,
                 speed: s_dot,
-                alignment: law.alignment,
+                alignment,
                 disagreement: report.disagreement,
                 slip: report.slip,
                 constraint_force: report.force,
                 skid: report.skid,
                 wrench: report.wrench,
                 kinetic_energy: report.kinetic_energy,
+                mode: if machine.supervisor.holding() { 1.0 } else { 0.0 },
             })?;
         }
         if k == steps {
             break;
         }
         // The dynamic extension over the control period, exact for constant s_p''.
-        let ds = s_dot * dt;
-        let (dsp, spp, dtc) = state.rate_per_length(&law);
-        state.sp += dsp * ds + 0.5 * spp * ds * ds;
-        state.dsp += spp * ds;
-        state.tc = (state.tc + dtc * ds).normalize();
-        travelled += ds.abs();
+        if let Some((l, s_dot)) = &law {
+            let ds = s_dot * dt;
+            let (dsp, spp, dtc) = state.rate_per_length(l);
+            state.sp += dsp * ds + 0.5 * spp * ds * ds;
+            state.dsp += spp * ds;
+            state.tc = (state.tc + dtc * ds).normalize();
+        }
+        travelled += truth.velocity.norm() * dt;
         let mut wrench = operator.wrench(&plant.view(t));
-        if operator_noise > 0.0 {
-            for v in wrench.iter_mut() {
-                *v += operator_noise * wavering.normal();
+        for (i, v) in wrench.iter_mut().enumerate() {
+            if machine.operator_noise > 0.0 {
+                *v += machine.operator_noise * wavering.normal();
+            }
+            if i < 3 {
+                *v += spike[i];
             }
         }
         plant.step(&wrench, &cmd.rate, dt);

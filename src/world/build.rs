@@ -42,6 +42,9 @@ pub struct Scenario<A, const N: usize, const C: usize> {
     pub sensors: crate::sensors::SensorSpec<C>,
     /// Standard deviation of the human's force wavering (physics), N.
     pub operator_noise: f64,
+    pub faults: crate::faults::FaultSchedule,
+    /// Largest change of a commanded steering rate per control step, rad/s.
+    pub max_rate_change: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -624,7 +627,84 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
         metrics: MetricsConfig { settle_tolerance: spec.metrics.settle_tolerance, steering_rate_limit: physics.then(|| spec.plant.servo.unwrap_or_default().rate_limit) },
         sensors: sensor_spec::<C>(c, spec, physics),
         operator_noise: spec.noise.operator,
+        faults: fault_schedule(c, spec, physics, C),
+        max_rate_change: spec.plant.servo.unwrap_or_default().accel_limit * spec.sim.dt,
     })
+}
+
+fn fault_schedule(c: &mut Check, spec: &WorldFile, physics: bool, cvts: usize) -> crate::faults::FaultSchedule {
+    use crate::actuators::ServoFault;
+    use crate::faults::{Fault, FaultKind};
+    use crate::sensors::{Channel, SensorFault};
+    let mut out = crate::faults::FaultSchedule::default();
+    for (i, f) in spec.faults.iter().enumerate() {
+        let key = |k: &str| format!("faults.{i}.{k}");
+        if !physics {
+            c.err(&format!("faults.{i}"), "faults need the physics plant".into());
+            continue;
+        }
+        let timing = c.finite(&key("start"), f.start) & c.positive(&key("duration"), f.duration);
+        if f.start < 0.0 {
+            c.err(&key("start"), format!("must be >= 0 (got {})", f.start));
+        }
+        let channel = |c: &mut Check| match f.sensor {
+            Some(ChannelSpec::Config) => Some(Channel::Config),
+            Some(ChannelSpec::Steering) => Some(Channel::Steering),
+            Some(ChannelSpec::Force) => Some(Channel::Force),
+            None => {
+                c.err(&key("sensor"), "a sensor fault names its sensor: \"config\", \"steering\" or \"force\"".into());
+                None
+            }
+        };
+        let kind = match f.kind {
+            FaultKindSpec::ServoStuck | FaultKindSpec::ServoSlow => {
+                if f.cvt >= cvts {
+                    c.err(&key("cvt"), format!("this cobot has {cvts} CVT(s), numbered from 0 (got {})", f.cvt));
+                    continue;
+                }
+                let fault = if f.kind == FaultKindSpec::ServoStuck {
+                    ServoFault::Stuck
+                } else {
+                    match f.factor {
+                        Some(x) if x.is_finite() && x > 0.0 && x < 1.0 => ServoFault::Slow(x),
+                        other => {
+                            c.err(&key("factor"), format!("servo_slow needs a factor between 0 and 1 (got {other:?})"));
+                            continue;
+                        }
+                    }
+                };
+                FaultKind::Servo { cvt: f.cvt, fault }
+            }
+            FaultKindSpec::SensorDropout => match channel(c) {
+                Some(ch) => FaultKind::Sensor(SensorFault::Dropout(ch)),
+                None => continue,
+            },
+            FaultKindSpec::SensorNan => match channel(c) {
+                Some(ch) => FaultKind::Sensor(SensorFault::NotANumber(ch)),
+                None => continue,
+            },
+            FaultKindSpec::SensorSpike => match (channel(c), f.magnitude) {
+                (Some(ch), Some(m)) if m.is_finite() => FaultKind::Sensor(SensorFault::Spike(ch, m)),
+                (Some(_), other) => {
+                    c.err(&key("magnitude"), format!("sensor_spike needs a finite magnitude (got {other:?})"));
+                    continue;
+                }
+                (None, _) => continue,
+            },
+            FaultKindSpec::ForceSpike => match &f.force {
+                Some(v) if (2..=3).contains(&v.len()) && v.iter().all(|x| x.is_finite()) => FaultKind::ForceSpike([v[0], v[1], v.get(2).copied().unwrap_or(0.0)]),
+                other => {
+                    c.err(&key("force"), format!("force_spike needs force = [fx, fy] or [fx, fy, tz] (got {other:?})"));
+                    continue;
+                }
+            },
+            FaultKindSpec::SkipUpdate => FaultKind::SkipUpdate,
+        };
+        if timing {
+            out.faults.push(Fault { kind, start: f.start, duration: f.duration });
+        }
+    }
+    out
 }
 
 /// Offsets (the sensors' true calibration error and the controller's belief,
@@ -737,8 +817,13 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
         match &self.physics {
             Some((factory, op)) => {
                 let mut plant = (factory.0)().map_err(crate::sim::RunError::Setup)?;
-                let sensors = crate::sensors::SensorModel::new(self.sensors.clone());
-                crate::sim::run_sampled(&self.follower, plant.as_mut(), op, sensors, self.operator_noise, self.state, settings, sink, stop).map(|_| ())
+                let machine = crate::sim::Machine {
+                    sensors: crate::sensors::SensorModel::new(self.sensors.clone()),
+                    operator_noise: self.operator_noise,
+                    faults: &self.faults,
+                    supervisor: crate::control::Supervisor::new(self.max_rate_change),
+                };
+                crate::sim::run_sampled(&self.follower, plant.as_mut(), op, machine, self.state, settings, sink, stop).map(|_| ())
             }
             None => crate::sim::run_kinematic(&self.follower, self.plant.clone(), &self.operator, &self.sensors, self.state, settings, sink, stop).map(|_| ()),
         }

@@ -28,6 +28,49 @@ pub struct WorldFile {
     pub metrics: MetricsSpec,
     #[serde(default)]
     pub noise: NoiseSpec,
+    /// Faults to inject (physics plant).
+    #[serde(default)]
+    pub faults: Vec<FaultSpec>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultKindSpec {
+    ServoStuck,
+    ServoSlow,
+    SensorDropout,
+    SensorSpike,
+    SensorNan,
+    ForceSpike,
+    SkipUpdate,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ChannelSpec {
+    Config,
+    Steering,
+    Force,
+}
+
+/// One injected fault: `kind`, from `start` (s) for `duration` (s).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    pub kind: FaultKindSpec,
+    pub start: f64,
+    pub duration: f64,
+    /// Servo faults: which CVT (default 0).
+    #[serde(default)]
+    pub cvt: usize,
+    /// servo_slow: the rate limit's factor, 0..1.
+    pub factor: Option<f64>,
+    /// Sensor faults: "config", "steering" or "force".
+    pub sensor: Option<ChannelSpec>,
+    /// sensor_spike: the value added.
+    pub magnitude: Option<f64>,
+    /// force_spike: [fx, fy] or [fx, fy, tz], N (N m).
+    pub force: Option<Vec<f64>>,
 }
 
 /// Gaussian noise, seeded by `sim.seed` (physics plant).

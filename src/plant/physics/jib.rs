@@ -196,4 +196,9 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
     fn report(&self) -> &PlantReport<2, 1> {
         &self.report
     }
+    fn set_servo_fault(&mut self, i: usize, fault: Option<crate::actuators::ServoFault>) {
+        if i == 0 {
+            self.servo.fault = fault;
+        }
+    }
 }

@@ -33,6 +33,8 @@ pub trait PhysicsPlant<const N: usize, const C: usize> {
     /// steering rates.
     fn step(&mut self, wrench: &SVector<f64, N>, rates: &SVector<f64, C>, dt: f64);
     fn report(&self) -> &PlantReport<N, C>;
+    /// Injects (or clears) a fault of CVT `i`'s servo.
+    fn set_servo_fault(&mut self, i: usize, fault: Option<crate::actuators::ServoFault>);
 }
 
 /// What a physics plant reports besides the sensors.

@@ -235,4 +235,9 @@ impl super::PhysicsPlant<3, 3> for ScooterPhysics {
     fn report(&self) -> &PlantReport<3, 3> {
         &self.report
     }
+    fn set_servo_fault(&mut self, i: usize, fault: Option<crate::actuators::ServoFault>) {
+        if let Some(s) = self.servos.get_mut(i) {
+            s.fault = fault;
+        }
+    }
 }

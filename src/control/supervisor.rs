@@ -1,0 +1,151 @@
+//! The supervisor: the controller's fault detection and its passive response.
+//! It watches the readings for what a sound machine cannot produce (non-finite or
+//! stale values, CVTs that disagree, a servo that does not follow its command),
+//! and then holds the steering: the cobot keeps its current allowed direction and,
+//! being passive, cannot push the person. It resumes once the readings have been
+//! sound for a while, and it limits every change of the commanded steering rate to
+//! what the servos can follow in one step, so switching never jumps.
+
+use super::{Sensors, SteeringCommand};
+use nalgebra::SVector;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reason {
+    NonFinite,
+    Stale,
+    Disagreement(f64),
+    ServoNotFollowing(usize),
+}
+
+impl std::fmt::Display for Reason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Reason::NonFinite => write!(f, "a sensed value is not finite"),
+            Reason::Stale => write!(f, "the configuration reading is stale (unchanged while moving)"),
+            Reason::Disagreement(d) => write!(f, "the CVTs disagree on one allowed motion ({d:.2e})"),
+            Reason::ServoNotFollowing(i) => write!(f, "servo {i} does not follow its command"),
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Supervisor<const N: usize, const C: usize> {
+    /// Largest disagreement (smallest singular value of the constraint rows) accepted.
+    pub disagreement_limit: f64,
+    /// Largest drift, rad, between a servo's motion and its commands (leaky, 50 ms).
+    pub follow_limit: f64,
+    /// Sound steps needed before resuming.
+    pub clear_steps: u32,
+    /// Consecutive suspect steps needed before holding (non-finite values hold at
+    /// once): a debounce, so that sensor noise alone does not stop the cobot.
+    pub confirm_steps: u32,
+    suspect: u32,
+    /// Largest change of a commanded rate in one step, rad/s (servo acceleration x dt).
+    pub max_rate_change: f64,
+    holding: Option<Reason>,
+    clean: u32,
+    follow: SVector<f64, C>,
+    prev: Option<Sensors<N, C>>,
+    last_rate: SVector<f64, C>,
+}
+
+/// What the supervisor decided this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Verdict {
+    Follow,
+    /// Just started holding, for this reason.
+    Hold(Reason),
+    Holding,
+    /// Sound again: the path follower should re-acquire the path.
+    Resume,
+}
+
+impl<const N: usize, const C: usize> Supervisor<N, C> {
+    pub fn new(max_rate_change: f64) -> Self {
+        Supervisor { disagreement_limit: 2e-3, follow_limit: 0.02, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
+    }
+
+    pub fn holding(&self) -> bool {
+        self.holding.is_some()
+    }
+
+    /// Looks at this step's readings; `disagreement` from the forward transformation.
+    pub fn check(&mut self, s: &Sensors<N, C>, disagreement: f64, dt: f64) -> Verdict {
+        let mut fault = None;
+        let finite = s.config.iter().chain(s.velocity.iter()).chain(s.steering.iter()).chain(s.force.iter()).all(|v| v.is_finite());
+        if !finite || !disagreement.is_finite() {
+            fault = Some(Reason::NonFinite);
+        } else if let Some(p) = &self.prev {
+            if p.config == s.config && s.velocity.norm() > 1e-6 {
+                fault = Some(Reason::Stale);
+            }
+            if fault.is_none() {
+                for i in 0..C {
+                    let moved = s.steering[i] - p.steering[i];
+                    self.follow[i] = 0.98 * self.follow[i] + (moved - self.last_rate[i] * dt);
+                    if self.follow[i].abs() > self.follow_limit {
+                        fault = Some(Reason::ServoNotFollowing(i));
+                        break;
+                    }
+                }
+            }
+        }
+        if fault.is_none() && disagreement > self.disagreement_limit {
+            fault = Some(Reason::Disagreement(disagreement));
+        }
+        if finite {
+            self.prev = Some(*s);
+        }
+        // Debounce everything but non-finite readings.
+        let fault = match fault {
+            Some(Reason::NonFinite) => fault,
+            Some(r) => {
+                self.suspect += 1;
+                (self.suspect >= self.confirm_steps || self.holding.is_some()).then_some(r)
+            }
+            None => {
+                self.suspect = 0;
+                None
+            }
+        };
+        match (fault, self.holding) {
+            (Some(r), None) => {
+                self.holding = Some(r);
+                self.clean = 0;
+                Verdict::Hold(r)
+            }
+            (Some(_), Some(_)) => {
+                self.clean = 0;
+                Verdict::Holding
+            }
+            (None, Some(_)) => {
+                self.clean += 1;
+                if self.clean >= self.clear_steps {
+                    self.holding = None;
+                    self.follow = SVector::zeros();
+                    Verdict::Resume
+                } else {
+                    Verdict::Holding
+                }
+            }
+            (None, None) => Verdict::Follow,
+        }
+    }
+
+    /// The command actually sent: the wanted one (or a hold), its rate changes
+    /// limited to what the servos can follow in one step.
+    pub fn limit(&mut self, wanted: &SteeringCommand<C>) -> SteeringCommand<C> {
+        let mut out = *wanted;
+        for i in 0..C {
+            let d = (wanted.rate[i] - self.last_rate[i]).clamp(-self.max_rate_change, self.max_rate_change);
+            out.rate[i] = self.last_rate[i] + d;
+        }
+        self.last_rate = out.rate;
+        out
+    }
+
+    /// Records a command sent without the supervisor's say (a skipped update keeps it).
+    pub fn last_rate(&self) -> SVector<f64, C> {
+        self.last_rate
+    }
+}

@@ -238,6 +238,9 @@ pub fn table(s: &Summary) -> String {
     });
     line("largest CVT disagreement", format!("{:.2e}", s.max_disagreement));
     line("reversals", s.reversals.to_string());
+    if s.faults_injected > 0 || s.holds > 0 {
+        line("faults injected / holds", format!("{} / {} (held {:.3} s)", s.faults_injected, s.holds, s.hold_time));
+    }
     if s.max_slip > 0.0 || s.skids > 0 || s.max_constraint_force > 0.0 {
         line("lateral slip rms / peak [m/s]", format!("{:.2e} / {:.2e}", s.rms_slip, s.max_slip));
         line("largest constraint force [N]", format!("{:.2}", s.max_constraint_force));

@@ -146,6 +146,19 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         (SteeringCommand { rate, angle }, rates.singular)
     }
 
+    /// The passive hold's steering: no curvature, only the heading loop bringing
+    /// every CVT into agreement about the current direction of motion (the least
+    /// squares one), so that the cobot rolls straight on without scrubbing.
+    pub fn align(&self, sensors: &Sensors<N, C>, state: &FollowerState<N>) -> SteeringCommand<C> {
+        let (t, _) = self.sensed_tangent(sensors, state);
+        let angle = self.model.steering_for(&sensors.config, &t, &sensors.steering);
+        let mut rate = SVector::<f64, C>::zeros();
+        for i in 0..C {
+            rate[i] = self.heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
+        }
+        SteeringCommand { rate, angle }
+    }
+
     /// The inverse of M (closed form), exposed for tests.
     pub fn m_inverse(t: &SVector<f64, N>, tp: &SVector<f64, N>) -> SMatrix<f64, N, N> {
         SMatrix::<f64, N, N>::identity() - (t + tp) * t.transpose() / t.dot(tp)

@@ -13,8 +13,18 @@ use nalgebra::SVector;
 pub enum Reason {
     NonFinite,
     Stale,
+    /// The configuration reading jumped further than the sensed velocity allows.
+    Jump(f64),
     Disagreement(f64),
     ServoNotFollowing(usize),
+}
+
+impl Reason {
+    /// Whether the hold may still steer the CVTs back into agreement about the
+    /// current direction of motion (the readings themselves are usable).
+    pub fn may_align(&self) -> bool {
+        matches!(self, Reason::Disagreement(_) | Reason::ServoNotFollowing(_))
+    }
 }
 
 impl std::fmt::Display for Reason {
@@ -22,6 +32,7 @@ impl std::fmt::Display for Reason {
         match self {
             Reason::NonFinite => write!(f, "a sensed value is not finite"),
             Reason::Stale => write!(f, "the configuration reading is stale (unchanged while moving)"),
+            Reason::Jump(d) => write!(f, "the configuration reading jumped by {d:.3e} in one step"),
             Reason::Disagreement(d) => write!(f, "the CVTs disagree on one allowed motion ({d:.2e})"),
             Reason::ServoNotFollowing(i) => write!(f, "servo {i} does not follow its command"),
         }
@@ -34,6 +45,9 @@ pub struct Supervisor<const N: usize, const C: usize> {
     pub disagreement_limit: f64,
     /// Largest drift, rad, between a servo's motion and its commands (leaky, 50 ms).
     pub follow_limit: f64,
+    /// A one-step jump of the configuration reading beyond what the velocity
+    /// explains, task units, that holds at once.
+    pub jump_limit: f64,
     /// Sound steps needed before resuming.
     pub clear_steps: u32,
     /// Consecutive suspect steps needed before holding (non-finite values hold at
@@ -62,11 +76,16 @@ pub enum Verdict {
 
 impl<const N: usize, const C: usize> Supervisor<N, C> {
     pub fn new(max_rate_change: f64) -> Self {
-        Supervisor { disagreement_limit: 2e-3, follow_limit: 0.02, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
+        Supervisor { disagreement_limit: 2e-3, follow_limit: 0.02, jump_limit: 0.05, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
     }
 
     pub fn holding(&self) -> bool {
         self.holding.is_some()
+    }
+
+    /// Why the steering is held, if it is.
+    pub fn reason(&self) -> Option<Reason> {
+        self.holding
     }
 
     /// Looks at this step's readings; `disagreement` from the forward transformation.
@@ -76,13 +95,18 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
         if !finite || !disagreement.is_finite() {
             fault = Some(Reason::NonFinite);
         } else if let Some(p) = &self.prev {
+            // Time since the last reading the supervisor saw (updates may be skipped).
+            let elapsed = (s.time - p.time).max(dt);
+            let jump = (s.config - p.config - s.velocity * elapsed).norm();
             if p.config == s.config && s.velocity.norm() > 1e-6 {
                 fault = Some(Reason::Stale);
+            } else if jump > self.jump_limit {
+                fault = Some(Reason::Jump(jump));
             }
             if fault.is_none() {
                 for i in 0..C {
                     let moved = s.steering[i] - p.steering[i];
-                    self.follow[i] = 0.98 * self.follow[i] + (moved - self.last_rate[i] * dt);
+                    self.follow[i] = 0.98 * self.follow[i] + (moved - self.last_rate[i] * elapsed);
                     if self.follow[i].abs() > self.follow_limit {
                         fault = Some(Reason::ServoNotFollowing(i));
                         break;
@@ -96,9 +120,9 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
         if finite {
             self.prev = Some(*s);
         }
-        // Debounce everything but non-finite readings.
+        // Debounce everything but non-finite readings and jumps.
         let fault = match fault {
-            Some(Reason::NonFinite) => fault,
+            Some(Reason::NonFinite) | Some(Reason::Jump(_)) => fault,
             Some(r) => {
                 self.suspect += 1;
                 (self.suspect >= self.confirm_steps || self.holding.is_some()).then_some(r)

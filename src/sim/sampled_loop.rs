@@ -81,12 +81,18 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
             SteeringCommand { rate: machine.supervisor.last_rate(), angle: truth.steering }
         } else {
             let disagreement = follower.model.forward(&sensors.config, &sensors.steering).disagreement;
+            // Holding: frozen when the readings cannot be trusted, else steering the CVTs
+            // into agreement about the current direction (no curvature).
+            let hold = |machine: &Machine<'_, N, C>| match machine.supervisor.reason() {
+                Some(r) if r.may_align() => follower.align(&sensors, &state),
+                _ => held,
+            };
             match machine.supervisor.check(&sensors, disagreement, dt) {
                 Verdict::Hold(reason) => {
                     sink.event(&Event::Hold { time: t, reason: reason.to_string() })?;
-                    held
+                    hold(&machine)
                 }
-                Verdict::Holding => held,
+                Verdict::Holding => hold(&machine),
                 v @ (Verdict::Follow | Verdict::Resume) => {
                     if v == Verdict::Resume {
                         follower.reacquire(&sensors, &mut state);

@@ -11,6 +11,13 @@ pub const WORLDS: &[(&str, &str)] = &[
     ("scooter_shove", include_str!("../../worlds/scooter_shove.toml")),
     ("scooter_replay", include_str!("../../worlds/scooter_replay.toml")),
     ("scooter_goal", include_str!("../../worlds/scooter_goal.toml")),
+    ("fault_servo_stuck", include_str!("../../worlds/fault_servo_stuck.toml")),
+    ("fault_servo_slow", include_str!("../../worlds/fault_servo_slow.toml")),
+    ("fault_sensor_dropout", include_str!("../../worlds/fault_sensor_dropout.toml")),
+    ("fault_sensor_spike", include_str!("../../worlds/fault_sensor_spike.toml")),
+    ("fault_sensor_nan", include_str!("../../worlds/fault_sensor_nan.toml")),
+    ("fault_force_spike", include_str!("../../worlds/fault_force_spike.toml")),
+    ("fault_skip_update", include_str!("../../worlds/fault_skip_update.toml")),
 ];
 
 /// Files the bundled worlds refer to (force logs), by their path relative to `worlds/`.

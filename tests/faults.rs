@@ -1,0 +1,114 @@
+//! Faults and long runs: every fault kind in a bundled world completes, is
+//! reported, gets the passive response where it is detectable, never produces a
+//! NaN or a jump in the commanded steering rate; a soak run stays bounded.
+
+mod common;
+
+use cobot::sim::{Event, MemorySink, Metrics, MetricsConfig};
+use cobot::world::AnyScenario;
+
+const KINDS: [&str; 7] = ["servo_stuck", "servo_slow", "sensor_dropout", "sensor_spike", "sensor_nan", "force_spike", "skip_update"];
+
+#[test]
+fn every_fault_world_completes_reports_the_fault_and_recovers() {
+    for kind in KINDS {
+        let name = format!("fault_{kind}");
+        let s = match common::scenario(&name, &[]) {
+            AnyScenario::Scooter(s) => s,
+            _ => unreachable!(),
+        };
+        let mut sink = MemorySink::default();
+        s.run(&s.settings, &mut sink, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let injected = sink.events.iter().filter(|e| matches!(e, Event::FaultInjected { .. })).count();
+        let ended = sink.events.iter().filter(|e| matches!(e, Event::FaultEnded { .. })).count();
+        assert_eq!((injected, ended), (1, 1), "{name}: events {:?}", sink.events);
+        let holds = sink.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count();
+        let resumes = sink.events.iter().filter(|e| matches!(e, Event::Resume { .. })).count();
+        // Faults the readings reveal get the passive response, and it ends.
+        let detectable = !matches!(kind, "force_spike" | "skip_update");
+        if detectable {
+            assert!(holds >= 1 && resumes == holds, "{name}: {holds} holds, {resumes} resumes");
+            assert!(sink.rows.iter().any(|r| r.mode > 0.0), "{name}: no hold in the rows");
+        }
+        assert!(sink.rows.iter().all(|r| r.config.iter().chain(r.steering.iter()).chain(r.steering_rate.iter()).all(|v| v.is_finite())), "{name}: a NaN in the state");
+        // Never a jump in the commanded rate beyond what the servo can follow.
+        let worst = sink.rows.windows(2).map(|w| (w[1].steering_rate - w[0].steering_rate).amax()).fold(0.0, f64::max);
+        assert!(worst <= s.max_rate_change * (1.0 + 1e-12), "{name}: commanded rate jumped by {worst} > {}", s.max_rate_change);
+        // Back on the path by the end.
+        let last = sink.rows.last().unwrap();
+        assert!(last.error.norm() < 1e-3, "{name}: final error {:.3e}", last.error.norm());
+        eprintln!("{name}: {holds} hold(s), held {:.3} s, largest rate change per step {worst:.3} rad/s, final error {:.2e}", sink.rows.iter().filter(|r| r.mode > 0.0).count() as f64 * s.settings.dt, last.error.norm());
+    }
+}
+
+#[test]
+fn a_nominal_run_never_holds() {
+    for name in ["scooter_push", "scooter_replay", "scooter_goal"] {
+        let s = match common::scenario(name, &[]) {
+            AnyScenario::Scooter(s) => s,
+            _ => unreachable!(),
+        };
+        let mut sink = MemorySink::default();
+        s.run(&s.settings, &mut sink, None).unwrap();
+        assert!(!sink.events.iter().any(|e| matches!(e, Event::Hold { .. })), "{name}: {:?}", sink.events);
+    }
+}
+
+#[test]
+fn faults_are_in_the_csv_and_the_summary() {
+    let csv = std::env::temp_dir().join(format!("cobot-fault-{}.csv", std::process::id()));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "fault_sensor_nan", "--csv", csv.to_str().unwrap(), "--json"]).output().unwrap();
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["faults_injected"].as_u64(), Some(1));
+    assert_eq!(v["holds"].as_u64(), Some(1));
+    assert!(v["hold_time"].as_f64().unwrap() > 0.2);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let mode = header.iter().position(|h| *h == "mode").expect("a mode column");
+    let held = text.lines().skip(1).filter(|l| l.split(',').nth(mode) == Some("1")).count();
+    assert!((290..=400).contains(&held), "{held} held rows");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "fault_sensor_nan"]).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("faults injected") && out.contains("holds"), "{out}");
+}
+
+#[test]
+fn bad_faults_are_rejected_by_key() {
+    let push = common::bundled("scooter_push");
+    for (fault, needle) in [
+        ("kind = \"servo_stuck\"\nstart = 1.0\nduration = 0.5\ncvt = 3", "faults.0.cvt"),
+        ("kind = \"servo_slow\"\nstart = 1.0\nduration = 0.5\nfactor = 2.0", "faults.0.factor"),
+        ("kind = \"sensor_nan\"\nstart = 1.0\nduration = 0.5", "faults.0.sensor"),
+        ("kind = \"force_spike\"\nstart = 1.0\nduration = 0.5\nforce = [1.0]", "faults.0.force"),
+        ("kind = \"skip_update\"\nstart = 1.0\nduration = -0.5", "faults.0.duration"),
+        ("kind = \"meteor\"\nstart = 1.0\nduration = 0.5", "meteor"),
+    ] {
+        let text = format!("{push}\n[[faults]]\n{fault}\n");
+        let err = cobot::world::World::from_text("f.toml", &text, &[]).unwrap_err().to_string();
+        assert!(err.contains(needle), "{fault}: {err}");
+    }
+}
+
+/// A few simulated minutes on the physics plant: error and slip stay bounded and
+/// do not drift (the hour-long figures are in the README).
+#[test]
+fn a_soak_run_stays_bounded() {
+    let s = match common::scenario("scooter_push", &[("sim.duration", "240"), ("sim.log_every", "10")]) {
+        AnyScenario::Scooter(s) => s,
+        _ => unreachable!(),
+    };
+    let mut sink = MemorySink::default();
+    s.run(&s.settings, &mut sink, None).unwrap();
+    let window = |a: f64, b: f64| sink.rows.iter().filter(|r| r.time >= a && r.time < b).map(|r| r.distance).fold(0.0, f64::max);
+    let (early, late) = (window(20.0, 60.0), window(200.0, 240.0));
+    let slip = sink.rows.iter().map(|r| r.slip.amax()).fold(0.0, f64::max);
+    eprintln!("soak 240 s: largest distance to the path 20-60 s {early:.3e}, 200-240 s {late:.3e}; peak slip {slip:.2e} m/s");
+    assert!(late < 1e-3 && late <= 1.5 * early.max(1e-6), "distance grew from {early:.3e} to {late:.3e}");
+    assert!(slip < 1e-4, "peak slip {slip:.3e}");
+    let mut m = Metrics::new(MetricsConfig::default());
+    for r in &sink.rows {
+        cobot::sim::Sink::row(&mut m, r).unwrap();
+    }
+    assert_eq!(m.summary(0.0).skids, 0);
+}

@@ -150,3 +150,18 @@ fn an_interrupted_run_keeps_a_readable_recording_and_a_partial_csv() {
     let rows = std::fs::read_to_string(&partial_csv).unwrap().lines().count() - 1;
     assert!(n > 1000 && n <= rows + 1, "{n} recorded samples, {rows} CSV rows");
 }
+
+#[test]
+fn a_fault_and_its_response_are_in_the_recording() {
+    let rrd = tmp("fault.rrd");
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "fault_sensor_nan", "--save", rrd.to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = decode(&rrd);
+    let mode = scalars(&d.chunks["/plots/mode"]);
+    let held = mode.iter().filter(|(_, v)| *v > 0.5).count();
+    assert!((290..=400).contains(&held), "{held} held steps in the recording");
+    let id = re_chunk::ComponentIdentifier::from_static_str("TextLog:text");
+    let texts: Vec<String> = d.chunks["/events"].iter().flat_map(|c| c.iter_slices::<String>(id).flat_map(|s| s.into_iter().map(|x| x.to_string()).collect::<Vec<_>>()).collect::<Vec<_>>()).collect();
+    assert!(texts.iter().any(|t| t.contains("fault injected: steering sensor reads nan")), "{texts:?}");
+    assert!(texts.iter().any(|t| t.contains("holding the steering")), "{texts:?}");
+}

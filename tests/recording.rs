@@ -39,12 +39,14 @@ fn decode(path: &std::path::Path) -> Decoded {
     Decoded { chunks, blueprint_messages }
 }
 
-fn scalars(chunks: &[Chunk]) -> Vec<(i64, f64)> {
+/// Each logged step's scalars of a plot group, by step.
+fn scalars(chunks: &[Chunk]) -> Vec<(i64, Vec<f64>)> {
     let id = re_chunk::ComponentIdentifier::from_static_str("Scalars:scalars");
     let mut out = Vec::new();
     for c in chunks {
-        let steps = c.timelines().get(&re_chunk::TimelineName::from_static_str("step")).expect("a step timeline").times_raw().to_vec();
-        let values: Vec<f64> = c.iter_slices::<f64>(id).flat_map(|s| s.iter().copied().collect::<Vec<_>>()).collect();
+        let Some(steps) = c.timelines().get(&re_chunk::TimelineName::from_static_str("step")) else { continue };
+        let steps = steps.times_raw().to_vec();
+        let values: Vec<Vec<f64>> = c.iter_slices::<f64>(id).map(|s| s.iter().copied().collect()).collect();
         assert_eq!(steps.len(), values.len());
         out.extend(steps.into_iter().zip(values));
     }
@@ -59,13 +61,13 @@ fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!tmp("jib.partial.rrd").exists(), "the partial recording was not renamed");
     let d = decode(&rrd);
-    for entity in ["/world/file", "/world/settings", "/task/planned", "/task/traced", "/task/R", "/task/R_p", "/floor/chassis", "/floor/chassis/outline", "/floor/wheels", "/floor/handle_force", "/plots/error/x", "/plots/error/y", "/plots/error/theta", "/plots/error/norm", "/plots/sp", "/plots/dsp", "/plots/speed", "/plots/steering/phi_0", "/plots/steering/rate_2", "/plots/steering/rate_measured_1", "/plots/slip/1", "/plots/force/0", "/plots/kinetic_energy", "/plots/disagreement", "/events"] {
+    for entity in ["/world/file", "/world/settings", "/task/planned", "/task/traced", "/task/R", "/task/R_p", "/floor/chassis", "/floor/chassis/outline", "/floor/wheels", "/floor/handle_force", "/plots/error", "/plots/path", "/plots/steering/phi", "/plots/steering/rate", "/plots/steering/rate_measured", "/plots/slip", "/plots/force", "/plots/kinetic_energy", "/plots/disagreement", "/plots/mode", "/events"] {
         assert!(d.chunks.contains_key(entity), "no entity {entity}; have {:?}", d.chunks.keys().collect::<Vec<_>>());
     }
     for entity in ["/task/planned", "/world/file", "/world/settings", "/floor/chassis/outline"] {
         assert!(d.chunks[entity].iter().all(|c| c.is_static()), "{entity} is not static");
     }
-    assert!(d.chunks["/plots/error/norm"].iter().all(|c| !c.is_static()));
+    assert!(d.chunks["/plots/error"].iter().any(|c| !c.is_static()));
     assert!(d.blueprint_messages > 0, "no layout sent with the recording");
     // One error sample per logged step, equal to the CSV's.
     let text = std::fs::read_to_string(&csv).unwrap();
@@ -75,11 +77,13 @@ fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
         let v: Vec<&str> = l.split(',').collect();
         (v[i_step].parse().unwrap(), v[i_err].parse().unwrap())
     }).collect();
-    let rec = scalars(&d.chunks["/plots/error/norm"]);
+    // plots/error holds (err_x, err_y, err_theta, norm) per step.
+    let rec = scalars(&d.chunks["/plots/error"]);
     assert_eq!(rec.len(), rows.len(), "samples in the recording vs rows in the CSV");
     for ((s1, e1), (s2, e2)) in rec.iter().zip(&rows) {
         assert_eq!(s1, s2);
-        assert!((e1 - e2).abs() <= 1e-9, "step {s1}: {e1} vs {e2}");
+        assert_eq!(e1.len(), 4);
+        assert!((e1[3] - e2).abs() <= 1e-9, "step {s1}: {} vs {e2}", e1[3]);
     }
 }
 
@@ -97,7 +101,7 @@ fn spawn_without_a_viewer_and_a_bad_url_say_so_without_panicking() {
     let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--spawn", "--viewer-optional", "--save", rrd.to_str().unwrap(), "--quiet"]).env("PATH", &empty).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("running on without it"));
-    assert!(decode(&rrd).chunks.contains_key("/plots/error/norm"));
+    assert!(decode(&rrd).chunks.contains_key("/plots/error"));
     let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--connect", "not a url"]).output().unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{msg}");
@@ -146,7 +150,7 @@ fn an_interrupted_run_keeps_a_readable_recording_and_a_partial_csv() {
     assert!(!csv.exists() && !rrd.exists(), "an interrupted run left complete-looking files");
     // The partial recording decodes, with the steps up to the interruption.
     let d = decode(&tmp("int.partial.rrd"));
-    let n = scalars(&d.chunks["/plots/error/norm"]).len();
+    let n = scalars(&d.chunks["/plots/error"]).len();
     let rows = std::fs::read_to_string(&partial_csv).unwrap().lines().count() - 1;
     assert!(n > 1000 && n <= rows + 1, "{n} recorded samples, {rows} CSV rows");
 }
@@ -158,7 +162,7 @@ fn a_fault_and_its_response_are_in_the_recording() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d = decode(&rrd);
     let mode = scalars(&d.chunks["/plots/mode"]);
-    let held = mode.iter().filter(|(_, v)| *v > 0.5).count();
+    let held = mode.iter().filter(|(_, v)| v[0] > 0.5).count();
     assert!((290..=400).contains(&held), "{held} held steps in the recording");
     let id = re_chunk::ComponentIdentifier::from_static_str("TextLog:text");
     let texts: Vec<String> = d.chunks["/events"].iter().flat_map(|c| c.iter_slices::<String>(id).flat_map(|s| s.into_iter().map(|x| x.to_string()).collect::<Vec<_>>()).collect::<Vec<_>>()).collect();

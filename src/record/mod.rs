@@ -1,6 +1,6 @@
 //! Recording beside the loop: a sink that streams a run to Rerun, live to a
 //! viewer and/or to an `.rrd` file. Per-step series are buffered and sent as
-//! columns (one chunk per series per batch), static data once, so that logging
+//! columns (one chunk per group per batch), static data once, so that logging
 //! every step at 1 kHz stays cheap.
 //!
 //! Entity tree (README, "Recordings"):
@@ -9,11 +9,12 @@
 //!   `task/R`, `task/R_p`: the configuration and the reference point, per step
 //! - `floor/...`: the cobot in the floor plane (Scooter's chassis and wheels, or the
 //!   jib's boom and cart) and `floor/handle_force`
-//! - `plots/error/<coordinate>`, `plots/error/norm`, `plots/sp`, `plots/dsp`,
-//!   `plots/speed`, `plots/steering/phi_<i>`, `plots/steering/rate_<i>` (commanded),
-//!   `plots/steering/rate_measured_<i>`,
-//!   `plots/slip/<i>`, `plots/force/<i>`, `plots/kinetic_energy`, `plots/disagreement`,
-//!   `plots/mode` (0 following, 1 holding after a detected fault)
+//! - plots, one entity per group with one named series per scalar:
+//!   `plots/error` (each coordinate of dR, then its norm), `plots/path` (s_p, s_p',
+//!   speed), `plots/steering/phi`, `plots/steering/rate` (commanded),
+//!   `plots/steering/rate_measured` (one per CVT), `plots/slip`, `plots/force` (one
+//!   per CVT), `plots/kinetic_energy`, `plots/disagreement`, `plots/mode` (0
+//!   following, 1 holding after a detected fault)
 //! - `events`: start, reversals, singularities, skids, end (text log)
 
 use crate::sim::{Event, Sink, StepRow};
@@ -43,12 +44,19 @@ pub struct RerunSink<const N: usize, const C: usize> {
     floor_every: u64,
     steps: Vec<i64>,
     times: Vec<f64>,
-    series: Vec<(String, Vec<f64>)>,
+    series: Vec<Group>,
     r: Vec<[f32; 3]>,
     rp: Vec<[f32; 3]>,
     traced: Vec<[f32; 3]>,
     trace_spacing: f32,
     floor_rows: FloorRows,
+}
+
+/// One plotted group: `width` scalars per row, buffered flat.
+struct Group {
+    entity: String,
+    width: usize,
+    values: Vec<f64>,
 }
 
 /// The floor view's rows, buffered like the series.
@@ -82,35 +90,29 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             outline.push(outline[0]);
             rec.log_static("floor/chassis/outline", &rerun::LineStrips3D::new([outline]))?;
         }
-        let mut names = Vec::new();
-        for c in &coordinates {
-            names.push(format!("plots/error/{c}"));
-        }
-        names.push("plots/error/norm".into());
-        names.push("plots/sp".into());
-        names.push("plots/dsp".into());
-        names.push("plots/speed".into());
-        for i in 0..C {
-            names.push(format!("plots/steering/phi_{i}"));
-        }
-        for i in 0..C {
-            names.push(format!("plots/steering/rate_{i}"));
-        }
-        for i in 0..C {
-            names.push(format!("plots/steering/rate_measured_{i}"));
-        }
+        // Series are grouped by what they plot together: one entity per group with one
+        // scalar per series each row, which keeps the per-row overhead (row ids) of
+        // the recording small.
+        let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+        let mut error: Vec<String> = coordinates.iter().map(|c| c.to_string()).collect();
+        error.push("norm".into());
+        groups.push(("plots/error".into(), error));
+        groups.push(("plots/path".into(), vec!["s_p".into(), "s_p'".into(), "speed".into()]));
+        let per_cvt = |p: &str| (0..C).map(|i| format!("{p}{i}")).collect::<Vec<String>>();
+        groups.push(("plots/steering/phi".into(), per_cvt("phi_")));
+        groups.push(("plots/steering/rate".into(), per_cvt("commanded rate ")));
+        groups.push(("plots/steering/rate_measured".into(), per_cvt("measured rate ")));
         if physics {
-            for i in 0..C {
-                names.push(format!("plots/slip/{i}"));
-            }
-            for i in 0..C {
-                names.push(format!("plots/force/{i}"));
-            }
-            names.push("plots/kinetic_energy".into());
+            groups.push(("plots/slip".into(), per_cvt("slip ")));
+            groups.push(("plots/force".into(), per_cvt("force ")));
+            groups.push(("plots/kinetic_energy".into(), vec!["kinetic energy".into()]));
         }
-        names.push("plots/disagreement".into());
-        names.push("plots/mode".into());
-        let series = names.into_iter().map(|n| (n, Vec::with_capacity(BATCH))).collect();
+        groups.push(("plots/disagreement".into(), vec!["disagreement".into()]));
+        groups.push(("plots/mode".into(), vec!["mode (1 = holding)".into()]));
+        for (entity, names) in &groups {
+            rec.log_static(entity.as_str(), &rerun::SeriesLines::new().with_names(names.iter().map(|n| n.as_str())))?;
+        }
+        let series = groups.into_iter().map(|(e, names)| Group { entity: e, width: names.len(), values: Vec::with_capacity(BATCH * names.len()) }).collect();
         Ok(RerunSink { rec, body, physics, floor_every: 10, steps: Vec::with_capacity(BATCH), times: Vec::with_capacity(BATCH), series, r: Vec::with_capacity(BATCH), rp: Vec::with_capacity(BATCH), traced: Vec::new(), trace_spacing: 1e-3, floor_rows: FloorRows::default() })
     }
 
@@ -120,8 +122,9 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             return Ok(());
         }
         let index = || [TimeColumn::new_sequence("step", self.steps.iter().copied()), TimeColumn::new_duration_secs("sim_time", self.times.iter().copied())];
-        for (name, values) in &mut self.series {
-            self.rec.send_columns(name.as_str(), index(), rerun::Scalars::new(values.drain(..)).columns_of_unit_batches()?)?;
+        let rows = self.steps.len();
+        for g in &mut self.series {
+            self.rec.send_columns(g.entity.as_str(), index(), rerun::Scalars::new(g.values.drain(..)).columns(std::iter::repeat_n(g.width, rows))?)?;
         }
         self.rec.send_columns("task/R", index(), rerun::Points3D::new(self.r.drain(..)).columns_of_unit_batches()?)?;
         self.rec.send_columns("task/R_p", index(), rerun::Points3D::new(self.rp.drain(..)).columns_of_unit_batches()?)?;
@@ -211,38 +214,22 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
     fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
         self.steps.push(row.step as i64);
         self.times.push(row.time);
-        let mut k = 0;
-        let mut push = |v: f64| {
-            self.series[k].1.push(v);
-            k += 1;
-        };
-        for j in 0..N {
-            push(row.error[j]);
-        }
-        push(row.error.norm());
-        push(row.sp);
-        push(row.dsp);
-        push(row.speed);
-        for i in 0..C {
-            push(row.steering[i]);
-        }
-        for i in 0..C {
-            push(row.steering_rate[i]);
-        }
-        for i in 0..C {
-            push(row.measured_rate[i]);
-        }
+        let g = &mut self.series;
+        g[0].values.extend(row.error.iter().copied());
+        g[0].values.push(row.error.norm());
+        g[1].values.extend([row.sp, row.dsp, row.speed]);
+        g[2].values.extend(row.steering.iter().copied());
+        g[3].values.extend(row.steering_rate.iter().copied());
+        g[4].values.extend(row.measured_rate.iter().copied());
+        let mut k = 5;
         if self.physics {
-            for i in 0..C {
-                push(row.slip[i]);
-            }
-            for i in 0..C {
-                push(row.constraint_force[i]);
-            }
-            push(row.kinetic_energy);
+            g[5].values.extend(row.slip.iter().copied());
+            g[6].values.extend(row.constraint_force.iter().copied());
+            g[7].values.push(row.kinetic_energy);
+            k = 8;
         }
-        push(row.disagreement);
-        push(row.mode);
+        g[k].values.push(row.disagreement);
+        g[k + 1].values.push(row.mode);
         let p = p3(&row.config);
         self.r.push(p);
         self.rp.push(p3(&row.reference));

@@ -111,7 +111,8 @@ pub fn run_kinematic<A: Architecture<N, C>, const N: usize, const C: usize>(
     sink: &mut dyn Sink<N, C>,
     stop: Option<&AtomicBool>,
 ) -> Result<(KinematicPlant<A, N, C>, FollowerState<N>), RunError> {
-    let result = run_steps(follower, plant, operator, calibration, state, settings, sink, stop);
+    let mut lp = KinematicLoop { follower, calibration, plant, operator, state };
+    let result = lp.run(settings, sink, stop);
     if let Err(RunError::Control { time, error }) = &result {
         let s = match error {
             crate::control::ControlError::Perpendicular { s, .. } => *s,
@@ -119,67 +120,58 @@ pub fn run_kinematic<A: Architecture<N, C>, const N: usize, const C: usize>(
         };
         sink.event(&Event::Singularity { time: *time, s, message: error.to_string() })?;
     }
-    result
+    result.map(|_| (lp.plant, lp.state))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_steps<A: Architecture<N, C>, const N: usize, const C: usize>(
-    follower: &PathFollower<A, N, C>,
-    plant: KinematicPlant<A, N, C>,
-    operator: &SpeedOperator,
-    calibration: &crate::sensors::SensorSpec<C>,
-    state: FollowerState<N>,
-    settings: &SimSettings,
-    sink: &mut dyn Sink<N, C>,
-    stop: Option<&AtomicBool>,
-) -> Result<(KinematicPlant<A, N, C>, FollowerState<N>), RunError> {
-    let mut lp = KinematicLoop { follower, calibration, plant, operator, state };
-    let dt = settings.dt;
-    let steps = (settings.duration / dt).round() as u64;
-    let mut closest = follower.path.closest(&lp.plant.config, Some(lp.state.sp));
-    sink.event(&Event::Start { time: 0.0 })?;
-    let mut was_singular = false;
-    for k in 0..=steps {
-        let t = k as f64 * dt;
-        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-            return Err(RunError::Interrupted { time: t });
+impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A, N, C> {
+    fn run(&mut self, settings: &SimSettings, sink: &mut dyn Sink<N, C>, stop: Option<&AtomicBool>) -> Result<(), RunError> {
+        let dt = settings.dt;
+        let steps = (settings.duration / dt).round() as u64;
+        let mut closest = self.follower.path.closest(&self.plant.config, Some(self.state.sp));
+        sink.event(&Event::Start { time: 0.0 })?;
+        let mut was_singular = false;
+        for k in 0..=steps {
+            let t = k as f64 * dt;
+            if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                return Err(RunError::Interrupted { time: t });
+            }
+            let x = self.x();
+            let k1 = self.eval(t, &x)?;
+            let (near, distance, planar) = super::track_closest(&*self.follower.path, &self.plant.config, closest);
+            closest = near;
+            if k % settings.log_every == 0 || k == steps {
+                sink.row(&self.row(k, t, &k1, distance, planar))?;
+            }
+            if k1.singular_cvt && !was_singular {
+                sink.event(&Event::CvtSingular { time: t, s: self.plant.travelled })?;
+            }
+            was_singular = k1.singular_cvt;
+            if k == steps {
+                break;
+            }
+            let k2 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k1.dx))?;
+            let k3 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k2.dx))?;
+            let k4 = self.eval(t + dt, &x.axpy(dt, &k3.dx))?;
+            let mut n = x.axpy(dt / 6.0, &k1.dx);
+            n = n.axpy(dt / 3.0, &k2.dx);
+            n = n.axpy(dt / 3.0, &k3.dx);
+            n = n.axpy(dt / 6.0, &k4.dx);
+            if !(n.r.iter().chain(n.phi.iter()).all(|v| v.is_finite()) && n.sp.is_finite() && n.dsp.is_finite()) {
+                return Err(RunError::NonFinite { time: t + dt, what: "state" });
+            }
+            self.plant.config = n.r;
+            self.plant.steering = n.phi;
+            self.plant.travelled = n.s;
+            self.plant.settle();
+            self.state.sp = n.sp;
+            self.state.dsp = n.dsp;
+            self.state.tc = n.tc.normalize();
+            let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &self.sensors(t + dt, &self.x()));
+            if self.follower.observe(&sensors, &mut self.state) {
+                sink.event(&Event::Reversal { time: t + dt, s: self.plant.travelled })?;
+            }
         }
-        let x = lp.x();
-        let k1 = lp.eval(t, &x)?;
-        let (near, distance, planar) = super::track_closest(&*follower.path, &lp.plant.config, closest);
-        closest = near;
-        if k % settings.log_every == 0 || k == steps {
-            sink.row(&lp.row(k, t, &k1, distance, planar))?;
-        }
-        if k1.singular_cvt && !was_singular {
-            sink.event(&Event::CvtSingular { time: t, s: lp.plant.travelled })?;
-        }
-        was_singular = k1.singular_cvt;
-        if k == steps {
-            break;
-        }
-        let k2 = lp.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k1.dx))?;
-        let k3 = lp.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k2.dx))?;
-        let k4 = lp.eval(t + dt, &x.axpy(dt, &k3.dx))?;
-        let mut n = x.axpy(dt / 6.0, &k1.dx);
-        n = n.axpy(dt / 3.0, &k2.dx);
-        n = n.axpy(dt / 3.0, &k3.dx);
-        n = n.axpy(dt / 6.0, &k4.dx);
-        if !(n.r.iter().chain(n.phi.iter()).all(|v| v.is_finite()) && n.sp.is_finite() && n.dsp.is_finite()) {
-            return Err(RunError::NonFinite { time: t + dt, what: "state" });
-        }
-        lp.plant.config = n.r;
-        lp.plant.steering = n.phi;
-        lp.plant.travelled = n.s;
-        lp.plant.settle();
-        lp.state.sp = n.sp;
-        lp.state.dsp = n.dsp;
-        lp.state.tc = n.tc.normalize();
-        let sensors = crate::sensors::SensorModel::calibrate(calibration, &lp.sensors(t + dt, &lp.x()));
-        if follower.observe(&sensors, &mut lp.state) {
-            sink.event(&Event::Reversal { time: t + dt, s: lp.plant.travelled })?;
-        }
+        sink.event(&Event::End { time: steps as f64 * dt })?;
+        Ok(())
     }
-    sink.event(&Event::End { time: steps as f64 * dt })?;
-    Ok((lp.plant, lp.state))
 }

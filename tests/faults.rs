@@ -33,7 +33,7 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
         assert!(sink.rows.iter().all(|r| r.config.iter().chain(r.steering.iter()).chain(r.steering_rate.iter()).all(|v| v.is_finite())), "{name}: a NaN in the state");
         // Never a jump in the commanded rate beyond what the servo can follow.
         let worst = sink.rows.windows(2).map(|w| (w[1].steering_rate - w[0].steering_rate).amax()).fold(0.0, f64::max);
-        assert!(worst <= s.max_rate_change * (1.0 + 1e-12), "{name}: commanded rate jumped by {worst} > {}", s.max_rate_change);
+        assert!(worst <= s.supervisor.max_rate_change * (1.0 + 1e-12), "{name}: commanded rate jumped by {worst} > {}", s.supervisor.max_rate_change);
         // Back on the path by the end.
         let last = sink.rows.last().unwrap();
         assert!(last.error.norm() < 1e-3, "{name}: final error {:.3e}", last.error.norm());
@@ -111,4 +111,26 @@ fn a_soak_run_stays_bounded() {
         cobot::sim::Sink::row(&mut m, r).unwrap();
     }
     assert_eq!(m.summary(0.0).skids, 0);
+}
+
+#[test]
+fn the_supervisor_limits_are_world_fields() {
+    // Very noisy sensors (2 cm, 20 mrad) look like disagreeing wheels to the
+    // default limits; a world that knows its sensors can widen them.
+    let noisy = [("sim.plant", "\"physics\""), ("noise.config", "0.02")];
+    let holds = |extra: &[(&str, &str)]| {
+        let mut set = noisy.to_vec();
+        set.extend_from_slice(extra);
+        let s = match common::scenario("scooter_helix", &set) {
+            AnyScenario::Scooter(s) => s,
+            _ => unreachable!(),
+        };
+        let mut sink = MemorySink::default();
+        s.run(&s.settings, &mut sink, None).unwrap();
+        sink.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count()
+    };
+    assert!(holds(&[]) >= 1);
+    assert_eq!(holds(&[("controller.supervisor.disagreement_limit", "0.05"), ("controller.supervisor.jump_limit", "0.5")]), 0);
+    let err = cobot::world::World::from_text("s.toml", common::bundled("scooter_push"), &[("controller.supervisor.clear_time".into(), "-1".into())]).unwrap_err().to_string();
+    assert!(err.contains("controller.supervisor.clear_time"), "{err}");
 }

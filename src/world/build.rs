@@ -43,8 +43,8 @@ pub struct Scenario<A, const N: usize, const C: usize> {
     /// Standard deviation of the human's force wavering (physics), N.
     pub operator_noise: f64,
     pub faults: crate::faults::FaultSchedule,
-    /// Largest change of a commanded steering rate per control step, rad/s.
-    pub max_rate_change: f64,
+    /// The supervisor, configured (physics plant).
+    pub supervisor: crate::control::Supervisor<N, C>,
 }
 
 #[derive(Clone, Debug)]
@@ -628,8 +628,30 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
         sensors: sensor_spec::<C>(c, spec, physics),
         operator_noise: spec.noise.operator,
         faults: fault_schedule(c, spec, physics, C),
-        max_rate_change: spec.plant.servo.unwrap_or_default().accel_limit * spec.sim.dt,
+        supervisor: supervisor::<N, C>(c, spec),
     })
+}
+
+fn supervisor<const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile) -> crate::control::Supervisor<N, C> {
+    let sv = &spec.controller.supervisor;
+    let key = |k: &str| format!("controller.supervisor.{k}");
+    c.positive(&key("disagreement_limit"), sv.disagreement_limit);
+    c.positive(&key("follow_limit"), sv.follow_limit);
+    c.positive(&key("jump_limit"), sv.jump_limit);
+    for (k, v) in [("confirm_time", sv.confirm_time), ("clear_time", sv.clear_time)] {
+        if !(v.is_finite() && v >= 0.0) {
+            c.err(&key(k), format!("must be a finite number of seconds >= 0 (got {v})"));
+        }
+    }
+    let dt = spec.sim.dt.max(1e-12);
+    let steps = |t: f64| if t.is_finite() { (t / dt).round().clamp(0.0, 1e9) as u32 } else { 0 };
+    let mut s = crate::control::Supervisor::new(spec.plant.servo.unwrap_or_default().accel_limit * spec.sim.dt);
+    s.disagreement_limit = sv.disagreement_limit;
+    s.follow_limit = sv.follow_limit;
+    s.jump_limit = sv.jump_limit;
+    s.confirm_steps = steps(sv.confirm_time).max(1);
+    s.clear_steps = steps(sv.clear_time).max(1);
+    s
 }
 
 fn fault_schedule(c: &mut Check, spec: &WorldFile, physics: bool, cvts: usize) -> crate::faults::FaultSchedule {
@@ -821,7 +843,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
                     sensors: crate::sensors::SensorModel::new(self.sensors.clone()),
                     operator_noise: self.operator_noise,
                     faults: &self.faults,
-                    supervisor: crate::control::Supervisor::new(self.max_rate_change),
+                    supervisor: self.supervisor.clone(),
                 };
                 crate::sim::run_sampled(&self.follower, plant.as_mut(), op, machine, self.state, settings, sink, stop).map(|_| ())
             }

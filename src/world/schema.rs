@@ -234,6 +234,51 @@ pub struct ControllerSpec {
     /// |T . T_p| below which the law is reported singular.
     #[serde(default = "default_min_alignment")]
     pub min_alignment: f64,
+    /// The supervisor's fault detection (physics plant).
+    #[serde(default)]
+    pub supervisor: SupervisorSpec,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorSpec {
+    /// Largest CVT disagreement accepted (smallest singular value of the rows).
+    #[serde(default = "default_disagreement_limit")]
+    pub disagreement_limit: f64,
+    /// Largest drift between a servo's motion and its commands, rad.
+    #[serde(default = "default_follow_limit")]
+    pub follow_limit: f64,
+    /// A one-step jump of the configuration reading that holds at once, task units.
+    #[serde(default = "default_jump_limit")]
+    pub jump_limit: f64,
+    /// How long a suspect reading must persist before holding, s.
+    #[serde(default = "default_confirm_time")]
+    pub confirm_time: f64,
+    /// How long readings must be sound before resuming, s.
+    #[serde(default = "default_clear_time")]
+    pub clear_time: f64,
+}
+
+fn default_disagreement_limit() -> f64 {
+    2e-3
+}
+fn default_follow_limit() -> f64 {
+    0.02
+}
+fn default_jump_limit() -> f64 {
+    0.05
+}
+fn default_confirm_time() -> f64 {
+    0.02
+}
+fn default_clear_time() -> f64 {
+    0.1
+}
+
+impl Default for SupervisorSpec {
+    fn default() -> Self {
+        SupervisorSpec { disagreement_limit: default_disagreement_limit(), follow_limit: default_follow_limit(), jump_limit: default_jump_limit(), confirm_time: default_confirm_time(), clear_time: default_clear_time() }
+    }
 }
 
 fn default_lambda() -> f64 {
@@ -250,7 +295,7 @@ fn default_min_alignment() -> f64 {
 
 impl Default for ControllerSpec {
     fn default() -> Self {
-        ControllerSpec { lambda: default_lambda(), kp: None, kd: None, heading_gain: default_heading_gain(), min_alignment: default_min_alignment() }
+        ControllerSpec { lambda: default_lambda(), kp: None, kd: None, heading_gain: default_heading_gain(), min_alignment: default_min_alignment(), supervisor: SupervisorSpec::default() }
     }
 }
 

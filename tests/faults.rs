@@ -30,7 +30,7 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
             assert!(holds >= 1 && resumes == holds, "{name}: {holds} holds, {resumes} resumes");
             assert!(sink.rows.iter().any(|r| r.mode > 0.0), "{name}: no hold in the rows");
         }
-        assert!(sink.rows.iter().all(|r| r.config.iter().chain(r.steering.iter()).chain(r.steering_rate.iter()).all(|v| v.is_finite())), "{name}: a NaN in the state");
+        assert!(sink.rows.iter().all(|r| r.config.iter().chain(r.steering.iter()).chain(r.steering_rate.iter()).chain(r.error.iter()).all(|v| v.is_finite()) && r.alignment.is_finite() && r.speed.is_finite()), "{name}: a NaN in the state");
         // Never a jump in the commanded rate beyond what the servo can follow.
         let worst = sink.rows.windows(2).map(|w| (w[1].steering_rate - w[0].steering_rate).amax()).fold(0.0, f64::max);
         assert!(worst <= s.supervisor.max_rate_change * (1.0 + 1e-12), "{name}: commanded rate jumped by {worst} > {}", s.supervisor.max_rate_change);

@@ -136,9 +136,11 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
             }
         }
         let reference = follower.path.eval(state.sp);
+        // While holding (or skipping) the law did not run: report the plant's own
+        // alignment with the path, which stays finite whatever the sensors say.
         let (s_dot, alignment) = match &law {
             Some((l, s_dot)) => (*s_dot, l.alignment),
-            None => (truth.velocity.norm(), f64::NAN),
+            None => (truth.velocity.norm(), plant.view(t).direction.dot(&reference.tangent)),
         };
         if k % settings.log_every == 0 || k == steps {
             sink.row(&StepRow {

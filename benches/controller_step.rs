@@ -19,7 +19,8 @@ fn step<A: Architecture<N, C>, const N: usize, const C: usize>(g: &mut Benchmark
     let sensors = Sensors { time: 0.0, config: s.plant.config, velocity: s.state.heading * 0.5, steering: s.plant.steering, force: SVector::zeros() };
     g.bench_function(name, |b| {
         b.iter(|| {
-            let law = s.follower.law(black_box(&sensors), black_box(&s.state)).unwrap();
+            let fwd = s.follower.forward(black_box(&sensors));
+            let law = s.follower.law(&sensors, &fwd, black_box(&s.state)).unwrap();
             black_box(s.follower.steer(&sensors, &law, &s.state, 0.5))
         })
     });

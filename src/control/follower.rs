@@ -2,7 +2,7 @@
 //! feedback linearisation with dynamic extension on the reference pathlength.
 
 use super::{ControlError, Gains, Sensors, SteeringCommand};
-use crate::cobot::{Architecture, Kinematics};
+use crate::cobot::{Architecture, Forward, Kinematics};
 use crate::math::wrap_half_pi;
 use crate::path::{Path, PathPoint};
 use nalgebra::{SMatrix, SVector};
@@ -72,28 +72,37 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
 
     /// Takes up the path again after a hold: the reference point to the closest
     /// point near the last one, `s_p' = T . T_p`, the commanded tangent to `T`.
-    pub fn reacquire(&self, sensors: &Sensors<N, C>, state: &mut FollowerState<N>) {
-        let (t, _) = self.sensed_tangent(sensors, state);
+    pub fn reacquire(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &mut FollowerState<N>) {
+        let t = Self::sensed_tangent(fwd, state);
         state.sp = self.path.closest(&sensors.config, Some(state.sp));
         state.dsp = t.dot(&self.path.eval(state.sp).tangent);
         state.tc = t;
         state.heading = t;
     }
 
-    /// The sensed direction of motion: the model's forward transformation of the
-    /// measured steering angles, signed to continue the remembered heading.
+    /// The model's forward transformation of the measured steering: computed once
+    /// per control step and shared by every method below.
     #[inline]
-    pub fn sensed_tangent(&self, sensors: &Sensors<N, C>, state: &FollowerState<N>) -> (SVector<f64, N>, f64) {
-        let fwd = self.model.forward(&sensors.config, &sensors.steering);
-        let t = if fwd.direction.dot(&state.heading) < 0.0 { -fwd.direction } else { fwd.direction };
-        (t, fwd.disagreement)
+    pub fn forward(&self, sensors: &Sensors<N, C>) -> Forward<N> {
+        self.model.forward(&sensors.config, &sensors.steering)
+    }
+
+    /// The sensed direction of motion: the forward transformation's direction,
+    /// signed to continue the remembered heading.
+    #[inline]
+    pub fn sensed_tangent(fwd: &Forward<N>, state: &FollowerState<N>) -> SVector<f64, N> {
+        if fwd.direction.dot(&state.heading) < 0.0 {
+            -fwd.direction
+        } else {
+            fwd.direction
+        }
     }
 
     /// The discrete part of the update, at the start of a control step: flips the
     /// state when the operator reverses the rolling direction (SPEC section 6).
     /// Returns true on a reversal.
-    pub fn observe(&self, sensors: &Sensors<N, C>, state: &mut FollowerState<N>) -> bool {
-        let (t, _) = self.sensed_tangent(sensors, state);
+    pub fn observe(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &mut FollowerState<N>) -> bool {
+        let t = Self::sensed_tangent(fwd, state);
         let along = t.dot(&sensors.velocity);
         let reversed = along < -1e-9 * (1.0 + sensors.velocity.norm()) && along < 0.0;
         let t = if reversed { -t } else { t };
@@ -109,8 +118,9 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
 
     /// The control law (39) at the sensed state.
     #[inline]
-    pub fn law(&self, sensors: &Sensors<N, C>, state: &FollowerState<N>) -> Result<LawOutput<N>, ControlError> {
-        let (t, disagreement) = self.sensed_tangent(sensors, state);
+    pub fn law(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &FollowerState<N>) -> Result<LawOutput<N>, ControlError> {
+        let t = Self::sensed_tangent(fwd, state);
+        let disagreement = fwd.disagreement;
         let reference = self.path.eval(state.sp);
         let tp = reference.tangent;
         let alignment = t.dot(&tp);
@@ -149,8 +159,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     /// The passive hold's steering: no curvature, only the heading loop bringing
     /// every CVT into agreement about the current direction of motion (the least
     /// squares one), so that the cobot rolls straight on without scrubbing.
-    pub fn align(&self, sensors: &Sensors<N, C>, state: &FollowerState<N>) -> SteeringCommand<C> {
-        let (t, _) = self.sensed_tangent(sensors, state);
+    pub fn align(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &FollowerState<N>) -> SteeringCommand<C> {
+        let t = Self::sensed_tangent(fwd, state);
         let angle = self.model.steering_for(&sensors.config, &t, &sensors.steering);
         let mut rate = SVector::<f64, C>::zeros();
         for i in 0..C {

@@ -62,7 +62,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
     fn eval(&self, t: f64, x: &X<N, C>) -> Result<Eval<N, C>, RunError> {
         let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &self.sensors(t, x));
         let st = FollowerState { sp: x.sp, dsp: x.dsp, tc: x.tc, heading: self.state.heading };
-        let law = self.follower.law(&sensors, &st).map_err(|error| RunError::Control { time: t, error })?;
+        let fwd = self.follower.forward(&sensors);
+        let law = self.follower.law(&sensors, &fwd, &st).map_err(|error| RunError::Control { time: t, error })?;
         let s_dot = law.tangent.dot(&sensors.velocity);
         let (cmd, singular_cvt) = self.follower.steer(&sensors, &law, &st, s_dot);
         let (dsp, spp, dtc) = st.rate_per_length(&law);
@@ -167,7 +168,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             self.state.dsp = n.dsp;
             self.state.tc = n.tc.normalize();
             let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &self.sensors(t + dt, &self.x()));
-            if self.follower.observe(&sensors, &mut self.state) {
+            if self.follower.observe(&sensors, &self.follower.forward(&sensors), &mut self.state) {
                 sink.event(&Event::Reversal { time: t + dt, s: self.plant.travelled })?;
             }
         }

@@ -5,7 +5,7 @@
 //! are applied where they happen: servos, sensors, the human's force, the clock.
 
 use super::{Event, RunError, SimSettings, Sink, StepRow};
-use crate::cobot::{Architecture, Kinematics};
+use crate::cobot::Architecture;
 use crate::control::{FollowerState, PathFollower, SteeringCommand, Supervisor, Verdict};
 use crate::faults::{FaultKind, FaultSchedule};
 use crate::operator::ForceOperator;
@@ -80,14 +80,15 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
             // A missed update: the servos keep the last command.
             SteeringCommand { rate: machine.supervisor.last_rate(), angle: truth.steering }
         } else {
-            let disagreement = follower.model.forward(&sensors.config, &sensors.steering).disagreement;
+            // One forward transformation per step, for the supervisor and the follower.
+            let fwd = follower.forward(&sensors);
             // Holding: frozen when the readings cannot be trusted, else steering the CVTs
             // into agreement about the current direction (no curvature).
             let hold = |machine: &Machine<'_, N, C>| match machine.supervisor.reason() {
-                Some(r) if r.may_align() => follower.align(&sensors, &state),
+                Some(r) if r.may_align() => follower.align(&sensors, &fwd, &state),
                 _ => held,
             };
-            match machine.supervisor.check(&sensors, disagreement, dt) {
+            match machine.supervisor.check(&sensors, fwd.disagreement, dt) {
                 Verdict::Hold(reason) => {
                     sink.event(&Event::Hold { time: t, reason: reason.to_string() })?;
                     hold(&machine)
@@ -95,13 +96,13 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 Verdict::Holding => hold(&machine),
                 v @ (Verdict::Follow | Verdict::Resume) => {
                     if v == Verdict::Resume {
-                        follower.reacquire(&sensors, &mut state);
+                        follower.reacquire(&sensors, &fwd, &mut state);
                         sink.event(&Event::Resume { time: t })?;
                     }
-                    if follower.observe(&sensors, &mut state) {
+                    if follower.observe(&sensors, &fwd, &mut state) {
                         sink.event(&Event::Reversal { time: t, s: travelled })?;
                     }
-                    match follower.law(&sensors, &state) {
+                    match follower.law(&sensors, &fwd, &state) {
                         Ok(l) => {
                             let s_dot = l.tangent.dot(&sensors.velocity);
                             let (cmd, singular) = follower.steer(&sensors, &l, &state, s_dot);

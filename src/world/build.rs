@@ -210,19 +210,39 @@ fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<ScooterPhysicsSpec
     Some(ScooterPhysicsSpec { mass, thickness, wheels, servo: servo?, handle, gravity, substeps: substeps? }).filter(|_| ok)
 }
 
-fn attach_scooter_physics(c: &mut Check, s: &mut Scenario<Scooter, 3, 3>, ps: ScooterPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
-    let Some(op) = force_operator::<3>(c, spec, base) else { return };
-    let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering, s.plant.direction);
-    // Build once now, so that an impossible machine is a validation error.
-    if let Err(e) = ScooterPhysics::new(arch.clone(), ps.clone(), config, steering, direction) {
-        c.err("plant", e);
+/// Gives a scenario its physics plant and force operator. `build` makes a fresh
+/// plant at the scenario's initial state; it is tried once here, so that an
+/// impossible machine is a validation error (reported at `key`).
+fn attach_physics<A: Architecture<N, C>, const N: usize, const C: usize>(
+    c: &mut Check,
+    s: &mut Scenario<A, N, C>,
+    servo: &crate::actuators::ServoSpec,
+    key: &str,
+    spec: &WorldFile,
+    base: Option<&std::path::Path>,
+    build: impl Fn() -> Result<Box<dyn PhysicsPlant<N, C>>, String> + Send + Sync + 'static,
+) {
+    let Some(op) = force_operator::<N>(c, spec, base) else { return };
+    if let Err(e) = build() {
+        c.err(key, e);
         return;
     }
-    if let Some(warning) = servo_warning(&*s.follower.path, &ps.servo, spec) {
+    if let Some(warning) = servo_warning(&*s.follower.path, servo, spec) {
         c.0.push(Problem::warning("plant.servo.rate_limit", warning));
     }
-    let factory = PlantFactory(Arc::new(move || ScooterPhysics::new(arch.clone(), ps.clone(), config, steering, direction).map(|p| Box::new(p) as Box<dyn PhysicsPlant<3, 3>>)));
-    s.physics = Some((factory, op));
+    s.physics = Some((PlantFactory(Arc::new(build)), op));
+}
+
+fn attach_scooter_physics(c: &mut Check, s: &mut Scenario<Scooter, 3, 3>, ps: ScooterPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
+    let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering, s.plant.direction);
+    let servo = ps.servo;
+    attach_physics(c, s, &servo, "plant", spec, base, move || ScooterPhysics::new(arch.clone(), ps.clone(), config, steering, direction).map(|p| Box::new(p) as Box<dyn PhysicsPlant<3, 3>>));
+}
+
+fn attach_jib_physics(c: &mut Check, s: &mut Scenario<Jib, 2, 1>, ps: JibPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
+    let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering[0], s.plant.direction);
+    let servo = ps.servo;
+    attach_physics(c, s, &servo, "plant.boom_length", spec, base, move || JibPhysics::new(arch.clone(), ps.clone(), config, steering, direction).map(|p| Box::new(p) as Box<dyn PhysicsPlant<2, 1>>));
 }
 
 /// Steering at the path's curvature and the operator's top speed needs about
@@ -268,20 +288,6 @@ fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsSpec> {
         ok = false;
     }
     Some(JibPhysicsSpec { boom_mass, boom_length, cart_mass, cvt_mu, cvt_preload, cvt_creep, servo: servo?, substeps: substeps? }).filter(|_| ok)
-}
-
-fn attach_jib_physics(c: &mut Check, s: &mut Scenario<Jib, 2, 1>, ps: JibPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
-    let Some(op) = force_operator::<2>(c, spec, base) else { return };
-    let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering[0], s.plant.direction);
-    if let Err(e) = JibPhysics::new(arch.clone(), ps.clone(), config, steering, direction) {
-        c.err("plant.boom_length", e);
-        return;
-    }
-    if let Some(warning) = servo_warning(&*s.follower.path, &ps.servo, spec) {
-        c.0.push(Problem::warning("plant.servo.rate_limit", warning));
-    }
-    let factory = PlantFactory(Arc::new(move || JibPhysics::new(arch.clone(), ps.clone(), config, steering, direction).map(|p| Box::new(p) as Box<dyn PhysicsPlant<2, 1>>)));
-    s.physics = Some((factory, op));
 }
 
 fn force_operator<const N: usize>(c: &mut Check, spec: &WorldFile, base: Option<&std::path::Path>) -> Option<ForceOperator<N>> {

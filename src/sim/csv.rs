@@ -29,25 +29,14 @@ impl<W: Write> CsvSink<W> {
             header.push_str(c);
         }
         header.push_str(",distance,planar_distance");
-        for i in 0..columns.cvts {
-            header.push_str(&format!(",phi_{i}"));
-        }
-        for i in 0..columns.cvts {
-            header.push_str(&format!(",phi_rate_{i}"));
-        }
-        for i in 0..columns.cvts {
-            header.push_str(&format!(",phi_rate_measured_{i}"));
+        let per_cvt = |header: &mut String, prefix: &str| (0..columns.cvts).for_each(|i| header.push_str(&format!(",{prefix}_{i}")));
+        for prefix in ["phi", "phi_rate", "phi_rate_measured"] {
+            per_cvt(&mut header, prefix);
         }
         header.push_str(",speed,alignment,disagreement,mode");
         if columns.physics {
-            for i in 0..columns.cvts {
-                header.push_str(&format!(",slip_{i}"));
-            }
-            for i in 0..columns.cvts {
-                header.push_str(&format!(",force_{i}"));
-            }
-            for i in 0..columns.cvts {
-                header.push_str(&format!(",skid_{i}"));
+            for prefix in ["slip", "force", "skid"] {
+                per_cvt(&mut header, prefix);
             }
             header.push_str(if columns.coordinates.len() >= 3 { ",fx,fy,tz" } else { ",fx,fy" });
             header.push_str(",kinetic_energy");

@@ -102,7 +102,7 @@ fn a_soak_run_stays_bounded() {
     s.run(&s.settings, &mut sink, None).unwrap();
     let window = |a: f64, b: f64| sink.rows.iter().filter(|r| r.time >= a && r.time < b).map(|r| r.distance).fold(0.0, f64::max);
     let (early, late) = (window(20.0, 60.0), window(200.0, 240.0));
-    let slip = sink.rows.iter().map(|r| r.slip.amax()).fold(0.0, f64::max);
+    let slip = sink.rows.iter().map(|r| r.plant.slip.amax()).fold(0.0, f64::max);
     eprintln!("soak 240 s: largest distance to the path 20-60 s {early:.3e}, 200-240 s {late:.3e}; peak slip {slip:.2e} m/s");
     assert!(late < 1e-3 && late <= 1.5 * early.max(1e-6), "distance grew from {early:.3e} to {late:.3e}");
     assert!(slip < 1e-4, "peak slip {slip:.3e}");

@@ -130,7 +130,7 @@ fn the_physics_plant_follows_the_kinematic_plant_on_the_scooter_helix() {
             compared += 1;
         }
     }
-    let slip_rms = (ps.rows.iter().map(|r| r.slip.norm_squared()).sum::<f64>() / (3 * ps.rows.len()) as f64).sqrt();
+    let slip_rms = (ps.rows.iter().map(|r| r.plant.slip.norm_squared()).sum::<f64>() / (3 * ps.rows.len()) as f64).sqrt();
     eprintln!("physics vs kinematic on scooter_helix: largest distance at equal pathlength {worst:.3e} over {compared} points; lateral slip rms {slip_rms:.2e} m/s");
     assert!(compared > 5000);
     assert!(worst < 0.01, "the traced curves differ by {worst:.4} at equal pathlength");
@@ -145,9 +145,9 @@ fn a_nominal_physics_run_rolls_without_skidding_and_slips_under_1e_4_m_per_s() {
     let mut sink = cobot::sim::MemorySink::default();
     s.run(&s.settings, &mut sink, None).unwrap();
     let n = (3 * sink.rows.len()) as f64;
-    let rms = (sink.rows.iter().map(|r| r.slip.norm_squared()).sum::<f64>() / n).sqrt();
-    let skid = sink.rows.iter().any(|r| r.skid.amax() > 0.0);
-    eprintln!("nominal scooter_helix on the physics plant: lateral slip rms {rms:.2e} m/s, peak {:.2e}", sink.rows.iter().map(|r| r.slip.amax()).fold(0.0, f64::max));
+    let rms = (sink.rows.iter().map(|r| r.plant.slip.norm_squared()).sum::<f64>() / n).sqrt();
+    let skid = sink.rows.iter().any(|r| r.plant.skid.amax() > 0.0);
+    eprintln!("nominal scooter_helix on the physics plant: lateral slip rms {rms:.2e} m/s, peak {:.2e}", sink.rows.iter().map(|r| r.plant.slip.amax()).fold(0.0, f64::max));
     assert!(!skid, "a wheel skidded in the nominal run");
     assert!(rms < 1e-4, "lateral slip rms {rms:.3e} m/s");
 }

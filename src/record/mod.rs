@@ -164,7 +164,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             }
             Body::Point => f.translations.push(at),
         }
-        let w = &row.wrench;
+        let w = &row.plant.wrench;
         f.force_origins.push(at);
         f.force_vectors.push([(0.01 * w[0]) as f32, (0.01 * w[1]) as f32, 0.0]);
     }
@@ -220,15 +220,15 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
         g[1].values.extend([row.sp, row.dsp, row.speed]);
         g[2].values.extend(row.steering.iter().copied());
         g[3].values.extend(row.steering_rate.iter().copied());
-        g[4].values.extend(row.measured_rate.iter().copied());
+        g[4].values.extend(row.plant.steering_rate.iter().copied());
         let mut k = 5;
         if self.physics {
-            g[5].values.extend(row.slip.iter().copied());
-            g[6].values.extend(row.constraint_force.iter().copied());
-            g[7].values.push(row.kinetic_energy);
+            g[5].values.extend(row.plant.slip.iter().copied());
+            g[6].values.extend(row.plant.force.iter().copied());
+            g[7].values.push(row.plant.kinetic_energy);
             k = 8;
         }
-        g[k].values.push(row.disagreement);
+        g[k].values.push(row.plant.disagreement);
         g[k + 1].values.push(row.mode);
         let p = p3(&row.config);
         self.r.push(p);

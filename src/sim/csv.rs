@@ -64,15 +64,16 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
             write!(o, ",{v}")?;
         }
         write!(o, ",{},{}", r.distance, r.planar_distance)?;
-        for v in r.steering.iter().chain(r.steering_rate.iter()).chain(r.measured_rate.iter()) {
+        for v in r.steering.iter().chain(r.steering_rate.iter()).chain(r.plant.steering_rate.iter()) {
             write!(o, ",{v}")?;
         }
-        write!(o, ",{},{},{},{}", r.speed, r.alignment, r.disagreement, r.mode)?;
+        write!(o, ",{},{},{},{}", r.speed, r.alignment, r.plant.disagreement, r.mode)?;
         if self.physics {
-            for v in r.slip.iter().chain(r.constraint_force.iter()).chain(r.skid.iter()).chain(r.wrench.iter()) {
+            let p = &r.plant;
+            for v in p.slip.iter().chain(p.force.iter()).chain(p.skid.iter()).chain(p.wrench.iter()) {
                 write!(o, ",{v}")?;
             }
-            write!(o, ",{}", r.kinetic_energy)?;
+            write!(o, ",{}", p.kinetic_energy)?;
         }
         writeln!(o)
     }

@@ -85,15 +85,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             planar_distance,
             steering: self.plant.steering,
             steering_rate: e.dx.phi,
-            measured_rate: e.dx.phi,
             speed: e.speed,
             alignment: e.alignment,
-            disagreement: self.plant.disagreement,
-            slip: SVector::zeros(),
-            constraint_force: SVector::zeros(),
-            skid: SVector::zeros(),
-            wrench: SVector::zeros(),
-            kinetic_energy: 0.0,
+            // Ideal servos: the measured rate is the command.
+            plant: crate::plant::physics::PlantReport { disagreement: self.plant.disagreement, steering_rate: e.dx.phi, ..Default::default() },
             mode: 0.0,
         }
     }

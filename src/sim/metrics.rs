@@ -188,16 +188,17 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
             self.ss_sum_planar2 += r.planar_distance * r.planar_distance;
             self.ss_max_planar = self.ss_max_planar.max(r.planar_distance);
         }
-        self.max_disagreement = self.max_disagreement.max(r.disagreement);
+        self.max_disagreement = self.max_disagreement.max(r.plant.disagreement);
         self.max_abs_rate = self.max_abs_rate.max(r.steering_rate.amax());
-        self.max_slip = self.max_slip.max(r.slip.amax());
-        self.sum_slip2 += r.slip.norm_squared();
+        let p = &r.plant;
+        self.max_slip = self.max_slip.max(p.slip.amax());
+        self.sum_slip2 += p.slip.norm_squared();
         self.slip_samples += C as u64;
-        self.max_force = self.max_force.max(r.constraint_force.amax());
-        if r.skid.amax() > 0.0 {
+        self.max_force = self.max_force.max(p.force.amax());
+        if p.skid.amax() > 0.0 {
             self.skid_steps += 1;
         }
-        self.last_kinetic_energy = r.kinetic_energy;
+        self.last_kinetic_energy = p.kinetic_energy;
         Ok(())
     }
 

@@ -37,22 +37,14 @@ pub struct StepRow<const N: usize, const C: usize> {
     pub steering: SVector<f64, C>,
     /// Commanded steering rates.
     pub steering_rate: SVector<f64, C>,
-    /// Measured steering rates (the servos'; equal to the command on the kinematic plant).
-    pub measured_rate: SVector<f64, C>,
     /// Operator speed along the allowed direction (signed).
     pub speed: f64,
     /// `T . T_p`.
     pub alignment: f64,
-    /// The CVTs' disagreement on one allowed direction (plant).
-    pub disagreement: f64,
-    /// Physics plant: lateral slip speed (m/s), constraint force (N) and skid flag
-    /// per CVT, the human's generalised force, kinetic energy (J). Zero on the
-    /// kinematic plant.
-    pub slip: SVector<f64, C>,
-    pub constraint_force: SVector<f64, C>,
-    pub skid: SVector<f64, C>,
-    pub wrench: SVector<f64, N>,
-    pub kinetic_energy: f64,
+    /// What the plant reports: the CVTs' disagreement and the servos' measured
+    /// rates on both plants; slip, constraint force, skid, the human's force and
+    /// kinetic energy on the physics plant (zero on the kinematic one).
+    pub plant: crate::plant::physics::PlantReport<N, C>,
     /// 0 following the path, 1 holding the steering (a detected fault).
     pub mode: f64,
 }

@@ -157,15 +157,9 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 planar_distance,
                 steering: truth.steering,
                 steering_rate: cmd.rate,
-                measured_rate: report.steering_rate,
                 speed: s_dot,
                 alignment,
-                disagreement: report.disagreement,
-                slip: report.slip,
-                constraint_force: report.force,
-                skid: report.skid,
-                wrench: report.wrench,
-                kinetic_energy: report.kinetic_energy,
+                plant: report,
                 mode: if machine.supervisor.holding() { 1.0 } else { 0.0 },
             })?;
         }

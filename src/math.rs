@@ -8,6 +8,12 @@ pub fn perp(v: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-v.y, v.x)
 }
 
+/// The planar cross product `a x b` (the z component).
+#[inline]
+pub fn cross2(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
 /// Wraps an angle to (-pi, pi].
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {

@@ -201,6 +201,8 @@ pub const METRICS: &[&str] = &[
     "max_slip",
     "rms_slip",
     "skids",
+    "switches",
+    "max_penetration",
 ];
 
 pub fn metric_values(r: &Result<Summary, (String, Summary)>) -> Vec<String> {
@@ -222,6 +224,8 @@ pub fn metric_values(r: &Result<Summary, (String, Summary)>) -> Vec<String> {
         format!("{}", s.max_slip),
         format!("{}", s.rms_slip),
         format!("{}", s.skids),
+        format!("{}", s.switches),
+        format!("{}", s.max_penetration),
     ]
 }
 

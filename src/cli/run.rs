@@ -241,6 +241,10 @@ pub fn table(s: &Summary) -> String {
     if s.faults_injected > 0 || s.holds > 0 {
         line("faults injected / holds", format!("{} / {} (held {:.3} s)", s.faults_injected, s.holds, s.hold_time));
     }
+    if s.switches > 0 || s.max_penetration > 0.0 {
+        line("fixture switches", s.switches.to_string());
+        line("deepest into a wall [m]", format!("{:.3e}", s.max_penetration));
+    }
     if s.max_slip > 0.0 || s.skids > 0 || s.max_constraint_force > 0.0 {
         line("lateral slip rms / peak [m/s]", format!("{:.2e} / {:.2e}", s.rms_slip, s.max_slip));
         line("largest constraint force [N]", format!("{:.2}", s.max_constraint_force));

@@ -28,6 +28,16 @@ impl<const N: usize> FollowerState<N> {
         let kn_c = law.kn - self.tc * self.tc.dot(&law.kn);
         (self.dsp, law.spp, kn_c)
     }
+
+    /// The dynamic extension over a pathlength step `ds` travelled under `law`,
+    /// exact for constant `s_p''`.
+    #[inline]
+    pub fn advance(&mut self, law: &LawOutput<N>, ds: f64) {
+        let (dsp, spp, dtc) = self.rate_per_length(law);
+        self.sp += dsp * ds + 0.5 * spp * ds * ds;
+        self.dsp += spp * ds;
+        self.tc = (self.tc + dtc * ds).normalize();
+    }
 }
 
 /// One evaluation of the control law (39).

@@ -2,10 +2,13 @@
 //! steering angles to steering commands, through the task-space law and the
 //! tangent, curvature and steering transformations.
 
+mod controller;
+pub mod fixtures;
 mod follower;
 mod gains;
 pub mod supervisor;
 
+pub use controller::{ControlEvent, ControlEvents, ControlOutput, Controller, Mode, PathControl, Reference, Why};
 pub use follower::{FollowerState, LawOutput, PathFollower};
 pub use gains::Gains;
 pub use supervisor::{Reason, Supervisor, Verdict};

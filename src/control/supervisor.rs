@@ -56,6 +56,9 @@ pub struct Supervisor<const N: usize, const C: usize> {
     suspect: u32,
     /// Largest change of a commanded rate in one step, rad/s (servo acceleration x dt).
     pub max_rate_change: f64,
+    /// Largest commanded rate, rad/s (the servos' rate limit): a servo asked for more
+    /// would lag its command, which the follow check would take for a fault.
+    pub max_rate: f64,
     holding: Option<Reason>,
     clean: u32,
     follow: SVector<f64, C>,
@@ -76,7 +79,7 @@ pub enum Verdict {
 
 impl<const N: usize, const C: usize> Supervisor<N, C> {
     pub fn new(max_rate_change: f64) -> Self {
-        Supervisor { disagreement_limit: 2e-3, follow_limit: 0.02, jump_limit: 0.05, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
+        Supervisor { disagreement_limit: 2e-3, follow_limit: 0.02, jump_limit: 0.05, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, max_rate: f64::INFINITY, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
     }
 
     pub fn holding(&self) -> bool {
@@ -157,12 +160,12 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
     }
 
     /// The command actually sent: the wanted one (or a hold), its rate changes
-    /// limited to what the servos can follow in one step.
+    /// limited to what the servos can follow in one step and its rates to their limit.
     pub fn limit(&mut self, wanted: &SteeringCommand<C>) -> SteeringCommand<C> {
         let mut out = *wanted;
         for i in 0..C {
             let d = (wanted.rate[i] - self.last_rate[i]).clamp(-self.max_rate_change, self.max_rate_change);
-            out.rate[i] = self.last_rate[i] + d;
+            out.rate[i] = (self.last_rate[i] + d).clamp(-self.max_rate, self.max_rate);
         }
         self.last_rate = out.rate;
         out

@@ -2,10 +2,12 @@
 //! gives the point `R_p(s)`, the unit tangent `T_p = dR_p/ds` and the curvature
 //! vector `k_p N_p = dT_p/ds`, plus the closest point to a configuration.
 
+mod contour;
 mod helix;
 mod line;
 pub mod spline;
 
+pub use contour::{Contour, ContourError};
 pub use helix::Helix;
 pub use line::Line;
 pub use spline::Spline;

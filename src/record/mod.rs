@@ -13,9 +13,11 @@
 //!   `plots/error` (each coordinate of dR, then its norm), `plots/path` (s_p, s_p',
 //!   speed), `plots/steering/phi`, `plots/steering/rate` (commanded),
 //!   `plots/steering/rate_measured` (one per CVT), `plots/slip`, `plots/force` (one
-//!   per CVT), `plots/kinetic_energy`, `plots/disagreement`, `plots/mode` (0
-//!   following, 1 holding after a detected fault)
-//! - `events`: start, reversals, singularities, skids, end (text log)
+//!   per CVT), `plots/kinetic_energy`, `plots/disagreement`, `plots/mode` (mode: 0
+//!   following the path, 1 holding after a detected fault, 2 free, 3 on a wall, 4 on
+//!   a guide; and the active fixture's index), `plots/penetration` (m)
+//! - `floor/fixtures/walls/<i>`, `floor/fixtures/guides/<i>`: the fixtures' outlines (static)
+//! - `events`: start, reversals, singularities, skids, holds, switches, end (text log)
 
 use crate::sim::{Event, Sink, StepRow};
 use rerun::{RecordingStream, TimeColumn};
@@ -108,12 +110,25 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             groups.push(("plots/kinetic_energy".into(), vec!["kinetic energy".into()]));
         }
         groups.push(("plots/disagreement".into(), vec!["disagreement".into()]));
-        groups.push(("plots/mode".into(), vec!["mode (1 = holding)".into()]));
+        groups.push(("plots/mode".into(), vec!["mode (0 path, 1 hold, 2 free, 3 wall, 4 guide)".into(), "fixture".into()]));
+        groups.push(("plots/penetration".into(), vec!["penetration".into()]));
         for (entity, names) in &groups {
             rec.log_static(entity.as_str(), &rerun::SeriesLines::new().with_names(names.iter().map(|n| n.as_str())))?;
         }
         let series = groups.into_iter().map(|(e, names)| Group { entity: e, width: names.len(), values: Vec::with_capacity(BATCH * names.len()) }).collect();
         Ok(RerunSink { rec, body, physics, floor_every: 10, steps: Vec::with_capacity(BATCH), times: Vec::with_capacity(BATCH), series, r: Vec::with_capacity(BATCH), rp: Vec::with_capacity(BATCH), traced: Vec::new(), trace_spacing: 1e-3, floor_rows: FloorRows::default() })
+    }
+
+    /// Draws the virtual fixtures on the floor, once: walls in red, guides in green.
+    pub fn draw_fixtures(&self, walls: &[Vec<[f64; 2]>], guides: &[Vec<[f64; 2]>]) -> rerun::RecordingStreamResult<()> {
+        let strip = |p: &Vec<[f64; 2]>| p.iter().map(|q| [q[0] as f32, q[1] as f32, 0.0]).collect::<Vec<[f32; 3]>>();
+        for (i, w) in walls.iter().enumerate() {
+            self.rec.log_static(format!("floor/fixtures/walls/{i}"), &rerun::LineStrips3D::new([strip(w)]).with_colors([rerun::Color::from_rgb(220, 60, 60)]))?;
+        }
+        for (i, g) in guides.iter().enumerate() {
+            self.rec.log_static(format!("floor/fixtures/guides/{i}"), &rerun::LineStrips3D::new([strip(g)]).with_colors([rerun::Color::from_rgb(60, 180, 90)]))?;
+        }
+        Ok(())
     }
 
     fn flush_columns(&mut self) -> rerun::RecordingStreamResult<()> {
@@ -229,7 +244,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
             k = 8;
         }
         g[k].values.push(row.plant.disagreement);
-        g[k + 1].values.push(row.mode);
+        g[k + 1].values.extend([row.mode, row.fixture]);
+        g[k + 2].values.push(row.penetration);
         let p = p3(&row.config);
         self.r.push(p);
         self.rp.push(p3(&row.reference));
@@ -256,7 +272,7 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
         let t = match event {
             Event::Start { time } | Event::End { time } => *time,
             Event::Reversal { time, .. } | Event::CvtSingular { time, .. } | Event::Singularity { time, .. } | Event::Skid { time, .. } | Event::Grip { time, .. } => *time,
-            Event::FaultInjected { time, .. } | Event::FaultEnded { time, .. } | Event::Hold { time, .. } | Event::Resume { time } => *time,
+            Event::FaultInjected { time, .. } | Event::FaultEnded { time, .. } | Event::Hold { time, .. } | Event::Resume { time } | Event::Switch { time, .. } => *time,
         };
         let level = match event {
             Event::Singularity { .. } => rerun::TextLogLevel::ERROR,

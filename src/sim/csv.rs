@@ -33,7 +33,7 @@ impl<W: Write> CsvSink<W> {
         for prefix in ["phi", "phi_rate", "phi_rate_measured"] {
             per_cvt(&mut header, prefix);
         }
-        header.push_str(",speed,alignment,disagreement,mode");
+        header.push_str(",speed,alignment,disagreement,mode,fixture,penetration");
         if columns.physics {
             for prefix in ["slip", "force", "skid"] {
                 per_cvt(&mut header, prefix);
@@ -67,7 +67,7 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
         for v in r.steering.iter().chain(r.steering_rate.iter()).chain(r.plant.steering_rate.iter()) {
             write!(o, ",{v}")?;
         }
-        write!(o, ",{},{},{},{}", r.speed, r.alignment, r.plant.disagreement, r.mode)?;
+        write!(o, ",{},{},{},{},{},{}", r.speed, r.alignment, r.plant.disagreement, r.mode, r.fixture, r.penetration)?;
         if self.physics {
             let p = &r.plant;
             for v in p.slip.iter().chain(p.force.iter()).chain(p.skid.iter()).chain(p.wrench.iter()) {

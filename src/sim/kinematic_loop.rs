@@ -90,6 +90,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             // Ideal servos: the measured rate is the command.
             plant: crate::plant::physics::PlantReport { disagreement: self.plant.disagreement, steering_rate: e.dx.phi, ..Default::default() },
             mode: 0.0,
+            fixture: -1.0,
+            penetration: 0.0,
         }
     }
 }

@@ -42,6 +42,7 @@ pub struct Metrics {
     skid_steps: u64,
     last_kinetic_energy: f64,
     hold_steps: u64,
+    max_penetration: f64,
     last_dt: f64,
     pub events: Vec<Event>,
 }
@@ -85,6 +86,10 @@ pub struct Summary {
     pub faults_injected: usize,
     pub holds: usize,
     pub hold_time: f64,
+    /// Virtual fixtures: switches between modes, and the deepest the cobot went
+    /// into a forbidden region, m.
+    pub switches: usize,
+    pub max_penetration: f64,
     pub events: Vec<Event>,
 }
 
@@ -111,6 +116,7 @@ impl Metrics {
             skid_steps: 0,
             last_kinetic_energy: 0.0,
             hold_steps: 0,
+            max_penetration: 0.0,
             last_dt: 0.0,
             events: Vec::new(),
         }
@@ -148,6 +154,8 @@ impl Metrics {
             faults_injected: self.events.iter().filter(|e| matches!(e, Event::FaultInjected { .. })).count(),
             holds: self.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count(),
             hold_time: self.hold_steps as f64 * self.last_dt,
+            switches: self.events.iter().filter(|e| matches!(e, Event::Switch { .. })).count(),
+            max_penetration: self.max_penetration,
             events: self.events.clone(),
         }
     }
@@ -162,9 +170,10 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
                 self.last_dt = r.time - t;
             }
         }
-        if r.mode > 0.0 {
+        if r.mode == crate::control::Mode::Hold.code() {
             self.hold_steps += 1;
         }
+        self.max_penetration = self.max_penetration.max(r.penetration);
         self.steps = r.step;
         self.last = Some((r.time, r.s, e));
         if e >= self.cfg.settle_tolerance || !e.is_finite() {

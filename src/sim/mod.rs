@@ -45,8 +45,13 @@ pub struct StepRow<const N: usize, const C: usize> {
     /// rates on both plants; slip, constraint force, skid, the human's force and
     /// kinetic energy on the physics plant (zero on the kinematic one).
     pub plant: crate::plant::physics::PlantReport<N, C>,
-    /// 0 following the path, 1 holding the steering (a detected fault).
+    /// What the controller does (`control::Mode::code`): 0 following the path, 1
+    /// holding the steering (a detected fault), 2 free mode, 3 on a wall, 4 on a guide.
     pub mode: f64,
+    /// The active wall's or guide's index, -1 for none.
+    pub fixture: f64,
+    /// How deep the true configuration is inside a forbidden region, m (0 outside).
+    pub penetration: f64,
 }
 
 /// Tracks the closest point of the path from the previous one (Newton), and the
@@ -80,6 +85,8 @@ pub enum Event {
     Hold { time: f64, reason: String },
     /// The readings are sound again; the follower re-acquires the path.
     Resume { time: f64 },
+    /// The fixture set switched from one mode to another.
+    Switch { time: f64, from: String, to: String, why: String },
     End { time: f64 },
 }
 
@@ -96,6 +103,7 @@ impl fmt::Display for Event {
             Event::FaultEnded { time, what } => write!(f, "t={time:.3}s fault over: {what}"),
             Event::Hold { time, reason } => write!(f, "t={time:.3}s holding the steering: {reason}"),
             Event::Resume { time } => write!(f, "t={time:.3}s readings sound again: following the path"),
+            Event::Switch { time, from, to, why } => write!(f, "t={time:.3}s {from} -> {to}: {why}"),
             Event::End { time } => write!(f, "t={time:.3}s end"),
         }
     }

@@ -5,10 +5,10 @@
 //! are applied where they happen: servos, sensors, the human's force, the clock.
 
 use super::{Event, RunError, SimSettings, Sink, StepRow};
-use crate::cobot::Architecture;
-use crate::control::{FollowerState, PathFollower, SteeringCommand, Supervisor, Verdict};
+use crate::control::{ControlError, ControlEvent, ControlEvents, Controller, Mode, SteeringCommand, Supervisor, Verdict};
 use crate::faults::{FaultKind, FaultSchedule};
 use crate::operator::ForceOperator;
+use crate::path::Path;
 use crate::plant::physics::PhysicsPlant;
 use crate::sensors::SensorModel;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,20 +22,24 @@ pub struct Machine<'a, const N: usize, const C: usize> {
     pub supervisor: Supervisor<N, C>,
 }
 
-pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
-    follower: &PathFollower<A, N, C>,
+/// Runs `controller` on `plant`; `path` is the planned path the rows and metrics
+/// measure the distance to.
+#[allow(clippy::too_many_arguments)]
+pub fn run_sampled<const N: usize, const C: usize>(
+    controller: &mut dyn Controller<N, C>,
+    path: &dyn Path<N>,
     plant: &mut dyn PhysicsPlant<N, C>,
     operator: &ForceOperator<N>,
     mut machine: Machine<'_, N, C>,
-    mut state: FollowerState<N>,
     settings: &SimSettings,
     sink: &mut dyn Sink<N, C>,
     stop: Option<&AtomicBool>,
-) -> Result<FollowerState<N>, RunError> {
+) -> Result<(), RunError> {
     let dt = settings.dt;
     let steps = (settings.duration / dt).round() as u64;
     let mut travelled = 0.0;
-    let mut closest = follower.path.closest(&plant.sensors(0.0).config, Some(state.sp));
+    let hint = controller.reference().map(|r| r.sp);
+    let mut closest = path.closest(&plant.sensors(0.0).config, hint);
     let mut skidding = [false; C];
     let mut wavering = crate::rng::SplitMix::stream(machine.sensors.seed(), 2);
     let mut fault_on = vec![false; machine.faults.faults.len()];
@@ -75,46 +79,47 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
         }
         let sensors = machine.sensors.read(&truth);
         let held = SteeringCommand::hold(&truth.steering);
-        let mut law = None;
+        let mut output = None;
         let wanted = if skip {
             // A missed update: the servos keep the last command.
             SteeringCommand { rate: machine.supervisor.last_rate(), angle: truth.steering }
         } else {
-            // One forward transformation per step, for the supervisor and the follower.
-            let fwd = follower.forward(&sensors);
+            // One forward transformation per step, for the supervisor and the controller.
+            let fwd = controller.forward(&sensors);
             // Holding: frozen when the readings cannot be trusted, else steering the CVTs
             // into agreement about the current direction (no curvature).
-            let hold = |machine: &Machine<'_, N, C>| match machine.supervisor.reason() {
-                Some(r) if r.may_align() => follower.align(&sensors, &fwd, &state),
+            let hold = |machine: &Machine<'_, N, C>, controller: &dyn Controller<N, C>| match machine.supervisor.reason() {
+                Some(r) if r.may_align() => controller.align(&sensors, &fwd),
                 _ => held,
             };
             match machine.supervisor.check(&sensors, fwd.disagreement, dt) {
                 Verdict::Hold(reason) => {
                     sink.event(&Event::Hold { time: t, reason: reason.to_string() })?;
-                    hold(&machine)
+                    hold(&machine, controller)
                 }
-                Verdict::Holding => hold(&machine),
+                Verdict::Holding => hold(&machine, controller),
                 v @ (Verdict::Follow | Verdict::Resume) => {
                     if v == Verdict::Resume {
-                        follower.reacquire(&sensors, &fwd, &mut state);
+                        controller.reacquire(&sensors, &fwd);
                         sink.event(&Event::Resume { time: t })?;
                     }
-                    if follower.observe(&sensors, &fwd, &mut state) {
-                        sink.event(&Event::Reversal { time: t, s: travelled })?;
+                    let mut events = ControlEvents::default();
+                    let result = controller.update(&sensors, &fwd, dt, &mut events);
+                    for e in events.iter() {
+                        sink.event(&match *e {
+                            ControlEvent::Reversal => Event::Reversal { time: t, s: travelled },
+                            ControlEvent::CvtSingular => Event::CvtSingular { time: t, s: travelled },
+                            ControlEvent::Switch { from, to, why } => Event::Switch { time: t, from: from.to_string(), to: to.to_string(), why: why.to_string() },
+                        })?;
                     }
-                    match follower.law(&sensors, &fwd, &state) {
-                        Ok(l) => {
-                            let s_dot = l.tangent.dot(&sensors.velocity);
-                            let (cmd, singular) = follower.steer(&sensors, &l, &state, s_dot);
-                            if singular {
-                                sink.event(&Event::CvtSingular { time: t, s: travelled })?;
-                            }
-                            law = Some((l, s_dot));
-                            cmd
+                    match result {
+                        Ok(o) => {
+                            output = Some(o);
+                            o.command
                         }
                         Err(error) => {
                             let s = match error {
-                                crate::control::ControlError::Perpendicular { s, .. } => s,
+                                ControlError::Perpendicular { s, .. } => s,
                                 _ => f64::NAN,
                             };
                             sink.event(&Event::Singularity { time: t, s, message: error.to_string() })?;
@@ -126,7 +131,7 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
         };
         let cmd = machine.supervisor.limit(&wanted);
         // Metrics and logs are of the plant's true state, not of what the sensors say.
-        let (near, distance, planar_distance) = super::track_closest(&*follower.path, &truth.config, closest);
+        let (near, distance, planar_distance) = super::track_closest(path, &truth.config, closest);
         closest = near;
         let report = *plant.report();
         for i in 0..C {
@@ -136,20 +141,26 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 skidding[i] = now;
             }
         }
-        let reference = follower.path.eval(state.sp);
+        // The controller's reference, or (free mode) the closest point of the path.
+        let reference = controller.reference();
+        let (sp, dsp, reference) = match reference {
+            Some(r) => (r.sp, r.dsp, r.point),
+            None => (0.0, 0.0, path.eval(closest)),
+        };
         // While holding (or skipping) the law did not run: report the plant's own
         // alignment with the path, which stays finite whatever the sensors say.
-        let (s_dot, alignment) = match &law {
-            Some((l, s_dot)) => (*s_dot, l.alignment),
+        let (s_dot, alignment) = match &output {
+            Some(o) => (o.speed, o.alignment),
             None => (truth.velocity.norm(), plant.view(t).direction.dot(&reference.tangent)),
         };
         if k % settings.log_every == 0 || k == steps {
+            let mode = if machine.supervisor.holding() { Mode::Hold } else { controller.mode() };
             sink.row(&StepRow {
                 step: k,
                 time: t,
                 s: travelled,
-                sp: state.sp,
-                dsp: state.dsp,
+                sp,
+                dsp,
                 config: truth.config,
                 reference: reference.point,
                 error: truth.config - reference.point,
@@ -160,19 +171,16 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
                 speed: s_dot,
                 alignment,
                 plant: report,
-                mode: if machine.supervisor.holding() { 1.0 } else { 0.0 },
+                mode: mode.code(),
+                fixture: mode.fixture(),
+                penetration: controller.penetration(&truth.config),
             })?;
         }
         if k == steps {
             break;
         }
-        // The dynamic extension over the control period, exact for constant s_p''.
-        if let Some((l, s_dot)) = &law {
-            let ds = s_dot * dt;
-            let (dsp, spp, dtc) = state.rate_per_length(l);
-            state.sp += dsp * ds + 0.5 * spp * ds * ds;
-            state.dsp += spp * ds;
-            state.tc = (state.tc + dtc * ds).normalize();
+        if output.is_some() {
+            controller.advance(dt);
         }
         travelled += truth.velocity.norm() * dt;
         let mut wrench = operator.wrench(&plant.view(t));
@@ -187,5 +195,5 @@ pub fn run_sampled<A: Architecture<N, C>, const N: usize, const C: usize>(
         plant.step(&wrench, &cmd.rate, dt);
     }
     sink.event(&Event::End { time: steps as f64 * dt })?;
-    Ok(state)
+    Ok(())
 }

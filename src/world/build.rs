@@ -45,6 +45,8 @@ pub struct Scenario<A, const N: usize, const C: usize> {
     pub faults: crate::faults::FaultSchedule,
     /// The supervisor, configured (physics plant).
     pub supervisor: crate::control::Supervisor<N, C>,
+    /// The virtual fixtures, when the world has them: then they steer, not the follower.
+    pub fixtures: Option<crate::control::fixtures::FixtureSet<A, N, C>>,
 }
 
 #[derive(Clone, Debug)]
@@ -73,13 +75,13 @@ impl AnyScenario {
 }
 
 /// Collects problems while building.
-struct Check(Vec<Problem>);
+pub(super) struct Check(pub(super) Vec<Problem>);
 
 impl Check {
-    fn err(&mut self, key: &str, msg: String) {
+    pub(super) fn err(&mut self, key: &str, msg: String) {
         self.0.push(Problem::error(key, msg));
     }
-    fn finite(&mut self, key: &str, v: f64) -> bool {
+    pub(super) fn finite(&mut self, key: &str, v: f64) -> bool {
         if v.is_finite() {
             true
         } else {
@@ -87,14 +89,14 @@ impl Check {
             false
         }
     }
-    fn positive(&mut self, key: &str, v: f64) -> bool {
+    pub(super) fn positive(&mut self, key: &str, v: f64) -> bool {
         if self.finite(key, v) && v <= 0.0 {
             self.err(key, format!("must be positive (got {v})"));
             return false;
         }
         v.is_finite()
     }
-    fn vector<const N: usize>(&mut self, key: &str, v: &[f64]) -> Option<SVector<f64, N>> {
+    pub(super) fn vector<const N: usize>(&mut self, key: &str, v: &[f64]) -> Option<SVector<f64, N>> {
         if v.len() != N {
             self.err(key, format!("must have {N} components for this cobot (got {})", v.len()));
             return None;
@@ -236,6 +238,12 @@ fn attach_physics<A: Architecture<N, C>, const N: usize, const C: usize>(
 fn attach_scooter_physics(c: &mut Check, s: &mut Scenario<Scooter, 3, 3>, ps: ScooterPhysicsSpec, spec: &WorldFile, base: Option<&std::path::Path>) {
     let (arch, config, steering, direction) = (s.plant.arch.clone(), s.plant.config, s.plant.steering, s.plant.direction);
     let servo = ps.servo;
+    if let (Some(f), None) = (&mut s.fixtures, spec.fixtures.as_ref().and_then(|f| f.free.inertia)) {
+        // Free mode's apparent rotational inertia defaults to the chassis's own.
+        if let Ok(p) = ScooterPhysics::new(arch.clone(), ps.clone(), config, steering, direction) {
+            f.free.inverse_inertia[2] = 1.0 / p.task_mass_matrix()[(2, 2)];
+        }
+    }
     attach_physics(c, s, &servo, "plant", spec, base, move || ScooterPhysics::new(arch.clone(), ps.clone(), config, steering, direction).map(|p| Box::new(p) as Box<dyn PhysicsPlant<3, 3>>));
 }
 
@@ -423,56 +431,56 @@ fn check_wheels(c: &mut Check, key: &str, s: &Scooter) {
     }
 }
 
-fn path<const N: usize>(c: &mut Check, spec: &PathSpec) -> Option<Arc<dyn Path<N>>> {
+pub(super) fn path<const N: usize>(c: &mut Check, prefix: &str, spec: &PathSpec) -> Option<Arc<dyn Path<N>>> {
     match spec {
         PathSpec::Line { point, direction } => {
-            let p = c.vector::<N>("path.point", point)?;
-            let d = c.vector::<N>("path.direction", direction)?;
+            let p = c.vector::<N>(&format!("{prefix}.point"), point)?;
+            let d = c.vector::<N>(&format!("{prefix}.direction"), direction)?;
             match Line::new(p, d) {
                 Some(l) => Some(Arc::new(l)),
                 None => {
-                    c.err("path.direction", "must not be zero".into());
+                    c.err(&format!("{prefix}.direction"), "must not be zero".into());
                     None
                 }
             }
         }
         PathSpec::Circle { center, radius, start_angle, theta, turn } => {
-            let ok = c.positive("path.radius", *radius) & c.finite("path.center.0", center[0]) & c.finite("path.center.1", center[1]) & c.finite("path.start_angle", *start_angle) & c.finite("path.theta", *theta);
+            let ok = c.positive(&format!("{prefix}.radius"), *radius) & c.finite(&format!("{prefix}.center.0"), center[0]) & c.finite(&format!("{prefix}.center.1"), center[1]) & c.finite(&format!("{prefix}.start_angle"), *start_angle) & c.finite(&format!("{prefix}.theta"), *theta);
             ok.then(|| Arc::new(Helix::<N> { center: *center, radius: *radius, start_angle: *start_angle, start_height: *theta, pitch: 0.0, turn: turn_sign(*turn) }) as Arc<dyn Path<N>>)
         }
         PathSpec::Helix { center, radius, pitch, start_angle, start_theta, turn } => {
             if N != 3 {
-                c.err("path.kind", "a helix climbs in theta: only Scooter has a third task coordinate (use a circle)".into());
+                c.err(&format!("{prefix}.kind"), "a helix climbs in theta: only Scooter has a third task coordinate (use a circle)".into());
                 return None;
             }
-            let ok = c.positive("path.radius", *radius) & c.finite("path.pitch", *pitch) & c.finite("path.center.0", center[0]) & c.finite("path.center.1", center[1]) & c.finite("path.start_angle", *start_angle) & c.finite("path.start_theta", *start_theta);
+            let ok = c.positive(&format!("{prefix}.radius"), *radius) & c.finite(&format!("{prefix}.pitch"), *pitch) & c.finite(&format!("{prefix}.center.0"), center[0]) & c.finite(&format!("{prefix}.center.1"), center[1]) & c.finite(&format!("{prefix}.start_angle"), *start_angle) & c.finite(&format!("{prefix}.start_theta"), *start_theta);
             ok.then(|| Arc::new(Helix::<N> { center: *center, radius: *radius, start_angle: *start_angle, start_height: *start_theta, pitch: *pitch, turn: turn_sign(*turn) }) as Arc<dyn Path<N>>)
         }
         PathSpec::Waypoints { points } => {
             let mut pts = Vec::with_capacity(points.len());
             for (i, p) in points.iter().enumerate() {
-                pts.push(c.vector::<N>(&format!("path.points.{i}"), p)?);
+                pts.push(c.vector::<N>(&format!("{prefix}.points.{i}"), p)?);
             }
             match Spline::new(&pts) {
                 Ok(s) => {
                     // The spline is C2, but sharp turns between waypoints need a curvature the
                     // cobot cannot steer smoothly: flag radii under 1 cm.
                     if s.max_curvature() > 100.0 {
-                        c.err("path.points", format!("the waypoints turn too sharply: the smooth path through them bends to a radius of {:.4} (under 0.01); space the points out or smooth the corner", 1.0 / s.max_curvature()));
+                        c.err(&format!("{prefix}.points"), format!("the waypoints turn too sharply: the smooth path through them bends to a radius of {:.4} (under 0.01); space the points out or smooth the corner", 1.0 / s.max_curvature()));
                         return None;
                     }
                     Some(Arc::new(s))
                 }
                 Err(crate::path::spline::SplineError::TooFewPoints) => {
-                    c.err("path.points", format!("a waypoint path needs at least 3 points (got {})", pts.len()));
+                    c.err(&format!("{prefix}.points"), format!("a waypoint path needs at least 3 points (got {})", pts.len()));
                     None
                 }
                 Err(crate::path::spline::SplineError::TooLarge) => {
-                    c.err("path.points", "the waypoints are too far apart to compute with (the path's length overflows)".into());
+                    c.err(&format!("{prefix}.points"), "the waypoints are too far apart to compute with (the path's length overflows)".into());
                     None
                 }
                 Err(crate::path::spline::SplineError::RepeatedPoint(i)) => {
-                    c.err(&format!("path.points.{i}"), format!("waypoint {i} repeats waypoint {}", i - 1));
+                    c.err(&format!("{prefix}.points.{i}"), format!("waypoint {i} repeats waypoint {}", i - 1));
                     None
                 }
             }
@@ -546,7 +554,7 @@ fn operator(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedOperator> {
 }
 
 fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile, plant_arch: A, model: A) -> Option<Scenario<A, N, C>> {
-    let path = path::<N>(c, &spec.path);
+    let path = path::<N>(c, "path", &spec.path);
     let gains = gains::<N>(c, &spec.controller);
     let operator = operator(c, &spec.operator);
     let physics = matches!(spec.sim.plant, Some(PlantKind::Physics)) || (spec.sim.plant.is_none() && spec.cobot != CobotKind::Unicycle);
@@ -616,10 +624,25 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
     let follower = PathFollower { model, path: path.clone(), gains, heading_gain: spec.controller.heading_gain, min_alignment: spec.controller.min_alignment };
     let state = follower.initial_state(&config, &direction, spec.initial.sp);
     let tp = path.eval(state.sp).tangent;
-    if direction.dot(&tp).abs() < spec.controller.min_alignment.max(1e-3) {
+    let fixtures = match &spec.fixtures {
+        Some(fx) => {
+            if !physics {
+                c.err("fixtures", "virtual fixtures respond to the human's force: they need the physics plant (sim.plant = \"physics\")".into());
+            }
+            let mass = match spec.cobot {
+                CobotKind::Scooter => spec.plant.mass.unwrap_or(20.0),
+                CobotKind::Jib => spec.plant.cart_mass.unwrap_or(10.0),
+                CobotKind::Unicycle => 1.0,
+            };
+            // Scooter's default inertia is the chassis's, set once its body is built.
+            Some(super::fixtures::fixture_set::<A, N, C>(c, spec, fx, &follower.model, direction, mass, 1.0)?)
+        }
+        None => None,
+    };
+    if fixtures.is_none() && direction.dot(&tp).abs() < spec.controller.min_alignment.max(1e-3) {
         c.err("initial.direction", format!("the initial direction of motion is perpendicular to the path at s_p = {:.4} (T . T_p = {:.2e}): the path-following law is singular there; start moving along the path", state.sp, direction.dot(&tp)));
     }
-    if spec.cobot == CobotKind::Jib {
+    if spec.cobot == CobotKind::Jib && fixtures.is_none() {
         check_jib_reach(c, spec, &plant_arch_pivot(spec), &*path, &state, &direction, &operator, &config);
     }
     let plant = KinematicPlant::new(plant_arch, config, steering, direction);
@@ -635,6 +658,7 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
         operator_noise: spec.noise.operator,
         faults: fault_schedule(c, spec, physics, C),
         supervisor: supervisor::<N, C>(c, spec),
+        fixtures,
     })
 }
 
@@ -651,7 +675,9 @@ fn supervisor<const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile) -
     }
     let dt = spec.sim.dt.max(1e-12);
     let steps = |t: f64| if t.is_finite() { (t / dt).round().clamp(0.0, 1e9) as u32 } else { 0 };
-    let mut s = crate::control::Supervisor::new(spec.plant.servo.unwrap_or_default().accel_limit * spec.sim.dt);
+    let servo = spec.plant.servo.unwrap_or_default();
+    let mut s = crate::control::Supervisor::new(servo.accel_limit * spec.sim.dt);
+    s.max_rate = servo.rate_limit;
     s.disagreement_limit = sv.disagreement_limit;
     s.follow_limit = sv.follow_limit;
     s.jump_limit = sv.jump_limit;
@@ -851,7 +877,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
                     faults: &self.faults,
                     supervisor: self.supervisor.clone(),
                 };
-                crate::sim::run_sampled(&self.follower, plant.as_mut(), op, machine, self.state, settings, sink, stop).map(|_| ())
+                let path = &*self.follower.path;
+                match &self.fixtures {
+                    Some(f) => crate::sim::run_sampled(&mut f.clone(), path, plant.as_mut(), op, machine, settings, sink, stop),
+                    None => crate::sim::run_sampled(&mut crate::control::PathControl::new(self.follower.clone(), self.state), path, plant.as_mut(), op, machine, settings, sink, stop),
+                }
             }
             None => crate::sim::run_kinematic(&self.follower, self.plant.clone(), &self.operator, &self.sensors, self.state, settings, sink, stop).map(|_| ()),
         }

@@ -3,6 +3,7 @@
 
 pub mod build;
 pub mod bundled;
+mod fixtures;
 mod locate;
 pub mod schema;
 

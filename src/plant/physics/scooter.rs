@@ -88,6 +88,11 @@ impl ScooterPhysics {
         Ok(p)
     }
 
+    /// The mass matrix in task coordinates (x, y, theta) about the reference point.
+    pub fn task_mass_matrix(&self) -> Matrix3<f64> {
+        self.mass_matrix
+    }
+
     /// Inertia about the centre of mass, about z.
     pub fn inertia(&self) -> f64 {
         self.world.bodies[self.body].mass_properties().local_mprops.reconstruct_inertia_matrix().z_axis.z

@@ -1,0 +1,365 @@
+//! Closed planar curves of straight pieces and circular arcs: the boundaries of
+//! virtual walls. A polygon's corners are rounded by arcs tangent to both edges,
+//! so that the curve is C1 with piecewise-constant curvature, which the path
+//! follower (and the servos) can follow. For Scooter (`N >= 3`) the curve lies at
+//! the constant heading `height`.
+
+use super::{Path, PathPoint};
+use nalgebra::{SVector, Vector2};
+use std::f64::consts::TAU;
+
+#[derive(Clone, Copy, Debug)]
+enum Piece {
+    /// From `from` along the unit `dir` for `length`.
+    Straight { from: Vector2<f64>, dir: Vector2<f64>, length: f64 },
+    /// Arc about `center` from angle `start` through `sweep` (> 0) radians,
+    /// counter-clockwise for `turn = 1`, clockwise for `turn = -1`.
+    Arc { center: Vector2<f64>, radius: f64, start: f64, sweep: f64, turn: f64 },
+}
+
+impl Piece {
+    fn length(&self) -> f64 {
+        match *self {
+            Piece::Straight { length, .. } => length,
+            Piece::Arc { radius, sweep, .. } => radius * sweep,
+        }
+    }
+
+    /// Point, tangent and curvature vector at `u` along the piece.
+    fn at(&self, u: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        match *self {
+            Piece::Straight { from, dir, .. } => (from + dir * u, dir, Vector2::zeros()),
+            Piece::Arc { center, radius, start, turn, .. } => {
+                let a = start + turn * u / radius;
+                let (s, c) = a.sin_cos();
+                let radial = Vector2::new(c, s);
+                (center + radial * radius, Vector2::new(-s, c) * turn, -radial / radius)
+            }
+        }
+    }
+
+    /// The piece's point closest to `r`, as `(u, squared distance)`.
+    fn closest(&self, r: &Vector2<f64>) -> (f64, f64) {
+        let u = match *self {
+            Piece::Straight { from, dir, length } => (r - from).dot(&dir).clamp(0.0, length),
+            Piece::Arc { center, radius, start, sweep, turn } => {
+                let d = r - center;
+                // Angle past the arc's start in its own sense, in [0, 2 pi); beyond the
+                // sweep, the nearer end.
+                let a = (turn * (d.y.atan2(d.x) - start)).rem_euclid(TAU);
+                let a = if a <= sweep { a } else if a - sweep < TAU - a { sweep } else { 0.0 };
+                a * radius
+            }
+        };
+        (u, (self.at(u).0 - r).norm_squared())
+    }
+}
+
+/// A closed counter-clockwise curve in the floor plane, parameterised by its
+/// pathlength (periodic with period `length`).
+#[derive(Clone, Debug)]
+pub struct Contour<const N: usize> {
+    pieces: Vec<Piece>,
+    /// Pathlength at the start of each piece.
+    starts: Vec<f64>,
+    length: f64,
+    /// The third task coordinate along the curve (Scooter's heading), for N >= 3.
+    pub height: f64,
+    max_curvature: f64,
+}
+
+/// Why a contour cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ContourError {
+    TooFewVertices,
+    NotSimple,
+    /// The corner radius does not fit on the edges at vertex `index`.
+    RadiusTooLarge { index: usize, largest: f64 },
+    Degenerate,
+}
+
+impl std::fmt::Display for ContourError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ContourError::TooFewVertices => write!(f, "a polygon needs at least 3 vertices"),
+            ContourError::NotSimple => write!(f, "the polygon's edges cross (it must be simple)"),
+            ContourError::RadiusTooLarge { index, largest } => {
+                write!(f, "the corner radius does not fit at vertex {index}: its edges allow at most {largest:.4} m")
+            }
+            ContourError::Degenerate => write!(f, "the shape has repeated vertices, collinear corners or a zero size"),
+        }
+    }
+}
+
+impl<const N: usize> Contour<N> {
+    fn from_pieces(pieces: Vec<Piece>, height: f64) -> Self {
+        let mut starts = Vec::with_capacity(pieces.len());
+        let mut length = 0.0;
+        let mut max_curvature: f64 = 0.0;
+        for p in &pieces {
+            starts.push(length);
+            length += p.length();
+            if let Piece::Arc { radius, .. } = p {
+                max_curvature = max_curvature.max(1.0 / radius);
+            }
+        }
+        Contour { pieces, starts, length, height, max_curvature }
+    }
+
+    /// A circle about `center`, counter-clockwise from angle 0.
+    pub fn circle(center: [f64; 2], radius: f64) -> Result<Self, ContourError> {
+        if !(radius > 0.0 && radius.is_finite()) {
+            return Err(ContourError::Degenerate);
+        }
+        Ok(Self::from_pieces(vec![Piece::Arc { center: Vector2::from(center), radius, start: 0.0, sweep: TAU, turn: 1.0 }], 0.0))
+    }
+
+    /// A simple polygon (either orientation), every corner rounded by an arc of
+    /// `corner_radius` tangent to both edges (0 keeps sharp corners, which only a
+    /// stopped cobot can follow).
+    pub fn rounded_polygon(vertices: &[[f64; 2]], corner_radius: f64) -> Result<Self, ContourError> {
+        let n = vertices.len();
+        if n < 3 {
+            return Err(ContourError::TooFewVertices);
+        }
+        let mut v: Vec<Vector2<f64>> = vertices.iter().map(|p| Vector2::from(*p)).collect();
+        let area: f64 = (0..n).map(|i| crate::math::cross2(&v[i], &v[(i + 1) % n])).sum::<f64>() / 2.0;
+        if !(area.abs() > 1e-12) || !corner_radius.is_finite() || corner_radius < 0.0 {
+            return Err(ContourError::Degenerate);
+        }
+        if area < 0.0 {
+            v.reverse();
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                let adjacent = j == i + 1 || (i == 0 && j == n - 1);
+                if !adjacent && segments_cross(&v[i], &v[(i + 1) % n], &v[j], &v[(j + 1) % n]) {
+                    return Err(ContourError::NotSimple);
+                }
+            }
+        }
+        // At each corner: the turn angle and the cut, the distance from the vertex to
+        // the arc's tangent points on both edges.
+        let mut corners = Vec::with_capacity(n);
+        for i in 0..n {
+            let (prev, here, next) = (v[(i + n - 1) % n], v[i], v[(i + 1) % n]);
+            let (a, b) = (here - prev, next - here);
+            if a.norm() < 1e-12 || b.norm() < 1e-12 {
+                return Err(ContourError::Degenerate);
+            }
+            let (a, b) = (a.normalize(), b.normalize());
+            let turn = crate::math::cross2(&a, &b).atan2(a.dot(&b));
+            if turn.abs() < 1e-9 {
+                return Err(ContourError::Degenerate);
+            }
+            corners.push((a, turn, (turn.abs() / 2.0).tan()));
+        }
+        let mut pieces = Vec::with_capacity(2 * n);
+        for i in 0..n {
+            let j = (i + 1) % n;
+            let edge = v[j] - v[i];
+            let len = edge.norm();
+            let (cut_i, cut_j) = (corner_radius * corners[i].2, corner_radius * corners[j].2);
+            let room = len - cut_i - cut_j;
+            if room < -1e-12 {
+                return Err(ContourError::RadiusTooLarge { index: i, largest: len / (corners[i].2 + corners[j].2) });
+            }
+            let dir = edge / len;
+            if corner_radius > 0.0 {
+                // The fillet at vertex i: from edge i-1's end to edge i's start, turning
+                // left about a centre on the left (a convex corner) or right.
+                let (a, turn, _) = corners[i];
+                let side = Vector2::new(-a.y, a.x) * corner_radius * turn.signum();
+                let from = v[i] - a * cut_i;
+                let center = from + side;
+                let radial = -side;
+                pieces.push(Piece::Arc { center, radius: corner_radius, start: radial.y.atan2(radial.x), sweep: turn.abs(), turn: turn.signum() });
+            }
+            if room > 0.0 {
+                pieces.push(Piece::Straight { from: v[i] + dir * cut_i, dir, length: room });
+            }
+        }
+        Ok(Self::from_pieces(pieces, 0.0))
+    }
+
+    /// The same curve moved by `offset` in the plane and placed at `height`.
+    pub fn moved(&self, offset: [f64; 2], height: f64) -> Self {
+        let d = Vector2::from(offset);
+        let pieces = self
+            .pieces
+            .iter()
+            .map(|p| match *p {
+                Piece::Straight { from, dir, length } => Piece::Straight { from: from + d, dir, length },
+                Piece::Arc { center, radius, start, sweep, turn } => Piece::Arc { center: center + d, radius, start, sweep, turn },
+            })
+            .collect();
+        let mut c = Self::from_pieces(pieces, height);
+        c.max_curvature = self.max_curvature;
+        c
+    }
+
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    fn locate(&self, s: f64) -> (usize, f64) {
+        let s = s.rem_euclid(self.length);
+        let i = self.starts.partition_point(|&a| a <= s).saturating_sub(1);
+        (i, (s - self.starts[i]).min(self.pieces[i].length()))
+    }
+
+    /// Planar point, unit tangent and curvature vector at pathlength `s`.
+    pub fn planar(&self, s: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        let (i, u) = self.locate(s);
+        self.pieces[i].at(u)
+    }
+
+    /// Signed distance of the planar point `r` (positive outside), the pathlength of
+    /// the closest point, and the outward unit normal there.
+    pub fn signed_distance(&self, r: &Vector2<f64>) -> (f64, f64, Vector2<f64>) {
+        let mut best = (f64::INFINITY, 0.0);
+        for (i, p) in self.pieces.iter().enumerate() {
+            let (u, d2) = p.closest(r);
+            if d2 < best.0 {
+                best = (d2, self.starts[i] + u);
+            }
+        }
+        let (q, t, _) = self.planar(best.1);
+        // For a counter-clockwise C1 curve the outward normal is the tangent turned right.
+        let outward = Vector2::new(t.y, -t.x);
+        let d = best.0.sqrt();
+        let sign = if (r - q).dot(&outward) >= 0.0 { 1.0 } else { -1.0 };
+        (sign * d, best.1, outward)
+    }
+
+    /// Points along the curve for drawing, spacing at most `step`.
+    pub fn outline(&self, step: f64) -> Vec<[f64; 2]> {
+        let n = ((self.length / step.max(1e-6)).ceil() as usize).clamp(8, 100_000);
+        (0..=n).map(|k| self.planar(self.length * k as f64 / n as f64).0.into()).collect()
+    }
+}
+
+fn segments_cross(a: &Vector2<f64>, b: &Vector2<f64>, c: &Vector2<f64>, d: &Vector2<f64>) -> bool {
+    let o = |p: &Vector2<f64>, q: &Vector2<f64>, r: &Vector2<f64>| crate::math::cross2(&(q - p), &(r - p));
+    let (d1, d2, d3, d4) = (o(c, d, a), o(c, d, b), o(a, b, c), o(a, b, d));
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
+}
+
+impl<const N: usize> Path<N> for Contour<N> {
+    fn eval(&self, s: f64) -> PathPoint<N> {
+        let (p, t, k) = self.planar(s);
+        let mut point = SVector::<f64, N>::zeros();
+        let mut tangent = SVector::<f64, N>::zeros();
+        let mut curvature = SVector::<f64, N>::zeros();
+        point[0] = p.x;
+        point[1] = p.y;
+        tangent[0] = t.x;
+        tangent[1] = t.y;
+        curvature[0] = k.x;
+        curvature[1] = k.y;
+        if N >= 3 {
+            point[2] = self.height;
+        }
+        PathPoint { point, tangent, curvature }
+    }
+
+    fn span(&self) -> Option<(f64, f64)> {
+        None
+    }
+
+    /// The global closest point, unwrapped to the turn nearest the hint (so that a
+    /// tracker's pathlength grows continuously around the loop).
+    fn closest(&self, r: &SVector<f64, N>, hint: Option<f64>) -> f64 {
+        let (_, s, _) = self.signed_distance(&Vector2::new(r[0], r[1]));
+        match hint {
+            Some(h) if h.is_finite() => s + ((h - s) / self.length).round() * self.length,
+            _ => s,
+        }
+    }
+
+    fn max_curvature(&self) -> f64 {
+        self.max_curvature
+    }
+
+    fn polyline(&self, step: f64, _default_span: (f64, f64)) -> Vec<SVector<f64, N>> {
+        let n = ((self.length / step.max(1e-6)).ceil() as usize).clamp(8, 100_000);
+        (0..=n).map(|k| self.eval(self.length * k as f64 / n as f64).point).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::path::testing::check_differential;
+
+    fn rounded_square() -> Contour<3> {
+        // Clockwise on purpose: the constructor orients it.
+        Contour::rounded_polygon(&[[0.0, 0.0], [0.0, 1.0], [2.0, 1.0], [2.0, 0.0]], 0.1).unwrap().moved([0.0, 0.0], 0.3)
+    }
+
+    #[test]
+    fn rounded_polygon_is_arclength_parameterised_and_c1() {
+        let c = rounded_square();
+        let expected = 2.0 * (2.0 - 0.2) + 2.0 * (1.0 - 0.2) + TAU * 0.1;
+        assert!((c.length() - expected).abs() < 1e-12, "length {} vs {expected}", c.length());
+        // Away from the joints (where the curvature jumps) tangent and curvature match
+        // central differences; at the joints the tangent is continuous.
+        for k in 0..200 {
+            let s = c.length() * (k as f64 + 0.37) / 200.0;
+            let near_joint = c.starts.iter().chain([c.length()].iter()).any(|&a| (s - a).abs() < 2e-4);
+            if !near_joint {
+                check_differential(&c, s, 1e-6);
+            }
+        }
+        for &a in &c.starts {
+            let (before, after) = (c.eval(a - 1e-9).tangent, c.eval(a + 1e-9).tangent);
+            assert!((before - after).norm() < 1e-6, "tangent jumps at s = {a}");
+            assert!((c.eval(a - 1e-9).point - c.eval(a + 1e-9).point).norm() < 1e-8);
+        }
+        assert_eq!(c.eval(1.0).point[2], 0.3);
+        assert!((c.max_curvature() - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn signed_distance_is_exact_on_edges_and_corners() {
+        let c = rounded_square();
+        let sd = |x: f64, y: f64| c.signed_distance(&Vector2::new(x, y)).0;
+        assert!((sd(1.0, 1.2) - 0.2).abs() < 1e-12);
+        assert!((sd(1.0, 0.9) + 0.1).abs() < 1e-12);
+        assert!((sd(-0.3, 0.5) - 0.3).abs() < 1e-12);
+        // Off a rounded corner: distance to the fillet circle about (1.9, 0.9).
+        let d = (0.3f64 * 0.3 * 2.0).sqrt() - 0.1;
+        assert!((sd(2.2, 1.2) - d).abs() < 1e-12);
+        let (_, s, n) = c.signed_distance(&Vector2::new(1.0, 1.2));
+        assert!((n - Vector2::new(0.0, 1.0)).norm() < 1e-12);
+        assert!((c.planar(s).0 - Vector2::new(1.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn concave_corners_round_outward_and_circles_close() {
+        // An L shape: one reflex corner, rounded by a clockwise arc.
+        let l = Contour::<2>::rounded_polygon(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]], 0.2).unwrap();
+        for k in 0..300 {
+            let s = l.length() * (k as f64 + 0.5) / 300.0;
+            if !l.starts.iter().any(|&a| (s - a).abs() < 2e-4) {
+                check_differential(&l, s, 1e-6);
+            }
+        }
+        // The reflex corner's fillet bulges into the shape's outside: (1.1, 1.1) lies
+        // outside the rounded L by 0.2 (sqrt 2 - 1) - 0.1 sqrt 2 ... check its sign only.
+        assert!(l.signed_distance(&Vector2::new(1.05, 1.05)).0 < 0.0);
+        assert!(l.signed_distance(&Vector2::new(1.5, 1.5)).0 > 0.0);
+        let c = Contour::<2>::circle([1.0, -1.0], 0.5).unwrap();
+        check_differential(&c, 0.3, 1e-7);
+        assert!((c.signed_distance(&Vector2::new(1.0, 0.0)).0 - 0.5).abs() < 1e-12);
+        let s = c.closest(&SVector::<f64, 2>::new(1.0, 0.0), Some(10.0));
+        assert!((s - (TAU * 0.5 * 0.25 + TAU * 0.5 * 3.0)).abs() < 1e-9, "unwrapped closest {s}");
+    }
+
+    #[test]
+    fn bad_polygons_are_refused() {
+        assert_eq!(Contour::<2>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0]], 0.0).unwrap_err(), ContourError::TooFewVertices);
+        assert_eq!(Contour::<2>::rounded_polygon(&[[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.5]], 0.0).unwrap_err(), ContourError::NotSimple);
+        assert!(matches!(Contour::<2>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], 0.8), Err(ContourError::RadiusTooLarge { .. })));
+    }
+}

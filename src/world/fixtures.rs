@@ -1,0 +1,113 @@
+//! From the `[fixtures]` table to a fixture set, checking every field.
+
+use super::build::{path, Check};
+use super::schema::{FixturesSpec, ForbidSpec, ShapeSpec, WorldFile};
+use crate::cobot::Architecture;
+use crate::control::fixtures::{FixtureSet, Forbid, FreeMode, Guide, Wall};
+use crate::control::Gains;
+use crate::path::{Contour, ContourError};
+use nalgebra::SVector;
+
+/// The fixture set a world asks for, starting in free mode along `direction`.
+/// `mass` and `inertia` are the plant's, the defaults of free mode's apparent ones.
+pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile, fx: &FixturesSpec, model: &A, direction: SVector<f64, N>, mass: f64, inertia: f64) -> Option<FixtureSet<A, N, C>> {
+    let mut ok = c.positive("fixtures.lambda", fx.lambda);
+    let f = &fx.free;
+    let mass = f.mass.unwrap_or(mass);
+    let inertia = f.inertia.unwrap_or(inertia);
+    ok &= c.positive("fixtures.free.mass", mass) & c.positive("fixtures.free.rest_speed", f.rest_speed) & c.positive("fixtures.free.max_turn_rate", f.max_turn_rate);
+    if N >= 3 {
+        ok &= c.positive("fixtures.free.inertia", inertia);
+    } else if f.inertia.is_some() {
+        c.err("fixtures.free.inertia", "only Scooter turns: the planar cobots have no rotational inertia to set".into());
+        ok = false;
+    }
+    let servo = spec.plant.servo.unwrap_or_default().rate_limit;
+    if f.max_turn_rate > servo {
+        c.err("fixtures.free.max_turn_rate", format!("{} rad/s is faster than the servos can steer ({servo} rad/s)", f.max_turn_rate));
+        ok = false;
+    }
+    let mut walls = Vec::with_capacity(fx.walls.len());
+    for (i, w) in fx.walls.iter().enumerate() {
+        let key = |k: &str| format!("fixtures.walls.{i}.{k}");
+        let lambda = w.lambda.unwrap_or(fx.lambda);
+        ok &= c.positive(&key("lambda"), lambda) & c.finite(&key("release_force"), w.release_force) & c.finite(&key("point.0"), w.point[0]) & c.finite(&key("point.1"), w.point[1]);
+        if w.release_force < 0.0 {
+            c.err(&key("release_force"), format!("must not be negative (got {})", w.release_force));
+            ok = false;
+        }
+        if N < 3 && w.point != [0.0, 0.0] {
+            c.err(&key("point"), "only Scooter has a chassis to choose a point on; the planar cobots guard their end-effector".into());
+            ok = false;
+        }
+        let contour = match w.shape {
+            ShapeSpec::Polygon => {
+                if w.center.is_some() || w.radius.is_some() {
+                    c.err(&key("center"), "a polygon has vertices, not a centre and radius".into());
+                }
+                let Some(v) = &w.vertices else {
+                    c.err(&key("vertices"), "a polygon wall needs its vertices [[x, y], ...]".into());
+                    ok = false;
+                    continue;
+                };
+                // Sharp corners (radius 0) cannot be followed while moving.
+                let mut finite = c.positive(&key("corner_radius"), w.corner_radius);
+                for (j, p) in v.iter().enumerate() {
+                    finite &= c.finite(&key(&format!("vertices.{j}.0")), p[0]) & c.finite(&key(&format!("vertices.{j}.1")), p[1]);
+                }
+                if !finite {
+                    ok = false;
+                    continue;
+                }
+                Contour::<N>::rounded_polygon(v, w.corner_radius).map_err(|e| (if matches!(e, ContourError::RadiusTooLarge { .. }) { key("corner_radius") } else { key("vertices") }, e))
+            }
+            ShapeSpec::Circle => {
+                if w.vertices.is_some() {
+                    c.err(&key("vertices"), "a circle has a centre and radius, not vertices".into());
+                }
+                let (Some(center), Some(radius)) = (w.center, w.radius) else {
+                    c.err(&key("radius"), "a circle wall needs `center` [x, y] and `radius`".into());
+                    ok = false;
+                    continue;
+                };
+                if !(c.finite(&key("center.0"), center[0]) & c.finite(&key("center.1"), center[1]) & c.positive(&key("radius"), radius)) {
+                    ok = false;
+                    continue;
+                }
+                Contour::<N>::circle(center, radius).map_err(|e| (key("radius"), e))
+            }
+        };
+        match contour {
+            Ok(contour) => {
+                let forbid = match w.forbid {
+                    ForbidSpec::Inside => Forbid::Inside,
+                    ForbidSpec::Outside => Forbid::Outside,
+                };
+                walls.push(Wall { contour, forbid, point: w.point, gains: Gains::double_pole(lambda), lambda, release_force: w.release_force });
+            }
+            Err((k, e)) => {
+                c.err(&k, e.to_string());
+                ok = false;
+            }
+        }
+    }
+    let mut guides = Vec::with_capacity(fx.guides.len());
+    for (j, g) in fx.guides.iter().enumerate() {
+        let key = |k: &str| format!("fixtures.guides.{j}.{k}");
+        let lambda = g.lambda.unwrap_or(fx.lambda);
+        ok &= c.positive(&key("lambda"), lambda) & c.positive(&key("capture_radius"), g.capture_radius);
+        if !(g.capture_angle.is_finite() && g.capture_angle > 0.0 && g.capture_angle < 90.0) {
+            c.err(&key("capture_angle"), format!("must be between 0 and 90 degrees (got {})", g.capture_angle));
+            ok = false;
+        }
+        if let Some(r) = g.release_force {
+            ok &= c.positive(&key("release_force"), r);
+        }
+        let Some(p) = path::<N>(c, &key("path"), &g.path) else {
+            ok = false;
+            continue;
+        };
+        guides.push(Guide { path: p, capture_radius: g.capture_radius, capture_alignment: g.capture_angle.to_radians().cos(), release_force: g.release_force, gains: Gains::double_pole(lambda) });
+    }
+    ok.then(|| FixtureSet::new(model.clone(), FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate), walls, guides, spec.controller.heading_gain, spec.controller.min_alignment, direction))
+}

@@ -29,14 +29,17 @@ fn every_bundled_world_checks_and_runs_to_completion() {
         let o = cobot(&["run", &file, "--json"]);
         assert!(o.status.success(), "run {file}: {}", text(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        let duration: f64 = common::world(name, &[]).spec.sim.duration;
+        let spec = common::world(name, &[]).spec;
+        let duration: f64 = spec.sim.duration;
         assert!((v["simulated_time"].as_f64().unwrap() - duration).abs() < 1e-9, "{name}: {v}");
         // The kinematic plant is the paper's continuous loop: its error vanishes. The
         // physics plant is sampled at 1 kHz through lagging servos: it holds the path
         // to a fraction of a millimetre.
         let physics = v["max_constraint_force"].as_f64().unwrap() > 0.0;
         let bound = if physics { 1e-3 } else { 1e-5 };
-        assert!(v["final_error"].as_f64().unwrap() < bound, "{name}: {v}");
+        // With fixtures the human decides where the cobot goes: `path` is only a
+        // reference there (tests/fixtures.rs checks what the fixtures must do).
+        assert!(spec.fixtures.is_some() || v["final_error"].as_f64().unwrap() < bound, "{name}: {v}");
     }
 }
 

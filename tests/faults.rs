@@ -28,7 +28,7 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
         let detectable = !matches!(kind, "force_spike" | "skip_update");
         if detectable {
             assert!(holds >= 1 && resumes == holds, "{name}: {holds} holds, {resumes} resumes");
-            assert!(sink.rows.iter().any(|r| r.mode > 0.0), "{name}: no hold in the rows");
+            assert!(sink.rows.iter().any(|r| r.mode == 1.0), "{name}: no hold in the rows");
         }
         assert!(sink.rows.iter().all(|r| r.config.iter().chain(r.steering.iter()).chain(r.steering_rate.iter()).chain(r.error.iter()).all(|v| v.is_finite()) && r.alignment.is_finite() && r.speed.is_finite()), "{name}: a NaN in the state");
         // Never a jump in the commanded rate beyond what the servo can follow.
@@ -37,7 +37,7 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
         // Back on the path by the end.
         let last = sink.rows.last().unwrap();
         assert!(last.error.norm() < 1e-3, "{name}: final error {:.3e}", last.error.norm());
-        eprintln!("{name}: {holds} hold(s), held {:.3} s, largest rate change per step {worst:.3} rad/s, final error {:.2e}", sink.rows.iter().filter(|r| r.mode > 0.0).count() as f64 * s.settings.dt, last.error.norm());
+        eprintln!("{name}: {holds} hold(s), held {:.3} s, largest rate change per step {worst:.3} rad/s, final error {:.2e}", sink.rows.iter().filter(|r| r.mode == 1.0).count() as f64 * s.settings.dt, last.error.norm());
     }
 }
 

@@ -169,3 +169,31 @@ fn a_fault_and_its_response_are_in_the_recording() {
     assert!(texts.iter().any(|t| t.contains("fault injected: steering sensor reads nan")), "{texts:?}");
     assert!(texts.iter().any(|t| t.contains("holding the steering")), "{texts:?}");
 }
+
+#[test]
+fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
+    let (rrd, csv) = (tmp("wall.rrd"), tmp("wall.csv"));
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "scooter_wall", "--save", rrd.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--quiet"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = decode(&rrd);
+    assert!(d.chunks.get("/floor/fixtures/walls/0").is_some_and(|c| c.iter().all(|c| c.is_static())), "no static wall outline; have {:?}", d.chunks.keys().collect::<Vec<_>>());
+    // plots/mode holds (mode, fixture) per step, equal to the CSV's columns.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (i_mode, i_fixture) = (col("mode"), col("fixture"));
+    let csv_modes: Vec<(f64, f64)> = text.lines().skip(1).map(|l| {
+        let v: Vec<&str> = l.split(',').collect();
+        (v[i_mode].parse().unwrap(), v[i_fixture].parse().unwrap())
+    }).collect();
+    let recorded = scalars(&d.chunks["/plots/mode"]);
+    assert_eq!(recorded.len(), csv_modes.len());
+    for ((_, r), c) in recorded.iter().zip(&csv_modes) {
+        assert_eq!((r[0], r[1]), *c);
+    }
+    assert!(csv_modes.iter().any(|m| *m == (3.0, 0.0)) && csv_modes.iter().any(|m| *m == (2.0, -1.0)));
+    assert!(d.chunks.contains_key("/plots/penetration"));
+    // Each switch is a line of the event log: count the text log rows.
+    let rows: usize = d.chunks["/events"].iter().map(|c| c.num_rows()).sum();
+    assert_eq!(rows, 4, "start, two switches and the end");
+}

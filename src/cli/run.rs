@@ -130,7 +130,12 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
         let rec = sinks.open(&ctx.world.file, crate::record::blueprint(&columns.coordinates, columns.physics)).map_err(Failure::Setup)?;
         let planned = s.follower.path.polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
         let doc = settings_document(ctx, &settings, columns.physics);
-        Some(RerunSink::<N, C>::new(rec, columns.coordinates.clone(), ctx.body.clone(), columns.physics, &planned, &ctx.world.text, &doc).map_err(|e| Failure::Setup(format!("recording: {e}")))?)
+        let sink = RerunSink::<N, C>::new(rec, columns.coordinates.clone(), ctx.body.clone(), columns.physics, &planned, &ctx.world.text, &doc).map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+        if let Some(f) = &s.fixtures {
+            let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
+            sink.draw_fixtures(&walls, &guides).map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+        }
+        Some(sink)
     } else {
         None
     };

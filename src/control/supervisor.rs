@@ -62,6 +62,8 @@ pub struct Supervisor<const N: usize, const C: usize> {
     holding: Option<Reason>,
     clean: u32,
     follow: SVector<f64, C>,
+    /// A sound servo driven by the same commands: what each servo should have done.
+    expected: [crate::actuators::Servo; C],
     prev: Option<Sensors<N, C>>,
     last_rate: SVector<f64, C>,
 }
@@ -78,8 +80,11 @@ pub enum Verdict {
 }
 
 impl<const N: usize, const C: usize> Supervisor<N, C> {
-    pub fn new(max_rate_change: f64) -> Self {
-        Supervisor { disagreement_limit: 2e-3, follow_limit: 0.02, jump_limit: 0.05, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, max_rate: f64::INFINITY, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
+    /// A supervisor for servos of `servo`'s specification.
+    pub fn new(servo: crate::actuators::ServoSpec, dt: f64) -> Self {
+        let max_rate_change = servo.accel_limit * dt;
+        Supervisor {
+            expected: [crate::actuators::Servo::new(servo, 0.0); C], disagreement_limit: 2e-3, follow_limit: 0.02, jump_limit: 0.05, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, max_rate: servo.rate_limit, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
     }
 
     pub fn holding(&self) -> bool {
@@ -109,7 +114,13 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
             if fault.is_none() {
                 for i in 0..C {
                     let moved = s.steering[i] - p.steering[i];
-                    self.follow[i] = 0.98 * self.follow[i] + (moved - self.last_rate[i] * elapsed);
+                    // Compared with a sound servo's response (its lag and acceleration
+                    // limit), not with the command itself, so that a fast but healthy
+                    // manoeuvre is not taken for a fault.
+                    let e = &mut self.expected[i];
+                    let before = e.angle;
+                    e.step(self.last_rate[i], elapsed);
+                    self.follow[i] = 0.98 * self.follow[i] + (moved - (e.angle - before));
                     if self.follow[i].abs() > self.follow_limit {
                         fault = Some(Reason::ServoNotFollowing(i));
                         break;

@@ -676,8 +676,7 @@ fn supervisor<const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile) -
     let dt = spec.sim.dt.max(1e-12);
     let steps = |t: f64| if t.is_finite() { (t / dt).round().clamp(0.0, 1e9) as u32 } else { 0 };
     let servo = spec.plant.servo.unwrap_or_default();
-    let mut s = crate::control::Supervisor::new(servo.accel_limit * spec.sim.dt);
-    s.max_rate = servo.rate_limit;
+    let mut s = crate::control::Supervisor::new(servo, spec.sim.dt);
     s.disagreement_limit = sv.disagreement_limit;
     s.follow_limit = sv.follow_limit;
     s.jump_limit = sv.jump_limit;

@@ -18,6 +18,13 @@ pub const WORLDS: &[(&str, &str)] = &[
     ("fault_sensor_nan", include_str!("../../worlds/fault_sensor_nan.toml")),
     ("fault_force_spike", include_str!("../../worlds/fault_force_spike.toml")),
     ("fault_skip_update", include_str!("../../worlds/fault_skip_update.toml")),
+    ("scooter_free", include_str!("../../worlds/scooter_free.toml")),
+    ("scooter_free_rotating", include_str!("../../worlds/scooter_free_rotating.toml")),
+    ("scooter_wall", include_str!("../../worlds/scooter_wall.toml")),
+    ("jib_wall", include_str!("../../worlds/jib_wall.toml")),
+    ("scooter_guide", include_str!("../../worlds/scooter_guide.toml")),
+    ("jib_guide", include_str!("../../worlds/jib_guide.toml")),
+    ("scooter_room", include_str!("../../worlds/scooter_room.toml")),
 ];
 
 /// Files the bundled worlds refer to (force logs), by their path relative to `worlds/`.

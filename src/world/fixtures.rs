@@ -27,11 +27,13 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
         c.err("fixtures.free.max_turn_rate", format!("{} rad/s is faster than the servos can steer ({servo} rad/s)", f.max_turn_rate));
         ok = false;
     }
+    // The steering's response time: the heading loop's and the servo's time constants.
+    let lag = 1.0 / spec.controller.heading_gain.max(1e-9) + 1.0 / spec.plant.servo.unwrap_or_default().bandwidth.max(1e-9);
     let mut walls = Vec::with_capacity(fx.walls.len());
     for (i, w) in fx.walls.iter().enumerate() {
         let key = |k: &str| format!("fixtures.walls.{i}.{k}");
         let lambda = w.lambda.unwrap_or(fx.lambda);
-        ok &= c.positive(&key("lambda"), lambda) & c.finite(&key("release_force"), w.release_force) & c.finite(&key("point.0"), w.point[0]) & c.finite(&key("point.1"), w.point[1]);
+        ok &= c.positive(&key("lambda"), lambda) & c.positive(&key("max_accel"), w.max_accel) & c.finite(&key("release_force"), w.release_force) & c.finite(&key("point.0"), w.point[0]) & c.finite(&key("point.1"), w.point[1]);
         if w.release_force < 0.0 {
             c.err(&key("release_force"), format!("must not be negative (got {})", w.release_force));
             ok = false;
@@ -83,7 +85,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                     ForbidSpec::Inside => Forbid::Inside,
                     ForbidSpec::Outside => Forbid::Outside,
                 };
-                walls.push(Wall { contour, forbid, point: w.point, gains: Gains::double_pole(lambda), lambda, release_force: w.release_force });
+                walls.push(Wall { contour, forbid, point: w.point, lambda, max_accel: w.max_accel, lag, release_force: w.release_force });
             }
             Err((k, e)) => {
                 c.err(&k, e.to_string());

@@ -125,6 +125,14 @@ pub struct WallSpec {
     #[serde(default = "default_release_force")]
     pub release_force: f64,
     pub lambda: Option<f64>,
+    /// Largest sideways acceleration the wall asks for, m/s^2 (keep it below the
+    /// grip, mu g): at speed the wall engages earlier and softer.
+    #[serde(default = "default_max_accel")]
+    pub max_accel: f64,
+}
+
+fn default_max_accel() -> f64 {
+    3.0
 }
 
 fn default_corner_radius() -> f64 {

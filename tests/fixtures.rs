@@ -241,3 +241,27 @@ fn a_head_on_push_turns_along_the_wall_within_the_grip() {
     assert_rates_continuous("head-on", &s, &sink.rows);
     eprintln!("head-on at {speed:.3} m/s: deepest {deepest:.2e} m, no skid");
 }
+
+#[test]
+fn free_mode_reverses_with_the_push_and_fixture_runs_are_deterministic() {
+    let keys = ("operator.keys", "[[0.0, 7.0710678, 7.0710678, 0.0], [1.5, -7.0710678, -7.0710678, 0.0], [5.0, -7.0710678, -7.0710678, 0.0]]");
+    let s = match common::scenario("scooter_free", &[keys, ("sim.duration", "5.0")]) {
+        AnyScenario::Scooter(s) => s,
+        _ => unreachable!(),
+    };
+    let sink = run(&s);
+    // The free body stops at t = 3 s and comes back along the same line.
+    let reversals = sink.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).count();
+    assert_eq!(reversals, 1, "{:?}", sink.events);
+    let far = sink.rows.iter().map(|r| r.config.xy().norm()).fold(0.0, f64::max);
+    let end = sink.rows.last().unwrap();
+    assert!((far - 1.1).abs() < 0.03 && end.config.xy().norm() < 0.15 && end.distance < 0.02, "turned at {far} m, ended {:?} ({} off the line)", end.config, end.distance);
+    // The same world twice gives the same CSV, byte for byte.
+    let out = |i: usize| {
+        let csv = std::env::temp_dir().join(format!("cobot-fixture-{}-{i}.csv", std::process::id()));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "scooter_room", "--csv", csv.to_str().unwrap(), "--quiet"]).output().unwrap();
+        assert!(o.status.success());
+        std::fs::read(&csv).unwrap()
+    };
+    assert!(out(0) == out(1), "two runs of scooter_room differ");
+}

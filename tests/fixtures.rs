@@ -265,3 +265,33 @@ fn free_mode_reverses_with_the_push_and_fixture_runs_are_deterministic() {
     };
     assert!(out(0) == out(1), "two runs of scooter_room differ");
 }
+
+#[test]
+fn free_mode_under_a_torque_spins_scooter_as_a_body_of_its_inertia() {
+    let s = match common::scenario("scooter_free", &[("operator.keys", "[[0.0, 0.0, 0.0, 1.0], [3.0, 0.0, 0.0, 1.0]]")]) {
+        AnyScenario::Scooter(s) => s,
+        _ => unreachable!(),
+    };
+    let inertia = match &s.physics {
+        Some(_) => 1.0 / s.fixtures.as_ref().unwrap().free.inverse_inertia[2],
+        None => unreachable!(),
+    };
+    let sink = run(&s);
+    // From rest the allowed direction turns from a translation to a spin about the
+    // reference point; then the spin accelerates at torque / inertia.
+    let at = |t: f64| sink.rows.iter().find(|r| r.time >= t - 1e-9).unwrap();
+    let (a, b) = (at(1.0), at(3.0));
+    let accel = (b.speed - a.speed) / 2.0;
+    let expected = 1.0 / inertia;
+    let rel = (accel / expected - 1.0).abs();
+    assert!(rel < 0.02, "angular acceleration {accel} vs torque/inertia {expected}");
+    // The turn from rest left a little translation; a free body keeps its momentum,
+    // so the reference point drifts at a constant velocity.
+    let mid = at(2.0);
+    let (v1, v2) = ((mid.config.xy() - a.config.xy()).norm(), (b.config.xy() - mid.config.xy()).norm());
+    let drift = v1 + v2;
+    assert!((v2 / v1 - 1.0).abs() < 0.05, "drift speed {v1} then {v2} m/s: not a free body's");
+    let skids = sink.events.iter().filter(|e| matches!(e, Event::Skid { .. })).count();
+    let last_skid = sink.events.iter().filter_map(|e| if let Event::Skid { time, .. } = e { Some(*time) } else { None }).fold(0.0, f64::max);
+    eprintln!("torque 1 N m: spin acceleration {accel:.4} vs 1/I = {expected:.4} rad/s^2 ({:.2}%), drift {drift:.3} m over 2 s; {skids} skid events, the last at {last_skid:.3} s", 100.0 * rel);
+}

@@ -111,5 +111,10 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
         };
         guides.push(Guide { path: p, capture_radius: g.capture_radius, capture_alignment: g.capture_angle.to_radians().cos(), release_force: g.release_force, gains: Gains::double_pole(lambda) });
     }
-    ok.then(|| FixtureSet::new(model.clone(), FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate), walls, guides, spec.controller.heading_gain, spec.controller.min_alignment, direction))
+    ok.then(|| {
+        let mut set = FixtureSet::new(model.clone(), FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate), walls, guides, spec.controller.heading_gain, spec.controller.min_alignment, direction);
+        set.steering_budget = 0.5 * servo;
+        set.servo_lag = 1.0 / spec.plant.servo.unwrap_or_default().bandwidth;
+        set
+    })
 }

@@ -33,14 +33,36 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     for (i, w) in fx.walls.iter().enumerate() {
         let key = |k: &str| format!("fixtures.walls.{i}.{k}");
         let lambda = w.lambda.unwrap_or(fx.lambda);
-        ok &= c.positive(&key("lambda"), lambda) & c.positive(&key("max_accel"), w.max_accel) & c.finite(&key("release_force"), w.release_force) & c.finite(&key("point.0"), w.point[0]) & c.finite(&key("point.1"), w.point[1]);
+        ok &= c.positive(&key("lambda"), lambda) & c.positive(&key("max_accel"), w.max_accel) & c.finite(&key("release_force"), w.release_force);
         if w.release_force < 0.0 {
             c.err(&key("release_force"), format!("must not be negative (got {})", w.release_force));
             ok = false;
         }
-        if N < 3 && w.point != [0.0, 0.0] {
-            c.err(&key("point"), "only Scooter has a chassis to choose a point on; the planar cobots guard their end-effector".into());
+        let points = match (w.point, &w.points, w.outline) {
+            (None, None, false) => vec![[0.0, 0.0]],
+            (Some(p), None, false) => vec![p],
+            (None, Some(p), false) if !p.is_empty() => p.clone(),
+            (None, Some(_), false) => {
+                c.err(&key("points"), "give at least one point".into());
+                ok = false;
+                continue;
+            }
+            // The outline's corners: the CVTs' points in the chassis frame.
+            (None, None, true) => (0..C).map(|i| model.coupling_point(&SVector::zeros(), i).into()).collect(),
+            _ => {
+                c.err(&key("point"), "give one of `point`, `points` or `outline = true`".into());
+                ok = false;
+                continue;
+            }
+        };
+        if N < 3 && (w.outline || points.iter().any(|p| *p != [0.0, 0.0])) {
+            let k = if w.outline { "outline" } else if w.points.is_some() { "points" } else { "point" };
+            c.err(&key(k), "only Scooter has a chassis to choose points on; the planar cobots guard their end-effector".into());
             ok = false;
+        }
+        for (j, p) in points.iter().enumerate() {
+            let k = if w.points.is_some() { format!("points.{j}") } else { "point".to_string() };
+            ok &= c.finite(&key(&format!("{k}.0")), p[0]) & c.finite(&key(&format!("{k}.1")), p[1]);
         }
         let contour = match w.shape {
             ShapeSpec::Polygon => {
@@ -85,7 +107,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                     ForbidSpec::Inside => Forbid::Inside,
                     ForbidSpec::Outside => Forbid::Outside,
                 };
-                walls.push(Wall { contour, forbid, point: w.point, lambda, max_accel: w.max_accel, lag, release_force: w.release_force });
+                walls.push(Wall { contour, forbid, points, lambda, max_accel: w.max_accel, lag, release_force: w.release_force });
             }
             Err((k, e)) => {
                 c.err(&k, e.to_string());

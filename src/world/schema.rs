@@ -118,9 +118,14 @@ pub struct WallSpec {
     /// Which side is forbidden: "inside" (an obstacle) or "outside" (a workspace).
     #[serde(default)]
     pub forbid: ForbidSpec,
-    /// Scooter: the guarded point in the chassis frame, m.
+    /// Scooter: the guarded point in the chassis frame, m (default the reference
+    /// point) ...
+    pub point: Option<[f64; 2]>,
+    /// ... or several ...
+    pub points: Option<Vec<[f64; 2]>>,
+    /// ... or the chassis outline: the corners of the wheel triangle.
     #[serde(default)]
-    pub point: [f64; 2],
+    pub outline: bool,
     /// Handle force into the allowed side that releases the wall, N.
     #[serde(default = "default_release_force")]
     pub release_force: f64,

@@ -20,6 +20,7 @@ pub const WORLDS: &[(&str, &str)] = &[
     ("fault_skip_update", include_str!("../../worlds/fault_skip_update.toml")),
     ("scooter_free", include_str!("../../worlds/scooter_free.toml")),
     ("scooter_free_rotating", include_str!("../../worlds/scooter_free_rotating.toml")),
+    ("jib_free", include_str!("../../worlds/jib_free.toml")),
     ("scooter_wall", include_str!("../../worlds/scooter_wall.toml")),
     ("jib_wall", include_str!("../../worlds/jib_wall.toml")),
     ("scooter_guide", include_str!("../../worlds/scooter_guide.toml")),

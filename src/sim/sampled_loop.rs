@@ -1,8 +1,9 @@
 //! The sampled loop of Fig. 7 on a physics plant: at the control rate the plant's
 //! state goes through the sensor block, the supervisor judges the readings, the
-//! path follower computes steering rates (or the supervisor holds them), and the
-//! plant (servos, human, rigid bodies) runs one control period under them. Faults
-//! are applied where they happen: servos, sensors, the human's force, the clock.
+//! controller (the path follower, or the virtual-fixture set) computes steering
+//! rates (or the supervisor holds them), and the plant (servos, human, rigid
+//! bodies) runs one control period under them. Faults are applied where they
+//! happen: servos, sensors, the human's force, the clock.
 
 use super::{Event, RunError, SimSettings, Sink, StepRow};
 use crate::control::{ControlError, ControlEvent, ControlEvents, Controller, Mode, SteeringCommand, Supervisor, Verdict};

@@ -168,7 +168,10 @@ fn a_one_sided_guide_captures_and_lets_go_above_its_threshold() {
     let sink = run(&s);
     let sw = switches(&sink);
     assert_eq!(sw.iter().map(|w| (w.1.as_str(), w.2.as_str())).collect::<Vec<_>>(), [("free", "guide 0"), ("guide 0", "free")], "{sw:?}");
-    assert!((sw[1].0 - 1.5).abs() < 0.01, "broke away at {}", sw[1].0);
+    // The shove starts at 1.5 s; the force filter (10 ms) passes the 20 N threshold
+    // of a 31.6 N step after about one time constant.
+    let tau = s.fixtures.as_ref().unwrap().force_filter;
+    assert!(sw[1].0 >= 1.5 && sw[1].0 - 1.5 <= 2.0 * tau + 1e-3, "broke away at {} (filter {tau} s)", sw[1].0);
     let before = sink.rows.iter().filter(|r| r.time < 1.5).map(|r| r.distance).fold(0.0, f64::max);
     let after = sink.rows.last().unwrap().distance;
     assert!(before < 1e-3 && after > 0.05, "on the guide within {before} m, {after} m off at the end");
@@ -294,4 +297,25 @@ fn free_mode_under_a_torque_spins_scooter_as_a_body_of_its_inertia() {
     let skids = sink.events.iter().filter(|e| matches!(e, Event::Skid { .. })).count();
     let last_skid = sink.events.iter().filter_map(|e| if let Event::Skid { time, .. } = e { Some(*time) } else { None }).fold(0.0, f64::max);
     eprintln!("torque 1 N m: spin acceleration {accel:.4} vs 1/I = {expected:.4} rad/s^2 ({:.2}%), drift {drift:.3} m over 2 s; {skids} skid events, the last at {last_skid:.3} s", 100.0 * rel);
+}
+
+#[test]
+fn a_noisy_force_sensor_is_ridden_through_with_the_force_filter() {
+    // 1 N of noise on each force component (and 1 N m on the torque) against a 10 N
+    // push: with a 0.1 s filter free mode neither holds nor skids and stays on course.
+    let s = match common::scenario("scooter_free", &[("noise.force", "1.0"), ("fixtures.force_filter", "0.1")]) {
+        AnyScenario::Scooter(s) => s,
+        _ => unreachable!(),
+    };
+    let sink = run(&s);
+    assert!(!sink.events.iter().any(|e| matches!(e, Event::Skid { .. } | Event::Hold { .. })), "{:?}", sink.events);
+    let k = sink.rows.iter().position(|r| r.config.xy().norm() >= 0.5).unwrap();
+    let v = free_body_velocities(&sink.rows, 20.0)[k - 1].1;
+    let heading_error = (v[1].atan2(v[0]) - std::f64::consts::FRAC_PI_4).abs().to_degrees();
+    // The noise-free run is 0.5 degrees off. Here the torque's noise dominates: over
+    // the chassis's 0.31 kg m^2 even the filtered 0.07 N m tilts the allowed
+    // direction at rest toward turning; the bound says the course is kept, not exact.
+    assert!(heading_error < 5.0, "heading error {heading_error} degrees after 0.5 m");
+    assert_rates_continuous("noisy free", &s, &sink.rows);
+    eprintln!("noisy force (1 N), 0.1 s filter: heading error {heading_error:.3} degrees after 0.5 m, no hold, no skid");
 }

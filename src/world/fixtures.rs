@@ -12,6 +12,10 @@ use nalgebra::SVector;
 /// `mass` and `inertia` are the plant's, the defaults of free mode's apparent ones.
 pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile, fx: &FixturesSpec, model: &A, direction: SVector<f64, N>, mass: f64, inertia: f64) -> Option<FixtureSet<A, N, C>> {
     let mut ok = c.positive("fixtures.lambda", fx.lambda);
+    if !(fx.force_filter.is_finite() && fx.force_filter >= 0.0) {
+        c.err("fixtures.force_filter", format!("must be a finite number of seconds >= 0 (got {})", fx.force_filter));
+        ok = false;
+    }
     let f = &fx.free;
     let mass = f.mass.unwrap_or(mass);
     let inertia = f.inertia.unwrap_or(inertia);
@@ -137,6 +141,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
         let mut set = FixtureSet::new(model.clone(), FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate), walls, guides, spec.controller.heading_gain, spec.controller.min_alignment, direction);
         set.steering_budget = 0.5 * servo;
         set.servo_lag = 1.0 / spec.plant.servo.unwrap_or_default().bandwidth;
+        set.force_filter = fx.force_filter;
         set
     })
 }

@@ -44,6 +44,10 @@ pub struct FixturesSpec {
     /// Double pole, 1/m, of the wall and guide followers (each may set its own).
     #[serde(default = "default_fixture_lambda")]
     pub lambda: f64,
+    /// Time constant of the low-pass filter on the sensed handle force that every
+    /// fixture decision and free mode use, s (0: unfiltered).
+    #[serde(default = "default_force_filter")]
+    pub force_filter: f64,
     #[serde(default)]
     pub free: FreeSpec,
     #[serde(default)]
@@ -54,6 +58,9 @@ pub struct FixturesSpec {
 
 fn default_fixture_lambda() -> f64 {
     20.0
+}
+fn default_force_filter() -> f64 {
+    0.01
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -635,7 +635,7 @@ fn assemble<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check
                 CobotKind::Unicycle => 1.0,
             };
             // Scooter's default inertia is the chassis's, set once its body is built.
-            Some(super::fixtures::fixture_set::<A, N, C>(c, spec, fx, &follower.model, direction, mass, 1.0)?)
+            Some(super::fixtures::fixture_set::<A, N, C>(c, spec, fx, &follower.model, &config, direction, mass, 1.0)?)
         }
         None => None,
     };

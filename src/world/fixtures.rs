@@ -10,7 +10,7 @@ use nalgebra::SVector;
 
 /// The fixture set a world asks for, starting in free mode along `direction`.
 /// `mass` and `inertia` are the plant's, the defaults of free mode's apparent ones.
-pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile, fx: &FixturesSpec, model: &A, direction: SVector<f64, N>, mass: f64, inertia: f64) -> Option<FixtureSet<A, N, C>> {
+pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile, fx: &FixturesSpec, model: &A, config: &SVector<f64, N>, direction: SVector<f64, N>, mass: f64, inertia: f64) -> Option<FixtureSet<A, N, C>> {
     let mut ok = c.positive("fixtures.lambda", fx.lambda);
     if !(fx.force_filter.is_finite() && fx.force_filter >= 0.0) {
         c.err("fixtures.force_filter", format!("must be a finite number of seconds >= 0 (got {})", fx.force_filter));
@@ -111,7 +111,14 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                     ForbidSpec::Inside => Forbid::Inside,
                     ForbidSpec::Outside => Forbid::Outside,
                 };
-                walls.push(Wall { contour, forbid, points, lambda, max_accel: w.max_accel, lag, release_force: w.release_force });
+                let wall = Wall { contour, forbid, points, lambda, max_accel: w.max_accel, lag, release_force: w.release_force, mass };
+                let depth = wall.penetration(config);
+                if depth > 0.0 {
+                    let at = wall.clearance(config, &SVector::zeros());
+                    c.err(&key("forbid"), format!("the cobot starts inside this wall's forbidden side: guarded point {} is {depth:.4} m deep (move initial.config, or the wall)", at.point));
+                    ok = false;
+                }
+                walls.push(wall);
             }
             Err((k, e)) => {
                 c.err(&k, e.to_string());
@@ -135,7 +142,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
             ok = false;
             continue;
         };
-        guides.push(Guide { path: p, capture_radius: g.capture_radius, capture_alignment: g.capture_angle.to_radians().cos(), release_force: g.release_force, gains: Gains::double_pole(lambda) });
+        guides.push(Guide { path: p, capture_radius: g.capture_radius, capture_alignment: g.capture_angle.to_radians().cos(), release_force: g.release_force, gains: Gains::double_pole(lambda), max_accel: 3.0 });
     }
     ok.then(|| {
         let mut set = FixtureSet::new(model.clone(), FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate), walls, guides, spec.controller.heading_gain, spec.controller.min_alignment, direction);

@@ -179,10 +179,6 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathControl<A, N, C>
         Ok(ControlOutput { command, speed, alignment: law.alignment })
     }
 
-    /// Forgets the last law output (the loop held or another controller ran).
-    pub fn idle(&mut self) {
-        self.last = None;
-    }
 }
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> Controller<N, C> for PathControl<A, N, C> {

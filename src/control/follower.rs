@@ -101,11 +101,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     /// signed to continue the remembered heading.
     #[inline]
     pub fn sensed_tangent(fwd: &Forward<N>, state: &FollowerState<N>) -> SVector<f64, N> {
-        if fwd.direction.dot(&state.heading) < 0.0 {
-            -fwd.direction
-        } else {
-            fwd.direction
-        }
+        continuing(&fwd.direction, &state.heading)
     }
 
     /// The discrete part of the update, at the start of a control step: flips the
@@ -113,8 +109,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     /// Returns true on a reversal.
     pub fn observe(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &mut FollowerState<N>) -> bool {
         let t = Self::sensed_tangent(fwd, state);
-        let along = t.dot(&sensors.velocity);
-        let reversed = along < -1e-9 * (1.0 + sensors.velocity.norm()) && along < 0.0;
+        let reversed = runs_against(&t, &sensors.velocity);
         let t = if reversed { -t } else { t };
         if reversed {
             // T flips with the motion; so do s_p' and T_c, which keeps dR' = T - s_p' T_p
@@ -170,13 +165,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     /// every CVT into agreement about the current direction of motion (the least
     /// squares one), so that the cobot rolls straight on without scrubbing.
     pub fn align(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &FollowerState<N>) -> SteeringCommand<C> {
-        let t = Self::sensed_tangent(fwd, state);
-        let angle = self.model.steering_for(&sensors.config, &t, &sensors.steering);
-        let mut rate = SVector::<f64, C>::zeros();
-        for i in 0..C {
-            rate[i] = self.heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
-        }
-        SteeringCommand { rate, angle }
+        align_to(&self.model, self.heading_gain, sensors, &Self::sensed_tangent(fwd, state))
     }
 
     /// The inverse of M (closed form), exposed for tests.
@@ -188,4 +177,32 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     pub fn m_matrix(t: &SVector<f64, N>, tp: &SVector<f64, N>) -> SMatrix<f64, N, N> {
         SMatrix::<f64, N, N>::identity() - t * t.transpose() - tp * t.transpose()
     }
+}
+
+/// `direction`, signed to continue `heading` (the sign of `T` stays continuous).
+#[inline]
+pub fn continuing<const N: usize>(direction: &SVector<f64, N>, heading: &SVector<f64, N>) -> SVector<f64, N> {
+    if direction.dot(heading) < 0.0 {
+        -direction
+    } else {
+        *direction
+    }
+}
+
+/// Whether the sensed motion runs against the direction `t`: the operator reversed.
+#[inline]
+pub fn runs_against<const N: usize>(t: &SVector<f64, N>, velocity: &SVector<f64, N>) -> bool {
+    let along = t.dot(velocity);
+    along < -1e-9 * (1.0 + velocity.norm()) && along < 0.0
+}
+
+/// The heading loop alone: every CVT toward its angle for the direction `t`,
+/// with no curvature (the passive hold's steering).
+pub fn align_to<A: Architecture<N, C>, const N: usize, const C: usize>(model: &A, heading_gain: f64, sensors: &Sensors<N, C>, t: &SVector<f64, N>) -> SteeringCommand<C> {
+    let angle = model.steering_for(&sensors.config, t, &sensors.steering);
+    let mut rate = SVector::<f64, C>::zeros();
+    for i in 0..C {
+        rate[i] = heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
+    }
+    SteeringCommand { rate, angle }
 }

@@ -9,7 +9,7 @@ mod gains;
 pub mod supervisor;
 
 pub use controller::{ControlEvent, ControlEvents, ControlOutput, Controller, Mode, PathControl, Reference, Why};
-pub use follower::{FollowerState, LawOutput, PathFollower};
+pub use follower::{align_to, continuing, runs_against, FollowerState, LawOutput, PathFollower};
 pub use gains::Gains;
 pub use supervisor::{Reason, Supervisor, Verdict};
 

@@ -26,13 +26,16 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
         c.err("fixtures.free.inertia", "only Scooter turns: the planar cobots have no rotational inertia to set".into());
         ok = false;
     }
-    let servo = spec.plant.servo.unwrap_or_default().rate_limit;
+    let servo_spec = spec.plant.servo.unwrap_or_default();
+    let servo = servo_spec.rate_limit;
+    // The servos' time constant, and the steering's whole response time (with the
+    // heading loop's).
+    let servo_lag = 1.0 / servo_spec.bandwidth.max(1e-9);
     if f.max_turn_rate > servo {
         c.err("fixtures.free.max_turn_rate", format!("{} rad/s is faster than the servos can steer ({servo} rad/s)", f.max_turn_rate));
         ok = false;
     }
-    // The steering's response time: the heading loop's and the servo's time constants.
-    let lag = 1.0 / spec.controller.heading_gain.max(1e-9) + 1.0 / spec.plant.servo.unwrap_or_default().bandwidth.max(1e-9);
+    let lag = 1.0 / spec.controller.heading_gain.max(1e-9) + servo_lag;
     let mut walls = Vec::with_capacity(fx.walls.len());
     for (i, w) in fx.walls.iter().enumerate() {
         let key = |k: &str| format!("fixtures.walls.{i}.{k}");
@@ -147,7 +150,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     ok.then(|| {
         let mut set = FixtureSet::new(model.clone(), FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate), walls, guides, spec.controller.heading_gain, spec.controller.min_alignment, direction);
         set.steering_budget = 0.5 * servo;
-        set.servo_lag = 1.0 / spec.plant.servo.unwrap_or_default().bandwidth;
+        set.servo_lag = servo_lag;
         set.force_filter = fx.force_filter;
         set
     })

@@ -71,10 +71,7 @@ fn unicycle_error_follows_the_analytic_second_order_response() {
 #[test]
 fn full_gain_matrices_give_each_component_its_own_poles() {
     // K_p = p1 p2, K_d = -(p1 + p2) per component: poles (-1, -3) on x, (-2, -2) on y.
-    let s = match scenario("jib_line", &[("controller.kp", "[3.0, 4.0]"), ("controller.kd", "[4.0, 4.0]")]) {
-        AnyScenario::Jib(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::jib("jib_line", &[("controller.kp", "[3.0, 4.0]"), ("controller.kd", "[4.0, 4.0]")]);
     let sink = run(&s).unwrap();
     let tp = s.follower.path.eval(s.state.sp).tangent;
     let dy0 = s.state.tc - tp * s.state.dsp;
@@ -135,10 +132,7 @@ fn scooter_path_does_not_depend_on_the_speed_profile() {
 #[test]
 fn a_reversal_keeps_the_cobot_on_the_path() {
     // Converge going forward, then the operator pulls back: speed 1 -> -1 over t = 10..11 s.
-    let s = match scenario("jib_circle", &[("operator.profile", "[[0.0, 1.0], [10.0, 1.0], [11.0, -1.0], [16.0, -1.0]]"), ("sim.duration", "16.0")]) {
-        AnyScenario::Jib(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::jib("jib_circle", &[("operator.profile", "[[0.0, 1.0], [10.0, 1.0], [11.0, -1.0], [16.0, -1.0]]"), ("sim.duration", "16.0")]);
     let sink = run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
     let reversals: Vec<_> = sink.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).collect();
     assert_eq!(reversals.len(), 1, "events: {:?}", sink.events);
@@ -167,10 +161,7 @@ fn a_start_perpendicular_to_the_path_is_rejected_by_name() {
 fn a_perpendicular_configuration_stops_with_a_clear_error_and_no_nan() {
     // Moving along +y at (1.5, 0) onto a path that runs along x: T . T_p = 0 exactly.
     // The law must refuse rather than divide by T . T_p.
-    let mut s = match scenario("jib_line", &[]) {
-        AnyScenario::Jib(s) => s,
-        _ => unreachable!(),
-    };
+    let mut s = common::jib("jib_line", &[]);
     let line = cobot::path::Line::new(nalgebra::Vector2::new(0.0, 0.0), nalgebra::Vector2::new(1.0, 0.0)).unwrap();
     s.follower.path = std::sync::Arc::new(line);
     s.state.sp = 1.5;

@@ -5,7 +5,6 @@
 mod common;
 
 use cobot::sim::{Event, MemorySink, Metrics, MetricsConfig};
-use cobot::world::AnyScenario;
 
 const KINDS: [&str; 7] = ["servo_stuck", "servo_slow", "sensor_dropout", "sensor_spike", "sensor_nan", "force_spike", "skip_update"];
 
@@ -13,10 +12,7 @@ const KINDS: [&str; 7] = ["servo_stuck", "servo_slow", "sensor_dropout", "sensor
 fn every_fault_world_completes_reports_the_fault_and_recovers() {
     for kind in KINDS {
         let name = format!("fault_{kind}");
-        let s = match common::scenario(&name, &[]) {
-            AnyScenario::Scooter(s) => s,
-            _ => unreachable!(),
-        };
+        let s = common::scooter(&name, &[]);
         let mut sink = MemorySink::default();
         s.run(&s.settings, &mut sink, None).unwrap_or_else(|e| panic!("{name}: {e}"));
         let injected = sink.events.iter().filter(|e| matches!(e, Event::FaultInjected { .. })).count();
@@ -44,10 +40,7 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
 #[test]
 fn a_nominal_run_never_holds() {
     for name in ["scooter_push", "scooter_replay", "scooter_goal"] {
-        let s = match common::scenario(name, &[]) {
-            AnyScenario::Scooter(s) => s,
-            _ => unreachable!(),
-        };
+        let s = common::scooter(name, &[]);
         let mut sink = MemorySink::default();
         s.run(&s.settings, &mut sink, None).unwrap();
         assert!(!sink.events.iter().any(|e| matches!(e, Event::Hold { .. })), "{name}: {:?}", sink.events);
@@ -94,10 +87,7 @@ fn bad_faults_are_rejected_by_key() {
 /// do not drift (the hour-long figures are in the README).
 #[test]
 fn a_soak_run_stays_bounded() {
-    let s = match common::scenario("scooter_push", &[("sim.duration", "240"), ("sim.log_every", "10")]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_push", &[("sim.duration", "240"), ("sim.log_every", "10")]);
     let mut sink = MemorySink::default();
     s.run(&s.settings, &mut sink, None).unwrap();
     let window = |a: f64, b: f64| sink.rows.iter().filter(|r| r.time >= a && r.time < b).map(|r| r.distance).fold(0.0, f64::max);
@@ -121,10 +111,7 @@ fn the_supervisor_limits_are_world_fields() {
     let holds = |extra: &[(&str, &str)]| {
         let mut set = noisy.to_vec();
         set.extend_from_slice(extra);
-        let s = match common::scenario("scooter_helix", &set) {
-            AnyScenario::Scooter(s) => s,
-            _ => unreachable!(),
-        };
+        let s = common::scooter("scooter_helix", &set);
         let mut sink = MemorySink::default();
         s.run(&s.settings, &mut sink, None).unwrap();
         sink.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count()

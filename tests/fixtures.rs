@@ -93,10 +93,7 @@ fn free_body_velocities<const N: usize, const C: usize>(rows: &[StepRow<N, C>], 
 
 #[test]
 fn free_mode_from_rest_turns_to_a_constant_force_and_moves_as_the_free_body() {
-    let s = match common::scenario("scooter_free", &[]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_free", &[]);
     let sink = run(&s);
     assert!(switches(&sink).is_empty() && sink.rows.iter().all(|r| r.mode == 2.0));
     // It starts moving along x; the force is at 45 degrees.
@@ -115,10 +112,7 @@ fn free_mode_from_rest_turns_to_a_constant_force_and_moves_as_the_free_body() {
 
 #[test]
 fn free_mode_under_a_rotating_force_traces_the_free_bodys_velocity() {
-    let s = match common::scenario("scooter_free_rotating", &[]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_free_rotating", &[]);
     let sink = run(&s);
     let v = free_body_velocities(&sink.rows, 20.0);
     let peak = v.iter().map(|(_, _, f)| f[0].hypot(f[1])).fold(0.0, f64::max);
@@ -131,10 +125,7 @@ fn free_mode_under_a_rotating_force_traces_the_free_bodys_velocity() {
 }
 
 fn guide_run(shove: &str) -> (Scenario<cobot::cobot::Scooter, 3, 3>, MemorySink<3, 3>, cobot::sim::Summary) {
-    let s = match common::scenario("scooter_guide", &[("operator.keys.1.2", shove)]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_guide", &[("operator.keys.1.2", shove)]);
     let sink = run(&s);
     let (_, summary) = AnyScenario::Scooter(s.clone()).run_with_metrics(None);
     (s, sink, summary)
@@ -161,10 +152,7 @@ fn a_two_sided_guide_holds_through_a_shove_below_the_grip_and_skids_above_it() {
 
 #[test]
 fn a_one_sided_guide_captures_and_lets_go_above_its_threshold() {
-    let s = match common::scenario("jib_guide", &[]) {
-        AnyScenario::Jib(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::jib("jib_guide", &[]);
     let sink = run(&s);
     let sw = switches(&sink);
     assert_eq!(sw.iter().map(|w| (w.1.as_str(), w.2.as_str())).collect::<Vec<_>>(), [("free", "guide 0"), ("guide 0", "free")], "{sw:?}");
@@ -180,10 +168,7 @@ fn a_one_sided_guide_captures_and_lets_go_above_its_threshold() {
 
 #[test]
 fn several_fixtures_switch_by_the_rule_and_every_switch_is_counted() {
-    let s = match common::scenario("scooter_room", &[]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_room", &[]);
     let sink = run(&s);
     let sw = switches(&sink);
     assert!(sw.len() >= 2 && sw[0].2 == "wall 0", "{sw:?}");
@@ -228,10 +213,7 @@ fn fixture_mistakes_are_named() {
 fn a_head_on_push_turns_along_the_wall_within_the_grip() {
     // Straight at the wall with a slight lean: the law is singular head-on, so the
     // wall first turns the motion along itself as fast as the grip allows.
-    let s = match common::scenario("scooter_wall", &[("operator.keys", "[[0.0, 0.5, 10.0, 0.0], [4.0, 0.5, 10.0, 0.0]]")]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_wall", &[("operator.keys", "[[0.0, 0.5, 10.0, 0.0], [4.0, 0.5, 10.0, 0.0]]")]);
     let sink = run(&s);
     let sw = switches(&sink);
     assert_eq!(sw.len(), 1, "{sw:?}");
@@ -248,10 +230,7 @@ fn a_head_on_push_turns_along_the_wall_within_the_grip() {
 #[test]
 fn free_mode_reverses_with_the_push_and_fixture_runs_are_deterministic() {
     let keys = ("operator.keys", "[[0.0, 7.0710678, 7.0710678, 0.0], [1.5, -7.0710678, -7.0710678, 0.0], [5.0, -7.0710678, -7.0710678, 0.0]]");
-    let s = match common::scenario("scooter_free", &[keys, ("sim.duration", "5.0")]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_free", &[keys, ("sim.duration", "5.0")]);
     let sink = run(&s);
     // The free body stops at t = 3 s and comes back along the same line.
     let reversals = sink.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).count();
@@ -271,14 +250,9 @@ fn free_mode_reverses_with_the_push_and_fixture_runs_are_deterministic() {
 
 #[test]
 fn free_mode_under_a_torque_spins_scooter_as_a_body_of_its_inertia() {
-    let s = match common::scenario("scooter_free", &[("operator.keys", "[[0.0, 0.0, 0.0, 1.0], [3.0, 0.0, 0.0, 1.0]]")]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
-    let inertia = match &s.physics {
-        Some(_) => 1.0 / s.fixtures.as_ref().unwrap().free.inverse_inertia[2],
-        None => unreachable!(),
-    };
+    let s = common::scooter("scooter_free", &[("operator.keys", "[[0.0, 0.0, 0.0, 1.0], [3.0, 0.0, 0.0, 1.0]]")]);
+    assert!(s.physics.is_some());
+    let inertia = 1.0 / s.fixtures.as_ref().unwrap().free.inverse_inertia[2];
     let sink = run(&s);
     // From rest the allowed direction turns from a translation to a spin about the
     // reference point; then the spin accelerates at torque / inertia.
@@ -303,10 +277,7 @@ fn free_mode_under_a_torque_spins_scooter_as_a_body_of_its_inertia() {
 fn a_noisy_force_sensor_is_ridden_through_with_the_force_filter() {
     // 1 N of noise on each force component (and 1 N m on the torque) against a 10 N
     // push: with a 0.1 s filter free mode neither holds nor skids and stays on course.
-    let s = match common::scenario("scooter_free", &[("noise.force", "1.0"), ("fixtures.force_filter", "0.1")]) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_free", &[("noise.force", "1.0"), ("fixtures.force_filter", "0.1")]);
     let sink = run(&s);
     assert!(!sink.events.iter().any(|e| matches!(e, Event::Skid { .. } | Event::Hold { .. })), "{:?}", sink.events);
     let k = sink.rows.iter().position(|r| r.config.xy().norm() >= 0.5).unwrap();

@@ -92,10 +92,7 @@ fn a_steering_calibration_error_the_controller_does_not_know_grows_the_error() {
 fn physics_run(set: &[(&str, &str)]) -> Result<(f64, f64), String> {
     let mut all = vec![("sim.plant", "\"physics\"")];
     all.extend_from_slice(set);
-    let s = match scenario("scooter_helix", &all) {
-        AnyScenario::Scooter(s) => s,
-        _ => unreachable!(),
-    };
+    let s = common::scooter("scooter_helix", &all);
     let sink = run(&s).map_err(|(e, _)| e.to_string())?;
     let tail: Vec<f64> = sink.rows.iter().filter(|r| r.time >= 8.0).map(|r| r.distance).collect();
     let rms = (tail.iter().map(|d| d * d).sum::<f64>() / tail.len() as f64).sqrt();

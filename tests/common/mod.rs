@@ -18,6 +18,22 @@ pub fn scenario(name: &str, set: &[(&str, &str)]) -> AnyScenario {
     world(name, set).build().unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A bundled Scooter world's scenario.
+pub fn scooter(name: &str, set: &[(&str, &str)]) -> Scenario<cobot::cobot::Scooter, 3, 3> {
+    match scenario(name, set) {
+        AnyScenario::Scooter(s) => s,
+        _ => panic!("{name} is not a Scooter world"),
+    }
+}
+
+/// A bundled jib world's scenario.
+pub fn jib(name: &str, set: &[(&str, &str)]) -> Scenario<cobot::cobot::Jib, 2, 1> {
+    match scenario(name, set) {
+        AnyScenario::Jib(s) => s,
+        _ => panic!("{name} is not a jib world"),
+    }
+}
+
 pub fn run<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>) -> Result<MemorySink<N, C>, (RunError, MemorySink<N, C>)> {
     let mut sink = MemorySink::default();
     // The scenario's own plant: physics when the world asks for it.

@@ -193,9 +193,7 @@ impl<const N: usize> Contour<N> {
                 Piece::Arc { center, radius, start, sweep, turn } => Piece::Arc { center: center + d, radius, start, sweep, turn },
             })
             .collect();
-        let mut c = Self::from_pieces(pieces, height);
-        c.max_curvature = self.max_curvature;
-        c
+        Self::from_pieces(pieces, height)
     }
 
     pub fn length(&self) -> f64 {

@@ -13,12 +13,26 @@ use nalgebra::SVector;
 use std::hint::black_box;
 
 fn scenario(name: &str) -> AnyScenario {
-    let text = cobot::cli::BUNDLED.iter().find(|(n, _)| *n == name).unwrap().1;
+    let text = cobot::cli::BUNDLED
+        .iter()
+        .find(|(n, _)| *n == name)
+        .unwrap()
+        .1;
     World::from_text(name, text, &[]).unwrap().build().unwrap()
 }
 
-fn step<A: Architecture<N, C>, const N: usize, const C: usize>(g: &mut BenchmarkGroup<WallTime>, name: &str, s: &Scenario<A, N, C>) {
-    let sensors = Sensors { time: 0.0, config: s.plant.config, velocity: s.state.heading * 0.5, steering: s.plant.steering, force: SVector::zeros() };
+fn step<A: Architecture<N, C>, const N: usize, const C: usize>(
+    g: &mut BenchmarkGroup<WallTime>,
+    name: &str,
+    s: &Scenario<A, N, C>,
+) {
+    let sensors = Sensors {
+        time: 0.0,
+        config: s.plant.config,
+        velocity: s.state.heading * 0.5,
+        steering: s.plant.steering,
+        force: SVector::zeros(),
+    };
     g.bench_function(name, |b| {
         b.iter(|| {
             let fwd = s.follower.forward(black_box(&sensors));
@@ -29,10 +43,17 @@ fn step<A: Architecture<N, C>, const N: usize, const C: usize>(g: &mut Benchmark
 }
 
 /// One fixture-set update at `sensors` (which keep it in `mode`).
-fn fixture_step<A: Architecture<N, C>, const N: usize, const C: usize>(g: &mut BenchmarkGroup<WallTime>, name: &str, s: &Scenario<A, N, C>, sensors: Sensors<N, C>, mode: Mode) {
+fn fixture_step<A: Architecture<N, C>, const N: usize, const C: usize>(
+    g: &mut BenchmarkGroup<WallTime>,
+    name: &str,
+    s: &Scenario<A, N, C>,
+    sensors: Sensors<N, C>,
+    mode: Mode,
+) {
     let mut set = s.fixtures.clone().unwrap();
     let fwd = set.forward(&sensors);
-    set.update(&sensors, &fwd, 1e-3, &mut ControlEvents::default()).unwrap();
+    set.update(&sensors, &fwd, 1e-3, &mut ControlEvents::default())
+        .unwrap();
     assert_eq!(set.mode(), mode, "{name}");
     g.bench_function(name, |b| {
         b.iter(|| {
@@ -56,10 +77,34 @@ fn bench(c: &mut Criterion) {
         // Moving at 0.5 m/s along x under a push at 30 degrees: free mode.
         let v = SVector::<f64, 3>::new(0.5, 0.0, 0.0);
         let force = SVector::<f64, 3>::new(8.66, 5.0, 0.0);
-        fixture_step(&mut g, "scooter_free_mode", &s, Sensors { time: 0.0, config: s.plant.config, velocity: v, steering: s.plant.steering, force }, Mode::Free);
+        fixture_step(
+            &mut g,
+            "scooter_free_mode",
+            &s,
+            Sensors {
+                time: 0.0,
+                config: s.plant.config,
+                velocity: v,
+                steering: s.plant.steering,
+                force,
+            },
+            Mode::Free,
+        );
         // A tenth of a millimetre past the wall, sliding along it, pushed into it.
         let on = SVector::<f64, 3>::new(1.0, 0.2501, 0.0);
-        fixture_step(&mut g, "scooter_on_wall", &s, Sensors { time: 0.0, config: on, velocity: v, steering: s.plant.steering, force }, Mode::Wall(0));
+        fixture_step(
+            &mut g,
+            "scooter_on_wall",
+            &s,
+            Sensors {
+                time: 0.0,
+                config: on,
+                velocity: v,
+                steering: s.plant.steering,
+                force,
+            },
+            Mode::Wall(0),
+        );
     }
     g.finish();
 }

@@ -10,9 +10,20 @@ use nalgebra::Vector3;
 use std::hint::black_box;
 
 fn scooter(set: &[(&str, &str)]) -> cobot::world::Scenario<cobot::cobot::Scooter, 3, 3> {
-    let text = cobot::cli::BUNDLED.iter().find(|(n, _)| *n == "scooter_push").unwrap().1;
-    let set: Vec<(String, String)> = set.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-    match World::from_text("<bundled scooter_push>", text, &set).unwrap().build().unwrap() {
+    let text = cobot::cli::BUNDLED
+        .iter()
+        .find(|(n, _)| *n == "scooter_push")
+        .unwrap()
+        .1;
+    let set: Vec<(String, String)> = set
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    match World::from_text("<bundled scooter_push>", text, &set)
+        .unwrap()
+        .build()
+        .unwrap()
+    {
         AnyScenario::Scooter(s) => s,
         _ => unreachable!(),
     }
@@ -24,7 +35,9 @@ fn bench(c: &mut Criterion) {
     let mut plant = (factory.0)().unwrap();
     let wrench = Vector3::new(5.0, 2.0, 0.1);
     let rates = Vector3::new(0.1, 0.1, 0.1);
-    c.bench_function("physics_step/scooter", |b| b.iter(|| plant.step(black_box(&wrench), black_box(&rates), 1e-3)));
+    c.bench_function("physics_step/scooter", |b| {
+        b.iter(|| plant.step(black_box(&wrench), black_box(&rates), 1e-3))
+    });
 
     let run = scooter(&[("sim.duration", "20.0")]);
     let mut g = c.benchmark_group("physics_run");
@@ -41,10 +54,29 @@ fn bench(c: &mut Criterion) {
     let planned = run.follower.path.polyline(0.01, (0.0, 20.0));
     g.bench_function("scooter_20s_1khz_save_rrd", |b| {
         b.iter(|| {
-            let sinks = cobot::record::Sinks { save: Some(path.clone()), ..Default::default() };
-            let rec = sinks.open("bench", cobot::record::blueprint(&["x", "y", "theta"], true)).unwrap();
-            let body = cobot::record::Body::Scooter { wheels: run.plant.arch.wheels.map(|w| [w.x, w.y]) };
-            let mut r = cobot::record::RerunSink::<3, 3>::new(rec, vec!["x", "y", "theta"], body, true, &planned, "world", "settings").unwrap();
+            let sinks = cobot::record::Sinks {
+                save: Some(path.clone()),
+                ..Default::default()
+            };
+            let rec = sinks
+                .open(
+                    "bench",
+                    cobot::record::blueprint(&["x", "y", "theta"], true),
+                )
+                .unwrap();
+            let body = cobot::record::Body::Scooter {
+                wheels: run.plant.arch.wheels.map(|w| [w.x, w.y]),
+            };
+            let mut r = cobot::record::RerunSink::<3, 3>::new(
+                rec,
+                vec!["x", "y", "theta"],
+                body,
+                true,
+                &planned,
+                "world",
+                "settings",
+            )
+            .unwrap();
             let mut m = Metrics::new(MetricsConfig::default());
             {
                 let mut fan = cobot::sim::Fanout(vec![&mut m, &mut r]);

@@ -7,7 +7,10 @@ use crate::sensors::SensorFault;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FaultKind {
-    Servo { cvt: usize, fault: ServoFault },
+    Servo {
+        cvt: usize,
+        fault: ServoFault,
+    },
     Sensor(SensorFault),
     /// A sudden push: added to the human's generalised force.
     ForceSpike([f64; 3]),
@@ -29,12 +32,26 @@ impl Fault {
 
     pub fn describe(&self) -> String {
         match self.kind {
-            FaultKind::Servo { cvt, fault: ServoFault::Stuck } => format!("servo {cvt} stuck"),
-            FaultKind::Servo { cvt, fault: ServoFault::Slow(f) } => format!("servo {cvt} slowed to {:.0}% of its rate limit", 100.0 * f),
-            FaultKind::Sensor(SensorFault::Dropout(ch)) => format!("{ch:?} sensor drops out (stale values)").to_lowercase(),
-            FaultKind::Sensor(SensorFault::Spike(ch, v)) => format!("{ch:?} sensor spikes by {v}").to_lowercase(),
-            FaultKind::Sensor(SensorFault::NotANumber(ch)) => format!("{ch:?} sensor reads NaN").to_lowercase(),
-            FaultKind::ForceSpike(f) => format!("handle force spike ({}, {}, {})", f[0], f[1], f[2]),
+            FaultKind::Servo {
+                cvt,
+                fault: ServoFault::Stuck,
+            } => format!("servo {cvt} stuck"),
+            FaultKind::Servo {
+                cvt,
+                fault: ServoFault::Slow(f),
+            } => format!("servo {cvt} slowed to {:.0}% of its rate limit", 100.0 * f),
+            FaultKind::Sensor(SensorFault::Dropout(ch)) => {
+                format!("{ch:?} sensor drops out (stale values)").to_lowercase()
+            }
+            FaultKind::Sensor(SensorFault::Spike(ch, v)) => {
+                format!("{ch:?} sensor spikes by {v}").to_lowercase()
+            }
+            FaultKind::Sensor(SensorFault::NotANumber(ch)) => {
+                format!("{ch:?} sensor reads NaN").to_lowercase()
+            }
+            FaultKind::ForceSpike(f) => {
+                format!("handle force spike ({}, {}, {})", f[0], f[1], f[2])
+            }
             FaultKind::SkipUpdate => "controller updates skipped".to_string(),
         }
     }

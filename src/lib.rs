@@ -7,17 +7,17 @@
 //! stepping in [`sim`], and world files in [`world`].
 
 pub mod actuators;
-pub mod cobot;
-pub mod math;
-pub mod path;
-pub mod control;
-pub mod operator;
-pub mod plant;
-pub mod sim;
-pub mod world;
 pub mod cli;
-pub mod sweep;
+pub mod cobot;
+pub mod control;
+pub mod faults;
+pub mod math;
+pub mod operator;
+pub mod path;
+pub mod plant;
 pub mod record;
 pub mod rng;
 pub mod sensors;
-pub mod faults;
+pub mod sim;
+pub mod sweep;
+pub mod world;

@@ -28,12 +28,23 @@ pub struct SensorSpec<const C: usize> {
 
 impl<const C: usize> SensorSpec<C> {
     pub fn ideal() -> Self {
-        SensorSpec { steering_offset: SVector::zeros(), model_offset: SVector::zeros(), config_noise: 0.0, steering_noise: 0.0, force_noise: 0.0, delay: 0, seed: 0 }
+        SensorSpec {
+            steering_offset: SVector::zeros(),
+            model_offset: SVector::zeros(),
+            config_noise: 0.0,
+            steering_noise: 0.0,
+            force_noise: 0.0,
+            delay: 0,
+            seed: 0,
+        }
     }
 
     /// Only constant offsets: what the continuous (kinematic) loop can apply.
     pub fn is_static(&self) -> bool {
-        self.config_noise == 0.0 && self.steering_noise == 0.0 && self.force_noise == 0.0 && self.delay == 0
+        self.config_noise == 0.0
+            && self.steering_noise == 0.0
+            && self.force_noise == 0.0
+            && self.delay == 0
     }
 }
 
@@ -68,7 +79,13 @@ impl<const N: usize, const C: usize> SensorModel<N, C> {
     pub fn new(spec: SensorSpec<C>) -> Self {
         let rng = SplitMix::stream(spec.seed, 1);
         let cap = spec.delay + 1;
-        SensorModel { spec, rng, history: VecDeque::with_capacity(cap), last: None, fault: None }
+        SensorModel {
+            spec,
+            rng,
+            history: VecDeque::with_capacity(cap),
+            last: None,
+            fault: None,
+        }
     }
 
     pub fn seed(&self) -> u64 {
@@ -140,7 +157,13 @@ mod tests {
     use super::*;
 
     fn at(t: f64) -> Sensors<2, 1> {
-        Sensors { time: t, config: SVector::<f64, 2>::new(t, 0.0), velocity: SVector::zeros(), steering: SVector::<f64, 1>::new(1.0), force: SVector::zeros() }
+        Sensors {
+            time: t,
+            config: SVector::<f64, 2>::new(t, 0.0),
+            velocity: SVector::zeros(),
+            steering: SVector::<f64, 1>::new(1.0),
+            force: SVector::zeros(),
+        }
     }
 
     #[test]
@@ -159,7 +182,9 @@ mod tests {
             let mut s = spec.clone();
             s.seed = seed;
             let mut m = SensorModel::<2, 1>::new(s);
-            (0..5).map(|k| m.read(&at(k as f64)).config[1]).collect::<Vec<_>>()
+            (0..5)
+                .map(|k| m.read(&at(k as f64)).config[1])
+                .collect::<Vec<_>>()
         };
         assert_eq!(draws(1), draws(1));
         assert_ne!(draws(1), draws(2));

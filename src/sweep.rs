@@ -9,7 +9,12 @@ use rayon::prelude::*;
 #[derive(Clone, Debug, PartialEq)]
 pub enum Vary {
     /// `KEY=a:b:n`: n evenly spaced values from a to b.
-    Grid { key: String, from: f64, to: f64, count: usize },
+    Grid {
+        key: String,
+        from: f64,
+        to: f64,
+        count: usize,
+    },
     /// `KEY=uniform:a:b`: drawn uniformly from [a, b] (with `--samples`).
     Uniform { key: String, from: f64, to: f64 },
     /// `KEY=normal:mean:sd`: drawn from a normal distribution (with `--samples`).
@@ -26,13 +31,20 @@ impl Vary {
 
 /// Parses `--vary` arguments.
 pub fn parse_vary(s: &str) -> Result<Vary, String> {
-    let (key, spec) = s.split_once('=').ok_or_else(|| format!("--vary {s}: expected KEY=a:b:n, KEY=uniform:a:b or KEY=normal:mean:sd"))?;
+    let (key, spec) = s.split_once('=').ok_or_else(|| {
+        format!("--vary {s}: expected KEY=a:b:n, KEY=uniform:a:b or KEY=normal:mean:sd")
+    })?;
     let key = key.trim().to_string();
     if key.is_empty() {
         return Err(format!("--vary {s}: the key is empty"));
     }
     let parts: Vec<&str> = spec.split(':').map(str::trim).collect();
-    let num = |p: &str| p.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("--vary {key}: `{p}` is not a finite number"));
+    let num = |p: &str| {
+        p.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("--vary {key}: `{p}` is not a finite number"))
+    };
     match parts.as_slice() {
         ["uniform", a, b] => {
             let (from, to) = (num(a)?, num(b)?);
@@ -44,22 +56,33 @@ pub fn parse_vary(s: &str) -> Result<Vary, String> {
         ["normal", m, sd] => {
             let (mean, sd) = (num(m)?, num(sd)?);
             if !(sd > 0.0) {
-                return Err(format!("--vary {key}: the standard deviation must be positive (got {sd})"));
+                return Err(format!(
+                    "--vary {key}: the standard deviation must be positive (got {sd})"
+                ));
             }
             Ok(Vary::Normal { key, mean, sd })
         }
         [a, b, n] => {
             let (from, to) = (num(a)?, num(b)?);
-            let count: usize = n.parse().map_err(|_| format!("--vary {key}: `{n}` is not a count of values"))?;
+            let count: usize = n
+                .parse()
+                .map_err(|_| format!("--vary {key}: `{n}` is not a count of values"))?;
             if count == 0 {
                 return Err(format!("--vary {key}: the grid is empty (0 values)"));
             }
             if count > 1 && from == to {
                 return Err(format!("--vary {key}: the range {from}..{to} is empty"));
             }
-            Ok(Vary::Grid { key, from, to, count })
+            Ok(Vary::Grid {
+                key,
+                from,
+                to,
+                count,
+            })
         }
-        _ => Err(format!("--vary {key}={spec}: expected a:b:n, uniform:a:b or normal:mean:sd")),
+        _ => Err(format!(
+            "--vary {key}={spec}: expected a:b:n, uniform:a:b or normal:mean:sd"
+        )),
     }
 }
 
@@ -67,19 +90,42 @@ use crate::rng::SplitMix;
 
 /// The cases: each a list of (key, value). Grids form their cartesian product; with
 /// `samples`, random variables are drawn per case (grid variables then repeat).
-pub fn cases(vary: &[Vary], samples: Option<usize>, seed: u64) -> Result<Vec<Vec<(String, f64)>>, String> {
-    let grids: Vec<&Vary> = vary.iter().filter(|v| matches!(v, Vary::Grid { .. })).collect();
-    let randoms: Vec<&Vary> = vary.iter().filter(|v| !matches!(v, Vary::Grid { .. })).collect();
+pub fn cases(
+    vary: &[Vary],
+    samples: Option<usize>,
+    seed: u64,
+) -> Result<Vec<Vec<(String, f64)>>, String> {
+    let grids: Vec<&Vary> = vary
+        .iter()
+        .filter(|v| matches!(v, Vary::Grid { .. }))
+        .collect();
+    let randoms: Vec<&Vary> = vary
+        .iter()
+        .filter(|v| !matches!(v, Vary::Grid { .. }))
+        .collect();
     if !randoms.is_empty() && samples.is_none() {
-        return Err(format!("--vary {}: random ranges need --samples N", randoms[0].key()));
+        return Err(format!(
+            "--vary {}: random ranges need --samples N",
+            randoms[0].key()
+        ));
     }
     let mut out: Vec<Vec<(String, f64)>> = vec![Vec::new()];
     for g in grids {
-        if let Vary::Grid { key, from, to, count } = g {
+        if let Vary::Grid {
+            key,
+            from,
+            to,
+            count,
+        } = g
+        {
             let mut next = Vec::with_capacity(out.len() * count);
             for base in &out {
                 for i in 0..*count {
-                    let v = if *count == 1 { *from } else { from + (to - from) * i as f64 / (*count - 1) as f64 };
+                    let v = if *count == 1 {
+                        *from
+                    } else {
+                        from + (to - from) * i as f64 / (*count - 1) as f64
+                    };
                     let mut c = base.clone();
                     c.push((key.clone(), v));
                     next.push(c);
@@ -118,16 +164,35 @@ pub fn cases(vary: &[Vary], samples: Option<usize>, seed: u64) -> Result<Vec<Vec
 
 /// Loads and builds every case before anything runs, so that a bad value stops the
 /// sweep with its key named.
-pub fn prepare(load: impl Fn(&[(String, String)]) -> Result<World, WorldError>, base_set: &[(String, String)], cases: &[Vec<(String, f64)>]) -> Result<Vec<AnyScenario>, String> {
+pub fn prepare(
+    load: impl Fn(&[(String, String)]) -> Result<World, WorldError>,
+    base_set: &[(String, String)],
+    cases: &[Vec<(String, f64)>],
+) -> Result<Vec<AnyScenario>, String> {
     cases
         .iter()
         .map(|case| {
             let mut set = base_set.to_vec();
             // Whole numbers go in as integers, so that integer fields (sim.delay,
             // sim.substeps) take them; float fields accept integers too.
-            set.extend(case.iter().map(|(k, v)| (k.clone(), if v.fract() == 0.0 && v.abs() < 1e15 { format!("{}", *v as i64) } else { format!("{v:?}") })));
-            let shown = case.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ");
-            load(&set).and_then(|w| w.build()).map_err(|e| format!("the case {shown} is rejected:\n{e}"))
+            set.extend(case.iter().map(|(k, v)| {
+                (
+                    k.clone(),
+                    if v.fract() == 0.0 && v.abs() < 1e15 {
+                        format!("{}", *v as i64)
+                    } else {
+                        format!("{v:?}")
+                    },
+                )
+            }));
+            let shown = case
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            load(&set)
+                .and_then(|w| w.build())
+                .map_err(|e| format!("the case {shown} is rejected:\n{e}"))
         })
         .collect()
 }
@@ -149,16 +214,26 @@ impl<const N: usize, const C: usize> crate::sim::Sink<N, C> for Trace<N> {
     fn row(&mut self, r: &crate::sim::StepRow<N, C>) -> std::io::Result<()> {
         if r.step % self.every == 0 {
             let c = &r.config;
-            self.points.push([c[0] as f32, c[1] as f32, if N >= 3 { c[2] as f32 } else { 0.0 }]);
+            self.points.push([
+                c[0] as f32,
+                c[1] as f32,
+                if N >= 3 { c[2] as f32 } else { 0.0 },
+            ]);
         }
         Ok(())
     }
 }
 
-fn run_one<A: crate::cobot::Architecture<N, C>, const N: usize, const C: usize>(s: &crate::world::Scenario<A, N, C>, trace_every: Option<u64>) -> Outcome {
+fn run_one<A: crate::cobot::Architecture<N, C>, const N: usize, const C: usize>(
+    s: &crate::world::Scenario<A, N, C>,
+    trace_every: Option<u64>,
+) -> Outcome {
     let start = std::time::Instant::now();
     let mut m = crate::sim::Metrics::new(s.metrics);
-    let mut t = Trace::<N> { every: trace_every.unwrap_or(u64::MAX).max(1), points: Vec::new() };
+    let mut t = Trace::<N> {
+        every: trace_every.unwrap_or(u64::MAX).max(1),
+        points: Vec::new(),
+    };
     let r = {
         let mut sinks: Vec<&mut dyn crate::sim::Sink<N, C>> = vec![&mut m];
         if trace_every.is_some() {
@@ -167,12 +242,21 @@ fn run_one<A: crate::cobot::Architecture<N, C>, const N: usize, const C: usize>(
         s.run(&s.settings, &mut crate::sim::Fanout(sinks), None)
     };
     let summary = m.summary(start.elapsed().as_secs_f64());
-    Outcome { result: r.map(|_| summary.clone()).map_err(|e| (e.to_string(), summary)), traced: t.points }
+    Outcome {
+        result: r
+            .map(|_| summary.clone())
+            .map_err(|e| (e.to_string(), summary)),
+        traced: t.points,
+    }
 }
 
 /// Runs every case on the current rayon pool; results come back in case order.
 /// With `trace_every`, each case's path is kept (every n-th step).
-pub fn run_all(scenarios: &[AnyScenario], trace_every: Option<u64>, on_done: &(dyn Fn() + Sync)) -> Vec<Outcome> {
+pub fn run_all(
+    scenarios: &[AnyScenario],
+    trace_every: Option<u64>,
+    on_done: &(dyn Fn() + Sync),
+) -> Vec<Outcome> {
     scenarios
         .par_iter()
         .map(|s| {
@@ -235,23 +319,41 @@ mod tests {
 
     #[test]
     fn grids_form_a_product_and_samples_are_seeded() {
-        let v = vec![parse_vary("a=0:1:3").unwrap(), parse_vary("b=1:2:2").unwrap()];
+        let v = vec![
+            parse_vary("a=0:1:3").unwrap(),
+            parse_vary("b=1:2:2").unwrap(),
+        ];
         let c = cases(&v, None, 0).unwrap();
         assert_eq!(c.len(), 6);
         assert_eq!(c[5], vec![("a".to_string(), 1.0), ("b".to_string(), 2.0)]);
-        let r = vec![parse_vary("x=uniform:0:1").unwrap(), parse_vary("y=normal:0:2").unwrap()];
+        let r = vec![
+            parse_vary("x=uniform:0:1").unwrap(),
+            parse_vary("y=normal:0:2").unwrap(),
+        ];
         let a = cases(&r, Some(200), 7).unwrap();
         assert_eq!(a, cases(&r, Some(200), 7).unwrap());
         assert_ne!(a, cases(&r, Some(200), 8).unwrap());
         assert!(a.iter().all(|c| (0.0..1.0).contains(&c[0].1)));
         let mean = a.iter().map(|c| c[1].1).sum::<f64>() / 200.0;
         let var = a.iter().map(|c| (c[1].1 - mean).powi(2)).sum::<f64>() / 199.0;
-        assert!(mean.abs() < 0.5 && (var.sqrt() - 2.0).abs() < 0.4, "mean {mean} sd {}", var.sqrt());
+        assert!(
+            mean.abs() < 0.5 && (var.sqrt() - 2.0).abs() < 0.4,
+            "mean {mean} sd {}",
+            var.sqrt()
+        );
     }
 
     #[test]
     fn bad_vary_arguments_name_the_key() {
-        for (arg, needle) in [("k=1:2:0", "empty"), ("k=1:1:3", "empty"), ("k=uniform:2:1", "empty"), ("k=normal:0:-1", "positive"), ("k=a:b:3", "finite"), ("=1:2:3", "key"), ("k", "expected")] {
+        for (arg, needle) in [
+            ("k=1:2:0", "empty"),
+            ("k=1:1:3", "empty"),
+            ("k=uniform:2:1", "empty"),
+            ("k=normal:0:-1", "positive"),
+            ("k=a:b:3", "finite"),
+            ("=1:2:3", "key"),
+            ("k", "expected"),
+        ] {
             let e = parse_vary(arg).unwrap_err();
             assert!(e.contains(needle), "{arg}: {e}");
         }

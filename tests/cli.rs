@@ -7,7 +7,10 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn cobot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cobot")).args(args).output().expect("run cobot")
+    Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args(args)
+        .output()
+        .expect("run cobot")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -17,7 +20,11 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 #[test]
@@ -31,7 +38,10 @@ fn every_bundled_world_checks_and_runs_to_completion() {
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let spec = common::world(name, &[]).spec;
         let duration: f64 = spec.sim.duration;
-        assert!((v["simulated_time"].as_f64().unwrap() - duration).abs() < 1e-9, "{name}: {v}");
+        assert!(
+            (v["simulated_time"].as_f64().unwrap() - duration).abs() < 1e-9,
+            "{name}: {v}"
+        );
         // The kinematic plant is the paper's continuous loop: its error vanishes. The
         // physics plant is sampled at 1 kHz through lagging servos: it holds the path
         // to a fraction of a millimetre.
@@ -39,7 +49,10 @@ fn every_bundled_world_checks_and_runs_to_completion() {
         let bound = if physics { 1e-3 } else { 1e-5 };
         // With fixtures the human decides where the cobot goes: `path` is only a
         // reference there (tests/fixtures.rs checks what the fixtures must do).
-        assert!(spec.fixtures.is_some() || v["final_error"].as_f64().unwrap() < bound, "{name}: {v}");
+        assert!(
+            spec.fixtures.is_some() || v["final_error"].as_f64().unwrap() < bound,
+            "{name}: {v}"
+        );
     }
 }
 
@@ -48,7 +61,14 @@ fn summary_table_names_its_figures() {
     let o = cobot(&["run", "jib_line"]);
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
-    for k in ["steps", "simulated time", "wall time", "real-time factor", "error at the end", "after settling"] {
+    for k in [
+        "steps",
+        "simulated time",
+        "wall time",
+        "real-time factor",
+        "error at the end",
+        "after settling",
+    ] {
         assert!(out.contains(k), "summary lacks {k}: {out}");
     }
 }
@@ -56,12 +76,35 @@ fn summary_table_names_its_figures() {
 #[test]
 fn csv_has_the_documented_columns_and_one_row_per_step() {
     let path = tmp("scooter.csv");
-    let o = cobot(&["run", "scooter_helix", "--csv", path.to_str().unwrap(), "--set", "sim.duration=0.5", "--quiet"]);
+    let o = cobot(&[
+        "run",
+        "scooter_helix",
+        "--csv",
+        path.to_str().unwrap(),
+        "--set",
+        "sim.duration=0.5",
+        "--quiet",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(o.stdout.is_empty(), "--quiet printed {}", text(&o));
     let csv = std::fs::read_to_string(&path).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    for col in ["t", "s", "sp", "x", "y", "theta", "err_norm", "err_x", "err_y", "err_theta", "phi_0", "phi_1", "phi_2", "speed"] {
+    for col in [
+        "t",
+        "s",
+        "sp",
+        "x",
+        "y",
+        "theta",
+        "err_norm",
+        "err_x",
+        "err_y",
+        "err_theta",
+        "phi_0",
+        "phi_1",
+        "phi_2",
+        "speed",
+    ] {
         assert!(header.contains(&col), "missing column {col}: {header:?}");
     }
     assert_eq!(csv.lines().count(), 1 + 501, "header plus one row per step");
@@ -69,7 +112,8 @@ fn csv_has_the_documented_columns_and_one_row_per_step() {
     let idx = |c: &str| header.iter().position(|h| *h == c).unwrap();
     for line in csv.lines().skip(1).step_by(50) {
         let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        let n = (v[idx("err_x")].powi(2) + v[idx("err_y")].powi(2) + v[idx("err_theta")].powi(2)).sqrt();
+        let n = (v[idx("err_x")].powi(2) + v[idx("err_y")].powi(2) + v[idx("err_theta")].powi(2))
+            .sqrt();
         assert!((n - v[idx("err_norm")]).abs() < 1e-12);
     }
     assert!(!path.with_extension("csv.partial").exists());
@@ -79,7 +123,13 @@ fn csv_has_the_documented_columns_and_one_row_per_step() {
 fn the_same_world_twice_gives_byte_identical_csv() {
     let (a, b) = (tmp("det_a.csv"), tmp("det_b.csv"));
     for p in [&a, &b] {
-        let o = cobot(&["run", "scooter_helix", "--csv", p.to_str().unwrap(), "--quiet"]);
+        let o = cobot(&[
+            "run",
+            "scooter_helix",
+            "--csv",
+            p.to_str().unwrap(),
+            "--quiet",
+        ]);
         assert!(o.status.success());
     }
     let (x, y) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
@@ -90,22 +140,42 @@ fn the_same_world_twice_gives_byte_identical_csv() {
 #[test]
 fn a_changed_gain_changes_the_result() {
     let settle = |lambda: &str| {
-        let o = cobot(&["run", "jib_line", "--json", "--set", &format!("controller.lambda={lambda}")]);
+        let o = cobot(&[
+            "run",
+            "jib_line",
+            "--json",
+            "--set",
+            &format!("controller.lambda={lambda}"),
+        ]);
         assert!(o.status.success(), "{}", text(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         v["settling_pathlength"].as_f64().unwrap()
     };
     let (slow, fast) = (settle("1"), settle("2"));
     // A double pole at -lambda: settling pathlength scales like 1/lambda.
-    assert!(fast < 0.6 * slow, "lambda 2 settles at s = {fast}, lambda 1 at s = {slow}");
+    assert!(
+        fast < 0.6 * slow,
+        "lambda 2 settles at s = {fast}, lambda 1 at s = {slow}"
+    );
 }
 
 #[test]
 fn log_every_thins_the_csv() {
     let path = tmp("thin.csv");
-    let o = cobot(&["run", "jib_line", "--csv", path.to_str().unwrap(), "--log-every", "10", "--quiet"]);
+    let o = cobot(&[
+        "run",
+        "jib_line",
+        "--csv",
+        path.to_str().unwrap(),
+        "--log-every",
+        "10",
+        "--quiet",
+    ]);
     assert!(o.status.success());
-    assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 1 + 801);
+    assert_eq!(
+        std::fs::read_to_string(&path).unwrap().lines().count(),
+        1 + 801
+    );
 }
 
 #[test]
@@ -115,11 +185,23 @@ fn a_failed_run_keeps_its_csv_under_a_partial_name_and_exits_1() {
     let path = tmp("fail.csv");
     let _ = std::fs::remove_file(&path);
     let world = tmp("fail.toml");
-    std::fs::write(&world, common::bundled("jib_line").replace("lambda = 2.0", "lambda = 4.0")).unwrap();
-    let o = cobot(&["run", world.to_str().unwrap(), "--csv", path.to_str().unwrap()]);
+    std::fs::write(
+        &world,
+        common::bundled("jib_line").replace("lambda = 2.0", "lambda = 4.0"),
+    )
+    .unwrap();
+    let o = cobot(&[
+        "run",
+        world.to_str().unwrap(),
+        "--csv",
+        path.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let msg = text(&o);
-    assert!(msg.contains("perpendicular") && msg.contains("fail.csv.partial"), "{msg}");
+    assert!(
+        msg.contains("perpendicular") && msg.contains("fail.csv.partial"),
+        "{msg}"
+    );
     assert!(!path.exists(), "a failed run left a complete-looking CSV");
     let partial = std::fs::read_to_string(path.with_extension("csv.partial")).unwrap();
     assert!(partial.lines().count() > 1, "nothing kept");
@@ -185,14 +267,25 @@ fn bad_input_is_rejected_with_exit_code_2_and_the_problem_named() {
     std::fs::write(tmp("bad_row.csv"), "t,fx,fy\n0.0,1,0\n0.5,one,0\n").unwrap();
     assert!(cases.len() >= 25);
     for (what, world, extra, needle) in &cases {
-        let path = tmp(&format!("bad_{}.toml", what.replace(' ', "_").replace('-', "")));
+        let path = tmp(&format!(
+            "bad_{}.toml",
+            what.replace(' ', "_").replace('-', "")
+        ));
         std::fs::write(&path, world).unwrap();
         let mut args = vec!["run", path.to_str().unwrap()];
         args.extend(extra.iter());
         let o = cobot(&args);
         let msg = text(&o);
-        assert_eq!(o.status.code(), Some(2), "{what}: exit {:?}: {msg}", o.status.code());
-        assert!(msg.contains(needle), "{what}: message does not name `{needle}`: {msg}");
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{what}: exit {:?}: {msg}",
+            o.status.code()
+        );
+        assert!(
+            msg.contains(needle),
+            "{what}: message does not name `{needle}`: {msg}"
+        );
         assert!(!msg.contains("panicked"), "{what}: {msg}");
     }
     // A missing file and an unknown subcommand.
@@ -206,12 +299,19 @@ fn bad_input_is_rejected_with_exit_code_2_and_the_problem_named() {
 #[test]
 fn problems_name_file_and_line() {
     let path = tmp("lines.toml");
-    std::fs::write(&path, common::bundled("jib_line").replace("rho = 1.0", "rho = -1.0")).unwrap();
+    std::fs::write(
+        &path,
+        common::bundled("jib_line").replace("rho = 1.0", "rho = -1.0"),
+    )
+    .unwrap();
     let o = cobot(&["check", path.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let msg = text(&o);
     // rho is on line 5 of the bundled jib_line world.
-    assert!(msg.contains("lines.toml:5: error: plant.rho: must be positive (got -1)"), "{msg}");
+    assert!(
+        msg.contains("lines.toml:5: error: plant.rho: must be positive (got -1)"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -220,7 +320,10 @@ fn worlds_lists_every_bundled_world_with_its_description() {
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
     for (name, _) in cobot::cli::BUNDLED {
-        let line = out.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{name} not listed"));
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_else(|| panic!("{name} not listed"));
         assert!(line.len() > name.len() + 10, "no description: {line}");
     }
 }
@@ -228,11 +331,17 @@ fn worlds_lists_every_bundled_world_with_its_description() {
 #[test]
 fn help_and_version() {
     let o = cobot(&["--version"]);
-    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains(env!("CARGO_PKG_VERSION")));
+    assert!(
+        o.status.success()
+            && String::from_utf8_lossy(&o.stdout).contains(env!("CARGO_PKG_VERSION"))
+    );
     for sub in ["run", "check", "worlds"] {
         let o = cobot(&[sub, "--help"]);
         assert!(o.status.success());
-        assert!(String::from_utf8_lossy(&o.stdout).contains("Example"), "{sub} --help has no example");
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("Example"),
+            "{sub} --help has no example"
+        );
     }
 }
 
@@ -240,22 +349,55 @@ fn help_and_version() {
 fn physics_csv_has_the_physics_columns_and_is_deterministic() {
     let (a, b) = (tmp("phys_a.csv"), tmp("phys_b.csv"));
     for p in [&a, &b] {
-        let o = cobot(&["run", "worlds/scooter_shove.toml", "--csv", p.to_str().unwrap(), "--quiet"]);
+        let o = cobot(&[
+            "run",
+            "worlds/scooter_shove.toml",
+            "--csv",
+            p.to_str().unwrap(),
+            "--quiet",
+        ]);
         assert!(o.status.success(), "{}", text(&o));
     }
     let x = std::fs::read_to_string(&a).unwrap();
-    assert!(x == std::fs::read_to_string(&b).unwrap(), "two runs of the same physics world differ");
+    assert!(
+        x == std::fs::read_to_string(&b).unwrap(),
+        "two runs of the same physics world differ"
+    );
     let header: Vec<&str> = x.lines().next().unwrap().split(',').collect();
-    for col in ["slip_0", "slip_1", "slip_2", "force_0", "force_1", "force_2", "skid_0", "skid_1", "skid_2", "fx", "fy", "tz", "kinetic_energy", "disagreement"] {
+    for col in [
+        "slip_0",
+        "slip_1",
+        "slip_2",
+        "force_0",
+        "force_1",
+        "force_2",
+        "skid_0",
+        "skid_1",
+        "skid_2",
+        "fx",
+        "fy",
+        "tz",
+        "kinetic_energy",
+        "disagreement",
+    ] {
         assert!(header.contains(&col), "missing column {col}");
     }
     // The shove (t = 3.0 to 3.2 s, 150 N > mu m g = 98 N) shows as skidding rows, and
     // none after the wheels grip again.
     let idx = |c: &str| header.iter().position(|h| *h == c).unwrap();
-    let rows: Vec<Vec<f64>> = x.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = x
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
     let skidding = |r: &Vec<f64>| (0..3).any(|i| r[idx(&format!("skid_{i}"))] > 0.0);
-    assert!(rows.iter().any(|r| r[idx("t")] > 3.0 && r[idx("t")] < 3.3 && skidding(r)));
-    assert!(!rows.iter().any(|r| r[idx("t")] > 4.0 && skidding(r)), "still skidding a second after the shove");
+    assert!(rows
+        .iter()
+        .any(|r| r[idx("t")] > 3.0 && r[idx("t")] < 3.3 && skidding(r)));
+    assert!(
+        !rows.iter().any(|r| r[idx("t")] > 4.0 && skidding(r)),
+        "still skidding a second after the shove"
+    );
     assert!(rows.iter().all(|r| r.iter().all(|v| v.is_finite())));
 }
 
@@ -273,10 +415,18 @@ fn the_summary_reports_skids() {
 #[test]
 fn a_servo_too_slow_for_the_path_gives_a_warning_and_still_runs() {
     // The push circle has curvature 1/1.5; at 0.8 m/s it needs about 0.53 rad/s.
-    let o = cobot(&["check", "worlds/scooter_push.toml", "--set", "plant.servo.rate_limit=0.3"]);
+    let o = cobot(&[
+        "check",
+        "worlds/scooter_push.toml",
+        "--set",
+        "plant.servo.rate_limit=0.3",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let msg = text(&o);
-    assert!(msg.contains("warning: plant.servo.rate_limit") && msg.contains("0.53 rad/s"), "{msg}");
+    assert!(
+        msg.contains("warning: plant.servo.rate_limit") && msg.contains("0.53 rad/s"),
+        "{msg}"
+    );
     let o = cobot(&["check", "worlds/scooter_push.toml"]);
     assert!(!text(&o).contains("warning"), "{}", text(&o));
 }
@@ -286,23 +436,55 @@ fn a_sweep_gives_byte_identical_csv_twice_and_on_one_or_two_threads() {
     let mut outs = Vec::new();
     for (name, threads) in [("sw_a.csv", "1"), ("sw_b.csv", "2"), ("sw_c.csv", "2")] {
         let path = tmp(name);
-        let o = cobot(&["sweep", "scooter_push", "--set", "sim.duration=3", "--vary", "model.wheels.0.x=0.24:0.26:3", "--vary", "plant.wheels.1.mu=uniform:0.5:1.0", "--samples", "2", "--seed", "5", "--threads", threads, "--csv", path.to_str().unwrap(), "--quiet"]);
+        let o = cobot(&[
+            "sweep",
+            "scooter_push",
+            "--set",
+            "sim.duration=3",
+            "--vary",
+            "model.wheels.0.x=0.24:0.26:3",
+            "--vary",
+            "plant.wheels.1.mu=uniform:0.5:1.0",
+            "--samples",
+            "2",
+            "--seed",
+            "5",
+            "--threads",
+            threads,
+            "--csv",
+            path.to_str().unwrap(),
+            "--quiet",
+        ]);
         assert!(o.status.success(), "{}", text(&o));
         outs.push(std::fs::read(&path).unwrap());
     }
     assert_eq!(String::from_utf8_lossy(&outs[0]).lines().count(), 1 + 6);
-    assert!(outs[0] == outs[1] && outs[1] == outs[2], "sweep CSVs differ between runs or thread counts");
+    assert!(
+        outs[0] == outs[1] && outs[1] == outs[2],
+        "sweep CSVs differ between runs or thread counts"
+    );
 }
 
 #[test]
 fn a_sweep_table_has_one_row_per_case_and_errors_grow_with_the_mismatch() {
-    let o = cobot(&["sweep", "scooter_helix", "--vary", "model.wheels.0.x=0.25:0.29:5"]);
+    let o = cobot(&[
+        "sweep",
+        "scooter_helix",
+        "--vary",
+        "model.wheels.0.x=0.25:0.29:5",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines.len(), 6, "{out}");
-    let errs: Vec<f64> = lines[1..].iter().map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap()).collect();
-    assert!(errs.windows(2).all(|w| w[1] > w[0]), "final errors {errs:?}");
+    let errs: Vec<f64> = lines[1..]
+        .iter()
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        errs.windows(2).all(|w| w[1] > w[0]),
+        "final errors {errs:?}"
+    );
 }
 
 #[test]
@@ -310,7 +492,10 @@ fn bad_sweep_arguments_are_rejected_before_anything_runs() {
     for (args, needle) in [
         (vec!["--vary", "model.wheels.0.z=0:1:3"], "model.wheels.0.z"),
         (vec!["--vary", "controller.lambda=1:2:0"], "empty"),
-        (vec!["--vary", "controller.lambda=-1:1:3"], "controller.lambda"),
+        (
+            vec!["--vary", "controller.lambda=-1:1:3"],
+            "controller.lambda",
+        ),
         (vec!["--vary", "controller.lambda=uniform:1:2"], "--samples"),
         (vec!["--vary", "controller.lambda"], "expected"),
     ] {

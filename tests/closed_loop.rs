@@ -15,7 +15,10 @@ fn analytic(y0: f64, dy0: f64, lambda: f64, s: f64) -> f64 {
     (y0 + (dy0 + lambda * y0) * s) * (-lambda * s).exp()
 }
 
-fn check_second_order<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>, lambda: f64) -> f64 {
+fn check_second_order<A: Architecture<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    lambda: f64,
+) -> f64 {
     let sink = run(s).unwrap_or_else(|(e, _)| panic!("{e}"));
     let first = sink.rows[0];
     // dR'(0) = T(0) - s_p'(0) T_p(s_p(0)).
@@ -44,34 +47,52 @@ fn second_order_for(name: &str) -> f64 {
 fn jib_line_error_follows_the_analytic_second_order_response() {
     let worst = second_order_for("jib_line");
     eprintln!("largest deviation from the analytic response: {worst:.3e}");
-    assert!(worst < 1e-6, "largest deviation from the analytic response: {worst:.3e}");
+    assert!(
+        worst < 1e-6,
+        "largest deviation from the analytic response: {worst:.3e}"
+    );
 }
 
 #[test]
 fn jib_circle_error_follows_the_analytic_second_order_response() {
     let worst = second_order_for("jib_circle");
     eprintln!("largest deviation from the analytic response: {worst:.3e}");
-    assert!(worst < 1e-6, "largest deviation from the analytic response: {worst:.3e}");
+    assert!(
+        worst < 1e-6,
+        "largest deviation from the analytic response: {worst:.3e}"
+    );
 }
 
 #[test]
 fn scooter_helix_error_follows_the_analytic_second_order_response() {
     let worst = second_order_for("scooter_helix");
     eprintln!("largest deviation from the analytic response: {worst:.3e}");
-    assert!(worst < 1e-6, "largest deviation from the analytic response: {worst:.3e}");
+    assert!(
+        worst < 1e-6,
+        "largest deviation from the analytic response: {worst:.3e}"
+    );
 }
 
 #[test]
 fn unicycle_error_follows_the_analytic_second_order_response() {
     let worst = second_order_for("unicycle_waypoints");
     eprintln!("largest deviation from the analytic response: {worst:.3e}");
-    assert!(worst < 1e-6, "largest deviation from the analytic response: {worst:.3e}");
+    assert!(
+        worst < 1e-6,
+        "largest deviation from the analytic response: {worst:.3e}"
+    );
 }
 
 #[test]
 fn full_gain_matrices_give_each_component_its_own_poles() {
     // K_p = p1 p2, K_d = -(p1 + p2) per component: poles (-1, -3) on x, (-2, -2) on y.
-    let s = common::jib("jib_line", &[("controller.kp", "[3.0, 4.0]"), ("controller.kd", "[4.0, 4.0]")]);
+    let s = common::jib(
+        "jib_line",
+        &[
+            ("controller.kp", "[3.0, 4.0]"),
+            ("controller.kd", "[4.0, 4.0]"),
+        ],
+    );
     let sink = run(&s).unwrap();
     let tp = s.follower.path.eval(s.state.sp).tangent;
     let dy0 = s.state.tc - tp * s.state.dsp;
@@ -89,8 +110,19 @@ fn full_gain_matrices_give_each_component_its_own_poles() {
 }
 
 fn traced_paths_agree(name: &str, other_profile: &str) -> f64 {
-    let (a, b) = match (scenario(name, &[]), scenario(name, &[("operator.profile", other_profile)])) {
-        (AnyScenario::Jib(a), AnyScenario::Jib(b)) => (run(&a).unwrap().rows.iter().map(|r| (r.s, r.config.as_slice().to_vec())).collect::<Vec<_>>(), run(&b).unwrap()),
+    let (a, b) = match (
+        scenario(name, &[]),
+        scenario(name, &[("operator.profile", other_profile)]),
+    ) {
+        (AnyScenario::Jib(a), AnyScenario::Jib(b)) => (
+            run(&a)
+                .unwrap()
+                .rows
+                .iter()
+                .map(|r| (r.s, r.config.as_slice().to_vec()))
+                .collect::<Vec<_>>(),
+            run(&b).unwrap(),
+        ),
         _ => unreachable!(),
     };
     let mut worst: f64 = 0.0;
@@ -110,13 +142,22 @@ fn path_traced_does_not_depend_on_the_speed_profile() {
     // The same worlds, pushed at a constant 1.5 instead of the 0.5 -> 2.5 -> 0.5 ramp.
     for name in ["jib_line", "jib_circle"] {
         let worst = traced_paths_agree(name, "[[0.0, 1.5], [8.0, 1.5]]");
-        assert!(worst < 1e-6, "{name}: traced curves differ by {worst:.3e} at equal pathlength");
+        assert!(
+            worst < 1e-6,
+            "{name}: traced curves differ by {worst:.3e} at equal pathlength"
+        );
     }
 }
 
 #[test]
 fn scooter_path_does_not_depend_on_the_speed_profile() {
-    let (a, b) = match (scenario("scooter_helix", &[]), scenario("scooter_helix", &[("operator.profile", "[[0.0, 0.9], [10.0, 0.9]]")])) {
+    let (a, b) = match (
+        scenario("scooter_helix", &[]),
+        scenario(
+            "scooter_helix",
+            &[("operator.profile", "[[0.0, 0.9], [10.0, 0.9]]")],
+        ),
+    ) {
         (AnyScenario::Scooter(a), AnyScenario::Scooter(b)) => (run(&a).unwrap(), run(&b).unwrap()),
         _ => unreachable!(),
     };
@@ -126,35 +167,88 @@ fn scooter_path_does_not_depend_on_the_speed_profile() {
             worst = worst.max((c - r.config).norm());
         }
     }
-    assert!(worst < 1e-6, "traced (x, y, theta) curves differ by {worst:.3e} at equal pathlength");
+    assert!(
+        worst < 1e-6,
+        "traced (x, y, theta) curves differ by {worst:.3e} at equal pathlength"
+    );
 }
 
 #[test]
 fn a_reversal_keeps_the_cobot_on_the_path() {
     // Converge going forward, then the operator pulls back: speed 1 -> -1 over t = 10..11 s.
-    let s = common::jib("jib_circle", &[("operator.profile", "[[0.0, 1.0], [10.0, 1.0], [11.0, -1.0], [16.0, -1.0]]"), ("sim.duration", "16.0")]);
+    let s = common::jib(
+        "jib_circle",
+        &[
+            (
+                "operator.profile",
+                "[[0.0, 1.0], [10.0, 1.0], [11.0, -1.0], [16.0, -1.0]]",
+            ),
+            ("sim.duration", "16.0"),
+        ],
+    );
     let sink = run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
-    let reversals: Vec<_> = sink.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).collect();
+    let reversals: Vec<_> = sink
+        .events
+        .iter()
+        .filter(|e| matches!(e, Event::Reversal { .. }))
+        .collect();
     assert_eq!(reversals.len(), 1, "events: {:?}", sink.events);
-    let before = sink.rows.iter().filter(|r| r.time > 9.0 && r.time < 10.5).map(|r| r.error.norm()).fold(0.0, f64::max);
-    let after = sink.rows.iter().filter(|r| r.time > 10.5).map(|r| r.error.norm()).fold(0.0, f64::max);
-    let dist_after = sink.rows.iter().filter(|r| r.time > 10.5).map(|r| r.distance).fold(0.0, f64::max);
-    assert!(before < 1e-4, "not converged before the reversal: {before:.3e}");
-    assert!(after < 1e-4, "left the path after the reversal: |dR| up to {after:.3e}");
-    assert!(dist_after < 1e-4, "distance to the path after the reversal up to {dist_after:.3e}");
+    let before = sink
+        .rows
+        .iter()
+        .filter(|r| r.time > 9.0 && r.time < 10.5)
+        .map(|r| r.error.norm())
+        .fold(0.0, f64::max);
+    let after = sink
+        .rows
+        .iter()
+        .filter(|r| r.time > 10.5)
+        .map(|r| r.error.norm())
+        .fold(0.0, f64::max);
+    let dist_after = sink
+        .rows
+        .iter()
+        .filter(|r| r.time > 10.5)
+        .map(|r| r.distance)
+        .fold(0.0, f64::max);
+    assert!(
+        before < 1e-4,
+        "not converged before the reversal: {before:.3e}"
+    );
+    assert!(
+        after < 1e-4,
+        "left the path after the reversal: |dR| up to {after:.3e}"
+    );
+    assert!(
+        dist_after < 1e-4,
+        "distance to the path after the reversal up to {dist_after:.3e}"
+    );
     // It really went back: the reference pathlength decreases at the end.
     let last = sink.rows.last().unwrap();
     let at_rev = sink.rows.iter().find(|r| r.time >= 10.5).unwrap();
-    assert!(last.sp < at_rev.sp - 3.0, "s_p went from {} to {}", at_rev.sp, last.sp);
+    assert!(
+        last.sp < at_rev.sp - 3.0,
+        "s_p went from {} to {}",
+        at_rev.sp,
+        last.sp
+    );
     assert!(last.config.iter().all(|v| v.is_finite()));
 }
 
 #[test]
 fn a_start_perpendicular_to_the_path_is_rejected_by_name() {
     // Jib at (1.5, 0) moving along +y; the line y = 0 runs along x: T . T_p = 0.
-    let err = World::from_text("perp.toml", bundled("jib_line"), &[("path.direction".into(), "[1.0, 0.0]".into())]).unwrap_err();
+    let err = World::from_text(
+        "perp.toml",
+        bundled("jib_line"),
+        &[("path.direction".into(), "[1.0, 0.0]".into())],
+    )
+    .unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("initial.direction") && msg.contains("perpendicular"), "{msg}");
+    assert!(
+        msg.contains("initial.direction") && msg.contains("perpendicular"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -162,16 +256,38 @@ fn a_perpendicular_configuration_stops_with_a_clear_error_and_no_nan() {
     // Moving along +y at (1.5, 0) onto a path that runs along x: T . T_p = 0 exactly.
     // The law must refuse rather than divide by T . T_p.
     let mut s = common::jib("jib_line", &[]);
-    let line = cobot::path::Line::new(nalgebra::Vector2::new(0.0, 0.0), nalgebra::Vector2::new(1.0, 0.0)).unwrap();
+    let line = cobot::path::Line::new(
+        nalgebra::Vector2::new(0.0, 0.0),
+        nalgebra::Vector2::new(1.0, 0.0),
+    )
+    .unwrap();
     s.follower.path = std::sync::Arc::new(line);
     s.state.sp = 1.5;
     match run(&s) {
-        Err((RunError::Control { error: e @ ControlError::Perpendicular { alignment, .. }, time }, sink)) => {
+        Err((
+            RunError::Control {
+                error: e @ ControlError::Perpendicular { alignment, .. },
+                time,
+            },
+            sink,
+        )) => {
             assert!(alignment.abs() < 1e-12 && time == 0.0);
             assert!(e.to_string().contains("perpendicular"), "{e}");
-            assert!(sink.rows.iter().all(|r| r.error.iter().all(|v| v.is_finite())));
-            assert!(sink.events.iter().any(|e| matches!(e, Event::Singularity { .. })), "no singularity event: {:?}", sink.events);
+            assert!(sink
+                .rows
+                .iter()
+                .all(|r| r.error.iter().all(|v| v.is_finite())));
+            assert!(
+                sink.events
+                    .iter()
+                    .any(|e| matches!(e, Event::Singularity { .. })),
+                "no singularity event: {:?}",
+                sink.events
+            );
         }
-        other => panic!("expected a singularity error, got {:?}", other.map(|s| s.rows.len()).map_err(|e| e.0.to_string())),
+        other => panic!(
+            "expected a singularity error, got {:?}",
+            other.map(|s| s.rows.len()).map_err(|e| e.0.to_string())
+        ),
     }
 }

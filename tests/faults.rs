@@ -6,7 +6,15 @@ mod common;
 
 use cobot::sim::{Event, MemorySink, Metrics, MetricsConfig};
 
-const KINDS: [&str; 7] = ["servo_stuck", "servo_slow", "sensor_dropout", "sensor_spike", "sensor_nan", "force_spike", "skip_update"];
+const KINDS: [&str; 7] = [
+    "servo_stuck",
+    "servo_slow",
+    "sensor_dropout",
+    "sensor_spike",
+    "sensor_nan",
+    "force_spike",
+    "skip_update",
+];
 
 #[test]
 fn every_fault_world_completes_reports_the_fault_and_recovers() {
@@ -14,25 +22,76 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
         let name = format!("fault_{kind}");
         let s = common::scooter(&name, &[]);
         let mut sink = MemorySink::default();
-        s.run(&s.settings, &mut sink, None).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let injected = sink.events.iter().filter(|e| matches!(e, Event::FaultInjected { .. })).count();
-        let ended = sink.events.iter().filter(|e| matches!(e, Event::FaultEnded { .. })).count();
-        assert_eq!((injected, ended), (1, 1), "{name}: events {:?}", sink.events);
-        let holds = sink.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count();
-        let resumes = sink.events.iter().filter(|e| matches!(e, Event::Resume { .. })).count();
+        s.run(&s.settings, &mut sink, None)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let injected = sink
+            .events
+            .iter()
+            .filter(|e| matches!(e, Event::FaultInjected { .. }))
+            .count();
+        let ended = sink
+            .events
+            .iter()
+            .filter(|e| matches!(e, Event::FaultEnded { .. }))
+            .count();
+        assert_eq!(
+            (injected, ended),
+            (1, 1),
+            "{name}: events {:?}",
+            sink.events
+        );
+        let holds = sink
+            .events
+            .iter()
+            .filter(|e| matches!(e, Event::Hold { .. }))
+            .count();
+        let resumes = sink
+            .events
+            .iter()
+            .filter(|e| matches!(e, Event::Resume { .. }))
+            .count();
         // Faults the readings reveal get the passive response, and it ends.
         let detectable = !matches!(kind, "force_spike" | "skip_update");
         if detectable {
-            assert!(holds >= 1 && resumes == holds, "{name}: {holds} holds, {resumes} resumes");
-            assert!(sink.rows.iter().any(|r| r.mode == 1.0), "{name}: no hold in the rows");
+            assert!(
+                holds >= 1 && resumes == holds,
+                "{name}: {holds} holds, {resumes} resumes"
+            );
+            assert!(
+                sink.rows.iter().any(|r| r.mode == 1.0),
+                "{name}: no hold in the rows"
+            );
         }
-        assert!(sink.rows.iter().all(|r| r.config.iter().chain(r.steering.iter()).chain(r.steering_rate.iter()).chain(r.error.iter()).all(|v| v.is_finite()) && r.alignment.is_finite() && r.speed.is_finite()), "{name}: a NaN in the state");
+        assert!(
+            sink.rows.iter().all(|r| r
+                .config
+                .iter()
+                .chain(r.steering.iter())
+                .chain(r.steering_rate.iter())
+                .chain(r.error.iter())
+                .all(|v| v.is_finite())
+                && r.alignment.is_finite()
+                && r.speed.is_finite()),
+            "{name}: a NaN in the state"
+        );
         // Never a jump in the commanded rate beyond what the servo can follow.
-        let worst = sink.rows.windows(2).map(|w| (w[1].steering_rate - w[0].steering_rate).amax()).fold(0.0, f64::max);
-        assert!(worst <= s.supervisor.max_rate_change * (1.0 + 1e-12), "{name}: commanded rate jumped by {worst} > {}", s.supervisor.max_rate_change);
+        let worst = sink
+            .rows
+            .windows(2)
+            .map(|w| (w[1].steering_rate - w[0].steering_rate).amax())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= s.supervisor.max_rate_change * (1.0 + 1e-12),
+            "{name}: commanded rate jumped by {worst} > {}",
+            s.supervisor.max_rate_change
+        );
         // Back on the path by the end.
         let last = sink.rows.last().unwrap();
-        assert!(last.error.norm() < 1e-3, "{name}: final error {:.3e}", last.error.norm());
+        assert!(
+            last.error.norm() < 1e-3,
+            "{name}: final error {:.3e}",
+            last.error.norm()
+        );
         eprintln!("{name}: {holds} hold(s), held {:.3} s, largest rate change per step {worst:.3} rad/s, final error {:.2e}", sink.rows.iter().filter(|r| r.mode == 1.0).count() as f64 * s.settings.dt, last.error.norm());
     }
 }
@@ -43,14 +102,27 @@ fn a_nominal_run_never_holds() {
         let s = common::scooter(name, &[]);
         let mut sink = MemorySink::default();
         s.run(&s.settings, &mut sink, None).unwrap();
-        assert!(!sink.events.iter().any(|e| matches!(e, Event::Hold { .. })), "{name}: {:?}", sink.events);
+        assert!(
+            !sink.events.iter().any(|e| matches!(e, Event::Hold { .. })),
+            "{name}: {:?}",
+            sink.events
+        );
     }
 }
 
 #[test]
 fn faults_are_in_the_csv_and_the_summary() {
     let csv = std::env::temp_dir().join(format!("cobot-fault-{}.csv", std::process::id()));
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "fault_sensor_nan", "--csv", csv.to_str().unwrap(), "--json"]).output().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args([
+            "run",
+            "fault_sensor_nan",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--json",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success());
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["faults_injected"].as_u64(), Some(1));
@@ -58,27 +130,57 @@ fn faults_are_in_the_csv_and_the_summary() {
     assert!(v["hold_time"].as_f64().unwrap() > 0.2);
     let text = std::fs::read_to_string(&csv).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let mode = header.iter().position(|h| *h == "mode").expect("a mode column");
-    let held = text.lines().skip(1).filter(|l| l.split(',').nth(mode) == Some("1")).count();
+    let mode = header
+        .iter()
+        .position(|h| *h == "mode")
+        .expect("a mode column");
+    let held = text
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(mode) == Some("1"))
+        .count();
     assert!((290..=400).contains(&held), "{held} held rows");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "fault_sensor_nan"]).output().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args(["run", "fault_sensor_nan"])
+        .output()
+        .unwrap();
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("faults injected") && out.contains("holds"), "{out}");
+    assert!(
+        out.contains("faults injected") && out.contains("holds"),
+        "{out}"
+    );
 }
 
 #[test]
 fn bad_faults_are_rejected_by_key() {
     let push = common::bundled("scooter_push");
     for (fault, needle) in [
-        ("kind = \"servo_stuck\"\nstart = 1.0\nduration = 0.5\ncvt = 3", "faults.0.cvt"),
-        ("kind = \"servo_slow\"\nstart = 1.0\nduration = 0.5\nfactor = 2.0", "faults.0.factor"),
-        ("kind = \"sensor_nan\"\nstart = 1.0\nduration = 0.5", "faults.0.sensor"),
-        ("kind = \"force_spike\"\nstart = 1.0\nduration = 0.5\nforce = [1.0]", "faults.0.force"),
-        ("kind = \"skip_update\"\nstart = 1.0\nduration = -0.5", "faults.0.duration"),
+        (
+            "kind = \"servo_stuck\"\nstart = 1.0\nduration = 0.5\ncvt = 3",
+            "faults.0.cvt",
+        ),
+        (
+            "kind = \"servo_slow\"\nstart = 1.0\nduration = 0.5\nfactor = 2.0",
+            "faults.0.factor",
+        ),
+        (
+            "kind = \"sensor_nan\"\nstart = 1.0\nduration = 0.5",
+            "faults.0.sensor",
+        ),
+        (
+            "kind = \"force_spike\"\nstart = 1.0\nduration = 0.5\nforce = [1.0]",
+            "faults.0.force",
+        ),
+        (
+            "kind = \"skip_update\"\nstart = 1.0\nduration = -0.5",
+            "faults.0.duration",
+        ),
         ("kind = \"meteor\"\nstart = 1.0\nduration = 0.5", "meteor"),
     ] {
         let text = format!("{push}\n[[faults]]\n{fault}\n");
-        let err = cobot::world::World::from_text("f.toml", &text, &[]).unwrap_err().to_string();
+        let err = cobot::world::World::from_text("f.toml", &text, &[])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(needle), "{fault}: {err}");
     }
 }
@@ -87,14 +189,30 @@ fn bad_faults_are_rejected_by_key() {
 /// do not drift (the hour-long figures are in the README).
 #[test]
 fn a_soak_run_stays_bounded() {
-    let s = common::scooter("scooter_push", &[("sim.duration", "240"), ("sim.log_every", "10")]);
+    let s = common::scooter(
+        "scooter_push",
+        &[("sim.duration", "240"), ("sim.log_every", "10")],
+    );
     let mut sink = MemorySink::default();
     s.run(&s.settings, &mut sink, None).unwrap();
-    let window = |a: f64, b: f64| sink.rows.iter().filter(|r| r.time >= a && r.time < b).map(|r| r.distance).fold(0.0, f64::max);
+    let window = |a: f64, b: f64| {
+        sink.rows
+            .iter()
+            .filter(|r| r.time >= a && r.time < b)
+            .map(|r| r.distance)
+            .fold(0.0, f64::max)
+    };
     let (early, late) = (window(20.0, 60.0), window(200.0, 240.0));
-    let slip = sink.rows.iter().map(|r| r.plant.slip.amax()).fold(0.0, f64::max);
+    let slip = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.slip.amax())
+        .fold(0.0, f64::max);
     eprintln!("soak 240 s: largest distance to the path 20-60 s {early:.3e}, 200-240 s {late:.3e}; peak slip {slip:.2e} m/s");
-    assert!(late < 1e-3 && late <= 1.5 * early.max(1e-6), "distance grew from {early:.3e} to {late:.3e}");
+    assert!(
+        late < 1e-3 && late <= 1.5 * early.max(1e-6),
+        "distance grew from {early:.3e} to {late:.3e}"
+    );
     assert!(slip < 1e-4, "peak slip {slip:.3e}");
     let mut m = Metrics::new(MetricsConfig::default());
     for r in &sink.rows {
@@ -114,10 +232,25 @@ fn the_supervisor_limits_are_world_fields() {
         let s = common::scooter("scooter_helix", &set);
         let mut sink = MemorySink::default();
         s.run(&s.settings, &mut sink, None).unwrap();
-        sink.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count()
+        sink.events
+            .iter()
+            .filter(|e| matches!(e, Event::Hold { .. }))
+            .count()
     };
     assert!(holds(&[]) >= 1);
-    assert_eq!(holds(&[("controller.supervisor.disagreement_limit", "0.05"), ("controller.supervisor.jump_limit", "0.5")]), 0);
-    let err = cobot::world::World::from_text("s.toml", common::bundled("scooter_push"), &[("controller.supervisor.clear_time".into(), "-1".into())]).unwrap_err().to_string();
+    assert_eq!(
+        holds(&[
+            ("controller.supervisor.disagreement_limit", "0.05"),
+            ("controller.supervisor.jump_limit", "0.5")
+        ]),
+        0
+    );
+    let err = cobot::world::World::from_text(
+        "s.toml",
+        common::bundled("scooter_push"),
+        &[("controller.supervisor.clear_time".into(), "-1".into())],
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("controller.supervisor.clear_time"), "{err}");
 }

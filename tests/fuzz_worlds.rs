@@ -23,12 +23,21 @@ fn mutate(base: &str, ops: &[(usize, u8, String)]) -> String {
             }
             2 => {
                 // Replace a number-ish run with the text.
-                let end = s[p..].iter().position(|b| !(b.is_ascii_digit() || *b == b'.' || *b == b'-')).map_or(s.len(), |e| p + e);
+                let end = s[p..]
+                    .iter()
+                    .position(|b| !(b.is_ascii_digit() || *b == b'.' || *b == b'-'))
+                    .map_or(s.len(), |e| p + e);
                 s.splice(p..end, text.bytes());
             }
             _ => {
-                let line_start = s[..p].iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-                let line_end = s[p..].iter().position(|&b| b == b'\n').map_or(s.len(), |e| p + e);
+                let line_start = s[..p]
+                    .iter()
+                    .rposition(|&b| b == b'\n')
+                    .map_or(0, |i| i + 1);
+                let line_end = s[p..]
+                    .iter()
+                    .position(|&b| b == b'\n')
+                    .map_or(s.len(), |e| p + e);
                 s.drain(line_start..line_end);
             }
         }
@@ -90,14 +99,25 @@ proptest! {
 /// stops with an error, and nothing it logged is NaN.
 #[test]
 fn short_runs_of_overridden_worlds_never_panic() {
-    let overrides = [("controller.lambda", "50"), ("controller.heading_gain", "1e6"), ("operator.speed", "1e3"), ("sim.dt", "0.5"), ("initial.sp", "1e9")];
+    let overrides = [
+        ("controller.lambda", "50"),
+        ("controller.heading_gain", "1e6"),
+        ("operator.speed", "1e3"),
+        ("sim.dt", "0.5"),
+        ("initial.sp", "1e9"),
+    ];
     for (name, _) in cobot::cli::BUNDLED {
         for (k, v) in overrides {
-            let mut set = vec![(k.to_string(), v.to_string()), ("sim.duration".to_string(), "1.0".to_string())];
+            let mut set = vec![
+                (k.to_string(), v.to_string()),
+                ("sim.duration".to_string(), "1.0".to_string()),
+            ];
             if k == "operator.speed" {
                 set.push(("operator.profile".into(), "[[0.0, 1e3]]".into()));
             }
-            let Ok(w) = World::from_text(name, common::bundled(name), &set) else { continue };
+            let Ok(w) = World::from_text(name, common::bundled(name), &set) else {
+                continue;
+            };
             let Ok(s) = w.build() else { continue };
             match s {
                 cobot::world::AnyScenario::Jib(s) => check(common::run(&s)),
@@ -108,13 +128,19 @@ fn short_runs_of_overridden_worlds_never_panic() {
     }
 }
 
-fn check<const N: usize, const C: usize>(r: Result<cobot::sim::MemorySink<N, C>, (cobot::sim::RunError, cobot::sim::MemorySink<N, C>)>) {
+fn check<const N: usize, const C: usize>(
+    r: Result<cobot::sim::MemorySink<N, C>, (cobot::sim::RunError, cobot::sim::MemorySink<N, C>)>,
+) {
     let sink = match r {
         Ok(s) => s,
         Err((_, s)) => s,
     };
     for row in &sink.rows {
-        assert!(row.config.iter().all(|v| v.is_finite()), "a NaN was logged at t = {}", row.time);
+        assert!(
+            row.config.iter().all(|v| v.is_finite()),
+            "a NaN was logged at t = {}",
+            row.time
+        );
     }
 }
 
@@ -167,13 +193,28 @@ proptest! {
     }
 }
 
-fn hold_within_grip<const N: usize, const C: usize>(r: Result<cobot::sim::MemorySink<N, C>, (cobot::sim::RunError, cobot::sim::MemorySink<N, C>)>) {
+fn hold_within_grip<const N: usize, const C: usize>(
+    r: Result<cobot::sim::MemorySink<N, C>, (cobot::sim::RunError, cobot::sim::MemorySink<N, C>)>,
+) {
     let sink = match r {
         Ok(s) => s,
         Err((e, _)) => panic!("a fixture run failed: {e}"),
     };
-    assert!(sink.rows.iter().all(|r| r.config.iter().chain(r.steering_rate.iter()).all(|v| v.is_finite())), "a NaN was logged");
-    let skidded = sink.events.iter().any(|e| matches!(e, cobot::sim::Event::Skid { .. }));
+    assert!(
+        sink.rows.iter().all(|r| r
+            .config
+            .iter()
+            .chain(r.steering_rate.iter())
+            .all(|v| v.is_finite())),
+        "a NaN was logged"
+    );
+    let skidded = sink
+        .events
+        .iter()
+        .any(|e| matches!(e, cobot::sim::Event::Skid { .. }));
     let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
-    assert!(skidded || deepest < 2e-2, "{deepest} m into a wall without a skid");
+    assert!(
+        skidded || deepest < 2e-2,
+        "{deepest} m into a wall without a skid"
+    );
 }

@@ -9,9 +9,16 @@ fn rigid_spec() -> ScooterPhysicsSpec {
     ScooterPhysicsSpec {
         mass: 20.0,
         thickness: 0.05,
-        wheels: [WheelPhysics { mu: 100.0, creep: 0.0 }; 3],
+        wheels: [WheelPhysics {
+            mu: 100.0,
+            creep: 0.0,
+        }; 3],
         // An ideal servo: the prescribed steering is what the wheels do.
-        servo: ServoSpec { rate_limit: 1e9, accel_limit: 1e12, bandwidth: 1e9 },
+        servo: ServoSpec {
+            rate_limit: 1e9,
+            accel_limit: 1e12,
+            bandwidth: 1e9,
+        },
         handle: [0.0, 0.0],
         gravity: 9.81,
         substeps: 1,
@@ -31,14 +38,21 @@ fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
     let phi0 = arch.steering_for(&r0, &t_body, &Vector3::zeros());
     let mut p = ScooterPhysics::new(arch.clone(), rigid_spec(), r0, phi0, t_body).unwrap();
     let com = p.center_of_mass();
-    assert!(com.norm() < 1e-12, "the default wheel triangle has its centroid at the reference point");
+    assert!(
+        com.norm() < 1e-12,
+        "the default wheel triangle has its centroid at the reference point"
+    );
     let m_app = t_body.dot(&(Vector3::new(20.0, 20.0, p.inertia()).component_mul(&t_body)));
     let (dt, steps, f) = (1e-3, 10_000, 2.0);
     let mut work = 0.0;
     for k in 0..steps {
         let s = p.sensors(k as f64 * dt);
         let (sn, c) = s.config.z.sin_cos();
-        let dir = Vector3::new(c * t_body.x - sn * t_body.y, sn * t_body.x + c * t_body.y, t_body.z);
+        let dir = Vector3::new(
+            c * t_body.x - sn * t_body.y,
+            sn * t_body.x + c * t_body.y,
+            t_body.z,
+        );
         let want = arch.steering_for(&s.config, &dir, &s.steering);
         // The servos turn during the coming step: steer to where the headings must be
         // now, plus the chassis rotation over the step (the wheels keep their angle in
@@ -66,14 +80,20 @@ fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
     eprintln!("after 10 s at 1 kHz: kinetic energy {ke:.6} J vs exact {ke_exact:.6} J (rel. error {ke_err:.2e}); position error {pos_err:.2e} m; theta error {:.2e} rad; energy balance residual {energy_residual:.2e}", (got.z - pose_exact.z).abs());
     assert!(ke_err < 0.01, "kinetic energy off by {ke_err:.3e}");
     assert!(pos_err < 0.005, "final position off by {pos_err:.3e} m");
-    assert!(energy_residual < 0.01, "KE - work residual {energy_residual:.3e}");
+    assert!(
+        energy_residual < 0.01,
+        "KE - work residual {energy_residual:.3e}"
+    );
 }
 
 #[test]
 fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
     let arch = Scooter::default();
     let mut spec = rigid_spec();
-    spec.wheels = [WheelPhysics { mu: 0.5, creep: 0.0 }; 3];
+    spec.wheels = [WheelPhysics {
+        mu: 0.5,
+        creep: 0.0,
+    }; 3];
     let r0 = Vector3::zeros();
     let t = Vector3::new(1.0, 0.0, 0.0);
     let phi = arch.steering_for(&r0, &t, &Vector3::zeros());
@@ -84,7 +104,11 @@ fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
     for k in 0..3000 {
         let time = k as f64 * dt;
         // Push along x; from 1.0 to 1.2 s shove sideways with 150 N > mu m g = 98 N.
-        let side = if (1.0..1.2).contains(&time) { 150.0 } else { 0.0 };
+        let side = if (1.0..1.2).contains(&time) {
+            150.0
+        } else {
+            0.0
+        };
         p.step(&Vector3::new(10.0, side, 0.0), &Vector3::zeros(), dt);
         let r = p.report();
         assert!(r.slip.iter().chain(r.force.iter()).all(|v| v.is_finite()));
@@ -96,13 +120,28 @@ fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
         // v_lat / (mu g) (here under 0.1 s), and the wheels grip from then on.
         if time > 1.5 {
             assert!(r.skid.amax() == 0.0, "still skidding at t = {time}");
-            assert!(r.slip.amax() < 1e-9, "slip {} after the shove at t = {time}", r.slip.amax());
+            assert!(
+                r.slip.amax() < 1e-9,
+                "slip {} after the shove at t = {time}",
+                r.slip.amax()
+            );
         }
     }
-    assert!(skidded && slipped > 0.01, "the shove did not skid: peak slip {slipped}");
+    assert!(
+        skidded && slipped > 0.01,
+        "the shove did not skid: peak slip {slipped}"
+    );
     let after = p.sensors(3.0);
-    assert!(after.config.y > 0.005, "the skid should have moved the chassis sideways: {}", after.config);
-    assert!(after.velocity.y.abs() < 1e-9, "rolling along x again: {}", after.velocity);
+    assert!(
+        after.config.y > 0.005,
+        "the skid should have moved the chassis sideways: {}",
+        after.config
+    );
+    assert!(
+        after.velocity.y.abs() < 1e-9,
+        "rolling along x again: {}",
+        after.velocity
+    );
 }
 
 mod common;
@@ -110,10 +149,18 @@ mod common;
 #[test]
 fn the_physics_plant_follows_the_kinematic_plant_on_the_scooter_helix() {
     // Stiff wheels and a fast servo, pushed by the speed operator.
-    let stiff = [("plant.servo.bandwidth", "1000"), ("plant.wheels.0.mu", "3"), ("plant.wheels.1.mu", "3"), ("plant.wheels.2.mu", "3")];
+    let stiff = [
+        ("plant.servo.bandwidth", "1000"),
+        ("plant.wheels.0.mu", "3"),
+        ("plant.wheels.1.mu", "3"),
+        ("plant.wheels.2.mu", "3"),
+    ];
     let mut phys = vec![("sim.plant", "\"physics\"")];
     phys.extend(stiff);
-    let (k, p) = match (common::scenario("scooter_helix", &[]), common::scenario("scooter_helix", &phys)) {
+    let (k, p) = match (
+        common::scenario("scooter_helix", &[]),
+        common::scenario("scooter_helix", &phys),
+    ) {
         (cobot::world::AnyScenario::Scooter(k), cobot::world::AnyScenario::Scooter(p)) => (k, p),
         _ => unreachable!(),
     };
@@ -130,10 +177,19 @@ fn the_physics_plant_follows_the_kinematic_plant_on_the_scooter_helix() {
             compared += 1;
         }
     }
-    let slip_rms = (ps.rows.iter().map(|r| r.plant.slip.norm_squared()).sum::<f64>() / (3 * ps.rows.len()) as f64).sqrt();
+    let slip_rms = (ps
+        .rows
+        .iter()
+        .map(|r| r.plant.slip.norm_squared())
+        .sum::<f64>()
+        / (3 * ps.rows.len()) as f64)
+        .sqrt();
     eprintln!("physics vs kinematic on scooter_helix: largest distance at equal pathlength {worst:.3e} over {compared} points; lateral slip rms {slip_rms:.2e} m/s");
     assert!(compared > 5000);
-    assert!(worst < 0.01, "the traced curves differ by {worst:.4} at equal pathlength");
+    assert!(
+        worst < 0.01,
+        "the traced curves differ by {worst:.4} at equal pathlength"
+    );
 }
 
 #[test]
@@ -145,9 +201,21 @@ fn a_nominal_physics_run_rolls_without_skidding_and_slips_under_1e_4_m_per_s() {
     let mut sink = cobot::sim::MemorySink::default();
     s.run(&s.settings, &mut sink, None).unwrap();
     let n = (3 * sink.rows.len()) as f64;
-    let rms = (sink.rows.iter().map(|r| r.plant.slip.norm_squared()).sum::<f64>() / n).sqrt();
+    let rms = (sink
+        .rows
+        .iter()
+        .map(|r| r.plant.slip.norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt();
     let skid = sink.rows.iter().any(|r| r.plant.skid.amax() > 0.0);
-    eprintln!("nominal scooter_helix on the physics plant: lateral slip rms {rms:.2e} m/s, peak {:.2e}", sink.rows.iter().map(|r| r.plant.slip.amax()).fold(0.0, f64::max));
+    eprintln!(
+        "nominal scooter_helix on the physics plant: lateral slip rms {rms:.2e} m/s, peak {:.2e}",
+        sink.rows
+            .iter()
+            .map(|r| r.plant.slip.amax())
+            .fold(0.0, f64::max)
+    );
     assert!(!skid, "a wheel skidded in the nominal run");
     assert!(rms < 1e-4, "lateral slip rms {rms:.3e} m/s");
 }
@@ -155,7 +223,16 @@ fn a_nominal_physics_run_rolls_without_skidding_and_slips_under_1e_4_m_per_s() {
 #[test]
 fn the_jib_physics_plant_follows_the_kinematic_plant() {
     for name in ["jib_line", "jib_circle"] {
-        let (k, p) = match (common::scenario(name, &[]), common::scenario(name, &[("sim.plant", "\"physics\""), ("plant.servo.bandwidth", "1000")])) {
+        let (k, p) = match (
+            common::scenario(name, &[]),
+            common::scenario(
+                name,
+                &[
+                    ("sim.plant", "\"physics\""),
+                    ("plant.servo.bandwidth", "1000"),
+                ],
+            ),
+        ) {
             (cobot::world::AnyScenario::Jib(k), cobot::world::AnyScenario::Jib(p)) => (k, p),
             _ => unreachable!(),
         };
@@ -169,8 +246,13 @@ fn the_jib_physics_plant_follows_the_kinematic_plant() {
                 worst = worst.max((c - r.config).norm());
             }
         }
-        eprintln!("{name}: physics vs kinematic, largest distance at equal pathlength {worst:.3e} m");
-        assert!(worst < 0.01, "{name}: the traced curves differ by {worst:.4} m");
+        eprintln!(
+            "{name}: physics vs kinematic, largest distance at equal pathlength {worst:.3e} m"
+        );
+        assert!(
+            worst < 0.01,
+            "{name}: the traced curves differ by {worst:.4} m"
+        );
     }
 }
 
@@ -183,8 +265,24 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     use cobot::cobot::{Architecture, Jib, JointSpace};
     use cobot::plant::physics::{JibPhysics, JibPhysicsSpec, PhysicsPlant};
     use nalgebra::{Matrix2, Vector2};
-    let arch = Jib { rho: 0.8, pivot: Vector2::zeros() };
-    let spec = JibPhysicsSpec { boom_mass: 15.0, boom_length: 20.0, cart_mass: 10.0, cvt_mu: 100.0, cvt_preload: 1e4, cvt_creep: 0.0, servo: ServoSpec { rate_limit: 1e9, accel_limit: 1e12, bandwidth: 1e9 }, substeps: 1 };
+    let arch = Jib {
+        rho: 0.8,
+        pivot: Vector2::zeros(),
+    };
+    let spec = JibPhysicsSpec {
+        boom_mass: 15.0,
+        boom_length: 20.0,
+        cart_mass: 10.0,
+        cvt_mu: 100.0,
+        cvt_preload: 1e4,
+        cvt_creep: 0.0,
+        servo: ServoSpec {
+            rate_limit: 1e9,
+            accel_limit: 1e12,
+            bandwidth: 1e9,
+        },
+        substeps: 1,
+    };
     let phi = 0.9;
     let t = arch.cvts()[0].tangent(phi);
     let d = arch.transmission(0);

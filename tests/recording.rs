@@ -33,10 +33,16 @@ fn decode(path: &std::path::Path) -> Decoded {
         }
         if let LogMsg::ArrowMsg(_, arrow) = &msg {
             let chunk = Chunk::from_arrow_msg(arrow).unwrap();
-            chunks.entry(chunk.entity_path().to_string()).or_default().push(chunk);
+            chunks
+                .entry(chunk.entity_path().to_string())
+                .or_default()
+                .push(chunk);
         }
     }
-    Decoded { chunks, blueprint_messages }
+    Decoded {
+        chunks,
+        blueprint_messages,
+    }
 }
 
 /// Each logged step's scalars of a plot group, by step.
@@ -44,9 +50,17 @@ fn scalars(chunks: &[Chunk]) -> Vec<(i64, Vec<f64>)> {
     let id = re_chunk::ComponentIdentifier::from_static_str("Scalars:scalars");
     let mut out = Vec::new();
     for c in chunks {
-        let Some(steps) = c.timelines().get(&re_chunk::TimelineName::from_static_str("step")) else { continue };
+        let Some(steps) = c
+            .timelines()
+            .get(&re_chunk::TimelineName::from_static_str("step"))
+        else {
+            continue;
+        };
         let steps = steps.times_raw().to_vec();
-        let values: Vec<Vec<f64>> = c.iter_slices::<f64>(id).map(|s| s.iter().copied().collect()).collect();
+        let values: Vec<Vec<f64>> = c
+            .iter_slices::<f64>(id)
+            .map(|s| s.iter().copied().collect())
+            .collect();
         assert_eq!(steps.len(), values.len());
         out.extend(steps.into_iter().zip(values));
     }
@@ -57,29 +71,93 @@ fn scalars(chunks: &[Chunk]) -> Vec<(i64, Vec<f64>)> {
 #[test]
 fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
     let (rrd, csv) = (tmp("jib.rrd"), tmp("jib.csv"));
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "scooter_shove", "--set", "sim.duration=1.0", "--save", rrd.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args([
+            "run",
+            "scooter_shove",
+            "--set",
+            "sim.duration=1.0",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(!tmp("jib.partial.rrd").exists(), "the partial recording was not renamed");
+    assert!(
+        !tmp("jib.partial.rrd").exists(),
+        "the partial recording was not renamed"
+    );
     let d = decode(&rrd);
-    for entity in ["/world/file", "/world/settings", "/task/planned", "/task/traced", "/task/R", "/task/R_p", "/floor/chassis", "/floor/chassis/outline", "/floor/wheels", "/floor/handle_force", "/plots/error", "/plots/path", "/plots/steering/phi", "/plots/steering/rate", "/plots/steering/rate_measured", "/plots/slip", "/plots/force", "/plots/kinetic_energy", "/plots/disagreement", "/plots/mode", "/events"] {
-        assert!(d.chunks.contains_key(entity), "no entity {entity}; have {:?}", d.chunks.keys().collect::<Vec<_>>());
+    for entity in [
+        "/world/file",
+        "/world/settings",
+        "/task/planned",
+        "/task/traced",
+        "/task/R",
+        "/task/R_p",
+        "/floor/chassis",
+        "/floor/chassis/outline",
+        "/floor/wheels",
+        "/floor/handle_force",
+        "/plots/error",
+        "/plots/path",
+        "/plots/steering/phi",
+        "/plots/steering/rate",
+        "/plots/steering/rate_measured",
+        "/plots/slip",
+        "/plots/force",
+        "/plots/kinetic_energy",
+        "/plots/disagreement",
+        "/plots/mode",
+        "/events",
+    ] {
+        assert!(
+            d.chunks.contains_key(entity),
+            "no entity {entity}; have {:?}",
+            d.chunks.keys().collect::<Vec<_>>()
+        );
     }
-    for entity in ["/task/planned", "/world/file", "/world/settings", "/floor/chassis/outline"] {
-        assert!(d.chunks[entity].iter().all(|c| c.is_static()), "{entity} is not static");
+    for entity in [
+        "/task/planned",
+        "/world/file",
+        "/world/settings",
+        "/floor/chassis/outline",
+    ] {
+        assert!(
+            d.chunks[entity].iter().all(|c| c.is_static()),
+            "{entity} is not static"
+        );
     }
     assert!(d.chunks["/plots/error"].iter().any(|c| !c.is_static()));
-    assert!(d.blueprint_messages > 0, "no layout sent with the recording");
+    assert!(
+        d.blueprint_messages > 0,
+        "no layout sent with the recording"
+    );
     // One error sample per logged step, equal to the CSV's.
     let text = std::fs::read_to_string(&csv).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let (i_step, i_err) = (header.iter().position(|h| *h == "step").unwrap(), header.iter().position(|h| *h == "err_norm").unwrap());
-    let rows: Vec<(i64, f64)> = text.lines().skip(1).map(|l| {
-        let v: Vec<&str> = l.split(',').collect();
-        (v[i_step].parse().unwrap(), v[i_err].parse().unwrap())
-    }).collect();
+    let (i_step, i_err) = (
+        header.iter().position(|h| *h == "step").unwrap(),
+        header.iter().position(|h| *h == "err_norm").unwrap(),
+    );
+    let rows: Vec<(i64, f64)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            (v[i_step].parse().unwrap(), v[i_err].parse().unwrap())
+        })
+        .collect();
     // plots/error holds (err_x, err_y, err_theta, norm) per step.
     let rec = scalars(&d.chunks["/plots/error"]);
-    assert_eq!(rec.len(), rows.len(), "samples in the recording vs rows in the CSV");
+    assert_eq!(
+        rec.len(),
+        rows.len(),
+        "samples in the recording vs rows in the CSV"
+    );
     for ((s1, e1), (s2, e2)) in rec.iter().zip(&rows) {
         assert_eq!(s1, s2);
         assert_eq!(e1.len(), 4);
@@ -91,35 +169,79 @@ fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
 fn spawn_without_a_viewer_and_a_bad_url_say_so_without_panicking() {
     let empty = tmp("empty_path");
     std::fs::create_dir_all(&empty).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--spawn"]).env("PATH", &empty).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args(["run", "jib_line", "--spawn"])
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{msg}");
-    assert!(msg.contains("--spawn") && msg.contains("pip install rerun-sdk==0.36.3"), "{msg}");
+    assert!(
+        msg.contains("--spawn") && msg.contains("pip install rerun-sdk==0.36.3"),
+        "{msg}"
+    );
     assert!(!msg.contains("panicked"));
     // Asked to, the run goes on without the viewer and still saves.
     let rrd = tmp("optional.rrd");
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--spawn", "--viewer-optional", "--save", rrd.to_str().unwrap(), "--quiet"]).env("PATH", &empty).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args([
+            "run",
+            "jib_line",
+            "--spawn",
+            "--viewer-optional",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--quiet",
+        ])
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("running on without it"));
     assert!(decode(&rrd).chunks.contains_key("/plots/error"));
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "jib_line", "--connect", "not a url"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args(["run", "jib_line", "--connect", "not a url"])
+        .output()
+        .unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{msg}");
-    assert!(msg.contains("--connect") && msg.contains("not a Rerun viewer URL"), "{msg}");
+    assert!(
+        msg.contains("--connect") && msg.contains("not a Rerun viewer URL"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn a_sweep_recording_overlays_every_case_and_plots_the_metrics() {
     let rrd = tmp("sweep.rrd");
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["sweep", "jib_circle", "--set", "sim.duration=3", "--vary", "model.rho=0.9:1.1:4", "--save", rrd.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args([
+            "sweep",
+            "jib_circle",
+            "--set",
+            "sim.duration=3",
+            "--vary",
+            "model.rho=0.9:1.1:4",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d = decode(&rrd);
     assert!(d.chunks["/sweep/planned"].iter().all(|c| c.is_static()));
     for i in 0..4 {
-        assert!(d.chunks.contains_key(&format!("/sweep/cases/{i}")), "case {i} not drawn");
+        assert!(
+            d.chunks.contains_key(&format!("/sweep/cases/{i}")),
+            "case {i} not drawn"
+        );
     }
     let case = re_chunk::TimelineName::from_static_str("case");
-    let samples: usize = d.chunks["/metrics/final_error"].iter().map(|c| c.timelines()[&case].times_raw().len()).sum();
+    let samples: usize = d.chunks["/metrics/final_error"]
+        .iter()
+        .map(|c| c.timelines()[&case].times_raw().len())
+        .sum();
     assert_eq!(samples, 4);
     assert!(d.chunks.contains_key("/params/model.rho"));
     assert!(d.blueprint_messages > 0);
@@ -129,7 +251,17 @@ fn a_sweep_recording_overlays_every_case_and_plots_the_metrics() {
 fn an_interrupted_run_keeps_a_readable_recording_and_a_partial_csv() {
     let (rrd, csv) = (tmp("int.rrd"), tmp("int.csv"));
     let child = Command::new(env!("CARGO_BIN_EXE_cobot"))
-        .args(["run", "scooter_push", "--set", "sim.duration=3000", "--save", rrd.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--quiet"])
+        .args([
+            "run",
+            "scooter_push",
+            "--set",
+            "sim.duration=3000",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+            "--quiet",
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -137,61 +269,132 @@ fn an_interrupted_run_keeps_a_readable_recording_and_a_partial_csv() {
     // Wait until the run is under way (its partial CSV has rows), then Ctrl-C it.
     let partial_csv = tmp("int.csv.partial");
     let started = std::time::Instant::now();
-    while std::fs::metadata(&partial_csv).map(|m| m.len() < 200_000).unwrap_or(true) {
+    while std::fs::metadata(&partial_csv)
+        .map(|m| m.len() < 200_000)
+        .unwrap_or(true)
+    {
         assert!(started.elapsed().as_secs() < 60, "the run did not start");
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
-    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(killed.success());
     let out = child.wait_with_output().unwrap();
     let msg = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{msg}");
-    assert!(msg.contains("interrupted") && msg.contains("int.csv.partial") && msg.contains("int.partial.rrd"), "{msg}");
-    assert!(!csv.exists() && !rrd.exists(), "an interrupted run left complete-looking files");
+    assert!(
+        msg.contains("interrupted")
+            && msg.contains("int.csv.partial")
+            && msg.contains("int.partial.rrd"),
+        "{msg}"
+    );
+    assert!(
+        !csv.exists() && !rrd.exists(),
+        "an interrupted run left complete-looking files"
+    );
     // The partial recording decodes, with the steps up to the interruption.
     let d = decode(&tmp("int.partial.rrd"));
     let n = scalars(&d.chunks["/plots/error"]).len();
-    let rows = std::fs::read_to_string(&partial_csv).unwrap().lines().count() - 1;
-    assert!(n > 1000 && n <= rows + 1, "{n} recorded samples, {rows} CSV rows");
+    let rows = std::fs::read_to_string(&partial_csv)
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert!(
+        n > 1000 && n <= rows + 1,
+        "{n} recorded samples, {rows} CSV rows"
+    );
 }
 
 #[test]
 fn a_fault_and_its_response_are_in_the_recording() {
     let rrd = tmp("fault.rrd");
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "fault_sensor_nan", "--save", rrd.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args([
+            "run",
+            "fault_sensor_nan",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d = decode(&rrd);
     let mode = scalars(&d.chunks["/plots/mode"]);
     let held = mode.iter().filter(|(_, v)| v[0] > 0.5).count();
-    assert!((290..=400).contains(&held), "{held} held steps in the recording");
+    assert!(
+        (290..=400).contains(&held),
+        "{held} held steps in the recording"
+    );
     let id = re_chunk::ComponentIdentifier::from_static_str("TextLog:text");
-    let texts: Vec<String> = d.chunks["/events"].iter().flat_map(|c| c.iter_slices::<String>(id).flat_map(|s| s.into_iter().map(|x| x.to_string()).collect::<Vec<_>>()).collect::<Vec<_>>()).collect();
-    assert!(texts.iter().any(|t| t.contains("fault injected: steering sensor reads nan")), "{texts:?}");
-    assert!(texts.iter().any(|t| t.contains("holding the steering")), "{texts:?}");
+    let texts: Vec<String> = d.chunks["/events"]
+        .iter()
+        .flat_map(|c| {
+            c.iter_slices::<String>(id)
+                .flat_map(|s| s.into_iter().map(|x| x.to_string()).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.contains("fault injected: steering sensor reads nan")),
+        "{texts:?}"
+    );
+    assert!(
+        texts.iter().any(|t| t.contains("holding the steering")),
+        "{texts:?}"
+    );
 }
 
 #[test]
 fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
     let (rrd, csv) = (tmp("wall.rrd"), tmp("wall.csv"));
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot")).args(["run", "scooter_wall", "--save", rrd.to_str().unwrap(), "--csv", csv.to_str().unwrap(), "--quiet"]).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args([
+            "run",
+            "scooter_wall",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d = decode(&rrd);
-    assert!(d.chunks.get("/floor/fixtures/walls/0").is_some_and(|c| c.iter().all(|c| c.is_static())), "no static wall outline; have {:?}", d.chunks.keys().collect::<Vec<_>>());
+    assert!(
+        d.chunks
+            .get("/floor/fixtures/walls/0")
+            .is_some_and(|c| c.iter().all(|c| c.is_static())),
+        "no static wall outline; have {:?}",
+        d.chunks.keys().collect::<Vec<_>>()
+    );
     // plots/mode holds (mode, fixture) per step, equal to the CSV's columns.
     let text = std::fs::read_to_string(&csv).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let (i_mode, i_fixture) = (col("mode"), col("fixture"));
-    let csv_modes: Vec<(f64, f64)> = text.lines().skip(1).map(|l| {
-        let v: Vec<&str> = l.split(',').collect();
-        (v[i_mode].parse().unwrap(), v[i_fixture].parse().unwrap())
-    }).collect();
+    let csv_modes: Vec<(f64, f64)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            (v[i_mode].parse().unwrap(), v[i_fixture].parse().unwrap())
+        })
+        .collect();
     let recorded = scalars(&d.chunks["/plots/mode"]);
     assert_eq!(recorded.len(), csv_modes.len());
     for ((_, r), c) in recorded.iter().zip(&csv_modes) {
         assert_eq!((r[0], r[1]), *c);
     }
-    assert!(csv_modes.iter().any(|m| *m == (3.0, 0.0)) && csv_modes.iter().any(|m| *m == (2.0, -1.0)));
+    assert!(
+        csv_modes.iter().any(|m| *m == (3.0, 0.0)) && csv_modes.iter().any(|m| *m == (2.0, -1.0))
+    );
     assert!(d.chunks.contains_key("/plots/penetration"));
     // Each switch is a line of the event log: count the text log rows.
     let rows: usize = d.chunks["/events"].iter().map(|c| c.num_rows()).sum();

@@ -1,7 +1,9 @@
 //! Every transformation of SPEC sections 3 to 6 against central finite
 //! differences at random configurations.
 
-use cobot::cobot::kinematics::{coupling_from_joint, joint_tangent_curvature, task_tangent_from_joint};
+use cobot::cobot::kinematics::{
+    coupling_from_joint, joint_tangent_curvature, task_tangent_from_joint,
+};
 use cobot::cobot::{Architecture, Cvt, Jib, JointSpace, Kinematics, Scooter, Unicycle};
 use cobot::control::PathFollower;
 use nalgebra::{SMatrix, SVector, Vector2};
@@ -11,13 +13,20 @@ const H: f64 = 1e-4;
 
 /// A test curve through `r0` with unit tangent `t` and curvature `kn` at s = 0
 /// (arclength to second order there).
-fn curve<const N: usize>(r0: &SVector<f64, N>, t: &SVector<f64, N>, kn: &SVector<f64, N>, s: f64) -> SVector<f64, N> {
+fn curve<const N: usize>(
+    r0: &SVector<f64, N>,
+    t: &SVector<f64, N>,
+    kn: &SVector<f64, N>,
+    s: f64,
+) -> SVector<f64, N> {
     r0 + t * s + kn * (0.5 * s * s)
 }
 
 /// Tangent and curvature vector of a curve `f(s)` at 0 by central differences
 /// (parameterisation-free: `(f'' - (f'' . t) t) / |f'|^2`), and `|f'|`.
-fn fd_tangent_curvature<const M: usize>(f: impl Fn(f64) -> SVector<f64, M>) -> (SVector<f64, M>, SVector<f64, M>, f64) {
+fn fd_tangent_curvature<const M: usize>(
+    f: impl Fn(f64) -> SVector<f64, M>,
+) -> (SVector<f64, M>, SVector<f64, M>, f64) {
     let (p, m, z) = (f(H), f(-H), f(0.0));
     let d1 = (p - m) / (2.0 * H);
     let d2 = (p - z * 2.0 + m) / (H * H);
@@ -35,15 +44,27 @@ fn normal_to<const N: usize>(t: &SVector<f64, N>, v: SVector<f64, N>) -> SVector
 }
 
 /// (17) and (18) against finite differences of the coupling points.
-fn check_coupling<A: Architecture<N, C>, const N: usize, const C: usize>(a: &A, r0: SVector<f64, N>, t: SVector<f64, N>, kn: SVector<f64, N>) {
+fn check_coupling<A: Architecture<N, C>, const N: usize, const C: usize>(
+    a: &A,
+    r0: SVector<f64, N>,
+    t: SVector<f64, N>,
+    kn: SVector<f64, N>,
+) {
     for i in 0..C {
         let (ti, ratio) = a.coupling_tangent(&r0, &t, i);
         let kni = a.coupling_curvature(&r0, &t, &kn, i);
-        let (ti_fd, kni_fd, ratio_fd) = fd_tangent_curvature(|s| a.coupling_point(&curve(&r0, &t, &kn, s), i));
+        let (ti_fd, kni_fd, ratio_fd) =
+            fd_tangent_curvature(|s| a.coupling_point(&curve(&r0, &t, &kn, s), i));
         assert!((ti - ti_fd).norm() < 1e-7, "(17) cvt {i}: {ti} vs {ti_fd}");
-        assert!((ratio - ratio_fd).abs() < 1e-7 * ratio.max(1.0), "|J_i T| cvt {i}: {ratio} vs {ratio_fd}");
+        assert!(
+            (ratio - ratio_fd).abs() < 1e-7 * ratio.max(1.0),
+            "|J_i T| cvt {i}: {ratio} vs {ratio_fd}"
+        );
         let scale = kni.norm().max(1.0);
-        assert!((kni - kni_fd).norm() < 2e-5 * scale, "(18) cvt {i}: {kni} vs {kni_fd}");
+        assert!(
+            (kni - kni_fd).norm() < 2e-5 * scale,
+            "(18) cvt {i}: {kni} vs {kni_fd}"
+        );
         // The coupling Jacobian itself.
         let jac = a.coupling_jacobian(&r0, i);
         for k in 0..N {
@@ -57,23 +78,39 @@ fn check_coupling<A: Architecture<N, C>, const N: usize, const C: usize>(a: &A, 
 
 /// (7) and (9) against finite differences of L(R(s)), and the joint route (14),
 /// (15) against the direct one (17), (18).
-fn check_joint<A: JointSpace<N, C, J>, const N: usize, const C: usize, const J: usize>(a: &A, r0: SVector<f64, N>, t: SVector<f64, N>, kn: SVector<f64, N>) {
+fn check_joint<A: JointSpace<N, C, J>, const N: usize, const C: usize, const J: usize>(
+    a: &A,
+    r0: SVector<f64, N>,
+    t: SVector<f64, N>,
+    kn: SVector<f64, N>,
+) {
     let (tj, kj) = joint_tangent_curvature::<A, N, C, J>(a, &r0, &t, &kn);
     let (tj_fd, kj_fd, _) = fd_tangent_curvature(|s| a.joints(&curve(&r0, &t, &kn, s)));
     assert!((tj - tj_fd).norm() < 1e-7, "(7): {tj} vs {tj_fd}");
-    assert!((kj - kj_fd).norm() < 2e-5 * kj.norm().max(1.0), "(9): {kj} vs {kj_fd}");
+    assert!(
+        (kj - kj_fd).norm() < 2e-5 * kj.norm().max(1.0),
+        "(9): {kj} vs {kj_fd}"
+    );
     for i in 0..C {
         let (ti, kni) = coupling_from_joint::<A, N, C, J>(a, i, &tj, &kj);
         let (ti_d, _) = a.coupling_tangent(&r0, &t, i);
         let kni_d = a.coupling_curvature(&r0, &t, &kn, i);
         assert!((ti - ti_d).norm() < 1e-12, "(14) vs (17), cvt {i}");
-        assert!((kni - kni_d).norm() < 1e-9 * kni_d.norm().max(1.0), "(15) vs (18), cvt {i}: {kni} vs {kni_d}");
+        assert!(
+            (kni - kni_d).norm() < 1e-9 * kni_d.norm().max(1.0),
+            "(15) vs (18), cvt {i}: {kni} vs {kni_d}"
+        );
     }
 }
 
 /// The steering rates (22)/(26) in pathlength form against finite differences of
 /// the steering angle that realises the curve's tangent.
-fn check_steering<A: Architecture<N, C>, const N: usize, const C: usize>(a: &A, r0: SVector<f64, N>, t: SVector<f64, N>, kn: SVector<f64, N>) {
+fn check_steering<A: Architecture<N, C>, const N: usize, const C: usize>(
+    a: &A,
+    r0: SVector<f64, N>,
+    t: SVector<f64, N>,
+    kn: SVector<f64, N>,
+) {
     let cvts = a.cvts();
     let phi0 = a.steering_for(&r0, &t, &SVector::zeros());
     let angle_at = |s: f64| {
@@ -88,34 +125,64 @@ fn check_steering<A: Architecture<N, C>, const N: usize, const C: usize>(a: &A, 
     let fd = (d(H / 2.0) * 4.0 - d(H)) / 3.0;
     for i in 0..C {
         let _ = cvts[i];
-        assert!((rates.per_length[i] - fd[i]).abs() < 1e-6 * fd[i].abs().max(1.0), "steering rate cvt {i}: {} vs {}", rates.per_length[i], fd[i]);
+        assert!(
+            (rates.per_length[i] - fd[i]).abs() < 1e-6 * fd[i].abs().max(1.0),
+            "steering rate cvt {i}: {} vs {}",
+            rates.per_length[i],
+            fd[i]
+        );
     }
 }
 
 /// The forward transformation inverts the tangent transformation.
-fn check_forward<A: Architecture<N, C>, const N: usize, const C: usize>(a: &A, r0: SVector<f64, N>, t: SVector<f64, N>) {
+fn check_forward<A: Architecture<N, C>, const N: usize, const C: usize>(
+    a: &A,
+    r0: SVector<f64, N>,
+    t: SVector<f64, N>,
+) {
     let phi = a.steering_for(&r0, &t, &SVector::zeros());
     let f = a.forward(&r0, &phi);
-    assert!((f.direction.dot(&t).abs() - 1.0).abs() < 1e-12, "forward: {} vs {t}", f.direction);
+    assert!(
+        (f.direction.dot(&t).abs() - 1.0).abs() < 1e-12,
+        "forward: {} vs {t}",
+        f.direction
+    );
     assert!(f.disagreement < 1e-12, "disagreement {}", f.disagreement);
 }
 
 fn v2() -> impl Strategy<Value = SVector<f64, 2>> {
-    (-1.0..1.0f64, -1.0..1.0f64).prop_map(|(a, b)| SVector::<f64, 2>::new(a, b)).prop_filter("non-zero", |v| v.norm() > 0.1)
+    (-1.0..1.0f64, -1.0..1.0f64)
+        .prop_map(|(a, b)| SVector::<f64, 2>::new(a, b))
+        .prop_filter("non-zero", |v| v.norm() > 0.1)
 }
 fn v3() -> impl Strategy<Value = SVector<f64, 3>> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_map(|(a, b, c)| SVector::<f64, 3>::new(a, b, c)).prop_filter("non-zero", |v| v.norm() > 0.1)
+    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64)
+        .prop_map(|(a, b, c)| SVector::<f64, 3>::new(a, b, c))
+        .prop_filter("non-zero", |v| v.norm() > 0.1)
 }
 
 fn jib() -> impl Strategy<Value = Jib> {
-    (0.3..3.0f64, -0.5..0.5f64, -0.5..0.5f64).prop_map(|(rho, px, py)| Jib { rho, pivot: Vector2::new(px, py) })
+    (0.3..3.0f64, -0.5..0.5f64, -0.5..0.5f64).prop_map(|(rho, px, py)| Jib {
+        rho,
+        pivot: Vector2::new(px, py),
+    })
 }
 
 fn scooter() -> impl Strategy<Value = Scooter> {
-    (0.1..0.5f64, 0.0..1.0f64, 0.1..0.5f64, 1.5..2.5f64, 0.1..0.5f64, 3.5..4.5f64).prop_map(|(r0, a0, r1, a1, r2, a2)| {
-        let at = |r: f64, a: f64| Vector2::new(r * a.cos(), r * a.sin());
-        Scooter { wheels: [at(r0, a0), at(r1, a1), at(r2, a2)] }
-    })
+    (
+        0.1..0.5f64,
+        0.0..1.0f64,
+        0.1..0.5f64,
+        1.5..2.5f64,
+        0.1..0.5f64,
+        3.5..4.5f64,
+    )
+        .prop_map(|(r0, a0, r1, a1, r2, a2)| {
+            let at = |r: f64, a: f64| Vector2::new(r * a.cos(), r * a.sin());
+            Scooter {
+                wheels: [at(r0, a0), at(r1, a1), at(r2, a2)],
+            }
+        })
 }
 
 proptest! {

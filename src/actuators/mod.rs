@@ -31,7 +31,11 @@ fn default_bandwidth() -> f64 {
 
 impl Default for ServoSpec {
     fn default() -> Self {
-        ServoSpec { rate_limit: default_rate(), accel_limit: default_accel(), bandwidth: default_bandwidth() }
+        ServoSpec {
+            rate_limit: default_rate(),
+            accel_limit: default_accel(),
+            bandwidth: default_bandwidth(),
+        }
     }
 }
 
@@ -56,7 +60,13 @@ pub struct Servo {
 
 impl Servo {
     pub fn new(spec: ServoSpec, angle: f64) -> Self {
-        Servo { spec, angle, rate: 0.0, saturated: false, fault: None }
+        Servo {
+            spec,
+            angle,
+            rate: 0.0,
+            saturated: false,
+            fault: None,
+        }
     }
 
     /// Follows the commanded rate for `dt`: exact first-order lag toward the
@@ -89,7 +99,11 @@ mod tests {
 
     #[test]
     fn servo_lag_is_first_order_and_limits_hold() {
-        let spec = ServoSpec { rate_limit: 5.0, accel_limit: 1e9, bandwidth: 50.0 };
+        let spec = ServoSpec {
+            rate_limit: 5.0,
+            accel_limit: 1e9,
+            bandwidth: 50.0,
+        };
         let mut s = Servo::new(spec, 0.0);
         let dt = 1e-3;
         for _ in 0..20 {
@@ -101,8 +115,19 @@ mod tests {
             s.step(100.0, dt);
         }
         assert!(s.rate <= 5.0 + 1e-12 && s.saturated);
-        let mut a = Servo::new(ServoSpec { rate_limit: 100.0, accel_limit: 10.0, bandwidth: 1e6 }, 0.0);
+        let mut a = Servo::new(
+            ServoSpec {
+                rate_limit: 100.0,
+                accel_limit: 10.0,
+                bandwidth: 1e6,
+            },
+            0.0,
+        );
         a.step(50.0, dt);
-        assert!((a.rate - 0.01).abs() < 1e-12, "acceleration limit: {}", a.rate);
+        assert!(
+            (a.rate - 0.01).abs() < 1e-12,
+            "acceleration limit: {}",
+            a.rate
+        );
     }
 }

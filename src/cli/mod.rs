@@ -23,7 +23,9 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run a world and print a summary.
-    #[command(after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3\n  cobot run scooter_helix --plant physics --csv helix.csv\n  cobot run scooter_shove --save shove.rrd --spawn")]
+    #[command(
+        after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3\n  cobot run scooter_helix --plant physics --csv helix.csv\n  cobot run scooter_shove --save shove.rrd --spawn"
+    )]
     Run(RunArgs),
     /// Validate world files without running them; one line per problem.
     #[command(after_help = "Example:\n  cobot check worlds/*.toml")]
@@ -39,7 +41,9 @@ pub enum Command {
     #[command(after_help = "Example:\n  cobot worlds")]
     Worlds,
     /// Run a world many times with fields varied, in parallel; one row per case.
-    #[command(after_help = "Examples:\n  cobot sweep scooter_helix --vary model.wheels.0.x=0.24:0.26:5 --csv wheels.csv\n  cobot sweep jib_line --set \"path.point=[0.0, -1.0]\" --vary model.rho=uniform:0.9:1.1 --samples 32 --seed 1")]
+    #[command(
+        after_help = "Examples:\n  cobot sweep scooter_helix --vary model.wheels.0.x=0.24:0.26:5 --csv wheels.csv\n  cobot sweep jib_line --set \"path.point=[0.0, -1.0]\" --vary model.rho=uniform:0.9:1.1 --samples 32 --seed 1"
+    )]
     Sweep(sweep::SweepArgs),
 }
 
@@ -83,7 +87,10 @@ pub struct RunArgs {
 pub use crate::world::bundled::WORLDS as BUNDLED;
 
 /// Reads a world by path, or by bundled name when no such file exists.
-pub fn load_world(name: &str, set: &[(String, String)]) -> Result<crate::world::World, crate::world::WorldError> {
+pub fn load_world(
+    name: &str,
+    set: &[(String, String)],
+) -> Result<crate::world::World, crate::world::WorldError> {
     let path = std::path::Path::new(name);
     if !path.exists() {
         let stem = name.strip_suffix(".toml").unwrap_or(name);
@@ -109,7 +116,15 @@ pub fn main() -> ExitCode {
         Command::Check { worlds, set } => check(&worlds, &set),
         Command::Worlds => {
             for (name, text) in BUNDLED {
-                let desc = text.parse::<toml::Table>().ok().and_then(|t| t.get("description").and_then(|d| d.as_str()).map(str::to_string)).unwrap_or_default();
+                let desc = text
+                    .parse::<toml::Table>()
+                    .ok()
+                    .and_then(|t| {
+                        t.get("description")
+                            .and_then(|d| d.as_str())
+                            .map(str::to_string)
+                    })
+                    .unwrap_or_default();
                 println!("{name:<22} {desc}");
             }
             ExitCode::SUCCESS

@@ -43,11 +43,21 @@ pub fn run(args: &RunArgs) -> ExitCode {
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
     let body = match &scenario {
-        AnyScenario::Jib(s) => Body::Jib { pivot: [s.plant.arch.pivot.x, s.plant.arch.pivot.y], boom_length: world.spec.plant.boom_length.unwrap_or(3.0) },
-        AnyScenario::Scooter(s) => Body::Scooter { wheels: s.plant.arch.wheels.map(|w| [w.x, w.y]) },
+        AnyScenario::Jib(s) => Body::Jib {
+            pivot: [s.plant.arch.pivot.x, s.plant.arch.pivot.y],
+            boom_length: world.spec.plant.boom_length.unwrap_or(3.0),
+        },
+        AnyScenario::Scooter(s) => Body::Scooter {
+            wheels: s.plant.arch.wheels.map(|w| [w.x, w.y]),
+        },
         AnyScenario::Unicycle(_) => Body::Point,
     };
-    let ctx = Context { args, world: &world, body, stop: &stop };
+    let ctx = Context {
+        args,
+        world: &world,
+        body,
+        stop: &stop,
+    };
     let outcome = match scenario {
         AnyScenario::Jib(s) => execute(&s, &ctx),
         AnyScenario::Scooter(s) => execute(&s, &ctx),
@@ -66,7 +76,11 @@ pub fn run(args: &RunArgs) -> ExitCode {
             eprintln!("{msg}");
             ExitCode::from(EXIT_BAD_INPUT)
         }
-        Err(Failure::Run { error, summary, kept }) => {
+        Err(Failure::Run {
+            error,
+            summary,
+            kept,
+        }) => {
             eprintln!("run failed: {error}");
             for k in kept {
                 eprintln!("kept what was recorded up to the failure: {k}");
@@ -76,14 +90,22 @@ pub fn run(args: &RunArgs) -> ExitCode {
             } else if !args.quiet {
                 print!("{}", table(&summary));
             }
-            ExitCode::from(if matches!(error, RunError::Interrupted { .. }) { 130 } else { EXIT_RUN_FAILED })
+            ExitCode::from(if matches!(error, RunError::Interrupted { .. }) {
+                130
+            } else {
+                EXIT_RUN_FAILED
+            })
         }
     }
 }
 
 enum Failure {
     Setup(String),
-    Run { error: RunError, summary: Summary, kept: Vec<String> },
+    Run {
+        error: RunError,
+        summary: Summary,
+        kept: Vec<String>,
+    },
 }
 
 struct Context<'a> {
@@ -95,7 +117,12 @@ struct Context<'a> {
 
 /// The run's settings, as recorded beside it.
 fn settings_document(ctx: &Context, settings: &crate::sim::SimSettings, physics: bool) -> String {
-    let sets: Vec<String> = ctx.world.overrides.iter().map(|(k, v)| format!("`{k}={v}`")).collect();
+    let sets: Vec<String> = ctx
+        .world
+        .overrides
+        .iter()
+        .map(|(k, v)| format!("`{k}={v}`"))
+        .collect();
     format!(
         "# cobot run\n\n- world: `{}`\n- plant: {}\n- dt: {} s, duration: {} s, log every {} steps\n- seed: {}\n- overrides: {}\n- cobot {}\n",
         ctx.world.file,
@@ -109,7 +136,10 @@ fn settings_document(ctx: &Context, settings: &crate::sim::SimSettings, physics:
     )
 }
 
-fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>, ctx: &Context) -> Result<Summary, Failure> {
+fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    ctx: &Context,
+) -> Result<Summary, Failure> {
     let (args, stop) = (ctx.args, ctx.stop);
     let mut settings = s.settings;
     if let Some(n) = args.log_every {
@@ -118,22 +148,51 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
     let mut metrics = Metrics::new(s.metrics);
     let mut csv = match &args.csv {
         Some(path) => {
-            let (file, w) = PartialFile::create(path).map_err(|e| Failure::Setup(format!("--csv {}: cannot create the file: {e}", path.display())))?;
-            let sink = CsvSink::new(w, &s.coordinates()).map_err(|e| Failure::Setup(format!("--csv {}: {e}", path.display())))?;
+            let (file, w) = PartialFile::create(path).map_err(|e| {
+                Failure::Setup(format!(
+                    "--csv {}: cannot create the file: {e}",
+                    path.display()
+                ))
+            })?;
+            let sink = CsvSink::new(w, &s.coordinates())
+                .map_err(|e| Failure::Setup(format!("--csv {}: {e}", path.display())))?;
             Some((file, sink))
         }
         None => None,
     };
-    let sinks = crate::record::Sinks { save: args.save.clone(), spawn: args.spawn, connect: args.connect.clone(), viewer_optional: args.viewer_optional };
+    let sinks = crate::record::Sinks {
+        save: args.save.clone(),
+        spawn: args.spawn,
+        connect: args.connect.clone(),
+        viewer_optional: args.viewer_optional,
+    };
     let mut recorder = if sinks.any() {
         let columns = s.coordinates();
-        let rec = sinks.open(&ctx.world.file, crate::record::blueprint(&columns.coordinates, columns.physics)).map_err(Failure::Setup)?;
-        let planned = s.follower.path.polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
+        let rec = sinks
+            .open(
+                &ctx.world.file,
+                crate::record::blueprint(&columns.coordinates, columns.physics),
+            )
+            .map_err(Failure::Setup)?;
+        let planned = s
+            .follower
+            .path
+            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
         let doc = settings_document(ctx, &settings, columns.physics);
-        let sink = RerunSink::<N, C>::new(rec, columns.coordinates.clone(), ctx.body.clone(), columns.physics, &planned, &ctx.world.text, &doc).map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+        let sink = RerunSink::<N, C>::new(
+            rec,
+            columns.coordinates.clone(),
+            ctx.body.clone(),
+            columns.physics,
+            &planned,
+            &ctx.world.text,
+            &doc,
+        )
+        .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
         if let Some(f) = &s.fixtures {
             let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
-            sink.draw_fixtures(&walls, &guides).map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+            sink.draw_fixtures(&walls, &guides)
+                .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
         }
         Some(sink)
     } else {
@@ -161,7 +220,8 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
         drop(r);
         if let (Some(partial), Some(target)) = (sinks.partial_path(), sinks.save.as_ref()) {
             if result.is_ok() && flushed.is_ok() {
-                std::fs::rename(&partial, target).map_err(|e| Failure::Setup(format!("--save {}: {e}", target.display())))?;
+                std::fs::rename(&partial, target)
+                    .map_err(|e| Failure::Setup(format!("--save {}: {e}", target.display())))?;
             } else {
                 recording_kept = Some(partial.display().to_string());
             }
@@ -171,7 +231,8 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
     match result {
         Ok(_) => {
             if let Some((file, sink)) = csv {
-                file.commit(sink.into_inner()).map_err(|e| Failure::Setup(format!("--csv {}: {e}", file.target.display())))?;
+                file.commit(sink.into_inner())
+                    .map_err(|e| Failure::Setup(format!("--csv {}: {e}", file.target.display())))?;
             }
             Ok(summary)
         }
@@ -183,7 +244,11 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
                 kept.push(file.partial.display().to_string());
             }
             kept.extend(recording_kept);
-            Err(Failure::Run { error, summary, kept })
+            Err(Failure::Run {
+                error,
+                summary,
+                kept,
+            })
         }
     }
 }
@@ -199,11 +264,21 @@ struct Progress {
 
 impl Progress {
     fn new(total: u64, quiet: bool) -> Self {
-        let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::hidden());
-        if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, {eta} left") {
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(total),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} steps, {elapsed} elapsed, {eta} left",
+        ) {
             bar.set_style(style);
         }
-        Progress { bar, start: Instant::now(), quiet, shown: false }
+        Progress {
+            bar,
+            start: Instant::now(),
+            quiet,
+            shown: false,
+        }
     }
 }
 
@@ -211,7 +286,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for Progress {
     fn row(&mut self, row: &crate::sim::StepRow<N, C>) -> std::io::Result<()> {
         if row.step >= self.bar.position() + 4096 {
             if !self.shown && !self.quiet && self.start.elapsed().as_secs_f64() > 2.0 {
-                self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr_with_hz(4));
+                self.bar
+                    .set_draw_target(indicatif::ProgressDrawTarget::stderr_with_hz(4));
                 self.shown = true;
             }
             self.bar.set_position(row.step);
@@ -221,7 +297,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for Progress {
 }
 
 fn opt(v: Option<f64>) -> String {
-    v.map(|x| format!("{x:.3e}")).unwrap_or_else(|| "never settled".into())
+    v.map(|x| format!("{x:.3e}"))
+        .unwrap_or_else(|| "never settled".into())
 }
 
 /// The end-of-run table.
@@ -234,27 +311,69 @@ pub fn table(s: &Summary) -> String {
     line("wall time [s]", format!("{:.3}", s.wall_time));
     line("real-time factor", format!("{:.1}", s.real_time_factor));
     line("error at the end |dR|", format!("{:.3e}", s.final_error));
-    line(&format!("settling pathlength (|dR| < {:.0e})", s.settle_tolerance), s.settling_pathlength.map(|v| format!("{v:.4}")).unwrap_or_else(|| "never settled".into()));
-    line("largest |dR| after settling", opt(s.max_error_after_settling));
-    line("rms distance to path after settling", opt(s.rms_distance_after_settling));
-    line("largest steering rate [rad/s]", match s.steering_rate_used {
-        Some(u) => format!("{:.3} ({:.0}% of the servo limit)", s.max_steering_rate, 100.0 * u),
-        None => format!("{:.3}", s.max_steering_rate),
-    });
-    line("largest CVT disagreement", format!("{:.2e}", s.max_disagreement));
+    line(
+        &format!("settling pathlength (|dR| < {:.0e})", s.settle_tolerance),
+        s.settling_pathlength
+            .map(|v| format!("{v:.4}"))
+            .unwrap_or_else(|| "never settled".into()),
+    );
+    line(
+        "largest |dR| after settling",
+        opt(s.max_error_after_settling),
+    );
+    line(
+        "rms distance to path after settling",
+        opt(s.rms_distance_after_settling),
+    );
+    line(
+        "largest steering rate [rad/s]",
+        match s.steering_rate_used {
+            Some(u) => format!(
+                "{:.3} ({:.0}% of the servo limit)",
+                s.max_steering_rate,
+                100.0 * u
+            ),
+            None => format!("{:.3}", s.max_steering_rate),
+        },
+    );
+    line(
+        "largest CVT disagreement",
+        format!("{:.2e}", s.max_disagreement),
+    );
     line("reversals", s.reversals.to_string());
     if s.faults_injected > 0 || s.holds > 0 {
-        line("faults injected / holds", format!("{} / {} (held {:.3} s)", s.faults_injected, s.holds, s.hold_time));
+        line(
+            "faults injected / holds",
+            format!(
+                "{} / {} (held {:.3} s)",
+                s.faults_injected, s.holds, s.hold_time
+            ),
+        );
     }
     if s.switches > 0 || s.max_penetration > 0.0 {
         line("fixture switches", s.switches.to_string());
-        line("deepest into a wall [m]", format!("{:.3e}", s.max_penetration));
+        line(
+            "deepest into a wall [m]",
+            format!("{:.3e}", s.max_penetration),
+        );
     }
     if s.max_slip > 0.0 || s.skids > 0 || s.max_constraint_force > 0.0 {
-        line("lateral slip rms / peak [m/s]", format!("{:.2e} / {:.2e}", s.rms_slip, s.max_slip));
-        line("largest constraint force [N]", format!("{:.2}", s.max_constraint_force));
-        line("skids (steps skidding)", format!("{} ({})", s.skids, s.skid_steps));
-        line("kinetic energy at the end [J]", format!("{:.4}", s.final_kinetic_energy));
+        line(
+            "lateral slip rms / peak [m/s]",
+            format!("{:.2e} / {:.2e}", s.rms_slip, s.max_slip),
+        );
+        line(
+            "largest constraint force [N]",
+            format!("{:.2}", s.max_constraint_force),
+        );
+        line(
+            "skids (steps skidding)",
+            format!("{} ({})", s.skids, s.skid_steps),
+        );
+        line(
+            "kinetic energy at the end [J]",
+            format!("{:.4}", s.final_kinetic_energy),
+        );
     }
     out
 }

@@ -66,13 +66,34 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         Ok(p) => p,
         Err(e) => return bad(format!("--threads: {e}")),
     };
-    let bar = if args.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::with_draw_target(Some(list.len() as u64), indicatif::ProgressDrawTarget::stderr_with_hz(4)) };
-    let outcomes = pool.install(|| run_all(&scenarios, args.save.as_ref().map(|_| 10), &|| bar.inc(1)));
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::with_draw_target(
+            Some(list.len() as u64),
+            indicatif::ProgressDrawTarget::stderr_with_hz(4),
+        )
+    };
+    let outcomes =
+        pool.install(|| run_all(&scenarios, args.save.as_ref().map(|_| 10), &|| bar.inc(1)));
     bar.finish_and_clear();
     let results: Vec<_> = outcomes.iter().map(|o| o.result.clone()).collect();
     let keys: Vec<&str> = args.vary.iter().map(|v| v.key()).collect();
-    let header: Vec<String> = keys.iter().map(|k| k.to_string()).chain(METRICS.iter().map(|m| m.to_string())).collect();
-    let rows: Vec<Vec<String>> = list.iter().zip(&results).map(|(case, r)| case.iter().map(|(_, v)| format!("{v}")).chain(metric_values(r)).collect()).collect();
+    let header: Vec<String> = keys
+        .iter()
+        .map(|k| k.to_string())
+        .chain(METRICS.iter().map(|m| m.to_string()))
+        .collect();
+    let rows: Vec<Vec<String>> = list
+        .iter()
+        .zip(&results)
+        .map(|(case, r)| {
+            case.iter()
+                .map(|(_, v)| format!("{v}"))
+                .chain(metric_values(r))
+                .collect()
+        })
+        .collect();
     if let Some(path) = &args.csv {
         let written = (|| -> std::io::Result<()> {
             let (file, mut w) = crate::sim::PartialFile::create(path)?;
@@ -94,8 +115,23 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         }
     }
     if !args.quiet {
-        let widths: Vec<usize> = (0..header.len()).map(|j| rows.iter().map(|r| short(&r[j]).len()).chain([header[j].len()]).max().unwrap_or(0)).collect();
-        let line = |cells: Vec<String>| cells.iter().zip(&widths).map(|(c, w)| format!("{c:>w$}")).collect::<Vec<_>>().join("  ");
+        let widths: Vec<usize> = (0..header.len())
+            .map(|j| {
+                rows.iter()
+                    .map(|r| short(&r[j]).len())
+                    .chain([header[j].len()])
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let line = |cells: Vec<String>| {
+            cells
+                .iter()
+                .zip(&widths)
+                .map(|(c, w)| format!("{c:>w$}"))
+                .collect::<Vec<_>>()
+                .join("  ")
+        };
         println!("{}", line(header.clone()));
         for r in &rows {
             println!("{}", line(r.iter().map(|c| short(c)).collect()));
@@ -103,7 +139,13 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
     }
     for (case, r) in list.iter().zip(&results) {
         if let Err((e, _)) = r {
-            eprintln!("case {}: run failed: {e}", case.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", "));
+            eprintln!(
+                "case {}: run failed: {e}",
+                case.iter()
+                    .map(|(k, v)| format!("{k}={v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
         }
     }
     ExitCode::SUCCESS
@@ -119,34 +161,93 @@ fn short(cell: &str) -> String {
 
 /// The sweep's recording: `sweep/planned` and `sweep/cases/<i>` (static strips in
 /// task space), and on the `case` timeline `params/<key>` and `metrics/<name>`.
-fn save_recording(path: &std::path::Path, list: &[Vec<(String, f64)>], outcomes: &[crate::sweep::Outcome], first: &crate::world::AnyScenario) -> Result<(), String> {
+fn save_recording(
+    path: &std::path::Path,
+    list: &[Vec<(String, f64)>],
+    outcomes: &[crate::sweep::Outcome],
+    first: &crate::world::AnyScenario,
+) -> Result<(), String> {
     use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TimeSeriesView};
-    let bp = Blueprint::new(Horizontal::new([Spatial3DView::new("Traced paths").with_origin("sweep").into(), TimeSeriesView::new("Metrics by case").with_origin("metrics").into(), TimeSeriesView::new("Varied values").with_origin("params").into()]));
-    let sinks = crate::record::Sinks { save: Some(path.to_path_buf()), ..Default::default() };
+    let bp = Blueprint::new(Horizontal::new([
+        Spatial3DView::new("Traced paths")
+            .with_origin("sweep")
+            .into(),
+        TimeSeriesView::new("Metrics by case")
+            .with_origin("metrics")
+            .into(),
+        TimeSeriesView::new("Varied values")
+            .with_origin("params")
+            .into(),
+    ]));
+    let sinks = crate::record::Sinks {
+        save: Some(path.to_path_buf()),
+        ..Default::default()
+    };
     let rec = sinks.open("cobot sweep", bp)?;
     let e = |x: rerun::RecordingStreamError| x.to_string();
     rec.set_log_time_enabled(false);
     let planned: Vec<[f32; 3]> = match first {
-        crate::world::AnyScenario::Jib(s) => s.follower.path.polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0)).iter().map(|p| [p[0] as f32, p[1] as f32, 0.0]).collect(),
-        crate::world::AnyScenario::Unicycle(s) => s.follower.path.polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0)).iter().map(|p| [p[0] as f32, p[1] as f32, 0.0]).collect(),
-        crate::world::AnyScenario::Scooter(s) => s.follower.path.polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0)).iter().map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect(),
+        crate::world::AnyScenario::Jib(s) => s
+            .follower
+            .path
+            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32, 0.0])
+            .collect(),
+        crate::world::AnyScenario::Unicycle(s) => s
+            .follower
+            .path
+            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32, 0.0])
+            .collect(),
+        crate::world::AnyScenario::Scooter(s) => s
+            .follower
+            .path
+            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+            .collect(),
     };
-    rec.log_static("sweep/planned", &rerun::LineStrips3D::new([planned]).with_colors([rerun::Color::from_rgb(120, 120, 120)])).map_err(e)?;
+    rec.log_static(
+        "sweep/planned",
+        &rerun::LineStrips3D::new([planned]).with_colors([rerun::Color::from_rgb(120, 120, 120)]),
+    )
+    .map_err(e)?;
     for (i, (case, o)) in list.iter().zip(outcomes).enumerate() {
-        let label = case.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ");
-        rec.log_static(format!("sweep/cases/{i}"), &rerun::LineStrips3D::new([o.traced.clone()]).with_labels([label])).map_err(e)?;
+        let label = case
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        rec.log_static(
+            format!("sweep/cases/{i}"),
+            &rerun::LineStrips3D::new([o.traced.clone()]).with_labels([label]),
+        )
+        .map_err(e)?;
         rec.set_time_sequence("case", i as i64);
         for (k, v) in case {
-            rec.log(format!("params/{k}"), &rerun::Scalars::single(*v)).map_err(e)?;
+            rec.log(format!("params/{k}"), &rerun::Scalars::single(*v))
+                .map_err(e)?;
         }
         let s = match &o.result {
             Ok(s) => s,
             Err((_, s)) => s,
         };
-        let metrics = [("final_error", Some(s.final_error)), ("rms_distance_after_settling", s.rms_distance_after_settling), ("max_planar_distance_after_settling", s.max_planar_distance_after_settling), ("max_slip", Some(s.max_slip)), ("max_steering_rate", Some(s.max_steering_rate))];
+        let metrics = [
+            ("final_error", Some(s.final_error)),
+            ("rms_distance_after_settling", s.rms_distance_after_settling),
+            (
+                "max_planar_distance_after_settling",
+                s.max_planar_distance_after_settling,
+            ),
+            ("max_slip", Some(s.max_slip)),
+            ("max_steering_rate", Some(s.max_steering_rate)),
+        ];
         for (name, v) in metrics {
             if let Some(v) = v {
-                rec.log(format!("metrics/{name}"), &rerun::Scalars::single(v)).map_err(e)?;
+                rec.log(format!("metrics/{name}"), &rerun::Scalars::single(v))
+                    .map_err(e)?;
             }
         }
     }

@@ -84,7 +84,10 @@ mod tests {
             let (s, c) = phi.sin_cos();
             let m = (s - SQRT_2 * c) / (s + SQRT_2 * c);
             let got = Cvt::Tetrahedral.ratio(phi);
-            assert!((got - m).abs() <= 1e-12 * m.abs().max(1.0), "phi {phi}: {got} vs {m}");
+            assert!(
+                (got - m).abs() <= 1e-12 * m.abs().max(1.0),
+                "phi {phi}: {got} vs {m}"
+            );
         }
         // Locked rollers (M = 0) at phi = atan(sqrt2).
         assert!(Cvt::Tetrahedral.ratio(SQRT_2.atan()).abs() < 1e-15);
@@ -96,7 +99,10 @@ mod tests {
             for i in 0..100 {
                 let phi = -3.1 + 0.062 * i as f64;
                 let back = cvt.angle_of(&(3.7 * cvt.tangent(phi)));
-                assert!(crate::math::wrap_pi(back - phi).abs() < 1e-12, "{cvt:?} {phi} -> {back}");
+                assert!(
+                    crate::math::wrap_pi(back - phi).abs() < 1e-12,
+                    "{cvt:?} {phi} -> {back}"
+                );
             }
         }
     }

@@ -15,7 +15,10 @@ pub struct Jib {
 
 impl Default for Jib {
     fn default() -> Self {
-        Jib { rho: 1.0, pivot: Vector2::zeros() }
+        Jib {
+            rho: 1.0,
+            pivot: Vector2::zeros(),
+        }
     }
 }
 
@@ -55,7 +58,12 @@ impl Architecture<2, 1> for Jib {
         self.transmission(0) * self.joint_jacobian(r)
     }
 
-    fn coupling_quadratic(&self, r: &SVector<f64, 2>, t: &SVector<f64, 2>, _i: usize) -> Vector2<f64> {
+    fn coupling_quadratic(
+        &self,
+        r: &SVector<f64, 2>,
+        t: &SVector<f64, 2>,
+        _i: usize,
+    ) -> Vector2<f64> {
         self.transmission(0) * self.joint_quadratic(r, t)
     }
 }

@@ -40,7 +40,10 @@ pub struct SteeringRates<const C: usize> {
 /// unit tangent is `w / |w|` and its curvature vector, with respect to its own
 /// pathlength, `(I - t t^T) a / |w|^2`.
 #[inline]
-pub fn tangent_and_curvature<const M: usize>(w: &SVector<f64, M>, a: &SVector<f64, M>) -> (SVector<f64, M>, SVector<f64, M>) {
+pub fn tangent_and_curvature<const M: usize>(
+    w: &SVector<f64, M>,
+    a: &SVector<f64, M>,
+) -> (SVector<f64, M>, SVector<f64, M>) {
     let s2 = w.norm_squared();
     let t = w / s2.sqrt();
     (t, (a - t * t.dot(a)) / s2)
@@ -50,7 +53,12 @@ pub fn tangent_and_curvature<const M: usize>(w: &SVector<f64, M>, a: &SVector<f6
 pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     /// Coupling tangent `t_i = J_i T / |J_i T|` (17) and the ratio `|J_i T| = ds_i/ds`.
     #[inline]
-    fn coupling_tangent(&self, r: &SVector<f64, N>, t: &SVector<f64, N>, i: usize) -> (Vector2<f64>, f64) {
+    fn coupling_tangent(
+        &self,
+        r: &SVector<f64, N>,
+        t: &SVector<f64, N>,
+        i: usize,
+    ) -> (Vector2<f64>, f64) {
         let w = self.coupling_jacobian(r, i) * t;
         let speed = w.norm();
         (w / speed, speed)
@@ -58,14 +66,26 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
 
     /// Coupling curvature vector `k_i n_i` (18).
     #[inline]
-    fn coupling_curvature(&self, r: &SVector<f64, N>, t: &SVector<f64, N>, kn: &SVector<f64, N>, i: usize) -> Vector2<f64> {
+    fn coupling_curvature(
+        &self,
+        r: &SVector<f64, N>,
+        t: &SVector<f64, N>,
+        kn: &SVector<f64, N>,
+        i: usize,
+    ) -> Vector2<f64> {
         let ji = self.coupling_jacobian(r, i);
         tangent_and_curvature(&(ji * t), &(self.coupling_quadratic(r, t, i) + ji * kn)).1
     }
 
     /// Signed coupling curvature `k_i = (W t_i) . (k_i n_i)`.
     #[inline]
-    fn coupling_signed_curvature(&self, r: &SVector<f64, N>, t: &SVector<f64, N>, kn: &SVector<f64, N>, i: usize) -> f64 {
+    fn coupling_signed_curvature(
+        &self,
+        r: &SVector<f64, N>,
+        t: &SVector<f64, N>,
+        kn: &SVector<f64, N>,
+        i: usize,
+    ) -> f64 {
         let (ti, _) = self.coupling_tangent(r, t, i);
         perp(&ti).dot(&self.coupling_curvature(r, t, kn, i))
     }
@@ -73,7 +93,13 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     /// Steering rates per unit task pathlength that realise the curvature `kN` while
     /// moving along `T`: `d phi_i / ds = k_i |J_i T| / (d beta/d phi)(phi_i)`, the
     /// pathlength form of (22) and (26). Multiply by `s_dot` for rates in time.
-    fn steering_rates(&self, r: &SVector<f64, N>, t: &SVector<f64, N>, kn: &SVector<f64, N>, phi: &SVector<f64, C>) -> SteeringRates<C> {
+    fn steering_rates(
+        &self,
+        r: &SVector<f64, N>,
+        t: &SVector<f64, N>,
+        kn: &SVector<f64, N>,
+        phi: &SVector<f64, C>,
+    ) -> SteeringRates<C> {
         let cvts = self.cvts();
         let mut out = SVector::<f64, C>::zeros();
         let mut min_speed = f64::INFINITY;
@@ -92,7 +118,11 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
             let k_times_speed = perp(&w).dot(&a) / s2;
             out[i] = k_times_speed / cvts[i].dbeta_dphi(phi[i]);
         }
-        SteeringRates { per_length: out, min_coupling_speed: min_speed, singular: min_speed < SINGULAR_COUPLING_SPEED }
+        SteeringRates {
+            per_length: out,
+            min_coupling_speed: min_speed,
+            singular: min_speed < SINGULAR_COUPLING_SPEED,
+        }
     }
 
     /// The constraint rows `(W t_i(phi_i))^T J_i(R)` (28), stacked C x N.
@@ -101,7 +131,8 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
         let mut a = SMatrix::<f64, C, N>::zeros();
         for i in 0..C {
             let n = perp(&cvts[i].tangent(phi[i]));
-            a.row_mut(i).copy_from(&(n.transpose() * self.coupling_jacobian(r, i)));
+            a.row_mut(i)
+                .copy_from(&(n.transpose() * self.coupling_jacobian(r, i)));
         }
         a
     }
@@ -111,12 +142,21 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     /// when there are more rows than `N - 1`.
     fn forward(&self, r: &SVector<f64, N>, phi: &SVector<f64, C>) -> Forward<N> {
         let nv = null_vector(&self.constraint_rows(r, phi));
-        Forward { direction: nv.direction, disagreement: nv.smallest_singular_value, margin: nv.second_singular_value }
+        Forward {
+            direction: nv.direction,
+            disagreement: nv.smallest_singular_value,
+            margin: nv.second_singular_value,
+        }
     }
 
     /// Steering angles that make `T` the allowed direction, each the one nearest to
     /// `current` modulo pi. CVTs at their singularity keep their current angle.
-    fn steering_for(&self, r: &SVector<f64, N>, t: &SVector<f64, N>, current: &SVector<f64, C>) -> SVector<f64, C> {
+    fn steering_for(
+        &self,
+        r: &SVector<f64, N>,
+        t: &SVector<f64, N>,
+        current: &SVector<f64, C>,
+    ) -> SVector<f64, C> {
         let cvts = self.cvts();
         let mut phi = *current;
         for i in 0..C {
@@ -161,7 +201,11 @@ where
 
 /// Forward transformation from joint space (33): `T = J^-1 T_J / |J^-1 T_J|`, for
 /// square joint Jacobians. `None` at a singular `J`.
-pub fn task_tangent_from_joint<A, const N: usize, const C: usize>(arch: &A, r: &SVector<f64, N>, tj: &SVector<f64, N>) -> Option<SVector<f64, N>>
+pub fn task_tangent_from_joint<A, const N: usize, const C: usize>(
+    arch: &A,
+    r: &SVector<f64, N>,
+    tj: &SVector<f64, N>,
+) -> Option<SVector<f64, N>>
 where
     A: JointSpace<N, C, N>,
 {

@@ -40,7 +40,12 @@ pub trait Architecture<const N: usize, const C: usize>: Clone + Send + Sync + 's
 
     /// `T^T (dJ_i/dR) T`: the component-wise quadratic forms `T^T H T` of the Hessians
     /// of `r_i(R)`.
-    fn coupling_quadratic(&self, r: &SVector<f64, N>, t: &SVector<f64, N>, i: usize) -> Vector2<f64>;
+    fn coupling_quadratic(
+        &self,
+        r: &SVector<f64, N>,
+        t: &SVector<f64, N>,
+        i: usize,
+    ) -> Vector2<f64>;
 }
 
 /// An architecture that also defines a joint space of dimension `J`: `q = L(R)`, and

@@ -18,7 +18,9 @@ impl Default for Scooter {
             let a = deg.to_radians();
             Vector2::new(0.25 * a.cos(), 0.25 * a.sin())
         };
-        Scooter { wheels: [at(0.0), at(120.0), at(240.0)] }
+        Scooter {
+            wheels: [at(0.0), at(120.0), at(240.0)],
+        }
     }
 }
 
@@ -39,10 +41,16 @@ impl Architecture<3, 3> for Scooter {
     fn coupling_jacobian(&self, r: &SVector<f64, 3>, i: usize) -> SMatrix<f64, 2, 3> {
         let (s, c) = r[2].sin_cos();
         let l = self.wheels[i];
-        SMatrix::<f64, 2, 3>::new(1.0, 0.0, -l.x * s - l.y * c, 0.0, 1.0, l.x * c - l.y * s) // (49)
+        SMatrix::<f64, 2, 3>::new(1.0, 0.0, -l.x * s - l.y * c, 0.0, 1.0, l.x * c - l.y * s)
+        // (49)
     }
 
-    fn coupling_quadratic(&self, r: &SVector<f64, 3>, t: &SVector<f64, 3>, i: usize) -> Vector2<f64> {
+    fn coupling_quadratic(
+        &self,
+        r: &SVector<f64, 3>,
+        t: &SVector<f64, 3>,
+        i: usize,
+    ) -> Vector2<f64> {
         // (50): the Hessians are diag(0, 0, h), so T^T H T = h * T_theta^2.
         let (s, c) = r[2].sin_cos();
         let l = self.wheels[i];
@@ -55,7 +63,8 @@ impl JointSpace<3, 3, 6> for Scooter {
     fn joints(&self, r: &SVector<f64, 3>) -> SVector<f64, 6> {
         let mut q = SVector::<f64, 6>::zeros();
         for i in 0..3 {
-            q.fixed_rows_mut::<2>(2 * i).copy_from(&self.coupling_point(r, i));
+            q.fixed_rows_mut::<2>(2 * i)
+                .copy_from(&self.coupling_point(r, i));
         }
         q
     }
@@ -63,7 +72,8 @@ impl JointSpace<3, 3, 6> for Scooter {
     fn joint_jacobian(&self, r: &SVector<f64, 3>) -> SMatrix<f64, 6, 3> {
         let mut j = SMatrix::<f64, 6, 3>::zeros();
         for i in 0..3 {
-            j.fixed_rows_mut::<2>(2 * i).copy_from(&self.coupling_jacobian(r, i));
+            j.fixed_rows_mut::<2>(2 * i)
+                .copy_from(&self.coupling_jacobian(r, i));
         }
         j
     }
@@ -71,7 +81,8 @@ impl JointSpace<3, 3, 6> for Scooter {
     fn joint_quadratic(&self, r: &SVector<f64, 3>, t: &SVector<f64, 3>) -> SVector<f64, 6> {
         let mut h = SVector::<f64, 6>::zeros();
         for i in 0..3 {
-            h.fixed_rows_mut::<2>(2 * i).copy_from(&self.coupling_quadratic(r, t, i));
+            h.fixed_rows_mut::<2>(2 * i)
+                .copy_from(&self.coupling_quadratic(r, t, i));
         }
         h
     }

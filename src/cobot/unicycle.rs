@@ -24,7 +24,12 @@ impl Architecture<2, 1> for Unicycle {
         Matrix2::identity()
     }
 
-    fn coupling_quadratic(&self, _r: &SVector<f64, 2>, _t: &SVector<f64, 2>, _i: usize) -> Vector2<f64> {
+    fn coupling_quadratic(
+        &self,
+        _r: &SVector<f64, 2>,
+        _t: &SVector<f64, 2>,
+        _i: usize,
+    ) -> Vector2<f64> {
         Vector2::zeros()
     }
 }

@@ -73,10 +73,24 @@ pub enum Why {
 impl fmt::Display for Why {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Why::Reached { distance } => write!(f, "reached the wall ({:.1} mm from it)", distance * 1e3),
-            Why::Released { force } => write!(f, "the handle force points back into the allowed side ({force:.2} N)"),
-            Why::Captured { distance, alignment } => write!(f, "captured ({:.1} mm off, T . T_p = {alignment:.3})", distance * 1e3),
-            Why::BrokeAway { force } => write!(f, "the force across the guide ({force:.1} N) broke away"),
+            Why::Reached { distance } => {
+                write!(f, "reached the wall ({:.1} mm from it)", distance * 1e3)
+            }
+            Why::Released { force } => write!(
+                f,
+                "the handle force points back into the allowed side ({force:.2} N)"
+            ),
+            Why::Captured {
+                distance,
+                alignment,
+            } => write!(
+                f,
+                "captured ({:.1} mm off, T . T_p = {alignment:.3})",
+                distance * 1e3
+            ),
+            Why::BrokeAway { force } => {
+                write!(f, "the force across the guide ({force:.1} N) broke away")
+            }
         }
     }
 }
@@ -88,7 +102,11 @@ pub enum ControlEvent {
     Reversal,
     /// A CVT is at its steering singularity.
     CvtSingular,
-    Switch { from: Mode, to: Mode, why: Why },
+    Switch {
+        from: Mode,
+        to: Mode,
+        why: Why,
+    },
 }
 
 /// A few events per update, without allocating.
@@ -133,7 +151,13 @@ pub trait Controller<const N: usize, const C: usize> {
     fn forward(&self, sensors: &Sensors<N, C>) -> Forward<N>;
     /// One update from trusted readings: the discrete part (reversals, switching)
     /// and the law.
-    fn update(&mut self, sensors: &Sensors<N, C>, fwd: &Forward<N>, dt: f64, events: &mut ControlEvents) -> Result<ControlOutput<C>, ControlError>;
+    fn update(
+        &mut self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        dt: f64,
+        events: &mut ControlEvents,
+    ) -> Result<ControlOutput<C>, ControlError>;
     /// Integrates the controller's continuous state over the control period after
     /// the last `update` (nothing when that update did not run).
     fn advance(&mut self, dt: f64);
@@ -161,11 +185,20 @@ pub struct PathControl<A, const N: usize, const C: usize> {
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> PathControl<A, N, C> {
     pub fn new(follower: PathFollower<A, N, C>, state: FollowerState<N>) -> Self {
-        PathControl { follower, state, last: None }
+        PathControl {
+            follower,
+            state,
+            last: None,
+        }
     }
 
     /// Observe, law and steer at the readings: the follower's whole update.
-    pub fn follow(&mut self, sensors: &Sensors<N, C>, fwd: &Forward<N>, events: &mut ControlEvents) -> Result<ControlOutput<C>, ControlError> {
+    pub fn follow(
+        &mut self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        events: &mut ControlEvents,
+    ) -> Result<ControlOutput<C>, ControlError> {
         if self.follower.observe(sensors, fwd, &mut self.state) {
             events.push(ControlEvent::Reversal);
         }
@@ -176,17 +209,28 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathControl<A, N, C>
             events.push(ControlEvent::CvtSingular);
         }
         self.last = Some((law, speed));
-        Ok(ControlOutput { command, speed, alignment: law.alignment })
+        Ok(ControlOutput {
+            command,
+            speed,
+            alignment: law.alignment,
+        })
     }
-
 }
 
-impl<A: Architecture<N, C>, const N: usize, const C: usize> Controller<N, C> for PathControl<A, N, C> {
+impl<A: Architecture<N, C>, const N: usize, const C: usize> Controller<N, C>
+    for PathControl<A, N, C>
+{
     fn forward(&self, sensors: &Sensors<N, C>) -> Forward<N> {
         self.follower.forward(sensors)
     }
 
-    fn update(&mut self, sensors: &Sensors<N, C>, fwd: &Forward<N>, _dt: f64, events: &mut ControlEvents) -> Result<ControlOutput<C>, ControlError> {
+    fn update(
+        &mut self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        _dt: f64,
+        events: &mut ControlEvents,
+    ) -> Result<ControlOutput<C>, ControlError> {
         self.follow(sensors, fwd, events)
     }
 
@@ -209,6 +253,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> Controller<N, C> for
     }
 
     fn reference(&self) -> Option<Reference<N>> {
-        Some(Reference { sp: self.state.sp, dsp: self.state.dsp, point: self.follower.path.eval(self.state.sp) })
+        Some(Reference {
+            sp: self.state.sp,
+            dsp: self.state.dsp,
+            point: self.follower.path.eval(self.state.sp),
+        })
     }
 }

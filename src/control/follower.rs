@@ -74,15 +74,30 @@ pub struct PathFollower<A, const N: usize, const C: usize> {
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C> {
     /// The initial state: `s_p(0)` given or the closest point, `s_p'(0) = T(0) . T_p`.
-    pub fn initial_state(&self, config: &SVector<f64, N>, tangent: &SVector<f64, N>, sp0: Option<f64>) -> FollowerState<N> {
+    pub fn initial_state(
+        &self,
+        config: &SVector<f64, N>,
+        tangent: &SVector<f64, N>,
+        sp0: Option<f64>,
+    ) -> FollowerState<N> {
         let sp = sp0.unwrap_or_else(|| self.path.closest(config, None));
         let tp = self.path.eval(sp).tangent;
-        FollowerState { sp, dsp: tangent.dot(&tp), tc: *tangent, heading: *tangent }
+        FollowerState {
+            sp,
+            dsp: tangent.dot(&tp),
+            tc: *tangent,
+            heading: *tangent,
+        }
     }
 
     /// Takes up the path again after a hold: the reference point to the closest
     /// point near the last one, `s_p' = T . T_p`, the commanded tangent to `T`.
-    pub fn reacquire(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &mut FollowerState<N>) {
+    pub fn reacquire(
+        &self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        state: &mut FollowerState<N>,
+    ) {
         let t = Self::sensed_tangent(fwd, state);
         state.sp = self.path.closest(&sensors.config, Some(state.sp));
         state.dsp = t.dot(&self.path.eval(state.sp).tangent);
@@ -107,7 +122,12 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     /// The discrete part of the update, at the start of a control step: flips the
     /// state when the operator reverses the rolling direction (SPEC section 6).
     /// Returns true on a reversal.
-    pub fn observe(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &mut FollowerState<N>) -> bool {
+    pub fn observe(
+        &self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        state: &mut FollowerState<N>,
+    ) -> bool {
         let t = Self::sensed_tangent(fwd, state);
         let reversed = runs_against(&t, &sensors.velocity);
         let t = if reversed { -t } else { t };
@@ -123,7 +143,12 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
 
     /// The control law (39) at the sensed state.
     #[inline]
-    pub fn law(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &FollowerState<N>) -> Result<LawOutput<N>, ControlError> {
+    pub fn law(
+        &self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        state: &FollowerState<N>,
+    ) -> Result<LawOutput<N>, ControlError> {
         let t = Self::sensed_tangent(fwd, state);
         let disagreement = fwd.disagreement;
         let reference = self.path.eval(state.sp);
@@ -133,7 +158,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
             return Err(ControlError::NonFinite);
         }
         if alignment.abs() < self.min_alignment {
-            return Err(ControlError::Perpendicular { alignment, s: state.sp });
+            return Err(ControlError::Perpendicular {
+                alignment,
+                s: state.sp,
+            });
         }
         let error = sensors.config - reference.point;
         let error_rate = t - tp * state.dsp;
@@ -144,16 +172,35 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         let u = w - (t + tp) * (t.dot(&w) / alignment);
         let spp = t.dot(&u);
         let kn = u - t * spp;
-        Ok(LawOutput { tangent: t, reference, error, error_rate, kn, spp, alignment, disagreement })
+        Ok(LawOutput {
+            tangent: t,
+            reference,
+            error,
+            error_rate,
+            kn,
+            spp,
+            alignment,
+            disagreement,
+        })
     }
 
     /// Steering commands that realise the law's curvature at the sensed speed
     /// `s_dot`: the feed-forward rates of (18), (22)/(26), plus the heading loop
     /// toward `J_i T_c` that keeps redundant CVTs consistent.
     #[inline]
-    pub fn steer(&self, sensors: &Sensors<N, C>, law: &LawOutput<N>, state: &FollowerState<N>, s_dot: f64) -> (SteeringCommand<C>, bool) {
-        let rates = self.model.steering_rates(&sensors.config, &law.tangent, &law.kn, &sensors.steering);
-        let angle = self.model.steering_for(&sensors.config, &state.tc, &sensors.steering);
+    pub fn steer(
+        &self,
+        sensors: &Sensors<N, C>,
+        law: &LawOutput<N>,
+        state: &FollowerState<N>,
+        s_dot: f64,
+    ) -> (SteeringCommand<C>, bool) {
+        let rates =
+            self.model
+                .steering_rates(&sensors.config, &law.tangent, &law.kn, &sensors.steering);
+        let angle = self
+            .model
+            .steering_for(&sensors.config, &state.tc, &sensors.steering);
         let mut rate = rates.per_length * s_dot;
         for i in 0..C {
             rate[i] += self.heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
@@ -164,8 +211,18 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     /// The passive hold's steering: no curvature, only the heading loop bringing
     /// every CVT into agreement about the current direction of motion (the least
     /// squares one), so that the cobot rolls straight on without scrubbing.
-    pub fn align(&self, sensors: &Sensors<N, C>, fwd: &Forward<N>, state: &FollowerState<N>) -> SteeringCommand<C> {
-        align_to(&self.model, self.heading_gain, sensors, &Self::sensed_tangent(fwd, state))
+    pub fn align(
+        &self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        state: &FollowerState<N>,
+    ) -> SteeringCommand<C> {
+        align_to(
+            &self.model,
+            self.heading_gain,
+            sensors,
+            &Self::sensed_tangent(fwd, state),
+        )
     }
 
     /// The inverse of M (closed form), exposed for tests.
@@ -181,7 +238,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
 
 /// `direction`, signed to continue `heading` (the sign of `T` stays continuous).
 #[inline]
-pub fn continuing<const N: usize>(direction: &SVector<f64, N>, heading: &SVector<f64, N>) -> SVector<f64, N> {
+pub fn continuing<const N: usize>(
+    direction: &SVector<f64, N>,
+    heading: &SVector<f64, N>,
+) -> SVector<f64, N> {
     if direction.dot(heading) < 0.0 {
         -direction
     } else {
@@ -198,7 +258,12 @@ pub fn runs_against<const N: usize>(t: &SVector<f64, N>, velocity: &SVector<f64,
 
 /// The heading loop alone: every CVT toward its angle for the direction `t`,
 /// with no curvature (the passive hold's steering).
-pub fn align_to<A: Architecture<N, C>, const N: usize, const C: usize>(model: &A, heading_gain: f64, sensors: &Sensors<N, C>, t: &SVector<f64, N>) -> SteeringCommand<C> {
+pub fn align_to<A: Architecture<N, C>, const N: usize, const C: usize>(
+    model: &A,
+    heading_gain: f64,
+    sensors: &Sensors<N, C>,
+    t: &SVector<f64, N>,
+) -> SteeringCommand<C> {
     let angle = model.steering_for(&sensors.config, t, &sensors.steering);
     let mut rate = SVector::<f64, C>::zeros();
     for i in 0..C {

@@ -8,7 +8,9 @@ mod follower;
 mod gains;
 pub mod supervisor;
 
-pub use controller::{ControlEvent, ControlEvents, ControlOutput, Controller, Mode, PathControl, Reference, Why};
+pub use controller::{
+    ControlEvent, ControlEvents, ControlOutput, Controller, Mode, PathControl, Reference, Why,
+};
 pub use follower::{align_to, continuing, runs_against, FollowerState, LawOutput, PathFollower};
 pub use gains::Gains;
 pub use supervisor::{Reason, Supervisor, Verdict};
@@ -42,7 +44,10 @@ pub struct SteeringCommand<const C: usize> {
 impl<const C: usize> SteeringCommand<C> {
     /// Hold the steering where it is: the passive response.
     pub fn hold(steering: &SVector<f64, C>) -> Self {
-        SteeringCommand { rate: SVector::zeros(), angle: *steering }
+        SteeringCommand {
+            rate: SVector::zeros(),
+            angle: *steering,
+        }
     }
 }
 

@@ -31,9 +31,14 @@ impl std::fmt::Display for Reason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Reason::NonFinite => write!(f, "a sensed value is not finite"),
-            Reason::Stale => write!(f, "the configuration reading is stale (unchanged while moving)"),
+            Reason::Stale => write!(
+                f,
+                "the configuration reading is stale (unchanged while moving)"
+            ),
             Reason::Jump(d) => write!(f, "the configuration reading jumped by {d:.3e} in one step"),
-            Reason::Disagreement(d) => write!(f, "the CVTs disagree on one allowed motion ({d:.2e})"),
+            Reason::Disagreement(d) => {
+                write!(f, "the CVTs disagree on one allowed motion ({d:.2e})")
+            }
             Reason::ServoNotFollowing(i) => write!(f, "servo {i} does not follow its command"),
         }
     }
@@ -84,7 +89,21 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
     pub fn new(servo: crate::actuators::ServoSpec, dt: f64) -> Self {
         let max_rate_change = servo.accel_limit * dt;
         Supervisor {
-            expected: [crate::actuators::Servo::new(servo, 0.0); C], disagreement_limit: 2e-3, follow_limit: 0.02, jump_limit: 0.05, clear_steps: 100, confirm_steps: 20, suspect: 0, max_rate_change, max_rate: servo.rate_limit, holding: None, clean: 0, follow: SVector::zeros(), prev: None, last_rate: SVector::zeros() }
+            expected: [crate::actuators::Servo::new(servo, 0.0); C],
+            disagreement_limit: 2e-3,
+            follow_limit: 0.02,
+            jump_limit: 0.05,
+            clear_steps: 100,
+            confirm_steps: 20,
+            suspect: 0,
+            max_rate_change,
+            max_rate: servo.rate_limit,
+            holding: None,
+            clean: 0,
+            follow: SVector::zeros(),
+            prev: None,
+            last_rate: SVector::zeros(),
+        }
     }
 
     pub fn holding(&self) -> bool {
@@ -99,7 +118,13 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
     /// Looks at this step's readings; `disagreement` from the forward transformation.
     pub fn check(&mut self, s: &Sensors<N, C>, disagreement: f64, dt: f64) -> Verdict {
         let mut fault = None;
-        let finite = s.config.iter().chain(s.velocity.iter()).chain(s.steering.iter()).chain(s.force.iter()).all(|v| v.is_finite());
+        let finite = s
+            .config
+            .iter()
+            .chain(s.velocity.iter())
+            .chain(s.steering.iter())
+            .chain(s.force.iter())
+            .all(|v| v.is_finite());
         if !finite || !disagreement.is_finite() {
             fault = Some(Reason::NonFinite);
         } else if let Some(p) = &self.prev {
@@ -175,7 +200,8 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
     pub fn limit(&mut self, wanted: &SteeringCommand<C>) -> SteeringCommand<C> {
         let mut out = *wanted;
         for i in 0..C {
-            let d = (wanted.rate[i] - self.last_rate[i]).clamp(-self.max_rate_change, self.max_rate_change);
+            let d = (wanted.rate[i] - self.last_rate[i])
+                .clamp(-self.max_rate_change, self.max_rate_change);
             out.rate[i] = (self.last_rate[i] + d).clamp(-self.max_rate, self.max_rate);
         }
         self.last_rate = out.rate;

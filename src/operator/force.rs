@@ -34,9 +34,17 @@ pub enum ForceOperator<const N: usize> {
     Speed { profile: Profile, gain: f64 },
     /// Keyframed forces (and Scooter torques) applied at the handle: `[t, fx, fy(, tz)]`,
     /// linear or held between keys.
-    Script { keys: Vec<(f64, [f64; 3])>, frame: Frame, hold: bool },
+    Script {
+        keys: Vec<(f64, [f64; 3])>,
+        frame: Frame,
+        hold: bool,
+    },
     /// A spring-damper pull of the handle toward a goal point.
-    Goal { goal: [f64; 2], stiffness: f64, damping: f64 },
+    Goal {
+        goal: [f64; 2],
+        stiffness: f64,
+        damping: f64,
+    },
 }
 
 impl<const N: usize> ForceOperator<N> {
@@ -60,7 +68,11 @@ impl<const N: usize> ForceOperator<N> {
                 };
                 self.at_handle(v, fx, fy, f[2])
             }
-            ForceOperator::Goal { goal, stiffness, damping } => {
+            ForceOperator::Goal {
+                goal,
+                stiffness,
+                damping,
+            } => {
                 // Handle velocity from the task velocity (rigid chassis for N = 3).
                 let (mut hvx, mut hvy) = (v.velocity[0], v.velocity[1]);
                 if N >= 3 {
@@ -105,7 +117,11 @@ pub fn interpolate(keys: &[(f64, [f64; 3])], t: f64, hold: bool) -> [f64; 3] {
         return a;
     }
     let w = (t - t0) / (t1 - t0);
-    [a[0] + (b[0] - a[0]) * w, a[1] + (b[1] - a[1]) * w, a[2] + (b[2] - a[2]) * w]
+    [
+        a[0] + (b[0] - a[0]) * w,
+        a[1] + (b[1] - a[1]) * w,
+        a[2] + (b[2] - a[2]) * w,
+    ]
 }
 
 /// Reads a force log, CSV `t,fx,fy[,tz]` with an optional header line. Errors name
@@ -125,17 +141,29 @@ pub fn read_force_log(text: &str) -> Result<Vec<(f64, [f64; 3])>, String> {
             Err(_) => return Err(format!("line {}: not numbers: `{line}`", n + 1)),
         };
         if nums.len() != 3 && nums.len() != 4 {
-            return Err(format!("line {}: expected t,fx,fy[,tz], got {} columns", n + 1, nums.len()));
+            return Err(format!(
+                "line {}: expected t,fx,fy[,tz], got {} columns",
+                n + 1,
+                nums.len()
+            ));
         }
         if nums.iter().any(|v| !v.is_finite()) {
             return Err(format!("line {}: values must be finite", n + 1));
         }
         if let Some(last) = keys.last() {
             if nums[0] <= last.0 {
-                return Err(format!("line {}: time {} is not after the previous row's {}", n + 1, nums[0], last.0));
+                return Err(format!(
+                    "line {}: time {} is not after the previous row's {}",
+                    n + 1,
+                    nums[0],
+                    last.0
+                ));
             }
         }
-        keys.push((nums[0], [nums[1], nums[2], nums.get(3).copied().unwrap_or(0.0)]));
+        keys.push((
+            nums[0],
+            [nums[1], nums[2], nums.get(3).copied().unwrap_or(0.0)],
+        ));
     }
     if keys.is_empty() {
         return Err("the log has no rows".into());

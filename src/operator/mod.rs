@@ -32,7 +32,9 @@ impl Profile {
     }
 
     pub fn constant(v: f64) -> Self {
-        Profile { knots: vec![(0.0, v)] }
+        Profile {
+            knots: vec![(0.0, v)],
+        }
     }
 
     #[inline]
@@ -86,7 +88,10 @@ mod tests {
         assert!((p.at(2.0) - 1.5).abs() < 1e-15);
         assert!((p.at(6.0) - 1.5).abs() < 1e-15);
         assert_eq!(p.at(9.0), 0.5);
-        assert_eq!(Profile::new(vec![(1.0, 0.0), (1.0, 1.0)]).unwrap_err(), ProfileError::Unsorted(1));
+        assert_eq!(
+            Profile::new(vec![(1.0, 0.0), (1.0, 1.0)]).unwrap_err(),
+            ProfileError::Unsorted(1)
+        );
     }
 }
 

@@ -11,10 +11,20 @@ use std::f64::consts::TAU;
 #[derive(Clone, Copy, Debug)]
 enum Piece {
     /// From `from` along the unit `dir` for `length`.
-    Straight { from: Vector2<f64>, dir: Vector2<f64>, length: f64 },
+    Straight {
+        from: Vector2<f64>,
+        dir: Vector2<f64>,
+        length: f64,
+    },
     /// Arc about `center` from angle `start` through `sweep` (> 0) radians,
     /// counter-clockwise for `turn = 1`, clockwise for `turn = -1`.
-    Arc { center: Vector2<f64>, radius: f64, start: f64, sweep: f64, turn: f64 },
+    Arc {
+        center: Vector2<f64>,
+        radius: f64,
+        start: f64,
+        sweep: f64,
+        turn: f64,
+    },
 }
 
 impl Piece {
@@ -29,11 +39,21 @@ impl Piece {
     fn at(&self, u: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
         match *self {
             Piece::Straight { from, dir, .. } => (from + dir * u, dir, Vector2::zeros()),
-            Piece::Arc { center, radius, start, turn, .. } => {
+            Piece::Arc {
+                center,
+                radius,
+                start,
+                turn,
+                ..
+            } => {
                 let a = start + turn * u / radius;
                 let (s, c) = a.sin_cos();
                 let radial = Vector2::new(c, s);
-                (center + radial * radius, Vector2::new(-s, c) * turn, -radial / radius)
+                (
+                    center + radial * radius,
+                    Vector2::new(-s, c) * turn,
+                    -radial / radius,
+                )
             }
         }
     }
@@ -42,12 +62,24 @@ impl Piece {
     fn closest(&self, r: &Vector2<f64>) -> (f64, f64) {
         let u = match *self {
             Piece::Straight { from, dir, length } => (r - from).dot(&dir).clamp(0.0, length),
-            Piece::Arc { center, radius, start, sweep, turn } => {
+            Piece::Arc {
+                center,
+                radius,
+                start,
+                sweep,
+                turn,
+            } => {
                 let d = r - center;
                 // Angle past the arc's start in its own sense, in [0, 2 pi); beyond the
                 // sweep, the nearer end.
                 let a = (turn * (d.y.atan2(d.x) - start)).rem_euclid(TAU);
-                let a = if a <= sweep { a } else if a - sweep < TAU - a { sweep } else { 0.0 };
+                let a = if a <= sweep {
+                    a
+                } else if a - sweep < TAU - a {
+                    sweep
+                } else {
+                    0.0
+                };
                 a * radius
             }
         };
@@ -74,7 +106,10 @@ pub enum ContourError {
     TooFewVertices,
     NotSimple,
     /// The corner radius does not fit on the edges at vertex `index`.
-    RadiusTooLarge { index: usize, largest: f64 },
+    RadiusTooLarge {
+        index: usize,
+        largest: f64,
+    },
     Degenerate,
 }
 
@@ -86,7 +121,10 @@ impl std::fmt::Display for ContourError {
             ContourError::RadiusTooLarge { index, largest } => {
                 write!(f, "the corner radius does not fit at vertex {index}: its edges allow at most {largest:.4} m")
             }
-            ContourError::Degenerate => write!(f, "the shape has repeated vertices, collinear corners or a zero size"),
+            ContourError::Degenerate => write!(
+                f,
+                "the shape has repeated vertices, collinear corners or a zero size"
+            ),
         }
     }
 }
@@ -103,7 +141,13 @@ impl<const N: usize> Contour<N> {
                 max_curvature = max_curvature.max(1.0 / radius);
             }
         }
-        Contour { pieces, starts, length, height, max_curvature }
+        Contour {
+            pieces,
+            starts,
+            length,
+            height,
+            max_curvature,
+        }
     }
 
     /// A circle about `center`, counter-clockwise from angle 0.
@@ -111,19 +155,34 @@ impl<const N: usize> Contour<N> {
         if !(radius > 0.0 && radius.is_finite()) {
             return Err(ContourError::Degenerate);
         }
-        Ok(Self::from_pieces(vec![Piece::Arc { center: Vector2::from(center), radius, start: 0.0, sweep: TAU, turn: 1.0 }], 0.0))
+        Ok(Self::from_pieces(
+            vec![Piece::Arc {
+                center: Vector2::from(center),
+                radius,
+                start: 0.0,
+                sweep: TAU,
+                turn: 1.0,
+            }],
+            0.0,
+        ))
     }
 
     /// A simple polygon (either orientation), every corner rounded by an arc of
     /// `corner_radius` tangent to both edges (0 keeps sharp corners, which only a
     /// stopped cobot can follow).
-    pub fn rounded_polygon(vertices: &[[f64; 2]], corner_radius: f64) -> Result<Self, ContourError> {
+    pub fn rounded_polygon(
+        vertices: &[[f64; 2]],
+        corner_radius: f64,
+    ) -> Result<Self, ContourError> {
         let n = vertices.len();
         if n < 3 {
             return Err(ContourError::TooFewVertices);
         }
         let mut v: Vec<Vector2<f64>> = vertices.iter().map(|p| Vector2::from(*p)).collect();
-        let area: f64 = (0..n).map(|i| crate::math::cross2(&v[i], &v[(i + 1) % n])).sum::<f64>() / 2.0;
+        let area: f64 = (0..n)
+            .map(|i| crate::math::cross2(&v[i], &v[(i + 1) % n]))
+            .sum::<f64>()
+            / 2.0;
         if !(area.abs() > 1e-12) || !corner_radius.is_finite() || corner_radius < 0.0 {
             return Err(ContourError::Degenerate);
         }
@@ -162,7 +221,10 @@ impl<const N: usize> Contour<N> {
             let (cut_i, cut_j) = (corner_radius * corners[i].2, corner_radius * corners[j].2);
             let room = len - cut_i - cut_j;
             if room < -1e-12 {
-                return Err(ContourError::RadiusTooLarge { index: i, largest: len / (corners[i].2 + corners[j].2) });
+                return Err(ContourError::RadiusTooLarge {
+                    index: i,
+                    largest: len / (corners[i].2 + corners[j].2),
+                });
             }
             let dir = edge / len;
             if corner_radius > 0.0 {
@@ -173,10 +235,20 @@ impl<const N: usize> Contour<N> {
                 let from = v[i] - a * cut_i;
                 let center = from + side;
                 let radial = -side;
-                pieces.push(Piece::Arc { center, radius: corner_radius, start: radial.y.atan2(radial.x), sweep: turn.abs(), turn: turn.signum() });
+                pieces.push(Piece::Arc {
+                    center,
+                    radius: corner_radius,
+                    start: radial.y.atan2(radial.x),
+                    sweep: turn.abs(),
+                    turn: turn.signum(),
+                });
             }
             if room > 0.0 {
-                pieces.push(Piece::Straight { from: v[i] + dir * cut_i, dir, length: room });
+                pieces.push(Piece::Straight {
+                    from: v[i] + dir * cut_i,
+                    dir,
+                    length: room,
+                });
             }
         }
         Ok(Self::from_pieces(pieces, 0.0))
@@ -189,8 +261,24 @@ impl<const N: usize> Contour<N> {
             .pieces
             .iter()
             .map(|p| match *p {
-                Piece::Straight { from, dir, length } => Piece::Straight { from: from + d, dir, length },
-                Piece::Arc { center, radius, start, sweep, turn } => Piece::Arc { center: center + d, radius, start, sweep, turn },
+                Piece::Straight { from, dir, length } => Piece::Straight {
+                    from: from + d,
+                    dir,
+                    length,
+                },
+                Piece::Arc {
+                    center,
+                    radius,
+                    start,
+                    sweep,
+                    turn,
+                } => Piece::Arc {
+                    center: center + d,
+                    radius,
+                    start,
+                    sweep,
+                    turn,
+                },
             })
             .collect();
         Self::from_pieces(pieces, height)
@@ -226,19 +314,27 @@ impl<const N: usize> Contour<N> {
         // For a counter-clockwise C1 curve the outward normal is the tangent turned right.
         let outward = Vector2::new(t.y, -t.x);
         let d = best.0.sqrt();
-        let sign = if (r - q).dot(&outward) >= 0.0 { 1.0 } else { -1.0 };
+        let sign = if (r - q).dot(&outward) >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
         (sign * d, best.1, outward)
     }
 
     /// Points along the curve for drawing, spacing at most `step`.
     pub fn outline(&self, step: f64) -> Vec<[f64; 2]> {
         let n = ((self.length / step.max(1e-6)).ceil() as usize).clamp(8, 100_000);
-        (0..=n).map(|k| self.planar(self.length * k as f64 / n as f64).0.into()).collect()
+        (0..=n)
+            .map(|k| self.planar(self.length * k as f64 / n as f64).0.into())
+            .collect()
     }
 }
 
 fn segments_cross(a: &Vector2<f64>, b: &Vector2<f64>, c: &Vector2<f64>, d: &Vector2<f64>) -> bool {
-    let o = |p: &Vector2<f64>, q: &Vector2<f64>, r: &Vector2<f64>| crate::math::cross2(&(q - p), &(r - p));
+    let o = |p: &Vector2<f64>, q: &Vector2<f64>, r: &Vector2<f64>| {
+        crate::math::cross2(&(q - p), &(r - p))
+    };
     let (d1, d2, d3, d4) = (o(c, d, a), o(c, d, b), o(a, b, c), o(a, b, d));
     d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
@@ -258,7 +354,11 @@ impl<const N: usize> Path<N> for Contour<N> {
         if N >= 3 {
             point[2] = self.height;
         }
-        PathPoint { point, tangent, curvature }
+        PathPoint {
+            point,
+            tangent,
+            curvature,
+        }
     }
 
     fn span(&self) -> Option<(f64, f64)> {
@@ -281,7 +381,9 @@ impl<const N: usize> Path<N> for Contour<N> {
 
     fn polyline(&self, step: f64, _default_span: (f64, f64)) -> Vec<SVector<f64, N>> {
         let n = ((self.length / step.max(1e-6)).ceil() as usize).clamp(8, 100_000);
-        (0..=n).map(|k| self.eval(self.length * k as f64 / n as f64).point).collect()
+        (0..=n)
+            .map(|k| self.eval(self.length * k as f64 / n as f64).point)
+            .collect()
     }
 }
 
@@ -292,19 +394,29 @@ mod tests {
 
     fn rounded_square() -> Contour<3> {
         // Clockwise on purpose: the constructor orients it.
-        Contour::rounded_polygon(&[[0.0, 0.0], [0.0, 1.0], [2.0, 1.0], [2.0, 0.0]], 0.1).unwrap().moved([0.0, 0.0], 0.3)
+        Contour::rounded_polygon(&[[0.0, 0.0], [0.0, 1.0], [2.0, 1.0], [2.0, 0.0]], 0.1)
+            .unwrap()
+            .moved([0.0, 0.0], 0.3)
     }
 
     #[test]
     fn rounded_polygon_is_arclength_parameterised_and_c1() {
         let c = rounded_square();
         let expected = 2.0 * (2.0 - 0.2) + 2.0 * (1.0 - 0.2) + TAU * 0.1;
-        assert!((c.length() - expected).abs() < 1e-12, "length {} vs {expected}", c.length());
+        assert!(
+            (c.length() - expected).abs() < 1e-12,
+            "length {} vs {expected}",
+            c.length()
+        );
         // Away from the joints (where the curvature jumps) tangent and curvature match
         // central differences; at the joints the tangent is continuous.
         for k in 0..200 {
             let s = c.length() * (k as f64 + 0.37) / 200.0;
-            let near_joint = c.starts.iter().chain([c.length()].iter()).any(|&a| (s - a).abs() < 2e-4);
+            let near_joint = c
+                .starts
+                .iter()
+                .chain([c.length()].iter())
+                .any(|&a| (s - a).abs() < 2e-4);
             if !near_joint {
                 check_differential(&c, s, 1e-6);
             }
@@ -336,7 +448,18 @@ mod tests {
     #[test]
     fn concave_corners_round_outward_and_circles_close() {
         // An L shape: one reflex corner, rounded by a clockwise arc.
-        let l = Contour::<2>::rounded_polygon(&[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]], 0.2).unwrap();
+        let l = Contour::<2>::rounded_polygon(
+            &[
+                [0.0, 0.0],
+                [2.0, 0.0],
+                [2.0, 1.0],
+                [1.0, 1.0],
+                [1.0, 2.0],
+                [0.0, 2.0],
+            ],
+            0.2,
+        )
+        .unwrap();
         for k in 0..300 {
             let s = l.length() * (k as f64 + 0.5) / 300.0;
             if !l.starts.iter().any(|&a| (s - a).abs() < 2e-4) {
@@ -351,13 +474,26 @@ mod tests {
         check_differential(&c, 0.3, 1e-7);
         assert!((c.signed_distance(&Vector2::new(1.0, 0.0)).0 - 0.5).abs() < 1e-12);
         let s = c.closest(&SVector::<f64, 2>::new(1.0, 0.0), Some(10.0));
-        assert!((s - (TAU * 0.5 * 0.25 + TAU * 0.5 * 3.0)).abs() < 1e-9, "unwrapped closest {s}");
+        assert!(
+            (s - (TAU * 0.5 * 0.25 + TAU * 0.5 * 3.0)).abs() < 1e-9,
+            "unwrapped closest {s}"
+        );
     }
 
     #[test]
     fn bad_polygons_are_refused() {
-        assert_eq!(Contour::<2>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0]], 0.0).unwrap_err(), ContourError::TooFewVertices);
-        assert_eq!(Contour::<2>::rounded_polygon(&[[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.5]], 0.0).unwrap_err(), ContourError::NotSimple);
-        assert!(matches!(Contour::<2>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], 0.8), Err(ContourError::RadiusTooLarge { .. })));
+        assert_eq!(
+            Contour::<2>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0]], 0.0).unwrap_err(),
+            ContourError::TooFewVertices
+        );
+        assert_eq!(
+            Contour::<2>::rounded_polygon(&[[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.5]], 0.0)
+                .unwrap_err(),
+            ContourError::NotSimple
+        );
+        assert!(matches!(
+            Contour::<2>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], 0.8),
+            Err(ContourError::RadiusTooLarge { .. })
+        ));
     }
 }

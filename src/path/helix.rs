@@ -58,7 +58,11 @@ impl<const N: usize> Path<N> for Helix<N> {
         let mut curvature = SVector::<f64, N>::zeros();
         curvature[0] = -self.radius * cu / (v * v);
         curvature[1] = -self.radius * su / (v * v);
-        PathPoint { point: self.point_at_angle(u), tangent, curvature }
+        PathPoint {
+            point: self.point_at_angle(u),
+            tangent,
+            curvature,
+        }
     }
 
     fn span(&self) -> Option<(f64, f64)> {
@@ -97,10 +101,16 @@ impl<const N: usize> Path<N> for Helix<N> {
 
     fn polyline(&self, step: f64, default_span: (f64, f64)) -> Vec<SVector<f64, N>> {
         // A closed circle draws one turn; a helix draws the requested span.
-        let span = if N < 3 || self.pitch == 0.0 { (0.0, TAU * self.speed()) } else { default_span };
+        let span = if N < 3 || self.pitch == 0.0 {
+            (0.0, TAU * self.speed())
+        } else {
+            default_span
+        };
         let (a, b) = span;
         let n = (((b - a) / step).ceil() as usize).clamp(2, 100_000);
-        (0..=n).map(|k| self.eval(a + (b - a) * k as f64 / n as f64).point).collect()
+        (0..=n)
+            .map(|k| self.eval(a + (b - a) * k as f64 / n as f64).point)
+            .collect()
     }
 }
 
@@ -111,11 +121,25 @@ mod tests {
 
     #[test]
     fn helix_is_arclength_parameterised_with_exact_curvature() {
-        let h = Helix::<3> { center: [0.2, -0.1], radius: 1.3, start_angle: 0.4, start_height: 1.0, pitch: 0.7, turn: -1.0 };
+        let h = Helix::<3> {
+            center: [0.2, -0.1],
+            radius: 1.3,
+            start_angle: 0.4,
+            start_height: 1.0,
+            pitch: 0.7,
+            turn: -1.0,
+        };
         for k in 0..20 {
             check_differential(&h, -3.0 + 0.4 * k as f64, 1e-7);
         }
-        let c = Helix::<2> { center: [0.0, 0.0], radius: 1.0, start_angle: 0.0, start_height: 0.0, pitch: 0.0, turn: 1.0 };
+        let c = Helix::<2> {
+            center: [0.0, 0.0],
+            radius: 1.0,
+            start_angle: 0.0,
+            start_height: 0.0,
+            pitch: 0.0,
+            turn: 1.0,
+        };
         for k in 0..20 {
             check_differential(&c, -3.0 + 0.4 * k as f64, 1e-7);
         }
@@ -123,7 +147,14 @@ mod tests {
 
     #[test]
     fn closest_point_is_a_stationary_point_of_distance() {
-        let h = Helix::<3> { center: [0.0, 0.0], radius: 1.0, start_angle: 0.0, start_height: std::f64::consts::FRAC_PI_2, pitch: 1.0, turn: 1.0 };
+        let h = Helix::<3> {
+            center: [0.0, 0.0],
+            radius: 1.0,
+            start_angle: 0.0,
+            start_height: std::f64::consts::FRAC_PI_2,
+            pitch: 1.0,
+            turn: 1.0,
+        };
         let r = SVector::<f64, 3>::new(1.5, 0.0, std::f64::consts::FRAC_PI_2);
         let s = h.closest(&r, None);
         let d = |s: f64| (h.eval(s).point - r).norm_squared();

@@ -12,13 +12,20 @@ impl<const N: usize> Line<N> {
     /// `None` when the direction is zero or not finite.
     pub fn new(origin: SVector<f64, N>, direction: SVector<f64, N>) -> Option<Self> {
         let n = direction.norm();
-        (n > 0.0 && n.is_finite()).then(|| Line { origin, direction: direction / n })
+        (n > 0.0 && n.is_finite()).then(|| Line {
+            origin,
+            direction: direction / n,
+        })
     }
 }
 
 impl<const N: usize> Path<N> for Line<N> {
     fn eval(&self, s: f64) -> PathPoint<N> {
-        PathPoint { point: self.origin + self.direction * s, tangent: self.direction, curvature: SVector::zeros() }
+        PathPoint {
+            point: self.origin + self.direction * s,
+            tangent: self.direction,
+            curvature: SVector::zeros(),
+        }
     }
     fn span(&self) -> Option<(f64, f64)> {
         None

@@ -41,13 +41,19 @@ pub trait Path<const N: usize>: Send + Sync + std::fmt::Debug {
     fn polyline(&self, step: f64, default_span: (f64, f64)) -> Vec<SVector<f64, N>> {
         let (a, b) = self.span().unwrap_or(default_span);
         let n = (((b - a) / step).ceil() as usize).clamp(2, 100_000);
-        (0..=n).map(|k| self.eval(a + (b - a) * k as f64 / n as f64).point).collect()
+        (0..=n)
+            .map(|k| self.eval(a + (b - a) * k as f64 / n as f64).point)
+            .collect()
     }
 }
 
 /// Newton refinement of a closest-point pathlength: solves
 /// `(R_p(s) - r) . T_p(s) = 0`, whose derivative is `1 + (R_p - r) . k_p N_p`.
-pub(crate) fn refine_closest<const N: usize, P: Path<N> + ?Sized>(path: &P, r: &SVector<f64, N>, mut s: f64) -> f64 {
+pub(crate) fn refine_closest<const N: usize, P: Path<N> + ?Sized>(
+    path: &P,
+    r: &SVector<f64, N>,
+    mut s: f64,
+) -> f64 {
     for _ in 0..30 {
         let p = path.eval(s);
         let d = p.point - r;
@@ -65,7 +71,13 @@ pub(crate) fn refine_closest<const N: usize, P: Path<N> + ?Sized>(path: &P, r: &
 }
 
 /// Global closest point by dense sampling of `[a, b]`, then Newton.
-pub(crate) fn closest_by_sampling<const N: usize, P: Path<N> + ?Sized>(path: &P, r: &SVector<f64, N>, a: f64, b: f64, samples: usize) -> f64 {
+pub(crate) fn closest_by_sampling<const N: usize, P: Path<N> + ?Sized>(
+    path: &P,
+    r: &SVector<f64, N>,
+    a: f64,
+    b: f64,
+    samples: usize,
+) -> f64 {
     let mut best = (f64::INFINITY, a);
     for k in 0..=samples {
         let s = a + (b - a) * k as f64 / samples as f64;
@@ -90,9 +102,25 @@ pub(crate) mod testing {
         let pm = path.eval(s - h);
         let t_fd = (pp.point - pm.point) / (2.0 * h);
         let k_fd = (pp.point - 2.0 * p.point + pm.point) / (h * h);
-        assert!((p.tangent.norm() - 1.0).abs() < 1e-12, "tangent not unit at s={s}");
-        assert!((t_fd - p.tangent).norm() < tol, "tangent at s={s}: {} vs {}", p.tangent, t_fd);
-        assert!((k_fd - p.curvature).norm() < tol * 10.0, "curvature at s={s}: {} vs {}", p.curvature, k_fd);
-        assert!(p.curvature.dot(&p.tangent).abs() < 1e-9, "curvature not normal at s={s}");
+        assert!(
+            (p.tangent.norm() - 1.0).abs() < 1e-12,
+            "tangent not unit at s={s}"
+        );
+        assert!(
+            (t_fd - p.tangent).norm() < tol,
+            "tangent at s={s}: {} vs {}",
+            p.tangent,
+            t_fd
+        );
+        assert!(
+            (k_fd - p.curvature).norm() < tol * 10.0,
+            "curvature at s={s}: {} vs {}",
+            p.curvature,
+            k_fd
+        );
+        assert!(
+            p.curvature.dot(&p.tangent).abs() < 1e-9,
+            "curvature not normal at s={s}"
+        );
     }
 }

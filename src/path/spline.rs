@@ -5,15 +5,27 @@ use nalgebra::SVector;
 /// degree 15, and the speed of a cubic is smooth, so segment lengths are accurate
 /// to rounding for reasonable waypoints.
 const GL_X: [f64; 8] = [
-    0.019855071751231856, 0.10166676129318664, 0.2372337950418355, 0.4082826787521751,
-    0.5917173212478249, 0.7627662049581645, 0.8983332387068134, 0.9801449282487681,
+    0.019855071751231856,
+    0.10166676129318664,
+    0.2372337950418355,
+    0.4082826787521751,
+    0.5917173212478249,
+    0.7627662049581645,
+    0.8983332387068134,
+    0.9801449282487681,
 ];
 /// Parameter sub-intervals per segment in the arclength table.
 const SUB: usize = 16;
 
 const GL_W: [f64; 8] = [
-    0.05061426814518813, 0.11119051722668724, 0.15685332293894363, 0.18134189168918100,
-    0.18134189168918100, 0.15685332293894363, 0.11119051722668724, 0.05061426814518813,
+    0.05061426814518813,
+    0.11119051722668724,
+    0.15685332293894363,
+    0.18134189168918100,
+    0.18134189168918100,
+    0.15685332293894363,
+    0.11119051722668724,
+    0.05061426814518813,
 ];
 
 /// A natural cubic spline through waypoints (C2: continuous curvature), built on a
@@ -63,7 +75,8 @@ impl<const N: usize> Spline<N> {
         for i in 1..n - 1 {
             diag[i] = 2.0 * (h[i - 1] + h[i]);
             upper[i] = h[i];
-            rhs[i] = 6.0 * ((points[i + 1] - points[i]) / h[i] - (points[i] - points[i - 1]) / h[i - 1]);
+            rhs[i] =
+                6.0 * ((points[i + 1] - points[i]) / h[i] - (points[i] - points[i - 1]) / h[i - 1]);
         }
         // forward sweep (lower coefficient of row i is h[i-1]; rows 0 and n-1 are m = 0)
         for i in 1..n - 1 {
@@ -85,16 +98,29 @@ impl<const N: usize> Spline<N> {
             let d = (m[i + 1] - m[i]) / (6.0 * hi);
             coeffs.push([a, b, c, d]);
         }
-        let mut spline = Spline { coeffs, knots, lengths: vec![0.0; n], sub_lengths: vec![0.0; (n - 1) * SUB + 1], max_curvature: 0.0 };
+        let mut spline = Spline {
+            coeffs,
+            knots,
+            lengths: vec![0.0; n],
+            sub_lengths: vec![0.0; (n - 1) * SUB + 1],
+            max_curvature: 0.0,
+        };
         for i in 0..n - 1 {
             let du = h[i] / SUB as f64;
             for j in 0..SUB {
                 let k = i * SUB + j;
-                spline.sub_lengths[k + 1] = spline.sub_lengths[k] + spline.length_between(i, j as f64 * du, (j + 1) as f64 * du);
+                spline.sub_lengths[k + 1] = spline.sub_lengths[k]
+                    + spline.length_between(i, j as f64 * du, (j + 1) as f64 * du);
             }
             spline.lengths[i + 1] = spline.sub_lengths[(i + 1) * SUB];
         }
-        if !spline.lengths[n - 1].is_finite() || spline.coeffs.iter().flatten().any(|c| !c.iter().all(|v| v.is_finite())) {
+        if !spline.lengths[n - 1].is_finite()
+            || spline
+                .coeffs
+                .iter()
+                .flatten()
+                .any(|c| !c.iter().all(|v| v.is_finite()))
+        {
             return Err(SplineError::TooLarge);
         }
         // Sample every sub-interval, so that a short, sharp segment is not missed.
@@ -102,7 +128,10 @@ impl<const N: usize> Spline<N> {
             .flat_map(|k| (0..4).map(move |j| (k, j)))
             .map(|(k, j)| {
                 let (a, b) = (spline.sub_lengths[k], spline.sub_lengths[k + 1]);
-                spline.eval(a + (b - a) * (j as f64 + 0.5) / 4.0).curvature.norm()
+                spline
+                    .eval(a + (b - a) * (j as f64 + 0.5) / 4.0)
+                    .curvature
+                    .norm()
             })
             .fold(0.0, f64::max);
         Ok(spline)
@@ -110,13 +139,21 @@ impl<const N: usize> Spline<N> {
 
     fn derivs(&self, seg: usize, u: f64) -> [SVector<f64, N>; 3] {
         let [a, b, c, d] = &self.coeffs[seg];
-        [a + (b + (c + d * u) * u) * u, b + (c * 2.0 + d * (3.0 * u)) * u, c * 2.0 + d * (6.0 * u)]
+        [
+            a + (b + (c + d * u) * u) * u,
+            b + (c * 2.0 + d * (3.0 * u)) * u,
+            c * 2.0 + d * (6.0 * u),
+        ]
     }
 
     /// Arclength of segment `seg` between parameters `u0` and `u1`.
     fn length_between(&self, seg: usize, u0: f64, u1: f64) -> f64 {
         let du = u1 - u0;
-        GL_X.iter().zip(GL_W).map(|(&x, w)| w * self.derivs(seg, u0 + x * du)[1].norm()).sum::<f64>() * du
+        GL_X.iter()
+            .zip(GL_W)
+            .map(|(&x, w)| w * self.derivs(seg, u0 + x * du)[1].norm())
+            .sum::<f64>()
+            * du
     }
 
     fn total(&self) -> f64 {
@@ -128,7 +165,11 @@ impl<const N: usize> Spline<N> {
         let speed = d1.norm();
         let tangent = d1 / speed;
         let curvature = (d2 - tangent * tangent.dot(&d2)) / (speed * speed);
-        PathPoint { point: p, tangent, curvature }
+        PathPoint {
+            point: p,
+            tangent,
+            curvature,
+        }
     }
 }
 
@@ -192,7 +233,10 @@ mod tests {
     use nalgebra::Vector2;
 
     fn wiggle() -> Spline<2> {
-        let pts: Vec<_> = [(0.0, 0.0), (1.0, 0.5), (2.0, -0.3), (3.0, 0.8), (4.5, 0.0)].iter().map(|&(x, y)| Vector2::new(x, y)).collect();
+        let pts: Vec<_> = [(0.0, 0.0), (1.0, 0.5), (2.0, -0.3), (3.0, 0.8), (4.5, 0.0)]
+            .iter()
+            .map(|&(x, y)| Vector2::new(x, y))
+            .collect();
         Spline::new(&pts).unwrap()
     }
 
@@ -218,7 +262,10 @@ mod tests {
             let s = sp.lengths[i];
             let a = sp.eval(s - 1e-7).curvature;
             let b = sp.eval(s + 1e-7).curvature;
-            assert!((a - b).norm() < 1e-4, "curvature jumps at knot {i}: {a} vs {b}");
+            assert!(
+                (a - b).norm() < 1e-4,
+                "curvature jumps at knot {i}: {a} vs {b}"
+            );
         }
     }
 
@@ -234,7 +281,14 @@ mod tests {
 
     #[test]
     fn repeated_points_are_rejected() {
-        let pts = [Vector2::new(0.0, 0.0), Vector2::new(1.0, 0.0), Vector2::new(1.0, 0.0)];
-        assert_eq!(Spline::new(&pts).unwrap_err(), SplineError::RepeatedPoint(2));
+        let pts = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1.0, 0.0),
+            Vector2::new(1.0, 0.0),
+        ];
+        assert_eq!(
+            Spline::new(&pts).unwrap_err(),
+            SplineError::RepeatedPoint(2)
+        );
     }
 }

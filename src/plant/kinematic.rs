@@ -20,15 +20,31 @@ pub struct KinematicPlant<A, const N: usize, const C: usize> {
 }
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N, C> {
-    pub fn new(arch: A, config: SVector<f64, N>, steering: SVector<f64, C>, direction: SVector<f64, N>) -> Self {
-        let mut p = KinematicPlant { arch, config, steering, travelled: 0.0, direction, disagreement: 0.0 };
+    pub fn new(
+        arch: A,
+        config: SVector<f64, N>,
+        steering: SVector<f64, C>,
+        direction: SVector<f64, N>,
+    ) -> Self {
+        let mut p = KinematicPlant {
+            arch,
+            config,
+            steering,
+            travelled: 0.0,
+            direction,
+            disagreement: 0.0,
+        };
         p.direction = p.allowed_direction(&config, &steering);
         p
     }
 
     /// The allowed direction at `(config, steering)`, signed like the remembered one.
     #[inline]
-    pub fn allowed_direction(&self, config: &SVector<f64, N>, steering: &SVector<f64, C>) -> SVector<f64, N> {
+    pub fn allowed_direction(
+        &self,
+        config: &SVector<f64, N>,
+        steering: &SVector<f64, C>,
+    ) -> SVector<f64, N> {
         self.signed(self.arch.forward(config, steering).direction)
     }
 

@@ -76,21 +76,48 @@ struct FloorRows {
 }
 
 fn p3<const N: usize>(v: &nalgebra::SVector<f64, N>) -> [f32; 3] {
-    [v[0] as f32, v[1] as f32, if N >= 3 { v[2] as f32 } else { 0.0 }]
+    [
+        v[0] as f32,
+        v[1] as f32,
+        if N >= 3 { v[2] as f32 } else { 0.0 },
+    ]
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
     /// Starts a recording: static documents and the planned path, once.
-    pub fn new(rec: RecordingStream, coordinates: Vec<&'static str>, body: Body, physics: bool, planned: &[nalgebra::SVector<f64, N>], world_text: &str, settings: &str) -> rerun::RecordingStreamResult<Self> {
+    pub fn new(
+        rec: RecordingStream,
+        coordinates: Vec<&'static str>,
+        body: Body,
+        physics: bool,
+        planned: &[nalgebra::SVector<f64, N>],
+        world_text: &str,
+        settings: &str,
+    ) -> rerun::RecordingStreamResult<Self> {
         rec.set_log_time_enabled(false);
-        rec.log_static("world/file", &rerun::TextDocument::new(world_text).with_media_type(rerun::MediaType::plain_text()))?;
-        rec.log_static("world/settings", &rerun::TextDocument::new(settings).with_media_type(rerun::MediaType::markdown()))?;
+        rec.log_static(
+            "world/file",
+            &rerun::TextDocument::new(world_text).with_media_type(rerun::MediaType::plain_text()),
+        )?;
+        rec.log_static(
+            "world/settings",
+            &rerun::TextDocument::new(settings).with_media_type(rerun::MediaType::markdown()),
+        )?;
         let strip: Vec<[f32; 3]> = planned.iter().map(p3).collect();
-        rec.log_static("task/planned", &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_rgb(120, 120, 120)]))?;
+        rec.log_static(
+            "task/planned",
+            &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_rgb(120, 120, 120)]),
+        )?;
         if let Body::Scooter { wheels } = &body {
-            let mut outline: Vec<[f32; 3]> = wheels.iter().map(|w| [w[0] as f32, w[1] as f32, 0.0]).collect();
+            let mut outline: Vec<[f32; 3]> = wheels
+                .iter()
+                .map(|w| [w[0] as f32, w[1] as f32, 0.0])
+                .collect();
             outline.push(outline[0]);
-            rec.log_static("floor/chassis/outline", &rerun::LineStrips3D::new([outline]))?;
+            rec.log_static(
+                "floor/chassis/outline",
+                &rerun::LineStrips3D::new([outline]),
+            )?;
         }
         // Series are grouped by what they plot together: one entity per group with one
         // scalar per series each row, which keeps the per-row overhead (row ids) of
@@ -99,34 +126,85 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         let mut error: Vec<String> = coordinates.iter().map(|c| c.to_string()).collect();
         error.push("norm".into());
         groups.push(("plots/error".into(), error));
-        groups.push(("plots/path".into(), vec!["s_p".into(), "s_p'".into(), "speed".into()]));
+        groups.push((
+            "plots/path".into(),
+            vec!["s_p".into(), "s_p'".into(), "speed".into()],
+        ));
         let per_cvt = |p: &str| (0..C).map(|i| format!("{p}{i}")).collect::<Vec<String>>();
         groups.push(("plots/steering/phi".into(), per_cvt("phi_")));
         groups.push(("plots/steering/rate".into(), per_cvt("commanded rate ")));
-        groups.push(("plots/steering/rate_measured".into(), per_cvt("measured rate ")));
+        groups.push((
+            "plots/steering/rate_measured".into(),
+            per_cvt("measured rate "),
+        ));
         if physics {
             groups.push(("plots/slip".into(), per_cvt("slip ")));
             groups.push(("plots/force".into(), per_cvt("force ")));
             groups.push(("plots/kinetic_energy".into(), vec!["kinetic energy".into()]));
         }
         groups.push(("plots/disagreement".into(), vec!["disagreement".into()]));
-        groups.push(("plots/mode".into(), vec!["mode (0 path, 1 hold, 2 free, 3 wall, 4 guide)".into(), "fixture".into()]));
+        groups.push((
+            "plots/mode".into(),
+            vec![
+                "mode (0 path, 1 hold, 2 free, 3 wall, 4 guide)".into(),
+                "fixture".into(),
+            ],
+        ));
         groups.push(("plots/penetration".into(), vec!["penetration".into()]));
         for (entity, names) in &groups {
-            rec.log_static(entity.as_str(), &rerun::SeriesLines::new().with_names(names.iter().map(|n| n.as_str())))?;
+            rec.log_static(
+                entity.as_str(),
+                &rerun::SeriesLines::new().with_names(names.iter().map(|n| n.as_str())),
+            )?;
         }
-        let series = groups.into_iter().map(|(e, names)| Group { entity: e, width: names.len(), values: Vec::with_capacity(BATCH * names.len()) }).collect();
-        Ok(RerunSink { rec, body, physics, floor_every: 10, steps: Vec::with_capacity(BATCH), times: Vec::with_capacity(BATCH), series, r: Vec::with_capacity(BATCH), rp: Vec::with_capacity(BATCH), traced: Vec::new(), trace_spacing: 1e-3, floor_rows: FloorRows::default() })
+        let series = groups
+            .into_iter()
+            .map(|(e, names)| Group {
+                entity: e,
+                width: names.len(),
+                values: Vec::with_capacity(BATCH * names.len()),
+            })
+            .collect();
+        Ok(RerunSink {
+            rec,
+            body,
+            physics,
+            floor_every: 10,
+            steps: Vec::with_capacity(BATCH),
+            times: Vec::with_capacity(BATCH),
+            series,
+            r: Vec::with_capacity(BATCH),
+            rp: Vec::with_capacity(BATCH),
+            traced: Vec::new(),
+            trace_spacing: 1e-3,
+            floor_rows: FloorRows::default(),
+        })
     }
 
     /// Draws the virtual fixtures on the floor, once: walls in red, guides in green.
-    pub fn draw_fixtures(&self, walls: &[Vec<[f64; 2]>], guides: &[Vec<[f64; 2]>]) -> rerun::RecordingStreamResult<()> {
-        let strip = |p: &Vec<[f64; 2]>| p.iter().map(|q| [q[0] as f32, q[1] as f32, 0.0]).collect::<Vec<[f32; 3]>>();
+    pub fn draw_fixtures(
+        &self,
+        walls: &[Vec<[f64; 2]>],
+        guides: &[Vec<[f64; 2]>],
+    ) -> rerun::RecordingStreamResult<()> {
+        let strip = |p: &Vec<[f64; 2]>| {
+            p.iter()
+                .map(|q| [q[0] as f32, q[1] as f32, 0.0])
+                .collect::<Vec<[f32; 3]>>()
+        };
         for (i, w) in walls.iter().enumerate() {
-            self.rec.log_static(format!("floor/fixtures/walls/{i}"), &rerun::LineStrips3D::new([strip(w)]).with_colors([rerun::Color::from_rgb(220, 60, 60)]))?;
+            self.rec.log_static(
+                format!("floor/fixtures/walls/{i}"),
+                &rerun::LineStrips3D::new([strip(w)])
+                    .with_colors([rerun::Color::from_rgb(220, 60, 60)]),
+            )?;
         }
         for (i, g) in guides.iter().enumerate() {
-            self.rec.log_static(format!("floor/fixtures/guides/{i}"), &rerun::LineStrips3D::new([strip(g)]).with_colors([rerun::Color::from_rgb(60, 180, 90)]))?;
+            self.rec.log_static(
+                format!("floor/fixtures/guides/{i}"),
+                &rerun::LineStrips3D::new([strip(g)])
+                    .with_colors([rerun::Color::from_rgb(60, 180, 90)]),
+            )?;
         }
         Ok(())
     }
@@ -136,17 +214,40 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         if self.steps.is_empty() {
             return Ok(());
         }
-        let index = || [TimeColumn::new_sequence("step", self.steps.iter().copied()), TimeColumn::new_duration_secs("sim_time", self.times.iter().copied())];
+        let index = || {
+            [
+                TimeColumn::new_sequence("step", self.steps.iter().copied()),
+                TimeColumn::new_duration_secs("sim_time", self.times.iter().copied()),
+            ]
+        };
         let rows = self.steps.len();
         for g in &mut self.series {
-            self.rec.send_columns(g.entity.as_str(), index(), rerun::Scalars::new(g.values.drain(..)).columns(std::iter::repeat_n(g.width, rows))?)?;
+            self.rec.send_columns(
+                g.entity.as_str(),
+                index(),
+                rerun::Scalars::new(g.values.drain(..))
+                    .columns(std::iter::repeat_n(g.width, rows))?,
+            )?;
         }
-        self.rec.send_columns("task/R", index(), rerun::Points3D::new(self.r.drain(..)).columns_of_unit_batches()?)?;
-        self.rec.send_columns("task/R_p", index(), rerun::Points3D::new(self.rp.drain(..)).columns_of_unit_batches()?)?;
+        self.rec.send_columns(
+            "task/R",
+            index(),
+            rerun::Points3D::new(self.r.drain(..)).columns_of_unit_batches()?,
+        )?;
+        self.rec.send_columns(
+            "task/R_p",
+            index(),
+            rerun::Points3D::new(self.rp.drain(..)).columns_of_unit_batches()?,
+        )?;
         // The traced path so far, at the batch's last time.
-        self.rec.set_time_sequence("step", *self.steps.last().unwrap());
-        self.rec.set_duration_secs("sim_time", *self.times.last().unwrap());
-        self.rec.log("task/traced", &rerun::LineStrips3D::new([self.traced.clone()]))?;
+        self.rec
+            .set_time_sequence("step", *self.steps.last().unwrap());
+        self.rec
+            .set_duration_secs("sim_time", *self.times.last().unwrap());
+        self.rec.log(
+            "task/traced",
+            &rerun::LineStrips3D::new([self.traced.clone()]),
+        )?;
         self.steps.clear();
         self.times.clear();
         Ok(())
@@ -168,20 +269,36 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 let (s, co) = th.sin_cos();
                 for (i, w) in wheels.iter().enumerate() {
                     let phi = row.steering[i.min(C - 1)];
-                    f.wheel_origins.push([(c[0] + co * w[0] - s * w[1]) as f32, (c[1] + s * w[0] + co * w[1]) as f32, 0.0]);
-                    f.wheel_vectors.push([(0.08 * phi.cos()) as f32, (0.08 * phi.sin()) as f32, 0.0]);
+                    f.wheel_origins.push([
+                        (c[0] + co * w[0] - s * w[1]) as f32,
+                        (c[1] + s * w[0] + co * w[1]) as f32,
+                        0.0,
+                    ]);
+                    f.wheel_vectors.push([
+                        (0.08 * phi.cos()) as f32,
+                        (0.08 * phi.sin()) as f32,
+                        0.0,
+                    ]);
                 }
             }
             Body::Jib { pivot, boom_length } => {
                 let th = (c[1] - pivot[1]).atan2(c[0] - pivot[0]);
-                f.booms.push([[pivot[0] as f32, pivot[1] as f32, 0.0], [(pivot[0] + boom_length * th.cos()) as f32, (pivot[1] + boom_length * th.sin()) as f32, 0.0]]);
+                f.booms.push([
+                    [pivot[0] as f32, pivot[1] as f32, 0.0],
+                    [
+                        (pivot[0] + boom_length * th.cos()) as f32,
+                        (pivot[1] + boom_length * th.sin()) as f32,
+                        0.0,
+                    ],
+                ]);
                 f.translations.push(at);
             }
             Body::Point => f.translations.push(at),
         }
         let w = &row.plant.wrench;
         f.force_origins.push(at);
-        f.force_vectors.push([(0.01 * w[0]) as f32, (0.01 * w[1]) as f32, 0.0]);
+        f.force_vectors
+            .push([(0.01 * w[0]) as f32, (0.01 * w[1]) as f32, 0.0]);
     }
 
     fn flush_floor(&mut self) -> rerun::RecordingStreamResult<()> {
@@ -190,25 +307,71 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             return Ok(());
         }
         let n = f.steps.len();
-        let index = || [TimeColumn::new_sequence("step", f.steps.iter().copied()), TimeColumn::new_duration_secs("sim_time", f.times.iter().copied())];
+        let index = || {
+            [
+                TimeColumn::new_sequence("step", f.steps.iter().copied()),
+                TimeColumn::new_duration_secs("sim_time", f.times.iter().copied()),
+            ]
+        };
         let rec = &self.rec;
         match &self.body {
             Body::Scooter { .. } => {
-                let rotations = f.angles.iter().map(|a| rerun::RotationAxisAngle::new([0.0, 0.0, 1.0], rerun::Angle::from_radians(*a)));
-                rec.send_columns("floor/chassis", index(), rerun::Transform3D::update_fields().with_many_translation(f.translations.iter().copied()).with_many_rotation_axis_angle(rotations).columns_of_unit_batches()?)?;
+                let rotations = f.angles.iter().map(|a| {
+                    rerun::RotationAxisAngle::new([0.0, 0.0, 1.0], rerun::Angle::from_radians(*a))
+                });
+                rec.send_columns(
+                    "floor/chassis",
+                    index(),
+                    rerun::Transform3D::update_fields()
+                        .with_many_translation(f.translations.iter().copied())
+                        .with_many_rotation_axis_angle(rotations)
+                        .columns_of_unit_batches()?,
+                )?;
                 let per = f.wheel_origins.len() / n;
-                rec.send_columns("floor/wheels", index(), rerun::Arrows3D::update_fields().with_vectors(f.wheel_vectors.iter().copied()).with_origins(f.wheel_origins.iter().copied()).columns(std::iter::repeat_n(per, n))?)?;
+                rec.send_columns(
+                    "floor/wheels",
+                    index(),
+                    rerun::Arrows3D::update_fields()
+                        .with_vectors(f.wheel_vectors.iter().copied())
+                        .with_origins(f.wheel_origins.iter().copied())
+                        .columns(std::iter::repeat_n(per, n))?,
+                )?;
             }
             Body::Jib { .. } => {
-                rec.send_columns("floor/boom", index(), rerun::LineStrips3D::update_fields().with_strips(f.booms.iter().copied()).columns_of_unit_batches()?)?;
-                rec.send_columns("floor/cart", index(), rerun::Points3D::update_fields().with_positions(f.translations.iter().copied()).columns_of_unit_batches()?)?;
+                rec.send_columns(
+                    "floor/boom",
+                    index(),
+                    rerun::LineStrips3D::update_fields()
+                        .with_strips(f.booms.iter().copied())
+                        .columns_of_unit_batches()?,
+                )?;
+                rec.send_columns(
+                    "floor/cart",
+                    index(),
+                    rerun::Points3D::update_fields()
+                        .with_positions(f.translations.iter().copied())
+                        .columns_of_unit_batches()?,
+                )?;
             }
             Body::Point => {
-                rec.send_columns("floor/cobot", index(), rerun::Points3D::update_fields().with_positions(f.translations.iter().copied()).columns_of_unit_batches()?)?;
+                rec.send_columns(
+                    "floor/cobot",
+                    index(),
+                    rerun::Points3D::update_fields()
+                        .with_positions(f.translations.iter().copied())
+                        .columns_of_unit_batches()?,
+                )?;
             }
         }
         if self.physics {
-            rec.send_columns("floor/handle_force", index(), rerun::Arrows3D::update_fields().with_vectors(f.force_vectors.iter().copied()).with_origins(f.force_origins.iter().copied()).columns_of_unit_batches()?)?;
+            rec.send_columns(
+                "floor/handle_force",
+                index(),
+                rerun::Arrows3D::update_fields()
+                    .with_vectors(f.force_vectors.iter().copied())
+                    .with_origins(f.force_origins.iter().copied())
+                    .columns_of_unit_batches()?,
+            )?;
         }
         Ok(())
     }
@@ -249,7 +412,9 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
         let p = p3(&row.config);
         self.r.push(p);
         self.rp.push(p3(&row.reference));
-        if self.traced.last().is_none_or(|q| (q[0] - p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs() > self.trace_spacing) {
+        if self.traced.last().is_none_or(|q| {
+            (q[0] - p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs() > self.trace_spacing
+        }) {
             self.traced.push(p);
             // Memory must not grow with the run: past the cap, keep every other point
             // and double the spacing.
@@ -271,30 +436,63 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
     fn event(&mut self, event: &Event) -> std::io::Result<()> {
         let t = match event {
             Event::Start { time } | Event::End { time } => *time,
-            Event::Reversal { time, .. } | Event::CvtSingular { time, .. } | Event::Singularity { time, .. } | Event::Skid { time, .. } | Event::Grip { time, .. } => *time,
-            Event::FaultInjected { time, .. } | Event::FaultEnded { time, .. } | Event::Hold { time, .. } | Event::Resume { time } | Event::Switch { time, .. } => *time,
+            Event::Reversal { time, .. }
+            | Event::CvtSingular { time, .. }
+            | Event::Singularity { time, .. }
+            | Event::Skid { time, .. }
+            | Event::Grip { time, .. } => *time,
+            Event::FaultInjected { time, .. }
+            | Event::FaultEnded { time, .. }
+            | Event::Hold { time, .. }
+            | Event::Resume { time }
+            | Event::Switch { time, .. } => *time,
         };
         let level = match event {
             Event::Singularity { .. } => rerun::TextLogLevel::ERROR,
-            Event::Skid { .. } | Event::CvtSingular { .. } | Event::FaultInjected { .. } | Event::Hold { .. } => rerun::TextLogLevel::WARN,
+            Event::Skid { .. }
+            | Event::CvtSingular { .. }
+            | Event::FaultInjected { .. }
+            | Event::Hold { .. } => rerun::TextLogLevel::WARN,
             _ => rerun::TextLogLevel::INFO,
         };
         self.rec.set_duration_secs("sim_time", t);
-        self.rec.log("events", &rerun::TextLog::new(event.to_string()).with_level(level)).map_err(io)
+        self.rec
+            .log(
+                "events",
+                &rerun::TextLog::new(event.to_string()).with_level(level),
+            )
+            .map_err(io)
     }
 }
 
 /// The default layout: task space and floor side by side, error and steering plots
 /// under them, the event log beside.
 pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical};
+    use rerun::blueprint::{
+        Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
+    };
     let _ = coordinates;
-    let mut plots: Vec<rerun::blueprint::ContainerLike> = vec![TimeSeriesView::new("Error dR").with_origin("plots/error").into(), TimeSeriesView::new("Steering").with_origin("plots/steering").into()];
+    let mut plots: Vec<rerun::blueprint::ContainerLike> = vec![
+        TimeSeriesView::new("Error dR")
+            .with_origin("plots/error")
+            .into(),
+        TimeSeriesView::new("Steering")
+            .with_origin("plots/steering")
+            .into(),
+    ];
     if physics {
-        plots.push(TimeSeriesView::new("Lateral slip").with_origin("plots/slip").into());
+        plots.push(
+            TimeSeriesView::new("Lateral slip")
+                .with_origin("plots/slip")
+                .into(),
+        );
     }
     Blueprint::new(Vertical::new([
-        Horizontal::new([Spatial3DView::new("Task space").with_origin("task").into(), Spatial3DView::new("Floor").with_origin("floor").into()]).into(),
+        Horizontal::new([
+            Spatial3DView::new("Task space").with_origin("task").into(),
+            Spatial3DView::new("Floor").with_origin("floor").into(),
+        ])
+        .into(),
         Horizontal::new(plots).into(),
         TextLogView::new("Events").with_origin("events").into(),
     ]))
@@ -324,17 +522,25 @@ impl Sinks {
     /// The file a run writes while it goes: `NAME.partial.rrd`.
     pub fn partial_path(&self) -> Option<std::path::PathBuf> {
         self.save.as_ref().map(|p| {
-            let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
             p.with_file_name(format!("{stem}.partial.rrd"))
         })
     }
 
     /// Opens the recording stream with every sink asked for, or says why not.
-    pub fn open(&self, name: &str, blueprint: rerun::blueprint::Blueprint) -> Result<RecordingStream, String> {
+    pub fn open(
+        &self,
+        name: &str,
+        blueprint: rerun::blueprint::Blueprint,
+    ) -> Result<RecordingStream, String> {
         use rerun::sink::LogSink;
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         if let Some(path) = self.partial_path() {
-            let file = rerun::sink::FileSink::new(&path).map_err(|e| format!("--save {}: {e}", path.display()))?;
+            let file = rerun::sink::FileSink::new(&path)
+                .map_err(|e| format!("--save {}: {e}", path.display()))?;
             sinks.push(Box::new(file));
         }
         if self.spawn {

@@ -29,7 +29,9 @@ impl<W: Write> CsvSink<W> {
             header.push_str(c);
         }
         header.push_str(",distance,planar_distance");
-        let per_cvt = |header: &mut String, prefix: &str| (0..columns.cvts).for_each(|i| header.push_str(&format!(",{prefix}_{i}")));
+        let per_cvt = |header: &mut String, prefix: &str| {
+            (0..columns.cvts).for_each(|i| header.push_str(&format!(",{prefix}_{i}")))
+        };
         for prefix in ["phi", "phi_rate", "phi_rate_measured"] {
             per_cvt(&mut header, prefix);
         }
@@ -38,12 +40,19 @@ impl<W: Write> CsvSink<W> {
             for prefix in ["slip", "force", "skid"] {
                 per_cvt(&mut header, prefix);
             }
-            header.push_str(if columns.coordinates.len() >= 3 { ",fx,fy,tz" } else { ",fx,fy" });
+            header.push_str(if columns.coordinates.len() >= 3 {
+                ",fx,fy,tz"
+            } else {
+                ",fx,fy"
+            });
             header.push_str(",kinetic_energy");
         }
         header.push('\n');
         out.write_all(header.as_bytes())?;
-        Ok(CsvSink { out, physics: columns.physics })
+        Ok(CsvSink {
+            out,
+            physics: columns.physics,
+        })
     }
 
     pub fn into_inner(self) -> W {
@@ -64,13 +73,28 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
             write!(o, ",{v}")?;
         }
         write!(o, ",{},{}", r.distance, r.planar_distance)?;
-        for v in r.steering.iter().chain(r.steering_rate.iter()).chain(r.plant.steering_rate.iter()) {
+        for v in r
+            .steering
+            .iter()
+            .chain(r.steering_rate.iter())
+            .chain(r.plant.steering_rate.iter())
+        {
             write!(o, ",{v}")?;
         }
-        write!(o, ",{},{},{},{},{},{}", r.speed, r.alignment, r.plant.disagreement, r.mode, r.fixture, r.penetration)?;
+        write!(
+            o,
+            ",{},{},{},{},{},{}",
+            r.speed, r.alignment, r.plant.disagreement, r.mode, r.fixture, r.penetration
+        )?;
         if self.physics {
             let p = &r.plant;
-            for v in p.slip.iter().chain(p.force.iter()).chain(p.skid.iter()).chain(p.wrench.iter()) {
+            for v in p
+                .slip
+                .iter()
+                .chain(p.force.iter())
+                .chain(p.skid.iter())
+                .chain(p.wrench.iter())
+            {
                 write!(o, ",{v}")?;
             }
             write!(o, ",{}", p.kinetic_energy)?;
@@ -91,7 +115,13 @@ impl PartialFile {
         partial.push(".partial");
         let partial = PathBuf::from(partial);
         let file = File::create(&partial)?;
-        Ok((PartialFile { target: target.to_owned(), partial }, BufWriter::with_capacity(1 << 16, file)))
+        Ok((
+            PartialFile {
+                target: target.to_owned(),
+                partial,
+            },
+            BufWriter::with_capacity(1 << 16, file),
+        ))
     }
 
     pub fn commit(&self, mut w: BufWriter<File>) -> std::io::Result<()> {

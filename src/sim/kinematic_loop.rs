@@ -25,7 +25,14 @@ struct X<const N: usize, const C: usize> {
 impl<const N: usize, const C: usize> X<N, C> {
     #[inline]
     fn axpy(&self, h: f64, d: &X<N, C>) -> X<N, C> {
-        X { r: self.r + d.r * h, phi: self.phi + d.phi * h, s: self.s + d.s * h, sp: self.sp + d.sp * h, dsp: self.dsp + d.dsp * h, tc: self.tc + d.tc * h }
+        X {
+            r: self.r + d.r * h,
+            phi: self.phi + d.phi * h,
+            s: self.s + d.s * h,
+            sp: self.sp + d.sp * h,
+            dsp: self.dsp + d.dsp * h,
+            tc: self.tc + d.tc * h,
+        }
     }
 }
 
@@ -50,28 +57,70 @@ pub struct KinematicLoop<'a, A, const N: usize, const C: usize> {
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A, N, C> {
     fn x(&self) -> X<N, C> {
-        X { r: self.plant.config, phi: self.plant.steering, s: self.plant.travelled, sp: self.state.sp, dsp: self.state.dsp, tc: self.state.tc }
+        X {
+            r: self.plant.config,
+            phi: self.plant.steering,
+            s: self.plant.travelled,
+            sp: self.state.sp,
+            dsp: self.state.dsp,
+            tc: self.state.tc,
+        }
     }
 
     fn sensors(&self, t: f64, x: &X<N, C>) -> Sensors<N, C> {
         let dir = self.plant.allowed_direction(&x.r, &x.phi);
-        Sensors { time: t, config: x.r, velocity: dir * self.operator.speed(t), steering: x.phi, force: SVector::zeros() }
+        Sensors {
+            time: t,
+            config: x.r,
+            velocity: dir * self.operator.speed(t),
+            steering: x.phi,
+            force: SVector::zeros(),
+        }
     }
 
     #[inline]
     fn eval(&self, t: f64, x: &X<N, C>) -> Result<Eval<N, C>, RunError> {
         let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &self.sensors(t, x));
-        let st = FollowerState { sp: x.sp, dsp: x.dsp, tc: x.tc, heading: self.state.heading };
+        let st = FollowerState {
+            sp: x.sp,
+            dsp: x.dsp,
+            tc: x.tc,
+            heading: self.state.heading,
+        };
         let fwd = self.follower.forward(&sensors);
-        let law = self.follower.law(&sensors, &fwd, &st).map_err(|error| RunError::Control { time: t, error })?;
+        let law = self
+            .follower
+            .law(&sensors, &fwd, &st)
+            .map_err(|error| RunError::Control { time: t, error })?;
         let s_dot = law.tangent.dot(&sensors.velocity);
         let (cmd, singular_cvt) = self.follower.steer(&sensors, &law, &st, s_dot);
         let (dsp, spp, dtc) = st.rate_per_length(&law);
-        let dx = X { r: sensors.velocity, phi: cmd.rate, s: s_dot.abs(), sp: dsp * s_dot, dsp: spp * s_dot, tc: dtc * s_dot };
-        Ok(Eval { dx, speed: self.operator.speed(t), reference: law.reference.point, error: law.error, alignment: law.alignment, singular_cvt })
+        let dx = X {
+            r: sensors.velocity,
+            phi: cmd.rate,
+            s: s_dot.abs(),
+            sp: dsp * s_dot,
+            dsp: spp * s_dot,
+            tc: dtc * s_dot,
+        };
+        Ok(Eval {
+            dx,
+            speed: self.operator.speed(t),
+            reference: law.reference.point,
+            error: law.error,
+            alignment: law.alignment,
+            singular_cvt,
+        })
     }
 
-    fn row(&self, step: u64, t: f64, e: &Eval<N, C>, distance: f64, planar_distance: f64) -> StepRow<N, C> {
+    fn row(
+        &self,
+        step: u64,
+        t: f64,
+        e: &Eval<N, C>,
+        distance: f64,
+        planar_distance: f64,
+    ) -> StepRow<N, C> {
         StepRow {
             step,
             time: t,
@@ -88,7 +137,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             speed: e.speed,
             alignment: e.alignment,
             // Ideal servos: the measured rate is the command.
-            plant: crate::plant::physics::PlantReport { disagreement: self.plant.disagreement, steering_rate: e.dx.phi, ..Default::default() },
+            plant: crate::plant::physics::PlantReport {
+                disagreement: self.plant.disagreement,
+                steering_rate: e.dx.phi,
+                ..Default::default()
+            },
             mode: 0.0,
             fixture: -1.0,
             penetration: 0.0,
@@ -109,23 +162,41 @@ pub fn run_kinematic<A: Architecture<N, C>, const N: usize, const C: usize>(
     sink: &mut dyn Sink<N, C>,
     stop: Option<&AtomicBool>,
 ) -> Result<(KinematicPlant<A, N, C>, FollowerState<N>), RunError> {
-    let mut lp = KinematicLoop { follower, calibration, plant, operator, state };
+    let mut lp = KinematicLoop {
+        follower,
+        calibration,
+        plant,
+        operator,
+        state,
+    };
     let result = lp.run(settings, sink, stop);
     if let Err(RunError::Control { time, error }) = &result {
         let s = match error {
             crate::control::ControlError::Perpendicular { s, .. } => *s,
             _ => f64::NAN,
         };
-        sink.event(&Event::Singularity { time: *time, s, message: error.to_string() })?;
+        sink.event(&Event::Singularity {
+            time: *time,
+            s,
+            message: error.to_string(),
+        })?;
     }
     result.map(|_| (lp.plant, lp.state))
 }
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A, N, C> {
-    fn run(&mut self, settings: &SimSettings, sink: &mut dyn Sink<N, C>, stop: Option<&AtomicBool>) -> Result<(), RunError> {
+    fn run(
+        &mut self,
+        settings: &SimSettings,
+        sink: &mut dyn Sink<N, C>,
+        stop: Option<&AtomicBool>,
+    ) -> Result<(), RunError> {
         let dt = settings.dt;
         let steps = (settings.duration / dt).round() as u64;
-        let mut closest = self.follower.path.closest(&self.plant.config, Some(self.state.sp));
+        let mut closest = self
+            .follower
+            .path
+            .closest(&self.plant.config, Some(self.state.sp));
         sink.event(&Event::Start { time: 0.0 })?;
         let mut was_singular = false;
         for k in 0..=steps {
@@ -135,13 +206,17 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             }
             let x = self.x();
             let k1 = self.eval(t, &x)?;
-            let (near, distance, planar) = super::track_closest(&*self.follower.path, &self.plant.config, closest);
+            let (near, distance, planar) =
+                super::track_closest(&*self.follower.path, &self.plant.config, closest);
             closest = near;
             if k % settings.log_every == 0 || k == steps {
                 sink.row(&self.row(k, t, &k1, distance, planar))?;
             }
             if k1.singular_cvt && !was_singular {
-                sink.event(&Event::CvtSingular { time: t, s: self.plant.travelled })?;
+                sink.event(&Event::CvtSingular {
+                    time: t,
+                    s: self.plant.travelled,
+                })?;
             }
             was_singular = k1.singular_cvt;
             if k == steps {
@@ -154,8 +229,14 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             n = n.axpy(dt / 3.0, &k2.dx);
             n = n.axpy(dt / 3.0, &k3.dx);
             n = n.axpy(dt / 6.0, &k4.dx);
-            if !(n.r.iter().chain(n.phi.iter()).all(|v| v.is_finite()) && n.sp.is_finite() && n.dsp.is_finite()) {
-                return Err(RunError::NonFinite { time: t + dt, what: "state" });
+            if !(n.r.iter().chain(n.phi.iter()).all(|v| v.is_finite())
+                && n.sp.is_finite()
+                && n.dsp.is_finite())
+            {
+                return Err(RunError::NonFinite {
+                    time: t + dt,
+                    what: "state",
+                });
             }
             self.plant.config = n.r;
             self.plant.steering = n.phi;
@@ -164,12 +245,23 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             self.state.sp = n.sp;
             self.state.dsp = n.dsp;
             self.state.tc = n.tc.normalize();
-            let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &self.sensors(t + dt, &self.x()));
-            if self.follower.observe(&sensors, &self.follower.forward(&sensors), &mut self.state) {
-                sink.event(&Event::Reversal { time: t + dt, s: self.plant.travelled })?;
+            let sensors = crate::sensors::SensorModel::calibrate(
+                self.calibration,
+                &self.sensors(t + dt, &self.x()),
+            );
+            if self
+                .follower
+                .observe(&sensors, &self.follower.forward(&sensors), &mut self.state)
+            {
+                sink.event(&Event::Reversal {
+                    time: t + dt,
+                    s: self.plant.travelled,
+                })?;
             }
         }
-        sink.event(&Event::End { time: steps as f64 * dt })?;
+        sink.event(&Event::End {
+            time: steps as f64 * dt,
+        })?;
         Ok(())
     }
 }

@@ -13,7 +13,10 @@ pub struct MetricsConfig {
 
 impl Default for MetricsConfig {
     fn default() -> Self {
-        MetricsConfig { settle_tolerance: 1e-3, steering_rate_limit: None }
+        MetricsConfig {
+            settle_tolerance: 1e-3,
+            steering_rate_limit: None,
+        }
     }
 }
 
@@ -131,7 +134,11 @@ impl Metrics {
             simulated_time: t,
             pathlength: s,
             wall_time,
-            real_time_factor: if wall_time > 0.0 { t / wall_time } else { f64::INFINITY },
+            real_time_factor: if wall_time > 0.0 {
+                t / wall_time
+            } else {
+                f64::INFINITY
+            },
             final_error: e,
             settling_pathlength: self.settle_s.filter(|_| settled),
             settle_tolerance: self.cfg.settle_tolerance,
@@ -144,17 +151,41 @@ impl Metrics {
             max_disagreement: self.max_disagreement,
             max_steering_rate: self.max_abs_rate,
             steering_rate_used: self.cfg.steering_rate_limit.map(|l| self.max_abs_rate / l),
-            reversals: self.events.iter().filter(|e| matches!(e, Event::Reversal { .. })).count(),
+            reversals: self
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::Reversal { .. }))
+                .count(),
             max_slip: self.max_slip,
-            rms_slip: if self.slip_samples > 0 { (self.sum_slip2 / self.slip_samples as f64).sqrt() } else { 0.0 },
+            rms_slip: if self.slip_samples > 0 {
+                (self.sum_slip2 / self.slip_samples as f64).sqrt()
+            } else {
+                0.0
+            },
             max_constraint_force: self.max_force,
-            skids: self.events.iter().filter(|e| matches!(e, Event::Skid { .. })).count(),
+            skids: self
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::Skid { .. }))
+                .count(),
             skid_steps: self.skid_steps,
             final_kinetic_energy: self.last_kinetic_energy,
-            faults_injected: self.events.iter().filter(|e| matches!(e, Event::FaultInjected { .. })).count(),
-            holds: self.events.iter().filter(|e| matches!(e, Event::Hold { .. })).count(),
+            faults_injected: self
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::FaultInjected { .. }))
+                .count(),
+            holds: self
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::Hold { .. }))
+                .count(),
             hold_time: self.hold_steps as f64 * self.last_dt,
-            switches: self.events.iter().filter(|e| matches!(e, Event::Switch { .. })).count(),
+            switches: self
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::Switch { .. }))
+                .count(),
             max_penetration: self.max_penetration,
             events: self.events.clone(),
         }

@@ -57,7 +57,11 @@ pub struct StepRow<const N: usize, const C: usize> {
 /// Tracks the closest point of the path from the previous one (Newton), and the
 /// distances to it: in task units and in the floor plane.
 #[inline]
-pub(crate) fn track_closest<const N: usize>(path: &dyn crate::path::Path<N>, config: &SVector<f64, N>, hint: f64) -> (f64, f64, f64) {
+pub(crate) fn track_closest<const N: usize>(
+    path: &dyn crate::path::Path<N>,
+    config: &SVector<f64, N>,
+    hint: f64,
+) -> (f64, f64, f64) {
     let s = path.closest(config, Some(hint));
     let d = path.eval(s).point - config;
     (s, d.norm(), (d[0] * d[0] + d[1] * d[1]).sqrt())
@@ -67,43 +71,95 @@ pub(crate) fn track_closest<const N: usize>(path: &dyn crate::path::Path<N>, con
 #[derive(Clone, Debug, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Event {
-    Start { time: f64 },
+    Start {
+        time: f64,
+    },
     /// The rolling direction reversed.
-    Reversal { time: f64, s: f64 },
+    Reversal {
+        time: f64,
+        s: f64,
+    },
     /// A CVT passed its steering singularity (a wheel on the centre of rotation).
-    CvtSingular { time: f64, s: f64 },
+    CvtSingular {
+        time: f64,
+        s: f64,
+    },
     /// The control law could not be evaluated.
-    Singularity { time: f64, s: f64, message: String },
+    Singularity {
+        time: f64,
+        s: f64,
+        message: String,
+    },
     /// A CVT reached its friction limit and skids.
-    Skid { time: f64, cvt: usize },
+    Skid {
+        time: f64,
+        cvt: usize,
+    },
     /// A skidding CVT grips again.
-    Grip { time: f64, cvt: usize },
+    Grip {
+        time: f64,
+        cvt: usize,
+    },
     /// An injected fault begins, or ends.
-    FaultInjected { time: f64, what: String },
-    FaultEnded { time: f64, what: String },
+    FaultInjected {
+        time: f64,
+        what: String,
+    },
+    FaultEnded {
+        time: f64,
+        what: String,
+    },
     /// The supervisor detected a fault and holds the steering (the passive response).
-    Hold { time: f64, reason: String },
+    Hold {
+        time: f64,
+        reason: String,
+    },
     /// The readings are sound again; the follower re-acquires the path.
-    Resume { time: f64 },
+    Resume {
+        time: f64,
+    },
     /// The fixture set switched from one mode to another.
-    Switch { time: f64, from: String, to: String, why: String },
-    End { time: f64 },
+    Switch {
+        time: f64,
+        from: String,
+        to: String,
+        why: String,
+    },
+    End {
+        time: f64,
+    },
 }
 
 impl fmt::Display for Event {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Event::Start { time } => write!(f, "t={time:.3}s start"),
-            Event::Reversal { time, s } => write!(f, "t={time:.3}s rolling direction reversed at s={s:.4}"),
-            Event::CvtSingular { time, s } => write!(f, "t={time:.3}s a CVT is at its steering singularity at s={s:.4}"),
+            Event::Reversal { time, s } => {
+                write!(f, "t={time:.3}s rolling direction reversed at s={s:.4}")
+            }
+            Event::CvtSingular { time, s } => write!(
+                f,
+                "t={time:.3}s a CVT is at its steering singularity at s={s:.4}"
+            ),
             Event::Singularity { time, message, .. } => write!(f, "t={time:.3}s {message}"),
-            Event::Skid { time, cvt } => write!(f, "t={time:.3}s CVT {cvt} skids (friction limit reached)"),
+            Event::Skid { time, cvt } => {
+                write!(f, "t={time:.3}s CVT {cvt} skids (friction limit reached)")
+            }
             Event::Grip { time, cvt } => write!(f, "t={time:.3}s CVT {cvt} grips again"),
             Event::FaultInjected { time, what } => write!(f, "t={time:.3}s fault injected: {what}"),
             Event::FaultEnded { time, what } => write!(f, "t={time:.3}s fault over: {what}"),
-            Event::Hold { time, reason } => write!(f, "t={time:.3}s holding the steering: {reason}"),
-            Event::Resume { time } => write!(f, "t={time:.3}s readings sound again: following the path"),
-            Event::Switch { time, from, to, why } => write!(f, "t={time:.3}s {from} -> {to}: {why}"),
+            Event::Hold { time, reason } => {
+                write!(f, "t={time:.3}s holding the steering: {reason}")
+            }
+            Event::Resume { time } => {
+                write!(f, "t={time:.3}s readings sound again: following the path")
+            }
+            Event::Switch {
+                time,
+                from,
+                to,
+                why,
+            } => write!(f, "t={time:.3}s {from} -> {to}: {why}"),
             Event::End { time } => write!(f, "t={time:.3}s end"),
         }
     }
@@ -176,10 +232,18 @@ pub struct SimSettings {
 /// Why a run stopped early.
 #[derive(Debug)]
 pub enum RunError {
-    Control { time: f64, error: crate::control::ControlError },
-    NonFinite { time: f64, what: &'static str },
+    Control {
+        time: f64,
+        error: crate::control::ControlError,
+    },
+    NonFinite {
+        time: f64,
+        what: &'static str,
+    },
     Io(std::io::Error),
-    Interrupted { time: f64 },
+    Interrupted {
+        time: f64,
+    },
     /// The plant could not be built.
     Setup(String),
 }
@@ -188,7 +252,10 @@ impl fmt::Display for RunError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             RunError::Control { time, error } => write!(f, "at t = {time:.4} s: {error}"),
-            RunError::NonFinite { time, what } => write!(f, "at t = {time:.4} s: the {what} became NaN or infinite (the run diverged)"),
+            RunError::NonFinite { time, what } => write!(
+                f,
+                "at t = {time:.4} s: the {what} became NaN or infinite (the run diverged)"
+            ),
             RunError::Io(e) => write!(f, "writing output: {e}"),
             RunError::Interrupted { time } => write!(f, "interrupted at t = {time:.4} s"),
             RunError::Setup(e) => write!(f, "building the plant: {e}"),

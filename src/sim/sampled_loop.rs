@@ -6,7 +6,10 @@
 //! happen: servos, sensors, the human's force, the clock.
 
 use super::{Event, RunError, SimSettings, Sink, StepRow};
-use crate::control::{ControlError, ControlEvent, ControlEvents, Controller, Mode, SteeringCommand, Supervisor, Verdict};
+use crate::control::{
+    ControlError, ControlEvent, ControlEvents, Controller, Mode, SteeringCommand, Supervisor,
+    Verdict,
+};
 use crate::faults::{FaultKind, FaultSchedule};
 use crate::operator::ForceOperator;
 use crate::path::Path;
@@ -61,7 +64,11 @@ pub fn run_sampled<const N: usize, const C: usize>(
             let on = f.active(t);
             if on != fault_on[j] {
                 let what = f.describe();
-                sink.event(&if on { Event::FaultInjected { time: t, what } } else { Event::FaultEnded { time: t, what } })?;
+                sink.event(&if on {
+                    Event::FaultInjected { time: t, what }
+                } else {
+                    Event::FaultEnded { time: t, what }
+                })?;
                 fault_on[j] = on;
             }
             if !on {
@@ -75,27 +82,46 @@ pub fn run_sampled<const N: usize, const C: usize>(
             }
         }
         let truth = plant.sensors(t);
-        if !(truth.config.iter().chain(truth.velocity.iter()).chain(truth.steering.iter()).all(|v| v.is_finite())) {
-            return Err(RunError::NonFinite { time: t, what: "plant state" });
+        if !(truth
+            .config
+            .iter()
+            .chain(truth.velocity.iter())
+            .chain(truth.steering.iter())
+            .all(|v| v.is_finite()))
+        {
+            return Err(RunError::NonFinite {
+                time: t,
+                what: "plant state",
+            });
         }
         let sensors = machine.sensors.read(&truth);
         let held = SteeringCommand::hold(&truth.steering);
         let mut output = None;
         let wanted = if skip {
             // A missed update: the servos keep the last command.
-            SteeringCommand { rate: machine.supervisor.last_rate(), angle: truth.steering }
+            SteeringCommand {
+                rate: machine.supervisor.last_rate(),
+                angle: truth.steering,
+            }
         } else {
             // One forward transformation per step, for the supervisor and the controller.
             let fwd = controller.forward(&sensors);
             // Holding: frozen when the readings cannot be trusted, else steering the CVTs
             // into agreement about the current direction (no curvature).
-            let hold = |machine: &Machine<'_, N, C>, controller: &dyn Controller<N, C>| match machine.supervisor.reason() {
-                Some(r) if r.may_align() => controller.align(&sensors, &fwd),
-                _ => held,
-            };
+            let hold =
+                |machine: &Machine<'_, N, C>, controller: &dyn Controller<N, C>| match machine
+                    .supervisor
+                    .reason()
+                {
+                    Some(r) if r.may_align() => controller.align(&sensors, &fwd),
+                    _ => held,
+                };
             match machine.supervisor.check(&sensors, fwd.disagreement, dt) {
                 Verdict::Hold(reason) => {
-                    sink.event(&Event::Hold { time: t, reason: reason.to_string() })?;
+                    sink.event(&Event::Hold {
+                        time: t,
+                        reason: reason.to_string(),
+                    })?;
                     hold(&machine, controller)
                 }
                 Verdict::Holding => hold(&machine, controller),
@@ -108,9 +134,20 @@ pub fn run_sampled<const N: usize, const C: usize>(
                     let result = controller.update(&sensors, &fwd, dt, &mut events);
                     for e in events.iter() {
                         sink.event(&match *e {
-                            ControlEvent::Reversal => Event::Reversal { time: t, s: travelled },
-                            ControlEvent::CvtSingular => Event::CvtSingular { time: t, s: travelled },
-                            ControlEvent::Switch { from, to, why } => Event::Switch { time: t, from: from.to_string(), to: to.to_string(), why: why.to_string() },
+                            ControlEvent::Reversal => Event::Reversal {
+                                time: t,
+                                s: travelled,
+                            },
+                            ControlEvent::CvtSingular => Event::CvtSingular {
+                                time: t,
+                                s: travelled,
+                            },
+                            ControlEvent::Switch { from, to, why } => Event::Switch {
+                                time: t,
+                                from: from.to_string(),
+                                to: to.to_string(),
+                                why: why.to_string(),
+                            },
                         })?;
                     }
                     match result {
@@ -123,7 +160,11 @@ pub fn run_sampled<const N: usize, const C: usize>(
                                 ControlError::Perpendicular { s, .. } => s,
                                 _ => f64::NAN,
                             };
-                            sink.event(&Event::Singularity { time: t, s, message: error.to_string() })?;
+                            sink.event(&Event::Singularity {
+                                time: t,
+                                s,
+                                message: error.to_string(),
+                            })?;
                             return Err(RunError::Control { time: t, error });
                         }
                     }
@@ -138,7 +179,11 @@ pub fn run_sampled<const N: usize, const C: usize>(
         for i in 0..C {
             let now = report.skid[i] > 0.0;
             if now != skidding[i] {
-                sink.event(&if now { Event::Skid { time: t, cvt: i } } else { Event::Grip { time: t, cvt: i } })?;
+                sink.event(&if now {
+                    Event::Skid { time: t, cvt: i }
+                } else {
+                    Event::Grip { time: t, cvt: i }
+                })?;
                 skidding[i] = now;
             }
         }
@@ -152,10 +197,17 @@ pub fn run_sampled<const N: usize, const C: usize>(
         // alignment with the path, which stays finite whatever the sensors say.
         let (s_dot, alignment) = match &output {
             Some(o) => (o.speed, o.alignment),
-            None => (truth.velocity.norm(), plant.view(t).direction.dot(&reference.tangent)),
+            None => (
+                truth.velocity.norm(),
+                plant.view(t).direction.dot(&reference.tangent),
+            ),
         };
         if k % settings.log_every == 0 || k == steps {
-            let mode = if machine.supervisor.holding() { Mode::Hold } else { controller.mode() };
+            let mode = if machine.supervisor.holding() {
+                Mode::Hold
+            } else {
+                controller.mode()
+            };
             sink.row(&StepRow {
                 step: k,
                 time: t,
@@ -195,6 +247,8 @@ pub fn run_sampled<const N: usize, const C: usize>(
         }
         plant.step(&wrench, &cmd.rate, dt);
     }
-    sink.event(&Event::End { time: steps as f64 * dt })?;
+    sink.event(&Event::End {
+        time: steps as f64 * dt,
+    })?;
     Ok(())
 }

@@ -10,20 +10,40 @@ use nalgebra::SVector;
 
 /// The fixture set a world asks for, starting in free mode along `direction`.
 /// `mass` and `inertia` are the plant's, the defaults of free mode's apparent ones.
-pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>(c: &mut Check, spec: &WorldFile, fx: &FixturesSpec, model: &A, config: &SVector<f64, N>, direction: SVector<f64, N>, mass: f64, inertia: f64) -> Option<FixtureSet<A, N, C>> {
+pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>(
+    c: &mut Check,
+    spec: &WorldFile,
+    fx: &FixturesSpec,
+    model: &A,
+    config: &SVector<f64, N>,
+    direction: SVector<f64, N>,
+    mass: f64,
+    inertia: f64,
+) -> Option<FixtureSet<A, N, C>> {
     let mut ok = c.positive("fixtures.lambda", fx.lambda);
     if !(fx.force_filter.is_finite() && fx.force_filter >= 0.0) {
-        c.err("fixtures.force_filter", format!("must be a finite number of seconds >= 0 (got {})", fx.force_filter));
+        c.err(
+            "fixtures.force_filter",
+            format!(
+                "must be a finite number of seconds >= 0 (got {})",
+                fx.force_filter
+            ),
+        );
         ok = false;
     }
     let f = &fx.free;
     let mass = f.mass.unwrap_or(mass);
     let inertia = f.inertia.unwrap_or(inertia);
-    ok &= c.positive("fixtures.free.mass", mass) & c.positive("fixtures.free.rest_speed", f.rest_speed) & c.positive("fixtures.free.max_turn_rate", f.max_turn_rate);
+    ok &= c.positive("fixtures.free.mass", mass)
+        & c.positive("fixtures.free.rest_speed", f.rest_speed)
+        & c.positive("fixtures.free.max_turn_rate", f.max_turn_rate);
     if N >= 3 {
         ok &= c.positive("fixtures.free.inertia", inertia);
     } else if f.inertia.is_some() {
-        c.err("fixtures.free.inertia", "only Scooter turns: the planar cobots have no rotational inertia to set".into());
+        c.err(
+            "fixtures.free.inertia",
+            "only Scooter turns: the planar cobots have no rotational inertia to set".into(),
+        );
         ok = false;
     }
     let servo_spec = spec.plant.servo.unwrap_or_default();
@@ -32,7 +52,13 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     // heading loop's).
     let servo_lag = 1.0 / servo_spec.bandwidth.max(1e-9);
     if f.max_turn_rate > servo {
-        c.err("fixtures.free.max_turn_rate", format!("{} rad/s is faster than the servos can steer ({servo} rad/s)", f.max_turn_rate));
+        c.err(
+            "fixtures.free.max_turn_rate",
+            format!(
+                "{} rad/s is faster than the servos can steer ({servo} rad/s)",
+                f.max_turn_rate
+            ),
+        );
         ok = false;
     }
     let lag = 1.0 / spec.controller.heading_gain.max(1e-9) + servo_lag;
@@ -40,9 +66,14 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     for (i, w) in fx.walls.iter().enumerate() {
         let key = |k: &str| format!("fixtures.walls.{i}.{k}");
         let lambda = w.lambda.unwrap_or(fx.lambda);
-        ok &= c.positive(&key("lambda"), lambda) & c.positive(&key("max_accel"), w.max_accel) & c.finite(&key("release_force"), w.release_force);
+        ok &= c.positive(&key("lambda"), lambda)
+            & c.positive(&key("max_accel"), w.max_accel)
+            & c.finite(&key("release_force"), w.release_force);
         if w.release_force < 0.0 {
-            c.err(&key("release_force"), format!("must not be negative (got {})", w.release_force));
+            c.err(
+                &key("release_force"),
+                format!("must not be negative (got {})", w.release_force),
+            );
             ok = false;
         }
         let points = match (w.point, &w.points, w.outline) {
@@ -55,53 +86,93 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                 continue;
             }
             // The outline's corners: the CVTs' points in the chassis frame.
-            (None, None, true) => (0..C).map(|i| model.coupling_point(&SVector::zeros(), i).into()).collect(),
+            (None, None, true) => (0..C)
+                .map(|i| model.coupling_point(&SVector::zeros(), i).into())
+                .collect(),
             _ => {
-                c.err(&key("point"), "give one of `point`, `points` or `outline = true`".into());
+                c.err(
+                    &key("point"),
+                    "give one of `point`, `points` or `outline = true`".into(),
+                );
                 ok = false;
                 continue;
             }
         };
         if N < 3 && (w.outline || points.iter().any(|p| *p != [0.0, 0.0])) {
-            let k = if w.outline { "outline" } else if w.points.is_some() { "points" } else { "point" };
+            let k = if w.outline {
+                "outline"
+            } else if w.points.is_some() {
+                "points"
+            } else {
+                "point"
+            };
             c.err(&key(k), "only Scooter has a chassis to choose points on; the planar cobots guard their end-effector".into());
             ok = false;
         }
         for (j, p) in points.iter().enumerate() {
-            let k = if w.points.is_some() { format!("points.{j}") } else { "point".to_string() };
+            let k = if w.points.is_some() {
+                format!("points.{j}")
+            } else {
+                "point".to_string()
+            };
             ok &= c.finite(&key(&format!("{k}.0")), p[0]) & c.finite(&key(&format!("{k}.1")), p[1]);
         }
         let contour = match w.shape {
             ShapeSpec::Polygon => {
                 if w.center.is_some() || w.radius.is_some() {
-                    c.err(&key("center"), "a polygon has vertices, not a centre and radius".into());
+                    c.err(
+                        &key("center"),
+                        "a polygon has vertices, not a centre and radius".into(),
+                    );
                 }
                 let Some(v) = &w.vertices else {
-                    c.err(&key("vertices"), "a polygon wall needs its vertices [[x, y], ...]".into());
+                    c.err(
+                        &key("vertices"),
+                        "a polygon wall needs its vertices [[x, y], ...]".into(),
+                    );
                     ok = false;
                     continue;
                 };
                 // Sharp corners (radius 0) cannot be followed while moving.
                 let mut finite = c.positive(&key("corner_radius"), w.corner_radius);
                 for (j, p) in v.iter().enumerate() {
-                    finite &= c.finite(&key(&format!("vertices.{j}.0")), p[0]) & c.finite(&key(&format!("vertices.{j}.1")), p[1]);
+                    finite &= c.finite(&key(&format!("vertices.{j}.0")), p[0])
+                        & c.finite(&key(&format!("vertices.{j}.1")), p[1]);
                 }
                 if !finite {
                     ok = false;
                     continue;
                 }
-                Contour::<N>::rounded_polygon(v, w.corner_radius).map_err(|e| (if matches!(e, ContourError::RadiusTooLarge { .. }) { key("corner_radius") } else { key("vertices") }, e))
+                Contour::<N>::rounded_polygon(v, w.corner_radius).map_err(|e| {
+                    (
+                        if matches!(e, ContourError::RadiusTooLarge { .. }) {
+                            key("corner_radius")
+                        } else {
+                            key("vertices")
+                        },
+                        e,
+                    )
+                })
             }
             ShapeSpec::Circle => {
                 if w.vertices.is_some() {
-                    c.err(&key("vertices"), "a circle has a centre and radius, not vertices".into());
+                    c.err(
+                        &key("vertices"),
+                        "a circle has a centre and radius, not vertices".into(),
+                    );
                 }
                 let (Some(center), Some(radius)) = (w.center, w.radius) else {
-                    c.err(&key("radius"), "a circle wall needs `center` [x, y] and `radius`".into());
+                    c.err(
+                        &key("radius"),
+                        "a circle wall needs `center` [x, y] and `radius`".into(),
+                    );
                     ok = false;
                     continue;
                 };
-                if !(c.finite(&key("center.0"), center[0]) & c.finite(&key("center.1"), center[1]) & c.positive(&key("radius"), radius)) {
+                if !(c.finite(&key("center.0"), center[0])
+                    & c.finite(&key("center.1"), center[1])
+                    & c.positive(&key("radius"), radius))
+                {
                     ok = false;
                     continue;
                 }
@@ -114,7 +185,16 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                     ForbidSpec::Inside => Forbid::Inside,
                     ForbidSpec::Outside => Forbid::Outside,
                 };
-                let wall = Wall { contour, forbid, points, lambda, max_accel: w.max_accel, lag, release_force: w.release_force, mass };
+                let wall = Wall {
+                    contour,
+                    forbid,
+                    points,
+                    lambda,
+                    max_accel: w.max_accel,
+                    lag,
+                    release_force: w.release_force,
+                    mass,
+                };
                 let depth = wall.penetration(config);
                 if depth > 0.0 {
                     let at = wall.clearance(config, &SVector::zeros());
@@ -133,9 +213,13 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     for (j, g) in fx.guides.iter().enumerate() {
         let key = |k: &str| format!("fixtures.guides.{j}.{k}");
         let lambda = g.lambda.unwrap_or(fx.lambda);
-        ok &= c.positive(&key("lambda"), lambda) & c.positive(&key("capture_radius"), g.capture_radius);
+        ok &= c.positive(&key("lambda"), lambda)
+            & c.positive(&key("capture_radius"), g.capture_radius);
         if !(g.capture_angle.is_finite() && g.capture_angle > 0.0 && g.capture_angle < 90.0) {
-            c.err(&key("capture_angle"), format!("must be between 0 and 90 degrees (got {})", g.capture_angle));
+            c.err(
+                &key("capture_angle"),
+                format!("must be between 0 and 90 degrees (got {})", g.capture_angle),
+            );
             ok = false;
         }
         if let Some(r) = g.release_force {
@@ -145,10 +229,25 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
             ok = false;
             continue;
         };
-        guides.push(Guide { path: p, capture_radius: g.capture_radius, capture_alignment: g.capture_angle.to_radians().cos(), release_force: g.release_force, gains: Gains::double_pole(lambda), max_accel: 3.0 });
+        guides.push(Guide {
+            path: p,
+            capture_radius: g.capture_radius,
+            capture_alignment: g.capture_angle.to_radians().cos(),
+            release_force: g.release_force,
+            gains: Gains::double_pole(lambda),
+            max_accel: 3.0,
+        });
     }
     ok.then(|| {
-        let mut set = FixtureSet::new(model.clone(), FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate), walls, guides, spec.controller.heading_gain, spec.controller.min_alignment, direction);
+        let mut set = FixtureSet::new(
+            model.clone(),
+            FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate),
+            walls,
+            guides,
+            spec.controller.heading_gain,
+            spec.controller.min_alignment,
+            direction,
+        );
         set.steering_budget = 0.5 * servo;
         set.servo_lag = servo_lag;
         set.force_filter = fx.force_filter;

@@ -11,11 +11,18 @@ pub struct Locator<'a> {
 
 impl<'a> Locator<'a> {
     pub fn new(text: &'a str) -> Self {
-        Locator { text, root: DeTable::parse(text).ok() }
+        Locator {
+            text,
+            root: DeTable::parse(text).ok(),
+        }
     }
 
     pub fn line_of_offset(&self, offset: usize) -> usize {
-        self.text[..offset.min(self.text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+        self.text[..offset.min(self.text.len())]
+            .bytes()
+            .filter(|&b| b == b'\n')
+            .count()
+            + 1
     }
 
     /// The line of the deepest part of `key` present in the file, and whether the
@@ -28,9 +35,14 @@ impl<'a> Locator<'a> {
         let mut complete = true;
         for part in key.split('.').filter(|p| !p.is_empty()) {
             let next = if let Some(t) = table {
-                t.iter().find(|(k, _)| k.get_ref().as_ref() == part).map(|(k, v)| (k.span().start, v))
+                t.iter()
+                    .find(|(k, _)| k.get_ref().as_ref() == part)
+                    .map(|(k, v)| (k.span().start, v))
             } else if let Some(DeValue::Array(a)) = value {
-                part.parse::<usize>().ok().and_then(|i| a.iter().nth(i)).map(|v| (v.span().start, v))
+                part.parse::<usize>()
+                    .ok()
+                    .and_then(|i| a.iter().nth(i))
+                    .map(|v| (v.span().start, v))
             } else {
                 None
             };

@@ -36,10 +36,22 @@ pub struct Problem {
 
 impl Problem {
     pub fn error(key: impl Into<String>, message: impl Into<String>) -> Self {
-        Problem { severity: Severity::Error, key: key.into(), message: message.into(), line: None, overridden: false }
+        Problem {
+            severity: Severity::Error,
+            key: key.into(),
+            message: message.into(),
+            line: None,
+            overridden: false,
+        }
     }
     pub fn warning(key: impl Into<String>, message: impl Into<String>) -> Self {
-        Problem { severity: Severity::Warning, key: key.into(), message: message.into(), line: None, overridden: false }
+        Problem {
+            severity: Severity::Warning,
+            key: key.into(),
+            message: message.into(),
+            line: None,
+            overridden: false,
+        }
     }
 }
 
@@ -52,7 +64,9 @@ pub struct WorldError {
 
 impl WorldError {
     pub fn errors(&self) -> impl Iterator<Item = &Problem> {
-        self.problems.iter().filter(|p| p.severity == Severity::Error)
+        self.problems
+            .iter()
+            .filter(|p| p.severity == Severity::Error)
     }
 }
 
@@ -97,7 +111,9 @@ pub struct World {
 
 /// Parses `key=value` as given to `--set`.
 pub fn parse_override(s: &str) -> Result<(String, String), String> {
-    let (k, v) = s.split_once('=').ok_or_else(|| format!("--set {s}: expected key=value"))?;
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("--set {s}: expected key=value"))?;
     let k = k.trim();
     if k.is_empty() || k.split('.').any(|p| p.is_empty()) {
         return Err(format!("--set {s}: the key is empty or has an empty part"));
@@ -109,18 +125,32 @@ impl World {
     /// Reads, overrides, validates. Every problem found is reported at once.
     pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<World, WorldError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| WorldError { file: file.clone(), problems: vec![Problem::error("", format!("cannot read the world file: {e}"))] })?;
+        let text = std::fs::read_to_string(path).map_err(|e| WorldError {
+            file: file.clone(),
+            problems: vec![Problem::error(
+                "",
+                format!("cannot read the world file: {e}"),
+            )],
+        })?;
         World::from_text(&file, &text, overrides)
     }
 
-    pub fn from_text(file: &str, text: &str, overrides: &[(String, String)]) -> Result<World, WorldError> {
-        let fail = |problems: Vec<Problem>| WorldError { file: file.to_string(), problems };
+    pub fn from_text(
+        file: &str,
+        text: &str,
+        overrides: &[(String, String)],
+    ) -> Result<World, WorldError> {
+        let fail = |problems: Vec<Problem>| WorldError {
+            file: file.to_string(),
+            problems,
+        };
         let locator = Locator::new(text);
         let mut doc = match text.parse::<toml::Table>() {
             Ok(t) => toml::Value::Table(t),
             Err(e) => {
                 let line = e.span().map(|s| locator.line_of_offset(s.start));
-                let mut p = Problem::error("", format!("TOML syntax error: {}", e.message().trim()));
+                let mut p =
+                    Problem::error("", format!("TOML syntax error: {}", e.message().trim()));
                 p.line = line;
                 return Err(fail(vec![p]));
             }
@@ -149,15 +179,25 @@ impl World {
                     _ => key.clone(),
                 };
                 let mut p = Problem::error(full.clone(), explain_serde(&msg));
-                p.overridden = overrides.iter().any(|(k, _)| full.starts_with(k.as_str()) || k.starts_with(full.as_str()) && !full.is_empty());
+                p.overridden = overrides.iter().any(|(k, _)| {
+                    full.starts_with(k.as_str()) || k.starts_with(full.as_str()) && !full.is_empty()
+                });
                 p.line = locator.line(&full).map(|l| l.0);
                 return Err(fail(vec![p]));
             }
         };
-        let mut world = World { file: file.to_string(), text: text.to_string(), overrides: overrides.to_vec(), spec, warnings: Vec::new() };
+        let mut world = World {
+            file: file.to_string(),
+            text: text.to_string(),
+            overrides: overrides.to_vec(),
+            spec,
+            warnings: Vec::new(),
+        };
         let mut problems = build::validate(&world.spec, world.base_dir().as_deref());
         for p in problems.iter_mut() {
-            p.overridden = overrides.iter().any(|(k, _)| p.key == *k || p.key.starts_with(&format!("{k}.")));
+            p.overridden = overrides
+                .iter()
+                .any(|(k, _)| p.key == *k || p.key.starts_with(&format!("{k}.")));
             if !p.overridden {
                 p.line = locator.line(&p.key).map(|l| l.0);
             }
@@ -170,11 +210,22 @@ impl World {
     }
 
     pub fn warnings_display(&self) -> Option<String> {
-        (!self.warnings.is_empty()).then(|| WorldError { file: self.file.clone(), problems: self.warnings.clone() }.to_string())
+        (!self.warnings.is_empty()).then(|| {
+            WorldError {
+                file: self.file.clone(),
+                problems: self.warnings.clone(),
+            }
+            .to_string()
+        })
     }
 
     pub fn build(&self) -> Result<AnyScenario, WorldError> {
-        build::build(&self.spec, self.base_dir().as_deref()).map(|(s, _)| s).map_err(|problems| WorldError { file: self.file.clone(), problems })
+        build::build(&self.spec, self.base_dir().as_deref())
+            .map(|(s, _)| s)
+            .map_err(|problems| WorldError {
+                file: self.file.clone(),
+                problems,
+            })
     }
 
     /// The folder relative paths in the world (force logs) are read from; `None`
@@ -183,7 +234,12 @@ impl World {
         if self.file.starts_with("<bundled ") {
             return None;
         }
-        Some(std::path::Path::new(&self.file).parent().map(|p| p.to_path_buf()).unwrap_or_default())
+        Some(
+            std::path::Path::new(&self.file)
+                .parent()
+                .map(|p| p.to_path_buf())
+                .unwrap_or_default(),
+        )
     }
 }
 
@@ -229,7 +285,9 @@ fn explain_serde(msg: &str) -> String {
 /// one past the end of a list appends an entry.
 fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), String> {
     let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.to_string())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(value.to_string())),
         Err(_) => toml::Value::String(value.to_string()),
     };
     let parts: Vec<&str> = key.split('.').collect();
@@ -237,7 +295,13 @@ fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), S
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
         let here = parts[..i].join(".");
-        let fresh = || if parts.get(i + 1).is_some_and(|p| p.parse::<usize>().is_ok()) { toml::Value::Array(Vec::new()) } else { toml::Value::Table(Default::default()) };
+        let fresh = || {
+            if parts.get(i + 1).is_some_and(|p| p.parse::<usize>().is_ok()) {
+                toml::Value::Array(Vec::new())
+            } else {
+                toml::Value::Table(Default::default())
+            }
+        };
         cur = match cur {
             toml::Value::Table(t) => {
                 if last {
@@ -247,9 +311,14 @@ fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), S
                 t.entry(part.to_string()).or_insert_with(fresh)
             }
             toml::Value::Array(a) => {
-                let idx: usize = part.parse().map_err(|_| format!("`{part}` is not an index: {here} is a list"))?;
+                let idx: usize = part
+                    .parse()
+                    .map_err(|_| format!("`{part}` is not an index: {here} is a list"))?;
                 if idx > a.len() {
-                    return Err(format!("index {idx} is out of range: {here} has {} entries", a.len()));
+                    return Err(format!(
+                        "index {idx} is out of range: {here} has {} entries",
+                        a.len()
+                    ));
                 }
                 if idx == a.len() {
                     a.push(if last { parsed.clone() } else { fresh() });
@@ -260,7 +329,11 @@ fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), S
                 }
                 &mut a[idx]
             }
-            _ => return Err(format!("{here} is a single value; it has no field `{part}`")),
+            _ => {
+                return Err(format!(
+                    "{here} is a single value; it has no field `{part}`"
+                ))
+            }
         };
     }
     Ok(())

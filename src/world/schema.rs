@@ -88,7 +88,12 @@ fn default_max_turn_rate() -> f64 {
 
 impl Default for FreeSpec {
     fn default() -> Self {
-        FreeSpec { mass: None, inertia: None, rest_speed: default_rest_speed(), max_turn_rate: default_max_turn_rate() }
+        FreeSpec {
+            mass: None,
+            inertia: None,
+            rest_speed: default_rest_speed(),
+            max_turn_rate: default_max_turn_rate(),
+        }
     }
 }
 
@@ -336,7 +341,10 @@ pub enum Turn {
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PathSpec {
     /// A straight line through `point` along `direction` (task units).
-    Line { point: Vec<f64>, direction: Vec<f64> },
+    Line {
+        point: Vec<f64>,
+        direction: Vec<f64>,
+    },
     /// A circle in the plane (for Scooter: at constant heading `theta`).
     Circle {
         center: [f64; 2],
@@ -421,7 +429,13 @@ fn default_clear_time() -> f64 {
 
 impl Default for SupervisorSpec {
     fn default() -> Self {
-        SupervisorSpec { disagreement_limit: default_disagreement_limit(), follow_limit: default_follow_limit(), jump_limit: default_jump_limit(), confirm_time: default_confirm_time(), clear_time: default_clear_time() }
+        SupervisorSpec {
+            disagreement_limit: default_disagreement_limit(),
+            follow_limit: default_follow_limit(),
+            jump_limit: default_jump_limit(),
+            confirm_time: default_confirm_time(),
+            clear_time: default_clear_time(),
+        }
     }
 }
 
@@ -439,7 +453,14 @@ fn default_min_alignment() -> f64 {
 
 impl Default for ControllerSpec {
     fn default() -> Self {
-        ControllerSpec { lambda: default_lambda(), kp: None, kd: None, heading_gain: default_heading_gain(), min_alignment: default_min_alignment(), supervisor: SupervisorSpec::default() }
+        ControllerSpec {
+            lambda: default_lambda(),
+            kp: None,
+            kd: None,
+            heading_gain: default_heading_gain(),
+            min_alignment: default_min_alignment(),
+            supervisor: SupervisorSpec::default(),
+        }
     }
 }
 
@@ -449,7 +470,11 @@ pub enum OperatorSpec {
     /// The human sets the speed along the allowed direction: `speed` constant, or a
     /// piecewise-linear `profile` of `[t, speed]` knots (s, task units per s). On the
     /// physics plant a force controller with `gain` (N per m/s) follows it.
-    Speed { speed: Option<f64>, profile: Option<Vec<[f64; 2]>>, gain: Option<f64> },
+    Speed {
+        speed: Option<f64>,
+        profile: Option<Vec<[f64; 2]>>,
+        gain: Option<f64>,
+    },
     /// Keyframed forces at the handle: `keys = [[t, fx, fy, tz], ...]` (N, N m).
     Script {
         keys: Vec<Vec<f64>>,
@@ -461,7 +486,11 @@ pub enum OperatorSpec {
     /// A recorded force log, CSV `t,fx,fy[,tz]` (path relative to the world file).
     Replay { file: String },
     /// A spring-damper pull of the handle toward `goal` [x, y].
-    Goal { goal: [f64; 2], stiffness: f64, damping: f64 },
+    Goal {
+        goal: [f64; 2],
+        stiffness: f64,
+        damping: f64,
+    },
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
@@ -526,7 +555,15 @@ fn default_log_every() -> u64 {
 
 impl Default for SimSpec {
     fn default() -> Self {
-        SimSpec { plant: None, substeps: 1, delay: 0, dt: default_dt(), duration: default_duration(), seed: 0, log_every: 1 }
+        SimSpec {
+            plant: None,
+            substeps: 1,
+            delay: 0,
+            dt: default_dt(),
+            duration: default_duration(),
+            seed: 0,
+            log_every: 1,
+        }
     }
 }
 
@@ -557,6 +594,8 @@ fn default_settle() -> f64 {
 
 impl Default for MetricsSpec {
     fn default() -> Self {
-        MetricsSpec { settle_tolerance: default_settle() }
+        MetricsSpec {
+            settle_tolerance: default_settle(),
+        }
     }
 }

@@ -6,12 +6,20 @@ use cobot::sim::{MemorySink, RunError, StepRow};
 use cobot::world::{AnyScenario, Scenario, World};
 
 pub fn bundled(name: &str) -> &'static str {
-    cobot::cli::BUNDLED.iter().find(|(n, _)| *n == name).unwrap_or_else(|| panic!("no bundled world {name}")).1
+    cobot::cli::BUNDLED
+        .iter()
+        .find(|(n, _)| *n == name)
+        .unwrap_or_else(|| panic!("no bundled world {name}"))
+        .1
 }
 
 pub fn world(name: &str, set: &[(&str, &str)]) -> World {
-    let set: Vec<(String, String)> = set.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-    World::from_text(&format!("<bundled {name}>"), bundled(name), &set).unwrap_or_else(|e| panic!("{e}"))
+    let set: Vec<(String, String)> = set
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    World::from_text(&format!("<bundled {name}>"), bundled(name), &set)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 pub fn scenario(name: &str, set: &[(&str, &str)]) -> AnyScenario {
@@ -34,7 +42,9 @@ pub fn jib(name: &str, set: &[(&str, &str)]) -> Scenario<cobot::cobot::Jib, 2, 1
     }
 }
 
-pub fn run<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>) -> Result<MemorySink<N, C>, (RunError, MemorySink<N, C>)> {
+pub fn run<A: Architecture<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+) -> Result<MemorySink<N, C>, (RunError, MemorySink<N, C>)> {
     let mut sink = MemorySink::default();
     // The scenario's own plant: physics when the world asks for it.
     match s.run(&s.settings, &mut sink, None) {
@@ -44,7 +54,10 @@ pub fn run<A: Architecture<N, C>, const N: usize, const C: usize>(s: &Scenario<A
 }
 
 /// Configuration at pathlength `s` by four-point Lagrange interpolation in s.
-pub fn config_at<const N: usize, const C: usize>(rows: &[StepRow<N, C>], s: f64) -> Option<nalgebra::SVector<f64, N>> {
+pub fn config_at<const N: usize, const C: usize>(
+    rows: &[StepRow<N, C>],
+    s: f64,
+) -> Option<nalgebra::SVector<f64, N>> {
     let i = rows.partition_point(|r| r.s < s);
     if i < 2 || i + 2 > rows.len() {
         return None;

@@ -49,28 +49,59 @@ pub struct JibPhysics {
 }
 
 impl JibPhysics {
-    pub fn new(arch: Jib, spec: JibPhysicsSpec, config: Vector2<f64>, steering: f64, direction: Vector2<f64>) -> Result<Self, String> {
+    pub fn new(
+        arch: Jib,
+        spec: JibPhysicsSpec,
+        config: Vector2<f64>,
+        steering: f64,
+        direction: Vector2<f64>,
+    ) -> Result<Self, String> {
         let q = arch.joints(&config);
         let (r, theta) = (q[0], q[1]);
         if r >= spec.boom_length {
-            return Err(format!("the cart starts at r = {r:.3} m, beyond the boom's length {} m", spec.boom_length));
+            return Err(format!(
+                "the cart starts at r = {r:.3} m, beyond the boom's length {} m",
+                spec.boom_length
+            ));
         }
         let p = Vector::new(arch.pivot.x, arch.pivot.y, 0.0);
-        let planar = |b: RigidBodyBuilder| b.enabled_translations(true, true, false).enabled_rotations(false, false, true).can_sleep(false);
+        let planar = |b: RigidBodyBuilder| {
+            b.enabled_translations(true, true, false)
+                .enabled_rotations(false, false, true)
+                .can_sleep(false)
+        };
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         let ground = world.insert_body(RigidBodyBuilder::fixed().translation(p));
         let (boom, _) = world.insert(
-            planar(RigidBodyBuilder::dynamic().translation(p).rotation(Vector::new(0.0, 0.0, theta))),
-            ColliderBuilder::cuboid(spec.boom_length / 2.0, 0.03, 0.03).translation(Vector::new(spec.boom_length / 2.0, 0.0, 0.0)).mass(spec.boom_mass),
+            planar(
+                RigidBodyBuilder::dynamic()
+                    .translation(p)
+                    .rotation(Vector::new(0.0, 0.0, theta)),
+            ),
+            ColliderBuilder::cuboid(spec.boom_length / 2.0, 0.03, 0.03)
+                .translation(Vector::new(spec.boom_length / 2.0, 0.0, 0.0))
+                .mass(spec.boom_mass),
         );
         let (s, c) = theta.sin_cos();
         let (cart, _) = world.insert(
-            planar(RigidBodyBuilder::dynamic().translation(p + Vector::new(r * c, r * s, 0.0)).rotation(Vector::new(0.0, 0.0, theta))),
+            planar(
+                RigidBodyBuilder::dynamic()
+                    .translation(p + Vector::new(r * c, r * s, 0.0))
+                    .rotation(Vector::new(0.0, 0.0, theta)),
+            ),
             ColliderBuilder::cuboid(0.1, 0.08, 0.05).mass(spec.cart_mass),
         );
-        world.insert_impulse_joint(ground, boom, RevoluteJointBuilder::new(Vector::Z).contacts_enabled(false));
-        world.insert_impulse_joint(boom, cart, PrismaticJointBuilder::new(Vector::X).contacts_enabled(false));
+        world.insert_impulse_joint(
+            ground,
+            boom,
+            RevoluteJointBuilder::new(Vector::Z).contacts_enabled(false),
+        );
+        world.insert_impulse_joint(
+            boom,
+            cart,
+            PrismaticJointBuilder::new(Vector::X).contacts_enabled(false),
+        );
         let inertia_of = |h: RigidBodyHandle, about_origin: bool| {
             let mp = world.bodies[h].mass_properties().local_mprops;
             let i = mp.reconstruct_inertia_matrix().z_axis.z;
@@ -81,9 +112,26 @@ impl JibPhysics {
             }
         };
         let inertia = inertia_of(boom, true) + inertia_of(cart, false);
-        let contact = [Contact { mu: spec.cvt_mu, normal: spec.cvt_preload, creep: spec.cvt_creep }];
+        let contact = [Contact {
+            mu: spec.cvt_mu,
+            normal: spec.cvt_preload,
+            creep: spec.cvt_creep,
+        }];
         let servo = Servo::new(spec.servo, steering);
-        let mut plant = JibPhysics { arch, spec, world, boom, cart, inertia, contact, servo, theta, qd: Vector2::zeros(), direction, report: PlantReport::default() };
+        let mut plant = JibPhysics {
+            arch,
+            spec,
+            world,
+            boom,
+            cart,
+            inertia,
+            contact,
+            servo,
+            theta,
+            qd: Vector2::zeros(),
+            direction,
+            report: PlantReport::default(),
+        };
         plant.direction = plant.signed_direction();
         Ok(plant)
     }
@@ -97,7 +145,12 @@ impl JibPhysics {
 
     /// Generalised mass matrix in `(r, theta)`: `diag(m_c, I + m_c r^2)`.
     fn joint_mass(&self, r: f64) -> Matrix2<f64> {
-        Matrix2::new(self.spec.cart_mass, 0.0, 0.0, self.inertia + self.spec.cart_mass * r * r)
+        Matrix2::new(
+            self.spec.cart_mass,
+            0.0,
+            0.0,
+            self.inertia + self.spec.cart_mass * r * r,
+        )
     }
 
     pub fn config(&self) -> Vector2<f64> {
@@ -112,7 +165,10 @@ impl JibPhysics {
     }
 
     fn signed_direction(&self) -> Vector2<f64> {
-        let d = self.arch.forward(&self.config(), &SVector::<f64, 1>::new(self.servo.angle)).direction;
+        let d = self
+            .arch
+            .forward(&self.config(), &SVector::<f64, 1>::new(self.servo.angle))
+            .direction;
         if d.dot(&self.direction) < 0.0 {
             -d
         } else {
@@ -133,7 +189,13 @@ impl JibPhysics {
 
 impl super::PhysicsPlant<2, 1> for JibPhysics {
     fn sensors(&self, time: f64) -> Sensors<2, 1> {
-        Sensors { time, config: self.config(), velocity: self.velocity(), steering: SVector::<f64, 1>::new(self.servo.angle), force: self.report.wrench }
+        Sensors {
+            time,
+            config: self.config(),
+            velocity: self.velocity(),
+            steering: SVector::<f64, 1>::new(self.servo.angle),
+            force: self.report.wrench,
+        }
     }
 
     fn view(&self, time: f64) -> OperatorView<2> {
@@ -141,14 +203,24 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
         let jac = self.arch.joint_jacobian(&r);
         let m_task = jac.transpose() * self.joint_mass(self.joints().0[0]) * jac;
         let t = self.direction;
-        OperatorView { time, config: r, velocity: self.velocity(), direction: t, apparent_mass: t.dot(&(m_task * t)), handle: [r.x, r.y] }
+        OperatorView {
+            time,
+            config: r,
+            velocity: self.velocity(),
+            direction: t,
+            apparent_mass: t.dot(&(m_task * t)),
+            handle: [r.x, r.y],
+        }
     }
 
     fn step(&mut self, wrench: &SVector<f64, 2>, rates: &SVector<f64, 1>, dt: f64) {
         let n = self.spec.substeps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
-        let mut report = PlantReport::<2, 1> { wrench: *wrench, ..Default::default() };
+        let mut report = PlantReport::<2, 1> {
+            wrench: *wrench,
+            ..Default::default()
+        };
         for _ in 0..n {
             let (q, mut qd) = self.joints();
             let r = q[0];
@@ -156,13 +228,25 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
             // Generalised force of the cart force (q_dot = J R_dot, so Q = J^-T F) and the
             // Coriolis terms of diag(m_c, I + m_c r^2) (SPEC section 10).
             let jac = self.arch.joint_jacobian(&config);
-            let applied = jac.try_inverse().map(|ji| ji.transpose() * wrench).unwrap_or_else(Vector2::zeros);
+            let applied = jac
+                .try_inverse()
+                .map(|ji| ji.transpose() * wrench)
+                .unwrap_or_else(Vector2::zeros);
             let mc = self.spec.cart_mass;
             let coriolis = Vector2::new(-mc * r * qd[1] * qd[1], 2.0 * mc * r * qd[0] * qd[1]);
             let t = self.arch.cvts()[0].tangent(self.servo.angle);
             let row: SMatrix<f64, 1, 2> = perp(&t).transpose() * self.arch.transmission(0);
             let m_end = self.joint_mass(r + h * qd[0]);
-            let p = constrained_step(&row, &self.joint_mass(r), &m_end, &mut qd, &(applied - coriolis), &applied, h, &self.contact);
+            let p = constrained_step(
+                &row,
+                &self.joint_mass(r),
+                &m_end,
+                &mut qd,
+                &(applied - coriolis),
+                &applied,
+                h,
+                &self.contact,
+            );
             self.qd = qd;
             report.force[0] = p.impulse[0] / h;
             report.slip[0] = p.slip[0];
@@ -176,14 +260,22 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
             // of mass included, so that the joints have nothing left to correct.
             let boom = &mut self.world.bodies[self.boom];
             let com = boom.center_of_mass();
-            boom.set_linvel(Vector::new(-qd[1] * (com.y - self.arch.pivot.y), qd[1] * (com.x - self.arch.pivot.x), 0.0), true);
+            boom.set_linvel(
+                Vector::new(
+                    -qd[1] * (com.y - self.arch.pivot.y),
+                    qd[1] * (com.x - self.arch.pivot.x),
+                    0.0,
+                ),
+                true,
+            );
             boom.set_angvel(Vector::new(0.0, 0.0, qd[1]), true);
             let cart = &mut self.world.bodies[self.cart];
             cart.set_linvel(e_r * qd[0] + e_t * (r * qd[1]), true);
             cart.set_angvel(Vector::new(0.0, 0.0, qd[1]), true);
             self.world.step();
             let rot = *self.world.bodies[self.boom].rotation();
-            let yaw = (2.0 * (rot.w * rot.z + rot.x * rot.y)).atan2(1.0 - 2.0 * (rot.y * rot.y + rot.z * rot.z));
+            let yaw = (2.0 * (rot.w * rot.z + rot.x * rot.y))
+                .atan2(1.0 - 2.0 * (rot.y * rot.y + rot.z * rot.z));
             self.theta += wrap_pi(yaw - self.theta);
             self.servo.step(rates[0], h);
         }

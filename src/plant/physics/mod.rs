@@ -17,8 +17,8 @@ mod jib;
 mod projection;
 mod scooter;
 
-pub use projection::{constrained_step, project, Contact, Projection};
 pub use jib::{JibPhysics, JibPhysicsSpec};
+pub use projection::{constrained_step, project, Contact, Projection};
 pub use scooter::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 
 use crate::control::Sensors;
@@ -57,6 +57,14 @@ pub struct PlantReport<const N: usize, const C: usize> {
 
 impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
     fn default() -> Self {
-        PlantReport { slip: SVector::zeros(), force: SVector::zeros(), skid: SVector::zeros(), wrench: SVector::zeros(), kinetic_energy: 0.0, disagreement: 0.0, steering_rate: SVector::zeros() }
+        PlantReport {
+            slip: SVector::zeros(),
+            force: SVector::zeros(),
+            skid: SVector::zeros(),
+            wrench: SVector::zeros(),
+            kinetic_energy: 0.0,
+            disagreement: 0.0,
+            steering_rate: SVector::zeros(),
+        }
     }
 }

@@ -30,7 +30,13 @@ pub struct Projection<const C: usize> {
 /// exact minimum-kinetic-energy projection (a pseudo-inverse, since consistent
 /// redundant CVTs give a rank-deficient A); when that needs more than friction
 /// allows, projected Gauss-Seidel with the bounds (the wheels skid).
-pub fn project<const N: usize, const C: usize>(a: &SMatrix<f64, C, N>, minv: &SMatrix<f64, N, N>, v: &mut SVector<f64, N>, h: f64, contacts: &[Contact; C]) -> Projection<C> {
+pub fn project<const N: usize, const C: usize>(
+    a: &SMatrix<f64, C, N>,
+    minv: &SMatrix<f64, N, N>,
+    v: &mut SVector<f64, N>,
+    h: f64,
+    contacts: &[Contact; C],
+) -> Projection<C> {
     let mut k = a * minv * a.transpose();
     for i in 0..C {
         k[(i, i)] += contacts[i].creep / h;
@@ -74,7 +80,11 @@ pub fn project<const N: usize, const C: usize>(a: &SMatrix<f64, C, N>, minv: &SM
         *v += minv * a.transpose() * lambda;
     }
     let slip = a * *v;
-    Projection { impulse: lambda, slip, skid }
+    Projection {
+        impulse: lambda,
+        slip,
+        skid,
+    }
 }
 
 /// One constrained velocity update of a plant with generalised velocity `v`, mass
@@ -118,7 +128,11 @@ mod tests {
     use nalgebra::{Matrix3, Vector3};
 
     fn rigid(mu: f64) -> [Contact; 3] {
-        [Contact { mu, normal: 50.0, creep: 0.0 }; 3]
+        [Contact {
+            mu,
+            normal: 50.0,
+            creep: 0.0,
+        }; 3]
     }
 
     #[test]
@@ -126,7 +140,11 @@ mod tests {
         // Three rows with the common null vector t: the result is t (t^T M v)/(t^T M t).
         let t = Vector3::new(0.3, -0.5, 0.8).normalize();
         let mut a = SMatrix::<f64, 3, 3>::zeros();
-        let basis = [Vector3::new(1.0, 0.2, -0.1), Vector3::new(-0.4, 1.0, 0.3), Vector3::new(0.5, 0.5, 0.1)];
+        let basis = [
+            Vector3::new(1.0, 0.2, -0.1),
+            Vector3::new(-0.4, 1.0, 0.3),
+            Vector3::new(0.5, 0.5, 0.1),
+        ];
         for (i, b) in basis.iter().enumerate() {
             let r = b - t * t.dot(b);
             a.row_mut(i).copy_from(&r.transpose());
@@ -146,7 +164,11 @@ mod tests {
         let a = SMatrix::<f64, 1, 2>::new(0.0, 1.0);
         let minv = SMatrix::<f64, 2, 2>::identity() / 10.0;
         let mut v = nalgebra::Vector2::new(1.0, 2.0);
-        let c = [Contact { mu: 0.5, normal: 100.0, creep: 0.0 }];
+        let c = [Contact {
+            mu: 0.5,
+            normal: 100.0,
+            creep: 0.0,
+        }];
         let p = project(&a, &minv, &mut v, 1e-3, &c);
         // The largest impulse is mu N h = 0.05 N s: it removes 0.005 m/s of the 2 m/s.
         assert!(p.skid[0]);
@@ -159,10 +181,18 @@ mod tests {
         let a = SMatrix::<f64, 1, 2>::new(0.0, 1.0);
         let minv = SMatrix::<f64, 2, 2>::identity() / 10.0;
         let mut v = nalgebra::Vector2::new(1.0, 0.2);
-        let c = [Contact { mu: 10.0, normal: 100.0, creep: 1e-3 }];
+        let c = [Contact {
+            mu: 10.0,
+            normal: 100.0,
+            creep: 1e-3,
+        }];
         let h = 1e-3;
         let p = project(&a, &minv, &mut v, h, &c);
         let force = p.impulse[0] / h;
-        assert!((p.slip[0] + 1e-3 * force).abs() < 1e-12, "slip {} force {force}", p.slip[0]);
+        assert!(
+            (p.slip[0] + 1e-3 * force).abs() < 1e-12,
+            "slip {} force {force}",
+            p.slip[0]
+        );
     }
 }

@@ -56,14 +56,22 @@ pub struct ScooterPhysics {
 impl ScooterPhysics {
     /// Builds the chassis at `config` with the wheels at `steering`. Errors name
     /// what is physically impossible.
-    pub fn new(arch: Scooter, spec: ScooterPhysicsSpec, config: Vector3<f64>, steering: Vector3<f64>, direction: Vector3<f64>) -> Result<Self, String> {
+    pub fn new(
+        arch: Scooter,
+        spec: ScooterPhysicsSpec,
+        config: Vector3<f64>,
+        steering: Vector3<f64>,
+        direction: Vector3<f64>,
+    ) -> Result<Self, String> {
         let half = spec.thickness / 2.0;
         let mut pts = Vec::with_capacity(6);
         for w in &arch.wheels {
             pts.push(Vector::new(w.x, w.y, -half));
             pts.push(Vector::new(w.x, w.y, half));
         }
-        let collider = ColliderBuilder::convex_hull(&pts).ok_or("the chassis shape (the wheel triangle) is degenerate")?.mass(spec.mass);
+        let collider = ColliderBuilder::convex_hull(&pts)
+            .ok_or("the chassis shape (the wheel triangle) is degenerate")?
+            .mass(spec.mass);
         let body = RigidBodyBuilder::dynamic()
             .translation(Vector::new(config.x, config.y, 0.0))
             .rotation(Vector::new(0.0, 0.0, config.z))
@@ -79,9 +87,25 @@ impl ScooterPhysics {
         let inertia = mp.reconstruct_inertia_matrix();
         let i_com = inertia.z_axis.z;
         let normals = normal_loads(&arch, &com, spec.mass * spec.gravity)?;
-        let contacts = std::array::from_fn(|i| Contact { mu: spec.wheels[i].mu, normal: normals[i], creep: spec.wheels[i].creep });
+        let contacts = std::array::from_fn(|i| Contact {
+            mu: spec.wheels[i].mu,
+            normal: normals[i],
+            creep: spec.wheels[i].creep,
+        });
         let servos = std::array::from_fn(|i| Servo::new(spec.servo, steering[i]));
-        let mut p = ScooterPhysics { arch, spec, world, body, com, mass_matrix: Matrix3::zeros(), contacts, servos, theta: config.z, direction, report: PlantReport::default() };
+        let mut p = ScooterPhysics {
+            arch,
+            spec,
+            world,
+            body,
+            com,
+            mass_matrix: Matrix3::zeros(),
+            contacts,
+            servos,
+            theta: config.z,
+            direction,
+            report: PlantReport::default(),
+        };
         p.mass_matrix = p.mass_about_reference(i_com);
         p.direction = p.signed_direction();
         p.report.kinetic_energy = 0.0;
@@ -95,7 +119,12 @@ impl ScooterPhysics {
 
     /// Inertia about the centre of mass, about z.
     pub fn inertia(&self) -> f64 {
-        self.world.bodies[self.body].mass_properties().local_mprops.reconstruct_inertia_matrix().z_axis.z
+        self.world.bodies[self.body]
+            .mass_properties()
+            .local_mprops
+            .reconstruct_inertia_matrix()
+            .z_axis
+            .z
     }
 
     pub fn mass(&self) -> f64 {
@@ -109,7 +138,10 @@ impl ScooterPhysics {
 
     fn com_offset_world(&self) -> Vector2<f64> {
         let (s, c) = self.theta.sin_cos();
-        Vector2::new(c * self.com.x - s * self.com.y, s * self.com.x + c * self.com.y)
+        Vector2::new(
+            c * self.com.x - s * self.com.y,
+            s * self.com.x + c * self.com.y,
+        )
     }
 
     /// The mass matrix in task coordinates with R at the reference point o and the
@@ -117,7 +149,17 @@ impl ScooterPhysics {
     fn mass_about_reference(&self, i_com: f64) -> Matrix3<f64> {
         let d = self.com_offset_world();
         let m = self.spec.mass;
-        Matrix3::new(m, 0.0, -m * d.y, 0.0, m, m * d.x, -m * d.y, m * d.x, i_com + m * d.norm_squared())
+        Matrix3::new(
+            m,
+            0.0,
+            -m * d.y,
+            0.0,
+            m,
+            m * d.x,
+            -m * d.y,
+            m * d.x,
+            i_com + m * d.norm_squared(),
+        )
     }
 
     pub fn config(&self) -> Vector3<f64> {
@@ -136,11 +178,18 @@ impl ScooterPhysics {
     }
 
     fn steering(&self) -> Vector3<f64> {
-        Vector3::new(self.servos[0].angle, self.servos[1].angle, self.servos[2].angle)
+        Vector3::new(
+            self.servos[0].angle,
+            self.servos[1].angle,
+            self.servos[2].angle,
+        )
     }
 
     fn signed_direction(&self) -> Vector3<f64> {
-        let d = self.arch.forward(&self.config(), &self.steering()).direction;
+        let d = self
+            .arch
+            .forward(&self.config(), &self.steering())
+            .direction;
         if d.dot(&self.direction) < 0.0 {
             -d
         } else {
@@ -149,7 +198,13 @@ impl ScooterPhysics {
     }
 
     pub fn sensors(&self, time: f64) -> Sensors<3, 3> {
-        Sensors { time, config: self.config(), velocity: self.velocity(), steering: self.steering(), force: self.report.wrench }
+        Sensors {
+            time,
+            config: self.config(),
+            velocity: self.velocity(),
+            steering: self.steering(),
+            force: self.report.wrench,
+        }
     }
 
     pub fn view(&self, time: f64) -> OperatorView<3> {
@@ -157,7 +212,14 @@ impl ScooterPhysics {
         let (s, c) = r.z.sin_cos();
         let h = self.spec.handle;
         let t = self.direction;
-        OperatorView { time, config: r, velocity: self.velocity(), direction: t, apparent_mass: t.dot(&(self.mass_matrix * t)), handle: [r.x + c * h[0] - s * h[1], r.y + s * h[0] + c * h[1]] }
+        OperatorView {
+            time,
+            config: r,
+            velocity: self.velocity(),
+            direction: t,
+            apparent_mass: t.dot(&(self.mass_matrix * t)),
+            handle: [r.x + c * h[0] - s * h[1], r.y + s * h[0] + c * h[1]],
+        }
     }
 
     pub fn report(&self) -> &PlantReport<3, 3> {
@@ -176,7 +238,10 @@ impl ScooterPhysics {
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
         let i_com = self.inertia();
-        let mut report = PlantReport::<3, 3> { wrench: *wrench, ..Default::default() };
+        let mut report = PlantReport::<3, 3> {
+            wrench: *wrench,
+            ..Default::default()
+        };
         for _ in 0..n {
             self.mass_matrix = self.mass_about_reference(i_com);
             let r = self.config();
@@ -184,9 +249,22 @@ impl ScooterPhysics {
             // Centripetal term of a reference point off the centre of mass.
             let d = self.com_offset_world();
             let w = v.z;
-            let bias = Vector3::new(self.spec.mass * w * w * d.x, self.spec.mass * w * w * d.y, 0.0);
+            let bias = Vector3::new(
+                self.spec.mass * w * w * d.x,
+                self.spec.mass * w * w * d.y,
+                0.0,
+            );
             let rows = self.arch.constraint_rows(&r, &self.steering());
-            let p = constrained_step(&rows, &self.mass_matrix, &self.mass_matrix, &mut v, &(wrench + bias), wrench, h, &self.contacts);
+            let p = constrained_step(
+                &rows,
+                &self.mass_matrix,
+                &self.mass_matrix,
+                &mut v,
+                &(wrench + bias),
+                wrench,
+                h,
+                &self.contacts,
+            );
             for i in 0..3 {
                 report.force[i] = p.impulse[i] / h;
                 report.slip[i] = p.slip[i];
@@ -210,8 +288,15 @@ impl ScooterPhysics {
         }
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();
-        report.disagreement = self.arch.forward(&self.config(), &self.steering()).disagreement;
-        report.steering_rate = Vector3::new(self.servos[0].rate, self.servos[1].rate, self.servos[2].rate);
+        report.disagreement = self
+            .arch
+            .forward(&self.config(), &self.steering())
+            .disagreement;
+        report.steering_rate = Vector3::new(
+            self.servos[0].rate,
+            self.servos[1].rate,
+            self.servos[2].rate,
+        );
         self.report = report;
     }
 }
@@ -219,8 +304,11 @@ impl ScooterPhysics {
 /// Static normal loads of three wheels carrying `weight` at the centre of mass.
 fn normal_loads(arch: &Scooter, com: &Vector2<f64>, weight: f64) -> Result<[f64; 3], String> {
     let w = &arch.wheels;
-    let a = Matrix3::new(1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y);
-    let n = a.try_inverse().ok_or("the wheels stand on one line")? * Vector3::new(weight, weight * com.x, weight * com.y);
+    let a = Matrix3::new(
+        1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y,
+    );
+    let n = a.try_inverse().ok_or("the wheels stand on one line")?
+        * Vector3::new(weight, weight * com.x, weight * com.y);
     if n.iter().any(|v| *v <= 0.0) {
         return Err("the centre of mass is outside the wheel triangle: a wheel would lift".into());
     }

@@ -4,7 +4,6 @@
 //! Also one update of a virtual-fixture set (switching rule and law): Scooter in
 //! free mode, and sliding along a wall.
 
-use cobot::cobot::Architecture;
 use cobot::control::{ControlEvents, Controller, Mode, Sensors};
 use cobot::world::{AnyScenario, Scenario, World};
 use criterion::measurement::WallTime;
@@ -13,7 +12,7 @@ use nalgebra::SVector;
 use std::hint::black_box;
 
 fn scenario(name: &str) -> AnyScenario {
-    let text = cobot::cli::BUNDLED
+    let text = cobot::world::bundled::WORLDS
         .iter()
         .find(|(n, _)| *n == name)
         .unwrap()
@@ -21,7 +20,7 @@ fn scenario(name: &str) -> AnyScenario {
     World::from_text(name, text, &[]).unwrap().build().unwrap()
 }
 
-fn step<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn step<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     g: &mut BenchmarkGroup<WallTime>,
     name: &str,
     s: &Scenario<A, N, C>,
@@ -43,7 +42,7 @@ fn step<A: Architecture<N, C>, const N: usize, const C: usize>(
 }
 
 /// One fixture-set update at `sensors` (which keep it in `mode`).
-fn fixture_step<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn fixture_step<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     g: &mut BenchmarkGroup<WallTime>,
     name: &str,
     s: &Scenario<A, N, C>,

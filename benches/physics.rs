@@ -10,7 +10,7 @@ use nalgebra::Vector3;
 use std::hint::black_box;
 
 fn scooter(set: &[(&str, &str)]) -> cobot::world::Scenario<cobot::cobot::Scooter, 3, 3> {
-    let text = cobot::cli::BUNDLED
+    let text = cobot::world::bundled::WORLDS
         .iter()
         .find(|(n, _)| *n == "scooter_push")
         .unwrap()
@@ -31,12 +31,15 @@ fn scooter(set: &[(&str, &str)]) -> cobot::world::Scenario<cobot::cobot::Scooter
 
 fn bench(c: &mut Criterion) {
     let s = scooter(&[]);
-    let (factory, _) = s.physics.clone().unwrap();
-    let mut plant = (factory.0)().unwrap();
+    let mut plant = s.make_plant().unwrap();
     let wrench = Vector3::new(5.0, 2.0, 0.1);
     let rates = Vector3::new(0.1, 0.1, 0.1);
     c.bench_function("physics_step/scooter", |b| {
-        b.iter(|| plant.step(black_box(&wrench), black_box(&rates), 1e-3))
+        b.iter(|| {
+            plant
+                .step(black_box(&wrench), black_box(&rates), 1e-3)
+                .unwrap()
+        })
     });
 
     let run = scooter(&[("sim.duration", "20.0")]);
@@ -64,13 +67,9 @@ fn bench(c: &mut Criterion) {
                     cobot::record::blueprint(&["x", "y", "theta"], true),
                 )
                 .unwrap();
-            let body = cobot::record::Body::Scooter {
-                wheels: run.plant.arch.wheels.map(|w| [w.x, w.y]),
-            };
             let mut r = cobot::record::RerunSink::<3, 3>::new(
                 rec,
-                vec!["x", "y", "theta"],
-                body,
+                &run.plant.arch,
                 true,
                 &planned,
                 "world",

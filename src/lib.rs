@@ -6,8 +6,11 @@
 //! models of the cobots in [`cobot`], the planned paths in [`path`], the wiring and
 //! stepping in [`sim`], and world files in [`world`].
 
+// `!(x > 0.0)` is how the checks of user input refuse NaN along with the
+// non-positive numbers; `partial_cmp` would hide that.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod actuators;
-pub mod cli;
 pub mod cobot;
 pub mod control;
 pub mod faults;

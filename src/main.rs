@@ -1,3 +1,8 @@
+//! The `cobot` command line: parsing, terminal output and exit codes. The library
+//! (`cobot`) does the work and knows nothing of the terminal.
+
+mod cli;
+
 fn main() -> std::process::ExitCode {
-    cobot::cli::main()
+    cli::main()
 }

@@ -14,6 +14,27 @@ pub fn cross2(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
     a.x * b.y - a.y * b.x
 }
 
+/// The rotation about z of a body kept in the floor plane (its only rotation), in
+/// (-pi, pi].
+#[inline]
+pub fn yaw(q: &rapier3d_f64::math::Rotation) -> f64 {
+    (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+}
+
+/// `direction` with the sign that continues `heading`: a null vector's sign is
+/// arbitrary, the motion's is not.
+#[inline]
+pub fn continuing<const N: usize>(
+    direction: &SVector<f64, N>,
+    heading: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    if direction.dot(heading) < 0.0 {
+        -direction
+    } else {
+        *direction
+    }
+}
+
 /// Wraps an angle to (-pi, pi].
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {

@@ -212,7 +212,7 @@ struct Trace<const N: usize> {
 
 impl<const N: usize, const C: usize> crate::sim::Sink<N, C> for Trace<N> {
     fn row(&mut self, r: &crate::sim::StepRow<N, C>) -> std::io::Result<()> {
-        if r.step % self.every == 0 {
+        if r.step.is_multiple_of(self.every) {
             let c = &r.config;
             self.points.push([
                 c[0] as f32,
@@ -224,7 +224,7 @@ impl<const N: usize, const C: usize> crate::sim::Sink<N, C> for Trace<N> {
     }
 }
 
-fn run_one<A: crate::cobot::Architecture<N, C>, const N: usize, const C: usize>(
+fn run_one<A: crate::plant::Physical<N, C>, const N: usize, const C: usize>(
     s: &crate::world::Scenario<A, N, C>,
     trace_every: Option<u64>,
 ) -> Outcome {

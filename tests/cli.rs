@@ -29,7 +29,7 @@ fn text(o: &Output) -> String {
 
 #[test]
 fn every_bundled_world_checks_and_runs_to_completion() {
-    for (name, _) in cobot::cli::BUNDLED {
+    for (name, _) in cobot::world::bundled::WORLDS {
         let file = format!("worlds/{name}.toml");
         let o = cobot(&["check", &file]);
         assert!(o.status.success(), "check {file}: {}", text(&o));
@@ -319,7 +319,7 @@ fn worlds_lists_every_bundled_world_with_its_description() {
     let o = cobot(&["worlds"]);
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
-    for (name, _) in cobot::cli::BUNDLED {
+    for (name, _) in cobot::world::bundled::WORLDS {
         let line = out
             .lines()
             .find(|l| l.starts_with(name))

@@ -4,7 +4,6 @@
 
 mod common;
 
-use cobot::cobot::Architecture;
 use cobot::control::ControlError;
 use cobot::sim::{Event, RunError};
 use cobot::world::{AnyScenario, Scenario, World};
@@ -15,7 +14,7 @@ fn analytic(y0: f64, dy0: f64, lambda: f64, s: f64) -> f64 {
     (y0 + (dy0 + lambda * y0) * s) * (-lambda * s).exp()
 }
 
-fn check_second_order<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn check_second_order<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
     lambda: f64,
 ) -> f64 {

@@ -4,11 +4,10 @@
 
 mod common;
 
-use cobot::cobot::Architecture;
 use cobot::sim::{Event, MemorySink, StepRow};
 use cobot::world::{AnyScenario, Scenario};
 
-fn run<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn run<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
 ) -> MemorySink<N, C> {
     let mut sink = MemorySink::default();
@@ -36,7 +35,7 @@ fn switches<const N: usize, const C: usize>(
 
 /// The commanded rates never change by more than the servo's acceleration allows
 /// in one step, nor exceed its rate limit, through every switch.
-fn assert_rates_continuous<A, const N: usize, const C: usize>(
+fn assert_rates_continuous<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     name: &str,
     s: &Scenario<A, N, C>,
     rows: &[StepRow<N, C>],
@@ -63,7 +62,7 @@ fn assert_rates_continuous<A, const N: usize, const C: usize>(
 }
 
 /// A push into the wall y = 0.25 (Scooter) or y = 0.3 (jib) at 30 degrees.
-fn wall_push<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn wall_push<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     name: &str,
     s: &Scenario<A, N, C>,
     wall_y: f64,
@@ -159,8 +158,8 @@ fn free_body_velocities<const N: usize, const C: usize>(
     let mut out = Vec::new();
     for k in 1..rows.len() - 1 {
         let dt = rows[k].time - rows[k - 1].time;
-        for i in 0..2 {
-            impulse[i] += 0.5 * (rows[k].plant.wrench[i] + rows[k - 1].plant.wrench[i]) * dt;
+        for (i, p) in impulse.iter_mut().enumerate() {
+            *p += 0.5 * (rows[k].plant.wrench[i] + rows[k - 1].plant.wrench[i]) * dt;
         }
         let h = rows[k + 1].time - rows[k - 1].time;
         let v = [
@@ -483,8 +482,9 @@ fn free_mode_under_a_torque_spins_scooter_as_a_body_of_its_inertia() {
             "[[0.0, 0.0, 0.0, 1.0], [3.0, 0.0, 0.0, 1.0]]",
         )],
     );
-    assert!(s.physics.is_some());
-    let inertia = 1.0 / s.fixtures.as_ref().unwrap().free.inverse_inertia[2];
+    assert!(s.is_physics());
+    // Free mode's apparent inertia defaults to the chassis's own, about the reference point.
+    let inertia = s.make_plant().unwrap().task_inertia()[(2, 2)];
     let sink = run(&s);
     // From rest the allowed direction turns from a translation to a spin about the
     // reference point; then the spin accelerates at torque / inertia.

@@ -77,7 +77,7 @@ proptest! {
 
     #[test]
     fn mutated_bundled_worlds_never_panic(which in 0usize..64, ops in prop::collection::vec((0usize..5000, 0u8..4, token()), 1..6)) {
-        let base = cobot::cli::BUNDLED[which % cobot::cli::BUNDLED.len()].1;
+        let base = cobot::world::bundled::WORLDS[which % cobot::world::bundled::WORLDS.len()].1;
         try_world(&mutate(base, &ops));
     }
 
@@ -88,7 +88,7 @@ proptest! {
 
     #[test]
     fn random_overrides_never_panic(which in 0usize..64, key in "(plant|model|path|controller|operator|sim|initial|metrics|fixtures|fixtures\\.walls\\.0|fixtures\\.guides\\.0)(\\.[a-z_0-9]{1,8}){0,3}", value in token()) {
-        let base = cobot::cli::BUNDLED[which % cobot::cli::BUNDLED.len()].1;
+        let base = cobot::world::bundled::WORLDS[which % cobot::world::bundled::WORLDS.len()].1;
         if let Ok(w) = World::from_text("fuzz.toml", base, &[(key, value)]) {
             let _ = w.build();
         }
@@ -106,7 +106,7 @@ fn short_runs_of_overridden_worlds_never_panic() {
         ("sim.dt", "0.5"),
         ("initial.sp", "1e9"),
     ];
-    for (name, _) in cobot::cli::BUNDLED {
+    for (name, _) in cobot::world::bundled::WORLDS {
         for (k, v) in overrides {
             let mut set = vec![
                 (k.to_string(), v.to_string()),

@@ -233,12 +233,10 @@ fn sensor_noise_and_control_delay_grow_the_error_and_are_seeded() {
 }
 
 #[test]
-fn noise_and_delay_on_the_kinematic_plant_are_rejected_by_name() {
-    for (key, value) in [
-        ("noise.config", "0.001"),
-        ("sim.delay", "3"),
-        ("noise.operator", "1.0"),
-    ] {
+fn force_noise_on_the_kinematic_plant_is_rejected_by_name() {
+    // The ideal plant is moved at the person's speed: there is no force to sense or
+    // to waver.
+    for (key, value) in [("noise.operator", "1.0"), ("noise.force", "0.5")] {
         let err = cobot::world::World::from_text(
             "x.toml",
             common::bundled("jib_line"),
@@ -248,4 +246,43 @@ fn noise_and_delay_on_the_kinematic_plant_are_rejected_by_name() {
         .to_string();
         assert!(err.contains(key) && err.contains("physics"), "{key}: {err}");
     }
+}
+
+/// Sensor noise and a control delay on the ideal plant run the sampled loop: the
+/// delay's lag grows the final error, noise leaves a small distance, and without
+/// either the paper's continuous loop runs.
+#[test]
+fn noise_and_delay_run_on_the_ideal_plant_through_the_sampled_loop() {
+    let final_error = |set: &[(&str, &str)]| {
+        let s = common::jib("jib_line", set);
+        let sink = run(&s).unwrap_or_else(|(e, _)| panic!("{set:?}: {e}"));
+        let tail: Vec<f64> = sink
+            .rows
+            .iter()
+            .filter(|r| r.time >= 6.0)
+            .map(|r| r.distance)
+            .collect();
+        assert!(tail.len() > 1000, "{set:?}: {} rows compared", tail.len());
+        let rms = (tail.iter().map(|d| d * d).sum::<f64>() / tail.len() as f64).sqrt();
+        (s.continuous(), rms, sink.rows.last().unwrap().error.norm())
+    };
+    let (cont, _, ideal) = final_error(&[]);
+    assert!(cont, "no noise, no delay: the continuous loop");
+    let mut last = ideal;
+    for delay in ["2", "5", "10"] {
+        let (cont, _, e) = final_error(&[("sim.delay", delay)]);
+        assert!(!cont);
+        assert!(
+            e > last,
+            "delay {delay}: final error {e:.3e} not above {last:.3e}"
+        );
+        assert!(e < 0.05, "delay {delay}: final error {e:.3e}");
+        last = e;
+    }
+    let (cont, rms, _) = final_error(&[("noise.config", "0.001")]);
+    assert!(!cont);
+    assert!(
+        rms > 1e-6 && rms < 2e-3,
+        "rms distance under 1 mm of noise: {rms:.3e}"
+    );
 }

@@ -3,6 +3,7 @@
 use cobot::actuators::ServoSpec;
 use cobot::cobot::{Kinematics, Scooter};
 use cobot::plant::physics::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+use cobot::plant::SampledPlant;
 use nalgebra::Vector3;
 
 fn rigid_spec() -> ScooterPhysicsSpec {
@@ -60,7 +61,7 @@ fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
         let rates = (want - s.steering) / dt + Vector3::repeat(s.velocity.z);
         let wrench = dir * f;
         let v0 = s.velocity;
-        p.step(&wrench, &rates, dt);
+        p.step(&wrench, &rates, dt).unwrap();
         let v1 = p.sensors(0.0).velocity;
         work += wrench.dot(&(0.5 * (v0 + v1))) * dt;
     }
@@ -109,7 +110,8 @@ fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
         } else {
             0.0
         };
-        p.step(&Vector3::new(10.0, side, 0.0), &Vector3::zeros(), dt);
+        p.step(&Vector3::new(10.0, side, 0.0), &Vector3::zeros(), dt)
+            .unwrap();
         let r = p.report();
         assert!(r.slip.iter().chain(r.force.iter()).all(|v| v.is_finite()));
         if (1.0..1.2).contains(&time) {
@@ -164,7 +166,7 @@ fn the_physics_plant_follows_the_kinematic_plant_on_the_scooter_helix() {
         (cobot::world::AnyScenario::Scooter(k), cobot::world::AnyScenario::Scooter(p)) => (k, p),
         _ => unreachable!(),
     };
-    assert!(p.physics.is_some() && k.physics.is_none());
+    assert!(p.is_physics() && !k.is_physics());
     let mut ks = cobot::sim::MemorySink::default();
     k.run(&k.settings, &mut ks, None).unwrap();
     let mut ps = cobot::sim::MemorySink::default();
@@ -263,7 +265,8 @@ fn the_jib_physics_plant_follows_the_kinematic_plant() {
 #[test]
 fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     use cobot::cobot::{Architecture, Jib, JointSpace};
-    use cobot::plant::physics::{JibPhysics, JibPhysicsSpec, PhysicsPlant};
+    use cobot::plant::physics::{JibPhysics, JibPhysicsSpec};
+    use cobot::plant::SampledPlant;
     use nalgebra::{Matrix2, Vector2};
     let arch = Jib {
         rho: 0.8,
@@ -322,7 +325,8 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     let pose_exact = Vector2::new(x[0] * x[1].cos(), x[0] * x[1].sin());
     let dt = 1e-3;
     for _ in 0..10_000 {
-        p.step(&force, &nalgebra::SVector::<f64, 1>::zeros(), dt);
+        p.step(&force, &nalgebra::SVector::<f64, 1>::zeros(), dt)
+            .unwrap();
     }
     let ke = p.kinetic_energy();
     let pose = p.sensors(10.0).config;

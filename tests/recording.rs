@@ -57,10 +57,7 @@ fn scalars(chunks: &[Chunk]) -> Vec<(i64, Vec<f64>)> {
             continue;
         };
         let steps = steps.times_raw().to_vec();
-        let values: Vec<Vec<f64>> = c
-            .iter_slices::<f64>(id)
-            .map(|s| s.iter().copied().collect())
-            .collect();
+        let values: Vec<Vec<f64>> = c.iter_slices::<f64>(id).map(|s| s.to_vec()).collect();
         assert_eq!(steps.len(), values.len());
         out.extend(steps.into_iter().zip(values));
     }
@@ -392,9 +389,7 @@ fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
     for ((_, r), c) in recorded.iter().zip(&csv_modes) {
         assert_eq!((r[0], r[1]), *c);
     }
-    assert!(
-        csv_modes.iter().any(|m| *m == (3.0, 0.0)) && csv_modes.iter().any(|m| *m == (2.0, -1.0))
-    );
+    assert!(csv_modes.contains(&(3.0, 0.0)) && csv_modes.contains(&(2.0, -1.0)));
     assert!(d.chunks.contains_key("/plots/penetration"));
     // Each switch is a line of the event log: count the text log rows.
     let rows: usize = d.chunks["/events"].iter().map(|c| c.num_rows()).sum();

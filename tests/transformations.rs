@@ -44,7 +44,7 @@ fn normal_to<const N: usize>(t: &SVector<f64, N>, v: SVector<f64, N>) -> SVector
 }
 
 /// (17) and (18) against finite differences of the coupling points.
-fn check_coupling<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn check_coupling<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     a: &A,
     r0: SVector<f64, N>,
     t: SVector<f64, N>,
@@ -105,7 +105,7 @@ fn check_joint<A: JointSpace<N, C, J>, const N: usize, const C: usize, const J: 
 
 /// The steering rates (22)/(26) in pathlength form against finite differences of
 /// the steering angle that realises the curve's tangent.
-fn check_steering<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn check_steering<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     a: &A,
     r0: SVector<f64, N>,
     t: SVector<f64, N>,
@@ -135,7 +135,7 @@ fn check_steering<A: Architecture<N, C>, const N: usize, const C: usize>(
 }
 
 /// The forward transformation inverts the tangent transformation.
-fn check_forward<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn check_forward<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     a: &A,
     r0: SVector<f64, N>,
     t: SVector<f64, N>,

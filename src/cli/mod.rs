@@ -34,7 +34,7 @@ pub enum Command {
         #[arg(required = true)]
         worlds: Vec<String>,
         /// Overrides applied before validation, as for `run`.
-        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = crate::world::parse_override)]
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override)]
         set: Vec<(String, String)>,
     },
     /// List the bundled worlds.
@@ -52,7 +52,7 @@ pub struct RunArgs {
     /// A world file, or the name of a bundled world (see `cobot worlds`).
     pub world: String,
     /// Change a world field for this run (repeatable): `--set controller.lambda=3`.
-    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = crate::world::parse_override)]
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override)]
     pub set: Vec<(String, String)>,
     /// Write one CSV row per logged step (written as FILE.partial until the run completes).
     #[arg(long, value_name = "FILE")]
@@ -84,22 +84,8 @@ pub struct RunArgs {
     pub connect: Option<String>,
 }
 
-pub use crate::world::bundled::WORLDS as BUNDLED;
-
-/// Reads a world by path, or by bundled name when no such file exists.
-pub fn load_world(
-    name: &str,
-    set: &[(String, String)],
-) -> Result<crate::world::World, crate::world::WorldError> {
-    let path = std::path::Path::new(name);
-    if !path.exists() {
-        let stem = name.strip_suffix(".toml").unwrap_or(name);
-        if let Some((n, text)) = BUNDLED.iter().find(|(n, _)| *n == stem) {
-            return crate::world::World::from_text(&format!("<bundled {n}>"), text, set);
-        }
-    }
-    crate::world::World::load(path, set)
-}
+use cobot::world::bundled::WORLDS as BUNDLED;
+use cobot::world::load as load_world;
 
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {

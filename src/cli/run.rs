@@ -1,10 +1,10 @@
 //! `cobot run`.
 
 use super::{load_world, RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
-use crate::cobot::Architecture;
-use crate::record::{Body, RerunSink};
-use crate::sim::{CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
-use crate::world::{AnyScenario, Scenario};
+use cobot::plant::Physical;
+use cobot::record::RerunSink;
+use cobot::sim::{CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
+use cobot::world::{AnyScenario, Scenario};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -42,20 +42,9 @@ pub fn run(args: &RunArgs) -> ExitCode {
         // A second Ctrl-C while the first is handled falls through to the default.
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
-    let body = match &scenario {
-        AnyScenario::Jib(s) => Body::Jib {
-            pivot: [s.plant.arch.pivot.x, s.plant.arch.pivot.y],
-            boom_length: world.spec.plant.boom_length.unwrap_or(3.0),
-        },
-        AnyScenario::Scooter(s) => Body::Scooter {
-            wheels: s.plant.arch.wheels.map(|w| [w.x, w.y]),
-        },
-        AnyScenario::Unicycle(_) => Body::Point,
-    };
     let ctx = Context {
         args,
         world: &world,
-        body,
         stop: &stop,
     };
     let outcome = match scenario {
@@ -103,20 +92,19 @@ enum Failure {
     Setup(String),
     Run {
         error: RunError,
-        summary: Summary,
+        summary: Box<Summary>,
         kept: Vec<String>,
     },
 }
 
 struct Context<'a> {
     args: &'a RunArgs,
-    world: &'a crate::world::World,
-    body: Body,
+    world: &'a cobot::world::World,
     stop: &'a AtomicBool,
 }
 
 /// The run's settings, as recorded beside it.
-fn settings_document(ctx: &Context, settings: &crate::sim::SimSettings, physics: bool) -> String {
+fn settings_document(ctx: &Context, settings: &cobot::sim::SimSettings, physics: bool) -> String {
     let sets: Vec<String> = ctx
         .world
         .overrides
@@ -136,7 +124,7 @@ fn settings_document(ctx: &Context, settings: &crate::sim::SimSettings, physics:
     )
 }
 
-fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(
+fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
     ctx: &Context,
 ) -> Result<Summary, Failure> {
@@ -160,7 +148,7 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(
         }
         None => None,
     };
-    let sinks = crate::record::Sinks {
+    let sinks = cobot::record::Sinks {
         save: args.save.clone(),
         spawn: args.spawn,
         connect: args.connect.clone(),
@@ -171,7 +159,7 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(
         let rec = sinks
             .open(
                 &ctx.world.file,
-                crate::record::blueprint(&columns.coordinates, columns.physics),
+                cobot::record::blueprint(&columns.coordinates, columns.physics),
             )
             .map_err(Failure::Setup)?;
         let planned = s
@@ -181,8 +169,7 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(
         let doc = settings_document(ctx, &settings, columns.physics);
         let sink = RerunSink::<N, C>::new(
             rec,
-            columns.coordinates.clone(),
-            ctx.body.clone(),
+            &s.plant.arch,
             columns.physics,
             &planned,
             &ctx.world.text,
@@ -246,7 +233,7 @@ fn execute<A: Architecture<N, C>, const N: usize, const C: usize>(
             kept.extend(recording_kept);
             Err(Failure::Run {
                 error,
-                summary,
+                summary: Box::new(summary),
                 kept,
             })
         }
@@ -283,7 +270,7 @@ impl Progress {
 }
 
 impl<const N: usize, const C: usize> Sink<N, C> for Progress {
-    fn row(&mut self, row: &crate::sim::StepRow<N, C>) -> std::io::Result<()> {
+    fn row(&mut self, row: &cobot::sim::StepRow<N, C>) -> std::io::Result<()> {
         if row.step >= self.bar.position() + 4096 {
             if !self.shown && !self.quiet && self.start.elapsed().as_secs_f64() > 2.0 {
                 self.bar

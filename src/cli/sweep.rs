@@ -1,7 +1,7 @@
 //! `cobot sweep`.
 
 use super::{load_world, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
-use crate::sweep::{cases, metric_values, prepare, run_all, Vary, METRICS};
+use cobot::sweep::{cases, metric_values, prepare, run_all, Vary, METRICS};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,7 +12,7 @@ pub struct SweepArgs {
     pub world: String,
     /// A field to vary (repeatable): `KEY=a:b:n` (a grid of n values),
     /// `KEY=uniform:a:b` or `KEY=normal:mean:sd` (drawn, with --samples).
-    #[arg(long = "vary", value_name = "KEY=RANGE", required = true, value_parser = crate::sweep::parse_vary)]
+    #[arg(long = "vary", value_name = "KEY=RANGE", required = true, value_parser = cobot::sweep::parse_vary)]
     pub vary: Vec<Vary>,
     /// Random cases per grid point, for uniform and normal ranges.
     #[arg(long)]
@@ -21,7 +21,7 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Change a world field for every case: `--set sim.duration=5`.
-    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = crate::world::parse_override)]
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override)]
     pub set: Vec<(String, String)>,
     /// The plant for every case: `physics` or `kinematic`.
     #[arg(long, value_parser = ["physics", "kinematic"])]
@@ -41,6 +41,8 @@ pub struct SweepArgs {
     pub quiet: bool,
 }
 
+// A case's result carries its summary also when it failed (what it reached).
+#[allow(clippy::result_large_err)]
 pub fn sweep(args: &SweepArgs) -> ExitCode {
     let bad = |msg: String| {
         eprintln!("{msg}");
@@ -96,7 +98,7 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         .collect();
     if let Some(path) = &args.csv {
         let written = (|| -> std::io::Result<()> {
-            let (file, mut w) = crate::sim::PartialFile::create(path)?;
+            let (file, mut w) = cobot::sim::PartialFile::create(path)?;
             writeln!(w, "{}", header.join(","))?;
             for r in &rows {
                 writeln!(w, "{}", r.join(","))?;
@@ -164,8 +166,8 @@ fn short(cell: &str) -> String {
 fn save_recording(
     path: &std::path::Path,
     list: &[Vec<(String, f64)>],
-    outcomes: &[crate::sweep::Outcome],
-    first: &crate::world::AnyScenario,
+    outcomes: &[cobot::sweep::Outcome],
+    first: &cobot::world::AnyScenario,
 ) -> Result<(), String> {
     use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TimeSeriesView};
     let bp = Blueprint::new(Horizontal::new([
@@ -179,7 +181,7 @@ fn save_recording(
             .with_origin("params")
             .into(),
     ]));
-    let sinks = crate::record::Sinks {
+    let sinks = cobot::record::Sinks {
         save: Some(path.to_path_buf()),
         ..Default::default()
     };
@@ -187,21 +189,21 @@ fn save_recording(
     let e = |x: rerun::RecordingStreamError| x.to_string();
     rec.set_log_time_enabled(false);
     let planned: Vec<[f32; 3]> = match first {
-        crate::world::AnyScenario::Jib(s) => s
+        cobot::world::AnyScenario::Jib(s) => s
             .follower
             .path
             .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
             .iter()
             .map(|p| [p[0] as f32, p[1] as f32, 0.0])
             .collect(),
-        crate::world::AnyScenario::Unicycle(s) => s
+        cobot::world::AnyScenario::Unicycle(s) => s
             .follower
             .path
             .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
             .iter()
             .map(|p| [p[0] as f32, p[1] as f32, 0.0])
             .collect(),
-        crate::world::AnyScenario::Scooter(s) => s
+        cobot::world::AnyScenario::Scooter(s) => s
             .follower
             .path
             .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))

@@ -45,6 +45,12 @@ impl Architecture<2, 1> for Jib {
     const COORDINATES: [&'static str; 2] = ["x", "y"];
     const NAME: &'static str = "jib";
 
+    fn body(&self) -> super::Body {
+        super::Body::Boom {
+            pivot: [self.pivot.x, self.pivot.y],
+        }
+    }
+
     fn cvts(&self) -> [Cvt; 1] {
         [Cvt::Tetrahedral]
     }

@@ -22,12 +22,87 @@ pub use unicycle::Unicycle;
 
 use nalgebra::{SMatrix, SVector, Vector2};
 
+/// How a task configuration places a body in the floor plane: task coordinates 0
+/// and 1 are its reference point's position, and `heading`, when the task space has
+/// one, the index of its rotation about the vertical (rad).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BodyFrame {
+    pub heading: Option<usize>,
+}
+
+impl BodyFrame {
+    /// The reference point in the floor plane.
+    #[inline]
+    pub fn origin<const N: usize>(&self, r: &SVector<f64, N>) -> Vector2<f64> {
+        Vector2::new(r[0], r[1])
+    }
+
+    /// The body's rotation (0 for a body that does not turn).
+    #[inline]
+    pub fn angle<const N: usize>(&self, r: &SVector<f64, N>) -> f64 {
+        self.heading.map_or(0.0, |h| r[h])
+    }
+
+    /// A body-fixed offset `l` in world axes.
+    #[inline]
+    pub fn rotate<const N: usize>(&self, r: &SVector<f64, N>, l: &[f64; 2]) -> Vector2<f64> {
+        match self.heading {
+            Some(h) => {
+                let (s, c) = r[h].sin_cos();
+                Vector2::new(c * l[0] - s * l[1], s * l[0] + c * l[1])
+            }
+            None => Vector2::zeros(),
+        }
+    }
+
+    /// The velocity of the body point at world offset `d` from the reference point,
+    /// under the task velocity `v`.
+    #[inline]
+    pub fn point_velocity<const N: usize>(
+        &self,
+        v: &SVector<f64, N>,
+        d: &Vector2<f64>,
+    ) -> Vector2<f64> {
+        let w = self.heading.map_or(0.0, |h| v[h]);
+        Vector2::new(v[0] - d.y * w, v[1] + d.x * w)
+    }
+}
+
+/// What the floor view draws of a cobot.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Body {
+    /// A chassis posed by the frame, outlined through these body-frame points (with a
+    /// steered wheel at each).
+    Chassis { outline: Vec<[f64; 2]> },
+    /// A boom from a fixed pivot to the end effector.
+    Boom { pivot: [f64; 2] },
+    /// The end effector alone.
+    Point,
+}
+
 /// A cobot architecture: task dimension `N`, `C` continuously variable transmissions.
 pub trait Architecture<const N: usize, const C: usize>: Clone + Send + Sync + 'static {
     /// Names of the task coordinates, used for CSV columns and plots.
     const COORDINATES: [&'static str; N];
     /// Short name ("jib", "scooter", "unicycle").
     const NAME: &'static str;
+    /// How a configuration places the moving body in the floor plane (by default a
+    /// point at task coordinates 0 and 1 that does not turn).
+    const FRAME: BodyFrame = BodyFrame { heading: None };
+
+    /// How to draw the cobot on the floor.
+    fn body(&self) -> Body {
+        Body::Point
+    }
+
+    /// Body-frame points of the moving body's outline (a wall guards them): the
+    /// chassis's corners, or none for a point.
+    fn outline(&self) -> Vec<[f64; 2]> {
+        match self.body() {
+            Body::Chassis { outline } => outline,
+            _ => Vec::new(),
+        }
+    }
 
     /// The kind of each CVT.
     fn cvts(&self) -> [Cvt; C];

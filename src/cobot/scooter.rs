@@ -27,6 +27,14 @@ impl Default for Scooter {
 impl Architecture<3, 3> for Scooter {
     const COORDINATES: [&'static str; 3] = ["x", "y", "theta"];
     const NAME: &'static str = "scooter";
+    const FRAME: super::BodyFrame = super::BodyFrame { heading: Some(2) };
+
+    /// The chassis: the wheel triangle.
+    fn body(&self) -> super::Body {
+        super::Body::Chassis {
+            outline: self.wheels.iter().map(|w| [w.x, w.y]).collect(),
+        }
+    }
 
     fn cvts(&self) -> [Cvt; 3] {
         [Cvt::Wheel; 3]

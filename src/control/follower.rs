@@ -236,18 +236,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     }
 }
 
-/// `direction`, signed to continue `heading` (the sign of `T` stays continuous).
-#[inline]
-pub fn continuing<const N: usize>(
-    direction: &SVector<f64, N>,
-    heading: &SVector<f64, N>,
-) -> SVector<f64, N> {
-    if direction.dot(heading) < 0.0 {
-        -direction
-    } else {
-        *direction
-    }
-}
+pub use crate::math::continuing;
 
 /// Whether the sensed motion runs against the direction `t`: the operator reversed.
 #[inline]

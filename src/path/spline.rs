@@ -4,6 +4,7 @@ use nalgebra::SVector;
 /// Gauss-Legendre nodes and weights on [0, 1] (8 points): exact for polynomials of
 /// degree 15, and the speed of a cubic is smooth, so segment lengths are accurate
 /// to rounding for reasonable waypoints.
+#[allow(clippy::excessive_precision)] // the published 17-digit values
 const GL_X: [f64; 8] = [
     0.019855071751231856,
     0.10166676129318664,
@@ -17,6 +18,7 @@ const GL_X: [f64; 8] = [
 /// Parameter sub-intervals per segment in the arclength table.
 const SUB: usize = 16;
 
+#[allow(clippy::excessive_precision)] // the published 17-digit values
 const GL_W: [f64; 8] = [
     0.05061426814518813,
     0.11119051722668724,
@@ -105,8 +107,8 @@ impl<const N: usize> Spline<N> {
             sub_lengths: vec![0.0; (n - 1) * SUB + 1],
             max_curvature: 0.0,
         };
-        for i in 0..n - 1 {
-            let du = h[i] / SUB as f64;
+        for (i, hi) in h.iter().enumerate().take(n - 1) {
+            let du = hi / SUB as f64;
             for j in 0..SUB {
                 let k = i * SUB + j;
                 spline.sub_lengths[k + 1] = spline.sub_lengths[k]

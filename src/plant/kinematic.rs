@@ -50,11 +50,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
 
     #[inline]
     fn signed(&self, d: SVector<f64, N>) -> SVector<f64, N> {
-        if d.dot(&self.direction) < 0.0 {
-            -d
-        } else {
-            d
-        }
+        crate::math::continuing(&d, &self.direction)
     }
 
     /// Ends a step: remembers the new direction and the CVTs' disagreement.
@@ -62,5 +58,121 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
         let fwd = self.arch.forward(&self.config, &self.steering);
         self.direction = self.signed(fwd.direction);
         self.disagreement = fwd.disagreement;
+    }
+}
+
+/// The ideal plant stepped at the control rate: the person sets the speed along
+/// the allowed direction (a speed operator), ideal servos turn at the commanded
+/// rates, held over the period, and the pose is integrated by RK4 within it. With
+/// it, the sampled loop (sensor noise, delay, faults, the supervisor) runs on the
+/// paper's ideal machine too. The human's force is not felt: the person moves the
+/// cobot at the profile's speed whatever the force.
+#[derive(Clone, Debug)]
+pub struct IdealPlant<A, const N: usize, const C: usize> {
+    pub plant: KinematicPlant<A, N, C>,
+    pub operator: crate::operator::SpeedOperator,
+    time: f64,
+    servo_fault: [Option<crate::actuators::ServoFault>; C],
+    report: super::PlantReport<N, C>,
+}
+
+impl<A: Architecture<N, C>, const N: usize, const C: usize> IdealPlant<A, N, C> {
+    pub fn new(plant: KinematicPlant<A, N, C>, operator: crate::operator::SpeedOperator) -> Self {
+        let report = super::PlantReport {
+            disagreement: plant.disagreement,
+            ..Default::default()
+        };
+        IdealPlant {
+            plant,
+            operator,
+            time: 0.0,
+            servo_fault: [None; C],
+            report,
+        }
+    }
+
+    fn velocity(
+        &self,
+        config: &SVector<f64, N>,
+        steering: &SVector<f64, C>,
+        t: f64,
+    ) -> SVector<f64, N> {
+        self.plant.allowed_direction(config, steering) * self.operator.speed(t)
+    }
+}
+
+impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<N, C>
+    for IdealPlant<A, N, C>
+{
+    fn sensors(&self, time: f64) -> crate::control::Sensors<N, C> {
+        let p = &self.plant;
+        crate::control::Sensors {
+            time,
+            config: p.config,
+            velocity: self.velocity(&p.config, &p.steering, time),
+            steering: p.steering,
+            force: SVector::zeros(),
+        }
+    }
+
+    fn view(&self, time: f64) -> crate::operator::OperatorView<N> {
+        let p = &self.plant;
+        crate::operator::OperatorView {
+            time,
+            config: p.config,
+            velocity: self.velocity(&p.config, &p.steering, time),
+            direction: p.direction,
+            apparent_mass: 0.0,
+            handle: [p.config[0], p.config[1]],
+        }
+    }
+
+    fn step(
+        &mut self,
+        _wrench: &SVector<f64, N>,
+        rates: &SVector<f64, C>,
+        dt: f64,
+    ) -> Result<(), String> {
+        let mut rates = *rates;
+        for (i, f) in self.servo_fault.iter().enumerate() {
+            match f {
+                Some(crate::actuators::ServoFault::Stuck) => rates[i] = 0.0,
+                Some(crate::actuators::ServoFault::Slow(k)) => rates[i] *= k,
+                None => {}
+            }
+        }
+        // RK4 of the pose under steering that turns at constant rates over the period.
+        let (r0, phi0, t0) = (self.plant.config, self.plant.steering, self.time);
+        let f = |tau: f64, r: &SVector<f64, N>| {
+            let v = self.velocity(r, &(phi0 + rates * tau), t0 + tau);
+            (v, v.norm())
+        };
+        let (k1, s1) = f(0.0, &r0);
+        let (k2, s2) = f(dt / 2.0, &(r0 + k1 * (dt / 2.0)));
+        let (k3, s3) = f(dt / 2.0, &(r0 + k2 * (dt / 2.0)));
+        let (k4, s4) = f(dt, &(r0 + k3 * dt));
+        self.plant.config = r0 + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
+        self.plant.steering = phi0 + rates * dt;
+        self.plant.travelled += (s1 + 2.0 * (s2 + s3) + s4) * dt / 6.0;
+        self.plant.settle();
+        self.time = t0 + dt;
+        self.report.disagreement = self.plant.disagreement;
+        self.report.steering_rate = rates;
+        Ok(())
+    }
+
+    fn report(&self) -> &super::PlantReport<N, C> {
+        &self.report
+    }
+
+    fn set_servo_fault(&mut self, i: usize, fault: Option<crate::actuators::ServoFault>) {
+        if let Some(f) = self.servo_fault.get_mut(i) {
+            *f = fault;
+        }
+    }
+
+    /// The ideal plant has no inertia: the person moves it at the profile's speed.
+    fn task_inertia(&self) -> nalgebra::SMatrix<f64, N, N> {
+        nalgebra::SMatrix::zeros()
     }
 }

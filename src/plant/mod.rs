@@ -1,8 +1,131 @@
-//! Plants: what the controller drives. The kinematic plant is the paper's own
-//! simulation; it shares the cobot model type with the controller (the true
-//! parameters here, the nominal ones there).
+//! Plants: what the controller drives. Every plant is a [`SampledPlant`]: the
+//! sampled loop reads it (sensors, the operator's view), then steps it one
+//! control period under the human's force and the commanded steering rates.
+//!
+//! - [`kinematic`]: the paper's ideal plant (the steering angles are its state, the
+//!   person sets the speed along the one allowed direction);
+//! - [`physics`]: rigid bodies on rapier, the CVTs friction-limited constraints.
+//!
+//! A plant holds the *true* cobot: the same architecture type as the controller's
+//! model, another value of it.
 
 pub mod kinematic;
 pub mod physics;
 
-pub use kinematic::KinematicPlant;
+pub use kinematic::{IdealPlant, KinematicPlant};
+
+use crate::actuators::ServoFault;
+use crate::cobot::Architecture;
+use crate::control::Sensors;
+use crate::operator::{ForceOperator, OperatorView};
+use nalgebra::SVector;
+
+/// A plant stepped at the control rate: what the sampled loop drives.
+pub trait SampledPlant<const N: usize, const C: usize> {
+    /// The true state, as ideal sensors would read it at `time`.
+    fn sensors(&self, time: f64) -> Sensors<N, C>;
+    /// What the simulated person feels and sees.
+    fn view(&self, time: f64) -> OperatorView<N>;
+    /// One control period under the human's generalised force and the commanded
+    /// steering rates. An error says why the mechanism cannot take the step (a
+    /// singular mass matrix or Jacobian), never a silent fallback.
+    fn step(
+        &mut self,
+        wrench: &SVector<f64, N>,
+        rates: &SVector<f64, C>,
+        dt: f64,
+    ) -> Result<(), String>;
+    fn report(&self) -> &PlantReport<N, C>;
+    /// Injects (or clears) a fault of CVT `i`'s servo.
+    fn set_servo_fault(&mut self, i: usize, fault: Option<ServoFault>);
+    /// The mass matrix in task coordinates at the current state (the inertia the
+    /// person would feel with every CVT free).
+    fn task_inertia(&self) -> nalgebra::SMatrix<f64, N, N>;
+}
+
+/// What a plant reports besides the sensors.
+#[derive(Clone, Copy, Debug)]
+pub struct PlantReport<const N: usize, const C: usize> {
+    /// Lateral slip speed at each CVT, m/s.
+    pub slip: SVector<f64, C>,
+    /// Constraint force at each CVT, N.
+    pub force: SVector<f64, C>,
+    /// 1 where the CVT skidded (friction limit reached) in the last step.
+    pub skid: SVector<f64, C>,
+    /// The generalised force the human applied.
+    pub wrench: SVector<f64, N>,
+    pub kinetic_energy: f64,
+    /// The true CVTs' disagreement on one allowed motion.
+    pub disagreement: f64,
+    /// The servos' steering rates at the end of the step, rad/s.
+    pub steering_rate: SVector<f64, C>,
+}
+
+impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
+    fn default() -> Self {
+        PlantReport {
+            slip: SVector::zeros(),
+            force: SVector::zeros(),
+            skid: SVector::zeros(),
+            wrench: SVector::zeros(),
+            kinetic_energy: 0.0,
+            disagreement: 0.0,
+            steering_rate: SVector::zeros(),
+        }
+    }
+}
+
+/// An architecture that has a rigid-body model: its physical description is plain
+/// data (`Spec`), and the plant is made from it at the initial state.
+pub trait Physical<const N: usize, const C: usize>: Architecture<N, C> {
+    /// Masses, shapes, friction, servos: everything the kinematic model lacks.
+    type Spec: Clone + std::fmt::Debug + Send + Sync;
+    /// A fresh plant of this (true) cobot at `initial`. Errors say what is
+    /// physically impossible.
+    fn physics_plant(
+        &self,
+        spec: &Self::Spec,
+        initial: &KinematicPlant<Self, N, C>,
+    ) -> Result<Box<dyn SampledPlant<N, C>>, String>;
+}
+
+/// The plant of a run, as plain data: which plant, and the operator that drives it.
+#[derive(Clone, Debug)]
+pub enum PlantSetup<A: Physical<N, C>, const N: usize, const C: usize> {
+    /// The paper's ideal plant: the person sets the speed along the allowed direction.
+    Kinematic {
+        operator: crate::operator::SpeedOperator,
+    },
+    /// The rigid-body plant under the human's force.
+    Physics {
+        spec: A::Spec,
+        operator: ForceOperator<N>,
+    },
+}
+
+impl<A: Physical<N, C>, const N: usize, const C: usize> PlantSetup<A, N, C> {
+    pub fn is_physics(&self) -> bool {
+        matches!(self, PlantSetup::Physics { .. })
+    }
+
+    /// A fresh plant at `initial`, stepped at the control rate.
+    pub fn make(
+        &self,
+        initial: &KinematicPlant<A, N, C>,
+    ) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+        match self {
+            PlantSetup::Kinematic { operator } => {
+                Ok(Box::new(IdealPlant::new(initial.clone(), operator.clone())))
+            }
+            PlantSetup::Physics { spec, .. } => initial.arch.physics_plant(spec, initial),
+        }
+    }
+
+    /// The force operator, on the physics plant.
+    pub fn force_operator(&self) -> Option<&ForceOperator<N>> {
+        match self {
+            PlantSetup::Physics { operator, .. } => Some(operator),
+            PlantSetup::Kinematic { .. } => None,
+        }
+    }
+}

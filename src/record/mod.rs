@@ -27,26 +27,18 @@ const BATCH: usize = 8192;
 /// Points kept of the traced path (it is thinned beyond), so memory is bounded.
 const TRACE_CAP: usize = 50_000;
 
-/// How to draw the cobot on the floor.
-#[derive(Clone, Debug)]
-pub enum Body {
-    /// Scooter: the chassis outline through the wheel points (chassis frame).
-    Scooter { wheels: [[f64; 2]; 3] },
-    /// The jib: the pivot and the boom length.
-    Jib { pivot: [f64; 2], boom_length: f64 },
-    /// A point on one wheel.
-    Point,
-}
+pub use crate::cobot::Body;
 
 pub struct RerunSink<const N: usize, const C: usize> {
     rec: RecordingStream,
     body: Body,
+    frame: crate::cobot::BodyFrame,
     physics: bool,
     /// Draw the floor every n-th logged row.
     floor_every: u64,
     steps: Vec<i64>,
     times: Vec<f64>,
-    series: Vec<Group>,
+    series: Vec<Group<N, C>>,
     r: Vec<[f32; 3]>,
     rp: Vec<[f32; 3]>,
     traced: Vec<[f32; 3]>,
@@ -54,10 +46,12 @@ pub struct RerunSink<const N: usize, const C: usize> {
     floor_rows: FloorRows,
 }
 
-/// One plotted group: `width` scalars per row, buffered flat.
-struct Group {
+/// One plotted group: `width` scalars per row, buffered flat, filled from a row by
+/// `fill`.
+struct Group<const N: usize, const C: usize> {
     entity: String,
     width: usize,
+    fill: fn(&StepRow<N, C>, &mut Vec<f64>),
     values: Vec<f64>,
 }
 
@@ -84,16 +78,17 @@ fn p3<const N: usize>(v: &nalgebra::SVector<f64, N>) -> [f32; 3] {
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
-    /// Starts a recording: static documents and the planned path, once.
-    pub fn new(
+    /// Starts a recording of cobot `arch` (its coordinates name the series, its
+    /// body and frame draw the floor): static documents and the planned path, once.
+    pub fn new<A: crate::cobot::Architecture<N, C>>(
         rec: RecordingStream,
-        coordinates: Vec<&'static str>,
-        body: Body,
+        arch: &A,
         physics: bool,
         planned: &[nalgebra::SVector<f64, N>],
         world_text: &str,
         settings: &str,
     ) -> rerun::RecordingStreamResult<Self> {
+        let (coordinates, body, frame) = (A::COORDINATES, arch.body(), A::FRAME);
         rec.set_log_time_enabled(false);
         rec.log_static(
             "world/file",
@@ -108,8 +103,8 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             "task/planned",
             &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_rgb(120, 120, 120)]),
         )?;
-        if let Body::Scooter { wheels } = &body {
-            let mut outline: Vec<[f32; 3]> = wheels
+        if let Body::Chassis { outline } = &body {
+            let mut outline: Vec<[f32; 3]> = outline
                 .iter()
                 .map(|w| [w[0] as f32, w[1] as f32, 0.0])
                 .collect();
@@ -122,52 +117,79 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         // Series are grouped by what they plot together: one entity per group with one
         // scalar per series each row, which keeps the per-row overhead (row ids) of
         // the recording small.
-        let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+        // Each group names its series and says how a row fills them, side by side, so
+        // that names and values cannot fall out of step.
+        let per_cvt = |p: &str| (0..C).map(|i| format!("{p}{i}")).collect::<Vec<String>>();
+        let one = |n: &str| vec![n.to_string()];
         let mut error: Vec<String> = coordinates.iter().map(|c| c.to_string()).collect();
         error.push("norm".into());
-        groups.push(("plots/error".into(), error));
-        groups.push((
-            "plots/path".into(),
-            vec!["s_p".into(), "s_p'".into(), "speed".into()],
-        ));
-        let per_cvt = |p: &str| (0..C).map(|i| format!("{p}{i}")).collect::<Vec<String>>();
-        groups.push(("plots/steering/phi".into(), per_cvt("phi_")));
-        groups.push(("plots/steering/rate".into(), per_cvt("commanded rate ")));
-        groups.push((
-            "plots/steering/rate_measured".into(),
-            per_cvt("measured rate "),
-        ));
+        type Fill<const N: usize, const C: usize> = fn(&StepRow<N, C>, &mut Vec<f64>);
+        let mut groups: Vec<(&str, Vec<String>, Fill<N, C>)> = vec![
+            ("plots/error", error, |r, v| {
+                v.extend(r.error.iter().copied());
+                v.push(r.error.norm());
+            }),
+            (
+                "plots/path",
+                vec!["s_p".into(), "s_p'".into(), "speed".into()],
+                |r, v| v.extend([r.sp, r.dsp, r.speed]),
+            ),
+            ("plots/steering/phi", per_cvt("phi_"), |r, v| {
+                v.extend(r.steering.iter().copied())
+            }),
+            ("plots/steering/rate", per_cvt("commanded rate "), |r, v| {
+                v.extend(r.steering_rate.iter().copied())
+            }),
+            (
+                "plots/steering/rate_measured",
+                per_cvt("measured rate "),
+                |r, v| v.extend(r.plant.steering_rate.iter().copied()),
+            ),
+        ];
         if physics {
-            groups.push(("plots/slip".into(), per_cvt("slip ")));
-            groups.push(("plots/force".into(), per_cvt("force ")));
-            groups.push(("plots/kinetic_energy".into(), vec!["kinetic energy".into()]));
+            groups.push(("plots/slip", per_cvt("slip "), |r, v| {
+                v.extend(r.plant.slip.iter().copied())
+            }));
+            groups.push(("plots/force", per_cvt("force "), |r, v| {
+                v.extend(r.plant.force.iter().copied())
+            }));
+            groups.push(("plots/kinetic_energy", one("kinetic energy"), |r, v| {
+                v.push(r.plant.kinetic_energy)
+            }));
         }
-        groups.push(("plots/disagreement".into(), vec!["disagreement".into()]));
+        groups.push(("plots/disagreement", one("disagreement"), |r, v| {
+            v.push(r.plant.disagreement)
+        }));
         groups.push((
-            "plots/mode".into(),
+            "plots/mode",
             vec![
                 "mode (0 path, 1 hold, 2 free, 3 wall, 4 guide)".into(),
                 "fixture".into(),
             ],
+            |r, v| v.extend([r.mode, r.fixture]),
         ));
-        groups.push(("plots/penetration".into(), vec!["penetration".into()]));
-        for (entity, names) in &groups {
+        groups.push(("plots/penetration", one("penetration"), |r, v| {
+            v.push(r.penetration)
+        }));
+        for (entity, names, _) in &groups {
             rec.log_static(
-                entity.as_str(),
+                *entity,
                 &rerun::SeriesLines::new().with_names(names.iter().map(|n| n.as_str())),
             )?;
         }
         let series = groups
             .into_iter()
-            .map(|(e, names)| Group {
-                entity: e,
+            .map(|(e, names, fill)| Group {
+                entity: e.to_string(),
                 width: names.len(),
+                fill,
                 values: Vec::with_capacity(BATCH * names.len()),
             })
             .collect();
         Ok(RerunSink {
             rec,
             body,
+            frame,
             physics,
             floor_every: 10,
             steps: Vec::with_capacity(BATCH),
@@ -262,12 +284,12 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         f.times.push(row.time);
         let at = [c[0] as f32, c[1] as f32, 0.0];
         match &self.body {
-            Body::Scooter { wheels } => {
-                let th = if N >= 3 { c[2] } else { 0.0 };
+            Body::Chassis { outline } => {
+                let th = self.frame.angle(c);
                 f.translations.push(at);
                 f.angles.push(th as f32);
                 let (s, co) = th.sin_cos();
-                for (i, w) in wheels.iter().enumerate() {
+                for (i, w) in outline.iter().enumerate() {
                     let phi = row.steering[i.min(C - 1)];
                     f.wheel_origins.push([
                         (c[0] + co * w[0] - s * w[1]) as f32,
@@ -281,16 +303,8 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                     ]);
                 }
             }
-            Body::Jib { pivot, boom_length } => {
-                let th = (c[1] - pivot[1]).atan2(c[0] - pivot[0]);
-                f.booms.push([
-                    [pivot[0] as f32, pivot[1] as f32, 0.0],
-                    [
-                        (pivot[0] + boom_length * th.cos()) as f32,
-                        (pivot[1] + boom_length * th.sin()) as f32,
-                        0.0,
-                    ],
-                ]);
+            Body::Boom { pivot } => {
+                f.booms.push([[pivot[0] as f32, pivot[1] as f32, 0.0], at]);
                 f.translations.push(at);
             }
             Body::Point => f.translations.push(at),
@@ -315,7 +329,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         };
         let rec = &self.rec;
         match &self.body {
-            Body::Scooter { .. } => {
+            Body::Chassis { .. } => {
                 let rotations = f.angles.iter().map(|a| {
                     rerun::RotationAxisAngle::new([0.0, 0.0, 1.0], rerun::Angle::from_radians(*a))
                 });
@@ -337,7 +351,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                         .columns(std::iter::repeat_n(per, n))?,
                 )?;
             }
-            Body::Jib { .. } => {
+            Body::Boom { .. } => {
                 rec.send_columns(
                     "floor/boom",
                     index(),
@@ -392,23 +406,9 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
     fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
         self.steps.push(row.step as i64);
         self.times.push(row.time);
-        let g = &mut self.series;
-        g[0].values.extend(row.error.iter().copied());
-        g[0].values.push(row.error.norm());
-        g[1].values.extend([row.sp, row.dsp, row.speed]);
-        g[2].values.extend(row.steering.iter().copied());
-        g[3].values.extend(row.steering_rate.iter().copied());
-        g[4].values.extend(row.plant.steering_rate.iter().copied());
-        let mut k = 5;
-        if self.physics {
-            g[5].values.extend(row.plant.slip.iter().copied());
-            g[6].values.extend(row.plant.force.iter().copied());
-            g[7].values.push(row.plant.kinetic_energy);
-            k = 8;
+        for g in &mut self.series {
+            (g.fill)(row, &mut g.values);
         }
-        g[k].values.push(row.plant.disagreement);
-        g[k + 1].values.extend([row.mode, row.fixture]);
-        g[k + 2].values.push(row.penetration);
         let p = p3(&row.config);
         self.r.push(p);
         self.rp.push(p3(&row.reference));
@@ -424,7 +424,7 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
                 self.trace_spacing *= 2.0;
             }
         }
-        if row.step % self.floor_every == 0 {
+        if row.step.is_multiple_of(self.floor_every) {
             self.floor(row);
         }
         if self.steps.len() >= BATCH {
@@ -471,9 +471,10 @@ pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Bluep
     use rerun::blueprint::{
         Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
     };
-    let _ = coordinates;
+    // The views name the task coordinates they show.
+    let named = coordinates.join(", ");
     let mut plots: Vec<rerun::blueprint::ContainerLike> = vec![
-        TimeSeriesView::new("Error dR")
+        TimeSeriesView::new(format!("Error dR ({named})"))
             .with_origin("plots/error")
             .into(),
         TimeSeriesView::new("Steering")
@@ -489,7 +490,9 @@ pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Bluep
     }
     Blueprint::new(Vertical::new([
         Horizontal::new([
-            Spatial3DView::new("Task space").with_origin("task").into(),
+            Spatial3DView::new(format!("Task space ({named})"))
+                .with_origin("task")
+                .into(),
             Spatial3DView::new("Floor").with_origin("floor").into(),
         ])
         .into(),

@@ -3,13 +3,12 @@
 //! continuous-time controller), so the closed loop is the paper's `y'' = v`
 //! up to the integrator's error.
 
-use super::{Event, RunError, SimSettings, Sink, StepRow};
+use super::{Event, RunError, Sink, StepRow, System, Tracking};
 use crate::cobot::Architecture;
 use crate::control::{FollowerState, PathFollower, Sensors};
 use crate::operator::SpeedOperator;
 use crate::plant::KinematicPlant;
 use nalgebra::SVector;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The continuous state of plant and controller together.
 #[derive(Clone, Copy)]
@@ -47,15 +46,38 @@ struct Eval<const N: usize, const C: usize> {
     singular_cvt: bool,
 }
 
+/// The paper's loop as a [`System`]: the ideal plant, the calibrated sensors and
+/// the path follower, one continuous state.
 pub struct KinematicLoop<'a, A, const N: usize, const C: usize> {
     pub follower: &'a PathFollower<A, N, C>,
     pub calibration: &'a crate::sensors::SensorSpec<C>,
     pub plant: KinematicPlant<A, N, C>,
     pub operator: &'a SpeedOperator,
     pub state: FollowerState<N>,
+    /// The first RK4 stage, evaluated by `output`, reused by `advance`.
+    k1: Option<Eval<N, C>>,
+    was_singular: bool,
 }
 
-impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A, N, C> {
+impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a, A, N, C> {
+    pub fn new(
+        follower: &'a PathFollower<A, N, C>,
+        calibration: &'a crate::sensors::SensorSpec<C>,
+        plant: KinematicPlant<A, N, C>,
+        operator: &'a SpeedOperator,
+        state: FollowerState<N>,
+    ) -> Self {
+        KinematicLoop {
+            follower,
+            calibration,
+            plant,
+            operator,
+            state,
+            k1: None,
+            was_singular: false,
+        }
+    }
+
     fn x(&self) -> X<N, C> {
         X {
             r: self.plant.config,
@@ -113,14 +135,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
         })
     }
 
-    fn row(
-        &self,
-        step: u64,
-        t: f64,
-        e: &Eval<N, C>,
-        distance: f64,
-        planar_distance: f64,
-    ) -> StepRow<N, C> {
+    fn row(&self, step: u64, t: f64, e: &Eval<N, C>, tracking: &Tracking) -> StepRow<N, C> {
         StepRow {
             step,
             time: t,
@@ -130,14 +145,14 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
             config: self.plant.config,
             reference: e.reference,
             error: e.error,
-            distance,
-            planar_distance,
+            distance: tracking.distance,
+            planar_distance: tracking.planar_distance,
             steering: self.plant.steering,
             steering_rate: e.dx.phi,
             speed: e.speed,
             alignment: e.alignment,
             // Ideal servos: the measured rate is the command.
-            plant: crate::plant::physics::PlantReport {
+            plant: crate::plant::PlantReport {
                 disagreement: self.plant.disagreement,
                 steering_rate: e.dx.phi,
                 ..Default::default()
@@ -149,119 +164,74 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A,
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-/// Runs the kinematic loop for `settings.duration`, logging to `sink`. A run that
-/// stops on a singularity logs it as an event before returning the error.
-pub fn run_kinematic<A: Architecture<N, C>, const N: usize, const C: usize>(
-    follower: &PathFollower<A, N, C>,
-    plant: KinematicPlant<A, N, C>,
-    operator: &SpeedOperator,
-    calibration: &crate::sensors::SensorSpec<C>,
-    state: FollowerState<N>,
-    settings: &SimSettings,
-    sink: &mut dyn Sink<N, C>,
-    stop: Option<&AtomicBool>,
-) -> Result<(KinematicPlant<A, N, C>, FollowerState<N>), RunError> {
-    let mut lp = KinematicLoop {
-        follower,
-        calibration,
-        plant,
-        operator,
-        state,
-    };
-    let result = lp.run(settings, sink, stop);
-    if let Err(RunError::Control { time, error }) = &result {
-        let s = match error {
-            crate::control::ControlError::Perpendicular { s, .. } => *s,
-            _ => f64::NAN,
-        };
-        sink.event(&Event::Singularity {
-            time: *time,
-            s,
-            message: error.to_string(),
-        })?;
+impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
+    for KinematicLoop<'_, A, N, C>
+{
+    fn config(&self) -> SVector<f64, N> {
+        self.plant.config
     }
-    result.map(|_| (lp.plant, lp.state))
-}
 
-impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'_, A, N, C> {
-    fn run(
+    fn output(
         &mut self,
-        settings: &SimSettings,
+        k: u64,
+        t: f64,
+        tracking: &Tracking,
         sink: &mut dyn Sink<N, C>,
-        stop: Option<&AtomicBool>,
-    ) -> Result<(), RunError> {
-        let dt = settings.dt;
-        let steps = (settings.duration / dt).round() as u64;
-        let mut closest = self
-            .follower
-            .path
-            .closest(&self.plant.config, Some(self.state.sp));
-        sink.event(&Event::Start { time: 0.0 })?;
-        let mut was_singular = false;
-        for k in 0..=steps {
-            let t = k as f64 * dt;
-            if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                return Err(RunError::Interrupted { time: t });
-            }
-            let x = self.x();
-            let k1 = self.eval(t, &x)?;
-            let (near, distance, planar) =
-                super::track_closest(&*self.follower.path, &self.plant.config, closest);
-            closest = near;
-            if k % settings.log_every == 0 || k == steps {
-                sink.row(&self.row(k, t, &k1, distance, planar))?;
-            }
-            if k1.singular_cvt && !was_singular {
-                sink.event(&Event::CvtSingular {
-                    time: t,
-                    s: self.plant.travelled,
-                })?;
-            }
-            was_singular = k1.singular_cvt;
-            if k == steps {
-                break;
-            }
-            let k2 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k1.dx))?;
-            let k3 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k2.dx))?;
-            let k4 = self.eval(t + dt, &x.axpy(dt, &k3.dx))?;
-            let mut n = x.axpy(dt / 6.0, &k1.dx);
-            n = n.axpy(dt / 3.0, &k2.dx);
-            n = n.axpy(dt / 3.0, &k3.dx);
-            n = n.axpy(dt / 6.0, &k4.dx);
-            if !(n.r.iter().chain(n.phi.iter()).all(|v| v.is_finite())
-                && n.sp.is_finite()
-                && n.dsp.is_finite())
-            {
-                return Err(RunError::NonFinite {
-                    time: t + dt,
-                    what: "state",
-                });
-            }
-            self.plant.config = n.r;
-            self.plant.steering = n.phi;
-            self.plant.travelled = n.s;
-            self.plant.settle();
-            self.state.sp = n.sp;
-            self.state.dsp = n.dsp;
-            self.state.tc = n.tc.normalize();
-            let sensors = crate::sensors::SensorModel::calibrate(
-                self.calibration,
-                &self.sensors(t + dt, &self.x()),
-            );
-            if self
-                .follower
-                .observe(&sensors, &self.follower.forward(&sensors), &mut self.state)
-            {
-                sink.event(&Event::Reversal {
-                    time: t + dt,
-                    s: self.plant.travelled,
-                })?;
-            }
+    ) -> Result<StepRow<N, C>, RunError> {
+        let k1 = self.eval(t, &self.x())?;
+        if k1.singular_cvt && !self.was_singular {
+            sink.event(&Event::CvtSingular {
+                time: t,
+                s: self.plant.travelled,
+            })?;
         }
-        sink.event(&Event::End {
-            time: steps as f64 * dt,
-        })?;
+        self.was_singular = k1.singular_cvt;
+        self.k1 = Some(k1);
+        Ok(self.row(k, t, &k1, tracking))
+    }
+
+    fn advance(&mut self, t: f64, dt: f64, sink: &mut dyn Sink<N, C>) -> Result<(), RunError> {
+        let x = self.x();
+        let k1 = match self.k1.take() {
+            Some(k1) => k1,
+            None => self.eval(t, &x)?,
+        };
+        let k2 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k1.dx))?;
+        let k3 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k2.dx))?;
+        let k4 = self.eval(t + dt, &x.axpy(dt, &k3.dx))?;
+        let mut n = x.axpy(dt / 6.0, &k1.dx);
+        n = n.axpy(dt / 3.0, &k2.dx);
+        n = n.axpy(dt / 3.0, &k3.dx);
+        n = n.axpy(dt / 6.0, &k4.dx);
+        if !(n.r.iter().chain(n.phi.iter()).all(|v| v.is_finite())
+            && n.sp.is_finite()
+            && n.dsp.is_finite())
+        {
+            return Err(RunError::NonFinite {
+                time: t + dt,
+                what: "state",
+            });
+        }
+        self.plant.config = n.r;
+        self.plant.steering = n.phi;
+        self.plant.travelled = n.s;
+        self.plant.settle();
+        self.state.sp = n.sp;
+        self.state.dsp = n.dsp;
+        self.state.tc = n.tc.normalize();
+        let sensors = crate::sensors::SensorModel::calibrate(
+            self.calibration,
+            &self.sensors(t + dt, &self.x()),
+        );
+        if self
+            .follower
+            .observe(&sensors, &self.follower.forward(&sensors), &mut self.state)
+        {
+            sink.event(&Event::Reversal {
+                time: t + dt,
+                s: self.plant.travelled,
+            })?;
+        }
         Ok(())
     }
 }

@@ -5,11 +5,15 @@ mod csv;
 mod kinematic_loop;
 mod metrics;
 mod sampled_loop;
+mod scenario;
+mod simulate;
 
 pub use csv::{CsvSink, PartialFile};
-pub use kinematic_loop::run_kinematic;
+pub use kinematic_loop::KinematicLoop;
 pub use metrics::{Metrics, MetricsConfig, Summary};
-pub use sampled_loop::{run_sampled, Machine};
+pub use sampled_loop::{Machine, SampledLoop};
+pub use scenario::{AnyScenario, Scenario};
+pub use simulate::{simulate, System, Tracking};
 
 use nalgebra::SVector;
 use serde::Serialize;
@@ -44,7 +48,7 @@ pub struct StepRow<const N: usize, const C: usize> {
     /// What the plant reports: the CVTs' disagreement and the servos' measured
     /// rates on both plants; slip, constraint force, skid, the human's force and
     /// kinetic energy on the physics plant (zero on the kinematic one).
-    pub plant: crate::plant::physics::PlantReport<N, C>,
+    pub plant: crate::plant::PlantReport<N, C>,
     /// What the controller does (`control::Mode::code`): 0 following the path, 1
     /// holding the steering (a detected fault), 2 free mode, 3 on a wall, 4 on a guide.
     pub mode: f64,
@@ -229,6 +233,13 @@ pub struct SimSettings {
     pub log_every: u64,
 }
 
+impl SimSettings {
+    /// Steps after the initial one.
+    pub fn steps(&self) -> u64 {
+        (self.duration / self.dt).round() as u64
+    }
+}
+
 /// Why a run stopped early.
 #[derive(Debug)]
 pub enum RunError {
@@ -246,6 +257,11 @@ pub enum RunError {
     },
     /// The plant could not be built.
     Setup(String),
+    /// The plant could not take a step (a singular mechanism).
+    Plant {
+        time: f64,
+        message: String,
+    },
 }
 
 impl fmt::Display for RunError {
@@ -259,6 +275,7 @@ impl fmt::Display for RunError {
             RunError::Io(e) => write!(f, "writing output: {e}"),
             RunError::Interrupted { time } => write!(f, "interrupted at t = {time:.4} s"),
             RunError::Setup(e) => write!(f, "building the plant: {e}"),
+            RunError::Plant { time, message } => write!(f, "at t = {time:.4} s: {message}"),
         }
     }
 }

@@ -1,21 +1,22 @@
-//! The sampled loop of Fig. 7 on a physics plant: at the control rate the plant's
-//! state goes through the sensor block, the supervisor judges the readings, the
-//! controller (the path follower, or the virtual-fixture set) computes steering
-//! rates (or the supervisor holds them), and the plant (servos, human, rigid
-//! bodies) runs one control period under them. Faults are applied where they
-//! happen: servos, sensors, the human's force, the clock.
+//! The sampled loop of Fig. 7: at the control rate the plant's state goes through
+//! the sensor block, the supervisor judges the readings, the controller (the path
+//! follower, or the virtual-fixture set) computes steering rates (or the supervisor
+//! holds them), and the plant (servos, human, rigid bodies, or the ideal plant)
+//! runs one control period under them. Faults are applied where they happen:
+//! servos, sensors, the human's force, the clock.
 
-use super::{Event, RunError, SimSettings, Sink, StepRow};
+use super::{Event, RunError, Sink, StepRow, System, Tracking};
 use crate::control::{
-    ControlError, ControlEvent, ControlEvents, Controller, Mode, SteeringCommand, Supervisor,
+    ControlEvent, ControlEvents, ControlOutput, Controller, Mode, SteeringCommand, Supervisor,
     Verdict,
 };
 use crate::faults::{FaultKind, FaultSchedule};
 use crate::operator::ForceOperator;
 use crate::path::Path;
-use crate::plant::physics::PhysicsPlant;
+use crate::plant::SampledPlant;
+use crate::rng::SplitMix;
 use crate::sensors::SensorModel;
-use std::sync::atomic::{AtomicBool, Ordering};
+use nalgebra::SVector;
 
 /// Everything between the plant and the controller's law.
 pub struct Machine<'a, const N: usize, const C: usize> {
@@ -26,62 +27,168 @@ pub struct Machine<'a, const N: usize, const C: usize> {
     pub supervisor: Supervisor<N, C>,
 }
 
-/// Runs `controller` on `plant`; `path` is the planned path the rows and metrics
-/// measure the distance to.
-#[allow(clippy::too_many_arguments)]
-pub fn run_sampled<const N: usize, const C: usize>(
-    controller: &mut dyn Controller<N, C>,
-    path: &dyn Path<N>,
-    plant: &mut dyn PhysicsPlant<N, C>,
-    operator: &ForceOperator<N>,
-    mut machine: Machine<'_, N, C>,
-    settings: &SimSettings,
-    sink: &mut dyn Sink<N, C>,
-    stop: Option<&AtomicBool>,
-) -> Result<(), RunError> {
-    let dt = settings.dt;
-    let steps = (settings.duration / dt).round() as u64;
-    let mut travelled = 0.0;
-    let hint = controller.reference().map(|r| r.sp);
-    let mut closest = path.closest(&plant.sensors(0.0).config, hint);
-    let mut skidding = [false; C];
-    let mut wavering = crate::rng::SplitMix::stream(machine.sensors.seed(), 2);
-    let mut fault_on = vec![false; machine.faults.faults.len()];
-    sink.event(&Event::Start { time: 0.0 })?;
-    for k in 0..=steps {
-        let t = k as f64 * dt;
-        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-            return Err(RunError::Interrupted { time: t });
+/// The diagram of Fig. 7 as a [`System`]: operator, plant, sensors, supervisor,
+/// controller, actuators.
+pub struct SampledLoop<'a, const N: usize, const C: usize> {
+    controller: &'a mut dyn Controller<N, C>,
+    /// The planned path the rows measure against (free mode's reference).
+    path: &'a dyn Path<N>,
+    plant: &'a mut dyn SampledPlant<N, C>,
+    /// The human's force; `None` on the ideal plant, which the person moves at the
+    /// speed of its own profile.
+    operator: Option<&'a ForceOperator<N>>,
+    machine: Machine<'a, N, C>,
+    travelled: f64,
+    skidding: [bool; C],
+    wavering: SplitMix,
+    fault_on: Vec<bool>,
+    /// What `output` decided for the step: the limited command, whether the law
+    /// ran, and the force spike to add.
+    command: SteeringCommand<C>,
+    ran: bool,
+    spike: [f64; 3],
+    /// The control period, s.
+    dt: f64,
+}
+
+impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
+    pub fn new(
+        controller: &'a mut dyn Controller<N, C>,
+        path: &'a dyn Path<N>,
+        plant: &'a mut dyn SampledPlant<N, C>,
+        operator: Option<&'a ForceOperator<N>>,
+        machine: Machine<'a, N, C>,
+        dt: f64,
+    ) -> Self {
+        let wavering = SplitMix::stream(machine.sensors.seed(), 2);
+        let fault_on = vec![false; machine.faults.faults.len()];
+        let steering = plant.sensors(0.0).steering;
+        SampledLoop {
+            controller,
+            path,
+            plant,
+            operator,
+            machine,
+            travelled: 0.0,
+            skidding: [false; C],
+            wavering,
+            fault_on,
+            command: SteeringCommand::hold(&steering),
+            ran: false,
+            spike: [0.0; 3],
+            dt,
         }
-        // Faults where they happen.
+    }
+
+    /// Applies the faults active at `t` where they happen; returns whether the
+    /// controller skips this update.
+    fn inject_faults(&mut self, t: f64, sink: &mut dyn Sink<N, C>) -> Result<bool, RunError> {
         let mut skip = false;
-        let mut spike = [0.0; 3];
-        machine.sensors.fault = None;
+        self.spike = [0.0; 3];
+        self.machine.sensors.fault = None;
         for i in 0..C {
-            plant.set_servo_fault(i, None);
+            self.plant.set_servo_fault(i, None);
         }
-        for (j, f) in machine.faults.faults.iter().enumerate() {
+        for (j, f) in self.machine.faults.faults.iter().enumerate() {
             let on = f.active(t);
-            if on != fault_on[j] {
+            if on != self.fault_on[j] {
                 let what = f.describe();
                 sink.event(&if on {
                     Event::FaultInjected { time: t, what }
                 } else {
                     Event::FaultEnded { time: t, what }
                 })?;
-                fault_on[j] = on;
+                self.fault_on[j] = on;
             }
             if !on {
                 continue;
             }
             match f.kind {
-                FaultKind::Servo { cvt, fault } => plant.set_servo_fault(cvt, Some(fault)),
-                FaultKind::Sensor(s) => machine.sensors.fault = Some(s),
-                FaultKind::ForceSpike(v) => spike = v,
+                FaultKind::Servo { cvt, fault } => self.plant.set_servo_fault(cvt, Some(fault)),
+                FaultKind::Sensor(s) => self.machine.sensors.fault = Some(s),
+                FaultKind::ForceSpike(v) => self.spike = v,
                 FaultKind::SkipUpdate => skip = true,
             }
         }
-        let truth = plant.sensors(t);
+        Ok(skip)
+    }
+
+    /// The supervisor's verdict and the controller's update on the sensed state.
+    fn decide(
+        &mut self,
+        t: f64,
+        truth: &crate::control::Sensors<N, C>,
+        sink: &mut dyn Sink<N, C>,
+        dt: f64,
+    ) -> Result<(SteeringCommand<C>, Option<ControlOutput<C>>), RunError> {
+        let sensors = self.machine.sensors.read(truth);
+        // One forward transformation per step, for the supervisor and the controller.
+        let fwd = self.controller.forward(&sensors);
+        // Holding: frozen when the readings cannot be trusted, else steering the CVTs
+        // into agreement about the current direction (no curvature).
+        let held = SteeringCommand::hold(&truth.steering);
+        let hold = |machine: &Machine<'_, N, C>, controller: &dyn Controller<N, C>| match machine
+            .supervisor
+            .reason()
+        {
+            Some(r) if r.may_align() => controller.align(&sensors, &fwd),
+            _ => held,
+        };
+        match self
+            .machine
+            .supervisor
+            .check(&sensors, fwd.disagreement, dt)
+        {
+            Verdict::Hold(reason) => {
+                sink.event(&Event::Hold {
+                    time: t,
+                    reason: reason.to_string(),
+                })?;
+                Ok((hold(&self.machine, self.controller), None))
+            }
+            Verdict::Holding => Ok((hold(&self.machine, self.controller), None)),
+            v @ (Verdict::Follow | Verdict::Resume) => {
+                if v == Verdict::Resume {
+                    self.controller.reacquire(&sensors, &fwd);
+                    sink.event(&Event::Resume { time: t })?;
+                }
+                let mut events = ControlEvents::default();
+                let result = self.controller.update(&sensors, &fwd, dt, &mut events);
+                let s = self.travelled;
+                for e in events.iter() {
+                    sink.event(&match *e {
+                        ControlEvent::Reversal => Event::Reversal { time: t, s },
+                        ControlEvent::CvtSingular => Event::CvtSingular { time: t, s },
+                        ControlEvent::Switch { from, to, why } => Event::Switch {
+                            time: t,
+                            from: from.to_string(),
+                            to: to.to_string(),
+                            why: why.to_string(),
+                        },
+                    })?;
+                }
+                let o = result.map_err(|error| RunError::Control { time: t, error })?;
+                Ok((o.command, Some(o)))
+            }
+        }
+    }
+}
+
+impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
+    fn config(&self) -> SVector<f64, N> {
+        self.plant.sensors(0.0).config
+    }
+
+    fn output(
+        &mut self,
+        k: u64,
+        t: f64,
+        tracking: &Tracking,
+        sink: &mut dyn Sink<N, C>,
+    ) -> Result<StepRow<N, C>, RunError> {
+        let dt = self.dt;
+        let skip = self.inject_faults(t, sink)?;
+        let truth = self.plant.sensors(t);
         if !(truth
             .config
             .iter()
@@ -94,161 +201,102 @@ pub fn run_sampled<const N: usize, const C: usize>(
                 what: "plant state",
             });
         }
-        let sensors = machine.sensors.read(&truth);
-        let held = SteeringCommand::hold(&truth.steering);
-        let mut output = None;
-        let wanted = if skip {
+        let (wanted, output) = if skip {
             // A missed update: the servos keep the last command.
-            SteeringCommand {
-                rate: machine.supervisor.last_rate(),
+            let last = SteeringCommand {
+                rate: self.machine.supervisor.last_rate(),
                 angle: truth.steering,
-            }
+            };
+            (last, None)
         } else {
-            // One forward transformation per step, for the supervisor and the controller.
-            let fwd = controller.forward(&sensors);
-            // Holding: frozen when the readings cannot be trusted, else steering the CVTs
-            // into agreement about the current direction (no curvature).
-            let hold =
-                |machine: &Machine<'_, N, C>, controller: &dyn Controller<N, C>| match machine
-                    .supervisor
-                    .reason()
-                {
-                    Some(r) if r.may_align() => controller.align(&sensors, &fwd),
-                    _ => held,
-                };
-            match machine.supervisor.check(&sensors, fwd.disagreement, dt) {
-                Verdict::Hold(reason) => {
-                    sink.event(&Event::Hold {
-                        time: t,
-                        reason: reason.to_string(),
-                    })?;
-                    hold(&machine, controller)
-                }
-                Verdict::Holding => hold(&machine, controller),
-                v @ (Verdict::Follow | Verdict::Resume) => {
-                    if v == Verdict::Resume {
-                        controller.reacquire(&sensors, &fwd);
-                        sink.event(&Event::Resume { time: t })?;
-                    }
-                    let mut events = ControlEvents::default();
-                    let result = controller.update(&sensors, &fwd, dt, &mut events);
-                    for e in events.iter() {
-                        sink.event(&match *e {
-                            ControlEvent::Reversal => Event::Reversal {
-                                time: t,
-                                s: travelled,
-                            },
-                            ControlEvent::CvtSingular => Event::CvtSingular {
-                                time: t,
-                                s: travelled,
-                            },
-                            ControlEvent::Switch { from, to, why } => Event::Switch {
-                                time: t,
-                                from: from.to_string(),
-                                to: to.to_string(),
-                                why: why.to_string(),
-                            },
-                        })?;
-                    }
-                    match result {
-                        Ok(o) => {
-                            output = Some(o);
-                            o.command
-                        }
-                        Err(error) => {
-                            let s = match error {
-                                ControlError::Perpendicular { s, .. } => s,
-                                _ => f64::NAN,
-                            };
-                            sink.event(&Event::Singularity {
-                                time: t,
-                                s,
-                                message: error.to_string(),
-                            })?;
-                            return Err(RunError::Control { time: t, error });
-                        }
-                    }
-                }
-            }
+            self.decide(t, &truth, sink, dt)?
         };
-        let cmd = machine.supervisor.limit(&wanted);
-        // Metrics and logs are of the plant's true state, not of what the sensors say.
-        let (near, distance, planar_distance) = super::track_closest(path, &truth.config, closest);
-        closest = near;
-        let report = *plant.report();
+        let cmd = self.machine.supervisor.limit(&wanted);
+        if !cmd.rate.iter().all(|r| r.is_finite()) {
+            return Err(RunError::NonFinite {
+                time: t,
+                what: "steering command",
+            });
+        }
+        self.command = cmd;
+        self.ran = output.is_some();
+        let report = *self.plant.report();
         for i in 0..C {
             let now = report.skid[i] > 0.0;
-            if now != skidding[i] {
+            if now != self.skidding[i] {
                 sink.event(&if now {
                     Event::Skid { time: t, cvt: i }
                 } else {
                     Event::Grip { time: t, cvt: i }
                 })?;
-                skidding[i] = now;
+                self.skidding[i] = now;
             }
         }
-        // The controller's reference, or (free mode) the closest point of the path.
-        let reference = controller.reference();
-        let (sp, dsp, reference) = match reference {
+        // Metrics and logs are of the plant's true state, not of what the sensors say:
+        // the controller's reference, or (free mode) the closest point of the path.
+        let (sp, dsp, reference) = match self.controller.reference() {
             Some(r) => (r.sp, r.dsp, r.point),
-            None => (0.0, 0.0, path.eval(closest)),
+            None => (0.0, 0.0, self.path.eval(tracking.closest)),
         };
         // While holding (or skipping) the law did not run: report the plant's own
         // alignment with the path, which stays finite whatever the sensors say.
-        let (s_dot, alignment) = match &output {
+        let (speed, alignment) = match &output {
             Some(o) => (o.speed, o.alignment),
             None => (
                 truth.velocity.norm(),
-                plant.view(t).direction.dot(&reference.tangent),
+                self.plant.view(t).direction.dot(&reference.tangent),
             ),
         };
-        if k % settings.log_every == 0 || k == steps {
-            let mode = if machine.supervisor.holding() {
-                Mode::Hold
-            } else {
-                controller.mode()
-            };
-            sink.row(&StepRow {
-                step: k,
-                time: t,
-                s: travelled,
-                sp,
-                dsp,
-                config: truth.config,
-                reference: reference.point,
-                error: truth.config - reference.point,
-                distance,
-                planar_distance,
-                steering: truth.steering,
-                steering_rate: cmd.rate,
-                speed: s_dot,
-                alignment,
-                plant: report,
-                mode: mode.code(),
-                fixture: mode.fixture(),
-                penetration: controller.penetration(&truth.config),
-            })?;
+        let mode = if self.machine.supervisor.holding() {
+            Mode::Hold
+        } else {
+            self.controller.mode()
+        };
+        Ok(StepRow {
+            step: k,
+            time: t,
+            s: self.travelled,
+            sp,
+            dsp,
+            config: truth.config,
+            reference: reference.point,
+            error: truth.config - reference.point,
+            distance: tracking.distance,
+            planar_distance: tracking.planar_distance,
+            steering: truth.steering,
+            steering_rate: cmd.rate,
+            speed,
+            alignment,
+            plant: report,
+            mode: mode.code(),
+            fixture: mode.fixture(),
+            penetration: self.controller.penetration(&truth.config),
+        })
+    }
+
+    fn advance(&mut self, t: f64, dt: f64, _sink: &mut dyn Sink<N, C>) -> Result<(), RunError> {
+        if self.ran {
+            self.controller.advance(dt);
         }
-        if k == steps {
-            break;
-        }
-        if output.is_some() {
-            controller.advance(dt);
-        }
-        travelled += truth.velocity.norm() * dt;
-        let mut wrench = operator.wrench(&plant.view(t));
+        let view = self.plant.view(t);
+        self.travelled += view.velocity.norm() * dt;
+        let mut wrench = match self.operator {
+            Some(op) => op.wrench(&view),
+            None => SVector::zeros(),
+        };
         for (i, v) in wrench.iter_mut().enumerate() {
-            if machine.operator_noise > 0.0 {
-                *v += machine.operator_noise * wavering.normal();
+            if self.machine.operator_noise > 0.0 {
+                *v += self.machine.operator_noise * self.wavering.normal();
             }
             if i < 3 {
-                *v += spike[i];
+                *v += self.spike[i];
             }
         }
-        plant.step(&wrench, &cmd.rate, dt);
+        self.plant
+            .step(&wrench, &self.command.rate, dt)
+            .map_err(|message| RunError::Plant {
+                time: t + dt,
+                message,
+            })
     }
-    sink.event(&Event::End {
-        time: steps as f64 * dt,
-    })?;
-    Ok(())
 }

@@ -1,6 +1,6 @@
 //! From the `[fixtures]` table to a fixture set, checking every field.
 
-use super::build::{path, Check};
+use super::check::{path, Check};
 use super::schema::{FixturesSpec, ForbidSpec, ShapeSpec, WorldFile};
 use crate::cobot::Architecture;
 use crate::control::fixtures::{FixtureSet, Forbid, FreeMode, Guide, Wall};
@@ -9,7 +9,8 @@ use crate::path::{Contour, ContourError};
 use nalgebra::SVector;
 
 /// The fixture set a world asks for, starting in free mode along `direction`.
-/// `mass` and `inertia` are the plant's, the defaults of free mode's apparent ones.
+/// `mass` is the plant's, the default of free mode's apparent mass; the apparent
+/// rotational inertia defaults to the plant's own, taken when the run starts.
 pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>(
     c: &mut Check,
     spec: &WorldFile,
@@ -18,7 +19,6 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     config: &SVector<f64, N>,
     direction: SVector<f64, N>,
     mass: f64,
-    inertia: f64,
 ) -> Option<FixtureSet<A, N, C>> {
     let mut ok = c.positive("fixtures.lambda", fx.lambda);
     if !(fx.force_filter.is_finite() && fx.force_filter >= 0.0) {
@@ -33,12 +33,12 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     }
     let f = &fx.free;
     let mass = f.mass.unwrap_or(mass);
-    let inertia = f.inertia.unwrap_or(inertia);
     ok &= c.positive("fixtures.free.mass", mass)
         & c.positive("fixtures.free.rest_speed", f.rest_speed)
         & c.positive("fixtures.free.max_turn_rate", f.max_turn_rate);
-    if N >= 3 {
-        ok &= c.positive("fixtures.free.inertia", inertia);
+    let frame = A::FRAME;
+    if let (Some(_), Some(i)) = (frame.heading, f.inertia) {
+        ok &= c.positive("fixtures.free.inertia", i);
     } else if f.inertia.is_some() {
         c.err(
             "fixtures.free.inertia",
@@ -85,10 +85,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                 ok = false;
                 continue;
             }
-            // The outline's corners: the CVTs' points in the chassis frame.
-            (None, None, true) => (0..C)
-                .map(|i| model.coupling_point(&SVector::zeros(), i).into())
-                .collect(),
+            (None, None, true) => model.outline(),
             _ => {
                 c.err(
                     &key("point"),
@@ -98,7 +95,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                 continue;
             }
         };
-        if N < 3 && (w.outline || points.iter().any(|p| *p != [0.0, 0.0])) {
+        if frame.heading.is_none() && (w.outline || points.iter().any(|p| *p != [0.0, 0.0])) {
             let k = if w.outline {
                 "outline"
             } else if w.points.is_some() {
@@ -194,6 +191,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                     lag,
                     release_force: w.release_force,
                     mass,
+                    frame,
                 };
                 let depth = wall.penetration(config);
                 if depth > 0.0 {
@@ -238,10 +236,20 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
             max_accel: 3.0,
         });
     }
+    // Without a given inertia the heading's is the plant's own, set at the run's start.
+    let mut free = FreeMode::new(
+        mass,
+        frame.heading.map(|h| (h, f.inertia.unwrap_or(1.0))),
+        f.rest_speed,
+        f.max_turn_rate,
+    );
+    if f.inertia.is_none() {
+        free.inherit = frame.heading;
+    }
     ok.then(|| {
         let mut set = FixtureSet::new(
             model.clone(),
-            FreeMode::new(mass, inertia, f.rest_speed, f.max_turn_rate),
+            free,
             walls,
             guides,
             spec.controller.heading_gain,

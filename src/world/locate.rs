@@ -41,7 +41,7 @@ impl<'a> Locator<'a> {
             } else if let Some(DeValue::Array(a)) = value {
                 part.parse::<usize>()
                     .ok()
-                    .and_then(|i| a.iter().nth(i))
+                    .and_then(|i| a.get(i))
                     .map(|v| (v.span().start, v))
             } else {
                 None

@@ -3,11 +3,16 @@
 
 pub mod build;
 pub mod bundled;
+mod check;
+mod cobots;
 mod fixtures;
 mod locate;
+mod machine;
+mod operator;
+mod plant;
 pub mod schema;
 
-pub use build::{AnyScenario, Scenario};
+pub use crate::sim::{AnyScenario, Scenario};
 pub use locate::Locator;
 pub use schema::WorldFile;
 
@@ -272,7 +277,7 @@ fn explain_serde(msg: &str) -> String {
     } else if msg.starts_with("missing field") {
         format!("{msg}: this field is required")
     } else if msg.starts_with("unknown variant") {
-        format!("{msg}")
+        msg.to_string()
     } else if msg.starts_with("invalid type") {
         format!("wrong type: {msg}")
     } else {
@@ -337,4 +342,16 @@ fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), S
         };
     }
     Ok(())
+}
+
+/// Reads a world by path, or by bundled name when no such file exists.
+pub fn load(name: &str, set: &[(String, String)]) -> Result<World, WorldError> {
+    let path = Path::new(name);
+    if !path.exists() {
+        let stem = name.strip_suffix(".toml").unwrap_or(name);
+        if let Some((n, text)) = bundled::WORLDS.iter().find(|(n, _)| *n == stem) {
+            return World::from_text(&format!("<bundled {n}>"), text, set);
+        }
+    }
+    World::load(path, set)
 }

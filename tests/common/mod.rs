@@ -1,12 +1,11 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use cobot::cobot::Architecture;
 use cobot::sim::{MemorySink, RunError, StepRow};
 use cobot::world::{AnyScenario, Scenario, World};
 
 pub fn bundled(name: &str) -> &'static str {
-    cobot::cli::BUNDLED
+    cobot::world::bundled::WORLDS
         .iter()
         .find(|(n, _)| *n == name)
         .unwrap_or_else(|| panic!("no bundled world {name}"))
@@ -42,7 +41,7 @@ pub fn jib(name: &str, set: &[(&str, &str)]) -> Scenario<cobot::cobot::Jib, 2, 1
     }
 }
 
-pub fn run<A: Architecture<N, C>, const N: usize, const C: usize>(
+pub fn run<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
 ) -> Result<MemorySink<N, C>, (RunError, MemorySink<N, C>)> {
     let mut sink = MemorySink::default();

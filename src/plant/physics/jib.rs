@@ -3,12 +3,13 @@
 //! and the tetrahedral CVT's coupling of `r_dot / rho` and `theta_dot` a
 //! friction-limited velocity constraint in joint space, imposed every substep.
 
-use super::{constrained_step, Contact, PlantReport};
+use super::{constrained_step, Contact};
 use crate::actuators::{Servo, ServoSpec};
 use crate::cobot::{Architecture, Jib, JointSpace, Kinematics};
 use crate::control::Sensors;
-use crate::math::{perp, wrap_pi};
+use crate::math::{perp, wrap_pi, yaw};
 use crate::operator::OperatorView;
+use crate::plant::{KinematicPlant, Physical, PlantReport, SampledPlant};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use rapier3d_f64::prelude::*;
 
@@ -169,11 +170,7 @@ impl JibPhysics {
             .arch
             .forward(&self.config(), &SVector::<f64, 1>::new(self.servo.angle))
             .direction;
-        if d.dot(&self.direction) < 0.0 {
-            -d
-        } else {
-            d
-        }
+        crate::math::continuing(&d, &self.direction)
     }
 
     pub fn kinetic_energy(&self) -> f64 {
@@ -187,7 +184,7 @@ impl JibPhysics {
     }
 }
 
-impl super::PhysicsPlant<2, 1> for JibPhysics {
+impl SampledPlant<2, 1> for JibPhysics {
     fn sensors(&self, time: f64) -> Sensors<2, 1> {
         Sensors {
             time,
@@ -200,8 +197,7 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
 
     fn view(&self, time: f64) -> OperatorView<2> {
         let r = self.config();
-        let jac = self.arch.joint_jacobian(&r);
-        let m_task = jac.transpose() * self.joint_mass(self.joints().0[0]) * jac;
+        let m_task = self.task_inertia();
         let t = self.direction;
         OperatorView {
             time,
@@ -213,7 +209,12 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
         }
     }
 
-    fn step(&mut self, wrench: &SVector<f64, 2>, rates: &SVector<f64, 1>, dt: f64) {
+    fn step(
+        &mut self,
+        wrench: &SVector<f64, 2>,
+        rates: &SVector<f64, 1>,
+        dt: f64,
+    ) -> Result<(), String> {
         let n = self.spec.substeps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
@@ -231,7 +232,9 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
             let applied = jac
                 .try_inverse()
                 .map(|ji| ji.transpose() * wrench)
-                .unwrap_or_else(Vector2::zeros);
+                .ok_or_else(|| {
+                    format!("the cart reached the pivot (r = {r:.2e} m): the jib is singular there")
+                })?;
             let mc = self.spec.cart_mass;
             let coriolis = Vector2::new(-mc * r * qd[1] * qd[1], 2.0 * mc * r * qd[0] * qd[1]);
             let t = self.arch.cvts()[0].tangent(self.servo.angle);
@@ -246,7 +249,7 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
                 &applied,
                 h,
                 &self.contact,
-            );
+            )?;
             self.qd = qd;
             report.force[0] = p.impulse[0] / h;
             report.slip[0] = p.slip[0];
@@ -273,16 +276,14 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
             cart.set_linvel(e_r * qd[0] + e_t * (r * qd[1]), true);
             cart.set_angvel(Vector::new(0.0, 0.0, qd[1]), true);
             self.world.step();
-            let rot = *self.world.bodies[self.boom].rotation();
-            let yaw = (2.0 * (rot.w * rot.z + rot.x * rot.y))
-                .atan2(1.0 - 2.0 * (rot.y * rot.y + rot.z * rot.z));
-            self.theta += wrap_pi(yaw - self.theta);
+            self.theta += wrap_pi(yaw(self.world.bodies[self.boom].rotation()) - self.theta);
             self.servo.step(rates[0], h);
         }
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();
         report.steering_rate = SVector::<f64, 1>::new(self.servo.rate);
         self.report = report;
+        Ok(())
     }
 
     fn report(&self) -> &PlantReport<2, 1> {
@@ -292,5 +293,28 @@ impl super::PhysicsPlant<2, 1> for JibPhysics {
         if i == 0 {
             self.servo.fault = fault;
         }
+    }
+
+    fn task_inertia(&self) -> Matrix2<f64> {
+        let jac = self.arch.joint_jacobian(&self.config());
+        jac.transpose() * self.joint_mass(self.joints().0[0]) * jac
+    }
+}
+
+impl Physical<2, 1> for Jib {
+    type Spec = JibPhysicsSpec;
+    fn physics_plant(
+        &self,
+        spec: &JibPhysicsSpec,
+        initial: &KinematicPlant<Jib, 2, 1>,
+    ) -> Result<Box<dyn SampledPlant<2, 1>>, String> {
+        let p = JibPhysics::new(
+            self.clone(),
+            spec.clone(),
+            initial.config,
+            initial.steering[0],
+            initial.direction,
+        )?;
+        Ok(Box::new(p))
     }
 }

@@ -21,50 +21,21 @@ pub use jib::{JibPhysics, JibPhysicsSpec};
 pub use projection::{constrained_step, project, Contact, Projection};
 pub use scooter::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 
-use crate::control::Sensors;
-use crate::operator::OperatorView;
-use nalgebra::SVector;
+use crate::cobot::Unicycle;
+use crate::plant::{KinematicPlant, Physical, SampledPlant};
 
-/// A plant stepped at the control rate: what the sampled loop drives.
-pub trait PhysicsPlant<const N: usize, const C: usize> {
-    fn sensors(&self, time: f64) -> Sensors<N, C>;
-    fn view(&self, time: f64) -> OperatorView<N>;
-    /// One control period under the human's generalised force and the commanded
-    /// steering rates.
-    fn step(&mut self, wrench: &SVector<f64, N>, rates: &SVector<f64, C>, dt: f64);
-    fn report(&self) -> &PlantReport<N, C>;
-    /// Injects (or clears) a fault of CVT `i`'s servo.
-    fn set_servo_fault(&mut self, i: usize, fault: Option<crate::actuators::ServoFault>);
-}
-
-/// What a physics plant reports besides the sensors.
+/// The description of a cobot that has no rigid-body model yet: no value exists,
+/// so no world can ask for one (the world check says so first).
 #[derive(Clone, Copy, Debug)]
-pub struct PlantReport<const N: usize, const C: usize> {
-    /// Lateral slip speed at each CVT, m/s.
-    pub slip: SVector<f64, C>,
-    /// Constraint force at each CVT, N.
-    pub force: SVector<f64, C>,
-    /// 1 where the CVT skidded (friction limit reached) in the last step.
-    pub skid: SVector<f64, C>,
-    /// The generalised force the human applied.
-    pub wrench: SVector<f64, N>,
-    pub kinetic_energy: f64,
-    /// The true CVTs' disagreement on one allowed motion.
-    pub disagreement: f64,
-    /// The servos' steering rates at the end of the step, rad/s.
-    pub steering_rate: SVector<f64, C>,
-}
+pub enum NoPhysics {}
 
-impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
-    fn default() -> Self {
-        PlantReport {
-            slip: SVector::zeros(),
-            force: SVector::zeros(),
-            skid: SVector::zeros(),
-            wrench: SVector::zeros(),
-            kinetic_energy: 0.0,
-            disagreement: 0.0,
-            steering_rate: SVector::zeros(),
-        }
+impl Physical<2, 1> for Unicycle {
+    type Spec = NoPhysics;
+    fn physics_plant(
+        &self,
+        spec: &NoPhysics,
+        _initial: &KinematicPlant<Unicycle, 2, 1>,
+    ) -> Result<Box<dyn SampledPlant<2, 1>>, String> {
+        match *spec {}
     }
 }

@@ -95,7 +95,8 @@ pub fn project<const N: usize, const C: usize>(
 /// velocity removes the energy of its turned part, an O(h) loss per unit time; the
 /// kinetic energy is set to the human's work along the allowed motion, less what
 /// creep dissipates. `m_end` is the mass matrix where the step ends (it differs
-/// from `m` when the inertia depends on the configuration, as the jib's does).
+/// from `m` when the inertia depends on the configuration, as the jib's does). A
+/// singular `m` is an error (a body without mass or inertia), never a silent zero.
 #[allow(clippy::too_many_arguments)]
 pub fn constrained_step<const N: usize, const C: usize>(
     a: &SMatrix<f64, C, N>,
@@ -106,8 +107,10 @@ pub fn constrained_step<const N: usize, const C: usize>(
     work: &SVector<f64, N>,
     h: f64,
     contacts: &[Contact; C],
-) -> Projection<C> {
-    let minv = m.try_inverse().unwrap_or_else(SMatrix::zeros);
+) -> Result<Projection<C>, String> {
+    let minv = m
+        .try_inverse()
+        .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
     let (v_before, ke_before) = (*v, 0.5 * v.dot(&(m * *v)));
     *v += minv * q * h;
     let p = project(a, &minv, v, h, contacts);
@@ -119,7 +122,7 @@ pub fn constrained_step<const N: usize, const C: usize>(
             *v *= (target / ke_after).sqrt();
         }
     }
-    p
+    Ok(p)
 }
 
 #[cfg(test)]

@@ -2,13 +2,14 @@
 //! moving in the floor plane (z translation and x, y rotations locked), each
 //! steered wheel a friction-limited no-slip constraint at its contact point.
 
-use super::{constrained_step, Contact, PlantReport};
+use super::{constrained_step, Contact};
 use crate::actuators::{Servo, ServoSpec};
 use crate::cobot::{Kinematics, Scooter};
 use crate::control::Sensors;
-use crate::math::wrap_pi;
+use crate::math::{wrap_pi, yaw};
 use crate::operator::OperatorView;
-use nalgebra::{Matrix3, SVector, Vector2, Vector3};
+use crate::plant::{KinematicPlant, Physical, PlantReport, SampledPlant};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use rapier3d_f64::prelude::*;
 
 /// Physical properties of one wheel.
@@ -190,14 +191,31 @@ impl ScooterPhysics {
             .arch
             .forward(&self.config(), &self.steering())
             .direction;
-        if d.dot(&self.direction) < 0.0 {
-            -d
-        } else {
-            d
-        }
+        crate::math::continuing(&d, &self.direction)
     }
 
-    pub fn sensors(&self, time: f64) -> Sensors<3, 3> {
+    pub fn kinetic_energy(&self) -> f64 {
+        let v = self.velocity();
+        0.5 * v.dot(&(self.mass_matrix * v))
+    }
+}
+
+/// Static normal loads of three wheels carrying `weight` at the centre of mass.
+fn normal_loads(arch: &Scooter, com: &Vector2<f64>, weight: f64) -> Result<[f64; 3], String> {
+    let w = &arch.wheels;
+    let a = Matrix3::new(
+        1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y,
+    );
+    let n = a.try_inverse().ok_or("the wheels stand on one line")?
+        * Vector3::new(weight, weight * com.x, weight * com.y);
+    if n.iter().any(|v| *v <= 0.0) {
+        return Err("the centre of mass is outside the wheel triangle: a wheel would lift".into());
+    }
+    Ok([n[0], n[1], n[2]])
+}
+
+impl SampledPlant<3, 3> for ScooterPhysics {
+    fn sensors(&self, time: f64) -> Sensors<3, 3> {
         Sensors {
             time,
             config: self.config(),
@@ -207,7 +225,7 @@ impl ScooterPhysics {
         }
     }
 
-    pub fn view(&self, time: f64) -> OperatorView<3> {
+    fn view(&self, time: f64) -> OperatorView<3> {
         let r = self.config();
         let (s, c) = r.z.sin_cos();
         let h = self.spec.handle;
@@ -222,18 +240,13 @@ impl ScooterPhysics {
         }
     }
 
-    pub fn report(&self) -> &PlantReport<3, 3> {
+    fn report(&self) -> &PlantReport<3, 3> {
         &self.report
-    }
-
-    pub fn kinetic_energy(&self) -> f64 {
-        let v = self.velocity();
-        0.5 * v.dot(&(self.mass_matrix * v))
     }
 
     /// One control period: servos follow the commanded rates, then `substeps`
     /// physics steps under the human's generalised force `wrench`.
-    pub fn step(&mut self, wrench: &Vector3<f64>, rates: &Vector3<f64>, dt: f64) {
+    fn step(&mut self, wrench: &Vector3<f64>, rates: &Vector3<f64>, dt: f64) -> Result<(), String> {
         let n = self.spec.substeps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
@@ -264,7 +277,7 @@ impl ScooterPhysics {
                 wrench,
                 h,
                 &self.contacts,
-            );
+            )?;
             for i in 0..3 {
                 report.force[i] = p.impulse[i] / h;
                 report.slip[i] = p.slip[i];
@@ -276,9 +289,7 @@ impl ScooterPhysics {
             b.set_linvel(Vector::new(v.x - v.z * d.y, v.y + v.z * d.x, 0.0), true);
             b.set_angvel(Vector::new(0.0, 0.0, v.z), true);
             self.world.step();
-            let q = *self.world.bodies[self.body].rotation();
-            let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-            self.theta += wrap_pi(yaw - self.theta);
+            self.theta += wrap_pi(yaw(self.world.bodies[self.body].rotation()) - self.theta);
             // The servos turn after the constraint was imposed at (R_k, phi_k): rows of a
             // pose and a steering from different instants disagree by phi_dot h, which
             // stiff wheels would fight.
@@ -298,39 +309,34 @@ impl ScooterPhysics {
             self.servos[2].rate,
         );
         self.report = report;
+        Ok(())
     }
-}
 
-/// Static normal loads of three wheels carrying `weight` at the centre of mass.
-fn normal_loads(arch: &Scooter, com: &Vector2<f64>, weight: f64) -> Result<[f64; 3], String> {
-    let w = &arch.wheels;
-    let a = Matrix3::new(
-        1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y,
-    );
-    let n = a.try_inverse().ok_or("the wheels stand on one line")?
-        * Vector3::new(weight, weight * com.x, weight * com.y);
-    if n.iter().any(|v| *v <= 0.0) {
-        return Err("the centre of mass is outside the wheel triangle: a wheel would lift".into());
-    }
-    Ok([n[0], n[1], n[2]])
-}
-
-impl super::PhysicsPlant<3, 3> for ScooterPhysics {
-    fn sensors(&self, time: f64) -> Sensors<3, 3> {
-        ScooterPhysics::sensors(self, time)
-    }
-    fn view(&self, time: f64) -> OperatorView<3> {
-        ScooterPhysics::view(self, time)
-    }
-    fn step(&mut self, wrench: &SVector<f64, 3>, rates: &SVector<f64, 3>, dt: f64) {
-        ScooterPhysics::step(self, wrench, rates, dt)
-    }
-    fn report(&self) -> &PlantReport<3, 3> {
-        &self.report
-    }
     fn set_servo_fault(&mut self, i: usize, fault: Option<crate::actuators::ServoFault>) {
         if let Some(s) = self.servos.get_mut(i) {
             s.fault = fault;
         }
+    }
+
+    fn task_inertia(&self) -> Matrix3<f64> {
+        self.mass_matrix
+    }
+}
+
+impl Physical<3, 3> for Scooter {
+    type Spec = ScooterPhysicsSpec;
+    fn physics_plant(
+        &self,
+        spec: &ScooterPhysicsSpec,
+        initial: &KinematicPlant<Scooter, 3, 3>,
+    ) -> Result<Box<dyn SampledPlant<3, 3>>, String> {
+        let p = ScooterPhysics::new(
+            self.clone(),
+            spec.clone(),
+            initial.config,
+            initial.steering,
+            initial.direction,
+        )?;
+        Ok(Box::new(p))
     }
 }

@@ -1,0 +1,144 @@
+//! A scenario: one run's blocks as plain data (the controller's model and path
+//! follower, the true cobot at its initial state, the plant setup, sensors,
+//! supervisor, faults, fixtures), and how it runs: it wires them into a
+//! [`System`](super::System) and hands that to [`simulate`](super::simulate).
+
+use super::{
+    simulate, KinematicLoop, Machine, Metrics, MetricsConfig, RunError, SampledLoop, SimSettings,
+    Sink, Summary,
+};
+use crate::cobot::{Jib, Scooter, Unicycle};
+use crate::control::fixtures::FixtureSet;
+use crate::control::{Controller, FollowerState, PathControl, PathFollower, Supervisor};
+use crate::faults::FaultSchedule;
+use crate::plant::{KinematicPlant, Physical, PlantSetup, SampledPlant};
+use crate::sensors::{SensorModel, SensorSpec};
+use std::sync::atomic::AtomicBool;
+
+/// Everything one run needs, for one architecture.
+#[derive(Clone, Debug)]
+pub struct Scenario<A: Physical<N, C>, const N: usize, const C: usize> {
+    /// The controller: its model of the cobot (nominal parameters), path and gains.
+    pub follower: PathFollower<A, N, C>,
+    /// The true cobot at the initial state (the kinematic plant's state, and the
+    /// initial state of a physics plant).
+    pub plant: KinematicPlant<A, N, C>,
+    /// Which plant, and the operator that drives it.
+    pub setup: PlantSetup<A, N, C>,
+    pub state: FollowerState<N>,
+    pub settings: SimSettings,
+    pub metrics: MetricsConfig,
+    /// What the controller's sensors make of the plant.
+    pub sensors: SensorSpec<C>,
+    /// Standard deviation of the human's force wavering (physics), N.
+    pub operator_noise: f64,
+    pub faults: FaultSchedule,
+    pub supervisor: Supervisor<N, C>,
+    /// The virtual fixtures, when the world has them: then they steer, not the follower.
+    pub fixtures: Option<FixtureSet<A, N, C>>,
+}
+
+/// A scenario of any architecture (built once per run: its size does not matter).
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+pub enum AnyScenario {
+    Jib(Scenario<Jib, 2, 1>),
+    Scooter(Scenario<Scooter, 3, 3>),
+    Unicycle(Scenario<Unicycle, 2, 1>),
+}
+
+impl AnyScenario {
+    /// Runs with only the metrics recorded; the summary holds what was reached even
+    /// when the run fails.
+    pub fn run_with_metrics(&self, stop: Option<&AtomicBool>) -> (Result<(), RunError>, Summary) {
+        fn go<A: Physical<N, C>, const N: usize, const C: usize>(
+            s: &Scenario<A, N, C>,
+            stop: Option<&AtomicBool>,
+        ) -> (Result<(), RunError>, Summary) {
+            let start = std::time::Instant::now();
+            let mut m = Metrics::new(s.metrics);
+            let r = s.run(&s.settings, &mut m, stop);
+            (r, m.summary(start.elapsed().as_secs_f64()))
+        }
+        match self {
+            AnyScenario::Jib(s) => go(s, stop),
+            AnyScenario::Scooter(s) => go(s, stop),
+            AnyScenario::Unicycle(s) => go(s, stop),
+        }
+    }
+}
+
+impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
+    pub fn is_physics(&self) -> bool {
+        self.setup.is_physics()
+    }
+
+    /// The paper's continuous loop (plant and controller integrated together)
+    /// serves the ideal plant unless something only a sampled controller has is
+    /// asked for: fixtures, faults, sensor noise or delay.
+    pub fn continuous(&self) -> bool {
+        !self.is_physics()
+            && self.fixtures.is_none()
+            && self.faults.faults.is_empty()
+            && self.sensors.is_static()
+    }
+
+    /// A fresh plant of the true cobot at the initial state.
+    pub fn make_plant(&self) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+        self.setup.make(&self.plant)
+    }
+
+    /// Runs the scenario on its plant with `settings`.
+    pub fn run(
+        &self,
+        settings: &SimSettings,
+        sink: &mut dyn Sink<N, C>,
+        stop: Option<&AtomicBool>,
+    ) -> Result<(), RunError> {
+        let path = &*self.follower.path;
+        if let (true, PlantSetup::Kinematic { operator }) = (self.continuous(), &self.setup) {
+            let mut system = KinematicLoop::new(
+                &self.follower,
+                &self.sensors,
+                self.plant.clone(),
+                operator,
+                self.state,
+            );
+            return simulate(&mut system, path, Some(self.state.sp), settings, sink, stop);
+        }
+        let mut plant = self.make_plant().map_err(RunError::Setup)?;
+        let machine = Machine {
+            sensors: SensorModel::new(self.sensors.clone()),
+            operator_noise: self.operator_noise,
+            faults: &self.faults,
+            supervisor: self.supervisor.clone(),
+        };
+        let mut controller: Box<dyn Controller<N, C>> = match &self.fixtures {
+            Some(f) => {
+                let mut f = f.clone();
+                f.free.inherit_inertia(&plant.task_inertia());
+                Box::new(f)
+            }
+            None => Box::new(PathControl::new(self.follower.clone(), self.state)),
+        };
+        let hint = controller.reference().map(|r| r.sp);
+        let operator = self.setup.force_operator();
+        let mut system = SampledLoop::new(
+            controller.as_mut(),
+            path,
+            plant.as_mut(),
+            operator,
+            machine,
+            settings.dt,
+        );
+        simulate(&mut system, path, hint, settings, sink, stop)
+    }
+
+    pub fn coordinates(&self) -> super::Columns {
+        super::Columns {
+            coordinates: A::COORDINATES.to_vec(),
+            cvts: C,
+            physics: self.is_physics(),
+        }
+    }
+}

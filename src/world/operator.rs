@@ -1,0 +1,172 @@
+//! The operator section: the person's speed profile (kinematic plant) or force
+//! (physics plant).
+
+use super::check::Check;
+use super::schema::{FrameSpec, Interpolation, OperatorSpec, WorldFile};
+use crate::operator::{ForceOperator, Frame, Profile, ProfileError, SpeedOperator};
+
+/// The speed operator of the kinematic plant (`None` for a force operator, with
+/// the problem reported).
+pub(super) fn speed_operator(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedOperator> {
+    match spec {
+        OperatorSpec::Speed { speed, profile, .. } => {
+            match (speed, profile) {
+                (Some(v), None) => c.finite("operator.speed", *v).then(|| SpeedOperator {
+                    profile: Profile::constant(*v),
+                }),
+                (None, Some(p)) => match Profile::new(p.iter().map(|k| (k[0], k[1])).collect()) {
+                    Ok(profile) => Some(SpeedOperator { profile }),
+                    Err(ProfileError::Empty) => {
+                        c.err("operator.profile", "the speed profile has no knots".into());
+                        None
+                    }
+                    Err(ProfileError::NotFinite(i)) => {
+                        c.err(
+                            &format!("operator.profile.{i}"),
+                            "must be finite numbers [t, speed]".into(),
+                        );
+                        None
+                    }
+                    Err(ProfileError::Unsorted(i)) => {
+                        c.err(
+                            &format!("operator.profile.{i}"),
+                            format!(
+                                "knot times must increase (knot {i} is not after knot {})",
+                                i - 1
+                            ),
+                        );
+                        None
+                    }
+                },
+                (Some(_), Some(_)) => {
+                    c.err(
+                        "operator.speed",
+                        "give either speed or profile, not both".into(),
+                    );
+                    None
+                }
+                (None, None) => {
+                    c.err("operator", "the speed operator needs `speed` (constant) or `profile` ([[t, speed], ...])".into());
+                    None
+                }
+            }
+        }
+        _ => {
+            c.err("operator.kind", "the kinematic plant is driven by a speed operator; force operators (script, replay, goal) need the physics plant".into());
+            None
+        }
+    }
+}
+
+/// The force operator of the physics plant; a replayed log is read relative to `base`.
+pub(super) fn force_operator<const N: usize>(
+    c: &mut Check,
+    spec: &WorldFile,
+    base: Option<&std::path::Path>,
+) -> Option<ForceOperator<N>> {
+    let keys_from = |c: &mut Check, keys: &[Vec<f64>]| -> Option<Vec<(f64, [f64; 3])>> {
+        let mut out: Vec<(f64, [f64; 3])> = Vec::with_capacity(keys.len());
+        for (i, k) in keys.iter().enumerate() {
+            let key = format!("operator.keys.{i}");
+            if k.len() < 3 || k.len() > 4 {
+                c.err(
+                    &key,
+                    format!(
+                        "a key is [t, fx, fy] or [t, fx, fy, tz] (got {} numbers)",
+                        k.len()
+                    ),
+                );
+                return None;
+            }
+            if k.iter().any(|v| !v.is_finite()) {
+                c.err(&key, "must be finite numbers".into());
+                return None;
+            }
+            if let Some(last) = out.last() {
+                if k[0] <= last.0 {
+                    c.err(
+                        &key,
+                        format!("key times must increase ({} is not after {})", k[0], last.0),
+                    );
+                    return None;
+                }
+            }
+            out.push((k[0], [k[1], k[2], k.get(3).copied().unwrap_or(0.0)]));
+        }
+        if out.is_empty() {
+            c.err("operator.keys", "the script has no keys".into());
+            return None;
+        }
+        Some(out)
+    };
+    match &spec.operator {
+        OperatorSpec::Speed { gain, .. } => {
+            let op = speed_operator(c, &spec.operator)?;
+            let gain = gain.unwrap_or(200.0);
+            c.positive("operator.gain", gain)
+                .then_some(ForceOperator::Speed {
+                    profile: op.profile,
+                    gain,
+                })
+        }
+        OperatorSpec::Script {
+            keys,
+            frame,
+            interpolation,
+        } => {
+            let keys = keys_from(c, keys)?;
+            Some(ForceOperator::Script {
+                keys,
+                frame: if *frame == FrameSpec::Body {
+                    Frame::Body
+                } else {
+                    Frame::World
+                },
+                hold: *interpolation == Interpolation::Step,
+            })
+        }
+        OperatorSpec::Replay { file } => {
+            let shown = base
+                .map(|b| b.join(file).display().to_string())
+                .unwrap_or_else(|| file.clone());
+            let text = match super::bundled::read(base, file) {
+                Ok(t) => t,
+                Err(e) => {
+                    c.err(
+                        "operator.file",
+                        format!("cannot read the force log {shown}: {e}"),
+                    );
+                    return None;
+                }
+            };
+            match crate::operator::force::read_force_log(&text) {
+                Ok(keys) => Some(ForceOperator::Script {
+                    keys,
+                    frame: Frame::World,
+                    hold: false,
+                }),
+                Err(e) => {
+                    c.err("operator.file", format!("{shown}: {e}"));
+                    None
+                }
+            }
+        }
+        OperatorSpec::Goal {
+            goal,
+            stiffness,
+            damping,
+        } => {
+            let ok = c.finite("operator.goal.0", goal[0])
+                & c.finite("operator.goal.1", goal[1])
+                & c.positive("operator.stiffness", *stiffness);
+            if !c.non_negative("operator.damping", "damping", *damping) {
+                return None;
+            }
+            ok.then_some(ForceOperator::Goal {
+                goal: *goal,
+                stiffness: *stiffness,
+                damping: *damping,
+            })
+        }
+    }
+}

@@ -1,0 +1,178 @@
+//! The plant section: which plant runs (decided once), and each cobot's physical
+//! description, checked.
+
+use super::check::Check;
+use super::operator::{force_operator, speed_operator};
+use super::schema::*;
+use super::Problem;
+use crate::actuators::ServoSpec;
+use crate::path::Path;
+use crate::plant::physics::{JibPhysicsSpec, ScooterPhysicsSpec, WheelPhysics};
+use crate::plant::{Physical, PlantSetup};
+
+/// Physics where the cobot has a physics model (Scooter), unless the world says.
+pub(super) fn resolve_plant(c: &mut Check, spec: &WorldFile) -> bool {
+    let has_physics = matches!(spec.cobot, CobotKind::Scooter | CobotKind::Jib);
+    match spec.sim.plant {
+        Some(PlantKind::Physics) if !has_physics => {
+            c.err(
+                "sim.plant",
+                format!(
+                    "the {} has no physics model yet: use plant = \"kinematic\"",
+                    match spec.cobot {
+                        CobotKind::Jib => "jib",
+                        CobotKind::Unicycle => "unicycle",
+                        CobotKind::Scooter => "scooter",
+                    }
+                ),
+            );
+            false
+        }
+        Some(PlantKind::Physics) => true,
+        Some(PlantKind::Kinematic) => false,
+        None => has_physics,
+    }
+}
+
+/// The plant setup: the physics plant with its description (made by `physical`)
+/// and force operator, or the kinematic plant with its speed operator.
+pub(super) fn setup<A: Physical<N, C>, const N: usize, const C: usize>(
+    c: &mut Check,
+    spec: &WorldFile,
+    base: Option<&std::path::Path>,
+    physics: bool,
+    physical: impl FnOnce(&mut Check) -> Option<A::Spec>,
+) -> Option<PlantSetup<A, N, C>> {
+    if physics {
+        let described = physical(c);
+        let operator = force_operator::<N>(c, spec, base);
+        Some(PlantSetup::Physics {
+            spec: described?,
+            operator: operator?,
+        })
+    } else {
+        let operator = speed_operator(c, &spec.operator)?;
+        Some(PlantSetup::Kinematic { operator })
+    }
+}
+
+pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<ScooterPhysicsSpec> {
+    let p = &spec.plant;
+    let mass = p.chassis_mass();
+    let thickness = p.thickness.unwrap_or(DEFAULT_THICKNESS);
+    let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
+    let mut ok = c.positive("plant.mass", mass)
+        & c.positive("plant.thickness", thickness)
+        & c.positive("plant.gravity", gravity);
+    let handle = p.handle.unwrap_or([0.0, 0.0]);
+    ok &= c.finite("plant.handle.0", handle[0]) & c.finite("plant.handle.1", handle[1]);
+    let mut wheels = [WheelPhysics {
+        mu: DEFAULT_MU,
+        creep: default_creep(),
+    }; 3];
+    if let Some(ws) = &p.wheels {
+        for (i, w) in ws.iter().enumerate().take(3) {
+            ok &= c.non_negative(&format!("plant.wheels.{i}.mu"), "friction", w.mu)
+                & c.non_negative(&format!("plant.wheels.{i}.creep"), "creep", w.creep);
+            wheels[i] = WheelPhysics {
+                mu: w.mu,
+                creep: w.creep,
+            };
+        }
+    }
+    let servo = servo_spec(c, spec);
+    let substeps = substeps(c, spec);
+    Some(ScooterPhysicsSpec {
+        mass,
+        thickness,
+        wheels,
+        servo: servo?,
+        handle,
+        gravity,
+        substeps: substeps?,
+    })
+    .filter(|_| ok)
+}
+
+pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsSpec> {
+    let p = &spec.plant;
+    let (boom_mass, boom_length, cart_mass) = (
+        p.boom_mass.unwrap_or(DEFAULT_BOOM_MASS),
+        p.boom_length(),
+        p.cart_mass(),
+    );
+    let (cvt_mu, cvt_preload, cvt_creep) = (
+        p.cvt_mu.unwrap_or(DEFAULT_MU),
+        p.cvt_preload.unwrap_or(DEFAULT_CVT_PRELOAD),
+        p.cvt_creep.unwrap_or(default_creep()),
+    );
+    let mut ok = c.positive("plant.boom_mass", boom_mass)
+        & c.positive("plant.boom_length", boom_length)
+        & c.positive("plant.cart_mass", cart_mass)
+        & c.positive("plant.cvt_preload", cvt_preload);
+    ok &= c.non_negative("plant.cvt_mu", "friction", cvt_mu)
+        & c.non_negative("plant.cvt_creep", "creep", cvt_creep);
+    let servo = servo_spec(c, spec);
+    let substeps = substeps(c, spec);
+    if p.mass.is_some() || p.thickness.is_some() || p.handle.is_some() {
+        c.err("plant.mass", "mass, thickness and handle describe Scooter's chassis; the jib has boom_mass, boom_length and cart_mass".into());
+        ok = false;
+    }
+    Some(JibPhysicsSpec {
+        boom_mass,
+        boom_length,
+        cart_mass,
+        cvt_mu,
+        cvt_preload,
+        cvt_creep,
+        servo: servo?,
+        substeps: substeps?,
+    })
+    .filter(|_| ok)
+}
+
+/// Steering at the path's curvature and the operator's top speed needs about
+/// `kappa * v` rad/s (22): warn when the servo cannot turn that fast.
+pub(super) fn servo_warning<const N: usize>(
+    path: &dyn Path<N>,
+    servo: &ServoSpec,
+    spec: &WorldFile,
+) -> Option<String> {
+    let v = match &spec.operator {
+        OperatorSpec::Speed { speed, profile, .. } => speed.map(f64::abs).or_else(|| {
+            profile
+                .as_ref()
+                .map(|p| p.iter().map(|k| k[1].abs()).fold(0.0, f64::max))
+        })?,
+        _ => return None,
+    };
+    let need = path.max_curvature() * v;
+    (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3}) at the operator's top speed ({v:.3}) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
+}
+
+fn substeps(c: &mut Check, spec: &WorldFile) -> Option<u32> {
+    if spec.sim.substeps == 0 || spec.sim.substeps > 1000 {
+        c.err(
+            "sim.substeps",
+            format!("must be between 1 and 1000 (got {})", spec.sim.substeps),
+        );
+        return None;
+    }
+    Some(spec.sim.substeps)
+}
+
+fn servo_spec(c: &mut Check, spec: &WorldFile) -> Option<ServoSpec> {
+    let servo = spec.plant.servo.unwrap_or_default();
+    let ok = c.positive("plant.servo.rate_limit", servo.rate_limit)
+        & c.positive("plant.servo.accel_limit", servo.accel_limit)
+        & c.positive("plant.servo.bandwidth", servo.bandwidth);
+    ok.then_some(servo)
+}
+
+/// The warning a physics world gets when its servo is too slow for the path.
+pub(super) fn warn_servo<const N: usize>(c: &mut Check, path: &dyn Path<N>, spec: &WorldFile) {
+    let servo = spec.plant.servo.unwrap_or_default();
+    if let Some(warning) = servo_warning(path, &servo, spec) {
+        c.0.push(Problem::warning("plant.servo.rate_limit", warning));
+    }
+}

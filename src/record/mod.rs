@@ -19,7 +19,13 @@
 //! - `floor/fixtures/walls/<i>`, `floor/fixtures/guides/<i>`: the fixtures' outlines (static)
 //! - `events`: start, reversals, singularities, skids, holds, switches, end (text log)
 
+mod floor;
+mod viewer;
+
+pub use viewer::{blueprint, Sinks, VIEWER_HINT};
+
 use crate::sim::{Event, Sink, StepRow};
+use floor::FloorRows;
 use rerun::{RecordingStream, TimeColumn};
 
 /// Rows buffered before a batch of columns is sent.
@@ -53,20 +59,6 @@ struct Group<const N: usize, const C: usize> {
     width: usize,
     fill: fn(&StepRow<N, C>, &mut Vec<f64>),
     values: Vec<f64>,
-}
-
-/// The floor view's rows, buffered like the series.
-#[derive(Default)]
-struct FloorRows {
-    steps: Vec<i64>,
-    times: Vec<f64>,
-    translations: Vec<[f32; 3]>,
-    angles: Vec<f32>,
-    wheel_origins: Vec<[f32; 3]>,
-    wheel_vectors: Vec<[f32; 3]>,
-    booms: Vec<[[f32; 3]; 2]>,
-    force_origins: Vec<[f32; 3]>,
-    force_vectors: Vec<[f32; 3]>,
 }
 
 fn p3<const N: usize>(v: &nalgebra::SVector<f64, N>) -> [f32; 3] {
@@ -203,34 +195,6 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         })
     }
 
-    /// Draws the virtual fixtures on the floor, once: walls in red, guides in green.
-    pub fn draw_fixtures(
-        &self,
-        walls: &[Vec<[f64; 2]>],
-        guides: &[Vec<[f64; 2]>],
-    ) -> rerun::RecordingStreamResult<()> {
-        let strip = |p: &Vec<[f64; 2]>| {
-            p.iter()
-                .map(|q| [q[0] as f32, q[1] as f32, 0.0])
-                .collect::<Vec<[f32; 3]>>()
-        };
-        for (i, w) in walls.iter().enumerate() {
-            self.rec.log_static(
-                format!("floor/fixtures/walls/{i}"),
-                &rerun::LineStrips3D::new([strip(w)])
-                    .with_colors([rerun::Color::from_rgb(220, 60, 60)]),
-            )?;
-        }
-        for (i, g) in guides.iter().enumerate() {
-            self.rec.log_static(
-                format!("floor/fixtures/guides/{i}"),
-                &rerun::LineStrips3D::new([strip(g)])
-                    .with_colors([rerun::Color::from_rgb(60, 180, 90)]),
-            )?;
-        }
-        Ok(())
-    }
-
     fn flush_columns(&mut self) -> rerun::RecordingStreamResult<()> {
         self.flush_floor()?;
         if self.steps.is_empty() {
@@ -272,121 +236,6 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         )?;
         self.steps.clear();
         self.times.clear();
-        Ok(())
-    }
-
-    /// Buffers the floor view of one row: Scooter's chassis pose and wheel headings,
-    /// or the jib's boom and cart, and the handle force.
-    fn floor(&mut self, row: &StepRow<N, C>) {
-        let c = &row.config;
-        let f = &mut self.floor_rows;
-        f.steps.push(row.step as i64);
-        f.times.push(row.time);
-        let at = [c[0] as f32, c[1] as f32, 0.0];
-        match &self.body {
-            Body::Chassis { outline } => {
-                let th = self.frame.angle(c);
-                f.translations.push(at);
-                f.angles.push(th as f32);
-                let (s, co) = th.sin_cos();
-                for (i, w) in outline.iter().enumerate() {
-                    let phi = row.steering[i.min(C - 1)];
-                    f.wheel_origins.push([
-                        (c[0] + co * w[0] - s * w[1]) as f32,
-                        (c[1] + s * w[0] + co * w[1]) as f32,
-                        0.0,
-                    ]);
-                    f.wheel_vectors.push([
-                        (0.08 * phi.cos()) as f32,
-                        (0.08 * phi.sin()) as f32,
-                        0.0,
-                    ]);
-                }
-            }
-            Body::Boom { pivot } => {
-                f.booms.push([[pivot[0] as f32, pivot[1] as f32, 0.0], at]);
-                f.translations.push(at);
-            }
-            Body::Point => f.translations.push(at),
-        }
-        let w = &row.plant.wrench;
-        f.force_origins.push(at);
-        f.force_vectors
-            .push([(0.01 * w[0]) as f32, (0.01 * w[1]) as f32, 0.0]);
-    }
-
-    fn flush_floor(&mut self) -> rerun::RecordingStreamResult<()> {
-        let f = std::mem::take(&mut self.floor_rows);
-        if f.steps.is_empty() {
-            return Ok(());
-        }
-        let n = f.steps.len();
-        let index = || {
-            [
-                TimeColumn::new_sequence("step", f.steps.iter().copied()),
-                TimeColumn::new_duration_secs("sim_time", f.times.iter().copied()),
-            ]
-        };
-        let rec = &self.rec;
-        match &self.body {
-            Body::Chassis { .. } => {
-                let rotations = f.angles.iter().map(|a| {
-                    rerun::RotationAxisAngle::new([0.0, 0.0, 1.0], rerun::Angle::from_radians(*a))
-                });
-                rec.send_columns(
-                    "floor/chassis",
-                    index(),
-                    rerun::Transform3D::update_fields()
-                        .with_many_translation(f.translations.iter().copied())
-                        .with_many_rotation_axis_angle(rotations)
-                        .columns_of_unit_batches()?,
-                )?;
-                let per = f.wheel_origins.len() / n;
-                rec.send_columns(
-                    "floor/wheels",
-                    index(),
-                    rerun::Arrows3D::update_fields()
-                        .with_vectors(f.wheel_vectors.iter().copied())
-                        .with_origins(f.wheel_origins.iter().copied())
-                        .columns(std::iter::repeat_n(per, n))?,
-                )?;
-            }
-            Body::Boom { .. } => {
-                rec.send_columns(
-                    "floor/boom",
-                    index(),
-                    rerun::LineStrips3D::update_fields()
-                        .with_strips(f.booms.iter().copied())
-                        .columns_of_unit_batches()?,
-                )?;
-                rec.send_columns(
-                    "floor/cart",
-                    index(),
-                    rerun::Points3D::update_fields()
-                        .with_positions(f.translations.iter().copied())
-                        .columns_of_unit_batches()?,
-                )?;
-            }
-            Body::Point => {
-                rec.send_columns(
-                    "floor/cobot",
-                    index(),
-                    rerun::Points3D::update_fields()
-                        .with_positions(f.translations.iter().copied())
-                        .columns_of_unit_batches()?,
-                )?;
-            }
-        }
-        if self.physics {
-            rec.send_columns(
-                "floor/handle_force",
-                index(),
-                rerun::Arrows3D::update_fields()
-                    .with_vectors(f.force_vectors.iter().copied())
-                    .with_origins(f.force_origins.iter().copied())
-                    .columns_of_unit_batches()?,
-            )?;
-        }
         Ok(())
     }
 
@@ -462,111 +311,5 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
                 &rerun::TextLog::new(event.to_string()).with_level(level),
             )
             .map_err(io)
-    }
-}
-
-/// The default layout: task space and floor side by side, error and steering plots
-/// under them, the event log beside.
-pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{
-        Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
-    };
-    // The views name the task coordinates they show.
-    let named = coordinates.join(", ");
-    let mut plots: Vec<rerun::blueprint::ContainerLike> = vec![
-        TimeSeriesView::new(format!("Error dR ({named})"))
-            .with_origin("plots/error")
-            .into(),
-        TimeSeriesView::new("Steering")
-            .with_origin("plots/steering")
-            .into(),
-    ];
-    if physics {
-        plots.push(
-            TimeSeriesView::new("Lateral slip")
-                .with_origin("plots/slip")
-                .into(),
-        );
-    }
-    Blueprint::new(Vertical::new([
-        Horizontal::new([
-            Spatial3DView::new(format!("Task space ({named})"))
-                .with_origin("task")
-                .into(),
-            Spatial3DView::new("Floor").with_origin("floor").into(),
-        ])
-        .into(),
-        Horizontal::new(plots).into(),
-        TextLogView::new("Events").with_origin("events").into(),
-    ]))
-}
-
-/// Where a run's recording goes.
-#[derive(Clone, Debug, Default)]
-pub struct Sinks {
-    /// Save to this `.rrd` (written as `NAME.partial.rrd` until the run completes).
-    pub save: Option<std::path::PathBuf>,
-    /// Spawn a viewer and stream to it.
-    pub spawn: bool,
-    /// Stream to a running viewer at this URL.
-    pub connect: Option<String>,
-    /// When the viewer cannot be spawned, warn and run on with the other sinks.
-    pub viewer_optional: bool,
-}
-
-/// How to install a viewer, for the message when none is found.
-pub const VIEWER_HINT: &str = "install a viewer of the same version with `pip install rerun-sdk==0.36.3` or `cargo install rerun-cli@0.36.3 --locked`, and make sure `rerun` is on PATH";
-
-impl Sinks {
-    pub fn any(&self) -> bool {
-        self.save.is_some() || self.spawn || self.connect.is_some()
-    }
-
-    /// The file a run writes while it goes: `NAME.partial.rrd`.
-    pub fn partial_path(&self) -> Option<std::path::PathBuf> {
-        self.save.as_ref().map(|p| {
-            let stem = p
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            p.with_file_name(format!("{stem}.partial.rrd"))
-        })
-    }
-
-    /// Opens the recording stream with every sink asked for, or says why not.
-    pub fn open(
-        &self,
-        name: &str,
-        blueprint: rerun::blueprint::Blueprint,
-    ) -> Result<RecordingStream, String> {
-        use rerun::sink::LogSink;
-        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        if let Some(path) = self.partial_path() {
-            let file = rerun::sink::FileSink::new(&path)
-                .map_err(|e| format!("--save {}: {e}", path.display()))?;
-            sinks.push(Box::new(file));
-        }
-        if self.spawn {
-            let opts = rerun::SpawnOptions::default();
-            match rerun::spawn(&opts) {
-                Ok(_) => {
-                    let url = format!("rerun+http://{}/proxy", opts.connect_addr());
-                    sinks.push(Box::new(rerun::sink::GrpcSink::new(url.parse().map_err(|e| format!("--spawn: {e}"))?)));
-                }
-                Err(e) if self.viewer_optional => eprintln!("warning: --spawn: could not start a Rerun viewer ({e}); running on without it; {VIEWER_HINT}"),
-                Err(e) => return Err(format!("--spawn: could not start a Rerun viewer ({e}); {VIEWER_HINT} (or add --viewer-optional to run without it)")),
-            }
-        }
-        if let Some(url) = &self.connect {
-            let uri = url.parse().map_err(|e| format!("--connect {url}: not a Rerun viewer URL ({e}); the default is rerun+http://127.0.0.1:9876/proxy"))?;
-            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri)));
-        }
-        let rec = rerun::RecordingStreamBuilder::new("cobot")
-            .recording_name(name)
-            .with_default_blueprint(blueprint)
-            .buffered()
-            .map_err(|e| format!("recording: {e}"))?;
-        rec.set_sink(Box::new(rerun::sink::MultiSink::new(sinks)));
-        Ok(rec)
     }
 }

@@ -21,16 +21,11 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
     mass: f64,
 ) -> Option<FixtureSet<A, N, C>> {
     let mut ok = c.positive("fixtures.lambda", fx.lambda);
-    if !(fx.force_filter.is_finite() && fx.force_filter >= 0.0) {
-        c.err(
-            "fixtures.force_filter",
-            format!(
-                "must be a finite number of seconds >= 0 (got {})",
-                fx.force_filter
-            ),
-        );
-        ok = false;
-    }
+    ok &= c.non_negative(
+        "fixtures.force_filter",
+        "a time in seconds",
+        fx.force_filter,
+    );
     let f = &fx.free;
     let mass = f.mass.unwrap_or(mass);
     ok &= c.positive("fixtures.free.mass", mass)
@@ -68,14 +63,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
         let lambda = w.lambda.unwrap_or(fx.lambda);
         ok &= c.positive(&key("lambda"), lambda)
             & c.positive(&key("max_accel"), w.max_accel)
-            & c.finite(&key("release_force"), w.release_force);
-        if w.release_force < 0.0 {
-            c.err(
-                &key("release_force"),
-                format!("must not be negative (got {})", w.release_force),
-            );
-            ok = false;
-        }
+            & c.non_negative(&key("release_force"), "a force", w.release_force);
         let points = match (w.point, &w.points, w.outline) {
             (None, None, false) => vec![[0.0, 0.0]],
             (Some(p), None, false) => vec![p],

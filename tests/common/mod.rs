@@ -1,6 +1,9 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod cli;
+pub mod fixtures;
+
 use cobot::sim::{MemorySink, RunError, StepRow};
 use cobot::world::{AnyScenario, Scenario, World};
 

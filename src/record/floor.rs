@@ -1,0 +1,165 @@
+//! The floor view: the cobot posed in the floor plane (its body from the
+//! architecture), the handle force, and the fixtures' outlines.
+
+use super::{Body, RerunSink};
+use crate::sim::StepRow;
+use rerun::TimeColumn;
+
+/// The floor view's rows, buffered like the series.
+#[derive(Default)]
+pub(super) struct FloorRows {
+    steps: Vec<i64>,
+    times: Vec<f64>,
+    translations: Vec<[f32; 3]>,
+    angles: Vec<f32>,
+    wheel_origins: Vec<[f32; 3]>,
+    wheel_vectors: Vec<[f32; 3]>,
+    booms: Vec<[[f32; 3]; 2]>,
+    force_origins: Vec<[f32; 3]>,
+    force_vectors: Vec<[f32; 3]>,
+}
+
+impl<const N: usize, const C: usize> RerunSink<N, C> {
+    /// Draws the virtual fixtures on the floor, once: walls in red, guides in green.
+    pub fn draw_fixtures(
+        &self,
+        walls: &[Vec<[f64; 2]>],
+        guides: &[Vec<[f64; 2]>],
+    ) -> rerun::RecordingStreamResult<()> {
+        let strip = |p: &Vec<[f64; 2]>| {
+            p.iter()
+                .map(|q| [q[0] as f32, q[1] as f32, 0.0])
+                .collect::<Vec<[f32; 3]>>()
+        };
+        for (i, w) in walls.iter().enumerate() {
+            self.rec.log_static(
+                format!("floor/fixtures/walls/{i}"),
+                &rerun::LineStrips3D::new([strip(w)])
+                    .with_colors([rerun::Color::from_rgb(220, 60, 60)]),
+            )?;
+        }
+        for (i, g) in guides.iter().enumerate() {
+            self.rec.log_static(
+                format!("floor/fixtures/guides/{i}"),
+                &rerun::LineStrips3D::new([strip(g)])
+                    .with_colors([rerun::Color::from_rgb(60, 180, 90)]),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Buffers the floor view of one row: Scooter's chassis pose and wheel headings,
+    /// or the jib's boom and cart, and the handle force.
+    pub(super) fn floor(&mut self, row: &StepRow<N, C>) {
+        let c = &row.config;
+        let f = &mut self.floor_rows;
+        f.steps.push(row.step as i64);
+        f.times.push(row.time);
+        let at = [c[0] as f32, c[1] as f32, 0.0];
+        match &self.body {
+            Body::Chassis { outline } => {
+                let th = self.frame.angle(c);
+                f.translations.push(at);
+                f.angles.push(th as f32);
+                let (s, co) = th.sin_cos();
+                for (i, w) in outline.iter().enumerate() {
+                    let phi = row.steering[i.min(C - 1)];
+                    f.wheel_origins.push([
+                        (c[0] + co * w[0] - s * w[1]) as f32,
+                        (c[1] + s * w[0] + co * w[1]) as f32,
+                        0.0,
+                    ]);
+                    f.wheel_vectors.push([
+                        (0.08 * phi.cos()) as f32,
+                        (0.08 * phi.sin()) as f32,
+                        0.0,
+                    ]);
+                }
+            }
+            Body::Boom { pivot } => {
+                f.booms.push([[pivot[0] as f32, pivot[1] as f32, 0.0], at]);
+                f.translations.push(at);
+            }
+            Body::Point => f.translations.push(at),
+        }
+        let w = &row.plant.wrench;
+        f.force_origins.push(at);
+        f.force_vectors
+            .push([(0.01 * w[0]) as f32, (0.01 * w[1]) as f32, 0.0]);
+    }
+
+    pub(super) fn flush_floor(&mut self) -> rerun::RecordingStreamResult<()> {
+        let f = std::mem::take(&mut self.floor_rows);
+        if f.steps.is_empty() {
+            return Ok(());
+        }
+        let n = f.steps.len();
+        let index = || {
+            [
+                TimeColumn::new_sequence("step", f.steps.iter().copied()),
+                TimeColumn::new_duration_secs("sim_time", f.times.iter().copied()),
+            ]
+        };
+        let rec = &self.rec;
+        match &self.body {
+            Body::Chassis { .. } => {
+                let rotations = f.angles.iter().map(|a| {
+                    rerun::RotationAxisAngle::new([0.0, 0.0, 1.0], rerun::Angle::from_radians(*a))
+                });
+                rec.send_columns(
+                    "floor/chassis",
+                    index(),
+                    rerun::Transform3D::update_fields()
+                        .with_many_translation(f.translations.iter().copied())
+                        .with_many_rotation_axis_angle(rotations)
+                        .columns_of_unit_batches()?,
+                )?;
+                let per = f.wheel_origins.len() / n;
+                rec.send_columns(
+                    "floor/wheels",
+                    index(),
+                    rerun::Arrows3D::update_fields()
+                        .with_vectors(f.wheel_vectors.iter().copied())
+                        .with_origins(f.wheel_origins.iter().copied())
+                        .columns(std::iter::repeat_n(per, n))?,
+                )?;
+            }
+            Body::Boom { .. } => {
+                rec.send_columns(
+                    "floor/boom",
+                    index(),
+                    rerun::LineStrips3D::update_fields()
+                        .with_strips(f.booms.iter().copied())
+                        .columns_of_unit_batches()?,
+                )?;
+                rec.send_columns(
+                    "floor/cart",
+                    index(),
+                    rerun::Points3D::update_fields()
+                        .with_positions(f.translations.iter().copied())
+                        .columns_of_unit_batches()?,
+                )?;
+            }
+            Body::Point => {
+                rec.send_columns(
+                    "floor/cobot",
+                    index(),
+                    rerun::Points3D::update_fields()
+                        .with_positions(f.translations.iter().copied())
+                        .columns_of_unit_batches()?,
+                )?;
+            }
+        }
+        if self.physics {
+            rec.send_columns(
+                "floor/handle_force",
+                index(),
+                rerun::Arrows3D::update_fields()
+                    .with_vectors(f.force_vectors.iter().copied())
+                    .with_origins(f.force_origins.iter().copied())
+                    .columns_of_unit_batches()?,
+            )?;
+        }
+        Ok(())
+    }
+}

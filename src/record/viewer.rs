@@ -1,0 +1,110 @@
+//! Where a recording goes (a file, a spawned viewer, a running one) and the
+//! default layout it opens with.
+
+use rerun::RecordingStream;
+
+/// The default layout: task space and floor side by side, error and steering plots
+/// under them, the event log beside.
+pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{
+        Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
+    };
+    // The views name the task coordinates they show.
+    let named = coordinates.join(", ");
+    let mut plots: Vec<rerun::blueprint::ContainerLike> = vec![
+        TimeSeriesView::new(format!("Error dR ({named})"))
+            .with_origin("plots/error")
+            .into(),
+        TimeSeriesView::new("Steering")
+            .with_origin("plots/steering")
+            .into(),
+    ];
+    if physics {
+        plots.push(
+            TimeSeriesView::new("Lateral slip")
+                .with_origin("plots/slip")
+                .into(),
+        );
+    }
+    Blueprint::new(Vertical::new([
+        Horizontal::new([
+            Spatial3DView::new(format!("Task space ({named})"))
+                .with_origin("task")
+                .into(),
+            Spatial3DView::new("Floor").with_origin("floor").into(),
+        ])
+        .into(),
+        Horizontal::new(plots).into(),
+        TextLogView::new("Events").with_origin("events").into(),
+    ]))
+}
+
+/// Where a run's recording goes.
+#[derive(Clone, Debug, Default)]
+pub struct Sinks {
+    /// Save to this `.rrd` (written as `NAME.partial.rrd` until the run completes).
+    pub save: Option<std::path::PathBuf>,
+    /// Spawn a viewer and stream to it.
+    pub spawn: bool,
+    /// Stream to a running viewer at this URL.
+    pub connect: Option<String>,
+    /// When the viewer cannot be spawned, warn and run on with the other sinks.
+    pub viewer_optional: bool,
+}
+
+/// How to install a viewer, for the message when none is found.
+pub const VIEWER_HINT: &str = "install a viewer of the same version with `pip install rerun-sdk==0.36.3` or `cargo install rerun-cli@0.36.3 --locked`, and make sure `rerun` is on PATH";
+
+impl Sinks {
+    pub fn any(&self) -> bool {
+        self.save.is_some() || self.spawn || self.connect.is_some()
+    }
+
+    /// The file a run writes while it goes: `NAME.partial.rrd`.
+    pub fn partial_path(&self) -> Option<std::path::PathBuf> {
+        self.save.as_ref().map(|p| {
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            p.with_file_name(format!("{stem}.partial.rrd"))
+        })
+    }
+
+    /// Opens the recording stream with every sink asked for, or says why not.
+    pub fn open(
+        &self,
+        name: &str,
+        blueprint: rerun::blueprint::Blueprint,
+    ) -> Result<RecordingStream, String> {
+        use rerun::sink::LogSink;
+        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        if let Some(path) = self.partial_path() {
+            let file = rerun::sink::FileSink::new(&path)
+                .map_err(|e| format!("--save {}: {e}", path.display()))?;
+            sinks.push(Box::new(file));
+        }
+        if self.spawn {
+            let opts = rerun::SpawnOptions::default();
+            match rerun::spawn(&opts) {
+                Ok(_) => {
+                    let url = format!("rerun+http://{}/proxy", opts.connect_addr());
+                    sinks.push(Box::new(rerun::sink::GrpcSink::new(url.parse().map_err(|e| format!("--spawn: {e}"))?)));
+                }
+                Err(e) if self.viewer_optional => eprintln!("warning: --spawn: could not start a Rerun viewer ({e}); running on without it; {VIEWER_HINT}"),
+                Err(e) => return Err(format!("--spawn: could not start a Rerun viewer ({e}); {VIEWER_HINT} (or add --viewer-optional to run without it)")),
+            }
+        }
+        if let Some(url) = &self.connect {
+            let uri = url.parse().map_err(|e| format!("--connect {url}: not a Rerun viewer URL ({e}); the default is rerun+http://127.0.0.1:9876/proxy"))?;
+            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri)));
+        }
+        let rec = rerun::RecordingStreamBuilder::new("cobot")
+            .recording_name(name)
+            .with_default_blueprint(blueprint)
+            .buffered()
+            .map_err(|e| format!("recording: {e}"))?;
+        rec.set_sink(Box::new(rerun::sink::MultiSink::new(sinks)));
+        Ok(rec)
+    }
+}

@@ -17,6 +17,8 @@ pub struct OperatorView<const N: usize> {
     pub apparent_mass: f64,
     /// Handle point in the world plane.
     pub handle: [f64; 2],
+    /// How the configuration places the handle's body in the plane.
+    pub frame: crate::cobot::BodyFrame,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,8 +62,8 @@ impl<const N: usize> ForceOperator<N> {
             }
             ForceOperator::Script { keys, frame, hold } => {
                 let f = interpolate(keys, v.time, *hold);
-                let (fx, fy) = if *frame == Frame::Body && N >= 3 {
-                    let (s, c) = v.config[2].sin_cos();
+                let (fx, fy) = if *frame == Frame::Body {
+                    let (s, c) = v.frame.angle(&v.config).sin_cos();
                     (c * f[0] - s * f[1], s * f[0] + c * f[1])
                 } else {
                     (f[0], f[1])
@@ -73,15 +75,11 @@ impl<const N: usize> ForceOperator<N> {
                 stiffness,
                 damping,
             } => {
-                // Handle velocity from the task velocity (rigid chassis for N = 3).
-                let (mut hvx, mut hvy) = (v.velocity[0], v.velocity[1]);
-                if N >= 3 {
-                    let (dx, dy) = (v.handle[0] - v.config[0], v.handle[1] - v.config[1]);
-                    hvx -= v.velocity[2] * dy;
-                    hvy += v.velocity[2] * dx;
-                }
-                let fx = stiffness * (goal[0] - v.handle[0]) - damping * hvx;
-                let fy = stiffness * (goal[1] - v.handle[1]) - damping * hvy;
+                // The handle's velocity, a point of the rigid body.
+                let arm = nalgebra::Vector2::from(v.handle) - v.frame.origin(&v.config);
+                let hv = v.frame.point_velocity(&v.velocity, &arm);
+                let fx = stiffness * (goal[0] - v.handle[0]) - damping * hv.x;
+                let fy = stiffness * (goal[1] - v.handle[1]) - damping * hv.y;
                 self.at_handle(v, fx, fy, 0.0)
             }
         }
@@ -91,9 +89,10 @@ impl<const N: usize> ForceOperator<N> {
         let mut q = SVector::<f64, N>::zeros();
         q[0] = fx;
         q[1] = fy;
-        if N >= 3 {
+        // A force at the handle off the reference point also turns the body.
+        if let Some(h) = v.frame.heading {
             let (dx, dy) = (v.handle[0] - v.config[0], v.handle[1] - v.config[1]);
-            q[2] = tz + dx * fy - dy * fx;
+            q[h] = tz + dx * fy - dy * fx;
         }
         q
     }

@@ -124,6 +124,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
             direction: p.direction,
             apparent_mass: 0.0,
             handle: [p.config[0], p.config[1]],
+            frame: A::FRAME,
         }
     }
 

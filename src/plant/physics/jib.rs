@@ -206,6 +206,7 @@ impl SampledPlant<2, 1> for JibPhysics {
             direction: t,
             apparent_mass: t.dot(&(m_task * t)),
             handle: [r.x, r.y],
+            frame: <Jib as Architecture<2, 1>>::FRAME,
         }
     }
 

@@ -237,6 +237,7 @@ impl SampledPlant<3, 3> for ScooterPhysics {
             direction: t,
             apparent_mass: t.dot(&(self.mass_matrix * t)),
             handle: [r.x + c * h[0] - s * h[1], r.y + s * h[0] + c * h[1]],
+            frame: <Scooter as crate::cobot::Architecture<3, 3>>::FRAME,
         }
     }
 

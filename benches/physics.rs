@@ -1,7 +1,9 @@
 //! The physics-backed plant: one control period of the rapier Scooter (servos,
 //! velocity projection, rapier step), and a whole 20 s Scooter run at 1 kHz
-//! through the sampled loop. Target: the run at least 100 times faster than real
-//! time on one core.
+//! through the sampled loop, with the rows at the step's midpoint (the plant's
+//! scheme) and at its start (the first-order scheme it replaced), in one run.
+//! Targets: the run at least 100 times faster than real time on one core; the
+//! midpoint plant no slower than 1.5 times the start-row one.
 
 use cobot::sim::{Metrics, MetricsConfig};
 use cobot::world::{AnyScenario, World};
@@ -49,6 +51,17 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let mut m = Metrics::new(MetricsConfig::default());
             run.run(&run.settings, &mut m, None).unwrap();
+            black_box(m.steps)
+        })
+    });
+    let mut start_rows = run.clone();
+    if let cobot::plant::PlantSetup::Physics { spec, .. } = &mut start_rows.setup {
+        spec.rows = cobot::plant::physics::RowPose::Start;
+    }
+    g.bench_function("scooter_20s_1khz_start_rows", |b| {
+        b.iter(|| {
+            let mut m = Metrics::new(MetricsConfig::default());
+            start_rows.run(&start_rows.settings, &mut m, None).unwrap();
             black_box(m.steps)
         })
     });

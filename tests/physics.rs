@@ -2,7 +2,7 @@
 
 use cobot::actuators::ServoSpec;
 use cobot::cobot::{Kinematics, Scooter};
-use cobot::plant::physics::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+use cobot::plant::physics::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 use cobot::plant::SampledPlant;
 use nalgebra::Vector3;
 
@@ -23,6 +23,7 @@ fn rigid_spec() -> ScooterPhysicsSpec {
         handle: [0.0, 0.0],
         gravity: 9.81,
         substeps: 1,
+        rows: RowPose::Midpoint,
     }
 }
 

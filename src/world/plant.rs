@@ -83,6 +83,7 @@ pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<Scooter
     let servo = servo_spec(c, spec);
     let substeps = substeps(c, spec);
     Some(ScooterPhysicsSpec {
+        rows: Default::default(),
         mass,
         thickness,
         wheels,

@@ -249,6 +249,7 @@ impl SampledPlant<2, 1> for JibPhysics {
                 &(applied - coriolis),
                 &applied,
                 h,
+                h,
                 &self.contact,
             )?;
             self.qd = qd;

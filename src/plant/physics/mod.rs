@@ -19,7 +19,7 @@ mod scooter;
 
 pub use jib::{JibPhysics, JibPhysicsSpec};
 pub use projection::{constrained_step, project, Contact, Projection};
-pub use scooter::{ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 
 use crate::cobot::Unicycle;
 use crate::plant::{KinematicPlant, Physical, SampledPlant};

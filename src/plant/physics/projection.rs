@@ -41,7 +41,13 @@ pub fn project<const N: usize, const C: usize>(
     for i in 0..C {
         k[(i, i)] += contacts[i].creep / h;
     }
-    let mut lambda = -(sym_pinv(&k) * (a * *v));
+    // With creep the matrix is positive definite (Cholesky, some 14 ns for three
+    // rows); rigid redundant rows make it singular: the pseudo-inverse then.
+    let rhs = -(a * *v);
+    let mut lambda = match k.cholesky() {
+        Some(ch) => ch.solve(&rhs),
+        None => sym_pinv(&k) * rhs,
+    };
     let bound = |i: usize| contacts[i].mu * contacts[i].normal * h;
     let mut skid = [false; C];
     if (0..C).any(|i| lambda[i].abs() > bound(i)) {
@@ -95,7 +101,9 @@ pub fn project<const N: usize, const C: usize>(
 /// velocity removes the energy of its turned part, an O(h) loss per unit time; the
 /// kinetic energy is set to the human's work along the allowed motion, less what
 /// creep dissipates. `m_end` is the mass matrix where the step ends (it differs
-/// from `m` when the inertia depends on the configuration, as the jib's does). A
+/// from `m` when the inertia depends on the configuration, as the jib's does).
+/// `kick` is how long the forces act in this step: `h`, or `h / 2` for a first step
+/// that starts from a state's own velocity (a node) rather than a step's. A
 /// singular `m` is an error (a body without mass or inertia), never a silent zero.
 #[allow(clippy::too_many_arguments)]
 pub fn constrained_step<const N: usize, const C: usize>(
@@ -106,17 +114,18 @@ pub fn constrained_step<const N: usize, const C: usize>(
     q: &SVector<f64, N>,
     work: &SVector<f64, N>,
     h: f64,
+    kick: f64,
     contacts: &[Contact; C],
 ) -> Result<Projection<C>, String> {
     let minv = m
         .try_inverse()
         .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
     let (v_before, ke_before) = (*v, 0.5 * v.dot(&(m * *v)));
-    *v += minv * q * h;
+    *v += minv * q * kick;
     let p = project(a, &minv, v, h, contacts);
     if !p.skid.iter().any(|s| *s) {
         let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
-        let target = ke_before + h * work.dot(&(0.5 * (v_before + *v))) - creep_loss;
+        let target = ke_before + kick * work.dot(&(0.5 * (v_before + *v))) - creep_loss;
         let ke_after = 0.5 * v.dot(&(m_end * *v));
         if ke_after > 1e-12 && target > 0.0 {
             *v *= (target / ke_after).sqrt();

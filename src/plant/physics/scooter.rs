@@ -34,6 +34,19 @@ pub struct ScooterPhysicsSpec {
     pub gravity: f64,
     /// Physics substeps per control step.
     pub substeps: u32,
+    /// Where each step takes the CVTs' rows.
+    pub rows: RowPose,
+}
+
+/// The pose and steering at which a step takes the constraint rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RowPose {
+    /// The step's start (first order: the lateral velocity at the step's end is
+    /// about `h v omega`). Kept to measure the midpoint scheme against.
+    Start,
+    /// The step's midpoint (second order, SPEC section 13).
+    #[default]
+    Midpoint,
 }
 
 /// The Scooter plant: true geometry, rapier world, servos.
@@ -51,6 +64,13 @@ pub struct ScooterPhysics {
     /// Pose with theta unwrapped (rapier's rotation is only known modulo 2 pi).
     theta: f64,
     direction: Vector3<f64>,
+    /// The velocity over the last step, `v_{k-1/2}` (the step's own, constant over
+    /// it), and the estimate at the step's end, `v_k = (3 v_{k-1/2} - v_{k-3/2}) / 2`,
+    /// second order: what the sensors read and the report's slip uses.
+    last_step_velocity: Vector3<f64>,
+    node_velocity: Vector3<f64>,
+    /// Whether a step was taken (the first starts from the built state).
+    stepped: bool,
     report: PlantReport<3, 3>,
 }
 
@@ -105,6 +125,9 @@ impl ScooterPhysics {
             servos,
             theta: config.z,
             direction,
+            last_step_velocity: Vector3::zeros(),
+            node_velocity: Vector3::zeros(),
+            stepped: false,
             report: PlantReport::default(),
         };
         p.mass_matrix = p.mass_about_reference(i_com);
@@ -168,8 +191,15 @@ impl ScooterPhysics {
         Vector3::new(t.x, t.y, self.theta)
     }
 
-    /// Task velocity of the reference point: `(x_dot, y_dot, theta_dot)`.
+    /// Task velocity of the reference point, `(x_dot, y_dot, theta_dot)`, at the end
+    /// of the last step (the second-order estimate from the steps' velocities).
     pub fn velocity(&self) -> Vector3<f64> {
+        self.node_velocity
+    }
+
+    /// The velocity of the step under way, rapier's body velocity at the reference
+    /// point.
+    fn step_velocity(&self) -> Vector3<f64> {
         let b = &self.world.bodies[self.body];
         let v = b.linvel();
         let w = b.angvel().z;
@@ -259,16 +289,39 @@ impl SampledPlant<3, 3> for ScooterPhysics {
         for _ in 0..n {
             self.mass_matrix = self.mass_about_reference(i_com);
             let r = self.config();
-            let mut v = self.velocity();
+            let v_before = self.step_velocity();
             // Centripetal term of a reference point off the centre of mass.
             let d = self.com_offset_world();
-            let w = v.z;
+            let w = v_before.z;
             let bias = Vector3::new(
                 self.spec.mass * w * w * d.x,
                 self.spec.mass * w * w * d.y,
                 0.0,
             );
-            let rows = self.arch.constraint_rows(&r, &self.steering());
+            // The rows at the step's midpoint (SPEC section 13; McLachlan and
+            // Perlmutter 2006): the steering halfway through the servos' step, and the
+            // pose halfway along the step's velocity, predicted with the last step's
+            // (within O(h) of this one's, so the midpoint is within O(h^2): the scheme
+            // stays second order; tests/turning.rs measures it). Rows of the step's
+            // start leave a lateral velocity of about h v w at its end: first order.
+            let phi_start = self.steering();
+            for (i, s) in self.servos.iter_mut().enumerate() {
+                s.step(rates[i], h);
+            }
+            let midpoint = self.spec.rows == RowPose::Midpoint;
+            // From rest (the built state, a node) the forces act for half a step: the
+            // steps' velocities are those of their midpoints.
+            let first = !self.stepped && midpoint;
+            let kick = if first { 0.5 * h } else { h };
+            self.stepped = true;
+            let rows = if midpoint {
+                let phi_mid = 0.5 * (phi_start + self.steering());
+                self.arch
+                    .constraint_rows(&(r + v_before * (0.5 * h)), &phi_mid)
+            } else {
+                self.arch.constraint_rows(&r, &phi_start)
+            };
+            let mut v = v_before;
             let p = constrained_step(
                 &rows,
                 &self.mass_matrix,
@@ -277,27 +330,34 @@ impl SampledPlant<3, 3> for ScooterPhysics {
                 &(wrench + bias),
                 wrench,
                 h,
+                kick,
                 &self.contacts,
             )?;
             for i in 0..3 {
                 report.force[i] = p.impulse[i] / h;
-                report.slip[i] = p.slip[i];
                 if p.skid[i] {
                     report.skid[i] = 1.0;
                 }
             }
+            if first {
+                // The velocity half a step before the start, `2 v_0 - v_{1/2}`.
+                self.last_step_velocity = 2.0 * v_before - v;
+            }
+            self.node_velocity = if midpoint {
+                1.5 * v - 0.5 * self.last_step_velocity
+            } else {
+                v
+            };
+            self.last_step_velocity = v;
             let b = &mut self.world.bodies[self.body];
             b.set_linvel(Vector::new(v.x - v.z * d.y, v.y + v.z * d.x, 0.0), true);
             b.set_angvel(Vector::new(0.0, 0.0, v.z), true);
             self.world.step();
             self.theta += wrap_pi(yaw(self.world.bodies[self.body].rotation()) - self.theta);
-            // The servos turn after the constraint was imposed at (R_k, phi_k): rows of a
-            // pose and a steering from different instants disagree by phi_dot h, which
-            // stiff wheels would fight.
-            for (i, s) in self.servos.iter_mut().enumerate() {
-                s.step(rates[i], h);
-            }
         }
+        // Slip at the pose the row reports, with the velocity there.
+        report.slip =
+            self.arch.constraint_rows(&self.config(), &self.steering()) * self.node_velocity;
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();
         report.disagreement = self

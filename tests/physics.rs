@@ -24,6 +24,7 @@ fn rigid_spec() -> ScooterPhysicsSpec {
         gravity: 9.81,
         substeps: 1,
         rows: RowPose::Midpoint,
+        obstacles: Vec::new(),
     }
 }
 

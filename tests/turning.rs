@@ -33,6 +33,7 @@ fn spec(rows: RowPose) -> ScooterPhysicsSpec {
         gravity: 9.81,
         substeps: 1,
         rows,
+        obstacles: Vec::new(),
     }
 }
 

@@ -176,6 +176,11 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
             &doc,
         )
         .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+        if !s.obstacles().is_empty() {
+            let outlines = cobot::plant::physics::Scene::outlines(s.obstacles(), 48);
+            sink.draw_obstacles(&outlines)
+                .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+        }
         if let Some(f) = &s.fixtures {
             let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
             sink.draw_fixtures(&walls, &guides)
@@ -361,6 +366,14 @@ pub fn table(s: &Summary) -> String {
             "kinetic energy at the end [J]",
             format!("{:.4}", s.final_kinetic_energy),
         );
+    }
+    if let Some(clearance) = s.min_clearance {
+        line("contacts with obstacles", s.contacts.to_string());
+        line(
+            "largest contact force [N]",
+            format!("{:.3}", s.max_contact_force),
+        );
+        line("least clearance [m]", format!("{clearance:.4}"));
     }
     out
 }

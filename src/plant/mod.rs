@@ -59,6 +59,14 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub disagreement: f64,
     /// The servos' steering rates at the end of the step, rad/s.
     pub steering_rate: SVector<f64, C>,
+    /// Obstacles in contact with the cobot, their total normal force on it (N),
+    /// and the least clearance between the cobot's shapes and any obstacle (m;
+    /// infinite without obstacles).
+    pub contacts: f64,
+    pub contact_force: f64,
+    pub clearance: f64,
+    /// How deep the cobot is inside an obstacle, m (0 outside).
+    pub contact_depth: f64,
 }
 
 impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
@@ -71,6 +79,10 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             kinetic_energy: 0.0,
             disagreement: 0.0,
             steering_rate: SVector::zeros(),
+            contacts: 0.0,
+            contact_force: 0.0,
+            clearance: f64::INFINITY,
+            contact_depth: 0.0,
         }
     }
 }
@@ -87,6 +99,10 @@ pub trait Physical<const N: usize, const C: usize>: Architecture<N, C> {
         spec: &Self::Spec,
         initial: &KinematicPlant<Self, N, C>,
     ) -> Result<Box<dyn SampledPlant<N, C>>, String>;
+    /// The real obstacles the description puts in the world.
+    fn obstacles(_spec: &Self::Spec) -> &[physics::Obstacle] {
+        &[]
+    }
 }
 
 /// The plant of a run, as plain data: which plant, and the operator that drives it.

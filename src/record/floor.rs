@@ -20,6 +20,19 @@ pub(super) struct FloorRows {
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
+    /// Draws the real obstacles on the floor, once, in grey.
+    pub fn draw_obstacles(&self, outlines: &[Vec<[f64; 2]>]) -> rerun::RecordingStreamResult<()> {
+        for (i, o) in outlines.iter().enumerate() {
+            let strip: Vec<[f32; 3]> = o.iter().map(|q| [q[0] as f32, q[1] as f32, 0.0]).collect();
+            self.rec.log_static(
+                format!("floor/obstacles/{i}"),
+                &rerun::LineStrips3D::new([strip])
+                    .with_colors([rerun::Color::from_rgb(150, 150, 150)]),
+            )?;
+        }
+        Ok(())
+    }
+
     /// Draws the virtual fixtures on the floor, once: walls in red, guides in green.
     pub fn draw_fixtures(
         &self,

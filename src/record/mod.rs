@@ -295,13 +295,15 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
             | Event::Hold { time, .. }
             | Event::Resume { time }
             | Event::Switch { time, .. } => *time,
+            Event::Contact { time, .. } | Event::Release { time } => *time,
         };
         let level = match event {
             Event::Singularity { .. } => rerun::TextLogLevel::ERROR,
             Event::Skid { .. }
             | Event::CvtSingular { .. }
             | Event::FaultInjected { .. }
-            | Event::Hold { .. } => rerun::TextLogLevel::WARN,
+            | Event::Hold { .. }
+            | Event::Contact { .. } => rerun::TextLogLevel::WARN,
             _ => rerun::TextLogLevel::INFO,
         };
         self.rec.set_duration_secs("sim_time", t);

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 pub struct CsvSink<W: Write> {
     out: W,
     physics: bool,
+    obstacles: bool,
 }
 
 impl<W: Write> CsvSink<W> {
@@ -46,12 +47,16 @@ impl<W: Write> CsvSink<W> {
                 ",fx,fy"
             });
             header.push_str(",kinetic_energy");
+            if columns.obstacles {
+                header.push_str(",contact,contact_force,clearance");
+            }
         }
         header.push('\n');
         out.write_all(header.as_bytes())?;
         Ok(CsvSink {
             out,
             physics: columns.physics,
+            obstacles: columns.obstacles,
         })
     }
 
@@ -98,6 +103,9 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
                 write!(o, ",{v}")?;
             }
             write!(o, ",{}", p.kinetic_energy)?;
+            if self.obstacles {
+                write!(o, ",{},{},{}", p.contacts, p.contact_force, p.clearance)?;
+            }
         }
         writeln!(o)
     }

@@ -46,6 +46,8 @@ pub struct Metrics {
     last_kinetic_energy: f64,
     hold_steps: u64,
     max_penetration: f64,
+    max_contact_force: f64,
+    min_clearance: f64,
     last_dt: f64,
     pub events: Vec<Event>,
 }
@@ -93,6 +95,12 @@ pub struct Summary {
     /// into a forbidden region, m.
     pub switches: usize,
     pub max_penetration: f64,
+    /// Real obstacles: times the cobot came into contact with one, the largest
+    /// total contact force (N), and the least clearance to any (m; none without
+    /// obstacles).
+    pub contacts: usize,
+    pub max_contact_force: f64,
+    pub min_clearance: Option<f64>,
     pub events: Vec<Event>,
 }
 
@@ -120,6 +128,8 @@ impl Metrics {
             last_kinetic_energy: 0.0,
             hold_steps: 0,
             max_penetration: 0.0,
+            max_contact_force: 0.0,
+            min_clearance: f64::INFINITY,
             last_dt: 0.0,
             events: Vec::new(),
         }
@@ -187,6 +197,13 @@ impl Metrics {
                 .filter(|e| matches!(e, Event::Switch { .. }))
                 .count(),
             max_penetration: self.max_penetration,
+            contacts: self
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::Contact { .. }))
+                .count(),
+            max_contact_force: self.max_contact_force,
+            min_clearance: self.min_clearance.is_finite().then_some(self.min_clearance),
             events: self.events.clone(),
         }
     }
@@ -239,6 +256,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
             self.skid_steps += 1;
         }
         self.last_kinetic_energy = p.kinetic_energy;
+        self.max_contact_force = self.max_contact_force.max(p.contact_force);
+        self.min_clearance = self.min_clearance.min(p.clearance);
         Ok(())
     }
 

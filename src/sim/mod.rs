@@ -129,6 +129,14 @@ pub enum Event {
         to: String,
         why: String,
     },
+    /// The cobot touched an obstacle (`obstacles` now touching), or left the last.
+    Contact {
+        time: f64,
+        obstacles: usize,
+    },
+    Release {
+        time: f64,
+    },
     End {
         time: f64,
     },
@@ -164,6 +172,13 @@ impl fmt::Display for Event {
                 to,
                 why,
             } => write!(f, "t={time:.3}s {from} -> {to}: {why}"),
+            Event::Contact { time, obstacles } => {
+                write!(
+                    f,
+                    "t={time:.3}s contact with an obstacle ({obstacles} touching)"
+                )
+            }
+            Event::Release { time } => write!(f, "t={time:.3}s clear of every obstacle"),
             Event::End { time } => write!(f, "t={time:.3}s end"),
         }
     }
@@ -176,6 +191,8 @@ pub struct Columns {
     pub cvts: usize,
     /// Add the physics plant's columns.
     pub physics: bool,
+    /// Add the columns of real obstacles (contact, force, clearance).
+    pub obstacles: bool,
 }
 
 /// A consumer of a run's steps: CSV, metrics, recordings, tests.

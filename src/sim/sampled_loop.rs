@@ -40,6 +40,7 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
     machine: Machine<'a, N, C>,
     travelled: f64,
     skidding: [bool; C],
+    touching: f64,
     wavering: SplitMix,
     fault_on: Vec<bool>,
     /// What `output` decided for the step: the limited command, whether the law
@@ -71,6 +72,7 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
             machine,
             travelled: 0.0,
             skidding: [false; C],
+            touching: 0.0,
             wavering,
             fault_on,
             command: SteeringCommand::hold(&steering),
@@ -232,6 +234,16 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
                 self.skidding[i] = now;
             }
         }
+        // Another obstacle touched, or the last one left.
+        if report.contacts > self.touching {
+            sink.event(&Event::Contact {
+                time: t,
+                obstacles: report.contacts as usize,
+            })?;
+        } else if report.contacts == 0.0 && self.touching > 0.0 {
+            sink.event(&Event::Release { time: t })?;
+        }
+        self.touching = report.contacts;
         // Metrics and logs are of the plant's true state, not of what the sensors say:
         // the controller's reference, or (free mode) the closest point of the path.
         let (sp, dsp, reference) = match self.controller.reference() {

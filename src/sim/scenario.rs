@@ -134,11 +134,20 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
         simulate(&mut system, path, hint, settings, sink, stop)
     }
 
+    /// The real obstacles in the plant's world (none on the kinematic plant).
+    pub fn obstacles(&self) -> &[crate::plant::physics::Obstacle] {
+        match &self.setup {
+            PlantSetup::Physics { spec, .. } => A::obstacles(spec),
+            PlantSetup::Kinematic { .. } => &[],
+        }
+    }
+
     pub fn coordinates(&self) -> super::Columns {
         super::Columns {
             coordinates: A::COORDINATES.to_vec(),
             cvts: C,
             physics: self.is_physics(),
+            obstacles: !self.obstacles().is_empty(),
         }
     }
 }

@@ -155,6 +155,9 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
 ) -> Option<Scenario<A, N, C>> {
     let path = path::<N>(c, "path", &spec.path);
     let gains = gains::<N>(c, &spec.controller);
+    if !spec.obstacles.is_empty() && !physics {
+        c.err("obstacles", "real obstacles are rigid bodies: they need the physics plant (sim.plant = \"physics\")".into());
+    }
     if spec.fixtures.is_some() && !physics {
         c.err("fixtures", "virtual fixtures respond to the human's force: they need the physics plant (sim.plant = \"physics\")".into());
     }

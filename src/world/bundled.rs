@@ -30,6 +30,10 @@ pub const WORLDS: &[(&str, &str)] = &[
         include_str!("../../worlds/scooter_goal.toml"),
     ),
     (
+        "scooter_obstacle",
+        include_str!("../../worlds/scooter_obstacle.toml"),
+    ),
+    (
         "fault_servo_stuck",
         include_str!("../../worlds/fault_servo_stuck.toml"),
     ),

@@ -1,7 +1,9 @@
 //! From the `[fixtures]` table to a fixture set, checking every field.
 
 use super::check::{path, Check};
-use super::schema::{FixturesSpec, ForbidSpec, ShapeSpec, WorldFile};
+use super::schema::{
+    FixturesSpec, ForbidSpec, ObstacleShapeSpec, ObstacleSpec, ShapeSpec, WorldFile,
+};
 use crate::cobot::Architecture;
 use crate::control::fixtures::{FixtureSet, Forbid, FreeMode, Guide, Wall};
 use crate::control::Gains;
@@ -102,8 +104,51 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
             };
             ok &= c.finite(&key(&format!("{k}.0")), p[0]) & c.finite(&key(&format!("{k}.1")), p[1]);
         }
-        let contour = match w.shape {
-            ShapeSpec::Polygon => {
+        let contour = match (w.shape, w.around) {
+            (Some(_), Some(_)) => {
+                c.err(&key("around"), "give `shape` or `around`, not both".into());
+                ok = false;
+                continue;
+            }
+            (None, None) => {
+                c.err(
+                    &key("shape"),
+                    "a wall needs `shape` (\"polygon\" or \"circle\") or `around` (an obstacle's index)".into(),
+                );
+                ok = false;
+                continue;
+            }
+            (None, Some(j)) => {
+                let Some(o) = spec.obstacles.get(j) else {
+                    c.err(
+                        &key("around"),
+                        format!(
+                            "there is no obstacle {j} (the world has {})",
+                            spec.obstacles.len()
+                        ),
+                    );
+                    ok = false;
+                    continue;
+                };
+                let Some(margin) = w.margin else {
+                    c.err(&key("margin"), "a wall around an obstacle needs `margin`: how far outside it the wall stands, m (positive)".into());
+                    ok = false;
+                    continue;
+                };
+                if !c.positive(&key("margin"), margin) {
+                    ok = false;
+                    continue;
+                }
+                match around::<N>(o, margin) {
+                    Some(contour) => contour.map_err(|e| (key("around"), e)),
+                    // The obstacle's own problem is reported at its key.
+                    None => {
+                        ok = false;
+                        continue;
+                    }
+                }
+            }
+            (Some(ShapeSpec::Polygon), None) => {
                 if w.center.is_some() || w.radius.is_some() {
                     c.err(
                         &key("center"),
@@ -139,7 +184,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                     )
                 })
             }
-            ShapeSpec::Circle => {
+            (Some(ShapeSpec::Circle), None) => {
                 if w.vertices.is_some() {
                     c.err(
                         &key("vertices"),
@@ -249,4 +294,62 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
         set.force_filter = fx.force_filter;
         set
     })
+}
+
+/// The boundary `margin` outside obstacle `o`: its outline grown by a disc of that
+/// radius (a box's or convex polygon's edges moved out, its corners rounded about
+/// the vertices; a round obstacle's radius grown). `None` when the obstacle itself
+/// is malformed (reported at its own keys).
+fn around<const N: usize>(
+    o: &ObstacleSpec,
+    margin: f64,
+) -> Option<Result<Contour<N>, ContourError>> {
+    let (s, c) = o.angle.sin_cos();
+    let place = |p: [f64; 2]| {
+        [
+            o.center[0] + c * p[0] - s * p[1],
+            o.center[1] + s * p[0] + c * p[1],
+        ]
+    };
+    let corners: Vec<[f64; 2]> = match o.shape {
+        ObstacleShapeSpec::Ball | ObstacleShapeSpec::Cylinder => {
+            let r = o.radius.filter(|r| r.is_finite() && *r > 0.0)?;
+            return Some(Contour::circle(o.center, r + margin));
+        }
+        ObstacleShapeSpec::Box => {
+            let [a, b] = o
+                .half_extents
+                .filter(|h| h.iter().all(|x| x.is_finite() && *x > 0.0))?;
+            let (a, b) = (a + margin, b + margin);
+            vec![[-a, -b], [a, -b], [a, b], [-a, b]]
+        }
+        ObstacleShapeSpec::Polygon => {
+            let v = o.vertices.as_ref().filter(|v| v.len() >= 3)?;
+            let n = v.len();
+            // Counter-clockwise or not, the outward normal of edge i is on the side
+            // away from the centroid.
+            let centroid = v.iter().fold([0.0, 0.0], |a, p| {
+                [a[0] + p[0] / n as f64, a[1] + p[1] / n as f64]
+            });
+            let normal = |i: usize| {
+                let (p, q) = (v[i], v[(i + 1) % n]);
+                let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                let len = (dx * dx + dy * dy).sqrt();
+                let mut m = [dy / len, -dx / len];
+                if m[0] * (p[0] - centroid[0]) + m[1] * (p[1] - centroid[1]) < 0.0 {
+                    m = [-m[0], -m[1]];
+                }
+                m
+            };
+            (0..n)
+                .map(|i| {
+                    let (a, b) = (normal((i + n - 1) % n), normal(i));
+                    let k = margin / (1.0 + a[0] * b[0] + a[1] * b[1]);
+                    [v[i][0] + k * (a[0] + b[0]), v[i][1] + k * (a[1] + b[1])]
+                })
+                .collect()
+        }
+    };
+    let placed: Vec<[f64; 2]> = corners.into_iter().map(place).collect();
+    Some(Contour::rounded_polygon(&placed, margin))
 }

@@ -7,7 +7,9 @@ use super::schema::*;
 use super::Problem;
 use crate::actuators::ServoSpec;
 use crate::path::Path;
-use crate::plant::physics::{JibPhysicsSpec, ScooterPhysicsSpec, WheelPhysics};
+use crate::plant::physics::{
+    JibPhysicsSpec, Obstacle, ObstacleShape, ScooterPhysicsSpec, WheelPhysics,
+};
 use crate::plant::{Physical, PlantSetup};
 
 /// Physics where the cobot has a physics model (Scooter), unless the world says.
@@ -84,6 +86,7 @@ pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<Scooter
     let substeps = substeps(c, spec);
     Some(ScooterPhysicsSpec {
         rows: Default::default(),
+        obstacles: obstacles(c, spec)?,
         mass,
         thickness,
         wheels,
@@ -117,6 +120,12 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
     let substeps = substeps(c, spec);
     if p.mass.is_some() || p.thickness.is_some() || p.handle.is_some() {
         c.err("plant.mass", "mass, thickness and handle describe Scooter's chassis; the jib has boom_mass, boom_length and cart_mass".into());
+        ok = false;
+    }
+    if !spec.obstacles.is_empty() {
+        // Its plant keeps the joint rates as its own state: a contact in rapier's
+        // step would not reach them.
+        c.err("obstacles", "real obstacles are not modelled on the jib's plant yet (Scooter's chassis collides with them)".into());
         ok = false;
     }
     Some(JibPhysicsSpec {
@@ -176,4 +185,118 @@ pub(super) fn warn_servo<const N: usize>(c: &mut Check, path: &dyn Path<N>, spec
     if let Some(warning) = servo_warning(path, &servo, spec) {
         c.0.push(Problem::warning("plant.servo.rate_limit", warning));
     }
+}
+
+/// The `[[obstacles]]`, checked: positive sizes, convex polygons, a positive mass
+/// or none (fixed).
+pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>> {
+    let mut out = Vec::with_capacity(spec.obstacles.len());
+    let mut ok = true;
+    for (i, o) in spec.obstacles.iter().enumerate() {
+        let key = |k: &str| format!("obstacles.{i}.{k}");
+        ok &= c.finite(&key("center.0"), o.center[0])
+            & c.finite(&key("center.1"), o.center[1])
+            & c.finite(&key("angle"), o.angle)
+            & c.positive(&key("height"), o.height);
+        if o.mass.is_some() {
+            // A moving obstacle would need its own rows in the plant's solve.
+            c.err(&key("mass"), "obstacles are fixed for now: a movable one (with a mass) is not modelled yet; leave `mass` out".into());
+            ok = false;
+        }
+        let needs = |c: &mut Check, what: &str, given: bool| {
+            if !given {
+                c.err(
+                    &key(what),
+                    format!("a {:?} obstacle needs `{what}`", o.shape).to_lowercase(),
+                );
+            }
+            given
+        };
+        let shape = match o.shape {
+            ObstacleShapeSpec::Box => match o.half_extents {
+                Some([a, b])
+                    if c.positive(&key("half_extents.0"), a)
+                        & c.positive(&key("half_extents.1"), b) =>
+                {
+                    Some(ObstacleShape::Box {
+                        half_extents: [a, b],
+                    })
+                }
+                h => {
+                    needs(c, "half_extents", h.is_some());
+                    None
+                }
+            },
+            ObstacleShapeSpec::Ball | ObstacleShapeSpec::Cylinder => match o.radius {
+                Some(r) if c.positive(&key("radius"), r) => {
+                    Some(if o.shape == ObstacleShapeSpec::Ball {
+                        ObstacleShape::Ball { radius: r }
+                    } else {
+                        ObstacleShape::Cylinder { radius: r }
+                    })
+                }
+                r => {
+                    needs(c, "radius", r.is_some());
+                    None
+                }
+            },
+            ObstacleShapeSpec::Polygon => match &o.vertices {
+                Some(v) => match convex_polygon(v) {
+                    Ok(()) => Some(ObstacleShape::Polygon {
+                        vertices: v.clone(),
+                    }),
+                    Err(e) => {
+                        c.err(&key("vertices"), e);
+                        None
+                    }
+                },
+                None => {
+                    needs(c, "vertices", false);
+                    None
+                }
+            },
+        };
+        match shape {
+            Some(shape) => out.push(Obstacle {
+                shape,
+                center: o.center,
+                angle: o.angle,
+                height: o.height,
+                mass: o.mass,
+            }),
+            None => ok = false,
+        }
+    }
+    ok.then_some(out)
+}
+
+/// At least three finite vertices turning one way (rapier and the wall around it
+/// take its convex hull).
+fn convex_polygon(v: &[[f64; 2]]) -> Result<(), String> {
+    if v.len() < 3 {
+        return Err(format!(
+            "a polygon needs at least 3 vertices (got {})",
+            v.len()
+        ));
+    }
+    if v.iter().flatten().any(|x| !x.is_finite()) {
+        return Err("the vertices must be finite numbers".into());
+    }
+    let n = v.len();
+    let mut sign = 0.0f64;
+    for i in 0..n {
+        let (a, b, c) = (v[i], v[(i + 1) % n], v[(i + 2) % n]);
+        let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+        if cross.abs() < 1e-12 {
+            return Err(format!("vertices {i} to {} lie on one line", (i + 2) % n));
+        }
+        if sign != 0.0 && cross.signum() != sign {
+            return Err(format!(
+                "the polygon is not convex at vertex {}",
+                (i + 1) % n
+            ));
+        }
+        sign = cross.signum();
+    }
+    Ok(())
 }

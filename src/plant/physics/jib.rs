@@ -251,6 +251,8 @@ impl SampledPlant<2, 1> for JibPhysics {
                 h,
                 h,
                 &self.contact,
+                &[],
+                &mut [0.0; super::MAX_STOPS],
             )?;
             self.qd = qd;
             report.force[0] = p.impulse[0] / h;

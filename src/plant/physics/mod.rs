@@ -14,11 +14,15 @@
 //! holds the bodies, joints, shapes and mass properties.
 
 mod jib;
+mod obstacles;
 mod projection;
 mod scooter;
 
 pub use jib::{JibPhysics, JibPhysicsSpec};
-pub use projection::{constrained_step, project, Contact, Projection};
+pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene};
+pub use projection::{
+    constrained_step, project, project_with_stops, Contact, Projection, Stop, MAX_STOPS,
+};
 pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 
 use crate::cobot::Unicycle;

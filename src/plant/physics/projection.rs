@@ -93,6 +93,91 @@ pub fn project<const N: usize, const C: usize>(
     }
 }
 
+/// A one-sided constraint `row . v >= rhs` (an obstacle's contact: the point may
+/// leave the surface, not go into it faster than `-rhs`), its impulse `>= 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stop<const N: usize> {
+    pub row: SVector<f64, N>,
+    pub rhs: f64,
+}
+
+/// The most contact points a step takes (the rest are dropped: a flat face of a
+/// convex obstacle has at most four).
+pub const MAX_STOPS: usize = 8;
+
+/// [`project`] together with one-sided `stops`: the CVT rows and the contacts in one
+/// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact
+/// and the no-slip constraint act at once (an obstacle stops the cobot only along
+/// its allowed motion; the wheels take the rest). Returns the stops' impulses.
+pub fn project_with_stops<const N: usize, const C: usize>(
+    a: &SMatrix<f64, C, N>,
+    minv: &SMatrix<f64, N, N>,
+    v: &mut SVector<f64, N>,
+    h: f64,
+    contacts: &[Contact; C],
+    stops: &[Stop<N>],
+    stop_impulse: &mut [f64; MAX_STOPS],
+) -> Projection<C> {
+    let mut p = project(a, minv, v, h, contacts);
+    let n = stops.len().min(MAX_STOPS);
+    *stop_impulse = [0.0; MAX_STOPS];
+    if n == 0 || stops[..n].iter().all(|s| s.row.dot(v) >= s.rhs) {
+        return p;
+    }
+    let bound = |i: usize| contacts[i].mu * contacts[i].normal * h;
+    let mut lambda = p.impulse;
+    let mut vel = *v;
+    let diag: [f64; C] = std::array::from_fn(|i| {
+        (a.row(i) * minv * a.row(i).transpose())[0] + contacts[i].creep / h
+    });
+    let stop_diag: [f64; MAX_STOPS] = std::array::from_fn(|j| {
+        if j < n {
+            stops[j].row.dot(&(minv * stops[j].row))
+        } else {
+            0.0
+        }
+    });
+    for _ in 0..1000 {
+        let mut change = 0.0f64;
+        for i in 0..C {
+            if diag[i] <= 0.0 {
+                continue;
+            }
+            let row = a.row(i);
+            let lat = (row * vel)[0] + contacts[i].creep / h * lambda[i];
+            let new = (lambda[i] - lat / diag[i]).clamp(-bound(i), bound(i));
+            let d = new - lambda[i];
+            if d != 0.0 {
+                vel += minv * row.transpose() * d;
+                lambda[i] = new;
+                change = change.max(d.abs());
+            }
+        }
+        for (j, s) in stops[..n].iter().enumerate() {
+            if stop_diag[j] <= 0.0 {
+                continue;
+            }
+            let new = (stop_impulse[j] - (s.row.dot(&vel) - s.rhs) / stop_diag[j]).max(0.0);
+            let d = new - stop_impulse[j];
+            if d != 0.0 {
+                vel += minv * s.row * d;
+                stop_impulse[j] = new;
+                change = change.max(d.abs());
+            }
+        }
+        if change <= 1e-13 * (1.0 + lambda.amax()) {
+            break;
+        }
+    }
+    for i in 0..C {
+        p.skid[i] = (lambda[i].abs() - bound(i)).abs() <= 1e-12 * bound(i).max(1e-300);
+    }
+    *v = vel;
+    p.impulse = lambda;
+    p.slip = a * vel;
+    p
+}
+
 /// One constrained velocity update of a plant with generalised velocity `v`, mass
 /// matrix `m` and generalised force `q` (applied forces plus velocity terms, of
 /// which `work` is the applied part) over a step `h`: the free update, the
@@ -116,14 +201,17 @@ pub fn constrained_step<const N: usize, const C: usize>(
     h: f64,
     kick: f64,
     contacts: &[Contact; C],
+    stops: &[Stop<N>],
+    stop_impulse: &mut [f64; MAX_STOPS],
 ) -> Result<Projection<C>, String> {
     let minv = m
         .try_inverse()
         .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
     let (v_before, ke_before) = (*v, 0.5 * v.dot(&(m * *v)));
     *v += minv * q * kick;
-    let p = project(a, &minv, v, h, contacts);
-    if !p.skid.iter().any(|s| *s) {
+    let p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse);
+    // A contact with an obstacle dissipates: only workless constraints keep the balance.
+    if !p.skid.iter().any(|s| *s) && stop_impulse.iter().all(|l| *l == 0.0) {
         let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
         let target = ke_before + kick * work.dot(&(0.5 * (v_before + *v))) - creep_loss;
         let ke_after = 0.5 * v.dot(&(m_end * *v));

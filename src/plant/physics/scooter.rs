@@ -36,6 +36,8 @@ pub struct ScooterPhysicsSpec {
     pub substeps: u32,
     /// Where each step takes the CVTs' rows.
     pub rows: RowPose,
+    /// Real obstacles the chassis can hit.
+    pub obstacles: Vec<super::Obstacle>,
 }
 
 /// The pose and steering at which a step takes the constraint rows.
@@ -71,6 +73,10 @@ pub struct ScooterPhysics {
     node_velocity: Vector3<f64>,
     /// Whether a step was taken (the first starts from the built state).
     stepped: bool,
+    scene: super::Scene,
+    /// The contact rows of the step under way and their impulses (N s).
+    stops: [super::Stop<3>; super::MAX_STOPS],
+    stop_impulse: [f64; super::MAX_STOPS],
     report: PlantReport<3, 3>,
 }
 
@@ -102,7 +108,8 @@ impl ScooterPhysics {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = 1e-3;
-        let (body, _) = world.insert(body, collider);
+        let (body, chassis) = world.insert(body, collider);
+        let scene = super::Scene::build(&mut world, &spec.obstacles, vec![chassis])?;
         let mp = world.bodies[body].mass_properties().local_mprops;
         let com = Vector2::new(mp.local_com.x, mp.local_com.y);
         let inertia = mp.reconstruct_inertia_matrix();
@@ -128,6 +135,12 @@ impl ScooterPhysics {
             last_step_velocity: Vector3::zeros(),
             node_velocity: Vector3::zeros(),
             stepped: false,
+            scene,
+            stops: [super::Stop {
+                row: Vector3::zeros(),
+                rhs: 0.0,
+            }; super::MAX_STOPS],
+            stop_impulse: [0.0; super::MAX_STOPS],
             report: PlantReport::default(),
         };
         p.mass_matrix = p.mass_about_reference(i_com);
@@ -197,15 +210,9 @@ impl ScooterPhysics {
         self.node_velocity
     }
 
-    /// The velocity of the step under way, rapier's body velocity at the reference
-    /// point.
+    /// The velocity of the last step (the one the next continues from).
     fn step_velocity(&self) -> Vector3<f64> {
-        let b = &self.world.bodies[self.body];
-        let v = b.linvel();
-        let w = b.angvel().z;
-        let d = self.com_offset_world();
-        // rapier's linvel is the centre of mass's: v_o = v_com - w x d.
-        Vector3::new(v.x + w * d.y, v.y - w * d.x, w)
+        self.last_step_velocity
     }
 
     fn steering(&self) -> Vector3<f64> {
@@ -321,6 +328,14 @@ impl SampledPlant<3, 3> for ScooterPhysics {
             } else {
                 self.arch.constraint_rows(&r, &phi_start)
             };
+            // The obstacles' contacts at the step's start (rapier's narrow phase of the
+            // last step), solved with the CVTs' rows.
+            let n_stops = if self.scene.is_empty() {
+                0
+            } else {
+                self.scene
+                    .stops(&self.world, [r.x, r.y], h, &mut self.stops)
+            };
             let mut v = v_before;
             let p = constrained_step(
                 &rows,
@@ -332,6 +347,8 @@ impl SampledPlant<3, 3> for ScooterPhysics {
                 h,
                 kick,
                 &self.contacts,
+                &self.stops[..n_stops],
+                &mut self.stop_impulse,
             )?;
             for i in 0..3 {
                 report.force[i] = p.impulse[i] / h;
@@ -339,6 +356,20 @@ impl SampledPlant<3, 3> for ScooterPhysics {
                     report.skid[i] = 1.0;
                 }
             }
+            // The constrained velocity goes into rapier's step, whose contact solve sees
+            // it (an obstacle in the way changes it there).
+            let b = &mut self.world.bodies[self.body];
+            b.set_linvel(Vector::new(v.x - v.z * d.y, v.y + v.z * d.x, 0.0), true);
+            b.set_angvel(Vector::new(0.0, 0.0, v.z), true);
+            self.world.step();
+            self.theta += wrap_pi(yaw(self.world.bodies[self.body].rotation()) - self.theta);
+            let v = if self.scene.is_empty() {
+                v
+            } else {
+                let b = &self.world.bodies[self.body];
+                let (u, w) = (b.linvel(), b.angvel().z);
+                Vector3::new(u.x + w * d.y, u.y - w * d.x, w)
+            };
             if first {
                 // The velocity half a step before the start, `2 v_0 - v_{1/2}`.
                 self.last_step_velocity = 2.0 * v_before - v;
@@ -349,12 +380,12 @@ impl SampledPlant<3, 3> for ScooterPhysics {
                 v
             };
             self.last_step_velocity = v;
-            let b = &mut self.world.bodies[self.body];
-            b.set_linvel(Vector::new(v.x - v.z * d.y, v.y + v.z * d.x, 0.0), true);
-            b.set_angvel(Vector::new(0.0, 0.0, v.z), true);
-            self.world.step();
-            self.theta += wrap_pi(yaw(self.world.bodies[self.body].rotation()) - self.theta);
         }
+        let contact = self.scene.measure(&self.world, h, &self.stop_impulse);
+        report.contacts = contact.touching as f64;
+        report.contact_force = contact.force;
+        report.clearance = contact.clearance;
+        report.contact_depth = contact.depth;
         // Slip at the pose the row reports, with the velocity there.
         report.slip =
             self.arch.constraint_rows(&self.config(), &self.steering()) * self.node_velocity;
@@ -399,5 +430,8 @@ impl Physical<3, 3> for Scooter {
             initial.direction,
         )?;
         Ok(Box::new(p))
+    }
+    fn obstacles(spec: &ScooterPhysicsSpec) -> &[super::Obstacle] {
+        &spec.obstacles
     }
 }

@@ -83,7 +83,13 @@ pub enum ForbidSpec {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WallSpec {
-    pub shape: ShapeSpec,
+    /// "polygon" or "circle"; absent with `around`.
+    pub shape: Option<ShapeSpec>,
+    /// A wall around this obstacle (its index in `[[obstacles]]`): its outline grown
+    /// by `margin`, forbidding the inside.
+    pub around: Option<usize>,
+    /// With `around`: how far outside the obstacle the wall stands, m.
+    pub margin: Option<f64>,
     /// Polygon: its vertices [x, y], m (either orientation, simple).
     pub vertices: Option<Vec<[f64; 2]>>,
     /// Polygon: the radius its corners are rounded to, m.

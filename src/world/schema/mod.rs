@@ -34,6 +34,9 @@ pub struct WorldFile {
     /// Faults to inject (physics plant).
     #[serde(default)]
     pub faults: Vec<FaultSpec>,
+    /// Real obstacles the cobot can hit (physics plant).
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
     /// Virtual fixtures (physics plant). With them the controller is the fixture set
     /// (free mode, walls, guides), and `path` is only what the error columns and the
     /// metrics measure against.
@@ -479,4 +482,39 @@ impl Default for MetricsSpec {
             settle_tolerance: default_settle(),
         }
     }
+}
+
+/// One real obstacle (physics plant): a rapier body the cobot collides with.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    pub shape: ObstacleShapeSpec,
+    /// Box: half extents along its own axes, m.
+    pub half_extents: Option<[f64; 2]>,
+    /// Ball, cylinder: radius, m.
+    pub radius: Option<f64>,
+    /// Polygon: convex, its vertices [x, y] in its own frame, m.
+    pub vertices: Option<Vec<[f64; 2]>>,
+    /// Where its frame is, m, and its rotation, rad.
+    pub center: [f64; 2],
+    #[serde(default)]
+    pub angle: f64,
+    /// Extent in height, centred on the cobot's floor plane, m.
+    #[serde(default = "default_obstacle_height")]
+    pub height: f64,
+    /// kg; absent: fixed. With a mass it slides and turns in the floor plane.
+    pub mass: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleShapeSpec {
+    Box,
+    Ball,
+    Cylinder,
+    Polygon,
+}
+
+fn default_obstacle_height() -> f64 {
+    1.0
 }

@@ -1,0 +1,230 @@
+//! Real obstacles on the physics plant: rapier contacts stop the chassis against a
+//! fixed box with the contact force balancing the push; a virtual wall around the
+//! box keeps it off; mistakes in `[[obstacles]]` are named.
+
+mod common;
+
+use cobot::sim::Event;
+use cobot::world::{AnyScenario, World};
+
+/// Scooter in free mode (no wall, no guide) moving sideways (+y, heading 0) into a
+/// fixed box whose face is at y = 0.5, pushed along its motion with 10 N.
+const PUSH_INTO_BOX: &str = r#"
+cobot = "scooter"
+[path]
+kind = "line"
+point = [0.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+[fixtures.free]
+mass = 20.0
+[[obstacles]]
+shape = "box"
+half_extents = [1.0, 0.25]
+center = [0.0, 0.75]
+[operator]
+kind = "script"
+frame = "world"
+keys = [[0.0, 0.0, 10.0, 0.0], [5.0, 0.0, 10.0, 0.0]]
+[sim]
+plant = "physics"
+duration = 5.0
+[initial]
+config = [0.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+"#;
+
+fn scooter(
+    text: &str,
+    set: &[(&str, &str)],
+) -> cobot::world::Scenario<cobot::cobot::Scooter, 3, 3> {
+    let set: Vec<(String, String)> = set
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    match World::from_text("obstacle.toml", text, &set)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .build()
+    {
+        Ok(AnyScenario::Scooter(s)) => s,
+        Ok(_) => panic!("not a Scooter world"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[test]
+fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push() {
+    let s = scooter(PUSH_INTO_BOX, &[]);
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let first = sink
+        .events
+        .iter()
+        .find_map(|e| match e {
+            Event::Contact { time, .. } => Some(*time),
+            _ => None,
+        })
+        .expect("the chassis reaches the box");
+    // The chassis's top corners are 0.2165 m above its reference point.
+    assert!((1.0..1.5).contains(&first), "first contact at {first} s");
+    let resting: Vec<_> = sink.rows.iter().filter(|r| r.time >= first + 1.0).collect();
+    assert!(resting.len() > 2000, "{} resting rows", resting.len());
+    let mean = resting.iter().map(|r| r.plant.contact_force).sum::<f64>() / resting.len() as f64;
+    let worst = resting
+        .iter()
+        .map(|r| (r.plant.contact_force - 10.0).abs())
+        .fold(0.0, f64::max);
+    // How far the chassis is inside the box (parry's contact depth).
+    let deepest = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.contact_depth)
+        .fold(0.0, f64::max);
+    // The impact at a corner of the chassis twists it past the wheels' grip.
+    let turned = resting.last().unwrap().config.z;
+    let skids = sink
+        .events
+        .iter()
+        .filter(|e| matches!(e, Event::Skid { .. }))
+        .count();
+    let speed = resting.iter().map(|r| r.speed).fold(0.0, f64::max);
+    eprintln!(
+        "at rest against the box: contact force {mean:.4} N (push 10 N; worst {worst:.2e} N off), deepest {deepest:.2e} m, fastest {speed:.2e} m/s, first contact at {first:.3} s, turned {turned:.4} rad by the impact ({skids} skid events)"
+    );
+    assert!(resting
+        .iter()
+        .all(|r| r.plant.contacts == 1.0 && r.plant.clearance == 0.0));
+    assert!(
+        (mean - 10.0).abs() <= 0.2,
+        "contact force {mean} N against a 10 N push"
+    );
+    assert!(
+        worst <= 0.2,
+        "the contact force strayed {worst} N from the push"
+    );
+    // Rapier lets contacts sink by its allowed linear error (1 mm here) before it
+    // pushes them apart.
+    let allowed = rapier3d_f64::prelude::IntegrationParameters::default().allowed_linear_error();
+    assert!(deepest <= allowed, "{deepest} m deep (allowed {allowed})");
+    assert!(speed < 1e-3, "still moving at {speed} m/s");
+    let summary = summary(&s);
+    assert_eq!(summary.contacts, 1);
+    assert_eq!(summary.min_clearance, Some(0.0));
+    // The impact itself (0.5 m/s stopped in one step) is the largest force.
+    assert!(
+        summary.max_contact_force > 10.0,
+        "impact {} N",
+        summary.max_contact_force
+    );
+}
+
+fn summary(s: &cobot::world::Scenario<cobot::cobot::Scooter, 3, 3>) -> cobot::sim::Summary {
+    let mut m = cobot::sim::Metrics::new(s.metrics);
+    s.run(&s.settings, &mut m, None)
+        .unwrap_or_else(|e| panic!("{e}"));
+    m.summary(0.0)
+}
+
+/// `scooter_obstacle`: the same kind of box with a wall 2 cm around it, pushed at
+/// 30 degrees to its face: the wall takes the chassis outline along the box, which
+/// it never touches.
+#[test]
+fn a_wall_around_the_box_keeps_the_chassis_off_it() {
+    let s = common::scooter("scooter_obstacle", &[]);
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let closest = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.clearance)
+        .fold(f64::INFINITY, f64::min);
+    let on_wall = sink.rows.iter().filter(|r| r.mode == 3.0).count();
+    let slid = sink.rows.last().unwrap().config.x;
+    eprintln!("scooter_obstacle: closest to the box {closest:.4} m, {on_wall} steps on the wall, slid to x = {slid:.2} m");
+    assert!(closest >= 0.015, "came within {closest} m of the box");
+    assert!(
+        on_wall > 1000 && slid > 3.0,
+        "{on_wall} steps on the wall, x = {slid}"
+    );
+    assert!(sink
+        .rows
+        .iter()
+        .all(|r| r.plant.contacts == 0.0 && r.plant.skid.amax() == 0.0));
+    let summary = summary(&s);
+    assert_eq!((summary.contacts, summary.skids), (0, 0));
+    assert_eq!(summary.min_clearance, Some(closest));
+}
+
+#[test]
+fn obstacle_mistakes_are_named() {
+    let bad = |edit: &dyn Fn(&str) -> String, key: &str, words: &str| {
+        let text = edit(PUSH_INTO_BOX);
+        let err = match World::from_text("o.toml", &text, &[]) {
+            Ok(w) => match w.build() {
+                Ok(_) => panic!("{key}: accepted"),
+                Err(e) => e.to_string(),
+            },
+            Err(e) => e.to_string(),
+        };
+        assert!(err.contains(key) && err.contains(words), "{key}: {err}");
+    };
+    let mut refused = 0;
+    for (edit, key, words) in [
+        (
+            Box::new(|t: &str| {
+                t.replace("half_extents = [1.0, 0.25]", "half_extents = [1.0, -0.25]")
+            }) as Box<dyn Fn(&str) -> String>,
+            "obstacles.0.half_extents.1",
+            "positive",
+        ),
+        (
+            Box::new(|t: &str| t.replace("half_extents = [1.0, 0.25]", "")),
+            "obstacles.0.half_extents",
+            "needs",
+        ),
+        (
+            Box::new(|t: &str| {
+                t.replace(
+                    "shape = \"box\"",
+                    "shape = \"polygon\"\nvertices = [[0, 0], [1, 0], [0.2, 0.2], [0, 1]]",
+                )
+            }),
+            "obstacles.0.vertices",
+            "not convex",
+        ),
+        (
+            Box::new(|t: &str| t.replace("center = [0.0, 0.75]", "center = [0.0, 0.3]")),
+            "plant",
+            "starts inside obstacle 0",
+        ),
+        (
+            Box::new(|t: &str| t.replace("plant = \"physics\"", "plant = \"kinematic\"")),
+            "obstacles",
+            "physics plant",
+        ),
+        (
+            Box::new(|t: &str| format!("{t}\n[[fixtures.walls]]\naround = 3\nmargin = 0.02\n")),
+            "fixtures.walls.0.around",
+            "no obstacle 3",
+        ),
+        (
+            Box::new(|t: &str| format!("{t}\n[[fixtures.walls]]\naround = 0\n")),
+            "fixtures.walls.0.margin",
+            "positive",
+        ),
+    ] {
+        bad(&*edit, key, words);
+        refused += 1;
+    }
+    assert_eq!(refused, 7);
+    let jib = common::bundled("jib_line").replace(
+        "[sim]",
+        "[[obstacles]]\nshape = \"ball\"\nradius = 0.1\ncenter = [3.0, 3.0]\n\n[sim]",
+    );
+    let err = World::from_text(
+        "j.toml",
+        &jib,
+        &[("sim.plant".into(), "\"physics\"".into())],
+    )
+    .and_then(|w| w.build().map(|_| ()))
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("obstacles") && err.contains("jib"), "{err}");
+}

@@ -1,32 +1,12 @@
 //! The rapier-backed Scooter against exact references (SPEC section 10).
 
+mod common;
+
 use cobot::actuators::ServoSpec;
 use cobot::cobot::{Kinematics, Scooter};
-use cobot::plant::physics::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+use cobot::plant::physics::{RowPose, ScooterPhysics, WheelPhysics};
 use cobot::plant::SampledPlant;
 use nalgebra::Vector3;
-
-fn rigid_spec() -> ScooterPhysicsSpec {
-    ScooterPhysicsSpec {
-        mass: 20.0,
-        thickness: 0.05,
-        wheels: [WheelPhysics {
-            mu: 100.0,
-            creep: 0.0,
-        }; 3],
-        // An ideal servo: the prescribed steering is what the wheels do.
-        servo: ServoSpec {
-            rate_limit: 1e9,
-            accel_limit: 1e12,
-            bandwidth: 1e9,
-        },
-        handle: [0.0, 0.0],
-        gravity: 9.81,
-        substeps: 1,
-        rows: RowPose::Midpoint,
-        obstacles: Vec::new(),
-    }
-}
 
 /// The chassis turning about a centre of rotation fixed in the chassis (0, -1):
 /// the steering keeps every wheel perpendicular to its radius from it, and the
@@ -39,7 +19,14 @@ fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
     let r0 = Vector3::new(0.0, 0.0, 0.0);
     let t_body = Vector3::new(1.0, 0.0, -1.0).normalize();
     let phi0 = arch.steering_for(&r0, &t_body, &Vector3::zeros());
-    let mut p = ScooterPhysics::new(arch.clone(), rigid_spec(), r0, phi0, t_body).unwrap();
+    let mut p = ScooterPhysics::new(
+        arch.clone(),
+        common::rigid_scooter(RowPose::Midpoint),
+        r0,
+        phi0,
+        t_body,
+    )
+    .unwrap();
     let com = p.center_of_mass();
     assert!(
         com.norm() < 1e-12,
@@ -92,7 +79,7 @@ fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
 #[test]
 fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
     let arch = Scooter::default();
-    let mut spec = rigid_spec();
+    let mut spec = common::rigid_scooter(RowPose::Midpoint);
     spec.wheels = [WheelPhysics {
         mu: 0.5,
         creep: 0.0,
@@ -147,8 +134,6 @@ fn a_shove_above_the_friction_limit_skids_and_the_wheels_grip_again() {
         after.velocity
     );
 }
-
-mod common;
 
 #[test]
 fn the_physics_plant_follows_the_kinematic_plant_on_the_scooter_helix() {

@@ -5,37 +5,16 @@
 //! About the fixed centre C the motion is a rotation with `I_C w_dot = 5 N x 1.5 m`,
 //! `I_C = I_com + m |C - com|^2`: exact.
 
-use cobot::actuators::ServoSpec;
+mod common;
+
 use cobot::cobot::{Kinematics, Scooter};
-use cobot::plant::physics::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+use cobot::plant::physics::{RowPose, ScooterPhysics};
 use cobot::plant::SampledPlant;
 use nalgebra::{Vector2, Vector3};
 
 const RADIUS: f64 = 1.5;
 const PUSH: f64 = 5.0;
 const DURATION: f64 = 10.0;
-
-fn spec(rows: RowPose) -> ScooterPhysicsSpec {
-    ScooterPhysicsSpec {
-        mass: 20.0,
-        thickness: 0.05,
-        wheels: [WheelPhysics {
-            mu: 100.0,
-            creep: 0.0,
-        }; 3],
-        // An ideal servo: the prescribed steering is what the wheels do.
-        servo: ServoSpec {
-            rate_limit: 1e9,
-            accel_limit: 1e12,
-            bandwidth: 1e9,
-        },
-        handle: [0.0, 0.0],
-        gravity: 9.81,
-        substeps: 1,
-        rows,
-        obstacles: Vec::new(),
-    }
-}
 
 struct Outcome {
     /// rms lateral velocity of the wheels at the reported poses, m/s (the plant's
@@ -55,7 +34,8 @@ fn turn(rows: RowPose, dt: f64) -> Outcome {
     // the reference point moves along +x, turning counter-clockwise.
     let t_body = Vector3::new(1.0, 0.0, 1.0 / RADIUS).normalize();
     let phi0 = arch.steering_for(&r0, &t_body, &Vector3::zeros());
-    let mut p = ScooterPhysics::new(arch.clone(), spec(rows), r0, phi0, t_body).unwrap();
+    let mut p =
+        ScooterPhysics::new(arch.clone(), common::rigid_scooter(rows), r0, phi0, t_body).unwrap();
     assert!(p.center_of_mass().norm() < 1e-12);
     let i_c = p.inertia() + 20.0 * RADIUS * RADIUS;
     let steps = (DURATION / dt).round() as usize;

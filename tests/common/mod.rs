@@ -77,3 +77,28 @@ pub fn config_at<const N: usize, const C: usize>(
     }
     Some(out)
 }
+
+/// Scooter's physical description with rigid wheels that never skid and an ideal
+/// servo (the prescribed steering is what the wheels do): the exact references'.
+pub fn rigid_scooter(
+    rows: cobot::plant::physics::RowPose,
+) -> cobot::plant::physics::ScooterPhysicsSpec {
+    cobot::plant::physics::ScooterPhysicsSpec {
+        mass: 20.0,
+        thickness: 0.05,
+        wheels: [cobot::plant::physics::WheelPhysics {
+            mu: 100.0,
+            creep: 0.0,
+        }; 3],
+        servo: cobot::actuators::ServoSpec {
+            rate_limit: 1e9,
+            accel_limit: 1e12,
+            bandwidth: 1e9,
+        },
+        handle: [0.0, 0.0],
+        gravity: 9.81,
+        substeps: 1,
+        rows,
+        obstacles: Vec::new(),
+    }
+}

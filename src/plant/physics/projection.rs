@@ -48,40 +48,11 @@ pub fn project<const N: usize, const C: usize>(
         Some(ch) => ch.solve(&rhs),
         None => sym_pinv(&k) * rhs,
     };
-    let bound = |i: usize| contacts[i].mu * contacts[i].normal * h;
     let mut skid = [false; C];
-    if (0..C).any(|i| lambda[i].abs() > bound(i)) {
+    if (0..C).any(|i| lambda[i].abs() > friction_bound(&contacts[i], h)) {
         // Projected Gauss-Seidel from zero impulse, rows bounded by friction.
         lambda = SVector::zeros();
-        let mut vel = *v;
-        let mut diag = [0.0; C];
-        for i in 0..C {
-            diag[i] = k[(i, i)];
-        }
-        for _ in 0..200 {
-            let mut change = 0.0f64;
-            for i in 0..C {
-                if diag[i] <= 0.0 {
-                    continue;
-                }
-                let row = a.row(i);
-                let lat = (row * vel)[0] + contacts[i].creep / h * lambda[i];
-                let new = (lambda[i] - lat / diag[i]).clamp(-bound(i), bound(i));
-                let d = new - lambda[i];
-                if d != 0.0 {
-                    vel += minv * row.transpose() * d;
-                    lambda[i] = new;
-                    change = change.max(d.abs());
-                }
-            }
-            if change <= 1e-14 * (1.0 + lambda.amax()) {
-                break;
-            }
-        }
-        for i in 0..C {
-            skid[i] = (lambda[i].abs() - bound(i)).abs() <= 1e-12 * bound(i).max(1e-300);
-        }
-        *v = vel;
+        skid = gauss_seidel(a, minv, v, &mut lambda, h, contacts, &[], &mut []);
     } else {
         *v += minv * a.transpose() * lambda;
     }
@@ -124,59 +95,87 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     if n == 0 || stops[..n].iter().all(|s| s.row.dot(v) >= s.rhs) {
         return p;
     }
-    let bound = |i: usize| contacts[i].mu * contacts[i].normal * h;
     let mut lambda = p.impulse;
-    let mut vel = *v;
+    p.skid = gauss_seidel(
+        a,
+        minv,
+        v,
+        &mut lambda,
+        h,
+        contacts,
+        &stops[..n],
+        &mut stop_impulse[..n],
+    );
+    p.impulse = lambda;
+    p.slip = a * *v;
+    p
+}
+
+/// The largest impulse a CVT's contact holds over a step `h`.
+fn friction_bound(c: &Contact, h: f64) -> f64 {
+    c.mu * c.normal * h
+}
+
+/// Projected Gauss-Seidel on `vel` from the impulses given: the CVT rows bounded by
+/// friction and softened by creep, and the one-sided `stops` (impulse `>= 0`).
+/// Returns which rows reached the friction bound.
+#[allow(clippy::too_many_arguments)]
+fn gauss_seidel<const N: usize, const C: usize>(
+    a: &SMatrix<f64, C, N>,
+    minv: &SMatrix<f64, N, N>,
+    vel: &mut SVector<f64, N>,
+    lambda: &mut SVector<f64, C>,
+    h: f64,
+    contacts: &[Contact; C],
+    stops: &[Stop<N>],
+    stop_impulse: &mut [f64],
+) -> [bool; C] {
+    let bound: [f64; C] = std::array::from_fn(|i| friction_bound(&contacts[i], h));
     let diag: [f64; C] = std::array::from_fn(|i| {
         (a.row(i) * minv * a.row(i).transpose())[0] + contacts[i].creep / h
     });
-    let stop_diag: [f64; MAX_STOPS] = std::array::from_fn(|j| {
-        if j < n {
-            stops[j].row.dot(&(minv * stops[j].row))
-        } else {
-            0.0
-        }
-    });
-    for _ in 0..1000 {
+    let mut stop_diag = [0.0; MAX_STOPS];
+    for (d, s) in stop_diag.iter_mut().zip(stops) {
+        *d = s.row.dot(&(minv * s.row));
+    }
+    for _ in 0..GAUSS_SEIDEL_ITERATIONS {
         let mut change = 0.0f64;
         for i in 0..C {
             if diag[i] <= 0.0 {
                 continue;
             }
             let row = a.row(i);
-            let lat = (row * vel)[0] + contacts[i].creep / h * lambda[i];
-            let new = (lambda[i] - lat / diag[i]).clamp(-bound(i), bound(i));
+            let lat = (row * *vel)[0] + contacts[i].creep / h * lambda[i];
+            let new = (lambda[i] - lat / diag[i]).clamp(-bound[i], bound[i]);
             let d = new - lambda[i];
             if d != 0.0 {
-                vel += minv * row.transpose() * d;
+                *vel += minv * row.transpose() * d;
                 lambda[i] = new;
                 change = change.max(d.abs());
             }
         }
-        for (j, s) in stops[..n].iter().enumerate() {
+        for (j, s) in stops.iter().enumerate() {
             if stop_diag[j] <= 0.0 {
                 continue;
             }
-            let new = (stop_impulse[j] - (s.row.dot(&vel) - s.rhs) / stop_diag[j]).max(0.0);
+            let new = (stop_impulse[j] - (s.row.dot(vel) - s.rhs) / stop_diag[j]).max(0.0);
             let d = new - stop_impulse[j];
             if d != 0.0 {
-                vel += minv * s.row * d;
+                *vel += minv * s.row * d;
                 stop_impulse[j] = new;
                 change = change.max(d.abs());
             }
         }
-        if change <= 1e-13 * (1.0 + lambda.amax()) {
+        if change <= 1e-14 * (1.0 + lambda.amax()) {
             break;
         }
     }
-    for i in 0..C {
-        p.skid[i] = (lambda[i].abs() - bound(i)).abs() <= 1e-12 * bound(i).max(1e-300);
-    }
-    *v = vel;
-    p.impulse = lambda;
-    p.slip = a * vel;
-    p
+    std::array::from_fn(|i| (lambda[i].abs() - bound[i]).abs() <= 1e-12 * bound[i].max(1e-300))
 }
+
+/// Sweeps of the Gauss-Seidel solve at most (it stops when an impulse changes by
+/// less than 1e-14 of the largest).
+const GAUSS_SEIDEL_ITERATIONS: usize = 1000;
 
 /// One constrained velocity update of a plant with generalised velocity `v`, mass
 /// matrix `m` and generalised force `q` (applied forces plus velocity terms, of

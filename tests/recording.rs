@@ -263,11 +263,12 @@ fn an_interrupted_run_keeps_a_readable_recording_and_a_partial_csv() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until the run is under way (its partial CSV has rows), then Ctrl-C it.
+    // Wait until the run is under way (its partial CSV holds some 2000 rows of about
+    // 200 bytes, more than the 1000 samples asserted below), then Ctrl-C it.
     let partial_csv = tmp("int.csv.partial");
     let started = std::time::Instant::now();
     while std::fs::metadata(&partial_csv)
-        .map(|m| m.len() < 200_000)
+        .map(|m| m.len() < 400_000)
         .unwrap_or(true)
     {
         assert!(started.elapsed().as_secs() < 60, "the run did not start");

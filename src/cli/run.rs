@@ -162,10 +162,7 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
                 cobot::record::blueprint(&columns.coordinates, columns.physics),
             )
             .map_err(Failure::Setup)?;
-        let planned = s
-            .follower
-            .path
-            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
+        let planned = s.planned();
         let doc = settings_document(ctx, &settings, columns.physics);
         let sink = RerunSink::<N, C>::new(
             rec,

@@ -188,29 +188,7 @@ fn save_recording(
     let rec = sinks.open("cobot sweep", bp)?;
     let e = |x: rerun::RecordingStreamError| x.to_string();
     rec.set_log_time_enabled(false);
-    let planned: Vec<[f32; 3]> = match first {
-        cobot::world::AnyScenario::Jib(s) => s
-            .follower
-            .path
-            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
-            .iter()
-            .map(|p| [p[0] as f32, p[1] as f32, 0.0])
-            .collect(),
-        cobot::world::AnyScenario::Unicycle(s) => s
-            .follower
-            .path
-            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
-            .iter()
-            .map(|p| [p[0] as f32, p[1] as f32, 0.0])
-            .collect(),
-        cobot::world::AnyScenario::Scooter(s) => s
-            .follower
-            .path
-            .polyline(0.01, (s.state.sp - 1.0, s.state.sp + 20.0))
-            .iter()
-            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-            .collect(),
-    };
+    let planned = first.planned_points();
     rec.log_static(
         "sweep/planned",
         &rerun::LineStrips3D::new([planned]).with_colors([rerun::Color::from_rgb(120, 120, 120)]),

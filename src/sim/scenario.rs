@@ -48,6 +48,27 @@ pub enum AnyScenario {
 }
 
 impl AnyScenario {
+    /// [`Scenario::planned`] in the 3D task view's coordinates (the third task
+    /// coordinate up, 0 for the planar cobots).
+    pub fn planned_points(&self) -> Vec<[f32; 3]> {
+        fn points<const N: usize>(p: &[nalgebra::SVector<f64, N>]) -> Vec<[f32; 3]> {
+            p.iter()
+                .map(|p| {
+                    [
+                        p[0] as f32,
+                        p[1] as f32,
+                        if N >= 3 { p[2] as f32 } else { 0.0 },
+                    ]
+                })
+                .collect()
+        }
+        match self {
+            AnyScenario::Jib(s) => points(&s.planned()),
+            AnyScenario::Scooter(s) => points(&s.planned()),
+            AnyScenario::Unicycle(s) => points(&s.planned()),
+        }
+    }
+
     /// Runs with only the metrics recorded; the summary holds what was reached even
     /// when the run fails.
     pub fn run_with_metrics(&self, stop: Option<&AtomicBool>) -> (Result<(), RunError>, Summary) {
@@ -132,6 +153,13 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
             settings.dt,
         );
         simulate(&mut system, path, hint, settings, sink, stop)
+    }
+
+    /// The planned path as points 1 cm apart over the stretch a run starts on (from
+    /// 1 before the initial reference to 20 past it), for drawing.
+    pub fn planned(&self) -> Vec<nalgebra::SVector<f64, N>> {
+        let sp = self.state.sp;
+        self.follower.path.polyline(0.01, (sp - 1.0, sp + 20.0))
     }
 
     /// The real obstacles in the plant's world (none on the kinematic plant).

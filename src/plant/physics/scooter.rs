@@ -328,8 +328,8 @@ impl SampledPlant<3, 3> for ScooterPhysics {
             } else {
                 self.arch.constraint_rows(&r, &phi_start)
             };
-            // The obstacles' contacts at the step's start (rapier's narrow phase of the
-            // last step), solved with the CVTs' rows.
+            // The obstacles' contacts at the step's start (parry's contact query),
+            // solved with the CVTs' rows.
             let n_stops = if self.scene.is_empty() {
                 0
             } else {
@@ -356,20 +356,13 @@ impl SampledPlant<3, 3> for ScooterPhysics {
                     report.skid[i] = 1.0;
                 }
             }
-            // The constrained velocity goes into rapier's step, whose contact solve sees
-            // it (an obstacle in the way changes it there).
+            // Rapier integrates the pose under the constrained velocity (its solver is
+            // told to leave the chassis's contacts to the projection above).
             let b = &mut self.world.bodies[self.body];
             b.set_linvel(Vector::new(v.x - v.z * d.y, v.y + v.z * d.x, 0.0), true);
             b.set_angvel(Vector::new(0.0, 0.0, v.z), true);
             self.world.step();
             self.theta += wrap_pi(yaw(self.world.bodies[self.body].rotation()) - self.theta);
-            let v = if self.scene.is_empty() {
-                v
-            } else {
-                let b = &self.world.bodies[self.body];
-                let (u, w) = (b.linvel(), b.angvel().z);
-                Vector3::new(u.x + w * d.y, u.y - w * d.x, w)
-            };
             if first {
                 // The velocity half a step before the start, `2 v_0 - v_{1/2}`.
                 self.last_step_velocity = 2.0 * v_before - v;
@@ -386,15 +379,14 @@ impl SampledPlant<3, 3> for ScooterPhysics {
         report.contact_force = contact.force;
         report.clearance = contact.clearance;
         report.contact_depth = contact.depth;
-        // Slip at the pose the row reports, with the velocity there.
-        report.slip =
-            self.arch.constraint_rows(&self.config(), &self.steering()) * self.node_velocity;
-        self.direction = self.signed_direction();
+        // Slip at the pose the row reports, with the velocity there; one forward
+        // transformation for the allowed direction and the disagreement.
+        let (config, steering) = (self.config(), self.steering());
+        report.slip = self.arch.constraint_rows(&config, &steering) * self.node_velocity;
+        let fwd = self.arch.forward(&config, &steering);
+        self.direction = crate::math::continuing(&fwd.direction, &self.direction);
+        report.disagreement = fwd.disagreement;
         report.kinetic_energy = self.kinetic_energy();
-        report.disagreement = self
-            .arch
-            .forward(&self.config(), &self.steering())
-            .disagreement;
         report.steering_rate = Vector3::new(
             self.servos[0].rate,
             self.servos[1].rate,

@@ -272,6 +272,8 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
             bandwidth: 1e9,
         },
         substeps: 1,
+        payload: None,
+        gravity: 9.81,
     };
     let phi = 0.9;
     let t = arch.cvts()[0].tangent(phi);
@@ -280,8 +282,9 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     let r0 = Vector2::new(1.5, 0.0);
     let jac0 = arch.joint_jacobian(&r0);
     let dir0 = (jac0.try_inverse().unwrap() * u).normalize();
-    let mut p = JibPhysics::new(arch.clone(), spec.clone(), r0, phi, dir0).unwrap();
-    let inertia = p.inertia();
+    let inertia = JibPhysics::new(arch.clone(), spec.clone(), r0, phi, dir0)
+        .unwrap()
+        .inertia();
     let force = Vector2::new(3.0, 4.0);
     let mc = spec.cart_mass;
     // Reference: state (r, theta, w), q_dot = u w.
@@ -310,16 +313,24 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     let m_end = Matrix2::new(mc, 0.0, 0.0, inertia + mc * x[0] * x[0]);
     let ke_exact = 0.5 * x[2] * x[2] * u.dot(&(m_end * u));
     let pose_exact = Vector2::new(x[0] * x[1].cos(), x[0] * x[1].sin());
-    let dt = 1e-3;
-    for _ in 0..10_000 {
-        p.step(&force, &nalgebra::SVector::<f64, 1>::zeros(), dt)
-            .unwrap();
+    let mut errors = Vec::new();
+    for dt in [1e-3_f64, 5e-4] {
+        let mut p = JibPhysics::new(arch.clone(), spec.clone(), r0, phi, dir0).unwrap();
+        for _ in 0..(10.0 / dt).round() as usize {
+            p.step(&force, &nalgebra::SVector::<f64, 1>::zeros(), dt)
+                .unwrap();
+        }
+        let ke = p.kinetic_energy();
+        let pose = p.sensors(10.0).config;
+        let ke_err = (ke - ke_exact).abs() / ke_exact;
+        let pos_err = (pose - pose_exact).norm();
+        eprintln!("jib after 10 s at dt {dt:e}: kinetic energy {ke:.6} J vs exact {ke_exact:.6} J (rel. error {ke_err:.2e}); cart position error {pos_err:.2e} m (moved {:.3} m)", (pose_exact - r0).norm());
+        assert!(ke_err < 1e-6, "kinetic energy off by {ke_err:.3e}");
+        assert!(pos_err < 1e-6, "final position off by {pos_err:.3e} m");
+        errors.push(pos_err);
     }
-    let ke = p.kinetic_energy();
-    let pose = p.sensors(10.0).config;
-    let ke_err = (ke - ke_exact).abs() / ke_exact;
-    let pos_err = (pose - pose_exact).norm();
-    eprintln!("jib after 10 s at 1 kHz: kinetic energy {ke:.6} J vs exact {ke_exact:.6} J (rel. error {ke_err:.2e}); cart position error {pos_err:.2e} m (moved {:.3} m)", (pose_exact - r0).norm());
-    assert!(ke_err < 0.01, "kinetic energy off by {ke_err:.3e}");
-    assert!(pos_err < 0.005, "final position off by {pos_err:.3e} m");
+    // The leapfrog in joint coordinates is second order: halving dt quarters the error.
+    let order = errors[0] / errors[1];
+    eprintln!("jib position error ratio for dt halved: {order:.2}");
+    assert!(order > 3.5, "error ratio {order:.2}: not second order");
 }

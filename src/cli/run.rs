@@ -372,5 +372,17 @@ pub fn table(s: &Summary) -> String {
         );
         line("least clearance [m]", format!("{clearance:.4}"));
     }
+    if s.max_payload_swing > 0.0 {
+        line(
+            "largest payload swing [rad]",
+            format!("{:.4}", s.max_payload_swing),
+        );
+    }
+    if s.max_payload_slide > 0.0 {
+        line(
+            "payload slide on the deck [m]",
+            format!("{:.4}", s.max_payload_slide),
+        );
+    }
     out
 }

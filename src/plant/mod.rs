@@ -67,6 +67,10 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub clearance: f64,
     /// How deep the cobot is inside an obstacle, m (0 outside).
     pub contact_depth: f64,
+    /// A suspended payload's angle from the vertical, rad (0 without one).
+    pub payload_swing: f64,
+    /// How far a payload box has slid on the deck from where it started, m.
+    pub payload_slide: f64,
 }
 
 impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
@@ -83,6 +87,8 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             contact_force: 0.0,
             clearance: f64::INFINITY,
             contact_depth: 0.0,
+            payload_swing: 0.0,
+            payload_slide: 0.0,
         }
     }
 }
@@ -102,6 +108,10 @@ pub trait Physical<const N: usize, const C: usize>: Architecture<N, C> {
     /// The real obstacles the description puts in the world.
     fn obstacles(_spec: &Self::Spec) -> &[physics::Obstacle] {
         &[]
+    }
+    /// The payload the description carries, if any.
+    fn payload(_spec: &Self::Spec) -> Option<&physics::PayloadSpec> {
+        None
     }
 }
 

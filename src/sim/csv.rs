@@ -11,6 +11,7 @@ pub struct CsvSink<W: Write> {
     out: W,
     physics: bool,
     obstacles: bool,
+    payload: Option<super::PayloadColumn>,
 }
 
 impl<W: Write> CsvSink<W> {
@@ -50,6 +51,10 @@ impl<W: Write> CsvSink<W> {
             if columns.obstacles {
                 header.push_str(",contact,contact_force,clearance");
             }
+            if let Some(p) = columns.payload {
+                header.push(',');
+                header.push_str(p.name());
+            }
         }
         header.push('\n');
         out.write_all(header.as_bytes())?;
@@ -57,6 +62,7 @@ impl<W: Write> CsvSink<W> {
             out,
             physics: columns.physics,
             obstacles: columns.obstacles,
+            payload: columns.payload,
         })
     }
 
@@ -105,6 +111,9 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
             write!(o, ",{}", p.kinetic_energy)?;
             if self.obstacles {
                 write!(o, ",{},{},{}", p.contacts, p.contact_force, p.clearance)?;
+            }
+            if let Some(c) = self.payload {
+                write!(o, ",{}", c.value(p))?;
             }
         }
         writeln!(o)

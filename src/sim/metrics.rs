@@ -48,6 +48,8 @@ pub struct Metrics {
     max_penetration: f64,
     max_contact_force: f64,
     min_clearance: f64,
+    max_payload_swing: f64,
+    max_payload_slide: f64,
     last_dt: f64,
     pub events: Vec<Event>,
 }
@@ -101,6 +103,9 @@ pub struct Summary {
     pub contacts: usize,
     pub max_contact_force: f64,
     pub min_clearance: Option<f64>,
+    /// A payload's largest swing from the vertical (rad) and slide on the deck (m).
+    pub max_payload_swing: f64,
+    pub max_payload_slide: f64,
     pub events: Vec<Event>,
 }
 
@@ -130,6 +135,8 @@ impl Metrics {
             max_penetration: 0.0,
             max_contact_force: 0.0,
             min_clearance: f64::INFINITY,
+            max_payload_swing: 0.0,
+            max_payload_slide: 0.0,
             last_dt: 0.0,
             events: Vec::new(),
         }
@@ -204,6 +211,8 @@ impl Metrics {
                 .count(),
             max_contact_force: self.max_contact_force,
             min_clearance: self.min_clearance.is_finite().then_some(self.min_clearance),
+            max_payload_swing: self.max_payload_swing,
+            max_payload_slide: self.max_payload_slide,
             events: self.events.clone(),
         }
     }
@@ -258,6 +267,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
         self.last_kinetic_energy = p.kinetic_energy;
         self.max_contact_force = self.max_contact_force.max(p.contact_force);
         self.min_clearance = self.min_clearance.min(p.clearance);
+        self.max_payload_swing = self.max_payload_swing.max(p.payload_swing);
+        self.max_payload_slide = self.max_payload_slide.max(p.payload_slide);
         Ok(())
     }
 

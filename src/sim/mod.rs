@@ -193,6 +193,30 @@ pub struct Columns {
     pub physics: bool,
     /// Add the columns of real obstacles (contact, force, clearance).
     pub obstacles: bool,
+    /// Add the payload's column: `payload_swing` (rad) for a suspended load,
+    /// `payload_slide` (m) for a box.
+    pub payload: Option<PayloadColumn>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PayloadColumn {
+    Swing,
+    Slide,
+}
+
+impl PayloadColumn {
+    pub fn name(self) -> &'static str {
+        match self {
+            PayloadColumn::Swing => "payload_swing",
+            PayloadColumn::Slide => "payload_slide",
+        }
+    }
+    pub fn value<const N: usize, const C: usize>(self, p: &crate::plant::PlantReport<N, C>) -> f64 {
+        match self {
+            PayloadColumn::Swing => p.payload_swing,
+            PayloadColumn::Slide => p.payload_slide,
+        }
+    }
 }
 
 /// A consumer of a run's steps: CSV, metrics, recordings, tests.

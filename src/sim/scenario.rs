@@ -176,6 +176,15 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
             cvts: C,
             physics: self.is_physics(),
             obstacles: !self.obstacles().is_empty(),
+            payload: match &self.setup {
+                PlantSetup::Physics { spec, .. } => A::payload(spec).map(|p| match p {
+                    crate::plant::physics::PayloadSpec::Suspended { .. } => {
+                        super::PayloadColumn::Swing
+                    }
+                    crate::plant::physics::PayloadSpec::Box { .. } => super::PayloadColumn::Slide,
+                }),
+                PlantSetup::Kinematic { .. } => None,
+            },
         }
     }
 }

@@ -158,6 +158,9 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
     if !spec.obstacles.is_empty() && !physics {
         c.err("obstacles", "real obstacles are rigid bodies: they need the physics plant (sim.plant = \"physics\")".into());
     }
+    if spec.payload.is_some() && !physics {
+        c.err("payload", "a payload is a rigid body under gravity: it needs the physics plant (sim.plant = \"physics\")".into());
+    }
     if spec.fixtures.is_some() && !physics {
         c.err("fixtures", "virtual fixtures respond to the human's force: they need the physics plant (sim.plant = \"physics\")".into());
     }

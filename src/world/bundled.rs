@@ -34,6 +34,11 @@ pub const WORLDS: &[(&str, &str)] = &[
         include_str!("../../worlds/scooter_obstacle.toml"),
     ),
     (
+        "scooter_payload",
+        include_str!("../../worlds/scooter_payload.toml"),
+    ),
+    ("jib_load", include_str!("../../worlds/jib_load.toml")),
+    (
         "fault_servo_stuck",
         include_str!("../../worlds/fault_servo_stuck.toml"),
     ),

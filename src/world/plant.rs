@@ -8,7 +8,7 @@ use super::Problem;
 use crate::actuators::ServoSpec;
 use crate::path::Path;
 use crate::plant::physics::{
-    JibPhysicsSpec, Obstacle, ObstacleShape, ScooterPhysicsSpec, WheelPhysics,
+    JibPhysicsSpec, Obstacle, ObstacleShape, PayloadSpec, ScooterPhysicsSpec, WheelPhysics,
 };
 use crate::plant::{Physical, PlantSetup};
 
@@ -84,9 +84,11 @@ pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<Scooter
     }
     let servo = servo_spec(c, spec);
     let substeps = substeps(c, spec);
+    let payload = payload(c, spec, CobotKind::Scooter);
     Some(ScooterPhysicsSpec {
         rows: Default::default(),
         obstacles: obstacles(c, spec)?,
+        payload: payload?,
         mass,
         thickness,
         wheels,
@@ -118,6 +120,9 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
         & c.non_negative("plant.cvt_creep", "creep", cvt_creep);
     let servo = servo_spec(c, spec);
     let substeps = substeps(c, spec);
+    let payload = payload(c, spec, CobotKind::Jib);
+    let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
+    ok &= c.positive("plant.gravity", gravity);
     if p.mass.is_some() || p.thickness.is_some() || p.handle.is_some() {
         c.err("plant.mass", "mass, thickness and handle describe Scooter's chassis; the jib has boom_mass, boom_length and cart_mass".into());
         ok = false;
@@ -137,8 +142,101 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
         cvt_creep,
         servo: servo?,
         substeps: substeps?,
+        payload: payload?,
+        gravity,
     })
     .filter(|_| ok)
+}
+
+/// The `[payload]`, checked: a positive mass, and what its kind needs (a rope on
+/// the jib, a box on Scooter); `None` inside means no payload.
+fn payload(c: &mut Check, spec: &WorldFile, cobot: CobotKind) -> Option<Option<PayloadSpec>> {
+    let Some(p) = &spec.payload else {
+        return Some(None);
+    };
+    let mut ok = c.positive("payload.mass", p.mass);
+    let misplaced = |c: &mut Check, key: &str, kind: &str| {
+        c.err(
+            &format!("payload.{key}"),
+            format!("a {kind} payload has no {key}"),
+        );
+        false
+    };
+    let out = match p.kind {
+        PayloadKindSpec::Suspended => {
+            if cobot != CobotKind::Jib {
+                c.err(
+                    "payload.kind",
+                    "a suspended load hangs from the jib's cart; Scooter carries kind = \"box\""
+                        .into(),
+                );
+                return None;
+            }
+            for (key, given) in [
+                ("offset", p.offset.is_some()),
+                ("half_extents", p.half_extents.is_some()),
+                ("mu", p.mu.is_some()),
+            ] {
+                if given {
+                    ok &= misplaced(c, key, "suspended");
+                }
+            }
+            let Some(rope) = p.rope else {
+                c.err(
+                    "payload.rope",
+                    "a suspended load needs its rope's length, m".into(),
+                );
+                return None;
+            };
+            let swing = p.swing.unwrap_or([0.0, 0.0]);
+            ok &= c.positive("payload.rope", rope)
+                & c.finite("payload.swing.0", swing[0])
+                & c.finite("payload.swing.1", swing[1]);
+            if ok && swing[0].hypot(swing[1]) >= std::f64::consts::FRAC_PI_2 {
+                c.err(
+                    "payload.swing",
+                    "the rope's tilt from the vertical must be under pi/2 rad".into(),
+                );
+                ok = false;
+            }
+            PayloadSpec::Suspended {
+                mass: p.mass,
+                rope,
+                swing,
+            }
+        }
+        PayloadKindSpec::Box => {
+            if cobot != CobotKind::Scooter {
+                c.err(
+                    "payload.kind",
+                    "a box rides on Scooter's deck; the jib carries kind = \"suspended\"".into(),
+                );
+                return None;
+            }
+            if p.rope.is_some() {
+                ok &= misplaced(c, "rope", "box");
+            }
+            if p.swing.is_some() {
+                ok &= misplaced(c, "swing", "box");
+            }
+            let offset = p.offset.unwrap_or([0.0, 0.0]);
+            let half_extents = p.half_extents.unwrap_or(DEFAULT_PAYLOAD_HALF_EXTENTS);
+            let mu = p.mu.unwrap_or(DEFAULT_MU);
+            ok &= c.finite("payload.offset.0", offset[0])
+                & c.finite("payload.offset.1", offset[1])
+                & c.non_negative("payload.mu", "friction", mu);
+            for (i, e) in half_extents.iter().enumerate() {
+                ok &= c.positive(&format!("payload.half_extents.{i}"), *e);
+            }
+            PayloadSpec::Box {
+                mass: p.mass,
+                half_extents,
+                offset,
+                mu,
+            }
+        }
+    };
+    ok.then_some(Some(out))
 }
 
 /// Steering at the path's curvature and the operator's top speed needs about

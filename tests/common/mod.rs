@@ -100,5 +100,6 @@ pub fn rigid_scooter(
         substeps: 1,
         rows,
         obstacles: Vec::new(),
+        payload: None,
     }
 }

@@ -1,13 +1,20 @@
-//! The jib on rapier: the boom a rigid body on a revolute joint about the fixed
-//! vertical pivot axis, the cart a rigid body on a prismatic joint along the boom,
-//! and the tetrahedral CVT's coupling of `r_dot / rho` and `theta_dot` a
-//! friction-limited velocity constraint in joint space, imposed every substep.
+//! The jib on rapier: the boom a body turning about the fixed vertical pivot axis,
+//! the cart a body sliding along the boom, and the tetrahedral CVT's coupling of
+//! `r_dot / rho` and `theta_dot` a friction-limited velocity constraint in joint
+//! space, imposed every substep. The joint coordinates `(r, theta)` are the state:
+//! the step is the leapfrog of SPEC section 13 in them (velocities at half steps,
+//! the CVT's row at the steering of the step's midpoint), and the boom and cart
+//! are kinematic rapier bodies placed at the coordinates, so that rapier solves a
+//! payload's rope against the cart's true motion (the cart stays on the boom
+//! exactly: integrating its world position along a chord would drift outward by
+//! `r theta_dot^2 h^2 / 2` a step).
 
+use super::payload::{Payload, PayloadSpec};
 use super::{constrained_step, Contact};
 use crate::actuators::{Servo, ServoSpec};
 use crate::cobot::{Architecture, Jib, JointSpace, Kinematics};
 use crate::control::Sensors;
-use crate::math::{perp, wrap_pi, yaw};
+use crate::math::perp;
 use crate::operator::OperatorView;
 use crate::plant::{KinematicPlant, Physical, PlantReport, SampledPlant};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
@@ -27,6 +34,10 @@ pub struct JibPhysicsSpec {
     pub cvt_creep: f64,
     pub servo: ServoSpec,
     pub substeps: u32,
+    /// A load hanging from the cart, which the controller does not know.
+    pub payload: Option<PayloadSpec>,
+    /// Gravity on the payload, m/s^2.
+    pub gravity: f64,
 }
 
 pub struct JibPhysics {
@@ -39,14 +50,21 @@ pub struct JibPhysics {
     inertia: f64,
     contact: [Contact; 1],
     pub servo: Servo,
-    theta: f64,
-    /// Joint rates `(r_dot, theta_dot)`: the state the dynamics evolve. Rapier's body
-    /// velocities are world-frame vectors of the frame at the start of the step, so
-    /// reading `r_dot` back from them after the frame has turned would count the
-    /// centrifugal term a second time.
-    qd: Vector2<f64>,
+    /// Joint coordinates `(r, theta)`, theta unwrapped.
+    q: Vector2<f64>,
+    /// Joint rates over the last step, `q_dot_{k-1/2}`, and the second-order
+    /// estimate at the step's end, `(3 q_dot_{k-1/2} - q_dot_{k-3/2}) / 2`.
+    step_velocity: Vector2<f64>,
+    node_velocity: Vector2<f64>,
+    stepped: bool,
+    payload: Option<Payload>,
     direction: Vector2<f64>,
     report: PlantReport<2, 1>,
+}
+
+/// Rapier pose of a body at `at` turned by `theta` about z.
+fn planar_pose(at: Vector2<f64>, theta: f64) -> Pose {
+    Pose::new(Vector::new(at.x, at.y, 0.0), Vector::new(0.0, 0.0, theta))
 }
 
 impl JibPhysics {
@@ -65,43 +83,22 @@ impl JibPhysics {
                 spec.boom_length
             ));
         }
-        let p = Vector::new(arch.pivot.x, arch.pivot.y, 0.0);
-        let planar = |b: RigidBodyBuilder| {
-            b.enabled_translations(true, true, false)
-                .enabled_rotations(false, false, true)
+        let kinematic = |at: Vector2<f64>| {
+            RigidBodyBuilder::kinematic_position_based()
+                .pose(planar_pose(at, theta))
                 .can_sleep(false)
         };
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
-        let ground = world.insert_body(RigidBodyBuilder::fixed().translation(p));
         let (boom, _) = world.insert(
-            planar(
-                RigidBodyBuilder::dynamic()
-                    .translation(p)
-                    .rotation(Vector::new(0.0, 0.0, theta)),
-            ),
+            kinematic(arch.pivot),
             ColliderBuilder::cuboid(spec.boom_length / 2.0, 0.03, 0.03)
                 .translation(Vector::new(spec.boom_length / 2.0, 0.0, 0.0))
                 .mass(spec.boom_mass),
         );
-        let (s, c) = theta.sin_cos();
         let (cart, _) = world.insert(
-            planar(
-                RigidBodyBuilder::dynamic()
-                    .translation(p + Vector::new(r * c, r * s, 0.0))
-                    .rotation(Vector::new(0.0, 0.0, theta)),
-            ),
+            kinematic(config),
             ColliderBuilder::cuboid(0.1, 0.08, 0.05).mass(spec.cart_mass),
-        );
-        world.insert_impulse_joint(
-            ground,
-            boom,
-            RevoluteJointBuilder::new(Vector::Z).contacts_enabled(false),
-        );
-        world.insert_impulse_joint(
-            boom,
-            cart,
-            PrismaticJointBuilder::new(Vector::X).contacts_enabled(false),
         );
         let inertia_of = |h: RigidBodyHandle, about_origin: bool| {
             let mp = world.bodies[h].mass_properties().local_mprops;
@@ -113,6 +110,17 @@ impl JibPhysics {
             }
         };
         let inertia = inertia_of(boom, true) + inertia_of(cart, false);
+        let payload = match &spec.payload {
+            Some(p) => Some(Payload::build(
+                &mut world,
+                cart,
+                p,
+                spec.gravity,
+                0.0,
+                None,
+            )?),
+            None => None,
+        };
         let contact = [Contact {
             mu: spec.cvt_mu,
             normal: spec.cvt_preload,
@@ -128,8 +136,11 @@ impl JibPhysics {
             inertia,
             contact,
             servo,
-            theta,
-            qd: Vector2::zeros(),
+            q,
+            step_velocity: Vector2::zeros(),
+            node_velocity: Vector2::zeros(),
+            stepped: false,
+            payload,
             direction,
             report: PlantReport::default(),
         };
@@ -137,11 +148,9 @@ impl JibPhysics {
         Ok(plant)
     }
 
-    /// Joint coordinates `(r, theta)` from the bodies, and the joint rates.
+    /// Joint coordinates `(r, theta)` and the joint rates at the last step's end.
     pub fn joints(&self) -> (Vector2<f64>, Vector2<f64>) {
-        let c = self.world.bodies[self.cart].translation();
-        let r = Vector2::new(c.x - self.arch.pivot.x, c.y - self.arch.pivot.y).norm();
-        (Vector2::new(r, self.theta), self.qd)
+        (self.q, self.node_velocity)
     }
 
     /// Generalised mass matrix in `(r, theta)`: `diag(m_c, I + m_c r^2)`.
@@ -154,9 +163,18 @@ impl JibPhysics {
         )
     }
 
-    pub fn config(&self) -> Vector2<f64> {
-        let (q, _) = self.joints();
+    fn config_at(&self, q: &Vector2<f64>) -> Vector2<f64> {
         self.arch.pivot + Vector2::new(q[1].cos(), q[1].sin()) * q[0]
+    }
+
+    pub fn config(&self) -> Vector2<f64> {
+        self.config_at(&self.q)
+    }
+
+    /// The cart's twist `(x_dot, y_dot, theta_dot)` per joint rate: `B q_dot`.
+    fn cart_twist(q: &Vector2<f64>) -> SMatrix<f64, 3, 2> {
+        let (s, c) = q[1].sin_cos();
+        SMatrix::<f64, 3, 2>::new(c, -q[0] * s, s, q[0] * c, 0.0, 1.0)
     }
 
     pub fn velocity(&self) -> Vector2<f64> {
@@ -181,6 +199,19 @@ impl JibPhysics {
     /// Joint-space inertia `I + m_c r^2` and the cart mass, for the reduced model.
     pub fn inertia(&self) -> f64 {
         self.inertia
+    }
+
+    /// The payload's angle from the vertical (rad) and its kinetic plus potential
+    /// energy (J, potential from the height `start`), if there is one.
+    pub fn payload_state(&self, start: f64) -> Option<(f64, f64)> {
+        self.payload
+            .as_ref()
+            .map(|p| (p.swing(&self.world), p.energy(&self.world, start)))
+    }
+
+    /// Where the payload is (world frame, m), if there is one.
+    pub fn payload_position(&self) -> Option<[f64; 3]> {
+        self.payload.as_ref().map(|p| p.position(&self.world))
     }
 }
 
@@ -224,68 +255,89 @@ impl SampledPlant<2, 1> for JibPhysics {
             ..Default::default()
         };
         for _ in 0..n {
-            let (q, mut qd) = self.joints();
+            let q = self.q;
             let r = q[0];
             let config = self.config();
-            // Generalised force of the cart force (q_dot = J R_dot, so Q = J^-T F) and the
-            // Coriolis terms of diag(m_c, I + m_c r^2) (SPEC section 10).
+            // Generalised force of the cart force (q_dot = J R_dot, so Q = J^-T F), the
+            // payload's pull of the last step on the cart, and the Coriolis terms of
+            // diag(m_c, I + m_c r^2) at the rates estimated at this node (SPEC section 10).
             let jac = self.arch.joint_jacobian(&config);
-            let applied = jac
+            let mut applied = jac
                 .try_inverse()
                 .map(|ji| ji.transpose() * wrench)
                 .ok_or_else(|| {
                     format!("the cart reached the pivot (r = {r:.2e} m): the jib is singular there")
                 })?;
+            let b = Self::cart_twist(&q);
+            if let Some(p) = &self.payload {
+                applied += p.generalised(&b);
+            }
+            let qd = self.node_velocity;
             let mc = self.spec.cart_mass;
             let coriolis = Vector2::new(-mc * r * qd[1] * qd[1], 2.0 * mc * r * qd[0] * qd[1]);
-            let t = self.arch.cvts()[0].tangent(self.servo.angle);
+            // The row at the step's midpoint steering (the jib's row does not depend
+            // on the pose); from rest the first step kicks for half a step.
+            let phi_start = self.servo.angle;
+            self.servo.step(rates[0], h);
+            let phi_mid = 0.5 * (phi_start + self.servo.angle);
+            let t = self.arch.cvts()[0].tangent(phi_mid);
             let row: SMatrix<f64, 1, 2> = perp(&t).transpose() * self.arch.transmission(0);
-            let m_end = self.joint_mass(r + h * qd[0]);
+            let first = !self.stepped;
+            self.stepped = true;
+            let kick = if first { 0.5 * h } else { h };
+            let mut v = self.step_velocity;
+            // The energies before and after are measured at the midpoints of their
+            // steps: `r_{k-1/2}` exactly, `r_{k+1/2}` with the coming step's rate
+            // extrapolated, `2 q_dot_k - q_dot_{k-1/2}` (the last step's rate there
+            // would leave an O(h^2) mismatch a step, first order over a run).
+            let before = r - 0.5 * h * v[0];
+            let after = r + 0.5 * h * (2.0 * qd[0] - v[0]);
             let p = constrained_step(
                 &row,
                 &self.joint_mass(r),
-                &m_end,
-                &mut qd,
+                (&self.joint_mass(before), &self.joint_mass(after)),
+                &mut v,
                 &(applied - coriolis),
                 &applied,
                 h,
-                h,
+                kick,
                 &self.contact,
                 &[],
                 &mut [0.0; super::MAX_STOPS],
             )?;
-            self.qd = qd;
             report.force[0] = p.impulse[0] / h;
-            report.slip[0] = p.slip[0];
             if p.skid[0] {
                 report.skid[0] = 1.0;
             }
-            let (s, c) = self.theta.sin_cos();
-            let e_r = Vector::new(c, s, 0.0);
-            let e_t = Vector::new(-s, c, 0.0);
-            // Both bodies get the velocities of the constrained motion, the boom's centre
-            // of mass included, so that the joints have nothing left to correct.
-            let boom = &mut self.world.bodies[self.boom];
-            let com = boom.center_of_mass();
-            boom.set_linvel(
-                Vector::new(
-                    -qd[1] * (com.y - self.arch.pivot.y),
-                    qd[1] * (com.x - self.arch.pivot.x),
-                    0.0,
-                ),
-                true,
-            );
-            boom.set_angvel(Vector::new(0.0, 0.0, qd[1]), true);
-            let cart = &mut self.world.bodies[self.cart];
-            cart.set_linvel(e_r * qd[0] + e_t * (r * qd[1]), true);
-            cart.set_angvel(Vector::new(0.0, 0.0, qd[1]), true);
+            let q_next = q + v * h;
+            let at = self.config_at(&q_next);
+            self.world.bodies[self.boom]
+                .set_next_kinematic_position(planar_pose(self.arch.pivot, q_next[1]));
+            self.world.bodies[self.cart].set_next_kinematic_position(planar_pose(at, q_next[1]));
+            if let Some(p) = &mut self.payload {
+                p.before_step(&self.world, config, nalgebra::Vector3::zeros());
+            }
             self.world.step();
-            self.theta += wrap_pi(yaw(self.world.bodies[self.boom].rotation()) - self.theta);
-            self.servo.step(rates[0], h);
+            if let Some(p) = &mut self.payload {
+                p.after_step(&self.world, h);
+            }
+            self.q = q_next;
+            if first {
+                // The velocity half a step before the start, `2 q_dot_0 - q_dot_{1/2}`.
+                self.step_velocity = 2.0 * self.step_velocity - v;
+            }
+            self.node_velocity = 1.5 * v - 0.5 * self.step_velocity;
+            self.step_velocity = v;
         }
+        let t = self.arch.cvts()[0].tangent(self.servo.angle);
+        let row: SMatrix<f64, 1, 2> = perp(&t).transpose() * self.arch.transmission(0);
+        report.slip[0] = (row * self.node_velocity)[0];
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();
         report.steering_rate = SVector::<f64, 1>::new(self.servo.rate);
+        if let Some(p) = &self.payload {
+            report.payload_swing = p.swing(&self.world);
+        }
         self.report = report;
         Ok(())
     }
@@ -307,6 +359,9 @@ impl SampledPlant<2, 1> for JibPhysics {
 
 impl Physical<2, 1> for Jib {
     type Spec = JibPhysicsSpec;
+    fn payload(spec: &JibPhysicsSpec) -> Option<&PayloadSpec> {
+        spec.payload.as_ref()
+    }
     fn physics_plant(
         &self,
         spec: &JibPhysicsSpec,

@@ -15,11 +15,13 @@
 
 mod jib;
 mod obstacles;
+mod payload;
 mod projection;
 mod scooter;
 
 pub use jib::{JibPhysics, JibPhysicsSpec};
 pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene};
+pub use payload::{Payload, PayloadSpec};
 pub use projection::{
     constrained_step, project, project_with_stops, Contact, Projection, Stop, MAX_STOPS,
 };
@@ -27,6 +29,27 @@ pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 
 use crate::cobot::Unicycle;
 use crate::plant::{KinematicPlant, Physical, SampledPlant};
+
+/// The mass matrix in planar twist coordinates `(x, y, theta)` taken at a point o,
+/// of a body of mass `m` and inertia `i_com` about its centre of mass at o + d:
+/// kinetic energy `m |v_o + w x d|^2 / 2 + i_com w^2 / 2`.
+pub(crate) fn planar_mass_matrix(
+    m: f64,
+    i_com: f64,
+    d: nalgebra::Vector2<f64>,
+) -> nalgebra::Matrix3<f64> {
+    nalgebra::Matrix3::new(
+        m,
+        0.0,
+        -m * d.y,
+        0.0,
+        m,
+        m * d.x,
+        -m * d.y,
+        m * d.x,
+        i_com + m * d.norm_squared(),
+    )
+}
 
 /// The description of a cobot that has no rigid-body model yet: no value exists,
 /// so no world can ask for one (the world check says so first).

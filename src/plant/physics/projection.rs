@@ -184,7 +184,9 @@ const GAUSS_SEIDEL_ITERATIONS: usize = 1000;
 /// workless constraints restored (SPEC section 10): projecting the end-of-step
 /// velocity removes the energy of its turned part, an O(h) loss per unit time; the
 /// kinetic energy is set to the human's work along the allowed motion, less what
-/// creep dissipates. `m_end` is the mass matrix where the step ends (it differs
+/// creep dissipates. `m` is the mass matrix at the step's node (the kick and the
+/// projection's metric); `energy` holds the ones the velocities before and after
+/// are measured with, at the midpoints of the steps they belong to (they differ
 /// from `m` when the inertia depends on the configuration, as the jib's does).
 /// `kick` is how long the forces act in this step: `h`, or `h / 2` for a first step
 /// that starts from a state's own velocity (a node) rather than a step's. A
@@ -193,7 +195,7 @@ const GAUSS_SEIDEL_ITERATIONS: usize = 1000;
 pub fn constrained_step<const N: usize, const C: usize>(
     a: &SMatrix<f64, C, N>,
     m: &SMatrix<f64, N, N>,
-    m_end: &SMatrix<f64, N, N>,
+    energy: (&SMatrix<f64, N, N>, &SMatrix<f64, N, N>),
     v: &mut SVector<f64, N>,
     q: &SVector<f64, N>,
     work: &SVector<f64, N>,
@@ -206,14 +208,14 @@ pub fn constrained_step<const N: usize, const C: usize>(
     let minv = m
         .try_inverse()
         .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
-    let (v_before, ke_before) = (*v, 0.5 * v.dot(&(m * *v)));
+    let (v_before, ke_before) = (*v, 0.5 * v.dot(&(energy.0 * *v)));
     *v += minv * q * kick;
     let p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse);
     // A contact with an obstacle dissipates: only workless constraints keep the balance.
     if !p.skid.iter().any(|s| *s) && stop_impulse.iter().all(|l| *l == 0.0) {
         let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
         let target = ke_before + kick * work.dot(&(0.5 * (v_before + *v))) - creep_loss;
-        let ke_after = 0.5 * v.dot(&(m_end * *v));
+        let ke_after = 0.5 * v.dot(&(energy.1 * *v));
         if ke_after > 1e-12 && target > 0.0 {
             *v *= (target / ke_after).sqrt();
         }

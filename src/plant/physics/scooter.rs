@@ -2,7 +2,7 @@
 //! moving in the floor plane (z translation and x, y rotations locked), each
 //! steered wheel a friction-limited no-slip constraint at its contact point.
 
-use super::{constrained_step, Contact};
+use super::{constrained_step, Contact, PayloadSpec};
 use crate::actuators::{Servo, ServoSpec};
 use crate::cobot::{Kinematics, Scooter};
 use crate::control::Sensors;
@@ -38,6 +38,8 @@ pub struct ScooterPhysicsSpec {
     pub rows: RowPose,
     /// Real obstacles the chassis can hit.
     pub obstacles: Vec<super::Obstacle>,
+    /// A box on the deck, which the controller does not know.
+    pub payload: Option<super::PayloadSpec>,
 }
 
 /// The pose and steering at which a step takes the constraint rows.
@@ -74,6 +76,7 @@ pub struct ScooterPhysics {
     /// Whether a step was taken (the first starts from the built state).
     stepped: bool,
     scene: super::Scene,
+    payload: Option<super::Payload>,
     /// The contact rows of the step under way and their impulses (N s).
     stops: [super::Stop<3>; super::MAX_STOPS],
     stop_impulse: [f64; super::MAX_STOPS],
@@ -99,7 +102,9 @@ impl ScooterPhysics {
         let collider = ColliderBuilder::convex_hull(&pts)
             .ok_or("the chassis shape (the wheel triangle) is degenerate")?
             .mass(spec.mass);
-        let body = RigidBodyBuilder::dynamic()
+        // Kinematic in rapier: the chassis moves as the constrained solve below says,
+        // and a payload's contacts are solved against that motion.
+        let body = RigidBodyBuilder::kinematic_velocity_based()
             .translation(Vector::new(config.x, config.y, 0.0))
             .rotation(Vector::new(0.0, 0.0, config.z))
             .enabled_translations(true, true, false)
@@ -110,6 +115,17 @@ impl ScooterPhysics {
         world.integration_parameters.dt = 1e-3;
         let (body, chassis) = world.insert(body, collider);
         let scene = super::Scene::build(&mut world, &spec.obstacles, vec![chassis])?;
+        let payload = match &spec.payload {
+            Some(p) => Some(super::Payload::build(
+                &mut world,
+                body,
+                p,
+                spec.gravity,
+                half,
+                Some(chassis),
+            )?),
+            None => None,
+        };
         let mp = world.bodies[body].mass_properties().local_mprops;
         let com = Vector2::new(mp.local_com.x, mp.local_com.y);
         let inertia = mp.reconstruct_inertia_matrix();
@@ -136,6 +152,7 @@ impl ScooterPhysics {
             node_velocity: Vector3::zeros(),
             stepped: false,
             scene,
+            payload,
             stops: [super::Stop {
                 row: Vector3::zeros(),
                 rhs: 0.0,
@@ -181,22 +198,9 @@ impl ScooterPhysics {
         )
     }
 
-    /// The mass matrix in task coordinates with R at the reference point o and the
-    /// centre of mass at o + d: kinetic energy `m |v_o + w x d|^2 / 2 + I w^2 / 2`.
+    /// The mass matrix in task coordinates, R at the reference point.
     fn mass_about_reference(&self, i_com: f64) -> Matrix3<f64> {
-        let d = self.com_offset_world();
-        let m = self.spec.mass;
-        Matrix3::new(
-            m,
-            0.0,
-            -m * d.y,
-            0.0,
-            m,
-            m * d.x,
-            -m * d.y,
-            m * d.x,
-            i_com + m * d.norm_squared(),
-        )
+        super::planar_mass_matrix(self.spec.mass, i_com, self.com_offset_world())
     }
 
     pub fn config(&self) -> Vector3<f64> {
@@ -231,9 +235,22 @@ impl ScooterPhysics {
         crate::math::continuing(&d, &self.direction)
     }
 
+    /// The chassis's kinetic energy (a payload's is [`ScooterPhysics::payload_energy`]).
     pub fn kinetic_energy(&self) -> f64 {
         let v = self.velocity();
         0.5 * v.dot(&(self.mass_matrix * v))
+    }
+
+    /// The payload's kinetic plus potential energy (J, potential from the height
+    /// `start`), its slide on the deck (m), and its position, if there is one.
+    pub fn payload_state(&self, start: f64) -> Option<(f64, f64, [f64; 3])> {
+        self.payload.as_ref().map(|p| {
+            (
+                p.energy(&self.world, start),
+                p.slide(&self.world),
+                p.position(&self.world),
+            )
+        })
     }
 }
 
@@ -296,15 +313,27 @@ impl SampledPlant<3, 3> for ScooterPhysics {
         for _ in 0..n {
             self.mass_matrix = self.mass_about_reference(i_com);
             let r = self.config();
+            let o = Vector2::new(r.x, r.y);
             let v_before = self.step_velocity();
             // Centripetal term of a reference point off the centre of mass.
             let d = self.com_offset_world();
             let w = v_before.z;
-            let bias = Vector3::new(
+            let mut bias = Vector3::new(
                 self.spec.mass * w * w * d.x,
                 self.spec.mass * w * w * d.y,
                 0.0,
             );
+            // A box on the deck rides with the chassis in the solve; what it took
+            // beyond that over the last step comes back as its pull.
+            let (mut mass, mut applied) = (self.mass_matrix, *wrench);
+            let (mut rigid_mass, mut rigid_bias) = (Matrix3::zeros(), Vector3::zeros());
+            if let Some(p) = &self.payload {
+                rigid_mass = p.rigid_inertia(&self.world, o);
+                rigid_bias = p.rigid_bias(&self.world, o, w);
+                mass += rigid_mass;
+                bias += rigid_bias;
+                applied += p.pull();
+            }
             // The rows at the step's midpoint (SPEC section 13; McLachlan and
             // Perlmutter 2006): the steering halfway through the servos' step, and the
             // pose halfway along the step's velocity, predicted with the last step's
@@ -339,11 +368,11 @@ impl SampledPlant<3, 3> for ScooterPhysics {
             let mut v = v_before;
             let p = constrained_step(
                 &rows,
-                &self.mass_matrix,
-                &self.mass_matrix,
+                &mass,
+                (&mass, &mass),
                 &mut v,
-                &(wrench + bias),
-                wrench,
+                &(applied + bias),
+                &applied,
                 h,
                 kick,
                 &self.contacts,
@@ -361,7 +390,17 @@ impl SampledPlant<3, 3> for ScooterPhysics {
             let b = &mut self.world.bodies[self.body];
             b.set_linvel(Vector::new(v.x - v.z * d.y, v.y + v.z * d.x, 0.0), true);
             b.set_angvel(Vector::new(0.0, 0.0, v.z), true);
+            if let Some(p) = &mut self.payload {
+                p.before_step(
+                    &self.world,
+                    o,
+                    rigid_mass * (v - v_before) - rigid_bias * kick,
+                );
+            }
             self.world.step();
+            if let Some(p) = &mut self.payload {
+                p.after_step(&self.world, h);
+            }
             self.theta += wrap_pi(yaw(self.world.bodies[self.body].rotation()) - self.theta);
             if first {
                 // The velocity half a step before the start, `2 v_0 - v_{1/2}`.
@@ -387,6 +426,9 @@ impl SampledPlant<3, 3> for ScooterPhysics {
         self.direction = crate::math::continuing(&fwd.direction, &self.direction);
         report.disagreement = fwd.disagreement;
         report.kinetic_energy = self.kinetic_energy();
+        if let Some(p) = &self.payload {
+            report.payload_slide = p.slide(&self.world);
+        }
         report.steering_rate = Vector3::new(
             self.servos[0].rate,
             self.servos[1].rate,
@@ -425,5 +467,8 @@ impl Physical<3, 3> for Scooter {
     }
     fn obstacles(spec: &ScooterPhysicsSpec) -> &[super::Obstacle] {
         &spec.obstacles
+    }
+    fn payload(spec: &ScooterPhysicsSpec) -> Option<&PayloadSpec> {
+        spec.payload.as_ref()
     }
 }

@@ -37,6 +37,9 @@ pub struct WorldFile {
     /// Real obstacles the cobot can hit (physics plant).
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+    /// A payload the controller does not know (physics plant): a load on a rope
+    /// from the jib's cart, or a box on Scooter's deck.
+    pub payload: Option<PayloadFileSpec>,
     /// Virtual fixtures (physics plant). With them the controller is the fixture set
     /// (free mode, walls, guides), and `path` is only what the error columns and the
     /// metrics measure against.
@@ -483,6 +486,35 @@ impl Default for MetricsSpec {
         }
     }
 }
+
+/// A payload (physics plant); see docs/worlds.md, "Payloads".
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadFileSpec {
+    pub kind: PayloadKindSpec,
+    /// kg.
+    pub mass: f64,
+    /// Suspended: the rope's length from the cart, m.
+    pub rope: Option<f64>,
+    /// Suspended: the rope's tilt at the start, rad, toward this horizontal
+    /// direction (its length is the angle from the vertical; default [0, 0]).
+    pub swing: Option<[f64; 2]>,
+    /// Box: its centre on the deck in the chassis frame, m (default [0, 0]).
+    pub offset: Option<[f64; 2]>,
+    /// Box: half extents, m (default [0.15, 0.15, 0.1]).
+    pub half_extents: Option<[f64; 3]>,
+    /// Box: friction against the deck (default 0.8).
+    pub mu: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PayloadKindSpec {
+    Suspended,
+    Box,
+}
+
+pub const DEFAULT_PAYLOAD_HALF_EXTENTS: [f64; 3] = [0.15, 0.15, 0.1];
 
 /// One real obstacle (physics plant): a rapier body the cobot collides with.
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -1,0 +1,288 @@
+//! Payloads the controller does not know: a load hanging from the jib's cart on a
+//! rope, a box riding on Scooter's deck. Each is a dynamic rapier body under
+//! gravity; rapier solves its joint (the rope, a spherical joint) or its contacts
+//! with the deck (with friction, so the box can slide), against the cobot's body,
+//! which is kinematic in rapier: its motion is the plant's constrained solve.
+//!
+//! The coupling back to the cobot is partitioned, one substep behind: the impulse
+//! rapier gave the payload over a step (its momentum change less gravity's) is
+//! the reaction on the carrier in the next solve. A box that sticks to the deck
+//! would make that lag ring (the reaction of a velocity-matching contact, fed back
+//! late, alternates in sign when the box is heavy against the cobot), so a box's
+//! rigid inertia rides with the carrier in the solve ([`Payload::rigid_inertia`])
+//! and only the impulse beyond following the deck rigidly is fed back: nothing
+//! while the box sticks, the friction force while it slides. A rope's load hangs;
+//! its pull is a smooth function of the swing, fed back as it is.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+use rapier3d_f64::prelude::*;
+
+/// A payload as the world file describes it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PayloadSpec {
+    /// A point load of `mass` (kg) on a rope of length `rope` (m) from the carrier,
+    /// the rope tilted at the start by `|swing|` rad from the vertical toward the
+    /// horizontal direction of `swing`.
+    Suspended {
+        mass: f64,
+        rope: f64,
+        swing: [f64; 2],
+    },
+    /// A box of `mass` (kg) and `half_extents` (m) on the deck, its centre at
+    /// `offset` (m, carrier frame), held by friction `mu` against the deck.
+    Box {
+        mass: f64,
+        half_extents: [f64; 3],
+        offset: [f64; 2],
+        mu: f64,
+    },
+}
+
+impl PayloadSpec {
+    pub fn mass(&self) -> f64 {
+        match self {
+            PayloadSpec::Suspended { mass, .. } | PayloadSpec::Box { mass, .. } => *mass,
+        }
+    }
+}
+
+/// The load of a rope, a small ball (its rotational inertia is negligible beside
+/// the rope's lever).
+const LOAD_RADIUS: f64 = 0.05;
+
+/// A payload in one rapier world.
+#[derive(Clone, Debug)]
+pub struct Payload {
+    pub spec: PayloadSpec,
+    body: RigidBodyHandle,
+    carrier: RigidBodyHandle,
+    gravity: f64,
+    /// Momentum before the step under way: linear, and angular about the centre
+    /// of mass (world frame), with the centre of mass then.
+    before: (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    /// The point the carrier's twist is taken at over that step, and the impulse its
+    /// solve gave the payload's rigid inertia.
+    deck: (Vector2<f64>, Vector3<f64>),
+    /// The reaction on the carrier over the last step, in carrier twist
+    /// coordinates at the point given to [`Payload::after_step`]: (Fx, Fy, Mz), N and N m.
+    pull: Vector3<f64>,
+    /// Where the box started in the carrier's frame.
+    start_offset: Vector2<f64>,
+}
+
+fn v3(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+impl Payload {
+    /// Adds the payload to `world`, attached to (or resting on) `carrier`, whose
+    /// top face is at height `deck` (m) for a box. World gravity becomes `-g z`;
+    /// the cobot's own bodies are kinematic and do not feel it.
+    pub fn build(
+        world: &mut PhysicsWorld,
+        carrier: RigidBodyHandle,
+        spec: &PayloadSpec,
+        gravity: f64,
+        deck: f64,
+        carrier_collider: Option<ColliderHandle>,
+    ) -> Result<Self, String> {
+        world.gravity = Vector::new(0.0, 0.0, -gravity);
+        // One solver substep: rapier's further substeps end with a relaxation pass
+        // whose velocity the payload has not moved with, and the momentum balance
+        // below needs the velocity the step moved it by.
+        world.integration_parameters.num_solver_iterations = 1;
+        let pose = *world.bodies[carrier].position();
+        let (body, start_offset) = match spec {
+            PayloadSpec::Suspended { mass, rope, swing } => {
+                let tilt = swing[0].hypot(swing[1]);
+                let toward = if tilt > 0.0 {
+                    Vector::new(swing[0] / tilt, swing[1] / tilt, 0.0)
+                } else {
+                    Vector::ZERO
+                };
+                let hang = (toward * tilt.sin() - Vector::Z * tilt.cos()) * *rope;
+                let at = pose.translation + hang;
+                let (body, _) = world.insert(
+                    RigidBodyBuilder::dynamic().translation(at).can_sleep(false),
+                    ColliderBuilder::ball(LOAD_RADIUS).mass(*mass),
+                );
+                world.insert_impulse_joint(
+                    carrier,
+                    body,
+                    SphericalJointBuilder::new()
+                        .local_anchor1(Vector::ZERO)
+                        .local_anchor2(-hang)
+                        .contacts_enabled(false),
+                );
+                (body, Vector2::zeros())
+            }
+            PayloadSpec::Box {
+                mass,
+                half_extents: e,
+                offset,
+                mu,
+            } => {
+                let local = Vector::new(offset[0], offset[1], deck + e[2]);
+                let at = pose.transform_point(local);
+                let collider = ColliderBuilder::cuboid(e[0], e[1], e[2])
+                    .mass(*mass)
+                    .friction(*mu)
+                    .friction_combine_rule(CoefficientCombineRule::Min)
+                    .restitution(0.0);
+                let (body, _) = world.insert(
+                    RigidBodyBuilder::dynamic()
+                        .translation(at)
+                        .rotation(pose.rotation.to_scaled_axis())
+                        .can_sleep(false),
+                    collider,
+                );
+                if let Some(c) = carrier_collider {
+                    // The deck's own friction is the box's: the combine rule takes the least.
+                    world.colliders[c].set_friction(f64::MAX);
+                }
+                (body, Vector2::new(offset[0], offset[1]))
+            }
+        };
+        let mut p = Payload {
+            spec: spec.clone(),
+            body,
+            carrier,
+            gravity,
+            before: (Vector3::zeros(), Vector3::zeros(), Vector3::zeros()),
+            deck: (Vector2::zeros(), Vector3::zeros()),
+            pull: Vector3::zeros(),
+            start_offset,
+        };
+        p.before = p.momentum(world);
+        Ok(p)
+    }
+
+    fn mass(&self) -> f64 {
+        self.spec.mass()
+    }
+
+    /// Linear momentum, angular momentum about the centre of mass, centre of mass.
+    fn momentum(&self, world: &PhysicsWorld) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let b = &world.bodies[self.body];
+        let mp = b.mass_properties().local_mprops;
+        let inertia = mp.reconstruct_inertia_matrix();
+        let rot = *b.rotation();
+        let l_local = inertia * (rot.inverse() * b.angvel());
+        (
+            v3(b.linvel()) * mp.mass(),
+            v3(rot * l_local),
+            v3(b.center_of_mass()),
+        )
+    }
+
+    /// Rigid inertia the carrier's solve carries, about `point` in carrier twist
+    /// coordinates `(x, y, theta)`: the box's (it rides the deck), none for a rope.
+    pub fn rigid_inertia(&self, world: &PhysicsWorld, point: Vector2<f64>) -> Matrix3<f64> {
+        match self.spec {
+            PayloadSpec::Suspended { .. } => Matrix3::zeros(),
+            PayloadSpec::Box { .. } => {
+                let b = &world.bodies[self.body];
+                let mp = b.mass_properties().local_mprops;
+                let c = b.center_of_mass();
+                let d = Vector2::new(c.x, c.y) - point;
+                super::planar_mass_matrix(mp.mass(), mp.reconstruct_inertia_matrix().z_axis.z, d)
+            }
+        }
+    }
+
+    /// The centripetal force the rigid inertia needs at the carrier's turning rate
+    /// `w` (the term a solve with [`Payload::rigid_inertia`] adds to its forces).
+    pub fn rigid_bias(&self, world: &PhysicsWorld, point: Vector2<f64>, w: f64) -> Vector3<f64> {
+        match self.spec {
+            PayloadSpec::Suspended { .. } => Vector3::zeros(),
+            PayloadSpec::Box { mass, .. } => {
+                let c = world.bodies[self.body].center_of_mass();
+                let d = Vector2::new(c.x, c.y) - point;
+                Vector3::new(mass * w * w * d.x, mass * w * w * d.y, 0.0)
+            }
+        }
+    }
+
+    /// Call before `world.step()`, with the point the carrier's twist coordinates
+    /// are taken at and the impulse the carrier's solve gave the payload's rigid
+    /// inertia over the step (`M_p (v_k - v_{k-1}) - kick * bias_p`; zero for a rope).
+    pub fn before_step(&mut self, world: &PhysicsWorld, point: Vector2<f64>, rigid: Vector3<f64>) {
+        self.before = self.momentum(world);
+        self.deck = (point, rigid);
+    }
+
+    /// Call after `world.step()`: the reaction on the carrier over the step `h`, as a
+    /// wrench at the point given to `before_step`, less what the carrier's solve
+    /// already gave the payload's rigid inertia. Both sides count the same momentum,
+    /// so over many steps their difference telescopes: nothing is lost or made.
+    pub fn after_step(&mut self, world: &PhysicsWorld, h: f64) {
+        let (p0, l0, c0) = self.before;
+        let (p1, l1, _) = self.momentum(world);
+        // What rapier's joint or contacts gave the payload: its momentum change less
+        // gravity's impulse (vertical, so only the floor-plane part is kept).
+        let impulse = p1 - p0;
+        let (o, rigid) = self.deck;
+        let d = Vector2::new(c0.x - o.x, c0.y - o.y);
+        let moment = d.x * impulse.y - d.y * impulse.x + (l1.z - l0.z);
+        self.pull = -(Vector3::new(impulse.x, impulse.y, moment) - rigid) / h;
+    }
+
+    /// The reaction of the last step, in carrier twist coordinates: `B^T pull` is
+    /// the generalised force for a carrier whose twist is `B q_dot`.
+    pub fn pull(&self) -> Vector3<f64> {
+        self.pull
+    }
+
+    /// The generalised force on coordinates whose carrier twist is `b q_dot`.
+    pub fn generalised<const N: usize>(&self, b: &SMatrix<f64, 3, N>) -> SVector<f64, N> {
+        b.transpose() * self.pull
+    }
+
+    /// The rope's angle from the vertical, rad (0 for a box).
+    pub fn swing(&self, world: &PhysicsWorld) -> f64 {
+        match self.spec {
+            PayloadSpec::Suspended { .. } => {
+                let top = world.bodies[self.carrier].translation();
+                let load = world.bodies[self.body].translation();
+                let d = top - load;
+                (d.x.hypot(d.y)).atan2(d.z)
+            }
+            PayloadSpec::Box { .. } => 0.0,
+        }
+    }
+
+    /// How far the box has slid on the deck from where it started, m (0 for a rope).
+    pub fn slide(&self, world: &PhysicsWorld) -> f64 {
+        match self.spec {
+            PayloadSpec::Suspended { .. } => 0.0,
+            PayloadSpec::Box { .. } => {
+                let carrier = world.bodies[self.carrier].position();
+                let at = carrier.inverse_transform_point(world.bodies[self.body].translation());
+                (Vector2::new(at.x, at.y) - self.start_offset).norm()
+            }
+        }
+    }
+
+    /// The payload's kinetic energy plus its potential energy above its start, J.
+    pub fn energy(&self, world: &PhysicsWorld, start_height: f64) -> f64 {
+        let b = &world.bodies[self.body];
+        let m = self.mass();
+        let v = b.linvel();
+        let mp = b.mass_properties().local_mprops;
+        let w_local = b.rotation().inverse() * b.angvel();
+        let rot_ke = 0.5 * w_local.dot(mp.reconstruct_inertia_matrix() * w_local);
+        0.5 * m * v.length_squared()
+            + rot_ke
+            + m * self.gravity * (b.translation().z - start_height)
+    }
+
+    pub fn height(&self, world: &PhysicsWorld) -> f64 {
+        world.bodies[self.body].translation().z
+    }
+
+    /// Where the payload is: its centre, m (world frame).
+    pub fn position(&self, world: &PhysicsWorld) -> [f64; 3] {
+        let t = world.bodies[self.body].translation();
+        [t.x, t.y, t.z]
+    }
+}

@@ -1,0 +1,377 @@
+//! Payloads the controller does not know, solved by rapier against the cobot's
+//! constrained motion: a load on a rope from the jib's cart swings at the exact
+//! frequencies of SPEC section 14; a box on Scooter's deck rides with it or
+//! slides at the exact accelerations of a friction-limited contact.
+
+mod common;
+
+use cobot::actuators::ServoSpec;
+use cobot::cobot::{Architecture, Jib, JointSpace, Kinematics, Scooter};
+use cobot::plant::physics::{JibPhysics, JibPhysicsSpec, PayloadSpec, RowPose, ScooterPhysics};
+use cobot::plant::SampledPlant;
+use nalgebra::{SVector, Vector2, Vector3};
+
+const G: f64 = 9.81;
+
+fn ideal_servo() -> ServoSpec {
+    ServoSpec {
+        rate_limit: 1e9,
+        accel_limit: 1e12,
+        bandwidth: 1e9,
+    }
+}
+
+/// The jib at `(1.5, 0)` with its CVT held at `phi`, rigid (no creep, no skid), a
+/// load of `load` kg on a 1 m rope tilted by 0.02 rad toward `toward` (a task
+/// direction: `Some(true)` the allowed one, `Some(false)` across it).
+fn jib_with_load(
+    phi: f64,
+    masses: (f64, f64),
+    load: f64,
+    along: bool,
+) -> (JibPhysics, Vector2<f64>, f64) {
+    let arch = Jib {
+        rho: 0.8,
+        pivot: Vector2::zeros(),
+    };
+    let r0 = Vector2::new(1.5, 0.0);
+    let u = arch.transmission(0).try_inverse().unwrap() * arch.cvts()[0].tangent(phi);
+    let dir = (arch.joint_jacobian(&r0).try_inverse().unwrap() * u).normalize();
+    let swing_dir = if along {
+        dir
+    } else {
+        Vector2::new(-dir.y, dir.x)
+    };
+    let tilt = 0.02;
+    let spec = JibPhysicsSpec {
+        boom_mass: masses.0,
+        boom_length: 3.0,
+        cart_mass: masses.1,
+        cvt_mu: 100.0,
+        cvt_preload: 1e6,
+        cvt_creep: 0.0,
+        servo: ideal_servo(),
+        substeps: 1,
+        payload: Some(PayloadSpec::Suspended {
+            mass: load,
+            rope: 1.0,
+            swing: [swing_dir.x * tilt, swing_dir.y * tilt],
+        }),
+        gravity: G,
+    };
+    let p = JibPhysics::new(arch, spec, r0, phi, dir).unwrap();
+    let m_eff = dir.dot(&(p.task_inertia() * dir));
+    (p, swing_dir, m_eff)
+}
+
+/// Angular frequency of the load's horizontal offset from the cart along `e`, from
+/// its upward zero crossings over `seconds` (linear interpolation between steps).
+/// Returns the frequency and how many periods it spans.
+fn swing_frequency(p: &mut JibPhysics, e: Vector2<f64>, seconds: f64) -> (f64, usize) {
+    let dt = 1e-3;
+    let offset = |p: &JibPhysics| {
+        let l = p.payload_position().unwrap();
+        let c = p.config();
+        (l[0] - c.x) * e.x + (l[1] - c.y) * e.y
+    };
+    let mut crossings = Vec::new();
+    let mut prev = offset(p);
+    let steps = (seconds / dt) as usize;
+    for k in 0..steps {
+        p.step(&Vector2::zeros(), &SVector::<f64, 1>::zeros(), dt)
+            .unwrap();
+        let now = offset(p);
+        if prev < 0.0 && now >= 0.0 {
+            crossings.push((k as f64 + prev / (prev - now)) * dt);
+        }
+        prev = now;
+    }
+    let periods = crossings.len() - 1;
+    let period = (crossings[periods] - crossings[0]) / periods as f64;
+    (2.0 * std::f64::consts::PI / period, periods)
+}
+
+#[test]
+fn a_load_under_a_cart_held_fixed_swings_at_sqrt_g_over_l() {
+    // A cobot a million times heavier than its load: the cart does not move.
+    let (mut p, e, m_eff) = jib_with_load(0.9, (1e7, 1e7), 2.0, true);
+    assert!(m_eff > 1e6, "effective mass {m_eff}");
+    let (w, periods) = swing_frequency(&mut p, e, 12.0);
+    let exact = G.sqrt();
+    let err = (w - exact).abs() / exact;
+    eprintln!("cart held: {w:.5} rad/s over {periods} periods vs sqrt(g/L) = {exact:.5} ({err:.2e} relative)");
+    assert!(periods >= 5, "{periods} periods");
+    assert!(err < 0.005, "swing frequency off by {err:.3e}");
+}
+
+#[test]
+fn along_the_allowed_direction_cart_and_load_swing_together() {
+    let mut compared = 0;
+    // A radial motion (the CVT lets only r change) and a turning one.
+    for phi in [0.0, 0.9] {
+        let (mut p, e, m_eff) = jib_with_load(phi, (15.0, 10.0), 5.0, true);
+        let (w, periods) = swing_frequency(&mut p, e, 12.0);
+        let exact = (G * (1.0 + 5.0 / m_eff)).sqrt();
+        let err = (w - exact).abs() / exact;
+        eprintln!("along the allowed direction, phi {phi}: M = {m_eff:.3} kg, {w:.5} rad/s over {periods} periods vs sqrt((g/L)(1 + m/M)) = {exact:.5} ({err:.2e} relative; the held cart's is {:.5})", G.sqrt());
+        assert!(periods >= 5, "{periods} periods");
+        assert!(err < 0.005, "coupled swing frequency off by {err:.3e}");
+        // The coupling is visible: the free cart's frequency is not the held one's.
+        assert!((w - G.sqrt()).abs() / G.sqrt() > 0.05);
+        compared += 1;
+    }
+    assert_eq!(compared, 2);
+}
+
+#[test]
+fn across_the_allowed_direction_the_cvt_holds_the_cart() {
+    let (mut p, e, _) = jib_with_load(0.9, (15.0, 10.0), 5.0, false);
+    let start = p.config();
+    let (w, periods) = swing_frequency(&mut p, e, 12.0);
+    let exact = G.sqrt();
+    let err = (w - exact).abs() / exact;
+    let moved = (p.config() - start).norm();
+    eprintln!("across the allowed direction: {w:.5} rad/s over {periods} periods vs sqrt(g/L) = {exact:.5} ({err:.2e} relative); the cart moved {moved:.2e} m");
+    assert!(err < 0.005, "swing frequency off by {err:.3e}");
+    // Across it the load's pull has no component along the allowed motion to first
+    // order: the cart stays within a small fraction of the 2 cm swing.
+    assert!(moved < 2e-3, "the cart moved {moved:.3e} m");
+}
+
+/// Scooter rolling straight along x (every wheel steered along x), pushed along x,
+/// with a box of 15 kg (10 cm cube) on its deck held by friction `mu`.
+fn scooter_with_box(mu: f64) -> ScooterPhysics {
+    let arch = Scooter::default();
+    let mut spec = common::rigid_scooter(RowPose::Midpoint);
+    spec.payload = Some(PayloadSpec::Box {
+        mass: 15.0,
+        half_extents: [0.05, 0.05, 0.05],
+        offset: [0.0, 0.0],
+        mu,
+    });
+    let t = Vector3::new(1.0, 0.0, 0.0);
+    let phi = arch.steering_for(&Vector3::zeros(), &t, &Vector3::zeros());
+    ScooterPhysics::new(arch, spec, Vector3::zeros(), phi, t).unwrap()
+}
+
+/// Pushes with `force` along x for `seconds`; returns the chassis's speed and the
+/// box's, from the chassis's and the box's positions over the last second.
+fn push(p: &mut ScooterPhysics, force: f64, seconds: f64) -> (f64, f64, f64) {
+    let dt = 1e-3;
+    let steps = (seconds / dt) as usize;
+    for _ in 0..steps {
+        p.step(&Vector3::new(force, 0.0, 0.0), &Vector3::zeros(), dt)
+            .unwrap();
+    }
+    let (_, slide, at) = p.payload_state(0.0).unwrap();
+    (p.velocity().x, slide, at[0])
+}
+
+#[test]
+fn a_box_that_grips_the_deck_rides_as_part_of_the_chassis() {
+    let mut p = scooter_with_box(0.8);
+    let (f, t) = (35.0, 2.0);
+    let (v, slide, box_x) = push(&mut p, f, t);
+    // The pair moves as one body of 35 kg: a = F / (m_c + m_b) = 1 m/s^2.
+    let exact = f / 35.0 * t;
+    let err = (v - exact).abs() / exact;
+    let x = p.config().x;
+    eprintln!("box gripping: speed {v:.6} m/s vs {exact:.6} ({err:.2e} relative); slid {slide:.2e} m; box at x = {box_x:.6}, chassis at {x:.6}");
+    assert!(err < 1e-3, "speed off by {err:.3e}");
+    assert!(slide < 1e-3, "the box slid {slide:.3e} m");
+    // Without the box the chassis would be at 35 / 20 m/s^2 after 2 s.
+    assert!((v - f / 20.0 * t).abs() > 1.0);
+}
+
+#[test]
+fn a_box_on_a_slippery_deck_slides_back_under_kinetic_friction() {
+    let mu = 0.05;
+    let mut p = scooter_with_box(mu);
+    // 0.3 s: the box slides 5 cm back, and stays on the deck (its edge is 12.5 cm
+    // behind the reference point).
+    let (f, t) = (40.0, 0.3);
+    let (v, slide, _) = push(&mut p, f, t);
+    // The box slides from the start (a common 40/35 m/s^2 would need mu > 0.117):
+    // the chassis feels F - mu m_b g, the box is pulled at mu g.
+    let a_chassis = (f - mu * 15.0 * G) / 20.0;
+    let exact = a_chassis * t;
+    let err = (v - exact).abs() / exact;
+    let slid_exact = 0.5 * (a_chassis - mu * G) * t * t;
+    let slide_err = (slide - slid_exact).abs() / slid_exact;
+    eprintln!("box sliding: chassis speed {v:.6} m/s vs {exact:.6} ({err:.2e} relative); slid {slide:.5} m vs {slid_exact:.5} ({slide_err:.2e})");
+    assert!(err < 5e-3, "chassis speed off by {err:.3e}");
+    assert!(slide_err < 5e-3, "slide off by {slide_err:.3e}");
+}
+
+fn metrics<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    s: &cobot::world::Scenario<A, N, C>,
+) -> cobot::sim::Summary {
+    let mut m = cobot::sim::Metrics::new(s.metrics);
+    s.run(&s.settings, &mut m, None)
+        .unwrap_or_else(|e| panic!("{e}"));
+    m.summary(0.0)
+}
+
+fn jib_world(text: &str, set: &[(&str, &str)]) -> cobot::world::Scenario<Jib, 2, 1> {
+    let set: Vec<(String, String)> = set
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    match cobot::world::World::from_text("jib_load.toml", text, &set)
+        .and_then(|w| w.build())
+        .unwrap_or_else(|e| panic!("{e}"))
+    {
+        cobot::world::AnyScenario::Jib(s) => s,
+        _ => panic!("not a jib world"),
+    }
+}
+
+/// `jib_load`: the line `y = x - 1` with a 20 kg load on a 1 m rope, and the same
+/// world without it. The CVT holds the path whatever pulls the cart: the path error
+/// is the creep's in both; the load shows in the swing and in the speed.
+#[test]
+fn the_jib_holds_its_line_with_a_swinging_load_it_does_not_know() {
+    let text = common::bundled("jib_load");
+    let start = text.find("[payload]").unwrap();
+    let end = start + text[start..].find("[path]").unwrap();
+    let bare = format!("{}{}", &text[..start], &text[end..]);
+    let loaded = jib_world(text, &[]);
+    let with = metrics(&loaded);
+    let without = metrics(&jib_world(&bare, &[]));
+    eprintln!(
+        "jib_load: rms distance to the path {:.3e} m with the 20 kg load, {:.3e} m without; largest |dR| {:.3e} / {:.3e} m; largest swing {:.4} rad; constraint force {:.2} / {:.2} N",
+        with.rms_distance_after_settling.unwrap(), without.rms_distance_after_settling.unwrap(), with.max_error_after_settling.unwrap(), without.max_error_after_settling.unwrap(),
+        with.max_payload_swing, with.max_constraint_force, without.max_constraint_force
+    );
+    assert!(
+        with.max_payload_swing > 0.05,
+        "swing {}",
+        with.max_payload_swing
+    );
+    assert_eq!(without.max_payload_swing, 0.0);
+    for s in [&with, &without] {
+        assert!(
+            s.rms_distance_after_settling.unwrap() < 1e-4
+                && s.max_error_after_settling.unwrap() < 1e-3,
+            "{s:?}"
+        );
+        assert_eq!(s.skids, 0);
+    }
+    // The load is felt: its pull changes what the CVT carries.
+    assert!((with.max_constraint_force - without.max_constraint_force).abs() > 1.0);
+    // The CSV has the swing column and it matches the summary's largest.
+    let sink = common::run(&loaded).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let largest = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.payload_swing)
+        .fold(0.0, f64::max);
+    assert_eq!(largest, with.max_payload_swing);
+    assert_eq!(
+        loaded.coordinates().payload.map(|p| p.name()),
+        Some("payload_swing")
+    );
+    // A sweep can vary the payload: a lighter load swings the same way, pulls less.
+    let light = metrics(&jib_world(text, &[("payload.mass", "2.0")]));
+    assert!(light.max_payload_swing > 0.05);
+}
+
+/// `scooter_payload`: a 15 kg box the controller does not know rides round the
+/// circle without sliding, and the chassis still follows the path.
+#[test]
+fn scooter_carries_a_box_round_its_circle() {
+    let s = common::scooter("scooter_payload", &[]);
+    let with = metrics(&s);
+    let without = metrics(&common::scooter("scooter_push", &[]));
+    eprintln!(
+        "scooter_payload: slid {:.2e} m; rms distance {:.3e} m (without the box {:.3e}); final error {:.3e} / {:.3e}; constraint force {:.2} / {:.2} N",
+        with.max_payload_slide, with.rms_distance_after_settling.unwrap(), without.rms_distance_after_settling.unwrap(), with.final_error,
+        without.final_error, with.max_constraint_force, without.max_constraint_force
+    );
+    assert!(
+        with.max_payload_slide < 1e-3,
+        "slid {}",
+        with.max_payload_slide
+    );
+    assert!(with.rms_distance_after_settling.unwrap() < 1e-3 && with.skids == 0);
+    assert!(with.max_constraint_force > without.max_constraint_force);
+}
+
+#[test]
+fn payload_mistakes_are_named() {
+    let jib = common::bundled("jib_load");
+    let scooter = common::bundled("scooter_payload");
+    let mut refused = 0;
+    for (text, from, to, key, words) in [
+        (
+            jib,
+            "mass = 20.0            # kg\nrope",
+            "mass = -1.0\nrope",
+            "payload.mass",
+            "positive",
+        ),
+        (
+            jib,
+            "rope = 1.0             # m, from the cart",
+            "",
+            "payload.rope",
+            "rope's length",
+        ),
+        (
+            jib,
+            "kind = \"suspended\"",
+            "kind = \"box\"",
+            "payload.kind",
+            "Scooter's deck",
+        ),
+        (
+            jib,
+            "rope = 1.0 ",
+            "swing = [2.0, 0.0]\nrope = 1.0 ",
+            "payload.swing",
+            "under pi/2",
+        ),
+        (
+            jib,
+            "plant = \"physics\"",
+            "plant = \"kinematic\"",
+            "payload",
+            "physics plant",
+        ),
+        (
+            scooter,
+            "kind = \"box\"",
+            "kind = \"suspended\"",
+            "payload.kind",
+            "jib's cart",
+        ),
+        (scooter, "mu = 0.5 ", "mu = -0.5 ", "payload.mu", "friction"),
+        (
+            scooter,
+            "mu = 0.5 ",
+            "rope = 1.0\nmu = 0.5 ",
+            "payload.rope",
+            "no rope",
+        ),
+        (
+            scooter,
+            "half_extents = [0.1, 0.1, 0.08]",
+            "half_extents = [0.1, 0.0, 0.08]",
+            "payload.half_extents.1",
+            "positive",
+        ),
+    ] {
+        assert!(text.contains(from), "{key}: {from}");
+        let edited = text.replacen(from, to, 1);
+        let err = match cobot::world::World::from_text("p.toml", &edited, &[]) {
+            Ok(w) => match w.build() {
+                Ok(_) => panic!("{key}: accepted"),
+                Err(e) => e.to_string(),
+            },
+            Err(e) => e.to_string(),
+        };
+        assert!(err.contains(key) && err.contains(words), "{key}: {err}");
+        refused += 1;
+    }
+    assert_eq!(refused, 9);
+}

@@ -396,3 +396,43 @@ fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
     let rows: usize = d.chunks["/events"].iter().map(|c| c.num_rows()).sum();
     assert_eq!(rows, 4, "start, two switches and the end");
 }
+
+#[test]
+fn a_payload_run_records_the_load_and_its_rope_beside_the_cart() {
+    let (rrd, csv) = (tmp("load.rrd"), tmp("load.csv"));
+    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .args([
+            "run",
+            "jib_load",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = decode(&rrd);
+    let rows = |e: &str| -> usize {
+        d.chunks
+            .get(e)
+            .unwrap_or_else(|| panic!("no {e}; have {:?}", d.chunks.keys().collect::<Vec<_>>()))
+            .iter()
+            .map(|c| c.num_rows())
+            .sum()
+    };
+    let cart = rows("/floor/cart");
+    assert!(cart > 100, "{cart} floor rows");
+    assert_eq!(rows("/floor/payload"), cart);
+    assert_eq!(rows("/floor/payload/rope"), cart);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.last(), Some(&"payload_swing"));
+    let largest = text
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    assert!(largest > 0.05 && largest < 0.5, "largest swing {largest}");
+}

@@ -71,6 +71,8 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub payload_swing: f64,
     /// How far a payload box has slid on the deck from where it started, m.
     pub payload_slide: f64,
+    /// Where the payload's centre is (world frame, m), if there is one.
+    pub payload_position: Option<[f64; 3]>,
 }
 
 impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
@@ -89,6 +91,7 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             contact_depth: 0.0,
             payload_swing: 0.0,
             payload_slide: 0.0,
+            payload_position: None,
         }
     }
 }

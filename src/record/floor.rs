@@ -17,6 +17,9 @@ pub(super) struct FloorRows {
     booms: Vec<[[f32; 3]; 2]>,
     force_origins: Vec<[f32; 3]>,
     force_vectors: Vec<[f32; 3]>,
+    /// A payload's centre, and the line from the cobot's point to it (a rope).
+    payloads: Vec<[f32; 3]>,
+    ropes: Vec<[[f32; 3]; 2]>,
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
@@ -95,6 +98,11 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             }
             Body::Point => f.translations.push(at),
         }
+        if let Some(p) = row.plant.payload_position {
+            let p = [p[0] as f32, p[1] as f32, p[2] as f32];
+            f.payloads.push(p);
+            f.ropes.push([at, p]);
+        }
         let w = &row.plant.wrench;
         f.force_origins.push(at);
         f.force_vectors
@@ -159,6 +167,24 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                     index(),
                     rerun::Points3D::update_fields()
                         .with_positions(f.translations.iter().copied())
+                        .columns_of_unit_batches()?,
+                )?;
+            }
+        }
+        if f.payloads.len() == n {
+            rec.send_columns(
+                "floor/payload",
+                index(),
+                rerun::Points3D::update_fields()
+                    .with_positions(f.payloads.iter().copied())
+                    .columns_of_unit_batches()?,
+            )?;
+            if matches!(self.body, Body::Boom { .. }) {
+                rec.send_columns(
+                    "floor/payload/rope",
+                    index(),
+                    rerun::LineStrips3D::update_fields()
+                        .with_strips(f.ropes.iter().copied())
                         .columns_of_unit_batches()?,
                 )?;
             }

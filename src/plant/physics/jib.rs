@@ -145,6 +145,10 @@ impl JibPhysics {
             report: PlantReport::default(),
         };
         plant.direction = plant.signed_direction();
+        if let Some(p) = &plant.payload {
+            plant.report.payload_swing = p.swing(&plant.world);
+            plant.report.payload_position = Some(p.position(&plant.world));
+        }
         Ok(plant)
     }
 
@@ -337,6 +341,7 @@ impl SampledPlant<2, 1> for JibPhysics {
         report.steering_rate = SVector::<f64, 1>::new(self.servo.rate);
         if let Some(p) = &self.payload {
             report.payload_swing = p.swing(&self.world);
+            report.payload_position = Some(p.position(&self.world));
         }
         self.report = report;
         Ok(())

@@ -163,6 +163,7 @@ impl ScooterPhysics {
         p.mass_matrix = p.mass_about_reference(i_com);
         p.direction = p.signed_direction();
         p.report.kinetic_energy = 0.0;
+        p.report.payload_position = p.payload.as_ref().map(|l| l.position(&p.world));
         Ok(p)
     }
 
@@ -428,6 +429,7 @@ impl SampledPlant<3, 3> for ScooterPhysics {
         report.kinetic_energy = self.kinetic_energy();
         if let Some(p) = &self.payload {
             report.payload_slide = p.slide(&self.world);
+            report.payload_position = Some(p.position(&self.world));
         }
         report.steering_rate = Vector3::new(
             self.servos[0].rate,

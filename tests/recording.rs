@@ -348,13 +348,13 @@ fn a_fault_and_its_response_are_in_the_recording() {
     );
 }
 
-#[test]
-fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
-    let (rrd, csv) = (tmp("wall.rrd"), tmp("wall.csv"));
+/// Runs a bundled world saving its recording and CSV under temporary names.
+fn run_saved(world: &str, name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (rrd, csv) = (tmp(&format!("{name}.rrd")), tmp(&format!("{name}.csv")));
     let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
         .args([
             "run",
-            "scooter_wall",
+            world,
             "--save",
             rrd.to_str().unwrap(),
             "--csv",
@@ -364,6 +364,12 @@ fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (rrd, csv)
+}
+
+#[test]
+fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
+    let (rrd, csv) = run_saved("scooter_wall", "wall");
     let d = decode(&rrd);
     assert!(
         d.chunks
@@ -399,20 +405,7 @@ fn a_fixture_run_records_its_walls_its_modes_and_its_switches() {
 
 #[test]
 fn a_payload_run_records_the_load_and_its_rope_beside_the_cart() {
-    let (rrd, csv) = (tmp("load.rrd"), tmp("load.csv"));
-    let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
-        .args([
-            "run",
-            "jib_load",
-            "--save",
-            rrd.to_str().unwrap(),
-            "--csv",
-            csv.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (rrd, csv) = run_saved("jib_load", "load");
     let d = decode(&rrd);
     let rows = |e: &str| -> usize {
         d.chunks

@@ -114,6 +114,15 @@ fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push()
         "impact {} N",
         summary.max_contact_force
     );
+    // The energy ledger holds through the impact: the box and the skids took what
+    // the push put in beyond the kinetic energy (the push works on while at rest).
+    let residual = summary.energy_residual.unwrap();
+    eprintln!(
+        "push into the box: work {:.4} J, dissipated {:.4} J, residual {residual:.2e}",
+        summary.energy_work, summary.energy_dissipated
+    );
+    assert!(summary.energy_dissipated > 0.5 * summary.energy_work);
+    assert!(residual.abs() < 1e-3, "energy residual {residual:.3e}");
 }
 
 fn summary(s: &cobot::world::Scenario<cobot::cobot::Scooter, 3, 3>) -> cobot::sim::Summary {

@@ -363,6 +363,15 @@ pub fn table(s: &Summary) -> String {
             "kinetic energy at the end [J]",
             format!("{:.4}", s.final_kinetic_energy),
         );
+        if let Some(r) = s.energy_residual {
+            line(
+                "work in / dissipated [J]",
+                format!(
+                    "{:.4} / {:.4} (residual {r:.1e})",
+                    s.energy_work, s.energy_dissipated
+                ),
+            );
+        }
     }
     if let Some(clearance) = s.min_clearance {
         line("contacts with obstacles", s.contacts.to_string());

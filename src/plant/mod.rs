@@ -73,6 +73,13 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub payload_slide: f64,
     /// Where the payload's centre is (world frame, m), if there is one.
     pub payload_position: Option<[f64; 3]>,
+    /// The energy ledger since the start, J: the work of the human's force (and of
+    /// a payload's pull on the cobot), and what creep, skids and contacts took; and
+    /// the kinetic energy the step's own velocity carries at its end (the scheme's
+    /// energy, which the work less the losses must equal).
+    pub work: f64,
+    pub dissipated: f64,
+    pub ledger_energy: f64,
 }
 
 impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
@@ -92,6 +99,9 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             payload_swing: 0.0,
             payload_slide: 0.0,
             payload_position: None,
+            work: 0.0,
+            dissipated: 0.0,
+            ledger_energy: 0.0,
         }
     }
 }

@@ -50,6 +50,9 @@ pub struct Metrics {
     min_clearance: f64,
     max_payload_swing: f64,
     max_payload_slide: f64,
+    energy_work: f64,
+    energy_dissipated: f64,
+    ledger_energy: f64,
     last_dt: f64,
     pub events: Vec<Event>,
 }
@@ -106,6 +109,13 @@ pub struct Summary {
     /// A payload's largest swing from the vertical (rad) and slide on the deck (m).
     pub max_payload_swing: f64,
     pub max_payload_slide: f64,
+    /// Physics plant, the energy ledger: the work done on the cobot (by the human
+    /// and a payload's pull), what creep, skids and contacts took (J), and what is
+    /// left unaccounted, `(work - kinetic energy - dissipated) / work` (none before
+    /// any work is done).
+    pub energy_work: f64,
+    pub energy_dissipated: f64,
+    pub energy_residual: Option<f64>,
     pub events: Vec<Event>,
 }
 
@@ -137,6 +147,9 @@ impl Metrics {
             min_clearance: f64::INFINITY,
             max_payload_swing: 0.0,
             max_payload_slide: 0.0,
+            energy_work: 0.0,
+            energy_dissipated: 0.0,
+            ledger_energy: 0.0,
             last_dt: 0.0,
             events: Vec::new(),
         }
@@ -213,6 +226,11 @@ impl Metrics {
             min_clearance: self.min_clearance.is_finite().then_some(self.min_clearance),
             max_payload_swing: self.max_payload_swing,
             max_payload_slide: self.max_payload_slide,
+            energy_work: self.energy_work,
+            energy_dissipated: self.energy_dissipated,
+            energy_residual: (self.energy_work.abs() > 1e-12).then(|| {
+                (self.energy_work - self.ledger_energy - self.energy_dissipated) / self.energy_work
+            }),
             events: self.events.clone(),
         }
     }
@@ -269,6 +287,8 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
         self.min_clearance = self.min_clearance.min(p.clearance);
         self.max_payload_swing = self.max_payload_swing.max(p.payload_swing);
         self.max_payload_slide = self.max_payload_slide.max(p.payload_slide);
+        (self.energy_work, self.energy_dissipated) = (p.work, p.dissipated);
+        self.ledger_energy = p.ledger_energy;
         Ok(())
     }
 

@@ -59,6 +59,8 @@ pub struct JibPhysics {
     stepped: bool,
     payload: Option<Payload>,
     direction: Vector2<f64>,
+    /// Work done on the cobot and energy its constraints took since the start, J.
+    ledger: (f64, f64),
     report: PlantReport<2, 1>,
 }
 
@@ -142,6 +144,7 @@ impl JibPhysics {
             stepped: false,
             payload,
             direction,
+            ledger: (0.0, 0.0),
             report: PlantReport::default(),
         };
         plant.direction = plant.signed_direction();
@@ -309,6 +312,9 @@ impl SampledPlant<2, 1> for JibPhysics {
                 &[],
                 &mut [0.0; super::MAX_STOPS],
             )?;
+            self.ledger.0 += p.work;
+            self.ledger.1 += p.dissipated;
+            report.ledger_energy = 0.5 * v.dot(&(self.joint_mass(after) * v));
             report.force[0] = p.impulse[0] / h;
             if p.skid[0] {
                 report.skid[0] = 1.0;
@@ -338,6 +344,7 @@ impl SampledPlant<2, 1> for JibPhysics {
         report.slip[0] = (row * self.node_velocity)[0];
         self.direction = self.signed_direction();
         report.kinetic_energy = self.kinetic_energy();
+        (report.work, report.dissipated) = self.ledger;
         report.steering_rate = SVector::<f64, 1>::new(self.servo.rate);
         if let Some(p) = &self.payload {
             report.payload_swing = p.swing(&self.world);

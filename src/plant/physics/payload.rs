@@ -5,14 +5,16 @@
 //! which is kinematic in rapier: its motion is the plant's constrained solve.
 //!
 //! The coupling back to the cobot is partitioned, one substep behind: the impulse
-//! rapier gave the payload over a step (its momentum change less gravity's) is
-//! the reaction on the carrier in the next solve. A box that sticks to the deck
-//! would make that lag ring (the reaction of a velocity-matching contact, fed back
-//! late, alternates in sign when the box is heavy against the cobot), so a box's
-//! rigid inertia rides with the carrier in the solve ([`Payload::rigid_inertia`])
-//! and only the impulse beyond following the deck rigidly is fed back: nothing
-//! while the box sticks, the friction force while it slides. A rope's load hangs;
-//! its pull is a smooth function of the swing, fed back as it is.
+//! rapier gave the payload over a step (its momentum change in the floor plane;
+//! gravity's is vertical) is the reaction on the carrier in the next solve. A box
+//! that sticks to the deck would make that lag ring (the reaction of a
+//! velocity-matching contact, fed back late, alternates in sign when the box is
+//! heavy against the cobot), so a box's rigid inertia rides with the carrier in
+//! the solve ([`Payload::rigid_inertia`]) and only the impulse beyond what that
+//! solve gave it is fed back: nothing while the box sticks, the friction force
+//! less the box's own inertia while it slides. Both sides count the same
+//! momentum, so nothing is lost or made over a run. A rope's load hangs; its pull
+//! is a smooth function of the swing, fed back as it is.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use rapier3d_f64::prelude::*;
@@ -274,10 +276,6 @@ impl Payload {
         0.5 * m * v.length_squared()
             + rot_ke
             + m * self.gravity * (b.translation().z - start_height)
-    }
-
-    pub fn height(&self, world: &PhysicsWorld) -> f64 {
-        world.bodies[self.body].translation().z
     }
 
     /// Where the payload is: its centre, m (world frame).

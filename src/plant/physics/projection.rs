@@ -23,6 +23,10 @@ pub struct Projection<const C: usize> {
     pub slip: SVector<f64, C>,
     /// Rows whose impulse reached the friction bound.
     pub skid: [bool; C],
+    /// The energy ledger of a [`constrained_step`]: the applied forces' work over
+    /// the step, and what the constraints took (creep, skids, contacts), J.
+    pub work: f64,
+    pub dissipated: f64,
 }
 
 /// Projects `v` (the velocity the free body would have at the end of the step)
@@ -61,6 +65,8 @@ pub fn project<const N: usize, const C: usize>(
         impulse: lambda,
         slip,
         skid,
+        work: 0.0,
+        dissipated: 0.0,
     }
 }
 
@@ -210,16 +216,28 @@ pub fn constrained_step<const N: usize, const C: usize>(
         .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
     let (v_before, ke_before) = (*v, 0.5 * v.dot(&(energy.0 * *v)));
     *v += minv * q * kick;
-    let p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse);
+    let mut p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse);
+    let mean = 0.5 * (v_before + *v);
+    p.work = kick * work.dot(&mean);
     // A contact with an obstacle dissipates: only workless constraints keep the balance.
     if !p.skid.iter().any(|s| *s) && stop_impulse.iter().all(|l| *l == 0.0) {
         let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
-        let target = ke_before + kick * work.dot(&(0.5 * (v_before + *v))) - creep_loss;
+        let target = ke_before + p.work - creep_loss;
         let ke_after = 0.5 * v.dot(&(energy.1 * *v));
         if ke_after > 1e-12 && target > 0.0 {
             *v *= (target / ke_after).sqrt();
+            p.dissipated = creep_loss;
+            return Ok(p);
         }
     }
+    // Otherwise what the constraints took is the work of their impulses at the step's
+    // mean velocity (exact for a constant mass matrix: the kinetic energy changes by
+    // each impulse times the mean of the velocities before and after).
+    let mut impulse = a.transpose() * p.impulse;
+    for (s, mu) in stops.iter().zip(stop_impulse.iter()) {
+        impulse += s.row * *mu;
+    }
+    p.dissipated = -impulse.dot(&mean);
     Ok(p)
 }
 

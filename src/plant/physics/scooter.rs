@@ -80,6 +80,8 @@ pub struct ScooterPhysics {
     /// The contact rows of the step under way and their impulses (N s).
     stops: [super::Stop<3>; super::MAX_STOPS],
     stop_impulse: [f64; super::MAX_STOPS],
+    /// Work done on the cobot and energy its constraints took since the start, J.
+    ledger: (f64, f64),
     report: PlantReport<3, 3>,
 }
 
@@ -158,6 +160,7 @@ impl ScooterPhysics {
                 rhs: 0.0,
             }; super::MAX_STOPS],
             stop_impulse: [0.0; super::MAX_STOPS],
+            ledger: (0.0, 0.0),
             report: PlantReport::default(),
         };
         p.mass_matrix = p.mass_about_reference(i_com);
@@ -380,6 +383,9 @@ impl SampledPlant<3, 3> for ScooterPhysics {
                 &self.stops[..n_stops],
                 &mut self.stop_impulse,
             )?;
+            self.ledger.0 += p.work;
+            self.ledger.1 += p.dissipated;
+            report.ledger_energy = 0.5 * v.dot(&(mass * v));
             for i in 0..3 {
                 report.force[i] = p.impulse[i] / h;
                 if p.skid[i] {
@@ -427,6 +433,7 @@ impl SampledPlant<3, 3> for ScooterPhysics {
         self.direction = crate::math::continuing(&fwd.direction, &self.direction);
         report.disagreement = fwd.disagreement;
         report.kinetic_energy = self.kinetic_energy();
+        (report.work, report.dissipated) = self.ledger;
         if let Some(p) = &self.payload {
             report.payload_slide = p.slide(&self.world);
             report.payload_position = Some(p.position(&self.world));

@@ -59,7 +59,7 @@ fn jib_with_load(
         }),
         gravity: G,
     };
-    let p = JibPhysics::new(arch, spec, r0, phi, dir).unwrap();
+    let p = JibPhysics::new(arch, spec, r0, SVector::<f64, 1>::new(phi), dir).unwrap();
     let m_eff = dir.dot(&(p.task_inertia() * dir));
     (p, swing_dir, m_eff)
 }
@@ -163,7 +163,7 @@ fn push(p: &mut ScooterPhysics, force: f64, seconds: f64) -> (f64, f64, f64) {
         p.step(&Vector3::new(force, 0.0, 0.0), &Vector3::zeros(), dt)
             .unwrap();
     }
-    let (_, slide, at) = p.payload_state(0.0).unwrap();
+    let (slide, at) = (p.payload_slide().unwrap(), p.payload_position().unwrap());
     (p.velocity().x, slide, at[0])
 }
 

@@ -282,9 +282,15 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     let r0 = Vector2::new(1.5, 0.0);
     let jac0 = arch.joint_jacobian(&r0);
     let dir0 = (jac0.try_inverse().unwrap() * u).normalize();
-    let inertia = JibPhysics::new(arch.clone(), spec.clone(), r0, phi, dir0)
-        .unwrap()
-        .inertia();
+    let inertia = JibPhysics::new(
+        arch.clone(),
+        spec.clone(),
+        r0,
+        nalgebra::SVector::<f64, 1>::new(phi),
+        dir0,
+    )
+    .unwrap()
+    .inertia();
     let force = Vector2::new(3.0, 4.0);
     let mc = spec.cart_mass;
     // Reference: state (r, theta, w), q_dot = u w.
@@ -315,7 +321,14 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     let pose_exact = Vector2::new(x[0] * x[1].cos(), x[0] * x[1].sin());
     let mut errors = Vec::new();
     for dt in [1e-3_f64, 5e-4] {
-        let mut p = JibPhysics::new(arch.clone(), spec.clone(), r0, phi, dir0).unwrap();
+        let mut p = JibPhysics::new(
+            arch.clone(),
+            spec.clone(),
+            r0,
+            nalgebra::SVector::<f64, 1>::new(phi),
+            dir0,
+        )
+        .unwrap();
         for _ in 0..(10.0 / dt).round() as usize {
             p.step(&force, &nalgebra::SVector::<f64, 1>::zeros(), dt)
                 .unwrap();

@@ -1,25 +1,30 @@
-//! The physics-backed plant: rapier rigid bodies pushed by the simulated human,
+//! The physics-backed plant: one generic rigid-body plant ([`MechanismPlant`]) for
+//! every cobot whose mechanism is described as data ([`Mechanism`]: links with
+//! shapes and masses, their poses and Jacobians), pushed by the simulated human,
 //! with each CVT's no-slip constraint imposed on the task velocity every substep.
+//! `scooter.rs` and `jib.rs` are the two descriptions.
 //!
-//! Why a velocity projection rather than a one-axis lock joint re-anchored at
-//! each contact point every step: the constraint is nonholonomic, so a positional
+//! Why a velocity projection rather than a rapier joint motor re-anchored at each
+//! contact point every step: the constraint is nonholonomic, so a positional
 //! joint must be rebuilt every step, and its positional error correction acts on
 //! an error that should not exist; the projection imposes `A(R, phi) v = 0`
 //! exactly at the velocity level as the Lagrange-d'Alembert impulse (the smallest
 //! change of kinetic energy that satisfies the constraints), and the friction
-//! limit becomes a bound on each row's impulse. What it achieves is measured in
-//! tests/physics.rs: kinetic energy within 1e-6 of the exact reduced models after
-//! 10 s at 1 kHz, and 5e-6 m/s rms lateral slip in a nominal run (the lock-joint
-//! alternative has not been built to compare). Rapier integrates the poses and
-//! holds the bodies, joints, shapes and mass properties.
+//! limit becomes a bound on each row's impulse. Measured against the motor
+//! (README, "Measured"): 2.7e-7 against 1.7e-3 m/s of slip in the turning case,
+//! second order against first. Rapier holds the links (kinematic bodies placed at
+//! the coordinates), gives their mass properties, finds the obstacles' contacts
+//! and solves a payload against the cobot's motion.
 
 mod jib;
+mod mechanism;
 mod obstacles;
 mod payload;
 mod projection;
 mod scooter;
 
 pub use jib::{JibPhysics, JibPhysicsSpec};
+pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
 pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene};
 pub use payload::{Payload, PayloadSpec};
 pub use projection::{

@@ -145,23 +145,24 @@ impl Scene {
         self.obstacles.is_empty()
     }
 
-    /// The contacts of the cobot's body (reference point `origin` in the floor
-    /// plane, task coordinates `(x, y, theta)`) as one-sided rows for a step of
-    /// length `h`: the deepest point of each pair of shapes within `PREDICTION` of
-    /// each other (parry's contact query at the step's start); with a gap the point
-    /// may close it within the step, inside an obstacle it is pushed out.
-    pub fn stops(
+    /// The contacts of the cobot's links as one-sided rows in its task coordinates
+    /// for a step of length `h`: the deepest point of each pair of shapes within
+    /// `PREDICTION` of each other (parry's contact query at the step's start); with
+    /// a gap the point may close it within the step, inside an obstacle it is pushed
+    /// out. `link(i)` gives link i's origin in the floor plane and its Jacobian `B_i`
+    /// (its twist `(v_x, v_y, omega)` at the origin per task rate).
+    pub fn stops<const N: usize>(
         &self,
         world: &PhysicsWorld,
-        origin: [f64; 2],
         h: f64,
-        out: &mut [Stop<3>; MAX_STOPS],
+        link: &dyn Fn(usize) -> ([f64; 2], nalgebra::SMatrix<f64, 3, N>),
+        out: &mut [Stop<N>; MAX_STOPS],
     ) -> usize {
         let allowed = world.integration_parameters.allowed_linear_error();
         let mut n = 0;
         for &o in &self.obstacles {
             let obstacle = &world.colliders[o];
-            for &c in &self.cobot {
+            for (i, &c) in self.cobot.iter().enumerate() {
                 let part = &world.colliders[c];
                 let Ok(Some(ct)) = query::contact(
                     part.position(),
@@ -177,8 +178,10 @@ impl Scene {
                 }
                 // `normal2` points out of the obstacle, toward the cobot.
                 let (away, p) = (ct.normal2, ct.point1);
+                let (origin, b) = link(i);
                 let (dx, dy) = (p.x - origin[0], p.y - origin[1]);
-                let row = nalgebra::Vector3::new(away.x, away.y, dx * away.y - dy * away.x);
+                let row = b.transpose()
+                    * nalgebra::Vector3::new(away.x, away.y, dx * away.y - dy * away.x);
                 let rhs = if ct.dist >= 0.0 {
                     -ct.dist / h
                 } else {

@@ -1,0 +1,528 @@
+//! One rigid-body plant for every cobot. A cobot's mechanism is data: its links
+//! (parry shapes with masses, rapier bodies), where each link is as a function of
+//! the task coordinates `R`, and its link Jacobians `B_i(R)` (the link's twist
+//! `(v_x, v_y, omega)` at its origin is `B_i R_dot`). Rapier gives each link's
+//! mass properties from its shape; the plant assembles the dynamics from them:
+//!
+//! - the mass matrix `M(R) = sum_i B_i^T M_i B_i`, with `M_i` link i's planar mass
+//!   matrix about its origin;
+//! - the velocity terms, `sum_i B_i^T (beta_i - M_i B_i_dot R_dot)`: the
+//!   centripetal force `beta_i = m_i omega_i^2 d_i` of a link whose centre of mass
+//!   is `d_i` from its origin, and the link's twist rate that the coordinates'
+//!   motion alone makes;
+//! - the CVTs' rows `A(R, phi)` (28) from the architecture's own Jacobians.
+//!
+//! No cobot writes its mass matrix or Coriolis terms by hand: Scooter is one link
+//! (the chassis, `B = I`), the jib two (the boom on the pivot, the cart on the
+//! boom). The exact reduced models are in the tests, as references.
+//!
+//! The step is the leapfrog of SPEC section 13 in `R`: each step's velocity is its
+//! midpoint's, the CVTs' rows are taken at the midpoint pose and steering
+//! (McLachlan and Perlmutter, "Integrators for nonholonomic mechanical systems",
+//! 2006), the velocity terms at the node velocity (`(3 v_{k-1/2} - v_{k-3/2}) / 2`),
+//! the energies at the steps' midpoints, and the first step from rest kicks for
+//! half a step. The links are kinematic bodies in rapier, placed at the new
+//! coordinates each substep, so that rapier solves a payload against the cobot's
+//! true motion; obstacles' contacts enter the solve as one-sided rows, mapped from
+//! the touching link's twist through its `B_i`.
+
+use super::payload::{Payload, PayloadSpec};
+use super::{constrained_step, Contact, Obstacle, RowPose, Scene, Stop, MAX_STOPS};
+use crate::actuators::{Servo, ServoFault, ServoSpec};
+use crate::cobot::{Architecture, Kinematics};
+use crate::control::Sensors;
+use crate::operator::OperatorView;
+use crate::plant::{PlantReport, SampledPlant};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+use rapier3d_f64::prelude::*;
+
+/// The most links a mechanism has (the per-step work keeps them in fixed arrays).
+pub const MAX_LINKS: usize = 8;
+
+/// A link's mass properties as rapier computed them from its shape.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkMass {
+    pub mass: f64,
+    /// About the centre of mass, about z, kg m^2.
+    pub inertia: f64,
+    /// Centre of mass in the link's frame, m.
+    pub com: Vector2<f64>,
+}
+
+impl LinkMass {
+    /// The planar mass matrix about the link's origin, the link turned by `angle`.
+    pub fn about_origin(&self, angle: f64) -> Matrix3<f64> {
+        super::planar_mass_matrix(self.mass, self.inertia, self.com_offset(angle))
+    }
+
+    /// The centre of mass from the link's origin in the world frame.
+    pub fn com_offset(&self, angle: f64) -> Vector2<f64> {
+        let (s, c) = angle.sin_cos();
+        Vector2::new(
+            c * self.com.x - s * self.com.y,
+            s * self.com.x + c * self.com.y,
+        )
+    }
+}
+
+/// What a cobot's rigid-body description gives the generic plant.
+pub trait Mechanism<const N: usize, const C: usize>:
+    Architecture<N, C> + Clone + Sized + 'static
+{
+    /// The physical description (masses, friction, servos, obstacles, payload).
+    type Spec: Clone;
+    /// The links' colliders (shape and mass), in order.
+    fn links(&self, spec: &Self::Spec) -> Result<Vec<ColliderBuilder>, String>;
+    /// Link `i`'s pose `(x, y, angle)` at the task configuration `r`.
+    fn link_pose(&self, i: usize, r: &SVector<f64, N>) -> [f64; 3];
+    /// Link `i`'s twist per task rate: `B_i(r)`, 3 x N.
+    fn link_jacobian(&self, i: usize, r: &SVector<f64, N>) -> SMatrix<f64, 3, N>;
+    /// `B_i_dot(r, v) v`: the twist rate of link i that the motion `v` alone makes.
+    /// By default a central difference of `B_i` along `v`.
+    fn link_bias(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> Vector3<f64> {
+        let speed = v.amax();
+        if speed == 0.0 {
+            return Vector3::zeros();
+        }
+        let e = 1e-6 * (1.0 + r.amax()) / speed;
+        let d = v * e;
+        (self.link_jacobian(i, &(r + d)) - self.link_jacobian(i, &(r - d))) * v / (2.0 * e)
+    }
+    /// Each CVT's friction, normal load and creep, from the links' mass properties.
+    fn cvt_contacts(&self, spec: &Self::Spec, links: &[LinkMass]) -> Result<[Contact; C], String>;
+    /// Where the human holds the cobot at `r` (world frame).
+    fn handle(&self, spec: &Self::Spec, r: &SVector<f64, N>) -> [f64; 2];
+    /// Refuses a configuration the mechanism cannot take (at the start, or reached
+    /// during a run), naming why.
+    fn check(
+        &self,
+        _spec: &Self::Spec,
+        _r: &SVector<f64, N>,
+        _at_start: bool,
+    ) -> Result<(), String> {
+        Ok(())
+    }
+    /// The steering servos, the substeps per control period and gravity.
+    fn settings(spec: &Self::Spec) -> Settings;
+    /// Where each step takes the CVTs' rows.
+    fn rows(_spec: &Self::Spec) -> RowPose {
+        RowPose::Midpoint
+    }
+    fn obstacles(_spec: &Self::Spec) -> &[Obstacle] {
+        &[]
+    }
+    /// The payload, the link that carries it, and the height of that link's top
+    /// face (where a box rests), m.
+    fn payload(_spec: &Self::Spec) -> Option<(&PayloadSpec, usize, f64)> {
+        None
+    }
+}
+
+/// What every mechanism's description sets besides its links.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    pub servo: ServoSpec,
+    /// Physics substeps per control period.
+    pub substeps: u32,
+    /// On the wheels' normal loads and on a payload, m/s^2.
+    pub gravity: f64,
+}
+
+/// The generic rigid-body plant of a [`Mechanism`].
+pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
+    pub arch: A,
+    spec: A::Spec,
+    world: PhysicsWorld,
+    bodies: Vec<RigidBodyHandle>,
+    masses: Vec<LinkMass>,
+    contacts: [Contact; C],
+    pub servos: [Servo; C],
+    /// Task coordinates (angles unwrapped): the state the dynamics evolve.
+    r: SVector<f64, N>,
+    /// The velocity over the last step, `v_{k-1/2}`, and the second-order estimate
+    /// at its end, `(3 v_{k-1/2} - v_{k-3/2}) / 2`: what the sensors read.
+    step_velocity: SVector<f64, N>,
+    node_velocity: SVector<f64, N>,
+    /// Whether a step was taken (the first starts from the built state, at rest).
+    stepped: bool,
+    scene: Scene,
+    payload: Option<(Payload, usize)>,
+    stops: [Stop<N>; MAX_STOPS],
+    stop_impulse: [f64; MAX_STOPS],
+    /// Work done on the cobot and energy its constraints took since the start, J.
+    ledger: (f64, f64),
+    direction: SVector<f64, N>,
+    report: PlantReport<N, C>,
+}
+
+/// Rapier pose of a link at `(x, y, angle)`.
+fn planar_pose(p: [f64; 3]) -> Pose {
+    Pose::new(Vector::new(p[0], p[1], 0.0), Vector::new(0.0, 0.0, p[2]))
+}
+
+impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
+    MechanismPlant<A, N, C>
+{
+    /// Builds the mechanism at rest at `config` with the CVTs at `steering`. Errors
+    /// name what is physically impossible.
+    pub fn new(
+        arch: A,
+        spec: A::Spec,
+        config: SVector<f64, N>,
+        steering: SVector<f64, C>,
+        direction: SVector<f64, N>,
+    ) -> Result<Self, String> {
+        arch.check(&spec, &config, true)?;
+        let colliders = arch.links(&spec)?;
+        if colliders.is_empty() || colliders.len() > MAX_LINKS {
+            return Err(format!(
+                "a mechanism has 1 to {MAX_LINKS} links (this one {})",
+                colliders.len()
+            ));
+        }
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.dt = 1e-3;
+        let (mut bodies, mut parts, mut masses) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, collider) in colliders.into_iter().enumerate() {
+            let body = RigidBodyBuilder::kinematic_position_based()
+                .pose(planar_pose(arch.link_pose(i, &config)))
+                .can_sleep(false);
+            let (b, c) = world.insert(body, collider);
+            let mp = world.bodies[b].mass_properties().local_mprops;
+            let inertia = mp.reconstruct_inertia_matrix().z_axis.z;
+            if !(mp.mass() > 0.0 && inertia > 0.0) {
+                return Err(format!("link {i} has no mass or no inertia"));
+            }
+            masses.push(LinkMass {
+                mass: mp.mass(),
+                inertia,
+                com: Vector2::new(mp.local_com.x, mp.local_com.y),
+            });
+            bodies.push(b);
+            parts.push(c);
+        }
+        let scene = Scene::build(&mut world, A::obstacles(&spec), parts.clone())?;
+        let payload = match A::payload(&spec) {
+            Some((p, carrier, deck)) => Some((
+                Payload::build(
+                    &mut world,
+                    bodies[carrier],
+                    p,
+                    A::settings(&spec).gravity,
+                    deck,
+                    Some(parts[carrier]),
+                )?,
+                carrier,
+            )),
+            None => None,
+        };
+        let contacts = arch.cvt_contacts(&spec, &masses)?;
+        let servo = A::settings(&spec).servo;
+        let servos = std::array::from_fn(|i| Servo::new(servo, steering[i]));
+        let mut p = MechanismPlant {
+            arch,
+            spec,
+            world,
+            bodies,
+            masses,
+            contacts,
+            servos,
+            r: config,
+            step_velocity: SVector::zeros(),
+            node_velocity: SVector::zeros(),
+            stepped: false,
+            scene,
+            payload,
+            stops: [Stop {
+                row: SVector::zeros(),
+                rhs: 0.0,
+            }; MAX_STOPS],
+            stop_impulse: [0.0; MAX_STOPS],
+            ledger: (0.0, 0.0),
+            direction,
+            report: PlantReport::default(),
+        };
+        p.direction = p.signed_direction();
+        if let Some((l, _)) = &p.payload {
+            p.report.payload_swing = l.swing(&p.world);
+            p.report.payload_position = Some(l.position(&p.world));
+        }
+        Ok(p)
+    }
+
+    /// The mass matrix in task coordinates at `r`.
+    pub fn mass_matrix(&self, r: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        for (i, link) in self.masses.iter().enumerate() {
+            let b = self.arch.link_jacobian(i, r);
+            m += b.transpose() * link.about_origin(self.arch.link_pose(i, r)[2]) * b;
+        }
+        m
+    }
+
+    /// The velocity terms at `r` moving at `v`, on the force side:
+    /// `sum_i B_i^T (beta_i - M_i B_i_dot v)`.
+    fn velocity_terms(&self, r: &SVector<f64, N>, v: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut q = SVector::<f64, N>::zeros();
+        for (i, link) in self.masses.iter().enumerate() {
+            let b = self.arch.link_jacobian(i, r);
+            let angle = self.arch.link_pose(i, r)[2];
+            let w = (b * v)[2];
+            let d = link.com_offset(angle);
+            let beta = Vector3::new(link.mass * w * w * d.x, link.mass * w * w * d.y, 0.0);
+            let own = link.about_origin(angle) * self.arch.link_bias(i, r, v);
+            q += b.transpose() * (beta - own);
+        }
+        q
+    }
+
+    pub fn config(&self) -> SVector<f64, N> {
+        self.r
+    }
+
+    /// Task velocity at the end of the last step (the second-order estimate).
+    pub fn velocity(&self) -> SVector<f64, N> {
+        self.node_velocity
+    }
+
+    fn steering(&self) -> SVector<f64, C> {
+        SVector::<f64, C>::from_fn(|i, _| self.servos[i].angle)
+    }
+
+    fn signed_direction(&self) -> SVector<f64, N> {
+        let d = self.arch.forward(&self.r, &self.steering()).direction;
+        crate::math::continuing(&d, &self.direction)
+    }
+
+    /// The cobot's kinetic energy (a payload's is apart).
+    pub fn kinetic_energy(&self) -> f64 {
+        let v = self.node_velocity;
+        0.5 * v.dot(&(self.mass_matrix(&self.r) * v))
+    }
+
+    /// The links' mass properties, as rapier computed them.
+    pub fn link_masses(&self) -> &[LinkMass] {
+        &self.masses
+    }
+
+    /// Where the payload's centre is (world frame, m), if there is one.
+    pub fn payload_position(&self) -> Option<[f64; 3]> {
+        self.payload.as_ref().map(|(p, _)| p.position(&self.world))
+    }
+
+    /// How far a payload box has slid on its deck (m), if there is a payload.
+    pub fn payload_slide(&self) -> Option<f64> {
+        self.payload.as_ref().map(|(p, _)| p.slide(&self.world))
+    }
+}
+
+impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> SampledPlant<N, C>
+    for MechanismPlant<A, N, C>
+{
+    fn sensors(&self, time: f64) -> Sensors<N, C> {
+        Sensors {
+            time,
+            config: self.r,
+            velocity: self.node_velocity,
+            steering: self.steering(),
+            force: self.report.wrench,
+        }
+    }
+
+    fn view(&self, time: f64) -> OperatorView<N> {
+        let t = self.direction;
+        OperatorView {
+            time,
+            config: self.r,
+            velocity: self.node_velocity,
+            direction: t,
+            apparent_mass: t.dot(&(self.mass_matrix(&self.r) * t)),
+            handle: self.arch.handle(&self.spec, &self.r),
+            frame: A::FRAME,
+        }
+    }
+
+    fn report(&self) -> &PlantReport<N, C> {
+        &self.report
+    }
+
+    /// One control period: servos follow the commanded rates, then `substeps`
+    /// constrained steps under the human's generalised force `wrench`.
+    fn step(
+        &mut self,
+        wrench: &SVector<f64, N>,
+        rates: &SVector<f64, C>,
+        dt: f64,
+    ) -> Result<(), String> {
+        let n = A::settings(&self.spec).substeps.max(1);
+        let h = dt / n as f64;
+        self.world.integration_parameters.dt = h;
+        let mut report = PlantReport::<N, C> {
+            wrench: *wrench,
+            ..Default::default()
+        };
+        let midpoint = A::rows(&self.spec) == RowPose::Midpoint;
+        for _ in 0..n {
+            let r = self.r;
+            self.arch.check(&self.spec, &r, false)?;
+            let v_before = self.step_velocity;
+            let node = self.node_velocity;
+            let mass = self.mass_matrix(&r);
+            let mut applied = *wrench;
+            let mut bias = self.velocity_terms(&r, &node);
+            // A payload's pull of the last step on its carrier; a box's rigid inertia
+            // rides in the solve (src/plant/physics/payload.rs says why).
+            let mut total = mass;
+            let mut rigid = (
+                Matrix3::zeros(),
+                Vector3::zeros(),
+                SMatrix::<f64, 3, N>::zeros(),
+            );
+            if let Some((p, carrier)) = &self.payload {
+                let b = self.arch.link_jacobian(*carrier, &r);
+                let pose = self.arch.link_pose(*carrier, &r);
+                let o = Vector2::new(pose[0], pose[1]);
+                let m_p = p.rigid_inertia(&self.world, o);
+                let w = (b * node)[2];
+                let beta = p.rigid_bias(&self.world, o, w)
+                    - m_p * self.arch.link_bias(*carrier, &r, &node);
+                total += b.transpose() * m_p * b;
+                bias += b.transpose() * beta;
+                applied += p.generalised(&b);
+                rigid = (m_p, beta, b);
+            }
+            let phi_start = self.steering();
+            for (i, s) in self.servos.iter_mut().enumerate() {
+                s.step(rates[i], h);
+            }
+            let first = !self.stepped && midpoint;
+            let kick = if first { 0.5 * h } else { h };
+            self.stepped = true;
+            let rows = if midpoint {
+                let phi_mid = 0.5 * (phi_start + self.steering());
+                self.arch
+                    .constraint_rows(&(r + v_before * (0.5 * h)), &phi_mid)
+            } else {
+                self.arch.constraint_rows(&r, &phi_start)
+            };
+            let n_stops = if self.scene.is_empty() {
+                0
+            } else {
+                let arch = &self.arch;
+                self.scene.stops(
+                    &self.world,
+                    h,
+                    &|i| {
+                        let pose = arch.link_pose(i, &r);
+                        ([pose[0], pose[1]], arch.link_jacobian(i, &r))
+                    },
+                    &mut self.stops,
+                )
+            };
+            // The energies before and after at their steps' midpoints: the coming
+            // step's velocity extrapolated, `2 v_k - v_{k-1/2}` (the last step's
+            // there would leave an O(h^2) mismatch a step, first order over a run).
+            let (before, after) = if midpoint {
+                let e = |x: &SVector<f64, N>| {
+                    let mut m = self.mass_matrix(x);
+                    if let Some((_, c)) = &self.payload {
+                        let b = self.arch.link_jacobian(*c, x);
+                        m += b.transpose() * rigid.0 * b;
+                    }
+                    m
+                };
+                (
+                    e(&(r - v_before * (0.5 * h))),
+                    e(&(r + (node * 2.0 - v_before) * (0.5 * h))),
+                )
+            } else {
+                (total, total)
+            };
+            let mut v = v_before;
+            let p = constrained_step(
+                &rows,
+                &total,
+                (&before, &after),
+                &mut v,
+                &(applied + bias),
+                &applied,
+                h,
+                kick,
+                &self.contacts,
+                &self.stops[..n_stops],
+                &mut self.stop_impulse,
+            )?;
+            self.ledger.0 += p.work;
+            self.ledger.1 += p.dissipated;
+            report.ledger_energy = 0.5 * v.dot(&(after * v));
+            for i in 0..C {
+                report.force[i] = p.impulse[i] / h;
+                if p.skid[i] {
+                    report.skid[i] = 1.0;
+                }
+            }
+            let next = r + v * h;
+            for (i, body) in self.bodies.iter().enumerate() {
+                self.world.bodies[*body]
+                    .set_next_kinematic_position(planar_pose(self.arch.link_pose(i, &next)));
+            }
+            if let Some((p, carrier)) = &mut self.payload {
+                let pose = self.arch.link_pose(*carrier, &r);
+                let (m_p, beta, b) = rigid;
+                p.before_step(
+                    &self.world,
+                    Vector2::new(pose[0], pose[1]),
+                    m_p * (b * (v - v_before)) - beta * kick,
+                );
+            }
+            self.world.step();
+            if let Some((p, _)) = &mut self.payload {
+                p.after_step(&self.world, h);
+            }
+            self.r = next;
+            if first {
+                // The velocity half a step before the start, `2 v_0 - v_{1/2}`.
+                self.step_velocity = 2.0 * v_before - v;
+            }
+            self.node_velocity = if midpoint {
+                1.5 * v - 0.5 * self.step_velocity
+            } else {
+                v
+            };
+            self.step_velocity = v;
+        }
+        let contact = self.scene.measure(&self.world, h, &self.stop_impulse);
+        report.contacts = contact.touching as f64;
+        report.contact_force = contact.force;
+        report.clearance = contact.clearance;
+        report.contact_depth = contact.depth;
+        // Slip at the pose the row reports, with the velocity there; one forward
+        // transformation for the allowed direction and the disagreement.
+        let steering = self.steering();
+        report.slip = self.arch.constraint_rows(&self.r, &steering) * self.node_velocity;
+        let fwd = self.arch.forward(&self.r, &steering);
+        self.direction = crate::math::continuing(&fwd.direction, &self.direction);
+        report.disagreement = fwd.disagreement;
+        report.kinetic_energy = self.kinetic_energy();
+        (report.work, report.dissipated) = self.ledger;
+        if let Some((p, _)) = &self.payload {
+            report.payload_swing = p.swing(&self.world);
+            report.payload_slide = p.slide(&self.world);
+            report.payload_position = Some(p.position(&self.world));
+        }
+        report.steering_rate = SVector::<f64, C>::from_fn(|i, _| self.servos[i].rate);
+        self.report = report;
+        Ok(())
+    }
+
+    fn set_servo_fault(&mut self, i: usize, fault: Option<ServoFault>) {
+        if let Some(s) = self.servos.get_mut(i) {
+            s.fault = fault;
+        }
+    }
+
+    fn task_inertia(&self) -> SMatrix<f64, N, N> {
+        self.mass_matrix(&self.r)
+    }
+}

@@ -223,17 +223,81 @@ fn obstacle_mistakes_are_named() {
         refused += 1;
     }
     assert_eq!(refused, 7);
-    let jib = common::bundled("jib_line").replace(
-        "[sim]",
-        "[[obstacles]]\nshape = \"ball\"\nradius = 0.1\ncenter = [3.0, 3.0]\n\n[sim]",
+}
+
+/// The jib in free mode, its cart at (1.5, 0) pushed outward along the boom with
+/// 10 N into a fixed box whose face is at x = 1.8 (the cart's front is at 1.6):
+/// the cart stops at the face, and the contact holds the push (a contact off the
+/// cart's centre line also turns the boom, which the CVT, holding the motion
+/// radial, takes).
+const JIB_INTO_BOX: &str = r#"
+cobot = "jib"
+[plant]
+boom_length = 1.6
+[path]
+kind = "line"
+point = [1.5, 0.0]
+direction = [1.0, 0.0]
+[fixtures.free]
+mass = 10.0
+[[obstacles]]
+shape = "box"
+half_extents = [0.2, 0.3]
+center = [2.0, 0.0]
+[operator]
+kind = "script"
+frame = "world"
+keys = [[0.0, 10.0, 0.0], [4.0, 10.0, 0.0]]
+[sim]
+plant = "physics"
+duration = 4.0
+[initial]
+config = [1.5, 0.0]
+direction = [1.0, 0.0]
+"#;
+
+#[test]
+fn the_jib_cart_pushed_into_a_box_stops_against_it() {
+    let s = match World::from_text("jib_box.toml", JIB_INTO_BOX, &[])
+        .and_then(|w| w.build())
+        .unwrap_or_else(|e| panic!("{e}"))
+    {
+        AnyScenario::Jib(s) => s,
+        _ => panic!("not a jib world"),
+    };
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let first = sink
+        .events
+        .iter()
+        .find_map(|e| match e {
+            Event::Contact { time, .. } => Some(*time),
+            _ => None,
+        })
+        .expect("the cart reaches the box");
+    let resting: Vec<_> = sink.rows.iter().filter(|r| r.time >= first + 1.0).collect();
+    assert!(resting.len() > 1000, "{} resting rows", resting.len());
+    let mean = resting.iter().map(|r| r.plant.contact_force).sum::<f64>() / resting.len() as f64;
+    let worst = resting
+        .iter()
+        .map(|r| (r.plant.contact_force - 10.0).abs())
+        .fold(0.0, f64::max);
+    let deepest = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.contact_depth)
+        .fold(0.0, f64::max);
+    let last = sink.rows.last().unwrap();
+    let speed = resting.iter().map(|r| r.speed.abs()).fold(0.0, f64::max);
+    eprintln!(
+        "jib into the box: first contact at {first:.3} s, contact force {mean:.4} N (worst {worst:.2e} N off), deepest {deepest:.2e} m, at rest to {speed:.2e} m/s, cart at {:.6?}",
+        last.config.as_slice()
     );
-    let err = World::from_text(
-        "j.toml",
-        &jib,
-        &[("sim.plant".into(), "\"physics\"".into())],
-    )
-    .and_then(|w| w.build().map(|_| ()))
-    .unwrap_err()
-    .to_string();
-    assert!(err.contains("obstacles") && err.contains("jib"), "{err}");
+    // 0.2 m from rest under 10 N on 10 kg: 0.63 s.
+    assert!((0.55..0.75).contains(&first), "first contact at {first} s");
+    assert!((mean - 10.0).abs() <= 0.2, "contact force {mean} N");
+    assert!(worst <= 0.2, "the contact force strayed {worst} N");
+    let allowed = rapier3d_f64::prelude::IntegrationParameters::default().allowed_linear_error();
+    assert!(deepest <= allowed, "{deepest} m deep");
+    assert!(speed < 1e-3, "still moving at {speed} m/s");
+    assert!((last.config[0] - 1.7).abs() <= allowed && last.config[1].abs() < 1e-6);
 }

@@ -58,6 +58,7 @@ fn jib_with_load(
             swing: [swing_dir.x * tilt, swing_dir.y * tilt],
         }),
         gravity: G,
+        obstacles: Vec::new(),
     };
     let p = JibPhysics::new(arch, spec, r0, SVector::<f64, 1>::new(phi), dir).unwrap();
     let m_eff = dir.dot(&(p.task_inertia() * dir));

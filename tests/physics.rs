@@ -274,6 +274,7 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
         substeps: 1,
         payload: None,
         gravity: 9.81,
+        obstacles: Vec::new(),
     };
     let phi = 0.9;
     let t = arch.cvts()[0].tangent(phi);

@@ -127,12 +127,6 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
         c.err("plant.mass", "mass, thickness and handle describe Scooter's chassis; the jib has boom_mass, boom_length and cart_mass".into());
         ok = false;
     }
-    if !spec.obstacles.is_empty() {
-        // Its plant keeps the joint rates as its own state: a contact in rapier's
-        // step would not reach them.
-        c.err("obstacles", "real obstacles are not modelled on the jib's plant yet (Scooter's chassis collides with them)".into());
-        ok = false;
-    }
     Some(JibPhysicsSpec {
         boom_mass,
         boom_length,
@@ -144,6 +138,7 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
         substeps: substeps?,
         payload: payload?,
         gravity,
+        obstacles: obstacles(c, spec)?,
     })
     .filter(|_| ok)
 }

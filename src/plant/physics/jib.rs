@@ -30,6 +30,8 @@ pub struct JibPhysicsSpec {
     pub payload: Option<PayloadSpec>,
     /// Gravity on the payload, m/s^2.
     pub gravity: f64,
+    /// Real obstacles the boom and the cart can hit.
+    pub obstacles: Vec<super::Obstacle>,
 }
 
 /// The jib plant: the generic rigid-body plant of its two-link mechanism.
@@ -114,6 +116,9 @@ impl Mechanism<2, 1> for Jib {
             gravity: spec.gravity,
         }
     }
+    fn obstacles(spec: &JibPhysicsSpec) -> &[super::Obstacle] {
+        &spec.obstacles
+    }
     fn payload(spec: &JibPhysicsSpec) -> Option<(&PayloadSpec, usize, f64)> {
         spec.payload.as_ref().map(|p| (p, CART, 0.0))
     }
@@ -146,5 +151,8 @@ impl Physical<2, 1> for Jib {
     }
     fn payload(spec: &JibPhysicsSpec) -> Option<&PayloadSpec> {
         spec.payload.as_ref()
+    }
+    fn obstacles(spec: &JibPhysicsSpec) -> &[super::Obstacle] {
+        &spec.obstacles
     }
 }

@@ -51,10 +51,22 @@ fn scooter(
     }
 }
 
-#[test]
-fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push() {
-    let s = scooter(PUSH_INTO_BOX, &[]);
-    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+/// What a run pushed into an obstacle with `push` N shows once it has rested 1 s
+/// against it: the first contact time, the mean contact force and its worst
+/// departure from the push, the deepest penetration, the fastest speed at rest.
+struct Resting {
+    first: f64,
+    rows: usize,
+    mean: f64,
+    worst: f64,
+    deepest: f64,
+    speed: f64,
+}
+
+fn resting<const N: usize, const C: usize>(
+    sink: &cobot::sim::MemorySink<N, C>,
+    push: f64,
+) -> Resting {
     let first = sink
         .events
         .iter()
@@ -62,22 +74,38 @@ fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push()
             Event::Contact { time, .. } => Some(*time),
             _ => None,
         })
-        .expect("the chassis reaches the box");
+        .expect("the cobot reaches the obstacle");
+    let resting: Vec<_> = sink.rows.iter().filter(|r| r.time >= first + 1.0).collect();
+    let n = resting.len().max(1) as f64;
+    Resting {
+        first,
+        rows: resting.len(),
+        mean: resting.iter().map(|r| r.plant.contact_force).sum::<f64>() / n,
+        worst: resting
+            .iter()
+            .map(|r| (r.plant.contact_force - push).abs())
+            .fold(0.0, f64::max),
+        // How far the cobot is inside the obstacle (parry's contact depth).
+        deepest: sink
+            .rows
+            .iter()
+            .map(|r| r.plant.contact_depth)
+            .fold(0.0, f64::max),
+        speed: resting.iter().map(|r| r.speed.abs()).fold(0.0, f64::max),
+    }
+}
+
+#[test]
+fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push() {
+    let s = scooter(PUSH_INTO_BOX, &[]);
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let r = resting(&sink, 10.0);
+    let (first, rows, mean, worst) = (r.first, r.rows, r.mean, r.worst);
+    let (deepest, speed) = (r.deepest, r.speed);
     // The chassis's top corners are 0.2165 m above its reference point.
     assert!((1.0..1.5).contains(&first), "first contact at {first} s");
+    assert!(rows > 2000, "{rows} resting rows");
     let resting: Vec<_> = sink.rows.iter().filter(|r| r.time >= first + 1.0).collect();
-    assert!(resting.len() > 2000, "{} resting rows", resting.len());
-    let mean = resting.iter().map(|r| r.plant.contact_force).sum::<f64>() / resting.len() as f64;
-    let worst = resting
-        .iter()
-        .map(|r| (r.plant.contact_force - 10.0).abs())
-        .fold(0.0, f64::max);
-    // How far the chassis is inside the box (parry's contact depth).
-    let deepest = sink
-        .rows
-        .iter()
-        .map(|r| r.plant.contact_depth)
-        .fold(0.0, f64::max);
     // The impact at a corner of the chassis twists it past the wheels' grip.
     let turned = resting.last().unwrap().config.z;
     let skids = sink
@@ -85,7 +113,6 @@ fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push()
         .iter()
         .filter(|e| matches!(e, Event::Skid { .. }))
         .count();
-    let speed = resting.iter().map(|r| r.speed).fold(0.0, f64::max);
     eprintln!(
         "at rest against the box: contact force {mean:.4} N (push 10 N; worst {worst:.2e} N off), deepest {deepest:.2e} m, fastest {speed:.2e} m/s, first contact at {first:.3} s, turned {turned:.4} rad by the impact ({skids} skid events)"
     );
@@ -266,28 +293,11 @@ fn the_jib_cart_pushed_into_a_box_stops_against_it() {
         _ => panic!("not a jib world"),
     };
     let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
-    let first = sink
-        .events
-        .iter()
-        .find_map(|e| match e {
-            Event::Contact { time, .. } => Some(*time),
-            _ => None,
-        })
-        .expect("the cart reaches the box");
-    let resting: Vec<_> = sink.rows.iter().filter(|r| r.time >= first + 1.0).collect();
-    assert!(resting.len() > 1000, "{} resting rows", resting.len());
-    let mean = resting.iter().map(|r| r.plant.contact_force).sum::<f64>() / resting.len() as f64;
-    let worst = resting
-        .iter()
-        .map(|r| (r.plant.contact_force - 10.0).abs())
-        .fold(0.0, f64::max);
-    let deepest = sink
-        .rows
-        .iter()
-        .map(|r| r.plant.contact_depth)
-        .fold(0.0, f64::max);
+    let r = resting(&sink, 10.0);
+    let (first, rows, mean, worst) = (r.first, r.rows, r.mean, r.worst);
+    let (deepest, speed) = (r.deepest, r.speed);
+    assert!(rows > 1000, "{rows} resting rows");
     let last = sink.rows.last().unwrap();
-    let speed = resting.iter().map(|r| r.speed.abs()).fold(0.0, f64::max);
     eprintln!(
         "jib into the box: first contact at {first:.3} s, contact force {mean:.4} N (worst {worst:.2e} N off), deepest {deepest:.2e} m, at rest to {speed:.2e} m/s, cart at {:.6?}",
         last.config.as_slice()

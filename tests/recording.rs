@@ -429,3 +429,85 @@ fn a_payload_run_records_the_load_and_its_rope_beside_the_cart() {
         .fold(0.0, f64::max);
     assert!(largest > 0.05 && largest < 0.5, "largest swing {largest}");
 }
+
+#[test]
+fn a_run_against_an_obstacle_marks_its_contacts_on_the_floor() {
+    // Scooter in free mode pushed sideways into a fixed box (tests/obstacles.rs).
+    let world = tmp("contact_world.toml");
+    std::fs::write(
+        &world,
+        r#"
+cobot = "scooter"
+[path]
+kind = "line"
+point = [0.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+[fixtures.free]
+mass = 20.0
+[[obstacles]]
+shape = "box"
+half_extents = [1.0, 0.25]
+center = [0.0, 0.75]
+[operator]
+kind = "script"
+frame = "world"
+keys = [[0.0, 0.0, 10.0, 0.0], [3.0, 0.0, 10.0, 0.0]]
+[sim]
+plant = "physics"
+duration = 3.0
+[initial]
+config = [0.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+"#,
+    )
+    .unwrap();
+    let (rrd, csv) = run_saved(world.to_str().unwrap(), "contact");
+    let d = decode(&rrd);
+    let rows = |e: &str, temporal: bool| -> usize {
+        d.chunks
+            .get(e)
+            .unwrap_or_else(|| panic!("no {e}; have {:?}", d.chunks.keys().collect::<Vec<_>>()))
+            .iter()
+            .filter(|c| c.is_static() != temporal)
+            .map(|c| c.num_rows())
+            .sum()
+    };
+    // One row per floor row, empty before the chassis reaches the box; the marks'
+    // style is static.
+    assert_eq!(rows("/floor/contacts", true), rows("/floor/chassis", true));
+    assert!(rows("/floor/contacts", false) >= 1);
+    // The CSV says when it touched: the recording has rows then.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let i = header.iter().position(|h| *h == "contact").unwrap();
+    let touching = text
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(i).unwrap() != "0")
+        .count();
+    assert!(touching > 1000, "{touching} rows touching");
+    // The marks sit on the box's face (y = 0.5), one every floor row while touching.
+    let id = re_chunk::ComponentIdentifier::from_static_str("Points3D:positions");
+    let marks: Vec<Vec<[f32; 3]>> = d.chunks["/floor/contacts"]
+        .iter()
+        .filter(|c| !c.is_static())
+        .flat_map(|c| {
+            c.iter_slices::<[f32; 3]>(id)
+                .map(|s| s.to_vec())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let marked: Vec<&[f32; 3]> = marks.iter().flatten().collect();
+    assert!(marks.iter().all(|m| m.len() <= 1));
+    assert!(
+        marked.len().abs_diff(touching / 10) <= 2,
+        "{} marks for {touching} rows touching",
+        marked.len()
+    );
+    assert!(
+        marked
+            .iter()
+            .all(|p| (p[1] - 0.5).abs() < 2e-3 && p[0].abs() < 1.0),
+        "{marked:?}"
+    );
+}

@@ -67,6 +67,8 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub clearance: f64,
     /// How deep the cobot is inside an obstacle, m (0 outside).
     pub contact_depth: f64,
+    /// Where the strongest contact with an obstacle pushes (floor plane, m).
+    pub contact_point: Option<[f64; 2]>,
     /// A suspended payload's angle from the vertical, rad (0 without one).
     pub payload_swing: f64,
     /// How far a payload box has slid on the deck from where it started, m.
@@ -96,6 +98,7 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             contact_force: 0.0,
             clearance: f64::INFINITY,
             contact_depth: 0.0,
+            contact_point: None,
             payload_swing: 0.0,
             payload_slide: 0.0,
             payload_position: None,

@@ -20,6 +20,9 @@ pub(super) struct FloorRows {
     /// A payload's centre, and the line from the cobot's point to it (a rope).
     payloads: Vec<[f32; 3]>,
     ropes: Vec<[[f32; 3]; 2]>,
+    /// The strongest contact with an obstacle at each row (none or one).
+    contacts: Vec<[f32; 3]>,
+    contact_counts: Vec<usize>,
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
@@ -33,6 +36,12 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                     .with_colors([rerun::Color::from_rgb(150, 150, 150)]),
             )?;
         }
+        self.rec.log_static(
+            "floor/contacts",
+            &rerun::Points3D::update_fields()
+                .with_colors([rerun::Color::from_rgb(230, 40, 40)])
+                .with_radii([0.02]),
+        )?;
         Ok(())
     }
 
@@ -97,6 +106,13 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 f.translations.push(at);
             }
             Body::Point => f.translations.push(at),
+        }
+        match row.plant.contact_point {
+            Some(p) => {
+                f.contacts.push([p[0] as f32, p[1] as f32, 0.0]);
+                f.contact_counts.push(1);
+            }
+            None => f.contact_counts.push(0),
         }
         if let Some(p) = row.plant.payload_position {
             let p = [p[0] as f32, p[1] as f32, p[2] as f32];
@@ -170,6 +186,15 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                         .columns_of_unit_batches()?,
                 )?;
             }
+        }
+        if !f.contacts.is_empty() {
+            rec.send_columns(
+                "floor/contacts",
+                index(),
+                rerun::Points3D::update_fields()
+                    .with_positions(f.contacts.iter().copied())
+                    .columns(f.contact_counts.iter().copied())?,
+            )?;
         }
         if f.payloads.len() == n {
             rec.send_columns(

@@ -16,6 +16,7 @@
 //!   per CVT), `plots/kinetic_energy`, `plots/disagreement`, `plots/mode` (mode: 0
 //!   following the path, 1 holding after a detected fault, 2 free, 3 on a wall, 4 on
 //!   a guide; and the active fixture's index), `plots/penetration` (m)
+//! - `floor/contacts`: where the strongest contact with an obstacle pushes
 //! - `floor/payload` (and `floor/payload/rope` on the jib): a payload's centre
 //! - `floor/fixtures/walls/<i>`, `floor/fixtures/guides/<i>`: the fixtures' outlines (static)
 //! - `events`: start, reversals, singularities, skids, holds, switches, end (text log)

@@ -149,6 +149,9 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     payload: Option<(Payload, usize)>,
     stops: [Stop<N>; MAX_STOPS],
     stop_impulse: [f64; MAX_STOPS],
+    /// Where the last substep's contacts are (floor plane, m), and how many.
+    stop_points: [[f64; 2]; MAX_STOPS],
+    n_stops: usize,
     /// Work done on the cobot and energy its constraints took since the start, J.
     ledger: (f64, f64),
     direction: SVector<f64, N>,
@@ -239,6 +242,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
                 rhs: 0.0,
             }; MAX_STOPS],
             stop_impulse: [0.0; MAX_STOPS],
+            stop_points: [[0.0; 2]; MAX_STOPS],
+            n_stops: 0,
             ledger: (0.0, 0.0),
             direction,
             report: PlantReport::default(),
@@ -418,8 +423,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                         ([pose[0], pose[1]], arch.link_jacobian(i, &r))
                     },
                     &mut self.stops,
+                    &mut self.stop_points,
                 )
             };
+            self.n_stops = n_stops;
             // The energies before and after at their steps' midpoints: the coming
             // step's velocity extrapolated, `2 v_k - v_{k-1/2}` (the last step's
             // there would leave an O(h^2) mismatch a step, first order over a run).
@@ -497,6 +504,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
         report.contact_force = contact.force;
         report.clearance = contact.clearance;
         report.contact_depth = contact.depth;
+        report.contact_point = (0..self.n_stops)
+            .filter(|&j| self.stop_impulse[j] > 0.0)
+            .max_by(|&a, &b| self.stop_impulse[a].total_cmp(&self.stop_impulse[b]))
+            .map(|j| self.stop_points[j]);
         // Slip at the pose the row reports, with the velocity there; one forward
         // transformation for the allowed direction and the disagreement.
         let steering = self.steering();

@@ -157,6 +157,7 @@ impl Scene {
         h: f64,
         link: &dyn Fn(usize) -> ([f64; 2], nalgebra::SMatrix<f64, 3, N>),
         out: &mut [Stop<N>; MAX_STOPS],
+        points: &mut [[f64; 2]; MAX_STOPS],
     ) -> usize {
         let allowed = world.integration_parameters.allowed_linear_error();
         let mut n = 0;
@@ -188,6 +189,7 @@ impl Scene {
                     PUSH_OUT * (-ct.dist - allowed).max(0.0) / h
                 };
                 out[n] = Stop { row, rhs };
+                points[n] = [p.x, p.y];
                 n += 1;
             }
         }

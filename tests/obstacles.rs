@@ -7,31 +7,7 @@ mod common;
 use cobot::sim::Event;
 use cobot::world::{AnyScenario, World};
 
-/// Scooter in free mode (no wall, no guide) moving sideways (+y, heading 0) into a
-/// fixed box whose face is at y = 0.5, pushed along its motion with 10 N.
-const PUSH_INTO_BOX: &str = r#"
-cobot = "scooter"
-[path]
-kind = "line"
-point = [0.0, 0.0, 0.0]
-direction = [0.0, 1.0, 0.0]
-[fixtures.free]
-mass = 20.0
-[[obstacles]]
-shape = "box"
-half_extents = [1.0, 0.25]
-center = [0.0, 0.75]
-[operator]
-kind = "script"
-frame = "world"
-keys = [[0.0, 0.0, 10.0, 0.0], [5.0, 0.0, 10.0, 0.0]]
-[sim]
-plant = "physics"
-duration = 5.0
-[initial]
-config = [0.0, 0.0, 0.0]
-direction = [0.0, 1.0, 0.0]
-"#;
+use common::PUSH_INTO_BOX;
 
 fn scooter(
     text: &str,

@@ -432,35 +432,8 @@ fn a_payload_run_records_the_load_and_its_rope_beside_the_cart() {
 
 #[test]
 fn a_run_against_an_obstacle_marks_its_contacts_on_the_floor() {
-    // Scooter in free mode pushed sideways into a fixed box (tests/obstacles.rs).
     let world = tmp("contact_world.toml");
-    std::fs::write(
-        &world,
-        r#"
-cobot = "scooter"
-[path]
-kind = "line"
-point = [0.0, 0.0, 0.0]
-direction = [0.0, 1.0, 0.0]
-[fixtures.free]
-mass = 20.0
-[[obstacles]]
-shape = "box"
-half_extents = [1.0, 0.25]
-center = [0.0, 0.75]
-[operator]
-kind = "script"
-frame = "world"
-keys = [[0.0, 0.0, 10.0, 0.0], [3.0, 0.0, 10.0, 0.0]]
-[sim]
-plant = "physics"
-duration = 3.0
-[initial]
-config = [0.0, 0.0, 0.0]
-direction = [0.0, 1.0, 0.0]
-"#,
-    )
-    .unwrap();
+    std::fs::write(&world, common::PUSH_INTO_BOX).unwrap();
     let (rrd, csv) = run_saved(world.to_str().unwrap(), "contact");
     let d = decode(&rrd);
     let rows = |e: &str, temporal: bool| -> usize {

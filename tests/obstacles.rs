@@ -287,3 +287,29 @@ fn the_jib_cart_pushed_into_a_box_stops_against_it() {
     assert!(speed < 1e-3, "still moving at {speed} m/s");
     assert!((last.config[0] - 1.7).abs() <= allowed && last.config[1].abs() < 1e-6);
 }
+
+/// The same push with friction between the box and the chassis (mu 0.5): at rest
+/// the contact still holds the push, the corner's impact now also drags along the
+/// face, and the energy ledger still closes with friction's share counted.
+#[test]
+fn friction_against_the_box_holds_at_rest_and_its_work_is_counted() {
+    let mut turns = Vec::new();
+    for mu in ["0.0", "0.5"] {
+        let s = scooter(PUSH_INTO_BOX, &[("obstacles.0.mu", mu)]);
+        let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+        let r = resting(&sink, 10.0);
+        let turned = sink.rows.last().unwrap().config.z;
+        let summary = summary(&s);
+        let residual = summary.energy_residual.unwrap();
+        eprintln!(
+            "mu {mu}: contact force {:.4} N at rest (worst {:.2e} off), turned {turned:.4} rad, {} skids, energy residual {residual:.2e}",
+            r.mean, r.worst, summary.skids
+        );
+        assert!(r.worst <= 0.2, "the contact force strayed {} N", r.worst);
+        assert!(r.speed < 1e-3 && residual.abs() < 1e-3);
+        turns.push(turned.abs());
+    }
+    // Friction at the struck corner resists the twist the impact gives the chassis.
+    assert_eq!(turns.len(), 2);
+    assert!(turns[1] < 0.5 * turns[0], "turned {turns:?}");
+}

@@ -305,6 +305,7 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
             }
             given
         };
+        ok &= c.non_negative(&key("mu"), "friction", o.mu);
         let shape = match o.shape {
             ObstacleShapeSpec::Box => match o.half_extents {
                 Some([a, b])
@@ -356,6 +357,7 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
                 angle: o.angle,
                 height: o.height,
                 mass: o.mass,
+                mu: o.mu,
             }),
             None => ok = false,
         }

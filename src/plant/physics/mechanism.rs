@@ -240,6 +240,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             stops: [Stop {
                 row: SVector::zeros(),
                 rhs: 0.0,
+                tangent: SVector::zeros(),
+                mu: 0.0,
             }; MAX_STOPS],
             stop_impulse: [0.0; MAX_STOPS],
             stop_points: [[0.0; 2]; MAX_STOPS],

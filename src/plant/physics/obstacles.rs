@@ -43,12 +43,16 @@ pub struct Obstacle {
     pub height: f64,
     /// Fixed (the world check refuses a mass until obstacles that move are modelled).
     pub mass: Option<f64>,
+    /// Coulomb friction against the cobot's links.
+    pub mu: f64,
 }
 
 /// The obstacles in one rapier world, and the cobot's colliders they may touch.
 #[derive(Clone, Debug, Default)]
 pub struct Scene {
     obstacles: Vec<ColliderHandle>,
+    /// Each obstacle's friction against the cobot.
+    mus: Vec<f64>,
     cobot: Vec<ColliderHandle>,
     touching: usize,
 }
@@ -136,6 +140,7 @@ impl Scene {
         }
         Ok(Scene {
             obstacles: handles,
+            mus: obstacles.iter().map(|o| o.mu).collect(),
             cobot,
             touching: 0,
         })
@@ -161,7 +166,7 @@ impl Scene {
     ) -> usize {
         let allowed = world.integration_parameters.allowed_linear_error();
         let mut n = 0;
-        for &o in &self.obstacles {
+        for (&o, &mu) in self.obstacles.iter().zip(&self.mus) {
             let obstacle = &world.colliders[o];
             for (i, &c) in self.cobot.iter().enumerate() {
                 let part = &world.colliders[c];
@@ -183,12 +188,20 @@ impl Scene {
                 let (dx, dy) = (p.x - origin[0], p.y - origin[1]);
                 let row = b.transpose()
                     * nalgebra::Vector3::new(away.x, away.y, dx * away.y - dy * away.x);
+                // The tangent in the floor plane, for friction.
+                let (tx, ty) = (-away.y, away.x);
+                let tangent = b.transpose() * nalgebra::Vector3::new(tx, ty, dx * ty - dy * tx);
                 let rhs = if ct.dist >= 0.0 {
                     -ct.dist / h
                 } else {
                     PUSH_OUT * (-ct.dist - allowed).max(0.0) / h
                 };
-                out[n] = Stop { row, rhs };
+                out[n] = Stop {
+                    row,
+                    rhs,
+                    tangent,
+                    mu,
+                };
                 points[n] = [p.x, p.y];
                 n += 1;
             }

@@ -23,6 +23,8 @@ pub struct Projection<const C: usize> {
     pub slip: SVector<f64, C>,
     /// Rows whose impulse reached the friction bound.
     pub skid: [bool; C],
+    /// The stops' friction impulses along their tangents, N s.
+    pub friction: [f64; MAX_STOPS],
     /// The energy ledger of a [`constrained_step`]: the applied forces' work over
     /// the step, and what the constraints took (creep, skids, contacts), J.
     pub work: f64,
@@ -56,7 +58,7 @@ pub fn project<const N: usize, const C: usize>(
     if (0..C).any(|i| lambda[i].abs() > friction_bound(&contacts[i], h)) {
         // Projected Gauss-Seidel from zero impulse, rows bounded by friction.
         lambda = SVector::zeros();
-        skid = gauss_seidel(a, minv, v, &mut lambda, h, contacts, &[], &mut []);
+        skid = gauss_seidel(a, minv, v, &mut lambda, h, contacts, &[], &mut [], &mut []);
     } else {
         *v += minv * a.transpose() * lambda;
     }
@@ -65,6 +67,7 @@ pub fn project<const N: usize, const C: usize>(
         impulse: lambda,
         slip,
         skid,
+        friction: [0.0; MAX_STOPS],
         work: 0.0,
         dissipated: 0.0,
     }
@@ -76,6 +79,10 @@ pub fn project<const N: usize, const C: usize>(
 pub struct Stop<const N: usize> {
     pub row: SVector<f64, N>,
     pub rhs: f64,
+    /// The row of the contact point's velocity along the surface, and the Coulomb
+    /// friction that bounds its impulse by `mu` times the normal one.
+    pub tangent: SVector<f64, N>,
+    pub mu: f64,
 }
 
 /// The most contact points a step takes (the rest are dropped: a flat face of a
@@ -111,6 +118,7 @@ pub fn project_with_stops<const N: usize, const C: usize>(
         contacts,
         &stops[..n],
         &mut stop_impulse[..n],
+        &mut p.friction[..n],
     );
     p.impulse = lambda;
     p.slip = a * *v;
@@ -135,14 +143,16 @@ fn gauss_seidel<const N: usize, const C: usize>(
     contacts: &[Contact; C],
     stops: &[Stop<N>],
     stop_impulse: &mut [f64],
+    friction: &mut [f64],
 ) -> [bool; C] {
     let bound: [f64; C] = std::array::from_fn(|i| friction_bound(&contacts[i], h));
     let diag: [f64; C] = std::array::from_fn(|i| {
         (a.row(i) * minv * a.row(i).transpose())[0] + contacts[i].creep / h
     });
-    let mut stop_diag = [0.0; MAX_STOPS];
-    for (d, s) in stop_diag.iter_mut().zip(stops) {
-        *d = s.row.dot(&(minv * s.row));
+    let (mut stop_diag, mut tangent_diag) = ([0.0; MAX_STOPS], [0.0; MAX_STOPS]);
+    for (j, s) in stops.iter().enumerate() {
+        stop_diag[j] = s.row.dot(&(minv * s.row));
+        tangent_diag[j] = s.tangent.dot(&(minv * s.tangent));
     }
     for _ in 0..GAUSS_SEIDEL_ITERATIONS {
         let mut change = 0.0f64;
@@ -170,6 +180,17 @@ fn gauss_seidel<const N: usize, const C: usize>(
                 *vel += minv * s.row * d;
                 stop_impulse[j] = new;
                 change = change.max(d.abs());
+            }
+            // Friction: the sliding velocity to zero, within the cone of this normal impulse.
+            if s.mu > 0.0 && tangent_diag[j] > 0.0 {
+                let bound = s.mu * stop_impulse[j];
+                let new = (friction[j] - s.tangent.dot(vel) / tangent_diag[j]).clamp(-bound, bound);
+                let d = new - friction[j];
+                if d != 0.0 {
+                    *vel += minv * s.tangent * d;
+                    friction[j] = new;
+                    change = change.max(d.abs());
+                }
             }
         }
         if change <= 1e-14 * (1.0 + lambda.amax()) {
@@ -234,8 +255,8 @@ pub fn constrained_step<const N: usize, const C: usize>(
     // mean velocity (exact for a constant mass matrix: the kinetic energy changes by
     // each impulse times the mean of the velocities before and after).
     let mut impulse = a.transpose() * p.impulse;
-    for (s, mu) in stops.iter().zip(stop_impulse.iter()) {
-        impulse += s.row * *mu;
+    for ((s, normal), along) in stops.iter().zip(stop_impulse.iter()).zip(p.friction.iter()) {
+        impulse += s.row * *normal + s.tangent * *along;
     }
     p.dissipated = -impulse.dot(&mean);
     Ok(p)
@@ -293,6 +314,47 @@ mod tests {
         assert!(p.skid[0]);
         assert!((p.impulse[0] + 0.05).abs() < 1e-12);
         assert!((v.y - (2.0 - 0.005)).abs() < 1e-12 && v.x == 1.0);
+    }
+
+    #[test]
+    fn a_stop_with_friction_takes_at_most_mu_times_its_normal_impulse_along_the_surface() {
+        // A unit mass sliding at (1, -1) onto the surface y >= 0: the normal impulse
+        // stops its y motion (1 N s); friction takes min(mu * 1, 1) of its x speed.
+        let no_cvt = SMatrix::<f64, 1, 2>::zeros();
+        let minv = SMatrix::<f64, 2, 2>::identity();
+        let free = [Contact {
+            mu: 0.0,
+            normal: 0.0,
+            creep: 0.0,
+        }];
+        let mut compared = 0;
+        for (mu, want_x) in [(0.0, 1.0), (0.3, 0.7), (2.0, 0.0)] {
+            let stop = Stop {
+                row: nalgebra::Vector2::new(0.0, 1.0),
+                rhs: 0.0,
+                tangent: nalgebra::Vector2::new(1.0, 0.0),
+                mu,
+            };
+            let mut v = nalgebra::Vector2::new(1.0, -1.0);
+            let mut normal = [0.0; MAX_STOPS];
+            let p = project_with_stops(&no_cvt, &minv, &mut v, 1e-3, &free, &[stop], &mut normal);
+            assert!(
+                (normal[0] - 1.0).abs() < 1e-12,
+                "normal impulse {}",
+                normal[0]
+            );
+            assert!(
+                v.y.abs() < 1e-12 && (v.x - want_x).abs() < 1e-12,
+                "mu {mu}: {v}"
+            );
+            assert!(
+                (p.friction[0] + (1.0 - want_x)).abs() < 1e-12,
+                "{:?}",
+                p.friction
+            );
+            compared += 1;
+        }
+        assert_eq!(compared, 3);
     }
 
     #[test]

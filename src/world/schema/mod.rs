@@ -536,6 +536,9 @@ pub struct ObstacleSpec {
     pub height: f64,
     /// kg; absent: fixed. With a mass it slides and turns in the floor plane.
     pub mass: Option<f64>,
+    /// Coulomb friction between the obstacle and the cobot (default 0: frictionless).
+    #[serde(default)]
+    pub mu: f64,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]

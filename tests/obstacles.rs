@@ -233,41 +233,16 @@ fn obstacle_mistakes_are_named() {
 /// the cart stops at the face, and the contact holds the push (a contact off the
 /// cart's centre line also turns the boom, which the CVT, holding the motion
 /// radial, takes).
-const JIB_INTO_BOX: &str = r#"
-cobot = "jib"
-[plant]
-boom_length = 1.6
-[path]
-kind = "line"
-point = [1.5, 0.0]
-direction = [1.0, 0.0]
-[fixtures.free]
-mass = 10.0
-[[obstacles]]
-shape = "box"
-half_extents = [0.2, 0.3]
-center = [2.0, 0.0]
-[operator]
-kind = "script"
-frame = "world"
-keys = [[0.0, 10.0, 0.0], [4.0, 10.0, 0.0]]
-[sim]
-plant = "physics"
-duration = 4.0
-[initial]
-config = [1.5, 0.0]
-direction = [1.0, 0.0]
-"#;
-
 #[test]
 fn the_jib_cart_pushed_into_a_box_stops_against_it() {
-    let s = match World::from_text("jib_box.toml", JIB_INTO_BOX, &[])
-        .and_then(|w| w.build())
-        .unwrap_or_else(|e| panic!("{e}"))
-    {
-        AnyScenario::Jib(s) => s,
-        _ => panic!("not a jib world"),
-    };
+    // The world of the ball push below, with a fixed box in the ball's place.
+    let ball = "shape = \"ball\"\nradius = 0.1\ncenter = [1.9, 0.0]\nmass = 5.0";
+    assert!(JIB_PUSHES_BALL.contains(ball));
+    let text = JIB_PUSHES_BALL.replace(
+        ball,
+        "shape = \"box\"\nhalf_extents = [0.2, 0.3]\ncenter = [2.0, 0.0]",
+    );
+    let s = jib(&text, &[]);
     let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
     let r = resting(&sink, 10.0);
     let (first, rows, mean, worst) = (r.first, r.rows, r.mean, r.worst);
@@ -312,4 +287,113 @@ fn friction_against_the_box_holds_at_rest_and_its_work_is_counted() {
     // Friction at the struck corner resists the twist the impact gives the chassis.
     assert_eq!(turns.len(), 2);
     assert!(turns[1] < 0.5 * turns[0], "turned {turns:?}");
+}
+
+use common::JIB_PUSHES_BALL;
+
+fn jib(text: &str, set: &[(&str, &str)]) -> cobot::world::Scenario<cobot::cobot::Jib, 2, 1> {
+    let set: Vec<(String, String)> = set
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    match World::from_text("jib_ball.toml", text, &set)
+        .and_then(|w| w.build())
+        .unwrap_or_else(|e| panic!("{e}"))
+    {
+        AnyScenario::Jib(s) => s,
+        _ => panic!("not a jib world"),
+    }
+}
+
+#[test]
+fn a_ball_with_a_mass_is_pushed_along_at_the_pair_s_acceleration() {
+    let mut compared = 0;
+    for floor_mu in [0.0, 0.05] {
+        let fm = format!("{floor_mu}");
+        let s = jib(JIB_PUSHES_BALL, &[("obstacles.0.floor_mu", &fm)]);
+        let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+        let r = resting(&sink, 0.0);
+        let a = (10.0 - floor_mu * 5.0 * 9.81) / 15.0;
+        let want = 5.0 * a + floor_mu * 5.0 * 9.81;
+        let pushing: Vec<_> = sink
+            .rows
+            .iter()
+            .filter(|row| row.time >= r.first + 0.5)
+            .collect();
+        let force = pushing
+            .iter()
+            .map(|row| row.plant.contact_force)
+            .sum::<f64>()
+            / pushing.len() as f64;
+        let worst = pushing
+            .iter()
+            .map(|row| (row.plant.contact_force - want).abs())
+            .fold(0.0, f64::max);
+        let (first, last) = (pushing[0], pushing[pushing.len() - 1]);
+        let accel = (last.speed - first.speed) / (last.time - first.time);
+        let moved = last.plant.moved[0].expect("the ball moves").1;
+        let gap = moved[0] + 1.8 - (last.config[0] + 0.1);
+        let mut m = cobot::sim::Metrics::new(s.metrics);
+        s.run(&s.settings, &mut m, None).unwrap();
+        let residual = m.summary(0.0).energy_residual.unwrap();
+        eprintln!(
+            "ball pushed, floor mu {floor_mu}: first contact {:.3} s; contact force {force:.4} N (exact {want:.4}, worst {worst:.2e} off); acceleration {accel:.4} m/s^2 (exact {a:.4}); ball moved {:.4} m, {gap:.2e} m from the cart; energy residual {:.2e}",
+            r.first, moved[0], residual
+        );
+        assert!((force - want).abs() < 0.02 * want, "contact force {force}");
+        assert!(worst < 0.05 * want, "contact force strayed {worst} N");
+        assert!((accel - a).abs() < 0.02 * a, "acceleration {accel}");
+        assert!(
+            gap.abs() < 2e-3 && moved[1].abs() < 1e-9,
+            "gap {gap}, {moved:?}"
+        );
+        assert!(residual.abs() < 1e-3);
+        compared += 1;
+    }
+    assert_eq!(compared, 2);
+}
+
+/// The same ball (floor friction 0.05, below the push) pushed into a fixed wall
+/// whose face is 0.3 m beyond it: both stop, and the cart's contact holds the
+/// 10 N push. With the default floor friction (0.3: 14.7 N of grip) the ball
+/// stops short of the wall once the impact's speed is spent.
+#[test]
+fn a_ball_pushed_into_a_wall_stops_against_it() {
+    let text = format!(
+        "{JIB_PUSHES_BALL}\n[[obstacles]]\nshape = \"box\"\nhalf_extents = [0.1, 1.0]\ncenter = [2.4, 0.0]\n"
+    );
+    let s = jib(&text, &[("obstacles.0.floor_mu", "0.05")]);
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let last = sink.rows.last().unwrap();
+    let moved = last.plant.moved[0].expect("the ball moves").1;
+    let r = resting(&sink, 10.0);
+    let resting: Vec<_> = sink.rows.iter().filter(|row| row.time >= 2.5).collect();
+    let force = resting
+        .iter()
+        .map(|row| row.plant.contact_force)
+        .sum::<f64>()
+        / resting.len() as f64;
+    let speed = resting
+        .iter()
+        .map(|row| row.speed.abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "ball into the wall: moved {:.4} m, contact force on the cart {force:.4} N, fastest {speed:.2e} m/s at rest, deepest {:.2e} m",
+        moved[0], r.deepest
+    );
+    // The ball's far side at x = 2.0 meets the wall's face at x = 2.3.
+    assert!(
+        (moved[0] - 0.3).abs() < 5e-3,
+        "the ball moved {} m",
+        moved[0]
+    );
+    assert!(
+        (force - 10.0).abs() < 0.2 && speed < 1e-3,
+        "{force} N, {speed} m/s"
+    );
+    let stuck = jib(&text, &[]);
+    let sink = common::run(&stuck).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let short = sink.rows.last().unwrap().plant.moved[0].unwrap().1[0];
+    eprintln!("with the default floor friction the ball stops after {short:.4} m");
+    assert!(short < 0.29, "the ball moved {short} m");
 }

@@ -45,6 +45,44 @@ fn decode(path: &std::path::Path) -> Decoded {
     }
 }
 
+/// Runs a world given as text, saving and decoding its recording; and its CSV.
+fn run_world_text(text: &str, name: &str) -> (Decoded, std::path::PathBuf) {
+    let world = tmp(&format!("{name}_world.toml"));
+    std::fs::write(&world, text).unwrap();
+    let (rrd, csv) = run_saved(world.to_str().unwrap(), name);
+    (decode(&rrd), csv)
+}
+
+/// An entity's temporal 3-vectors of one component, a batch per row.
+fn vectors(d: &Decoded, entity: &str, component: &'static str) -> Vec<Vec<[f32; 3]>> {
+    let id = re_chunk::ComponentIdentifier::from_static_str(component);
+    d.chunks[entity]
+        .iter()
+        .filter(|c| !c.is_static())
+        .flat_map(|c| {
+            c.iter_slices::<[f32; 3]>(id)
+                .map(|s| s.to_vec())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// How many rows an entity has, temporal or static.
+fn rows_of(d: &Decoded, entity: &str, temporal: bool) -> usize {
+    d.chunks
+        .get(entity)
+        .unwrap_or_else(|| {
+            panic!(
+                "no {entity}; have {:?}",
+                d.chunks.keys().collect::<Vec<_>>()
+            )
+        })
+        .iter()
+        .filter(|c| c.is_static() != temporal)
+        .map(|c| c.num_rows())
+        .sum()
+}
+
 /// Each logged step's scalars of a plot group, by step.
 fn scalars(chunks: &[Chunk]) -> Vec<(i64, Vec<f64>)> {
     let id = re_chunk::ComponentIdentifier::from_static_str("Scalars:scalars");
@@ -432,19 +470,8 @@ fn a_payload_run_records_the_load_and_its_rope_beside_the_cart() {
 
 #[test]
 fn a_run_against_an_obstacle_marks_its_contacts_on_the_floor() {
-    let world = tmp("contact_world.toml");
-    std::fs::write(&world, common::PUSH_INTO_BOX).unwrap();
-    let (rrd, csv) = run_saved(world.to_str().unwrap(), "contact");
-    let d = decode(&rrd);
-    let rows = |e: &str, temporal: bool| -> usize {
-        d.chunks
-            .get(e)
-            .unwrap_or_else(|| panic!("no {e}; have {:?}", d.chunks.keys().collect::<Vec<_>>()))
-            .iter()
-            .filter(|c| c.is_static() != temporal)
-            .map(|c| c.num_rows())
-            .sum()
-    };
+    let (d, csv) = run_world_text(common::PUSH_INTO_BOX, "contact");
+    let rows = |e: &str, temporal: bool| rows_of(&d, e, temporal);
     // One row per floor row, empty before the chassis reaches the box; the marks'
     // style is static.
     assert_eq!(rows("/floor/contacts", true), rows("/floor/chassis", true));
@@ -460,16 +487,7 @@ fn a_run_against_an_obstacle_marks_its_contacts_on_the_floor() {
         .count();
     assert!(touching > 1000, "{touching} rows touching");
     // The marks sit on the box's face (y = 0.5), one every floor row while touching.
-    let id = re_chunk::ComponentIdentifier::from_static_str("Points3D:positions");
-    let marks: Vec<Vec<[f32; 3]>> = d.chunks["/floor/contacts"]
-        .iter()
-        .filter(|c| !c.is_static())
-        .flat_map(|c| {
-            c.iter_slices::<[f32; 3]>(id)
-                .map(|s| s.to_vec())
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let marks = vectors(&d, "/floor/contacts", "Points3D:positions");
     let marked: Vec<&[f32; 3]> = marks.iter().flatten().collect();
     assert!(marks.iter().all(|m| m.len() <= 1));
     assert!(
@@ -482,5 +500,26 @@ fn a_run_against_an_obstacle_marks_its_contacts_on_the_floor() {
             .iter()
             .all(|p| (p[1] - 0.5).abs() < 2e-3 && p[0].abs() < 1.0),
         "{marked:?}"
+    );
+}
+
+#[test]
+fn an_obstacle_that_moves_is_drawn_where_it_is() {
+    let (d, _) = run_world_text(common::JIB_PUSHES_BALL, "ball");
+    let rows = |e: &str, temporal: bool| rows_of(&d, e, temporal);
+    // The outline once (static, where the ball started), carried by a transform
+    // at every floor row.
+    assert!(rows("/floor/obstacles/0", false) >= 1);
+    assert_eq!(rows("/floor/obstacles/0", true), rows("/floor/cart", true));
+    let last = vectors(&d, "/floor/obstacles/0", "Transform3D:translation")
+        .into_iter()
+        .filter_map(|s| s.first().copied())
+        .next_back()
+        .expect("translations");
+    // Struck at 0.55 m/s and pushed with 10 N against the floor's 14.7 N of grip
+    // (the default floor_mu), the ball slides 0.28 m along +x and stops.
+    assert!(
+        last[0] > 0.25 && last[0] < 0.3 && last[1].abs() < 1e-6,
+        "{last:?}"
     );
 }

@@ -69,6 +69,10 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub contact_depth: f64,
     /// Where the strongest contact with an obstacle pushes (floor plane, m).
     pub contact_point: Option<[f64; 2]>,
+    /// Each obstacle that moves: its index and the rigid motion `(x, y, angle)`
+    /// from where it started to where it is (rotation about the origin, then
+    /// translation).
+    pub moved: Moved,
     /// A suspended payload's angle from the vertical, rad (0 without one).
     pub payload_swing: f64,
     /// How far a payload box has slid on the deck from where it started, m.
@@ -83,6 +87,10 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub dissipated: f64,
     pub ledger_energy: f64,
 }
+
+/// Each obstacle that moves: its index and its rigid motion `(x, y, angle)` since
+/// the start.
+pub type Moved = [Option<(usize, [f64; 3])>; physics::MAX_MOVERS];
 
 impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
     fn default() -> Self {
@@ -99,6 +107,7 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             clearance: f64::INFINITY,
             contact_depth: 0.0,
             contact_point: None,
+            moved: [None; physics::MAX_MOVERS],
             payload_swing: 0.0,
             payload_slide: 0.0,
             payload_position: None,

@@ -23,6 +23,8 @@ pub(super) struct FloorRows {
     /// The strongest contact with an obstacle at each row (none or one).
     contacts: Vec<[f32; 3]>,
     contact_counts: Vec<usize>,
+    /// The obstacles that move: each row's rigid motion from where they started.
+    moved: Vec<crate::plant::Moved>,
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
@@ -107,6 +109,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             }
             Body::Point => f.translations.push(at),
         }
+        f.moved.push(row.plant.moved);
         match row.plant.contact_point {
             Some(p) => {
                 f.contacts.push([p[0] as f32, p[1] as f32, 0.0]);
@@ -186,6 +189,31 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                         .columns_of_unit_batches()?,
                 )?;
             }
+        }
+        // An obstacle that moves: its outline (static, where it started) carried by
+        // the rigid motion that takes it to where it is.
+        for k in 0..crate::plant::physics::MAX_MOVERS {
+            let Some(Some((i, _))) = f.moved.first().map(|m| m[k]) else {
+                continue;
+            };
+            let motion: Vec<[f64; 3]> = f.moved.iter().filter_map(|m| m[k].map(|x| x.1)).collect();
+            if motion.len() != n {
+                continue;
+            }
+            let rotations = motion.iter().map(|m| {
+                rerun::RotationAxisAngle::new(
+                    [0.0, 0.0, 1.0],
+                    rerun::Angle::from_radians(m[2] as f32),
+                )
+            });
+            rec.send_columns(
+                format!("floor/obstacles/{i}"),
+                index(),
+                rerun::Transform3D::update_fields()
+                    .with_many_translation(motion.iter().map(|m| [m[0] as f32, m[1] as f32, 0.0]))
+                    .with_many_rotation_axis_angle(rotations)
+                    .columns_of_unit_batches()?,
+            )?;
         }
         if !f.contacts.is_empty() {
             rec.send_columns(

@@ -291,9 +291,15 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
             & c.finite(&key("center.1"), o.center[1])
             & c.finite(&key("angle"), o.angle)
             & c.positive(&key("height"), o.height);
-        if o.mass.is_some() {
-            // A moving obstacle would need its own rows in the plant's solve.
-            c.err(&key("mass"), "obstacles are fixed for now: a movable one (with a mass) is not modelled yet; leave `mass` out".into());
+        if let Some(m) = o.mass {
+            ok &= c.positive(&key("mass"), m);
+        }
+        ok &= c.non_negative(&key("floor_mu"), "friction", o.floor_mu);
+        if o.mass.is_none() && o.floor_mu != DEFAULT_FLOOR_MU {
+            c.err(
+                &key("floor_mu"),
+                "a fixed obstacle does not slide on the floor: `floor_mu` needs a `mass`".into(),
+            );
             ok = false;
         }
         let needs = |c: &mut Check, what: &str, given: bool| {
@@ -358,6 +364,7 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
                 height: o.height,
                 mass: o.mass,
                 mu: o.mu,
+                floor_mu: o.floor_mu,
             }),
             None => ok = false,
         }

@@ -33,6 +33,37 @@ config = [0.0, 0.0, 0.0]
 direction = [0.0, 1.0, 0.0]
 "#;
 
+/// The jib's cart (10 kg along the boom) pushed outward with 10 N into a ball of
+/// 5 kg and radius 0.1 m resting on the floor at (1.9, 0): the contact's normal
+/// runs through the ball's centre, so the two move off together at
+/// `a = (F - mu_f m g) / (m_c + m)`, the contact carrying `m a + mu_f m g`.
+pub const JIB_PUSHES_BALL: &str = r#"
+cobot = "jib"
+[plant]
+boom_length = 1.6
+[path]
+kind = "line"
+point = [1.5, 0.0]
+direction = [1.0, 0.0]
+[fixtures.free]
+mass = 10.0
+[[obstacles]]
+shape = "ball"
+radius = 0.1
+center = [1.9, 0.0]
+mass = 5.0
+[operator]
+kind = "script"
+frame = "world"
+keys = [[0.0, 10.0, 0.0], [3.0, 10.0, 0.0]]
+[sim]
+plant = "physics"
+duration = 3.0
+[initial]
+config = [1.5, 0.0]
+direction = [1.0, 0.0]
+"#;
+
 pub fn bundled(name: &str) -> &'static str {
     cobot::world::bundled::WORLDS
         .iter()

@@ -237,12 +237,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             stepped: false,
             scene,
             payload,
-            stops: [Stop {
-                row: SVector::zeros(),
-                rhs: 0.0,
-                tangent: SVector::zeros(),
-                mu: 0.0,
-            }; MAX_STOPS],
+            stops: [Stop::NONE; MAX_STOPS],
             stop_impulse: [0.0; MAX_STOPS],
             stop_points: [[0.0; 2]; MAX_STOPS],
             n_stops: 0,
@@ -251,6 +246,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             report: PlantReport::default(),
         };
         p.direction = p.signed_direction();
+        p.report.moved = p.scene.moved();
         if let Some((l, _)) = &p.payload {
             p.report.payload_swing = l.swing(&p.world);
             p.report.payload_position = Some(l.position(&p.world));
@@ -449,6 +445,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 (total, total)
             };
             let mut v = v_before;
+            self.scene.prepare(h, A::settings(&self.spec).gravity);
             let p = constrained_step(
                 &rows,
                 &total,
@@ -461,6 +458,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 &self.contacts,
                 &self.stops[..n_stops],
                 &mut self.stop_impulse,
+                &mut self.scene.motion,
             )?;
             self.ledger.0 += p.work;
             self.ledger.1 += p.dissipated;
@@ -476,6 +474,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 self.world.bodies[*body]
                     .set_next_kinematic_position(planar_pose(self.arch.link_pose(i, &next)));
             }
+            self.scene.advance(&mut self.world, h);
             if let Some((p, carrier)) = &mut self.payload {
                 let pose = self.arch.link_pose(*carrier, &r);
                 let (m_p, beta, b) = rigid;
@@ -501,13 +500,19 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             };
             self.step_velocity = v;
         }
-        let contact = self.scene.measure(&self.world, h, &self.stop_impulse);
+        let contact = self.scene.measure(
+            &self.world,
+            h,
+            &self.stops[..self.n_stops],
+            &self.stop_impulse,
+        );
+        report.moved = self.scene.moved();
         report.contacts = contact.touching as f64;
         report.contact_force = contact.force;
         report.clearance = contact.clearance;
         report.contact_depth = contact.depth;
         report.contact_point = (0..self.n_stops)
-            .filter(|&j| self.stop_impulse[j] > 0.0)
+            .filter(|&j| self.stops[j].on_cobot && self.stop_impulse[j] > 0.0)
             .max_by(|&a, &b| self.stop_impulse[a].total_cmp(&self.stop_impulse[b]))
             .map(|j| self.stop_points[j]);
         // Slip at the pose the row reports, with the velocity there; one forward

@@ -25,10 +25,10 @@ mod scooter;
 
 pub use jib::{JibPhysics, JibPhysicsSpec};
 pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
-pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene};
+pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene, MAX_MOVERS};
 pub use payload::{Payload, PayloadSpec};
 pub use projection::{
-    constrained_step, project, project_with_stops, Contact, Projection, Stop, MAX_STOPS,
+    constrained_step, project, project_with_stops, Contact, Mover, Projection, Stop, MAX_STOPS,
 };
 pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 

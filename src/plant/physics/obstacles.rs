@@ -7,7 +7,8 @@
 //! touch the cobot, the total normal contact force, and the least clearance
 //! between the cobot's shapes and any obstacle (a parry distance query).
 
-use super::{Stop, MAX_STOPS};
+use super::{Mover, Stop, MAX_STOPS};
+use nalgebra::Vector3;
 use rapier3d_f64::parry::query;
 use rapier3d_f64::prelude::*;
 
@@ -41,10 +42,31 @@ pub struct Obstacle {
     pub angle: f64,
     /// Its extent in height, m, centred on the floor plane the cobot moves in.
     pub height: f64,
-    /// Fixed (the world check refuses a mass until obstacles that move are modelled).
+    /// Its mass, kg: absent, fixed; present, it slides and turns in the floor plane
+    /// when the cobot pushes it, against Coulomb friction `floor_mu` on the floor.
     pub mass: Option<f64>,
     /// Coulomb friction against the cobot's links.
     pub mu: f64,
+    /// Coulomb friction against the floor, for an obstacle that moves.
+    pub floor_mu: f64,
+}
+
+/// The most obstacles that move a world may hold.
+pub const MAX_MOVERS: usize = 4;
+
+/// An obstacle that moves: its body (kinematic in rapier, placed where its
+/// motion takes it), its centre of mass in its own frame, its pose.
+#[derive(Clone, Debug)]
+struct MoverBody {
+    obstacle: usize,
+    body: RigidBodyHandle,
+    com: [f64; 2],
+    /// `(x, y, angle)` of its frame, and where it started.
+    pose: [f64; 3],
+    start: [f64; 3],
+    floor_mu: f64,
+    /// Its radius of gyration, m: the lever of the floor's friction on its turning.
+    gyration: f64,
 }
 
 /// The obstacles in one rapier world, and the cobot's colliders they may touch.
@@ -53,6 +75,11 @@ pub struct Scene {
     obstacles: Vec<ColliderHandle>,
     /// Each obstacle's friction against the cobot.
     mus: Vec<f64>,
+    /// For each obstacle, its index among the movers, if it moves.
+    mover_of: Vec<Option<usize>>,
+    movers: Vec<MoverBody>,
+    /// The movers' inverse masses and twists, which the contacts change.
+    pub motion: Vec<Mover>,
     cobot: Vec<ColliderHandle>,
     touching: usize,
 }
@@ -98,6 +125,25 @@ impl Obstacle {
     }
 }
 
+/// The deepest point of `part` within `PREDICTION` of `obstacle` (parry's contact
+/// query): the normal out of the obstacle toward the part, the point on the part,
+/// and the distance (negative inside).
+fn near(part: &Collider, obstacle: &Collider) -> Option<([f64; 2], [f64; 2], f64)> {
+    let ct = query::contact(
+        part.position(),
+        part.shape(),
+        obstacle.position(),
+        obstacle.shape(),
+        PREDICTION,
+    )
+    .ok()??;
+    Some((
+        [ct.normal2.x, ct.normal2.y],
+        [ct.point1.x, ct.point1.y],
+        ct.dist,
+    ))
+}
+
 impl Scene {
     /// Puts `obstacles` into `world` beside the cobot's `cobot` colliders.
     pub fn build(
@@ -106,17 +152,19 @@ impl Scene {
         cobot: Vec<ColliderHandle>,
     ) -> Result<Self, String> {
         let mut handles = Vec::with_capacity(obstacles.len());
+        let (mut mover_of, mut movers, mut motion) = (Vec::new(), Vec::new(), Vec::new());
+        if obstacles.iter().filter(|o| o.mass.is_some()).count() > MAX_MOVERS {
+            return Err(format!("at most {MAX_MOVERS} obstacles may move"));
+        }
         for (i, o) in obstacles.iter().enumerate() {
             let collider = o.collider().map_err(|e| format!("obstacle {i}: {e}"))?;
             let at = Vector::new(o.center[0], o.center[1], 0.0);
             let rotation = Vector::new(0.0, 0.0, o.angle);
             let body = match o.mass {
                 None => RigidBodyBuilder::fixed().translation(at).rotation(rotation),
-                Some(_) => RigidBodyBuilder::dynamic()
+                Some(_) => RigidBodyBuilder::kinematic_position_based()
                     .translation(at)
                     .rotation(rotation)
-                    .enabled_translations(true, true, false)
-                    .enabled_rotations(false, false, true)
                     .can_sleep(false),
             };
             let collider = match o.mass {
@@ -125,7 +173,26 @@ impl Scene {
             };
             // Rapier finds the contacts; the plant solves them with the CVTs.
             let collider = collider.solver_groups(InteractionGroups::none());
-            let (_, c) = world.insert(body, collider);
+            let (b, c) = world.insert(body, collider);
+            mover_of.push(o.mass.map(|_| movers.len()));
+            if o.mass.is_some() {
+                let mp = world.bodies[b].mass_properties().local_mprops;
+                let inertia = mp.reconstruct_inertia_matrix().z_axis.z;
+                let pose = [o.center[0], o.center[1], o.angle];
+                movers.push(MoverBody {
+                    obstacle: i,
+                    body: b,
+                    com: [mp.local_com.x, mp.local_com.y],
+                    pose,
+                    start: pose,
+                    floor_mu: o.floor_mu,
+                    gyration: (inertia / mp.mass()).sqrt(),
+                });
+                motion.push(Mover {
+                    inverse_mass: Vector3::new(1.0 / mp.mass(), 1.0 / mp.mass(), 1.0 / inertia),
+                    ..Mover::default()
+                });
+            }
             let shape = world.colliders[c].shape();
             let pose = world.colliders[c].position();
             for &part in &cobot {
@@ -141,6 +208,9 @@ impl Scene {
         Ok(Scene {
             obstacles: handles,
             mus: obstacles.iter().map(|o| o.mu).collect(),
+            mover_of,
+            movers,
+            motion,
             cobot,
             touching: 0,
         })
@@ -165,56 +235,166 @@ impl Scene {
         points: &mut [[f64; 2]; MAX_STOPS],
     ) -> usize {
         let allowed = world.integration_parameters.allowed_linear_error();
+        let rhs = |dist: f64| {
+            if dist >= 0.0 {
+                -dist / h
+            } else {
+                PUSH_OUT * (-dist - allowed).max(0.0) / h
+            }
+        };
+        // The rows of a point `p` of a body whose twist is taken at `o`, along the
+        // normal `n` and the floor-plane tangent.
+        let rows = |p: [f64; 2], o: [f64; 2], n: [f64; 2]| {
+            let (dx, dy) = (p[0] - o[0], p[1] - o[1]);
+            let t = [-n[1], n[0]];
+            (
+                Vector3::new(n[0], n[1], dx * n[1] - dy * n[0]),
+                Vector3::new(t[0], t[1], dx * t[1] - dy * t[0]),
+            )
+        };
         let mut n = 0;
-        for (&o, &mu) in self.obstacles.iter().zip(&self.mus) {
+        for (k, (&o, &mu)) in self.obstacles.iter().zip(&self.mus).enumerate() {
             let obstacle = &world.colliders[o];
+            let mover = self.mover_of[k];
             for (i, &c) in self.cobot.iter().enumerate() {
-                let part = &world.colliders[c];
-                let Ok(Some(ct)) = query::contact(
-                    part.position(),
-                    part.shape(),
-                    obstacle.position(),
-                    obstacle.shape(),
-                    PREDICTION,
-                ) else {
+                let Some((away, p, dist)) = near(&world.colliders[c], obstacle) else {
                     continue;
                 };
                 if n == MAX_STOPS {
                     return n;
                 }
-                // `normal2` points out of the obstacle, toward the cobot.
-                let (away, p) = (ct.normal2, ct.point1);
                 let (origin, b) = link(i);
-                let (dx, dy) = (p.x - origin[0], p.y - origin[1]);
-                let row = b.transpose()
-                    * nalgebra::Vector3::new(away.x, away.y, dx * away.y - dy * away.x);
-                // The tangent in the floor plane, for friction.
-                let (tx, ty) = (-away.y, away.x);
-                let tangent = b.transpose() * nalgebra::Vector3::new(tx, ty, dx * ty - dy * tx);
-                let rhs = if ct.dist >= 0.0 {
-                    -ct.dist / h
-                } else {
-                    PUSH_OUT * (-ct.dist - allowed).max(0.0) / h
+                let (normal, along) = rows(p, origin, away);
+                let (mover_row, mover_tangent) = match mover {
+                    Some(m) => rows(p, self.mover_com(m), away),
+                    None => (Vector3::zeros(), Vector3::zeros()),
                 };
                 out[n] = Stop {
-                    row,
-                    rhs,
-                    tangent,
+                    row: b.transpose() * normal,
+                    rhs: rhs(dist),
+                    tangent: b.transpose() * along,
                     mu,
+                    on_cobot: true,
+                    mover,
+                    mover_row,
+                    mover_tangent,
                 };
-                points[n] = [p.x, p.y];
+                points[n] = p;
+                n += 1;
+            }
+        }
+        // A moving obstacle against a fixed one: only the mover's side moves.
+        for (m, body) in self.movers.iter().enumerate() {
+            let moving = &world.colliders[self.obstacles[body.obstacle]];
+            for (k, &o) in self.obstacles.iter().enumerate() {
+                if self.mover_of[k].is_some() {
+                    continue;
+                }
+                let Some((away, p, dist)) = near(moving, &world.colliders[o]) else {
+                    continue;
+                };
+                if n == MAX_STOPS {
+                    return n;
+                }
+                let (normal, along) = rows(p, self.mover_com(m), away);
+                out[n] = Stop {
+                    rhs: rhs(dist),
+                    mu: self.mus[k],
+                    mover: Some(m),
+                    mover_row: -normal,
+                    mover_tangent: -along,
+                    ..Stop::NONE
+                };
+                points[n] = p;
                 n += 1;
             }
         }
         n
     }
 
+    /// Mover `m`'s centre of mass in the floor plane.
+    fn mover_com(&self, m: usize) -> [f64; 2] {
+        let b = &self.movers[m];
+        let (s, c) = b.pose[2].sin_cos();
+        [
+            b.pose[0] + c * b.com[0] - s * b.com[1],
+            b.pose[1] + s * b.com[0] + c * b.com[1],
+        ]
+    }
+
+    /// Sets the floor's friction on the obstacles that move for a step `h` under
+    /// gravity `g`, before the step's solve.
+    pub fn prepare(&mut self, h: f64, g: f64) {
+        for (m, motion) in self.movers.iter().zip(self.motion.iter_mut()) {
+            motion.floor = m.floor_mu * g * h / motion.inverse_mass.x;
+            motion.spin = motion.floor * m.gyration;
+            motion.floor_impulse = Vector3::zeros();
+            motion.solved = false;
+        }
+    }
+
+    /// Moves the obstacles that move over a step `h`: one the solve did not take
+    /// (nothing touched it) gets the floor's friction here; then its pose follows
+    /// its twist, and rapier places it there in the coming step.
+    pub fn advance(&mut self, world: &mut PhysicsWorld, h: f64) {
+        for (m, motion) in self.movers.iter_mut().zip(self.motion.iter_mut()) {
+            if !motion.solved {
+                motion.floor_friction();
+            }
+            let u = &motion.velocity;
+            // The frame moves with the centre of mass's velocity and turns about it.
+            let (s, c) = m.pose[2].sin_cos();
+            let d = [c * m.com[0] - s * m.com[1], s * m.com[0] + c * m.com[1]];
+            let angle = m.pose[2] + u.z * h;
+            let (s1, c1) = angle.sin_cos();
+            let d1 = [c1 * m.com[0] - s1 * m.com[1], s1 * m.com[0] + c1 * m.com[1]];
+            m.pose = [
+                m.pose[0] + u.x * h + d[0] - d1[0],
+                m.pose[1] + u.y * h + d[1] - d1[1],
+                angle,
+            ];
+            world.bodies[m.body].set_next_kinematic_position(Pose::new(
+                Vector::new(m.pose[0], m.pose[1], 0.0),
+                Vector::new(0.0, 0.0, angle),
+            ));
+        }
+    }
+
+    /// Where each obstacle that moves is against where it started, as the rigid
+    /// motion `(x, y, angle)` that takes its start to its place now (rotation about
+    /// the world origin, then translation): its index and that motion.
+    pub fn moved(&self) -> crate::plant::Moved {
+        let mut out = [None; MAX_MOVERS];
+        for (slot, m) in out.iter_mut().zip(&self.movers) {
+            let turn = m.pose[2] - m.start[2];
+            let (s, c) = turn.sin_cos();
+            let x0 = [
+                c * m.start[0] - s * m.start[1],
+                s * m.start[0] + c * m.start[1],
+            ];
+            *slot = Some((m.obstacle, [m.pose[0] - x0[0], m.pose[1] - x0[1], turn]));
+        }
+        out
+    }
+
     /// Contacts and clearance after a step of length `h` whose stops took
     /// `impulses` (N s).
-    pub fn measure(&mut self, world: &PhysicsWorld, h: f64, impulses: &[f64]) -> ContactReport {
+    pub fn measure<const N: usize>(
+        &mut self,
+        world: &PhysicsWorld,
+        h: f64,
+        stops: &[Stop<N>],
+        impulses: &[f64],
+    ) -> ContactReport {
+        let on_cobot: f64 = stops
+            .iter()
+            .zip(impulses)
+            .filter(|(s, _)| s.on_cobot)
+            .map(|(_, l)| l)
+            .sum();
         let mut report = ContactReport {
             touching: 0,
-            force: impulses.iter().sum::<f64>() / h,
+            force: on_cobot / h,
             clearance: f64::INFINITY,
             depth: 0.0,
         };

@@ -2,7 +2,7 @@
 //! row's lateral velocity, bounded by friction, softened by creep.
 
 use crate::math::sym_pinv;
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 /// Friction and creep of one CVT's contact.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,7 +58,18 @@ pub fn project<const N: usize, const C: usize>(
     if (0..C).any(|i| lambda[i].abs() > friction_bound(&contacts[i], h)) {
         // Projected Gauss-Seidel from zero impulse, rows bounded by friction.
         lambda = SVector::zeros();
-        skid = gauss_seidel(a, minv, v, &mut lambda, h, contacts, &[], &mut [], &mut []);
+        skid = gauss_seidel(
+            a,
+            minv,
+            v,
+            &mut lambda,
+            h,
+            contacts,
+            &[],
+            &mut [],
+            &mut [],
+            &mut [],
+        );
     } else {
         *v += minv * a.transpose() * lambda;
     }
@@ -83,6 +94,78 @@ pub struct Stop<const N: usize> {
     /// friction that bounds its impulse by `mu` times the normal one.
     pub tangent: SVector<f64, N>,
     pub mu: f64,
+    /// Whether the cobot is one side (otherwise a moving obstacle against a fixed one).
+    pub on_cobot: bool,
+    /// The other side when it is an obstacle that moves: which [`Mover`], and the
+    /// rows of its contact point's velocity along the normal and along the tangent
+    /// per its twist (the contact holds `row . v - mover_row . u >= rhs`).
+    pub mover: Option<usize>,
+    pub mover_row: Vector3<f64>,
+    pub mover_tangent: Vector3<f64>,
+}
+
+impl<const N: usize> Stop<N> {
+    /// A contact the cobot is not part of, nothing moving: the placeholder of a
+    /// stops array.
+    pub const NONE: Stop<N> = Stop {
+        row: SVector::<f64, N>::from_array_storage(nalgebra::ArrayStorage([[0.0; N]; 1])),
+        rhs: 0.0,
+        tangent: SVector::<f64, N>::from_array_storage(nalgebra::ArrayStorage([[0.0; N]; 1])),
+        mu: 0.0,
+        on_cobot: false,
+        mover: None,
+        mover_row: Vector3::new(0.0, 0.0, 0.0),
+        mover_tangent: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    /// The contact's normal velocity (the cobot's side less a moving obstacle's).
+    fn normal_velocity(&self, v: &SVector<f64, N>, movers: &[Mover]) -> f64 {
+        self.row.dot(v)
+            - self
+                .mover
+                .map_or(0.0, |k| self.mover_row.dot(&movers[k].velocity))
+    }
+}
+
+/// An obstacle that moves, as the solve sees it: its inverse mass `(1/m, 1/m,
+/// 1/I)`, its twist `(v_x, v_y, omega)` at its centre of mass, and the floor's
+/// Coulomb friction on it over the step: at most `floor` N s against its sliding
+/// and `spin` N m s against its turning (solved with its contacts, so that a push
+/// below the floor's grip leaves it at rest).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Mover {
+    pub inverse_mass: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    pub floor: f64,
+    pub spin: f64,
+    /// The floor's impulse so far in this step's solve, and whether a solve took it.
+    pub floor_impulse: Vector3<f64>,
+    pub solved: bool,
+}
+
+impl Mover {
+    /// One Gauss-Seidel update of the floor's friction: the impulse that stops the
+    /// mover, within the friction's bounds. Returns the largest change.
+    pub fn floor_friction(&mut self) -> f64 {
+        self.solved = true;
+        let (m, i) = (1.0 / self.inverse_mass.x, 1.0 / self.inverse_mass.z);
+        let old = self.floor_impulse;
+        let mut new = old
+            - Vector3::new(
+                m * self.velocity.x,
+                m * self.velocity.y,
+                i * self.velocity.z,
+            );
+        let sliding = new.x.hypot(new.y);
+        if sliding > self.floor {
+            new.x *= self.floor / sliding;
+            new.y *= self.floor / sliding;
+        }
+        new.z = new.z.clamp(-self.spin, self.spin);
+        self.velocity += (new - old).component_mul(&self.inverse_mass);
+        self.floor_impulse = new;
+        (new - old).amax()
+    }
 }
 
 /// The most contact points a step takes (the rest are dropped: a flat face of a
@@ -93,6 +176,7 @@ pub const MAX_STOPS: usize = 8;
 /// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact
 /// and the no-slip constraint act at once (an obstacle stops the cobot only along
 /// its allowed motion; the wheels take the rest). Returns the stops' impulses.
+#[allow(clippy::too_many_arguments)]
 pub fn project_with_stops<const N: usize, const C: usize>(
     a: &SMatrix<f64, C, N>,
     minv: &SMatrix<f64, N, N>,
@@ -101,11 +185,16 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     contacts: &[Contact; C],
     stops: &[Stop<N>],
     stop_impulse: &mut [f64; MAX_STOPS],
+    movers: &mut [Mover],
 ) -> Projection<C> {
     let mut p = project(a, minv, v, h, contacts);
     let n = stops.len().min(MAX_STOPS);
     *stop_impulse = [0.0; MAX_STOPS];
-    if n == 0 || stops[..n].iter().all(|s| s.row.dot(v) >= s.rhs) {
+    if n == 0
+        || stops[..n]
+            .iter()
+            .all(|s| s.normal_velocity(v, movers) >= s.rhs)
+    {
         return p;
     }
     let mut lambda = p.impulse;
@@ -119,6 +208,7 @@ pub fn project_with_stops<const N: usize, const C: usize>(
         &stops[..n],
         &mut stop_impulse[..n],
         &mut p.friction[..n],
+        movers,
     );
     p.impulse = lambda;
     p.slip = a * *v;
@@ -144,6 +234,7 @@ fn gauss_seidel<const N: usize, const C: usize>(
     stops: &[Stop<N>],
     stop_impulse: &mut [f64],
     friction: &mut [f64],
+    movers: &mut [Mover],
 ) -> [bool; C] {
     let bound: [f64; C] = std::array::from_fn(|i| friction_bound(&contacts[i], h));
     let diag: [f64; C] = std::array::from_fn(|i| {
@@ -153,6 +244,11 @@ fn gauss_seidel<const N: usize, const C: usize>(
     for (j, s) in stops.iter().enumerate() {
         stop_diag[j] = s.row.dot(&(minv * s.row));
         tangent_diag[j] = s.tangent.dot(&(minv * s.tangent));
+        if let Some(k) = s.mover {
+            let w = movers[k].inverse_mass;
+            stop_diag[j] += s.mover_row.component_mul(&w).dot(&s.mover_row);
+            tangent_diag[j] += s.mover_tangent.component_mul(&w).dot(&s.mover_tangent);
+        }
     }
     for _ in 0..GAUSS_SEIDEL_ITERATIONS {
         let mut change = 0.0f64;
@@ -174,24 +270,39 @@ fn gauss_seidel<const N: usize, const C: usize>(
             if stop_diag[j] <= 0.0 {
                 continue;
             }
-            let new = (stop_impulse[j] - (s.row.dot(vel) - s.rhs) / stop_diag[j]).max(0.0);
+            let normal = s.normal_velocity(vel, movers);
+            let new = (stop_impulse[j] - (normal - s.rhs) / stop_diag[j]).max(0.0);
             let d = new - stop_impulse[j];
             if d != 0.0 {
                 *vel += minv * s.row * d;
+                if let Some(k) = s.mover {
+                    let m = &mut movers[k];
+                    m.velocity -= s.mover_row.component_mul(&m.inverse_mass) * d;
+                }
                 stop_impulse[j] = new;
                 change = change.max(d.abs());
             }
             // Friction: the sliding velocity to zero, within the cone of this normal impulse.
             if s.mu > 0.0 && tangent_diag[j] > 0.0 {
                 let bound = s.mu * stop_impulse[j];
-                let new = (friction[j] - s.tangent.dot(vel) / tangent_diag[j]).clamp(-bound, bound);
+                let sliding = s.tangent.dot(vel)
+                    - s.mover
+                        .map_or(0.0, |k| s.mover_tangent.dot(&movers[k].velocity));
+                let new = (friction[j] - sliding / tangent_diag[j]).clamp(-bound, bound);
                 let d = new - friction[j];
                 if d != 0.0 {
                     *vel += minv * s.tangent * d;
+                    if let Some(k) = s.mover {
+                        let m = &mut movers[k];
+                        m.velocity -= s.mover_tangent.component_mul(&m.inverse_mass) * d;
+                    }
                     friction[j] = new;
                     change = change.max(d.abs());
                 }
             }
+        }
+        for m in movers.iter_mut() {
+            change = change.max(m.floor_friction());
         }
         if change <= 1e-14 * (1.0 + lambda.amax()) {
             break;
@@ -231,13 +342,14 @@ pub fn constrained_step<const N: usize, const C: usize>(
     contacts: &[Contact; C],
     stops: &[Stop<N>],
     stop_impulse: &mut [f64; MAX_STOPS],
+    movers: &mut [Mover],
 ) -> Result<Projection<C>, String> {
     let minv = m
         .try_inverse()
         .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
     let (v_before, ke_before) = (*v, 0.5 * v.dot(&(energy.0 * *v)));
     *v += minv * q * kick;
-    let mut p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse);
+    let mut p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse, movers);
     let mean = 0.5 * (v_before + *v);
     p.work = kick * work.dot(&mean);
     // A contact with an obstacle dissipates: only workless constraints keep the balance.
@@ -334,10 +446,21 @@ mod tests {
                 rhs: 0.0,
                 tangent: nalgebra::Vector2::new(1.0, 0.0),
                 mu,
+                on_cobot: true,
+                ..Stop::NONE
             };
             let mut v = nalgebra::Vector2::new(1.0, -1.0);
             let mut normal = [0.0; MAX_STOPS];
-            let p = project_with_stops(&no_cvt, &minv, &mut v, 1e-3, &free, &[stop], &mut normal);
+            let p = project_with_stops(
+                &no_cvt,
+                &minv,
+                &mut v,
+                1e-3,
+                &free,
+                &[stop],
+                &mut normal,
+                &mut [],
+            );
             assert!(
                 (normal[0] - 1.0).abs() < 1e-12,
                 "normal impulse {}",

@@ -534,11 +534,21 @@ pub struct ObstacleSpec {
     /// Extent in height, centred on the cobot's floor plane, m.
     #[serde(default = "default_obstacle_height")]
     pub height: f64,
-    /// kg; absent: fixed. With a mass it slides and turns in the floor plane.
+    /// kg; absent: fixed. With a mass it slides and turns in the floor plane when
+    /// the cobot pushes it.
     pub mass: Option<f64>,
     /// Coulomb friction between the obstacle and the cobot (default 0: frictionless).
     #[serde(default)]
     pub mu: f64,
+    /// An obstacle that moves (with a mass): Coulomb friction against the floor.
+    #[serde(default = "default_floor_mu")]
+    pub floor_mu: f64,
+}
+
+pub const DEFAULT_FLOOR_MU: f64 = 0.3;
+
+fn default_floor_mu() -> f64 {
+    DEFAULT_FLOOR_MU
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]

@@ -376,3 +376,78 @@ fn payload_mistakes_are_named() {
     }
     assert_eq!(refused, 9);
 }
+
+/// A load swinging across the boom into a wall beside the cart: rapier stops it at
+/// the wall, and the wall's impulse is the wall's: the CVT, which holds the cart
+/// across its allowed motion, feels only the rope (56 N at most, 20 N without the
+/// wall), not the load's lost momentum (5 kg at 0.89 m/s stopped in a step: 4400 N;
+/// taking the wall's impulse for the cart's, the CVT took 5700 N).
+#[test]
+fn a_swinging_load_strikes_a_wall_and_the_cart_feels_only_its_rope() {
+    use cobot::plant::physics::{Obstacle, ObstacleShape};
+    let arch = Jib {
+        rho: 0.8,
+        pivot: Vector2::zeros(),
+    };
+    let r0 = Vector2::new(1.5, 0.0);
+    let phi = 0.9;
+    let u = arch.transmission(0).try_inverse().unwrap() * arch.cvts()[0].tangent(phi);
+    let dir = (arch.joint_jacobian(&r0).try_inverse().unwrap() * u).normalize();
+    let wall = Obstacle {
+        shape: ObstacleShape::Box {
+            half_extents: [0.3, 0.1],
+        },
+        center: [1.5, -0.25],
+        angle: 0.0,
+        height: 3.0,
+        mass: None,
+        mu: 0.0,
+        floor_mu: 0.3,
+    };
+    let spec = JibPhysicsSpec {
+        boom_mass: 15.0,
+        boom_length: 3.0,
+        cart_mass: 10.0,
+        cvt_mu: 100.0,
+        cvt_preload: 1e6,
+        cvt_creep: 0.0,
+        servo: ideal_servo(),
+        substeps: 1,
+        // Tilted 0.3 rad toward +y: it swings through the bottom toward the wall.
+        payload: Some(PayloadSpec::Suspended {
+            mass: 5.0,
+            rope: 1.0,
+            swing: [0.0, 0.3],
+        }),
+        gravity: G,
+        obstacles: vec![wall],
+    };
+    let mut p = JibPhysics::new(arch, spec, r0, SVector::<f64, 1>::new(phi), dir).unwrap();
+    let (mut largest, mut nearest, mut steps) = (0.0f64, f64::INFINITY, 0);
+    for _ in 0..2000 {
+        p.step(&Vector2::zeros(), &SVector::<f64, 1>::zeros(), 1e-3)
+            .unwrap();
+        largest = largest.max(p.report().force[0].abs());
+        // The load's surface against the wall's face at y = -0.15.
+        nearest = nearest.min(p.payload_position().unwrap()[1] - 0.05 + 0.15);
+        steps += 1;
+    }
+    let at = p.payload_position().unwrap();
+    eprintln!("load against the wall: largest CVT force {largest:.2} N over {steps} steps; the load came within {nearest:.2e} m of the face and rests at y = {:.4} m", at[1]);
+    assert_eq!(steps, 2000);
+    // Taken for the cart's, the wall's impulse would reach the CVT whole: the load's
+    // momentum at the strike (it falls 0.04 m from 0.3 to 0.1 rad: 0.89 m/s) in one
+    // step. The rope's pull is two orders below that.
+    let strike = 5.0 * (2.0 * G * ((0.1f64).cos() - (0.3f64).cos())).sqrt() / 1e-3;
+    assert!(
+        largest < 0.02 * strike,
+        "the CVT took {largest} N (strike {strike:.0} N)"
+    );
+    let allowed = rapier3d_f64::prelude::IntegrationParameters::default().allowed_linear_error();
+    assert!(
+        nearest > -allowed,
+        "the load went {nearest} m into the wall"
+    );
+    // It reached the wall: the wall stopped it where the rope alone would not.
+    assert!(nearest < 1e-3, "never reached the wall ({nearest} m)");
+}

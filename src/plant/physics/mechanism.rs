@@ -191,7 +191,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             let body = RigidBodyBuilder::kinematic_position_based()
                 .pose(planar_pose(arch.link_pose(i, &config)))
                 .can_sleep(false);
-            let (b, c) = world.insert(body, collider);
+            let (b, c) = world.insert(body, collider.solver_groups(super::obstacles::LINKS));
             let mp = world.bodies[b].mass_properties().local_mprops;
             let inertia = mp.reconstruct_inertia_matrix().z_axis.z;
             if !(mp.mass() > 0.0 && inertia > 0.0) {
@@ -486,7 +486,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             }
             self.world.step();
             if let Some((p, _)) = &mut self.payload {
-                p.after_step(&self.world, h);
+                let struck = self.scene.impulse_on(&self.world, p.collider());
+                p.after_step(&self.world, h, [struck.x, struck.y]);
             }
             self.r = next;
             if first {

@@ -12,6 +12,13 @@ use nalgebra::Vector3;
 use rapier3d_f64::parry::query;
 use rapier3d_f64::prelude::*;
 
+/// The solver groups: obstacles take rapier's solver only with a payload, never
+/// with the cobot's links, whose contacts the plant solves.
+pub const OBSTACLES: InteractionGroups =
+    InteractionGroups::new(Group::GROUP_2, Group::GROUP_2, InteractionTestMode::And);
+pub const LINKS: InteractionGroups =
+    InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And);
+
 /// How much of a penetration beyond rapier's allowed error a step pushes out
 /// (Baumgarte stabilisation of the contact rows).
 const PUSH_OUT: f64 = 0.2;
@@ -171,8 +178,13 @@ impl Scene {
                 Some(m) => collider.mass(m),
                 None => collider,
             };
-            // Rapier finds the contacts; the plant solves them with the CVTs.
-            let collider = collider.solver_groups(InteractionGroups::none());
+            // Rapier finds the contacts; the plant solves them with the CVTs. Rapier's
+            // solver takes only a payload's (frictionless: the obstacle's friction
+            // 0 under the least-of rule), which the plant then reads back apart.
+            let collider = collider
+                .solver_groups(OBSTACLES)
+                .friction(0.0)
+                .friction_combine_rule(CoefficientCombineRule::Min);
             let (b, c) = world.insert(body, collider);
             mover_of.push(o.mass.map(|_| movers.len()));
             if o.mass.is_some() {
@@ -214,6 +226,25 @@ impl Scene {
             cobot,
             touching: 0,
         })
+    }
+
+    /// The impulse (N s, world) the obstacles gave `collider` (a payload) in the
+    /// last rapier step: their contacts' normal impulses (frictionless).
+    pub fn impulse_on(&self, world: &PhysicsWorld, collider: ColliderHandle) -> Vector {
+        let mut j = Vector::ZERO;
+        for pair in world.narrow_phase.contact_pairs_with(collider) {
+            let other = if pair.collider1 == collider {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            if self.obstacles.contains(&other) {
+                let t = pair.total_impulse();
+                // The manifold's normal points from collider 1 to collider 2.
+                j += if pair.collider1 == collider { -t } else { t };
+            }
+        }
+        j
     }
 
     pub fn is_empty(&self) -> bool {

@@ -57,6 +57,7 @@ const LOAD_RADIUS: f64 = 0.05;
 pub struct Payload {
     pub spec: PayloadSpec,
     body: RigidBodyHandle,
+    collider: ColliderHandle,
     carrier: RigidBodyHandle,
     gravity: f64,
     /// Momentum before the step under way: linear, and angular about the centre
@@ -94,7 +95,7 @@ impl Payload {
         // below needs the velocity the step moved it by.
         world.integration_parameters.num_solver_iterations = 1;
         let pose = *world.bodies[carrier].position();
-        let (body, start_offset) = match spec {
+        let (body, collider, start_offset) = match spec {
             PayloadSpec::Suspended { mass, rope, swing } => {
                 let tilt = swing[0].hypot(swing[1]);
                 let toward = if tilt > 0.0 {
@@ -104,7 +105,7 @@ impl Payload {
                 };
                 let hang = (toward * tilt.sin() - Vector::Z * tilt.cos()) * *rope;
                 let at = pose.translation + hang;
-                let (body, _) = world.insert(
+                let (body, collider) = world.insert(
                     RigidBodyBuilder::dynamic().translation(at).can_sleep(false),
                     ColliderBuilder::ball(LOAD_RADIUS).mass(*mass),
                 );
@@ -116,7 +117,7 @@ impl Payload {
                         .local_anchor2(-hang)
                         .contacts_enabled(false),
                 );
-                (body, Vector2::zeros())
+                (body, collider, Vector2::zeros())
             }
             PayloadSpec::Box {
                 mass,
@@ -131,7 +132,7 @@ impl Payload {
                     .friction(*mu)
                     .friction_combine_rule(CoefficientCombineRule::Min)
                     .restitution(0.0);
-                let (body, _) = world.insert(
+                let (body, collider) = world.insert(
                     RigidBodyBuilder::dynamic()
                         .translation(at)
                         .rotation(pose.rotation.to_scaled_axis())
@@ -142,12 +143,13 @@ impl Payload {
                     // The deck's own friction is the box's: the combine rule takes the least.
                     world.colliders[c].set_friction(f64::MAX);
                 }
-                (body, Vector2::new(offset[0], offset[1]))
+                (body, collider, Vector2::new(offset[0], offset[1]))
             }
         };
         let mut p = Payload {
             spec: spec.clone(),
             body,
+            collider,
             carrier,
             gravity,
             before: (Vector3::zeros(), Vector3::zeros(), Vector3::zeros()),
@@ -217,12 +219,17 @@ impl Payload {
     /// wrench at the point given to `before_step`, less what the carrier's solve
     /// already gave the payload's rigid inertia. Both sides count the same momentum,
     /// so over many steps their difference telescopes: nothing is lost or made.
-    pub fn after_step(&mut self, world: &PhysicsWorld, h: f64) {
+    ///
+    /// `struck` is the floor-plane impulse obstacles gave the payload over the
+    /// step (rapier solves those contacts too): it is the obstacles', not the
+    /// carrier's, and is taken out (its moment about a box's centre is not: a box
+    /// struck off its centre line passes that turn to the carrier).
+    pub fn after_step(&mut self, world: &PhysicsWorld, h: f64, struck: [f64; 2]) {
         let (p0, l0, c0) = self.before;
         let (p1, l1, _) = self.momentum(world);
         // What rapier's joint or contacts gave the payload: its momentum change less
         // gravity's impulse (vertical, so only the floor-plane part is kept).
-        let impulse = p1 - p0;
+        let impulse = p1 - p0 - Vector3::new(struck[0], struck[1], 0.0);
         let (o, rigid) = self.deck;
         let d = Vector2::new(c0.x - o.x, c0.y - o.y);
         let moment = d.x * impulse.y - d.y * impulse.x + (l1.z - l0.z);
@@ -276,6 +283,11 @@ impl Payload {
         0.5 * m * v.length_squared()
             + rot_ke
             + m * self.gravity * (b.translation().z - start_height)
+    }
+
+    /// The payload's collider.
+    pub fn collider(&self) -> ColliderHandle {
+        self.collider
     }
 
     /// Where the payload is: its centre, m (world frame).

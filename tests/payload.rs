@@ -21,6 +21,28 @@ fn ideal_servo() -> ServoSpec {
     }
 }
 
+/// The jib's description with a rigid CVT (no creep, no skid), an ideal servo,
+/// the boom's and the cart's masses, a payload and obstacles.
+fn rigid_jib(
+    masses: (f64, f64),
+    payload: PayloadSpec,
+    obstacles: Vec<cobot::plant::physics::Obstacle>,
+) -> JibPhysicsSpec {
+    JibPhysicsSpec {
+        boom_mass: masses.0,
+        boom_length: 3.0,
+        cart_mass: masses.1,
+        cvt_mu: 100.0,
+        cvt_preload: 1e6,
+        cvt_creep: 0.0,
+        servo: ideal_servo(),
+        substeps: 1,
+        payload: Some(payload),
+        gravity: G,
+        obstacles,
+    }
+}
+
 /// The jib at `(1.5, 0)` with its CVT held at `phi`, rigid (no creep, no skid), a
 /// load of `load` kg on a 1 m rope tilted by 0.02 rad toward `toward` (a task
 /// direction: `Some(true)` the allowed one, `Some(false)` across it).
@@ -43,23 +65,12 @@ fn jib_with_load(
         Vector2::new(-dir.y, dir.x)
     };
     let tilt = 0.02;
-    let spec = JibPhysicsSpec {
-        boom_mass: masses.0,
-        boom_length: 3.0,
-        cart_mass: masses.1,
-        cvt_mu: 100.0,
-        cvt_preload: 1e6,
-        cvt_creep: 0.0,
-        servo: ideal_servo(),
-        substeps: 1,
-        payload: Some(PayloadSpec::Suspended {
-            mass: load,
-            rope: 1.0,
-            swing: [swing_dir.x * tilt, swing_dir.y * tilt],
-        }),
-        gravity: G,
-        obstacles: Vec::new(),
+    let load = PayloadSpec::Suspended {
+        mass: load,
+        rope: 1.0,
+        swing: [swing_dir.x * tilt, swing_dir.y * tilt],
     };
+    let spec = rigid_jib(masses, load, Vec::new());
     let p = JibPhysics::new(arch, spec, r0, SVector::<f64, 1>::new(phi), dir).unwrap();
     let m_eff = dir.dot(&(p.task_inertia() * dir));
     (p, swing_dir, m_eff)
@@ -404,24 +415,13 @@ fn a_swinging_load_strikes_a_wall_and_the_cart_feels_only_its_rope() {
         mu: 0.0,
         floor_mu: 0.3,
     };
-    let spec = JibPhysicsSpec {
-        boom_mass: 15.0,
-        boom_length: 3.0,
-        cart_mass: 10.0,
-        cvt_mu: 100.0,
-        cvt_preload: 1e6,
-        cvt_creep: 0.0,
-        servo: ideal_servo(),
-        substeps: 1,
-        // Tilted 0.3 rad toward +y: it swings through the bottom toward the wall.
-        payload: Some(PayloadSpec::Suspended {
-            mass: 5.0,
-            rope: 1.0,
-            swing: [0.0, 0.3],
-        }),
-        gravity: G,
-        obstacles: vec![wall],
+    // Tilted 0.3 rad toward +y: it swings through the bottom toward the wall.
+    let load = PayloadSpec::Suspended {
+        mass: 5.0,
+        rope: 1.0,
+        swing: [0.0, 0.3],
     };
+    let spec = rigid_jib((15.0, 10.0), load, vec![wall]);
     let mut p = JibPhysics::new(arch, spec, r0, SVector::<f64, 1>::new(phi), dir).unwrap();
     let (mut largest, mut nearest, mut steps) = (0.0f64, f64::INFINITY, 0);
     for _ in 0..2000 {

@@ -397,3 +397,31 @@ fn a_ball_pushed_into_a_wall_stops_against_it() {
     eprintln!("with the default floor friction the ball stops after {short:.4} m");
     assert!(short < 0.29, "the ball moved {short} m");
 }
+
+/// The ball of [`JIB_PUSHES_BALL`] pushing a second ball of 5 kg 5 cm beyond it,
+/// no floor friction: once both have been struck the three move as one, at
+/// `F / (m_c + 2 m)`, the cart's contact carrying `F 2 m / (m_c + 2 m)`.
+#[test]
+fn a_pushed_ball_pushes_another() {
+    let text = format!(
+        "{JIB_PUSHES_BALL}\n[[obstacles]]\nshape = \"ball\"\nradius = 0.1\ncenter = [2.15, 0.0]\nmass = 5.0\nfloor_mu = 0.0\n"
+    );
+    let s = jib(&text, &[("obstacles.0.floor_mu", "0.0")]);
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let late: Vec<_> = sink.rows.iter().filter(|row| row.time >= 2.0).collect();
+    let force = late.iter().map(|row| row.plant.contact_force).sum::<f64>() / late.len() as f64;
+    let (first, last) = (late[0], late[late.len() - 1]);
+    let accel = (last.speed - first.speed) / (last.time - first.time);
+    let moved = |k: usize| last.plant.moved[k].expect("moves").1[0];
+    // The balls' gap closed: centres 0.2 m apart, less the allowed penetration.
+    let spacing = 2.15 + moved(1) - (1.9 + moved(0));
+    eprintln!(
+        "two balls: cart's contact force {force:.4} N (exact 5), acceleration {accel:.4} m/s^2 (exact 0.5), the balls' centres {spacing:.5} m apart"
+    );
+    assert!((force - 5.0).abs() < 0.05 && (accel - 0.5).abs() < 0.005);
+    let allowed = rapier3d_f64::prelude::IntegrationParameters::default().allowed_linear_error();
+    assert!(
+        spacing > 0.2 - allowed && spacing < 0.2 + 1e-3,
+        "spacing {spacing}"
+    );
+}

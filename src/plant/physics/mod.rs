@@ -28,7 +28,8 @@ pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
 pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene, MAX_MOVERS};
 pub use payload::{Payload, PayloadSpec};
 pub use projection::{
-    constrained_step, project, project_with_stops, Contact, Mover, Projection, Stop, MAX_STOPS,
+    constrained_step, project, project_with_stops, Contact, Mover, Projection, Side, Stop,
+    MAX_STOPS,
 };
 pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 

@@ -7,7 +7,7 @@
 //! touch the cobot, the total normal contact force, and the least clearance
 //! between the cobot's shapes and any obstacle (a parry distance query).
 
-use super::{Mover, Stop, MAX_STOPS};
+use super::{Mover, Side, Stop, MAX_STOPS};
 use nalgebra::Vector3;
 use rapier3d_f64::parry::query;
 use rapier3d_f64::prelude::*;
@@ -283,6 +283,15 @@ impl Scene {
                 Vector3::new(t[0], t[1], dx * t[1] - dy * t[0]),
             )
         };
+        // A moving obstacle's side of a contact at `p` along `n`.
+        let side = |m: usize, p: [f64; 2], n: [f64; 2]| {
+            let (row, tangent) = rows(p, self.mover_com(m), n);
+            Side {
+                mover: m,
+                row,
+                tangent,
+            }
+        };
         let mut n = 0;
         for (k, (&o, &mu)) in self.obstacles.iter().zip(&self.mus).enumerate() {
             let obstacle = &world.colliders[o];
@@ -296,29 +305,26 @@ impl Scene {
                 }
                 let (origin, b) = link(i);
                 let (normal, along) = rows(p, origin, away);
-                let (mover_row, mover_tangent) = match mover {
-                    Some(m) => rows(p, self.mover_com(m), away),
-                    None => (Vector3::zeros(), Vector3::zeros()),
-                };
+                let side = mover.map(|m| side(m, p, away));
                 out[n] = Stop {
                     row: b.transpose() * normal,
                     rhs: rhs(dist),
                     tangent: b.transpose() * along,
                     mu,
                     on_cobot: true,
-                    mover,
-                    mover_row,
-                    mover_tangent,
+                    sides: [side, None],
                 };
                 points[n] = p;
                 n += 1;
             }
         }
-        // A moving obstacle against a fixed one: only the mover's side moves.
+        // A moving obstacle against a fixed one (only its side moves) or against a
+        // moving one later in the list (both sides move).
         for (m, body) in self.movers.iter().enumerate() {
             let moving = &world.colliders[self.obstacles[body.obstacle]];
             for (k, &o) in self.obstacles.iter().enumerate() {
-                if self.mover_of[k].is_some() {
+                let other = self.mover_of[k];
+                if other.is_some_and(|q| q <= m) {
                     continue;
                 }
                 let Some((away, p, dist)) = near(moving, &world.colliders[o]) else {
@@ -328,12 +334,16 @@ impl Scene {
                     return n;
                 }
                 let (normal, along) = rows(p, self.mover_com(m), away);
+                let this = Side {
+                    mover: m,
+                    row: -normal,
+                    tangent: -along,
+                };
+                let that = other.map(|q| side(q, p, away));
                 out[n] = Stop {
                     rhs: rhs(dist),
                     mu: self.mus[k],
-                    mover: Some(m),
-                    mover_row: -normal,
-                    mover_tangent: -along,
+                    sides: [Some(this), that],
                     ..Stop::NONE
                 };
                 points[n] = p;

@@ -96,12 +96,20 @@ pub struct Stop<const N: usize> {
     pub mu: f64,
     /// Whether the cobot is one side (otherwise a moving obstacle against a fixed one).
     pub on_cobot: bool,
-    /// The other side when it is an obstacle that moves: which [`Mover`], and the
-    /// rows of its contact point's velocity along the normal and along the tangent
-    /// per its twist (the contact holds `row . v - mover_row . u >= rhs`).
-    pub mover: Option<usize>,
-    pub mover_row: Vector3<f64>,
-    pub mover_tangent: Vector3<f64>,
+    /// The sides that are obstacles that move (one against the cobot or a fixed
+    /// obstacle, two against each other): the contact holds
+    /// `row . v - sum_k side_k.row . u_k >= rhs`.
+    pub sides: [Option<Side>; 2],
+}
+
+/// A moving obstacle's side of a contact: which [`Mover`], and the rows of the
+/// contact's normal and tangent velocities per its twist (signed as the contact
+/// subtracts them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Side {
+    pub mover: usize,
+    pub row: Vector3<f64>,
+    pub tangent: Vector3<f64>,
 }
 
 impl<const N: usize> Stop<N> {
@@ -113,17 +121,39 @@ impl<const N: usize> Stop<N> {
         tangent: SVector::<f64, N>::from_array_storage(nalgebra::ArrayStorage([[0.0; N]; 1])),
         mu: 0.0,
         on_cobot: false,
-        mover: None,
-        mover_row: Vector3::new(0.0, 0.0, 0.0),
-        mover_tangent: Vector3::new(0.0, 0.0, 0.0),
+        sides: [None, None],
     };
 
-    /// The contact's normal velocity (the cobot's side less a moving obstacle's).
+    /// The contact's normal velocity (the cobot's side less the moving obstacles').
     fn normal_velocity(&self, v: &SVector<f64, N>, movers: &[Mover]) -> f64 {
         self.row.dot(v)
             - self
-                .mover
-                .map_or(0.0, |k| self.mover_row.dot(&movers[k].velocity))
+                .sides
+                .iter()
+                .flatten()
+                .map(|s| s.row.dot(&movers[s.mover].velocity))
+                .sum::<f64>()
+    }
+
+    /// The contact's sliding velocity along its tangent.
+    fn tangent_velocity(&self, v: &SVector<f64, N>, movers: &[Mover]) -> f64 {
+        self.tangent.dot(v)
+            - self
+                .sides
+                .iter()
+                .flatten()
+                .map(|s| s.tangent.dot(&movers[s.mover].velocity))
+                .sum::<f64>()
+    }
+
+    /// Applies an impulse `d` along the normal (or, `along`, the tangent) to the
+    /// moving sides.
+    fn push_sides(&self, movers: &mut [Mover], d: f64, along: bool) {
+        for s in self.sides.iter().flatten() {
+            let m = &mut movers[s.mover];
+            let row = if along { s.tangent } else { s.row };
+            m.velocity -= row.component_mul(&m.inverse_mass) * d;
+        }
     }
 }
 
@@ -244,10 +274,10 @@ fn gauss_seidel<const N: usize, const C: usize>(
     for (j, s) in stops.iter().enumerate() {
         stop_diag[j] = s.row.dot(&(minv * s.row));
         tangent_diag[j] = s.tangent.dot(&(minv * s.tangent));
-        if let Some(k) = s.mover {
-            let w = movers[k].inverse_mass;
-            stop_diag[j] += s.mover_row.component_mul(&w).dot(&s.mover_row);
-            tangent_diag[j] += s.mover_tangent.component_mul(&w).dot(&s.mover_tangent);
+        for side in s.sides.iter().flatten() {
+            let w = movers[side.mover].inverse_mass;
+            stop_diag[j] += side.row.component_mul(&w).dot(&side.row);
+            tangent_diag[j] += side.tangent.component_mul(&w).dot(&side.tangent);
         }
     }
     for _ in 0..GAUSS_SEIDEL_ITERATIONS {
@@ -275,27 +305,19 @@ fn gauss_seidel<const N: usize, const C: usize>(
             let d = new - stop_impulse[j];
             if d != 0.0 {
                 *vel += minv * s.row * d;
-                if let Some(k) = s.mover {
-                    let m = &mut movers[k];
-                    m.velocity -= s.mover_row.component_mul(&m.inverse_mass) * d;
-                }
+                s.push_sides(movers, d, false);
                 stop_impulse[j] = new;
                 change = change.max(d.abs());
             }
             // Friction: the sliding velocity to zero, within the cone of this normal impulse.
             if s.mu > 0.0 && tangent_diag[j] > 0.0 {
                 let bound = s.mu * stop_impulse[j];
-                let sliding = s.tangent.dot(vel)
-                    - s.mover
-                        .map_or(0.0, |k| s.mover_tangent.dot(&movers[k].velocity));
+                let sliding = s.tangent_velocity(vel, movers);
                 let new = (friction[j] - sliding / tangent_diag[j]).clamp(-bound, bound);
                 let d = new - friction[j];
                 if d != 0.0 {
                     *vel += minv * s.tangent * d;
-                    if let Some(k) = s.mover {
-                        let m = &mut movers[k];
-                        m.velocity -= s.mover_tangent.component_mul(&m.inverse_mass) * d;
-                    }
+                    s.push_sides(movers, d, true);
                     friction[j] = new;
                     change = change.max(d.abs());
                 }

@@ -523,3 +523,35 @@ fn an_obstacle_that_moves_is_drawn_where_it_is() {
         "{last:?}"
     );
 }
+
+#[test]
+fn each_series_of_a_plot_group_has_its_own_colour() {
+    let (rrd, _) = run_saved("scooter_push", "colours");
+    let d = decode(&rrd);
+    let id = re_chunk::ComponentIdentifier::from_static_str("SeriesLines:colors");
+    let mut groups = 0;
+    for entity in [
+        "/plots/slip",
+        "/plots/force",
+        "/plots/steering/phi",
+        "/plots/error",
+    ] {
+        let colours: Vec<u32> = d.chunks[entity]
+            .iter()
+            .filter(|c| c.is_static())
+            .flat_map(|c| {
+                c.iter_slices::<u32>(id)
+                    .flat_map(|s| s.to_vec())
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let mut distinct = colours.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        // Three CVTs (slip, force, angle), or three coordinates and the norm.
+        assert!(colours.len() >= 3, "{entity}: {colours:?}");
+        assert_eq!(distinct.len(), colours.len(), "{entity}: {colours:?}");
+        groups += 1;
+    }
+    assert_eq!(groups, 4);
+}

@@ -166,9 +166,16 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             v.push(r.penetration)
         }));
         for (entity, names, _) in &groups {
+            // Each series its own colour (the palette repeats past ten).
+            let colors = (0..names.len()).map(|i| {
+                let [r, g, b] = PALETTE[i % PALETTE.len()];
+                rerun::Color::from_rgb(r, g, b)
+            });
             rec.log_static(
                 *entity,
-                &rerun::SeriesLines::new().with_names(names.iter().map(|n| n.as_str())),
+                &rerun::SeriesLines::new()
+                    .with_names(names.iter().map(|n| n.as_str()))
+                    .with_colors(colors),
             )?;
         }
         let series = groups
@@ -248,6 +255,20 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         Ok(())
     }
 }
+
+/// Ten distinct colours for a plot group's series (Tableau 10).
+const PALETTE: [[u8; 3]; 10] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
+];
 
 fn io(e: impl std::fmt::Display) -> std::io::Error {
     std::io::Error::other(format!("recording: {e}"))

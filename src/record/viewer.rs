@@ -15,8 +15,16 @@ pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Bluep
         TimeSeriesView::new(format!("Error dR ({named})"))
             .with_origin("plots/error")
             .into(),
-        TimeSeriesView::new("Steering")
+        // Angles (rad) and rates (rad/s) on separate axes.
+        TimeSeriesView::new("Steering angle")
+            .with_origin("plots/steering/phi")
+            .into(),
+        TimeSeriesView::new("Steering rate, commanded and measured")
             .with_origin("plots/steering")
+            .with_contents([
+                "+ /plots/steering/rate/**",
+                "+ /plots/steering/rate_measured/**",
+            ])
             .into(),
     ];
     if physics {

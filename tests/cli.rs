@@ -52,6 +52,35 @@ fn summary_table_names_its_figures() {
 }
 
 #[test]
+fn a_fixture_world_s_summary_gives_its_fixture_times_not_path_settling() {
+    let o = cobot(&["run", "scooter_wall"]);
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("time free / wall / guide [s]"), "{out}");
+    assert!(!out.contains("settling"), "{out}");
+    let o = cobot(&["run", "scooter_wall", "--json", "--quiet"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let times: Vec<f64> = v["fixture_time"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap())
+        .collect();
+    let total: f64 = times.iter().sum();
+    let simulated = v["simulated_time"].as_f64().unwrap();
+    // Every step is free or on the wall: the times add up to the run (less the
+    // last step, which no row follows).
+    assert!(
+        times[0] > 1.0 && times[1] > 0.5 && times[2] == 0.0,
+        "{times:?}"
+    );
+    assert!((total - simulated).abs() <= 2e-3, "{total} of {simulated}");
+    // A path world keeps the settling figures.
+    let o = cobot(&["run", "jib_line"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("settling pathlength"));
+}
+
+#[test]
 fn csv_has_the_documented_columns_and_one_row_per_step() {
     let path = tmp("scooter.csv");
     let o = cobot(&[

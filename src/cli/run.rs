@@ -300,20 +300,29 @@ pub fn table(s: &Summary) -> String {
     line("wall time [s]", format!("{:.3}", s.wall_time));
     line("real-time factor", format!("{:.1}", s.real_time_factor));
     line("error at the end |dR|", format!("{:.3e}", s.final_error));
-    line(
-        &format!("settling pathlength (|dR| < {:.0e})", s.settle_tolerance),
-        s.settling_pathlength
-            .map(|v| format!("{v:.4}"))
-            .unwrap_or_else(|| "never settled".into()),
-    );
-    line(
-        "largest |dR| after settling",
-        opt(s.max_error_after_settling),
-    );
-    line(
-        "rms distance to path after settling",
-        opt(s.rms_distance_after_settling),
-    );
+    // A fixture world follows no path: its fixtures' figures replace the settling.
+    let [free, wall, guide] = s.fixture_time;
+    if free + wall + guide > 0.0 {
+        line(
+            "time free / wall / guide [s]",
+            format!("{free:.3} / {wall:.3} / {guide:.3}"),
+        );
+    } else {
+        line(
+            &format!("settling pathlength (|dR| < {:.0e})", s.settle_tolerance),
+            s.settling_pathlength
+                .map(|v| format!("{v:.4}"))
+                .unwrap_or_else(|| "never settled".into()),
+        );
+        line(
+            "largest |dR| after settling",
+            opt(s.max_error_after_settling),
+        );
+        line(
+            "rms distance to path after settling",
+            opt(s.rms_distance_after_settling),
+        );
+    }
     line(
         "largest steering rate [rad/s]",
         match s.steering_rate_used {

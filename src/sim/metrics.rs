@@ -45,6 +45,8 @@ pub struct Metrics {
     skid_steps: u64,
     last_kinetic_energy: f64,
     hold_steps: u64,
+    /// Steps in free mode, on a wall, on a guide.
+    fixture_steps: [u64; 3],
     max_penetration: f64,
     max_contact_force: f64,
     min_clearance: f64,
@@ -100,6 +102,8 @@ pub struct Summary {
     /// into a forbidden region, m.
     pub switches: usize,
     pub max_penetration: f64,
+    /// Virtual fixtures: the time spent in free mode, on a wall and on a guide, s.
+    pub fixture_time: [f64; 3],
     /// Real obstacles: times the cobot came into contact with one, the largest
     /// total contact force (N), and the least clearance to any (m; none without
     /// obstacles).
@@ -142,6 +146,7 @@ impl Metrics {
             skid_steps: 0,
             last_kinetic_energy: 0.0,
             hold_steps: 0,
+            fixture_steps: [0; 3],
             max_penetration: 0.0,
             max_contact_force: 0.0,
             min_clearance: f64::INFINITY,
@@ -217,6 +222,7 @@ impl Metrics {
                 .filter(|e| matches!(e, Event::Switch { .. }))
                 .count(),
             max_penetration: self.max_penetration,
+            fixture_time: self.fixture_steps.map(|n| n as f64 * self.last_dt),
             contacts: self
                 .events
                 .iter()
@@ -247,6 +253,10 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
         }
         if r.mode == crate::control::Mode::Hold.code() {
             self.hold_steps += 1;
+        }
+        // Modes 2, 3, 4: free, on a wall, on a guide.
+        if (2.0..=4.0).contains(&r.mode) {
+            self.fixture_steps[r.mode as usize - 2] += 1;
         }
         self.max_penetration = self.max_penetration.max(r.penetration);
         self.steps = r.step;

@@ -87,7 +87,7 @@ proptest! {
     }
 
     #[test]
-    fn random_overrides_never_panic(which in 0usize..64, key in "(plant|model|path|controller|operator|sim|initial|metrics|fixtures|fixtures\\.walls\\.0|fixtures\\.guides\\.0)(\\.[a-z_0-9]{1,8}){0,3}", value in token()) {
+    fn random_overrides_never_panic(which in 0usize..64, key in "(plant|model|path|controller|operator|sim|initial|metrics|fixtures|fixtures\\.walls\\.0|fixtures\\.guides\\.0|payload|obstacles\\.0)(\\.[a-z_0-9]{1,8}){0,3}", value in token()) {
         let base = cobot::world::bundled::WORLDS[which % cobot::world::bundled::WORLDS.len()].1;
         if let Ok(w) = World::from_text("fuzz.toml", base, &[(key, value)]) {
             let _ = w.build();

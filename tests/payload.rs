@@ -451,3 +451,24 @@ fn a_swinging_load_strikes_a_wall_and_the_cart_feels_only_its_rope() {
     // It reached the wall: the wall stopped it where the rope alone would not.
     assert!(nearest < 1e-3, "never reached the wall ({nearest} m)");
 }
+
+/// A load thousands of times heavier than the cart still builds and runs, with a
+/// warning naming the key and the ratio where the late coupling diverges.
+#[test]
+fn a_payload_far_heavier_than_its_carrier_is_warned_about() {
+    let warned = |mass: &str| {
+        cobot::world::World::from_text(
+            "jib_load.toml",
+            common::bundled("jib_load"),
+            &[("payload.mass".to_string(), mass.to_string())],
+        )
+        .unwrap()
+        .warnings_display()
+    };
+    let heavy = warned("1e5").expect("a warning");
+    assert!(
+        heavy.contains("payload.mass") && heavy.contains("1000 times"),
+        "{heavy}"
+    );
+    assert!(warned("20.0").is_none());
+}

@@ -84,7 +84,7 @@ pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<Scooter
     }
     let servo = servo_spec(c, spec);
     let substeps = substeps(c, spec);
-    let payload = payload(c, spec, CobotKind::Scooter);
+    let payload = payload(c, spec, CobotKind::Scooter, mass);
     Some(ScooterPhysicsSpec {
         rows: Default::default(),
         obstacles: obstacles(c, spec)?,
@@ -120,7 +120,7 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
         & c.non_negative("plant.cvt_creep", "creep", cvt_creep);
     let servo = servo_spec(c, spec);
     let substeps = substeps(c, spec);
-    let payload = payload(c, spec, CobotKind::Jib);
+    let payload = payload(c, spec, CobotKind::Jib, cart_mass);
     let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
     ok &= c.positive("plant.gravity", gravity);
     if p.mass.is_some() || p.thickness.is_some() || p.handle.is_some() {
@@ -143,13 +143,28 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
     .filter(|_| ok)
 }
 
+/// Above this many times the carrier's mass a payload's one-substep-late coupling
+/// nears its stability limit: the world gets a warning.
+const MAX_PAYLOAD_RATIO: f64 = 1000.0;
+
 /// The `[payload]`, checked: a positive mass, and what its kind needs (a rope on
 /// the jib, a box on Scooter); `None` inside means no payload.
-fn payload(c: &mut Check, spec: &WorldFile, cobot: CobotKind) -> Option<Option<PayloadSpec>> {
+fn payload(
+    c: &mut Check,
+    spec: &WorldFile,
+    cobot: CobotKind,
+    carrier_mass: f64,
+) -> Option<Option<PayloadSpec>> {
     let Some(p) = &spec.payload else {
         return Some(None);
     };
     let mut ok = c.positive("payload.mass", p.mass);
+    if ok && p.mass > MAX_PAYLOAD_RATIO * carrier_mass {
+        c.0.push(Problem::warning(
+            "payload.mass",
+            format!("the payload is over {MAX_PAYLOAD_RATIO} times the mass of what carries it ({} kg against {carrier_mass} kg): its reaction reaches the cobot one substep late, and that coupling grows unstable near such ratios (measured on jib_load: steady at 3000 times, diverging at 10000)", p.mass),
+        ));
+    }
     let misplaced = |c: &mut Check, key: &str, kind: &str| {
         c.err(
             &format!("payload.{key}"),

@@ -140,19 +140,12 @@ impl Physical<2, 1> for Jib {
         spec: &JibPhysicsSpec,
         initial: &KinematicPlant<Jib, 2, 1>,
     ) -> Result<Box<dyn SampledPlant<2, 1>>, String> {
-        let p = JibPhysics::new(
-            self.clone(),
-            spec.clone(),
-            initial.config,
-            initial.steering,
-            initial.direction,
-        )?;
-        Ok(Box::new(p))
-    }
-    fn payload(spec: &JibPhysicsSpec) -> Option<&PayloadSpec> {
-        spec.payload.as_ref()
+        super::mechanism::physics_plant(self, spec, initial)
     }
     fn obstacles(spec: &JibPhysicsSpec) -> &[super::Obstacle] {
-        &spec.obstacles
+        <Self as Mechanism<2, 1>>::obstacles(spec)
+    }
+    fn payload(spec: &JibPhysicsSpec) -> Option<&PayloadSpec> {
+        <Self as Mechanism<2, 1>>::payload(spec).map(|(p, _, _)| p)
     }
 }

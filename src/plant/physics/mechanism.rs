@@ -32,7 +32,7 @@ use crate::actuators::{Servo, ServoFault, ServoSpec};
 use crate::cobot::{Architecture, Kinematics};
 use crate::control::Sensors;
 use crate::operator::OperatorView;
-use crate::plant::{PlantReport, SampledPlant};
+use crate::plant::{KinematicPlant, PlantReport, SampledPlant};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use rapier3d_f64::prelude::*;
 
@@ -544,4 +544,21 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
     fn task_inertia(&self) -> SMatrix<f64, N, N> {
         self.mass_matrix(&self.r)
     }
+}
+
+/// The physics plant of a mechanism, built at the state of the run's initial
+/// kinematic plant: what each description's `Physical` impl returns.
+pub fn physics_plant<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>(
+    arch: &A,
+    spec: &A::Spec,
+    initial: &KinematicPlant<A, N, C>,
+) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+    let plant = MechanismPlant::new(
+        arch.clone(),
+        spec.clone(),
+        initial.config,
+        initial.steering,
+        initial.direction,
+    )?;
+    Ok(Box::new(plant))
 }

@@ -162,19 +162,12 @@ impl Physical<3, 3> for Scooter {
         spec: &ScooterPhysicsSpec,
         initial: &KinematicPlant<Scooter, 3, 3>,
     ) -> Result<Box<dyn SampledPlant<3, 3>>, String> {
-        let p = ScooterPhysics::new(
-            self.clone(),
-            spec.clone(),
-            initial.config,
-            initial.steering,
-            initial.direction,
-        )?;
-        Ok(Box::new(p))
+        super::mechanism::physics_plant(self, spec, initial)
     }
     fn obstacles(spec: &ScooterPhysicsSpec) -> &[super::Obstacle] {
-        &spec.obstacles
+        <Self as Mechanism<3, 3>>::obstacles(spec)
     }
     fn payload(spec: &ScooterPhysicsSpec) -> Option<&PayloadSpec> {
-        spec.payload.as_ref()
+        <Self as Mechanism<3, 3>>::payload(spec).map(|(p, _, _)| p)
     }
 }

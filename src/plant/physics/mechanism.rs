@@ -377,10 +377,13 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             // A payload's pull of the last step on its carrier; a box's rigid inertia
             // rides in the solve (src/plant/physics/payload.rs says why).
             let mut total = mass;
+            // The payload's rigid inertia and velocity terms, its carrier's Jacobian
+            // and origin, for the impulse the solve gives it.
             let mut rigid = (
                 Matrix3::zeros(),
                 Vector3::zeros(),
                 SMatrix::<f64, 3, N>::zeros(),
+                Vector2::zeros(),
             );
             if let Some((p, carrier)) = &self.payload {
                 let b = self.arch.link_jacobian(*carrier, &r);
@@ -393,7 +396,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 total += b.transpose() * m_p * b;
                 bias += b.transpose() * beta;
                 applied += p.generalised(&b);
-                rigid = (m_p, beta, b);
+                rigid = (m_p, beta, b, o);
             }
             let phi_start = self.steering();
             for (i, s) in self.servos.iter_mut().enumerate() {
@@ -475,14 +478,9 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                     .set_next_kinematic_position(planar_pose(self.arch.link_pose(i, &next)));
             }
             self.scene.advance(&mut self.world, h);
-            if let Some((p, carrier)) = &mut self.payload {
-                let pose = self.arch.link_pose(*carrier, &r);
-                let (m_p, beta, b) = rigid;
-                p.before_step(
-                    &self.world,
-                    Vector2::new(pose[0], pose[1]),
-                    m_p * (b * (v - v_before)) - beta * kick,
-                );
+            if let Some((p, _)) = &mut self.payload {
+                let (m_p, beta, b, o) = rigid;
+                p.before_step(&self.world, o, m_p * (b * (v - v_before)) - beta * kick);
             }
             self.world.step();
             if let Some((p, _)) = &mut self.payload {

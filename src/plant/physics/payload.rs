@@ -59,13 +59,12 @@ pub struct Payload {
     body: RigidBodyHandle,
     collider: ColliderHandle,
     carrier: RigidBodyHandle,
-    gravity: f64,
     /// Momentum before the step under way: linear, and angular about the centre
     /// of mass (world frame), with the centre of mass then.
     before: (Vector3<f64>, Vector3<f64>, Vector3<f64>),
     /// The point the carrier's twist is taken at over that step, and the impulse its
     /// solve gave the payload's rigid inertia.
-    deck: (Vector2<f64>, Vector3<f64>),
+    carried: (Vector2<f64>, Vector3<f64>),
     /// The reaction on the carrier over the last step, in carrier twist
     /// coordinates at the point given to [`Payload::after_step`]: (Fx, Fy, Mz), N and N m.
     pull: Vector3<f64>,
@@ -151,18 +150,13 @@ impl Payload {
             body,
             collider,
             carrier,
-            gravity,
             before: (Vector3::zeros(), Vector3::zeros(), Vector3::zeros()),
-            deck: (Vector2::zeros(), Vector3::zeros()),
+            carried: (Vector2::zeros(), Vector3::zeros()),
             pull: Vector3::zeros(),
             start_offset,
         };
         p.before = p.momentum(world);
         Ok(p)
-    }
-
-    fn mass(&self) -> f64 {
-        self.spec.mass()
     }
 
     /// Linear momentum, angular momentum about the centre of mass, centre of mass.
@@ -212,7 +206,7 @@ impl Payload {
     /// inertia over the step (`M_p (v_k - v_{k-1}) - kick * bias_p`; zero for a rope).
     pub fn before_step(&mut self, world: &PhysicsWorld, point: Vector2<f64>, rigid: Vector3<f64>) {
         self.before = self.momentum(world);
-        self.deck = (point, rigid);
+        self.carried = (point, rigid);
     }
 
     /// Call after `world.step()`: the reaction on the carrier over the step `h`, as a
@@ -230,7 +224,7 @@ impl Payload {
         // What rapier's joint or contacts gave the payload: its momentum change less
         // gravity's impulse (vertical, so only the floor-plane part is kept).
         let impulse = p1 - p0 - Vector3::new(struck[0], struck[1], 0.0);
-        let (o, rigid) = self.deck;
+        let (o, rigid) = self.carried;
         let d = Vector2::new(c0.x - o.x, c0.y - o.y);
         let moment = d.x * impulse.y - d.y * impulse.x + (l1.z - l0.z);
         self.pull = -(Vector3::new(impulse.x, impulse.y, moment) - rigid) / h;
@@ -270,19 +264,6 @@ impl Payload {
                 (Vector2::new(at.x, at.y) - self.start_offset).norm()
             }
         }
-    }
-
-    /// The payload's kinetic energy plus its potential energy above its start, J.
-    pub fn energy(&self, world: &PhysicsWorld, start_height: f64) -> f64 {
-        let b = &world.bodies[self.body];
-        let m = self.mass();
-        let v = b.linvel();
-        let mp = b.mass_properties().local_mprops;
-        let w_local = b.rotation().inverse() * b.angvel();
-        let rot_ke = 0.5 * w_local.dot(mp.reconstruct_inertia_matrix() * w_local);
-        0.5 * m * v.length_squared()
-            + rot_ke
-            + m * self.gravity * (b.translation().z - start_height)
     }
 
     /// The payload's collider.

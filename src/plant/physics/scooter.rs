@@ -126,18 +126,9 @@ impl ScooterPhysics {
         self.link_masses()[0].inertia
     }
 
-    pub fn mass(&self) -> f64 {
-        self.link_masses()[0].mass
-    }
-
     /// Centre of mass in the chassis frame.
     pub fn center_of_mass(&self) -> Vector2<f64> {
         self.link_masses()[0].com
-    }
-
-    /// The mass matrix in task coordinates (x, y, theta) about the reference point.
-    pub fn task_mass_matrix(&self) -> Matrix3<f64> {
-        self.mass_matrix(&self.config())
     }
 }
 

@@ -425,3 +425,42 @@ fn a_pushed_ball_pushes_another() {
         "spacing {spacing}"
     );
 }
+
+/// The jib's cart pushed inward along the boom in free mode meets its end stop at
+/// the pivot (`r = 0.1 m`, where it meets the pivot's post) and rests there: the
+/// run goes on, never nearer the singular pivot itself.
+#[test]
+fn the_cart_pushed_into_the_pivot_rests_at_its_end_stop() {
+    let ball = "[[obstacles]]\nshape = \"ball\"\nradius = 0.1\ncenter = [1.9, 0.0]\nmass = 5.0\n";
+    assert!(JIB_PUSHES_BALL.contains(ball));
+    let text = JIB_PUSHES_BALL.replace(ball, "").replace(
+        "[[0.0, 10.0, 0.0], [3.0, 10.0, 0.0]]",
+        "[[0.0, -10.0, 0.0], [3.0, -10.0, 0.0]]",
+    );
+    let s = jib(&text, &[("initial.direction", "[-1.0, 0.0]")]);
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let nearest = sink
+        .rows
+        .iter()
+        .map(|r| r.config.norm())
+        .fold(f64::INFINITY, f64::min);
+    let last = sink.rows.last().unwrap();
+    let speed = sink
+        .rows
+        .iter()
+        .filter(|r| r.time >= 2.5)
+        .map(|r| r.speed.abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "cart into the pivot: nearest r = {nearest:.6} m, at t = {:.1} s r = {:.6} m, fastest {speed:.2e} m/s at rest",
+        last.time,
+        last.config.norm()
+    );
+    assert!(
+        (last.time - 3.0).abs() < 2e-3,
+        "the run ended at {} s",
+        last.time
+    );
+    assert!(nearest > 0.1 - 1e-3 && (last.config.norm() - 0.1).abs() < 1e-3);
+    assert!(speed < 1e-3, "still moving at {speed} m/s");
+}

@@ -5,7 +5,7 @@
 //! `(r, theta)(R)` and its Hessians (46); the generic plant does the rest.
 
 use super::mechanism::{LinkMass, Mechanism, MechanismPlant, Settings};
-use super::{Contact, PayloadSpec};
+use super::{Contact, PayloadSpec, Stop};
 use crate::actuators::ServoSpec;
 use crate::cobot::{Jib, JointSpace};
 use crate::plant::{KinematicPlant, Physical, SampledPlant};
@@ -36,6 +36,10 @@ pub struct JibPhysicsSpec {
 
 /// The jib plant: the generic rigid-body plant of its two-link mechanism.
 pub type JibPhysics = MechanismPlant<Jib, 2, 1>;
+
+/// How near the pivot the cart can come, m: its half-length, where it meets the
+/// pivot's post (an end stop; at the pivot itself the jib is singular).
+pub const PIVOT_STOP: f64 = 0.1;
 
 /// The links: the boom, then the cart.
 const BOOM: usize = 0;
@@ -88,6 +92,29 @@ impl Mechanism<2, 1> for Jib {
         [r[0], r[1]]
     }
 
+    /// The cart's end stop at the pivot: `r >= PIVOT_STOP`, along `grad r`.
+    fn limits(
+        &self,
+        _spec: &JibPhysicsSpec,
+        r: &SVector<f64, 2>,
+        h: f64,
+        out: &mut [Stop<2>],
+    ) -> usize {
+        let (d, radius) = (r - self.pivot, self.joints(r)[0]);
+        let gap = radius - PIVOT_STOP;
+        if out.is_empty() || gap > 0.05 || !(radius > 0.0) {
+            return 0;
+        }
+        out[0] = Stop {
+            row: d / radius,
+            // A gap may close within the step; a stop passed is pushed back at a
+            // fifth a step, as an obstacle's contact is.
+            rhs: if gap >= 0.0 { -gap / h } else { -0.2 * gap / h },
+            ..Stop::NONE
+        };
+        1
+    }
+
     fn check(
         &self,
         spec: &JibPhysicsSpec,
@@ -95,6 +122,11 @@ impl Mechanism<2, 1> for Jib {
         at_start: bool,
     ) -> Result<(), String> {
         let radius = self.joints(r)[0];
+        if at_start && radius < PIVOT_STOP {
+            return Err(format!(
+                "the cart starts at r = {radius:.3} m, nearer the pivot than its end stop at {PIVOT_STOP} m"
+            ));
+        }
         if at_start && radius >= spec.boom_length {
             return Err(format!(
                 "the cart starts at r = {radius:.3} m, beyond the boom's length {} m",

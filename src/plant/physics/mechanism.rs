@@ -102,6 +102,17 @@ pub trait Mechanism<const N: usize, const C: usize>:
     ) -> Result<(), String> {
         Ok(())
     }
+    /// The mechanism's end stops near `r` as one-sided rows for a step `h` (a
+    /// joint at its limit), written to `out`; returns how many.
+    fn limits(
+        &self,
+        _spec: &Self::Spec,
+        _r: &SVector<f64, N>,
+        _h: f64,
+        _out: &mut [Stop<N>],
+    ) -> usize {
+        0
+    }
     /// The steering servos, the substeps per control period and gravity.
     fn settings(spec: &Self::Spec) -> Settings;
     /// Where each step takes the CVTs' rows.
@@ -427,6 +438,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                     &mut self.stop_points,
                 )
             };
+            let n_stops = n_stops
+                + self
+                    .arch
+                    .limits(&self.spec, &r, h, &mut self.stops[n_stops..]);
             self.n_stops = n_stops;
             // The energies before and after at their steps' midpoints: the coming
             // step's velocity extrapolated, `2 v_k - v_{k-1/2}` (the last step's

@@ -1,5 +1,6 @@
-//! `cobot sweep` as a user meets it: determinism across runs and threads, one
-//! row per case, and arguments refused before anything runs.
+//! `cobot sweep` and `cobot merge` as a user meets them: determinism across runs,
+//! threads and shards, one row per case, every case replayable alone, and
+//! arguments refused before anything runs.
 
 mod common;
 
@@ -32,7 +33,7 @@ fn a_sweep_gives_byte_identical_csv_twice_and_on_one_or_two_threads() {
         assert!(o.status.success(), "{}", text(&o));
         outs.push(std::fs::read(&path).unwrap());
     }
-    assert_eq!(String::from_utf8_lossy(&outs[0]).lines().count(), 1 + 6);
+    assert_eq!(String::from_utf8_lossy(&outs[0]).lines().count(), 2 + 6);
     assert!(
         outs[0] == outs[1] && outs[1] == outs[2],
         "sweep CSVs differ between runs or thread counts"
@@ -53,7 +54,7 @@ fn a_sweep_table_has_one_row_per_case_and_errors_grow_with_the_mismatch() {
     assert_eq!(lines.len(), 6, "{out}");
     let errs: Vec<f64> = lines[1..]
         .iter()
-        .map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap())
+        .map(|l| l.split_whitespace().nth(3).unwrap().parse().unwrap())
         .collect();
     assert!(
         errs.windows(2).all(|w| w[1] > w[0]),
@@ -72,12 +73,250 @@ fn bad_sweep_arguments_are_rejected_before_anything_runs() {
         ),
         (vec!["--vary", "controller.lambda=uniform:1:2"], "--samples"),
         (vec!["--vary", "controller.lambda"], "expected"),
+        (
+            vec!["--vary", "controller.lambda=1:2:100000000000"],
+            "more than a sweep runs",
+        ),
+        (
+            vec![
+                "--vary",
+                "controller.lambda=1:2:3",
+                "--vary",
+                "controller.lambda=4:5:2",
+            ],
+            "varied twice",
+        ),
+        (
+            vec!["--vary", "controller.lambda=1:2:3", "--samples", "4"],
+            "repeat the same cases",
+        ),
+        (
+            vec!["--vary", "controller.lambda=1:2:3", "--case", "3"],
+            "3 cases",
+        ),
+        (
+            vec![
+                "--vary",
+                "controller.lambda=1:2:3",
+                "--csv",
+                "worlds/scooter_helix.toml",
+            ],
+            "world file",
+        ),
+        (
+            vec![
+                "--vary",
+                "controller.lambda=1:2:3",
+                "--csv",
+                "/nonexistent/dir/s.csv",
+            ],
+            "/nonexistent/dir/s.csv",
+        ),
+        (
+            vec![
+                "--vary",
+                "controller.lambda=1:2:3",
+                "--csv",
+                "same.out",
+                "--save",
+                "same.out",
+            ],
+            "also given to --csv",
+        ),
     ] {
-        let mut a = vec!["sweep", "scooter_helix"];
+        let mut a = vec!["sweep", "worlds/scooter_helix.toml"];
         a.extend(args.iter());
         let o = cobot(&a);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
         assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
         assert!(o.stdout.is_empty(), "{args:?} ran: {}", text(&o));
     }
+}
+
+/// The sweep of the shard tests: a grid and a random range, 12 short cases.
+const SHARDED: &[&str] = &[
+    "sweep",
+    "scooter_push",
+    "--set",
+    "sim.duration=1",
+    "--vary",
+    "model.wheels.0.x=[0.24, 0.25, 0.26]",
+    "--vary",
+    "plant.wheels.1.mu=uniform:0.5:1.0",
+    "--samples",
+    "4",
+    "--seed",
+    "11",
+    "--quiet",
+];
+
+fn sharded(extra: &[&str]) -> std::process::Output {
+    let mut a = SHARDED.to_vec();
+    a.extend(extra);
+    cobot(&a)
+}
+
+#[test]
+fn four_shards_run_as_separate_processes_merge_into_the_single_machine_csv() {
+    let whole = tmp("shard_whole.csv");
+    let o = sharded(&["--csv", whole.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let whole = std::fs::read_to_string(&whole).unwrap();
+    let lines: Vec<&str> = whole.lines().collect();
+    assert_eq!(lines.len(), 2 + 12, "{whole}");
+    assert!(lines[0].starts_with("# cobot sweep ") && lines[0].ends_with(": 12 cases"));
+    for (i, l) in lines[2..].iter().enumerate() {
+        assert!(l.starts_with(&format!("{i},")), "row {i}: {l}");
+        assert!(l.contains(",ok,"), "row {i}: {l}");
+    }
+    // As a batch engine runs them: four processes at once, one shard each.
+    let dir = tmp("shards");
+    std::fs::create_dir_all(&dir).unwrap();
+    let args: Vec<String> = SHARDED.iter().map(|a| format!("'{a}'")).collect();
+    let script = format!(
+        "printf '0\\n1\\n2\\n3\\n' | xargs -P 4 -I K '{}' {} --shard K/4 --csv '{}/sK.csv'",
+        env!("CARGO_BIN_EXE_cobot"),
+        args.join(" "),
+        dir.display()
+    );
+    let o = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{script}: {}", text(&o));
+    let shards: Vec<String> = (0..4)
+        .map(|k| dir.join(format!("s{k}.csv")).display().to_string())
+        .collect();
+    let first = std::fs::read_to_string(&shards[1]).unwrap();
+    assert!(first
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(": 12 cases, shard 1/4"));
+    assert_eq!(first.lines().count(), 2 + 3);
+    let merged = dir.join("merged.csv");
+    // Shards in any order.
+    let o = cobot(&[
+        "merge",
+        merged.to_str().unwrap(),
+        &shards[2],
+        &shards[0],
+        &shards[3],
+        &shards[1],
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        std::fs::read_to_string(&merged).unwrap(),
+        whole,
+        "merged shards differ from the single-machine sweep"
+    );
+}
+
+#[test]
+fn shards_that_do_not_belong_together_are_refused_and_nothing_is_written() {
+    let dir = tmp("bad_shards");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |n: &str| dir.join(n).display().to_string();
+    for k in 0..3 {
+        let o = sharded(&[
+            "--shard",
+            &format!("{k}/3"),
+            "--csv",
+            &path(&format!("s{k}.csv")),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let o = sharded(&[
+        "--shard",
+        "1/3",
+        "--set",
+        "sim.duration=0.9",
+        "--csv",
+        &path("other.csv"),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // A shard with a row taken out.
+    let s2 = std::fs::read_to_string(path("s2.csv")).unwrap();
+    let cut: Vec<&str> = s2.lines().filter(|l| !l.starts_with("5,")).collect();
+    std::fs::write(path("cut.csv"), cut.join("\n") + "\n").unwrap();
+    let out = path("out.csv");
+    let mut refused = 0;
+    for (inputs, needle) in [
+        (vec!["s0.csv", "s1.csv"], "shard 2/3 is missing"),
+        (vec!["s0.csv", "s1.csv", "s1.csv", "s2.csv"], "given twice"),
+        (vec!["s0.csv", "other.csv", "s2.csv"], "another sweep"),
+        (vec!["s0.csv", "s1.csv", "cut.csv"], "expected case 5"),
+        (
+            vec!["s0.csv", "s1.csv", "s2.csv", "out.csv"],
+            "also an input",
+        ),
+    ] {
+        let mut a = vec!["merge".to_string(), out.clone()];
+        a.extend(inputs.iter().map(|i| path(i)));
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = cobot(&a);
+        assert_eq!(o.status.code(), Some(2), "{inputs:?}: {}", text(&o));
+        assert!(text(&o).contains(needle), "{inputs:?}: {}", text(&o));
+        assert!(
+            !std::path::Path::new(&out).exists()
+                && !std::path::Path::new(&(out.clone() + ".partial")).exists()
+        );
+        refused += 1;
+    }
+    assert_eq!(refused, 5);
+    let o = cobot(&[
+        "merge",
+        &out,
+        &path("s2.csv"),
+        &path("s0.csv"),
+        &path("s1.csv"),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn every_case_replays_alone_with_the_same_numbers() {
+    let csv = tmp("replay.csv");
+    let o = sharded(&["--csv", csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let table = std::fs::read_to_string(&csv).unwrap();
+    let cols: Vec<&str> = table.lines().nth(1).unwrap().split(',').collect();
+    let fe = cols.iter().position(|c| *c == "final_error").unwrap();
+    let sets = sharded(&["--print-sets"]);
+    assert!(sets.status.success(), "{}", text(&sets));
+    let sets = String::from_utf8_lossy(&sets.stdout).to_string();
+    assert_eq!(sets.lines().count(), 12);
+    let mut compared = 0;
+    for i in [0usize, 5, 11] {
+        let row: Vec<&str> = table.lines().nth(2 + i).unwrap().split(',').collect();
+        // The printed line, as a shell reads it.
+        let line = sets.lines().nth(i).unwrap();
+        let command = line.strip_prefix(&format!("case {i}: cobot ")).unwrap();
+        let o = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "'{}' {command} --json",
+                env!("CARGO_BIN_EXE_cobot")
+            ))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{line}: {}", text(&o));
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(
+            json["final_error"].as_f64().unwrap(),
+            row[fe].parse::<f64>().unwrap(),
+            "case {i} replayed by its --set line"
+        );
+        let o = sharded(&["--case", &i.to_string(), "--json"]);
+        assert!(o.status.success(), "{}", text(&o));
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(
+            json["final_error"].as_f64().unwrap(),
+            row[fe].parse::<f64>().unwrap(),
+            "case {i} by --case"
+        );
+        compared += 1;
+    }
+    assert_eq!(compared, 3);
 }

@@ -42,9 +42,21 @@ pub enum Command {
     Worlds,
     /// Run a world many times with fields varied, in parallel; one row per case.
     #[command(
-        after_help = "Examples:\n  cobot sweep scooter_helix --vary model.wheels.0.x=0.24:0.26:5 --csv wheels.csv\n  cobot sweep jib_line --set \"path.point=[0.0, -1.0]\" --vary model.rho=uniform:0.9:1.1 --samples 32 --seed 1"
+        after_help = "Examples:\n  cobot sweep scooter_helix --vary model.wheels.0.x=0.24:0.26:5 --csv wheels.csv\n  cobot sweep jib_line --set \"path.point=[0.0, -1.0]\" --vary model.rho=uniform:0.9:1.1 --samples 32 --seed 1\n  cobot sweep jib_line --vary \"controller.lambda=[1, 2, 4]\" --vary model.rho=normal:1:0.05 --samples 64 --design lhs\n  cobot sweep scooter_helix --vary controller.lambda=log:0.5:8:9 --shard 0/4 --csv part0.csv\n  cobot sweep scooter_helix --vary controller.lambda=log:0.5:8:9 --case 3 --save case3.rrd"
     )]
     Sweep(sweep::SweepArgs),
+    /// Join the CSVs of a sweep's shards (`cobot sweep ... --shard K/N --csv`) into
+    /// the CSV the whole sweep writes on one machine.
+    #[command(
+        after_help = "Example:\n  cobot sweep jib_line --vary model.rho=0.9:1.1:40 --shard 0/2 --csv s0.csv\n  cobot sweep jib_line --vary model.rho=0.9:1.1:40 --shard 1/2 --csv s1.csv\n  cobot merge sweep.csv s0.csv s1.csv"
+    )]
+    Merge {
+        /// The merged CSV.
+        out: PathBuf,
+        /// Every shard's CSV, in any order.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -99,6 +111,7 @@ pub fn main() -> ExitCode {
     match cli.command {
         Command::Run(args) => run::run(&args),
         Command::Sweep(args) => sweep::sweep(&args),
+        Command::Merge { out, shards } => sweep::merge(&out, &shards),
         Command::Check { worlds, set } => check(&worlds, &set),
         Command::Worlds => {
             for (name, text) in BUNDLED {

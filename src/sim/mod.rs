@@ -323,6 +323,24 @@ impl fmt::Display for RunError {
 
 impl std::error::Error for RunError {}
 
+impl RunError {
+    /// A short name of the failure's kind, for grouping many runs' failures.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            RunError::Control {
+                error: crate::control::ControlError::Perpendicular { .. },
+                ..
+            } => "singular",
+            RunError::Control { .. } => "sensed_non_finite",
+            RunError::NonFinite { .. } => "diverged",
+            RunError::Io(_) => "io",
+            RunError::Interrupted { .. } => "interrupted",
+            RunError::Setup(_) => "setup",
+            RunError::Plant { .. } => "plant",
+        }
+    }
+}
+
 impl From<std::io::Error> for RunError {
     fn from(e: std::io::Error) -> Self {
         RunError::Io(e)

@@ -1,0 +1,316 @@
+//! The sweep's CSV: one row per case, in case order, under a first line that
+//! identifies the sweep. A shard's file is the same with its share of the rows and
+//! the shard named in that line; [`merge`] puts shards back together into exactly
+//! the file one machine writes.
+//!
+//! ```text
+//! # cobot sweep 3f2a...: 1200 cases          (# ... , shard 2/8 in a shard's file)
+//! case,model.rho,status,final_error,...
+//! 0,0.9,ok,1.2e-5,...
+//! ```
+
+use super::{Outcome, Status, Sweep};
+use crate::sim::PartialFile;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+
+/// The metric columns, after `case` and the varied keys: all deterministic (no
+/// wall time). `failure` is the failure's kind (`singular`, `diverged`, `plant`,
+/// `rejected`, ...), empty when the case ran to its end.
+pub const METRICS: &[&str] = &[
+    "status",
+    "final_error",
+    "settling_pathlength",
+    "rms_distance_after_settling",
+    "max_distance_after_settling",
+    "max_planar_distance_after_settling",
+    "max_steering_rate",
+    "steering_rate_used",
+    "max_disagreement",
+    "max_slip",
+    "rms_slip",
+    "skids",
+    "switches",
+    "max_penetration",
+    "failure",
+];
+
+/// The first line: the sweep's fingerprint and case count, and the shard.
+pub fn identity(sweep: &Sweep, shard: Option<super::Shard>) -> String {
+    let mut line = format!(
+        "# cobot sweep {:016x}: {} cases",
+        sweep.hash,
+        sweep.design.len()
+    );
+    if let Some(s) = shard {
+        line.push_str(&format!(", shard {}/{}", s.index, s.count));
+    }
+    line
+}
+
+/// The column line.
+pub fn columns(sweep: &Sweep) -> String {
+    std::iter::once("case")
+        .chain(sweep.design.keys())
+        .chain(METRICS.iter().copied())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// A case's cells after `case` and its values.
+pub fn metric_values(o: &Outcome) -> Vec<String> {
+    let (status, failure) = match &o.status {
+        Status::Ok => ("ok", ""),
+        Status::Failed { kind, .. } => ("failed", *kind),
+        Status::Rejected { .. } => ("rejected", "rejected"),
+    };
+    let mut cells = vec![status.to_string()];
+    match &o.summary {
+        Some(s) => {
+            let o = |v: Option<f64>| v.map(number).unwrap_or_default();
+            cells.extend([
+                number(s.final_error),
+                o(s.settling_pathlength),
+                o(s.rms_distance_after_settling),
+                o(s.max_distance_after_settling),
+                o(s.max_planar_distance_after_settling),
+                number(s.max_steering_rate),
+                o(s.steering_rate_used),
+                number(s.max_disagreement),
+                number(s.max_slip),
+                number(s.rms_slip),
+                s.skids.to_string(),
+                s.switches.to_string(),
+                number(s.max_penetration),
+            ]);
+        }
+        None => cells.extend(std::iter::repeat_n(String::new(), METRICS.len() - 2)),
+    }
+    cells.push(failure.to_string());
+    cells
+}
+
+/// A number in its shortest form that reads back exactly, with an exponent when
+/// very small or large (`1e-157`, not 157 zeros).
+pub fn number(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// A case's whole row.
+pub fn row(index: u64, values: &[f64], o: &Outcome) -> Vec<String> {
+    std::iter::once(index.to_string())
+        .chain(values.iter().map(|v| number(*v)))
+        .chain(metric_values(o))
+        .collect()
+}
+
+/// Why shards do not merge; every message names the file (and line).
+#[derive(Debug)]
+pub struct MergeError(pub String);
+
+impl std::fmt::Display for MergeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+struct ShardFile {
+    path: PathBuf,
+    lines: std::io::Lines<std::io::BufReader<std::fs::File>>,
+    line: u64,
+}
+
+struct Identity {
+    hash: String,
+    cases: u64,
+    shard: Option<(u64, u64)>,
+}
+
+fn parse_identity(line: &str) -> Option<Identity> {
+    let rest = line.strip_prefix("# cobot sweep ")?;
+    let (hash, rest) = rest.split_once(": ")?;
+    let (cases, shard) = match rest.split_once(", shard ") {
+        Some((c, s)) => {
+            let (k, n) = s.split_once('/')?;
+            (c, Some((k.parse().ok()?, n.parse().ok()?)))
+        }
+        None => (rest, None),
+    };
+    Some(Identity {
+        hash: hash.to_string(),
+        cases: cases.strip_suffix(" cases")?.parse().ok()?,
+        shard,
+    })
+}
+
+/// Merges shard files into `out`, checking that they come from one sweep (same
+/// fingerprint, case count and columns), that every shard is there once, and that
+/// each holds exactly its cases in order. Streams: memory does not grow with the
+/// case count. `out` is written as `out.partial` and renamed when complete.
+pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
+    let err = |m: String| MergeError(m);
+    if inputs.is_empty() {
+        return Err(err("cobot merge: no shard files given".into()));
+    }
+    for i in inputs {
+        if same_file(i, out) {
+            return Err(err(format!(
+                "cobot merge: the output {} is also an input",
+                out.display()
+            )));
+        }
+    }
+    let mut first: Option<(Identity, String, PathBuf)> = None;
+    let mut slots: Vec<Option<ShardFile>> = Vec::new();
+    for path in inputs {
+        let file = std::fs::File::open(path)
+            .map_err(|e| err(format!("{}: cannot read: {e}", path.display())))?;
+        let mut lines = std::io::BufReader::new(file).lines();
+        let mut next = |what: &str| -> Result<String, MergeError> {
+            match lines.next() {
+                Some(Ok(l)) => Ok(l),
+                Some(Err(e)) => Err(err(format!("{}: cannot read: {e}", path.display()))),
+                None => Err(err(format!(
+                    "{}: ends before its {what} line; is it a sweep CSV?",
+                    path.display()
+                ))),
+            }
+        };
+        let id_line = next("first")?;
+        let id = parse_identity(&id_line).ok_or_else(|| {
+            err(format!(
+                "{}:1: `{id_line}` is not a sweep's first line (`# cobot sweep HASH: N cases, shard K/N`)",
+                path.display()
+            ))
+        })?;
+        let cols = next("column")?;
+        let Some((k, n)) = id.shard else {
+            return Err(err(format!(
+                "{}:1: is a whole sweep, not a shard (no `shard K/N`)",
+                path.display()
+            )));
+        };
+        match &first {
+            None => {
+                slots = (0..n).map(|_| None).collect();
+                first = Some((id, cols, path.clone()));
+            }
+            Some((f, fcols, fpath)) => {
+                let differs = if f.hash != id.hash {
+                    Some(format!("sweep {} against {}", id.hash, f.hash))
+                } else if f.cases != id.cases {
+                    Some(format!("{} cases against {}", id.cases, f.cases))
+                } else if f.shard.map(|s| s.1) != Some(n) {
+                    Some(format!(
+                        "{n} shards against {}",
+                        f.shard.map(|s| s.1).unwrap_or(0)
+                    ))
+                } else if *fcols != cols {
+                    Some("other columns".to_string())
+                } else {
+                    None
+                };
+                if let Some(d) = differs {
+                    return Err(err(format!(
+                        "{}: comes from another sweep than {} ({d}); shards merge only with the same world, overrides and cases",
+                        path.display(),
+                        fpath.display()
+                    )));
+                }
+            }
+        }
+        if k >= n {
+            return Err(err(format!(
+                "{}:1: shard {k}/{n} is out of range",
+                path.display()
+            )));
+        }
+        if let Some(other) = &slots[k as usize] {
+            return Err(err(format!(
+                "shard {k}/{n} is given twice ({} and {})",
+                other.path.display(),
+                path.display()
+            )));
+        }
+        slots[k as usize] = Some(ShardFile {
+            path: path.clone(),
+            lines,
+            line: 2,
+        });
+    }
+    let (id, cols, _) = first.expect("at least one input");
+    let n = slots.len() as u64;
+    let missing: Vec<String> = (0..n)
+        .filter(|k| slots[*k as usize].is_none())
+        .map(|k| format!("{k}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        let (noun, verb) = if missing.len() > 1 {
+            ("shards", "are")
+        } else {
+            ("shard", "is")
+        };
+        return Err(err(format!(
+            "{noun} {} {verb} missing: all {n} shards of the sweep are needed",
+            missing.join(", ")
+        )));
+    }
+    let mut shards: Vec<ShardFile> = slots.into_iter().map(|s| s.expect("checked")).collect();
+    let written = (|| -> Result<(), MergeError> {
+        let (file, mut w) = PartialFile::create(out)
+            .map_err(|e| err(format!("{}: cannot write: {e}", out.display())))?;
+        let io = |e: std::io::Error| err(format!("{}: cannot write: {e}", out.display()));
+        writeln!(w, "# cobot sweep {}: {} cases", id.hash, id.cases).map_err(io)?;
+        writeln!(w, "{cols}").map_err(io)?;
+        for i in 0..id.cases {
+            let s = &mut shards[(i % n) as usize];
+            s.line += 1;
+            let l = match s.lines.next() {
+                Some(Ok(l)) => l,
+                Some(Err(e)) => return Err(err(format!("{}: cannot read: {e}", s.path.display()))),
+                None => {
+                    let _ = std::fs::remove_file(&file.partial);
+                    return Err(err(format!(
+                        "{}:{}: ends before case {i}: the shard is incomplete",
+                        s.path.display(),
+                        s.line
+                    )));
+                }
+            };
+            let case = l.split(',').next().unwrap_or("");
+            if case != i.to_string() {
+                let _ = std::fs::remove_file(&file.partial);
+                return Err(err(format!(
+                    "{}:{}: expected case {i}, found `{case}`: rows are missing, repeated or out of order",
+                    s.path.display(),
+                    s.line
+                )));
+            }
+            writeln!(w, "{l}").map_err(io)?;
+        }
+        for s in &mut shards {
+            if let Some(l) = s.lines.next() {
+                let _ = std::fs::remove_file(&file.partial);
+                let l = l.unwrap_or_default();
+                return Err(err(format!(
+                    "{}:{}: a row past the sweep's last case: `{l}`",
+                    s.path.display(),
+                    s.line + 1
+                )));
+            }
+        }
+        file.commit(w).map_err(io)
+    })();
+    written
+}
+
+/// Whether two paths name one file (also when one does not exist yet).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => {
+            let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+            abs(a) == abs(b)
+        }
+    }
+}

@@ -320,3 +320,56 @@ fn every_case_replays_alone_with_the_same_numbers() {
     }
     assert_eq!(compared, 3);
 }
+
+#[test]
+fn drawn_values_a_field_refuses_are_rejected_rows_grouped_at_the_end() {
+    // rho ~ N(0.1, 0.3): some draws are negative, which the jib refuses.
+    let csv = tmp("rejected.csv");
+    let o = cobot(&[
+        "sweep",
+        "jib_line",
+        "--set",
+        "sim.duration=0.5",
+        "--vary",
+        "model.rho=normal:0.1:0.3",
+        "--samples",
+        "40",
+        "--seed",
+        "3",
+        "--quiet",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let table = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = table
+        .lines()
+        .skip(2)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 40);
+    let (mut ok, mut rejected) = (0, 0);
+    for r in &rows {
+        let rho: f64 = r[1].parse().unwrap();
+        match (r[2], *r.last().unwrap()) {
+            ("ok", "") => {
+                assert!(rho > 0.0, "{r:?}");
+                ok += 1;
+            }
+            ("rejected", "rejected") => {
+                assert!(rho <= 0.0, "{r:?}");
+                assert!(r[3..r.len() - 1].iter().all(|c| c.is_empty()), "{r:?}");
+                rejected += 1;
+            }
+            other => panic!("unexpected {other:?} in {r:?}"),
+        }
+    }
+    assert!(ok >= 20 && rejected >= 5, "ok {ok} rejected {rejected}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("{rejected} of 40 cases did not run to their end"))
+            && err.contains(&format!("rejected: {rejected} cases"))
+            && err.contains("model.rho: must be positive"),
+        "{err}"
+    );
+}

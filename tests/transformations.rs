@@ -188,8 +188,10 @@ fn scooter() -> impl Strategy<Value = Scooter> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
+    // The boom angle is atan2's, which jumps by 2 pi with the boom along -x: finite
+    // differences across the jump mean nothing, so the boom keeps 0.01 rad from it.
     #[test]
-    fn jib_transformations_match_finite_differences(a in jib(), dir in (0.0..std::f64::consts::TAU), radius in 0.5..2.0f64, t in v2(), k in v2(), kscale in 0.0..3.0f64) {
+    fn jib_transformations_match_finite_differences(a in jib(), dir in (-std::f64::consts::PI + 0.01..std::f64::consts::PI - 0.01), radius in 0.5..2.0f64, t in v2(), k in v2(), kscale in 0.0..3.0f64) {
         let r0 = SVector::<f64, 2>::new(a.pivot.x + radius * dir.cos(), a.pivot.y + radius * dir.sin());
         let t = unit(t);
         let kn = normal_to(&t, k) * kscale;

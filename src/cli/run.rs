@@ -15,6 +15,12 @@ pub fn run(args: &RunArgs) -> ExitCode {
     if let Some(p) = &args.plant {
         set.push(("sim.plant".into(), format!("\"{p}\"")));
     }
+    if let Err(e) =
+        super::sweep::check_outputs(&args.world, &[("--csv", &args.csv), ("--save", &args.save)])
+    {
+        eprintln!("{e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     let world = match load_world(&args.world, &set) {
         Ok(w) => w,
         Err(e) => {
@@ -154,36 +160,24 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
         connect: args.connect.clone(),
         viewer_optional: args.viewer_optional,
     };
+    // A setup failure after the CSV was created leaves nothing behind (exit 2).
+    let discard_csv = |csv: &Option<(PartialFile, CsvSink<std::io::BufWriter<std::fs::File>>)>| {
+        if let Some((file, _)) = csv {
+            let _ = std::fs::remove_file(&file.partial);
+        }
+    };
     let mut recorder = if sinks.any() {
-        let columns = s.coordinates();
-        let rec = sinks
-            .open(
-                &ctx.world.file,
-                cobot::record::blueprint(&columns.coordinates, columns.physics),
-            )
-            .map_err(Failure::Setup)?;
-        let planned = s.planned();
-        let doc = settings_document(ctx, &settings, columns.physics);
-        let sink = RerunSink::<N, C>::new(
-            rec,
-            &s.plant.arch,
-            columns.physics,
-            &planned,
-            &ctx.world.text,
-            &doc,
-        )
-        .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
-        if !s.obstacles().is_empty() {
-            let outlines = cobot::plant::physics::Scene::outlines(s.obstacles(), 48);
-            sink.draw_obstacles(&outlines)
-                .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+        let opened = open_recorder(s, ctx, &settings, &sinks);
+        match opened {
+            Ok(r) => Some(r),
+            Err(e) => {
+                discard_csv(&csv);
+                if let Some(partial) = sinks.partial_path() {
+                    let _ = std::fs::remove_file(partial);
+                }
+                return Err(e);
+            }
         }
-        if let Some(f) = &s.fixtures {
-            let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
-            sink.draw_fixtures(&walls, &guides)
-                .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
-        }
-        Some(sink)
     } else {
         None
     };
@@ -240,6 +234,43 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
             })
         }
     }
+}
+
+fn open_recorder<A: Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    ctx: &Context,
+    settings: &cobot::sim::SimSettings,
+    sinks: &cobot::record::Sinks,
+) -> Result<RerunSink<N, C>, Failure> {
+    let columns = s.coordinates();
+    let rec = sinks
+        .open(
+            &ctx.world.file,
+            cobot::record::blueprint(&columns.coordinates, columns.physics),
+        )
+        .map_err(Failure::Setup)?;
+    let planned = s.planned();
+    let doc = settings_document(ctx, settings, columns.physics);
+    let sink = RerunSink::<N, C>::new(
+        rec,
+        &s.plant.arch,
+        columns.physics,
+        &planned,
+        &ctx.world.text,
+        &doc,
+    )
+    .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+    if !s.obstacles().is_empty() {
+        let outlines = cobot::plant::physics::Scene::outlines(s.obstacles(), 48);
+        sink.draw_obstacles(&outlines)
+            .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+    }
+    if let Some(f) = &s.fixtures {
+        let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
+        sink.draw_fixtures(&walls, &guides)
+            .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+    }
+    Ok(sink)
 }
 
 /// A progress bar on stderr, shown only once a run has taken two seconds (and never

@@ -129,7 +129,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         state: &mut FollowerState<N>,
     ) -> bool {
         let t = Self::sensed_tangent(fwd, state);
-        let reversed = runs_against(&t, &sensors.velocity);
+        // Below the rest speed the cobot is standing (a push that stops it leaves a
+        // residue of micrometres per second either way): the heading holds.
+        let reversed =
+            runs_against(&t, &sensors.velocity) && -t.dot(&sensors.velocity) >= REST_SPEED;
         let t = if reversed { -t } else { t };
         if reversed {
             // T flips with the motion; so do s_p' and T_c, which keeps dR' = T - s_p' T_p
@@ -237,6 +240,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
 }
 
 pub use crate::math::continuing;
+
+/// The speed (task units per second) below which a motion against the heading is
+/// the residue of a stop, not a reversal.
+pub const REST_SPEED: f64 = 1e-5;
 
 /// Whether the sensed motion runs against the direction `t`: the operator reversed.
 #[inline]

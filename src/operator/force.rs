@@ -50,13 +50,14 @@ pub enum ForceOperator<const N: usize> {
 }
 
 impl<const N: usize> ForceOperator<N> {
-    /// The generalised force on the cobot.
-    pub fn wrench(&self, v: &OperatorView<N>) -> SVector<f64, N> {
+    /// The generalised force on the cobot, held for the coming `period` (s).
+    pub fn wrench(&self, v: &OperatorView<N>, period: f64) -> SVector<f64, N> {
         match self {
             ForceOperator::Speed { profile, gain } => {
                 let t = v.time;
-                let h = 1e-4;
-                let accel = (profile.at(t + h) - profile.at(t - h)) / (2.0 * h);
+                // The profile's mean slope over the period the force is held: a
+                // derivative at t would decelerate for a whole step past a last knot.
+                let accel = (profile.at(t + 0.5 * period) - profile.at(t - 0.5 * period)) / period;
                 let along = v.direction.dot(&v.velocity);
                 v.direction * (v.apparent_mass * accel + gain * (profile.at(t) - along))
             }

@@ -293,7 +293,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         let view = self.plant.view(t);
         self.travelled += view.velocity.norm() * dt;
         let mut wrench = match self.operator {
-            Some(op) => op.wrench(&view),
+            Some(op) => op.wrench(&view, dt),
             None => SVector::zeros(),
         };
         for (i, v) in wrench.iter_mut().enumerate() {

@@ -193,12 +193,20 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
     }
     if sim_ok && spec.sim.duration / spec.sim.dt > 1e9 {
         c.err(
-            "sim.dt",
+            "sim.duration",
             format!(
-                "{} steps is more than this tool runs ({} s at dt = {} s)",
-                (spec.sim.duration / spec.sim.dt) as u64,
+                "{:.3e} steps is more than this tool runs (at most 1e9 steps; sim.duration = {:e} s at sim.dt = {:e} s)",
+                spec.sim.duration / spec.sim.dt,
                 spec.sim.duration,
                 spec.sim.dt
+            ),
+        );
+    } else if sim_ok && spec.sim.dt > spec.sim.duration {
+        c.err(
+            "sim.dt",
+            format!(
+                "is longer than sim.duration ({} s against {} s): the run would take no step",
+                spec.sim.dt, spec.sim.duration
             ),
         );
     }
@@ -335,7 +343,7 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         },
         sensors: machine::sensor_spec::<C>(c, spec, physics),
         operator_noise: spec.noise.operator,
-        faults: machine::fault_schedule(c, spec, physics, C),
+        faults: machine::fault_schedule(c, spec, physics, N, C),
         supervisor: machine::supervisor::<N, C>(c, spec),
         fixtures,
     })

@@ -41,6 +41,7 @@ pub(super) fn fault_schedule(
     c: &mut Check,
     spec: &WorldFile,
     physics: bool,
+    task: usize,
     cvts: usize,
 ) -> crate::faults::FaultSchedule {
     use crate::actuators::ServoFault;
@@ -59,7 +60,57 @@ pub(super) fn fault_schedule(
         let timing = c.finite(&key("start"), f.start) & c.positive(&key("duration"), f.duration);
         if f.start < 0.0 {
             c.err(&key("start"), format!("must be >= 0 (got {})", f.start));
+        } else if f.start >= spec.sim.duration {
+            c.err(
+                &key("start"),
+                format!(
+                    "the fault would start at {} s, after the run ends (sim.duration = {} s)",
+                    f.start, spec.sim.duration
+                ),
+            );
         }
+        // A field of another kind of fault is a mistake, not something to ignore.
+        let name = f.kind.name();
+        for (field, given, applies) in [
+            (
+                "cvt",
+                f.cvt.is_some(),
+                matches!(f.kind, FaultKindSpec::ServoStuck | FaultKindSpec::ServoSlow),
+            ),
+            (
+                "factor",
+                f.factor.is_some(),
+                f.kind == FaultKindSpec::ServoSlow,
+            ),
+            (
+                "sensor",
+                f.sensor.is_some(),
+                matches!(
+                    f.kind,
+                    FaultKindSpec::SensorDropout
+                        | FaultKindSpec::SensorNan
+                        | FaultKindSpec::SensorSpike
+                ),
+            ),
+            (
+                "magnitude",
+                f.magnitude.is_some(),
+                f.kind == FaultKindSpec::SensorSpike,
+            ),
+            (
+                "force",
+                f.force.is_some(),
+                f.kind == FaultKindSpec::ForceSpike,
+            ),
+        ] {
+            if given && !applies {
+                c.err(
+                    &key(field),
+                    format!("does not apply to a {name} fault; remove it"),
+                );
+            }
+        }
+        let cvt = f.cvt.unwrap_or(0);
         let channel = |c: &mut Check| match f.sensor {
             Some(ChannelSpec::Config) => Some(Channel::Config),
             Some(ChannelSpec::Steering) => Some(Channel::Steering),
@@ -74,12 +125,12 @@ pub(super) fn fault_schedule(
         };
         let kind = match f.kind {
             FaultKindSpec::ServoStuck | FaultKindSpec::ServoSlow => {
-                if f.cvt >= cvts {
+                if cvt >= cvts {
                     c.err(
                         &key("cvt"),
                         format!(
                             "this cobot has {cvts} CVT(s), numbered from 0 (got {})",
-                            f.cvt
+                            cvt
                         ),
                     );
                     continue;
@@ -100,7 +151,7 @@ pub(super) fn fault_schedule(
                         }
                     }
                 };
-                FaultKind::Servo { cvt: f.cvt, fault }
+                FaultKind::Servo { cvt, fault }
             }
             FaultKindSpec::SensorDropout => match channel(c) {
                 Some(ch) => FaultKind::Sensor(SensorFault::Dropout(ch)),
@@ -123,17 +174,25 @@ pub(super) fn fault_schedule(
                 }
                 (None, _) => continue,
             },
-            FaultKindSpec::ForceSpike => {
-                match &f.force {
-                    Some(v) if (2..=3).contains(&v.len()) && v.iter().all(|x| x.is_finite()) => {
-                        FaultKind::ForceSpike([v[0], v[1], v.get(2).copied().unwrap_or(0.0)])
-                    }
-                    other => {
-                        c.err(&key("force"), format!("force_spike needs force = [fx, fy] or [fx, fy, tz] (got {other:?})"));
-                        continue;
-                    }
+            FaultKindSpec::ForceSpike => match &f.force {
+                Some(v)
+                    if (2..=task.min(3)).contains(&v.len()) && v.iter().all(|x| x.is_finite()) =>
+                {
+                    FaultKind::ForceSpike([v[0], v[1], v.get(2).copied().unwrap_or(0.0)])
                 }
-            }
+                other => {
+                    let form = if task == 2 {
+                        "[fx, fy] (N; this cobot's task has no rotation, so no torque)"
+                    } else {
+                        "[fx, fy] or [fx, fy, tz] (N, N m)"
+                    };
+                    c.err(
+                        &key("force"),
+                        format!("force_spike needs force = {form} (got {other:?})"),
+                    );
+                    continue;
+                }
+            },
             FaultKindSpec::SkipUpdate => FaultKind::SkipUpdate,
         };
         if timing {

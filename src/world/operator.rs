@@ -5,9 +5,32 @@ use super::check::Check;
 use super::schema::{FrameSpec, Interpolation, OperatorSpec, WorldFile};
 use crate::operator::{ForceOperator, Frame, Profile, ProfileError, SpeedOperator};
 
+/// The fastest a person pushes a cobot, task units per second: far above any
+/// bundled world (0.5 to 2.5), far below speeds at which the loop's step makes no
+/// sense.
+const MAX_SPEED: f64 = 100.0;
+
 /// The speed operator of the kinematic plant (`None` for a force operator, with
 /// the problem reported).
 pub(super) fn speed_operator(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedOperator> {
+    let op = speed_operator_unchecked(c, spec)?;
+    let fastest = op.profile.max_abs();
+    if fastest > MAX_SPEED {
+        let key = if op.profile.knots().len() == 1 {
+            "operator.speed"
+        } else {
+            "operator.profile"
+        };
+        c.err(
+            key,
+            format!("a speed of {fastest:e} is faster than a person pushes (at most {MAX_SPEED} task units per second)"),
+        );
+        return None;
+    }
+    Some(op)
+}
+
+fn speed_operator_unchecked(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedOperator> {
     match spec {
         OperatorSpec::Speed { speed, profile, .. } => {
             match (speed, profile) {

@@ -508,7 +508,17 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 self.step_velocity = 2.0 * v_before - v;
             }
             self.node_velocity = if midpoint {
-                1.5 * v - 0.5 * self.step_velocity
+                // Extrapolated to the new node. Where that crosses zero the motion
+                // stops within the half step (a constant-acceleration extrapolation
+                // would run on past it by half the last step's change and report a
+                // reversal that never happens): the node is at rest, and the next
+                // kick decides whether the motion reverses.
+                let ahead = 1.5 * v - 0.5 * self.step_velocity;
+                if ahead.dot(&self.step_velocity) < 0.0 {
+                    SVector::zeros()
+                } else {
+                    ahead
+                }
             } else {
                 v
             };

@@ -59,6 +59,21 @@ pub enum FaultKindSpec {
     SkipUpdate,
 }
 
+impl FaultKindSpec {
+    /// The name a world file gives it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FaultKindSpec::ServoStuck => "servo_stuck",
+            FaultKindSpec::ServoSlow => "servo_slow",
+            FaultKindSpec::SensorDropout => "sensor_dropout",
+            FaultKindSpec::SensorSpike => "sensor_spike",
+            FaultKindSpec::SensorNan => "sensor_nan",
+            FaultKindSpec::ForceSpike => "force_spike",
+            FaultKindSpec::SkipUpdate => "skip_update",
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum ChannelSpec {
@@ -75,8 +90,7 @@ pub struct FaultSpec {
     pub start: f64,
     pub duration: f64,
     /// Servo faults: which CVT (default 0).
-    #[serde(default)]
-    pub cvt: usize,
+    pub cvt: Option<usize>,
     /// servo_slow: the rate limit's factor, 0..1.
     pub factor: Option<f64>,
     /// Sensor faults: "config", "steering" or "force".

@@ -1,0 +1,183 @@
+//! What a new user broke, each with a small world of their own (issue 15): every
+//! case here failed before its fix.
+
+mod common;
+
+use common::cli::{cobot, text, tmp};
+
+/// A stopping speed profile ends at rest: no reversal is logged and the cobot does
+/// not roll back (it rolled back at 0.3 mm/s when the last knot's deceleration
+/// ran a step past it, and the plant's velocity extrapolated past the stop).
+#[test]
+fn a_push_that_stops_leaves_the_cobot_at_rest_without_a_reversal() {
+    let mut compared = 0;
+    for (stop, duration) in [("3.0", "4"), ("2.5", "3.5"), ("3.2505", "4")] {
+        let profile = format!("[[0.0, 0.2], [2.0, 0.8], [{stop}, 0.0]]");
+        let s = common::scooter(
+            "fault_force_spike",
+            &[
+                ("faults", "[]"),
+                ("operator.profile", &profile),
+                ("sim.duration", duration),
+            ],
+        );
+        let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+        let reversals = sink
+            .events
+            .iter()
+            .filter(|e| matches!(e, cobot::sim::Event::Reversal { .. }))
+            .count();
+        assert_eq!(reversals, 0, "stop at {stop}: {:?}", sink.events);
+        let t_stop: f64 = stop.parse().unwrap();
+        let after: Vec<f64> = sink
+            .rows
+            .iter()
+            .filter(|r| r.time > t_stop + 0.0015)
+            .map(|r| r.speed)
+            .collect();
+        assert!(after.len() > 500);
+        let back = after.iter().cloned().fold(0.0, f64::min);
+        let fwd = after.iter().cloned().fold(0.0, f64::max);
+        eprintln!("stop at {stop}: speed after it in [{back:.3e}, {fwd:.3e}] m/s");
+        assert!(
+            back > -1e-6 && fwd < 1e-6,
+            "stop at {stop}: rolls at {back:e}..{fwd:e} m/s"
+        );
+        compared += after.len();
+    }
+    assert!(compared > 2000);
+}
+
+fn run_world(name: &str, text_of_world: &str, args: &[&str]) -> std::process::Output {
+    let path = tmp(name);
+    std::fs::write(&path, text_of_world).unwrap();
+    let mut a = vec!["run", path.to_str().unwrap()];
+    a.extend(args);
+    cobot(&a)
+}
+
+/// Nonsense in a world is refused with the key, the value and the rule.
+#[test]
+fn worlds_that_make_no_sense_are_refused_naming_key_and_rule() {
+    let helix = common::bundled("scooter_helix");
+    let spike = common::bundled("fault_force_spike");
+    let stuck = common::bundled("fault_servo_stuck");
+    let jib = common::bundled("jib_line");
+    let unicycle = common::bundled("unicycle_waypoints");
+    let mut refused = 0;
+    for (base, set, needles) in [
+        (
+            helix,
+            vec!["sim.dt=2", "sim.duration=1"],
+            vec!["sim.dt", "longer than sim.duration", "no step"],
+        ),
+        (
+            helix,
+            vec!["sim.duration=1e300"],
+            vec!["sim.duration", "1.000e303 steps", "at most 1e9"],
+        ),
+        (
+            unicycle,
+            vec!["operator.speed=1e12"],
+            vec!["operator.speed", "1e12", "faster than a person pushes"],
+        ),
+        (
+            helix,
+            vec!["operator.profile=[[0.0, 0.5], [1.0, -400.0]]"],
+            vec!["operator.profile", "4e2", "faster than a person pushes"],
+        ),
+        (
+            spike,
+            vec!["faults.0.start=50"],
+            vec!["faults.0.start", "after the run ends"],
+        ),
+        (
+            stuck,
+            vec!["faults.0.magnitude=2"],
+            vec![
+                "faults.0.magnitude",
+                "does not apply to a servo_stuck fault",
+            ],
+        ),
+        (
+            spike,
+            vec!["faults.0.cvt=1"],
+            vec!["faults.0.cvt", "does not apply to a force_spike fault"],
+        ),
+    ] {
+        let mut args = vec![];
+        for s in &set {
+            args.push("--set");
+            args.push(s);
+        }
+        let o = run_world("nonsense.toml", base, &args);
+        assert_eq!(o.status.code(), Some(2), "{set:?}: {}", text(&o));
+        let msg = text(&o);
+        for n in &needles {
+            assert!(msg.contains(n), "{set:?}: `{n}` not in {msg}");
+        }
+        assert!(
+            msg.len() < 2000,
+            "{set:?}: a message of {} bytes",
+            msg.len()
+        );
+        refused += 1;
+    }
+    // A torque on the jib's force spike: its task (x, y) has no rotation.
+    let jib_spike = format!(
+        "{jib}\n[[faults]]\nkind = \"force_spike\"\nstart = 1.0\nduration = 0.1\nforce = [10.0, 0.0, 2.0]\n"
+    );
+    let o = run_world(
+        "jib_spike.toml",
+        &jib_spike,
+        &["--set", "sim.plant=\"physics\""],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("faults.0.force") && text(&o).contains("no torque"),
+        "{}",
+        text(&o)
+    );
+    refused += 1;
+    assert_eq!(refused, 8);
+}
+
+/// Every output is checked before the first step; an output that is an input or
+/// another output is refused; a refused run leaves no file behind.
+#[test]
+fn outputs_are_checked_before_the_run_and_nothing_is_left_on_exit_2() {
+    let world = tmp("out_world.toml");
+    std::fs::write(&world, common::bundled("scooter_helix")).unwrap();
+    let w = world.to_str().unwrap();
+    let csv = tmp("out_a.csv");
+    let c = csv.to_str().unwrap();
+    let partial = tmp("out_a.csv.partial");
+    let mut refused = 0;
+    for (args, needle) in [
+        (vec!["--csv", w], "is the world file"),
+        (vec!["--csv", c, "--save", c], "also given to --csv"),
+        (
+            vec!["--save", "/nonexistent/dir/x.rrd", "--csv", c],
+            "/nonexistent/dir/x",
+        ),
+        (vec!["--csv", c, "--connect", "not a url"], "not a url"),
+    ] {
+        let mut a = vec!["run", w, "--quiet"];
+        a.extend(args.iter());
+        let o = cobot(&a);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
+        assert!(
+            !csv.exists() && !partial.exists(),
+            "{args:?} left {}",
+            partial.display()
+        );
+        assert_eq!(
+            std::fs::read_to_string(&world).unwrap(),
+            common::bundled("scooter_helix"),
+            "{args:?} touched the world file"
+        );
+        refused += 1;
+    }
+    assert_eq!(refused, 4);
+}

@@ -181,3 +181,55 @@ fn outputs_are_checked_before_the_run_and_nothing_is_left_on_exit_2() {
     }
     assert_eq!(refused, 4);
 }
+
+/// The jib on a 3 cm circle at 1 m/s: `T . T_p` goes from -0.12 to 0.02 between
+/// two steps. That is the singularity, crossed: the run stops there with it,
+/// instead of running on with s_p at 1e9 until the steering command is NaN.
+#[test]
+fn a_crossing_of_the_singularity_between_two_steps_stops_the_run_with_it() {
+    let s = common::jib(
+        "jib_circle",
+        &[
+            ("sim.plant", "\"physics\""),
+            ("path.center", "[1.40, -0.03]"),
+            ("path.radius", "0.03"),
+            ("operator.profile", "[[0.0, 1.0]]"),
+            ("initial.direction", "[1.0, 0.0]"),
+            ("sim.duration", "2"),
+        ],
+    );
+    let (e, sink) = match common::run(&s) {
+        Ok(_) => panic!("the run crossed the singularity and went on"),
+        Err(x) => x,
+    };
+    assert_eq!(e.kind(), "singular", "{e}");
+    assert!(e.to_string().contains("crossed perpendicular"), "{e}");
+    assert!(sink.rows.len() > 50, "{} rows", sink.rows.len());
+    let mut checked = 0;
+    for r in &sink.rows {
+        assert!(
+            r.sp.abs() < 1.0 && r.dsp.abs() < 100.0,
+            "t {}: sp {} dsp {}",
+            r.time,
+            r.sp,
+            r.dsp
+        );
+        assert!(
+            r.steering_rate.iter().all(|v| v.is_finite()),
+            "t {}",
+            r.time
+        );
+        checked += 1;
+    }
+    // Every row before the stop kept the sign of the first one.
+    let sign = sink.rows[0].alignment.signum();
+    assert!(sink.rows.iter().all(|r| r.alignment.signum() == sign));
+    assert_eq!(checked, sink.rows.len());
+    assert!(
+        sink.events
+            .iter()
+            .any(|ev| matches!(ev, cobot::sim::Event::Singularity { .. })),
+        "{:?}",
+        sink.events
+    );
+}

@@ -203,6 +203,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathControl<A, N, C>
             events.push(ControlEvent::Reversal);
         }
         let law = self.follower.law(sensors, fwd, &self.state)?;
+        self.state.cross_check(law.alignment)?;
         let speed = law.tangent.dot(&sensors.velocity);
         let (command, singular) = self.follower.steer(sensors, &law, &self.state, speed);
         if singular {

@@ -18,9 +18,28 @@ pub struct FollowerState<const N: usize> {
     pub dsp: f64,
     pub tc: SVector<f64, N>,
     pub heading: SVector<f64, N>,
+    /// The last law's `T . T_p`: its sign changes only through a reversal, so a
+    /// change between two steps is a crossing of the singularity `T . T_p = 0`.
+    pub alignment: f64,
 }
 
 impl<const N: usize> FollowerState<N> {
+    /// Refuses an alignment whose sign differs from the last one's: between the two
+    /// steps the direction of motion passed perpendicular to the path, where the
+    /// law is singular, however large `|T . T_p|` is on either side.
+    #[inline]
+    pub fn cross_check(&mut self, alignment: f64) -> Result<(), ControlError> {
+        if self.alignment * alignment < 0.0 {
+            return Err(ControlError::Crossed {
+                from: self.alignment,
+                to: alignment,
+                s: self.sp,
+            });
+        }
+        self.alignment = alignment;
+        Ok(())
+    }
+
     /// Derivative of the continuous part per unit pathlength, given the law's output.
     #[inline]
     pub fn rate_per_length(&self, law: &LawOutput<N>) -> (f64, f64, SVector<f64, N>) {
@@ -87,6 +106,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
             dsp: tangent.dot(&tp),
             tc: *tangent,
             heading: *tangent,
+            alignment: tangent.dot(&tp),
         }
     }
 
@@ -101,6 +121,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         let t = Self::sensed_tangent(fwd, state);
         state.sp = self.path.closest(&sensors.config, Some(state.sp));
         state.dsp = t.dot(&self.path.eval(state.sp).tangent);
+        state.alignment = state.dsp;
         state.tc = t;
         state.heading = t;
     }
@@ -139,6 +160,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
             // expressed in the new pathlength.
             state.dsp = -state.dsp;
             state.tc = -state.tc;
+            state.alignment = -state.alignment;
         }
         state.heading = t;
         reversed

@@ -56,6 +56,8 @@ impl<const C: usize> SteeringCommand<C> {
 pub enum ControlError {
     /// `T` is (nearly) perpendicular to `T_p`: `det M = -T . T_p` vanishes.
     Perpendicular { alignment: f64, s: f64 },
+    /// `T . T_p` changed sign between two steps: the motion crossed perpendicular.
+    Crossed { from: f64, to: f64, s: f64 },
     /// A sensed value was not finite.
     NonFinite,
 }
@@ -66,6 +68,11 @@ impl fmt::Display for ControlError {
             ControlError::Perpendicular { alignment, s } => write!(
                 f,
                 "the direction of motion is perpendicular to the path (T . T_p = {alignment:.2e} at s = {s:.4}): \
+                 the path-following law is singular there (det M = -T . T_p)"
+            ),
+            ControlError::Crossed { from, to, s } => write!(
+                f,
+                "the direction of motion crossed perpendicular to the path between two steps (T . T_p from {from:.3e} to {to:.3e} near s = {s:.4}): \
                  the path-following law is singular there (det M = -T . T_p)"
             ),
             ControlError::NonFinite => write!(f, "a sensed value is not finite"),

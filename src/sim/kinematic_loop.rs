@@ -108,6 +108,7 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
             dsp: x.dsp,
             tc: x.tc,
             heading: self.state.heading,
+            alignment: self.state.alignment,
         };
         let fwd = self.follower.forward(&sensors);
         let law = self
@@ -179,6 +180,16 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         sink: &mut dyn Sink<N, C>,
     ) -> Result<StepRow<N, C>, RunError> {
         let k1 = self.eval(t, &self.x())?;
+        self.state
+            .cross_check(k1.alignment)
+            .map_err(|error| RunError::Control { time: t, error })?;
+        // A command that is not finite never reaches a row (nor the CSV).
+        if !k1.dx.phi.iter().all(|v| v.is_finite()) {
+            return Err(RunError::NonFinite {
+                time: t,
+                what: "steering command",
+            });
+        }
         if k1.singular_cvt && !self.was_singular {
             sink.event(&Event::CvtSingular {
                 time: t,

@@ -328,7 +328,9 @@ impl RunError {
     pub fn kind(&self) -> &'static str {
         match self {
             RunError::Control {
-                error: crate::control::ControlError::Perpendicular { .. },
+                error:
+                    crate::control::ControlError::Perpendicular { .. }
+                    | crate::control::ControlError::Crossed { .. },
                 ..
             } => "singular",
             RunError::Control { .. } => "sensed_non_finite",

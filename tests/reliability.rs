@@ -82,6 +82,16 @@ fn worlds_that_make_no_sense_are_refused_naming_key_and_rule() {
             vec!["operator.speed", "1e12", "faster than a person pushes"],
         ),
         (
+            unicycle,
+            vec!["path.points=[[1, 0.5], [2, 0.5], [1, 0.5]]"],
+            vec!["path.points.", "turns back on itself", "cusp"],
+        ),
+        (
+            unicycle,
+            vec!["path.points=[[1, 0.5], [2, 0.5], [1, 0.5000001], [2, 0.5]]"],
+            vec!["path.points.", "turns back on itself"],
+        ),
+        (
             helix,
             vec!["operator.profile=[[0.0, 0.5], [1.0, -400.0]]"],
             vec!["operator.profile", "4e2", "faster than a person pushes"],
@@ -139,7 +149,7 @@ fn worlds_that_make_no_sense_are_refused_naming_key_and_rule() {
         text(&o)
     );
     refused += 1;
-    assert_eq!(refused, 8);
+    assert_eq!(refused, 10);
 }
 
 /// Every output is checked before the first step; an output that is an input or

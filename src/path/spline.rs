@@ -52,7 +52,19 @@ pub enum SplineError {
     RepeatedPoint(usize),
     /// The points are so far apart that the arithmetic overflows.
     TooLarge,
+    /// The curve turns back on itself in segment `segment` (from waypoint
+    /// `segment` to the next): its parametric speed falls to `speed` there (1 on a
+    /// straight chord), a cusp where the tangent flips and the curvature is unbounded.
+    Cusp {
+        segment: usize,
+        speed: f64,
+    },
 }
+
+/// The least parametric speed (per unit chord-length parameter) a segment may
+/// reach: below it the curve is as good as a cusp (a radius of the order of
+/// `speed^2` times the segment's size).
+const MIN_SPEED: f64 = 1e-3;
 
 impl<const N: usize> Spline<N> {
     pub fn new(points: &[SVector<f64, N>]) -> Result<Self, SplineError> {
@@ -125,6 +137,21 @@ impl<const N: usize> Spline<N> {
         {
             return Err(SplineError::TooLarge);
         }
+        // The exact least speed of each segment: where the curve turns back (a cusp,
+        // collinear waypoints that reverse) the curvature is unbounded at one point
+        // that sampling misses, and a near-cusp's peak sits at the speed's minimum.
+        let mut slowest = Vec::with_capacity(n - 1);
+        for (i, &hi) in h.iter().enumerate() {
+            let (u, speed) = spline.slowest(i, hi);
+            if !(speed >= MIN_SPEED) {
+                return Err(SplineError::Cusp { segment: i, speed });
+            }
+            slowest.push((i, u));
+        }
+        let at_slowest = slowest
+            .iter()
+            .map(|&(i, u)| spline.point_of(i, u).curvature.norm())
+            .fold(0.0, f64::max);
         // Sample every sub-interval, so that a short, sharp segment is not missed.
         spline.max_curvature = (0..spline.sub_lengths.len() - 1)
             .flat_map(|k| (0..4).map(move |j| (k, j)))
@@ -135,8 +162,49 @@ impl<const N: usize> Spline<N> {
                     .curvature
                     .norm()
             })
-            .fold(0.0, f64::max);
+            .fold(at_slowest, f64::max);
         Ok(spline)
+    }
+
+    /// Where segment `seg` is slowest on [0, h], and its speed there: the roots of
+    /// `d/du |x'|^2 / 2 = x' . x''`, a cubic, bracketed on a grid and bisected.
+    fn slowest(&self, seg: usize, h: f64) -> (f64, f64) {
+        let g = |u: f64| {
+            let [_, d1, d2] = self.derivs(seg, u);
+            d1.dot(&d2)
+        };
+        let speed = |u: f64| self.derivs(seg, u)[1].norm();
+        let mut best = if speed(0.0) <= speed(h) {
+            (0.0, speed(0.0))
+        } else {
+            (h, speed(h))
+        };
+        const CELLS: usize = 64;
+        let mut lo = 0.0;
+        let mut g_lo = g(0.0);
+        for k in 1..=CELLS {
+            let hi = h * k as f64 / CELLS as f64;
+            let g_hi = g(hi);
+            // A minimum of the speed: x' . x'' goes from negative to positive.
+            if g_lo < 0.0 && g_hi >= 0.0 {
+                let (mut a, mut b) = (lo, hi);
+                for _ in 0..80 {
+                    let m = 0.5 * (a + b);
+                    if g(m) < 0.0 {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                let v = speed(0.5 * (a + b));
+                if v < best.1 {
+                    best = (0.5 * (a + b), v);
+                }
+            }
+            lo = hi;
+            g_lo = g_hi;
+        }
+        best
     }
 
     fn derivs(&self, seg: usize, u: f64) -> [SVector<f64, N>; 3] {
@@ -279,6 +347,57 @@ mod tests {
             let p = sp.eval(sp.lengths[i + 1]).point;
             assert!((p - Vector2::new(*x, *y)).norm() < 1e-9);
         }
+    }
+
+    #[test]
+    fn cusps_and_near_cusps_are_found_where_sampling_misses_them() {
+        let p = |v: &[(f64, f64)]| {
+            v.iter()
+                .map(|&(x, y)| Vector2::new(x, y))
+                .collect::<Vec<_>>()
+        };
+        // Collinear waypoints that reverse: the speed is exactly zero at one point,
+        // where the curvature of the collinear curve is 0/0.
+        match Spline::new(&p(&[(1.0, 0.5), (2.0, 0.5), (1.0, 0.5)])) {
+            Err(SplineError::Cusp { segment, speed }) => {
+                assert!(segment <= 1 && speed < 1e-9, "{segment} {speed}")
+            }
+            other => panic!("{other:?}"),
+        }
+        match Spline::new(&p(&[(1.0, 0.5), (2.0, 0.5), (1.0, 0.5000001), (2.0, 0.5)])) {
+            Err(SplineError::Cusp { speed, .. }) => assert!(speed < 1e-6, "{speed}"),
+            other => panic!("{other:?}"),
+        }
+        // A sharp but regular turn passes the speed test and its curvature peak is
+        // found at the slowest point: the max over the dense samples agrees.
+        let sharp = Spline::new(&p(&[
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (1.05, 0.05),
+            (1.0, 0.1),
+            (0.0, 0.1),
+        ]))
+        .unwrap();
+        let sampled = (0..200_000)
+            .map(|k| {
+                sharp
+                    .eval(sharp.total() * k as f64 / 200_000.0)
+                    .curvature
+                    .norm()
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            sharp.max_curvature() >= sampled * (1.0 - 1e-6),
+            "{} against {sampled}",
+            sharp.max_curvature()
+        );
+        assert!(
+            sharp.max_curvature() < sampled * 1.01,
+            "{} against {sampled}",
+            sharp.max_curvature()
+        );
+        // The bundled-like wiggle is far from either.
+        assert!(wiggle().max_curvature() < 10.0);
     }
 
     #[test]

@@ -162,6 +162,16 @@ pub(super) fn path<const N: usize>(
                     c.err(&format!("{prefix}.points"), "the waypoints are too far apart to compute with (the path's length overflows)".into());
                     None
                 }
+                Err(crate::path::spline::SplineError::Cusp { segment, speed }) => {
+                    c.err(
+                        &format!("{prefix}.points.{}", segment + 1),
+                        format!(
+                            "the smooth path through the waypoints turns back on itself between waypoints {segment} and {} (a cusp: its speed along the chords falls to {speed:.1e} of the chords'); a path must not reverse: move or drop a waypoint, or make two paths",
+                            segment + 1
+                        ),
+                    );
+                    None
+                }
                 Err(crate::path::spline::SplineError::RepeatedPoint(i)) => {
                     c.err(
                         &format!("{prefix}.points.{i}"),

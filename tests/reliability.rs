@@ -243,3 +243,128 @@ fn a_crossing_of_the_singularity_between_two_steps_stops_the_run_with_it() {
         sink.events
     );
 }
+
+/// A per-wheel `--set` on a Scooter world that lists no wheels changes that field
+/// of the default wheel; the others keep the default geometry.
+#[test]
+fn per_wheel_overrides_fall_back_to_the_default_wheels() {
+    let w = common::world(
+        "scooter_goal",
+        &[
+            ("plant.wheels.0.steering_offset", "0.002"),
+            ("plant.wheels.2.mu", "0.5"),
+            ("model.wheels.1.x", "-0.13"),
+        ],
+    );
+    let plant = w.spec.plant.wheels.as_ref().expect("the default wheels");
+    let default = cobot::cobot::Scooter::default();
+    assert_eq!(plant.len(), 3);
+    for (i, wheel) in plant.iter().enumerate() {
+        assert_eq!(
+            [wheel.x, wheel.y],
+            [default.wheels[i].x, default.wheels[i].y]
+        );
+    }
+    assert_eq!(plant[0].steering_offset, 0.002);
+    assert_eq!((plant[1].steering_offset, plant[1].mu), (0.0, 0.8));
+    assert_eq!(plant[2].mu, 0.5);
+    let model = w.spec.model.wheels.as_ref().unwrap();
+    assert_eq!(model[1].x, Some(-0.13));
+    assert!(model[0].x.is_none() && model[2].y.is_none());
+    match w.build().unwrap() {
+        cobot::world::AnyScenario::Scooter(s) => {
+            assert_eq!(s.plant.arch.wheels, default.wheels);
+        }
+        _ => unreachable!(),
+    }
+    // A missing field caused by a --set says so.
+    let o = cobot(&["check", "scooter_helix", "--set", "plant.wheels.3.mu=0.5"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--set"), "{}", text(&o));
+}
+
+/// `--log-every` thins what is written, never what is measured: the summary of a
+/// run logged every step and of one logged once are the same numbers.
+#[test]
+fn metrics_come_from_every_step_whatever_is_logged() {
+    let mut compared = 0;
+    for (world, set) in [
+        ("scooter_push", vec![("sim.duration", "6")]),
+        ("scooter_shove", vec![]),
+        ("jib_line", vec![]),
+    ] {
+        let s = match common::scenario(world, &set) {
+            cobot::world::AnyScenario::Scooter(s) => summaries(&s),
+            cobot::world::AnyScenario::Jib(s) => summaries(&s),
+            _ => unreachable!(),
+        };
+        let (every, once) = s;
+        assert_eq!(every, once, "{world}: the summaries differ");
+        assert!(every.contains("\"steps\""), "{every}");
+        compared += 1;
+    }
+    assert_eq!(compared, 3);
+}
+
+/// The summary as JSON without its wall-clock fields, logged every step and once.
+fn summaries<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    s: &cobot::world::Scenario<A, N, C>,
+) -> (String, String) {
+    let json = |log_every: u64| {
+        let mut settings = s.settings;
+        settings.log_every = log_every;
+        let mut m = cobot::sim::Metrics::new(s.metrics);
+        s.run(&settings, &mut m, None).unwrap();
+        let mut v = serde_json::to_value(m.summary(1.0)).unwrap();
+        let o = v.as_object_mut().unwrap();
+        o.remove("wall_time");
+        o.remove("real_time_factor");
+        v.to_string()
+    };
+    (json(1), json(100_000_000))
+}
+
+/// Events of one kind aggregate in the summary: 100,000 skid and grip events
+/// (a long run's chatter) give one entry per kind with its count, first and last
+/// times, and a JSON of a few hundred bytes.
+#[test]
+fn the_summary_counts_events_by_kind() {
+    use cobot::sim::{Event, Sink};
+    let s = common::scooter("scooter_push", &[]);
+    let mut m = cobot::sim::Metrics::new(s.metrics);
+    let mut given = 0;
+    for k in 0..50_000 {
+        let time = k as f64 * 1e-3;
+        Sink::<3, 3>::event(&mut m, &Event::Skid { time, cvt: k % 3 }).unwrap();
+        Sink::<3, 3>::event(
+            &mut m,
+            &Event::Grip {
+                time: time + 5e-4,
+                cvt: k % 3,
+            },
+        )
+        .unwrap();
+        given += 2;
+    }
+    Sink::<3, 3>::event(&mut m, &Event::Reversal { time: 7.0, s: 1.0 }).unwrap();
+    let summary = m.summary(1.0);
+    assert_eq!(given, 100_000);
+    assert_eq!(summary.skids, 50_000);
+    assert_eq!(summary.reversals, 1);
+    let kinds: Vec<(&str, usize, f64, f64)> = summary
+        .events
+        .iter()
+        .map(|e| (e.kind, e.count, e.first, e.last))
+        .collect();
+    assert_eq!(
+        kinds,
+        vec![
+            ("skid", 50_000, 0.0, 49.999),
+            ("grip", 50_000, 5e-4, 49.999 + 5e-4),
+            ("reversal", 1, 7.0, 7.0)
+        ]
+    );
+    assert!(summary.events[0].first_event.contains("CVT 0 skids"));
+    let json = serde_json::to_string(&summary.events).unwrap();
+    assert!(json.len() < 500, "{} bytes: {json}", json.len());
+}

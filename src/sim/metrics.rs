@@ -56,7 +56,7 @@ pub struct Metrics {
     energy_dissipated: f64,
     ledger_energy: f64,
     last_dt: f64,
-    pub events: Vec<Event>,
+    pub events: Vec<EventCount>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -120,7 +120,8 @@ pub struct Summary {
     pub energy_work: f64,
     pub energy_dissipated: f64,
     pub energy_residual: Option<f64>,
-    pub events: Vec<Event>,
+    /// One entry per kind of event, in the order each first happened.
+    pub events: Vec<EventCount>,
 }
 
 impl Metrics {
@@ -186,11 +187,7 @@ impl Metrics {
             max_disagreement: self.max_disagreement,
             max_steering_rate: self.max_abs_rate,
             steering_rate_used: self.cfg.steering_rate_limit.map(|l| self.max_abs_rate / l),
-            reversals: self
-                .events
-                .iter()
-                .filter(|e| matches!(e, Event::Reversal { .. }))
-                .count(),
+            reversals: self.count("reversal"),
             max_slip: self.max_slip,
             rms_slip: if self.slip_samples > 0 {
                 (self.sum_slip2 / self.slip_samples as f64).sqrt()
@@ -198,36 +195,16 @@ impl Metrics {
                 0.0
             },
             max_constraint_force: self.max_force,
-            skids: self
-                .events
-                .iter()
-                .filter(|e| matches!(e, Event::Skid { .. }))
-                .count(),
+            skids: self.count("skid"),
             skid_steps: self.skid_steps,
             final_kinetic_energy: self.last_kinetic_energy,
-            faults_injected: self
-                .events
-                .iter()
-                .filter(|e| matches!(e, Event::FaultInjected { .. }))
-                .count(),
-            holds: self
-                .events
-                .iter()
-                .filter(|e| matches!(e, Event::Hold { .. }))
-                .count(),
+            faults_injected: self.count("fault_injected"),
+            holds: self.count("hold"),
             hold_time: self.hold_steps as f64 * self.last_dt,
-            switches: self
-                .events
-                .iter()
-                .filter(|e| matches!(e, Event::Switch { .. }))
-                .count(),
+            switches: self.count("switch"),
             max_penetration: self.max_penetration,
             fixture_time: self.fixture_steps.map(|n| n as f64 * self.last_dt),
-            contacts: self
-                .events
-                .iter()
-                .filter(|e| matches!(e, Event::Contact { .. }))
-                .count(),
+            contacts: self.count("contact"),
             max_contact_force: self.max_contact_force,
             min_clearance: self.min_clearance.is_finite().then_some(self.min_clearance),
             max_payload_swing: self.max_payload_swing,
@@ -240,13 +217,37 @@ impl Metrics {
             events: self.events.clone(),
         }
     }
+
+    /// How many events of a kind the run had.
+    fn count(&self, kind: &str) -> usize {
+        self.events
+            .iter()
+            .find(|c| c.kind == kind)
+            .map_or(0, |c| c.count)
+    }
+}
+
+/// The events of one kind in a run: how many, the first and last times, and the
+/// first one in words. The full list goes to every sink (the recording's event log).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct EventCount {
+    pub kind: &'static str,
+    pub count: usize,
+    pub first: f64,
+    pub last: f64,
+    pub first_event: String,
 }
 
 impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
-    fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
+    /// Metrics come from every step, whatever is logged.
+    fn row(&mut self, _r: &StepRow<N, C>) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    fn step(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
         let e = r.error.norm();
         if let Some((t, _, _)) = self.last {
-            // The time one logged row stands for.
+            // The time one step stands for.
             if r.step > self.steps {
                 self.last_dt = r.time - t;
             }
@@ -303,7 +304,20 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
     }
 
     fn event(&mut self, event: &Event) -> std::io::Result<()> {
-        self.events.push(event.clone());
+        let kind = event.kind();
+        match self.events.iter_mut().find(|c| c.kind == kind) {
+            Some(c) => {
+                c.count += 1;
+                c.last = event.time();
+            }
+            None => self.events.push(EventCount {
+                kind,
+                count: 1,
+                first: event.time(),
+                last: event.time(),
+                first_event: event.to_string(),
+            }),
+        }
         Ok(())
     }
 }

@@ -10,7 +10,7 @@ mod simulate;
 
 pub use csv::{CsvSink, PartialFile};
 pub use kinematic_loop::KinematicLoop;
-pub use metrics::{Metrics, MetricsConfig, Summary};
+pub use metrics::{EventCount, Metrics, MetricsConfig, Summary};
 pub use sampled_loop::{Machine, SampledLoop};
 pub use scenario::{AnyScenario, Scenario};
 pub use simulate::{simulate, System, Tracking};
@@ -142,6 +142,47 @@ pub enum Event {
     },
 }
 
+impl Event {
+    /// The kind's name, as the JSON's `kind` tag writes it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Event::Start { .. } => "start",
+            Event::Reversal { .. } => "reversal",
+            Event::CvtSingular { .. } => "cvt_singular",
+            Event::Singularity { .. } => "singularity",
+            Event::Skid { .. } => "skid",
+            Event::Grip { .. } => "grip",
+            Event::FaultInjected { .. } => "fault_injected",
+            Event::FaultEnded { .. } => "fault_ended",
+            Event::Hold { .. } => "hold",
+            Event::Resume { .. } => "resume",
+            Event::Switch { .. } => "switch",
+            Event::Contact { .. } => "contact",
+            Event::Release { .. } => "release",
+            Event::End { .. } => "end",
+        }
+    }
+
+    pub fn time(&self) -> f64 {
+        match self {
+            Event::Start { time }
+            | Event::Reversal { time, .. }
+            | Event::CvtSingular { time, .. }
+            | Event::Singularity { time, .. }
+            | Event::Skid { time, .. }
+            | Event::Grip { time, .. }
+            | Event::FaultInjected { time, .. }
+            | Event::FaultEnded { time, .. }
+            | Event::Hold { time, .. }
+            | Event::Resume { time }
+            | Event::Switch { time, .. }
+            | Event::Contact { time, .. }
+            | Event::Release { time }
+            | Event::End { time } => *time,
+        }
+    }
+}
+
 impl fmt::Display for Event {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -221,7 +262,12 @@ impl PayloadColumn {
 
 /// A consumer of a run's steps: CSV, metrics, recordings, tests.
 pub trait Sink<const N: usize, const C: usize> {
+    /// A logged step (every `log_every`-th, and the last).
     fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()>;
+    /// Every step, logged or not: what metrics need (default: nothing).
+    fn step(&mut self, _row: &StepRow<N, C>) -> std::io::Result<()> {
+        Ok(())
+    }
     fn event(&mut self, _event: &Event) -> std::io::Result<()> {
         Ok(())
     }
@@ -234,6 +280,12 @@ impl<const N: usize, const C: usize> Sink<N, C> for Fanout<'_, N, C> {
     fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
         for s in self.0.iter_mut() {
             s.row(row)?;
+        }
+        Ok(())
+    }
+    fn step(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
+        for s in self.0.iter_mut() {
+            s.step(row)?;
         }
         Ok(())
     }

@@ -90,6 +90,7 @@ fn steps<const N: usize, const C: usize>(
             planar_distance,
         };
         let row = system.output(k, t, &tracking, sink)?;
+        sink.step(&row)?;
         if k % settings.log_every == 0 || k == steps {
             sink.row(&row)?;
         }

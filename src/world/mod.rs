@@ -161,6 +161,9 @@ impl World {
             }
         };
         let mut problems = Vec::new();
+        for (k, _) in overrides {
+            default_wheels(&mut doc, k);
+        }
         for (k, v) in overrides {
             if let Err(msg) = apply_override(&mut doc, k, v) {
                 let mut p = Problem::error(k.clone(), msg);
@@ -184,8 +187,13 @@ impl World {
                     _ => key.clone(),
                 };
                 let mut p = Problem::error(full.clone(), explain_serde(&msg));
+                // An override names the field, a table holding it, or a sibling field
+                // (a `--set` that created the table the missing field belongs to).
+                let parent = full.rsplit_once('.').map(|(p, _)| format!("{p}."));
                 p.overridden = overrides.iter().any(|(k, _)| {
-                    full.starts_with(k.as_str()) || k.starts_with(full.as_str()) && !full.is_empty()
+                    full.starts_with(k.as_str())
+                        || k.starts_with(full.as_str()) && !full.is_empty()
+                        || parent.as_ref().is_some_and(|p| k.starts_with(p.as_str()))
                 });
                 p.line = locator.line(&full).map(|l| l.0);
                 return Err(fail(vec![p]));
@@ -288,6 +296,50 @@ fn explain_serde(msg: &str) -> String {
 /// Sets `key` (dotted, array indices as numbers) to `value` (a TOML value; a bare
 /// word is taken as a string) in the document, creating tables as needed. An index
 /// one past the end of a list appends an entry.
+/// A per-wheel override (`plant.wheels.0.steering_offset`) on a Scooter world that
+/// lists no wheels sets that field of the default wheel: the default geometry is
+/// written into the document first, so that the other fields keep their defaults.
+fn default_wheels(doc: &mut toml::Value, key: &str) {
+    let mut parts = key.split('.');
+    let (Some(section @ ("plant" | "model")), Some("wheels"), Some(index)) =
+        (parts.next(), parts.next(), parts.next())
+    else {
+        return;
+    };
+    if index.parse::<usize>().is_err()
+        || doc.get("cobot").and_then(|c| c.as_str()) != Some("scooter")
+    {
+        return;
+    }
+    let Some(table) = doc.as_table_mut() else {
+        return;
+    };
+    let section = table
+        .entry(section)
+        .or_insert_with(|| toml::Value::Table(Default::default()));
+    let Some(section_table) = section.as_table_mut() else {
+        return;
+    };
+    if section_table.contains_key("wheels") {
+        return;
+    }
+    let plant = key.starts_with("plant.");
+    let wheels = crate::cobot::Scooter::default()
+        .wheels
+        .iter()
+        .map(|w| {
+            let mut t = toml::Table::new();
+            // The model's wheels default to the plant's, field by field.
+            if plant {
+                t.insert("x".into(), toml::Value::Float(w.x));
+                t.insert("y".into(), toml::Value::Float(w.y));
+            }
+            toml::Value::Table(t)
+        })
+        .collect();
+    section_table.insert("wheels".into(), toml::Value::Array(wheels));
+}
+
 fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), String> {
     let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
         Ok(mut t) => t

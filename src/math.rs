@@ -76,6 +76,23 @@ pub struct NullVector<const N: usize> {
 /// exactly is at rounding level. For `C < N` the missing rows are zero, which the
 /// algorithm handles naturally (zero columns pair with zero singular values).
 pub fn null_vector<const C: usize, const N: usize>(a: &SMatrix<f64, C, N>) -> NullVector<N> {
+    // One row in the plane (the jib): the null vector is the row turned a quarter,
+    // exactly, with no disagreement by construction. Jacobi's rotations there never
+    // meet their relative test and grind down to subnormal numbers.
+    if C == 1 && N == 2 {
+        let (x, y) = (a[(0, 0)], a[(0, 1)]);
+        let norm = x.hypot(y);
+        if norm > 0.0 {
+            let mut direction = SVector::<f64, N>::zeros();
+            direction[0] = -y / norm;
+            direction[1] = x / norm;
+            return NullVector {
+                direction,
+                smallest_singular_value: 0.0,
+                second_singular_value: norm,
+            };
+        }
+    }
     let mut u = *a; // columns are rotated until mutually orthogonal
     let mut v = SMatrix::<f64, N, N>::identity();
     for _sweep in 0..30 {

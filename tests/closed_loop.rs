@@ -24,12 +24,17 @@ fn check_second_order<A: cobot::plant::Physical<N, C>, const N: usize, const C: 
     let tp = s.follower.path.eval(s.state.sp).tangent;
     let dy0 = s.state.tc - tp * s.state.dsp;
     let mut worst: f64 = 0.0;
+    let mut compared = 0;
     for r in &sink.rows {
         for j in 0..N {
             let want = analytic(first.error[j], dy0[j], lambda, r.s);
             worst = worst.max((r.error[j] - want).abs());
+            compared += 1;
         }
     }
+    // Every step of the run, each component.
+    assert!(compared >= 1000 * N, "only {compared} samples compared");
+    assert_eq!(compared, sink.rows.len() * N);
     worst
 }
 
@@ -97,7 +102,9 @@ fn full_gain_matrices_give_each_component_its_own_poles() {
     let dy0 = s.state.tc - tp * s.state.dsp;
     let y0 = sink.rows[0].error;
     let mut worst: f64 = 0.0;
+    let mut compared = 0;
     for r in &sink.rows {
+        compared += 1;
         // x: poles -1, -3: y = a e^{-s} + b e^{-3 s}, a + b = y0, -a - 3b = y0'.
         let b = -(dy0[0] + y0[0]) / 2.0;
         let a = y0[0] - b;
@@ -105,6 +112,7 @@ fn full_gain_matrices_give_each_component_its_own_poles() {
         worst = worst.max((r.error[0] - want_x).abs());
         worst = worst.max((r.error[1] - analytic(y0[1], dy0[1], 2.0, r.s)).abs());
     }
+    assert!(compared >= 1000, "only {compared} steps compared");
     assert!(worst < 1e-6, "largest deviation: {worst:.3e}");
 }
 
@@ -161,11 +169,14 @@ fn scooter_path_does_not_depend_on_the_speed_profile() {
         _ => unreachable!(),
     };
     let mut worst: f64 = 0.0;
+    let mut compared = 0;
     for r in &a.rows {
         if let Some(c) = config_at(&b.rows, r.s) {
             worst = worst.max((c - r.config).norm());
+            compared += 1;
         }
     }
+    assert!(compared > 1000, "only {compared} points compared");
     assert!(
         worst < 1e-6,
         "traced (x, y, theta) curves differ by {worst:.3e} at equal pathlength"

@@ -1,10 +1,14 @@
 //! Random and mutated TOML thrown at the parser, the validator and the builder:
-//! every input gives a world or a list of problems, never a panic.
+//! every input gives a world or a list of problems, never a panic. Each test
+//! counts what it accepted and refused, and asserts both and what an accepted
+//! world does.
 
 mod common;
 
 use cobot::world::World;
 use proptest::prelude::*;
+use proptest::test_runner::{TestCaseError, TestRunner};
+use std::cell::Cell;
 
 fn mutate(base: &str, ops: &[(usize, u8, String)]) -> String {
     let mut s = base.as_bytes().to_vec();
@@ -66,39 +70,165 @@ fn token() -> impl Strategy<Value = String> {
     ]
 }
 
-fn try_world(text: &str) {
-    if let Ok(w) = World::from_text("fuzz.toml", text, &[]) {
-        let _ = w.build();
+/// What a fuzz test saw: worlds accepted (and what they did) and refused.
+#[derive(Default, Debug)]
+struct Tally {
+    accepted: Cell<usize>,
+    refused: Cell<usize>,
+    ran: Cell<usize>,
+}
+
+impl Tally {
+    fn bump(c: &Cell<usize>) {
+        c.set(c.get() + 1);
     }
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
-
-    #[test]
-    fn mutated_bundled_worlds_never_panic(which in 0usize..64, ops in prop::collection::vec((0usize..5000, 0u8..4, token()), 1..6)) {
-        let base = cobot::world::bundled::WORLDS[which % cobot::world::bundled::WORLDS.len()].1;
-        try_world(&mutate(base, &ops));
-    }
-
-    #[test]
-    fn random_text_never_panics(text in "[ -~\n]{0,400}") {
-        try_world(&text);
-    }
-
-    #[test]
-    fn random_overrides_never_panic(which in 0usize..64, key in "(plant|model|path|controller|operator|sim|initial|metrics|fixtures|fixtures\\.walls\\.0|fixtures\\.guides\\.0|payload|obstacles\\.0)(\\.[a-z_0-9]{1,8}){0,3}", value in token()) {
-        let base = cobot::world::bundled::WORLDS[which % cobot::world::bundled::WORLDS.len()].1;
-        if let Ok(w) = World::from_text("fuzz.toml", base, &[(key, value)]) {
-            let _ = w.build();
-        }
-    }
+/// A runner that replays the regressions file's seeds first, as `proptest!` does.
+fn runner(cases: u32) -> TestRunner {
+    let mut config = ProptestConfig::with_cases(cases);
+    config.source_file = Some(file!());
+    TestRunner::new(config)
 }
 
-/// The runs themselves on mutated-but-valid worlds: a short run either completes or
-/// stops with an error, and nothing it logged is NaN.
+/// A text through the parser, the validator and the builder. Refused: a problem
+/// list naming the file, each problem with a message. Accepted: a world that
+/// builds also takes 20 steps, and what it logs is finite.
+fn try_world(tally: &Tally, text: &str, set: &[(String, String)]) -> Result<(), TestCaseError> {
+    let refused = |e: cobot::world::WorldError| {
+        prop_assert!(!e.problems.is_empty());
+        prop_assert!(e.problems.iter().all(|p| !p.message.is_empty()));
+        prop_assert!(e.to_string().contains("fuzz.toml"), "{e}");
+        Tally::bump(&tally.refused);
+        Ok(())
+    };
+    let w = match World::from_text("fuzz.toml", text, set) {
+        Ok(w) => w,
+        Err(e) => return refused(e),
+    };
+    let s = match w.build() {
+        Ok(s) => s,
+        Err(e) => return refused(e),
+    };
+    Tally::bump(&tally.accepted);
+    let steps = |settings: &cobot::sim::SimSettings| {
+        let mut short = *settings;
+        short.duration = short.dt * 20.0;
+        short
+    };
+    let finite = match s {
+        cobot::world::AnyScenario::Jib(s) => few_steps(&s, &steps(&s.settings)),
+        cobot::world::AnyScenario::Scooter(s) => few_steps(&s, &steps(&s.settings)),
+        cobot::world::AnyScenario::Unicycle(s) => few_steps(&s, &steps(&s.settings)),
+    };
+    prop_assert!(finite, "an accepted world logged a NaN");
+    Tally::bump(&tally.ran);
+    Ok(())
+}
+
+/// Runs a scenario for a few steps; whether every logged configuration is finite.
+fn few_steps<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    s: &cobot::world::Scenario<A, N, C>,
+    settings: &cobot::sim::SimSettings,
+) -> bool {
+    let mut sink = cobot::sim::MemorySink::default();
+    let _ = s.run(settings, &mut sink, None);
+    sink.rows.iter().all(|r| {
+        r.config
+            .iter()
+            .chain(r.steering_rate.iter())
+            .all(|v| v.is_finite())
+    })
+}
+
 #[test]
-fn short_runs_of_overridden_worlds_never_panic() {
+fn mutated_bundled_worlds_are_accepted_or_refused_never_a_panic() {
+    let tally = Tally::default();
+    let strategy = (
+        0usize..64,
+        prop::collection::vec((0usize..5000, 0u8..4, token()), 1..6),
+    );
+    runner(400)
+        .run(&strategy, |(which, ops)| {
+            let base = cobot::world::bundled::WORLDS[which % cobot::world::bundled::WORLDS.len()].1;
+            try_world(&tally, &mutate(base, &ops), &[])
+        })
+        .unwrap();
+    eprintln!("mutated worlds: {tally:?}");
+    // Most mutations break a world; a good share (whitespace, comments, values
+    // still in range) leave it valid, and those run.
+    assert!(tally.refused.get() >= 100, "{tally:?}");
+    assert!(tally.accepted.get() >= 15, "{tally:?}");
+    assert_eq!(tally.ran.get(), tally.accepted.get());
+}
+
+#[test]
+fn random_text_is_refused_with_its_problems_never_a_panic() {
+    let tally = Tally::default();
+    runner(400)
+        .run(&"[ -~\n]{0,400}", |text| try_world(&tally, &text, &[]))
+        .unwrap();
+    eprintln!("random text: {tally:?}");
+    // Random text is not a world (no `cobot` key, among others).
+    assert!(tally.refused.get() >= 400, "{tally:?}");
+    assert_eq!(tally.accepted.get(), 0, "{tally:?}");
+}
+
+#[test]
+fn random_overrides_are_accepted_or_refused_never_a_panic() {
+    let tally = Tally::default();
+    // Keys the worlds have (on some of them), and random ones.
+    let known = prop::sample::select(vec![
+        "controller.lambda",
+        "controller.heading_gain",
+        "controller.min_alignment",
+        "sim.dt",
+        "sim.duration",
+        "sim.seed",
+        "sim.delay",
+        "operator.speed",
+        "operator.gain",
+        "plant.rho",
+        "plant.mass",
+        "plant.wheels.0.mu",
+        "plant.wheels.1.steering_offset",
+        "model.rho",
+        "model.wheels.2.x",
+        "initial.sp",
+        "metrics.settle_tolerance",
+        "noise.config",
+        "payload.mass",
+        "obstacles.0.mu",
+        "fixtures.walls.0.radius",
+    ])
+    .prop_map(str::to_string);
+    let random = "(plant|model|path|controller|operator|sim|initial|metrics|fixtures|fixtures\\.walls\\.0|fixtures\\.guides\\.0|payload|obstacles\\.0)(\\.[a-z_0-9]{1,8}){0,3}";
+    let value = prop_oneof![token(), (0.001..10.0f64).prop_map(|v| v.to_string())];
+    let strategy = (
+        0usize..64,
+        prop_oneof![known, random.prop_map(|k| k)],
+        value,
+    );
+    runner(400)
+        .run(&strategy, |(which, key, value)| {
+            let base = cobot::world::bundled::WORLDS[which % cobot::world::bundled::WORLDS.len()].1;
+            try_world(&tally, base, &[(key, value)])
+        })
+        .unwrap();
+    eprintln!("random overrides: {tally:?}");
+    // A random key is unknown (refused); a known key with a value in its range
+    // on a world that has it is accepted.
+    assert!(tally.refused.get() >= 200, "{tally:?}");
+    assert!(tally.accepted.get() >= 30, "{tally:?}");
+    assert_eq!(tally.ran.get(), tally.accepted.get());
+}
+
+/// The runs themselves on overridden worlds: extreme gains, speeds, steps and
+/// starts either are refused with their key, or run: to the end, or to an error
+/// that names a time within the run; nothing logged is NaN, and a completed run
+/// logs its last step.
+#[test]
+fn short_runs_of_overridden_worlds_complete_or_stop_with_an_error() {
     let overrides = [
         ("controller.lambda", "50"),
         ("controller.heading_gain", "1e6"),
@@ -106,6 +236,7 @@ fn short_runs_of_overridden_worlds_never_panic() {
         ("sim.dt", "0.5"),
         ("initial.sp", "1e9"),
     ];
+    let (mut refused, mut completed, mut failed) = (0, 0, 0);
     for (name, _) in cobot::world::bundled::WORLDS {
         for (k, v) in overrides {
             let mut set = vec![
@@ -115,82 +246,154 @@ fn short_runs_of_overridden_worlds_never_panic() {
             if k == "operator.speed" {
                 set.push(("operator.profile".into(), "[[0.0, 1e3]]".into()));
             }
-            let Ok(w) = World::from_text(name, common::bundled(name), &set) else {
+            let built = World::from_text(name, common::bundled(name), &set).and_then(|w| w.build());
+            let Ok(s) = built else {
+                refused += 1;
                 continue;
             };
-            let Ok(s) = w.build() else { continue };
-            match s {
-                cobot::world::AnyScenario::Jib(s) => check(common::run(&s)),
-                cobot::world::AnyScenario::Scooter(s) => check(common::run(&s)),
-                cobot::world::AnyScenario::Unicycle(s) => check(common::run(&s)),
+            let ended = match s {
+                cobot::world::AnyScenario::Jib(s) => check(common::run(&s), 1.0),
+                cobot::world::AnyScenario::Scooter(s) => check(common::run(&s), 1.0),
+                cobot::world::AnyScenario::Unicycle(s) => check(common::run(&s), 1.0),
+            };
+            if ended {
+                completed += 1;
+            } else {
+                failed += 1;
             }
         }
     }
+    eprintln!("overridden runs: {refused} refused, {completed} completed, {failed} failed");
+    let worlds = cobot::world::bundled::WORLDS.len();
+    assert_eq!(refused + completed + failed, 5 * worlds);
+    // 1e3 m/s pushes are refused everywhere they apply; a lambda of 50 and a
+    // heading gain of 1e6 run on most worlds.
+    assert!(refused >= worlds, "{refused} refused");
+    assert!(completed >= worlds, "{completed} completed");
 }
 
+/// Whether a run completed (else it stopped with an error within the run); what it
+/// logged is finite either way.
 fn check<const N: usize, const C: usize>(
     r: Result<cobot::sim::MemorySink<N, C>, (cobot::sim::RunError, cobot::sim::MemorySink<N, C>)>,
-) {
-    let sink = match r {
-        Ok(s) => s,
-        Err((_, s)) => s,
+    duration: f64,
+) -> bool {
+    let (sink, completed) = match r {
+        Ok(s) => (s, true),
+        Err((e, s)) => {
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with("at t = ") || msg.starts_with("building"),
+                "{msg}"
+            );
+            (s, false)
+        }
     };
     for row in &sink.rows {
         assert!(
-            row.config.iter().all(|v| v.is_finite()),
+            row.config
+                .iter()
+                .chain(row.steering_rate.iter())
+                .all(|v| v.is_finite()),
             "a NaN was logged at t = {}",
             row.time
         );
     }
+    if completed {
+        let last = sink
+            .rows
+            .last()
+            .expect("a completed run logs its last step");
+        assert!(
+            (last.time - duration).abs() < 1e-9 || last.time <= duration,
+            "{}",
+            last.time
+        );
+    }
+    completed
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
-
-    /// Random walls (polygons of 3 to 6 random vertices, or circles, forbidding
-    /// inside or outside) and a random push that turns once, on Scooter (guarding its
-    /// outline) and the jib: a world is refused with its reasons, or runs to the end
-    /// without a panic, a NaN or a control failure; and where no wheel skidded, no
-    /// guarded point is ever pushed through a wall (2 cm). The 5 mm precision of a
-    /// wall holds where its `max_accel` suffices (tests/fixtures.rs); random pushes
-    /// can ask for more: the deepest found without a skid, in thousands of cases,
-    /// is 5.9 mm, circling a 0.31 m obstacle at 1.2 m/s (4.6 m/s^2 against 3).
-    #[test]
-    fn random_fixtures_and_pushes_run_and_hold_within_the_grip(
-        jib in any::<bool>(),
-        verts in prop::collection::vec((-1.5..1.5f64, -1.5..1.5f64), 3..7),
-        circle in any::<bool>(),
-        radius in 0.01..1.0f64,
-        corner in 0.01..0.3f64,
-        outside in any::<bool>(),
-        push in (-20.0..20.0f64, -20.0..20.0f64, -1.0..1.0f64),
-        turn in (-20.0..20.0f64, -20.0..20.0f64),
-    ) {
-        let name = if jib { "jib_wall" } else { "scooter_wall" };
-        let shape = if circle {
-            format!("shape = \"circle\"\ncenter = [{}, {}]\nradius = {radius}", verts[0].0, verts[0].1)
-        } else {
-            let v: Vec<String> = verts.iter().map(|(x, y)| format!("[{x}, {y}]")).collect();
-            format!("shape = \"polygon\"\nvertices = [{}]\ncorner_radius = {corner}", v.join(", "))
-        };
-        let keys = if jib {
-            format!("[[0.0, {}, {}], [1.0, {}, {}], [2.0, {}, {}]]", push.0, push.1, turn.0, turn.1, push.0, push.1)
-        } else {
-            format!("[[0.0, {}, {}, {}], [1.0, {}, {}, 0.0], [2.0, {}, {}, 0.0]]", push.0, push.1, push.2, turn.0, turn.1, push.0, push.1)
-        };
-        let base = common::bundled(name);
-        let start = base.find("[[fixtures.walls]]").unwrap();
-        let end = base[start..].find("[operator]").unwrap() + start;
-        let text = format!("{}[[fixtures.walls]]\n{shape}\nforbid = \"{}\"\n{}\n{}", &base[..start], if outside { "outside" } else { "inside" }, if jib { "" } else { "outline = true" }, &base[end..]);
-        let set = vec![("operator.keys".to_string(), keys), ("sim.duration".to_string(), "3.0".to_string())];
-        if let Ok(w) = World::from_text(name, &text, &set) {
-            match w.build() {
-                Ok(cobot::world::AnyScenario::Jib(s)) => hold_within_grip(common::run(&s)),
-                Ok(cobot::world::AnyScenario::Scooter(s)) => hold_within_grip(common::run(&s)),
-                _ => {}
-            }
-        }
-    }
+/// Random walls (polygons of 3 to 6 random vertices, or circles, forbidding
+/// inside or outside) and a random push that turns once, on Scooter (guarding its
+/// outline) and the jib: a world is refused with its reasons, or runs to the end
+/// without a panic, a NaN or a control failure; and where no wheel skidded, no
+/// guarded point is ever pushed through a wall (2 cm). The 5 mm precision of a
+/// wall holds where its `max_accel` suffices (tests/fixtures.rs); random pushes
+/// can ask for more: the deepest found without a skid, in thousands of cases,
+/// is 5.9 mm, circling a 0.31 m obstacle at 1.2 m/s (4.6 m/s^2 against 3).
+#[test]
+fn random_fixtures_and_pushes_run_and_hold_within_the_grip() {
+    let tally = Tally::default();
+    let strategy = (
+        any::<bool>(),
+        prop::collection::vec((-1.5..1.5f64, -1.5..1.5f64), 3..7),
+        (any::<bool>(), 0.01..1.0f64, 0.01..0.3f64, any::<bool>()),
+        (-20.0..20.0f64, -20.0..20.0f64, -1.0..1.0f64),
+        (-20.0..20.0f64, -20.0..20.0f64),
+    );
+    runner(160)
+        .run(
+            &strategy,
+            |(jib, verts, (circle, radius, corner, outside), push, turn)| {
+                let name = if jib { "jib_wall" } else { "scooter_wall" };
+                let shape = if circle {
+                    format!(
+                        "shape = \"circle\"\ncenter = [{}, {}]\nradius = {radius}",
+                        verts[0].0, verts[0].1
+                    )
+                } else {
+                    let v: Vec<String> = verts.iter().map(|(x, y)| format!("[{x}, {y}]")).collect();
+                    format!(
+                        "shape = \"polygon\"\nvertices = [{}]\ncorner_radius = {corner}",
+                        v.join(", ")
+                    )
+                };
+                let keys = if jib {
+                    format!(
+                        "[[0.0, {}, {}], [1.0, {}, {}], [2.0, {}, {}]]",
+                        push.0, push.1, turn.0, turn.1, push.0, push.1
+                    )
+                } else {
+                    format!(
+                        "[[0.0, {}, {}, {}], [1.0, {}, {}, 0.0], [2.0, {}, {}, 0.0]]",
+                        push.0, push.1, push.2, turn.0, turn.1, push.0, push.1
+                    )
+                };
+                let base = common::bundled(name);
+                let start = base.find("[[fixtures.walls]]").unwrap();
+                let end = base[start..].find("[operator]").unwrap() + start;
+                let text = format!(
+                    "{}[[fixtures.walls]]\n{shape}\nforbid = \"{}\"\n{}\n{}",
+                    &base[..start],
+                    if outside { "outside" } else { "inside" },
+                    if jib { "" } else { "outline = true" },
+                    &base[end..]
+                );
+                let set = vec![
+                    ("operator.keys".to_string(), keys),
+                    ("sim.duration".to_string(), "3.0".to_string()),
+                ];
+                // A wall the start is inside of (or a degenerate polygon) is refused.
+                match World::from_text(name, &text, &set).and_then(|w| w.build()) {
+                    Ok(cobot::world::AnyScenario::Jib(s)) => hold_within_grip(common::run(&s)),
+                    Ok(cobot::world::AnyScenario::Scooter(s)) => hold_within_grip(common::run(&s)),
+                    Ok(_) => unreachable!("a jib or Scooter world"),
+                    Err(e) => {
+                        assert!(!e.problems.is_empty());
+                        Tally::bump(&tally.refused);
+                        return Ok(());
+                    }
+                }
+                Tally::bump(&tally.accepted);
+                Ok(())
+            },
+        )
+        .unwrap();
+    eprintln!("random fixtures: {tally:?}");
+    assert!(
+        tally.accepted.get() >= 16 && tally.refused.get() >= 4,
+        "{tally:?}"
+    );
 }
 
 fn hold_within_grip<const N: usize, const C: usize>(

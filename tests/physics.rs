@@ -230,14 +230,18 @@ fn the_jib_physics_plant_follows_the_kinematic_plant() {
         let mut ps = cobot::sim::MemorySink::default();
         p.run(&p.settings, &mut ps, None).unwrap();
         let mut worst: f64 = 0.0;
+        let mut compared = 0;
         for r in &ps.rows {
             if let Some(c) = common::config_at(&ks.rows, r.s) {
                 worst = worst.max((c - r.config).norm());
+                compared += 1;
             }
         }
         eprintln!(
-            "{name}: physics vs kinematic, largest distance at equal pathlength {worst:.3e} m"
+            "{name}: physics vs kinematic, largest distance at equal pathlength {worst:.3e} m over {compared} points"
         );
+        // The 8 s runs at 1 kHz: nearly every physics step has a kinematic match.
+        assert!(compared > 7000, "{name}: only {compared} points compared");
         assert!(
             worst < 0.01,
             "{name}: the traced curves differ by {worst:.4} m"

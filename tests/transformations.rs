@@ -111,7 +111,6 @@ fn check_steering<A: cobot::plant::Physical<N, C>, const N: usize, const C: usiz
     t: SVector<f64, N>,
     kn: SVector<f64, N>,
 ) {
-    let cvts = a.cvts();
     let phi0 = a.steering_for(&r0, &t, &SVector::zeros());
     let angle_at = |s: f64| {
         let r = curve(&r0, &t, &kn, s);
@@ -124,7 +123,6 @@ fn check_steering<A: cobot::plant::Physical<N, C>, const N: usize, const C: usiz
     let d = |h: f64| (angle_at(h) - angle_at(-h)) / (2.0 * h);
     let fd = (d(H / 2.0) * 4.0 - d(H)) / 3.0;
     for i in 0..C {
-        let _ = cvts[i];
         assert!(
             (rates.per_length[i] - fd[i]).abs() < 1e-6 * fd[i].abs().max(1.0),
             "steering rate cvt {i}: {} vs {}",

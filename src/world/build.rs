@@ -38,12 +38,14 @@ pub fn build(
     let out = match spec.cobot {
         CobotKind::Jib => {
             let plant = jib(c, "plant", spec.plant.rho, spec.plant.pivot);
-            let model = jib(
-                c,
-                "model",
-                spec.model.rho.or(spec.plant.rho),
-                spec.model.pivot.or(spec.plant.pivot),
-            );
+            // The model's fields default to the plant's, which are checked there.
+            let model = {
+                let given = jib(c, "model", spec.model.rho, spec.model.pivot);
+                crate::cobot::Jib {
+                    rho: spec.model.rho.map_or(plant.rho, |_| given.rho),
+                    pivot: spec.model.pivot.map_or(plant.pivot, |_| given.pivot),
+                }
+            };
             if spec.plant.wheels.is_some() || spec.model.wheels.is_some() {
                 c.err(
                     "plant.wheels",
@@ -175,10 +177,10 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
             ),
         );
     }
-    if !(spec.controller.min_alignment.is_finite()
+    let alignment_ok = spec.controller.min_alignment.is_finite()
         && spec.controller.min_alignment > 0.0
-        && spec.controller.min_alignment < 1.0)
-    {
+        && spec.controller.min_alignment < 1.0;
+    if !alignment_ok {
         c.err(
             "controller.min_alignment",
             format!(
@@ -303,8 +305,12 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         }
         None => None,
     };
-    if fixtures.is_none() && direction.dot(&tp).abs() < spec.controller.min_alignment.max(1e-3) {
-        c.err("initial.direction", format!("the initial direction of motion is perpendicular to the path at s_p = {:.4} (T . T_p = {:.2e}): the path-following law is singular there; start moving along the path", state.sp, direction.dot(&tp)));
+    // Against a bad min_alignment (already reported) the start is not judged.
+    if alignment_ok
+        && fixtures.is_none()
+        && direction.dot(&tp).abs() < spec.controller.min_alignment.max(1e-3)
+    {
+        c.err("initial.direction", format!("the initial direction of motion is too close to perpendicular to the path at s_p = {:.4} (T . T_p = {:.2e}, under controller.min_alignment = {}): the path-following law is singular there; start moving along the path", state.sp, direction.dot(&tp), spec.controller.min_alignment.max(1e-3)));
     }
     if spec.cobot == CobotKind::Jib && fixtures.is_none() {
         // How far the person pushes each way bounds the stretch of path the run reaches.

@@ -151,7 +151,11 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
             (Some(ShapeSpec::Polygon), None) => {
                 if w.center.is_some() || w.radius.is_some() {
                     c.err(
-                        &key("center"),
+                        &key(if w.center.is_some() {
+                            "center"
+                        } else {
+                            "radius"
+                        }),
                         "a polygon has vertices, not a centre and radius".into(),
                     );
                 }

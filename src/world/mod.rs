@@ -174,11 +174,18 @@ impl World {
         if !problems.is_empty() {
             return Err(fail(problems));
         }
-        let spec: WorldFile = match serde_path_to_error::deserialize(doc) {
+        let spec: WorldFile = match serde_path_to_error::deserialize(doc.clone()) {
             Ok(s) => s,
             Err(e) => {
                 let key = path_to_key(e.path());
-                let msg = e.inner().message().trim().to_string();
+                let mut msg = e.inner().message().trim().to_string();
+                // A name field given something else: the names it takes come from
+                // asking again with a name it does not know.
+                if msg.contains("variant") && !msg.starts_with("unknown variant") {
+                    if let Some(names) = enum_names(&doc, &key) {
+                        msg = format!("takes one of the names {names}, as a quoted string");
+                    }
+                }
                 // A missing or unknown field is named in the message; the path is its table.
                 let field = field_in_message(&msg);
                 let full = match (&field, key.is_empty()) {
@@ -195,7 +202,9 @@ impl World {
                         || k.starts_with(full.as_str()) && !full.is_empty()
                         || parent.as_ref().is_some_and(|p| k.starts_with(p.as_str()))
                 });
-                p.line = locator.line(&full).map(|l| l.0);
+                if !p.overridden {
+                    p.line = locator.line(&full).map(|l| l.0);
+                }
                 return Err(fail(vec![p]));
             }
         };
@@ -279,6 +288,20 @@ fn field_in_message(msg: &str) -> Option<String> {
     None
 }
 
+/// The names an enum field takes, read from the error of a name it does not know.
+fn enum_names(doc: &toml::Value, key: &str) -> Option<String> {
+    let mut probe = doc.clone();
+    apply_override(&mut probe, key, "\"\u{1}\"").ok()?;
+    let e = serde_path_to_error::deserialize::<_, WorldFile>(probe).err()?;
+    let m = e.inner().message().trim().to_string();
+    m.starts_with("unknown variant")
+        .then(|| {
+            m.split_once(", expected ")
+                .map(|(_, names)| names.trim_start_matches("one of ").to_string())
+        })
+        .flatten()
+}
+
 fn explain_serde(msg: &str) -> String {
     if msg.starts_with("unknown field") {
         format!("{msg} (unknown keys are errors: check the spelling against docs/worlds.md)")
@@ -286,6 +309,12 @@ fn explain_serde(msg: &str) -> String {
         format!("{msg}: this field is required")
     } else if msg.starts_with("unknown variant") {
         msg.to_string()
+    } else if let Some(given) = msg
+        .strip_prefix("invalid type: ")
+        .and_then(|m| m.split_once(", expected struct "))
+        .map(|(given, _)| given)
+    {
+        format!("is a table of fields (a [section] or {{ key = value }}), not {given}")
     } else if msg.starts_with("invalid type") {
         format!("wrong type: {msg}")
     } else {
@@ -293,9 +322,6 @@ fn explain_serde(msg: &str) -> String {
     }
 }
 
-/// Sets `key` (dotted, array indices as numbers) to `value` (a TOML value; a bare
-/// word is taken as a string) in the document, creating tables as needed. An index
-/// one past the end of a list appends an entry.
 /// A per-wheel override (`plant.wheels.0.steering_offset`) on a Scooter world that
 /// lists no wheels sets that field of the default wheel: the default geometry is
 /// written into the document first, so that the other fields keep their defaults.
@@ -340,6 +366,9 @@ fn default_wheels(doc: &mut toml::Value, key: &str) {
     section_table.insert("wheels".into(), toml::Value::Array(wheels));
 }
 
+/// Sets `key` (dotted, array indices as numbers) to `value` (a TOML value; a bare
+/// word is taken as a string) in the document, creating tables as needed. An index
+/// one past the end of a list appends an entry.
 fn apply_override(doc: &mut toml::Value, key: &str, value: &str) -> Result<(), String> {
     let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
         Ok(mut t) => t

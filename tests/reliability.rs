@@ -368,3 +368,89 @@ fn the_summary_counts_events_by_kind() {
     let json = serde_json::to_string(&summary.events).unwrap();
     assert!(json.len() < 500, "{} bytes: {json}", json.len());
 }
+
+/// Scooter pushed head-on (straight up) into the underside of a 2 m box, the
+/// person's force then also pulling along it (`pull` N in x).
+fn head_on(pull: f64, at: f64) -> String {
+    format!(
+        r#"cobot = "scooter"
+[plant]
+mass = 20.0
+[path]
+kind = "line"
+point = [0.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+[fixtures.free]
+mass = 20.0
+[[fixtures.walls]]
+shape = "polygon"
+vertices = [[-1.0, 0.6], [1.0, 0.6], [1.0, 1.4], [-1.0, 1.4]]
+corner_radius = 0.05
+forbid = "inside"
+[operator]
+kind = "script"
+frame = "world"
+interpolation = "step"
+keys = [[0.0, 0.0, 10.0, 0.0], [{at}, {pull}, 10.0, 0.0]]
+[sim]
+plant = "physics"
+duration = 4.0
+[initial]
+config = [0.0, 0.0, 0.0]
+direction = [0.0, 1.0, 0.0]
+"#
+    )
+}
+
+/// A head-on approach turns the way the person pulls along the wall (it followed
+/// the motion's lean of 1e-17 and went right against a pull to the left), and a
+/// corner is never taken faster than the grip allows: at 1.1 m/s the 5 cm corner
+/// would ask 23 m/s^2 (the wheels skidded at 0.65 m/s of slip); the cobot goes on
+/// straight past it instead.
+#[test]
+fn a_head_on_push_turns_the_way_the_person_pulls_and_no_corner_is_taken_past_the_grip() {
+    let mut compared = 0;
+    // The pull comes as the wall engages (t = 1.33 s), when the motion is head-on.
+    for (pull, side) in [(-6.0, -1.0), (6.0, 1.0), (-3.0, -1.0), (3.0, 1.0)] {
+        let text = head_on(pull, 1.331);
+        let w = cobot::world::World::from_text("head_on.toml", &text, &[]).unwrap();
+        let s = match w.build().unwrap() {
+            cobot::world::AnyScenario::Scooter(s) => s,
+            _ => unreachable!(),
+        };
+        let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+        let end = sink.rows.last().unwrap();
+        let slip = sink
+            .rows
+            .iter()
+            .flat_map(|r| r.plant.slip.iter().map(|v| v.abs()))
+            .fold(0.0, f64::max);
+        let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+        let corners = sink
+            .events
+            .iter()
+            .filter(
+                |e| matches!(e, cobot::sim::Event::Switch { why, .. } if why.contains("corner")),
+            )
+            .count();
+        eprintln!(
+            "pull {pull} N: ends at x = {:.3} m; slip peak {slip:.2e} m/s; {:.2} mm into the wall; {corners} corner release(s)",
+            end.config.x,
+            deepest * 1e3
+        );
+        assert!(
+            end.config.x * side > 1.0,
+            "pull {pull}: ends at x = {}",
+            end.config.x
+        );
+        assert!(slip < 1e-3, "pull {pull}: slips at {slip} m/s");
+        assert!(deepest < 1e-3, "pull {pull}: {deepest} m into the wall");
+        assert_eq!(corners, 1, "pull {pull}: {:?}", sink.events);
+        assert!(sink
+            .rows
+            .iter()
+            .all(|r| r.plant.skid.iter().all(|k| *k == 0.0)));
+        compared += 1;
+    }
+    assert_eq!(compared, 4);
+}

@@ -23,13 +23,21 @@ fn curve<const N: usize>(
 }
 
 /// Tangent and curvature vector of a curve `f(s)` at 0 by central differences
-/// (parameterisation-free: `(f'' - (f'' . t) t) / |f'|^2`), and `|f'|`.
+/// (parameterisation-free: `(f'' - (f'' . t) t) / |f'|^2`), and `|f'|`. Both
+/// differences are Richardson-extrapolated (fourth order): on tight random
+/// curves the plain central difference's error, `H^2 / 6` times the third
+/// derivative, reaches 1e-7.
 fn fd_tangent_curvature<const M: usize>(
     f: impl Fn(f64) -> SVector<f64, M>,
 ) -> (SVector<f64, M>, SVector<f64, M>, f64) {
-    let (p, m, z) = (f(H), f(-H), f(0.0));
-    let d1 = (p - m) / (2.0 * H);
-    let d2 = (p - z * 2.0 + m) / (H * H);
+    let z = f(0.0);
+    let d = |h: f64| {
+        let (p, m) = (f(h), f(-h));
+        ((p - m) / (2.0 * h), (p - z * 2.0 + m) / (h * h))
+    };
+    let ((a1, a2), (b1, b2)) = (d(H), d(H / 2.0));
+    let d1 = (b1 * 4.0 - a1) / 3.0;
+    let d2 = (b2 * 4.0 - a2) / 3.0;
     let speed = d1.norm();
     let t = d1 / speed;
     (t, (d2 - t * t.dot(&d2)) / (speed * speed), speed)

@@ -68,6 +68,9 @@ pub enum Why {
     Captured { distance: f64, alignment: f64 },
     /// The force across the guide, N, exceeded its release threshold.
     BrokeAway { force: f64 },
+    /// Round an obstacle's corner the wall would have asked `accel` (m/s^2) of the
+    /// grip, more than it allows: the cobot goes on straight, off the boundary.
+    Corner { accel: f64 },
 }
 
 impl fmt::Display for Why {
@@ -91,6 +94,10 @@ impl fmt::Display for Why {
             Why::BrokeAway { force } => {
                 write!(f, "the force across the guide ({force:.1} N) broke away")
             }
+            Why::Corner { accel } => write!(
+                f,
+                "the corner asks {accel:.1} m/s^2 sideways, more than the wall allows: on straight, off the boundary"
+            ),
         }
     }
 }

@@ -454,3 +454,43 @@ fn a_head_on_push_turns_the_way_the_person_pulls_and_no_corner_is_taken_past_the
     }
     assert_eq!(compared, 4);
 }
+
+/// Past the end of an open path the reference goes on along the end tangent, and
+/// the run says when it passed the end, once.
+#[test]
+fn passing_the_end_of_a_path_is_an_event() {
+    let s = match common::scenario("unicycle_waypoints", &[("sim.duration", "30")]) {
+        cobot::world::AnyScenario::Unicycle(s) => s,
+        _ => unreachable!(),
+    };
+    let end = s.follower.path.span().unwrap().1;
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let ends: Vec<(f64, f64)> = sink
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            cobot::sim::Event::PathEnd { time, sp } => Some((*time, *sp)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(ends.len(), 1, "{:?}", sink.events);
+    assert_eq!(ends[0].1, end);
+    // The row at that time is the first with s_p at or past the end.
+    let k = sink.rows.iter().position(|r| r.sp >= end).unwrap();
+    assert_eq!(sink.rows[k].time, ends[0].0);
+    assert!(sink.rows[k - 1].sp < end);
+    // The run goes on past the end.
+    let last = sink.rows.last().unwrap();
+    assert!(last.sp > end + 1.0, "{}", last.sp);
+    // A run that ends before the path does has no such event.
+    let short = match common::scenario("unicycle_waypoints", &[("sim.duration", "5")]) {
+        cobot::world::AnyScenario::Unicycle(s) => {
+            common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"))
+        }
+        _ => unreachable!(),
+    };
+    assert!(!short
+        .events
+        .iter()
+        .any(|e| matches!(e, cobot::sim::Event::PathEnd { .. })));
+}

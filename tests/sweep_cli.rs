@@ -369,7 +369,8 @@ fn drawn_values_a_field_refuses_are_rejected_rows_grouped_at_the_end() {
     assert!(
         err.contains(&format!("{rejected} of 40 cases did not run to their end"))
             && err.contains(&format!("rejected: {rejected} cases"))
-            && err.contains("model.rho: must be positive"),
+            && err.contains("model.rho: must be positive")
+            && err.contains("(value set by --vary model.rho)"),
         "{err}"
     );
 }

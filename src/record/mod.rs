@@ -306,27 +306,15 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
     }
 
     fn event(&mut self, event: &Event) -> std::io::Result<()> {
-        let t = match event {
-            Event::Start { time } | Event::End { time } => *time,
-            Event::Reversal { time, .. }
-            | Event::CvtSingular { time, .. }
-            | Event::Singularity { time, .. }
-            | Event::Skid { time, .. }
-            | Event::Grip { time, .. } => *time,
-            Event::FaultInjected { time, .. }
-            | Event::FaultEnded { time, .. }
-            | Event::Hold { time, .. }
-            | Event::Resume { time }
-            | Event::Switch { time, .. } => *time,
-            Event::Contact { time, .. } | Event::Release { time } => *time,
-        };
+        let t = event.time();
         let level = match event {
             Event::Singularity { .. } => rerun::TextLogLevel::ERROR,
             Event::Skid { .. }
             | Event::CvtSingular { .. }
             | Event::FaultInjected { .. }
             | Event::Hold { .. }
-            | Event::Contact { .. } => rerun::TextLogLevel::WARN,
+            | Event::Contact { .. }
+            | Event::PathEnd { .. } => rerun::TextLogLevel::WARN,
             _ => rerun::TextLogLevel::INFO,
         };
         self.rec.set_duration_secs("sim_time", t);

@@ -137,6 +137,12 @@ pub enum Event {
     Release {
         time: f64,
     },
+    /// The reference point passed the end of an open planned path at pathlength
+    /// `s_p`: past it the path continues straight along its end tangent.
+    PathEnd {
+        time: f64,
+        sp: f64,
+    },
     End {
         time: f64,
     },
@@ -159,6 +165,7 @@ impl Event {
             Event::Switch { .. } => "switch",
             Event::Contact { .. } => "contact",
             Event::Release { .. } => "release",
+            Event::PathEnd { .. } => "path_end",
             Event::End { .. } => "end",
         }
     }
@@ -178,6 +185,7 @@ impl Event {
             | Event::Switch { time, .. }
             | Event::Contact { time, .. }
             | Event::Release { time }
+            | Event::PathEnd { time, .. }
             | Event::End { time } => *time,
         }
     }
@@ -220,6 +228,10 @@ impl fmt::Display for Event {
                 )
             }
             Event::Release { time } => write!(f, "t={time:.3}s clear of every obstacle"),
+            Event::PathEnd { time, sp } => write!(
+                f,
+                "t={time:.3}s passed the end of the planned path (s_p = {sp:.4}); it goes on straight along its end tangent"
+            ),
             Event::End { time } => write!(f, "t={time:.3}s end"),
         }
     }

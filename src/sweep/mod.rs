@@ -140,7 +140,14 @@ impl Sweep {
     pub fn scenario(&self, values: &[f64]) -> Result<AnyScenario, String> {
         World::from_text(&self.world.file, &self.world.text, &self.case_set(values))
             .and_then(|w| w.build())
-            .map_err(|e| e.to_string())
+            .map_err(|e| {
+                // A varied key's value came from --vary, not --set.
+                let mut msg = e.to_string();
+                for k in self.design.keys() {
+                    msg = msg.replace(&format!("by --set {k})"), &format!("by --vary {k})"));
+                }
+                msg
+            })
     }
 
     /// The `cobot run` command that replays a case.

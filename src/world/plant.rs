@@ -265,7 +265,7 @@ pub(super) fn servo_warning<const N: usize>(
         _ => return None,
     };
     let need = path.max_curvature() * v;
-    (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3}) at the operator's top speed ({v:.3}) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
+    (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3} per task unit: 1/m for a planar path) at the operator's top speed ({v:.3} task units/s) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
 }
 
 fn substeps(c: &mut Check, spec: &WorldFile) -> Option<u32> {

@@ -79,6 +79,11 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
     if let Err(e) = check_outputs(&args.world, &[("--csv", &args.csv), ("--save", &args.save)]) {
         return bad(e);
     }
+    if let Some(n) = args.threads {
+        if n == 0 || n > 1024 {
+            return bad(format!("--threads {n}: give 1 to 1024 worker threads"));
+        }
+    }
     let sweep = match Sweep::new(&args.world, set, design) {
         Ok(s) => s,
         Err(e) => return bad(e),

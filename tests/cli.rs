@@ -437,3 +437,68 @@ fn a_servo_too_slow_for_the_path_gives_a_warning_and_still_runs() {
     let o = cobot(&["check", "worlds/scooter_push.toml"]);
     assert!(!text(&o).contains("warning"), "{}", text(&o));
 }
+
+/// `cobot info`: the facts before a run, checked against the worlds' own numbers.
+#[test]
+fn info_reports_the_path_the_steering_and_the_grip() {
+    let json = |world: &str| {
+        let o = cobot(&["info", world, "--json"]);
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    // The jib's unit circle at a top speed of 2.5 m/s: radius 1, 2.5 rad/s.
+    let c = json("jib_circle");
+    assert!(
+        (c["tightest_radius"].as_f64().unwrap() - 1.0).abs() < 1e-12,
+        "{c}"
+    );
+    assert!(
+        (c["steering_needed"].as_f64().unwrap() - 2.5).abs() < 1e-12,
+        "{c}"
+    );
+    assert!(c["path_length"].is_null());
+    // The spline's length is its span, and its tightest radius its curvature's.
+    let u = json("unicycle_waypoints");
+    let s = match common::scenario("unicycle_waypoints", &[]) {
+        cobot::world::AnyScenario::Unicycle(s) => s,
+        _ => unreachable!(),
+    };
+    assert_eq!(
+        u["path_length"].as_f64().unwrap(),
+        s.follower.path.span().unwrap().1
+    );
+    assert_eq!(
+        u["tightest_radius"].as_f64().unwrap(),
+        1.0 / s.follower.path.max_curvature()
+    );
+    // scooter_shove: a 150 N shove against the least wheel friction times the weight.
+    let w = common::world("scooter_shove", &[]);
+    let mu = w
+        .spec
+        .plant
+        .wheels
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|w| w.mu)
+        .fold(f64::INFINITY, f64::min);
+    let grip = mu * w.spec.plant.mass.unwrap() * 9.81;
+    let sh = json("scooter_shove");
+    assert_eq!(sh["largest_force"].as_f64().unwrap(), 150.0);
+    assert!((sh["grip"].as_f64().unwrap() - grip).abs() < 1e-9, "{sh}");
+    assert!((sh["grip_margin"].as_f64().unwrap() - grip / 150.0).abs() < 1e-12);
+    // The table says what the margin means; a fixture world lists its walls.
+    let o = cobot(&["info", "scooter_shove"]);
+    assert!(text(&o).contains("expect skids"), "{}", text(&o));
+    let o = cobot(&["info", "scooter_room"]);
+    let t = text(&o);
+    assert!(
+        t.contains("wall 0: a circle of radius 0.3 m")
+            && t.contains("wall 1: a polygon of 4 vertices"),
+        "{t}"
+    );
+    // A bad world is refused as `check` refuses it.
+    let o = cobot(&["info", "jib_line", "--set", "plant.rho=-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("plant.rho"));
+}

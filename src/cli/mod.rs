@@ -37,6 +37,22 @@ pub enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override)]
         set: Vec<(String, String)>,
     },
+    /// The facts of a world before a run: the path's length and tightest radius,
+    /// the steering that needs at the top speed against the servos, the grip
+    /// against the largest force expected, and the fixtures.
+    #[command(
+        after_help = "Examples:\n  cobot info scooter_helix\n  cobot info worlds/jib_wall.toml --json"
+    )]
+    Info {
+        /// A world file, or the name of a bundled world.
+        world: String,
+        /// Overrides applied first, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override)]
+        set: Vec<(String, String)>,
+        /// Print the facts as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// List the bundled worlds.
     #[command(after_help = "Example:\n  cobot worlds")]
     Worlds,
@@ -113,6 +129,7 @@ pub fn main() -> ExitCode {
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Merge { out, shards } => sweep::merge(&out, &shards),
         Command::Check { worlds, set } => check(&worlds, &set),
+        Command::Info { world, set, json } => info(&world, &set, json),
         Command::Worlds => {
             for (name, text) in BUNDLED {
                 let desc = text
@@ -129,6 +146,33 @@ pub fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
     }
+}
+
+fn info(world: &str, set: &[(String, String)], json: bool) -> ExitCode {
+    let loaded = match load_world(world, set) {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let scenario = match loaded.build() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let facts = cobot::world::info::Facts::of(&loaded, &scenario);
+    if json {
+        println!("{}", serde_json::to_string(&facts).unwrap_or_default());
+    } else {
+        print!("{facts}");
+        if let Some(w) = loaded.warnings_display() {
+            println!("{w}");
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 fn check(worlds: &[String], set: &[(String, String)]) -> ExitCode {

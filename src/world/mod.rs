@@ -6,6 +6,7 @@ pub mod bundled;
 mod check;
 mod cobots;
 mod fixtures;
+pub mod info;
 mod locate;
 mod machine;
 mod operator;

@@ -256,14 +256,7 @@ pub(super) fn servo_warning<const N: usize>(
     servo: &ServoSpec,
     spec: &WorldFile,
 ) -> Option<String> {
-    let v = match &spec.operator {
-        OperatorSpec::Speed { speed, profile, .. } => speed.map(f64::abs).or_else(|| {
-            profile
-                .as_ref()
-                .map(|p| p.iter().map(|k| k[1].abs()).fold(0.0, f64::max))
-        })?,
-        _ => return None,
-    };
+    let v = spec.operator.top_speed()?;
     let need = path.max_curvature() * v;
     (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3} per task unit: 1/m for a planar path) at the operator's top speed ({v:.3} task units/s) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
 }

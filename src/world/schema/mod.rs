@@ -394,6 +394,21 @@ pub enum OperatorSpec {
     },
 }
 
+impl OperatorSpec {
+    /// A speed operator's top speed (the largest magnitude of its speed or
+    /// profile), task units/s; `None` for a force operator.
+    pub fn top_speed(&self) -> Option<f64> {
+        match self {
+            OperatorSpec::Speed { speed, profile, .. } => speed.map(f64::abs).or_else(|| {
+                profile
+                    .as_ref()
+                    .map(|p| p.iter().map(|k| k[1].abs()).fold(0.0, f64::max))
+            }),
+            _ => None,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum FrameSpec {

@@ -1,0 +1,312 @@
+//! The facts of a world before it runs (`cobot info`): the path's length and
+//! tightest radius, the steering the tightest point needs at the top speed against
+//! the servos' limit, the grip against the largest force expected, and the
+//! fixtures, obstacles and payload.
+
+use super::schema::{
+    CobotKind, OperatorSpec, PathSpec, ShapeSpec, DEFAULT_CHASSIS_MASS, DEFAULT_GRAVITY, DEFAULT_MU,
+};
+use super::{AnyScenario, World};
+use serde::Serialize;
+use std::fmt;
+
+/// What `cobot info` reports; `None` where a fact does not apply.
+#[derive(Clone, Debug, Serialize)]
+pub struct Facts {
+    pub file: String,
+    pub cobot: &'static str,
+    pub plant: &'static str,
+    pub dt: f64,
+    pub duration: f64,
+    pub steps: u64,
+    pub path: String,
+    /// The planned path's length (task units); `None` for a line or a closed path.
+    pub path_length: Option<f64>,
+    /// The tightest radius of curvature (task units); `None` for a straight path.
+    pub tightest_radius: Option<f64>,
+    /// A speed operator's top speed, task units/s.
+    pub top_speed: Option<f64>,
+    /// The steering rate the tightest point needs at the top speed, `kappa v`
+    /// (rad/s), and the servos' rate limit (physics plant).
+    pub steering_needed: Option<f64>,
+    pub servo_rate_limit: Option<f64>,
+    /// The largest force the operator is expected to apply, N, and how it is
+    /// estimated.
+    pub largest_force: Option<f64>,
+    pub force_from: Option<String>,
+    /// The lateral force the grip holds, N (Scooter: the least wheel friction
+    /// times the weight; the jib: the CVT's friction times its preload), and its
+    /// ratio to the largest force (below 1: expect skids).
+    pub grip: Option<f64>,
+    pub grip_margin: Option<f64>,
+    pub fixtures: Vec<String>,
+    pub obstacles: usize,
+    pub payload: Option<String>,
+    pub faults: usize,
+}
+
+impl Facts {
+    pub fn of(world: &World, scenario: &AnyScenario) -> Facts {
+        let spec = &world.spec;
+        let (physics, span, kappa) = match scenario {
+            AnyScenario::Jib(s) => (
+                s.is_physics(),
+                s.follower.path.span(),
+                s.follower.path.max_curvature(),
+            ),
+            AnyScenario::Scooter(s) => (
+                s.is_physics(),
+                s.follower.path.span(),
+                s.follower.path.max_curvature(),
+            ),
+            AnyScenario::Unicycle(s) => (
+                s.is_physics(),
+                s.follower.path.span(),
+                s.follower.path.max_curvature(),
+            ),
+        };
+        let top_speed = spec.operator.top_speed();
+        let servo = physics.then(|| spec.plant.servo.unwrap_or_default().rate_limit);
+        let (largest_force, force_from) = match largest_force(world, physics) {
+            Some((f, how)) => (Some(f), Some(how)),
+            None => (None, None),
+        };
+        let grip = physics
+            .then(|| match spec.cobot {
+                CobotKind::Scooter => {
+                    let mu = spec
+                        .plant
+                        .wheels
+                        .as_ref()
+                        .map(|w| w.iter().map(|w| w.mu).fold(f64::INFINITY, f64::min))
+                        .unwrap_or(DEFAULT_MU);
+                    Some(
+                        mu * spec.plant.mass.unwrap_or(DEFAULT_CHASSIS_MASS)
+                            * spec.plant.gravity.unwrap_or(DEFAULT_GRAVITY),
+                    )
+                }
+                CobotKind::Jib => Some(
+                    spec.plant.cvt_mu.unwrap_or(DEFAULT_MU)
+                        * spec
+                            .plant
+                            .cvt_preload
+                            .unwrap_or(super::schema::DEFAULT_CVT_PRELOAD),
+                ),
+                CobotKind::Unicycle => None,
+            })
+            .flatten();
+        let fx = spec.fixtures.as_ref();
+        let mut fixtures = Vec::new();
+        if let Some(f) = fx {
+            for (i, w) in f.walls.iter().enumerate() {
+                let shape = match (&w.shape, w.around) {
+                    (_, Some(o)) => format!("around obstacle {o}"),
+                    (Some(ShapeSpec::Circle), _) => {
+                        format!("a circle of radius {} m", w.radius.unwrap_or(f64::NAN))
+                    }
+                    (Some(ShapeSpec::Polygon), _) => format!(
+                        "a polygon of {} vertices (corners rounded to {} m)",
+                        w.vertices.as_ref().map_or(0, Vec::len),
+                        w.corner_radius
+                    ),
+                    (None, None) => "no shape".into(),
+                };
+                fixtures.push(format!(
+                    "wall {i}: {shape}, forbidding the {}; at most {} m/s^2 sideways",
+                    match w.forbid {
+                        super::schema::ForbidSpec::Inside => "inside",
+                        super::schema::ForbidSpec::Outside => "outside",
+                    },
+                    w.max_accel
+                ));
+            }
+            for (j, g) in f.guides.iter().enumerate() {
+                fixtures.push(format!(
+                    "guide {j}: a {} path, capturing within {} at up to {} degrees; {}",
+                    path_kind(&g.path),
+                    g.capture_radius,
+                    g.capture_angle,
+                    g.release_force
+                        .map_or("two-sided (it holds)".to_string(), |r| {
+                            format!("breaks away above {r} N across it")
+                        })
+                ));
+            }
+        }
+        Facts {
+            file: world.file.clone(),
+            cobot: match spec.cobot {
+                CobotKind::Jib => "jib",
+                CobotKind::Scooter => "scooter",
+                CobotKind::Unicycle => "unicycle",
+            },
+            plant: if physics { "physics" } else { "kinematic" },
+            dt: spec.sim.dt,
+            duration: spec.sim.duration,
+            steps: (spec.sim.duration / spec.sim.dt).round() as u64,
+            path: path_kind(&spec.path),
+            path_length: span.map(|(a, b)| b - a),
+            tightest_radius: (kappa > 0.0).then(|| 1.0 / kappa),
+            top_speed,
+            steering_needed: top_speed.filter(|_| kappa > 0.0).map(|v| kappa * v),
+            servo_rate_limit: servo,
+            largest_force,
+            force_from,
+            grip,
+            grip_margin: match (grip, largest_force) {
+                (Some(g), Some(f)) if f > 0.0 => Some(g / f),
+                _ => None,
+            },
+            fixtures,
+            obstacles: spec.obstacles.len(),
+            payload: spec.payload.as_ref().map(|p| match p.kind {
+                super::schema::PayloadKindSpec::Suspended => format!(
+                    "{} kg on a {} m rope from the cart (unknown to the controller)",
+                    p.mass,
+                    p.rope.unwrap_or(f64::NAN)
+                ),
+                super::schema::PayloadKindSpec::Box => {
+                    format!(
+                        "a {} kg box on the deck (unknown to the controller)",
+                        p.mass
+                    )
+                }
+            }),
+            faults: spec.faults.len(),
+        }
+    }
+}
+
+fn path_kind(p: &PathSpec) -> String {
+    serde_json::to_value(p)
+        .ok()
+        .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// The largest force the operator applies, as far as the world says, and how
+/// that was found.
+fn largest_force(world: &World, physics: bool) -> Option<(f64, String)> {
+    let hypot = |k: &[f64]| {
+        k.get(1)
+            .copied()
+            .unwrap_or(0.0)
+            .hypot(k.get(2).copied().unwrap_or(0.0))
+    };
+    match &world.spec.operator {
+        OperatorSpec::Script { keys, .. } => Some((
+            keys.iter().map(|k| hypot(k)).fold(0.0, f64::max),
+            "the script's largest key".into(),
+        )),
+        OperatorSpec::Replay { file } => {
+            let text = super::bundled::read(world.base_dir().as_deref(), file).ok()?;
+            let keys = crate::operator::force::read_force_log(&text).ok()?;
+            Some((
+                keys.iter()
+                    .map(|(_, f)| f[0].hypot(f[1]))
+                    .fold(0.0, f64::max),
+                "the log's largest row".into(),
+            ))
+        }
+        OperatorSpec::Goal {
+            goal, stiffness, ..
+        } => {
+            let c = &world.spec.initial.config;
+            let d = (goal[0] - c.first().copied().unwrap_or(0.0))
+                .hypot(goal[1] - c.get(1).copied().unwrap_or(0.0));
+            Some((stiffness * d, "the spring's pull at the start".into()))
+        }
+        OperatorSpec::Speed { gain, .. } if physics => {
+            let v = world.spec.operator.top_speed()?;
+            Some((
+                gain.unwrap_or(200.0) * v,
+                "the speed controller's gain times the top speed".into(),
+            ))
+        }
+        OperatorSpec::Speed { .. } => None,
+    }
+}
+
+impl fmt::Display for Facts {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let row = |f: &mut fmt::Formatter<'_>, k: &str, v: String| writeln!(f, "  {k:<34} {v}");
+        writeln!(
+            f,
+            "{}: {} on the {} plant",
+            self.file, self.cobot, self.plant
+        )?;
+        row(
+            f,
+            "steps",
+            format!("{} ({} s at dt = {} s)", self.steps, self.duration, self.dt),
+        )?;
+        row(f, "path", self.path.clone())?;
+        row(
+            f,
+            "path length",
+            self.path_length
+                .map_or("unbounded (a line or a closed path)".into(), |l| {
+                    format!("{l:.4}")
+                }),
+        )?;
+        row(
+            f,
+            "tightest radius",
+            self.tightest_radius
+                .map_or("straight".into(), |r| format!("{r:.4} (task units)")),
+        )?;
+        if let Some(v) = self.top_speed {
+            row(f, "top speed", format!("{v:.3} task units/s"))?;
+        }
+        match (self.steering_needed, self.servo_rate_limit) {
+            (Some(n), Some(l)) => row(
+                f,
+                "steering at the tightest point",
+                format!(
+                    "{n:.3} rad/s against the servos' {l} rad/s ({:.0} %){}",
+                    100.0 * n / l,
+                    if n > l {
+                        ": too fast, expect to leave the path"
+                    } else {
+                        ""
+                    }
+                ),
+            )?,
+            (Some(n), None) => row(
+                f,
+                "steering at the tightest point",
+                format!("{n:.3} rad/s (ideal servos)"),
+            )?,
+            _ => {}
+        }
+        if let (Some(force), Some(how)) = (self.largest_force, &self.force_from) {
+            row(f, "largest force expected", format!("{force:.2} N ({how})"))?;
+        }
+        if let Some(g) = self.grip {
+            row(
+                f,
+                "grip",
+                match self.grip_margin {
+                    Some(m) => format!(
+                        "{g:.1} N, {m:.2} times the largest force{}",
+                        if m < 1.0 { ": expect skids" } else { "" }
+                    ),
+                    None => format!("{g:.1} N"),
+                },
+            )?;
+        }
+        for x in &self.fixtures {
+            row(f, "fixture", x.clone())?;
+        }
+        if self.obstacles > 0 {
+            row(f, "obstacles", self.obstacles.to_string())?;
+        }
+        if let Some(p) = &self.payload {
+            row(f, "payload", p.clone())?;
+        }
+        if self.faults > 0 {
+            row(f, "faults", self.faults.to_string())?;
+        }
+        Ok(())
+    }
+}

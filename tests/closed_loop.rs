@@ -301,3 +301,37 @@ fn a_perpendicular_configuration_stops_with_a_clear_error_and_no_nan() {
         ),
     }
 }
+
+/// A closed waypoint loop: three laps on the unicycle, the error following the
+/// analytic double-pole response throughout (the wrap included), and no end of
+/// path to pass.
+#[test]
+fn a_closed_waypoint_loop_is_followed_lap_after_lap() {
+    let set = [
+        (
+            "path.points",
+            "[[0.0, 0.0], [1.5, -0.5], [3.0, 0.0], [3.5, 1.0], [3.0, 2.0], [1.5, 2.5], [0.0, 2.0], [-0.5, 1.0]]",
+        ),
+        ("path.closed", "true"),
+        ("initial.config", "[0.0, -0.05]"),
+        ("sim.duration", "60"),
+        ("controller.lambda", "2.0"),
+    ];
+    let s = match scenario("unicycle_waypoints", &set) {
+        AnyScenario::Unicycle(s) => s,
+        _ => unreachable!(),
+    };
+    assert!(s.follower.path.span().is_none(), "a loop has no ends");
+    let worst = check_second_order(&s, 2.0);
+    eprintln!("closed loop: largest deviation from the analytic response {worst:.3e}");
+    assert!(worst < 1e-6, "largest deviation: {worst:.3e}");
+    let sink = run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    // The loop is about 9.6 m: 30 m of travel is three laps and more.
+    let last = sink.rows.last().unwrap();
+    let lap = 9.0;
+    assert!(last.sp > 3.0 * lap, "s_p = {}", last.sp);
+    assert!(!sink
+        .events
+        .iter()
+        .any(|e| matches!(e, cobot::sim::Event::PathEnd { .. })));
+}

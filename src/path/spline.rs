@@ -30,9 +30,10 @@ const GL_W: [f64; 8] = [
     0.05061426814518813,
 ];
 
-/// A natural cubic spline through waypoints (C2: continuous curvature), built on a
-/// chord-length parameter and reparameterised by arclength. Beyond its ends it
-/// continues along the end tangents.
+/// A cubic spline through waypoints (C2: continuous curvature), built on a
+/// chord-length parameter and reparameterised by arclength: natural (zero
+/// curvature at the ends; beyond them it continues along the end tangents) or
+/// closed (periodic, back to the first point, pathlength wrapping at the length).
 #[derive(Clone, Debug)]
 pub struct Spline<const N: usize> {
     /// Per segment: coefficients `a + b u + c u^2 + d u^3`, `u` in [0, h].
@@ -44,6 +45,8 @@ pub struct Spline<const N: usize> {
     /// inverting the arclength integrates only a short stretch (accurate to rounding).
     sub_lengths: Vec<f64>,
     max_curvature: f64,
+    /// A loop: pathlength wraps at the length, and there are no ends.
+    closed: bool,
 }
 
 #[derive(Debug, PartialEq)]
@@ -67,42 +70,50 @@ pub enum SplineError {
 const MIN_SPEED: f64 = 1e-3;
 
 impl<const N: usize> Spline<N> {
+    /// The natural spline through `points` (zero curvature at both ends).
     pub fn new(points: &[SVector<f64, N>]) -> Result<Self, SplineError> {
-        let n = points.len();
-        if n < 3 {
+        Self::build(points, false)
+    }
+
+    /// The periodic spline through `points` and back to the first: a closed loop,
+    /// C2 everywhere, the wrap included. Pathlength runs on past the loop's length
+    /// (a second lap is `s + L`).
+    pub fn closed(points: &[SVector<f64, N>]) -> Result<Self, SplineError> {
+        Self::build(points, true)
+    }
+
+    fn build(points: &[SVector<f64, N>], closed: bool) -> Result<Self, SplineError> {
+        if points.len() < 3 {
             return Err(SplineError::TooFewPoints);
         }
+        // A loop is the open spline's machinery over the points and the first again.
+        let mut looped;
+        let points = if closed {
+            looped = points.to_vec();
+            looped.push(points[0]);
+            &looped[..]
+        } else {
+            points
+        };
+        let n = points.len();
         let mut knots = vec![0.0; n];
         for i in 1..n {
             let h = (points[i] - points[i - 1]).norm();
             if !(h > 1e-9) {
-                return Err(SplineError::RepeatedPoint(i));
+                return Err(SplineError::RepeatedPoint(if closed && i == n - 1 {
+                    0
+                } else {
+                    i
+                }));
             }
             knots[i] = knots[i - 1] + h;
         }
-        // Natural spline second derivatives m_i: tridiagonal system (Thomas algorithm).
         let h: Vec<f64> = (0..n - 1).map(|i| knots[i + 1] - knots[i]).collect();
-        let mut m = vec![SVector::<f64, N>::zeros(); n];
-        let mut diag = vec![1.0; n];
-        let mut rhs = vec![SVector::<f64, N>::zeros(); n];
-        let mut upper = vec![0.0; n];
-        for i in 1..n - 1 {
-            diag[i] = 2.0 * (h[i - 1] + h[i]);
-            upper[i] = h[i];
-            rhs[i] =
-                6.0 * ((points[i + 1] - points[i]) / h[i] - (points[i] - points[i - 1]) / h[i - 1]);
-        }
-        // forward sweep (lower coefficient of row i is h[i-1]; rows 0 and n-1 are m = 0)
-        for i in 1..n - 1 {
-            let lower = if i >= 2 { h[i - 1] } else { 0.0 };
-            let w = lower / diag[i - 1];
-            diag[i] -= w * upper[i - 1];
-            let prev = rhs[i - 1];
-            rhs[i] -= prev * w;
-        }
-        for i in (1..n - 1).rev() {
-            m[i] = (rhs[i] - m[i + 1] * upper[i]) / diag[i];
-        }
+        let m = if closed {
+            periodic_second_derivatives(points, &h)
+        } else {
+            natural_second_derivatives(points, &h)
+        };
         let mut coeffs = Vec::with_capacity(n - 1);
         for i in 0..n - 1 {
             let hi = h[i];
@@ -118,6 +129,7 @@ impl<const N: usize> Spline<N> {
             lengths: vec![0.0; n],
             sub_lengths: vec![0.0; (n - 1) * SUB + 1],
             max_curvature: 0.0,
+            closed,
         };
         for (i, hi) in h.iter().enumerate().take(n - 1) {
             let du = hi / SUB as f64;
@@ -243,17 +255,126 @@ impl<const N: usize> Spline<N> {
     }
 }
 
+/// The natural spline's second derivatives at the knots (zero at both ends): a
+/// tridiagonal system, by the Thomas algorithm.
+fn natural_second_derivatives<const N: usize>(
+    points: &[SVector<f64, N>],
+    h: &[f64],
+) -> Vec<SVector<f64, N>> {
+    let n = points.len();
+    let mut m = vec![SVector::<f64, N>::zeros(); n];
+    let mut diag = vec![1.0; n];
+    let mut rhs = vec![SVector::<f64, N>::zeros(); n];
+    let mut upper = vec![0.0; n];
+    for i in 1..n - 1 {
+        diag[i] = 2.0 * (h[i - 1] + h[i]);
+        upper[i] = h[i];
+        rhs[i] =
+            6.0 * ((points[i + 1] - points[i]) / h[i] - (points[i] - points[i - 1]) / h[i - 1]);
+    }
+    // forward sweep (lower coefficient of row i is h[i-1]; rows 0 and n-1 are m = 0)
+    for i in 1..n - 1 {
+        let lower = if i >= 2 { h[i - 1] } else { 0.0 };
+        let w = lower / diag[i - 1];
+        diag[i] -= w * upper[i - 1];
+        let prev = rhs[i - 1];
+        rhs[i] -= prev * w;
+    }
+    for i in (1..n - 1).rev() {
+        m[i] = (rhs[i] - m[i + 1] * upper[i]) / diag[i];
+    }
+    m
+}
+
+/// The periodic spline's second derivatives at the knots of a loop (`points`
+/// ends with its first point again): the cyclic tridiagonal system over the
+/// `k = n - 1` distinct knots, by the Thomas algorithm and the Sherman-Morrison
+/// correction for its two corner entries.
+fn periodic_second_derivatives<const N: usize>(
+    points: &[SVector<f64, N>],
+    h: &[f64],
+) -> Vec<SVector<f64, N>> {
+    let k = points.len() - 1;
+    let hp = |i: usize| h[(i + k - 1) % k]; // the segment before knot i
+                                            // Row i: hp(i) m_{i-1} + 2 (hp(i) + h_i) m_i + h_i m_{i+1} = rhs_i, cyclic.
+    let lower: Vec<f64> = (0..k).map(hp).collect();
+    let upper: Vec<f64> = (0..k).map(|i| h[i]).collect();
+    let diag: Vec<f64> = (0..k).map(|i| 2.0 * (hp(i) + h[i])).collect();
+    let rhs: Vec<SVector<f64, N>> = (0..k)
+        .map(|i| {
+            let prev = points[(i + k - 1) % k];
+            6.0 * ((points[i + 1] - points[i]) / h[i] - (points[i] - prev) / hp(i))
+        })
+        .collect();
+    // A x = rhs with A = T + u v^T: T the tridiagonal part with its first and last
+    // diagonal entries changed by gamma, u = (gamma, 0.., upper_{k-1}),
+    // v = (1, 0.., lower_0 / gamma).
+    let gamma = -diag[0];
+    let (alpha, beta) = (upper[k - 1], lower[0]);
+    let mut d = diag.clone();
+    d[0] -= gamma;
+    d[k - 1] -= alpha * beta / gamma;
+    let solve = |b: &[SVector<f64, N>]| -> Vec<SVector<f64, N>> {
+        let mut c = vec![0.0; k];
+        let mut x = b.to_vec();
+        let mut dd = d.clone();
+        c[0] = upper[0] / dd[0];
+        x[0] /= dd[0];
+        for i in 1..k {
+            dd[i] -= lower[i] * c[i - 1];
+            if i < k - 1 {
+                c[i] = upper[i] / dd[i];
+            }
+            let prev = x[i - 1];
+            x[i] = (x[i] - prev * lower[i]) / dd[i];
+        }
+        for i in (0..k - 1).rev() {
+            let next = x[i + 1];
+            x[i] -= next * c[i];
+        }
+        x
+    };
+    let y = solve(&rhs);
+    let mut u = vec![SVector::<f64, N>::zeros(); k];
+    u[0] = SVector::repeat(gamma);
+    u[k - 1] = SVector::repeat(alpha);
+    let z = solve(&u);
+    // x = y - (v . y) / (1 + v . z) z, componentwise (each coordinate its own system).
+    let mut m = vec![SVector::<f64, N>::zeros(); k + 1];
+    for j in 0..N {
+        let vy = y[0][j] + beta / gamma * y[k - 1][j];
+        let vz = z[0][j] + beta / gamma * z[k - 1][j];
+        let f = vy / (1.0 + vz);
+        for i in 0..k {
+            m[i][j] = y[i][j] - f * z[i][j];
+        }
+    }
+    m[k] = m[0];
+    m
+}
+
 impl<const N: usize> Path<N> for Spline<N> {
     fn eval(&self, s: f64) -> PathPoint<N> {
         let last = self.coeffs.len() - 1;
-        if s <= 0.0 {
+        let s = if self.closed {
+            // Into [0, L): the remainder of a tiny negative s can round to L.
+            let w = s.rem_euclid(self.total());
+            if w >= self.total() {
+                0.0
+            } else {
+                w
+            }
+        } else {
+            s
+        };
+        if s <= 0.0 && !self.closed {
             let mut p = self.point_of(0, 0.0);
             p.point += p.tangent * s;
             p.curvature = SVector::zeros();
             return p;
         }
         let total = self.total();
-        if s >= total {
+        if s >= total && !self.closed {
             let h = self.knots[last + 1] - self.knots[last];
             let mut p = self.point_of(last, h);
             p.point += p.tangent * (s - total);
@@ -281,7 +402,7 @@ impl<const N: usize> Path<N> for Spline<N> {
     }
 
     fn span(&self) -> Option<(f64, f64)> {
-        Some((0.0, self.total()))
+        (!self.closed).then(|| (0.0, self.total()))
     }
 
     fn closest(&self, r: &SVector<f64, N>, hint: Option<f64>) -> f64 {
@@ -398,6 +519,72 @@ mod tests {
         );
         // The bundled-like wiggle is far from either.
         assert!(wiggle().max_curvature() < 10.0);
+    }
+
+    #[test]
+    fn a_closed_spline_is_a_c2_loop() {
+        // Twelve points on the unit circle: the loop is C2 across the wrap, its
+        // curvature is close to the circle's, and a second lap is the first.
+        let pts: Vec<_> = (0..12)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 12.0;
+                Vector2::new(a.cos(), a.sin())
+            })
+            .collect();
+        let c = Spline::closed(&pts).unwrap();
+        let l = c.total();
+        assert!((l - std::f64::consts::TAU).abs() < 2e-3, "{l}");
+        assert!(c.span().is_none());
+        let (a, b) = (c.eval(l - 1e-9), c.eval(1e-9));
+        assert!((a.point - b.point).norm() < 1e-8);
+        assert!((a.tangent - b.tangent).norm() < 1e-8);
+        assert!(
+            (a.curvature - b.curvature).norm() < 1e-6,
+            "{} {}",
+            a.curvature,
+            b.curvature
+        );
+        let mut compared = 0;
+        for k in 0..1000 {
+            let s = l * k as f64 / 1000.0;
+            let p = c.eval(s);
+            // Twelve chords of 30 degrees: the cubic bends up to 2.4 % more than
+            // the circle at the knots.
+            assert!(
+                (p.curvature.norm() - 1.0).abs() < 0.03,
+                "s {s}: {}",
+                p.curvature.norm()
+            );
+            assert!(
+                (p.point.norm() - 1.0).abs() < 1e-3,
+                "s {s}: {}",
+                p.point.norm()
+            );
+            assert!((c.eval(s + l).point - p.point).norm() < 1e-12);
+            compared += 1;
+        }
+        assert_eq!(compared, 1000);
+        // By symmetry every knot of the loop is alike, the wrap included: the
+        // periodic solve, not a natural one with ends.
+        let at_knot = |k: usize| c.eval(l * k as f64 / 12.0);
+        for (k, p) in pts.iter().enumerate() {
+            assert!((at_knot(k).point - p).norm() < 1e-9);
+            let d = at_knot(k).curvature.norm() - at_knot(0).curvature.norm();
+            assert!(d.abs() < 1e-9, "knot {k}: {d:e}");
+        }
+        for s in [0.1, 1.0, 3.0, l - 0.01, l + 0.5] {
+            check_differential(&c, s, 1e-6);
+        }
+        // The open spline through the same points has ends of zero curvature.
+        let open = Spline::new(&pts).unwrap();
+        assert_eq!(open.eval(0.0).curvature.norm(), 0.0);
+        // A loop repeating its first point at the end is refused as a repeat.
+        let mut again = pts.clone();
+        again.push(pts[0]);
+        assert_eq!(
+            Spline::closed(&again).unwrap_err(),
+            SplineError::RepeatedPoint(0)
+        );
     }
 
     #[test]

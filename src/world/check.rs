@@ -133,12 +133,17 @@ pub(super) fn path<const N: usize>(
                 }) as Arc<dyn Path<N>>
             })
         }
-        PathSpec::Waypoints { points } => {
+        PathSpec::Waypoints { points, closed } => {
             let mut pts = Vec::with_capacity(points.len());
             for (i, p) in points.iter().enumerate() {
                 pts.push(c.vector::<N>(&format!("{prefix}.points.{i}"), p)?);
             }
-            match Spline::new(&pts) {
+            let spline = if *closed {
+                Spline::closed(&pts)
+            } else {
+                Spline::new(&pts)
+            };
+            match spline {
                 Ok(s) => {
                     // The spline is C2, but sharp turns between waypoints need a curvature the
                     // cobot cannot steer smoothly: flag radii under 1 cm.
@@ -169,6 +174,13 @@ pub(super) fn path<const N: usize>(
                             "the smooth path through the waypoints turns back on itself between waypoints {segment} and {} (a cusp: its speed along the chords falls to {speed:.1e} of the chords'); a path must not reverse: move or drop a waypoint, or make two paths",
                             segment + 1
                         ),
+                    );
+                    None
+                }
+                Err(crate::path::spline::SplineError::RepeatedPoint(0)) if *closed => {
+                    c.err(
+                        &format!("{prefix}.points.{}", pts.len() - 1),
+                        "the last waypoint repeats the first: a closed path returns to its first point by itself; drop the repeat".into(),
                     );
                     None
                 }

@@ -269,7 +269,12 @@ pub enum PathSpec {
         turn: Turn,
     },
     /// A C2 spline through waypoints, reparameterised by arclength.
-    Waypoints { points: Vec<Vec<f64>> },
+    Waypoints {
+        points: Vec<Vec<f64>>,
+        /// A loop: the spline returns to the first point, C2 across the wrap.
+        #[serde(default)]
+        closed: bool,
+    },
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -457,6 +457,7 @@ fn info_reports_the_path_the_steering_and_the_grip() {
         "{c}"
     );
     assert!(c["path_length"].is_null());
+    assert!((c["lap_length"].as_f64().unwrap() - std::f64::consts::TAU).abs() < 1e-12);
     // The spline's length is its span, and its tightest radius its curvature's.
     let u = json("unicycle_waypoints");
     let s = match common::scenario("unicycle_waypoints", &[]) {

@@ -365,6 +365,10 @@ impl<const N: usize> Path<N> for Contour<N> {
         None
     }
 
+    fn period(&self) -> Option<f64> {
+        Some(self.length())
+    }
+
     /// The global closest point, unwrapped to the turn nearest the hint (so that a
     /// tracker's pathlength grows continuously around the loop).
     fn closest(&self, r: &SVector<f64, N>, hint: Option<f64>) -> f64 {

@@ -69,6 +69,11 @@ impl<const N: usize> Path<N> for Helix<N> {
         None
     }
 
+    /// A circle (no climb) closes after one turn; a helix never does.
+    fn period(&self) -> Option<f64> {
+        (self.climb() == 0.0).then(|| std::f64::consts::TAU * self.speed())
+    }
+
     fn closest(&self, r: &SVector<f64, N>, hint: Option<f64>) -> f64 {
         if let Some(h) = hint {
             return refine_closest(self, r, h);

@@ -30,6 +30,12 @@ pub trait Path<const N: usize>: Send + Sync + std::fmt::Debug {
     /// path, `None` for an unbounded or periodic one.
     fn span(&self) -> Option<(f64, f64)>;
 
+    /// The length of one lap of a closed path (a circle, a closed spline, a
+    /// wall's contour); `None` for an open or unbounded one.
+    fn period(&self) -> Option<f64> {
+        None
+    }
+
     /// Pathlength of the point closest to `r`. With a `hint`, the local minimum
     /// nearest to it (what a tracker wants); without, the global one.
     fn closest(&self, r: &SVector<f64, N>, hint: Option<f64>) -> f64;

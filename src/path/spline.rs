@@ -405,6 +405,10 @@ impl<const N: usize> Path<N> for Spline<N> {
         (!self.closed).then(|| (0.0, self.total()))
     }
 
+    fn period(&self) -> Option<f64> {
+        self.closed.then(|| self.total())
+    }
+
     fn closest(&self, r: &SVector<f64, N>, hint: Option<f64>) -> f64 {
         match hint {
             Some(h) => refine_closest(self, r, h),

@@ -20,8 +20,11 @@ pub struct Facts {
     pub duration: f64,
     pub steps: u64,
     pub path: String,
-    /// The planned path's length (task units); `None` for a line or a closed path.
+    /// The planned path's length (task units); `None` for a line, a helix or a
+    /// closed path.
     pub path_length: Option<f64>,
+    /// One lap of a closed path (a circle, a closed spline), task units.
+    pub lap_length: Option<f64>,
     /// The tightest radius of curvature (task units); `None` for a straight path.
     pub tightest_radius: Option<f64>,
     /// A speed operator's top speed, task units/s.
@@ -48,22 +51,10 @@ pub struct Facts {
 impl Facts {
     pub fn of(world: &World, scenario: &AnyScenario) -> Facts {
         let spec = &world.spec;
-        let (physics, span, kappa) = match scenario {
-            AnyScenario::Jib(s) => (
-                s.is_physics(),
-                s.follower.path.span(),
-                s.follower.path.max_curvature(),
-            ),
-            AnyScenario::Scooter(s) => (
-                s.is_physics(),
-                s.follower.path.span(),
-                s.follower.path.max_curvature(),
-            ),
-            AnyScenario::Unicycle(s) => (
-                s.is_physics(),
-                s.follower.path.span(),
-                s.follower.path.max_curvature(),
-            ),
+        let (physics, (span, kappa, lap)) = match scenario {
+            AnyScenario::Jib(s) => (s.is_physics(), path_facts(&*s.follower.path)),
+            AnyScenario::Scooter(s) => (s.is_physics(), path_facts(&*s.follower.path)),
+            AnyScenario::Unicycle(s) => (s.is_physics(), path_facts(&*s.follower.path)),
         };
         let top_speed = spec.operator.top_speed();
         let servo = physics.then(|| spec.plant.servo.unwrap_or_default().rate_limit);
@@ -146,6 +137,7 @@ impl Facts {
             steps: (spec.sim.duration / spec.sim.dt).round() as u64,
             path: path_kind(&spec.path),
             path_length: span.map(|(a, b)| b - a),
+            lap_length: lap,
             tightest_radius: (kappa > 0.0).then(|| 1.0 / kappa),
             top_speed,
             steering_needed: top_speed.filter(|_| kappa > 0.0).map(|v| kappa * v),
@@ -175,6 +167,13 @@ impl Facts {
             faults: spec.faults.len(),
         }
     }
+}
+
+/// A path's span, tightest curvature and lap length.
+fn path_facts<const N: usize>(
+    p: &dyn crate::path::Path<N>,
+) -> (Option<(f64, f64)>, f64, Option<f64>) {
+    (p.span(), p.max_curvature(), p.period())
 }
 
 fn path_kind(p: &PathSpec) -> String {
@@ -244,10 +243,11 @@ impl fmt::Display for Facts {
         row(
             f,
             "path length",
-            self.path_length
-                .map_or("unbounded (a line or a closed path)".into(), |l| {
-                    format!("{l:.4}")
-                }),
+            match (self.path_length, self.lap_length) {
+                (Some(l), _) => format!("{l:.4}"),
+                (None, Some(l)) => format!("a loop of {l:.4} a lap"),
+                (None, None) => "unbounded".into(),
+            },
         )?;
         row(
             f,

@@ -280,7 +280,29 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
     // A missing field caused by a --set says so.
     let o = cobot(&["check", "scooter_helix", "--set", "plant.wheels.3.mu=0.5"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("--set"), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("plant.wheels.3.x") && t.contains("(from --set plant.wheels.3.mu)"),
+        "{t}"
+    );
+    assert!(
+        !t.contains("helix>:"),
+        "a line of the file for a table --set made: {t}"
+    );
+    // A wall a --set made without its shape: the problem says where it came from.
+    let o = cobot(&[
+        "check",
+        "scooter_helix",
+        "--set",
+        "sim.plant=\"physics\"",
+        "--set",
+        "fixtures.walls.0.radius=1",
+    ]);
+    let t = text(&o);
+    assert!(
+        t.contains("fixtures.walls.0.shape") && t.contains("(from --set fixtures.walls.0.radius)"),
+        "{t}"
+    );
 }
 
 /// `--log-every` thins what is written, never what is measured: the summary of a

@@ -36,8 +36,9 @@ pub struct Problem {
     pub message: String,
     /// 1-based line in the file, when the key (or its table) is there.
     pub line: Option<usize>,
-    /// The key's value came from a `--set` override.
-    pub overridden: bool,
+    /// The `--set` override the problem comes from: the key's own, a table
+    /// holding it, or one that created the table the key belongs to.
+    pub set_by: Option<String>,
 }
 
 impl Problem {
@@ -47,7 +48,7 @@ impl Problem {
             key: key.into(),
             message: message.into(),
             line: None,
-            overridden: false,
+            set_by: None,
         }
     }
     pub fn warning(key: impl Into<String>, message: impl Into<String>) -> Self {
@@ -56,7 +57,7 @@ impl Problem {
             key: key.into(),
             message: message.into(),
             line: None,
-            overridden: false,
+            set_by: None,
         }
     }
 }
@@ -95,8 +96,10 @@ impl fmt::Display for WorldError {
                 write!(f, "{}: ", p.key)?;
             }
             write!(f, "{}", p.message)?;
-            if p.overridden {
-                write!(f, " (value set by --set {})", p.key)?;
+            match &p.set_by {
+                Some(k) if *k == p.key => write!(f, " (value set by --set {k})")?,
+                Some(k) => write!(f, " (from --set {k})")?,
+                None => {}
             }
         }
         Ok(())
@@ -162,13 +165,15 @@ impl World {
             }
         };
         let mut problems = Vec::new();
+        // The file's own document, to tell its tables from those a --set made.
+        let original = doc.clone();
         for (k, _) in overrides {
             default_wheels(&mut doc, k);
         }
         for (k, v) in overrides {
             if let Err(msg) = apply_override(&mut doc, k, v) {
                 let mut p = Problem::error(k.clone(), msg);
-                p.overridden = true;
+                p.set_by = Some(k.clone());
                 problems.push(p);
             }
         }
@@ -197,13 +202,8 @@ impl World {
                 let mut p = Problem::error(full.clone(), explain_serde(&msg));
                 // An override names the field, a table holding it, or a sibling field
                 // (a `--set` that created the table the missing field belongs to).
-                let parent = full.rsplit_once('.').map(|(p, _)| format!("{p}."));
-                p.overridden = overrides.iter().any(|(k, _)| {
-                    full.starts_with(k.as_str())
-                        || k.starts_with(full.as_str()) && !full.is_empty()
-                        || parent.as_ref().is_some_and(|p| k.starts_with(p.as_str()))
-                });
-                if !p.overridden {
+                p.set_by = set_by(overrides, &full, &original);
+                if p.set_by.is_none() {
                     p.line = locator.line(&full).map(|l| l.0);
                 }
                 return Err(fail(vec![p]));
@@ -218,10 +218,8 @@ impl World {
         };
         let mut problems = build::validate(&world.spec, world.base_dir().as_deref());
         for p in problems.iter_mut() {
-            p.overridden = overrides
-                .iter()
-                .any(|(k, _)| p.key == *k || p.key.starts_with(&format!("{k}.")));
-            if !p.overridden {
+            p.set_by = set_by(overrides, &p.key, &original);
+            if p.set_by.is_none() {
                 p.line = locator.line(&p.key).map(|l| l.0);
             }
         }
@@ -321,6 +319,39 @@ fn explain_serde(msg: &str) -> String {
     } else {
         msg.to_string()
     }
+}
+
+/// The override a problem at `key` comes from: one that set the key or a table
+/// holding it, the key's own field of a value it set, or one that created the
+/// table the key belongs to (a table the file does not have).
+fn set_by(overrides: &[(String, String)], key: &str, file: &toml::Value) -> Option<String> {
+    let own = overrides.iter().find(|(k, _)| {
+        key == k
+            || key.starts_with(&format!("{k}."))
+            || (!key.is_empty() && k.starts_with(&format!("{key}.")))
+    });
+    if let Some((k, _)) = own {
+        return Some(k.clone());
+    }
+    let (parent, _) = key.rsplit_once('.')?;
+    let mut at = file;
+    for part in parent.split('.') {
+        let next = match at {
+            toml::Value::Table(t) => t.get(part),
+            toml::Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get(i)),
+            _ => None,
+        };
+        match next {
+            Some(v) => at = v,
+            None => {
+                return overrides
+                    .iter()
+                    .find(|(k, _)| k.starts_with(&format!("{parent}.")))
+                    .map(|(k, _)| k.clone())
+            }
+        }
+    }
+    None
 }
 
 /// A per-wheel override (`plant.wheels.0.steering_offset`) on a Scooter world that

@@ -286,7 +286,7 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
         "{t}"
     );
     assert!(
-        !t.contains("helix>:"),
+        t.contains("scooter_helix>: error"),
         "a line of the file for a table --set made: {t}"
     );
     // A wall a --set made without its shape: the problem says where it came from.

@@ -38,7 +38,7 @@ pub enum Command {
         set: Vec<(String, String)>,
     },
     /// The facts of a world before a run: the path's length and tightest radius,
-    /// the steering that needs at the top speed against the servos, the grip
+    /// the steering its tightest point needs at the top speed against the servos, the grip
     /// against the largest force expected, and the fixtures.
     #[command(
         after_help = "Examples:\n  cobot info scooter_helix\n  cobot info worlds/jib_wall.toml --json"

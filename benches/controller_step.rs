@@ -3,6 +3,12 @@
 //! steering transformations to steering rates. Target: under 1 us for Scooter.
 //! Also one update of a virtual-fixture set (switching rule and law): Scooter in
 //! free mode, and sliding along a wall.
+//!
+//! The step at the start state flatters it (the forward transformation's
+//! rotations converge at once there), so the step is also measured over the
+//! states a run visits: every 20th step of the bundled kinematic runs, in one
+//! criterion benchmark (the mean), and each state alone for the distribution
+//! (median, 90th percentile, largest), printed before criterion runs.
 
 use cobot::control::{ControlEvents, Controller, Mode, Sensors};
 use cobot::world::{AnyScenario, Scenario, World};
@@ -64,8 +70,112 @@ fn fixture_step<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>
     });
 }
 
+/// The sensed states and follower states of every 20th step of a kinematic run.
+fn visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+) -> Vec<(Sensors<N, C>, cobot::control::FollowerState<N>)> {
+    let mut sink = cobot::sim::MemorySink::default();
+    s.run(&s.settings, &mut sink, None).unwrap();
+    sink.rows
+        .iter()
+        .step_by(20)
+        .map(|r| {
+            let sensors = Sensors {
+                time: r.time,
+                config: r.config,
+                velocity: SVector::zeros(),
+                steering: r.steering,
+                force: SVector::zeros(),
+            };
+            // The heading: the allowed direction, signed as the run had it.
+            let t = s.follower.forward(&sensors).direction;
+            let tp = s.follower.path.eval(r.sp).tangent;
+            let t = if t.dot(&tp) * r.alignment < 0.0 {
+                -t
+            } else {
+                t
+            };
+            (
+                Sensors {
+                    velocity: t * r.speed,
+                    ..sensors
+                },
+                cobot::control::FollowerState {
+                    sp: r.sp,
+                    dsp: r.dsp,
+                    tc: t,
+                    heading: t,
+                    alignment: r.alignment,
+                },
+            )
+        })
+        .collect()
+}
+
+fn one<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    sensors: &Sensors<N, C>,
+    state: &cobot::control::FollowerState<N>,
+) {
+    let fwd = s.follower.forward(black_box(sensors));
+    if let Ok(law) = s.follower.law(sensors, &fwd, black_box(state)) {
+        black_box(s.follower.steer(sensors, &law, state, 0.5));
+    }
+}
+
+/// Each visited state timed alone (the best of 5 rounds of 2000 calls), and the
+/// distribution printed; then all of them in one criterion benchmark.
+fn over_visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    g: &mut BenchmarkGroup<WallTime>,
+    name: &str,
+    s: &Scenario<A, N, C>,
+) {
+    let states = visited(s);
+    let mut ns: Vec<f64> = states
+        .iter()
+        .map(|(sensors, state)| {
+            (0..5)
+                .map(|_| {
+                    let start = std::time::Instant::now();
+                    for _ in 0..2000 {
+                        one(s, sensors, state);
+                    }
+                    start.elapsed().as_secs_f64() * 1e9 / 2000.0
+                })
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    ns.sort_by(f64::total_cmp);
+    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
+    println!(
+        "{name}: {} visited states: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns",
+        ns.len(),
+        at(0.5),
+        at(0.9),
+        at(1.0),
+        at(0.0)
+    );
+    g.bench_function(format!("{name}_visited_states_each"), |b| {
+        let mut k = 0;
+        b.iter(|| {
+            let (sensors, state) = &states[k % states.len()];
+            k += 1;
+            one(s, sensors, state)
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
+    if let AnyScenario::Scooter(s) = scenario("scooter_helix") {
+        over_visited(&mut g, "scooter_helix", &s);
+    }
+    if let AnyScenario::Jib(s) = scenario("jib_line") {
+        over_visited(&mut g, "jib_line", &s);
+    }
+    if let AnyScenario::Unicycle(s) = scenario("unicycle_waypoints") {
+        over_visited(&mut g, "unicycle_waypoints", &s);
+    }
     if let AnyScenario::Scooter(s) = scenario("scooter_helix") {
         step(&mut g, "scooter", &s);
     }

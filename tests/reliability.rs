@@ -516,3 +516,58 @@ fn passing_the_end_of_a_path_is_an_event() {
         .iter()
         .any(|e| matches!(e, cobot::sim::Event::PathEnd { .. })));
 }
+
+/// Each message names the key, the value and the rule, once, and says where the
+/// value came from.
+#[test]
+fn messages_name_key_value_and_rule_once() {
+    let mut checked = 0;
+    for (world, set, needles, errors) in [
+        // A bad min_alignment does not also judge the start against it.
+        (
+            "scooter_helix",
+            "controller.min_alignment=1",
+            vec![
+                "controller.min_alignment",
+                "between 0 and 1",
+                "(value set by --set controller.min_alignment)",
+            ],
+            1,
+        ),
+        // The model's rho defaults to the plant's: one error, at the plant.
+        (
+            "jib_line",
+            "plant.rho=-1",
+            vec!["plant.rho: must be positive (got -1)"],
+            1,
+        ),
+        (
+            "jib_line",
+            "sim=5",
+            vec!["sim: is a table of fields", "not integer `5`"],
+            1,
+        ),
+        (
+            "jib_line",
+            "sim.plant=1",
+            vec!["sim.plant: takes one of the names `kinematic` or `physics`"],
+            1,
+        ),
+    ] {
+        let o = cobot(&["check", world, "--set", set]);
+        assert_eq!(o.status.code(), Some(2), "{set}: {}", text(&o));
+        let t = text(&o);
+        for n in &needles {
+            assert!(t.contains(n), "{set}: `{n}` not in {t}");
+        }
+        assert_eq!(t.matches("error:").count(), errors, "{set}: {t}");
+        // Set by --set: no line of the file.
+        assert!(t.contains(&format!("{world}>: error")), "{set}: {t}");
+        checked += 1;
+    }
+    assert_eq!(checked, 4);
+    // The jib's one CVT cannot disagree with itself: exactly zero, not 1e-157.
+    let o = cobot(&["run", "jib_line", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["max_disagreement"].as_f64(), Some(0.0), "{v}");
+}

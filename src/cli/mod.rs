@@ -5,7 +5,7 @@ mod run;
 mod sweep;
 
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Exit code of a bad input (nothing ran).
@@ -173,6 +173,34 @@ fn info(world: &str, set: &[(String, String)], json: bool) -> ExitCode {
         }
     }
     ExitCode::SUCCESS
+}
+
+/// Refuses outputs that name the world file or each other, before anything runs.
+pub(crate) fn check_outputs(
+    world: &str,
+    outputs: &[(&str, &Option<PathBuf>)],
+) -> Result<(), String> {
+    let given: Vec<(&str, &PathBuf)> = outputs
+        .iter()
+        .filter_map(|(flag, p)| p.as_ref().map(|p| (*flag, p)))
+        .collect();
+    for (k, (flag, path)) in given.iter().enumerate() {
+        if Path::new(world).exists() && cobot::sweep::table::same_file(path, Path::new(world)) {
+            return Err(format!(
+                "{flag} {}: is the world file; it would be overwritten",
+                path.display()
+            ));
+        }
+        for (other, p) in &given[..k] {
+            if cobot::sweep::table::same_file(path, p) {
+                return Err(format!(
+                    "{flag} {}: is also given to {other}; give each output its own file",
+                    path.display()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn check(worlds: &[String], set: &[(String, String)]) -> ExitCode {

@@ -16,7 +16,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
         set.push(("sim.plant".into(), format!("\"{p}\"")));
     }
     if let Err(e) =
-        super::sweep::check_outputs(&args.world, &[("--csv", &args.csv), ("--save", &args.save)])
+        super::check_outputs(&args.world, &[("--csv", &args.csv), ("--save", &args.save)])
     {
         eprintln!("{e}");
         return ExitCode::from(EXIT_BAD_INPUT);

@@ -1,7 +1,7 @@
 //! `cobot sweep` and `cobot merge`.
 
 use super::{RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
-use cobot::sweep::table::{self, same_file};
+use cobot::sweep::table;
 use cobot::sweep::{Design, Outcome, Sampling, Shard, Status, Sweep, Vary};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -76,7 +76,9 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         Ok(d) => d,
         Err(e) => return bad(e),
     };
-    if let Err(e) = check_outputs(&args.world, &[("--csv", &args.csv), ("--save", &args.save)]) {
+    if let Err(e) =
+        super::check_outputs(&args.world, &[("--csv", &args.csv), ("--save", &args.save)])
+    {
         return bad(e);
     }
     if let Some(n) = args.threads {
@@ -137,34 +139,6 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         return super::run::run(&run);
     }
     run_cases(args, &sweep)
-}
-
-/// Refuses outputs that name the world file or each other, before anything runs.
-pub(super) fn check_outputs(
-    world: &str,
-    outputs: &[(&str, &Option<PathBuf>)],
-) -> Result<(), String> {
-    let given: Vec<(&str, &PathBuf)> = outputs
-        .iter()
-        .filter_map(|(flag, p)| p.as_ref().map(|p| (*flag, p)))
-        .collect();
-    for (k, (flag, path)) in given.iter().enumerate() {
-        if Path::new(world).exists() && same_file(path, Path::new(world)) {
-            return Err(format!(
-                "{flag} {}: is the world file; it would be overwritten",
-                path.display()
-            ));
-        }
-        for (other, p) in &given[..k] {
-            if same_file(path, p) {
-                return Err(format!(
-                    "{flag} {}: is also given to {other}; give each output its own file",
-                    path.display()
-                ));
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Failures of one kind: how many, and the first.

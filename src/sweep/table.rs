@@ -256,7 +256,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
         )));
     }
     let mut shards: Vec<ShardFile> = slots.into_iter().map(|s| s.expect("checked")).collect();
-    let written = (|| -> Result<(), MergeError> {
+    (|| -> Result<(), MergeError> {
         let (file, mut w) = PartialFile::create(out)
             .map_err(|e| err(format!("{}: cannot write: {e}", out.display())))?;
         let io = |e: std::io::Error| err(format!("{}: cannot write: {e}", out.display()));
@@ -300,8 +300,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
             }
         }
         file.commit(w).map_err(io)
-    })();
-    written
+    })()
 }
 
 /// Whether two paths name one file (also when one does not exist yet).

@@ -76,6 +76,7 @@ fn steps<const N: usize, const C: usize>(
     let steps = settings.steps();
     let mut closest = path.closest(&system.config(), hint);
     let mut last_sp: Option<f64> = None;
+    let end = path.span().map(|(_, end)| end);
     sink.event(&Event::Start { time: 0.0 })?;
     for k in 0..=steps {
         let t = k as f64 * dt;
@@ -91,7 +92,7 @@ fn steps<const N: usize, const C: usize>(
             planar_distance,
         };
         let row = system.output(k, t, &tracking, sink)?;
-        if let Some((_, end)) = path.span() {
+        if let Some(end) = end {
             // Only while following the path (mode 0) or holding (1): on a wall or
             // guide `sp` is that fixture's.
             if row.mode <= 1.0 && last_sp.is_some_and(|s| s < end) && row.sp >= end {

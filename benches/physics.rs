@@ -77,7 +77,7 @@ fn bench(c: &mut Criterion) {
             let rec = sinks
                 .open(
                     "bench",
-                    cobot::record::blueprint(&["x", "y", "theta"], true),
+                    cobot::record::blueprint(&["x", "y", "theta"], true, false),
                 )
                 .unwrap();
             let mut r = cobot::record::RerunSink::<3, 3>::new(

@@ -421,3 +421,104 @@ fn hold_within_grip<const N: usize, const C: usize>(
         "{deepest} m into a wall without a skid"
     );
 }
+
+/// Random people on the fixture study: stiffness, damping, growth, hand, force
+/// cap, delay and targets, some outside their rules. A refused person names
+/// `operator`; an accepted one runs 2 s to the end or to an error that names a
+/// time, logs nothing non-finite, never gives more than its `max_force`, and is
+/// never pushed by the cobot (the passivity margin stays at or above zero).
+#[test]
+fn random_people_are_refused_by_key_or_run_passively() {
+    let tally = Tally::default();
+    let strategy = (
+        (
+            -100.0..5000.0f64,
+            -10.0..200.0f64,
+            -1.0..50.0f64,
+            -1.0..10.0f64,
+        ),
+        (-10.0..1000.0f64, -0.05..0.3f64, 0usize..3),
+        (
+            (-3.0..3.0f64, -3.0..3.0f64),
+            (-0.5..4.0f64, -2.0..1.0f64),
+            any::<bool>(),
+        ),
+    );
+    let (ended, failed) = (Cell::new(0usize), Cell::new(0usize));
+    runner(120)
+        .run(
+            &strategy,
+            |((k, b, growth, hand), (max_force, delay, world), (to, (time, after), speed))| {
+                let name = ["study_free", "study_guide", "study_walls"][world];
+                let timing = if speed { "speed" } else { "duration" };
+                let set: Vec<(String, String)> = [
+                    ("operator.stiffness", k.to_string()),
+                    ("operator.damping", b.to_string()),
+                    ("operator.stiffness_growth", growth.to_string()),
+                    ("operator.hand_mass", hand.to_string()),
+                    ("operator.max_force", max_force.to_string()),
+                    ("operator.delay", delay.to_string()),
+                    ("operator.targets.1.to", format!("[{}, {}]", to.0, to.1)),
+                    ("operator.targets.1.after", after.to_string()),
+                    ("sim.duration", "2.0".to_string()),
+                ]
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .chain(std::iter::once((
+                    format!("operator.targets.0.{timing}"),
+                    time.to_string(),
+                )))
+                .collect();
+                // A speed replaces the duration: drop the file's.
+                let text = if speed {
+                    common::bundled(name).replacen("duration = 3.0\n", "", 1)
+                } else {
+                    common::bundled(name).to_string()
+                };
+                let s = match World::from_text(name, &text, &set).and_then(|w| w.build()) {
+                    Ok(cobot::world::AnyScenario::Scooter(s)) => s,
+                    Ok(_) => unreachable!("the study is Scooter's"),
+                    Err(e) => {
+                        prop_assert!(!e.problems.is_empty());
+                        prop_assert!(
+                            e.problems.iter().all(|p| p.key.starts_with("operator")),
+                            "{e}"
+                        );
+                        Tally::bump(&tally.refused);
+                        return Ok(());
+                    }
+                };
+                Tally::bump(&tally.accepted);
+                let run = common::run(&s);
+                let rows = match &run {
+                    Ok(sink) => {
+                        Tally::bump(&ended);
+                        &sink.rows
+                    }
+                    Err((e, sink)) => {
+                        prop_assert!(e.to_string().starts_with("at t = "), "{e}");
+                        Tally::bump(&failed);
+                        &sink.rows
+                    }
+                };
+                for r in rows {
+                    let f = r.hand.force[0].hypot(r.hand.force[1]);
+                    prop_assert!(r.config.iter().all(|v| v.is_finite()) && f.is_finite());
+                    prop_assert!(f <= max_force * (1.0 + 1e-12), "{f} N over {max_force}");
+                    prop_assert!(r.passivity_margin >= -1e-9, "margin {}", r.passivity_margin);
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+    eprintln!(
+        "random people: {tally:?}; {} ran to the end, {} stopped with an error",
+        ended.get(),
+        failed.get()
+    );
+    assert!(
+        tally.accepted.get() >= 20 && tally.refused.get() >= 20,
+        "{tally:?}"
+    );
+    assert_eq!(ended.get() + failed.get(), tally.accepted.get());
+}

@@ -555,3 +555,38 @@ fn each_series_of_a_plot_group_has_its_own_colour() {
     }
     assert_eq!(groups, 4);
 }
+
+#[test]
+fn a_person_who_reacts_is_recorded_with_the_intent_beside_the_handle() {
+    let (rrd, csv) = run_saved("study_free", "person");
+    let d = decode(&rrd);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    // Each plot of the handle against the intent holds the CSV's two columns.
+    let mut compared = 0;
+    for (entity, a, b) in [
+        ("/plots/person/x", "hand_x", "intent_x"),
+        ("/plots/person/y", "hand_y", "intent_y"),
+        ("/plots/person/passivity", "human_work", "passivity_margin"),
+    ] {
+        let recorded = scalars(&d.chunks[entity]);
+        assert_eq!(recorded.len(), rows.len(), "{entity}");
+        for ((_, r), c) in recorded.iter().zip(&rows) {
+            assert_eq!((r[0], r[1]), (c[col(a)], c[col(b)]), "{entity}");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 3 * 7001);
+    // The intended path is drawn once; the intended hand moves on the floor.
+    assert!(rows_of(&d, "/floor/intent/path", false) >= 1);
+    let intent = vectors(&d, "/floor/intent", "Points3D:positions");
+    assert_eq!(intent.len(), rows_of(&d, "/floor/chassis", true));
+    let last = intent.last().unwrap()[0];
+    assert_eq!((last[0], last[1]), (3.0, 0.0));
+}

@@ -246,12 +246,12 @@ fn open_recorder<A: Physical<N, C>, const N: usize, const C: usize>(
     let rec = sinks
         .open(
             &ctx.world.file,
-            cobot::record::blueprint(&columns.coordinates, columns.physics),
+            cobot::record::blueprint(&columns.coordinates, columns.physics, columns.human),
         )
         .map_err(Failure::Setup)?;
     let planned = s.planned();
     let doc = settings_document(ctx, settings, columns.physics);
-    let sink = RerunSink::<N, C>::new(
+    let mut sink = RerunSink::<N, C>::new(
         rec,
         &s.plant.arch,
         columns.physics,
@@ -268,6 +268,10 @@ fn open_recorder<A: Physical<N, C>, const N: usize, const C: usize>(
     if let Some(f) = &s.fixtures {
         let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
         sink.draw_fixtures(&walls, &guides)
+            .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
+    }
+    if let Some(intent) = s.intent_trace() {
+        sink.draw_person(&intent)
             .map_err(|e| Failure::Setup(format!("recording: {e}")))?;
     }
     Ok(sink)
@@ -412,6 +416,46 @@ pub fn table(s: &Summary) -> String {
                 ),
             );
         }
+        line(
+            "person's work / least passivity margin [J]",
+            format!("{:.4} / {:.3e}", s.human_work, s.min_passivity_margin),
+        );
+    }
+    if let Some(p) = &s.person {
+        line(
+            "person: targets reached",
+            format!(
+                "{} of {}{}",
+                p.reach_times.len(),
+                p.targets,
+                p.task_time
+                    .map(|t| format!(", the last at {t:.3} s"))
+                    .unwrap_or_default()
+            ),
+        );
+        line(
+            "person: work (positive) [J]",
+            format!("{:.4} ({:.4})", p.work, p.positive_work),
+        );
+        line(
+            "person: force integral [N s] / peak [N]",
+            format!("{:.3} / {:.3}", p.force_integral, p.peak_force),
+        );
+        line(
+            "person: force across the motion [N]",
+            format!(
+                "{:.3} mean ({:.3} N s)",
+                p.mean_cross_force, p.cross_impulse
+            ),
+        );
+        line(
+            "person: path error rms / max [m]",
+            format!("{:.3e} / {:.3e}", p.rms_path_error, p.max_path_error),
+        );
+        line(
+            "person: lag behind intent rms / max [m]",
+            format!("{:.3e} / {:.3e}", p.rms_intent_error, p.max_intent_error),
+        );
     }
     if let Some(clearance) = s.min_clearance {
         line("contacts with obstacles", s.contacts.to_string());

@@ -2,6 +2,7 @@
 //! generalised force in task coordinates (for Scooter a force and a torque about
 //! the chassis reference point; for the jib a force on the cart).
 
+use super::human::{Handle, Human, HumanState};
 use super::Profile;
 use nalgebra::SVector;
 
@@ -47,11 +48,100 @@ pub enum ForceOperator<const N: usize> {
         stiffness: f64,
         damping: f64,
     },
+    /// A person who reacts: the arm's impedance pulling the handle along the intent.
+    Human(Box<Human>),
+}
+
+/// What an operator remembers between steps (the law is pure: the loop keeps this
+/// and passes it in), and the hand as the last step left it, for the rows.
+#[derive(Clone, Debug)]
+pub struct OperatorState {
+    pub human: Option<HumanState>,
+    pub hand: Hand,
+}
+
+/// The person's hand at one step: where the handle is and how it moves, the force
+/// on it, and (a person who reacts) the intent and the distance to its path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hand {
+    pub point: [f64; 2],
+    pub velocity: [f64; 2],
+    pub force: [f64; 2],
+    /// The intended hand position (NaN without an intent).
+    pub intent: [f64; 2],
+    /// Distance from the handle to the intended path, m (NaN without an intent).
+    pub path_error: f64,
+    /// The person's power into the cobot, `wrench . velocity`, W.
+    pub power: f64,
+    /// Targets reached so far (in any order), of how many, and whether the last.
+    pub reached: usize,
+    pub targets: usize,
+    pub arrived: bool,
+}
+
+impl Default for Hand {
+    fn default() -> Self {
+        Hand {
+            point: [0.0; 2],
+            velocity: [0.0; 2],
+            force: [0.0; 2],
+            intent: [f64::NAN; 2],
+            path_error: f64::NAN,
+            power: 0.0,
+            reached: 0,
+            targets: 0,
+            arrived: false,
+        }
+    }
 }
 
 impl<const N: usize> ForceOperator<N> {
-    /// The generalised force on the cobot, held for the coming `period` (s).
-    pub fn wrench(&self, v: &OperatorView<N>, period: f64) -> SVector<f64, N> {
+    /// The state at the start of a run, from what the person sees there; `dt` is
+    /// the control period.
+    pub fn start(&self, v: &OperatorView<N>, dt: f64) -> OperatorState {
+        let human = match self {
+            ForceOperator::Human(h) => Some(h.start(v.handle, v.frame.angle(&v.config), dt)),
+            _ => None,
+        };
+        OperatorState {
+            human,
+            hand: Hand {
+                point: v.handle,
+                ..Hand::default()
+            },
+        }
+    }
+
+    /// The generalised force on the cobot, held for the coming `period` (s); the
+    /// hand it leaves in `state`.
+    pub fn wrench(
+        &self,
+        state: &mut OperatorState,
+        v: &OperatorView<N>,
+        period: f64,
+    ) -> SVector<f64, N> {
+        let arm = nalgebra::Vector2::from(v.handle) - v.frame.origin(&v.config);
+        let hv = v.frame.point_velocity(&v.velocity, &arm);
+        let mut hand = Hand {
+            point: v.handle,
+            velocity: [hv.x, hv.y],
+            ..Hand::default()
+        };
+        let q = self.generalised(state, &mut hand, v, period);
+        // The force at the handle (a torque about the reference point is q's third).
+        hand.force = [q[0], q[1]];
+        hand.power = q.dot(&v.velocity);
+        state.hand = hand;
+        q
+    }
+
+    fn generalised(
+        &self,
+        state: &mut OperatorState,
+        hand: &mut Hand,
+        v: &OperatorView<N>,
+        period: f64,
+    ) -> SVector<f64, N> {
         match self {
             ForceOperator::Speed { profile, gain } => {
                 let t = v.time;
@@ -82,6 +172,24 @@ impl<const N: usize> ForceOperator<N> {
                 let fx = stiffness * (goal[0] - v.handle[0]) - damping * hv.x;
                 let fy = stiffness * (goal[1] - v.handle[1]) - damping * hv.y;
                 self.at_handle(v, fx, fy, 0.0)
+            }
+            ForceOperator::Human(h) => {
+                let Some(s) = state.human.as_mut() else {
+                    return SVector::zeros();
+                };
+                let at = Handle {
+                    point: v.handle,
+                    velocity: hand.velocity,
+                    heading: v.frame.angle(&v.config),
+                    turn: v.frame.heading.map_or(0.0, |i| v.velocity[i]),
+                };
+                let p = h.pull(s, v.time, &at, period);
+                hand.intent = p.intent;
+                hand.path_error = p.path_error;
+                hand.reached = s.reached;
+                hand.targets = h.targets.len();
+                hand.arrived = s.arrived;
+                self.at_handle(v, p.force[0], p.force[1], p.torque)
             }
         }
     }

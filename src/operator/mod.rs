@@ -1,5 +1,6 @@
 //! The operator block: the simulated human. On the kinematic plant the human sets
-//! the speed along the allowed direction; later plants take forces.
+//! the speed along the allowed direction; on the physics plant the human gives a
+//! force: scripted, replayed, a spring pull, or a person who reacts ([`human`]).
 
 /// A piecewise-linear function of time through `(t, value)` knots, constant
 /// beyond the first and last knot.
@@ -96,4 +97,6 @@ mod tests {
 }
 
 pub mod force;
-pub use force::{ForceOperator, Frame, OperatorView};
+pub mod human;
+pub use force::{ForceOperator, Frame, Hand, OperatorState, OperatorView};
+pub use human::{Human, Intent, Target, Timing};

@@ -86,6 +86,13 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub work: f64,
     pub dissipated: f64,
     pub ledger_energy: f64,
+    /// The energy the cobot and every free body it carries or pushes hold, J:
+    /// kinetic (the cobot's as the ledger measures it), and a payload's height
+    /// under gravity. What the person's work is weighed against for passivity.
+    pub stored_energy: f64,
+    /// The person's work since the start, J: the held force times each step's
+    /// mean velocity, as the step applies it.
+    pub human_work: f64,
 }
 
 /// Each obstacle that moves: its index and its rigid motion `(x, y, angle)` since
@@ -114,6 +121,8 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             work: 0.0,
             dissipated: 0.0,
             ledger_energy: 0.0,
+            stored_energy: 0.0,
+            human_work: 0.0,
         }
     }
 }

@@ -25,6 +25,8 @@ pub(super) struct FloorRows {
     contact_counts: Vec<usize>,
     /// The obstacles that move: each row's rigid motion from where they started.
     moved: Vec<crate::plant::Moved>,
+    /// Where a person who reacts means the hand to be.
+    intents: Vec<[f32; 3]>,
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
@@ -121,6 +123,10 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             let p = [p[0] as f32, p[1] as f32, p[2] as f32];
             f.payloads.push(p);
             f.ropes.push([at, p]);
+        }
+        if self.person {
+            let i = row.hand.intent;
+            f.intents.push([i[0] as f32, i[1] as f32, 0.0]);
         }
         let w = &row.plant.wrench;
         f.force_origins.push(at);
@@ -241,6 +247,15 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                         .columns_of_unit_batches()?,
                 )?;
             }
+        }
+        if f.intents.len() == n {
+            rec.send_columns(
+                "floor/intent",
+                index(),
+                rerun::Points3D::update_fields()
+                    .with_positions(f.intents.iter().copied())
+                    .columns_of_unit_batches()?,
+            )?;
         }
         if self.physics {
             rec.send_columns(

@@ -17,6 +17,10 @@
 //!   following the path, 1 holding after a detected fault, 2 free, 3 on a wall, 4 on
 //!   a guide; and the active fixture's index), `plots/penetration` (m)
 //! - `floor/contacts`: where the strongest contact with an obstacle pushes
+//! - a person who reacts: `floor/intent` (the intended hand position, per step) and
+//!   `floor/intent/path` (static); `plots/person/x`, `plots/person/y` (handle and
+//!   intent), `plots/person/effort` (|F|, power), `plots/person/passivity` (work
+//!   in, passivity margin)
 //! - `floor/payload` (and `floor/payload/rope` on the jib): a payload's centre
 //! - `floor/fixtures/walls/<i>`, `floor/fixtures/guides/<i>`: the fixtures' outlines (static)
 //! - `events`: start, reversals, singularities, skids, holds, switches, end (text log)
@@ -52,6 +56,8 @@ pub struct RerunSink<const N: usize, const C: usize> {
     traced: Vec<[f32; 3]>,
     trace_spacing: f32,
     floor_rows: FloorRows,
+    /// A person who reacts: the floor shows the intended hand position.
+    person: bool,
 }
 
 /// One plotted group: `width` scalars per row, buffered flat, filled from a row by
@@ -201,6 +207,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             traced: Vec::new(),
             trace_spacing: 1e-3,
             floor_rows: FloorRows::default(),
+            person: false,
         })
     }
 
@@ -245,6 +252,63 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         )?;
         self.steps.clear();
         self.times.clear();
+        Ok(())
+    }
+
+    /// A person who reacts: draws the intended hand path on the floor (static) and
+    /// plots the handle against the intent, the person's force and power, and the
+    /// passivity ledger (the work put in, and the margin over the energy gained).
+    pub fn draw_person(&mut self, intent: &[[f64; 2]]) -> rerun::RecordingStreamResult<()> {
+        let strip: Vec<[f32; 3]> = intent
+            .iter()
+            .map(|q| [q[0] as f32, q[1] as f32, 0.0])
+            .collect();
+        self.rec.log_static(
+            "floor/intent/path",
+            &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_rgb(255, 127, 14)]),
+        )?;
+        self.rec.log_static(
+            "floor/intent",
+            &rerun::Points3D::update_fields()
+                .with_colors([rerun::Color::from_rgb(255, 127, 14)])
+                .with_radii([0.02]),
+        )?;
+        type Fill<const N: usize, const C: usize> = fn(&StepRow<N, C>, &mut Vec<f64>);
+        let groups: [(&str, [&str; 2], Fill<N, C>); 4] = [
+            ("plots/person/x", ["handle x", "intent x"], |r, v| {
+                v.extend([r.hand.point[0], r.hand.intent[0]])
+            }),
+            ("plots/person/y", ["handle y", "intent y"], |r, v| {
+                v.extend([r.hand.point[1], r.hand.intent[1]])
+            }),
+            (
+                "plots/person/effort",
+                ["force |F| (N)", "power (W)"],
+                |r, v| v.extend([r.hand.force[0].hypot(r.hand.force[1]), r.hand.power]),
+            ),
+            (
+                "plots/person/passivity",
+                ["work in (J)", "passivity margin (J)"],
+                |r, v| v.extend([r.energy_in, r.passivity_margin]),
+            ),
+        ];
+        for (entity, names, fill) in groups {
+            self.rec.log_static(
+                entity,
+                &rerun::SeriesLines::new().with_names(names).with_colors(
+                    PALETTE[..2]
+                        .iter()
+                        .map(|&[r, g, b]| rerun::Color::from_rgb(r, g, b)),
+                ),
+            )?;
+            self.series.push(Group {
+                entity: entity.to_string(),
+                width: 2,
+                fill,
+                values: Vec::with_capacity(BATCH * 2),
+            });
+        }
+        self.person = true;
         Ok(())
     }
 

@@ -4,8 +4,9 @@
 use rerun::RecordingStream;
 
 /// The default layout: task space and floor side by side, error and steering plots
-/// under them, the event log beside.
-pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Blueprint {
+/// under them (and, for a person who reacts, the handle against the intent, the
+/// person's effort and the passivity ledger), the event log beside.
+pub fn blueprint(coordinates: &[&str], physics: bool, person: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{
         Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
     };
@@ -34,7 +35,7 @@ pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Bluep
                 .into(),
         );
     }
-    Blueprint::new(Vertical::new([
+    let mut rows: Vec<rerun::blueprint::ContainerLike> = vec![
         Horizontal::new([
             Spatial3DView::new(format!("Task space ({named})"))
                 .with_origin("task")
@@ -43,8 +44,24 @@ pub fn blueprint(coordinates: &[&str], physics: bool) -> rerun::blueprint::Bluep
         ])
         .into(),
         Horizontal::new(plots).into(),
-        TextLogView::new("Events").with_origin("events").into(),
-    ]))
+    ];
+    if person {
+        let view = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin).into();
+        rows.push(
+            Horizontal::new([
+                view("Handle and intent, x (m)", "plots/person/x"),
+                view("Handle and intent, y (m)", "plots/person/y"),
+                view("The person's force and power", "plots/person/effort"),
+                view(
+                    "Passivity: work in and margin (J)",
+                    "plots/person/passivity",
+                ),
+            ])
+            .into(),
+        );
+    }
+    rows.push(TextLogView::new("Events").with_origin("events").into());
+    Blueprint::new(Vertical::new(rows))
 }
 
 /// Where a run's recording goes.

@@ -12,6 +12,7 @@ pub struct CsvSink<W: Write> {
     physics: bool,
     obstacles: bool,
     payload: Option<super::PayloadColumn>,
+    human: bool,
     /// The row being written, and ryu's buffer: kept, so a row allocates nothing.
     line: Vec<u8>,
     digits: ryu::Buffer,
@@ -58,6 +59,11 @@ impl<W: Write> CsvSink<W> {
                 header.push(',');
                 header.push_str(p.name());
             }
+            if columns.human {
+                header.push_str(
+                    ",hand_x,hand_y,intent_x,intent_y,path_error,human_power,human_work,passivity_margin",
+                );
+            }
         }
         header.push('\n');
         out.write_all(header.as_bytes())?;
@@ -66,6 +72,7 @@ impl<W: Write> CsvSink<W> {
             physics: columns.physics,
             obstacles: columns.obstacles,
             payload: columns.payload,
+            human: columns.human,
             line: Vec::with_capacity(1024),
             digits: ryu::Buffer::new(),
         })
@@ -137,6 +144,21 @@ impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
             }
             if let Some(c) = self.payload {
                 put(o, c.value(p));
+            }
+            if self.human {
+                let h = &r.hand;
+                for v in [
+                    h.point[0],
+                    h.point[1],
+                    h.intent[0],
+                    h.intent[1],
+                    h.path_error,
+                    h.power,
+                    r.energy_in,
+                    r.passivity_margin,
+                ] {
+                    put(o, v);
+                }
             }
         }
         line.push(b'\n');

@@ -161,6 +161,9 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
             mode: 0.0,
             fixture: -1.0,
             penetration: 0.0,
+            hand: Default::default(),
+            energy_in: 0.0,
+            passivity_margin: 0.0,
         }
     }
 }

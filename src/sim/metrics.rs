@@ -56,8 +56,62 @@ pub struct Metrics {
     energy_dissipated: f64,
     ledger_energy: f64,
     last_dt: f64,
+    min_margin: f64,
+    energy_in: f64,
+    person: Option<PersonAccumulator>,
     pub events: Vec<EventCount>,
 }
+
+/// The person's effort so far (a person who reacts).
+#[derive(Clone, Debug, Default)]
+struct PersonAccumulator {
+    last_time: f64,
+    positive_work: f64,
+    force_integral: f64,
+    peak_force: f64,
+    cross_impulse: f64,
+    moving_time: f64,
+    steps: u64,
+    sum_intent2: f64,
+    max_intent: f64,
+    sum_path2: f64,
+    max_path: f64,
+    reach_times: Vec<f64>,
+    targets: usize,
+    arrived: Option<f64>,
+    /// The last row's force and force across the motion (0 at rest), held since.
+    held: (f64, Option<f64>),
+}
+
+/// What the run cost the person (docs/metrics.md).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Person {
+    /// The person's net work on the cobot, and its positive part, J.
+    pub work: f64,
+    pub positive_work: f64,
+    /// `integral |F| dt` (N s) and the largest force (N).
+    pub force_integral: f64,
+    pub peak_force: f64,
+    /// The force across the handle's motion: its integral (N s) and its mean over
+    /// the time the handle moves (N). What a fixture makes the person fight.
+    pub cross_impulse: f64,
+    pub mean_cross_force: f64,
+    /// The handle against the intent: rms and largest distance to where the hand
+    /// meant to be at that time, and to the intended path (m).
+    pub rms_intent_error: f64,
+    pub max_intent_error: f64,
+    pub rms_path_error: f64,
+    pub max_path_error: f64,
+    /// When targets were reached (within the tolerance), s, in the order they
+    /// were; and when the last target was (the task time), if it was.
+    pub reach_times: Vec<f64>,
+    pub targets: usize,
+    pub task_time: Option<f64>,
+}
+
+/// Speed of the handle below which the force across its motion is not counted,
+/// m/s (the direction of a resting handle means nothing).
+const MOVING: f64 = 0.01;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -120,6 +174,14 @@ pub struct Summary {
     pub energy_work: f64,
     pub energy_dissipated: f64,
     pub energy_residual: Option<f64>,
+    /// Passivity (SPEC section 12): the person's work on the cobot (J), and the
+    /// least, over the run, of that work less the energy the cobot and what it
+    /// carries or pushes gained (J; below zero, the cobot would have pushed the
+    /// person).
+    pub human_work: f64,
+    pub min_passivity_margin: f64,
+    /// What the run cost a person who reacts.
+    pub person: Option<Person>,
     /// One entry per kind of event, in the order each first happened.
     pub events: Vec<EventCount>,
 }
@@ -157,6 +219,9 @@ impl Metrics {
             energy_dissipated: 0.0,
             ledger_energy: 0.0,
             last_dt: 0.0,
+            min_margin: 0.0,
+            energy_in: 0.0,
+            person: None,
             events: Vec::new(),
         }
     }
@@ -213,6 +278,31 @@ impl Metrics {
             energy_dissipated: self.energy_dissipated,
             energy_residual: (self.energy_work.abs() > 1e-12).then(|| {
                 (self.energy_work - self.ledger_energy - self.energy_dissipated) / self.energy_work
+            }),
+            human_work: self.energy_in,
+            min_passivity_margin: self.min_margin,
+            person: self.person.as_ref().map(|p| {
+                let n = p.steps.max(1) as f64;
+                let task_time = p.arrived;
+                Person {
+                    work: self.energy_in,
+                    positive_work: p.positive_work,
+                    force_integral: p.force_integral,
+                    peak_force: p.peak_force,
+                    cross_impulse: p.cross_impulse,
+                    mean_cross_force: if p.moving_time > 0.0 {
+                        p.cross_impulse / p.moving_time
+                    } else {
+                        0.0
+                    },
+                    rms_intent_error: (p.sum_intent2 / n).sqrt(),
+                    max_intent_error: p.max_intent,
+                    rms_path_error: (p.sum_path2 / n).sqrt(),
+                    max_path_error: p.max_path,
+                    reach_times: p.reach_times.clone(),
+                    targets: p.targets,
+                    task_time,
+                }
             }),
             events: self.events.clone(),
         }
@@ -300,6 +390,44 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
         self.max_payload_slide = self.max_payload_slide.max(p.payload_slide);
         (self.energy_work, self.energy_dissipated) = (p.work, p.dissipated);
         self.ledger_energy = p.ledger_energy;
+        self.min_margin = self.min_margin.min(r.passivity_margin);
+        let gained = r.energy_in - self.energy_in;
+        self.energy_in = r.energy_in;
+        let h = &r.hand;
+        if h.intent[0].is_finite() {
+            let a = self.person.get_or_insert_with(|| PersonAccumulator {
+                last_time: r.time,
+                ..Default::default()
+            });
+            // The force of the last row was held until this one.
+            let dt = r.time - a.last_time;
+            a.last_time = r.time;
+            a.positive_work += gained.max(0.0);
+            a.force_integral += a.held.0 * dt;
+            if let Some(across) = a.held.1 {
+                a.cross_impulse += across * dt;
+                a.moving_time += dt;
+            }
+            let f = h.force[0].hypot(h.force[1]);
+            a.peak_force = a.peak_force.max(f);
+            let speed = h.velocity[0].hypot(h.velocity[1]);
+            let across = (speed > MOVING)
+                .then(|| ((h.force[0] * h.velocity[1] - h.force[1] * h.velocity[0]) / speed).abs());
+            a.held = (f, across);
+            let e = (h.point[0] - h.intent[0]).hypot(h.point[1] - h.intent[1]);
+            a.steps += 1;
+            a.sum_intent2 += e * e;
+            a.max_intent = a.max_intent.max(e);
+            a.sum_path2 += h.path_error * h.path_error;
+            a.max_path = a.max_path.max(h.path_error);
+            while a.reach_times.len() < h.reached {
+                a.reach_times.push(r.time);
+            }
+            a.targets = h.targets;
+            if h.arrived && a.arrived.is_none() {
+                a.arrived = Some(r.time);
+            }
+        }
         Ok(())
     }
 

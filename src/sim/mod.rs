@@ -10,7 +10,7 @@ mod simulate;
 
 pub use csv::{CsvSink, PartialFile};
 pub use kinematic_loop::KinematicLoop;
-pub use metrics::{EventCount, Metrics, MetricsConfig, Summary};
+pub use metrics::{EventCount, Metrics, MetricsConfig, Person, Summary};
 pub use sampled_loop::{Machine, SampledLoop};
 pub use scenario::{AnyScenario, Scenario};
 pub use simulate::{simulate, System, Tracking};
@@ -56,6 +56,13 @@ pub struct StepRow<const N: usize, const C: usize> {
     pub fixture: f64,
     /// How deep the true configuration is inside a forbidden region, m (0 outside).
     pub penetration: f64,
+    /// The person's hand and the force they give from this step on (physics plant).
+    pub hand: crate::operator::Hand,
+    /// The work the person has done on the cobot since the start, J, and the
+    /// passivity margin: that work less the energy the cobot and what it carries
+    /// or pushes have gained (SPEC section 12; never below zero for a passive cobot).
+    pub energy_in: f64,
+    pub passivity_margin: f64,
 }
 
 /// Tracks the closest point of the path from the previous one (Newton), and the
@@ -249,6 +256,8 @@ pub struct Columns {
     /// Add the payload's column: `payload_swing` (rad) for a suspended load,
     /// `payload_slide` (m) for a box.
     pub payload: Option<PayloadColumn>,
+    /// Add the columns of a person who reacts (hand, intent, power, passivity).
+    pub human: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

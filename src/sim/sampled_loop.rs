@@ -11,7 +11,7 @@ use crate::control::{
     Verdict,
 };
 use crate::faults::{FaultKind, FaultSchedule};
-use crate::operator::ForceOperator;
+use crate::operator::{ForceOperator, OperatorState};
 use crate::path::Path;
 use crate::plant::SampledPlant;
 use crate::rng::SplitMix;
@@ -48,6 +48,12 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
     command: SteeringCommand<C>,
     ran: bool,
     spike: [f64; 3],
+    /// What the person remembers, and the wrench `output` decided for the step
+    /// (the person's, with the faults' spike and the wavering).
+    person: Option<OperatorState>,
+    wrench: SVector<f64, N>,
+    /// The energy stored at the start, J.
+    stored_at_start: f64,
     /// The control period, s.
     dt: f64,
 }
@@ -64,6 +70,8 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
         let wavering = SplitMix::stream(machine.sensors.seed(), 2);
         let fault_on = vec![false; machine.faults.faults.len()];
         let steering = plant.sensors(0.0).steering;
+        let person = operator.map(|op| op.start(&plant.view(0.0), dt));
+        let stored_at_start = plant.report().stored_energy;
         SampledLoop {
             controller,
             path,
@@ -78,6 +86,9 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
             command: SteeringCommand::hold(&steering),
             ran: false,
             spike: [0.0; 3],
+            person,
+            wrench: SVector::zeros(),
+            stored_at_start,
             dt,
         }
     }
@@ -259,6 +270,24 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
                 self.plant.view(t).direction.dot(&reference.tangent),
             ),
         };
+        // The person's force for the coming period, decided on the state now.
+        let view = self.plant.view(t);
+        let mut wrench = match (self.operator, self.person.as_mut()) {
+            (Some(op), Some(state)) => op.wrench(state, &view, dt),
+            _ => SVector::zeros(),
+        };
+        for (i, v) in wrench.iter_mut().enumerate() {
+            if self.machine.operator_noise > 0.0 {
+                *v += self.machine.operator_noise * self.wavering.normal();
+            }
+            if i < 3 {
+                *v += self.spike[i];
+            }
+        }
+        self.wrench = wrench;
+        let mut hand = self.person.as_ref().map(|p| p.hand).unwrap_or_default();
+        hand.force = [wrench[0], wrench[1]];
+        hand.power = wrench.dot(&view.velocity);
         let mode = if self.machine.supervisor.holding() {
             Mode::Hold
         } else {
@@ -283,6 +312,9 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             mode: mode.code(),
             fixture: mode.fixture(),
             penetration: self.controller.penetration(&truth.config),
+            hand,
+            energy_in: report.human_work,
+            passivity_margin: report.human_work - (report.stored_energy - self.stored_at_start),
         })
     }
 
@@ -292,20 +324,8 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         }
         let view = self.plant.view(t);
         self.travelled += view.velocity.norm() * dt;
-        let mut wrench = match self.operator {
-            Some(op) => op.wrench(&view, dt),
-            None => SVector::zeros(),
-        };
-        for (i, v) in wrench.iter_mut().enumerate() {
-            if self.machine.operator_noise > 0.0 {
-                *v += self.machine.operator_noise * self.wavering.normal();
-            }
-            if i < 3 {
-                *v += self.spike[i];
-            }
-        }
         self.plant
-            .step(&wrench, &self.command.rate, dt)
+            .step(&self.wrench, &self.command.rate, dt)
             .map_err(|message| RunError::Plant {
                 time: t + dt,
                 message,

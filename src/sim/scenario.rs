@@ -162,6 +162,15 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
         self.follower.path.polyline(0.01, (sp - 1.0, sp + 20.0))
     }
 
+    /// A person who reacts: the intended hand path in the plane, sampled every
+    /// 10 ms of intent from where the handle starts (`None` for other operators).
+    pub fn intent_trace(&self) -> Option<Vec<[f64; 2]>> {
+        let op = self.setup.force_operator()?;
+        let plant = self.make_plant().ok()?;
+        let state = op.start(&plant.view(0.0), self.settings.dt);
+        state.human.map(|h| h.intent.trace(0.01))
+    }
+
     /// The real obstacles in the plant's world (none on the kinematic plant).
     pub fn obstacles(&self) -> &[crate::plant::physics::Obstacle] {
         match &self.setup {
@@ -185,6 +194,10 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
                 }),
                 PlantSetup::Kinematic { .. } => None,
             },
+            human: matches!(
+                self.setup.force_operator(),
+                Some(crate::operator::ForceOperator::Human(_))
+            ),
         }
     }
 }

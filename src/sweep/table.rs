@@ -32,6 +32,15 @@ pub const METRICS: &[&str] = &[
     "skids",
     "switches",
     "max_penetration",
+    "min_clearance",
+    "min_passivity_margin",
+    // A person who reacts: what the run cost them (empty for other operators).
+    "task_time",
+    "human_work",
+    "force_integral",
+    "peak_force",
+    "mean_cross_force",
+    "rms_path_error",
     "failure",
 ];
 
@@ -82,6 +91,17 @@ pub fn metric_values(o: &Outcome) -> Vec<String> {
                 s.skids.to_string(),
                 s.switches.to_string(),
                 number(s.max_penetration),
+                o(s.min_clearance),
+                number(s.min_passivity_margin),
+            ]);
+            let p = s.person.as_ref();
+            cells.extend([
+                o(p.and_then(|p| p.task_time)),
+                o(p.map(|p| p.work)),
+                o(p.map(|p| p.force_integral)),
+                o(p.map(|p| p.peak_force)),
+                o(p.map(|p| p.mean_cross_force)),
+                o(p.map(|p| p.rms_path_error)),
             ]);
         }
         None => cells.extend(std::iter::repeat_n(String::new(), METRICS.len() - 2)),

@@ -38,6 +38,9 @@ pub const WORLDS: &[(&str, &str)] = &[
         include_str!("../../worlds/scooter_payload.toml"),
     ),
     ("jib_load", include_str!("../../worlds/jib_load.toml")),
+    ("study_free", include_str!("../../worlds/study_free.toml")),
+    ("study_guide", include_str!("../../worlds/study_guide.toml")),
+    ("study_walls", include_str!("../../worlds/study_walls.toml")),
     (
         "fault_servo_stuck",
         include_str!("../../worlds/fault_servo_stuck.toml"),

@@ -223,6 +223,10 @@ fn largest_force(world: &World, physics: bool) -> Option<(f64, String)> {
             ))
         }
         OperatorSpec::Speed { .. } => None,
+        OperatorSpec::Human(h) => Some((
+            h.max_force,
+            "the most the person gives (operator.max_force)".into(),
+        )),
     }
 }
 

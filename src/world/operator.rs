@@ -2,8 +2,10 @@
 //! (physics plant).
 
 use super::check::Check;
-use super::schema::{FrameSpec, Interpolation, OperatorSpec, WorldFile};
-use crate::operator::{ForceOperator, Frame, Profile, ProfileError, SpeedOperator};
+use super::schema::{FrameSpec, HumanSpec, Interpolation, OperatorSpec, WorldFile};
+use crate::operator::{
+    ForceOperator, Frame, Human, Profile, ProfileError, SpeedOperator, Target, Timing,
+};
 
 /// The fastest a person pushes a cobot, task units per second: far above any
 /// bundled world (0.5 to 2.5), far below speeds at which the loop's step makes no
@@ -75,7 +77,7 @@ fn speed_operator_unchecked(c: &mut Check, spec: &OperatorSpec) -> Option<SpeedO
             }
         }
         _ => {
-            c.err("operator.kind", "the kinematic plant is driven by a speed operator; force operators (script, replay, goal) need the physics plant".into());
+            c.err("operator.kind", "the kinematic plant is driven by a speed operator; force operators (script, replay, goal, human) need the physics plant".into());
             None
         }
     }
@@ -191,5 +193,152 @@ pub(super) fn force_operator<const N: usize>(
                 damping: *damping,
             })
         }
+        OperatorSpec::Human(h) => human(c, h).map(|h| ForceOperator::Human(Box::new(h))),
     }
 }
+
+/// The person who reacts, every field checked by key.
+fn human(c: &mut Check, h: &HumanSpec) -> Option<Human> {
+    let mut ok = c.positive("operator.stiffness", h.stiffness)
+        & c.positive("operator.max_force", h.max_force)
+        & c.positive("operator.reach_tolerance", h.reach_tolerance);
+    for (key, what, v) in [
+        (
+            "operator.stiffness_growth",
+            "stiffness growth",
+            h.stiffness_growth,
+        ),
+        ("operator.damping", "damping", h.damping),
+        (
+            "operator.heading_stiffness",
+            "heading stiffness",
+            h.heading_stiffness,
+        ),
+        (
+            "operator.heading_damping",
+            "heading damping",
+            h.heading_damping,
+        ),
+        ("operator.hand_mass", "hand mass", h.hand_mass),
+        ("operator.delay", "delay", h.delay),
+    ] {
+        ok &= c.non_negative(key, what, v);
+    }
+    if ok && h.delay > MAX_DELAY {
+        c.err(
+            "operator.delay",
+            format!(
+                "a reaction delay of {} s is longer than a person's (at most {MAX_DELAY} s)",
+                h.delay
+            ),
+        );
+        ok = false;
+    }
+    if h.targets.is_empty() {
+        c.err(
+            "operator.targets",
+            "the person needs at least one target ([[operator.targets]] with `to`)".into(),
+        );
+        return None;
+    }
+    let mut targets = Vec::with_capacity(h.targets.len());
+    let mut previous = None;
+    for (i, t) in h.targets.iter().enumerate() {
+        let key = |k: &str| format!("operator.targets.{i}.{k}");
+        if !(t.to.len() == 2 || t.to.len() == 3) || t.to.iter().any(|v| !v.is_finite()) {
+            c.err(
+                &key("to"),
+                format!(
+                    "a target is [x, y] or [x, y, heading] in finite numbers (got {:?})",
+                    t.to
+                ),
+            );
+            ok = false;
+            continue;
+        }
+        let timing = match (t.duration, t.speed) {
+            (Some(d), None) => {
+                if !c.positive(&key("duration"), d) {
+                    ok = false;
+                    continue;
+                }
+                Timing::Duration(d)
+            }
+            (None, Some(v)) => {
+                if !c.positive(&key("speed"), v) {
+                    ok = false;
+                    continue;
+                }
+                if v > MAX_SPEED {
+                    c.err(&key("speed"), format!("a peak speed of {v} m/s is faster than a person moves a handle (at most {MAX_SPEED})"));
+                    ok = false;
+                    continue;
+                }
+                Timing::PeakSpeed(v)
+            }
+            (Some(_), Some(_)) => {
+                c.err(
+                    &key("speed"),
+                    "give either duration or speed, not both".into(),
+                );
+                ok = false;
+                continue;
+            }
+            (None, None) => {
+                c.err(
+                    &format!("operator.targets.{i}"),
+                    "a target needs `duration` (s) or a peak `speed` (m/s)".into(),
+                );
+                ok = false;
+                continue;
+            }
+        };
+        if !c.finite(&key("after"), t.after) {
+            ok = false;
+            continue;
+        }
+        // An overlap reaches back at most to the start of the previous reach.
+        if let (Some(Timing::Duration(d)), true) = (previous, t.after < 0.0) {
+            if -t.after > d {
+                c.err(
+                    &key("after"),
+                    format!(
+                        "an overlap of {} s is longer than the previous reach ({d} s)",
+                        -t.after
+                    ),
+                );
+                ok = false;
+            }
+        }
+        if i == 0 && t.after < 0.0 {
+            c.err(
+                &key("after"),
+                "the first reach cannot start before t = 0".into(),
+            );
+            ok = false;
+        }
+        previous = Some(timing);
+        targets.push(Target {
+            to: [t.to[0], t.to[1]],
+            heading: t.to.get(2).copied(),
+            timing,
+            after: t.after,
+        });
+    }
+    ok.then_some(Human {
+        targets,
+        stiffness: h.stiffness,
+        stiffness_growth: h.stiffness_growth,
+        damping: h.damping,
+        heading_stiffness: h.heading_stiffness,
+        heading_damping: h.heading_damping,
+        hand_mass: h.hand_mass,
+        max_force: h.max_force,
+        delay: h.delay,
+        reach_tolerance: h.reach_tolerance,
+    })
+}
+
+/// The longest reaction delay a world may give, s: voluntary corrections come
+/// within about 0.2 s; a second is far past any person.
+const MAX_DELAY: f64 = 1.0;

@@ -165,6 +165,8 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     n_stops: usize,
     /// Work done on the cobot and energy its constraints took since the start, J.
     ledger: (f64, f64),
+    /// The person's work since the start, J.
+    human_work: f64,
     direction: SVector<f64, N>,
     report: PlantReport<N, C>,
 }
@@ -253,11 +255,13 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             stop_points: [[0.0; 2]; MAX_STOPS],
             n_stops: 0,
             ledger: (0.0, 0.0),
+            human_work: 0.0,
             direction,
             report: PlantReport::default(),
         };
         p.direction = p.signed_direction();
         p.report.moved = p.scene.moved();
+        p.report.stored_energy = p.stored_energy(0.0);
         if let Some((l, _)) = &p.payload {
             p.report.payload_swing = l.swing(&p.world);
             p.report.payload_position = Some(l.position(&p.world));
@@ -313,6 +317,23 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
     pub fn kinetic_energy(&self) -> f64 {
         let v = self.node_velocity;
         0.5 * v.dot(&(self.mass_matrix(&self.r) * v))
+    }
+
+    /// The energy the cobot (`cobot`: its kinetic energy as the ledger measures it)
+    /// and the free bodies of its world (a payload, obstacles that move) hold:
+    /// kinetic, and height under the world's gravity.
+    fn stored_energy(&self, cobot: f64) -> f64 {
+        let g = self.world.gravity;
+        let h = self.world.integration_parameters.dt;
+        cobot
+            + self
+                .world
+                .bodies
+                .iter()
+                .filter(|(_, b)| b.is_dynamic())
+                // The height half a step back, where rapier's velocity is.
+                .map(|(_, b)| b.kinetic_energy() + b.gravitational_potential_energy(h, g))
+                .sum::<f64>()
     }
 
     /// The links' mass properties, as rapier computed them.
@@ -377,6 +398,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             ..Default::default()
         };
         let midpoint = A::rows(&self.spec) == RowPose::Midpoint;
+        let mut own_energy = 0.0;
         for _ in 0..n {
             let r = self.r;
             self.arch.check(&self.spec, &r, false)?;
@@ -446,21 +468,22 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             // The energies before and after at their steps' midpoints: the coming
             // step's velocity extrapolated, `2 v_k - v_{k-1/2}` (the last step's
             // there would leave an O(h^2) mismatch a step, first order over a run).
-            let (before, after) = if midpoint {
+            // The cobot's own part of `after` is apart: a payload's energy is its
+            // body's, as rapier moves it.
+            let (before, after, own_after) = if midpoint {
                 let e = |x: &SVector<f64, N>| {
-                    let mut m = self.mass_matrix(x);
+                    let own = self.mass_matrix(x);
+                    let mut m = own;
                     if let Some((_, c)) = &self.payload {
                         let b = self.arch.link_jacobian(*c, x);
                         m += b.transpose() * rigid.0 * b;
                     }
-                    m
+                    (m, own)
                 };
-                (
-                    e(&(r - v_before * (0.5 * h))),
-                    e(&(r + (node * 2.0 - v_before) * (0.5 * h))),
-                )
+                let (after, own_after) = e(&(r + (node * 2.0 - v_before) * (0.5 * h)));
+                (e(&(r - v_before * (0.5 * h))).0, after, own_after)
             } else {
-                (total, total)
+                (total, total, mass)
             };
             let mut v = v_before;
             self.scene.prepare(h, A::settings(&self.spec).gravity);
@@ -470,7 +493,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 (&before, &after),
                 &mut v,
                 &(applied + bias),
-                &applied,
+                (&applied, wrench),
                 h,
                 kick,
                 &self.contacts,
@@ -480,7 +503,9 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             )?;
             self.ledger.0 += p.work;
             self.ledger.1 += p.dissipated;
+            self.human_work += p.human_work;
             report.ledger_energy = 0.5 * v.dot(&(after * v));
+            own_energy = 0.5 * v.dot(&(own_after * v));
             for i in 0..C {
                 report.force[i] = p.impulse[i] / h;
                 if p.skid[i] {
@@ -547,6 +572,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
         self.direction = crate::math::continuing(&fwd.direction, &self.direction);
         report.disagreement = fwd.disagreement;
         report.kinetic_energy = self.kinetic_energy();
+        report.stored_energy = self.stored_energy(own_energy);
+        report.human_work = self.human_work;
         (report.work, report.dissipated) = self.ledger;
         if let Some((p, _)) = &self.payload {
             report.payload_swing = p.swing(&self.world);

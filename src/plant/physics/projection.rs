@@ -29,6 +29,8 @@ pub struct Projection<const C: usize> {
     /// the step, and what the constraints took (creep, skids, contacts), J.
     pub work: f64,
     pub dissipated: f64,
+    /// The part of `work` the person's force did (`constrained_step`'s `human`).
+    pub human_work: f64,
 }
 
 /// Projects `v` (the velocity the free body would have at the end of the step)
@@ -81,6 +83,7 @@ pub fn project<const N: usize, const C: usize>(
         friction: [0.0; MAX_STOPS],
         work: 0.0,
         dissipated: 0.0,
+        human_work: 0.0,
     }
 }
 
@@ -339,7 +342,7 @@ const GAUSS_SEIDEL_ITERATIONS: usize = 1000;
 
 /// One constrained velocity update of a plant with generalised velocity `v`, mass
 /// matrix `m` and generalised force `q` (applied forces plus velocity terms, of
-/// which `work` is the applied part) over a step `h`: the free update, the
+/// which `work.0` is the applied part, `work.1` the person's share of it) over a step `h`: the free update, the
 /// constraint projection, and, while every row grips, the energy balance of
 /// workless constraints restored (SPEC section 10): projecting the end-of-step
 /// velocity removes the energy of its turned part, an O(h) loss per unit time; the
@@ -358,7 +361,7 @@ pub fn constrained_step<const N: usize, const C: usize>(
     energy: (&SMatrix<f64, N, N>, &SMatrix<f64, N, N>),
     v: &mut SVector<f64, N>,
     q: &SVector<f64, N>,
-    work: &SVector<f64, N>,
+    work: (&SVector<f64, N>, &SVector<f64, N>),
     h: f64,
     kick: f64,
     contacts: &[Contact; C],
@@ -373,7 +376,8 @@ pub fn constrained_step<const N: usize, const C: usize>(
     *v += minv * q * kick;
     let mut p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse, movers);
     let mean = 0.5 * (v_before + *v);
-    p.work = kick * work.dot(&mean);
+    p.work = kick * work.0.dot(&mean);
+    p.human_work = kick * work.1.dot(&mean);
     // A contact with an obstacle dissipates: only workless constraints keep the balance.
     if !p.skid.iter().any(|s| *s) && stop_impulse.iter().all(|l| *l == 0.0) {
         let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
@@ -393,6 +397,17 @@ pub fn constrained_step<const N: usize, const C: usize>(
         impulse += s.row * *normal + s.tangent * *along;
     }
     p.dissipated = -impulse.dot(&mean);
+    // Friction and contacts only take energy. Measured with the step's metrics
+    // (the node's for the impulse, the midpoints' for the energies), a skid's
+    // first step can come out a little ahead of the work done: the velocity is
+    // held to the work, so the cobot never gives back more than the person put
+    // in (tests/human.rs, random people).
+    let ke_after = 0.5 * v.dot(&(energy.1 * *v));
+    let ceiling = ke_before + p.work;
+    if ke_after > ceiling && ke_after > 1e-12 {
+        *v *= (ceiling.max(0.0) / ke_after).sqrt();
+        p.dissipated = ceiling - 0.5 * v.dot(&(energy.1 * *v));
+    }
     Ok(p)
 }
 

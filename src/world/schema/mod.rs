@@ -397,6 +397,77 @@ pub enum OperatorSpec {
         stiffness: f64,
         damping: f64,
     },
+    /// A person who reacts (SPEC section 12): the arm's impedance pulling the
+    /// handle along minimum-jerk reaches through `targets`.
+    Human(HumanSpec),
+}
+
+/// A person who reacts; defaults from the literature (docs/worlds.md).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumanSpec {
+    pub targets: Vec<TargetSpec>,
+    /// Arm stiffness at no force, N/m.
+    #[serde(default = "default_arm_stiffness")]
+    pub stiffness: f64,
+    /// Growth of the stiffness with the force, `K = K0 + alpha |F|`, 1/m.
+    #[serde(default)]
+    pub stiffness_growth: f64,
+    /// Arm damping, N s/m.
+    #[serde(default = "default_arm_damping")]
+    pub damping: f64,
+    /// The grip's resistance to turning the handle (Scooter), N m/rad, N m s/rad.
+    #[serde(default = "default_heading_stiffness")]
+    pub heading_stiffness: f64,
+    #[serde(default = "default_heading_damping")]
+    pub heading_damping: f64,
+    /// The hand's mass moving with the handle, kg.
+    #[serde(default = "default_hand_mass")]
+    pub hand_mass: f64,
+    /// The largest force the person gives, N.
+    #[serde(default = "default_max_force")]
+    pub max_force: f64,
+    /// Reaction delay, s.
+    #[serde(default)]
+    pub delay: f64,
+    /// How close the handle comes to a target to have reached it, m.
+    #[serde(default = "default_reach_tolerance")]
+    pub reach_tolerance: f64,
+}
+
+/// One target: `to = [x, y]` or `[x, y, heading]`, reached in `duration` s or at
+/// a peak `speed` (m/s), setting off `after` s from the end of the previous reach
+/// (negative: the reaches overlap).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    pub to: Vec<f64>,
+    pub duration: Option<f64>,
+    pub speed: Option<f64>,
+    #[serde(default)]
+    pub after: f64,
+}
+
+pub fn default_arm_stiffness() -> f64 {
+    400.0
+}
+pub fn default_arm_damping() -> f64 {
+    20.0
+}
+pub fn default_heading_stiffness() -> f64 {
+    10.0
+}
+pub fn default_heading_damping() -> f64 {
+    1.0
+}
+pub fn default_hand_mass() -> f64 {
+    1.5
+}
+pub fn default_max_force() -> f64 {
+    200.0
+}
+pub fn default_reach_tolerance() -> f64 {
+    0.02
 }
 
 impl OperatorSpec {

@@ -439,3 +439,55 @@ fn a_bad_person_is_refused_by_key() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("operator.kind"), "{}", text(&o));
 }
+
+#[test]
+fn a_stiffening_arm_lags_less_and_the_jibs_cart_is_pulled_to_its_target() {
+    // Tee and Burdet's stiffness, K0 + alpha |F|: under the same reach the arm
+    // is stiffer where it pulls hardest, so the handle lags less.
+    let lag = |growth: f64| {
+        let text = reach_world(400.0, 20.0, 1.5).replace(
+            "max_force = 1000.0",
+            &format!("max_force = 1000.0\nstiffness_growth = {growth}"),
+        );
+        let (r, s) = AnyScenario::Scooter(scooter(&text)).run_with_metrics(None);
+        r.unwrap();
+        s.person.unwrap().max_intent_error
+    };
+    let (linear, stiffening) = (lag(0.0), lag(20.0));
+    eprintln!("largest lag: linear arm {linear:.4} m, alpha = 20/m {stiffening:.4} m");
+    assert!(stiffening < 0.8 * linear, "{stiffening} against {linear}");
+    // The jib: a person pulls the cart across the boom's sweep to a target.
+    let jib = r#"
+cobot = "jib"
+[path]
+kind = "line"
+point = [1.5, 0.0]
+direction = [0.0, 1.0]
+[fixtures.free]
+mass = 10.0
+[operator]
+kind = "human"
+[[operator.targets]]
+to = [1.2, 0.6]
+duration = 2.0
+[sim]
+plant = "physics"
+duration = 4.0
+[initial]
+config = [1.5, 0.0]
+direction = [0.0, 1.0]
+"#;
+    let s = World::from_text("<jib person>", jib, &[])
+        .unwrap()
+        .build()
+        .unwrap();
+    let (r, summary) = s.run_with_metrics(None);
+    r.unwrap();
+    let p = summary.person.unwrap();
+    eprintln!(
+        "jib: target reached at {:?} s, peak force {:.2} N, least margin {:.2e} J",
+        p.task_time, p.peak_force, summary.min_passivity_margin
+    );
+    assert!(p.task_time.is_some_and(|t| t < 3.0), "{:?}", p.task_time);
+    assert!(summary.min_passivity_margin >= -PASSIVITY_TOLERANCE);
+}

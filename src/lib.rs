@@ -14,6 +14,7 @@ pub mod actuators;
 pub mod cobot;
 pub mod control;
 pub mod faults;
+pub mod figures;
 pub mod math;
 pub mod operator;
 pub mod path;

@@ -1,6 +1,7 @@
 //! The `cobot` command line. `main.rs` only calls [`main`]; everything here is
 //! testable without the binary.
 
+mod plot;
 mod run;
 mod sweep;
 
@@ -73,9 +74,30 @@ pub enum Command {
         #[arg(required = true)]
         shards: Vec<PathBuf>,
     },
+    /// A static figure (SVG) of a run's CSV (the traced path over the planned one,
+    /// |dR| and the error components against s, steering angles and rates, slip,
+    /// the task path in (x, y, theta)) or of a sweep's (each metric against the
+    /// varied value).
+    #[command(
+        after_help = "Examples:\n  cobot run jib_line --csv jib.csv && cobot plot jib.csv -o jib.svg\n  cobot plot helix.csv -o fig10.svg --panel components\n  cobot sweep jib_line --vary model.rho=0.9:1.1:9 --csv rho.csv && cobot plot rho.csv -o rho.svg"
+    )]
+    Plot {
+        /// A CSV written by `cobot run --csv` or `cobot sweep --csv`.
+        csv: PathBuf,
+        /// The figure, FIG.svg.
+        #[arg(short = 'o', long = "out", value_name = "FIG.svg")]
+        out: PathBuf,
+        /// Draw one chart only: floor, error, components, steering, rates, slip or
+        /// task for a run; a metric's name for a sweep.
+        #[arg(long)]
+        panel: Option<String>,
+        /// The figure's title (default: the CSV's file name).
+        #[arg(long)]
+        title: Option<String>,
+    },
 }
 
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args, Clone, Debug)]
 pub struct RunArgs {
     /// A world file, or the name of a bundled world (see `cobot worlds`).
     pub world: String,
@@ -88,6 +110,9 @@ pub struct RunArgs {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+    /// After the run, draw its figure (as `cobot plot`) to FIG.svg.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -128,6 +153,12 @@ pub fn main() -> ExitCode {
         Command::Run(args) => run::run(&args),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Merge { out, shards } => sweep::merge(&out, &shards),
+        Command::Plot {
+            csv,
+            out,
+            panel,
+            title,
+        } => plot::plot(&csv, &out, panel.as_deref(), title.as_deref()),
         Command::Check { worlds, set } => check(&worlds, &set),
         Command::Info { world, set, json } => info(&world, &set, json),
         Command::Worlds => {

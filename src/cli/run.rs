@@ -11,6 +11,46 @@ use std::sync::Arc;
 use std::time::Instant;
 
 pub fn run(args: &RunArgs) -> ExitCode {
+    let Some(figure) = &args.plot else {
+        return run_only(args);
+    };
+    if let Err(e) = super::plot::check_figure_path(figure).and_then(|_| {
+        super::check_outputs(
+            &args.world,
+            &[
+                ("--csv", &args.csv),
+                ("--save", &args.save),
+                ("--plot", &args.plot),
+            ],
+        )
+    }) {
+        eprintln!("{e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    // The figure is drawn from the run's CSV: a temporary one without --csv.
+    let temporary = args.csv.is_none();
+    let csv = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| figure.with_extension("svg.csv"));
+    let with_csv = RunArgs {
+        csv: Some(csv.clone()),
+        plot: None,
+        ..args.clone()
+    };
+    let code = run_only(&with_csv);
+    if csv.exists() {
+        if let Err(e) = super::plot::write_figure(&csv, figure, None, Some(&args.world)) {
+            eprintln!("--plot: {e}");
+        }
+        if temporary {
+            let _ = std::fs::remove_file(&csv);
+        }
+    }
+    code
+}
+
+fn run_only(args: &RunArgs) -> ExitCode {
     let mut set = args.set.clone();
     if let Some(p) = &args.plant {
         set.push(("sim.plant".into(), format!("\"{p}\"")));

@@ -128,6 +128,7 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
             set: sweep.case_set(&sweep.design.case(i)),
             csv: args.csv.clone(),
             json: args.json,
+            plot: None,
             quiet: args.quiet,
             plant: None,
             log_every: None,

@@ -1,0 +1,356 @@
+//! Static figures read back: the SVG's series are where the CSV's numbers are
+//! (pixels mapped to data through the axis ticks), named, one per series; the
+//! charts a run and a sweep give; and bad input refused with nothing written.
+
+mod common;
+
+use common::cli::{cobot, text, tmp};
+
+/// A `<text>` element: where it is, how it is anchored, what it says.
+struct Label {
+    x: f64,
+    y: f64,
+    anchor: String,
+    body: String,
+}
+
+fn attribute(tag: &str, name: &str) -> Option<String> {
+    let key = format!(" {name}=\"");
+    let start = tag.find(&key)? + key.len();
+    Some(tag[start..start + tag[start..].find('"')?].to_string())
+}
+
+fn labels(svg: &str) -> Vec<Label> {
+    svg.split("<text")
+        .skip(1)
+        .map(|t| {
+            let head = &t[..t.find('>').unwrap()];
+            let body = t[t.find('>').unwrap() + 1..t.find("</text>").unwrap()].trim();
+            Label {
+                x: attribute(head, "x").unwrap().parse().unwrap(),
+                y: attribute(head, "y").unwrap().parse().unwrap(),
+                anchor: attribute(head, "text-anchor").unwrap_or_default(),
+                body: body.to_string(),
+            }
+        })
+        .collect()
+}
+
+/// Every polyline: its stroke colour and its points in pixels.
+fn polylines(svg: &str) -> Vec<(String, Vec<(f64, f64)>)> {
+    svg.split("<polyline")
+        .skip(1)
+        .map(|p| {
+            let head = &p[..p.find("/>").unwrap()];
+            let points = attribute(head, "points")
+                .unwrap()
+                .split_whitespace()
+                .map(|xy| {
+                    let (x, y) = xy.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect();
+            (attribute(head, "stroke").unwrap(), points)
+        })
+        .collect()
+}
+
+/// The linear map from an axis's value to pixels, fitted to its numeric tick
+/// labels (the x axis: centred labels on one line; the y axis: right-aligned
+/// labels in one column), and the pixels its ticks span.
+fn axis(labels: &[Label], horizontal: bool) -> (f64, f64, f64) {
+    let numeric: Vec<&Label> = labels
+        .iter()
+        .filter(|l| l.body.parse::<f64>().is_ok())
+        .filter(|l| l.anchor == if horizontal { "middle" } else { "end" })
+        .collect();
+    // The ticks of one axis share a line (x) or a column (y).
+    let key = |l: &&Label| if horizontal { l.y } else { l.x };
+    let mut lines: Vec<f64> = numeric.iter().map(key).collect();
+    lines.sort_by(f64::total_cmp);
+    lines.dedup();
+    let line = lines
+        .iter()
+        .max_by_key(|v| numeric.iter().filter(|l| key(l) == **v).count())
+        .unwrap();
+    let ticks: Vec<(f64, f64)> = numeric
+        .iter()
+        .filter(|l| key(l) == *line)
+        .map(|l| (l.body.parse().unwrap(), if horizontal { l.x } else { l.y }))
+        .collect();
+    assert!(ticks.len() >= 3, "{} ticks", ticks.len());
+    // Least squares: pixel = a + b value.
+    let n = ticks.len() as f64;
+    let (sv, sp) = ticks
+        .iter()
+        .fold((0.0, 0.0), |(a, b), t| (a + t.0, b + t.1));
+    let (mv, mp) = (sv / n, sp / n);
+    let b = ticks.iter().map(|t| (t.0 - mv) * (t.1 - mp)).sum::<f64>()
+        / ticks.iter().map(|t| (t.0 - mv).powi(2)).sum::<f64>();
+    let (lo, hi) = range(&ticks.iter().map(|t| t.1).collect::<Vec<_>>());
+    (mp - b * mv, b, hi - lo)
+}
+
+fn csv_columns(path: &std::path::Path, names: &[&str]) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at: Vec<usize> = names
+        .iter()
+        .map(|n| header.iter().position(|h| h == n).unwrap())
+        .collect();
+    let mut out = vec![Vec::new(); names.len()];
+    for l in lines {
+        let cells: Vec<&str> = l.split(',').collect();
+        for (k, i) in at.iter().enumerate() {
+            out[k].push(cells[*i].parse().unwrap_or(f64::NAN));
+        }
+    }
+    out
+}
+
+fn range(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(*x), b.max(*x))
+        })
+}
+
+/// The figure's series of colour `stroke` with more than the legend's 2 points.
+fn series<'a>(lines: &'a [(String, Vec<(f64, f64)>)], stroke: &str) -> Vec<&'a Vec<(f64, f64)>> {
+    lines
+        .iter()
+        .filter(|(s, p)| s == stroke && p.len() > 2)
+        .map(|(_, p)| p)
+        .collect()
+}
+
+/// `cobot plot CSV -o SVG --panel PANEL`: the figure's text and its labels.
+fn plot_panel(csv: &std::path::Path, svg: &std::path::Path, panel: &str) -> (String, Vec<Label>) {
+    let o = cobot(&[
+        "plot",
+        csv.to_str().unwrap(),
+        "-o",
+        svg.to_str().unwrap(),
+        "--panel",
+        panel,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = std::fs::read_to_string(svg).unwrap();
+    let l = labels(&s);
+    (s, l)
+}
+
+/// `(r, g, b)` as the SVG writes it.
+fn hex(c: (u8, u8, u8)) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
+#[test]
+fn the_floor_plan_draws_the_traced_path_where_the_csv_has_it() {
+    let (csv, svg) = (tmp("plot_jib.csv"), tmp("plot_floor.svg"));
+    let o = cobot(&["run", "jib_line", "--csv", csv.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (s, l) = plot_panel(&csv, &svg, "floor");
+    for name in ["planned (visited)", "traced", "x [m]", "y [m]"] {
+        assert!(l.iter().any(|t| t.body == name), "no label {name}");
+    }
+    let lines = polylines(&s);
+    let [x, y, rx, ry] = &csv_columns(&csv, &["x", "y", "ref_x", "ref_y"])[..] else {
+        unreachable!()
+    };
+    let rows = x.len();
+    let (ax, bx, nx) = axis(&l, true);
+    let (ay, by, ny) = axis(&l, false);
+    // One scale on both axes (pixels per metre; y grows down the page), to the
+    // ticks' whole pixels: a pixel over the span of each axis's ticks.
+    assert!(
+        (bx + by).abs() / bx < 1.0 / nx + 1.0 / ny,
+        "{bx} px/m across, {by} up"
+    );
+    let mut compared = 0;
+    for (stroke, (cx, cy)) in [
+        (hex(cobot::figures::colour(0, true)), (rx, ry)),
+        (hex(cobot::figures::colour(1, true)), (x, y)),
+    ] {
+        let drawn = series(&lines, &stroke);
+        assert_eq!(drawn.len(), 1, "{stroke}");
+        let p = drawn[0];
+        assert_eq!(p.len(), cobot::figures::kept(rows).count());
+        // The drawn extent, back in metres, is the CSV's to a pixel.
+        let px = range(&p.iter().map(|q| (q.0 - ax) / bx).collect::<Vec<_>>());
+        let py = range(&p.iter().map(|q| (q.1 - ay) / by).collect::<Vec<_>>());
+        let (dx, dy) = (range(cx), range(cy));
+        let pixel = 1.0 / bx.abs();
+        for (a, b) in [(px.0, dx.0), (px.1, dx.1), (py.0, dy.0), (py.1, dy.1)] {
+            assert!((a - b).abs() < 1.5 * pixel, "drawn {a} m, CSV {b} m");
+            compared += 1;
+        }
+    }
+    eprintln!(
+        "{rows} rows, {bx:.3} and {:.3} px/m, {compared} extents compared",
+        -by
+    );
+    assert_eq!(compared, 8);
+}
+
+#[test]
+fn a_run_gives_the_papers_charts_and_the_physics_plant_adds_slip() {
+    let mut counted = 0;
+    for (world, charts) in [
+        (
+            "scooter_helix",
+            vec![
+                "(Figs. 8, 9)",
+                "|dR| against",
+                "(Fig. 10)",
+                "Steering angles",
+                "Steering rates",
+                "(Fig. 11)",
+            ],
+        ),
+        (
+            "scooter_push",
+            vec!["(Figs. 8, 9)", "(Fig. 10)", "Lateral slip"],
+        ),
+        (
+            "jib_circle",
+            vec!["(Figs. 8, 9)", "|dR| against", "Steering angles"],
+        ),
+    ] {
+        let svg = tmp(&format!("plot_{world}.svg"));
+        let o = cobot(&["run", world, "--plot", svg.to_str().unwrap(), "--quiet"]);
+        assert!(o.status.success(), "{}", text(&o));
+        let s = std::fs::read_to_string(&svg).unwrap();
+        for c in charts {
+            assert!(s.contains(c), "{world}: no chart {c}");
+            counted += 1;
+        }
+        // The temporary CSV the figure was drawn from is gone.
+        assert!(!svg.with_extension("svg.csv").exists());
+        let has_slip = s.contains("Lateral slip");
+        assert_eq!(has_slip, world == "scooter_push", "{world}");
+        // The task path in (x, y, theta) where the heading turns: the helix, not
+        // scooter_push's translation round its circle.
+        assert_eq!(s.contains("(Fig. 11)"), world == "scooter_helix", "{world}");
+    }
+    assert_eq!(counted, 12);
+}
+
+#[test]
+fn a_sweep_plots_each_metric_against_the_varied_value_one_line_per_other_value() {
+    let (csv, svg) = (tmp("plot_sweep.csv"), tmp("plot_sweep.svg"));
+    let o = cobot(&[
+        "sweep",
+        "jib_line",
+        "--vary",
+        "model.rho=0.9:1.1:5",
+        "--vary",
+        "controller.lambda=[1.5, 2]",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (s, l) = plot_panel(&csv, &svg, "settling_pathlength");
+    for name in [
+        "controller.lambda = 1.5",
+        "controller.lambda = 2",
+        "model.rho",
+    ] {
+        assert!(l.iter().any(|t| t.body == name), "no label {name}");
+    }
+    let [rho, lambda, settle] = &csv_columns(
+        &csv,
+        &["model.rho", "controller.lambda", "settling_pathlength"],
+    )[..] else {
+        unreachable!()
+    };
+    let (ax, bx, _) = axis(&l, true);
+    let (ay, by, _) = axis(&l, false);
+    let lines = polylines(&s);
+    let mut compared = 0;
+    for (k, value) in [1.5, 2.0].iter().enumerate() {
+        let drawn = series(&lines, &hex(cobot::figures::colour(k, false)));
+        assert_eq!(drawn.len(), 1);
+        let cases: Vec<(f64, f64)> = (0..rho.len())
+            .filter(|&i| lambda[i] == *value)
+            .map(|i| (rho[i], settle[i]))
+            .collect();
+        assert_eq!((drawn[0].len(), cases.len()), (5, 5));
+        // Each case's point, in order of rho, to a pixel.
+        for (p, c) in drawn[0].iter().zip(&cases) {
+            assert!((p.0 - (ax + bx * c.0)).abs() <= 1.5, "{p:?} {c:?}");
+            assert!((p.1 - (ay + by * c.1)).abs() <= 1.5, "{p:?} {c:?}");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 10);
+    // A metric the sweep did not change has no chart.
+    let o = cobot(&[
+        "plot",
+        csv.to_str().unwrap(),
+        "-o",
+        svg.to_str().unwrap(),
+        "--panel",
+        "skids",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("no chart `skids`"), "{}", text(&o));
+}
+
+#[test]
+fn bad_input_to_plot_is_refused_with_nothing_written() {
+    let good = tmp("plot_good.csv");
+    let o = cobot(&[
+        "run",
+        "jib_line",
+        "--csv",
+        good.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success());
+    let broken = tmp("plot_broken.csv");
+    let mut t = std::fs::read_to_string(&good).unwrap();
+    t.push_str("1,2,zz\n");
+    std::fs::write(&broken, &t).unwrap();
+    let lines = t.lines().count();
+    let out = tmp("plot_never.svg");
+    let mut refused = 0;
+    for (args, says) in [
+        (
+            vec!["plot", "/nonexistent/run.csv", "-o"],
+            "/nonexistent/run.csv: cannot read".to_string(),
+        ),
+        (
+            vec!["plot", broken.to_str().unwrap(), "-o"],
+            format!("plot_broken.csv:{lines}:"),
+        ),
+        (
+            vec!["plot", good.to_str().unwrap(), "--panel", "nope", "-o"],
+            "no chart `nope`".into(),
+        ),
+    ] {
+        let mut a = args.clone();
+        a.push(out.to_str().unwrap());
+        let o = cobot(&a);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(&says), "{says}: {}", text(&o));
+        assert!(!out.exists() && !out.with_extension("svg.partial").exists());
+        refused += 1;
+    }
+    // Only SVG, checked before a run starts.
+    let png = tmp("plot_fig.png");
+    for args in [
+        vec!["plot", good.to_str().unwrap(), "-o", png.to_str().unwrap()],
+        vec!["run", "jib_line", "--plot", png.to_str().unwrap()],
+    ] {
+        let o = cobot(&args);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains("figures are SVG"), "{}", text(&o));
+        assert!(!png.exists());
+        refused += 1;
+    }
+    assert_eq!(refused, 5);
+}

@@ -57,6 +57,16 @@ pub enum Command {
     /// List the bundled worlds.
     #[command(after_help = "Example:\n  cobot worlds")]
     Worlds,
+    /// Every world field: what the parser takes (asked of the parser itself), its
+    /// default, and its rule, unit and meaning from docs/worlds.md.
+    #[command(
+        after_help = "Examples:\n  cobot schema\n  cobot schema --json\n  cobot schema | grep -A4 '^operator'"
+    )]
+    Schema {
+        /// One JSON array of the fields.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run a world many times with fields varied, in parallel; one row per case.
     #[command(
         after_help = "Examples:\n  cobot sweep scooter_helix --vary model.wheels.0.x=0.24:0.26:5 --csv wheels.csv\n  cobot sweep jib_line --set \"path.point=[0.0, -1.0]\" --vary model.rho=uniform:0.9:1.1 --samples 32 --seed 1\n  cobot sweep jib_line --vary \"controller.lambda=[1, 2, 4]\" --vary model.rho=normal:1:0.05 --samples 64 --design lhs\n  cobot sweep scooter_helix --vary controller.lambda=log:0.5:8:9 --shard 0/4 --csv part0.csv\n  cobot sweep scooter_helix --vary controller.lambda=log:0.5:8:9 --case 3 --save case3.rrd"
@@ -161,6 +171,15 @@ pub fn main() -> ExitCode {
         } => plot::plot(&csv, &out, panel.as_deref(), title.as_deref()),
         Command::Check { worlds, set } => check(&worlds, &set),
         Command::Info { world, set, json } => info(&world, &set, json),
+        Command::Schema { json } => {
+            let entries = cobot::world::fields::schema();
+            if json {
+                println!("{}", serde_json::to_string(&entries).unwrap_or_default());
+            } else {
+                print!("{}", cobot::world::fields::print(&entries));
+            }
+            ExitCode::SUCCESS
+        }
         Command::Worlds => {
             for (name, text) in BUNDLED {
                 let desc = text

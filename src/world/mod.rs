@@ -5,6 +5,7 @@ pub mod build;
 pub mod bundled;
 mod check;
 mod cobots;
+pub mod fields;
 mod fixtures;
 pub mod info;
 mod locate;

@@ -68,6 +68,22 @@ fn wall_push<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
         "{name}: released {:.3} s after the force turned",
         t_off - t_in
     );
+    // The release event carries that delay, as the summary reports it.
+    let delays: Vec<f64> = sink
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Switch { release_delay, .. } => *release_delay,
+            _ => None,
+        })
+        .collect();
+    assert_eq!(delays.len(), 1, "{name}: {delays:?}");
+    assert!(
+        (delays[0] - (t_off - t_in)).abs() < 1.5e-3,
+        "{name}: the event says {} s, the rows {} s",
+        delays[0],
+        t_off - t_in
+    );
     let at = |t: f64| rows.iter().find(|r| r.time >= t - 1e-9).unwrap();
     let (gap0, gap1) = (
         wall_y - at(t_off).config[1],

@@ -425,6 +425,12 @@ pub fn table(s: &Summary) -> String {
     }
     if s.switches > 0 || s.max_penetration > 0.0 {
         line("fixture switches", s.switches.to_string());
+        if let (Some(mean), Some(max)) = (s.mean_release_delay, s.max_release_delay) {
+            line(
+                "wall releases, delay mean / max [s]",
+                format!("{}, {mean:.3} / {max:.3}", s.wall_releases),
+            );
+        }
         line(
             "deepest into a wall [m]",
             format!("{:.3e}", s.max_penetration),

@@ -62,8 +62,9 @@ pub enum Why {
     /// The chassis point came within `distance` (m, negative inside) of a wall while
     /// moving into it.
     Reached { distance: f64 },
-    /// The handle force points back into the allowed side by `force` N.
-    Released { force: f64 },
+    /// The handle force points back into the allowed side by `force` N, `after` s
+    /// after the sensed force first turned that way.
+    Released { force: f64, after: f64 },
     /// Within `distance` of a guide with `|T . T_p| = alignment`.
     Captured { distance: f64, alignment: f64 },
     /// The force across the guide, N, exceeded its release threshold.
@@ -79,9 +80,10 @@ impl fmt::Display for Why {
             Why::Reached { distance } => {
                 write!(f, "reached the wall ({:.1} mm from it)", distance * 1e3)
             }
-            Why::Released { force } => write!(
+            Why::Released { force, after } => write!(
                 f,
-                "the handle force points back into the allowed side ({force:.2} N)"
+                "the handle force points back into the allowed side ({force:.2} N, {:.0} ms after it turned)",
+                after * 1e3
             ),
             Why::Captured {
                 distance,

@@ -58,6 +58,7 @@ pub struct Metrics {
     last_dt: f64,
     min_margin: f64,
     energy_in: f64,
+    release_delays: (usize, f64, f64),
     person: Option<PersonAccumulator>,
     pub events: Vec<EventCount>,
 }
@@ -158,6 +159,11 @@ pub struct Summary {
     pub max_penetration: f64,
     /// Virtual fixtures: the time spent in free mode, on a wall and on a guide, s.
     pub fixture_time: [f64; 3],
+    /// Virtual fixtures: walls released, and the mean and largest delay from the
+    /// sensed pull turning back into the allowed side to the release, s.
+    pub wall_releases: usize,
+    pub mean_release_delay: Option<f64>,
+    pub max_release_delay: Option<f64>,
     /// Real obstacles: times the cobot came into contact with one, the largest
     /// total contact force (N), and the least clearance to any (m; none without
     /// obstacles).
@@ -221,6 +227,7 @@ impl Metrics {
             last_dt: 0.0,
             min_margin: 0.0,
             energy_in: 0.0,
+            release_delays: (0, 0.0, 0.0),
             person: None,
             events: Vec::new(),
         }
@@ -269,6 +276,10 @@ impl Metrics {
             switches: self.count("switch"),
             max_penetration: self.max_penetration,
             fixture_time: self.fixture_steps.map(|n| n as f64 * self.last_dt),
+            wall_releases: self.release_delays.0,
+            mean_release_delay: (self.release_delays.0 > 0)
+                .then(|| self.release_delays.1 / self.release_delays.0 as f64),
+            max_release_delay: (self.release_delays.0 > 0).then_some(self.release_delays.2),
             contacts: self.count("contact"),
             max_contact_force: self.max_contact_force,
             min_clearance: self.min_clearance.is_finite().then_some(self.min_clearance),
@@ -432,6 +443,14 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
     }
 
     fn event(&mut self, event: &Event) -> std::io::Result<()> {
+        if let Event::Switch {
+            release_delay: Some(d),
+            ..
+        } = event
+        {
+            let r = &mut self.release_delays;
+            *r = (r.0 + 1, r.1 + d, r.2.max(*d));
+        }
         let kind = event.kind();
         match self.events.iter_mut().find(|c| c.kind == kind) {
             Some(c) => {

@@ -135,6 +135,10 @@ pub enum Event {
         from: String,
         to: String,
         why: String,
+        /// A wall's release: how long after the sensed pull first pointed back
+        /// into the allowed side, s.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        release_delay: Option<f64>,
     },
     /// The cobot touched an obstacle (`obstacles` now touching), or left the last.
     Contact {
@@ -227,6 +231,7 @@ impl fmt::Display for Event {
                 from,
                 to,
                 why,
+                ..
             } => write!(f, "t={time:.3}s {from} -> {to}: {why}"),
             Event::Contact { time, obstacles } => {
                 write!(

@@ -177,6 +177,10 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
                             from: from.to_string(),
                             to: to.to_string(),
                             why: why.to_string(),
+                            release_delay: match why {
+                                crate::control::Why::Released { after, .. } => Some(after),
+                                _ => None,
+                            },
                         },
                     })?;
                 }

@@ -24,6 +24,7 @@ pub fn switches<const N: usize, const C: usize>(
                 from,
                 to,
                 why,
+                ..
             } => Some((*time, from.clone(), to.clone(), why.clone())),
             _ => None,
         })

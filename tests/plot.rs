@@ -340,17 +340,63 @@ fn bad_input_to_plot_is_refused_with_nothing_written() {
         assert!(!out.exists() && !out.with_extension("svg.partial").exists());
         refused += 1;
     }
-    // Only SVG, checked before a run starts.
-    let png = tmp("plot_fig.png");
+    // SVG or PNG, checked before a run starts.
+    let pdf = tmp("plot_fig.pdf");
     for args in [
-        vec!["plot", good.to_str().unwrap(), "-o", png.to_str().unwrap()],
-        vec!["run", "jib_line", "--plot", png.to_str().unwrap()],
+        vec!["plot", good.to_str().unwrap(), "-o", pdf.to_str().unwrap()],
+        vec!["run", "jib_line", "--plot", pdf.to_str().unwrap()],
     ] {
         let o = cobot(&args);
         assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-        assert!(text(&o).contains("figures are SVG"), "{}", text(&o));
-        assert!(!png.exists());
+        assert!(
+            text(&o).contains("a figure is FIG.svg or FIG.png"),
+            "{}",
+            text(&o)
+        );
+        assert!(!pdf.exists());
         refused += 1;
     }
     assert_eq!(refused, 5);
+}
+
+#[test]
+fn a_png_figure_is_the_same_layout_drawn_in_pixels_and_the_same_bytes_twice() {
+    let (a, b) = (tmp("plot_a.png"), tmp("plot_b.png"));
+    for out in [&a, &b] {
+        let o = cobot(&[
+            "run",
+            "jib_line",
+            "--plot",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let bytes = std::fs::read(&a).unwrap();
+    assert_eq!(bytes, std::fs::read(&b).unwrap());
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    // Five charts, three to a row, as the SVG lays them out.
+    let (w, h) = cobot::figures::PANEL;
+    assert_eq!((info.width, info.height), (3 * w, 2 * h + 40));
+    let count = |c: (u8, u8, u8), x0: u32, x1: u32, y0: u32, y1: u32| {
+        let mut n = 0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = 3 * (y * info.width + x) as usize;
+                n += usize::from((pixels[i], pixels[i + 1], pixels[i + 2]) == c);
+            }
+        }
+        n
+    };
+    // The floor plan (the first chart) draws the traced path in its colour and
+    // the planned one in grey; the blank sixth place draws nothing.
+    let traced = count(cobot::figures::colour(1, true), 0, w, 40, 40 + h);
+    let planned = count(cobot::figures::colour(0, true), 0, w, 40, 40 + h);
+    let empty = count((255, 255, 255), 2 * w, 3 * w, 40 + h, 40 + 2 * h);
+    eprintln!("traced {traced} px, planned {planned} px, the empty place {empty} px white");
+    assert!(traced > 500 && planned > 100, "{traced} {planned}");
+    assert_eq!(empty as u32, w * h);
 }

@@ -84,7 +84,7 @@ pub enum Command {
         #[arg(required = true)]
         shards: Vec<PathBuf>,
     },
-    /// A static figure (SVG) of a run's CSV (the traced path over the planned one,
+    /// A static figure (SVG or PNG) of a run's CSV (the traced path over the planned one,
     /// |dR| and the error components against s, steering angles and rates, slip,
     /// the task path in (x, y, theta)) or of a sweep's (each metric against the
     /// varied value).
@@ -94,7 +94,7 @@ pub enum Command {
     Plot {
         /// A CSV written by `cobot run --csv` or `cobot sweep --csv`.
         csv: PathBuf,
-        /// The figure, FIG.svg.
+        /// The figure: FIG.svg or FIG.png.
         #[arg(short = 'o', long = "out", value_name = "FIG.svg")]
         out: PathBuf,
         /// Draw one chart only: floor, error, components, steering, rates, slip or
@@ -120,7 +120,7 @@ pub struct RunArgs {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
-    /// After the run, draw its figure (as `cobot plot`) to FIG.svg.
+    /// After the run, draw its figure (as `cobot plot`) to FIG.svg or FIG.png.
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
     /// Print nothing but errors.

@@ -1,5 +1,5 @@
-//! `cobot plot`, and `cobot run --plot`: a static figure from a run's or a
-//! sweep's CSV.
+//! `cobot plot`, and `cobot run --plot`: a static figure (SVG or PNG) from a
+//! run's or a sweep's CSV.
 
 use super::EXIT_BAD_INPUT;
 use std::path::Path;
@@ -15,15 +15,10 @@ pub fn plot(csv: &Path, out: &Path, panel: Option<&str>, title: Option<&str>) ->
     }
 }
 
-/// Checks the figure's file name before anything runs.
-pub(crate) fn check_figure_path(out: &Path) -> Result<(), String> {
-    match out.extension().and_then(|e| e.to_str()) {
-        Some(e) if e.eq_ignore_ascii_case("svg") => Ok(()),
-        _ => Err(format!(
-            "{}: figures are SVG (name it FIG.svg); for a PNG convert the SVG (rsvg-convert, a browser)",
-            out.display()
-        )),
-    }
+/// The figure's format, from its file name, checked before anything runs.
+pub(crate) fn check_figure_path(out: &Path) -> Result<cobot::figures::Format, String> {
+    cobot::figures::Format::of(out)
+        .ok_or_else(|| format!("{}: a figure is FIG.svg or FIG.png", out.display()))
 }
 
 /// Reads `csv`, draws its figure (or its one chart `panel`) and writes it to
@@ -34,17 +29,22 @@ pub(crate) fn write_figure(
     panel: Option<&str>,
     title: Option<&str>,
 ) -> Result<(), String> {
-    check_figure_path(out)?;
+    let format = check_figure_path(out)?;
     let table = cobot::figures::Table::read(csv)?;
     let title = title.map(str::to_string).unwrap_or_else(|| {
         csv.file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default()
     });
-    let svg = cobot::figures::figure(&table, &title, panel)
+    let bytes = cobot::figures::figure(&table, &title, panel, format)
         .map_err(|e| format!("{}: {e}", csv.display()))?;
-    let partial = out.with_extension("svg.partial");
-    std::fs::write(&partial, svg)
+    let partial = out.with_file_name(format!(
+        "{}.partial",
+        out.file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default()
+    ));
+    std::fs::write(&partial, bytes)
         .and_then(|_| std::fs::rename(&partial, out))
         .map_err(|e| {
             let _ = std::fs::remove_file(&partial);

@@ -29,10 +29,15 @@ pub fn run(args: &RunArgs) -> ExitCode {
     }
     // The figure is drawn from the run's CSV: a temporary one without --csv.
     let temporary = args.csv.is_none();
-    let csv = args
-        .csv
-        .clone()
-        .unwrap_or_else(|| figure.with_extension("svg.csv"));
+    let csv = args.csv.clone().unwrap_or_else(|| {
+        figure.with_file_name(format!(
+            "{}.csv",
+            figure
+                .file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default()
+        ))
+    });
     let with_csv = RunArgs {
         csv: Some(csv.clone()),
         plot: None,

@@ -1,5 +1,5 @@
-//! Static figures (SVG, with plotters) from a run's or a sweep's CSV: beside the
-//! recording, for papers and reports.
+//! Static figures (SVG or PNG, with plotters) from a run's or a sweep's CSV:
+//! beside the recording, for papers and reports.
 //!
 //! A run gives the traced path over the planned one in the floor plane (the
 //! paper's Figs. 8 and 9 on the jib), `|dR|` and the error components against the
@@ -392,23 +392,101 @@ const MARGIN: u32 = 10;
 const X_LABELS: u32 = 40;
 const Y_LABELS: u32 = 60;
 
+/// The figure's file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Svg,
+    Png,
+}
+
+impl Format {
+    /// By the file's extension (`.svg`, `.png`, any case).
+    pub fn of(path: &std::path::Path) -> Option<Format> {
+        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "svg" => Some(Format::Svg),
+            "png" => Some(Format::Png),
+            _ => None,
+        }
+    }
+}
+
+/// DejaVu Sans (its licence beside it): the text of every figure, so that the
+/// layout is the same on every machine and a PNG needs no system fonts.
+const FONT: &[u8] = include_bytes!("DejaVuSans.ttf");
+
+fn register_font() -> Result<(), String> {
+    static REGISTERED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+                .map_err(|_| "the embedded font does not load".to_string())
+        })
+        .clone()
+}
+
+/// The grid of a figure of `n` charts, `columns` to a row, and its size (pixels).
+fn layout(n: usize, columns: usize) -> (usize, usize, (u32, u32)) {
+    let columns = columns.clamp(1, n.max(1));
+    let rows = n.div_ceil(columns).max(1);
+    (
+        rows,
+        columns,
+        (PANEL.0 * columns as u32, PANEL.1 * rows as u32 + 40),
+    )
+}
+
+fn draw_all<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    charts: &[Chart],
+    title: &str,
+    grid: (usize, usize),
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing: {e}");
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
+    let areas = root.split_evenly(grid);
+    for (chart, area) in charts.iter().zip(areas.iter()) {
+        draw(chart, area).map_err(|m| format!("drawing {}: {m}", chart.name()))?;
+    }
+    root.present().map_err(e)
+}
+
 /// The charts as one SVG, `columns` to a row, under `title`.
 pub fn render(charts: &[Chart], title: &str, columns: usize) -> Result<String, String> {
-    let columns = columns.clamp(1, charts.len().max(1));
-    let rows = charts.len().div_ceil(columns).max(1);
-    let size = (PANEL.0 * columns as u32, PANEL.1 * rows as u32 + 40);
+    register_font()?;
+    let (rows, columns, size) = layout(charts.len(), columns);
     let mut out = String::new();
-    {
-        let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
-        let e = |e: DrawingAreaErrorKind<_>| format!("drawing: {e}");
-        root.fill(&WHITE).map_err(e)?;
-        let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
-        let areas = root.split_evenly((rows, columns));
-        for (chart, area) in charts.iter().zip(areas.iter()) {
-            draw(chart, area).map_err(|m| format!("drawing {}: {m}", chart.name()))?;
-        }
-        root.present().map_err(e)?;
-    }
+    draw_all(
+        SVGBackend::with_string(&mut out, size).into_drawing_area(),
+        charts,
+        title,
+        (rows, columns),
+    )?;
+    Ok(out)
+}
+
+/// The charts as one PNG (8-bit RGB), laid out as [`render`] does.
+pub fn render_png(charts: &[Chart], title: &str, columns: usize) -> Result<Vec<u8>, String> {
+    register_font()?;
+    let (rows, columns, (w, h)) = layout(charts.len(), columns);
+    let mut pixels = vec![0u8; w as usize * h as usize * 3];
+    draw_all(
+        BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area(),
+        charts,
+        title,
+        (rows, columns),
+    )?;
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder
+        .write_header()
+        .and_then(|mut wr| wr.write_image_data(&pixels))
+        .map_err(|e| format!("encoding the PNG: {e}"))?;
     Ok(out)
 }
 
@@ -571,8 +649,8 @@ pub fn tick(v: f64) -> String {
     }
 }
 
-/// The figure of a CSV (a run's or a sweep's), or of its one chart `panel`.
-pub fn figure(t: &Table, title: &str, panel: Option<&str>) -> Result<String, String> {
+/// The charts of a CSV (a run's or a sweep's), or its one chart `panel`.
+pub fn charts(t: &Table, panel: Option<&str>) -> Result<Vec<Chart>, String> {
     let mut charts = if t.sweep.is_some() {
         sweep_charts(t)?
     } else {
@@ -588,7 +666,23 @@ pub fn figure(t: &Table, title: &str, panel: Option<&str>) -> Result<String, Str
             ));
         }
     }
-    render(&charts, title, if charts.len() > 4 { 3 } else { 2 })
+    Ok(charts)
+}
+
+/// The figure of a CSV (a run's or a sweep's), or of its one chart `panel`, as
+/// the file's bytes.
+pub fn figure(
+    t: &Table,
+    title: &str,
+    panel: Option<&str>,
+    format: Format,
+) -> Result<Vec<u8>, String> {
+    let charts = charts(t, panel)?;
+    let columns = if charts.len() > 4 { 3 } else { 2 };
+    match format {
+        Format::Svg => render(&charts, title, columns).map(String::into_bytes),
+        Format::Png => render_png(&charts, title, columns),
+    }
 }
 
 #[cfg(test)]

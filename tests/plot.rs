@@ -400,3 +400,65 @@ fn a_png_figure_is_the_same_layout_drawn_in_pixels_and_the_same_bytes_twice() {
     assert!(traced > 500 && planned > 100, "{traced} {planned}");
     assert_eq!(empty as u32, w * h);
 }
+
+#[test]
+fn several_runs_draw_over_each_other_with_what_they_share_drawn_once() {
+    let (free, guide) = (tmp("free.csv"), tmp("guide.csv"));
+    for (world, csv) in [("study_free", &free), ("study_guide", &guide)] {
+        let o = cobot(&["run", world, "--csv", csv.to_str().unwrap(), "--quiet"]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let svg = tmp("plot_overlay.svg");
+    let o = cobot(&[
+        "plot",
+        free.to_str().unwrap(),
+        guide.to_str().unwrap(),
+        "-o",
+        svg.to_str().unwrap(),
+        "--panel",
+        "person",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = std::fs::read_to_string(&svg).unwrap();
+    let l = labels(&s);
+    // The same person means the same path: one intent, two handles.
+    for name in ["intent", "free: handle", "guide: handle"] {
+        assert!(l.iter().any(|t| t.body == name), "no label {name}");
+    }
+    assert!(!l.iter().any(|t| t.body.ends_with(": intent")));
+    let lines = polylines(&s);
+    let drawn = lines.iter().filter(|(_, p)| p.len() > 2).count();
+    assert_eq!(drawn, 3);
+    // The handles differ as the study says: the guide keeps the handle nearer the
+    // intended path.
+    let rms = |csv: &std::path::Path| {
+        let e = &csv_columns(csv, &["path_error"])[0];
+        (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt()
+    };
+    assert!(rms(&guide) < rms(&free), "{} {}", rms(&guide), rms(&free));
+    // A sweep's CSV is not drawn with a run's.
+    let sweep = tmp("plot_overlay_sweep.csv");
+    let o = cobot(&[
+        "sweep",
+        "jib_line",
+        "--vary",
+        "model.rho=[0.9, 1.0]",
+        "--csv",
+        sweep.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = cobot(&[
+        "plot",
+        free.to_str().unwrap(),
+        sweep.to_str().unwrap(),
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("a sweep's CSV is drawn alone"),
+        "{}",
+        text(&o)
+    );
+}

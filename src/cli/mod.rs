@@ -89,15 +89,17 @@ pub enum Command {
     /// the task path in (x, y, theta)) or of a sweep's (each metric against the
     /// varied value).
     #[command(
-        after_help = "Examples:\n  cobot run jib_line --csv jib.csv && cobot plot jib.csv -o jib.svg\n  cobot plot helix.csv -o fig10.svg --panel components\n  cobot sweep jib_line --vary model.rho=0.9:1.1:9 --csv rho.csv && cobot plot rho.csv -o rho.svg"
+        after_help = "Examples:\n  cobot run jib_line --csv jib.csv && cobot plot jib.csv -o jib.svg\n  cobot plot free.csv guide.csv walls.csv -o study.png --panel person\n  cobot plot helix.csv -o fig10.svg --panel components\n  cobot sweep jib_line --vary model.rho=0.9:1.1:9 --csv rho.csv && cobot plot rho.csv -o rho.svg"
     )]
     Plot {
-        /// A CSV written by `cobot run --csv` or `cobot sweep --csv`.
-        csv: PathBuf,
+        /// A CSV written by `cobot run --csv` or `cobot sweep --csv`; several runs'
+        /// CSVs draw over each other, each series named by its file.
+        #[arg(required = true)]
+        csv: Vec<PathBuf>,
         /// The figure: FIG.svg or FIG.png.
         #[arg(short = 'o', long = "out", value_name = "FIG.svg")]
         out: PathBuf,
-        /// Draw one chart only: floor, error, components, steering, rates, slip or
+        /// Draw one chart only: floor, error, components, person, steering, rates, slip or
         /// task for a run; a metric's name for a sweep.
         #[arg(long)]
         panel: Option<String>,

@@ -5,8 +5,13 @@ use super::EXIT_BAD_INPUT;
 use std::path::Path;
 use std::process::ExitCode;
 
-pub fn plot(csv: &Path, out: &Path, panel: Option<&str>, title: Option<&str>) -> ExitCode {
-    match write_figure(csv, out, panel, title) {
+pub fn plot(
+    csvs: &[std::path::PathBuf],
+    out: &Path,
+    panel: Option<&str>,
+    title: Option<&str>,
+) -> ExitCode {
+    match write_figure(csvs, out, panel, title) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{e}");
@@ -21,23 +26,38 @@ pub(crate) fn check_figure_path(out: &Path) -> Result<cobot::figures::Format, St
         .ok_or_else(|| format!("{}: a figure is FIG.svg or FIG.png", out.display()))
 }
 
-/// Reads `csv`, draws its figure (or its one chart `panel`) and writes it to
-/// `out`, whole or not at all.
+/// Reads the CSVs, draws their figure (one run's or sweep's, or several runs'
+/// over each other; or its one chart `panel`) and writes it to `out`, whole or
+/// not at all.
 pub(crate) fn write_figure(
-    csv: &Path,
+    csvs: &[std::path::PathBuf],
     out: &Path,
     panel: Option<&str>,
     title: Option<&str>,
 ) -> Result<(), String> {
     let format = check_figure_path(out)?;
-    let table = cobot::figures::Table::read(csv)?;
-    let title = title.map(str::to_string).unwrap_or_else(|| {
-        csv.file_name()
+    let stem = |p: &Path| {
+        p.file_stem()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default()
+    };
+    let mut runs = Vec::with_capacity(csvs.len());
+    for csv in csvs {
+        runs.push((stem(csv), cobot::figures::Table::read(csv)?));
+    }
+    let title = title.map(str::to_string).unwrap_or_else(|| {
+        csvs.iter()
+            .filter_map(|c| c.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .collect::<Vec<_>>()
+            .join(", ")
     });
-    let bytes = cobot::figures::figure(&table, &title, panel, format)
-        .map_err(|e| format!("{}: {e}", csv.display()))?;
+    let named = match csvs {
+        [one] => one.display().to_string(),
+        _ => "the runs".to_string(),
+    };
+    let bytes = cobot::figures::figure(&runs, &title, panel, format)
+        .map_err(|e| format!("{named}: {e}"))?;
     let partial = out.with_file_name(format!(
         "{}.partial",
         out.file_name()

@@ -45,7 +45,9 @@ pub fn run(args: &RunArgs) -> ExitCode {
     };
     let code = run_only(&with_csv);
     if csv.exists() {
-        if let Err(e) = super::plot::write_figure(&csv, figure, None, Some(&args.world)) {
+        if let Err(e) =
+            super::plot::write_figure(std::slice::from_ref(&csv), figure, None, Some(&args.world))
+        {
             eprintln!("--plot: {e}");
         }
         if temporary {

@@ -216,6 +216,23 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
         equal: false,
         marks: false,
     });
+    // A person who reacts: where the hand meant to go against where it went.
+    if let (Some(hx), Some(hy), Some(ix), Some(iy)) = (
+        t.column("hand_x"),
+        t.column("hand_y"),
+        t.column("intent_x"),
+        t.column("intent_y"),
+    ) {
+        charts.push(Chart::Plane {
+            name: "person".into(),
+            title: "The person's intended path and the handle's".into(),
+            x_label: "x [m]".into(),
+            y_label: "y [m]".into(),
+            series: vec![series("intent", ix, iy), series("handle", hx, hy)],
+            equal: true,
+            marks: false,
+        });
+    }
     for (name, prefix, title, unit) in [
         ("steering", "phi_", "Steering angles", "rad"),
         ("rates", "phi_rate_", "Steering rates, commanded", "rad/s"),
@@ -446,7 +463,10 @@ where
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing: {e}");
     root.fill(&WHITE).map_err(e)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
+    // A title fits the figure's width (about 0.55 em a character).
+    let width = root.dim_in_pixel().0 as f64;
+    let size = 22.0f64.min(width / (0.55 * title.chars().count().max(1) as f64));
+    let root = root.titled(title, ("sans-serif", size)).map_err(e)?;
     let areas = root.split_evenly(grid);
     for (chart, area) in charts.iter().zip(areas.iter()) {
         draw(chart, area).map_err(|m| format!("drawing {}: {m}", chart.name()))?;
@@ -669,15 +689,70 @@ pub fn charts(t: &Table, panel: Option<&str>) -> Result<Vec<Chart>, String> {
     Ok(charts)
 }
 
-/// The figure of a CSV (a run's or a sweep's), or of its one chart `panel`, as
-/// the file's bytes.
+/// The charts of several runs' CSVs over each other: each chart of the first run,
+/// with the same chart of every other run added to it, its series named by the
+/// run (`label: series`). A chart one of them lacks is drawn from those that
+/// have it.
+pub fn overlay(runs: &[(String, Table)], panel: Option<&str>) -> Result<Vec<Chart>, String> {
+    let mut merged: Vec<Chart> = Vec::new();
+    for (label, t) in runs {
+        if t.sweep.is_some() {
+            return Err(format!("{label}: a sweep's CSV is drawn alone"));
+        }
+        for chart in charts(t, panel).map_err(|e| format!("{label}: {e}"))? {
+            let Chart::Plane { name, series, .. } = &chart else {
+                // The task path in (x, y, theta): the first run's.
+                if !merged.iter().any(|c| c.name() == chart.name()) {
+                    merged.push(chart);
+                }
+                continue;
+            };
+            let named: Vec<Series> = series
+                .iter()
+                .map(|s| Series {
+                    name: format!("{label}: {}", s.name),
+                    points: s.points.clone(),
+                })
+                .collect();
+            match merged.iter_mut().find(|c| c.name() == name) {
+                Some(Chart::Plane { series: all, .. }) => {
+                    for (s, mut n) in series.iter().zip(named) {
+                        // A series every run shares (the same intent, the same
+                        // planned path) is drawn once, under its own name.
+                        match all.iter_mut().find(|a| a.points == n.points) {
+                            Some(a) => a.name = s.name.clone(),
+                            None => {
+                                n.points.shrink_to_fit();
+                                all.push(n);
+                            }
+                        }
+                    }
+                }
+                _ => {
+                    let mut chart = chart.clone();
+                    if let Chart::Plane { series, .. } = &mut chart {
+                        *series = named;
+                    }
+                    merged.push(chart);
+                }
+            }
+        }
+    }
+    Ok(merged)
+}
+
+/// The figure of one CSV (a run's or a sweep's) or of several runs' over each
+/// other, or of its one chart `panel`, as the file's bytes.
 pub fn figure(
-    t: &Table,
+    runs: &[(String, Table)],
     title: &str,
     panel: Option<&str>,
     format: Format,
 ) -> Result<Vec<u8>, String> {
-    let charts = charts(t, panel)?;
+    let charts = match runs {
+        [(_, t)] => charts(t, panel)?,
+        _ => overlay(runs, panel)?,
+    };
     let columns = if charts.len() > 4 { 3 } else { 2 };
     match format {
         Format::Svg => render(&charts, title, columns).map(String::into_bytes),

@@ -53,14 +53,18 @@ fn run_world_text(text: &str, name: &str) -> (Decoded, std::path::PathBuf) {
     (decode(&rrd), csv)
 }
 
-/// An entity's temporal 3-vectors of one component, a batch per row.
-fn vectors(d: &Decoded, entity: &str, component: &'static str) -> Vec<Vec<[f32; 3]>> {
+/// An entity's temporal D-vectors of one component, a batch per row.
+fn vectors<const D: usize>(
+    d: &Decoded,
+    entity: &str,
+    component: &'static str,
+) -> Vec<Vec<[f32; D]>> {
     let id = re_chunk::ComponentIdentifier::from_static_str(component);
     d.chunks[entity]
         .iter()
         .filter(|c| !c.is_static())
         .flat_map(|c| {
-            c.iter_slices::<[f32; 3]>(id)
+            c.iter_slices::<[f32; D]>(id)
                 .map(|s| s.to_vec())
                 .collect::<Vec<_>>()
         })
@@ -487,8 +491,8 @@ fn a_run_against_an_obstacle_marks_its_contacts_on_the_floor() {
         .count();
     assert!(touching > 1000, "{touching} rows touching");
     // The marks sit on the box's face (y = 0.5), one every floor row while touching.
-    let marks = vectors(&d, "/floor/contacts", "Points3D:positions");
-    let marked: Vec<&[f32; 3]> = marks.iter().flatten().collect();
+    let marks = vectors::<2>(&d, "/floor/contacts", "Points2D:positions");
+    let marked: Vec<&[f32; 2]> = marks.iter().flatten().collect();
     assert!(marks.iter().all(|m| m.len() <= 1));
     assert!(
         marked.len().abs_diff(touching / 10) <= 2,
@@ -511,7 +515,7 @@ fn an_obstacle_that_moves_is_drawn_where_it_is() {
     // at every floor row.
     assert!(rows("/floor/obstacles/0", false) >= 1);
     assert_eq!(rows("/floor/obstacles/0", true), rows("/floor/cart", true));
-    let last = vectors(&d, "/floor/obstacles/0", "Transform3D:translation")
+    let last = vectors::<3>(&d, "/floor/obstacles/0", "Transform3D:translation")
         .into_iter()
         .filter_map(|s| s.first().copied())
         .next_back()
@@ -585,8 +589,67 @@ fn a_person_who_reacts_is_recorded_with_the_intent_beside_the_handle() {
     assert_eq!(compared, 3 * 7001);
     // The intended path is drawn once; the intended hand moves on the floor.
     assert!(rows_of(&d, "/floor/intent/path", false) >= 1);
-    let intent = vectors(&d, "/floor/intent", "Points3D:positions");
+    let intent = vectors::<2>(&d, "/floor/intent", "Points2D:positions");
     assert_eq!(intent.len(), rows_of(&d, "/floor/chassis", true));
     let last = intent.last().unwrap()[0];
     assert_eq!((last[0], last[1]), (3.0, 0.0));
+}
+
+#[test]
+fn the_floor_plan_is_2d_in_metres_flipped_to_read_y_up() {
+    let (rrd, csv) = run_saved("scooter_wall", "plan");
+    let d = decode(&rrd);
+    // `floor` carries the flip of y (the 2D view draws y downward).
+    let id = re_chunk::ComponentIdentifier::from_static_str("Transform3D:scale");
+    let scales: Vec<[f32; 3]> = d.chunks["/floor"]
+        .iter()
+        .filter(|c| c.is_static())
+        .flat_map(|c| {
+            c.iter_slices::<[f32; 3]>(id)
+                .flat_map(|s| s.to_vec())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert_eq!(scales, vec![[1.0, -1.0, 1.0]]);
+    // The traced path and the planned path where the reference went, 2D, in metres:
+    // the last strip ends where the CSV's last row is.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let strips = re_chunk::ComponentIdentifier::from_static_str("LineStrips2D:strips");
+    let mut compared = 0;
+    for (entity, x, y) in [
+        ("/floor/traced", "x", "y"),
+        ("/floor/planned", "ref_x", "ref_y"),
+    ] {
+        let end: Vec<[f32; 2]> = d.chunks[entity]
+            .iter()
+            .filter(|c| !c.is_static())
+            .flat_map(|c| {
+                c.iter_component::<rerun::components::LineStrip2D>(strips)
+                    .flat_map(|row| {
+                        row.iter()
+                            .map(|l| l.0.iter().map(|v| v.0).collect())
+                            .collect::<Vec<Vec<[f32; 2]>>>()
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .last()
+            .unwrap_or_else(|| panic!("no strip in {entity}"));
+        let p = end.last().unwrap();
+        let want = [last[col(x)] as f32, last[col(y)] as f32];
+        assert!(
+            (p[0] - want[0]).abs() < 2e-3 && (p[1] - want[1]).abs() < 2e-3,
+            "{entity}: {p:?} against {want:?}"
+        );
+        compared += 1;
+    }
+    assert_eq!(compared, 2);
 }

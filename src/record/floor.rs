@@ -1,5 +1,7 @@
-//! The floor view: the cobot posed in the floor plane (its body from the
-//! architecture), the handle force, and the fixtures' outlines.
+//! The floor plan: the cobot posed in the floor plane (its body from the
+//! architecture), the handle force, the fixtures' and obstacles' outlines and the
+//! paths, as 2D entities under `floor`, in metres. The viewer's 2D view draws y
+//! downward; `floor` carries a flip of y, so the plan reads y up.
 
 use super::{Body, RerunSink};
 use crate::sim::StepRow;
@@ -12,37 +14,37 @@ pub(super) struct FloorRows {
     times: Vec<f64>,
     translations: Vec<[f32; 3]>,
     angles: Vec<f32>,
-    wheel_origins: Vec<[f32; 3]>,
-    wheel_vectors: Vec<[f32; 3]>,
-    booms: Vec<[[f32; 3]; 2]>,
-    force_origins: Vec<[f32; 3]>,
-    force_vectors: Vec<[f32; 3]>,
+    wheel_origins: Vec<[f32; 2]>,
+    wheel_vectors: Vec<[f32; 2]>,
+    booms: Vec<[[f32; 2]; 2]>,
+    force_origins: Vec<[f32; 2]>,
+    force_vectors: Vec<[f32; 2]>,
     /// A payload's centre, and the line from the cobot's point to it (a rope).
-    payloads: Vec<[f32; 3]>,
-    ropes: Vec<[[f32; 3]; 2]>,
+    payloads: Vec<[f32; 2]>,
+    ropes: Vec<[[f32; 2]; 2]>,
     /// The strongest contact with an obstacle at each row (none or one).
-    contacts: Vec<[f32; 3]>,
+    contacts: Vec<[f32; 2]>,
     contact_counts: Vec<usize>,
     /// The obstacles that move: each row's rigid motion from where they started.
     moved: Vec<crate::plant::Moved>,
     /// Where a person who reacts means the hand to be.
-    intents: Vec<[f32; 3]>,
+    intents: Vec<[f32; 2]>,
 }
 
 impl<const N: usize, const C: usize> RerunSink<N, C> {
     /// Draws the real obstacles on the floor, once, in grey.
     pub fn draw_obstacles(&self, outlines: &[Vec<[f64; 2]>]) -> rerun::RecordingStreamResult<()> {
         for (i, o) in outlines.iter().enumerate() {
-            let strip: Vec<[f32; 3]> = o.iter().map(|q| [q[0] as f32, q[1] as f32, 0.0]).collect();
+            let strip: Vec<[f32; 2]> = o.iter().map(|q| [q[0] as f32, q[1] as f32]).collect();
             self.rec.log_static(
                 format!("floor/obstacles/{i}"),
-                &rerun::LineStrips3D::new([strip])
+                &rerun::LineStrips2D::new([strip])
                     .with_colors([rerun::Color::from_rgb(150, 150, 150)]),
             )?;
         }
         self.rec.log_static(
             "floor/contacts",
-            &rerun::Points3D::update_fields()
+            &rerun::Points2D::update_fields()
                 .with_colors([rerun::Color::from_rgb(230, 40, 40)])
                 .with_radii([0.02]),
         )?;
@@ -57,20 +59,20 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
     ) -> rerun::RecordingStreamResult<()> {
         let strip = |p: &Vec<[f64; 2]>| {
             p.iter()
-                .map(|q| [q[0] as f32, q[1] as f32, 0.0])
-                .collect::<Vec<[f32; 3]>>()
+                .map(|q| [q[0] as f32, q[1] as f32])
+                .collect::<Vec<[f32; 2]>>()
         };
         for (i, w) in walls.iter().enumerate() {
             self.rec.log_static(
                 format!("floor/fixtures/walls/{i}"),
-                &rerun::LineStrips3D::new([strip(w)])
+                &rerun::LineStrips2D::new([strip(w)])
                     .with_colors([rerun::Color::from_rgb(220, 60, 60)]),
             )?;
         }
         for (i, g) in guides.iter().enumerate() {
             self.rec.log_static(
                 format!("floor/fixtures/guides/{i}"),
-                &rerun::LineStrips3D::new([strip(g)])
+                &rerun::LineStrips2D::new([strip(g)])
                     .with_colors([rerun::Color::from_rgb(60, 180, 90)]),
             )?;
         }
@@ -96,17 +98,14 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                     f.wheel_origins.push([
                         (c[0] + co * w[0] - s * w[1]) as f32,
                         (c[1] + s * w[0] + co * w[1]) as f32,
-                        0.0,
                     ]);
-                    f.wheel_vectors.push([
-                        (0.08 * phi.cos()) as f32,
-                        (0.08 * phi.sin()) as f32,
-                        0.0,
-                    ]);
+                    f.wheel_vectors
+                        .push([(0.08 * phi.cos()) as f32, (0.08 * phi.sin()) as f32]);
                 }
             }
             Body::Boom { pivot } => {
-                f.booms.push([[pivot[0] as f32, pivot[1] as f32, 0.0], at]);
+                f.booms
+                    .push([[pivot[0] as f32, pivot[1] as f32], [at[0], at[1]]]);
                 f.translations.push(at);
             }
             Body::Point => f.translations.push(at),
@@ -114,24 +113,24 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         f.moved.push(row.plant.moved);
         match row.plant.contact_point {
             Some(p) => {
-                f.contacts.push([p[0] as f32, p[1] as f32, 0.0]);
+                f.contacts.push([p[0] as f32, p[1] as f32]);
                 f.contact_counts.push(1);
             }
             None => f.contact_counts.push(0),
         }
         if let Some(p) = row.plant.payload_position {
-            let p = [p[0] as f32, p[1] as f32, p[2] as f32];
+            let p = [p[0] as f32, p[1] as f32];
             f.payloads.push(p);
-            f.ropes.push([at, p]);
+            f.ropes.push([[at[0], at[1]], p]);
         }
         if self.person {
             let i = row.hand.intent;
-            f.intents.push([i[0] as f32, i[1] as f32, 0.0]);
+            f.intents.push([i[0] as f32, i[1] as f32]);
         }
         let w = &row.plant.wrench;
-        f.force_origins.push(at);
+        f.force_origins.push([at[0], at[1]]);
         f.force_vectors
-            .push([(0.01 * w[0]) as f32, (0.01 * w[1]) as f32, 0.0]);
+            .push([(0.01 * w[0]) as f32, (0.01 * w[1]) as f32]);
     }
 
     pub(super) fn flush_floor(&mut self) -> rerun::RecordingStreamResult<()> {
@@ -164,7 +163,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 rec.send_columns(
                     "floor/wheels",
                     index(),
-                    rerun::Arrows3D::update_fields()
+                    rerun::Arrows2D::update_fields()
                         .with_vectors(f.wheel_vectors.iter().copied())
                         .with_origins(f.wheel_origins.iter().copied())
                         .columns(std::iter::repeat_n(per, n))?,
@@ -174,15 +173,15 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 rec.send_columns(
                     "floor/boom",
                     index(),
-                    rerun::LineStrips3D::update_fields()
+                    rerun::LineStrips2D::update_fields()
                         .with_strips(f.booms.iter().copied())
                         .columns_of_unit_batches()?,
                 )?;
                 rec.send_columns(
                     "floor/cart",
                     index(),
-                    rerun::Points3D::update_fields()
-                        .with_positions(f.translations.iter().copied())
+                    rerun::Points2D::update_fields()
+                        .with_positions(f.translations.iter().map(|t| [t[0], t[1]]))
                         .columns_of_unit_batches()?,
                 )?;
             }
@@ -190,8 +189,8 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 rec.send_columns(
                     "floor/cobot",
                     index(),
-                    rerun::Points3D::update_fields()
-                        .with_positions(f.translations.iter().copied())
+                    rerun::Points2D::update_fields()
+                        .with_positions(f.translations.iter().map(|t| [t[0], t[1]]))
                         .columns_of_unit_batches()?,
                 )?;
             }
@@ -225,7 +224,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             rec.send_columns(
                 "floor/contacts",
                 index(),
-                rerun::Points3D::update_fields()
+                rerun::Points2D::update_fields()
                     .with_positions(f.contacts.iter().copied())
                     .columns(f.contact_counts.iter().copied())?,
             )?;
@@ -234,7 +233,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             rec.send_columns(
                 "floor/payload",
                 index(),
-                rerun::Points3D::update_fields()
+                rerun::Points2D::update_fields()
                     .with_positions(f.payloads.iter().copied())
                     .columns_of_unit_batches()?,
             )?;
@@ -242,7 +241,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 rec.send_columns(
                     "floor/payload/rope",
                     index(),
-                    rerun::LineStrips3D::update_fields()
+                    rerun::LineStrips2D::update_fields()
                         .with_strips(f.ropes.iter().copied())
                         .columns_of_unit_batches()?,
                 )?;
@@ -252,7 +251,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             rec.send_columns(
                 "floor/intent",
                 index(),
-                rerun::Points3D::update_fields()
+                rerun::Points2D::update_fields()
                     .with_positions(f.intents.iter().copied())
                     .columns_of_unit_batches()?,
             )?;
@@ -261,7 +260,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             rec.send_columns(
                 "floor/handle_force",
                 index(),
-                rerun::Arrows3D::update_fields()
+                rerun::Arrows2D::update_fields()
                     .with_vectors(f.force_vectors.iter().copied())
                     .with_origins(f.force_origins.iter().copied())
                     .columns_of_unit_batches()?,

@@ -7,8 +7,10 @@
 //! - `world/file`, `world/settings`: the world file and the run's settings (static documents)
 //! - `task/planned`: the planned path (static strip); `task/traced`: the path traced;
 //!   `task/R`, `task/R_p`: the configuration and the reference point, per step
-//! - `floor/...`: the cobot in the floor plane (Scooter's chassis and wheels, or the
-//!   jib's boom and cart) and `floor/handle_force`
+//! - `floor/...`: the floor plan, 2D in metres (y flipped up by `floor`'s own
+//!   transform): the cobot (Scooter's chassis and wheels, or the jib's boom and
+//!   cart), `floor/handle_force`, `floor/traced` and `floor/planned` (the path and
+//!   the planned path where the reference went)
 //! - plots, one entity per group with one named series per scalar:
 //!   `plots/error` (each coordinate of dR, then its norm), `plots/path` (s_p, s_p',
 //!   speed), `plots/steering/phi`, `plots/steering/rate` (commanded),
@@ -53,8 +55,10 @@ pub struct RerunSink<const N: usize, const C: usize> {
     series: Vec<Group<N, C>>,
     r: Vec<[f32; 3]>,
     rp: Vec<[f32; 3]>,
-    traced: Vec<[f32; 3]>,
-    trace_spacing: f32,
+    traced: Trace<3>,
+    /// The reference point's path in the floor plan: the planned path where the
+    /// run went (framing the plan on the motion, not on the whole path).
+    reference: Trace<2>,
     floor_rows: FloorRows,
     /// A person who reacts: the floor shows the intended hand position.
     person: bool,
@@ -103,15 +107,16 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             "task/planned",
             &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_rgb(120, 120, 120)]),
         )?;
+        // The floor plan is 2D, in metres; the 2D view draws y downward, so the plan
+        // is flipped to read y up.
+        rec.log_static("floor", &rerun::Transform3D::from_scale([1.0, -1.0, 1.0]))?;
         if let Body::Chassis { outline } = &body {
-            let mut outline: Vec<[f32; 3]> = outline
-                .iter()
-                .map(|w| [w[0] as f32, w[1] as f32, 0.0])
-                .collect();
+            let mut outline: Vec<[f32; 2]> =
+                outline.iter().map(|w| [w[0] as f32, w[1] as f32]).collect();
             outline.push(outline[0]);
             rec.log_static(
                 "floor/chassis/outline",
-                &rerun::LineStrips3D::new([outline]),
+                &rerun::LineStrips2D::new([outline]),
             )?;
         }
         // Series are grouped by what they plot together: one entity per group with one
@@ -204,8 +209,8 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             series,
             r: Vec::with_capacity(BATCH),
             rp: Vec::with_capacity(BATCH),
-            traced: Vec::new(),
-            trace_spacing: 1e-3,
+            traced: Trace::default(),
+            reference: Trace::default(),
             floor_rows: FloorRows::default(),
             person: false,
         })
@@ -248,7 +253,24 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             .set_duration_secs("sim_time", *self.times.last().unwrap());
         self.rec.log(
             "task/traced",
-            &rerun::LineStrips3D::new([self.traced.clone()]),
+            &rerun::LineStrips3D::new([self.traced.points.clone()]),
+        )?;
+        // The same path in the floor plan, over the planned path where it went.
+        self.rec.log(
+            "floor/traced",
+            &rerun::LineStrips2D::new([self
+                .traced
+                .points
+                .iter()
+                .map(|p| [p[0], p[1]])
+                .collect::<Vec<_>>()])
+            .with_radii([0.004]),
+        )?;
+        self.rec.log(
+            "floor/planned",
+            &rerun::LineStrips2D::new([self.reference.points.clone()])
+                .with_colors([rerun::Color::from_rgb(120, 120, 120)])
+                .with_radii([0.004]),
         )?;
         self.steps.clear();
         self.times.clear();
@@ -259,17 +281,14 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
     /// plots the handle against the intent, the person's force and power, and the
     /// passivity ledger (the work put in, and the margin over the energy gained).
     pub fn draw_person(&mut self, intent: &[[f64; 2]]) -> rerun::RecordingStreamResult<()> {
-        let strip: Vec<[f32; 3]> = intent
-            .iter()
-            .map(|q| [q[0] as f32, q[1] as f32, 0.0])
-            .collect();
+        let strip: Vec<[f32; 2]> = intent.iter().map(|q| [q[0] as f32, q[1] as f32]).collect();
         self.rec.log_static(
             "floor/intent/path",
-            &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_rgb(255, 127, 14)]),
+            &rerun::LineStrips2D::new([strip]).with_colors([rerun::Color::from_rgb(255, 127, 14)]),
         )?;
         self.rec.log_static(
             "floor/intent",
-            &rerun::Points3D::update_fields()
+            &rerun::Points2D::update_fields()
                 .with_colors([rerun::Color::from_rgb(255, 127, 14)])
                 .with_radii([0.02]),
         )?;
@@ -320,6 +339,37 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
     }
 }
 
+/// A path drawn as the run goes: points at least `spacing` apart (taxicab), and
+/// past [`TRACE_CAP`] every other point kept and the spacing doubled, so that
+/// memory does not grow with the run.
+struct Trace<const D: usize> {
+    points: Vec<[f32; D]>,
+    spacing: f32,
+}
+
+impl<const D: usize> Default for Trace<D> {
+    fn default() -> Self {
+        Trace {
+            points: Vec::new(),
+            spacing: 1e-3,
+        }
+    }
+}
+
+impl<const D: usize> Trace<D> {
+    fn push(&mut self, p: [f32; D]) {
+        let far =
+            |q: &[f32; D]| q.iter().zip(&p).map(|(a, b)| (a - b).abs()).sum::<f32>() > self.spacing;
+        if self.points.last().is_none_or(far) {
+            self.points.push(p);
+            if self.points.len() >= TRACE_CAP {
+                self.points = self.points.iter().step_by(2).copied().collect();
+                self.spacing *= 2.0;
+            }
+        }
+    }
+}
+
 /// Ten distinct colours for a plot group's series (Tableau 10).
 const PALETTE: [[u8; 3]; 10] = [
     [31, 119, 180],
@@ -347,19 +397,10 @@ impl<const N: usize, const C: usize> Sink<N, C> for RerunSink<N, C> {
         }
         let p = p3(&row.config);
         self.r.push(p);
-        self.rp.push(p3(&row.reference));
-        if self.traced.last().is_none_or(|q| {
-            (q[0] - p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs() > self.trace_spacing
-        }) {
-            self.traced.push(p);
-            // Memory must not grow with the run: past the cap, keep every other point
-            // and double the spacing.
-            if self.traced.len() >= TRACE_CAP {
-                let kept: Vec<[f32; 3]> = self.traced.iter().step_by(2).copied().collect();
-                self.traced = kept;
-                self.trace_spacing *= 2.0;
-            }
-        }
+        let rp = p3(&row.reference);
+        self.rp.push(rp);
+        self.traced.push(p);
+        self.reference.push([rp[0], rp[1]]);
         if row.step.is_multiple_of(self.floor_every) {
             self.floor(row);
         }

@@ -8,7 +8,7 @@ use rerun::RecordingStream;
 /// person's effort and the passivity ledger), the event log beside.
 pub fn blueprint(coordinates: &[&str], physics: bool, person: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{
-        Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
+        Blueprint, Horizontal, Spatial2DView, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
     };
     // The views name the task coordinates they show.
     let named = coordinates.join(", ");
@@ -40,8 +40,13 @@ pub fn blueprint(coordinates: &[&str], physics: bool, person: bool) -> rerun::bl
             Spatial3DView::new(format!("Task space ({named})"))
                 .with_origin("task")
                 .into(),
-            Spatial3DView::new("Floor").with_origin("floor").into(),
+            // The plan's own flip (on `floor`) applies below the view's origin.
+            Spatial2DView::new("Floor plan (m, y up)")
+                .with_origin("/")
+                .with_contents(["+ /floor/**"])
+                .into(),
         ])
+        .with_column_shares([2.0, 3.0])
         .into(),
         Horizontal::new(plots).into(),
     ];
@@ -61,7 +66,16 @@ pub fn blueprint(coordinates: &[&str], physics: bool, person: bool) -> rerun::bl
         );
     }
     rows.push(TextLogView::new("Events").with_origin("events").into());
-    Blueprint::new(Vertical::new(rows))
+    // The views of space over the plots, the event log under them.
+    let mut shares = vec![2.5f32];
+    shares.extend(std::iter::repeat_n(1.0, rows.len() - 2));
+    shares.push(0.8);
+    // Time follows the latest step: a live run as it goes, a saved one at its end
+    // (the whole path; the time line scrubs back).
+    Blueprint::new(Vertical::new(rows).with_row_shares(shares)).with_time_panel(
+        rerun::blueprint::TimePanel::new()
+            .with_play_state(rerun::blueprint::components::PlayState::Following),
+    )
 }
 
 /// Where a run's recording goes.

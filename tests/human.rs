@@ -7,7 +7,7 @@ mod common;
 
 use cobot::sim::{Metrics, MetricsConfig, Summary};
 use cobot::world::{AnyScenario, World};
-use common::cli::{cobot, text, tmp};
+use common::cli::{cobot, cobot_ok, text, tmp};
 
 /// Scooter in free mode pulled by a person along x: one minimum-jerk reach of
 /// `L` m in `D` s, no delay, heading held.
@@ -346,14 +346,13 @@ fn the_csv_has_the_persons_columns_and_is_the_same_bytes_twice() {
     let (a, b) = (tmp("human_a.csv"), tmp("human_b.csv"));
     let mut printed = Vec::new();
     for out in [&a, &b] {
-        let o = cobot(&[
+        let o = cobot_ok(&[
             "run",
             "study_walls",
             "--csv",
             out.to_str().unwrap(),
             "--json",
         ]);
-        assert!(o.status.success(), "{}", text(&o));
         printed.push(String::from_utf8(o.stdout).unwrap());
     }
     let (ta, tb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::cli::{cobot, text, tmp};
+use common::cli::{cobot, cobot_ok, text, tmp};
 
 /// A `<text>` element: where it is, how it is anchored, what it says.
 struct Label {
@@ -128,7 +128,7 @@ fn series<'a>(lines: &'a [(String, Vec<(f64, f64)>)], stroke: &str) -> Vec<&'a V
 
 /// `cobot plot CSV -o SVG --panel PANEL`: the figure's text and its labels.
 fn plot_panel(csv: &std::path::Path, svg: &std::path::Path, panel: &str) -> (String, Vec<Label>) {
-    let o = cobot(&[
+    cobot_ok(&[
         "plot",
         csv.to_str().unwrap(),
         "-o",
@@ -136,7 +136,6 @@ fn plot_panel(csv: &std::path::Path, svg: &std::path::Path, panel: &str) -> (Str
         "--panel",
         panel,
     ]);
-    assert!(o.status.success(), "{}", text(&o));
     let s = std::fs::read_to_string(svg).unwrap();
     let l = labels(&s);
     (s, l)
@@ -150,8 +149,7 @@ fn hex(c: (u8, u8, u8)) -> String {
 #[test]
 fn the_floor_plan_draws_the_traced_path_where_the_csv_has_it() {
     let (csv, svg) = (tmp("plot_jib.csv"), tmp("plot_floor.svg"));
-    let o = cobot(&["run", "jib_line", "--csv", csv.to_str().unwrap(), "--quiet"]);
-    assert!(o.status.success(), "{}", text(&o));
+    cobot_ok(&["run", "jib_line", "--csv", csv.to_str().unwrap(), "--quiet"]);
     let (s, l) = plot_panel(&csv, &svg, "floor");
     for name in ["planned (visited)", "traced", "x [m]", "y [m]"] {
         assert!(l.iter().any(|t| t.body == name), "no label {name}");
@@ -220,8 +218,7 @@ fn a_run_gives_the_papers_charts_and_the_physics_plant_adds_slip() {
         ),
     ] {
         let svg = tmp(&format!("plot_{world}.svg"));
-        let o = cobot(&["run", world, "--plot", svg.to_str().unwrap(), "--quiet"]);
-        assert!(o.status.success(), "{}", text(&o));
+        cobot_ok(&["run", world, "--plot", svg.to_str().unwrap(), "--quiet"]);
         let s = std::fs::read_to_string(&svg).unwrap();
         for c in charts {
             assert!(s.contains(c), "{world}: no chart {c}");
@@ -241,7 +238,7 @@ fn a_run_gives_the_papers_charts_and_the_physics_plant_adds_slip() {
 #[test]
 fn a_sweep_plots_each_metric_against_the_varied_value_one_line_per_other_value() {
     let (csv, svg) = (tmp("plot_sweep.csv"), tmp("plot_sweep.svg"));
-    let o = cobot(&[
+    cobot_ok(&[
         "sweep",
         "jib_line",
         "--vary",
@@ -252,7 +249,6 @@ fn a_sweep_plots_each_metric_against_the_varied_value_one_line_per_other_value()
         csv.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(o.status.success(), "{}", text(&o));
     let (s, l) = plot_panel(&csv, &svg, "settling_pathlength");
     for name in [
         "controller.lambda = 1.5",
@@ -363,14 +359,13 @@ fn bad_input_to_plot_is_refused_with_nothing_written() {
 fn a_png_figure_is_the_same_layout_drawn_in_pixels_and_the_same_bytes_twice() {
     let (a, b) = (tmp("plot_a.png"), tmp("plot_b.png"));
     for out in [&a, &b] {
-        let o = cobot(&[
+        cobot_ok(&[
             "run",
             "jib_line",
             "--plot",
             out.to_str().unwrap(),
             "--quiet",
         ]);
-        assert!(o.status.success(), "{}", text(&o));
     }
     let bytes = std::fs::read(&a).unwrap();
     assert_eq!(bytes, std::fs::read(&b).unwrap());
@@ -405,11 +400,10 @@ fn a_png_figure_is_the_same_layout_drawn_in_pixels_and_the_same_bytes_twice() {
 fn several_runs_draw_over_each_other_with_what_they_share_drawn_once() {
     let (free, guide) = (tmp("free.csv"), tmp("guide.csv"));
     for (world, csv) in [("study_free", &free), ("study_guide", &guide)] {
-        let o = cobot(&["run", world, "--csv", csv.to_str().unwrap(), "--quiet"]);
-        assert!(o.status.success(), "{}", text(&o));
+        cobot_ok(&["run", world, "--csv", csv.to_str().unwrap(), "--quiet"]);
     }
     let svg = tmp("plot_overlay.svg");
-    let o = cobot(&[
+    cobot_ok(&[
         "plot",
         free.to_str().unwrap(),
         guide.to_str().unwrap(),
@@ -418,7 +412,6 @@ fn several_runs_draw_over_each_other_with_what_they_share_drawn_once() {
         "--panel",
         "person",
     ]);
-    assert!(o.status.success(), "{}", text(&o));
     let s = std::fs::read_to_string(&svg).unwrap();
     let l = labels(&s);
     // The same person means the same path: one intent, two handles.
@@ -438,7 +431,7 @@ fn several_runs_draw_over_each_other_with_what_they_share_drawn_once() {
     assert!(rms(&guide) < rms(&free), "{} {}", rms(&guide), rms(&free));
     // A sweep's CSV is not drawn with a run's.
     let sweep = tmp("plot_overlay_sweep.csv");
-    let o = cobot(&[
+    cobot_ok(&[
         "sweep",
         "jib_line",
         "--vary",
@@ -447,7 +440,6 @@ fn several_runs_draw_over_each_other_with_what_they_share_drawn_once() {
         sweep.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(o.status.success(), "{}", text(&o));
     let o = cobot(&[
         "plot",
         free.to_str().unwrap(),

@@ -23,3 +23,10 @@ pub fn text(o: &Output) -> String {
         String::from_utf8_lossy(&o.stderr)
     )
 }
+
+/// Runs cobot and requires it to succeed (its output in the failure message).
+pub fn cobot_ok(args: &[&str]) -> Output {
+    let o = cobot(args);
+    assert!(o.status.success(), "cobot {}: {}", args.join(" "), text(&o));
+    o
+}

@@ -58,16 +58,13 @@ pub(crate) fn write_figure(
     };
     let bytes = cobot::figures::figure(&runs, &title, panel, format)
         .map_err(|e| format!("{named}: {e}"))?;
-    let partial = out.with_file_name(format!(
-        "{}.partial",
-        out.file_name()
-            .map(|n| n.to_string_lossy())
-            .unwrap_or_default()
-    ));
-    std::fs::write(&partial, bytes)
-        .and_then(|_| std::fs::rename(&partial, out))
+    // Whole or not at all: written beside it, renamed when complete.
+    let fail = |e: std::io::Error| format!("{}: cannot write the figure: {e}", out.display());
+    let (file, mut w) = cobot::sim::PartialFile::create(out).map_err(fail)?;
+    std::io::Write::write_all(&mut w, &bytes)
+        .and_then(|_| file.commit(w))
         .map_err(|e| {
-            let _ = std::fs::remove_file(&partial);
-            format!("{}: cannot write the figure: {e}", out.display())
+            let _ = std::fs::remove_file(&file.partial);
+            fail(e)
         })
 }

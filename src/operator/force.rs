@@ -113,13 +113,16 @@ impl<const N: usize> ForceOperator<N> {
     }
 
     /// The generalised force on the cobot, held for the coming `period` (s); the
-    /// hand it leaves in `state`.
+    /// hand it leaves in `state` (where the handle is and how it moves, and a
+    /// person's intent: the loop adds the force it applies, faults and wavering
+    /// included).
     pub fn wrench(
         &self,
         state: &mut OperatorState,
         v: &OperatorView<N>,
         period: f64,
     ) -> SVector<f64, N> {
+        // The handle's velocity, a point of the rigid body.
         let arm = nalgebra::Vector2::from(v.handle) - v.frame.origin(&v.config);
         let hv = v.frame.point_velocity(&v.velocity, &arm);
         let mut hand = Hand {
@@ -128,9 +131,6 @@ impl<const N: usize> ForceOperator<N> {
             ..Hand::default()
         };
         let q = self.generalised(state, &mut hand, v, period);
-        // The force at the handle (a torque about the reference point is q's third).
-        hand.force = [q[0], q[1]];
-        hand.power = q.dot(&v.velocity);
         state.hand = hand;
         q
     }
@@ -166,11 +166,9 @@ impl<const N: usize> ForceOperator<N> {
                 stiffness,
                 damping,
             } => {
-                // The handle's velocity, a point of the rigid body.
-                let arm = nalgebra::Vector2::from(v.handle) - v.frame.origin(&v.config);
-                let hv = v.frame.point_velocity(&v.velocity, &arm);
-                let fx = stiffness * (goal[0] - v.handle[0]) - damping * hv.x;
-                let fy = stiffness * (goal[1] - v.handle[1]) - damping * hv.y;
+                let hv = hand.velocity;
+                let fx = stiffness * (goal[0] - v.handle[0]) - damping * hv[0];
+                let fy = stiffness * (goal[1] - v.handle[1]) - damping * hv[1];
                 self.at_handle(v, fx, fy, 0.0)
             }
             ForceOperator::Human(h) => {

@@ -54,6 +54,8 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
     wrench: SVector<f64, N>,
     /// The energy stored at the start, J.
     stored_at_start: f64,
+    /// The plant's speed at the step `output` saw, task units/s.
+    moving: f64,
     /// The control period, s.
     dt: f64,
 }
@@ -89,6 +91,7 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
             person,
             wrench: SVector::zeros(),
             stored_at_start,
+            moving: 0.0,
             dt,
         }
     }
@@ -265,17 +268,20 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             Some(r) => (r.sp, r.dsp, r.point),
             None => (0.0, 0.0, self.path.eval(tracking.closest)),
         };
+        // What the person feels now: for the rows, the person's force and the
+        // pathlength the coming period adds (the plant does not move before then).
+        let view = self.plant.view(t);
+        self.moving = view.velocity.norm();
         // While holding (or skipping) the law did not run: report the plant's own
         // alignment with the path, which stays finite whatever the sensors say.
         let (speed, alignment) = match &output {
             Some(o) => (o.speed, o.alignment),
             None => (
                 truth.velocity.norm(),
-                self.plant.view(t).direction.dot(&reference.tangent),
+                view.direction.dot(&reference.tangent),
             ),
         };
         // The person's force for the coming period, decided on the state now.
-        let view = self.plant.view(t);
         let mut wrench = match (self.operator, self.person.as_mut()) {
             (Some(op), Some(state)) => op.wrench(state, &view, dt),
             _ => SVector::zeros(),
@@ -326,8 +332,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         if self.ran {
             self.controller.advance(dt);
         }
-        let view = self.plant.view(t);
-        self.travelled += view.velocity.norm() * dt;
+        self.travelled += self.moving * dt;
         self.plant
             .step(&self.wrench, &self.command.rate, dt)
             .map_err(|message| RunError::Plant {

@@ -11,19 +11,16 @@
 //! (median, 90th percentile, largest), printed before criterion runs.
 
 use cobot::control::{ControlEvents, Controller, Mode, Sensors};
-use cobot::world::{AnyScenario, Scenario, World};
+use cobot::world::{AnyScenario, Scenario};
+
+mod common;
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use nalgebra::SVector;
 use std::hint::black_box;
 
 fn scenario(name: &str) -> AnyScenario {
-    let text = cobot::world::bundled::WORLDS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .unwrap()
-        .1;
-    World::from_text(name, text, &[]).unwrap().build().unwrap()
+    common::bundled(name, &[])
 }
 
 fn step<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(

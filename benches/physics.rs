@@ -6,26 +6,15 @@
 //! midpoint plant no slower than 1.5 times the start-row one.
 
 use cobot::sim::{Metrics, MetricsConfig};
-use cobot::world::{AnyScenario, World};
+use cobot::world::AnyScenario;
+
+mod common;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
 fn scooter(set: &[(&str, &str)]) -> cobot::world::Scenario<cobot::cobot::Scooter, 3, 3> {
-    let text = cobot::world::bundled::WORLDS
-        .iter()
-        .find(|(n, _)| *n == "scooter_push")
-        .unwrap()
-        .1;
-    let set: Vec<(String, String)> = set
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
-    match World::from_text("<bundled scooter_push>", text, &set)
-        .unwrap()
-        .build()
-        .unwrap()
-    {
+    match common::bundled("scooter_push", set) {
         AnyScenario::Scooter(s) => s,
         _ => unreachable!(),
     }

@@ -1,6 +1,6 @@
 //! Small f64 helpers shared by the kinematics and the controller.
 
-use nalgebra::{SMatrix, SVector, Vector2};
+use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 /// The 90 degree counter-clockwise rotation `W = [[0, -1], [1, 0]]` of the paper.
 #[inline]
@@ -39,7 +39,8 @@ pub fn continuing<const N: usize>(
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;
-    let mut w = a % two_pi;
+    // `%` is exact and returns `a` itself below the period: skip the slow fmod.
+    let mut w = if a.abs() < two_pi { a } else { a % two_pi };
     if w > std::f64::consts::PI {
         w -= two_pi;
     } else if w <= -std::f64::consts::PI {
@@ -52,7 +53,7 @@ pub fn wrap_pi(a: f64) -> f64 {
 #[inline]
 pub fn wrap_half_pi(a: f64) -> f64 {
     let pi = std::f64::consts::PI;
-    let mut w = a % pi;
+    let mut w = if a.abs() < pi { a } else { a % pi };
     if w > pi / 2.0 {
         w -= pi;
     } else if w <= -pi / 2.0 {
@@ -71,10 +72,10 @@ pub struct NullVector<const N: usize> {
 }
 
 /// Right singular vector of the smallest singular value of the `C x N` matrix `a`,
-/// by one-sided (Hestenes) Jacobi SVD. Works for any shape, allocates nothing, and has
-/// the high relative accuracy of Jacobi methods, so the residual of rows that agree
-/// exactly is at rounding level. For `C < N` the missing rows are zero, which the
-/// algorithm handles naturally (zero columns pair with zero singular values).
+/// allocating nothing. The shapes the cobots have get closed forms: one row in the
+/// plane, two rows in space (the cross product), three rows in space that agree to
+/// `1e-6` of the second singular value (the adjugate, one power step). Everything
+/// else, and whatever those refuse, goes to [`jacobi_null_vector`].
 pub fn null_vector<const C: usize, const N: usize>(a: &SMatrix<f64, C, N>) -> NullVector<N> {
     // One row in the plane (the jib): the null vector is the row turned a quarter,
     // exactly, with no disagreement by construction. Jacobi's rotations there never
@@ -93,6 +94,92 @@ pub fn null_vector<const C: usize, const N: usize>(a: &SMatrix<f64, C, N>) -> Nu
             };
         }
     }
+    if N == 3 && (C == 2 || C == 3) {
+        let row = |i: usize| Vector3::new(a[(i, 0)], a[(i, 1)], a[(i, 2)]);
+        let found = if C == 2 {
+            null_vector_2x3(&row(0), &row(1))
+        } else {
+            null_vector_3x3(&[row(0), row(1), row(2)])
+        };
+        if let Some((d, smallest, second)) = found {
+            let mut direction = SVector::<f64, N>::zeros();
+            direction.copy_from_slice(d.as_slice());
+            return NullVector {
+                direction,
+                smallest_singular_value: smallest,
+                second_singular_value: second,
+            };
+        }
+    }
+    jacobi_null_vector(a)
+}
+
+/// Two rows in space: their cross product is the null vector, exactly. The second
+/// singular value is the smaller one of the rows' 2 x 2 Gram matrix, whose
+/// determinant is `|r0 x r1|^2` (Lagrange's identity).
+fn null_vector_2x3(r0: &Vector3<f64>, r1: &Vector3<f64>) -> Option<(Vector3<f64>, f64, f64)> {
+    let c = r0.cross(r1);
+    let det = c.norm_squared();
+    if !(det > 0.0) {
+        return None;
+    }
+    let trace = r0.norm_squared() + r1.norm_squared();
+    Some((c / det.sqrt(), 0.0, smaller_of_pair(trace, det)))
+}
+
+/// `sigma_2` from the sum `s = sigma_1^2 + sigma_2^2` and the product
+/// `p = sigma_1^2 sigma_2^2`: the smaller root of `x^2 - s x + p`, in the form that
+/// does not cancel.
+#[inline]
+fn smaller_of_pair(s: f64, p: f64) -> f64 {
+    let p = p.max(0.0);
+    (2.0 * p / (s + (s * s - 4.0 * p).max(0.0).sqrt())).sqrt()
+}
+
+/// Three rows that (nearly) agree on one direction. The columns of the adjugate are
+/// the cross products of row pairs, `adj A = V diag(s2 s3, s1 s3, s1 s2) U^T` up to
+/// sign, so its largest column is the null direction `v3` polluted by `s3 / s2`;
+/// one power step with `adj adj^T` cuts that to `(s3 / s2)^3`. When the rows
+/// disagree by more than `1e-6 s2`, or leave more than one direction free, the
+/// caller falls back to Jacobi.
+fn null_vector_3x3(r: &[Vector3<f64>; 3]) -> Option<(Vector3<f64>, f64, f64)> {
+    let adj = [r[1].cross(&r[2]), r[2].cross(&r[0]), r[0].cross(&r[1])];
+    let n2 = [
+        adj[0].norm_squared(),
+        adj[1].norm_squared(),
+        adj[2].norm_squared(),
+    ];
+    let k = if n2[0] >= n2[1] && n2[0] >= n2[2] {
+        0
+    } else if n2[1] >= n2[2] {
+        1
+    } else {
+        2
+    };
+    if !(n2[k] > 0.0) {
+        return None;
+    }
+    let c = adj[k];
+    let v = adj[0] * adj[0].dot(&c) + adj[1] * adj[1].dot(&c) + adj[2] * adj[2].dot(&c);
+    let v = v / v.norm();
+    let smallest = Vector3::new(r[0].dot(&v), r[1].dot(&v), r[2].dot(&v)).norm();
+    // Invariants: |A|_F^2 = sum s_i^2 and |adj A|_F^2 = sum of the pairs' products.
+    let frobenius = r[0].norm_squared() + r[1].norm_squared() + r[2].norm_squared();
+    let s3 = smallest * smallest;
+    let sum = frobenius - s3;
+    let second = smaller_of_pair(sum, n2[0] + n2[1] + n2[2] - s3 * sum);
+    if !(smallest <= 1e-6 * second) {
+        return None;
+    }
+    Some((v, smallest, second))
+}
+
+/// [`null_vector`] by one-sided (Hestenes) Jacobi SVD alone: any shape, the
+/// reference the closed forms are tested against, and their fallback. It has the
+/// high relative accuracy of Jacobi methods, so the residual of rows that agree
+/// exactly is at rounding level. For `C < N` the missing rows are zero, which the
+/// algorithm handles naturally (zero columns pair with zero singular values).
+pub fn jacobi_null_vector<const C: usize, const N: usize>(a: &SMatrix<f64, C, N>) -> NullVector<N> {
     let mut u = *a; // columns are rotated until mutually orthogonal
     let mut v = SMatrix::<f64, N, N>::identity();
     for _sweep in 0..30 {
@@ -184,6 +271,74 @@ mod tests {
         assert!((n.smallest_singular_value - min).abs() < 1e-13);
         let residual = (a * n.direction).norm();
         assert!((residual - min).abs() < 1e-13);
+    }
+
+    /// A small deterministic generator, so the cases are the same every run.
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// The closed forms against Jacobi on rows that agree to `1e-16 .. 1e-3` of their
+    /// scale (Scooter's wheels, from rounding up to a model that disagrees): the
+    /// direction to 1e-13 (sign free), both singular values to 1e-13 of the norm,
+    /// and how many cases each path took.
+    #[test]
+    fn closed_forms_match_jacobi() {
+        let mut seed = 7;
+        let (mut closed, mut fell_back) = (0, 0);
+        for case in 0..3000 {
+            let v = Vector3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)).normalize();
+            let mut a = Matrix3::zeros();
+            let spread = 10f64.powf(-16.0 + 13.0 * (case % 14) as f64 / 13.0);
+            for i in 0..3 {
+                let r = Vector3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed));
+                let r = r - v * v.dot(&r) + v * (spread * lcg(&mut seed));
+                a.set_row(i, &r.transpose());
+            }
+            let fast = null_vector(&a);
+            let slow = jacobi_null_vector(&a);
+            let norm = a.norm();
+            assert!(
+                (fast.direction.dot(&slow.direction).abs() - 1.0).abs() < 1e-13,
+                "case {case}: {fast:?} vs {slow:?}"
+            );
+            assert!(
+                (fast.smallest_singular_value - slow.smallest_singular_value).abs() < 1e-13 * norm
+            );
+            assert!((fast.second_singular_value - slow.second_singular_value).abs() < 1e-13 * norm);
+            let took_closed = null_vector_3x3(&[
+                a.row(0).transpose(),
+                a.row(1).transpose(),
+                a.row(2).transpose(),
+            ])
+            .is_some();
+            // The rule, judged on Jacobi's values (away from the boundary).
+            let ratio = slow.smallest_singular_value / slow.second_singular_value;
+            if !(0.99e-6..1.01e-6).contains(&ratio) {
+                assert_eq!(took_closed, ratio <= 1e-6, "case {case}: ratio {ratio:e}");
+            }
+            if took_closed {
+                closed += 1;
+            } else {
+                fell_back += 1;
+            }
+            // Two of the rows, as a 2 x 3 (a serial arm's shape): the cross product.
+            let b = a.fixed_rows::<2>(0).into_owned();
+            let fast = null_vector(&b);
+            let slow = jacobi_null_vector(&b);
+            assert!((fast.direction.dot(&slow.direction).abs() - 1.0).abs() < 1e-13);
+            assert!(slow.smallest_singular_value < 1e-13 * norm);
+            assert!((fast.second_singular_value - slow.second_singular_value).abs() < 1e-13 * norm);
+        }
+        // Spreads 1e-16 to 1e-7 mostly take the closed form, 1e-6 and wider fall back.
+        assert_eq!(closed + fell_back, 3000);
+        assert!(
+            closed > 2000 && fell_back > 500,
+            "{closed} closed, {fell_back} fell back"
+        );
     }
 
     #[test]

@@ -100,11 +100,24 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
         kn: &SVector<f64, N>,
         phi: &SVector<f64, C>,
     ) -> SteeringRates<C> {
+        self.steering_rates_with(&self.coupling_jacobians(r), r, t, kn, phi)
+    }
+
+    /// [`Kinematics::steering_rates`] with the coupling Jacobians at `r` given.
+    fn steering_rates_with(
+        &self,
+        jacobians: &[SMatrix<f64, 2, N>; C],
+        r: &SVector<f64, N>,
+        t: &SVector<f64, N>,
+        kn: &SVector<f64, N>,
+        phi: &SVector<f64, C>,
+    ) -> SteeringRates<C> {
         let cvts = self.cvts();
+        let quadratics = self.coupling_quadratics(r, t);
         let mut out = SVector::<f64, C>::zeros();
         let mut min_speed = f64::INFINITY;
         for i in 0..C {
-            let ji = self.coupling_jacobian(r, i);
+            let ji = &jacobians[i];
             let w = ji * t;
             let s2 = w.norm_squared();
             let speed = s2.sqrt();
@@ -114,7 +127,7 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
             }
             // k_i |J_i T| = (W t_i) . (q_i + J_i kN) / |J_i T|^2 * |J_i T|: the projection of
             // (18) drops out because W t_i is orthogonal to t_i.
-            let a = self.coupling_quadratic(r, t, i) + ji * kn;
+            let a = quadratics[i] + ji * kn;
             let k_times_speed = perp(&w).dot(&a) / s2;
             out[i] = k_times_speed / cvts[i].dbeta_dphi(phi[i]);
         }
@@ -128,11 +141,11 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     /// The constraint rows `(W t_i(phi_i))^T J_i(R)` (28), stacked C x N.
     fn constraint_rows(&self, r: &SVector<f64, N>, phi: &SVector<f64, C>) -> SMatrix<f64, C, N> {
         let cvts = self.cvts();
+        let jacobians = self.coupling_jacobians(r);
         let mut a = SMatrix::<f64, C, N>::zeros();
         for i in 0..C {
             let n = perp(&cvts[i].tangent(phi[i]));
-            a.row_mut(i)
-                .copy_from(&(n.transpose() * self.coupling_jacobian(r, i)));
+            a.row_mut(i).copy_from(&(n.transpose() * jacobians[i]));
         }
         a
     }
@@ -157,10 +170,20 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
         t: &SVector<f64, N>,
         current: &SVector<f64, C>,
     ) -> SVector<f64, C> {
+        self.steering_for_with(&self.coupling_jacobians(r), t, current)
+    }
+
+    /// [`Kinematics::steering_for`] with the coupling Jacobians given.
+    fn steering_for_with(
+        &self,
+        jacobians: &[SMatrix<f64, 2, N>; C],
+        t: &SVector<f64, N>,
+        current: &SVector<f64, C>,
+    ) -> SVector<f64, C> {
         let cvts = self.cvts();
         let mut phi = *current;
         for i in 0..C {
-            let w = self.coupling_jacobian(r, i) * t;
+            let w = jacobians[i] * t;
             if w.norm() >= SINGULAR_COUPLING_SPEED {
                 phi[i] = cvts[i].nearest_angle_of(&w, current[i]);
             }

@@ -81,7 +81,12 @@ pub enum Body {
 }
 
 /// A cobot architecture: task dimension `N`, `C` continuously variable transmissions.
-pub trait Architecture<const N: usize, const C: usize>: Clone + Send + Sync + 'static {
+///
+/// `PartialEq` lets a loop tell the controller's model from the true cobot: where
+/// they are equal, work at one state is shared between them.
+pub trait Architecture<const N: usize, const C: usize>:
+    Clone + PartialEq + Send + Sync + 'static
+{
     /// Names of the task coordinates, used for CSV columns and plots.
     const COORDINATES: [&'static str; N];
     /// Short name ("jib", "scooter", "unicycle").
@@ -121,6 +126,19 @@ pub trait Architecture<const N: usize, const C: usize>: Clone + Send + Sync + 's
         t: &SVector<f64, N>,
         i: usize,
     ) -> Vector2<f64>;
+
+    /// Every CVT's coupling Jacobian at `r`. An architecture whose CVTs share work
+    /// at one configuration (Scooter's `sin theta`, `cos theta`) does it once here.
+    #[inline]
+    fn coupling_jacobians(&self, r: &SVector<f64, N>) -> [SMatrix<f64, 2, N>; C] {
+        std::array::from_fn(|i| self.coupling_jacobian(r, i))
+    }
+
+    /// Every CVT's quadratic term at `(r, t)`, as [`Architecture::coupling_jacobians`].
+    #[inline]
+    fn coupling_quadratics(&self, r: &SVector<f64, N>, t: &SVector<f64, N>) -> [Vector2<f64>; C] {
+        std::array::from_fn(|i| self.coupling_quadratic(r, t, i))
+    }
 }
 
 /// An architecture that also defines a joint space of dimension `J`: `q = L(R)`, and

@@ -47,10 +47,7 @@ impl Architecture<3, 3> for Scooter {
     }
 
     fn coupling_jacobian(&self, r: &SVector<f64, 3>, i: usize) -> SMatrix<f64, 2, 3> {
-        let (s, c) = r[2].sin_cos();
-        let l = self.wheels[i];
-        SMatrix::<f64, 2, 3>::new(1.0, 0.0, -l.x * s - l.y * c, 0.0, 1.0, l.x * c - l.y * s)
-        // (49)
+        wheel_jacobian(&self.wheels[i], r[2].sin_cos())
     }
 
     fn coupling_quadratic(
@@ -59,12 +56,31 @@ impl Architecture<3, 3> for Scooter {
         t: &SVector<f64, 3>,
         i: usize,
     ) -> Vector2<f64> {
-        // (50): the Hessians are diag(0, 0, h), so T^T H T = h * T_theta^2.
-        let (s, c) = r[2].sin_cos();
-        let l = self.wheels[i];
-        let w2 = t[2] * t[2];
-        Vector2::new((-l.x * c + l.y * s) * w2, (-l.x * s - l.y * c) * w2)
+        wheel_quadratic(&self.wheels[i], r[2].sin_cos(), t[2])
     }
+
+    fn coupling_jacobians(&self, r: &SVector<f64, 3>) -> [SMatrix<f64, 2, 3>; 3] {
+        let sc = r[2].sin_cos();
+        self.wheels.map(|l| wheel_jacobian(&l, sc))
+    }
+
+    fn coupling_quadratics(&self, r: &SVector<f64, 3>, t: &SVector<f64, 3>) -> [Vector2<f64>; 3] {
+        let sc = r[2].sin_cos();
+        self.wheels.map(|l| wheel_quadratic(&l, sc, t[2]))
+    }
+}
+
+/// (49) for the wheel at chassis point `l`, given `(sin theta, cos theta)`.
+#[inline]
+fn wheel_jacobian(l: &Vector2<f64>, (s, c): (f64, f64)) -> SMatrix<f64, 2, 3> {
+    SMatrix::<f64, 2, 3>::new(1.0, 0.0, -l.x * s - l.y * c, 0.0, 1.0, l.x * c - l.y * s)
+}
+
+/// (50): the Hessians are diag(0, 0, h), so `T^T H T = h * T_theta^2`.
+#[inline]
+fn wheel_quadratic(l: &Vector2<f64>, (s, c): (f64, f64), t_theta: f64) -> Vector2<f64> {
+    let w2 = t_theta * t_theta;
+    Vector2::new((-l.x * c + l.y * s) * w2, (-l.x * s - l.y * c) * w2)
 }
 
 impl JointSpace<3, 3, 6> for Scooter {

@@ -220,12 +220,17 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         state: &FollowerState<N>,
         s_dot: f64,
     ) -> (SteeringCommand<C>, bool) {
-        let rates =
-            self.model
-                .steering_rates(&sensors.config, &law.tangent, &law.kn, &sensors.steering);
+        let jacobians = self.model.coupling_jacobians(&sensors.config);
+        let rates = self.model.steering_rates_with(
+            &jacobians,
+            &sensors.config,
+            &law.tangent,
+            &law.kn,
+            &sensors.steering,
+        );
         let angle = self
             .model
-            .steering_for(&sensors.config, &state.tc, &sensors.steering);
+            .steering_for_with(&jacobians, &state.tc, &sensors.steering);
         let mut rate = rates.per_length * s_dot;
         for i in 0..C {
             rate[i] += self.heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);

@@ -44,6 +44,12 @@ pub struct Spline<const N: usize> {
     /// Cumulative arclength at `SUB` equal parameter steps inside each segment, so that
     /// inverting the arclength integrates only a short stretch (accurate to rounding).
     sub_lengths: Vec<f64>,
+    /// The parametric speed `|x'(u)|` and `x' . x''` at the same steps: with them
+    /// the parameter as a function of arclength, `u' = 1 / |x'|` and
+    /// `u'' = -x' . x'' / |x'|^4`, is a quintic Hermite interpolant on each step, a
+    /// start for Newton close enough that one correction usually finishes.
+    sub_speeds: Vec<f64>,
+    sub_bends: Vec<f64>,
     max_curvature: f64,
     /// A loop: pathlength wraps at the length, and there are no ends.
     closed: bool,
@@ -128,6 +134,8 @@ impl<const N: usize> Spline<N> {
             knots,
             lengths: vec![0.0; n],
             sub_lengths: vec![0.0; (n - 1) * SUB + 1],
+            sub_speeds: vec![0.0; (n - 1) * SUB + 1],
+            sub_bends: vec![0.0; (n - 1) * SUB + 1],
             max_curvature: 0.0,
             closed,
         };
@@ -137,7 +145,12 @@ impl<const N: usize> Spline<N> {
                 let k = i * SUB + j;
                 spline.sub_lengths[k + 1] = spline.sub_lengths[k]
                     + spline.length_between(i, j as f64 * du, (j + 1) as f64 * du);
+                let [_, d1, d2] = spline.derivs(i, j as f64 * du);
+                (spline.sub_speeds[k], spline.sub_bends[k]) = (d1.norm(), d1.dot(&d2));
             }
+            let [_, d1, d2] = spline.derivs(i, *hi);
+            let end = (i + 1) * SUB;
+            (spline.sub_speeds[end], spline.sub_bends[end]) = (d1.norm(), d1.dot(&d2));
             spline.lengths[i + 1] = spline.sub_lengths[(i + 1) * SUB];
         }
         if !spline.lengths[n - 1].is_finite()
@@ -236,6 +249,50 @@ impl<const N: usize> Spline<N> {
             .map(|(&x, w)| w * self.derivs(seg, u0 + x * du)[1].norm())
             .sum::<f64>()
             * du
+    }
+
+    /// The segment and parameter at arclength `s` (inside the spline), and how many
+    /// arclength integrals it took. The sub-interval of the table holding `s`, the
+    /// Hermite interpolant of `u(s)` there, then Newton on the integral from the
+    /// sub-interval's start. Newton converges quadratically: once the error left
+    /// after a step, `(L'' / 2 L') step^2` with `L' = |x'|` and
+    /// `L'' = x' . x'' / |x'|`, is below `1e-16 h`, the step is the last.
+    fn parameter_of(&self, s: f64) -> ((usize, f64), u32) {
+        let last = self.coeffs.len() - 1;
+        let k = (self.sub_lengths.partition_point(|&l| l <= s) - 1).min(self.sub_lengths.len() - 2);
+        let seg = (k / SUB).min(last);
+        let h = self.knots[seg + 1] - self.knots[seg];
+        let du = h / SUB as f64;
+        let u0 = (k - seg * SUB) as f64 * du;
+        let target = s - self.sub_lengths[k];
+        let ds = self.sub_lengths[k + 1] - self.sub_lengths[k];
+        // In units of the step: t = (s - s_k) / ds, U = (u - u0) / du.
+        let t = target / ds;
+        let slope = |j: usize| ds / (self.sub_speeds[j] * du);
+        let bend = |j: usize| -ds * ds * self.sub_bends[j] / (du * self.sub_speeds[j].powi(4));
+        let (t2, t3) = (t * t, t * t * t);
+        let (t4, t5) = (t3 * t, t3 * t2);
+        let hermite = (10.0 * t3 - 15.0 * t4 + 6.0 * t5)
+            + (t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5) * slope(k)
+            + (-4.0 * t3 + 7.0 * t4 - 3.0 * t5) * slope(k + 1)
+            + 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5) * bend(k)
+            + 0.5 * (t3 - 2.0 * t4 + t5) * bend(k + 1);
+        let mut u = u0 + du * hermite.clamp(0.0, 1.0);
+        let mut integrals = 0;
+        for _ in 0..20 {
+            let err = self.length_between(seg, u0, u) - target;
+            integrals += 1;
+            let [_, d1, d2] = self.derivs(seg, u);
+            let speed = d1.norm();
+            let step = err / speed;
+            // max/min rather than clamp: a NaN step must not panic.
+            u = (u - step).max(u0).min(u0 + du);
+            let left = 0.5 * (d1.dot(&d2) / (speed * speed)).abs() * step * step;
+            if step.abs() < 1e-15 * h || left < 1e-16 * h {
+                break;
+            }
+        }
+        ((seg, u), integrals)
     }
 
     fn total(&self) -> f64 {
@@ -381,23 +438,7 @@ impl<const N: usize> Path<N> for Spline<N> {
             p.curvature = SVector::zeros();
             return p;
         }
-        // Sub-interval of the arclength table holding s, then Newton from its start.
-        let k = (self.sub_lengths.partition_point(|&l| l <= s) - 1).min(self.sub_lengths.len() - 2);
-        let seg = (k / SUB).min(last);
-        let h = self.knots[seg + 1] - self.knots[seg];
-        let du = h / SUB as f64;
-        let u0 = (k - seg * SUB) as f64 * du;
-        let target = s - self.sub_lengths[k];
-        let mut u = u0 + du * target / (self.sub_lengths[k + 1] - self.sub_lengths[k]);
-        for _ in 0..20 {
-            let err = self.length_between(seg, u0, u) - target;
-            let step = err / self.derivs(seg, u)[1].norm();
-            // max/min rather than clamp: a NaN step must not panic.
-            u = (u - step).max(u0).min(u0 + du);
-            if step.abs() < 1e-15 * h {
-                break;
-            }
-        }
+        let (seg, u) = self.parameter_of(s).0;
         self.point_of(seg, u)
     }
 
@@ -448,6 +489,52 @@ mod tests {
             }
             check_differential(&sp, s, 1e-6);
         }
+    }
+
+    /// Inverting the arclength: where the parameter lands (its arclength from the
+    /// segment's start against `s`, to 1e-13 of the segment) and how many integrals
+    /// it took, over 20,000 pathlengths along the spline.
+    #[test]
+    fn arclength_inversion_takes_one_integral_mostly() {
+        let sp = wiggle();
+        let total = sp.total();
+        let (mut sum, mut most, mut n, mut before) = (0u32, 0u32, 0u32, 0u32);
+        let mut histogram = [0u32; 4];
+        for i in 0..20_000 {
+            let s = total * (i as f64 + 0.5) / 20_000.0;
+            let ((seg, u), integrals) = sp.parameter_of(s);
+            // The reference: Newton on the same table run until its step vanishes.
+            let k = sp.sub_lengths.partition_point(|&l| l <= s) - 1;
+            let h = sp.knots[seg + 1] - sp.knots[seg];
+            let u0 = (k - seg * SUB) as f64 * h / SUB as f64;
+            let mut exact = u;
+            for _ in 0..50 {
+                let err = sp.length_between(seg, u0, exact) - (s - sp.sub_lengths[k]);
+                exact -= err / sp.derivs(seg, exact)[1].norm();
+            }
+            assert!((u - exact).abs() < 4e-16 * h, "s {s}: {u} against {exact}");
+            // The scheme before: a linear start and Newton until the step vanished.
+            let target = s - sp.sub_lengths[k];
+            let mut v = u0 + h / SUB as f64 * target / (sp.sub_lengths[k + 1] - sp.sub_lengths[k]);
+            for _ in 0..20 {
+                let step = (sp.length_between(seg, u0, v) - target) / sp.derivs(seg, v)[1].norm();
+                v -= step;
+                before += 1;
+                if step.abs() < 1e-15 * h {
+                    break;
+                }
+            }
+            sum += integrals;
+            most = most.max(integrals);
+            histogram[(integrals as usize).min(3)] += 1;
+            n += 1;
+        }
+        let mean = sum as f64 / n as f64;
+        println!(
+            "integrals per inversion: mean {mean:.3}, most {most}, histogram {histogram:?}; before {:.3}",
+            before as f64 / n as f64
+        );
+        assert!(most <= 3 && mean <= 1.5, "mean {mean}, most {most}");
     }
 
     #[test]

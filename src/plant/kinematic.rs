@@ -3,7 +3,7 @@
 //! transformation, the human sets the speed along it, and ideal servos turn at the
 //! commanded rates.
 
-use crate::cobot::{Architecture, Kinematics};
+use crate::cobot::{Architecture, Forward, Kinematics};
 use nalgebra::SVector;
 
 #[derive(Clone, Debug)]
@@ -17,6 +17,10 @@ pub struct KinematicPlant<A, const N: usize, const C: usize> {
     /// The allowed direction at the last step, to keep its sign continuous.
     pub direction: SVector<f64, N>,
     pub disagreement: f64,
+    /// The forward transformation at `(config, steering)`, as computed (sign not
+    /// fixed): whoever evaluates at the current state reads it instead of
+    /// computing it again.
+    pub forward: Forward<N>,
 }
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N, C> {
@@ -26,15 +30,17 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
         steering: SVector<f64, C>,
         direction: SVector<f64, N>,
     ) -> Self {
+        let forward = arch.forward(&config, &steering);
         let mut p = KinematicPlant {
             arch,
             config,
             steering,
             travelled: 0.0,
             direction,
-            disagreement: 0.0,
+            disagreement: forward.disagreement,
+            forward,
         };
-        p.direction = p.allowed_direction(&config, &steering);
+        p.direction = p.signed(forward.direction);
         p
     }
 
@@ -48,16 +54,18 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
         self.signed(self.arch.forward(config, steering).direction)
     }
 
+    /// A direction signed like the remembered one.
     #[inline]
-    fn signed(&self, d: SVector<f64, N>) -> SVector<f64, N> {
+    pub fn signed(&self, d: SVector<f64, N>) -> SVector<f64, N> {
         crate::math::continuing(&d, &self.direction)
     }
 
-    /// Ends a step: remembers the new direction and the CVTs' disagreement.
+    /// Ends a step: remembers the forward transformation at the new state, the new
+    /// direction and the CVTs' disagreement.
     pub fn settle(&mut self) {
-        let fwd = self.arch.forward(&self.config, &self.steering);
-        self.direction = self.signed(fwd.direction);
-        self.disagreement = fwd.disagreement;
+        self.forward = self.arch.forward(&self.config, &self.steering);
+        self.direction = self.signed(self.forward.direction);
+        self.disagreement = self.forward.disagreement;
     }
 }
 
@@ -109,7 +117,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
         crate::control::Sensors {
             time,
             config: p.config,
-            velocity: self.velocity(&p.config, &p.steering, time),
+            // At the current state the allowed direction is the one `settle` signed.
+            velocity: p.direction * self.operator.speed(time),
             steering: p.steering,
             force: SVector::zeros(),
         }
@@ -120,7 +129,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
         crate::operator::OperatorView {
             time,
             config: p.config,
-            velocity: self.velocity(&p.config, &p.steering, time),
+            velocity: p.direction * self.operator.speed(time),
             direction: p.direction,
             apparent_mass: 0.0,
             handle: [p.config[0], p.config[1]],
@@ -148,7 +157,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
             let v = self.velocity(r, &(phi0 + rates * tau), t0 + tau);
             (v, v.norm())
         };
-        let (k1, s1) = f(0.0, &r0);
+        let v1 = self.plant.direction * self.operator.speed(t0);
+        let (k1, s1) = (v1, v1.norm());
         let (k2, s2) = f(dt / 2.0, &(r0 + k1 * (dt / 2.0)));
         let (k3, s3) = f(dt / 2.0, &(r0 + k2 * (dt / 2.0)));
         let (k4, s4) = f(dt, &(r0 + k3 * dt));

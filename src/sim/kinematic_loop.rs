@@ -4,7 +4,7 @@
 //! up to the integrator's error.
 
 use super::{Event, RunError, Sink, StepRow, System, Tracking};
-use crate::cobot::Architecture;
+use crate::cobot::{Architecture, Forward, Kinematics};
 use crate::control::{FollowerState, PathFollower, Sensors};
 use crate::operator::SpeedOperator;
 use crate::plant::KinematicPlant;
@@ -57,16 +57,25 @@ pub struct KinematicLoop<'a, A, const N: usize, const C: usize> {
     /// The first RK4 stage, evaluated by `output`, reused by `advance`.
     k1: Option<Eval<N, C>>,
     was_singular: bool,
+    /// The controller's model is the plant's cobot and the sensors read the angles
+    /// unchanged, so the controller's forward transformation of a reading is the
+    /// plant's at the same state: computed once, used by both. Checked at the
+    /// start, never assumed.
+    shared_forward: bool,
 }
 
 impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a, A, N, C> {
     pub fn new(
         follower: &'a PathFollower<A, N, C>,
         calibration: &'a crate::sensors::SensorSpec<C>,
-        plant: KinematicPlant<A, N, C>,
+        mut plant: KinematicPlant<A, N, C>,
         operator: &'a SpeedOperator,
         state: FollowerState<N>,
     ) -> Self {
+        plant.settle(); // the remembered forward is the state's, whoever built the plant
+        let shared_forward = follower.model == plant.arch
+            && calibration.steering_offset.iter().all(|&o| o == 0.0)
+            && calibration.model_offset.iter().all(|&o| o == 0.0);
         KinematicLoop {
             follower,
             calibration,
@@ -75,7 +84,13 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
             state,
             k1: None,
             was_singular: false,
+            shared_forward,
         }
+    }
+
+    /// Whether plant and controller share one forward transformation per state.
+    pub fn shares_forward(&self) -> bool {
+        self.shared_forward
     }
 
     fn x(&self) -> X<N, C> {
@@ -89,20 +104,34 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
         }
     }
 
-    fn sensors(&self, t: f64, x: &X<N, C>) -> Sensors<N, C> {
-        let dir = self.plant.allowed_direction(&x.r, &x.phi);
-        Sensors {
+    /// The plant's forward transformation at `x` (`here` when `x` is the plant's
+    /// current state), the calibrated sensors, and the controller's forward
+    /// transformation of them.
+    #[inline]
+    fn sense(&self, t: f64, x: &X<N, C>, here: Option<&Forward<N>>) -> (Sensors<N, C>, Forward<N>) {
+        let plant_fwd = match here {
+            Some(f) => *f,
+            None => self.plant.arch.forward(&x.r, &x.phi),
+        };
+        let truth = Sensors {
             time: t,
             config: x.r,
-            velocity: dir * self.operator.speed(t),
+            velocity: self.plant.signed(plant_fwd.direction) * self.operator.speed(t),
             steering: x.phi,
             force: SVector::zeros(),
-        }
+        };
+        let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &truth);
+        let fwd = if self.shared_forward {
+            plant_fwd
+        } else {
+            self.follower.forward(&sensors)
+        };
+        (sensors, fwd)
     }
 
     #[inline]
-    fn eval(&self, t: f64, x: &X<N, C>) -> Result<Eval<N, C>, RunError> {
-        let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &self.sensors(t, x));
+    fn eval(&self, t: f64, x: &X<N, C>, here: Option<&Forward<N>>) -> Result<Eval<N, C>, RunError> {
+        let (sensors, fwd) = self.sense(t, x, here);
         let st = FollowerState {
             sp: x.sp,
             dsp: x.dsp,
@@ -110,7 +139,6 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
             heading: self.state.heading,
             alignment: self.state.alignment,
         };
-        let fwd = self.follower.forward(&sensors);
         let law = self
             .follower
             .law(&sensors, &fwd, &st)
@@ -182,7 +210,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         tracking: &Tracking,
         sink: &mut dyn Sink<N, C>,
     ) -> Result<StepRow<N, C>, RunError> {
-        let k1 = self.eval(t, &self.x())?;
+        let k1 = self.eval(t, &self.x(), Some(&self.plant.forward))?;
         self.state
             .cross_check(k1.alignment)
             .map_err(|error| RunError::Control { time: t, error })?;
@@ -208,11 +236,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         let x = self.x();
         let k1 = match self.k1.take() {
             Some(k1) => k1,
-            None => self.eval(t, &x)?,
+            None => self.eval(t, &x, Some(&self.plant.forward))?,
         };
-        let k2 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k1.dx))?;
-        let k3 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k2.dx))?;
-        let k4 = self.eval(t + dt, &x.axpy(dt, &k3.dx))?;
+        let k2 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k1.dx), None)?;
+        let k3 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k2.dx), None)?;
+        let k4 = self.eval(t + dt, &x.axpy(dt, &k3.dx), None)?;
         let mut n = x.axpy(dt / 6.0, &k1.dx);
         n = n.axpy(dt / 3.0, &k2.dx);
         n = n.axpy(dt / 3.0, &k3.dx);
@@ -233,14 +261,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         self.state.sp = n.sp;
         self.state.dsp = n.dsp;
         self.state.tc = n.tc.normalize();
-        let sensors = crate::sensors::SensorModel::calibrate(
-            self.calibration,
-            &self.sensors(t + dt, &self.x()),
-        );
-        if self
-            .follower
-            .observe(&sensors, &self.follower.forward(&sensors), &mut self.state)
-        {
+        let (sensors, fwd) = self.sense(t + dt, &self.x(), Some(&self.plant.forward));
+        if self.follower.observe(&sensors, &fwd, &mut self.state) {
             sink.event(&Event::Reversal {
                 time: t + dt,
                 s: self.plant.travelled,

@@ -17,24 +17,41 @@ use common::bundled as scenario;
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
+/// Where a run's rows go besides the metrics.
+#[derive(Clone, Copy)]
+enum Csv<'a> {
+    None,
+    /// A CSV file as `cobot run --csv` writes it: flushed, synced to the disk and
+    /// renamed at the end.
+    File(&'a std::path::Path),
+    /// The same bytes into a file that is not synced: the cost of the rows alone.
+    Unsynced(&'a std::path::Path),
+}
+
 /// One run into the metrics alone, or also into a CSV file.
-fn run(s: &AnyScenario, csv: Option<&std::path::Path>) -> u64 {
+fn run(s: &AnyScenario, csv: Csv) -> u64 {
     fn go<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
         s: &cobot::world::Scenario<A, N, C>,
-        csv: Option<&std::path::Path>,
+        csv: Csv,
     ) -> u64 {
         let mut m = Metrics::new(s.metrics);
-        match csv {
-            None => s.run(&s.settings, &mut m, None).unwrap(),
-            Some(path) => {
-                let (file, w) = cobot::sim::PartialFile::create(path).unwrap();
-                let mut sink = CsvSink::new(w, &s.coordinates()).unwrap();
-                {
-                    let mut fan = Fanout(vec![&mut m, &mut sink]);
-                    s.run(&s.settings, &mut fan, None).unwrap();
-                }
-                file.commit(sink.into_inner()).unwrap();
+        let path = match csv {
+            Csv::None => {
+                s.run(&s.settings, &mut m, None).unwrap();
+                return m.steps;
             }
+            Csv::File(p) | Csv::Unsynced(p) => p,
+        };
+        let (file, w) = cobot::sim::PartialFile::create(path).unwrap();
+        let mut sink = CsvSink::new(w, &s.coordinates()).unwrap();
+        {
+            let mut fan = Fanout(vec![&mut m, &mut sink]);
+            s.run(&s.settings, &mut fan, None).unwrap();
+        }
+        let mut w = sink.into_inner().unwrap();
+        match csv {
+            Csv::File(_) => file.commit(w).unwrap(),
+            _ => std::io::Write::flush(&mut w).unwrap(),
         }
         m.steps
     }
@@ -50,7 +67,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(20);
     for name in ["scooter_helix", "jib_line", "unicycle_waypoints"] {
         let s = scenario(name, &[]);
-        g.bench_function(name, |b| b.iter(|| black_box(run(&s, None))));
+        g.bench_function(name, |b| b.iter(|| black_box(run(&s, Csv::None))));
     }
     g.finish();
 
@@ -59,12 +76,13 @@ fn bench(c: &mut Criterion) {
     let path = std::env::temp_dir().join("cobot-bench.csv");
     let mut g = c.benchmark_group("csv");
     g.sample_size(10);
-    g.bench_function("scooter_push_20s_plain", |b| {
-        b.iter(|| black_box(run(&s, None)))
-    });
-    g.bench_function("scooter_push_20s_csv", |b| {
-        b.iter(|| black_box(run(&s, Some(&path))))
-    });
+    for (name, csv) in [
+        ("scooter_push_20s_plain", Csv::None),
+        ("scooter_push_20s_csv", Csv::File(&path)),
+        ("scooter_push_20s_csv_unsynced", Csv::Unsynced(&path)),
+    ] {
+        g.bench_function(name, |b| b.iter(|| black_box(run(&s, csv))));
+    }
     g.finish();
     let _ = std::fs::remove_file(&path);
 }

@@ -335,3 +335,86 @@ fn a_closed_waypoint_loop_is_followed_lap_after_lap() {
         .iter()
         .any(|e| matches!(e, cobot::sim::Event::PathEnd { .. })));
 }
+
+/// The kinematic loop shares one forward transformation per state between the
+/// plant and the controller only where they are the same cobot read truly; there
+/// the run is the same, bit for bit, as one that computes both.
+#[test]
+fn sharing_the_forward_transformation_changes_no_bit() {
+    use cobot::plant::PlantSetup;
+    use cobot::sim::{simulate, KinematicLoop, MemorySink};
+    fn rows<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+        s: &Scenario<A, N, C>,
+        shared: bool,
+    ) -> (bool, Vec<cobot::sim::StepRow<N, C>>) {
+        let PlantSetup::Kinematic { operator } = &s.setup else {
+            panic!("a kinematic world")
+        };
+        let system =
+            KinematicLoop::new(&s.follower, &s.sensors, s.plant.clone(), operator, s.state);
+        let shares = system.shares_forward();
+        let mut system = if shared {
+            system
+        } else {
+            system.without_shared_forward()
+        };
+        let mut sink = MemorySink::default();
+        simulate(
+            &mut system,
+            &*s.follower.path,
+            Some(s.state.sp),
+            &s.settings,
+            &mut sink,
+            None,
+        )
+        .unwrap();
+        (shares, sink.rows)
+    }
+    /// The run shared and not: whether it shares, and each run's state bits.
+    fn both<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+        s: &Scenario<A, N, C>,
+    ) -> (bool, Vec<u64>, Vec<u64>) {
+        let bits = |r: Vec<cobot::sim::StepRow<N, C>>| -> Vec<u64> {
+            r.iter()
+                .flat_map(|r| {
+                    r.config
+                        .iter()
+                        .chain(r.steering_rate.iter())
+                        .chain([r.sp, r.dsp, r.s].iter())
+                        .map(|v| v.to_bits())
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        };
+        let ((shares, a), (_, b)) = (rows(s, true), rows(s, false));
+        (shares, bits(a), bits(b))
+    }
+    let mut compared = 0;
+    for name in ["scooter_helix", "jib_line", "unicycle_waypoints"] {
+        let (shares, a, b) = match scenario(name, &[]) {
+            AnyScenario::Scooter(s) => both(&s),
+            AnyScenario::Jib(s) => both(&s),
+            AnyScenario::Unicycle(s) => both(&s),
+        };
+        assert!(shares, "{name}: the model is the plant's cobot");
+        assert!(a.len() > 10_000, "{name}: {} values", a.len());
+        assert_eq!(a, b, "{name}");
+        compared += a.len();
+    }
+    assert!(compared > 100_000, "{compared}");
+    // A model that differs, or a steering offset, is not shared.
+    for set in [
+        ("model.wheels.0.x", "0.26"),
+        ("plant.wheels.0.steering_offset", "0.001"),
+    ] {
+        let AnyScenario::Scooter(s) = scenario("scooter_helix", &[set]) else {
+            unreachable!()
+        };
+        let PlantSetup::Kinematic { operator } = &s.setup else {
+            unreachable!()
+        };
+        let system =
+            KinematicLoop::new(&s.follower, &s.sensors, s.plant.clone(), operator, s.state);
+        assert!(!system.shares_forward(), "{set:?}");
+    }
+}

@@ -261,7 +261,8 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
     match result {
         Ok(_) => {
             if let Some((file, sink)) = csv {
-                file.commit(sink.into_inner())
+                sink.into_inner()
+                    .and_then(|w| file.commit(w))
                     .map_err(|e| Failure::Setup(format!("--csv {}: {e}", file.target.display())))?;
             }
             Ok(summary)
@@ -269,8 +270,9 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
         Err(error) => {
             let mut kept = Vec::new();
             if let Some((file, sink)) = csv {
-                let mut w = sink.into_inner();
-                let _ = std::io::Write::flush(&mut w);
+                if let Ok(mut w) = sink.into_inner() {
+                    let _ = std::io::Write::flush(&mut w);
+                }
                 kept.push(file.partial.display().to_string());
             }
             kept.extend(recording_kept);

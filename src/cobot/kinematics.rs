@@ -154,12 +154,7 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     /// (SPEC section 5). The unit null vector of the constraint rows; least squares
     /// when there are more rows than `N - 1`.
     fn forward(&self, r: &SVector<f64, N>, phi: &SVector<f64, C>) -> Forward<N> {
-        let nv = null_vector(&self.constraint_rows(r, phi));
-        Forward {
-            direction: nv.direction,
-            disagreement: nv.smallest_singular_value,
-            margin: nv.second_singular_value,
-        }
+        forward_of_rows(&self.constraint_rows(r, phi))
     }
 
     /// Steering angles that make `T` the allowed direction, each the one nearest to
@@ -193,6 +188,17 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
 }
 
 impl<A, const N: usize, const C: usize> Kinematics<N, C> for A where A: Architecture<N, C> {}
+
+/// The forward transformation of constraint rows already stacked (28).
+#[inline]
+pub fn forward_of_rows<const N: usize, const C: usize>(rows: &SMatrix<f64, C, N>) -> Forward<N> {
+    let nv = null_vector(rows);
+    Forward {
+        direction: nv.direction,
+        disagreement: nv.smallest_singular_value,
+        margin: nv.second_singular_value,
+    }
+}
 
 /// Joint-space tangent `T_J` (7) and curvature `k_J N_J` (9).
 pub fn joint_tangent_curvature<A, const N: usize, const C: usize, const J: usize>(

@@ -6,180 +6,297 @@ use super::{Columns, Sink, StepRow};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 
-pub struct CsvSink<W: Write> {
-    out: W,
-    physics: bool,
-    obstacles: bool,
-    payload: Option<super::PayloadColumn>,
-    human: bool,
-    /// The row being written, and ryu's buffer: kept, so a row allocates nothing.
-    line: Vec<u8>,
-    digits: ryu::Buffer,
+/// Rows gathered before they are handed to the writer.
+const BATCH_ROWS: usize = 256;
+/// Batches in flight: the run waits for the writer beyond this (memory stays
+/// bounded whatever the run's length).
+const BATCHES: usize = 8;
+
+/// The CSV sink. The run thread copies each row's numbers into a batch; a writer
+/// thread turns them into text and writes it, so on a machine with a spare core
+/// the run does not wait for the formatting. Batches go round between the two,
+/// so a row allocates nothing. The bytes are those a single thread would write.
+pub struct CsvSink<W: Write + Send + 'static> {
+    columns: Columns,
+    /// Numbers per row.
+    width: usize,
+    /// The batch being filled: the rows' numbers, one after the other, the step
+    /// first (as f64, exact below 2^53).
+    batch: Vec<f64>,
+    to_writer: Option<SyncSender<Vec<f64>>>,
+    returned: Receiver<Vec<f64>>,
+    /// Set by the writer when a write fails; the run then stops at its next row.
+    broken: Arc<AtomicBool>,
+    error: Arc<Mutex<Option<std::io::Error>>>,
+    writer: Option<JoinHandle<W>>,
 }
 
-impl<W: Write> CsvSink<W> {
+impl<W: Write + Send + 'static> CsvSink<W> {
     pub fn new(mut out: W, columns: &Columns) -> std::io::Result<Self> {
-        let mut header = String::from("step,t,s,sp,dsp");
-        for c in &columns.coordinates {
-            header.push(',');
-            header.push_str(c);
+        out.write_all(header(columns).as_bytes())?;
+        let width = row_width(columns);
+        let (to_writer, batches) = sync_channel::<Vec<f64>>(BATCHES);
+        let (give_back, returned) = sync_channel::<Vec<f64>>(BATCHES + 1);
+        for _ in 0..BATCHES {
+            let _ = give_back.try_send(Vec::with_capacity(BATCH_ROWS * width));
         }
-        for c in &columns.coordinates {
-            header.push_str(",ref_");
-            header.push_str(c);
-        }
-        header.push_str(",err_norm");
-        for c in &columns.coordinates {
-            header.push_str(",err_");
-            header.push_str(c);
-        }
-        header.push_str(",distance,planar_distance");
-        let per_cvt = |header: &mut String, prefix: &str| {
-            (0..columns.cvts).for_each(|i| header.push_str(&format!(",{prefix}_{i}")))
-        };
-        for prefix in ["phi", "phi_rate", "phi_rate_measured"] {
-            per_cvt(&mut header, prefix);
-        }
-        header.push_str(",speed,alignment,disagreement,mode,fixture,penetration");
-        if columns.physics {
-            for prefix in ["slip", "force", "skid"] {
-                per_cvt(&mut header, prefix);
-            }
-            header.push_str(if columns.coordinates.len() >= 3 {
-                ",fx,fy,tz"
-            } else {
-                ",fx,fy"
-            });
-            header.push_str(",kinetic_energy");
-            if columns.obstacles {
-                header.push_str(",contact,contact_force,clearance");
-            }
-            if let Some(p) = columns.payload {
-                header.push(',');
-                header.push_str(p.name());
-            }
-            if columns.human {
-                header.push_str(
-                    ",hand_x,hand_y,intent_x,intent_y,path_error,human_power,human_work,passivity_margin",
-                );
-            }
-        }
-        header.push('\n');
-        out.write_all(header.as_bytes())?;
+        let broken = Arc::new(AtomicBool::new(false));
+        let error = Arc::new(Mutex::new(None));
+        let (b, e) = (broken.clone(), error.clone());
+        let writer = std::thread::Builder::new()
+            .name("csv".into())
+            .spawn(move || {
+                let mut text = RowText::default();
+                for batch in batches {
+                    if !b.load(Ordering::Relaxed) {
+                        for row in batch.chunks_exact(width) {
+                            if let Err(err) = out.write_all(text.row(row)) {
+                                *e.lock().unwrap_or_else(|p| p.into_inner()) = Some(err);
+                                b.store(true, Ordering::Relaxed);
+                                break;
+                            }
+                        }
+                    }
+                    let mut batch = batch;
+                    batch.clear();
+                    let _ = give_back.try_send(batch);
+                }
+                out
+            })?;
         Ok(CsvSink {
-            out,
-            physics: columns.physics,
-            obstacles: columns.obstacles,
-            payload: columns.payload,
-            human: columns.human,
-            line: Vec::with_capacity(1024),
-            digits: ryu::Buffer::new(),
+            columns: columns.clone(),
+            width,
+            batch: Vec::with_capacity(BATCH_ROWS * width),
+            to_writer: Some(to_writer),
+            returned,
+            broken,
+            error,
+            writer: Some(writer),
         })
     }
 
-    pub fn into_inner(self) -> W {
-        self.out
+    /// Hands the filled batch to the writer and takes an empty one back.
+    fn send(&mut self) -> std::io::Result<()> {
+        let Some(to) = &self.to_writer else {
+            return Ok(());
+        };
+        let next = self.returned.recv().unwrap_or_default();
+        let full = std::mem::replace(&mut self.batch, next);
+        to.send(full)
+            .map_err(|_| std::io::Error::other("the CSV writer stopped"))
+    }
+
+    /// Waits for the writer to write every row, and gives the output back (or the
+    /// first error a write met).
+    pub fn into_inner(mut self) -> std::io::Result<W> {
+        self.finish()
+    }
+
+    fn finish(&mut self) -> std::io::Result<W> {
+        if !self.batch.is_empty() {
+            self.send()?;
+        }
+        self.to_writer = None; // the writer ends when the channel closes
+        let out = self
+            .writer
+            .take()
+            .ok_or_else(|| std::io::Error::other("the CSV was already finished"))?
+            .join()
+            .map_err(|_| std::io::Error::other("the CSV writer panicked"))?;
+        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            Some(e) => Err(e),
+            None => Ok(out),
+        }
     }
 }
 
-impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
-    fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
-        // The row is built in a buffer kept between rows, then written at once.
-        let mut line = std::mem::take(&mut self.line);
-        line.clear();
-        let digits = &mut self.digits;
-        let mut put = |o: &mut Vec<u8>, v: f64| {
-            o.push(b',');
-            write_number(o, digits, v);
-        };
-        let o = &mut line;
-        let _ = write!(o, "{}", r.step);
-        for v in [r.time, r.s, r.sp, r.dsp] {
-            put(o, v);
+impl<W: Write + Send + 'static> Drop for CsvSink<W> {
+    /// Whatever was recorded is written, even when the sink is dropped unfinished.
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = self.finish();
         }
-        for v in r.config.iter().chain(r.reference.iter()) {
-            put(o, *v);
+    }
+}
+
+/// The header line.
+fn header(columns: &Columns) -> String {
+    let mut header = String::from("step,t,s,sp,dsp");
+    for c in &columns.coordinates {
+        header.push(',');
+        header.push_str(c);
+    }
+    for c in &columns.coordinates {
+        header.push_str(",ref_");
+        header.push_str(c);
+    }
+    header.push_str(",err_norm");
+    for c in &columns.coordinates {
+        header.push_str(",err_");
+        header.push_str(c);
+    }
+    header.push_str(",distance,planar_distance");
+    let per_cvt = |header: &mut String, prefix: &str| {
+        (0..columns.cvts).for_each(|i| header.push_str(&format!(",{prefix}_{i}")))
+    };
+    for prefix in ["phi", "phi_rate", "phi_rate_measured"] {
+        per_cvt(&mut header, prefix);
+    }
+    header.push_str(",speed,alignment,disagreement,mode,fixture,penetration");
+    if columns.physics {
+        for prefix in ["slip", "force", "skid"] {
+            per_cvt(&mut header, prefix);
         }
-        put(o, r.error.norm());
-        for v in r.error.iter() {
-            put(o, *v);
+        header.push_str(if columns.coordinates.len() >= 3 {
+            ",fx,fy,tz"
+        } else {
+            ",fx,fy"
+        });
+        header.push_str(",kinetic_energy");
+        if columns.obstacles {
+            header.push_str(",contact,contact_force,clearance");
         }
-        put(o, r.distance);
-        put(o, r.planar_distance);
-        for v in r
-            .steering
+        if let Some(p) = columns.payload {
+            header.push(',');
+            header.push_str(p.name());
+        }
+        if columns.human {
+            header.push_str(
+                ",hand_x,hand_y,intent_x,intent_y,path_error,human_power,human_work,passivity_margin",
+            );
+        }
+    }
+    header.push('\n');
+    header
+}
+
+/// Numbers in a row: one per header column.
+fn row_width(columns: &Columns) -> usize {
+    header(columns).split(',').count()
+}
+
+/// Appends a row's numbers in the header's order.
+fn push_values<const N: usize, const C: usize>(c: &Columns, r: &StepRow<N, C>, o: &mut Vec<f64>) {
+    o.extend([r.step as f64, r.time, r.s, r.sp, r.dsp]);
+    o.extend(r.config.iter().chain(r.reference.iter()));
+    o.push(r.error.norm());
+    o.extend(r.error.iter());
+    o.extend([r.distance, r.planar_distance]);
+    o.extend(
+        r.steering
             .iter()
             .chain(r.steering_rate.iter())
-            .chain(r.plant.steering_rate.iter())
-        {
-            put(o, *v);
-        }
-        for v in [
-            r.speed,
-            r.alignment,
-            r.plant.disagreement,
-            r.mode,
-            r.fixture,
-            r.penetration,
-        ] {
-            put(o, v);
-        }
-        if self.physics {
-            let p = &r.plant;
-            for v in p
-                .slip
+            .chain(r.plant.steering_rate.iter()),
+    );
+    o.extend([
+        r.speed,
+        r.alignment,
+        r.plant.disagreement,
+        r.mode,
+        r.fixture,
+        r.penetration,
+    ]);
+    if c.physics {
+        let p = &r.plant;
+        o.extend(
+            p.slip
                 .iter()
                 .chain(p.force.iter())
                 .chain(p.skid.iter())
-                .chain(p.wrench.iter())
-            {
-                put(o, *v);
-            }
-            put(o, p.kinetic_energy);
-            if self.obstacles {
-                for v in [p.contacts, p.contact_force, p.clearance] {
-                    put(o, v);
-                }
-            }
-            if let Some(c) = self.payload {
-                put(o, c.value(p));
-            }
-            if self.human {
-                let h = &r.hand;
-                for v in [
-                    h.point[0],
-                    h.point[1],
-                    h.intent[0],
-                    h.intent[1],
-                    h.path_error,
-                    h.power,
-                    r.energy_in,
-                    r.passivity_margin,
-                ] {
-                    put(o, v);
-                }
-            }
+                .chain(p.wrench.iter()),
+        );
+        o.push(p.kinetic_energy);
+        if c.obstacles {
+            o.extend([p.contacts, p.contact_force, p.clearance]);
+        }
+        if let Some(col) = c.payload {
+            o.push(col.value(p));
+        }
+        if c.human {
+            let h = &r.hand;
+            o.extend([
+                h.point[0],
+                h.point[1],
+                h.intent[0],
+                h.intent[1],
+                h.path_error,
+                h.power,
+                r.energy_in,
+                r.passivity_margin,
+            ]);
+        }
+    }
+}
+
+/// A row's text, built in a buffer kept between rows.
+#[derive(Default)]
+struct RowText {
+    line: Vec<u8>,
+    digits: zmij::Buffer,
+}
+
+impl RowText {
+    /// The step (an integer), then every other number, comma-separated.
+    fn row(&mut self, values: &[f64]) -> &[u8] {
+        let line = &mut self.line;
+        line.clear();
+        let _ = write!(line, "{}", values[0] as u64);
+        for &v in &values[1..] {
+            line.push(b',');
+            write_number(line, &mut self.digits, v);
         }
         line.push(b'\n');
-        let written = self.out.write_all(&line);
-        self.line = line;
-        written
+        line
+    }
+}
+
+impl<W: Write + Send + 'static, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
+    fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
+        if self.broken.load(Ordering::Relaxed) {
+            let e = self.error.lock().unwrap_or_else(|p| p.into_inner());
+            return Err(match &*e {
+                Some(e) => std::io::Error::new(e.kind(), e.to_string()),
+                None => std::io::Error::other("the CSV writer failed"),
+            });
+        }
+        let before = self.batch.len();
+        push_values(&self.columns, r, &mut self.batch);
+        debug_assert_eq!(
+            self.batch.len() - before,
+            self.width,
+            "a row has one number per column"
+        );
+        if self.batch.len() >= BATCH_ROWS * self.width {
+            self.send()?;
+        }
+        Ok(())
     }
 }
 
 /// Appends `x` exactly as `format!("{x}")` writes it (positional notation, the
-/// shortest digits that read back to `x`), from ryu's shortest digits: core's
-/// formatting of a float costs about 80 ns, ryu's about 25. Both take the
-/// shortest digits nearest to `x`; they differ only on a tie, where `x` lies
-/// exactly halfway between two candidates (685047179210286.25: ryu writes .2,
-/// core .3), and those few values go to core.
-fn write_number(out: &mut Vec<u8>, buf: &mut ryu::Buffer, x: f64) {
+/// shortest digits that read back to `x`), from zmij's shortest digits (Schubfach):
+/// core's formatting of a float costs about 80 ns, ryu's about 25, zmij's less.
+/// They all take the shortest digits nearest to `x` and differ only on a tie,
+/// where `x` lies exactly halfway between two candidates (685047179210286.25: ryu
+/// writes .2, core .3), and those few values go to core.
+fn write_number(out: &mut Vec<u8>, buf: &mut zmij::Buffer, x: f64) {
     if !x.is_finite() || may_tie(x) {
         let _ = write!(out, "{x}");
         return;
     }
     let s = buf.format_finite(x).as_bytes();
+    // In its fixed range zmij writes positional digits as core does, but for an
+    // integer's ".0": those are copied (most of a run's numbers).
+    // An exponent is in the last five bytes ("e-324"), if anywhere.
+    if !s[s.len().saturating_sub(5)..].contains(&b'e') {
+        out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
+        return;
+    }
     let (neg, s) = match s.split_first() {
         Some((b'-', rest)) => (true, rest),
         _ => (false, s),
@@ -197,6 +314,7 @@ fn write_number(out: &mut Vec<u8>, buf: &mut ryu::Buffer, x: f64) {
             b'e' => {
                 let (sign, rest) = match s.get(i + 1) {
                     Some(b'-') => (-1, &s[i + 2..]),
+                    Some(b'+') => (1, &s[i + 2..]),
                     _ => (1, &s[i + 1..]),
                 };
                 exp = sign * rest.iter().fold(0i32, |a, d| a * 10 + (d - b'0') as i32);
@@ -267,11 +385,22 @@ fn may_tie(x: f64) -> bool {
     if e >= 0 {
         return x.abs() >= 9_007_199_254_740_992.0;
     }
-    if -e > 26 {
-        return false;
+    match POW5.get((-e) as usize) {
+        Some(&p) => (m as u128) * (p as u128) < 1_000_000_000_000_000_000,
+        None => false,
     }
-    (m as u128) * 5u128.pow((-e) as u32) < 1_000_000_000_000_000_000
 }
+
+/// `5^k` for `k` up to 26 (the last below `10^19`): a tie needs `m 5^k < 10^18`.
+const POW5: [u64; 27] = {
+    let mut p = [1u64; 27];
+    let mut k = 1;
+    while k < 27 {
+        p[k] = p[k - 1] * 5;
+        k += 1;
+    }
+    p
+};
 
 /// A file written under `NAME.partial` and renamed to `NAME` by [`PartialFile::commit`].
 pub struct PartialFile {
@@ -305,10 +434,95 @@ impl PartialFile {
 #[cfg(test)]
 mod tests {
     use super::write_number;
+    use crate::sim::{MemorySink, Sink};
+    use std::sync::{Arc, Mutex};
+
+    /// A shared buffer that refuses writes beyond `limit` bytes.
+    #[derive(Clone)]
+    struct Shared {
+        bytes: Arc<Mutex<Vec<u8>>>,
+        limit: usize,
+    }
+
+    impl std::io::Write for Shared {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            let mut b = self.bytes.lock().unwrap();
+            if b.len() + buf.len() > self.limit {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    "disk full",
+                ));
+            }
+            b.extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn jib_rows() -> (crate::sim::Columns, Vec<crate::sim::StepRow<2, 1>>) {
+        let text = crate::world::bundled::WORLDS
+            .iter()
+            .find(|(n, _)| *n == "jib_line")
+            .unwrap()
+            .1;
+        let world = crate::world::World::from_text("jib_line", text, &[]).unwrap();
+        let crate::world::AnyScenario::Jib(s) = world.build().unwrap() else {
+            unreachable!()
+        };
+        let mut sink = MemorySink::default();
+        s.run(&s.settings, &mut sink, None).unwrap();
+        (s.coordinates(), sink.rows)
+    }
+
+    /// Every row arrives, in order, one number per column; a sink dropped without
+    /// being finished still writes them all; a write that fails stops the rows
+    /// within a few batches and `into_inner` gives its error, the lines before it
+    /// whole.
+    #[test]
+    fn the_writer_thread_writes_every_row_and_reports_a_failure() {
+        let (columns, rows) = jib_rows();
+        let width = super::row_width(&columns);
+        let out = Shared {
+            bytes: Arc::default(),
+            limit: usize::MAX,
+        };
+        let mut sink = super::CsvSink::new(out.clone(), &columns).unwrap();
+        for r in &rows {
+            sink.row(r).unwrap();
+        }
+        drop(sink);
+        let text = String::from_utf8(out.bytes.lock().unwrap().clone()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), rows.len() + 1);
+        for (k, line) in lines[1..].iter().enumerate() {
+            assert_eq!(line.split(',').count(), width);
+            assert_eq!(line.split(',').next().unwrap(), rows[k].step.to_string());
+        }
+        assert!(rows.len() > 8000, "{}", rows.len());
+
+        let out = Shared {
+            bytes: Arc::default(),
+            limit: 20_000,
+        };
+        let mut sink = super::CsvSink::new(out.clone(), &columns).unwrap();
+        let refused = rows.iter().position(|r| sink.row(r).is_err());
+        let refused = refused.expect("the failed write stops the rows");
+        assert!(refused < 20 * super::BATCH_ROWS, "{refused}");
+        let err = sink.into_inner().err().expect("the write's error");
+        assert_eq!(err.kind(), std::io::ErrorKind::StorageFull);
+        let kept = out.bytes.lock().unwrap().clone();
+        assert!(
+            kept.len() > 10_000 && kept.len() <= 20_000,
+            "{}",
+            kept.len()
+        );
+    }
 
     fn both(x: f64) -> (String, String) {
         let mut out = Vec::new();
-        write_number(&mut out, &mut ryu::Buffer::new(), x);
+        write_number(&mut out, &mut zmij::Buffer::new(), x);
         (String::from_utf8(out).unwrap(), format!("{x}"))
     }
 

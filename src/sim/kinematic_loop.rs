@@ -93,6 +93,13 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
         self.shared_forward
     }
 
+    /// Computes the controller's forward transformation apart from the plant's even
+    /// where they are equal: the reference the sharing is checked against.
+    pub fn without_shared_forward(mut self) -> Self {
+        self.shared_forward = false;
+        self
+    }
+
     fn x(&self) -> X<N, C> {
         X {
             r: self.plant.config,

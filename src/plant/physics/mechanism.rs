@@ -567,8 +567,9 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
         // Slip at the pose the row reports, with the velocity there; one forward
         // transformation for the allowed direction and the disagreement.
         let steering = self.steering();
-        report.slip = self.arch.constraint_rows(&self.r, &steering) * self.node_velocity;
-        let fwd = self.arch.forward(&self.r, &steering);
+        let rows = self.arch.constraint_rows(&self.r, &steering);
+        report.slip = rows * self.node_velocity;
+        let fwd = crate::cobot::kinematics::forward_of_rows(&rows);
         self.direction = crate::math::continuing(&fwd.direction, &self.direction);
         report.disagreement = fwd.disagreement;
         report.kinetic_energy = self.kinetic_energy();

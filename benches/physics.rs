@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
             black_box(m.steps)
         })
     });
-    // The same run saving every step to an .rrd (target: at most 1.5 times the plain run).
+    // The same run saving every step to an .rrd (target: at most 1.3 times the plain run).
     let path = std::env::temp_dir().join("cobot-bench.rrd");
     let planned = run.follower.path.polyline(0.01, (0.0, 20.0));
     g.bench_function("scooter_20s_1khz_save_rrd", |b| {
@@ -69,7 +69,7 @@ fn bench(c: &mut Criterion) {
                     cobot::record::blueprint(&["x", "y", "theta"], true, false),
                 )
                 .unwrap();
-            let mut r = cobot::record::RerunSink::<3, 3>::new(
+            let r = cobot::record::RerunSink::<3, 3>::new(
                 rec,
                 &run.plant.arch,
                 true,
@@ -78,12 +78,14 @@ fn bench(c: &mut Criterion) {
                 "settings",
             )
             .unwrap();
+            // As `cobot run --save` records: on a thread of its own.
+            let mut r = cobot::sim::Background::new(r).unwrap();
             let mut m = Metrics::new(MetricsConfig::default());
             {
                 let mut fan = cobot::sim::Fanout(vec![&mut m, &mut r]);
                 run.run(&run.settings, &mut fan, None).unwrap();
             }
-            r.finish().unwrap();
+            r.into_inner().unwrap().finish().unwrap();
             black_box(m.steps)
         })
     });

@@ -9,7 +9,7 @@
 //!
 //! `cargo bench --bench runs`
 
-use cobot::sim::{CsvSink, Fanout, Metrics};
+use cobot::sim::{Background, CsvSink, Fanout, Metrics};
 use cobot::world::AnyScenario;
 
 mod common;
@@ -43,12 +43,13 @@ fn run(s: &AnyScenario, csv: Csv) -> u64 {
             Csv::File(p) | Csv::Unsynced(p) => p,
         };
         let (file, w) = cobot::sim::PartialFile::create(path).unwrap();
-        let mut sink = CsvSink::new(w, &s.coordinates()).unwrap();
+        // As `cobot run --csv` writes it: formatted on a thread of its own.
+        let mut sink = Background::new(CsvSink::new(w, &s.coordinates()).unwrap()).unwrap();
         {
             let mut fan = Fanout(vec![&mut m, &mut sink]);
             s.run(&s.settings, &mut fan, None).unwrap();
         }
-        let mut w = sink.into_inner().unwrap();
+        let mut w = sink.into_inner().unwrap().into_inner();
         match csv {
             Csv::File(_) => file.commit(w).unwrap(),
             _ => std::io::Write::flush(&mut w).unwrap(),

@@ -3,7 +3,7 @@
 use super::{load_world, RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
 use cobot::plant::Physical;
 use cobot::record::RerunSink;
-use cobot::sim::{CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
+use cobot::sim::{Background, CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
 use cobot::world::{AnyScenario, Scenario};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -195,7 +195,9 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
                     path.display()
                 ))
             })?;
+            // The rows are formatted on a thread of their own.
             let sink = CsvSink::new(w, &s.coordinates())
+                .and_then(Background::new)
                 .map_err(|e| Failure::Setup(format!("--csv {}: {e}", path.display())))?;
             Some((file, sink))
         }
@@ -208,14 +210,19 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
         viewer_optional: args.viewer_optional,
     };
     // A setup failure after the CSV was created leaves nothing behind (exit 2).
-    let discard_csv = |csv: &Option<(PartialFile, CsvSink<std::io::BufWriter<std::fs::File>>)>| {
+    type Csv<const N: usize, const C: usize> =
+        Background<CsvSink<std::io::BufWriter<std::fs::File>>, N, C>;
+    let discard_csv = |csv: &Option<(PartialFile, Csv<N, C>)>| {
         if let Some((file, _)) = csv {
             let _ = std::fs::remove_file(&file.partial);
         }
     };
     let mut recorder = if sinks.any() {
         let opened = open_recorder(s, ctx, &settings, &sinks);
-        match opened {
+        // The recording is built on a thread of its own.
+        match opened
+            .and_then(|r| Background::new(r).map_err(|e| Failure::Setup(format!("recording: {e}"))))
+        {
             Ok(r) => Some(r),
             Err(e) => {
                 discard_csv(&csv);
@@ -245,9 +252,10 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
     progress.bar.finish_and_clear();
     // The recording is flushed on every exit path; it is renamed only when complete.
     let mut recording_kept = None;
-    if let Some(mut r) = recorder.take() {
-        let flushed = r.finish();
-        drop(r);
+    if let Some(r) = recorder.take() {
+        let flushed = r
+            .into_inner()
+            .and_then(|mut r| r.finish().map_err(std::io::Error::other));
         if let (Some(partial), Some(target)) = (sinks.partial_path(), sinks.save.as_ref()) {
             if result.is_ok() && flushed.is_ok() {
                 std::fs::rename(&partial, target)
@@ -262,7 +270,7 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
         Ok(_) => {
             if let Some((file, sink)) = csv {
                 sink.into_inner()
-                    .and_then(|w| file.commit(w))
+                    .and_then(|csv| file.commit(csv.into_inner()))
                     .map_err(|e| Failure::Setup(format!("--csv {}: {e}", file.target.display())))?;
             }
             Ok(summary)
@@ -270,8 +278,8 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
         Err(error) => {
             let mut kept = Vec::new();
             if let Some((file, sink)) = csv {
-                if let Ok(mut w) = sink.into_inner() {
-                    let _ = std::io::Write::flush(&mut w);
+                if let Ok(csv) = sink.into_inner() {
+                    let _ = std::io::Write::flush(&mut csv.into_inner());
                 }
                 kept.push(file.partial.display().to_string());
             }

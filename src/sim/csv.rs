@@ -6,121 +6,38 @@ use super::{Columns, Sink, StepRow};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 
-/// Rows gathered before they are handed to the writer.
-const BATCH_ROWS: usize = 256;
-/// Batches in flight: the run waits for the writer beyond this (memory stays
-/// bounded whatever the run's length).
-const BATCHES: usize = 8;
-
-/// The CSV sink. The run thread copies each row's numbers into a batch; a writer
-/// thread turns them into text and writes it, so on a machine with a spare core
-/// the run does not wait for the formatting. Batches go round between the two,
-/// so a row allocates nothing. The bytes are those a single thread would write.
-pub struct CsvSink<W: Write + Send + 'static> {
+/// The CSV sink: each logged row's numbers in the header's order, as text. Wrap
+/// it in [`super::Background`] to format on a thread of its own.
+pub struct CsvSink<W: Write> {
+    out: W,
     columns: Columns,
-    /// Numbers per row.
-    width: usize,
-    /// The batch being filled: the rows' numbers, one after the other, the step
-    /// first (as f64, exact below 2^53).
-    batch: Vec<f64>,
-    to_writer: Option<SyncSender<Vec<f64>>>,
-    returned: Receiver<Vec<f64>>,
-    /// Set by the writer when a write fails; the run then stops at its next row.
-    broken: Arc<AtomicBool>,
-    error: Arc<Mutex<Option<std::io::Error>>>,
-    writer: Option<JoinHandle<W>>,
+    /// The row's numbers and text: kept, so a row allocates nothing.
+    values: Vec<f64>,
+    text: RowText,
 }
 
-impl<W: Write + Send + 'static> CsvSink<W> {
+impl<W: Write> CsvSink<W> {
     pub fn new(mut out: W, columns: &Columns) -> std::io::Result<Self> {
         out.write_all(header(columns).as_bytes())?;
-        let width = row_width(columns);
-        let (to_writer, batches) = sync_channel::<Vec<f64>>(BATCHES);
-        let (give_back, returned) = sync_channel::<Vec<f64>>(BATCHES + 1);
-        for _ in 0..BATCHES {
-            let _ = give_back.try_send(Vec::with_capacity(BATCH_ROWS * width));
-        }
-        let broken = Arc::new(AtomicBool::new(false));
-        let error = Arc::new(Mutex::new(None));
-        let (b, e) = (broken.clone(), error.clone());
-        let writer = std::thread::Builder::new()
-            .name("csv".into())
-            .spawn(move || {
-                let mut text = RowText::default();
-                for batch in batches {
-                    if !b.load(Ordering::Relaxed) {
-                        for row in batch.chunks_exact(width) {
-                            if let Err(err) = out.write_all(text.row(row)) {
-                                *e.lock().unwrap_or_else(|p| p.into_inner()) = Some(err);
-                                b.store(true, Ordering::Relaxed);
-                                break;
-                            }
-                        }
-                    }
-                    let mut batch = batch;
-                    batch.clear();
-                    let _ = give_back.try_send(batch);
-                }
-                out
-            })?;
         Ok(CsvSink {
+            out,
             columns: columns.clone(),
-            width,
-            batch: Vec::with_capacity(BATCH_ROWS * width),
-            to_writer: Some(to_writer),
-            returned,
-            broken,
-            error,
-            writer: Some(writer),
+            values: Vec::with_capacity(row_width(columns)),
+            text: RowText::default(),
         })
     }
 
-    /// Hands the filled batch to the writer and takes an empty one back.
-    fn send(&mut self) -> std::io::Result<()> {
-        let Some(to) = &self.to_writer else {
-            return Ok(());
-        };
-        let next = self.returned.recv().unwrap_or_default();
-        let full = std::mem::replace(&mut self.batch, next);
-        to.send(full)
-            .map_err(|_| std::io::Error::other("the CSV writer stopped"))
-    }
-
-    /// Waits for the writer to write every row, and gives the output back (or the
-    /// first error a write met).
-    pub fn into_inner(mut self) -> std::io::Result<W> {
-        self.finish()
-    }
-
-    fn finish(&mut self) -> std::io::Result<W> {
-        if !self.batch.is_empty() {
-            self.send()?;
-        }
-        self.to_writer = None; // the writer ends when the channel closes
-        let out = self
-            .writer
-            .take()
-            .ok_or_else(|| std::io::Error::other("the CSV was already finished"))?
-            .join()
-            .map_err(|_| std::io::Error::other("the CSV writer panicked"))?;
-        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
-            Some(e) => Err(e),
-            None => Ok(out),
-        }
+    pub fn into_inner(self) -> W {
+        self.out
     }
 }
 
-impl<W: Write + Send + 'static> Drop for CsvSink<W> {
-    /// Whatever was recorded is written, even when the sink is dropped unfinished.
-    fn drop(&mut self) {
-        if self.writer.is_some() {
-            let _ = self.finish();
-        }
+impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
+    fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
+        self.values.clear();
+        push_values(&self.columns, r, &mut self.values);
+        self.out.write_all(self.text.row(&self.values))
     }
 }
 
@@ -252,29 +169,6 @@ impl RowText {
         }
         line.push(b'\n');
         line
-    }
-}
-
-impl<W: Write + Send + 'static, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
-    fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
-        if self.broken.load(Ordering::Relaxed) {
-            let e = self.error.lock().unwrap_or_else(|p| p.into_inner());
-            return Err(match &*e {
-                Some(e) => std::io::Error::new(e.kind(), e.to_string()),
-                None => std::io::Error::other("the CSV writer failed"),
-            });
-        }
-        let before = self.batch.len();
-        push_values(&self.columns, r, &mut self.batch);
-        debug_assert_eq!(
-            self.batch.len() - before,
-            self.width,
-            "a row has one number per column"
-        );
-        if self.batch.len() >= BATCH_ROWS * self.width {
-            self.send()?;
-        }
-        Ok(())
     }
 }
 
@@ -476,19 +370,21 @@ mod tests {
         (s.coordinates(), sink.rows)
     }
 
-    /// Every row arrives, in order, one number per column; a sink dropped without
-    /// being finished still writes them all; a write that fails stops the rows
-    /// within a few batches and `into_inner` gives its error, the lines before it
-    /// whole.
+    /// Through [`crate::sim::Background`]: every row arrives, in order, one number
+    /// per column; a sink dropped without being finished still writes them all; a
+    /// write that fails stops the rows within a few batches and `into_inner` gives
+    /// its error, the lines before it whole.
     #[test]
-    fn the_writer_thread_writes_every_row_and_reports_a_failure() {
+    fn a_background_csv_writes_every_row_and_reports_a_failure() {
+        use crate::sim::Background;
         let (columns, rows) = jib_rows();
         let width = super::row_width(&columns);
         let out = Shared {
             bytes: Arc::default(),
             limit: usize::MAX,
         };
-        let mut sink = super::CsvSink::new(out.clone(), &columns).unwrap();
+        let mut sink =
+            Background::new(super::CsvSink::new(out.clone(), &columns).unwrap()).unwrap();
         for r in &rows {
             sink.row(r).unwrap();
         }
@@ -506,10 +402,11 @@ mod tests {
             bytes: Arc::default(),
             limit: 20_000,
         };
-        let mut sink = super::CsvSink::new(out.clone(), &columns).unwrap();
+        let mut sink =
+            Background::new(super::CsvSink::new(out.clone(), &columns).unwrap()).unwrap();
         let refused = rows.iter().position(|r| sink.row(r).is_err());
         let refused = refused.expect("the failed write stops the rows");
-        assert!(refused < 20 * super::BATCH_ROWS, "{refused}");
+        assert!(refused < 20 * 256, "{refused}");
         let err = sink.into_inner().err().expect("the write's error");
         assert_eq!(err.kind(), std::io::ErrorKind::StorageFull);
         let kept = out.bytes.lock().unwrap().clone();
@@ -518,6 +415,7 @@ mod tests {
             "{}",
             kept.len()
         );
+        assert_eq!(kept.last(), Some(&b'\n'));
     }
 
     fn both(x: f64) -> (String, String) {

@@ -1,6 +1,7 @@
 //! The diagram and the simulator: wires operator, plant, sensors, controller and
 //! actuators, steps them, and hands every step to the recording sinks.
 
+mod background;
 mod csv;
 mod kinematic_loop;
 mod metrics;
@@ -8,6 +9,7 @@ mod sampled_loop;
 mod scenario;
 mod simulate;
 
+pub use background::Background;
 pub use csv::{CsvSink, PartialFile};
 pub use kinematic_loop::KinematicLoop;
 pub use metrics::{EventCount, Metrics, MetricsConfig, Person, Summary};

@@ -72,12 +72,13 @@ fn memory() {
 
 /// Physics cases as a robustness study runs them: Scooter pushed for 2 s at 1 kHz.
 fn throughput(c: &mut Criterion) {
+    // 64 cases, so the last case a thread takes is a small share of its work.
     let s = sweep(
         "scooter_push",
         &[("sim.duration", "2")],
-        "plant.wheels.0.mu=0.6:1.0:16",
+        "plant.wheels.0.mu=0.6:1.0:64",
     );
-    let mut g = c.benchmark_group("sweep_16_physics_cases");
+    let mut g = c.benchmark_group("sweep_64_physics_cases");
     g.sample_size(10);
     for threads in [1, 2] {
         g.bench_function(format!("{threads}_threads"), |b| {

@@ -8,6 +8,7 @@
 //! transformations, the steering kinematics and the forward transformation, is
 //! generic code in [`kinematics`].
 
+pub mod chain;
 pub mod cvt;
 pub mod jib;
 pub mod kinematics;

@@ -94,7 +94,10 @@ where
         }
         Ok(())
     }
+}
 
+/// Handing over and finishing need nothing of the sink (so `Drop` can finish).
+impl<S, const N: usize, const C: usize> Background<S, N, C> {
     /// Hands the filled batch over and takes an empty one back.
     fn send(&mut self) -> std::io::Result<()> {
         let Some(to) = &self.to_worker else {
@@ -133,14 +136,8 @@ where
 impl<S, const N: usize, const C: usize> Drop for Background<S, N, C> {
     /// Whatever was handed over is taken by the sink, even when dropped unfinished.
     fn drop(&mut self) {
-        if let Some(to) = self.to_worker.take() {
-            if !self.batch.is_empty() {
-                let _ = to.send(std::mem::take(&mut self.batch));
-            }
-            drop(to);
-            if let Some(w) = self.worker.take() {
-                let _ = w.join();
-            }
+        if self.worker.is_some() {
+            let _ = self.finish();
         }
     }
 }

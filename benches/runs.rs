@@ -56,11 +56,7 @@ fn run(s: &AnyScenario, csv: Csv) -> u64 {
         }
         m.steps
     }
-    match s {
-        AnyScenario::Jib(s) => go(s, csv),
-        AnyScenario::Scooter(s) => go(s, csv),
-        AnyScenario::Unicycle(s) => go(s, csv),
-    }
+    cobot::each_scenario!(s, s => go(s, csv))
 }
 
 fn bench(c: &mut Criterion) {

@@ -111,7 +111,78 @@ pub fn null_vector<const C: usize, const N: usize>(a: &SMatrix<f64, C, N>) -> Nu
             };
         }
     }
+    if N == 4 && C == 3 {
+        let row = |i: usize| [a[(i, 0)], a[(i, 1)], a[(i, 2)], a[(i, 3)]];
+        if let Some((d, second)) = null_vector_3x4(&[row(0), row(1), row(2)]) {
+            let mut direction = SVector::<f64, N>::zeros();
+            direction.copy_from_slice(&d);
+            return NullVector {
+                direction,
+                smallest_singular_value: 0.0,
+                second_singular_value: second,
+            };
+        }
+    }
     jacobi_null_vector(a)
+}
+
+/// Three rows in four dimensions (a four-joint arm's CVTs): the generalised cross
+/// product, each component the signed 3 x 3 minor without its column, is the null
+/// vector, exactly. The second singular value is the square root of the smallest
+/// eigenvalue of the rows' Gram matrix `G`, whose determinant is the product's
+/// squared length (Cauchy-Binet): Newton's method on its characteristic cubic from
+/// zero, which is concave and rising up to that root, so the steps approach it
+/// from below and never pass it. Rows within `1e-4 |A|` of rank two are
+/// refused (Jacobi then), where the minors' cancellation would show.
+fn null_vector_3x4(r: &[[f64; 4]; 3]) -> Option<([f64; 4], f64)> {
+    let minor = |skip: usize| {
+        let c: [usize; 3] = match skip {
+            0 => [1, 2, 3],
+            1 => [0, 2, 3],
+            2 => [0, 1, 3],
+            _ => [0, 1, 2],
+        };
+        let m = |i: usize, j: usize| r[i][c[j]];
+        m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1))
+            - m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0))
+            + m(0, 2) * (m(1, 0) * m(2, 1) - m(1, 1) * m(2, 0))
+    };
+    let n = [minor(0), -minor(1), minor(2), -minor(3)];
+    let det = n.iter().map(|x| x * x).sum::<f64>();
+    if !(det > 0.0 && det.is_finite()) {
+        return None;
+    }
+    let len = det.sqrt();
+    let dot = |a: &[f64; 4], b: &[f64; 4]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let g = [
+        [dot(&r[0], &r[0]), dot(&r[0], &r[1]), dot(&r[0], &r[2])],
+        [0.0, dot(&r[1], &r[1]), dot(&r[1], &r[2])],
+        [0.0, 0.0, dot(&r[2], &r[2])],
+    ];
+    let trace = g[0][0] + g[1][1] + g[2][2];
+    let pairs = g[0][0] * g[1][1] - g[0][1] * g[0][1] + g[0][0] * g[2][2] - g[0][2] * g[0][2]
+        + g[1][1] * g[2][2]
+        - g[1][2] * g[1][2];
+    let mut x: f64 = 0.0;
+    for _ in 0..60 {
+        let p = ((x - trace) * x + pairs) * x - det;
+        let dp = (3.0 * x - 2.0 * trace) * x + pairs;
+        if !(dp > 0.0) {
+            break;
+        }
+        let step = -p / dp;
+        x += step;
+        if !(step > 1e-15 * x) {
+            break;
+        }
+    }
+    let second = x.max(0.0).sqrt();
+    // The minors cancel as the rows near a plane: the residual grows as
+    // `|A|^3 / (s1 s2 s3)`. Rows within 1e-4 of it go to Jacobi.
+    if !(second > 1e-4 * trace.sqrt()) {
+        return None;
+    }
+    Some((n.map(|v| v / len), second))
 }
 
 /// Two rows in space: their cross product is the null vector, exactly. The second
@@ -338,6 +409,57 @@ mod tests {
         assert!(
             closed > 2000 && fell_back > 500,
             "{closed} closed, {fell_back} fell back"
+        );
+    }
+
+    /// Three rows in four dimensions (a four-joint arm's CVT rows): the generalised
+    /// cross product against Jacobi, on 2000 random stacks whose third row ranges
+    /// from independent to within 1e-12 of the plane of the other two (those
+    /// within 1e-4 take Jacobi).
+    #[test]
+    fn three_rows_in_four_dimensions_match_jacobi() {
+        let mut seed = 19;
+        let (mut compared, mut closed) = (0, 0);
+        for case in 0..2000 {
+            let mut a = SMatrix::<f64, 3, 4>::from_fn(|_, _| lcg(&mut seed));
+            let near = 10f64.powf(-12.0 + 12.0 * (case % 13) as f64 / 12.0);
+            let (x, y) = (lcg(&mut seed), lcg(&mut seed));
+            let mixed = a.row(0) * x + a.row(1) * y;
+            let third = mixed + a.row(2) * near;
+            a.set_row(2, &third);
+            let fast = null_vector(&a);
+            let slow = jacobi_null_vector(&a);
+            let norm = a.norm();
+            // The null direction is as well defined as the gap to the next singular
+            // value: rounding moves it by about 1e-16 |A| / sigma_3.
+            let angle = (fast.direction - slow.direction)
+                .norm()
+                .min((fast.direction + slow.direction).norm());
+            assert!(
+                angle < 1e-14 * norm / slow.second_singular_value,
+                "case {case}: {fast:?} vs {slow:?}"
+            );
+            assert!((a * fast.direction).norm() < 1e-12 * norm, "case {case}");
+            let rows = |i: usize| [a[(i, 0)], a[(i, 1)], a[(i, 2)], a[(i, 3)]];
+            let took = null_vector_3x4(&[rows(0), rows(1), rows(2)]).is_some();
+            let ratio = slow.second_singular_value / norm;
+            if !(0.5e-4..2e-4).contains(&ratio) {
+                assert_eq!(took, ratio > 1e-4, "case {case}: {ratio:e}");
+            }
+            closed += took as usize;
+            assert!(
+                (fast.second_singular_value - slow.second_singular_value).abs() < 1e-12 * norm,
+                "case {case}: {} vs {}",
+                fast.second_singular_value,
+                slow.second_singular_value
+            );
+            compared += 1;
+        }
+        assert_eq!(compared, 2000);
+        // The spreads 1e-3 to 1 (4 of the 13) take the closed form.
+        assert!(
+            (500..750).contains(&closed),
+            "{closed} took the closed form"
         );
     }
 

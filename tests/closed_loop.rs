@@ -40,11 +40,7 @@ fn check_second_order<A: cobot::plant::Physical<N, C>, const N: usize, const C: 
 
 fn second_order_for(name: &str) -> f64 {
     let lambda = 2.0;
-    match scenario(name, &[("controller.lambda", "2.0")]) {
-        AnyScenario::Jib(s) => check_second_order(&s, lambda),
-        AnyScenario::Scooter(s) => check_second_order(&s, lambda),
-        AnyScenario::Unicycle(s) => check_second_order(&s, lambda),
-    }
+    cobot::each_scenario!(scenario(name, &[("controller.lambda", "2.0")]), s => check_second_order(&s, lambda))
 }
 
 #[test]
@@ -391,11 +387,7 @@ fn sharing_the_forward_transformation_changes_no_bit() {
     }
     let mut compared = 0;
     for name in ["scooter_helix", "jib_line", "unicycle_waypoints"] {
-        let (shares, a, b) = match scenario(name, &[]) {
-            AnyScenario::Scooter(s) => both(&s),
-            AnyScenario::Jib(s) => both(&s),
-            AnyScenario::Unicycle(s) => both(&s),
-        };
+        let (shares, a, b) = cobot::each_scenario!(scenario(name, &[]), s => both(&s));
         assert!(shares, "{name}: the model is the plant's cobot");
         assert!(a.len() > 10_000, "{name}: {} values", a.len());
         assert_eq!(a, b, "{name}");

@@ -4,19 +4,13 @@
 
 mod common;
 
-use cobot::world::AnyScenario;
-
 #[test]
 fn every_bundled_physics_world_balances_its_energy() {
     let (mut compared, mut skipped) = (0, 0);
     let mut worst: (f64, &str) = (0.0, "");
     for (name, _) in cobot::world::bundled::WORLDS {
         let s = common::scenario(name, &[]);
-        let physics = match &s {
-            AnyScenario::Jib(s) => s.is_physics(),
-            AnyScenario::Scooter(s) => s.is_physics(),
-            AnyScenario::Unicycle(s) => s.is_physics(),
-        };
+        let physics = cobot::each_scenario!(&s, s => s.is_physics());
         if !physics {
             skipped += 1;
             continue;

@@ -116,11 +116,7 @@ fn try_world(tally: &Tally, text: &str, set: &[(String, String)]) -> Result<(), 
         short.duration = short.dt * 20.0;
         short
     };
-    let finite = match s {
-        cobot::world::AnyScenario::Jib(s) => few_steps(&s, &steps(&s.settings)),
-        cobot::world::AnyScenario::Scooter(s) => few_steps(&s, &steps(&s.settings)),
-        cobot::world::AnyScenario::Unicycle(s) => few_steps(&s, &steps(&s.settings)),
-    };
+    let finite = cobot::each_scenario!(s, s => few_steps(&s, &steps(&s.settings)));
     prop_assert!(finite, "an accepted world logged a NaN");
     Tally::bump(&tally.ran);
     Ok(())
@@ -251,11 +247,7 @@ fn short_runs_of_overridden_worlds_complete_or_stop_with_an_error() {
                 refused += 1;
                 continue;
             };
-            let ended = match s {
-                cobot::world::AnyScenario::Jib(s) => check(common::run(&s), 1.0),
-                cobot::world::AnyScenario::Scooter(s) => check(common::run(&s), 1.0),
-                cobot::world::AnyScenario::Unicycle(s) => check(common::run(&s), 1.0),
-            };
+            let ended = cobot::each_scenario!(s, s => check(common::run(&s), 1.0));
             if ended {
                 completed += 1;
             } else {

@@ -262,15 +262,11 @@ fn no_bundled_physics_world_pushes_its_person() {
     let mut worst: (f64, &str) = (f64::INFINITY, "");
     for (name, text) in cobot::world::bundled::WORLDS {
         let s = common::scenario(name, &[]);
-        let (least, relative, n) = match &s {
-            AnyScenario::Jib(s) if s.is_physics() => margins(s, name),
-            AnyScenario::Scooter(s) if s.is_physics() => margins(s, name),
-            AnyScenario::Unicycle(s) if s.is_physics() => margins(s, name),
-            _ => {
-                skipped += 1;
-                continue;
-            }
-        };
+        if !cobot::each_scenario!(&s, s => s.is_physics()) {
+            skipped += 1;
+            continue;
+        }
+        let (least, relative, n) = cobot::each_scenario!(&s, s => margins(s, name));
         let suspended = text.contains("kind = \"suspended\"");
         eprintln!("{name}: least margin {least:.3e} J ({relative:.2e} of the most work put in)");
         if suspended {

@@ -4,7 +4,6 @@
 
 mod common;
 
-use cobot::world::AnyScenario;
 use common::*;
 
 /// Largest distance to the planned path over the last `window` seconds.
@@ -17,32 +16,14 @@ fn steady_distance(name: &str, set: &[(&str, &str)], window: f64) -> f64 {
             .map(|(_, d)| *d)
             .fold(0.0, f64::max)
     };
-    match s {
-        AnyScenario::Jib(s) => rows_max(
-            run(&s)
-                .unwrap()
-                .rows
-                .iter()
-                .map(|r| (r.time, r.distance))
-                .collect(),
-        ),
-        AnyScenario::Scooter(s) => rows_max(
-            run(&s)
-                .unwrap()
-                .rows
-                .iter()
-                .map(|r| (r.time, r.distance))
-                .collect(),
-        ),
-        AnyScenario::Unicycle(s) => rows_max(
-            run(&s)
-                .unwrap()
-                .rows
-                .iter()
-                .map(|r| (r.time, r.distance))
-                .collect(),
-        ),
-    }
+    cobot::each_scenario!(s, s => rows_max(
+        run(&s)
+            .unwrap()
+            .rows
+            .iter()
+            .map(|r| (r.time, r.distance))
+            .collect(),
+    ))
 }
 
 #[test]

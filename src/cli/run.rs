@@ -4,7 +4,7 @@ use super::{load_world, RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
 use cobot::plant::Physical;
 use cobot::record::RerunSink;
 use cobot::sim::{Background, CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
-use cobot::world::{AnyScenario, Scenario};
+use cobot::world::Scenario;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -100,11 +100,7 @@ fn run_only(args: &RunArgs) -> ExitCode {
         world: &world,
         stop: &stop,
     };
-    let outcome = match scenario {
-        AnyScenario::Jib(s) => execute(&s, &ctx),
-        AnyScenario::Scooter(s) => execute(&s, &ctx),
-        AnyScenario::Unicycle(s) => execute(&s, &ctx),
-    };
+    let outcome = cobot::each_scenario!(scenario, s => execute(&s, &ctx));
     match outcome {
         Ok(summary) => {
             if args.json {

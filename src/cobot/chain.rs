@@ -1,6 +1,7 @@
-//! Serial chains (the groundwork of issue 13): forward kinematics `R = f(q)` of a
-//! chain of revolute and prismatic joints, and its derivatives by forward-mode
-//! automatic differentiation, never typed in per arm. A hyper-dual number
+//! Serial chains: forward kinematics `R = f(q)` of a chain of revolute and
+//! prismatic joints, with its Jacobian (each column a joint's twist at the tip)
+//! and its second derivative by forward-mode automatic differentiation, never
+//! typed in per arm. A hyper-dual number
 //! `a + b e1 + c e2 + d e1 e2` (`e1^2 = e2^2 = 0`) carries, through one
 //! evaluation seeded with `e1 = u`, `e2 = v`, the directional derivatives
 //! `Df u`, `Df v` and the mixed second derivative `u^T D^2 f v`: the Jacobian
@@ -132,8 +133,40 @@ impl Mul<f64> for HyperDual {
     }
 }
 
+/// What the chain's walk computes in: plain numbers for the pose and the
+/// geometric Jacobian, hyper-dual numbers for the second-derivative term.
+pub trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Mul<f64, Output = Self>
+{
+    fn constant(x: f64) -> Self;
+    fn sin_cos(self) -> (Self, Self);
+}
+
+impl Real for f64 {
+    #[inline]
+    fn constant(x: f64) -> Self {
+        x
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
+}
+
+impl Real for HyperDual {
+    #[inline]
+    fn constant(x: f64) -> Self {
+        HyperDual::constant(x)
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos();
+        (self.chain(s, c, -s), self.chain(c, -s, -c))
+    }
+}
+
 /// A joint of a serial chain.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointKind {
     /// Turns the rest of the chain about its axis (through the joint) by `q`, rad.
     Revolute,
@@ -141,130 +174,230 @@ pub enum JointKind {
     Prismatic,
 }
 
-/// One joint and the link that follows it, in the frame the chain reaches there.
+/// One joint and the link that follows it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ChainJoint {
     pub kind: JointKind,
-    /// The joint's axis (unit), in the frame before it.
+    /// The joint's axis (unit), in the frame before it. A revolute joint's is the
+    /// vertical, up or down: the task's heading is a turn about the vertical, and a
+    /// tilted axis would tilt the end effector out of the task space.
     pub axis: Vector3<f64>,
     /// The link after the joint: where the next joint (or the end effector) sits,
     /// in the frame after the joint.
     pub link: Vector3<f64>,
 }
 
-/// Which end-effector coordinates make the task space.
+/// Which end-effector coordinates make the task space: the chain's number of
+/// joints chooses, since an arm has as many joints as task coordinates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TaskCoordinates {
+    /// `(x, y)`: a planar arm's end point.
+    Planar,
     /// `(x, y, theta)`: a planar arm's end point and heading.
     PlanarPose,
     /// `(x, y, z, theta)`: SCARA-like.
     Scara,
 }
 
-/// A serial chain of `J` joints from a fixed base at the origin.
+impl TaskCoordinates {
+    /// The task space of `n` coordinates.
+    pub const fn of(n: usize) -> Option<Self> {
+        match n {
+            2 => Some(TaskCoordinates::Planar),
+            3 => Some(TaskCoordinates::PlanarPose),
+            4 => Some(TaskCoordinates::Scara),
+            _ => None,
+        }
+    }
+
+    /// The coordinates' names.
+    pub const fn names<const N: usize>() -> [&'static str; N] {
+        let mut out = [""; N];
+        out[0] = "x";
+        out[1] = "y";
+        if N == 4 {
+            out[2] = "z";
+        }
+        if N >= 3 {
+            out[N - 1] = "theta";
+        }
+        out
+    }
+}
+
+/// The chain walked once from the base: each joint's position (before it moves)
+/// and the frame angle before it, each link's frame (origin and angle, after its
+/// joint), and the tip.
+#[derive(Clone, Copy, Debug)]
+pub struct Walk<T, const J: usize> {
+    pub joint: [[T; 3]; J],
+    pub angle_before: [T; J],
+    pub link_origin: [[T; 3]; J],
+    pub link_angle: [T; J],
+    pub tip: [T; 3],
+    pub heading: T,
+}
+
+/// `v` turned by the angle whose sine and cosine are `(s, c)` about the vertical.
+#[inline]
+fn turned<T: Real>(s: T, c: T, v: &Vector3<f64>) -> [T; 3] {
+    [c * v.x - s * v.y, s * v.x + c * v.y, T::constant(v.z)]
+}
+
+#[inline]
+fn plus<T: Real>(a: &[T; 3], b: &[T; 3]) -> [T; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// A serial chain of `J` joints from a fixed base. Every turn is about the
+/// vertical, so a frame's angle is the sum of the revolute joints before it
+/// (signed by their axes), unwrapped, and the heading needs no `atan2`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SerialChain<const J: usize> {
     pub joints: [ChainJoint; J],
-    pub task: TaskCoordinates,
-}
-
-type V3 = [HyperDual; 3];
-
-/// Rodrigues' rotation of `p` about the unit axis `a` by angle `q`.
-fn rotate(p: &V3, a: &Vector3<f64>, q: HyperDual) -> V3 {
-    let (s, c) = (q.sin(), q.cos());
-    let k = |i: usize| HyperDual::constant(a[i]);
-    let dot = p[0] * k(0) + p[1] * k(1) + p[2] * k(2);
-    let cross = [
-        k(1) * p[2] - k(2) * p[1],
-        k(2) * p[0] - k(0) * p[2],
-        k(0) * p[1] - k(1) * p[0],
-    ];
-    let one_minus_c = HyperDual::constant(1.0) - c;
-    std::array::from_fn(|i| p[i] * c + cross[i] * s + k(i) * (dot * one_minus_c))
+    /// Where the first joint sits, m.
+    pub base: Vector3<f64>,
 }
 
 impl<const J: usize> SerialChain<J> {
-    /// The end effector's task coordinates at joints `q`, in hyper-dual numbers.
-    /// The chain is walked from the tip: the end point in the last joint's frame is
-    /// carried back through each joint in turn, and the heading is the angle of
-    /// the tip frame's x axis in the floor plane.
-    pub fn task_dual<const N: usize>(&self, q: &[HyperDual; J]) -> [HyperDual; N] {
-        let zero = HyperDual::constant(0.0);
-        let mut point: V3 = [zero; 3];
-        let mut x_axis: V3 = [HyperDual::constant(1.0), zero, zero];
-        for (j, joint) in self.joints.iter().enumerate().rev() {
-            for (p, l) in point.iter_mut().zip(joint.link.iter()) {
-                *p = *p + HyperDual::constant(*l);
+    /// Refuses a joint whose axis is not a unit vector, or a revolute joint whose
+    /// axis is not vertical (naming the joint).
+    pub fn new(joints: [ChainJoint; J], base: Vector3<f64>) -> Result<Self, (usize, String)> {
+        for (k, j) in joints.iter().enumerate() {
+            if !((j.axis.norm() - 1.0).abs() < 1e-9) {
+                return Err((
+                    k,
+                    format!(
+                        "the axis must be a unit vector (its length is {})",
+                        j.axis.norm()
+                    ),
+                ));
             }
-            match joint.kind {
-                JointKind::Revolute => {
-                    point = rotate(&point, &joint.axis, q[j]);
-                    x_axis = rotate(&x_axis, &joint.axis, q[j]);
-                }
-                JointKind::Prismatic => {
-                    for (p, a) in point.iter_mut().zip(joint.axis.iter()) {
-                        *p = *p + q[j] * *a;
-                    }
-                }
+            if j.kind == JointKind::Revolute && !(j.axis.z.abs() > 1.0 - 1e-9) {
+                return Err((k, "a revolute joint turns about the vertical (axis [0, 0, 1] or [0, 0, -1]): the task's heading is a turn about the vertical, and a tilted axis would tilt the end effector out of the task space".into()));
             }
         }
-        let heading = x_axis[1].atan2(x_axis[0]);
-        let mut out = [zero; N];
-        match self.task {
-            TaskCoordinates::PlanarPose => {
-                out[0] = point[0];
-                out[1] = point[1];
-                out[2] = heading;
+        Ok(SerialChain { joints, base })
+    }
+
+    /// The walk at joints `q`.
+    pub fn walk<T: Real>(&self, q: &[T; J]) -> Walk<T, J> {
+        let zero = T::constant(0.0);
+        let mut p = [
+            T::constant(self.base.x),
+            T::constant(self.base.y),
+            T::constant(self.base.z),
+        ];
+        let (mut theta, mut s, mut c) = (zero, zero, T::constant(1.0));
+        let mut w = Walk {
+            joint: [[zero; 3]; J],
+            angle_before: [zero; J],
+            link_origin: [[zero; 3]; J],
+            link_angle: [zero; J],
+            tip: [zero; 3],
+            heading: zero,
+        };
+        for (k, joint) in self.joints.iter().enumerate() {
+            w.joint[k] = p;
+            w.angle_before[k] = theta;
+            match joint.kind {
+                JointKind::Revolute => {
+                    theta = theta + q[k] * joint.axis.z.signum();
+                    (s, c) = theta.sin_cos();
+                }
+                JointKind::Prismatic => {
+                    let a = turned(s, c, &joint.axis);
+                    p = plus(&p, &[a[0] * q[k], a[1] * q[k], a[2] * q[k]]);
+                }
             }
-            TaskCoordinates::Scara => {
-                out[0] = point[0];
-                out[1] = point[1];
-                out[2] = point[2];
-                out[3] = heading;
-            }
+            w.link_origin[k] = p;
+            w.link_angle[k] = theta;
+            p = plus(&p, &turned(s, c, &joint.link));
+        }
+        w.tip = p;
+        w.heading = theta;
+        w
+    }
+
+    /// The task coordinates of a walk's tip.
+    #[inline]
+    fn task_of<T: Real, const N: usize>(w: &Walk<T, J>) -> [T; N] {
+        let mut out = [w.heading; N];
+        out[0] = w.tip[0];
+        out[1] = w.tip[1];
+        if N == 4 {
+            out[2] = w.tip[2];
         }
         out
     }
 
-    fn seeded(q: &SVector<f64, J>, u: &SVector<f64, J>, v: &SVector<f64, J>) -> [HyperDual; J] {
-        std::array::from_fn(|j| HyperDual {
-            re: q[j],
-            d1: u[j],
-            d2: v[j],
-            d12: 0.0,
-        })
-    }
-
     /// `R = f(q)`.
     pub fn task<const N: usize>(&self, q: &SVector<f64, J>) -> SVector<f64, N> {
-        let z = SVector::<f64, J>::zeros();
-        let r: [HyperDual; N] = self.task_dual(&Self::seeded(q, &z, &z));
-        SVector::from_fn(|i, _| r[i].re)
+        let r: [f64; N] = Self::task_of(&self.walk(&(*q).into()));
+        SVector::from(r)
     }
 
-    /// `F = df/dq`, one forward pass per joint.
-    pub fn jacobian<const N: usize>(&self, q: &SVector<f64, J>) -> SMatrix<f64, N, J> {
-        let z = SVector::<f64, J>::zeros();
-        let mut f = SMatrix::<f64, N, J>::zeros();
-        for k in 0..J {
-            let mut e = z;
-            e[k] = 1.0;
-            let r: [HyperDual; N] = self.task_dual(&Self::seeded(q, &e, &z));
-            for i in 0..N {
-                f[(i, k)] = r[i].d1;
+    /// The twist of a point `p` of the chain beyond joint `k` per unit rate of that
+    /// joint: `(v_x, v_y, v_z, omega)`, from the walk `w`.
+    #[inline]
+    pub fn joint_twist(&self, w: &Walk<f64, J>, k: usize, p: &[f64; 3]) -> [f64; 4] {
+        let joint = &self.joints[k];
+        match joint.kind {
+            JointKind::Revolute => {
+                let s = joint.axis.z.signum();
+                let o = &w.joint[k];
+                [-s * (p[1] - o[1]), s * (p[0] - o[0]), 0.0, s]
+            }
+            JointKind::Prismatic => {
+                let (sn, cs) = w.angle_before[k].sin_cos();
+                let a = turned(sn, cs, &joint.axis);
+                [a[0], a[1], a[2], 0.0]
             }
         }
-        f
     }
 
-    /// `v^T (d^2 f) v`, one component per task coordinate, in one pass.
+    /// `R = f(q)` and `F = df/dq`, from one walk: each column is the tip's twist
+    /// per unit rate of its joint.
+    pub fn task_and_jacobian<const N: usize>(
+        &self,
+        q: &SVector<f64, J>,
+    ) -> (SVector<f64, N>, SMatrix<f64, N, J>) {
+        let w = self.walk(&(*q).into());
+        let r: [f64; N] = Self::task_of(&w);
+        let mut f = SMatrix::<f64, N, J>::zeros();
+        for k in 0..J {
+            let t = self.joint_twist(&w, k, &w.tip);
+            f[(0, k)] = t[0];
+            f[(1, k)] = t[1];
+            if N == 4 {
+                f[(2, k)] = t[2];
+            }
+            if N >= 3 {
+                f[(N - 1, k)] = t[3];
+            }
+        }
+        (SVector::from(r), f)
+    }
+
+    /// `F = df/dq`.
+    pub fn jacobian<const N: usize>(&self, q: &SVector<f64, J>) -> SMatrix<f64, N, J> {
+        self.task_and_jacobian(q).1
+    }
+
+    /// `v^T (d^2 f) v`, one component per task coordinate, in one hyper-dual walk
+    /// seeded with `e1 = e2 = v`.
     pub fn second_derivative<const N: usize>(
         &self,
         q: &SVector<f64, J>,
         v: &SVector<f64, J>,
     ) -> SVector<f64, N> {
-        let r: [HyperDual; N] = self.task_dual(&Self::seeded(q, v, v));
+        let seeded: [HyperDual; J] = std::array::from_fn(|j| HyperDual {
+            re: q[j],
+            d1: v[j],
+            d2: v[j],
+            d12: 0.0,
+        });
+        let r: [HyperDual; N] = Self::task_of(&self.walk(&seeded));
         SVector::from_fn(|i, _| r[i].d12)
     }
 }
@@ -288,7 +421,7 @@ mod tests {
                 axis: z,
                 link: Vector3::new(0.3 + 0.4 * lcg(seed).abs(), 0.0, 0.0),
             }),
-            task: TaskCoordinates::PlanarPose,
+            base: Vector3::zeros(),
         }
     }
 
@@ -318,7 +451,7 @@ mod tests {
                     link: Vector3::new(0.05, 0.0, 0.0),
                 },
             ],
-            task: TaskCoordinates::Scara,
+            base: Vector3::new(0.1, -0.2, 0.8),
         }
     }
 

@@ -13,12 +13,14 @@ pub mod cvt;
 pub mod jib;
 pub mod kinematics;
 pub mod scooter;
+pub mod serial;
 pub mod unicycle;
 
 pub use cvt::Cvt;
 pub use jib::Jib;
 pub use kinematics::{Forward, Kinematics};
 pub use scooter::Scooter;
+pub use serial::SerialArm;
 pub use unicycle::Unicycle;
 
 use nalgebra::{SMatrix, SVector, Vector2};
@@ -133,6 +135,15 @@ pub trait Architecture<const N: usize, const C: usize>:
     #[inline]
     fn coupling_jacobians(&self, r: &SVector<f64, N>) -> [SMatrix<f64, 2, N>; C] {
         std::array::from_fn(|i| self.coupling_jacobian(r, i))
+    }
+
+    /// How far `r` is from a singularity of the route through joint space: the
+    /// reciprocal condition of `df/dq` for an arm (0 out of its reach), 1 for a
+    /// cobot whose route has none there. The follower refuses to steer below
+    /// [`serial::MIN_JOINT_CONDITIONING`].
+    #[inline]
+    fn joint_conditioning(&self, _r: &SVector<f64, N>) -> f64 {
+        1.0
     }
 
     /// Every CVT's quadratic term at `(r, t)`, as [`Architecture::coupling_jacobians`].

@@ -182,6 +182,13 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         if !alignment.is_finite() || !sensors.config.iter().all(|v| v.is_finite()) {
             return Err(ControlError::NonFinite);
         }
+        let conditioning = self.model.joint_conditioning(&sensors.config);
+        if !(conditioning >= crate::cobot::serial::MIN_JOINT_CONDITIONING) {
+            return Err(ControlError::JointSingular {
+                conditioning,
+                s: state.sp,
+            });
+        }
         if alignment.abs() < self.min_alignment {
             return Err(ControlError::Perpendicular {
                 alignment,

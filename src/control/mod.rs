@@ -60,6 +60,10 @@ pub enum ControlError {
     Crossed { from: f64, to: f64, s: f64 },
     /// A sensed value was not finite.
     NonFinite,
+    /// The arm's `df/dq` is singular at the sensed configuration (stretched or
+    /// folded; `conditioning` 0 when it is out of reach): the joint-space route
+    /// (7) divides by it.
+    JointSingular { conditioning: f64, s: f64 },
 }
 
 impl fmt::Display for ControlError {
@@ -76,6 +80,17 @@ impl fmt::Display for ControlError {
                  the path-following law is singular there (det M = -T . T_p)"
             ),
             ControlError::NonFinite => write!(f, "a sensed value is not finite"),
+            ControlError::JointSingular { conditioning, s } if *conditioning == 0.0 => write!(
+                f,
+                "the arm cannot reach the sensed configuration near s = {s:.4} (no joint angles put the end effector there): \
+                 the joint-space route (7) is undefined"
+            ),
+            ControlError::JointSingular { conditioning, s } => write!(
+                f,
+                "the arm is stretched or folded near s = {s:.4} (df/dq has reciprocal condition {conditioning:.2e}, under {:.0e}): \
+                 the joint-space route (7) divides by it",
+                crate::cobot::serial::MIN_JOINT_CONDITIONING
+            ),
         }
     }
 }

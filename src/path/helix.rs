@@ -5,7 +5,8 @@ use std::f64::consts::TAU;
 /// A circle of `radius` about `center` in the first two task coordinates; for
 /// `N >= 3` the third coordinate climbs by `pitch` per radian of the circle's angle
 /// (the (x, y, theta) helix of the Scooter figures: `x = cos u`, `y = sin u`,
-/// `theta = theta0 + pitch u`). With `N = 2` or `pitch = 0` it is a plain circle.
+/// `theta = theta0 + pitch u`; for a SCARA arm's (x, y, z, theta) the height
+/// climbs and the heading holds). With `N = 2` or `pitch = 0` it is a plain circle.
 #[derive(Clone, Debug)]
 pub struct Helix<const N: usize> {
     pub center: [f64; 2],
@@ -17,6 +18,9 @@ pub struct Helix<const N: usize> {
     pub pitch: f64,
     /// +1 counter-clockwise, -1 clockwise.
     pub turn: f64,
+    /// Every coordinate after the third holds this value (a SCARA arm's heading,
+    /// as the end effector circles and climbs in z).
+    pub hold: f64,
 }
 
 impl<const N: usize> Helix<N> {
@@ -39,6 +43,9 @@ impl<const N: usize> Helix<N> {
         p[1] = self.center[1] + self.radius * u.sin();
         if N >= 3 {
             p[2] = self.start_height + self.pitch * (u - self.start_angle);
+        }
+        for i in 3..N {
+            p[i] = self.hold;
         }
         p
     }
@@ -133,9 +140,23 @@ mod tests {
             start_height: 1.0,
             pitch: 0.7,
             turn: -1.0,
+            hold: 0.0,
         };
         for k in 0..20 {
             check_differential(&h, -3.0 + 0.4 * k as f64, 1e-7);
+        }
+        let scara = Helix::<4> {
+            center: [0.5, 0.1],
+            radius: 0.25,
+            start_angle: 0.4,
+            start_height: 0.3,
+            pitch: 0.02,
+            turn: 1.0,
+            hold: 0.7,
+        };
+        for k in 0..20 {
+            check_differential(&scara, -3.0 + 0.4 * k as f64, 1e-7);
+            assert_eq!(scara.eval(0.1 * k as f64).point[3], 0.7);
         }
         let c = Helix::<2> {
             center: [0.0, 0.0],
@@ -144,6 +165,7 @@ mod tests {
             start_height: 0.0,
             pitch: 0.0,
             turn: 1.0,
+            hold: 0.0,
         };
         for k in 0..20 {
             check_differential(&c, -3.0 + 0.4 * k as f64, 1e-7);
@@ -159,6 +181,7 @@ mod tests {
             start_height: std::f64::consts::FRAC_PI_2,
             pitch: 1.0,
             turn: 1.0,
+            hold: 0.0,
         };
         let r = SVector::<f64, 3>::new(1.5, 0.0, std::f64::consts::FRAC_PI_2);
         let s = h.closest(&r, None);

@@ -410,7 +410,8 @@ impl RunError {
             RunError::Control {
                 error:
                     crate::control::ControlError::Perpendicular { .. }
-                    | crate::control::ControlError::Crossed { .. },
+                    | crate::control::ControlError::Crossed { .. }
+                    | crate::control::ControlError::JointSingular { .. },
                 ..
             } => "singular",
             RunError::Control { .. } => "sensed_non_finite",

@@ -7,7 +7,7 @@ use super::{
     simulate, KinematicLoop, Machine, Metrics, MetricsConfig, RunError, SampledLoop, SimSettings,
     Sink, Summary,
 };
-use crate::cobot::{Jib, Scooter, Unicycle};
+use crate::cobot::{Jib, Scooter, SerialArm, Unicycle};
 use crate::control::fixtures::FixtureSet;
 use crate::control::{Controller, FollowerState, PathControl, PathFollower, Supervisor};
 use crate::faults::FaultSchedule;
@@ -45,6 +45,26 @@ pub enum AnyScenario {
     Jib(Scenario<Jib, 2, 1>),
     Scooter(Scenario<Scooter, 3, 3>),
     Unicycle(Scenario<Unicycle, 2, 1>),
+    /// A serial arm of 2 joints (x, y), 3 (x, y, theta) or 4 (x, y, z, theta).
+    Serial2(Scenario<SerialArm<2, 1>, 2, 1>),
+    Serial3(Scenario<SerialArm<3, 2>, 3, 2>),
+    Serial4(Scenario<SerialArm<4, 3>, 4, 3>),
+}
+
+/// `$body` with `$s` bound to the scenario inside `$any`, whatever its
+/// architecture: the one place that lists them.
+#[macro_export]
+macro_rules! each_scenario {
+    ($any:expr, $s:ident => $body:expr) => {
+        match $any {
+            $crate::sim::AnyScenario::Jib($s) => $body,
+            $crate::sim::AnyScenario::Scooter($s) => $body,
+            $crate::sim::AnyScenario::Unicycle($s) => $body,
+            $crate::sim::AnyScenario::Serial2($s) => $body,
+            $crate::sim::AnyScenario::Serial3($s) => $body,
+            $crate::sim::AnyScenario::Serial4($s) => $body,
+        }
+    };
 }
 
 impl AnyScenario {
@@ -62,11 +82,7 @@ impl AnyScenario {
                 })
                 .collect()
         }
-        match self {
-            AnyScenario::Jib(s) => points(&s.planned()),
-            AnyScenario::Scooter(s) => points(&s.planned()),
-            AnyScenario::Unicycle(s) => points(&s.planned()),
-        }
+        crate::each_scenario!(self, s => points(&s.planned()))
     }
 
     /// Runs with only the metrics recorded; the summary holds what was reached even
@@ -81,11 +97,7 @@ impl AnyScenario {
             let r = s.run(&s.settings, &mut m, stop);
             (r, m.summary(start.elapsed().as_secs_f64()))
         }
-        match self {
-            AnyScenario::Jib(s) => go(s, stop),
-            AnyScenario::Scooter(s) => go(s, stop),
-            AnyScenario::Unicycle(s) => go(s, stop),
-        }
+        crate::each_scenario!(self, s => go(s, stop))
     }
 }
 

@@ -52,7 +52,9 @@ pub fn simulate<const N: usize, const C: usize>(
     let result = steps(system, path, hint, settings, sink, stop);
     if let Err(RunError::Control { time, error }) = &result {
         let s = match error {
-            ControlError::Perpendicular { s, .. } | ControlError::Crossed { s, .. } => *s,
+            ControlError::Perpendicular { s, .. }
+            | ControlError::Crossed { s, .. }
+            | ControlError::JointSingular { s, .. } => *s,
             _ => f64::NAN,
         };
         sink.event(&Event::Singularity {

@@ -163,9 +163,7 @@ impl Sweep {
     /// Runs one case.
     pub fn run_case(&self, values: &[f64], trace_every: Option<u64>) -> Outcome {
         match self.scenario(values) {
-            Ok(AnyScenario::Jib(s)) => run_one(&s, trace_every),
-            Ok(AnyScenario::Scooter(s)) => run_one(&s, trace_every),
-            Ok(AnyScenario::Unicycle(s)) => run_one(&s, trace_every),
+            Ok(scenario) => crate::each_scenario!(scenario, s => run_one(&s, trace_every)),
             Err(message) => Outcome {
                 status: Status::Rejected { message },
                 summary: None,

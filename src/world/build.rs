@@ -53,7 +53,7 @@ pub fn build(
                 );
             }
             let setup = setup(c, spec, base, physics, |c| jib_physics(c, spec));
-            assemble(c, spec, plant, model, physics, setup)
+            assemble(c, spec, plant, model, physics, setup, None)
                 .and_then(|s| tried(c, s, "plant.boom_length"))
                 .map(AnyScenario::Jib)
         }
@@ -67,7 +67,7 @@ pub fn build(
                 );
             }
             let setup = setup(c, spec, base, physics, |c| scooter_physics(c, spec));
-            assemble(c, spec, plant, model, physics, setup)
+            assemble(c, spec, plant, model, physics, setup, None)
                 .and_then(|s| tried(c, s, "plant"))
                 .map(AnyScenario::Scooter)
         }
@@ -77,9 +77,39 @@ pub fn build(
                 c.err("plant", "the unicycle has no geometry to set".into());
             }
             let setup = setup(c, spec, base, physics, |_| None);
-            assemble(c, spec, Unicycle, Unicycle, physics, setup).map(AnyScenario::Unicycle)
+            assemble(c, spec, Unicycle, Unicycle, physics, setup, None).map(AnyScenario::Unicycle)
+        }
+        CobotKind::Serial => {
+            if spec.plant.wheels.is_some() || spec.plant.rho.is_some() || spec.plant.pivot.is_some()
+            {
+                c.err(
+                    "plant",
+                    "a serial arm is described by [[joints]] and [[cvts]] (wheels, rho and pivot belong to the other cobots)".into(),
+                );
+            }
+            if !super::serial::check_task(c, spec) {
+                None
+            } else {
+                match spec.joints.len() {
+                    2 => arm::<2, 1>(c, spec, base, physics).map(AnyScenario::Serial2),
+                    3 => arm::<3, 2>(c, spec, base, physics).map(AnyScenario::Serial3),
+                    _ => arm::<4, 3>(c, spec, base, physics).map(AnyScenario::Serial4),
+                }
+            }
         }
     };
+    if spec.cobot != CobotKind::Serial
+        && (spec.task.is_some() || !spec.joints.is_empty() || !spec.cvts.is_empty())
+    {
+        let key = if spec.task.is_some() {
+            "task"
+        } else if spec.joints.is_empty() {
+            "cvts"
+        } else {
+            "joints"
+        };
+        c.err(key, format!("task, [[joints]] and [[cvts]] describe a serial arm (cobot = \"serial\"), not the {}", spec.cobot.name()));
+    }
     match out {
         Some(s) if !c.0.iter().any(|p| p.severity == super::Severity::Error) => {
             Ok((s, std::mem::take(&mut c.0)))
@@ -91,6 +121,39 @@ pub fn build(
             Err(std::mem::take(&mut c.0))
         }
     }
+}
+
+/// A serial arm of `N` joints and `C` CVTs.
+fn arm<const N: usize, const C: usize>(
+    c: &mut Check,
+    spec: &WorldFile,
+    base: Option<&std::path::Path>,
+    physics: bool,
+) -> Option<Scenario<crate::cobot::SerialArm<N, C>, N, C>> {
+    let (plant, model, config) = super::serial::arms::<N, C>(c, spec)?;
+    let setup = setup(c, spec, base, physics, |c| {
+        super::plant::arm_physics(c, spec)
+    });
+    let s = assemble(c, spec, plant, model, physics, setup, Some(config))?;
+    if s.fixtures.is_none() {
+        if let Some(stretch) = reach_stretch(
+            spec,
+            &s.setup,
+            &*s.follower.path,
+            &s.state,
+            &s.plant.direction,
+        ) {
+            super::serial::check_reach(
+                c,
+                &s.follower.model,
+                &*s.follower.path,
+                s.state.sp,
+                stretch,
+                &config,
+            );
+        }
+    }
+    tried(c, s, "joints")
 }
 
 /// A physics plant is made once here, so that an impossible machine is a
@@ -154,6 +217,7 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
     model: A,
     physics: bool,
     setup: Option<PlantSetup<A, N, C>>,
+    start: Option<SVector<f64, N>>,
 ) -> Option<Scenario<A, N, C>> {
     let path = path::<N>(c, "path", &spec.path);
     let gains = gains::<N>(c, &spec.controller);
@@ -218,7 +282,17 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
             format!("must be positive (got {})", spec.metrics.settle_tolerance),
         );
     }
-    let config = c.vector::<N>("initial.config", &spec.initial.config)?;
+    let config = match start {
+        Some(r) => r,
+        None if spec.initial.config.is_empty() => {
+            c.err(
+                "initial.config",
+                "missing: give the configuration R(0) in task coordinates".into(),
+            );
+            return None;
+        }
+        None => c.vector::<N>("initial.config", &spec.initial.config)?,
+    };
     // The initial direction of motion and the steering that realises it.
     let (direction, steering) = match (&spec.initial.direction, &spec.initial.steering) {
         (Some(d), None) => {
@@ -292,6 +366,11 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
                 CobotKind::Scooter => spec.plant.chassis_mass(),
                 CobotKind::Jib => spec.plant.cart_mass(),
                 CobotKind::Unicycle => 1.0,
+                CobotKind::Serial => spec
+                    .joints
+                    .iter()
+                    .map(|j| j.mass.unwrap_or(super::plant::DEFAULT_LINK_MASS))
+                    .sum(),
             };
             Some(super::fixtures::fixture_set::<A, N, C>(
                 c,
@@ -313,21 +392,11 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         c.err("initial.direction", format!("the initial direction of motion is too close to perpendicular to the path at s_p = {:.4} (T . T_p = {:.2e}, under controller.min_alignment = {}): the path-following law is singular there; start moving along the path", state.sp, direction.dot(&tp), spec.controller.min_alignment.max(1e-3)));
     }
     if spec.cobot == CobotKind::Jib && fixtures.is_none() {
-        // How far the person pushes each way bounds the stretch of path the run reaches.
-        let still = Profile::constant(0.0);
-        let profile = match &setup {
-            PlantSetup::Kinematic { operator } => &operator.profile,
-            PlantSetup::Physics {
-                operator: ForceOperator::Speed { profile, .. },
-                ..
-            } => profile,
-            PlantSetup::Physics { .. } => &still,
-        };
         let pivot = spec.plant.pivot.unwrap_or([0.0, 0.0]);
         let pivot = Vector2::new(pivot[0], pivot[1]);
-        check_jib_reach(
-            c, spec, &pivot, &*path, &state, &direction, profile, &config,
-        );
+        if let Some(stretch) = reach_stretch(spec, &setup, &*path, &state, &direction) {
+            check_jib_reach(c, &pivot, &*path, stretch, &config);
+        }
     }
     if physics {
         super::plant::warn_servo(c, &*path, spec);
@@ -355,22 +424,24 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
     })
 }
 
-/// The jib is singular at the pivot (r = 0): check the stretch of path the run can
-/// reach, given how far the operator pushes each way.
-#[allow(clippy::too_many_arguments)]
-fn check_jib_reach<const N: usize>(
-    c: &mut Check,
+/// The stretch `[a, b]` of path a run with a speed operator can reach, given how
+/// far the operator pushes each way (`None` under a force operator).
+fn reach_stretch<A: Physical<N, C>, const N: usize, const C: usize>(
     spec: &WorldFile,
-    pivot: &Vector2<f64>,
+    setup: &PlantSetup<A, N, C>,
     path: &dyn Path<N>,
     state: &FollowerState<N>,
     t0: &SVector<f64, N>,
-    profile: &Profile,
-    config: &SVector<f64, N>,
-) {
-    if (Vector2::new(config[0], config[1]) - pivot).norm() < JIB_MIN_RADIUS {
-        c.err("initial.config", format!("the cart starts within {JIB_MIN_RADIUS} m of the pivot, where the jib is singular (r -> 0)"));
-    }
+) -> Option<(f64, f64)> {
+    let still = Profile::constant(0.0);
+    let profile = match setup {
+        PlantSetup::Kinematic { operator } => &operator.profile,
+        PlantSetup::Physics {
+            operator: ForceOperator::Speed { profile, .. },
+            ..
+        } => profile,
+        PlantSetup::Physics { .. } => &still,
+    };
     let (mut fwd, mut back) = (0.0, 0.0);
     let k = profile.knots();
     for w in k.windows(2) {
@@ -391,21 +462,31 @@ fn check_jib_reach<const N: usize>(
         back += neg;
     }
     // Before the first and after the last knot the speed is held.
-    let first = k[0];
-    let last = k[k.len() - 1];
+    let first = *k.first()?;
+    let last = *k.last()?;
     let tail = (spec.sim.duration - last.0).max(0.0);
     fwd += first.0.max(0.0) * first.1.max(0.0) + tail * last.1.max(0.0);
     back += first.0.max(0.0) * (-first.1).max(0.0) + tail * (-last.1).max(0.0);
-    let sign = if t0.dot(&path.eval(state.sp).tangent) >= 0.0 {
-        1.0
-    } else {
-        -1.0
-    };
-    let (a, b) = if sign > 0.0 {
+    let forward = t0.dot(&path.eval(state.sp).tangent) >= 0.0;
+    Some(if forward {
         (state.sp - back, state.sp + fwd)
     } else {
         (state.sp - fwd, state.sp + back)
-    };
+    })
+}
+
+/// The jib is singular at the pivot (r = 0): check the stretch of path the run can
+/// reach.
+fn check_jib_reach<const N: usize>(
+    c: &mut Check,
+    pivot: &Vector2<f64>,
+    path: &dyn Path<N>,
+    (a, b): (f64, f64),
+    config: &SVector<f64, N>,
+) {
+    if (Vector2::new(config[0], config[1]) - pivot).norm() < JIB_MIN_RADIUS {
+        c.err("initial.config", format!("the cart starts within {JIB_MIN_RADIUS} m of the pivot, where the jib is singular (r -> 0)"));
+    }
     let n = (((b - a) / 0.01).ceil() as usize).clamp(10, 1_000_000);
     for i in 0..=n {
         let s = a + (b - a) * i as f64 / n as f64;

@@ -5,6 +5,8 @@
 pub const WORLDS: &[(&str, &str)] = &[
     ("jib_line", include_str!("../../worlds/jib_line.toml")),
     ("jib_circle", include_str!("../../worlds/jib_circle.toml")),
+    ("arm3_line", include_str!("../../worlds/arm3_line.toml")),
+    ("arm4_paper", include_str!("../../worlds/arm4_paper.toml")),
     (
         "scooter_helix",
         include_str!("../../worlds/scooter_helix.toml"),

@@ -101,6 +101,7 @@ pub(super) fn path<const N: usize>(
                     start_height: *theta,
                     pitch: 0.0,
                     turn: turn_sign(*turn),
+                    hold: 0.0,
                 }) as Arc<dyn Path<N>>
             })
         }
@@ -111,9 +112,14 @@ pub(super) fn path<const N: usize>(
             start_angle,
             start_theta,
             turn,
+            theta,
         } => {
-            if N != 3 {
-                c.err(&format!("{prefix}.kind"), "a helix climbs in theta: only Scooter has a third task coordinate (use a circle)".into());
+            if N < 3 {
+                c.err(&format!("{prefix}.kind"), "a helix climbs in a third task coordinate (Scooter's theta, a SCARA arm's z): this cobot has two (use a circle)".into());
+                return None;
+            }
+            if N == 3 && *theta != 0.0 {
+                c.err(&format!("{prefix}.theta"), "the held heading is a SCARA arm's (x, y, z, theta): here theta itself climbs from start_theta".into());
                 return None;
             }
             let ok = c.positive(&format!("{prefix}.radius"), *radius)
@@ -121,7 +127,8 @@ pub(super) fn path<const N: usize>(
                 & c.finite(&format!("{prefix}.center.0"), center[0])
                 & c.finite(&format!("{prefix}.center.1"), center[1])
                 & c.finite(&format!("{prefix}.start_angle"), *start_angle)
-                & c.finite(&format!("{prefix}.start_theta"), *start_theta);
+                & c.finite(&format!("{prefix}.start_theta"), *start_theta)
+                & c.finite(&format!("{prefix}.theta"), *theta);
             ok.then(|| {
                 Arc::new(Helix::<N> {
                     center: *center,
@@ -130,6 +137,7 @@ pub(super) fn path<const N: usize>(
                     start_height: *start_theta,
                     pitch: *pitch,
                     turn: turn_sign(*turn),
+                    hold: *theta,
                 }) as Arc<dyn Path<N>>
             })
         }

@@ -51,11 +51,8 @@ pub struct Facts {
 impl Facts {
     pub fn of(world: &World, scenario: &AnyScenario) -> Facts {
         let spec = &world.spec;
-        let (physics, (span, kappa, lap)) = match scenario {
-            AnyScenario::Jib(s) => (s.is_physics(), path_facts(&*s.follower.path)),
-            AnyScenario::Scooter(s) => (s.is_physics(), path_facts(&*s.follower.path)),
-            AnyScenario::Unicycle(s) => (s.is_physics(), path_facts(&*s.follower.path)),
-        };
+        let (physics, (span, kappa, lap)) =
+            crate::each_scenario!(scenario, s => (s.is_physics(), path_facts(&*s.follower.path)));
         let top_speed = spec.operator.top_speed();
         let servo = physics.then(|| spec.plant.servo.unwrap_or_default().rate_limit);
         let (largest_force, force_from) = match largest_force(world, physics) {
@@ -76,7 +73,7 @@ impl Facts {
                             * spec.plant.gravity.unwrap_or(DEFAULT_GRAVITY),
                     )
                 }
-                CobotKind::Jib => Some(
+                CobotKind::Jib | CobotKind::Serial => Some(
                     spec.plant.cvt_mu.unwrap_or(DEFAULT_MU)
                         * spec
                             .plant
@@ -126,11 +123,7 @@ impl Facts {
         }
         Facts {
             file: world.file.clone(),
-            cobot: match spec.cobot {
-                CobotKind::Jib => "jib",
-                CobotKind::Scooter => "scooter",
-                CobotKind::Unicycle => "unicycle",
-            },
+            cobot: spec.cobot.name(),
             plant: if physics { "physics" } else { "kinematic" },
             dt: spec.sim.dt,
             duration: spec.sim.duration,

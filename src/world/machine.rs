@@ -242,7 +242,7 @@ pub(super) fn sensor_spec<const C: usize>(
             s.model_offset[0] = spec.model.cvt_offset.unwrap_or(o);
             c.finite("model.cvt_offset", s.model_offset[0]);
         }
-        CobotKind::Unicycle => {}
+        CobotKind::Unicycle | CobotKind::Serial => {}
     }
     let n = &spec.noise;
     for (key, v) in [

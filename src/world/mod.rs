@@ -13,6 +13,7 @@ mod machine;
 mod operator;
 mod plant;
 pub mod schema;
+mod serial;
 
 pub use crate::sim::{AnyScenario, Scenario};
 pub use locate::Locator;

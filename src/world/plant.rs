@@ -8,24 +8,21 @@ use super::Problem;
 use crate::actuators::ServoSpec;
 use crate::path::Path;
 use crate::plant::physics::{
-    JibPhysicsSpec, Obstacle, ObstacleShape, PayloadSpec, ScooterPhysicsSpec, WheelPhysics,
+    ArmLink, ArmPhysicsSpec, Contact, JibPhysicsSpec, Obstacle, ObstacleShape, PayloadSpec,
+    ScooterPhysicsSpec, WheelPhysics,
 };
 use crate::plant::{Physical, PlantSetup};
 
 /// Physics where the cobot has a physics model (Scooter), unless the world says.
 pub(super) fn resolve_plant(c: &mut Check, spec: &WorldFile) -> bool {
-    let has_physics = matches!(spec.cobot, CobotKind::Scooter | CobotKind::Jib);
+    let has_physics = !matches!(spec.cobot, CobotKind::Unicycle);
     match spec.sim.plant {
         Some(PlantKind::Physics) if !has_physics => {
             c.err(
                 "sim.plant",
                 format!(
                     "the {} has no physics model yet: use plant = \"kinematic\"",
-                    match spec.cobot {
-                        CobotKind::Jib => "jib",
-                        CobotKind::Unicycle => "unicycle",
-                        CobotKind::Scooter => "scooter",
-                    }
+                    spec.cobot.name()
                 ),
             );
             false
@@ -137,6 +134,62 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
         servo: servo?,
         substeps: substeps?,
         payload: payload?,
+        gravity,
+        obstacles: obstacles(c, spec)?,
+    })
+    .filter(|_| ok)
+}
+
+/// Default mass (kg) and width (m) of a serial arm's link.
+pub const DEFAULT_LINK_MASS: f64 = 2.0;
+pub const DEFAULT_LINK_WIDTH: f64 = 0.05;
+
+pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsSpec> {
+    let p = &spec.plant;
+    let cvt = Contact {
+        mu: p.cvt_mu.unwrap_or(DEFAULT_MU),
+        normal: p.cvt_preload.unwrap_or(DEFAULT_CVT_PRELOAD),
+        creep: p.cvt_creep.unwrap_or(default_creep()),
+    };
+    let mut ok = c.positive("plant.cvt_preload", cvt.normal)
+        & c.non_negative("plant.cvt_mu", "friction", cvt.mu)
+        & c.non_negative("plant.cvt_creep", "creep", cvt.creep);
+    let mut links = Vec::with_capacity(spec.joints.len());
+    for (k, j) in spec.joints.iter().enumerate() {
+        let link = ArmLink {
+            mass: j.mass.unwrap_or(DEFAULT_LINK_MASS),
+            width: j.width.unwrap_or(DEFAULT_LINK_WIDTH),
+        };
+        ok &= c.positive(&format!("joints.{k}.mass"), link.mass)
+            & c.positive(&format!("joints.{k}.width"), link.width);
+        links.push(link);
+    }
+    let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
+    ok &= c.positive("plant.gravity", gravity);
+    for (key, given) in [
+        ("plant.mass", p.mass.is_some()),
+        ("plant.thickness", p.thickness.is_some()),
+        ("plant.handle", p.handle.is_some()),
+        ("plant.boom_mass", p.boom_mass.is_some()),
+        ("plant.boom_length", p.boom_length.is_some()),
+        ("plant.cart_mass", p.cart_mass.is_some()),
+    ] {
+        if given {
+            c.err(key, "a serial arm's links take their mass and width in [[joints]] (mass, width); the hand holds the end effector".into());
+            ok = false;
+        }
+    }
+    if spec.payload.is_some() {
+        c.err("payload", "a serial arm carries no payload yet (a suspended load hangs from the jib's cart, a box rides on Scooter)".into());
+        ok = false;
+    }
+    let servo = servo_spec(c, spec);
+    let substeps = substeps(c, spec);
+    Some(ArmPhysicsSpec {
+        links,
+        cvt,
+        servo: servo?,
+        substeps: substeps?,
         gravity,
         obstacles: obstacles(c, spec)?,
     })

@@ -88,6 +88,22 @@ pub trait Mechanism<const N: usize, const C: usize>:
         let d = v * e;
         (self.link_jacobian(i, &(r + d)) - self.link_jacobian(i, &(r - d))) * v / (2.0 * e)
     }
+    /// Link `i`'s vertical velocity per task rate (a SCARA arm's links ride its
+    /// vertical slide); zero for a mechanism that stays in the floor plane.
+    fn link_lift(&self, _i: usize, _r: &SVector<f64, N>) -> SVector<f64, N> {
+        SVector::zeros()
+    }
+    /// The vertical acceleration of link `i` that the motion `v` alone makes,
+    /// `d/dt (link_lift) . v`; by default a central difference along `v`.
+    fn lift_bias(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
+        let speed = v.amax();
+        if speed == 0.0 {
+            return 0.0;
+        }
+        let e = 1e-6 * (1.0 + r.amax()) / speed;
+        let d = v * e;
+        (self.link_lift(i, &(r + d)) - self.link_lift(i, &(r - d))).dot(v) / (2.0 * e)
+    }
     /// Each CVT's friction, normal load and creep, from the links' mass properties.
     fn cvt_contacts(&self, spec: &Self::Spec, links: &[LinkMass]) -> Result<[Contact; C], String>;
     /// Where the human holds the cobot at `r` (world frame).
@@ -275,6 +291,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         for (i, link) in self.masses.iter().enumerate() {
             let b = self.arch.link_jacobian(i, r);
             m += b.transpose() * link.about_origin(self.arch.link_pose(i, r)[2]) * b;
+            let lift = self.arch.link_lift(i, r);
+            m += lift * lift.transpose() * link.mass;
         }
         m
     }
@@ -291,6 +309,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             let beta = Vector3::new(link.mass * w * w * d.x, link.mass * w * w * d.y, 0.0);
             let own = link.about_origin(angle) * self.arch.link_bias(i, r, v);
             q += b.transpose() * (beta - own);
+            let lift = self.arch.link_lift(i, r);
+            if lift != SVector::<f64, N>::zeros() {
+                q -= lift * (link.mass * self.arch.lift_bias(i, r, v));
+            }
         }
         q
     }

@@ -2,7 +2,7 @@
 //! every cobot whose mechanism is described as data ([`Mechanism`]: links with
 //! shapes and masses, their poses and Jacobians), pushed by the simulated human,
 //! with each CVT's no-slip constraint imposed on the task velocity every substep.
-//! `scooter.rs` and `jib.rs` are the two descriptions.
+//! `scooter.rs`, `jib.rs` and `serial.rs` are the descriptions.
 //!
 //! Why a velocity projection rather than a rapier joint motor re-anchored at each
 //! contact point every step: the constraint is nonholonomic, so a positional
@@ -22,6 +22,7 @@ mod obstacles;
 mod payload;
 mod projection;
 mod scooter;
+mod serial;
 
 pub use jib::{JibPhysics, JibPhysicsSpec};
 pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
@@ -32,6 +33,7 @@ pub use projection::{
     MAX_STOPS,
 };
 pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
+pub use serial::{ArmLink, ArmPhysicsSpec};
 
 use crate::cobot::Unicycle;
 use crate::plant::{KinematicPlant, Physical, SampledPlant};

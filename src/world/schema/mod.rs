@@ -12,8 +12,17 @@ pub struct WorldFile {
     /// One line saying what the world shows (listed by `cobot worlds`).
     #[serde(default)]
     pub description: String,
-    /// The architecture: "jib", "scooter" or "unicycle".
+    /// The architecture: "jib", "scooter", "unicycle" or "serial".
     pub cobot: CobotKind,
+    /// A serial arm's task space: "planar" (x, y), "planar_pose" (x, y, theta) or
+    /// "scara" (x, y, z, theta); by default the one its joint count gives.
+    pub task: Option<TaskSpec>,
+    /// A serial arm's joints, from the base out.
+    #[serde(default)]
+    pub joints: Vec<JointSpec>,
+    /// A serial arm's CVTs, each coupling two joints.
+    #[serde(default)]
+    pub cvts: Vec<CvtSpec>,
     /// The true machine.
     #[serde(default)]
     pub plant: PlantSpec,
@@ -125,6 +134,106 @@ pub enum CobotKind {
     Jib,
     Scooter,
     Unicycle,
+    Serial,
+}
+
+impl CobotKind {
+    /// The name a world file gives it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CobotKind::Jib => "jib",
+            CobotKind::Scooter => "scooter",
+            CobotKind::Unicycle => "unicycle",
+            CobotKind::Serial => "serial",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskSpec {
+    Planar,
+    PlanarPose,
+    Scara,
+}
+
+impl TaskSpec {
+    /// How many task coordinates (and joints) it has.
+    pub fn dimension(&self) -> usize {
+        match self {
+            TaskSpec::Planar => 2,
+            TaskSpec::PlanarPose => 3,
+            TaskSpec::Scara => 4,
+        }
+    }
+    pub fn name(&self) -> &'static str {
+        match self {
+            TaskSpec::Planar => "planar",
+            TaskSpec::PlanarPose => "planar_pose",
+            TaskSpec::Scara => "scara",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum JointKindSpec {
+    Revolute,
+    Prismatic,
+}
+
+/// One joint of a serial arm and the link after it.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    pub kind: JointKindSpec,
+    /// The axis in the frame before the joint (unit); a revolute joint's is
+    /// [0, 0, 1] (the default) or [0, 0, -1].
+    pub axis: Option<[f64; 3]>,
+    /// The link to the next joint along the frame's x axis, m ...
+    pub length: Option<f64>,
+    /// ... or as a vector in the frame after the joint, m.
+    pub link: Option<[f64; 3]>,
+    /// The joint coordinate at the start, rad or m: it chooses the arm's branch
+    /// (elbow up or down).
+    #[serde(default)]
+    pub start: f64,
+    /// Physics plant: the link's mass, kg (default 2), and its bar's width, m
+    /// (default 0.05).
+    pub mass: Option<f64>,
+    pub width: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CvtKindSpec {
+    Tetrahedral,
+}
+
+/// One CVT of a serial arm: `r_i = (q_j / rho_j, q_k / rho_k)`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CvtSpec {
+    pub kind: CvtKindSpec,
+    /// The two joints it couples, numbered from 0 in the order of `[[joints]]`.
+    pub joints: [usize; 2],
+    /// Their mechanical advantages `[rho_j, rho_k]` (default [1, 1]).
+    pub advantage: Option<[f64; 2]>,
+}
+
+/// The controller's belief about one joint's link (omitted: the plant's).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModelJointSpec {
+    pub length: Option<f64>,
+    pub link: Option<[f64; 3]>,
+}
+
+/// The controller's belief about one CVT's advantages.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModelCvtSpec {
+    pub advantage: Option<[f64; 2]>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -197,6 +306,8 @@ pub struct PlantSpec {
     pub cvt_creep: Option<f64>,
     /// Jib: the CVT steering sensor's calibration error, rad (default 0).
     pub cvt_offset: Option<f64>,
+    /// Serial arm: where its first joint sits, m (default [0, 0, 0]).
+    pub base: Option<[f64; 3]>,
 }
 
 impl PlantSpec {
@@ -228,6 +339,9 @@ pub struct ModelSpec {
     pub wheels: Option<Vec<ModelWheelSpec>>,
     /// Jib: the CVT steering offset the controller believes (subtracted), rad.
     pub cvt_offset: Option<f64>,
+    /// Serial arm: the links and advantages the controller believes, by index.
+    pub joints: Option<Vec<ModelJointSpec>>,
+    pub cvts: Option<Vec<ModelCvtSpec>>,
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
@@ -264,9 +378,14 @@ pub enum PathSpec {
         pitch: f64,
         #[serde(default)]
         start_angle: f64,
+        /// The climbing third coordinate at the start: Scooter's heading theta, a
+        /// SCARA arm's height z.
         start_theta: f64,
         #[serde(default)]
         turn: Turn,
+        /// A SCARA arm's heading, held while the helix climbs in z.
+        #[serde(default)]
+        theta: f64,
     },
     /// A C2 spline through waypoints, reparameterised by arclength.
     Waypoints {
@@ -562,7 +681,9 @@ impl Default for SimSpec {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
-    /// Configuration R(0) in task coordinates.
+    /// Configuration R(0) in task coordinates (a serial arm: by default where its
+    /// joints' `start` put the end effector).
+    #[serde(default)]
     pub config: Vec<f64>,
     /// Initial direction of motion (task space; steering is set to realise it) ...
     pub direction: Option<Vec<f64>>,

@@ -1,0 +1,162 @@
+//! A serial arm as a mechanism: one link per joint, a bar from the joint to the
+//! next, its pose and twist from the chain's walk at the joints `q = L(R)` and
+//! `F^-1`; each tetrahedral CVT's coupling a friction-limited velocity constraint.
+//! The generic plant assembles the arm's dynamics from rapier's mass properties;
+//! no arm has its mass matrix written by hand (the reduced model is in the tests).
+//! Gravity does not act along a SCARA arm's vertical slide: it is taken as
+//! counterbalanced, as such arms are.
+
+use super::mechanism::{LinkMass, Mechanism, Settings};
+use super::Contact;
+use crate::actuators::ServoSpec;
+use crate::cobot::serial::MIN_JOINT_CONDITIONING;
+use crate::cobot::{JointSpace, SerialArm};
+use crate::plant::{KinematicPlant, Physical, SampledPlant};
+use nalgebra::{SMatrix, SVector};
+use rapier3d_f64::prelude::*;
+
+/// One link's bar.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmLink {
+    /// kg.
+    pub mass: f64,
+    /// The bar's width and height, m.
+    pub width: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmPhysicsSpec {
+    /// One per joint, from the base out.
+    pub links: Vec<ArmLink>,
+    /// Every CVT's friction, roller preload (N) and creep.
+    pub cvt: Contact,
+    pub servo: ServoSpec,
+    pub substeps: u32,
+    pub gravity: f64,
+    /// Real obstacles the links can hit.
+    pub obstacles: Vec<super::Obstacle>,
+}
+
+impl<const N: usize, const C: usize> SerialArm<N, C> {
+    /// Link `i`'s twist `(v_x, v_y, v_z, omega)` at its origin per joint rate, 4 x N.
+    fn link_twists(&self, i: usize, q: &SVector<f64, N>) -> SMatrix<f64, 4, N> {
+        let w = self.chain.walk::<f64>(&(*q).into());
+        let mut t = SMatrix::<f64, 4, N>::zeros();
+        for k in 0..=i {
+            let twist = self.chain.joint_twist(&w, k, &w.link_origin[i]);
+            for (row, v) in twist.iter().enumerate() {
+                t[(row, k)] = *v;
+            }
+        }
+        t
+    }
+}
+
+impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
+    type Spec = ArmPhysicsSpec;
+
+    fn links(&self, spec: &ArmPhysicsSpec) -> Result<Vec<ColliderBuilder>, String> {
+        if spec.links.len() != N {
+            return Err(format!(
+                "{N} joints need {N} links (got {})",
+                spec.links.len()
+            ));
+        }
+        let mut out = Vec::with_capacity(N);
+        for (k, (joint, link)) in self.chain.joints.iter().zip(&spec.links).enumerate() {
+            if !(link.mass > 0.0 && link.width > 0.0) {
+                return Err(format!("link {k} needs a positive mass and width"));
+            }
+            let l = joint.link;
+            let h = 0.5 * link.width;
+            let half = (0.5 * l.norm()).max(h);
+            // The bar from the joint to the next, along the link.
+            let angle = l.y.atan2(l.x);
+            let pose = Pose::new(
+                Vector::new(0.5 * l.x, 0.5 * l.y, 0.5 * l.z),
+                Vector::new(0.0, 0.0, angle),
+            );
+            out.push(
+                ColliderBuilder::cuboid(half, h, h)
+                    .position(pose)
+                    .mass(link.mass),
+            );
+        }
+        Ok(out)
+    }
+
+    fn link_pose(&self, i: usize, r: &SVector<f64, N>) -> [f64; 3] {
+        let w = self.chain.walk::<f64>(&self.joints(r).into());
+        [w.link_origin[i][0], w.link_origin[i][1], w.link_angle[i]]
+    }
+
+    fn link_jacobian(&self, i: usize, r: &SVector<f64, N>) -> SMatrix<f64, 3, N> {
+        let t = self.link_twists(i, &self.joints(r)) * self.joint_jacobian(r);
+        SMatrix::<f64, 3, N>::from_fn(|row, col| t[([0, 1, 3][row], col)])
+    }
+
+    fn link_lift(&self, i: usize, r: &SVector<f64, N>) -> SVector<f64, N> {
+        let t = self.link_twists(i, &self.joints(r)) * self.joint_jacobian(r);
+        t.row(2).transpose()
+    }
+
+    fn cvt_contacts(
+        &self,
+        spec: &ArmPhysicsSpec,
+        _links: &[LinkMass],
+    ) -> Result<[Contact; C], String> {
+        Ok([spec.cvt; C])
+    }
+
+    fn handle(&self, _spec: &ArmPhysicsSpec, r: &SVector<f64, N>) -> [f64; 2] {
+        [r[0], r[1]]
+    }
+
+    fn check(
+        &self,
+        _spec: &ArmPhysicsSpec,
+        r: &SVector<f64, N>,
+        at_start: bool,
+    ) -> Result<(), String> {
+        let c = self.conditioning(r);
+        if c >= MIN_JOINT_CONDITIONING {
+            return Ok(());
+        }
+        let when = if at_start { "starts" } else { "reached a pose" };
+        Err(if c == 0.0 {
+            format!(
+                "the arm {when} out of its reach (no joint angles put the end effector at {r:?})"
+            )
+        } else {
+            format!(
+                "the arm {when} stretched or folded (df/dq has reciprocal condition {c:.2e}, under {MIN_JOINT_CONDITIONING:.0e}): its task-space inertia is unbounded there"
+            )
+        })
+    }
+
+    fn settings(spec: &ArmPhysicsSpec) -> Settings {
+        Settings {
+            servo: spec.servo,
+            substeps: spec.substeps,
+            gravity: spec.gravity,
+        }
+    }
+
+    fn obstacles(spec: &ArmPhysicsSpec) -> &[super::Obstacle] {
+        &spec.obstacles
+    }
+}
+
+impl<const N: usize, const C: usize> Physical<N, C> for SerialArm<N, C> {
+    type Spec = ArmPhysicsSpec;
+    fn physics_plant(
+        &self,
+        spec: &ArmPhysicsSpec,
+        initial: &KinematicPlant<Self, N, C>,
+    ) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+        super::mechanism::physics_plant(self, spec, initial)
+    }
+    fn obstacles(spec: &ArmPhysicsSpec) -> &[super::Obstacle] {
+        <Self as Mechanism<N, C>>::obstacles(spec)
+    }
+}

@@ -62,6 +62,28 @@ pub fn wrap_half_pi(a: f64) -> f64 {
     w
 }
 
+/// The determinant of a square matrix of size 1 to 4 (an arm's `F`), by
+/// cofactors, with no trait bounds on `N`; NaN for larger sizes.
+pub fn small_determinant<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
+    let d2 = |a: usize, b: usize, c: usize, d: usize| m[(a, c)] * m[(b, d)] - m[(a, d)] * m[(b, c)];
+    let d3 = |r: [usize; 3], c: [usize; 3]| {
+        m[(r[0], c[0])] * d2(r[1], r[2], c[1], c[2]) - m[(r[0], c[1])] * d2(r[1], r[2], c[0], c[2])
+            + m[(r[0], c[2])] * d2(r[1], r[2], c[0], c[1])
+    };
+    match N {
+        1 => m[(0, 0)],
+        2 => d2(0, 1, 0, 1),
+        3 => d3([0, 1, 2], [0, 1, 2]),
+        4 => {
+            let rows = [1, 2, 3];
+            m[(0, 0)] * d3(rows, [1, 2, 3]) - m[(0, 1)] * d3(rows, [0, 2, 3])
+                + m[(0, 2)] * d3(rows, [0, 1, 3])
+                - m[(0, 3)] * d3(rows, [0, 1, 2])
+        }
+        _ => f64::NAN,
+    }
+}
+
 /// Result of [`null_vector`]: the unit null direction of a stack of constraint rows
 /// and the smallest singular value (zero when the rows agree exactly).
 #[derive(Clone, Copy, Debug)]
@@ -461,6 +483,19 @@ mod tests {
             (500..750).contains(&closed),
             "{closed} took the closed form"
         );
+    }
+
+    #[test]
+    fn small_determinants_match_nalgebra() {
+        let mut seed = 23;
+        for _ in 0..100 {
+            let a2 = SMatrix::<f64, 2, 2>::from_fn(|_, _| lcg(&mut seed));
+            let a3 = SMatrix::<f64, 3, 3>::from_fn(|_, _| lcg(&mut seed));
+            let a4 = SMatrix::<f64, 4, 4>::from_fn(|_, _| lcg(&mut seed));
+            assert!((small_determinant(&a2) - a2.determinant()).abs() < 1e-14);
+            assert!((small_determinant(&a3) - a3.determinant()).abs() < 1e-14);
+            assert!((small_determinant(&a4) - a4.determinant()).abs() < 1e-13);
+        }
     }
 
     #[test]

@@ -29,6 +29,7 @@ fn check_second_order<A: cobot::plant::Physical<N, C>, const N: usize, const C: 
         for j in 0..N {
             let want = analytic(first.error[j], dy0[j], lambda, r.s);
             worst = worst.max((r.error[j] - want).abs());
+
             compared += 1;
         }
     }
@@ -61,6 +62,21 @@ fn jib_circle_error_follows_the_analytic_second_order_response() {
         worst < 1e-6,
         "largest deviation from the analytic response: {worst:.3e}"
     );
+}
+
+/// The serial arms: the paper's controller through the joint-space route
+/// (Newton's `q = L(R)`, `F^-1` and the hyper-dual second derivative), each
+/// world with its own gain.
+#[test]
+fn arm_errors_follow_the_analytic_second_order_response() {
+    for (name, lambda) in [("arm3_line", 20.0), ("arm4_paper", 10.0)] {
+        let worst = cobot::each_scenario!(
+            scenario(name, &[("controller.lambda", &lambda.to_string())]),
+            s => check_second_order(&s, lambda)
+        );
+        eprintln!("{name}: largest deviation from the analytic response: {worst:.3e}");
+        assert!(worst < 1e-6, "{name}: {worst:.3e}");
+    }
 }
 
 #[test]

@@ -16,9 +16,16 @@ fn docs() -> Vec<cobot::world::fields::Documented> {
     documented(&text)
 }
 
-/// `[model]` takes `[plant]`'s keys ("The same keys as `[plant]`"); a guide's
-/// path is a `[path]` table.
+/// `[model]` takes `[plant]`'s keys ("The same keys as `[plant]`"), and a serial
+/// arm's links and advantages; a guide's path is a `[path]` table.
 fn documented_as(key: &str) -> String {
+    // A serial arm's `[model]` takes its `[[joints]]`' and `[[cvts]]`' keys.
+    if let Some(rest) = key
+        .strip_prefix("model.")
+        .filter(|r| r.starts_with("joints.") || r.starts_with("cvts."))
+    {
+        return rest.to_string();
+    }
     if let Some(rest) = key.strip_prefix("model.") {
         return format!("plant.{rest}");
     }

@@ -13,6 +13,7 @@
 
 use super::chain::{JointKind, SerialChain, TaskCoordinates};
 use super::{Architecture, BodyFrame, Cvt, JointSpace};
+use crate::math::small_determinant;
 use nalgebra::{SMatrix, SVector, Vector2};
 use std::sync::Mutex;
 
@@ -168,9 +169,10 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
     };
 
     /// The joint solution at `r`: Newton's method on `f(q) = R` from the last
-    /// solution (the home pose at first), to a residual of `1e-13` of the scale
-    /// and one step more. A configuration out of reach, or a singular `F`, gives
-    /// conditioning 0.
+    /// solution (the home pose at first), each step halved until it keeps the
+    /// branch (the sign of `det F`) and shrinks the residual, to a residual of
+    /// `1e-13` of the scale and one step more. A configuration out of reach on
+    /// the branch, or a singular `F`, gives conditioning 0.
     fn solve(&self, r: &SVector<f64, N>) -> Solved<N> {
         let mut s = self.solved.lock().unwrap_or_else(|e| e.into_inner());
         if s.valid && s.r == *r {
@@ -190,9 +192,10 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
             conditioning: 0.0,
             valid: true,
         };
-        for _ in 0..40 {
-            let (x, f) = self.chain.task_and_jacobian::<N>(&q);
-            let e = r - x;
+        let (mut x, mut f) = self.chain.task_and_jacobian::<N>(&q);
+        // The branch: `det F` keeps its sign from the last solution on.
+        let branch = small_determinant(&f).signum();
+        for _ in 0..60 {
             let Some(inv) = f.try_inverse() else {
                 break;
             };
@@ -202,14 +205,31 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
                 out.conditioning = 1.0 / (f.norm() * inv.norm());
                 break;
             }
+            let e = r - x;
+            let done = e.amax() <= 1e-13 * scale;
             let mut dq = inv * e;
             // A long step would jump branches: at most a quarter radian (or metre).
             let step = dq.amax();
             if step > 0.25 {
                 dq *= 0.25 / step;
             }
-            polish = e.amax() <= 1e-13 * scale;
-            q += dq;
+            // Backtracking: a step must stay on the branch and shrink the residual
+            // (near full stretch a whole Newton step would fold the elbow over).
+            let mut accepted = false;
+            for _ in 0..30 {
+                let trial = q + dq;
+                let (xt, ft) = self.chain.task_and_jacobian::<N>(&trial);
+                if done || (small_determinant(&ft) * branch > 0.0 && (r - xt).amax() < e.amax()) {
+                    (q, x, f) = (trial, xt, ft);
+                    accepted = true;
+                    break;
+                }
+                dq *= 0.5;
+            }
+            if !accepted {
+                break;
+            }
+            polish = done;
         }
         if !out.conditioning.is_finite() {
             out.conditioning = 0.0;

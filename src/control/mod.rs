@@ -82,8 +82,9 @@ impl fmt::Display for ControlError {
             ControlError::NonFinite => write!(f, "a sensed value is not finite"),
             ControlError::JointSingular { conditioning, s } if *conditioning == 0.0 => write!(
                 f,
-                "the arm cannot reach the sensed configuration near s = {s:.4} (no joint angles put the end effector there): \
-                 the joint-space route (7) is undefined"
+                "the sensed configuration near s = {s:.4} is out of the arm's reach: it was carried past its full stretch or fold \
+                 (the edge of its workspace, where df/dq is singular), or the model's links are shorter than the arm's; \
+                 the joint-space route (7) is undefined there"
             ),
             ControlError::JointSingular { conditioning, s } => write!(
                 f,

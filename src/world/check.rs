@@ -15,6 +15,9 @@ impl Check {
     pub(super) fn err(&mut self, key: &str, msg: String) {
         self.0.push(Problem::error(key, msg));
     }
+    pub(super) fn warn(&mut self, key: &str, msg: String) {
+        self.0.push(Problem::warning(key, msg));
+    }
     pub(super) fn finite(&mut self, key: &str, v: f64) -> bool {
         if v.is_finite() {
             true

@@ -171,6 +171,7 @@ impl World {
         let original = doc.clone();
         for (k, _) in overrides {
             default_wheels(&mut doc, k);
+            model_entries(&mut doc, k);
         }
         for (k, v) in overrides {
             if let Err(msg) = apply_override(&mut doc, k, v) {
@@ -354,6 +355,41 @@ fn set_by(overrides: &[(String, String)], key: &str, file: &toml::Value) -> Opti
         }
     }
     None
+}
+
+/// A serial arm's model override by index (`model.joints.1.length`,
+/// `model.cvts.2.advantage`) on a world whose `[model]` lists none: the model
+/// gets one empty entry per joint or CVT of the plant first (an empty entry takes
+/// the plant's values), so that any index can be set.
+fn model_entries(doc: &mut toml::Value, key: &str) {
+    let mut parts = key.split('.');
+    let (Some("model"), Some(list @ ("joints" | "cvts")), Some(index)) =
+        (parts.next(), parts.next(), parts.next())
+    else {
+        return;
+    };
+    if index.parse::<usize>().is_err()
+        || doc.get("cobot").and_then(|c| c.as_str()) != Some("serial")
+    {
+        return;
+    }
+    let count = doc.get(list).and_then(|l| l.as_array()).map_or(0, Vec::len);
+    let Some(table) = doc.as_table_mut() else {
+        return;
+    };
+    let model = table
+        .entry("model")
+        .or_insert_with(|| toml::Value::Table(Default::default()));
+    let Some(model) = model.as_table_mut() else {
+        return;
+    };
+    if model.contains_key(list) {
+        return;
+    }
+    let empty = (0..count)
+        .map(|_| toml::Value::Table(Default::default()))
+        .collect();
+    model.insert(list.into(), toml::Value::Array(empty));
 }
 
 /// A per-wheel override (`plant.wheels.0.steering_offset`) on a Scooter world that

@@ -6,7 +6,7 @@ use super::check::Check;
 use super::schema::*;
 use crate::cobot::chain::{ChainJoint, JointKind, SerialChain};
 use crate::cobot::serial::{Coupling, NetworkError, MIN_JOINT_CONDITIONING};
-use crate::cobot::SerialArm;
+use crate::cobot::{JointSpace, SerialArm};
 use crate::path::Path;
 use nalgebra::{SVector, Vector3};
 
@@ -224,7 +224,10 @@ pub(super) fn arms<const N: usize, const C: usize>(
 
 /// The stretch `[a, b]` of the path the run can reach must keep the model arm
 /// away from its singular poses: walked from the start both ways, as the
-/// controller's joint solution would follow it.
+/// controller's joint solution would follow it. A joint that two or more CVTs
+/// couple and that stands still on the way gets a warning: there each of those
+/// CVTs rolls along its other joint's axis, their rows agree on `q_j' = 0`, and
+/// the network leaves two directions free (a degenerate configuration).
 pub(super) fn check_reach<const N: usize, const C: usize>(
     c: &mut Check,
     arm: &SerialArm<N, C>,
@@ -233,13 +236,39 @@ pub(super) fn check_reach<const N: usize, const C: usize>(
     (a, b): (f64, f64),
     config: &SVector<f64, N>,
 ) {
+    let shared: Vec<usize> = (0..N)
+        .filter(|j| {
+            arm.couplings
+                .iter()
+                .filter(|c| c.joints.contains(j))
+                .count()
+                >= 2
+        })
+        .collect();
+    let mut warned = false;
     for end in [b, a] {
         let walker = arm.clone();
         walker.conditioning(config);
         let n = (((end - start).abs() / 0.005).ceil() as usize).clamp(10, 200_000);
+        let mut last: Option<SVector<f64, N>> = None;
         for i in 0..=n {
             let s = start + (end - start) * i as f64 / n as f64;
-            let k = walker.conditioning(&path.eval(s).point);
+            let point = path.eval(s);
+            let k = walker.conditioning(&point.point);
+            if k >= MIN_JOINT_CONDITIONING && !warned {
+                let rates = walker.joint_jacobian(&point.point) * point.tangent;
+                if let Some(before) = last {
+                    if let Some(&j) = shared.iter().find(|&&j| rates[j] * before[j] <= 0.0) {
+                        let cvts: Vec<String> = (0..C)
+                            .filter(|&i| arm.couplings[i].joints.contains(&j))
+                            .map(|i| i.to_string())
+                            .collect();
+                        c.warn("path", format!("joint {j} stands still near s = {s:.3} while CVTs {} couple it: there their rows agree and leave two directions free, and the arm is not held to the path (let a joint that one CVT couples stand still, or keep this one moving)", cvts.join(" and ")));
+                        warned = true;
+                    }
+                }
+                last = Some(rates);
+            }
             if !(k >= MIN_JOINT_CONDITIONING) {
                 let why = if k == 0.0 {
                     "out of the arm's reach".to_string()

@@ -112,6 +112,9 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         [r[0], r[1]]
     }
 
+    /// The arm must start where the controller may steer it; during a run it
+    /// stops only where `F` is singular to 1e-6, so that the controller, which
+    /// refuses below 1e-3, reports the singularity first.
     fn check(
         &self,
         _spec: &ArmPhysicsSpec,
@@ -119,7 +122,12 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         at_start: bool,
     ) -> Result<(), String> {
         let c = self.conditioning(r);
-        if c >= MIN_JOINT_CONDITIONING {
+        let least = if at_start {
+            MIN_JOINT_CONDITIONING
+        } else {
+            MIN_JOINT_CONDITIONING * 1e-3
+        };
+        if c >= least {
             return Ok(());
         }
         let when = if at_start { "starts" } else { "reached a pose" };
@@ -129,7 +137,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
             )
         } else {
             format!(
-                "the arm {when} stretched or folded (df/dq has reciprocal condition {c:.2e}, under {MIN_JOINT_CONDITIONING:.0e}): its task-space inertia is unbounded there"
+                "the arm {when} stretched or folded (df/dq has reciprocal condition {c:.2e}, under {least:.0e}): its task-space inertia is unbounded there"
             )
         })
     }

@@ -1,0 +1,320 @@
+//! Serial-arm cobots from the world file: what the world check refuses (and
+//! where), and the rigid-body plant against the exact reduced model of an arm
+//! whose CVTs are held.
+
+mod common;
+
+use cobot::cobot::chain::{ChainJoint, JointKind, SerialChain};
+use cobot::cobot::serial::Coupling;
+use cobot::cobot::{Cvt, Kinematics, SerialArm};
+use cobot::plant::physics::{ArmLink, ArmPhysicsSpec, Contact, MechanismPlant};
+use cobot::plant::SampledPlant;
+use cobot::world::World;
+use nalgebra::{Matrix3, SVector, Vector2, Vector3};
+
+/// The problems a world with `set` applied to `arm3_line` has: (key, message).
+fn problems(base: &str, set: &[(&str, &str)]) -> Vec<(String, String)> {
+    let set: Vec<(String, String)> = set
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    match World::from_text(base, common::bundled(base), &set).and_then(|w| w.build()) {
+        Ok(_) => Vec::new(),
+        Err(e) => e
+            .errors()
+            .map(|p| (p.key.clone(), p.message.clone()))
+            .collect(),
+    }
+}
+
+fn refused(base: &str, set: &[(&str, &str)], key: &str, words: &str) {
+    let p = problems(base, set);
+    assert!(
+        p.iter().any(|(k, m)| k == key && m.contains(words)),
+        "{set:?}: expected `{words}` at {key}, got {p:?}"
+    );
+}
+
+#[test]
+fn the_bundled_arms_build() {
+    for name in ["arm3_line", "arm4_paper"] {
+        assert!(
+            problems(name, &[]).is_empty(),
+            "{name}: {:?}",
+            problems(name, &[])
+        );
+    }
+}
+
+#[test]
+fn a_network_that_does_not_leave_one_degree_of_freedom_is_refused() {
+    // The paper's arm with its last CVT coupling joints 1 and 2: joints 0, 1 and 2
+    // in a loop, joint 3 coupled to nothing.
+    refused(
+        "arm4_paper",
+        &[("cvts.2.joints", "[1, 2]")],
+        "cvts.2.joints",
+        "closes a loop",
+    );
+    refused(
+        "arm3_line",
+        &[("cvts.1.joints", "[0, 1]")],
+        "cvts.1.joints",
+        "closes a loop",
+    );
+    refused(
+        "arm3_line",
+        &[("cvts.1.joints", "[2, 2]")],
+        "cvts.1.joints",
+        "with itself",
+    );
+    refused(
+        "arm3_line",
+        &[("cvts.1.joints", "[1, 3]")],
+        "cvts.1.joints",
+        "past the chain's end",
+    );
+    refused(
+        "arm3_line",
+        &[("cvts.2.kind", "tetrahedral"), ("cvts.2.joints", "[0, 2]")],
+        "cvts",
+        "3 joints need 2 CVTs",
+    );
+    refused(
+        "arm3_line",
+        &[("cvts.0.advantage", "[0.0, 1.0]")],
+        "cvts.0.advantage",
+        "not zero",
+    );
+}
+
+#[test]
+fn an_arm_the_task_cannot_use_is_refused_by_key() {
+    refused("arm3_line", &[("task", "scara")], "task", "needs 4 joints");
+    refused(
+        "arm3_line",
+        &[("joints.1.axis", "[1.0, 0.0, 0.0]")],
+        "joints.1.axis",
+        "turns about the vertical",
+    );
+    refused(
+        "arm3_line",
+        &[("joints.1.kind", "prismatic")],
+        "joints.1.axis",
+        "needs the axis",
+    );
+    // Straight out: the elbow at 0 is the stretched arm.
+    refused(
+        "arm3_line",
+        &[("joints.1.start", "0.0"), ("joints.2.start", "0.0")],
+        "joints",
+        "stretched or folded",
+    );
+    refused(
+        "arm3_line",
+        &[("initial.config", "[3.0, 0.0, 0.0]")],
+        "initial.config",
+        "cannot reach",
+    );
+    // A line that leaves the workspace within the stretch the person pushes.
+    refused(
+        "arm3_line",
+        &[("operator.profile", "[[0.0, 0.5], [6.0, 0.5]]")],
+        "path",
+        "inside the stretch this run can reach",
+    );
+    refused(
+        "jib_line",
+        &[("joints.0.kind", "revolute")],
+        "joints",
+        "describe a serial arm",
+    );
+}
+
+/// A run that meets a singular pose stops with the reason, and the error's kind
+/// groups it with the follower's other singularities: a person pushes the arm's
+/// end effector along the line (a force script, which the world check cannot
+/// foresee) until the arm is stretched.
+#[test]
+fn a_run_into_a_singular_pose_stops_with_the_reason() {
+    let text = common::bundled("arm3_line");
+    let operator = text.find("[operator]").unwrap();
+    let sim = text.find("[sim]").unwrap();
+    let text = format!(
+        "{}[operator]\nkind = \"script\"\nkeys = [[0.0, 4.0, 1.6, 0.0], [30.0, 4.0, 1.6, 0.0]]\n\n{}",
+        &text[..operator],
+        text[sim..].replace("plant = \"kinematic\"", "plant = \"physics\"").replace("duration = 6.0", "duration = 30.0")
+    );
+    let world = World::from_text("arm3_pushed", &text, &[]).unwrap();
+    let cobot::world::AnyScenario::Serial3(s) = world.build().unwrap() else {
+        unreachable!()
+    };
+    let Err((e, sink)) = common::run(&s) else {
+        panic!("the run pushed the arm 30 s without meeting the stretched arm")
+    };
+    assert_eq!(e.kind(), "singular", "{e}");
+    assert!(e.to_string().contains("stretch"), "{e}");
+    // It got there following the line, reaching out: the wrist (the end
+    // effector less the last link) at the upper arm's and forearm's full 0.9 m.
+    let last = sink.rows.last().unwrap();
+    let wrist = Vector2::new(
+        last.config[0] - 0.2 * last.config[2].cos(),
+        last.config[1] - 0.2 * last.config[2].sin(),
+    );
+    assert!(
+        (wrist.norm() - 0.9).abs() < 1e-3,
+        "wrist at {:.6} m",
+        wrist.norm()
+    );
+    assert!(last.distance < 1e-3, "{} off the line", last.distance);
+}
+
+/// A planar three-revolute arm with its CVTs held: their rows in joint space are
+/// constant, so the arm moves on the line `q = q0 + sigma u`. Its exact reduced
+/// model: `m(sigma) sigma'' + m'(sigma) sigma'^2 / 2 = Q(sigma)`, `m = u^T M_q u`
+/// with the bars' joint-space mass matrix written out here, `Q = F . (df/dq u)`
+/// for the constant end-effector wrench `F`. Every joint moves (an elbow held
+/// still by both CVTs would leave two directions free), and the force is small
+/// enough that in 10 s the elbow stays far from straight or folded.
+#[test]
+fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
+    let lengths = [0.5, 0.4, 0.2];
+    let masses = [3.0, 2.0, 1.0];
+    let width = 0.05;
+    let joints = std::array::from_fn(|k| ChainJoint {
+        kind: JointKind::Revolute,
+        axis: Vector3::z(),
+        link: Vector3::new(lengths[k], 0.0, 0.0),
+    });
+    let chain = SerialChain::new(joints, Vector3::zeros()).unwrap();
+    let couplings = [
+        Coupling {
+            joints: [0, 1],
+            advantage: [1.0, 1.0],
+        },
+        Coupling {
+            joints: [1, 2],
+            advantage: [1.0, 1.0],
+        },
+    ];
+    let q0 = SVector::<f64, 3>::new(-0.4, 1.7, -0.8);
+    let arm = SerialArm::<3, 2>::new(chain, couplings, q0).unwrap();
+    let u = SVector::<f64, 3>::new(1.0, 0.3, -0.5).normalize();
+    let phi = SVector::<f64, 2>::new(
+        Cvt::Tetrahedral.angle_of(&Vector2::new(u[0], u[1])),
+        Cvt::Tetrahedral.angle_of(&Vector2::new(u[1], u[2])),
+    );
+    let r0 = arm.chain.task::<3>(&q0);
+    let direction = arm.forward(&r0, &phi).direction;
+    let spec = ArmPhysicsSpec {
+        links: masses.iter().map(|&mass| ArmLink { mass, width }).collect(),
+        cvt: Contact {
+            mu: 0.8,
+            normal: 500.0,
+            creep: 0.0,
+        },
+        servo: Default::default(),
+        substeps: 4,
+        gravity: 9.81,
+        obstacles: Vec::new(),
+    };
+    let mut plant = MechanismPlant::new(arm.clone(), spec, r0, phi, direction).unwrap();
+    // Along the end effector's first motion, 0.03 N and 0.01 N m.
+    let start = arm.chain.jacobian::<3>(&q0) * u;
+    let wrench = SVector::<f64, 3>::new(start.x, start.y, 0.0).normalize() * 0.03
+        + SVector::<f64, 3>::new(0.0, 0.0, 0.01 * start.z.signum());
+    let dt = 1e-3;
+    for _ in 0..10_000 {
+        plant.step(&wrench, &SVector::zeros(), dt).unwrap();
+    }
+    let ke = plant.kinetic_energy();
+
+    // The bars' joint-space mass matrix: each link's centre at half its length,
+    // `I = m (L^2 + w^2) / 12` about it.
+    let mass_matrix = |q: &SVector<f64, 3>| {
+        let mut m = Matrix3::<f64>::zeros();
+        let mut angle = 0.0;
+        let mut origin = Vector2::zeros();
+        let mut joint_at = [Vector2::zeros(); 3];
+        for i in 0..3 {
+            joint_at[i] = origin;
+            angle += q[i];
+            let dir = Vector2::new(angle.cos(), angle.sin());
+            let centre = origin + dir * (lengths[i] / 2.0);
+            let mut jv = nalgebra::Matrix2x3::<f64>::zeros();
+            let mut jw = nalgebra::RowVector3::<f64>::zeros();
+            for k in 0..=i {
+                let d = centre - joint_at[k];
+                jv[(0, k)] = -d.y;
+                jv[(1, k)] = d.x;
+                jw[k] = 1.0;
+            }
+            let inertia = masses[i] * (lengths[i] * lengths[i] + width * width) / 12.0;
+            m += jv.transpose() * jv * masses[i] + jw.transpose() * jw * inertia;
+            origin += dir * lengths[i];
+        }
+        m
+    };
+    let pose = |q: &SVector<f64, 3>| {
+        let (a1, a2, a3) = (q[0], q[0] + q[1], q[0] + q[1] + q[2]);
+        SVector::<f64, 3>::new(
+            lengths[0] * a1.cos() + lengths[1] * a2.cos() + lengths[2] * a3.cos(),
+            lengths[0] * a1.sin() + lengths[1] * a2.sin() + lengths[2] * a3.sin(),
+            a3,
+        )
+    };
+    let m_of = |s: f64| {
+        let q = q0 + u * s;
+        u.dot(&(mass_matrix(&q) * u))
+    };
+    let dm = |s: f64| (m_of(s + 1e-6) - m_of(s - 1e-6)) / 2e-6;
+    let force = |s: f64| {
+        let dq = u * 1e-6;
+        let q = q0 + u * s;
+        wrench.dot(&((pose(&(q + dq)) - pose(&(q - dq))) / 2e-6))
+    };
+    let accel = |s: f64, v: f64| (force(s) - 0.5 * dm(s) * v * v) / m_of(s);
+    let (mut s, mut v) = (0.0f64, 0.0f64);
+    let h = 1e-4;
+    for _ in 0..100_000 {
+        let (k1s, k1v) = (v, accel(s, v));
+        let (k2s, k2v) = (
+            v + 0.5 * h * k1v,
+            accel(s + 0.5 * h * k1s, v + 0.5 * h * k1v),
+        );
+        let (k3s, k3v) = (
+            v + 0.5 * h * k2v,
+            accel(s + 0.5 * h * k2s, v + 0.5 * h * k2v),
+        );
+        let (k4s, k4v) = (v + h * k3v, accel(s + h * k3s, v + h * k3v));
+        s += h / 6.0 * (k1s + 2.0 * k2s + 2.0 * k3s + k4s);
+        v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+    }
+    let reduced = 0.5 * m_of(s) * v * v;
+    let relative = (ke - reduced).abs() / reduced;
+    let where_plant = plant.config();
+    let where_reduced = pose(&(q0 + u * s));
+    eprintln!(
+        "kinetic energy after 10 s: plant {ke:.9} J, reduced model {reduced:.9} J ({relative:.2e} relative); sigma {s:.4}; pose off by {:.2e}",
+        (where_plant - where_reduced).norm()
+    );
+    // A real motion: the arm swung through half a radian and more, every joint
+    // turning, still speeding up.
+    assert!(
+        s.abs() > 0.5 && reduced > 1e-3,
+        "sigma {s}, energy {reduced}"
+    );
+    assert!(relative < 1e-4, "{relative:.3e}");
+    assert!((where_plant - where_reduced).norm() < 1e-4);
+    // The joints stayed on the line: the CVTs held.
+    let q = {
+        use cobot::cobot::JointSpace;
+        plant.arch.joints(&where_plant)
+    };
+    let along = u.dot(&(q - q0));
+    assert!(
+        (q - q0 - u * along).norm() < 1e-8,
+        "off the line by {:.2e}",
+        (q - q0 - u * along).norm()
+    );
+}

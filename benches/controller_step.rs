@@ -9,6 +9,12 @@
 //! states a run visits: every 20th step of the bundled kinematic runs, in one
 //! criterion benchmark (the mean), and each state alone for the distribution
 //! (median, 90th percentile, largest), printed before criterion runs.
+//!
+//! A serial arm keeps its last joint solution (Newton's `q = L(R)` starts from
+//! it), so timing one state 2000 times would time the cached solution: its step
+//! is measured over every state of the run in order, each step starting from the
+//! previous step's solution as in a run, each state timed once per pass (the best
+//! of 5 passes, less the clock's own cost).
 
 use cobot::control::{ControlEvents, Controller, Mode, Sensors};
 use cobot::world::{AnyScenario, Scenario};
@@ -67,15 +73,17 @@ fn fixture_step<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>
     });
 }
 
-/// The sensed states and follower states of every 20th step of a kinematic run.
+/// The sensed states and follower states of every `every`-th step of a kinematic
+/// run.
 fn visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
+    every: usize,
 ) -> Vec<(Sensors<N, C>, cobot::control::FollowerState<N>)> {
     let mut sink = cobot::sim::MemorySink::default();
     s.run(&s.settings, &mut sink, None).unwrap();
     sink.rows
         .iter()
-        .step_by(20)
+        .step_by(every)
         .map(|r| {
             let sensors = Sensors {
                 time: r.time,
@@ -127,7 +135,7 @@ fn over_visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>
     name: &str,
     s: &Scenario<A, N, C>,
 ) {
-    let states = visited(s);
+    let states = visited(s, 20);
     let mut ns: Vec<f64> = states
         .iter()
         .map(|(sensors, state)| {
@@ -162,8 +170,58 @@ fn over_visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>
     });
 }
 
+/// Every state of the run in order, as a run meets them (see the top).
+fn over_run<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    g: &mut BenchmarkGroup<WallTime>,
+    name: &str,
+    s: &Scenario<A, N, C>,
+) {
+    let states = visited(s, 1);
+    let clock = (0..10_000)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            black_box(start.elapsed().as_secs_f64())
+        })
+        .fold(f64::INFINITY, f64::min);
+    let mut best = vec![f64::INFINITY; states.len()];
+    for _ in 0..5 {
+        let run = s.clone();
+        for (k, (sensors, state)) in states.iter().enumerate() {
+            let start = std::time::Instant::now();
+            one(&run, sensors, state);
+            best[k] = best[k].min(start.elapsed().as_secs_f64() - clock);
+        }
+    }
+    let mut ns: Vec<f64> = best.iter().map(|t| t * 1e9).collect();
+    ns.sort_by(f64::total_cmp);
+    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
+    println!(
+        "{name}: {} states in order: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns",
+        ns.len(),
+        at(0.5),
+        at(0.9),
+        at(1.0),
+        at(0.0)
+    );
+    let run = s.clone();
+    g.bench_function(format!("{name}_states_in_order"), |b| {
+        let mut k = 0;
+        b.iter(|| {
+            let (sensors, state) = &states[k % states.len()];
+            k += 1;
+            one(&run, sensors, state)
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
+    if let AnyScenario::Serial3(s) = scenario("arm3_line") {
+        over_run(&mut g, "arm3_line", &s);
+    }
+    if let AnyScenario::Serial4(s) = scenario("arm4_paper") {
+        over_run(&mut g, "arm4_paper", &s);
+    }
     if let AnyScenario::Scooter(s) = scenario("scooter_helix") {
         over_visited(&mut g, "scooter_helix", &s);
     }

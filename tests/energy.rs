@@ -55,3 +55,36 @@ fn every_bundled_physics_world_balances_its_energy() {
         worst.1
     );
 }
+
+/// The serial arms on the physics plant (`sim.plant = "physics"`, a person
+/// holding the bundled worlds' speed): the ledger balances as on the other
+/// cobots, with the SCARA arm's links riding its vertical slide.
+#[test]
+fn the_arms_balance_their_energy_on_the_physics_plant() {
+    let mut compared = 0;
+    for name in ["arm3_line", "arm4_paper"] {
+        let s = common::scenario(name, &[("sim.plant", "physics"), ("operator.gain", "50")]);
+        let (result, summary) = s.run_with_metrics(None);
+        result.unwrap_or_else(|e| panic!("{name}: {e}"));
+        let residual = summary.energy_residual.unwrap();
+        eprintln!(
+            "{name}: work {:.6e} J, kinetic energy {:.6e} J, dissipated {:.6e} J, residual {residual:.2e}, final error {:.2e}",
+            summary.energy_work, summary.final_kinetic_energy, summary.energy_dissipated, summary.final_error
+        );
+        assert!(summary.energy_work > 0.0 && summary.final_kinetic_energy > 0.0);
+        assert!(summary.energy_dissipated >= -1e-9 * summary.energy_work);
+        assert!(residual.abs() < 1e-3, "{name}: {residual:.3e}");
+        assert!(
+            summary.min_passivity_margin >= -1e-9,
+            "{name}: {}",
+            summary.min_passivity_margin
+        );
+        assert!(
+            summary.final_error < 1e-4,
+            "{name}: {}",
+            summary.final_error
+        );
+        compared += 1;
+    }
+    assert_eq!(compared, 2);
+}

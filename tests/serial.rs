@@ -318,3 +318,41 @@ fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
         (q - q0 - u * along).norm()
     );
 }
+
+/// Robustness to a link length off in the controller's model (the sweep of the
+/// README): on `arm3_line`, the forearm believed 5 to 40 mm short or long. The
+/// final error vanishes with the model exact and grows with the model's error
+/// each way; the run never fails.
+#[test]
+fn the_final_error_grows_with_a_link_length_off_in_the_model() {
+    let final_error = |length: f64| {
+        let s = common::scenario(
+            "arm3_line",
+            &[("model.joints.1.length", &length.to_string())],
+        );
+        let cobot::world::AnyScenario::Serial3(s) = s else {
+            unreachable!()
+        };
+        let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{length}: {e}"));
+        sink.rows.last().unwrap().error.norm()
+    };
+    let exact = final_error(0.4);
+    assert!(exact < 1e-5, "{exact:.3e}");
+    let mut compared = 0;
+    for side in [-1.0, 1.0] {
+        let mut last = exact;
+        for off in [0.005, 0.01, 0.02, 0.04] {
+            let e = final_error(0.4 + side * off);
+            eprintln!(
+                "forearm {:+.3} m in the model: final error {e:.4e}",
+                side * off
+            );
+            assert!(e > last, "{off}: {e:.3e} after {last:.3e}");
+            // Roughly in proportion: the error is the model's, the loop is exact.
+            assert!(e > 0.1 * off && e < off, "{off}: {e:.3e}");
+            last = e;
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 8);
+}

@@ -116,6 +116,8 @@ struct Solved<const N: usize> {
     /// `F^-1` (zeros where `F` is singular).
     f_inv: SMatrix<f64, N, N>,
     conditioning: f64,
+    /// The sign of `det F` there: the branch.
+    branch: f64,
     valid: bool,
 }
 
@@ -157,6 +159,7 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
                 q: home,
                 f_inv: SMatrix::zeros(),
                 conditioning: 0.0,
+                branch: 0.0,
                 valid: false,
             }),
         })
@@ -168,45 +171,50 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
         None => TaskCoordinates::PlanarPose,
     };
 
-    /// The joint solution at `r`: Newton's method on `f(q) = R` from the last
-    /// solution (the home pose at first), each step halved until it keeps the
-    /// branch (the sign of `det F`) and shrinks the residual, to a residual of
-    /// `1e-13` of the scale and one step more. A configuration out of reach on
-    /// the branch, or a singular `F`, gives conditioning 0.
+    /// The joint solution at `r`: Newton's method on `f(q) = R`, started from the
+    /// last solution carried to `r` by its own `F^-1` (a first-order predictor;
+    /// the home pose at first). Each step is halved until it keeps the branch
+    /// (the sign of `det F` at the last solution) and shrinks the residual; the
+    /// solve ends at a residual of `1e-14` of the scale, or where rounding stops
+    /// it shrinking below `1e-10`. A configuration out of reach on the branch,
+    /// or a singular `F`, gives conditioning 0.
     fn solve(&self, r: &SVector<f64, N>) -> Solved<N> {
         let mut s = self.solved.lock().unwrap_or_else(|e| e.into_inner());
         if s.valid && s.r == *r {
             return *s;
         }
-        let mut q = if s.valid && s.conditioning > 0.0 {
-            s.q
+        let warm = s.valid && s.conditioning > 0.0;
+        let eval = |q: &SVector<f64, N>| self.chain.task_and_jacobian::<N>(q);
+        let (mut q, (mut x, mut f), branch) = if warm {
+            let ahead = s.f_inv * (r - s.r);
+            let q = if ahead.amax() <= 0.25 {
+                s.q + ahead
+            } else {
+                s.q
+            };
+            let at = eval(&q);
+            if small_determinant(&at.1) * s.branch > 0.0 {
+                (q, at, s.branch)
+            } else {
+                (s.q, eval(&s.q), s.branch)
+            }
         } else {
-            self.home
+            let at = eval(&self.home);
+            let branch = small_determinant(&at.1).signum();
+            (self.home, at, branch)
         };
         let scale = 1.0 + r.amax();
-        let mut polish = false;
-        let mut out = Solved {
-            r: *r,
-            q,
-            f_inv: SMatrix::zeros(),
-            conditioning: 0.0,
-            valid: true,
-        };
-        let (mut x, mut f) = self.chain.task_and_jacobian::<N>(&q);
-        // The branch: `det F` keeps its sign from the last solution on.
-        let branch = small_determinant(&f).signum();
+        let mut converged = false;
         for _ in 0..60 {
+            let e = r - x;
+            let residual = e.amax();
+            if residual <= 1e-14 * scale {
+                converged = true;
+                break;
+            }
             let Some(inv) = f.try_inverse() else {
                 break;
             };
-            if polish {
-                out.q = q;
-                out.f_inv = inv;
-                out.conditioning = 1.0 / (f.norm() * inv.norm());
-                break;
-            }
-            let e = r - x;
-            let done = e.amax() <= 1e-13 * scale;
             let mut dq = inv * e;
             // A long step would jump branches: at most a quarter radian (or metre).
             let step = dq.amax();
@@ -218,8 +226,8 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
             let mut accepted = false;
             for _ in 0..30 {
                 let trial = q + dq;
-                let (xt, ft) = self.chain.task_and_jacobian::<N>(&trial);
-                if done || (small_determinant(&ft) * branch > 0.0 && (r - xt).amax() < e.amax()) {
+                let (xt, ft) = eval(&trial);
+                if small_determinant(&ft) * branch > 0.0 && (r - xt).amax() < residual {
                     (q, x, f) = (trial, xt, ft);
                     accepted = true;
                     break;
@@ -227,12 +235,24 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
                 dq *= 0.5;
             }
             if !accepted {
+                converged = residual <= 1e-10 * scale;
                 break;
             }
-            polish = done;
         }
-        if !out.conditioning.is_finite() {
-            out.conditioning = 0.0;
+        let mut out = Solved {
+            r: *r,
+            q,
+            f_inv: SMatrix::zeros(),
+            conditioning: 0.0,
+            branch,
+            valid: true,
+        };
+        if let Some(inv) = f.try_inverse().filter(|_| converged) {
+            out.f_inv = inv;
+            out.conditioning = 1.0 / (f.norm() * inv.norm());
+            if !out.conditioning.is_finite() {
+                out.conditioning = 0.0;
+            }
         }
         *s = out;
         out

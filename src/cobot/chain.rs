@@ -1,12 +1,11 @@
 //! Serial chains: forward kinematics `R = f(q)` of a chain of revolute and
-//! prismatic joints, with its Jacobian (each column a joint's twist at the tip)
-//! and its second derivative by forward-mode automatic differentiation, never
-//! typed in per arm. A hyper-dual number
+//! prismatic joints, its Jacobian `F = df/dq` (each column a joint's twist at the
+//! tip, from one walk of the chain) and its second derivative by forward-mode
+//! automatic differentiation, never typed in per arm. A hyper-dual number
 //! `a + b e1 + c e2 + d e1 e2` (`e1^2 = e2^2 = 0`) carries, through one
 //! evaluation seeded with `e1 = u`, `e2 = v`, the directional derivatives
-//! `Df u`, `Df v` and the mixed second derivative `u^T D^2 f v`: the Jacobian
-//! `F = df/dq` column by column, and the term `q'^T (d^2 f) q'` of SPEC section 11
-//! in one pass (Fike and Alonso, 2011).
+//! `Df u`, `Df v` and the mixed second derivative `u^T D^2 f v`: the term
+//! `q'^T (d^2 f) q'` of SPEC section 11 in one pass (Fike and Alonso, 2011).
 
 use nalgebra::{SMatrix, SVector, Vector3};
 use std::ops::{Add, Mul, Neg, Sub};
@@ -187,42 +186,20 @@ pub struct ChainJoint {
     pub link: Vector3<f64>,
 }
 
-/// Which end-effector coordinates make the task space: the chain's number of
-/// joints chooses, since an arm has as many joints as task coordinates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TaskCoordinates {
-    /// `(x, y)`: a planar arm's end point.
-    Planar,
-    /// `(x, y, theta)`: a planar arm's end point and heading.
-    PlanarPose,
-    /// `(x, y, z, theta)`: SCARA-like.
-    Scara,
-}
-
-impl TaskCoordinates {
-    /// The task space of `n` coordinates.
-    pub const fn of(n: usize) -> Option<Self> {
-        match n {
-            2 => Some(TaskCoordinates::Planar),
-            3 => Some(TaskCoordinates::PlanarPose),
-            4 => Some(TaskCoordinates::Scara),
-            _ => None,
-        }
+/// The names of an arm's task coordinates, which its number of joints chooses
+/// (an arm has as many joints as task coordinates): `(x, y)` for a planar arm's
+/// end point, `(x, y, theta)` with its heading, `(x, y, z, theta)` SCARA-like.
+pub const fn task_coordinates<const N: usize>() -> [&'static str; N] {
+    let mut out = [""; N];
+    out[0] = "x";
+    out[1] = "y";
+    if N == 4 {
+        out[2] = "z";
     }
-
-    /// The coordinates' names.
-    pub const fn names<const N: usize>() -> [&'static str; N] {
-        let mut out = [""; N];
-        out[0] = "x";
-        out[1] = "y";
-        if N == 4 {
-            out[2] = "z";
-        }
-        if N >= 3 {
-            out[N - 1] = "theta";
-        }
-        out
+    if N >= 3 {
+        out[N - 1] = "theta";
     }
+    out
 }
 
 /// The chain walked once from the base: each joint's position (before it moves)

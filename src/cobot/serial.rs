@@ -11,7 +11,7 @@
 //! started from the last solution, so the arm stays on the branch (elbow up or
 //! down) its home pose chose.
 
-use super::chain::{JointKind, SerialChain, TaskCoordinates};
+use super::chain::{task_coordinates, SerialChain};
 use super::{Architecture, BodyFrame, Cvt, JointSpace};
 use crate::math::small_determinant;
 use nalgebra::{SMatrix, SVector, Vector2};
@@ -165,12 +165,6 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
         })
     }
 
-    /// The task space this arm's joint count gives.
-    pub const TASK: TaskCoordinates = match TaskCoordinates::of(N) {
-        Some(t) => t,
-        None => TaskCoordinates::PlanarPose,
-    };
-
     /// The joint solution at `r`: Newton's method on `f(q) = R`, started from the
     /// last solution carried to `r` by its own `F^-1` (a first-order predictor;
     /// the home pose at first). Each step is halved until it keeps the branch
@@ -280,25 +274,6 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
         let tq = s.f_inv * t;
         -(s.f_inv * self.chain.second_derivative::<N>(&s.q, &tq))
     }
-
-    /// Where each joint and the tip are at `r`, in the floor plane (for drawing).
-    pub fn joint_points(&self, r: &SVector<f64, N>) -> ([[f64; 2]; N], [f64; 2]) {
-        let q = self.solve(r).q;
-        let w = self.chain.walk::<f64>(&q.into());
-        (
-            std::array::from_fn(|k| [w.joint[k][0], w.joint[k][1]]),
-            [w.tip[0], w.tip[1]],
-        )
-    }
-
-    /// Whether every joint is revolute and every link lies in the floor plane.
-    pub fn is_planar(&self) -> bool {
-        self.chain
-            .joints
-            .iter()
-            .all(|j| j.link.z == 0.0 && (j.kind == JointKind::Revolute || j.axis.z == 0.0))
-            && N <= 3
-    }
 }
 
 impl<const N: usize, const C: usize> Clone for SerialArm<N, C> {
@@ -322,7 +297,7 @@ impl<const N: usize, const C: usize> PartialEq for SerialArm<N, C> {
 }
 
 impl<const N: usize, const C: usize> Architecture<N, C> for SerialArm<N, C> {
-    const COORDINATES: [&'static str; N] = TaskCoordinates::names::<N>();
+    const COORDINATES: [&'static str; N] = task_coordinates::<N>();
     const NAME: &'static str = "serial";
     const FRAME: BodyFrame = BodyFrame {
         heading: if N >= 3 { Some(N - 1) } else { None },

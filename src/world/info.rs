@@ -45,6 +45,8 @@ pub struct Facts {
     pub fixtures: Vec<String>,
     pub obstacles: usize,
     pub payload: Option<String>,
+    /// A serial arm's joints and CVT network, in words.
+    pub arm: Option<String>,
     pub faults: usize,
 }
 
@@ -144,6 +146,27 @@ impl Facts {
             },
             fixtures,
             obstacles: spec.obstacles.len(),
+            arm: (spec.cobot == CobotKind::Serial).then(|| {
+                let joints: Vec<&str> = spec
+                    .joints
+                    .iter()
+                    .map(|j| match j.kind {
+                        super::schema::JointKindSpec::Revolute => "revolute",
+                        super::schema::JointKindSpec::Prismatic => "prismatic",
+                    })
+                    .collect();
+                let cvts: Vec<String> = spec
+                    .cvts
+                    .iter()
+                    .map(|c| format!("{}-{}", c.joints[0], c.joints[1]))
+                    .collect();
+                format!(
+                    "{} joints ({}); CVTs coupling joints {}",
+                    joints.len(),
+                    joints.join(", "),
+                    cvts.join(", ")
+                )
+            }),
             payload: spec.payload.as_ref().map(|p| match p.kind {
                 super::schema::PayloadKindSpec::Suspended => format!(
                     "{} kg on a {} m rope from the cart (unknown to the controller)",
@@ -236,6 +259,9 @@ impl fmt::Display for Facts {
             "steps",
             format!("{} ({} s at dt = {} s)", self.steps, self.duration, self.dt),
         )?;
+        if let Some(a) = &self.arm {
+            row(f, "arm", a.clone())?;
+        }
         row(f, "path", self.path.clone())?;
         row(
             f,

@@ -71,6 +71,26 @@ fn vectors<const D: usize>(
         .collect()
 }
 
+/// An entity's temporal 2D line strips, every strip of every row in order.
+fn strips_2d(d: &Decoded, entity: &str) -> Vec<Vec<[f32; 2]>> {
+    let id = re_chunk::ComponentIdentifier::from_static_str("LineStrips2D:strips");
+    d.chunks
+        .get(entity)
+        .unwrap_or_else(|| panic!("no {entity}"))
+        .iter()
+        .filter(|c| !c.is_static())
+        .flat_map(|c| {
+            c.iter_component::<rerun::components::LineStrip2D>(id)
+                .flat_map(|row| {
+                    row.iter()
+                        .map(|l| l.0.iter().map(|v| v.0).collect())
+                        .collect::<Vec<Vec<[f32; 2]>>>()
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
 /// How many rows an entity has, temporal or static.
 fn rows_of(d: &Decoded, entity: &str, temporal: bool) -> usize {
     d.chunks
@@ -623,25 +643,13 @@ fn the_floor_plan_is_2d_in_metres_flipped_to_read_y_up() {
         .map(|v| v.parse().unwrap())
         .collect();
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let strips = re_chunk::ComponentIdentifier::from_static_str("LineStrips2D:strips");
     let mut compared = 0;
     for (entity, x, y) in [
         ("/floor/traced", "x", "y"),
         ("/floor/planned", "ref_x", "ref_y"),
     ] {
-        let end: Vec<[f32; 2]> = d.chunks[entity]
-            .iter()
-            .filter(|c| !c.is_static())
-            .flat_map(|c| {
-                c.iter_component::<rerun::components::LineStrip2D>(strips)
-                    .flat_map(|row| {
-                        row.iter()
-                            .map(|l| l.0.iter().map(|v| v.0).collect())
-                            .collect::<Vec<Vec<[f32; 2]>>>()
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .last()
+        let end = strips_2d(&d, entity)
+            .pop()
             .unwrap_or_else(|| panic!("no strip in {entity}"));
         let p = end.last().unwrap();
         let want = [last[col(x)] as f32, last[col(y)] as f32];
@@ -652,4 +660,31 @@ fn the_floor_plan_is_2d_in_metres_flipped_to_read_y_up() {
         compared += 1;
     }
     assert_eq!(compared, 2);
+}
+
+/// A serial arm's floor view draws its links: each drawn row a strip from the
+/// base through every joint to the end effector, the links their true lengths,
+/// the strip's end the arm's end effector there.
+#[test]
+fn an_arm_run_draws_its_links_on_the_floor() {
+    let (rrd, _) = run_saved("arm3_line", "arm3");
+    let d = decode(&rrd);
+    let arms = strips_2d(&d, "/floor/arm");
+    let tips = vectors::<2>(&d, "/floor/cobot", "Points2D:positions");
+    assert!(arms.len() > 100, "{} rows", arms.len());
+    assert_eq!(arms.len(), tips.len());
+    let mut compared = 0;
+    for (arm, tip) in arms.iter().zip(&tips) {
+        assert_eq!(arm.len(), 4, "base, two joints and the end effector");
+        assert_eq!(arm[0], [0.0, 0.0]);
+        for (k, length) in [0.5f32, 0.4, 0.2].iter().enumerate() {
+            let d =
+                ((arm[k + 1][0] - arm[k][0]).powi(2) + (arm[k + 1][1] - arm[k][1]).powi(2)).sqrt();
+            assert!((d - length).abs() < 1e-5, "link {k}: {d}");
+        }
+        let end = arm[3];
+        assert!((end[0] - tip[0][0]).abs() < 1e-5 && (end[1] - tip[0][1]).abs() < 1e-5);
+        compared += 1;
+    }
+    assert_eq!(compared, arms.len());
 }

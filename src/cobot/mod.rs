@@ -79,6 +79,9 @@ pub enum Body {
     Chassis { outline: Vec<[f64; 2]> },
     /// A boom from a fixed pivot to the end effector.
     Boom { pivot: [f64; 2] },
+    /// A serial arm: its links from the base through every joint to the end
+    /// effector, posed at each configuration by [`Architecture::chain_points`].
+    Chain,
     /// The end effector alone.
     Point,
 }
@@ -110,6 +113,13 @@ pub trait Architecture<const N: usize, const C: usize>:
             Body::Chassis { outline } => outline,
             _ => Vec::new(),
         }
+    }
+
+    /// For a body drawn as a [`Body::Chain`]: its points in the floor plane at
+    /// `r`, from the base through each joint to the end effector, written to
+    /// `out` (cleared first).
+    fn chain_points(&self, _r: &SVector<f64, N>, out: &mut Vec<[f64; 2]>) {
+        out.clear();
     }
 
     /// The kind of each CVT.

@@ -303,6 +303,17 @@ impl<const N: usize, const C: usize> Architecture<N, C> for SerialArm<N, C> {
         heading: if N >= 3 { Some(N - 1) } else { None },
     };
 
+    fn body(&self) -> super::Body {
+        super::Body::Chain
+    }
+
+    fn chain_points(&self, r: &SVector<f64, N>, out: &mut Vec<[f64; 2]>) {
+        out.clear();
+        let w = self.chain.walk::<f64>(&self.joints(r).into());
+        out.extend(w.joint.iter().map(|p| [p[0], p[1]]));
+        out.push([w.tip[0], w.tip[1]]);
+    }
+
     fn cvts(&self) -> [Cvt; C] {
         [Cvt::Tetrahedral; C]
     }

@@ -204,8 +204,11 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
         series("dx", s, need("err_x")?),
         series("dy", s, need("err_y")?),
     ];
-    if let Some(th) = t.column("err_theta") {
-        components.push(series("dtheta", s, th));
+    // A SCARA arm's height, and a heading where the task has one.
+    for (label, column) in [("dz", "err_z"), ("dtheta", "err_theta")] {
+        if let Some(c) = t.column(column) {
+            components.push(series(label, s, c));
+        }
     }
     charts.push(Chart::Plane {
         name: "components".into(),

@@ -16,7 +16,9 @@ pub(super) struct FloorRows {
     angles: Vec<f32>,
     wheel_origins: Vec<[f32; 2]>,
     wheel_vectors: Vec<[f32; 2]>,
-    booms: Vec<[[f32; 2]; 2]>,
+    /// The links drawn as a strip: the jib's boom from the pivot to the cart, an
+    /// arm's from the base through each joint to the end effector.
+    links: Vec<Vec<[f32; 2]>>,
     force_origins: Vec<[f32; 2]>,
     force_vectors: Vec<[f32; 2]>,
     /// A payload's centre, and the line from the cobot's point to it (a rope).
@@ -80,7 +82,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
     }
 
     /// Buffers the floor view of one row: Scooter's chassis pose and wheel headings,
-    /// or the jib's boom and cart, and the handle force.
+    /// the jib's boom and cart, or an arm's links, and the handle force.
     pub(super) fn floor(&mut self, row: &StepRow<N, C>) {
         let c = &row.config;
         let f = &mut self.floor_rows;
@@ -104,8 +106,20 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 }
             }
             Body::Boom { pivot } => {
-                f.booms
-                    .push([[pivot[0] as f32, pivot[1] as f32], [at[0], at[1]]]);
+                f.links
+                    .push(vec![[pivot[0] as f32, pivot[1] as f32], [at[0], at[1]]]);
+                f.translations.push(at);
+            }
+            Body::Chain => {
+                if let Some(points) = &self.chain {
+                    points(c, &mut self.chain_buffer);
+                    f.links.push(
+                        self.chain_buffer
+                            .iter()
+                            .map(|p| [p[0] as f32, p[1] as f32])
+                            .collect(),
+                    );
+                }
                 f.translations.push(at);
             }
             Body::Point => f.translations.push(at),
@@ -169,25 +183,24 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                         .columns(std::iter::repeat_n(per, n))?,
                 )?;
             }
-            Body::Boom { .. } => {
+            Body::Boom { .. } | Body::Chain | Body::Point => {
+                // The links (the boom, or the arm's strip), then the end effector.
+                let (links, point) = match &self.body {
+                    Body::Boom { .. } => (Some("floor/boom"), "floor/cart"),
+                    Body::Chain => (Some("floor/arm"), "floor/cobot"),
+                    _ => (None, "floor/cobot"),
+                };
+                if let Some(entity) = links {
+                    rec.send_columns(
+                        entity,
+                        index(),
+                        rerun::LineStrips2D::update_fields()
+                            .with_strips(f.links.iter().cloned())
+                            .columns_of_unit_batches()?,
+                    )?;
+                }
                 rec.send_columns(
-                    "floor/boom",
-                    index(),
-                    rerun::LineStrips2D::update_fields()
-                        .with_strips(f.booms.iter().copied())
-                        .columns_of_unit_batches()?,
-                )?;
-                rec.send_columns(
-                    "floor/cart",
-                    index(),
-                    rerun::Points2D::update_fields()
-                        .with_positions(f.translations.iter().map(|t| [t[0], t[1]]))
-                        .columns_of_unit_batches()?,
-                )?;
-            }
-            Body::Point => {
-                rec.send_columns(
-                    "floor/cobot",
+                    point,
                     index(),
                     rerun::Points2D::update_fields()
                         .with_positions(f.translations.iter().map(|t| [t[0], t[1]]))

@@ -62,7 +62,14 @@ pub struct RerunSink<const N: usize, const C: usize> {
     floor_rows: FloorRows,
     /// A person who reacts: the floor shows the intended hand position.
     person: bool,
+    /// A body drawn as a chain: its points at a configuration (the architecture's
+    /// `chain_points`, on a copy of the cobot), and the buffer they go into.
+    chain: Option<ChainPoints<N>>,
+    chain_buffer: Vec<[f64; 2]>,
 }
+
+type ChainPoints<const N: usize> =
+    Box<dyn Fn(&nalgebra::SVector<f64, N>, &mut Vec<[f64; 2]>) + Send>;
 
 /// One plotted group: `width` scalars per row, buffered flat, filled from a row by
 /// `fill`.
@@ -198,6 +205,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 values: Vec::with_capacity(BATCH * names.len()),
             })
             .collect();
+        let chained = matches!(body, Body::Chain);
         Ok(RerunSink {
             rec,
             body,
@@ -213,6 +221,15 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             reference: Trace::default(),
             floor_rows: FloorRows::default(),
             person: false,
+            chain: chained.then(|| {
+                let arch = arch.clone();
+                Box::new(
+                    move |r: &nalgebra::SVector<f64, N>, out: &mut Vec<[f64; 2]>| {
+                        arch.chain_points(r, out)
+                    },
+                ) as ChainPoints<N>
+            }),
+            chain_buffer: Vec::new(),
         })
     }
 

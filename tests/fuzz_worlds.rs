@@ -543,3 +543,81 @@ fn random_people_are_refused_by_key_or_run_passively() {
     );
     assert_eq!(ended.get() + failed.get(), tally.accepted.get());
 }
+
+/// A serial arm's own keys, overridden at random on the two bundled arms (and on
+/// the physics plant): each world is refused with its problems or builds, and
+/// its short run logs nothing that is not finite.
+#[test]
+fn random_arm_overrides_are_accepted_or_refused_never_a_panic() {
+    let tally = Tally::default();
+    // Each key with values near its range (and the tokens that break anything).
+    let number = |a: f64, b: f64| (a..b).prop_map(|v| v.to_string()).boxed();
+    let pair = |a: f64, b: f64| {
+        (a..b, a..b)
+            .prop_map(|(x, y)| format!("[{x}, {y}]"))
+            .boxed()
+    };
+    let joints = (0usize..5, 0usize..5)
+        .prop_map(|(j, k)| format!("[{j}, {k}]"))
+        .boxed();
+    let keyed = prop_oneof![
+        number(0.1, 0.8).prop_map(|v| ("joints.0.length".to_string(), v)),
+        number(-3.0, 3.0).prop_map(|v| ("joints.1.start".to_string(), v)),
+        number(-1.0, 1.0).prop_map(|v| ("joints.3.start".to_string(), v)),
+        number(0.1, 5.0).prop_map(|v| ("joints.0.mass".to_string(), v)),
+        number(0.3, 0.5).prop_map(|v| ("model.joints.1.length".to_string(), v)),
+        pair(-3.0, 3.0).prop_map(|v| ("cvts.1.advantage".to_string(), v)),
+        pair(0.5, 2.0).prop_map(|v| ("model.cvts.0.advantage".to_string(), v)),
+        joints
+            .clone()
+            .prop_map(|v| ("cvts.0.joints".to_string(), v)),
+        joints.prop_map(|v| ("cvts.2.joints".to_string(), v)),
+        prop::sample::select(vec!["\"planar\"", "\"planar_pose\"", "\"scara\""])
+            .prop_map(|v| ("task".to_string(), v.to_string())),
+        prop::sample::select(vec!["\"revolute\"", "\"prismatic\""])
+            .prop_map(|v| ("joints.2.kind".to_string(), v.to_string())),
+        prop::sample::select(vec![
+            "[0.0, 0.0, 1.0]",
+            "[0.0, 0.0, -1.0]",
+            "[1.0, 0.0, 0.0]",
+            "[0.6, 0.0, -0.8]"
+        ])
+        .prop_map(|v| ("joints.2.axis".to_string(), v.to_string())),
+        (-0.2..0.2f64, -0.2..0.2f64)
+            .prop_map(|(x, y)| ("plant.base".to_string(), format!("[{x}, {y}, 0.0]"))),
+    ];
+    let broken = (
+        prop::sample::select(vec![
+            "task",
+            "joints.0.length",
+            "joints.1.link",
+            "joints.2.axis",
+            "cvts.0.joints",
+            "cvts.1.advantage",
+            "initial.config",
+            "path.theta",
+        ])
+        .prop_map(str::to_string),
+        token(),
+    );
+    let set = prop_oneof![3 => keyed, 1 => broken];
+    let strategy = (any::<bool>(), any::<bool>(), set);
+    runner(300)
+        .run(&strategy, |(four, physics, (key, value))| {
+            let base = common::bundled(if four { "arm4_paper" } else { "arm3_line" });
+            let mut set = vec![(key, value)];
+            if physics {
+                set.push(("sim.plant".into(), "physics".into()));
+            }
+            try_world(&tally, base, &set)
+        })
+        .unwrap();
+    eprintln!("random arm overrides: {tally:?}");
+    assert!(
+        tally.accepted.get() + tally.refused.get() >= 300,
+        "{tally:?}"
+    );
+    assert!(tally.refused.get() >= 60, "{tally:?}");
+    assert!(tally.accepted.get() >= 60, "{tally:?}");
+    assert_eq!(tally.ran.get(), tally.accepted.get());
+}

@@ -356,3 +356,26 @@ fn the_final_error_grows_with_a_link_length_off_in_the_model() {
     }
     assert_eq!(compared, 8);
 }
+
+/// The ideal plant refuses a pose its arm cannot take: carried out of reach, or
+/// to full stretch, it stops the run rather than move along a direction the
+/// CVTs do not define.
+#[test]
+fn the_kinematic_plant_refuses_a_pose_out_of_the_arms_reach() {
+    let cobot::world::AnyScenario::Serial3(s) = common::scenario("arm3_line", &[]) else {
+        unreachable!()
+    };
+    assert!(s.plant.check().is_ok());
+    let mut compared = 0;
+    for (config, words) in [
+        ([1.2, 0.0, 0.0], "out of its reach"),
+        ([1.1, 0.0, 0.0], "stretched or folded"),
+    ] {
+        let mut plant = s.plant.clone();
+        plant.config = SVector::from(config);
+        let e = plant.check().unwrap_err();
+        assert!(e.contains(words), "{config:?}: {e}");
+        compared += 1;
+    }
+    assert_eq!(compared, 2);
+}

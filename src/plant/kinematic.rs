@@ -67,6 +67,25 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
         self.direction = self.signed(self.forward.direction);
         self.disagreement = self.forward.disagreement;
     }
+
+    /// Refuses a configuration the true cobot cannot take: an arm carried past
+    /// full stretch or fold, where its allowed direction is undefined (the
+    /// controller, which refuses 1e3 times earlier, reports first when its model
+    /// is the cobot).
+    pub fn check(&self) -> Result<(), String> {
+        let k = self.arch.joint_conditioning(&self.config);
+        if k >= crate::cobot::serial::MIN_JOINT_CONDITIONING * 1e-3 {
+            return Ok(());
+        }
+        Err(if k == 0.0 {
+            format!(
+                "the arm was carried out of its reach (no joint angles put the end effector at {:?})",
+                self.config.as_slice()
+            )
+        } else {
+            format!("the arm reached a pose stretched or folded (df/dq has reciprocal condition {k:.2e}): its allowed direction is undefined there")
+        })
+    }
 }
 
 /// The ideal plant stepped at the control rate: the person sets the speed along
@@ -166,6 +185,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
         self.plant.steering = phi0 + rates * dt;
         self.plant.travelled += (s1 + 2.0 * (s2 + s3) + s4) * dt / 6.0;
         self.plant.settle();
+        self.plant.check()?;
         self.time = t0 + dt;
         self.report.disagreement = self.plant.disagreement;
         self.report.steering_rate = rates;

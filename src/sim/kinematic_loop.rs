@@ -265,6 +265,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         self.plant.steering = n.phi;
         self.plant.travelled = n.s;
         self.plant.settle();
+        self.plant.check().map_err(|message| RunError::Plant {
+            time: t + dt,
+            message,
+        })?;
         self.state.sp = n.sp;
         self.state.dsp = n.dsp;
         self.state.tc = n.tc.normalize();

@@ -143,14 +143,14 @@ fn arm<const N: usize, const C: usize>(
             &s.state,
             &s.plant.direction,
         ) {
-            super::serial::check_reach(
-                c,
-                &s.follower.model,
-                &*s.follower.path,
-                s.state.sp,
-                stretch,
-                &config,
-            );
+            // The arm must reach the path, and so must the controller's model of it.
+            let path = &*s.follower.path;
+            let (sp, model) = (s.state.sp, &s.follower.model);
+            super::serial::check_reach(c, "the arm", &s.plant.arch, path, sp, stretch, &config);
+            if *model != s.plant.arch && !c.0.iter().any(|p| p.key == "path") {
+                let whose = "the controller's model of the arm";
+                super::serial::check_reach(c, whose, model, path, sp, stretch, &config);
+            }
         }
     }
     tried(c, s, "joints")

@@ -230,6 +230,7 @@ pub(super) fn arms<const N: usize, const C: usize>(
 /// the network leaves two directions free (a degenerate configuration).
 pub(super) fn check_reach<const N: usize, const C: usize>(
     c: &mut Check,
+    whose: &str,
     arm: &SerialArm<N, C>,
     path: &dyn Path<N>,
     start: f64,
@@ -271,9 +272,9 @@ pub(super) fn check_reach<const N: usize, const C: usize>(
             }
             if !(k >= MIN_JOINT_CONDITIONING) {
                 let why = if k == 0.0 {
-                    "out of the arm's reach".to_string()
+                    format!("out of {whose}'s reach")
                 } else {
-                    format!("where the arm is stretched or folded (df/dq has reciprocal condition {k:.2e}, under {MIN_JOINT_CONDITIONING:.0e})")
+                    format!("where {whose} is stretched or folded (df/dq has reciprocal condition {k:.2e}, under {MIN_JOINT_CONDITIONING:.0e})")
                 };
                 c.err("path", format!("the path passes {why} at s = {s:.3}, inside the stretch this run can reach; keep it inside the workspace, away from full stretch and fold"));
                 return;

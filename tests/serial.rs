@@ -379,3 +379,37 @@ fn the_kinematic_plant_refuses_a_pose_out_of_the_arms_reach() {
     }
     assert_eq!(compared, 2);
 }
+
+/// An arm keeps its last joint solution between calls; a scenario run twice
+/// still gives the same bits, on both plants.
+#[test]
+fn an_arm_scenario_run_twice_gives_the_same_bits() {
+    let mut compared = 0;
+    for plant in ["kinematic", "physics"] {
+        let cobot::world::AnyScenario::Serial4(s) = common::scenario(
+            "arm4_paper",
+            &[("sim.plant", plant), ("sim.duration", "2.0")],
+        ) else {
+            unreachable!()
+        };
+        let bits = |sink: cobot::sim::MemorySink<4, 3>| -> Vec<u64> {
+            let mut out = Vec::new();
+            for r in &sink.rows {
+                out.extend(
+                    r.config
+                        .iter()
+                        .chain(r.steering.iter())
+                        .map(|v| v.to_bits()),
+                );
+                out.push(r.sp.to_bits());
+            }
+            out
+        };
+        let first = bits(common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}")));
+        let second = bits(common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}")));
+        assert!(first.len() > 10_000, "{plant}: {}", first.len());
+        assert_eq!(first, second, "{plant}");
+        compared += first.len();
+    }
+    assert!(compared > 20_000);
+}

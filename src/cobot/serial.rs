@@ -38,7 +38,7 @@ pub enum NetworkError {
     /// A mechanical advantage that is zero or not finite.
     Advantage { cvt: usize, value: f64 },
     /// CVT `cvt` closes a loop with the CVTs before it: their rows lock the joints
-    /// of the loop, and some joint is left coupled to nothing.
+    /// of the loop, and the joints fall into groups the CVTs do not connect.
     Loop { cvt: usize, joints: [usize; 2] },
 }
 
@@ -52,7 +52,7 @@ impl std::fmt::Display for NetworkError {
             ),
             NetworkError::Loop { joints, .. } => write!(
                 f,
-                "joints {} and {} are already coupled through the CVTs before this one: the network closes a loop, whose rows lock its joints, and leaves another joint coupled to nothing (n joints need n - 1 CVTs that connect them all, one degree of freedom)",
+                "joints {} and {} are already coupled through the CVTs before this one: the network closes a loop, whose rows lock its joints, and leaves the joints in groups the CVTs do not connect (n joints need n - 1 CVTs that connect them all, one degree of freedom)",
                 joints[0], joints[1]
             ),
         }
@@ -61,9 +61,11 @@ impl std::fmt::Display for NetworkError {
 
 /// Checks that `couplings` leave one degree of freedom to a chain of `n` joints:
 /// each tetrahedral CVT imposes one row `n_i^T D_i q_dot = 0` on the two joints it
-/// couples, and `n - 1` such rows are independent for every steering exactly
-/// when they connect all the joints without a loop (a spanning tree). The count
-/// is the caller's (the type fixes it).
+/// couples, and `n - 1` such rows are independent at general steering exactly
+/// when they connect all the joints without a loop (a spanning tree). Even then
+/// a joint that two CVTs share makes their rows agree where each rolls along its
+/// other joint's axis (the shared joint stands still): the world check warns of
+/// paths that go there. The count is the caller's (the type fixes it).
 pub fn check_network(n: usize, couplings: &[Coupling]) -> Result<(), NetworkError> {
     let mut root: Vec<usize> = (0..n).collect();
     fn find(root: &mut [usize], mut a: usize) -> usize {

@@ -130,8 +130,11 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
     ) -> Result<(), RunError> {
         let path = &*self.follower.path;
         if let (true, PlantSetup::Kinematic { operator }) = (self.continuous(), &self.setup) {
+            // A copy, as the sampled loop's controller is: a model that keeps state
+            // between calls (an arm's last joint solution) starts every run alike.
+            let follower = self.follower.clone();
             let mut system = KinematicLoop::new(
-                &self.follower,
+                &follower,
                 &self.sensors,
                 self.plant.clone(),
                 operator,

@@ -128,6 +128,20 @@ fn one<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     }
 }
 
+/// Prints the distribution of per-state times (ns).
+fn distribution(name: &str, what: &str, ns: &mut [f64]) {
+    ns.sort_by(f64::total_cmp);
+    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
+    println!(
+        "{name}: {} {what}: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns",
+        ns.len(),
+        at(0.5),
+        at(0.9),
+        at(1.0),
+        at(0.0)
+    );
+}
+
 /// Each visited state timed alone (the best of 5 rounds of 2000 calls), and the
 /// distribution printed; then all of them in one criterion benchmark.
 fn over_visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
@@ -150,16 +164,7 @@ fn over_visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>
                 .fold(f64::INFINITY, f64::min)
         })
         .collect();
-    ns.sort_by(f64::total_cmp);
-    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
-    println!(
-        "{name}: {} visited states: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns",
-        ns.len(),
-        at(0.5),
-        at(0.9),
-        at(1.0),
-        at(0.0)
-    );
+    distribution(name, "visited states", &mut ns);
     g.bench_function(format!("{name}_visited_states_each"), |b| {
         let mut k = 0;
         b.iter(|| {
@@ -193,16 +198,7 @@ fn over_run<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
         }
     }
     let mut ns: Vec<f64> = best.iter().map(|t| t * 1e9).collect();
-    ns.sort_by(f64::total_cmp);
-    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
-    println!(
-        "{name}: {} states in order: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns",
-        ns.len(),
-        at(0.5),
-        at(0.9),
-        at(1.0),
-        at(0.0)
-    );
+    distribution(name, "states in order", &mut ns);
     let run = s.clone();
     g.bench_function(format!("{name}_states_in_order"), |b| {
         let mut k = 0;

@@ -357,83 +357,74 @@ fn set_by(overrides: &[(String, String)], key: &str, file: &toml::Value) -> Opti
     None
 }
 
+/// The list a `--set` by index (`SECTION.LIST.i...`) on a world of `cobot`
+/// addresses, when the world does not give it: its section (created if missing)
+/// and list name, for the caller to fill in.
+fn missing_list<'a>(
+    doc: &'a mut toml::Value,
+    key: &str,
+    cobot: &str,
+    sections: &[&str],
+    lists: &[&str],
+) -> Option<(&'a mut toml::Table, String)> {
+    let mut parts = key.split('.');
+    let (Some(section), Some(list), Some(index)) = (parts.next(), parts.next(), parts.next())
+    else {
+        return None;
+    };
+    if !sections.contains(&section)
+        || !lists.contains(&list)
+        || index.parse::<usize>().is_err()
+        || doc.get("cobot").and_then(|c| c.as_str()) != Some(cobot)
+    {
+        return None;
+    }
+    let table = doc
+        .as_table_mut()?
+        .entry(section)
+        .or_insert_with(|| toml::Value::Table(Default::default()))
+        .as_table_mut()?;
+    (!table.contains_key(list)).then(|| (table, list.to_string()))
+}
+
 /// A serial arm's model override by index (`model.joints.1.length`,
 /// `model.cvts.2.advantage`) on a world whose `[model]` lists none: the model
 /// gets one empty entry per joint or CVT of the plant first (an empty entry takes
 /// the plant's values), so that any index can be set.
 fn model_entries(doc: &mut toml::Value, key: &str) {
-    let mut parts = key.split('.');
-    let (Some("model"), Some(list @ ("joints" | "cvts")), Some(index)) =
-        (parts.next(), parts.next(), parts.next())
-    else {
-        return;
-    };
-    if index.parse::<usize>().is_err()
-        || doc.get("cobot").and_then(|c| c.as_str()) != Some("serial")
-    {
-        return;
-    }
+    let list = key.split('.').nth(1).unwrap_or("");
     let count = doc.get(list).and_then(|l| l.as_array()).map_or(0, Vec::len);
-    let Some(table) = doc.as_table_mut() else {
-        return;
-    };
-    let model = table
-        .entry("model")
-        .or_insert_with(|| toml::Value::Table(Default::default()));
-    let Some(model) = model.as_table_mut() else {
-        return;
-    };
-    if model.contains_key(list) {
-        return;
+    if let Some((model, list)) = missing_list(doc, key, "serial", &["model"], &["joints", "cvts"]) {
+        let empty = (0..count)
+            .map(|_| toml::Value::Table(Default::default()))
+            .collect();
+        model.insert(list, toml::Value::Array(empty));
     }
-    let empty = (0..count)
-        .map(|_| toml::Value::Table(Default::default()))
-        .collect();
-    model.insert(list.into(), toml::Value::Array(empty));
 }
 
 /// A per-wheel override (`plant.wheels.0.steering_offset`) on a Scooter world that
 /// lists no wheels sets that field of the default wheel: the default geometry is
 /// written into the document first, so that the other fields keep their defaults.
 fn default_wheels(doc: &mut toml::Value, key: &str) {
-    let mut parts = key.split('.');
-    let (Some(section @ ("plant" | "model")), Some("wheels"), Some(index)) =
-        (parts.next(), parts.next(), parts.next())
-    else {
-        return;
-    };
-    if index.parse::<usize>().is_err()
-        || doc.get("cobot").and_then(|c| c.as_str()) != Some("scooter")
-    {
-        return;
-    }
-    let Some(table) = doc.as_table_mut() else {
-        return;
-    };
-    let section = table
-        .entry(section)
-        .or_insert_with(|| toml::Value::Table(Default::default()));
-    let Some(section_table) = section.as_table_mut() else {
-        return;
-    };
-    if section_table.contains_key("wheels") {
-        return;
-    }
     let plant = key.starts_with("plant.");
-    let wheels = crate::cobot::Scooter::default()
-        .wheels
-        .iter()
-        .map(|w| {
-            let mut t = toml::Table::new();
-            // The model's wheels default to the plant's, field by field.
-            if plant {
-                t.insert("x".into(), toml::Value::Float(w.x));
-                t.insert("y".into(), toml::Value::Float(w.y));
-            }
-            toml::Value::Table(t)
-        })
-        .collect();
-    section_table.insert("wheels".into(), toml::Value::Array(wheels));
+    if let Some((section, list)) =
+        missing_list(doc, key, "scooter", &["plant", "model"], &["wheels"])
+    {
+        let wheels = crate::cobot::Scooter::default()
+            .wheels
+            .iter()
+            .map(|w| {
+                let mut t = toml::Table::new();
+                // The model's wheels default to the plant's, field by field.
+                if plant {
+                    t.insert("x".into(), toml::Value::Float(w.x));
+                    t.insert("y".into(), toml::Value::Float(w.y));
+                }
+                toml::Value::Table(t)
+            })
+            .collect();
+        section.insert(list, toml::Value::Array(wheels));
+    }
 }
 
 /// Sets `key` (dotted, array indices as numbers) to `value` (a TOML value; a bare

@@ -158,45 +158,36 @@ pub(super) fn arms<const N: usize, const C: usize>(
         );
         return None;
     }
+    // The model's lists set entries by index: no more than the arm has.
     let model_joints = spec.model.joints.as_deref();
-    if model_joints.is_some_and(|m| m.len() > N) {
-        c.err(
-            "model.joints",
-            format!(
-                "the arm has {N} joints (got {} entries)",
-                model_joints.map_or(0, <[_]>::len)
-            ),
-        );
-        return None;
-    }
     let model_cvts = spec.model.cvts.as_deref();
-    if model_cvts.is_some_and(|m| m.len() > C) {
-        c.err(
-            "model.cvts",
-            format!(
-                "the arm has {C} CVTs (got {} entries)",
-                model_cvts.map_or(0, <[_]>::len)
-            ),
-        );
-        return None;
+    for (key, given, count) in [
+        ("model.joints", model_joints.map_or(0, <[_]>::len), N),
+        ("model.cvts", model_cvts.map_or(0, <[_]>::len), C),
+    ] {
+        if given > count {
+            let what = if key == "model.joints" {
+                "joints"
+            } else {
+                "CVTs"
+            };
+            c.err(
+                key,
+                format!("the arm has {count} {what} (got {given} entries)"),
+            );
+            return None;
+        }
     }
     let plant_chain = chain::<N>(c, spec, None)?;
     let model_chain = chain::<N>(c, spec, model_joints)?;
     let home = SVector::<f64, N>::from_fn(|k, _| spec.joints[k].start);
-    let plant = match SerialArm::new(plant_chain, couplings::<C>(spec, None), home) {
-        Ok(a) => a,
-        Err(e) => {
-            network_error(c, "cvts", e);
-            return None;
-        }
+    let mut arm = |chain, model: Option<&[ModelCvtSpec]>, prefix: &str| {
+        SerialArm::new(chain, couplings::<C>(spec, model), home)
+            .map_err(|e| network_error(c, prefix, e))
+            .ok()
     };
-    let model = match SerialArm::new(model_chain, couplings::<C>(spec, model_cvts), home) {
-        Ok(a) => a,
-        Err(e) => {
-            network_error(c, "model.cvts", e);
-            return None;
-        }
-    };
+    let plant = arm(plant_chain, None, "cvts")?;
+    let model = arm(model_chain, model_cvts, "model.cvts")?;
     let (config, key) = if spec.initial.config.is_empty() {
         (plant.chain.task::<N>(&home), "joints")
     } else {

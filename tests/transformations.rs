@@ -45,6 +45,13 @@ fn fd_tangent_curvature<const M: usize>(
     (t, (d2 - t * t.dot(&d2)) / (speed * speed), speed)
 }
 
+/// The derivative at 0 of `f` by central differences of steps `h` and `h / 2`,
+/// Richardson-extrapolated (fourth order).
+fn derivative<const M: usize>(f: impl Fn(f64) -> SVector<f64, M>, h: f64) -> SVector<f64, M> {
+    let d = |h: f64| (f(h) - f(-h)) / (2.0 * h);
+    (d(h / 2.0) * 4.0 - d(h)) / 3.0
+}
+
 fn unit<const N: usize>(v: SVector<f64, N>) -> SVector<f64, N> {
     v / v.norm()
 }
@@ -80,12 +87,8 @@ fn check_coupling<A: cobot::plant::Physical<N, C>, const N: usize, const C: usiz
         // derivatives of `L` large.
         let jac = a.coupling_jacobian(&r0, i);
         for k in 0..N {
-            let d = |h: f64| {
-                let mut e = SVector::<f64, N>::zeros();
-                e[k] = h;
-                (a.coupling_point(&(r0 + e), i) - a.coupling_point(&(r0 - e), i)) / (2.0 * h)
-            };
-            let fd = (d(H / 2.0) * 4.0 - d(H)) / 3.0;
+            let e = SVector::<f64, N>::from_fn(|j, _| if j == k { 1.0 } else { 0.0 });
+            let fd = derivative(|h| a.coupling_point(&(r0 + e * h), i), H);
             assert!(
                 (jac.column(k) - fd).norm() < 1e-7 * jac.norm().max(1.0),
                 "J_{i} column {k}: {} vs {fd}",
@@ -139,8 +142,7 @@ fn check_steering<A: cobot::plant::Physical<N, C>, const N: usize, const C: usiz
     let rates = a.steering_rates(&r0, &t, &kn, &phi0);
     // Richardson-extrapolated central difference: fourth order, since near a wheel on
     // the centre of rotation the angle's higher derivatives are large.
-    let d = |h: f64| (angle_at(h) - angle_at(-h)) / (2.0 * h);
-    let fd = (d(H / 2.0) * 4.0 - d(H)) / 3.0;
+    let fd = derivative(angle_at, H);
     for i in 0..C {
         assert!(
             (rates.per_length[i] - fd[i]).abs() < 1e-6 * fd[i].abs().max(1.0),
@@ -172,9 +174,7 @@ fn check_realised<A: cobot::plant::Physical<N, C>, const N: usize, const C: usiz
     };
     // A tenth of the other checks' step: an arm with short links turns its
     // direction fast, and the extrapolated difference's error falls as h^4.
-    let h = H / 10.0;
-    let d = |h: f64| (along(h) - along(-h)) / (2.0 * h);
-    let fd = (d(h / 2.0) * 4.0 - d(h)) / 3.0;
+    let fd = derivative(along, H / 10.0);
     assert!(
         (fd - kn).norm() < 1e-6 * kn.norm().max(1.0),
         "realised curvature {fd} vs commanded {kn}"

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Whole kinematic runs of two or more `cobot` builds, timed in turns in one
 session (the machine is shared: turns keep the ratios honest), medians of the
-rounds. How issue 16's kinematic speed-ups in the README were measured:
+rounds. How the kinematic speed-ups in docs/performance.md were measured:
 
     git worktree add /tmp/old 007425e && (cd /tmp/old && cargo build --release)
     cp /tmp/old/target/release/cobot /tmp/cobot-old

@@ -3,9 +3,9 @@
 //! writing its per-step CSV to a file, in one criterion run so the ratio is
 //! measured on one machine state.
 //!
-//! Targets (issue 16): the CSV run at most 1.5 times the plain run. The kinematic
-//! runs' speed-ups are measured against the code before the change by timing the
-//! two builds' `cobot run` in turns (see the README's "Measured").
+//! Target: the CSV run at most 1.5 times the plain run. The kinematic runs'
+//! speed-ups are measured against the code before a change by timing the two
+//! builds' `cobot run` in turns (docs/performance.md, "Whole kinematic runs").
 //!
 //! `cargo bench --bench runs`
 

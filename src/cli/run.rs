@@ -43,14 +43,15 @@ pub fn run(args: &RunArgs) -> ExitCode {
         plot: None,
         ..args.clone()
     };
-    let code = run_only(&with_csv);
+    let mut code = run_only(&with_csv);
     if csv.exists() {
+        // A figure that cannot be drawn fails the command: the CSV stays.
         if let Err(e) =
             super::plot::write_figure(std::slice::from_ref(&csv), figure, None, Some(&args.world))
         {
             eprintln!("--plot: {e}");
-        }
-        if temporary {
+            code = ExitCode::from(EXIT_RUN_FAILED);
+        } else if temporary {
             let _ = std::fs::remove_file(&csv);
         }
     }
@@ -104,7 +105,13 @@ fn run_only(args: &RunArgs) -> ExitCode {
     match outcome {
         Ok(summary) => {
             if args.json {
-                println!("{}", serde_json::to_string(&summary).unwrap_or_default());
+                match serde_json::to_string(&summary) {
+                    Ok(json) => println!("{json}"),
+                    Err(e) => {
+                        eprintln!("cobot run: the summary could not be written as JSON: {e}");
+                        return ExitCode::from(EXIT_RUN_FAILED);
+                    }
+                }
             } else if !args.quiet {
                 print!("{}", table(&summary));
             }
@@ -124,7 +131,13 @@ fn run_only(args: &RunArgs) -> ExitCode {
                 eprintln!("kept what was recorded up to the failure: {k}");
             }
             if args.json {
-                println!("{}", serde_json::to_string(&summary).unwrap_or_default());
+                match serde_json::to_string(&summary) {
+                    Ok(json) => println!("{json}"),
+                    Err(e) => {
+                        eprintln!("cobot run: the summary could not be written as JSON: {e}");
+                        return ExitCode::from(EXIT_RUN_FAILED);
+                    }
+                }
             } else if !args.quiet {
                 print!("{}", table(&summary));
             }
@@ -249,9 +262,7 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
     // The recording is flushed on every exit path; it is renamed only when complete.
     let mut recording_kept = None;
     if let Some(r) = recorder.take() {
-        let flushed = r
-            .into_inner()
-            .and_then(|mut r| r.finish().map_err(std::io::Error::other));
+        let flushed = r.into_inner().and_then(|mut r| r.finish());
         if let (Some(partial), Some(target)) = (sinks.partial_path(), sinks.save.as_ref()) {
             if result.is_ok() && flushed.is_ok() {
                 std::fs::rename(&partial, target)

@@ -1,6 +1,7 @@
 //! `cobot sweep` and `cobot merge`.
 
 use super::{RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
+use cobot::record::rerun;
 use cobot::sweep::table;
 use cobot::sweep::{Design, Outcome, Sampling, Shard, Status, Sweep, Vary};
 use std::collections::BTreeMap;

@@ -5,7 +5,7 @@
 //! `a + b e1 + c e2 + d e1 e2` (`e1^2 = e2^2 = 0`) carries, through one
 //! evaluation seeded with `e1 = u`, `e2 = v`, the directional derivatives
 //! `Df u`, `Df v` and the mixed second derivative `u^T D^2 f v`: the term
-//! `q'^T (d^2 f) q'` of SPEC section 11 in one pass (Fike and Alonso, 2011).
+//! `q'^T (d^2 f) q'` of docs/theory.md section 11 in one pass (Fike and Alonso, 2011).
 
 use nalgebra::{SMatrix, SVector, Vector3};
 use std::ops::{Add, Mul, Neg, Sub};

@@ -1,5 +1,5 @@
 //! Steering space: how a CVT's steering angle sets the direction of motion in its
-//! coupling space (SPEC section 4, equations (22)-(26)).
+//! coupling space (docs/theory.md section 4, equations (22)-(26)).
 //!
 //! Both kinds map a steering angle `phi` onto a *line* of allowed motion in the
 //! coupling plane: `tangent(phi + pi) = -tangent(phi)`, so the CVT may roll either

@@ -1,4 +1,4 @@
-//! The jib cobot (SPEC section 7): a boom turning about a vertical pivot, a cart
+//! The jib cobot (docs/theory.md section 7): a boom turning about a vertical pivot, a cart
 //! sliding along it, and one tetrahedral CVT coupling the cart radius (through a
 //! cable drive of ratio `rho`) to the boom angle.
 

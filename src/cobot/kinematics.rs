@@ -1,4 +1,4 @@
-//! The generic transformations of SPEC sections 3 to 5, for any [`Architecture`]:
+//! The generic transformations of docs/theory.md sections 3 to 5, for any [`Architecture`]:
 //! task -> coupling tangent (17) and curvature (18), coupling curvature -> steering
 //! rates (22)/(26), and measured steering angles -> task tangent (28)-(31), with
 //! the redundant (least-squares) case. The joint-space route (7), (9), (14), (15)
@@ -151,7 +151,7 @@ pub trait Kinematics<const N: usize, const C: usize>: Architecture<N, C> {
     }
 
     /// Forward transformation: measured steering angles -> allowed task direction
-    /// (SPEC section 5). The unit null vector of the constraint rows; least squares
+    /// (docs/theory.md section 5). The unit null vector of the constraint rows; least squares
     /// when there are more rows than `N - 1`.
     fn forward(&self, r: &SVector<f64, N>, phi: &SVector<f64, C>) -> Forward<N> {
         forward_of_rows(&self.constraint_rows(r, phi))

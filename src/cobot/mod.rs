@@ -4,7 +4,7 @@
 //! An architecture with task dimension `N` and `C` CVTs gives, for each CVT `i`,
 //! its coupling-space point `r_i(R)`, the coupling Jacobian `J_i = d r_i / dR`
 //! (2 x N) and the quadratic term `T^T (dJ_i/dR) T` built from its Hessians
-//! (SPEC sections 3 and 7). Everything else, the tangent and curvature
+//! (docs/theory.md sections 3 and 7). Everything else, the tangent and curvature
 //! transformations, the steering kinematics and the forward transformation, is
 //! generic code in [`kinematics`].
 

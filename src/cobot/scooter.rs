@@ -1,4 +1,4 @@
-//! Scooter (SPEC section 7): a chassis with pose `R = [x, y, theta]` on three
+//! Scooter (docs/theory.md section 7): a chassis with pose `R = [x, y, theta]` on three
 //! steered wheels at chassis-fixed points `(l_i1, l_i2)`. Joint space stacks the
 //! three wheel contact points; coupling space `i` is wheel `i`'s point.
 

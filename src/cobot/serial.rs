@@ -1,4 +1,4 @@
-//! Serial-arm cobots described in the world file (SPEC section 11): a chain of `N`
+//! Serial-arm cobots described in the world file (docs/theory.md section 11): a chain of `N`
 //! joints whose end effector has `N` task coordinates, and `C = N - 1` tetrahedral
 //! CVTs, each coupling two joints through mechanical advantages (the `M_i` of
 //! equations (12) and (13)): `r_i = (q_j / rho_j, q_k / rho_k)`.

@@ -1,4 +1,4 @@
-//! The path-following controller of SPEC section 6 (paper section III):
+//! The path-following controller of docs/theory.md section 6 (paper section III):
 //! feedback linearisation with dynamic extension on the reference pathlength.
 
 use super::{ControlError, Gains, Sensors, SteeringCommand};
@@ -141,7 +141,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
     }
 
     /// The discrete part of the update, at the start of a control step: flips the
-    /// state when the operator reverses the rolling direction (SPEC section 6).
+    /// state when the operator reverses the rolling direction (docs/theory.md section 6).
     /// Returns true on a reversal.
     pub fn observe(
         &self,

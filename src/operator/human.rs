@@ -1,4 +1,4 @@
-//! The simulated person who reacts (SPEC section 12): the hand holds the handle
+//! The simulated person who reacts (docs/theory.md section 12): the hand holds the handle
 //! through the arm's impedance, pulling it toward an intended hand trajectory.
 //!
 //! - The intent is a chain of minimum-jerk reaches (Flash and Hogan, 1985), each

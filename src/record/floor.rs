@@ -3,9 +3,9 @@
 //! paths, as 2D entities under `floor`, in metres. The viewer's 2D view draws y
 //! downward; `floor` carries a flip of y, so the plan reads y up.
 
+use super::rerun::{self, TimeColumn};
 use super::{Body, RerunSink};
 use crate::sim::StepRow;
-use rerun::TimeColumn;
 
 /// The floor view's rows, buffered like the series.
 #[derive(Default)]

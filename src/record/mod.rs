@@ -3,7 +3,7 @@
 //! columns (one chunk per group per batch), static data once, so that logging
 //! every step at 1 kHz stays cheap.
 //!
-//! Entity tree (README, "Recordings"):
+//! Entity tree (docs/recordings.md, "Timelines and the entity tree"):
 //! - `world/file`, `world/settings`: the world file and the run's settings (static documents)
 //! - `task/planned`: the planned path (static strip); `task/traced`: the path traced;
 //!   `task/R`, `task/R_p`: the configuration and the reference point, per step
@@ -28,6 +28,7 @@
 //! - `events`: start, reversals, singularities, skids, holds, switches, end (text log)
 
 mod floor;
+pub mod rerun;
 mod viewer;
 
 pub use viewer::{blueprint, Sinks, VIEWER_HINT};
@@ -178,7 +179,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                 "mode (0 path, 1 hold, 2 free, 3 wall, 4 guide)".into(),
                 "fixture".into(),
             ],
-            |r, v| v.extend([r.mode, r.fixture]),
+            |r, v| v.extend([r.mode.code(), r.mode.fixture()]),
         ));
         groups.push(("plots/penetration", one("penetration"), |r, v| {
             v.push(r.penetration)
@@ -348,11 +349,11 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         Ok(())
     }
 
-    /// Sends what is buffered and flushes the stream: call on every exit path.
-    pub fn finish(&mut self) -> rerun::RecordingStreamResult<()> {
-        self.flush_columns()?;
-        let _ = self.rec.flush_blocking();
-        Ok(())
+    /// Sends what is buffered and flushes the stream: call on every exit path. A
+    /// flush that fails is an error, so the caller keeps the recording as partial.
+    pub fn finish(&mut self) -> std::io::Result<()> {
+        self.flush_columns().map_err(std::io::Error::other)?;
+        self.rec.flush_blocking().map_err(std::io::Error::other)
     }
 }
 

@@ -1,7 +1,7 @@
 //! Where a recording goes (a file, a spawned viewer, a running one) and the
 //! default layout it opens with.
 
-use rerun::RecordingStream;
+use super::rerun::{self, RecordingStream};
 
 /// The default layout: task space and floor side by side, error and steering plots
 /// under them (and, for a person who reacts, the handle against the intent, the

@@ -36,118 +36,21 @@ impl<W: Write> CsvSink<W> {
 impl<W: Write, const N: usize, const C: usize> Sink<N, C> for CsvSink<W> {
     fn row(&mut self, r: &StepRow<N, C>) -> std::io::Result<()> {
         self.values.clear();
-        push_values(&self.columns, r, &mut self.values);
+        self.columns.push_values(r, &mut self.values);
         self.out.write_all(self.text.row(&self.values))
     }
 }
 
-/// The header line.
+/// The header line: the registry's names for this run.
 fn header(columns: &Columns) -> String {
-    let mut header = String::from("step,t,s,sp,dsp");
-    for c in &columns.coordinates {
-        header.push(',');
-        header.push_str(c);
-    }
-    for c in &columns.coordinates {
-        header.push_str(",ref_");
-        header.push_str(c);
-    }
-    header.push_str(",err_norm");
-    for c in &columns.coordinates {
-        header.push_str(",err_");
-        header.push_str(c);
-    }
-    header.push_str(",distance,planar_distance");
-    let per_cvt = |header: &mut String, prefix: &str| {
-        (0..columns.cvts).for_each(|i| header.push_str(&format!(",{prefix}_{i}")))
-    };
-    for prefix in ["phi", "phi_rate", "phi_rate_measured"] {
-        per_cvt(&mut header, prefix);
-    }
-    header.push_str(",speed,alignment,disagreement,mode,fixture,penetration");
-    if columns.physics {
-        for prefix in ["slip", "force", "skid"] {
-            per_cvt(&mut header, prefix);
-        }
-        header.push_str(if columns.coordinates.len() >= 3 {
-            ",fx,fy,tz"
-        } else {
-            ",fx,fy"
-        });
-        header.push_str(",kinetic_energy");
-        if columns.obstacles {
-            header.push_str(",contact,contact_force,clearance");
-        }
-        if let Some(p) = columns.payload {
-            header.push(',');
-            header.push_str(p.name());
-        }
-        if columns.human {
-            header.push_str(
-                ",hand_x,hand_y,intent_x,intent_y,path_error,human_power,human_work,passivity_margin",
-            );
-        }
-    }
+    let mut header = columns.names().join(",");
     header.push('\n');
     header
 }
 
 /// Numbers in a row: one per header column.
 fn row_width(columns: &Columns) -> usize {
-    header(columns).split(',').count()
-}
-
-/// Appends a row's numbers in the header's order.
-fn push_values<const N: usize, const C: usize>(c: &Columns, r: &StepRow<N, C>, o: &mut Vec<f64>) {
-    o.extend([r.step as f64, r.time, r.s, r.sp, r.dsp]);
-    o.extend(r.config.iter().chain(r.reference.iter()));
-    o.push(r.error.norm());
-    o.extend(r.error.iter());
-    o.extend([r.distance, r.planar_distance]);
-    o.extend(
-        r.steering
-            .iter()
-            .chain(r.steering_rate.iter())
-            .chain(r.plant.steering_rate.iter()),
-    );
-    o.extend([
-        r.speed,
-        r.alignment,
-        r.plant.disagreement,
-        r.mode,
-        r.fixture,
-        r.penetration,
-    ]);
-    if c.physics {
-        let p = &r.plant;
-        o.extend(
-            p.slip
-                .iter()
-                .chain(p.force.iter())
-                .chain(p.skid.iter())
-                .chain(p.wrench.iter()),
-        );
-        o.push(p.kinetic_energy);
-        if c.obstacles {
-            o.extend([p.contacts, p.contact_force, p.clearance]);
-        }
-        if let Some(col) = c.payload {
-            o.push(col.value(p));
-        }
-        if c.human {
-            let h = &r.hand;
-            o.extend([
-                h.point[0],
-                h.point[1],
-                h.intent[0],
-                h.intent[1],
-                h.path_error,
-                h.power,
-                r.energy_in,
-                r.passivity_margin,
-            ]);
-        }
-    }
+    columns.names().len()
 }
 
 /// A row's text, built in a buffer kept between rows.

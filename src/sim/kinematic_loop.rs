@@ -193,8 +193,7 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
                 steering_rate: e.dx.phi,
                 ..Default::default()
             },
-            mode: 0.0,
-            fixture: -1.0,
+            mode: crate::control::Mode::Path,
             penetration: 0.0,
             hand: Default::default(),
             energy_in: 0.0,

@@ -1,6 +1,7 @@
 //! Run metrics (docs/metrics.md), accumulated step by step without storing the run.
 
 use super::{Event, Sink, StepRow};
+use crate::control::Mode;
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug)]
@@ -180,7 +181,7 @@ pub struct Summary {
     pub energy_work: f64,
     pub energy_dissipated: f64,
     pub energy_residual: Option<f64>,
-    /// Passivity (SPEC section 12): the person's work on the cobot (J), and the
+    /// Passivity (docs/theory.md section 12): the person's work on the cobot (J), and the
     /// least, over the run, of that work less the energy the cobot and what it
     /// carries or pushes gained (J; below zero, the cobot would have pushed the
     /// person).
@@ -353,12 +354,12 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
                 self.last_dt = r.time - t;
             }
         }
-        if r.mode == crate::control::Mode::Hold.code() {
-            self.hold_steps += 1;
-        }
-        // Modes 2, 3, 4: free, on a wall, on a guide.
-        if (2.0..=4.0).contains(&r.mode) {
-            self.fixture_steps[r.mode as usize - 2] += 1;
+        match r.mode {
+            Mode::Hold => self.hold_steps += 1,
+            Mode::Free => self.fixture_steps[0] += 1,
+            Mode::Wall(_) => self.fixture_steps[1] += 1,
+            Mode::Guide(_) => self.fixture_steps[2] += 1,
+            Mode::Path => {}
         }
         self.max_penetration = self.max_penetration.max(r.penetration);
         self.steps = r.step;

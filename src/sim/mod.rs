@@ -2,6 +2,7 @@
 //! actuators, steps them, and hands every step to the recording sinks.
 
 mod background;
+mod columns;
 mod csv;
 mod kinematic_loop;
 mod metrics;
@@ -10,6 +11,9 @@ mod scenario;
 mod simulate;
 
 pub use background::Background;
+pub use columns::{
+    markdown_table as columns_table, Column, Columns, PayloadColumn, Presence, Repeat, COLUMNS,
+};
 pub use csv::{CsvSink, PartialFile};
 pub use kinematic_loop::KinematicLoop;
 pub use metrics::{EventCount, Metrics, MetricsConfig, Person, Summary};
@@ -51,18 +55,16 @@ pub struct StepRow<const N: usize, const C: usize> {
     /// rates on both plants; slip, constraint force, skid, the human's force and
     /// kinetic energy on the physics plant (zero on the kinematic one).
     pub plant: crate::plant::PlantReport<N, C>,
-    /// What the controller does (`control::Mode::code`): 0 following the path, 1
-    /// holding the steering (a detected fault), 2 free mode, 3 on a wall, 4 on a guide.
-    pub mode: f64,
-    /// The active wall's or guide's index, -1 for none.
-    pub fixture: f64,
+    /// What the controller does: following the path, holding the steering (a
+    /// detected fault), free mode, on a wall or on a guide (with its index).
+    pub mode: crate::control::Mode,
     /// How deep the true configuration is inside a forbidden region, m (0 outside).
     pub penetration: f64,
     /// The person's hand and the force they give from this step on (physics plant).
     pub hand: crate::operator::Hand,
     /// The work the person has done on the cobot since the start, J, and the
     /// passivity margin: that work less the energy the cobot and what it carries
-    /// or pushes have gained (SPEC section 12; never below zero for a passive cobot).
+    /// or pushes have gained (docs/theory.md section 12; never below zero for a passive cobot).
     pub energy_in: f64,
     pub passivity_margin: f64,
 }
@@ -247,43 +249,6 @@ impl fmt::Display for Event {
                 "t={time:.3}s passed the end of the planned path (s_p = {sp:.4}); it goes on straight along its end tangent"
             ),
             Event::End { time } => write!(f, "t={time:.3}s end"),
-        }
-    }
-}
-
-/// Column names of a run, shared by every sink.
-#[derive(Clone, Debug)]
-pub struct Columns {
-    pub coordinates: Vec<&'static str>,
-    pub cvts: usize,
-    /// Add the physics plant's columns.
-    pub physics: bool,
-    /// Add the columns of real obstacles (contact, force, clearance).
-    pub obstacles: bool,
-    /// Add the payload's column: `payload_swing` (rad) for a suspended load,
-    /// `payload_slide` (m) for a box.
-    pub payload: Option<PayloadColumn>,
-    /// Add the columns of a person who reacts (hand, intent, power, passivity).
-    pub human: bool,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PayloadColumn {
-    Swing,
-    Slide,
-}
-
-impl PayloadColumn {
-    pub fn name(self) -> &'static str {
-        match self {
-            PayloadColumn::Swing => "payload_swing",
-            PayloadColumn::Slide => "payload_slide",
-        }
-    }
-    pub fn value<const N: usize, const C: usize>(self, p: &crate::plant::PlantReport<N, C>) -> f64 {
-        match self {
-            PayloadColumn::Swing => p.payload_swing,
-            PayloadColumn::Slide => p.payload_slide,
         }
     }
 }

@@ -286,13 +286,17 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             (Some(op), Some(state)) => op.wrench(state, &view, dt),
             _ => SVector::zeros(),
         };
-        for (i, v) in wrench.iter_mut().enumerate() {
+        for v in wrench.iter_mut() {
             if self.machine.operator_noise > 0.0 {
                 *v += self.machine.operator_noise * self.wavering.normal();
             }
-            if i < 3 {
-                *v += self.spike[i];
-            }
+        }
+        // A spike is `(fx, fy, tz)`: its torque goes to the heading, where the task
+        // has one (a SCARA arm's third coordinate is its height, not a turn).
+        wrench[0] += self.spike[0];
+        wrench[1] += self.spike[1];
+        if let Some(h) = view.frame.heading {
+            wrench[h] += self.spike[2];
         }
         self.wrench = wrench;
         let mut hand = self.person.as_ref().map(|p| p.hand).unwrap_or_default();
@@ -319,8 +323,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             speed,
             alignment,
             plant: report,
-            mode: mode.code(),
-            fixture: mode.fixture(),
+            mode,
             penetration: self.controller.penetration(&truth.config),
             hand,
             energy_in: report.human_work,

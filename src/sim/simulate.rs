@@ -4,7 +4,7 @@
 //! closest point of the planned path, and the start, end and singularity events.
 
 use super::{Event, RunError, SimSettings, Sink, StepRow};
-use crate::control::ControlError;
+use crate::control::{ControlError, Mode};
 use crate::path::Path;
 use nalgebra::SVector;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -97,7 +97,10 @@ fn steps<const N: usize, const C: usize>(
         if let Some(end) = end {
             // Only while following the path (mode 0) or holding (1): on a wall or
             // guide `sp` is that fixture's.
-            if row.mode <= 1.0 && last_sp.is_some_and(|s| s < end) && row.sp >= end {
+            if matches!(row.mode, Mode::Path | Mode::Hold)
+                && last_sp.is_some_and(|s| s < end)
+                && row.sp >= end
+            {
                 sink.event(&Event::PathEnd { time: t, sp: end })?;
             }
         }

@@ -14,34 +14,139 @@ use crate::sim::PartialFile;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
+/// A metric column of the sweep's table: its name and how a case fills it.
+#[derive(Clone, Copy)]
+pub struct Metric {
+    pub name: &'static str,
+    cell: fn(&Outcome) -> String,
+}
+
+/// A cell from the case's summary; empty for a rejected case, which has none.
+fn summary_cell(o: &Outcome, cell: impl Fn(&crate::sim::Summary) -> String) -> String {
+    o.summary.as_ref().map(cell).unwrap_or_default()
+}
+
+/// A cell that may be absent (a case that never settles): empty then.
+fn optional(v: Option<f64>) -> String {
+    v.map(number).unwrap_or_default()
+}
+
 /// The metric columns, after `case` and the varied keys: all deterministic (no
 /// wall time). `failure` is the failure's kind (`singular`, `diverged`, `plant`,
-/// `rejected`, ...), empty when the case ran to its end.
-pub const METRICS: &[&str] = &[
-    "status",
-    "final_error",
-    "settling_pathlength",
-    "rms_distance_after_settling",
-    "max_distance_after_settling",
-    "max_planar_distance_after_settling",
-    "max_steering_rate",
-    "steering_rate_used",
-    "max_disagreement",
-    "max_slip",
-    "rms_slip",
-    "skids",
-    "switches",
-    "max_penetration",
-    "min_clearance",
-    "min_passivity_margin",
+/// `rejected`, ...), empty when the case ran to its end. The header and every
+/// row are read from this one list.
+pub const METRICS: &[Metric] = &[
+    Metric {
+        name: "status",
+        cell: |o| {
+            match o.status {
+                Status::Ok => "ok",
+                Status::Failed { .. } => "failed",
+                Status::Rejected { .. } => "rejected",
+            }
+            .into()
+        },
+    },
+    Metric {
+        name: "final_error",
+        cell: |o| summary_cell(o, |s| number(s.final_error)),
+    },
+    Metric {
+        name: "settling_pathlength",
+        cell: |o| summary_cell(o, |s| optional(s.settling_pathlength)),
+    },
+    Metric {
+        name: "rms_distance_after_settling",
+        cell: |o| summary_cell(o, |s| optional(s.rms_distance_after_settling)),
+    },
+    Metric {
+        name: "max_distance_after_settling",
+        cell: |o| summary_cell(o, |s| optional(s.max_distance_after_settling)),
+    },
+    Metric {
+        name: "max_planar_distance_after_settling",
+        cell: |o| summary_cell(o, |s| optional(s.max_planar_distance_after_settling)),
+    },
+    Metric {
+        name: "max_steering_rate",
+        cell: |o| summary_cell(o, |s| number(s.max_steering_rate)),
+    },
+    Metric {
+        name: "steering_rate_used",
+        cell: |o| summary_cell(o, |s| optional(s.steering_rate_used)),
+    },
+    Metric {
+        name: "max_disagreement",
+        cell: |o| summary_cell(o, |s| number(s.max_disagreement)),
+    },
+    Metric {
+        name: "max_slip",
+        cell: |o| summary_cell(o, |s| number(s.max_slip)),
+    },
+    Metric {
+        name: "rms_slip",
+        cell: |o| summary_cell(o, |s| number(s.rms_slip)),
+    },
+    Metric {
+        name: "skids",
+        cell: |o| summary_cell(o, |s| s.skids.to_string()),
+    },
+    Metric {
+        name: "switches",
+        cell: |o| summary_cell(o, |s| s.switches.to_string()),
+    },
+    Metric {
+        name: "max_penetration",
+        cell: |o| summary_cell(o, |s| number(s.max_penetration)),
+    },
+    Metric {
+        name: "min_clearance",
+        cell: |o| summary_cell(o, |s| optional(s.min_clearance)),
+    },
+    Metric {
+        name: "min_passivity_margin",
+        cell: |o| summary_cell(o, |s| number(s.min_passivity_margin)),
+    },
     // A person who reacts: what the run cost them (empty for other operators).
-    "task_time",
-    "human_work",
-    "force_integral",
-    "peak_force",
-    "mean_cross_force",
-    "rms_path_error",
-    "failure",
+    Metric {
+        name: "task_time",
+        cell: |o| summary_cell(o, |s| optional(s.person.as_ref().and_then(|p| p.task_time))),
+    },
+    Metric {
+        name: "human_work",
+        cell: |o| summary_cell(o, |s| optional(s.person.as_ref().map(|p| p.work))),
+    },
+    Metric {
+        name: "force_integral",
+        cell: |o| summary_cell(o, |s| optional(s.person.as_ref().map(|p| p.force_integral))),
+    },
+    Metric {
+        name: "peak_force",
+        cell: |o| summary_cell(o, |s| optional(s.person.as_ref().map(|p| p.peak_force))),
+    },
+    Metric {
+        name: "mean_cross_force",
+        cell: |o| {
+            summary_cell(o, |s| {
+                optional(s.person.as_ref().map(|p| p.mean_cross_force))
+            })
+        },
+    },
+    Metric {
+        name: "rms_path_error",
+        cell: |o| summary_cell(o, |s| optional(s.person.as_ref().map(|p| p.rms_path_error))),
+    },
+    Metric {
+        name: "failure",
+        cell: |o| {
+            match &o.status {
+                Status::Ok => "",
+                Status::Failed { kind, .. } => kind,
+                Status::Rejected { .. } => "rejected",
+            }
+            .into()
+        },
+    },
 ];
 
 /// The first line: the sweep's fingerprint and case count, and the shard.
@@ -61,53 +166,14 @@ pub fn identity(sweep: &Sweep, shard: Option<super::Shard>) -> String {
 pub fn columns(sweep: &Sweep) -> String {
     std::iter::once("case")
         .chain(sweep.design.keys())
-        .chain(METRICS.iter().copied())
+        .chain(METRICS.iter().map(|m| m.name))
         .collect::<Vec<_>>()
         .join(",")
 }
 
 /// A case's cells after `case` and its values.
 pub fn metric_values(o: &Outcome) -> Vec<String> {
-    let (status, failure) = match &o.status {
-        Status::Ok => ("ok", ""),
-        Status::Failed { kind, .. } => ("failed", *kind),
-        Status::Rejected { .. } => ("rejected", "rejected"),
-    };
-    let mut cells = vec![status.to_string()];
-    match &o.summary {
-        Some(s) => {
-            let o = |v: Option<f64>| v.map(number).unwrap_or_default();
-            cells.extend([
-                number(s.final_error),
-                o(s.settling_pathlength),
-                o(s.rms_distance_after_settling),
-                o(s.max_distance_after_settling),
-                o(s.max_planar_distance_after_settling),
-                number(s.max_steering_rate),
-                o(s.steering_rate_used),
-                number(s.max_disagreement),
-                number(s.max_slip),
-                number(s.rms_slip),
-                s.skids.to_string(),
-                s.switches.to_string(),
-                number(s.max_penetration),
-                o(s.min_clearance),
-                number(s.min_passivity_margin),
-            ]);
-            let p = s.person.as_ref();
-            cells.extend([
-                o(p.and_then(|p| p.task_time)),
-                o(p.map(|p| p.work)),
-                o(p.map(|p| p.force_integral)),
-                o(p.map(|p| p.peak_force)),
-                o(p.map(|p| p.mean_cross_force)),
-                o(p.map(|p| p.rms_path_error)),
-            ]);
-        }
-        None => cells.extend(std::iter::repeat_n(String::new(), METRICS.len() - 2)),
-    }
-    cells.push(failure.to_string());
-    cells
+    METRICS.iter().map(|m| (m.cell)(o)).collect()
 }
 
 /// A number in its shortest form that reads back exactly, with an exponent when

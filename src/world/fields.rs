@@ -4,7 +4,7 @@
 //! takes, a probe value the type it wants, a probe name the names an enum takes;
 //! a tagged table (`[path]`, `[operator]`) is asked once per kind. The defaults are
 //! the parsed defaults of a minimal world. docs/worlds.md gives each field's rule,
-//! unit and meaning, and tests/schema.rs holds the two to each other.
+//! unit and meaning, and tests/suite/schema.rs holds the two to each other.
 
 use super::schema::WorldFile;
 use serde::Serialize;

@@ -1,7 +1,7 @@
 //! The command line as a user meets it: exit codes, messages that name the
 //! problem, outputs, overrides, determinism.
 
-mod common;
+use crate::common;
 
 use common::cli::{cobot, text, tmp};
 
@@ -26,7 +26,7 @@ fn every_bundled_world_checks_and_runs_to_completion() {
         let physics = v["max_constraint_force"].as_f64().unwrap() > 0.0;
         let bound = if physics { 1e-3 } else { 1e-5 };
         // With fixtures the human decides where the cobot goes: `path` is only a
-        // reference there (tests/fixtures.rs checks what the fixtures must do).
+        // reference there (tests/suite/fixtures.rs checks what the fixtures must do).
         assert!(
             spec.fixtures.is_some() || v["final_error"].as_f64().unwrap() < bound,
             "{name}: {v}"

@@ -1,8 +1,8 @@
 //! The closed loop on the ideal kinematic plant: exactly `y'' = -K_p y - K_d y'`
-//! in pathlength (SPEC section 6), independent of the operator's speed profile,
+//! in pathlength (docs/theory.md section 6), independent of the operator's speed profile,
 //! through reversals, and with a clear error at the singularity.
 
-mod common;
+use crate::common;
 
 use cobot::control::ControlError;
 use cobot::sim::{Event, RunError};

@@ -2,7 +2,7 @@
 //! work done on the cobot (by the human, and by a payload's pull) equals its
 //! kinetic energy plus what creep, skids and contacts took, within 1e-3.
 
-mod common;
+use crate::common;
 
 #[test]
 fn every_bundled_physics_world_balances_its_energy() {

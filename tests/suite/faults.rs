@@ -2,8 +2,9 @@
 //! reported, gets the passive response where it is detectable, never produces a
 //! NaN or a jump in the commanded steering rate; a soak run stays bounded.
 
-mod common;
+use crate::common;
 
+use cobot::control::Mode;
 use cobot::sim::{Event, MemorySink, Metrics, MetricsConfig};
 
 const KINDS: [&str; 7] = [
@@ -58,7 +59,7 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
                 "{name}: {holds} holds, {resumes} resumes"
             );
             assert!(
-                sink.rows.iter().any(|r| r.mode == 1.0),
+                sink.rows.iter().any(|r| r.mode == Mode::Hold),
                 "{name}: no hold in the rows"
             );
         }
@@ -92,7 +93,7 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
             "{name}: final error {:.3e}",
             last.error.norm()
         );
-        eprintln!("{name}: {holds} hold(s), held {:.3} s, largest rate change per step {worst:.3} rad/s, final error {:.2e}", sink.rows.iter().filter(|r| r.mode == 1.0).count() as f64 * s.settings.dt, last.error.norm());
+        eprintln!("{name}: {holds} hold(s), held {:.3} s, largest rate change per step {worst:.3} rad/s, final error {:.2e}", sink.rows.iter().filter(|r| r.mode == Mode::Hold).count() as f64 * s.settings.dt, last.error.norm());
     }
 }
 
@@ -186,7 +187,7 @@ fn bad_faults_are_rejected_by_key() {
 }
 
 /// A few simulated minutes on the physics plant: error and slip stay bounded and
-/// do not drift (the hour-long figures are in the README).
+/// do not drift (the hour-long figures are in docs/performance.md).
 #[test]
 fn a_soak_run_stays_bounded() {
     let s = common::scooter(

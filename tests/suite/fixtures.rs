@@ -2,8 +2,9 @@
 //! release; free mode is a free body of the apparent mass; guides hold or let go;
 //! every switch is logged and never jumps the commanded steering rate.
 
-mod common;
+use crate::common;
 
+use cobot::control::Mode;
 use cobot::sim::{Event, MemorySink, StepRow};
 use cobot::world::{AnyScenario, Scenario};
 use common::fixtures::{assert_rates_continuous, run, switches};
@@ -146,7 +147,10 @@ fn a_two_sided_guide_holds_through_a_shove_below_the_grip_and_skids_above_it() {
     assert!(big_summary.skids > 0, "150 N across a 98 N grip must skid");
     assert!(big.events.iter().any(|e| matches!(e, Event::Skid { .. })));
     // Two-sided: it is still on the guide after the skid.
-    assert!(big.rows.iter().all(|r| r.time < 0.001 || r.mode == 4.0));
+    assert!(big
+        .rows
+        .iter()
+        .all(|r| r.time < 0.001 || matches!(r.mode, Mode::Guide(_))));
     let pushed = big
         .rows
         .iter()
@@ -200,8 +204,11 @@ fn several_fixtures_switch_by_the_rule_and_every_switch_is_counted() {
     // The rows' mode follows the events.
     for w in &sw {
         let after = sink.rows.iter().find(|r| r.time >= w.0 - 1e-12).unwrap();
-        let code = if w.2 == "free" { 2.0 } else { 3.0 };
-        assert_eq!(after.mode, code, "at {}", w.0);
+        let mode = match w.2.strip_prefix("wall ") {
+            Some(i) => Mode::Wall(i.parse().unwrap()),
+            None => Mode::Free,
+        };
+        assert_eq!(after.mode, mode, "at {}", w.0);
     }
     assert!(
         summary.max_penetration < 5e-3,

@@ -2,8 +2,9 @@
 //! apparent inertia under the sensed force, from rest, under turning forces and
 //! torques, through reversals and a noisy force sensor.
 
-mod common;
+use crate::common;
 
+use cobot::control::Mode;
 use cobot::sim::{Event, StepRow};
 use common::fixtures::{assert_rates_continuous, run, switches};
 
@@ -34,7 +35,7 @@ fn free_body_velocities<const N: usize, const C: usize>(
 fn free_mode_from_rest_turns_to_a_constant_force_and_moves_as_the_free_body() {
     let s = common::scooter("scooter_free", &[]);
     let sink = run(&s);
-    assert!(switches(&sink).is_empty() && sink.rows.iter().all(|r| r.mode == 2.0));
+    assert!(switches(&sink).is_empty() && sink.rows.iter().all(|r| r.mode == Mode::Free));
     // It starts moving along x; the force is at 45 degrees.
     let v = free_body_velocities(&sink.rows, 20.0);
     let k = sink

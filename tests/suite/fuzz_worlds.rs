@@ -3,7 +3,7 @@
 //! counts what it accepted and refused, and asserts both and what an accepted
 //! world does.
 
-mod common;
+use crate::common;
 
 use cobot::world::World;
 use proptest::prelude::*;
@@ -310,7 +310,7 @@ fn check<const N: usize, const C: usize>(
 /// outline) and the jib: a world is refused with its reasons, or runs to the end
 /// without a panic, a NaN or a control failure; and where no wheel skidded, no
 /// guarded point is ever pushed through a wall (2 cm). The 5 mm precision of a
-/// wall holds where its `max_accel` suffices (tests/fixtures.rs); random pushes
+/// wall holds where its `max_accel` suffices (tests/suite/fixtures.rs); random pushes
 /// can ask for more: the deepest found without a skid, in thousands of cases,
 /// is 5.9 mm, circling a 0.31 m obstacle at 1.2 m/s (4.6 m/s^2 against 3).
 #[test]

@@ -1,9 +1,9 @@
-//! The simulated person who reacts (issue 14, SPEC section 12): the handle
+//! The simulated person who reacts (docs/theory.md section 12): the handle
 //! against the linear impedance model's exact response, the fixture study's
 //! ordering, the reaction delay's effect, passivity over every bundled physics
 //! world, and the person's columns and summary.
 
-mod common;
+use crate::common;
 
 use cobot::sim::{Metrics, MetricsConfig, Summary};
 use cobot::world::{AnyScenario, World};

@@ -2,7 +2,7 @@
 //! the model exact the error vanishes; with a mismatch it settles to an offset
 //! that grows with the mismatch.
 
-mod common;
+use crate::common;
 
 use common::*;
 

@@ -2,8 +2,9 @@
 //! fixed box with the contact force balancing the push; a virtual wall around the
 //! box keeps it off; mistakes in `[[obstacles]]` are named.
 
-mod common;
+use crate::common;
 
+use cobot::control::Mode;
 use cobot::sim::Event;
 use cobot::world::{AnyScenario, World};
 
@@ -147,7 +148,11 @@ fn a_wall_around_the_box_keeps_the_chassis_off_it() {
         .iter()
         .map(|r| r.plant.clearance)
         .fold(f64::INFINITY, f64::min);
-    let on_wall = sink.rows.iter().filter(|r| r.mode == 3.0).count();
+    let on_wall = sink
+        .rows
+        .iter()
+        .filter(|r| matches!(r.mode, Mode::Wall(_)))
+        .count();
     let slid = sink.rows.last().unwrap().config.x;
     eprintln!("scooter_obstacle: closest to the box {closest:.4} m, {on_wall} steps on the wall, slid to x = {slid:.2} m");
     assert!(closest >= 0.015, "came within {closest} m of the box");

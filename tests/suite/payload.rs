@@ -1,9 +1,9 @@
 //! Payloads the controller does not know, solved by rapier against the cobot's
 //! constrained motion: a load on a rope from the jib's cart swings at the exact
-//! frequencies of SPEC section 14; a box on Scooter's deck rides with it or
+//! frequencies of docs/theory.md section 14; a box on Scooter's deck rides with it or
 //! slides at the exact accelerations of a friction-limited contact.
 
-mod common;
+use crate::common;
 
 use cobot::actuators::ServoSpec;
 use cobot::cobot::{Architecture, Jib, JointSpace, Kinematics, Scooter};
@@ -280,9 +280,14 @@ fn the_jib_holds_its_line_with_a_swinging_load_it_does_not_know() {
         .fold(0.0, f64::max);
     assert_eq!(largest, with.max_payload_swing);
     assert_eq!(
-        loaded.coordinates().payload.map(|p| p.name()),
-        Some("payload_swing")
+        loaded.coordinates().payload,
+        Some(cobot::sim::PayloadColumn::Swing)
     );
+    assert!(loaded
+        .coordinates()
+        .names()
+        .iter()
+        .any(|n| n == "payload_swing"));
     // A sweep can vary the payload: a lighter load swings the same way, pulls less.
     let light = metrics(&jib_world(text, &[("payload.mass", "2.0")]));
     assert!(light.max_payload_swing > 0.05);

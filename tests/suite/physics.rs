@@ -1,6 +1,6 @@
-//! The rapier-backed Scooter against exact references (SPEC section 10).
+//! The rapier-backed Scooter against exact references (docs/theory.md section 10).
 
-mod common;
+use crate::common;
 
 use cobot::actuators::ServoSpec;
 use cobot::cobot::{Kinematics, Scooter};
@@ -251,7 +251,7 @@ fn the_jib_physics_plant_follows_the_kinematic_plant() {
 
 /// The jib with its CVT held at one angle: the coupling tangent is constant, so
 /// joint space moves along the fixed direction `u = D^-1 t`, and the reduced
-/// dynamics `(u^T M u) w_dot = u^T (Q - c)` (SPEC section 10) integrated by a
+/// dynamics `(u^T M u) w_dot = u^T (Q - c)` (docs/theory.md section 10) integrated by a
 /// fine RK4 here is the exact reference.
 #[test]
 fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {

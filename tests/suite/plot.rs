@@ -2,7 +2,7 @@
 //! (pixels mapped to data through the axis ticks), named, one per series; the
 //! charts a run and a sweep give; and bad input refused with nothing written.
 
-mod common;
+use crate::common;
 
 use common::cli::{cobot, cobot_ok, text, tmp};
 

@@ -1,8 +1,8 @@
-//! A saved recording decoded back: the entity tree of the README, one error
+//! A saved recording decoded back: the entity tree of docs/recordings.md, one error
 //! sample per logged step equal to the CSV's, static data static, and the layout
 //! sent with it.
 
-mod common;
+use crate::common;
 
 use re_chunk::Chunk;
 use re_log_types::{LogMsg, StoreKind};
@@ -80,7 +80,7 @@ fn strips_2d(d: &Decoded, entity: &str) -> Vec<Vec<[f32; 2]>> {
         .iter()
         .filter(|c| !c.is_static())
         .flat_map(|c| {
-            c.iter_component::<rerun::components::LineStrip2D>(id)
+            c.iter_component::<cobot::record::rerun::components::LineStrip2D>(id)
                 .flat_map(|row| {
                     row.iter()
                         .map(|l| l.0.iter().map(|v| v.0).collect())

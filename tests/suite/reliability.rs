@@ -1,7 +1,7 @@
-//! What a new user broke, each with a small world of their own (issue 15): every
+//! What a new user broke, each with a small world of their own: every
 //! case here failed before its fix.
 
-mod common;
+use crate::common;
 
 use common::cli::{cobot, text, tmp};
 

@@ -2,7 +2,7 @@
 //! where), and the rigid-body plant against the exact reduced model of an arm
 //! whose CVTs are held.
 
-mod common;
+use crate::common;
 
 use cobot::cobot::chain::{ChainJoint, JointKind, SerialChain};
 use cobot::cobot::serial::Coupling;
@@ -319,8 +319,8 @@ fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
     );
 }
 
-/// Robustness to a link length off in the controller's model (the sweep of the
-/// README): on `arm3_line`, the forearm believed 5 to 40 mm short or long. The
+/// Robustness to a link length off in the controller's model (the sweep of
+/// docs/performance.md): on `arm3_line`, the forearm believed 5 to 40 mm short or long. The
 /// final error vanishes with the model exact and grows with the model's error
 /// each way; the run never fails.
 #[test]

@@ -2,7 +2,7 @@
 //! threads and shards, one row per case, every case replayable alone, and
 //! arguments refused before anything runs.
 
-mod common;
+use crate::common;
 
 use common::cli::{cobot, text, tmp};
 

@@ -1,4 +1,4 @@
-//! Every transformation of SPEC sections 3 to 6 against central finite
+//! Every transformation of docs/theory.md sections 3 to 6 against central finite
 //! differences at random configurations.
 
 use cobot::cobot::chain::{ChainJoint, JointKind, SerialChain};

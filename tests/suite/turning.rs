@@ -1,11 +1,11 @@
 //! Scooter in a turn against its exact reduced model, and the order of the step
-//! (SPEC section 13): the chassis turns about a centre of rotation 1.5 m from its
+//! (docs/theory.md section 13): the chassis turns about a centre of rotation 1.5 m from its
 //! reference point, fixed in the chassis, under a constant 5 N push along the
 //! motion at the reference point, for 10 s (reaching about 2.5 m/s and 1.65 rad/s).
 //! About the fixed centre C the motion is a rotation with `I_C w_dot = 5 N x 1.5 m`,
 //! `I_C = I_com + m |C - com|^2`: exact.
 
-mod common;
+use crate::common;
 
 use cobot::cobot::{Kinematics, Scooter};
 use cobot::plant::physics::{RowPose, ScooterPhysics};

@@ -16,7 +16,7 @@
 //! (the chassis, `B = I`), the jib two (the boom on the pivot, the cart on the
 //! boom). The exact reduced models are in the tests, as references.
 //!
-//! The step is the leapfrog of SPEC section 13 in `R`: each step's velocity is its
+//! The step is the leapfrog of docs/theory.md section 13 in `R`: each step's velocity is its
 //! midpoint's, the CVTs' rows are taken at the midpoint pose and steering
 //! (McLachlan and Perlmutter, "Integrators for nonholonomic mechanical systems",
 //! 2006), the velocity terms at the node velocity (`(3 v_{k-1/2} - v_{k-3/2}) / 2`),
@@ -27,7 +27,7 @@
 //! the touching link's twist through its `B_i`.
 
 use super::payload::{Payload, PayloadSpec};
-use super::{constrained_step, Contact, Obstacle, RowPose, Scene, Stop, MAX_STOPS};
+use super::{constrained_step, Contact, Obstacle, RowPose, Scene, StepInputs, Stop, MAX_STOPS};
 use crate::actuators::{Servo, ServoFault, ServoSpec};
 use crate::cobot::{Architecture, Kinematics};
 use crate::control::Sensors;
@@ -277,6 +277,12 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         };
         p.direction = p.signed_direction();
         p.report.moved = p.scene.moved();
+        // Where the cobot starts among the obstacles: the first row's clearance and
+        // contacts are measured, not the no-obstacle default.
+        let start = p.scene.measure::<N>(&p.world, 1.0, &[], &[]);
+        p.report.contacts = start.touching as f64;
+        p.report.clearance = start.clearance;
+        p.report.contact_depth = start.depth;
         p.report.stored_energy = p.stored_energy(0.0);
         if let Some((l, _)) = &p.payload {
             p.report.payload_swing = l.swing(&p.world);
@@ -509,17 +515,21 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             };
             let mut v = v_before;
             self.scene.prepare(h, A::settings(&self.spec).gravity);
-            let p = constrained_step(
-                &rows,
-                &total,
-                (&before, &after),
-                &mut v,
-                &(applied + bias),
-                (&applied, wrench),
+            let inputs = StepInputs {
+                rows: &rows,
+                mass: &total,
+                energy: (&before, &after),
+                force: &(applied + bias),
+                applied: &applied,
+                human: wrench,
                 h,
                 kick,
-                &self.contacts,
-                &self.stops[..n_stops],
+                contacts: &self.contacts,
+                stops: &self.stops[..n_stops],
+            };
+            let p = constrained_step(
+                &inputs,
+                &mut v,
                 &mut self.stop_impulse,
                 &mut self.scene.motion,
             )?;

@@ -11,7 +11,8 @@
 //! exactly at the velocity level as the Lagrange-d'Alembert impulse (the smallest
 //! change of kinetic energy that satisfies the constraints), and the friction
 //! limit becomes a bound on each row's impulse. Measured against the motor
-//! (README, "Measured"): 2.7e-7 against 1.7e-3 m/s of slip in the turning case,
+//! (docs/performance.md, "The physics plant against exact references"): 2.6e-7
+//! against 1.7e-3 m/s of slip in the turning case,
 //! second order against first. Rapier holds the links (kinematic bodies placed at
 //! the coordinates), gives their mass properties, finds the obstacles' contacts
 //! and solves a payload against the cobot's motion.
@@ -29,8 +30,8 @@ pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
 pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene, MAX_MOVERS};
 pub use payload::{Payload, PayloadSpec};
 pub use projection::{
-    constrained_step, project, project_with_stops, Contact, Mover, Projection, Side, Stop,
-    MAX_STOPS,
+    constrained_step, project, project_with_stops, Contact, CvtRows, Mover, Projection, Side,
+    StepInputs, Stop, MAX_STOPS,
 };
 pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 pub use serial::{ArmLink, ArmPhysicsSpec};

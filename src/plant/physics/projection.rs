@@ -33,18 +33,40 @@ pub struct Projection<const C: usize> {
     pub human_work: f64,
 }
 
+/// The CVT rows of one step as the solve sees them: the rows `A`, the inverse
+/// mass matrix they are weighed with, the step `h`, and each row's friction and
+/// creep.
+#[derive(Clone, Copy)]
+pub struct CvtRows<'a, const N: usize, const C: usize> {
+    pub a: &'a SMatrix<f64, C, N>,
+    pub minv: &'a SMatrix<f64, N, N>,
+    pub h: f64,
+    pub contacts: &'a [Contact; C],
+}
+
+/// The impulses a Gauss-Seidel solve updates in place: one per CVT row, and per
+/// stop its normal and its friction impulse.
+struct Impulses<'a, const C: usize> {
+    cvt: &'a mut SVector<f64, C>,
+    stop: &'a mut [f64],
+    friction: &'a mut [f64],
+}
+
 /// Projects `v` (the velocity the free body would have at the end of the step)
 /// onto the constraints `A v = -creep * f`, with `|f_i| <= mu_i N_i`: first the
 /// exact minimum-kinetic-energy projection (a pseudo-inverse, since consistent
 /// redundant CVTs give a rank-deficient A); when that needs more than friction
 /// allows, projected Gauss-Seidel with the bounds (the wheels skid).
 pub fn project<const N: usize, const C: usize>(
-    a: &SMatrix<f64, C, N>,
-    minv: &SMatrix<f64, N, N>,
+    cvts: &CvtRows<'_, N, C>,
     v: &mut SVector<f64, N>,
-    h: f64,
-    contacts: &[Contact; C],
 ) -> Projection<C> {
+    let CvtRows {
+        a,
+        minv,
+        h,
+        contacts,
+    } = *cvts;
     let mut k = a * minv * a.transpose();
     for i in 0..C {
         k[(i, i)] += contacts[i].creep / h;
@@ -61,15 +83,14 @@ pub fn project<const N: usize, const C: usize>(
         // Projected Gauss-Seidel from zero impulse, rows bounded by friction.
         lambda = SVector::zeros();
         skid = gauss_seidel(
-            a,
-            minv,
-            v,
-            &mut lambda,
-            h,
-            contacts,
+            cvts,
             &[],
-            &mut [],
-            &mut [],
+            v,
+            Impulses {
+                cvt: &mut lambda,
+                stop: &mut [],
+                friction: &mut [],
+            },
             &mut [],
         );
     } else {
@@ -209,18 +230,14 @@ pub const MAX_STOPS: usize = 8;
 /// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact
 /// and the no-slip constraint act at once (an obstacle stops the cobot only along
 /// its allowed motion; the wheels take the rest). Returns the stops' impulses.
-#[allow(clippy::too_many_arguments)]
 pub fn project_with_stops<const N: usize, const C: usize>(
-    a: &SMatrix<f64, C, N>,
-    minv: &SMatrix<f64, N, N>,
-    v: &mut SVector<f64, N>,
-    h: f64,
-    contacts: &[Contact; C],
+    cvts: &CvtRows<'_, N, C>,
     stops: &[Stop<N>],
+    v: &mut SVector<f64, N>,
     stop_impulse: &mut [f64; MAX_STOPS],
     movers: &mut [Mover],
 ) -> Projection<C> {
-    let mut p = project(a, minv, v, h, contacts);
+    let mut p = project(cvts, v);
     let n = stops.len().min(MAX_STOPS);
     *stop_impulse = [0.0; MAX_STOPS];
     if n == 0
@@ -232,19 +249,18 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     }
     let mut lambda = p.impulse;
     p.skid = gauss_seidel(
-        a,
-        minv,
-        v,
-        &mut lambda,
-        h,
-        contacts,
+        cvts,
         &stops[..n],
-        &mut stop_impulse[..n],
-        &mut p.friction[..n],
+        v,
+        Impulses {
+            cvt: &mut lambda,
+            stop: &mut stop_impulse[..n],
+            friction: &mut p.friction[..n],
+        },
         movers,
     );
     p.impulse = lambda;
-    p.slip = a * *v;
+    p.slip = cvts.a * *v;
     p
 }
 
@@ -256,19 +272,24 @@ fn friction_bound(c: &Contact, h: f64) -> f64 {
 /// Projected Gauss-Seidel on `vel` from the impulses given: the CVT rows bounded by
 /// friction and softened by creep, and the one-sided `stops` (impulse `>= 0`).
 /// Returns which rows reached the friction bound.
-#[allow(clippy::too_many_arguments)]
 fn gauss_seidel<const N: usize, const C: usize>(
-    a: &SMatrix<f64, C, N>,
-    minv: &SMatrix<f64, N, N>,
-    vel: &mut SVector<f64, N>,
-    lambda: &mut SVector<f64, C>,
-    h: f64,
-    contacts: &[Contact; C],
+    cvts: &CvtRows<'_, N, C>,
     stops: &[Stop<N>],
-    stop_impulse: &mut [f64],
-    friction: &mut [f64],
+    vel: &mut SVector<f64, N>,
+    impulses: Impulses<'_, C>,
     movers: &mut [Mover],
 ) -> [bool; C] {
+    let CvtRows {
+        a,
+        minv,
+        h,
+        contacts,
+    } = *cvts;
+    let Impulses {
+        cvt: lambda,
+        stop: stop_impulse,
+        friction,
+    } = impulses;
     let bound: [f64; C] = std::array::from_fn(|i| friction_bound(&contacts[i], h));
     let diag: [f64; C] = std::array::from_fn(|i| {
         (a.row(i) * minv * a.row(i).transpose())[0] + contacts[i].creep / h
@@ -340,11 +361,30 @@ fn gauss_seidel<const N: usize, const C: usize>(
 /// less than 1e-14 of the largest).
 const GAUSS_SEIDEL_ITERATIONS: usize = 1000;
 
+/// One constrained velocity update's inputs: the CVT rows and the stops, the
+/// mass matrix `mass` at the step's node (the kick and the projection's metric),
+/// the matrices the kinetic energy before and after is measured with, the
+/// generalised force `force` (applied forces plus velocity terms) of which
+/// `applied` is the applied part and `human` the person's share, and the step.
+pub struct StepInputs<'a, const N: usize, const C: usize> {
+    pub rows: &'a SMatrix<f64, C, N>,
+    pub mass: &'a SMatrix<f64, N, N>,
+    pub energy: (&'a SMatrix<f64, N, N>, &'a SMatrix<f64, N, N>),
+    pub force: &'a SVector<f64, N>,
+    pub applied: &'a SVector<f64, N>,
+    pub human: &'a SVector<f64, N>,
+    pub h: f64,
+    /// How long the forces act in this step: `h`, or `h / 2` for a first step
+    /// that starts from a state's own velocity (a node) rather than a step's.
+    pub kick: f64,
+    pub contacts: &'a [Contact; C],
+    pub stops: &'a [Stop<N>],
+}
+
 /// One constrained velocity update of a plant with generalised velocity `v`, mass
-/// matrix `m` and generalised force `q` (applied forces plus velocity terms, of
-/// which `work.0` is the applied part, `work.1` the person's share of it) over a step `h`: the free update, the
+/// matrix `mass` and generalised force `force` over a step `h` ([`StepInputs`]): the free update, the
 /// constraint projection, and, while every row grips, the energy balance of
-/// workless constraints restored (SPEC section 10): projecting the end-of-step
+/// workless constraints restored (docs/theory.md section 10): projecting the end-of-step
 /// velocity removes the energy of its turned part, an O(h) loss per unit time; the
 /// kinetic energy is set to the human's work along the allowed motion, less what
 /// creep dissipates. `m` is the mass matrix at the step's node (the kick and the
@@ -354,30 +394,39 @@ const GAUSS_SEIDEL_ITERATIONS: usize = 1000;
 /// `kick` is how long the forces act in this step: `h`, or `h / 2` for a first step
 /// that starts from a state's own velocity (a node) rather than a step's. A
 /// singular `m` is an error (a body without mass or inertia), never a silent zero.
-#[allow(clippy::too_many_arguments)]
 pub fn constrained_step<const N: usize, const C: usize>(
-    a: &SMatrix<f64, C, N>,
-    m: &SMatrix<f64, N, N>,
-    energy: (&SMatrix<f64, N, N>, &SMatrix<f64, N, N>),
+    inputs: &StepInputs<'_, N, C>,
     v: &mut SVector<f64, N>,
-    q: &SVector<f64, N>,
-    work: (&SVector<f64, N>, &SVector<f64, N>),
-    h: f64,
-    kick: f64,
-    contacts: &[Contact; C],
-    stops: &[Stop<N>],
     stop_impulse: &mut [f64; MAX_STOPS],
     movers: &mut [Mover],
 ) -> Result<Projection<C>, String> {
+    let StepInputs {
+        rows: a,
+        mass: m,
+        energy,
+        force: q,
+        applied,
+        human,
+        h,
+        kick,
+        contacts,
+        stops,
+    } = *inputs;
     let minv = m
         .try_inverse()
         .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
     let (v_before, ke_before) = (*v, 0.5 * v.dot(&(energy.0 * *v)));
     *v += minv * q * kick;
-    let mut p = project_with_stops(a, &minv, v, h, contacts, stops, stop_impulse, movers);
+    let cvts = CvtRows {
+        a,
+        minv: &minv,
+        h,
+        contacts,
+    };
+    let mut p = project_with_stops(&cvts, stops, v, stop_impulse, movers);
     let mean = 0.5 * (v_before + *v);
-    p.work = kick * work.0.dot(&mean);
-    p.human_work = kick * work.1.dot(&mean);
+    p.work = kick * applied.dot(&mean);
+    p.human_work = kick * human.dot(&mean);
     // A contact with an obstacle dissipates: only workless constraints keep the balance.
     if !p.skid.iter().any(|s| *s) && stop_impulse.iter().all(|l| *l == 0.0) {
         let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
@@ -401,7 +450,7 @@ pub fn constrained_step<const N: usize, const C: usize>(
     // (the node's for the impulse, the midpoints' for the energies), a skid's
     // first step can come out a little ahead of the work done: the velocity is
     // held to the work, so the cobot never gives back more than the person put
-    // in (tests/human.rs, random people).
+    // in (tests/suite/human.rs, random people).
     let ke_after = 0.5 * v.dot(&(energy.1 * *v));
     let ceiling = ke_before + p.work;
     if ke_after > ceiling && ke_after > 1e-12 {
@@ -442,7 +491,15 @@ mod tests {
         let minv = m.try_inverse().unwrap();
         let v0 = Vector3::new(0.7, 0.1, -0.4);
         let mut v = v0;
-        let p = project(&a, &minv, &mut v, 1e-3, &rigid(1e9));
+        let p = project(
+            &CvtRows {
+                a: &a,
+                minv: &minv,
+                h: 1e-3,
+                contacts: &rigid(1e9),
+            },
+            &mut v,
+        );
         let want = t * (t.dot(&(m * v0)) / t.dot(&(m * t)));
         assert!((v - want).norm() < 1e-12, "{v} vs {want}");
         assert!(p.slip.amax() < 1e-12 && !p.skid.iter().any(|s| *s));
@@ -458,7 +515,15 @@ mod tests {
             normal: 100.0,
             creep: 0.0,
         }];
-        let p = project(&a, &minv, &mut v, 1e-3, &c);
+        let p = project(
+            &CvtRows {
+                a: &a,
+                minv: &minv,
+                h: 1e-3,
+                contacts: &c,
+            },
+            &mut v,
+        );
         // The largest impulse is mu N h = 0.05 N s: it removes 0.005 m/s of the 2 m/s.
         assert!(p.skid[0]);
         assert!((p.impulse[0] + 0.05).abs() < 1e-12);
@@ -488,16 +553,13 @@ mod tests {
             };
             let mut v = nalgebra::Vector2::new(1.0, -1.0);
             let mut normal = [0.0; MAX_STOPS];
-            let p = project_with_stops(
-                &no_cvt,
-                &minv,
-                &mut v,
-                1e-3,
-                &free,
-                &[stop],
-                &mut normal,
-                &mut [],
-            );
+            let cvts = CvtRows {
+                a: &no_cvt,
+                minv: &minv,
+                h: 1e-3,
+                contacts: &free,
+            };
+            let p = project_with_stops(&cvts, &[stop], &mut v, &mut normal, &mut []);
             assert!(
                 (normal[0] - 1.0).abs() < 1e-12,
                 "normal impulse {}",
@@ -528,7 +590,15 @@ mod tests {
             creep: 1e-3,
         }];
         let h = 1e-3;
-        let p = project(&a, &minv, &mut v, h, &c);
+        let p = project(
+            &CvtRows {
+                a: &a,
+                minv: &minv,
+                h,
+                contacts: &c,
+            },
+            &mut v,
+        );
         let force = p.impulse[0] / h;
         assert!(
             (p.slip[0] + 1e-3 * force).abs() < 1e-12,

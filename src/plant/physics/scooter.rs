@@ -47,7 +47,7 @@ pub enum RowPose {
     /// The step's start (first order: the lateral velocity at the step's end is
     /// about `h v omega`). Kept to measure the midpoint scheme against.
     Start,
-    /// The step's midpoint (second order, SPEC section 13).
+    /// The step's midpoint (second order, docs/theory.md section 13).
     #[default]
     Midpoint,
 }

@@ -269,7 +269,7 @@ pub const DEFAULT_CVT_PRELOAD: f64 = 500.0;
 
 /// Stiff but not rigid: 100 N of lateral load creeps at 0.1 mm/s. Perfectly rigid
 /// wheels (creep 0) that disagree by even 1e-6 rad cannot roll together and skid;
-/// real wheels creep (SPEC section 9), which lets them share the load.
+/// real wheels creep (docs/theory.md section 9), which lets them share the load.
 pub fn default_creep() -> f64 {
     1e-6
 }
@@ -516,7 +516,7 @@ pub enum OperatorSpec {
         stiffness: f64,
         damping: f64,
     },
-    /// A person who reacts (SPEC section 12): the arm's impedance pulling the
+    /// A person who reacts (docs/theory.md section 12): the arm's impedance pulling the
     /// handle along minimum-jerk reaches through `targets`.
     Human(HumanSpec),
 }

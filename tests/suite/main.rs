@@ -1,0 +1,25 @@
+//! The integration tests, one binary: each module a theme, `common` the helpers they share.
+
+mod common;
+
+mod cli;
+mod closed_loop;
+mod energy;
+mod faults;
+mod fixtures;
+mod free_mode;
+mod fuzz_worlds;
+mod golden;
+mod human;
+mod mismatch;
+mod obstacles;
+mod payload;
+mod physics;
+mod plot;
+mod recording;
+mod reliability;
+mod schema;
+mod serial;
+mod sweep_cli;
+mod transformations;
+mod turning;

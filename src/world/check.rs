@@ -7,6 +7,10 @@ use crate::path::{Helix, Line, Path, Spline};
 use nalgebra::SVector;
 use std::sync::Arc;
 
+/// The heaviest body a world may have, kg: past it the physics plant's step no
+/// longer resolves the lighter bodies' motion against it (docs/worlds.md).
+pub const MAX_MASS: f64 = 1e6;
+
 /// Collects problems while building.
 #[derive(Default)]
 pub(super) struct Check(pub(super) Vec<Problem>);
@@ -32,6 +36,17 @@ impl Check {
             return false;
         }
         v.is_finite()
+    }
+    /// A body's mass, kg: positive and at most [`MAX_MASS`].
+    pub(super) fn mass(&mut self, key: &str, v: f64) -> bool {
+        if !self.positive(key, v) {
+            return false;
+        }
+        if v > MAX_MASS {
+            self.err(key, format!("a mass of {v:e} kg is beyond what the plant's step resolves (at most {MAX_MASS:e} kg)"));
+            return false;
+        }
+        true
     }
     /// A finite number `>= 0`; `what` names it in the message ("a friction
     /// coefficient", "a number of seconds").

@@ -186,8 +186,13 @@ impl World {
         let spec: WorldFile = match serde_path_to_error::deserialize(doc.clone()) {
             Ok(s) => s,
             Err(e) => {
-                let key = path_to_key(e.path());
-                let mut msg = e.inner().message().trim().to_string();
+                let (key, mut msg) =
+                    inside_person(&doc, path_to_key(e.path())).unwrap_or_else(|| {
+                        (
+                            path_to_key(e.path()),
+                            e.inner().message().trim().to_string(),
+                        )
+                    });
                 // A name field given something else: the names it takes come from
                 // asking again with a name it does not know.
                 if msg.contains("variant") && !msg.starts_with("unknown variant") {
@@ -279,6 +284,28 @@ fn path_to_key(path: &serde_path_to_error::Path) -> String {
         }
     }
     parts.join(".")
+}
+
+/// serde reads an internally tagged table (`[operator]` with its `kind`) whole,
+/// so an error inside it is reported at the table: for a person who reacts, the
+/// table is read again as the person's own type to find the key (a target's
+/// `to`, the `stiffness`).
+fn inside_person(doc: &toml::Value, key: String) -> Option<(String, String)> {
+    let table = doc.get("operator")?.as_table()?;
+    if key != "operator" || table.get("kind")?.as_str()? != "human" {
+        return None;
+    }
+    let mut person = table.clone();
+    person.remove("kind");
+    let e = serde_path_to_error::deserialize::<_, schema::HumanSpec>(toml::Value::Table(person))
+        .err()?;
+    let inner = path_to_key(e.path());
+    Some((
+        format!("operator.{inner}")
+            .trim_end_matches('.')
+            .to_string(),
+        e.inner().message().trim().to_string(),
+    ))
 }
 
 fn field_in_message(msg: &str) -> Option<String> {

@@ -193,12 +193,13 @@ pub(super) fn force_operator<const N: usize>(
                 damping: *damping,
             })
         }
-        OperatorSpec::Human(h) => human(c, h).map(|h| ForceOperator::Human(Box::new(h))),
+        // Every task of three or more coordinates ends in its heading.
+        OperatorSpec::Human(h) => human(c, h, N >= 3).map(|h| ForceOperator::Human(Box::new(h))),
     }
 }
 
 /// The person who reacts, every field checked by key.
-fn human(c: &mut Check, h: &HumanSpec) -> Option<Human> {
+fn human(c: &mut Check, h: &HumanSpec, turns: bool) -> Option<Human> {
     let mut ok = c.positive("operator.stiffness", h.stiffness)
         & c.positive("operator.max_force", h.max_force)
         & c.positive("operator.reach_tolerance", h.reach_tolerance);
@@ -250,6 +251,17 @@ fn human(c: &mut Check, h: &HumanSpec) -> Option<Human> {
                 &key("to"),
                 format!(
                     "a target is [x, y] or [x, y, heading] in finite numbers (got {:?})",
+                    t.to
+                ),
+            );
+            ok = false;
+            continue;
+        }
+        if t.to.len() == 3 && !turns {
+            c.err(
+                &key("to"),
+                format!(
+                    "a target is [x, y] here: this cobot's task has no heading to aim (got {:?})",
                     t.to
                 ),
             );

@@ -60,7 +60,7 @@ pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<Scooter
     let mass = p.chassis_mass();
     let thickness = p.thickness.unwrap_or(DEFAULT_THICKNESS);
     let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
-    let mut ok = c.positive("plant.mass", mass)
+    let mut ok = c.mass("plant.mass", mass)
         & c.positive("plant.thickness", thickness)
         & c.positive("plant.gravity", gravity);
     let handle = p.handle.unwrap_or([0.0, 0.0]);
@@ -109,9 +109,9 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
         p.cvt_preload.unwrap_or(DEFAULT_CVT_PRELOAD),
         p.cvt_creep.unwrap_or(default_creep()),
     );
-    let mut ok = c.positive("plant.boom_mass", boom_mass)
+    let mut ok = c.mass("plant.boom_mass", boom_mass)
         & c.positive("plant.boom_length", boom_length)
-        & c.positive("plant.cart_mass", cart_mass)
+        & c.mass("plant.cart_mass", cart_mass)
         & c.positive("plant.cvt_preload", cvt_preload);
     ok &= c.non_negative("plant.cvt_mu", "friction", cvt_mu)
         & c.non_negative("plant.cvt_creep", "creep", cvt_creep);
@@ -155,13 +155,11 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
         & c.non_negative("plant.cvt_mu", "friction", cvt.mu)
         & c.non_negative("plant.cvt_creep", "creep", cvt.creep);
     let mut links = Vec::with_capacity(spec.joints.len());
-    for (k, j) in spec.joints.iter().enumerate() {
+    for j in &spec.joints {
         let link = ArmLink {
             mass: j.mass.unwrap_or(DEFAULT_LINK_MASS),
             width: j.width.unwrap_or(DEFAULT_LINK_WIDTH),
         };
-        ok &= c.positive(&format!("joints.{k}.mass"), link.mass)
-            & c.positive(&format!("joints.{k}.width"), link.width);
         links.push(link);
     }
     let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
@@ -211,7 +209,7 @@ fn payload(
     let Some(p) = &spec.payload else {
         return Some(None);
     };
-    let mut ok = c.positive("payload.mass", p.mass);
+    let mut ok = c.mass("payload.mass", p.mass);
     if ok && p.mass > MAX_PAYLOAD_RATIO * carrier_mass {
         c.0.push(Problem::warning(
             "payload.mass",
@@ -353,7 +351,7 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
             & c.finite(&key("angle"), o.angle)
             & c.positive(&key("height"), o.height);
         if let Some(m) = o.mass {
-            ok &= c.positive(&key("mass"), m);
+            ok &= c.mass(&key("mass"), m);
         }
         ok &= c.non_negative(&key("floor_mu"), "friction", o.floor_mu);
         if o.mass.is_none() && o.floor_mu != DEFAULT_FLOOR_MU {
@@ -373,6 +371,26 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
             given
         };
         ok &= c.non_negative(&key("mu"), "friction", o.mu);
+        // A size the shape does not take is a mistake, not a spare.
+        let takes = match o.shape {
+            ObstacleShapeSpec::Box => "half_extents",
+            ObstacleShapeSpec::Ball | ObstacleShapeSpec::Cylinder => "radius",
+            ObstacleShapeSpec::Polygon => "vertices",
+        };
+        for (field, given) in [
+            ("half_extents", o.half_extents.is_some()),
+            ("radius", o.radius.is_some()),
+            ("vertices", o.vertices.is_some()),
+        ] {
+            if given && field != takes {
+                let shape = format!("{:?}", o.shape).to_lowercase();
+                c.err(
+                    &key(field),
+                    format!("a {shape} obstacle takes no `{field}` (its size is `{takes}`)"),
+                );
+                ok = false;
+            }
+        }
         let shape = match o.shape {
             ObstacleShapeSpec::Box => match o.half_extents {
                 Some([a, b])

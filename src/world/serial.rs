@@ -178,7 +178,21 @@ pub(super) fn arms<const N: usize, const C: usize>(
             return None;
         }
     }
-    let plant_chain = chain::<N>(c, spec, None)?;
+    // A link's body is the physics plant's, but a world is one world on either
+    // plant: its mass and width are checked on both.
+    let mut bodies = true;
+    for (k, j) in spec.joints.iter().enumerate() {
+        if let Some(m) = j.mass {
+            bodies &= c.mass(&format!("joints.{k}.mass"), m);
+        }
+        if let Some(w) = j.width {
+            bodies &= c.positive(&format!("joints.{k}.width"), w);
+        }
+    }
+    let plant_chain = chain::<N>(c, spec, None);
+    let (true, Some(plant_chain)) = (bodies, plant_chain) else {
+        return None;
+    };
     let model_chain = chain::<N>(c, spec, model_joints)?;
     let home = SVector::<f64, N>::from_fn(|k, _| spec.joints[k].start);
     let mut arm = |chain, model: Option<&[ModelCvtSpec]>, prefix: &str| {
@@ -201,6 +215,12 @@ pub(super) fn arms<const N: usize, const C: usize>(
         (&model, "the controller's model of the arm"),
     ] {
         let k = arm.conditioning(&config);
+        // Where the start is the joints' own pose, the joint solve cannot miss it:
+        // a zero there is df/dq without an inverse at that pose.
+        if k == 0.0 && key == "joints" {
+            c.err(key, format!("{whose} starts at a singular pose (df/dq has no inverse where its joints start: a link of zero length, two joints on one axis, or the arm fully stretched or folded): the joint-space route divides by it"));
+            return None;
+        }
         if k == 0.0 {
             c.err(key, format!("{whose} cannot reach the start {config:?} from its joints' start (no joint angles near them put the end effector there)"));
             return None;

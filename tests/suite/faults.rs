@@ -255,3 +255,36 @@ fn the_supervisor_limits_are_world_fields() {
     .to_string();
     assert!(err.contains("controller.supervisor.clear_time"), "{err}");
 }
+
+/// A force spike is `(fx, fy, tz)`: on a SCARA arm (x, y, z, theta) its torque
+/// turns the heading and no part of it lifts the arm. The step it starts on is
+/// the first where the two runs differ: there the person's wrench differs by the
+/// spike exactly.
+#[test]
+fn a_force_spike_on_a_scara_arm_turns_it_and_does_not_lift_it() {
+    let arm = |faults: &str| {
+        let cobot::world::AnyScenario::Serial4(s) = common::scenario(
+            "arm4_paper",
+            &[("sim.plant", "\"physics\""), ("faults", faults)],
+        ) else {
+            unreachable!()
+        };
+        common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}")).rows
+    };
+    let plain = arm("[]");
+    let spiked =
+        arm(r#"[{ kind = "force_spike", start = 2.0, duration = 0.1, force = [3.0, -2.0, 0.5] }]"#);
+    let k = plain
+        .iter()
+        .zip(&spiked)
+        .position(|(a, b)| a.plant.wrench != b.plant.wrench)
+        .expect("the spike moves the wrench");
+    let d = spiked[k].plant.wrench - plain[k].plant.wrench;
+    assert!((spiked[k].time - 2.0).abs() < 2e-3, "at {}", spiked[k].time);
+    assert_eq!(
+        [d[0], d[1], d[2], d[3]],
+        [3.0, -2.0, 0.0, 0.5],
+        "at {}",
+        spiked[k].time
+    );
+}

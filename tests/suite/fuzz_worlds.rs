@@ -76,6 +76,8 @@ struct Tally {
     accepted: Cell<usize>,
     refused: Cell<usize>,
     ran: Cell<usize>,
+    /// Accepted worlds whose few steps failed with a reason.
+    failed: Cell<usize>,
 }
 
 impl Tally {
@@ -84,11 +86,13 @@ impl Tally {
     }
 }
 
-/// A runner that replays the regressions file's seeds first, as `proptest!` does.
+/// A runner that replays the regressions file's seeds first, as `proptest!` does,
+/// then draws from a fixed seed: every run of the suite tries the same worlds.
 fn runner(cases: u32) -> TestRunner {
     let mut config = ProptestConfig::with_cases(cases);
     config.source_file = Some(file!());
-    TestRunner::new(config)
+    let rng = proptest::test_runner::TestRng::deterministic_rng(config.rng_algorithm);
+    TestRunner::new_with_rng(config, rng)
 }
 
 /// A text through the parser, the validator and the builder. Refused: a problem
@@ -116,25 +120,35 @@ fn try_world(tally: &Tally, text: &str, set: &[(String, String)]) -> Result<(), 
         short.duration = short.dt * 20.0;
         short
     };
-    let finite = cobot::each_scenario!(s, s => few_steps(&s, &steps(&s.settings)));
+    let (finite, failure) = cobot::each_scenario!(s, s => few_steps(&s, &steps(&s.settings)));
     prop_assert!(finite, "an accepted world logged a NaN");
+    if let Some(e) = failure {
+        // A run may fail (a singular pose the drawn values lead to), saying why.
+        prop_assert!(!e.is_empty(), "a run failed without a reason");
+        Tally::bump(&tally.failed);
+    }
     Tally::bump(&tally.ran);
     Ok(())
 }
 
-/// Runs a scenario for a few steps; whether every logged configuration is finite.
+/// Runs a scenario for a few steps: whether every logged configuration is
+/// finite, and the run's failure in words, if it failed.
 fn few_steps<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     s: &cobot::world::Scenario<A, N, C>,
     settings: &cobot::sim::SimSettings,
-) -> bool {
+) -> (bool, Option<String>) {
     let mut sink = cobot::sim::MemorySink::default();
-    let _ = s.run(settings, &mut sink, None);
-    sink.rows.iter().all(|r| {
+    let failure = s
+        .run(settings, &mut sink, None)
+        .err()
+        .map(|e| e.to_string());
+    let finite = sink.rows.iter().all(|r| {
         r.config
             .iter()
             .chain(r.steering_rate.iter())
             .all(|v| v.is_finite())
-    })
+    });
+    (finite, failure)
 }
 
 #[test]

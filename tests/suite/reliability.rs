@@ -571,3 +571,94 @@ fn messages_name_key_value_and_rule_once() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["max_disagreement"].as_f64(), Some(0.0), "{v}");
 }
+
+/// Nonsense that used to be accepted, or refused under the wrong key: each is
+/// refused now with exit 2, the key it lies under and the line it is on.
+#[test]
+fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
+    let bundled = |name: &str| common::bundled(name).to_string();
+    let person = bundled("study_free");
+    let replace = |text: &str, from: &str, to: &str| {
+        assert!(text.contains(from), "{from}");
+        text.replacen(from, to, 1)
+    };
+    // The line a key's value stands on, in the written world.
+    let line_of =
+        |text: &str, what: &str| 1 + text.lines().position(|l| l.starts_with(what)).unwrap();
+    let mut refused = 0;
+    for (name, world, set, key, words, at) in [
+        (
+            "box_radius",
+            bundled("scooter_obstacle"),
+            vec!["obstacles.0.radius=0.3"],
+            "obstacles.0.radius",
+            "a box obstacle takes no `radius`",
+            None,
+        ),
+        (
+            "kinematic_link_mass",
+            bundled("arm3_line"),
+            vec!["joints.0.mass=-1"],
+            "joints.0.mass",
+            "must be positive",
+            None,
+        ),
+        (
+            "heavy_link",
+            bundled("arm3_line"),
+            vec!["joints.0.mass=1e30", "sim.plant=\"physics\""],
+            "joints.0.mass",
+            "at most 1e6 kg",
+            None,
+        ),
+        (
+            "zero_link",
+            bundled("arm3_line"),
+            vec!["joints.1.length=0"],
+            "joints:",
+            "starts at a singular pose",
+            None,
+        ),
+        (
+            "jib_heading",
+            bundled("jib_free"),
+            vec!["operator={kind=\"human\", targets=[{to=[1.0, 1.0, 0.5], duration=2.0}]}"],
+            "operator.targets.0.to",
+            "no heading",
+            None,
+        ),
+        (
+            "target_type",
+            replace(&person, "to = [1.5, 0.55]", "to = \"a\""),
+            vec![],
+            "operator.targets.0.to",
+            "expected a sequence",
+            Some("to = \"a\""),
+        ),
+        (
+            "duration_type",
+            replace(&person, "duration = 3.0", "duration = \"x\""),
+            vec![],
+            "operator.targets.0.duration",
+            "expected f64",
+            Some("duration = \"x\""),
+        ),
+    ] {
+        let path = tmp(&format!("{name}.toml"));
+        std::fs::write(&path, &world).unwrap();
+        let mut args = vec!["check", path.to_str().unwrap()];
+        for s in &set {
+            args.extend(["--set", s]);
+        }
+        let o = cobot(&args);
+        let said = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {said}");
+        assert!(said.contains(key) && said.contains(words), "{name}: {said}");
+        if let Some(what) = at {
+            let want = format!("{}:{}: error: {key}", path.display(), line_of(&world, what));
+            assert!(said.contains(&want), "{name}: want `{want}` in {said}");
+        }
+        refused += 1;
+    }
+    assert_eq!(refused, 7);
+}

@@ -348,6 +348,13 @@ pub enum RunError {
         time: f64,
         message: String,
     },
+    /// The cobot and what it carries gained more energy than the person's work
+    /// by more than the divergence threshold (a passive cobot cannot).
+    EnergyDiverged {
+        time: f64,
+        gained: f64,
+        work: f64,
+    },
 }
 
 impl fmt::Display for RunError {
@@ -362,6 +369,11 @@ impl fmt::Display for RunError {
             RunError::Interrupted { time } => write!(f, "interrupted at t = {time:.4} s"),
             RunError::Setup(e) => write!(f, "building the plant: {e}"),
             RunError::Plant { time, message } => write!(f, "at t = {time:.4} s: {message}"),
+            RunError::EnergyDiverged { time, gained, work } => write!(
+                f,
+                "at t = {time:.4} s: the cobot gained {gained:.4} J from {work:.4} J of the person's work, {:.3e} J more than it was given (the energy balance broke: the run diverged)",
+                gained - work
+            ),
         }
     }
 }
@@ -380,7 +392,7 @@ impl RunError {
                 ..
             } => "singular",
             RunError::Control { .. } => "sensed_non_finite",
-            RunError::NonFinite { .. } => "diverged",
+            RunError::NonFinite { .. } | RunError::EnergyDiverged { .. } => "diverged",
             RunError::Io(_) => "io",
             RunError::Interrupted { .. } => "interrupted",
             RunError::Setup(_) => "setup",

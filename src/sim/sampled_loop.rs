@@ -52,13 +52,24 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
     /// (the person's, with the faults' spike and the wavering).
     person: Option<OperatorState>,
     wrench: SVector<f64, N>,
-    /// The energy stored at the start, J.
+    /// The energy stored at the start, J, and the largest energy the run has
+    /// handled so far (the person's work, what the cobot stored): the scale of
+    /// its energy balance.
     stored_at_start: f64,
+    energy_scale: f64,
     /// The plant's speed at the step `output` saw, task units/s.
     moving: f64,
     /// The control period, s.
     dt: f64,
 }
+
+/// The divergence threshold of the energy balance: a run stops as diverged when
+/// the energy the cobot and what it carries gained exceeds the person's work by
+/// more than this share of the largest energy the run has handled, plus
+/// [`DIVERGENCE_FLOOR`] J (docs/physics.md, "Invariants"). It is a thousand times
+/// the accuracy the invariants hold the bundled worlds to.
+pub const DIVERGENCE_SHARE: f64 = 1e-3;
+pub const DIVERGENCE_FLOOR: f64 = 1e-6;
 
 impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
     pub fn new(
@@ -91,6 +102,7 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
             person,
             wrench: SVector::zeros(),
             stored_at_start,
+            energy_scale: 0.0,
             moving: 0.0,
             dt,
         }
@@ -341,6 +353,20 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             .map_err(|message| RunError::Plant {
                 time: t + dt,
                 message,
-            })
+            })?;
+        // A passive cobot gives back no more than the person put in: past the step's
+        // accuracy by far, the run has diverged (a solve that made energy).
+        let r = self.plant.report();
+        let gained = r.stored_energy - self.stored_at_start;
+        self.energy_scale = self.energy_scale.max(r.human_work.abs()).max(gained.abs());
+        let margin = r.human_work - gained;
+        if margin < -(DIVERGENCE_SHARE * self.energy_scale + DIVERGENCE_FLOOR) {
+            return Err(RunError::EnergyDiverged {
+                time: t + dt,
+                gained,
+                work: r.human_work,
+            });
+        }
+        Ok(())
     }
 }

@@ -88,3 +88,46 @@ fn the_arms_balance_their_energy_on_the_physics_plant() {
     }
     assert_eq!(compared, 2);
 }
+
+/// An arm whose CVTs skid together used to gain energy and run on (arm4_paper
+/// with a light preload: 4485 J of work, a passivity margin of -1.05e5 J, exit
+/// 0). The balance is checked on every step: the run stops as diverged with the
+/// figure, keeps its CSV as partial, and a sweep counts the case as a failure.
+#[test]
+fn a_run_that_breaks_its_energy_balance_stops_as_diverged() {
+    use crate::common::cli::{cobot, text, tmp};
+    let csv = tmp("diverged.csv");
+    let o = cobot(&[
+        "run",
+        "arm4_paper",
+        "--plant",
+        "physics",
+        "--set",
+        "plant.cvt_preload=0.2",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let said = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{said}");
+    assert!(
+        said.contains("the energy balance broke") && said.contains("J more than it was given"),
+        "{said}"
+    );
+    let kept = std::fs::read_to_string(csv.with_extension("csv.partial")).unwrap();
+    assert!(kept.lines().count() > 1000, "{}", kept.lines().count());
+    let table = tmp("diverged_sweep.csv");
+    let o = cobot(&[
+        "sweep",
+        "arm4_paper",
+        "--plant",
+        "physics",
+        "--vary",
+        "plant.cvt_preload=[0.2, 0.3]",
+        "--csv",
+        table.to_str().unwrap(),
+    ]);
+    let rows = std::fs::read_to_string(&table).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let failed: Vec<&str> = rows.lines().filter(|l| l.contains(",failed,")).collect();
+    assert_eq!(failed.len(), 2, "{rows}");
+    assert!(failed.iter().all(|l| l.ends_with(",diverged")), "{rows}");
+}

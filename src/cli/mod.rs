@@ -1,6 +1,7 @@
 //! The `cobot` command line. `main.rs` only calls [`main`]; everything here is
 //! testable without the binary.
 
+mod outputs;
 mod plot;
 mod run;
 mod sweep;

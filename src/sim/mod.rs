@@ -9,6 +9,7 @@ mod metrics;
 mod sampled_loop;
 mod scenario;
 mod simulate;
+mod summary;
 
 pub use background::Background;
 pub use columns::{

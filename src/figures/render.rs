@@ -1,0 +1,328 @@
+//! Drawing charts with plotters: the panels' layout, axes, ticks and text, as
+//! SVG or as PNG in an embedded font (the same bytes on every machine).
+
+use super::charts::Chart;
+use plotters::prelude::*;
+
+/// Ten distinct colours (Tableau 10), the recording's; a planned path is grey.
+const PALETTE: [(u8, u8, u8); 10] = [
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+];
+
+/// The colour of series `i` of a chart whose first series `grey_first` is a
+/// planned path.
+pub fn colour(i: usize, grey_first: bool) -> (u8, u8, u8) {
+    match (grey_first, i) {
+        (true, 0) => (150, 150, 150),
+        (true, i) => PALETTE[(i - 1) % PALETTE.len()],
+        (false, i) => PALETTE[i % PALETTE.len()],
+    }
+}
+
+/// A range padded by 5 %, never empty.
+pub fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 {
+        0.05 * span
+    } else {
+        0.05 * lo.abs().max(1e-9)
+    };
+    (lo - pad, hi + pad)
+}
+
+/// Widens the narrower of two ranges so one unit is as long on both axes of a
+/// `w` by `h` plot.
+pub(super) fn equalise(x: (f64, f64), y: (f64, f64), w: f64, h: f64) -> ((f64, f64), (f64, f64)) {
+    let (sx, sy) = ((x.1 - x.0) / w, (y.1 - y.0) / h);
+    if sx > sy {
+        let grow = (sx * h - (y.1 - y.0)) / 2.0;
+        (x, (y.0 - grow, y.1 + grow))
+    } else {
+        let grow = (sy * w - (x.1 - x.0)) / 2.0;
+        ((x.0 - grow, x.1 + grow), y)
+    }
+}
+
+/// Size of one chart, pixels: its caption's height, margin and label areas.
+pub const PANEL: (u32, u32) = (560, 420);
+const CAPTION: u32 = 30;
+const MARGIN: u32 = 10;
+const X_LABELS: u32 = 40;
+const Y_LABELS: u32 = 60;
+
+/// The figure's file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Svg,
+    Png,
+}
+
+impl Format {
+    /// By the file's extension (`.svg`, `.png`, any case).
+    pub fn of(path: &std::path::Path) -> Option<Format> {
+        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "svg" => Some(Format::Svg),
+            "png" => Some(Format::Png),
+            _ => None,
+        }
+    }
+}
+
+/// DejaVu Sans (its licence beside it): the text of every figure, so that the
+/// layout is the same on every machine and a PNG needs no system fonts.
+const FONT: &[u8] = include_bytes!("DejaVuSans.ttf");
+
+fn register_font() -> Result<(), String> {
+    static REGISTERED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+                .map_err(|_| "the embedded font does not load".to_string())
+        })
+        .clone()
+}
+
+/// The grid of a figure of `n` charts, `columns` to a row, and its size (pixels).
+fn layout(n: usize, columns: usize) -> (usize, usize, (u32, u32)) {
+    let columns = columns.clamp(1, n.max(1));
+    let rows = n.div_ceil(columns).max(1);
+    (
+        rows,
+        columns,
+        (PANEL.0 * columns as u32, PANEL.1 * rows as u32 + 40),
+    )
+}
+
+fn draw_all<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    charts: &[Chart],
+    title: &str,
+    grid: (usize, usize),
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing: {e}");
+    root.fill(&WHITE).map_err(e)?;
+    // A title fits the figure's width (about 0.55 em a character).
+    let width = root.dim_in_pixel().0 as f64;
+    let size = 22.0f64.min(width / (0.55 * title.chars().count().max(1) as f64));
+    let root = root.titled(title, ("sans-serif", size)).map_err(e)?;
+    let areas = root.split_evenly(grid);
+    for (chart, area) in charts.iter().zip(areas.iter()) {
+        draw(chart, area).map_err(|m| format!("drawing {}: {m}", chart.name()))?;
+    }
+    root.present().map_err(e)
+}
+
+/// The charts as one SVG, `columns` to a row, under `title`.
+pub fn render(charts: &[Chart], title: &str, columns: usize) -> Result<String, String> {
+    register_font()?;
+    let (rows, columns, size) = layout(charts.len(), columns);
+    let mut out = String::new();
+    draw_all(
+        SVGBackend::with_string(&mut out, size).into_drawing_area(),
+        charts,
+        title,
+        (rows, columns),
+    )?;
+    Ok(out)
+}
+
+/// The charts as one PNG (8-bit RGB), laid out as [`render`] does.
+pub fn render_png(charts: &[Chart], title: &str, columns: usize) -> Result<Vec<u8>, String> {
+    register_font()?;
+    let (rows, columns, (w, h)) = layout(charts.len(), columns);
+    let mut pixels = vec![0u8; w as usize * h as usize * 3];
+    draw_all(
+        BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area(),
+        charts,
+        title,
+        (rows, columns),
+    )?;
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder
+        .write_header()
+        .and_then(|mut wr| wr.write_image_data(&pixels))
+        .map_err(|e| format!("encoding the PNG: {e}"))?;
+    Ok(out)
+}
+
+fn draw<DB: DrawingBackend>(
+    chart: &Chart,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    match chart {
+        Chart::Plane {
+            title,
+            x_label,
+            y_label,
+            series,
+            equal,
+            marks,
+            ..
+        } => {
+            let all = || series.iter().flat_map(|s| s.points.iter());
+            let mut xr = padded(all().map(|p| p.0));
+            let mut yr = padded(all().map(|p| p.1));
+            // The caption drawn apart, so that the plotting area is exactly the
+            // rest less the margins and the label areas.
+            let (top, body) = area.split_vertically(CAPTION);
+            let (w, _) = top.dim_in_pixel();
+            top.draw(&Text::new(
+                title.as_str(),
+                (w as i32 / 2, 8),
+                ("sans-serif", 16).into_font().color(&BLACK).pos(
+                    plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Top,
+                    ),
+                ),
+            ))
+            .map_err(e)?;
+            if *equal {
+                let (bw, bh) = body.dim_in_pixel();
+                let w = bw as f64 - 2.0 * MARGIN as f64 - Y_LABELS as f64;
+                let h = bh as f64 - 2.0 * MARGIN as f64 - X_LABELS as f64;
+                (xr, yr) = equalise(xr, yr, w, h);
+            }
+            let mut c = ChartBuilder::on(&body)
+                .margin(MARGIN)
+                .x_label_area_size(X_LABELS)
+                .y_label_area_size(Y_LABELS)
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+                .map_err(e)?;
+            c.configure_mesh()
+                .x_desc(x_label.as_str())
+                .y_desc(y_label.as_str())
+                .light_line_style(RGBColor(235, 235, 235))
+                .x_label_formatter(&|v| tick_on(*v, xr.1 - xr.0))
+                .y_label_formatter(&|v| tick_on(*v, yr.1 - yr.0))
+                .draw()
+                .map_err(e)?;
+            let grey_first = series
+                .first()
+                .is_some_and(|s| s.name.starts_with("planned"));
+            for (i, s) in series.iter().enumerate() {
+                let (r, g, b) = colour(i, grey_first);
+                let style = RGBColor(r, g, b).stroke_width(2);
+                c.draw_series(LineSeries::new(s.points.iter().copied(), style))
+                    .map_err(e)?
+                    .label(s.name.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                if *marks {
+                    c.draw_series(
+                        s.points
+                            .iter()
+                            .map(|p| Circle::new(*p, 3, RGBColor(r, g, b).filled())),
+                    )
+                    .map_err(e)?;
+                }
+            }
+            c.configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK.mix(0.3))
+                .draw()
+                .map_err(e)?;
+        }
+        Chart::Space {
+            title,
+            labels,
+            points,
+            ..
+        } => {
+            let r = |k: usize| {
+                padded(points.iter().map(|p| match k {
+                    0 => p.0,
+                    1 => p.1,
+                    _ => p.2,
+                }))
+            };
+            let (xr, yr, zr) = (r(0), r(1), r(2));
+            // plotters' 3D axes: x across, y up, z into the page; theta goes up.
+            let mut c = ChartBuilder::on(area)
+                .margin(10)
+                .caption(title, ("sans-serif", 16))
+                .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)
+                .map_err(e)?;
+            c.with_projection(|mut p| {
+                p.yaw = 0.6;
+                p.pitch = 0.35;
+                p.scale = 0.8;
+                p.into_matrix()
+            });
+            c.configure_axes()
+                .light_grid_style(BLACK.mix(0.1))
+                .max_light_lines(3)
+                .x_formatter(&|v| tick_on(*v, xr.1 - xr.0))
+                .y_formatter(&|v| tick_on(*v, zr.1 - zr.0))
+                .z_formatter(&|v| tick_on(*v, yr.1 - yr.0))
+                .draw()
+                .map_err(e)?;
+            let (r, g, b) = colour(0, false);
+            c.draw_series(LineSeries::new(
+                points.iter().map(|p| (p.0, p.2, p.1)),
+                RGBColor(r, g, b).stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(format!("({}, {}, {})", labels[0], labels[1], labels[2]))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(r, g, b)));
+            c.configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK.mix(0.3))
+                .draw()
+                .map_err(e)?;
+        }
+    }
+    Ok(())
+}
+
+/// A tick label on an axis spanning `span`: a rounding's residue of zero is zero.
+fn tick_on(v: f64, span: f64) -> String {
+    if v.abs() < 1e-9 * span {
+        "0".into()
+    } else {
+        tick(v)
+    }
+}
+
+/// A number as a label: plain, with an exponent when very small or large.
+pub fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".into()
+        } else {
+            s.to_string()
+        }
+    }
+}

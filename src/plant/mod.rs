@@ -67,6 +67,8 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub clearance: f64,
     /// How deep the cobot is inside an obstacle, m (0 outside).
     pub contact_depth: f64,
+    /// The force the mechanism's end stops and joint limits carry, N (0 off them).
+    pub stop_force: f64,
     /// Where the strongest contact with an obstacle pushes (floor plane, m).
     pub contact_point: Option<[f64; 2]>,
     /// Each obstacle that moves: its index and the rigid motion `(x, y, angle)`
@@ -113,6 +115,7 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             contact_force: 0.0,
             clearance: f64::INFINITY,
             contact_depth: 0.0,
+            stop_force: 0.0,
             contact_point: None,
             moved: [None; physics::MAX_MOVERS],
             payload_swing: 0.0,
@@ -139,6 +142,10 @@ pub trait Physical<const N: usize, const C: usize>: Architecture<N, C> {
         spec: &Self::Spec,
         initial: &KinematicPlant<Self, N, C>,
     ) -> Result<Box<dyn SampledPlant<N, C>>, String>;
+    /// Whether the mechanism has end stops or joint limits (rows that may hold it).
+    fn has_stops(_spec: &Self::Spec) -> bool {
+        false
+    }
     /// The real obstacles the description puts in the world.
     fn obstacles(_spec: &Self::Spec) -> &[physics::Obstacle] {
         &[]

@@ -15,6 +15,8 @@ pub enum Presence {
     Physics,
     /// Physics runs among real obstacles.
     Obstacles,
+    /// Physics runs of a mechanism with end stops or joint limits.
+    Stops,
     /// Physics runs with a payload of this kind.
     Payload(PayloadColumn),
     /// Physics runs with a person who reacts (`operator.kind = "human"`).
@@ -88,6 +90,7 @@ enum Field {
     Contacts,
     ContactForce,
     Clearance,
+    StopForce,
     PayloadSwing,
     PayloadSlide,
     HandX,
@@ -134,6 +137,7 @@ impl Field {
             Field::Contacts => p.contacts,
             Field::ContactForce => p.contact_force,
             Field::Clearance => p.clearance,
+            Field::StopForce => p.stop_force,
             Field::PayloadSwing => p.payload_swing,
             Field::PayloadSlide => p.payload_slide,
             Field::HandX => r.hand.point[0],
@@ -199,6 +203,7 @@ pub const COLUMNS: &[Column] = &[
     column("contact", Once, "-", Obstacles, Field::Contacts, "obstacles touching the cobot"),
     column("contact_force", Once, "N", Obstacles, Field::ContactForce, "their total normal force on the cobot"),
     column("clearance", Once, "m", Obstacles, Field::Clearance, "the least distance between the cobot's shapes and any obstacle"),
+    column("stop_force", Once, "N", Presence::Stops, Field::StopForce, "the force the end stops or joint limits carry (the jib's cart at the pivot or at the boom's end); 0 off them"),
     column("payload_swing", Once, "rad", Presence::Payload(PayloadColumn::Swing), Field::PayloadSwing, "a suspended load's rope angle from the vertical"),
     column("payload_slide", Once, "m", Presence::Payload(PayloadColumn::Slide), Field::PayloadSlide, "how far a box payload has slid on the deck from where it started"),
     column("hand_x", Once, "m", Human, Field::HandX, "the handle, where the person's hand holds it"),
@@ -221,6 +226,8 @@ pub struct Columns {
     pub physics: bool,
     /// Add the columns of real obstacles (contact, force, clearance).
     pub obstacles: bool,
+    /// Add the column of end stops and joint limits.
+    pub stops: bool,
     /// Add the payload's column.
     pub payload: Option<PayloadColumn>,
     /// Add the columns of a person who reacts (hand, intent, power, passivity).
@@ -234,6 +241,7 @@ impl Columns {
             Always => true,
             Physics => self.physics,
             Obstacles => self.physics && self.obstacles,
+            Presence::Stops => self.physics && self.stops,
             Presence::Payload(p) => self.physics && self.payload == Some(p),
             Human => self.physics && self.human,
         }
@@ -293,6 +301,7 @@ pub fn markdown_table() -> String {
             Always => "always",
             Physics => "physics plant",
             Obstacles => "physics plant, real obstacles",
+            Presence::Stops => "physics plant, end stops or joint limits",
             Presence::Payload(PayloadColumn::Swing) => "physics plant, a suspended load",
             Presence::Payload(PayloadColumn::Slide) => "physics plant, a box payload",
             Human => "physics plant, a person who reacts",
@@ -332,6 +341,7 @@ mod tests {
             cvts: 3,
             physics: true,
             obstacles: false,
+            stops: false,
             payload: None,
             human: false,
         };

@@ -153,6 +153,12 @@ pub enum Event {
     Release {
         time: f64,
     },
+    /// The mechanism came onto an end stop or a joint limit, which holds it with
+    /// `force` N.
+    Stop {
+        time: f64,
+        force: f64,
+    },
     /// The reference point passed the end of an open planned path at pathlength
     /// `s_p`: past it the path continues straight along its end tangent.
     PathEnd {
@@ -181,6 +187,7 @@ impl Event {
             Event::Switch { .. } => "switch",
             Event::Contact { .. } => "contact",
             Event::Release { .. } => "release",
+            Event::Stop { .. } => "stop",
             Event::PathEnd { .. } => "path_end",
             Event::End { .. } => "end",
         }
@@ -201,6 +208,7 @@ impl Event {
             | Event::Switch { time, .. }
             | Event::Contact { time, .. }
             | Event::Release { time }
+            | Event::Stop { time, .. }
             | Event::PathEnd { time, .. }
             | Event::End { time } => *time,
         }
@@ -245,6 +253,10 @@ impl fmt::Display for Event {
                 )
             }
             Event::Release { time } => write!(f, "t={time:.3}s clear of every obstacle"),
+            Event::Stop { time, force } => write!(
+                f,
+                "t={time:.3}s onto an end stop, which holds it ({force:.2} N)"
+            ),
             Event::PathEnd { time, sp } => write!(
                 f,
                 "t={time:.3}s passed the end of the planned path (s_p = {sp:.4}); it goes on straight along its end tangent"

@@ -41,6 +41,7 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
     travelled: f64,
     skidding: [bool; C],
     touching: f64,
+    on_stop: bool,
     wavering: SplitMix,
     fault_on: Vec<bool>,
     /// What `output` decided for the step: the limited command, whether the law
@@ -94,6 +95,7 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
             travelled: 0.0,
             skidding: [false; C],
             touching: 0.0,
+            on_stop: false,
             wavering,
             fault_on,
             command: SteeringCommand::hold(&steering),
@@ -274,6 +276,14 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             sink.event(&Event::Release { time: t })?;
         }
         self.touching = report.contacts;
+        // The mechanism came onto an end stop (or a joint limit).
+        if report.stop_force > 0.0 && !self.on_stop {
+            sink.event(&Event::Stop {
+                time: t,
+                force: report.stop_force,
+            })?;
+        }
+        self.on_stop = report.stop_force > 0.0;
         // Metrics and logs are of the plant's true state, not of what the sensors say:
         // the controller's reference, or (free mode) the closest point of the path.
         let (sp, dsp, reference) = match self.controller.reference() {

@@ -200,6 +200,10 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
             cvts: C,
             physics: self.is_physics(),
             obstacles: !self.obstacles().is_empty(),
+            stops: match &self.setup {
+                PlantSetup::Physics { spec, .. } => A::has_stops(spec),
+                PlantSetup::Kinematic { .. } => false,
+            },
             payload: match &self.setup {
                 PlantSetup::Physics { spec, .. } => A::payload(spec).map(|p| match p {
                     crate::plant::physics::PayloadSpec::Suspended { .. } => {

@@ -45,6 +45,8 @@ pub struct Facts {
     pub fixtures: Vec<String>,
     pub obstacles: usize,
     pub payload: Option<String>,
+    /// The end stops the physics plant holds the mechanism with, in words.
+    pub stops: Option<String>,
     /// A serial arm's joints and CVT network, in words.
     pub arm: Option<String>,
     pub faults: usize,
@@ -179,6 +181,13 @@ impl Facts {
                         p.mass
                     )
                 }
+            }),
+            stops: (physics && spec.cobot == CobotKind::Jib).then(|| {
+                format!(
+                    "the cart from r = {} m (the pivot) to r = {} m (the boom's end)",
+                    crate::plant::physics::PIVOT_STOP,
+                    spec.plant.boom_length() - crate::plant::physics::PIVOT_STOP
+                )
             }),
             faults: spec.faults.len(),
         }
@@ -326,6 +335,9 @@ impl fmt::Display for Facts {
         }
         if let Some(p) = &self.payload {
             row(f, "payload", p.clone())?;
+        }
+        if let Some(s) = &self.stops {
+            row(f, "end stops", s.clone())?;
         }
         if self.faults > 0 {
             row(f, "faults", self.faults.to_string())?;

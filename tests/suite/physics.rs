@@ -352,3 +352,39 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
     eprintln!("jib position error ratio for dt halved: {order:.2}");
     assert!(order > 3.5, "error ratio {order:.2}: not second order");
 }
+
+/// The cart stops at the boom's outer end as at the pivot: `jib_line` on the
+/// physics plant is pushed out along its line past the 3 m boom (it reached
+/// r = 12.66 m with a stop at the pivot only). It comes onto the stop once,
+/// logs it, and is held there to the end, the stop carrying the push.
+#[test]
+fn the_jib_cart_stops_at_the_boom_end_and_is_held_there() {
+    let s = common::jib("jib_line", &[("sim.plant", "\"physics\"")]);
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let outer = 3.0 - cobot::plant::physics::PIVOT_STOP;
+    let radius = |r: &cobot::sim::StepRow<2, 1>| r.config.norm();
+    let furthest = sink.rows.iter().map(radius).fold(0.0, f64::max);
+    assert!(
+        furthest <= outer + 1e-6 && furthest > outer - 1e-6,
+        "furthest {furthest} against the stop at {outer}"
+    );
+    let stops: Vec<f64> = sink
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            cobot::sim::Event::Stop { time, .. } => Some(*time),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(stops.len(), 1, "{:?}", sink.events);
+    let (before, after): (Vec<&cobot::sim::StepRow<2, 1>>, Vec<_>) =
+        sink.rows.iter().partition(|r| r.time < stops[0]);
+    assert!(before
+        .iter()
+        .all(|r| r.plant.stop_force == 0.0 && radius(r) < outer));
+    assert!(
+        after.iter().all(|r| r.plant.stop_force > 0.0),
+        "held to the end"
+    );
+    assert!(after.last().unwrap().time > 7.99);
+}

@@ -41,6 +41,18 @@ pub type JibPhysics = MechanismPlant<Jib, 2, 1>;
 /// pivot's post (an end stop; at the pivot itself the jib is singular).
 pub const PIVOT_STOP: f64 = 0.1;
 
+/// How high the boom runs above the cart's plane, m: overhead, as a jib's boom
+/// is, so that it passes over obstacles under 1.94 m tall (centred on the floor
+/// plane) and the cart, riding under it, meets them. The height moves no mass
+/// about the vertical axis: the boom's inertia about the pivot is as in the plane.
+pub const BOOM_HEIGHT: f64 = 1.0;
+
+/// How far out the cart can go, m: its half-length short of the boom's end (the
+/// outer end stop).
+pub fn outer_stop(spec: &JibPhysicsSpec) -> f64 {
+    spec.boom_length - PIVOT_STOP
+}
+
 /// The links: the boom, then the cart.
 const BOOM: usize = 0;
 const CART: usize = 1;
@@ -51,7 +63,7 @@ impl Mechanism<2, 1> for Jib {
     fn links(&self, spec: &JibPhysicsSpec) -> Result<Vec<ColliderBuilder>, String> {
         Ok(vec![
             ColliderBuilder::cuboid(spec.boom_length / 2.0, 0.03, 0.03)
-                .translation(Vector::new(spec.boom_length / 2.0, 0.0, 0.0))
+                .translation(Vector::new(spec.boom_length / 2.0, 0.0, BOOM_HEIGHT))
                 .mass(spec.boom_mass),
             ColliderBuilder::cuboid(0.1, 0.08, 0.05).mass(spec.cart_mass),
         ])
@@ -92,27 +104,37 @@ impl Mechanism<2, 1> for Jib {
         [r[0], r[1]]
     }
 
-    /// The cart's end stop at the pivot: `r >= PIVOT_STOP`, along `grad r`.
+    /// The cart's end stops, at the pivot (`r >= PIVOT_STOP`) and at the boom's
+    /// outer end (`r <= outer_stop`), along `grad r` and against it.
     fn limits(
         &self,
-        _spec: &JibPhysicsSpec,
+        spec: &JibPhysicsSpec,
         r: &SVector<f64, 2>,
         h: f64,
         out: &mut [Stop<2>],
     ) -> usize {
         let (d, radius) = (r - self.pivot, self.joints(r)[0]);
-        let gap = radius - PIVOT_STOP;
-        if out.is_empty() || gap > 0.05 || !(radius > 0.0) {
+        if !(radius > 0.0) {
             return 0;
         }
-        out[0] = Stop {
-            row: d / radius,
-            // A gap may close within the step; a stop passed is pushed back at a
-            // fifth a step, as an obstacle's contact is.
-            rhs: if gap >= 0.0 { -gap / h } else { -0.2 * gap / h },
-            ..Stop::NONE
-        };
-        1
+        let mut n = 0;
+        for (gap, sign) in [
+            (radius - PIVOT_STOP, 1.0),
+            (outer_stop(spec) - radius, -1.0),
+        ] {
+            if gap > 0.05 || n >= out.len() {
+                continue;
+            }
+            out[n] = Stop {
+                row: d * (sign / radius),
+                // A gap may close within the step; a stop passed is pushed back at a
+                // fifth a step, as an obstacle's contact is.
+                rhs: if gap >= 0.0 { -gap / h } else { -0.2 * gap / h },
+                ..Stop::NONE
+            };
+            n += 1;
+        }
+        n
     }
 
     fn check(
@@ -127,9 +149,10 @@ impl Mechanism<2, 1> for Jib {
                 "the cart starts at r = {radius:.3} m, nearer the pivot than its end stop at {PIVOT_STOP} m"
             ));
         }
-        if at_start && radius >= spec.boom_length {
+        if at_start && radius > outer_stop(spec) {
             return Err(format!(
-                "the cart starts at r = {radius:.3} m, beyond the boom's length {} m",
+                "the cart starts at r = {radius:.3} m, beyond its end stop at {} m (the boom's length {} m less the cart's half-length)",
+                outer_stop(spec),
                 spec.boom_length
             ));
         }
@@ -173,6 +196,9 @@ impl Physical<2, 1> for Jib {
         initial: &KinematicPlant<Jib, 2, 1>,
     ) -> Result<Box<dyn SampledPlant<2, 1>>, String> {
         super::mechanism::physics_plant(self, spec, initial)
+    }
+    fn has_stops(_spec: &JibPhysicsSpec) -> bool {
+        true
     }
     fn obstacles(spec: &JibPhysicsSpec) -> &[super::Obstacle] {
         <Self as Mechanism<2, 1>>::obstacles(spec)

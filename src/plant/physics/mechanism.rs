@@ -488,6 +488,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                     &mut self.stop_points,
                 )
             };
+            let n_contacts = n_stops;
             let n_stops = n_stops
                 + self
                     .arch
@@ -544,6 +545,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                     report.skid[i] = 1.0;
                 }
             }
+            // The end stops' rows follow the obstacles' in the same solve.
+            report.stop_force = self.stop_impulse[n_contacts..n_stops].iter().sum::<f64>() / h;
             let next = r + v * h;
             for (i, body) in self.bodies.iter().enumerate() {
                 self.world.bodies[*body]

@@ -25,7 +25,7 @@ mod projection;
 mod scooter;
 mod serial;
 
-pub use jib::{JibPhysics, JibPhysicsSpec};
+pub use jib::{outer_stop, JibPhysics, JibPhysicsSpec, PIVOT_STOP};
 pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
 pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene, MAX_MOVERS};
 pub use payload::{Payload, PayloadSpec};

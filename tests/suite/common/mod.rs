@@ -40,7 +40,7 @@ direction = [0.0, 1.0, 0.0]
 pub const JIB_PUSHES_BALL: &str = r#"
 cobot = "jib"
 [plant]
-boom_length = 1.6
+boom_length = 5.0
 [path]
 kind = "line"
 point = [1.5, 0.0]

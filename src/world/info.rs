@@ -3,9 +3,7 @@
 //! the servos' limit, the grip against the largest force expected, and the
 //! fixtures, obstacles and payload.
 
-use super::schema::{
-    CobotKind, OperatorSpec, PathSpec, ShapeSpec, DEFAULT_CHASSIS_MASS, DEFAULT_GRAVITY, DEFAULT_MU,
-};
+use super::schema::{CobotKind, OperatorSpec, PathSpec, ShapeSpec, DEFAULT_MU};
 use super::{AnyScenario, World};
 use serde::Serialize;
 use std::fmt;
@@ -65,18 +63,9 @@ impl Facts {
         };
         let grip = physics
             .then(|| match spec.cobot {
-                CobotKind::Scooter => {
-                    let mu = spec
-                        .plant
-                        .wheels
-                        .as_ref()
-                        .map(|w| w.iter().map(|w| w.mu).fold(f64::INFINITY, f64::min))
-                        .unwrap_or(DEFAULT_MU);
-                    Some(
-                        mu * spec.plant.mass.unwrap_or(DEFAULT_CHASSIS_MASS)
-                            * spec.plant.gravity.unwrap_or(DEFAULT_GRAVITY),
-                    )
-                }
+                CobotKind::Scooter => Some(
+                    spec.plant.least_wheel_mu() * spec.plant.chassis_mass() * spec.plant.gravity(),
+                ),
                 CobotKind::Jib | CobotKind::Serial => Some(
                     spec.plant.cvt_mu.unwrap_or(DEFAULT_MU)
                         * spec

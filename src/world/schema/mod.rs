@@ -320,6 +320,16 @@ impl PlantSpec {
     pub fn boom_length(&self) -> f64 {
         self.boom_length.unwrap_or(DEFAULT_BOOM_LENGTH)
     }
+    /// Scooter: the least friction coefficient of its wheels.
+    pub fn least_wheel_mu(&self) -> f64 {
+        self.wheels
+            .as_ref()
+            .map(|w| w.iter().map(|w| w.mu).fold(f64::INFINITY, f64::min))
+            .unwrap_or(DEFAULT_MU)
+    }
+    pub fn gravity(&self) -> f64 {
+        self.gravity.unwrap_or(DEFAULT_GRAVITY)
+    }
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]

@@ -25,13 +25,14 @@ fn sweep(world: &str, set: &[(&str, &str)], vary: &str) -> Sweep {
 fn run(s: &Sweep, threads: usize) -> u64 {
     let mut out = std::io::BufWriter::new(std::io::sink());
     let mut rows = 0u64;
+    let identity = table::identity(s, None);
     s.run(
         Shard::ALL,
         threads,
         None,
         &mut |i, v, o| {
             rows += 1;
-            writeln!(out, "{}", table::row(i, v, &o).join(","))
+            writeln!(out, "{}", table::row(&identity, i, v, &o).join(","))
         },
         &|| {},
     )

@@ -178,8 +178,11 @@ fn run_cases(args: &SweepArgs, sweep: &Sweep) -> ExitCode {
         },
         None => None,
     };
-    let header: Vec<String> = table::columns(sweep)
+    // The terminal's table leaves out the identity the CSV's rows open with.
+    let identity = table::identity(sweep, args.shard);
+    let header: Vec<String> = table::columns(sweep, args.shard)
         .split(',')
+        .skip(identity.len())
         .map(str::to_string)
         .collect();
     let widths: Vec<usize> = header.iter().map(|h| h.len().max(11)).collect();
@@ -195,8 +198,7 @@ fn run_cases(args: &SweepArgs, sweep: &Sweep) -> ExitCode {
     let mut failures: BTreeMap<&'static str, Group> = BTreeMap::new();
     let result = (|| -> std::io::Result<()> {
         if let Some((_, w)) = csv.as_mut() {
-            writeln!(w, "{}", table::identity(sweep, args.shard))?;
-            writeln!(w, "{}", table::columns(sweep))?;
+            writeln!(w, "{}", table::columns(sweep, args.shard))?;
         }
         if !args.quiet {
             writeln!(stdout, "{}", line(&header))?;
@@ -217,12 +219,12 @@ fn run_cases(args: &SweepArgs, sweep: &Sweep) -> ExitCode {
             .threads
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
         let mut on_case = |i: u64, values: &[f64], o: Outcome| -> std::io::Result<()> {
-            let cells = table::row(i, values, &o);
+            let cells = table::row(&identity, i, values, &o);
             if let Some((_, w)) = csv.as_mut() {
                 writeln!(w, "{}", cells.join(","))?;
             }
             if !args.quiet {
-                bar.suspend(|| writeln!(stdout, "{}", line(&cells)))?;
+                bar.suspend(|| writeln!(stdout, "{}", line(&cells[identity.len()..])))?;
             }
             if let Some(r) = recording.as_mut() {
                 r.case(i, sweep, values, &o)

@@ -69,7 +69,7 @@ mod tests {
         assert!(Table::parse("f.csv", "").unwrap_err().contains("no header"));
         let t = Table::parse(
             "s.csv",
-            "# cobot sweep ab: 2 cases\ncase,a,status,x,failure\n0,1,ok,2,\n1,2,failed,,plant\n",
+            "sweep,cases,case,a,status,x,failure\nab,2,0,1,ok,2,\nab,2,1,2,failed,,plant\n",
         )
         .unwrap();
         assert_eq!(t.sweep, Some(vec!["a".to_string()]));

@@ -7,12 +7,12 @@ use std::path::Path;
 pub struct Table {
     pub header: Vec<String>,
     pub columns: Vec<Vec<f64>>,
-    /// A sweep's CSV (its first line `# cobot sweep ...`), with its varied keys.
+    /// A sweep's CSV (its header opens with `sweep,cases`), with its varied keys.
     pub sweep: Option<Vec<String>>,
 }
 
 /// Text columns of a sweep's CSV.
-pub(super) const TEXT_COLUMNS: [&str; 2] = ["status", "failure"];
+pub(super) const TEXT_COLUMNS: [&str; 4] = ["sweep", "shard", "status", "failure"];
 
 impl Table {
     /// Reads `path`; errors name the file and line.
@@ -24,10 +24,9 @@ impl Table {
 
     pub fn parse(name: &str, text: &str) -> Result<Table, String> {
         let mut lines = text.lines().enumerate();
-        let mut sweep = false;
         let header = loop {
             match lines.next() {
-                Some((_, l)) if l.starts_with('#') => sweep |= l.starts_with("# cobot sweep"),
+                Some((_, l)) if l.starts_with('#') => {}
                 Some((_, l)) if l.trim().is_empty() => {}
                 Some((_, l)) => {
                     break l
@@ -76,10 +75,13 @@ impl Table {
             return Err(format!("{name}: no rows"));
         }
         // A sweep's varied keys sit between `case` and `status`.
-        let sweep = sweep.then(|| {
-            let end = header.iter().position(|h| h == "status").unwrap_or(1);
-            header[1.min(end)..end].to_vec()
-        });
+        let sweep = header
+            .starts_with(&["sweep".into(), "cases".into()])
+            .then(|| {
+                let start = header.iter().position(|h| h == "case").map_or(0, |i| i + 1);
+                let end = header.iter().position(|h| h == "status").unwrap_or(start);
+                header[start.min(end)..end].to_vec()
+            });
         Ok(Table {
             header,
             columns,

@@ -1,12 +1,14 @@
-//! The sweep's CSV: one row per case, in case order, under a first line that
-//! identifies the sweep. A shard's file is the same with its share of the rows and
-//! the shard named in that line; [`merge`] puts shards back together into exactly
-//! the file one machine writes.
+//! The sweep's CSV: a header, then one row per case in case order. Every row
+//! opens with the sweep's identity, so that a file copied without its companions
+//! still says where it comes from: the sweep's fingerprint (`sweep`), its case
+//! count (`cases`) and, in a shard's file, the shard (`shard`, `K/N`). [`merge`]
+//! puts shards back together into exactly the file one machine writes.
 //!
 //! ```text
-//! # cobot sweep 3f2a...: 1200 cases          (# ... , shard 2/8 in a shard's file)
-//! case,model.rho,status,final_error,...
-//! 0,0.9,ok,1.2e-5,...
+//! sweep,cases,case,model.rho,status,final_error,...            (one machine)
+//! 3f2a9c1e00112233,1200,0,0.9,ok,1.2e-5,...
+//! sweep,cases,shard,case,model.rho,status,final_error,...      (shard 2 of 8)
+//! 3f2a9c1e00112233,1200,2/8,2,0.91,ok,1.1e-5,...
 //! ```
 
 use super::{Outcome, Status, Sweep};
@@ -149,22 +151,30 @@ pub const METRICS: &[Metric] = &[
     },
 ];
 
-/// The first line: the sweep's fingerprint and case count, and the shard.
-pub fn identity(sweep: &Sweep, shard: Option<super::Shard>) -> String {
-    let mut line = format!(
-        "# cobot sweep {:016x}: {} cases",
-        sweep.hash,
-        sweep.design.len()
-    );
+/// The cells that open every row: the sweep's fingerprint, its case count and,
+/// in a shard's file, the shard.
+pub fn identity(sweep: &Sweep, shard: Option<super::Shard>) -> Vec<String> {
+    let mut cells = vec![
+        format!("{:016x}", sweep.hash),
+        sweep.design.len().to_string(),
+    ];
     if let Some(s) = shard {
-        line.push_str(&format!(", shard {}/{}", s.index, s.count));
+        cells.push(format!("{}/{}", s.index, s.count));
     }
-    line
+    cells
 }
 
-/// The column line.
-pub fn columns(sweep: &Sweep) -> String {
-    std::iter::once("case")
+/// The header line.
+pub fn columns(sweep: &Sweep, shard: Option<super::Shard>) -> String {
+    let identity: &[&str] = if shard.is_some() {
+        &["sweep", "cases", "shard"]
+    } else {
+        &["sweep", "cases"]
+    };
+    identity
+        .iter()
+        .copied()
+        .chain(std::iter::once("case"))
         .chain(sweep.design.keys())
         .chain(METRICS.iter().map(|m| m.name))
         .collect::<Vec<_>>()
@@ -182,9 +192,12 @@ pub fn number(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// A case's whole row.
-pub fn row(index: u64, values: &[f64], o: &Outcome) -> Vec<String> {
-    std::iter::once(index.to_string())
+/// A case's whole row: the identity, the case, its values and its metrics.
+pub fn row(identity: &[String], index: u64, values: &[f64], o: &Outcome) -> Vec<String> {
+    identity
+        .iter()
+        .cloned()
+        .chain(std::iter::once(index.to_string()))
         .chain(values.iter().map(|v| number(*v)))
         .chain(metric_values(o))
         .collect()
@@ -200,39 +213,45 @@ impl std::fmt::Display for MergeError {
     }
 }
 
+/// A shard's file being read: where it is, its lines, the number of the line
+/// last read, and its first row (read ahead for the shard's identity).
 struct ShardFile {
     path: PathBuf,
     lines: std::io::Lines<std::io::BufReader<std::fs::File>>,
     line: u64,
+    first: Option<String>,
 }
 
+/// The identity a shard's row opens with.
+#[derive(PartialEq)]
 struct Identity {
     hash: String,
     cases: u64,
-    shard: Option<(u64, u64)>,
+    shard: (u64, u64),
 }
 
-fn parse_identity(line: &str) -> Option<Identity> {
-    let rest = line.strip_prefix("# cobot sweep ")?;
-    let (hash, rest) = rest.split_once(": ")?;
-    let (cases, shard) = match rest.split_once(", shard ") {
-        Some((c, s)) => {
-            let (k, n) = s.split_once('/')?;
-            (c, Some((k.parse().ok()?, n.parse().ok()?)))
-        }
-        None => (rest, None),
-    };
+/// The identity cells of a shard's row (`sweep,cases,shard,...`).
+fn parse_identity(row: &str) -> Option<Identity> {
+    let mut cells = row.splitn(4, ',');
+    let hash = cells.next()?.to_string();
+    let cases = cells.next()?.parse().ok()?;
+    let (k, n) = cells.next()?.split_once('/')?;
     Some(Identity {
-        hash: hash.to_string(),
-        cases: cases.strip_suffix(" cases")?.parse().ok()?,
-        shard,
+        hash,
+        cases,
+        shard: (k.parse().ok()?, n.parse().ok()?),
     })
 }
 
-/// Merges shard files into `out`, checking that they come from one sweep (same
-/// fingerprint, case count and columns), that every shard is there once, and that
-/// each holds exactly its cases in order. Streams: memory does not grow with the
-/// case count. `out` is written as `out.partial` and renamed when complete.
+/// The identity columns a shard's header opens with.
+const SHARD_HEADER: &str = "sweep,cases,shard,case,";
+
+/// Merges shard files into `out`, checking that they come from one sweep (the
+/// same fingerprint, case count, shard count and columns), that every shard
+/// holding cases is there once, and that each holds exactly its cases in order.
+/// Streams: memory does not grow with the case count. `out` is written as
+/// `out.partial` and renamed when complete; it is the file one machine writes
+/// (the rows without their `shard` cell).
 pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
     let err = |m: String| MergeError(m);
     if inputs.is_empty() {
@@ -248,50 +267,58 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
     }
     let mut first: Option<(Identity, String, PathBuf)> = None;
     let mut slots: Vec<Option<ShardFile>> = Vec::new();
+    let mut empty = Vec::new();
     for path in inputs {
-        let file = std::fs::File::open(path)
-            .map_err(|e| err(format!("{}: cannot read: {e}", path.display())))?;
+        let read = |e: std::io::Error| err(format!("{}: cannot read: {e}", path.display()));
+        let file = std::fs::File::open(path).map_err(read)?;
         let mut lines = std::io::BufReader::new(file).lines();
-        let mut next = |what: &str| -> Result<String, MergeError> {
-            match lines.next() {
-                Some(Ok(l)) => Ok(l),
-                Some(Err(e)) => Err(err(format!("{}: cannot read: {e}", path.display()))),
-                None => Err(err(format!(
-                    "{}: ends before its {what} line; is it a sweep CSV?",
+        let header = match lines.next() {
+            Some(l) => l.map_err(read)?,
+            None => {
+                return Err(err(format!(
+                    "{}: is empty; is it a sweep CSV?",
                     path.display()
-                ))),
+                )))
             }
         };
-        let id_line = next("first")?;
-        let id = parse_identity(&id_line).ok_or_else(|| {
+        if !header.starts_with(SHARD_HEADER) {
+            let what = if header.starts_with("sweep,cases,case,") {
+                "is a whole sweep, not a shard (it has no `shard` column)".to_string()
+            } else {
+                format!("`{header}` is not a shard's header (`{SHARD_HEADER}...`)")
+            };
+            return Err(err(format!("{}:1: {what}", path.display())));
+        }
+        // A shard of more shards than cases may hold none: it adds nothing.
+        let Some(row) = lines.next().transpose().map_err(read)? else {
+            empty.push(path.clone());
+            continue;
+        };
+        let id = parse_identity(&row).ok_or_else(|| {
             err(format!(
-                "{}:1: `{id_line}` is not a sweep's first line (`# cobot sweep HASH: N cases, shard K/N`)",
+                "{}:2: `{row}` does not open with a sweep's identity (`HASH,CASES,K/N,case`)",
                 path.display()
             ))
         })?;
-        let cols = next("column")?;
-        let Some((k, n)) = id.shard else {
-            return Err(err(format!(
-                "{}:1: is a whole sweep, not a shard (no `shard K/N`)",
-                path.display()
-            )));
-        };
+        let (k, n) = id.shard;
         match &first {
             None => {
+                if n == 0 || k >= n {
+                    return Err(err(format!(
+                        "{}:2: shard {k}/{n} is out of range",
+                        path.display()
+                    )));
+                }
                 slots = (0..n).map(|_| None).collect();
-                first = Some((id, cols, path.clone()));
             }
-            Some((f, fcols, fpath)) => {
+            Some((f, fheader, fpath)) => {
                 let differs = if f.hash != id.hash {
                     Some(format!("sweep {} against {}", id.hash, f.hash))
                 } else if f.cases != id.cases {
                     Some(format!("{} cases against {}", id.cases, f.cases))
-                } else if f.shard.map(|s| s.1) != Some(n) {
-                    Some(format!(
-                        "{n} shards against {}",
-                        f.shard.map(|s| s.1).unwrap_or(0)
-                    ))
-                } else if *fcols != cols {
+                } else if f.shard.1 != n {
+                    Some(format!("{n} shards against {}", f.shard.1))
+                } else if *fheader != header {
                     Some("other columns".to_string())
                 } else {
                     None
@@ -303,13 +330,13 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
                         fpath.display()
                     )));
                 }
+                if k >= n {
+                    return Err(err(format!(
+                        "{}:2: shard {k}/{n} is out of range",
+                        path.display()
+                    )));
+                }
             }
-        }
-        if k >= n {
-            return Err(err(format!(
-                "{}:1: shard {k}/{n} is out of range",
-                path.display()
-            )));
         }
         if let Some(other) = &slots[k as usize] {
             return Err(err(format!(
@@ -321,12 +348,26 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
         slots[k as usize] = Some(ShardFile {
             path: path.clone(),
             lines,
-            line: 2,
+            line: 1,
+            first: Some(row),
         });
+        if first.is_none() {
+            first = Some((id, header, path.clone()));
+        }
     }
-    let (id, cols, _) = first.expect("at least one input");
+    let Some((id, header, _)) = first else {
+        return Err(err(format!(
+            "no shard holds a case ({} empty)",
+            empty
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    };
     let n = slots.len() as u64;
-    let missing: Vec<String> = (0..n)
+    // Shard k holds cases k, k + n, ...: one past the case count holds none.
+    let missing: Vec<String> = (0..n.min(id.cases))
         .filter(|k| slots[*k as usize].is_none())
         .map(|k| format!("{k}/{n}"))
         .collect();
@@ -341,44 +382,65 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
             missing.join(", ")
         )));
     }
-    let mut shards: Vec<ShardFile> = slots.into_iter().map(|s| s.expect("checked")).collect();
+    let whole_header = header.replacen(",shard,", ",", 1);
+    let mut shards = slots;
     (|| -> Result<(), MergeError> {
         let (file, mut w) = PartialFile::create(out)
             .map_err(|e| err(format!("{}: cannot write: {e}", out.display())))?;
         let io = |e: std::io::Error| err(format!("{}: cannot write: {e}", out.display()));
-        writeln!(w, "# cobot sweep {}: {} cases", id.hash, id.cases).map_err(io)?;
-        writeln!(w, "{cols}").map_err(io)?;
+        let fail = |m: String| {
+            let _ = std::fs::remove_file(&file.partial);
+            err(m)
+        };
+        writeln!(w, "{whole_header}").map_err(io)?;
         for i in 0..id.cases {
-            let s = &mut shards[(i % n) as usize];
+            let k = i % n;
+            let s = shards[k as usize].as_mut().expect("checked above");
             s.line += 1;
-            let l = match s.lines.next() {
+            let l = match s.first.take().map(Ok).or_else(|| s.lines.next()) {
                 Some(Ok(l)) => l,
-                Some(Err(e)) => return Err(err(format!("{}: cannot read: {e}", s.path.display()))),
+                Some(Err(e)) => {
+                    return Err(fail(format!("{}: cannot read: {e}", s.path.display())))
+                }
                 None => {
-                    let _ = std::fs::remove_file(&file.partial);
-                    return Err(err(format!(
+                    return Err(fail(format!(
                         "{}:{}: ends before case {i}: the shard is incomplete",
                         s.path.display(),
                         s.line
-                    )));
+                    )))
                 }
             };
-            let case = l.split(',').next().unwrap_or("");
+            let mut cells = l.splitn(5, ',');
+            let (hash, cases, shard, case) =
+                (cells.next(), cells.next(), cells.next(), cells.next());
+            let want_shard = format!("{k}/{n}");
+            if hash != Some(id.hash.as_str())
+                || cases != Some(id.cases.to_string().as_str())
+                || shard != Some(want_shard.as_str())
+            {
+                return Err(fail(format!(
+                    "{}:{}: the row is not of sweep {}, {} cases, shard {want_shard}",
+                    s.path.display(),
+                    s.line,
+                    id.hash,
+                    id.cases
+                )));
+            }
+            let case = case.unwrap_or("");
             if case != i.to_string() {
-                let _ = std::fs::remove_file(&file.partial);
-                return Err(err(format!(
+                return Err(fail(format!(
                     "{}:{}: expected case {i}, found `{case}`: rows are missing, repeated or out of order",
                     s.path.display(),
                     s.line
                 )));
             }
-            writeln!(w, "{l}").map_err(io)?;
+            let rest = cells.next().map(|r| format!(",{r}")).unwrap_or_default();
+            writeln!(w, "{},{},{case}{rest}", id.hash, id.cases).map_err(io)?;
         }
-        for s in &mut shards {
-            if let Some(l) = s.lines.next() {
-                let _ = std::fs::remove_file(&file.partial);
+        for s in shards.iter_mut().flatten() {
+            if let Some(l) = s.first.take().map(Ok).or_else(|| s.lines.next()) {
                 let l = l.unwrap_or_default();
-                return Err(err(format!(
+                return Err(fail(format!(
                     "{}:{}: a row past the sweep's last case: `{l}`",
                     s.path.display(),
                     s.line + 1

@@ -33,7 +33,7 @@ fn a_sweep_gives_byte_identical_csv_twice_and_on_one_or_two_threads() {
         assert!(o.status.success(), "{}", text(&o));
         outs.push(std::fs::read(&path).unwrap());
     }
-    assert_eq!(String::from_utf8_lossy(&outs[0]).lines().count(), 2 + 6);
+    assert_eq!(String::from_utf8_lossy(&outs[0]).lines().count(), 1 + 6);
     assert!(
         outs[0] == outs[1] && outs[1] == outs[2],
         "sweep CSVs differ between runs or thread counts"
@@ -163,10 +163,17 @@ fn four_shards_run_as_separate_processes_merge_into_the_single_machine_csv() {
     assert!(o.status.success(), "{}", text(&o));
     let whole = std::fs::read_to_string(&whole).unwrap();
     let lines: Vec<&str> = whole.lines().collect();
-    assert_eq!(lines.len(), 2 + 12, "{whole}");
-    assert!(lines[0].starts_with("# cobot sweep ") && lines[0].ends_with(": 12 cases"));
-    for (i, l) in lines[2..].iter().enumerate() {
-        assert!(l.starts_with(&format!("{i},")), "row {i}: {l}");
+    assert_eq!(lines.len(), 1 + 12, "{whole}");
+    assert!(
+        lines[0].starts_with("sweep,cases,case,model.wheels.0.x,"),
+        "{}",
+        lines[0]
+    );
+    // Every row says which sweep it is of: its fingerprint and case count.
+    let hash = lines[1].split(',').next().unwrap();
+    assert_eq!(hash.len(), 16, "{}", lines[1]);
+    for (i, l) in lines[1..].iter().enumerate() {
+        assert!(l.starts_with(&format!("{hash},12,{i},")), "row {i}: {l}");
         assert!(l.contains(",ok,"), "row {i}: {l}");
     }
     // As a batch engine runs them: four processes at once, one shard each.
@@ -193,8 +200,13 @@ fn four_shards_run_as_separate_processes_merge_into_the_single_machine_csv() {
         .lines()
         .next()
         .unwrap()
-        .ends_with(": 12 cases, shard 1/4"));
-    assert_eq!(first.lines().count(), 2 + 3);
+        .starts_with("sweep,cases,shard,case,"));
+    assert!(first
+        .lines()
+        .skip(1)
+        .zip([1, 5, 9])
+        .all(|(l, i)| l.starts_with(&format!("{hash},12,1/4,{i},"))));
+    assert_eq!(first.lines().count(), 1 + 3);
     let merged = dir.join("merged.csv");
     // Shards in any order.
     let o = cobot(&[
@@ -238,7 +250,10 @@ fn shards_that_do_not_belong_together_are_refused_and_nothing_is_written() {
     assert!(o.status.success(), "{}", text(&o));
     // A shard with a row taken out.
     let s2 = std::fs::read_to_string(path("s2.csv")).unwrap();
-    let cut: Vec<&str> = s2.lines().filter(|l| !l.starts_with("5,")).collect();
+    let cut: Vec<&str> = s2
+        .lines()
+        .filter(|l| l.split(',').nth(3) != Some("5"))
+        .collect();
     std::fs::write(path("cut.csv"), cut.join("\n") + "\n").unwrap();
     let out = path("out.csv");
     let mut refused = 0;
@@ -281,7 +296,7 @@ fn every_case_replays_alone_with_the_same_numbers() {
     let o = sharded(&["--csv", csv.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let table = std::fs::read_to_string(&csv).unwrap();
-    let cols: Vec<&str> = table.lines().nth(1).unwrap().split(',').collect();
+    let cols: Vec<&str> = table.lines().next().unwrap().split(',').collect();
     let fe = cols.iter().position(|c| *c == "final_error").unwrap();
     let sets = sharded(&["--print-sets"]);
     assert!(sets.status.success(), "{}", text(&sets));
@@ -289,7 +304,7 @@ fn every_case_replays_alone_with_the_same_numbers() {
     assert_eq!(sets.lines().count(), 12);
     let mut compared = 0;
     for i in [0usize, 5, 11] {
-        let row: Vec<&str> = table.lines().nth(2 + i).unwrap().split(',').collect();
+        let row: Vec<&str> = table.lines().nth(1 + i).unwrap().split(',').collect();
         // The printed line, as a shell reads it.
         let line = sets.lines().nth(i).unwrap();
         let command = line.strip_prefix(&format!("case {i}: cobot ")).unwrap();
@@ -342,23 +357,24 @@ fn drawn_values_a_field_refuses_are_rejected_rows_grouped_at_the_end() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let table = std::fs::read_to_string(&csv).unwrap();
+    // Past the identity (sweep, cases) and the case.
     let rows: Vec<Vec<&str>> = table
         .lines()
-        .skip(2)
-        .map(|l| l.split(',').collect())
+        .skip(1)
+        .map(|l| l.split(',').skip(3).collect())
         .collect();
     assert_eq!(rows.len(), 40);
     let (mut ok, mut rejected) = (0, 0);
     for r in &rows {
-        let rho: f64 = r[1].parse().unwrap();
-        match (r[2], *r.last().unwrap()) {
+        let rho: f64 = r[0].parse().unwrap();
+        match (r[1], *r.last().unwrap()) {
             ("ok", "") => {
                 assert!(rho > 0.0, "{r:?}");
                 ok += 1;
             }
             ("rejected", "rejected") => {
                 assert!(rho <= 0.0, "{r:?}");
-                assert!(r[3..r.len() - 1].iter().all(|c| c.is_empty()), "{r:?}");
+                assert!(r[2..r.len() - 1].iter().all(|c| c.is_empty()), "{r:?}");
                 rejected += 1;
             }
             other => panic!("unexpected {other:?} in {r:?}"),
@@ -372,5 +388,89 @@ fn drawn_values_a_field_refuses_are_rejected_rows_grouped_at_the_end() {
             && err.contains("model.rho: must be positive")
             && err.contains("(value set by --vary model.rho)"),
         "{err}"
+    );
+}
+
+/// A sweep's CSV opens in a reader that knows nothing of cobot: Python's
+/// `csv.DictReader` with no options takes its first line as the header and
+/// every row as one case, the sweep's fingerprint on each.
+#[test]
+fn a_sweep_csv_reads_in_python_with_no_options() {
+    let csv = tmp("plain_sweep.csv");
+    let o = sharded(&["--csv", csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let script = "import csv, sys\n\
+        rows = list(csv.DictReader(open(sys.argv[1])))\n\
+        assert len(rows) == 12, len(rows)\n\
+        assert [int(r['case']) for r in rows] == list(range(12))\n\
+        assert len({r['sweep'] for r in rows}) == 1 and all(r['cases'] == '12' for r in rows)\n\
+        print(sum(float(r['final_error']) for r in rows if r['status'] == 'ok'))\n";
+    let o = std::process::Command::new("python3")
+        .args(["-c", script, csv.to_str().unwrap()])
+        .output()
+        .expect("python3, which the test command needs, is on this machine");
+    assert!(o.status.success(), "{}", text(&o));
+    let total: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
+    assert!(total.is_finite() && total > 0.0, "{total}");
+}
+
+/// More shards than cases: the shards past the last case hold none and merge
+/// adds nothing of them (given or not); a whole sweep is no shard.
+#[test]
+fn shards_past_the_last_case_hold_nothing_and_a_whole_sweep_is_no_shard() {
+    let dir = tmp("many_shards");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |n: &str| dir.join(n).display().to_string();
+    let few = |extra: &[&str]| {
+        let mut a = vec![
+            "sweep",
+            "jib_line",
+            "--set",
+            "sim.duration=0.2",
+            "--vary",
+            "model.rho=[0.9, 1.1]",
+            "--quiet",
+        ];
+        a.extend(extra);
+        let o = cobot(&a);
+        assert!(o.status.success(), "{}", text(&o));
+    };
+    few(&["--csv", &path("whole.csv")]);
+    for k in 0..4 {
+        few(&[
+            "--shard",
+            &format!("{k}/4"),
+            "--csv",
+            &path(&format!("s{k}.csv")),
+        ]);
+    }
+    assert_eq!(
+        std::fs::read_to_string(path("s3.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        1
+    );
+    for given in [
+        vec!["s0.csv", "s1.csv"],
+        vec!["s3.csv", "s1.csv", "s2.csv", "s0.csv"],
+    ] {
+        let out = path("merged.csv");
+        let mut a = vec!["merge".to_string(), out.clone()];
+        a.extend(given.iter().map(|g| path(g)));
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = cobot(&a);
+        assert!(o.status.success(), "{given:?}: {}", text(&o));
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            std::fs::read_to_string(path("whole.csv")).unwrap()
+        );
+    }
+    let o = cobot(&["merge", &path("again.csv"), &path("whole.csv")]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("whole.csv:1: is a whole sweep, not a shard"),
+        "{}",
+        text(&o)
     );
 }

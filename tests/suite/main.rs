@@ -20,6 +20,7 @@ mod recording;
 mod reliability;
 mod schema;
 mod serial;
+mod slurm;
 mod sweep_cli;
 mod transformations;
 mod turning;

@@ -54,8 +54,8 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
     person: Option<OperatorState>,
     wrench: SVector<f64, N>,
     /// The energy stored at the start, J, and the largest energy the run has
-    /// handled so far (the person's work, what the cobot stored): the scale of
-    /// its energy balance.
+    /// handled so far (the person's work, what was gained, the energy the cobot
+    /// and what it carries hold): the scale of its energy balance.
     stored_at_start: f64,
     energy_scale: f64,
     /// The plant's speed at the step `output` saw, task units/s.
@@ -368,7 +368,15 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         // accuracy by far, the run has diverged (a solve that made energy).
         let r = self.plant.report();
         let gained = r.stored_energy - self.stored_at_start;
-        self.energy_scale = self.energy_scale.max(r.human_work.abs()).max(gained.abs());
+        // The scale is the most energy in play: the person's work, what was gained,
+        // and what the cobot carries as it moves (a load that swings from the
+        // start, a cobot already rolling).
+        self.energy_scale = self
+            .energy_scale
+            .max(r.human_work.abs())
+            .max(gained.abs())
+            .max(r.kinetic_energy)
+            .max(r.stored_energy.abs());
         let margin = r.human_work - gained;
         if margin < -(DIVERGENCE_SHARE * self.energy_scale + DIVERGENCE_FLOOR) {
             return Err(RunError::EnergyDiverged {

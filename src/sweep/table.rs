@@ -266,8 +266,9 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
         }
     }
     let mut first: Option<(Identity, String, PathBuf)> = None;
-    let mut slots: Vec<Option<ShardFile>> = Vec::new();
-    let mut empty = Vec::new();
+    // Shards by index (the count is a file's word: no list of that length).
+    let mut slots: std::collections::BTreeMap<u64, ShardFile> = Default::default();
+    let mut empty: Vec<(PathBuf, String)> = Vec::new();
     for path in inputs {
         let read = |e: std::io::Error| err(format!("{}: cannot read: {e}", path.display()));
         let file = std::fs::File::open(path).map_err(read)?;
@@ -291,7 +292,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
         }
         // A shard of more shards than cases may hold none: it adds nothing.
         let Some(row) = lines.next().transpose().map_err(read)? else {
-            empty.push(path.clone());
+            empty.push((path.clone(), header));
             continue;
         };
         let id = parse_identity(&row).ok_or_else(|| {
@@ -309,7 +310,6 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
                         path.display()
                     )));
                 }
-                slots = (0..n).map(|_| None).collect();
             }
             Some((f, fheader, fpath)) => {
                 let differs = if f.hash != id.hash {
@@ -338,37 +338,49 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
                 }
             }
         }
-        if let Some(other) = &slots[k as usize] {
+        if let Some(other) = slots.get(&k) {
             return Err(err(format!(
                 "shard {k}/{n} is given twice ({} and {})",
                 other.path.display(),
                 path.display()
             )));
         }
-        slots[k as usize] = Some(ShardFile {
-            path: path.clone(),
-            lines,
-            line: 1,
-            first: Some(row),
-        });
+        slots.insert(
+            k,
+            ShardFile {
+                path: path.clone(),
+                lines,
+                line: 1,
+                first: Some(row),
+            },
+        );
         if first.is_none() {
             first = Some((id, header, path.clone()));
         }
     }
-    let Some((id, header, _)) = first else {
+    let Some((id, header, first_path)) = first else {
         return Err(err(format!(
             "no shard holds a case ({} empty)",
             empty
                 .iter()
-                .map(|p| p.display().to_string())
+                .map(|(p, _)| p.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ")
         )));
     };
-    let n = slots.len() as u64;
+    // A shard with no rows says only its columns: they must be the sweep's.
+    if let Some((p, _)) = empty.iter().find(|(_, h)| *h != header) {
+        return Err(err(format!(
+            "{}: comes from another sweep than {} (other columns); shards merge only with the same world, overrides and cases",
+            p.display(),
+            first_path.display()
+        )));
+    }
+    let n = id.shard.1;
     // Shard k holds cases k, k + n, ...: one past the case count holds none.
     let missing: Vec<String> = (0..n.min(id.cases))
-        .filter(|k| slots[*k as usize].is_none())
+        .filter(|k| !slots.contains_key(k))
+        .take(8)
         .map(|k| format!("{k}/{n}"))
         .collect();
     if !missing.is_empty() {
@@ -395,7 +407,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
         writeln!(w, "{whole_header}").map_err(io)?;
         for i in 0..id.cases {
             let k = i % n;
-            let s = shards[k as usize].as_mut().expect("checked above");
+            let s = shards.get_mut(&k).expect("checked above");
             s.line += 1;
             let l = match s.first.take().map(Ok).or_else(|| s.lines.next()) {
                 Some(Ok(l)) => l,
@@ -437,7 +449,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<(), MergeError> {
             let rest = cells.next().map(|r| format!(",{r}")).unwrap_or_default();
             writeln!(w, "{},{},{case}{rest}", id.hash, id.cases).map_err(io)?;
         }
-        for s in shards.iter_mut().flatten() {
+        for s in shards.values_mut() {
             if let Some(l) = s.first.take().map(Ok).or_else(|| s.lines.next()) {
                 let l = l.unwrap_or_default();
                 return Err(fail(format!(

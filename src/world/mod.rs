@@ -186,13 +186,18 @@ impl World {
         let spec: WorldFile = match serde_path_to_error::deserialize(doc.clone()) {
             Ok(s) => s,
             Err(e) => {
-                let (key, mut msg) =
+                let (mut key, mut msg) =
                     inside_person(&doc, path_to_key(e.path())).unwrap_or_else(|| {
                         (
                             path_to_key(e.path()),
                             e.inner().message().trim().to_string(),
                         )
                     });
+                // Any other tagged table (`[path]`, another operator): the one value
+                // of the type serde names inside it.
+                if let Some(inner) = wrong_value_in(&doc, &key, &msg) {
+                    key = inner;
+                }
                 // A name field given something else: the names it takes come from
                 // asking again with a name it does not know.
                 if msg.contains("variant") && !msg.starts_with("unknown variant") {
@@ -306,6 +311,66 @@ fn inside_person(doc: &toml::Value, key: String) -> Option<(String, String)> {
             .to_string(),
         e.inner().message().trim().to_string(),
     ))
+}
+
+/// Where under the table at `key` stands the one value that a serde type
+/// error (`invalid type: string "big", expected f64`) names: its key, where
+/// exactly one value there is of that type and text.
+fn wrong_value_in(doc: &toml::Value, key: &str, msg: &str) -> Option<String> {
+    let got = msg
+        .strip_prefix("invalid type: ")?
+        .split(", expected")
+        .next()?;
+    let mut table = doc;
+    for part in key.split('.').filter(|p| !p.is_empty()) {
+        table = match table {
+            toml::Value::Table(t) => t.get(part)?,
+            toml::Value::Array(a) => a.get(part.parse::<usize>().ok()?)?,
+            _ => return None,
+        };
+    }
+    let toml::Value::Table(fields) = table else {
+        return None;
+    };
+    let same = |v: &toml::Value| match v {
+        toml::Value::String(s) => got == format!("string {s:?}"),
+        toml::Value::Integer(i) => got == format!("integer `{i}`"),
+        toml::Value::Float(f) => {
+            got == format!("floating point `{f:?}`") || got == format!("floating point `{f}`")
+        }
+        toml::Value::Boolean(b) => got == format!("boolean `{b}`"),
+        toml::Value::Array(_) => got == "sequence",
+        toml::Value::Table(_) => got == "map",
+        toml::Value::Datetime(_) => false,
+    };
+    fn walk(
+        v: &toml::Value,
+        at: String,
+        same: &dyn Fn(&toml::Value) -> bool,
+        found: &mut Vec<String>,
+    ) {
+        if same(v) {
+            found.push(at.clone());
+        }
+        match v {
+            toml::Value::Table(t) => {
+                for (k, v) in t {
+                    walk(v, format!("{at}.{k}"), same, found);
+                }
+            }
+            toml::Value::Array(a) => {
+                for (i, v) in a.iter().enumerate() {
+                    walk(v, format!("{at}.{i}"), same, found);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut found = Vec::new();
+    for (k, v) in fields {
+        walk(v, format!("{key}.{k}"), &same, &mut found);
+    }
+    (found.len() == 1).then(|| found.remove(0))
 }
 
 fn field_in_message(msg: &str) -> Option<String> {

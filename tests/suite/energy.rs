@@ -89,10 +89,10 @@ fn the_arms_balance_their_energy_on_the_physics_plant() {
     assert_eq!(compared, 2);
 }
 
-/// An arm whose CVTs skid together used to gain energy and run on (arm4_paper
-/// with a light preload: 4485 J of work, a passivity margin of -1.05e5 J, exit
-/// 0). The balance is checked on every step: the run stops as diverged with the
-/// figure, keeps its CSV as partial, and a sweep counts the case as a failure.
+/// An arm whose CVTs skid together gains energy (arm4_paper with a light
+/// preload). The balance is checked on every step: the run stops as diverged
+/// with the figure, keeps its CSV as partial, and a sweep counts the case as a
+/// failure.
 #[test]
 fn a_run_that_breaks_its_energy_balance_stops_as_diverged() {
     use crate::common::cli::{cobot, text, tmp};
@@ -130,4 +130,29 @@ fn a_run_that_breaks_its_energy_balance_stops_as_diverged() {
     let failed: Vec<&str> = rows.lines().filter(|l| l.contains(",failed,")).collect();
     assert_eq!(failed.len(), 2, "{rows}");
     assert!(failed.iter().all(|l| l.ends_with(",diverged")), "{rows}");
+}
+
+/// The divergence threshold scales with the energy in play, not only with the
+/// person's work: a heavy load swinging from the start on a coarse step, whose
+/// integration error is far from a diverged solve, runs to its end.
+#[test]
+fn a_load_swinging_from_the_start_on_a_coarse_step_does_not_stop_as_diverged() {
+    use crate::common::cli::{cobot, text};
+    let o = cobot(&[
+        "run",
+        "jib_load",
+        "--set",
+        "payload.swing=[0.3, 0.0]",
+        "--set",
+        "sim.dt=0.002",
+        "--set",
+        "payload.mass=60",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        (s["simulated_time"].as_f64().unwrap() - 8.0).abs() < 1e-9,
+        "{s}"
+    );
 }

@@ -281,10 +281,11 @@ fn a_force_spike_on_a_scara_arm_turns_it_and_does_not_lift_it() {
         .expect("the spike moves the wrench");
     let d = spiked[k].plant.wrench - plain[k].plant.wrench;
     assert!((spiked[k].time - 2.0).abs() < 2e-3, "at {}", spiked[k].time);
-    assert_eq!(
-        [d[0], d[1], d[2], d[3]],
-        [3.0, -2.0, 0.0, 0.5],
-        "at {}",
+    // The spike added to the same wrench: exact but for the sum's rounding.
+    let spike = [3.0, -2.0, 0.0, 0.5];
+    assert!(
+        (0..4).all(|i| (d[i] - spike[i]).abs() <= 1e-12 * (1.0 + plain[k].plant.wrench[i].abs())),
+        "at {}: {d}",
         spiked[k].time
     );
 }

@@ -86,7 +86,11 @@ fn runs() -> &'static [Run] {
 fn line(r: &Run) -> String {
     let (rows, hash) = match &r.csv {
         Some(b) => (
-            (b.iter().filter(|&&c| c == b'\n').count() - 1).to_string(),
+            b.iter()
+                .filter(|&&c| c == b'\n')
+                .count()
+                .saturating_sub(1)
+                .to_string(),
             format!("{:016x}", fnv1a(b)),
         ),
         None => ("-".into(), "-".into()),
@@ -165,6 +169,10 @@ fn chatter(csv: &str) -> Option<(String, f64, f64, f64)> {
                 .collect()
         })
         .collect();
+    // A row of another width is reported apart (`broken`); chatter reads none.
+    if rows.iter().any(|r| r.len() != header.len()) {
+        return None;
+    }
     // A change of mode or fixture, a skid, a contact or a stop starting or ending.
     let marks: Vec<usize> = (0..header.len())
         .filter(|&j| {
@@ -260,12 +268,14 @@ fn broken(r: &Run) -> Vec<String> {
         return out;
     };
     let num = |k: &str| s[k].as_f64();
-    if let Some(residual) = num("energy_residual") {
-        if residual.is_nan() || residual.abs() > RESIDUAL_BOUND {
-            out.push(format!(
-                "energy residual {residual:e} beyond {RESIDUAL_BOUND:e}"
-            ));
-        }
+    // A residual is there wherever work was done (JSON writes a NaN as null).
+    let worked = num("energy_work").is_some_and(|w| w.abs() > 1e-12);
+    match num("energy_residual") {
+        Some(residual) if residual.abs() <= RESIDUAL_BOUND => {}
+        None if !worked => {}
+        residual => out.push(format!(
+            "energy residual {residual:?} beyond {RESIDUAL_BOUND:e}"
+        )),
     }
     if let Some(d) = num("energy_dissipated") {
         if d < 0.0 {

@@ -354,14 +354,17 @@ fn jib_matches_the_exact_reduced_model_with_the_cvt_held() {
 }
 
 /// The cart stops at the boom's outer end as at the pivot: `jib_line` on the
-/// physics plant is pushed out along its line past the 3 m boom (it reached
-/// r = 12.66 m with a stop at the pivot only). It comes onto the stop once,
-/// logs it, and is held there to the end, the stop carrying the push.
+/// physics plant is pushed out along its line far past its 3 m boom. It comes
+/// onto the stop once, logs it, and is held there to the end, the stop carrying
+/// the push.
 #[test]
 fn the_jib_cart_stops_at_the_boom_end_and_is_held_there() {
     let s = common::jib("jib_line", &[("sim.plant", "\"physics\"")]);
     let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
-    let outer = 3.0 - cobot::plant::physics::PIVOT_STOP;
+    let cobot::plant::PlantSetup::Physics { spec, .. } = &s.setup else {
+        unreachable!("jib_line with sim.plant = \"physics\"")
+    };
+    let outer = cobot::plant::physics::outer_stop(spec);
     let radius = |r: &cobot::sim::StepRow<2, 1>| r.config.norm();
     let furthest = sink.rows.iter().map(radius).fold(0.0, f64::max);
     assert!(

@@ -572,8 +572,8 @@ fn messages_name_key_value_and_rule_once() {
     assert_eq!(v["max_disagreement"].as_f64(), Some(0.0), "{v}");
 }
 
-/// Nonsense that used to be accepted, or refused under the wrong key: each is
-/// refused now with exit 2, the key it lies under and the line it is on.
+/// Nonsense in a world, each refused with exit 2, the key it lies under and the
+/// line it is on.
 #[test]
 fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
     let bundled = |name: &str| common::bundled(name).to_string();
@@ -643,6 +643,30 @@ fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
             "expected f64",
             Some("duration = \"x\""),
         ),
+        (
+            "path_type",
+            replace(
+                &bundled("fault_force_spike"),
+                "radius = 1.5",
+                "radius = \"big\"",
+            ),
+            vec![],
+            "path.radius",
+            "expected f64",
+            Some("radius = \"big\""),
+        ),
+        (
+            "goal_type",
+            replace(
+                &bundled("scooter_goal"),
+                "stiffness = 5.0",
+                "stiffness = \"twenty\"",
+            ),
+            vec![],
+            "operator.stiffness",
+            "expected f64",
+            Some("stiffness = \"twenty\""),
+        ),
     ] {
         let path = tmp(&format!("{name}.toml"));
         std::fs::write(&path, &world).unwrap();
@@ -660,5 +684,5 @@ fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
         }
         refused += 1;
     }
-    assert_eq!(refused, 7);
+    assert_eq!(refused, 9);
 }

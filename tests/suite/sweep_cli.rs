@@ -391,9 +391,9 @@ fn drawn_values_a_field_refuses_are_rejected_rows_grouped_at_the_end() {
     );
 }
 
-/// A sweep's CSV opens in a reader that knows nothing of cobot: Python's
-/// `csv.DictReader` with no options takes its first line as the header and
-/// every row as one case, the sweep's fingerprint on each.
+/// A sweep's CSV opens in readers that know nothing of cobot: Python's
+/// `csv.DictReader` and `pandas.read_csv` with no options take its first line
+/// as the header and every row as one case, the sweep's fingerprint on each.
 #[test]
 fn a_sweep_csv_reads_in_python_with_no_options() {
     let csv = tmp("plain_sweep.csv");
@@ -412,6 +412,53 @@ fn a_sweep_csv_reads_in_python_with_no_options() {
     assert!(o.status.success(), "{}", text(&o));
     let total: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
     assert!(total.is_finite() && total > 0.0, "{total}");
+    // And pandas, from a virtual environment of the test build's own (made and
+    // filled from the package registry where it is missing).
+    let env = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("pandas-env");
+    let python = env.join("bin/python");
+    if !python.exists() {
+        let o = std::process::Command::new("python3")
+            .args(["-m", "venv", env.to_str().unwrap()])
+            .output()
+            .expect("python3 -m venv");
+        assert!(
+            o.status.success(),
+            "a virtual environment for pandas: {}",
+            text(&o)
+        );
+    }
+    let has = |p: &std::path::Path| {
+        std::process::Command::new(p)
+            .args(["-c", "import pandas"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if !has(&python) {
+        let o = std::process::Command::new(&python)
+            .args(["-m", "pip", "install", "-q", "pandas"])
+            .output()
+            .expect("pip");
+        assert!(
+            o.status.success(),
+            "pandas could not be installed: {}",
+            text(&o)
+        );
+    }
+    let script = "import pandas, sys\n\
+        t = pandas.read_csv(sys.argv[1])\n\
+        assert list(t['case']) == list(range(12)), list(t.columns)\n\
+        assert t['sweep'].nunique() == 1 and (t['cases'] == 12).all()\n\
+        print(t.loc[t['status'] == 'ok', 'final_error'].sum())\n";
+    let o = std::process::Command::new(&python)
+        .args(["-c", script, csv.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let by_pandas: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
+    assert!(
+        (by_pandas - total).abs() <= 1e-12 * total,
+        "{by_pandas} against {total}"
+    );
 }
 
 /// More shards than cases: the shards past the last case hold none and merge

@@ -435,7 +435,7 @@ fn a_sweep_csv_reads_in_python_with_no_options() {
     };
     if !has(&python) {
         let o = std::process::Command::new(&python)
-            .args(["-m", "pip", "install", "-q", "pandas"])
+            .args(["-m", "pip", "install", "-q", "pandas==3.1.2"])
             .output()
             .expect("pip");
         assert!(

@@ -1,88 +1,7 @@
-//! Small f64 helpers shared by the kinematics and the controller.
+//! The unit null direction of a stack of constraint rows and its smallest
+//! singular value: closed forms for the shapes the cobots have, Jacobi otherwise.
 
-use nalgebra::{SMatrix, SVector, Vector2, Vector3};
-
-/// The 90 degree counter-clockwise rotation `W = [[0, -1], [1, 0]]` of the paper.
-#[inline]
-pub fn perp(v: &Vector2<f64>) -> Vector2<f64> {
-    Vector2::new(-v.y, v.x)
-}
-
-/// The planar cross product `a x b` (the z component).
-#[inline]
-pub fn cross2(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
-    a.x * b.y - a.y * b.x
-}
-
-/// The rotation about z of a body kept in the floor plane (its only rotation), in
-/// (-pi, pi].
-#[inline]
-pub fn yaw(q: &rapier3d_f64::math::Rotation) -> f64 {
-    (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-}
-
-/// `direction` with the sign that continues `heading`: a null vector's sign is
-/// arbitrary, the motion's is not.
-#[inline]
-pub fn continuing<const N: usize>(
-    direction: &SVector<f64, N>,
-    heading: &SVector<f64, N>,
-) -> SVector<f64, N> {
-    if direction.dot(heading) < 0.0 {
-        -direction
-    } else {
-        *direction
-    }
-}
-
-/// Wraps an angle to (-pi, pi].
-#[inline]
-pub fn wrap_pi(a: f64) -> f64 {
-    let two_pi = std::f64::consts::TAU;
-    // `%` is exact and returns `a` itself below the period: skip the slow fmod.
-    let mut w = if a.abs() < two_pi { a } else { a % two_pi };
-    if w > std::f64::consts::PI {
-        w -= two_pi;
-    } else if w <= -std::f64::consts::PI {
-        w += two_pi;
-    }
-    w
-}
-
-/// Wraps an angle difference to (-pi/2, pi/2]: a CVT's line of motion has period pi.
-#[inline]
-pub fn wrap_half_pi(a: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let mut w = if a.abs() < pi { a } else { a % pi };
-    if w > pi / 2.0 {
-        w -= pi;
-    } else if w <= -pi / 2.0 {
-        w += pi;
-    }
-    w
-}
-
-/// The determinant of a square matrix of size 1 to 4 (an arm's `F`), by
-/// cofactors, with no trait bounds on `N`; NaN for larger sizes.
-pub fn small_determinant<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
-    let d2 = |a: usize, b: usize, c: usize, d: usize| m[(a, c)] * m[(b, d)] - m[(a, d)] * m[(b, c)];
-    let d3 = |r: [usize; 3], c: [usize; 3]| {
-        m[(r[0], c[0])] * d2(r[1], r[2], c[1], c[2]) - m[(r[0], c[1])] * d2(r[1], r[2], c[0], c[2])
-            + m[(r[0], c[2])] * d2(r[1], r[2], c[0], c[1])
-    };
-    match N {
-        1 => m[(0, 0)],
-        2 => d2(0, 1, 0, 1),
-        3 => d3([0, 1, 2], [0, 1, 2]),
-        4 => {
-            let rows = [1, 2, 3];
-            m[(0, 0)] * d3(rows, [1, 2, 3]) - m[(0, 1)] * d3(rows, [0, 2, 3])
-                + m[(0, 2)] * d3(rows, [0, 1, 3])
-                - m[(0, 3)] * d3(rows, [0, 1, 2])
-        }
-        _ => f64::NAN,
-    }
-}
+use nalgebra::{SMatrix, SVector, Vector3};
 
 /// Result of [`null_vector`]: the unit null direction of a stack of constraint rows
 /// and the smallest singular value (zero when the rows agree exactly).
@@ -333,6 +252,7 @@ pub fn jacobi_null_vector<const C: usize, const N: usize>(a: &SMatrix<f64, C, N>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::tests::lcg;
     use nalgebra::{Matrix1x2, Matrix2x3, Matrix3};
 
     #[test]
@@ -364,14 +284,6 @@ mod tests {
         assert!((n.smallest_singular_value - min).abs() < 1e-13);
         let residual = (a * n.direction).norm();
         assert!((residual - min).abs() < 1e-13);
-    }
-
-    /// A small deterministic generator, so the cases are the same every run.
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
     /// The closed forms against Jacobi on rows that agree to `1e-16 .. 1e-3` of their
@@ -483,97 +395,5 @@ mod tests {
             (500..750).contains(&closed),
             "{closed} took the closed form"
         );
-    }
-
-    #[test]
-    fn small_determinants_match_nalgebra() {
-        let mut seed = 23;
-        for _ in 0..100 {
-            let a2 = SMatrix::<f64, 2, 2>::from_fn(|_, _| lcg(&mut seed));
-            let a3 = SMatrix::<f64, 3, 3>::from_fn(|_, _| lcg(&mut seed));
-            let a4 = SMatrix::<f64, 4, 4>::from_fn(|_, _| lcg(&mut seed));
-            assert!((small_determinant(&a2) - a2.determinant()).abs() < 1e-14);
-            assert!((small_determinant(&a3) - a3.determinant()).abs() < 1e-14);
-            assert!((small_determinant(&a4) - a4.determinant()).abs() < 1e-13);
-        }
-    }
-
-    #[test]
-    fn wraps() {
-        assert!((wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
-        assert!((wrap_half_pi(3.0) - (3.0 - std::f64::consts::PI)).abs() < 1e-12);
-    }
-}
-
-/// Pseudo-inverse of a symmetric positive semi-definite matrix by cyclic Jacobi
-/// eigen-decomposition; eigenvalues below `1e-12` of the largest count as zero.
-/// Allocation-free, any size.
-pub fn sym_pinv<const C: usize>(k: &SMatrix<f64, C, C>) -> SMatrix<f64, C, C> {
-    let mut a = *k;
-    let mut v = SMatrix::<f64, C, C>::identity();
-    for _sweep in 0..50 {
-        let mut off = 0.0;
-        for p in 0..C {
-            for q in (p + 1)..C {
-                off += a[(p, q)] * a[(p, q)];
-            }
-        }
-        if off <= 1e-30 * (a.norm_squared() + 1e-300) {
-            break;
-        }
-        for p in 0..C {
-            for q in (p + 1)..C {
-                if a[(p, q)] == 0.0 {
-                    continue;
-                }
-                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * a[(p, q)]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for r in 0..C {
-                    let (arp, arq) = (a[(r, p)], a[(r, q)]);
-                    a[(r, p)] = c * arp - s * arq;
-                    a[(r, q)] = s * arp + c * arq;
-                }
-                for r in 0..C {
-                    let (apr, aqr) = (a[(p, r)], a[(q, r)]);
-                    a[(p, r)] = c * apr - s * aqr;
-                    a[(q, r)] = s * apr + c * aqr;
-                }
-                for r in 0..C {
-                    let (vrp, vrq) = (v[(r, p)], v[(r, q)]);
-                    v[(r, p)] = c * vrp - s * vrq;
-                    v[(r, q)] = s * vrp + c * vrq;
-                }
-            }
-        }
-    }
-    let largest = (0..C).map(|i| a[(i, i)].abs()).fold(0.0, f64::max);
-    let mut out = SMatrix::<f64, C, C>::zeros();
-    for i in 0..C {
-        let e = a[(i, i)];
-        if e > 1e-12 * largest && e > 0.0 {
-            let col = v.column(i);
-            out += col * col.transpose() / e;
-        }
-    }
-    out
-}
-
-#[cfg(test)]
-mod pinv_tests {
-    use super::*;
-    use nalgebra::Matrix3;
-
-    #[test]
-    fn pinv_of_a_rank_two_matrix_satisfies_the_penrose_conditions() {
-        let b = SMatrix::<f64, 3, 2>::new(1.0, 0.5, -0.3, 2.0, 0.7, -1.1);
-        let k: Matrix3<f64> = b * b.transpose();
-        let p = sym_pinv(&k);
-        assert!((k * p * k - k).norm() < 1e-12);
-        assert!((p * k * p - p).norm() < 1e-12);
-        let full = Matrix3::new(4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0);
-        assert!((sym_pinv(&full) * full - Matrix3::identity()).norm() < 1e-12);
     }
 }

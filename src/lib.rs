@@ -17,6 +17,7 @@ pub mod faults;
 pub mod figures;
 pub mod math;
 pub mod operator;
+pub mod output;
 pub mod path;
 pub mod plant;
 pub mod record;

@@ -1,23 +1,19 @@
 //! The diagram and the simulator: wires operator, plant, sensors, controller and
 //! actuators, steps them, and hands every step to the recording sinks.
 
-mod background;
-mod columns;
-mod csv;
 mod kinematic_loop;
-mod metrics;
 mod sampled_loop;
 mod scenario;
 mod simulate;
-mod summary;
 
-pub use background::Background;
-pub use columns::{
+// The sinks a run writes to live in `crate::output`, beside the simulation.
+pub use crate::output::columns::{
     markdown_table as columns_table, Column, Columns, PayloadColumn, Presence, Repeat, COLUMNS,
 };
-pub use csv::{CsvSink, PartialFile};
+pub use crate::output::{
+    Background, CsvSink, EventCount, Metrics, MetricsConfig, PartialFile, Person, Summary,
+};
 pub use kinematic_loop::KinematicLoop;
-pub use metrics::{EventCount, Metrics, MetricsConfig, Person, Summary};
 pub use sampled_loop::{Machine, SampledLoop};
 pub use scenario::{AnyScenario, Scenario};
 pub use simulate::{simulate, System, Tracking};

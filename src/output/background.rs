@@ -5,7 +5,7 @@
 //! memory stays bounded whatever the run's length. The inner sink sees exactly
 //! the rows and events, in order, that it would see on the run's thread.
 
-use super::{Event, Sink, StepRow};
+use crate::sim::{Event, Sink, StepRow};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};

@@ -1,7 +1,7 @@
 //! Run metrics (docs/metrics.md), accumulated step by step without storing the run.
 
-use super::{Event, Sink, StepRow};
 use crate::control::Mode;
+use crate::sim::{Event, Sink, StepRow};
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug)]

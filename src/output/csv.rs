@@ -2,7 +2,8 @@
 //! name and renamed only when the run completes, so a failed or interrupted run
 //! never leaves a file that looks complete.
 
-use super::{Columns, Sink, StepRow};
+use super::columns::Columns;
+use crate::sim::{Sink, StepRow};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};

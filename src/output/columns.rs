@@ -4,7 +4,7 @@
 //! rows cannot disagree and the docs cannot fall behind (a test holds the table
 //! to this list).
 
-use super::StepRow;
+use crate::sim::StepRow;
 
 /// Which runs have a column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -391,7 +391,7 @@ mod tests {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/columns.md");
         let doc = std::fs::read_to_string(path).unwrap();
         let (start, end) = (
-            "<!-- columns: generated from cobot::sim::COLUMNS -->\n",
+            "<!-- columns: generated from cobot::output::columns::COLUMNS -->\n",
             "<!-- end of columns -->",
         );
         let a = doc.find(start).expect("the start marker") + start.len();

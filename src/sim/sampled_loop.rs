@@ -73,6 +73,12 @@ pub const DIVERGENCE_SHARE: f64 = 1e-3;
 pub const DIVERGENCE_FLOOR: f64 = 1e-6;
 
 impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
+    /// The person's work less the energy the cobot and what it carries or
+    /// pushes gained since the start (docs/theory.md section 12).
+    fn passivity_margin(&self, r: &crate::plant::PlantReport<N, C>) -> f64 {
+        r.human_work - (r.stored_energy - self.stored_at_start)
+    }
+
     pub fn new(
         controller: &'a mut dyn Controller<N, C>,
         path: &'a dyn Path<N>,
@@ -349,7 +355,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             penetration: self.controller.penetration(&truth.config),
             hand,
             energy_in: report.human_work,
-            passivity_margin: report.human_work - (report.stored_energy - self.stored_at_start),
+            passivity_margin: self.passivity_margin(&report),
         })
     }
 
@@ -368,6 +374,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         // accuracy by far, the run has diverged (a solve that made energy).
         let r = self.plant.report();
         let gained = r.stored_energy - self.stored_at_start;
+        let margin = self.passivity_margin(r);
         // The scale is the most energy in play: the person's work, what was gained,
         // and what the cobot carries as it moves (a load that swings from the
         // start, a cobot already rolling).
@@ -377,7 +384,6 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             .max(gained.abs())
             .max(r.kinetic_energy)
             .max(r.stored_energy.abs());
-        let margin = r.human_work - gained;
         if margin < -(DIVERGENCE_SHARE * self.energy_scale + DIVERGENCE_FLOOR) {
             return Err(RunError::EnergyDiverged {
                 time: t + dt,

@@ -175,7 +175,7 @@ impl Facts {
                 format!(
                     "the cart from r = {} m (the pivot) to r = {} m (the boom's end)",
                     crate::plant::physics::PIVOT_STOP,
-                    spec.plant.boom_length() - crate::plant::physics::PIVOT_STOP
+                    crate::plant::physics::outer_stop(spec.plant.boom_length())
                 )
             }),
             faults: spec.faults.len(),

@@ -59,7 +59,7 @@ pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<Scooter
     let p = &spec.plant;
     let mass = p.chassis_mass();
     let thickness = p.thickness.unwrap_or(DEFAULT_THICKNESS);
-    let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
+    let gravity = p.gravity();
     let mut ok = c.mass("plant.mass", mass)
         & c.positive("plant.thickness", thickness)
         & c.positive("plant.gravity", gravity);
@@ -118,7 +118,7 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
     let servo = servo_spec(c, spec);
     let substeps = substeps(c, spec);
     let payload = payload(c, spec, CobotKind::Jib, cart_mass);
-    let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
+    let gravity = p.gravity();
     ok &= c.positive("plant.gravity", gravity);
     if p.mass.is_some() || p.thickness.is_some() || p.handle.is_some() {
         c.err("plant.mass", "mass, thickness and handle describe Scooter's chassis; the jib has boom_mass, boom_length and cart_mass".into());
@@ -162,7 +162,7 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
         };
         links.push(link);
     }
-    let gravity = p.gravity.unwrap_or(DEFAULT_GRAVITY);
+    let gravity = p.gravity();
     ok &= c.positive("plant.gravity", gravity);
     for (key, given) in [
         ("plant.mass", p.mass.is_some()),

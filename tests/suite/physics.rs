@@ -364,7 +364,7 @@ fn the_jib_cart_stops_at_the_boom_end_and_is_held_there() {
     let cobot::plant::PlantSetup::Physics { spec, .. } = &s.setup else {
         unreachable!("jib_line with sim.plant = \"physics\"")
     };
-    let outer = cobot::plant::physics::outer_stop(spec);
+    let outer = cobot::plant::physics::outer_stop(spec.boom_length);
     let radius = |r: &cobot::sim::StepRow<2, 1>| r.config.norm();
     let furthest = sink.rows.iter().map(radius).fold(0.0, f64::max);
     assert!(

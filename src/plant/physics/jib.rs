@@ -47,10 +47,10 @@ pub const PIVOT_STOP: f64 = 0.1;
 /// about the vertical axis: the boom's inertia about the pivot is as in the plane.
 pub const BOOM_HEIGHT: f64 = 1.0;
 
-/// How far out the cart can go, m: its half-length short of the boom's end (the
-/// outer end stop).
-pub fn outer_stop(spec: &JibPhysicsSpec) -> f64 {
-    spec.boom_length - PIVOT_STOP
+/// How far out the cart can go on a boom of `boom_length`, m: its half-length
+/// short of the boom's end (the outer end stop).
+pub fn outer_stop(boom_length: f64) -> f64 {
+    boom_length - PIVOT_STOP
 }
 
 /// The links: the boom, then the cart.
@@ -120,7 +120,7 @@ impl Mechanism<2, 1> for Jib {
         let mut n = 0;
         for (gap, sign) in [
             (radius - PIVOT_STOP, 1.0),
-            (outer_stop(spec) - radius, -1.0),
+            (outer_stop(spec.boom_length) - radius, -1.0),
         ] {
             if gap > 0.05 || n >= out.len() {
                 continue;
@@ -149,10 +149,10 @@ impl Mechanism<2, 1> for Jib {
                 "the cart starts at r = {radius:.3} m, nearer the pivot than its end stop at {PIVOT_STOP} m"
             ));
         }
-        if at_start && radius > outer_stop(spec) {
+        if at_start && radius > outer_stop(spec.boom_length) {
             return Err(format!(
                 "the cart starts at r = {radius:.3} m, beyond its end stop at {} m (the boom's length {} m less the cart's half-length)",
-                outer_stop(spec),
+                outer_stop(spec.boom_length),
                 spec.boom_length
             ));
         }

@@ -3,7 +3,10 @@
 //! the virtual-fixture set (free mode, walls, guides) are two implementations;
 //! the loop, the supervisor and the recordings do not know which one runs.
 
-use super::{ControlError, FollowerState, LawOutput, PathFollower, Sensors, SteeringCommand};
+use super::{
+    steer_along, ControlError, Direction, FollowerState, LawOutput, PathFollower, Sensors,
+    SteeringCommand,
+};
 use crate::cobot::{Architecture, Forward};
 use crate::path::PathPoint;
 use std::fmt;
@@ -181,6 +184,19 @@ pub trait Controller<const N: usize, const C: usize> {
     fn penetration(&self, _config: &nalgebra::SVector<f64, N>) -> f64 {
         0.0
     }
+    /// The direction of motion its last update chose, `T_c` and `T_c'`, where it
+    /// chose one (what a user's fixture could start from).
+    fn direction(&self) -> Option<Direction<N>> {
+        None
+    }
+    /// The steering that realises a direction chosen outside the controller (a
+    /// user's fixture), through the controller's model: [`steer_along`].
+    fn steer_along(
+        &self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        direction: &Direction<N>,
+    ) -> SteeringCommand<C>;
 }
 
 /// The path follower of one planned path with its state.
@@ -260,6 +276,28 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> Controller<N, C>
 
     fn mode(&self) -> Mode {
         Mode::Path
+    }
+
+    fn direction(&self) -> Option<Direction<N>> {
+        self.last.map(|(law, _)| Direction {
+            tangent: self.state.tc,
+            curvature: law.kn,
+        })
+    }
+
+    fn steer_along(
+        &self,
+        sensors: &Sensors<N, C>,
+        fwd: &Forward<N>,
+        direction: &Direction<N>,
+    ) -> SteeringCommand<C> {
+        steer_along(
+            &self.follower.model,
+            self.follower.heading_gain,
+            sensors,
+            fwd,
+            direction,
+        )
     }
 
     fn reference(&self) -> Option<Reference<N>> {

@@ -1,7 +1,7 @@
 //! The path-following controller of docs/theory.md section 6 (paper section III):
 //! feedback linearisation with dynamic extension on the reference pathlength.
 
-use super::{ControlError, Gains, Sensors, SteeringCommand};
+use super::{ControlError, Direction, Gains, Sensors, SteeringCommand};
 use crate::cobot::{Architecture, Forward, Kinematics};
 use crate::math::wrap_half_pi;
 use crate::path::{Path, PathPoint};
@@ -227,22 +227,17 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         state: &FollowerState<N>,
         s_dot: f64,
     ) -> (SteeringCommand<C>, bool) {
-        let jacobians = self.model.coupling_jacobians(&sensors.config);
-        let rates = self.model.steering_rates_with(
-            &jacobians,
-            &sensors.config,
+        steer_with(
+            &self.model,
+            self.heading_gain,
+            sensors,
             &law.tangent,
-            &law.kn,
-            &sensors.steering,
-        );
-        let angle = self
-            .model
-            .steering_for_with(&jacobians, &state.tc, &sensors.steering);
-        let mut rate = rates.per_length * s_dot;
-        for i in 0..C {
-            rate[i] += self.heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
-        }
-        (SteeringCommand { rate, angle }, rates.singular)
+            &Direction {
+                tangent: state.tc,
+                curvature: law.kn,
+            },
+            s_dot,
+        )
     }
 
     /// The passive hold's steering: no curvature, only the heading loop bringing
@@ -284,6 +279,51 @@ pub const REST_SPEED: f64 = 1e-5;
 pub fn runs_against<const N: usize>(t: &SVector<f64, N>, velocity: &SVector<f64, N>) -> bool {
     let along = t.dot(velocity);
     along < -1e-9 * (1.0 + velocity.norm()) && along < 0.0
+}
+
+/// The steering that realises `direction` from the sensed state: the feed-forward
+/// rates of the curvature transformation for `direction.curvature` at the sensed
+/// direction of motion `t` and speed `s_dot`, plus the heading loop toward the
+/// angles the tangent transformation gives for `direction.tangent`. The second
+/// value tells whether a CVT is at its steering singularity.
+#[inline]
+pub fn steer_with<A: Architecture<N, C>, const N: usize, const C: usize>(
+    model: &A,
+    heading_gain: f64,
+    sensors: &Sensors<N, C>,
+    t: &SVector<f64, N>,
+    direction: &Direction<N>,
+    s_dot: f64,
+) -> (SteeringCommand<C>, bool) {
+    let jacobians = model.coupling_jacobians(&sensors.config);
+    let rates = model.steering_rates_with(
+        &jacobians,
+        &sensors.config,
+        t,
+        &direction.curvature,
+        &sensors.steering,
+    );
+    let angle = model.steering_for_with(&jacobians, &direction.tangent, &sensors.steering);
+    let mut rate = rates.per_length * s_dot;
+    for i in 0..C {
+        rate[i] += heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
+    }
+    (SteeringCommand { rate, angle }, rates.singular)
+}
+
+/// [`steer_with`] for a direction chosen outside the controller (a user's
+/// fixture): the sensed direction of motion is signed to continue
+/// `direction.tangent`, and the speed is the sensed velocity along it.
+pub fn steer_along<A: Architecture<N, C>, const N: usize, const C: usize>(
+    model: &A,
+    heading_gain: f64,
+    sensors: &Sensors<N, C>,
+    fwd: &Forward<N>,
+    direction: &Direction<N>,
+) -> SteeringCommand<C> {
+    let t = continuing(&fwd.direction, &direction.tangent);
+    let s_dot = t.dot(&sensors.velocity);
+    steer_with(model, heading_gain, sensors, &t, direction, s_dot).0
 }
 
 /// The heading loop alone: every CVT toward its angle for the direction `t`,

@@ -11,7 +11,10 @@ pub mod supervisor;
 pub use controller::{
     ControlEvent, ControlEvents, ControlOutput, Controller, Mode, PathControl, Reference, Why,
 };
-pub use follower::{align_to, continuing, runs_against, FollowerState, LawOutput, PathFollower};
+pub use follower::{
+    align_to, continuing, runs_against, steer_along, steer_with, FollowerState, LawOutput,
+    PathFollower,
+};
 pub use gains::Gains;
 pub use supervisor::{Reason, Supervisor, Verdict};
 
@@ -30,6 +33,18 @@ pub struct Sensors<const N: usize, const C: usize> {
     pub steering: SVector<f64, C>,
     /// Generalised handle force in task coordinates (force, and torque for Scooter).
     pub force: SVector<f64, N>,
+}
+
+/// A direction of motion in task space and its rate per unit pathlength: what a
+/// fixture chooses (a fixture is a choice of direction), which the tangent and
+/// curvature transformations of docs/theory.md sections 3 and 4 turn into
+/// steering angles and rates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Direction<const N: usize> {
+    /// The direction `T` (unit).
+    pub tangent: SVector<f64, N>,
+    /// Its rate along the path, `T' = dT/ds` (the curvature vector `kN`).
+    pub curvature: SVector<f64, N>,
 }
 
 /// What the controller sends to the steering servos.

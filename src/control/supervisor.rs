@@ -208,6 +208,18 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
         out
     }
 
+    /// [`Supervisor::limit`] as if `previous` had been the last command sent: a
+    /// command that replaces one already limited this step (a user's) is limited
+    /// from the same rate.
+    pub fn limit_from(
+        &mut self,
+        previous: &SVector<f64, C>,
+        wanted: &SteeringCommand<C>,
+    ) -> SteeringCommand<C> {
+        self.last_rate = *previous;
+        self.limit(wanted)
+    }
+
     /// Records a command sent without the supervisor's say (a skipped update keeps it).
     pub fn last_rate(&self) -> SVector<f64, C> {
         self.last_rate

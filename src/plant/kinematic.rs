@@ -99,6 +99,8 @@ pub struct IdealPlant<A, const N: usize, const C: usize> {
     pub plant: KinematicPlant<A, N, C>,
     pub operator: crate::operator::SpeedOperator,
     time: f64,
+    /// The speed a user's person holds over the next step, in place of the profile's.
+    held_speed: Option<f64>,
     servo_fault: [Option<crate::actuators::ServoFault>; C],
     report: super::PlantReport<N, C>,
 }
@@ -113,6 +115,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> IdealPlant<A, N, C> 
             plant,
             operator,
             time: 0.0,
+            held_speed: None,
             servo_fault: [None; C],
             report,
         }
@@ -124,7 +127,12 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> IdealPlant<A, N, C> 
         steering: &SVector<f64, C>,
         t: f64,
     ) -> SVector<f64, N> {
-        self.plant.allowed_direction(config, steering) * self.operator.speed(t)
+        self.plant.allowed_direction(config, steering) * self.speed(t)
+    }
+
+    /// The person's speed at `t`: held by a user's command, else the profile's.
+    fn speed(&self, t: f64) -> f64 {
+        self.held_speed.unwrap_or_else(|| self.operator.speed(t))
     }
 }
 
@@ -176,7 +184,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
             let v = self.velocity(r, &(phi0 + rates * tau), t0 + tau);
             (v, v.norm())
         };
-        let v1 = self.plant.direction * self.operator.speed(t0);
+        let v1 = self.plant.direction * self.speed(t0);
         let (k1, s1) = (v1, v1.norm());
         let (k2, s2) = f(dt / 2.0, &(r0 + k1 * (dt / 2.0)));
         let (k3, s3) = f(dt / 2.0, &(r0 + k2 * (dt / 2.0)));
@@ -200,6 +208,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
         if let Some(f) = self.servo_fault.get_mut(i) {
             *f = fault;
         }
+    }
+
+    fn set_speed(&mut self, speed: Option<f64>) -> bool {
+        self.held_speed = speed;
+        true
     }
 
     /// The ideal plant has no inertia: the person moves it at the profile's speed.

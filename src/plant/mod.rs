@@ -41,7 +41,17 @@ pub trait SampledPlant<const N: usize, const C: usize> {
     /// The mass matrix in task coordinates at the current state (the inertia the
     /// person would feel with every CVT free).
     fn task_inertia(&self) -> nalgebra::SMatrix<f64, N, N>;
+    /// For the next step, the person's speed along the allowed direction in place
+    /// of their profile's (`None`: the profile's). Returns whether the plant is
+    /// moved by a speed at all: the ideal plant is; a plant under force is not,
+    /// and ignores it.
+    fn set_speed(&mut self, _speed: Option<f64>) -> bool {
+        false
+    }
 }
+
+/// A plant a simulation owns (and may move to another thread).
+pub type BoxedPlant<const N: usize, const C: usize> = Box<dyn SampledPlant<N, C> + Send>;
 
 /// What a plant reports besides the sensors.
 #[derive(Clone, Copy, Debug)]
@@ -141,7 +151,7 @@ pub trait Physical<const N: usize, const C: usize>: Architecture<N, C> {
         &self,
         spec: &Self::Spec,
         initial: &KinematicPlant<Self, N, C>,
-    ) -> Result<Box<dyn SampledPlant<N, C>>, String>;
+    ) -> Result<BoxedPlant<N, C>, String>;
     /// Whether the mechanism has end stops or joint limits (rows that may hold it).
     fn has_stops(_spec: &Self::Spec) -> bool {
         false
@@ -176,10 +186,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> PlantSetup<A, N, C> {
     }
 
     /// A fresh plant at `initial`, stepped at the control rate.
-    pub fn make(
-        &self,
-        initial: &KinematicPlant<A, N, C>,
-    ) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+    pub fn make(&self, initial: &KinematicPlant<A, N, C>) -> Result<BoxedPlant<N, C>, String> {
         match self {
             PlantSetup::Kinematic { operator } => {
                 Ok(Box::new(IdealPlant::new(initial.clone(), operator.clone())))

@@ -3,9 +3,9 @@
 //! continuous-time controller), so the closed loop is the paper's `y'' = v`
 //! up to the integrator's error.
 
-use super::{Event, RunError, Sink, StepRow, System, Tracking};
+use super::{Command, CommandError, Event, RunError, Sensed, Sink, StepRow, System, Tracking};
 use crate::cobot::{Architecture, Forward, Kinematics};
-use crate::control::{FollowerState, PathFollower, Sensors};
+use crate::control::{Direction, FollowerState, PathFollower, Sensors};
 use crate::operator::SpeedOperator;
 use crate::plant::KinematicPlant;
 use nalgebra::SVector;
@@ -40,22 +40,32 @@ impl<const N: usize, const C: usize> X<N, C> {
 struct Eval<const N: usize, const C: usize> {
     dx: X<N, C>,
     speed: f64,
-    reference: SVector<f64, N>,
+    reference: crate::path::PathPoint<N>,
     error: SVector<f64, N>,
+    /// What the sensors read, its forward transformation, and the law's `kN`.
+    sensors: Sensors<N, C>,
+    fwd: Forward<N>,
+    kn: SVector<f64, N>,
     alignment: f64,
     singular_cvt: bool,
 }
 
 /// The paper's loop as a [`System`]: the ideal plant, the calibrated sensors and
 /// the path follower, one continuous state.
-pub struct KinematicLoop<'a, A, const N: usize, const C: usize> {
-    pub follower: &'a PathFollower<A, N, C>,
-    pub calibration: &'a crate::sensors::SensorSpec<C>,
+pub struct KinematicLoop<A, const N: usize, const C: usize> {
+    pub follower: PathFollower<A, N, C>,
+    pub calibration: crate::sensors::SensorSpec<C>,
     pub plant: KinematicPlant<A, N, C>,
-    pub operator: &'a SpeedOperator,
+    pub operator: SpeedOperator,
     pub state: FollowerState<N>,
-    /// The first RK4 stage, evaluated by `output`, reused by `advance`.
+    /// The first RK4 stage, evaluated by `output`, reused by `advance`; and the
+    /// same kept for what the step observed.
     k1: Option<Eval<N, C>>,
+    observed: Option<Eval<N, C>>,
+    /// A user's command, held over every RK4 stage of the coming step: steering
+    /// rates, and the person's speed.
+    held_rates: Option<SVector<f64, C>>,
+    held_speed: Option<f64>,
     was_singular: bool,
     /// The controller's model is the plant's cobot and the sensors read the angles
     /// unchanged, so the controller's forward transformation of a reading is the
@@ -64,12 +74,12 @@ pub struct KinematicLoop<'a, A, const N: usize, const C: usize> {
     shared_forward: bool,
 }
 
-impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a, A, N, C> {
+impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, C> {
     pub fn new(
-        follower: &'a PathFollower<A, N, C>,
-        calibration: &'a crate::sensors::SensorSpec<C>,
+        follower: PathFollower<A, N, C>,
+        calibration: crate::sensors::SensorSpec<C>,
         mut plant: KinematicPlant<A, N, C>,
-        operator: &'a SpeedOperator,
+        operator: SpeedOperator,
         state: FollowerState<N>,
     ) -> Self {
         plant.settle(); // the remembered forward is the state's, whoever built the plant
@@ -83,6 +93,9 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
             operator,
             state,
             k1: None,
+            observed: None,
+            held_rates: None,
+            held_speed: None,
             was_singular: false,
             shared_forward,
         }
@@ -98,6 +111,12 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
     pub fn without_shared_forward(mut self) -> Self {
         self.shared_forward = false;
         self
+    }
+
+    /// The person's speed at `t`: held by a user's command, else the profile's.
+    #[inline]
+    fn speed(&self, t: f64) -> f64 {
+        self.held_speed.unwrap_or_else(|| self.operator.speed(t))
     }
 
     fn x(&self) -> X<N, C> {
@@ -123,11 +142,11 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
         let truth = Sensors {
             time: t,
             config: x.r,
-            velocity: self.plant.signed(plant_fwd.direction) * self.operator.speed(t),
+            velocity: self.plant.signed(plant_fwd.direction) * self.speed(t),
             steering: x.phi,
             force: SVector::zeros(),
         };
-        let sensors = crate::sensors::SensorModel::calibrate(self.calibration, &truth);
+        let sensors = crate::sensors::SensorModel::calibrate(&self.calibration, &truth);
         let fwd = if self.shared_forward {
             plant_fwd
         } else {
@@ -155,7 +174,7 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
         let (dsp, spp, dtc) = st.rate_per_length(&law);
         let dx = X {
             r: sensors.velocity,
-            phi: cmd.rate,
+            phi: self.held_rates.unwrap_or(cmd.rate),
             s: s_dot.abs(),
             sp: dsp * s_dot,
             dsp: spp * s_dot,
@@ -163,9 +182,12 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
         };
         Ok(Eval {
             dx,
-            speed: self.operator.speed(t),
-            reference: law.reference.point,
+            speed: self.speed(t),
+            reference: law.reference,
             error: law.error,
+            sensors,
+            fwd,
+            kn: law.kn,
             alignment: law.alignment,
             singular_cvt,
         })
@@ -179,7 +201,7 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
             sp: self.state.sp,
             dsp: self.state.dsp,
             config: self.plant.config,
-            reference: e.reference,
+            reference: e.reference.point,
             error: e.error,
             distance: tracking.distance,
             planar_distance: tracking.planar_distance,
@@ -203,7 +225,7 @@ impl<'a, A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<'a
 }
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
-    for KinematicLoop<'_, A, N, C>
+    for KinematicLoop<A, N, C>
 {
     fn config(&self) -> SVector<f64, N> {
         self.plant.config
@@ -235,7 +257,69 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         }
         self.was_singular = k1.singular_cvt;
         self.k1 = Some(k1);
+        self.observed = Some(k1);
         Ok(self.row(k, t, &k1, tracking))
+    }
+
+    fn command(
+        &mut self,
+        cmd: &Command<N, C>,
+        row: &mut StepRow<N, C>,
+    ) -> Result<(), CommandError> {
+        if cmd.force.is_some() {
+            return Err(CommandError::WrongPlant {
+                field: "force",
+                why: "the ideal plant moves at the person's speed, whatever the force: give speed",
+            });
+        }
+        let Some(k1) = self.observed else {
+            return Err(CommandError::NoReading);
+        };
+        let rates = match (cmd.steering_rates, &cmd.direction) {
+            (Some(rate), _) => Some(rate),
+            (None, Some(d)) => Some(
+                crate::control::steer_along(
+                    &self.follower.model,
+                    self.follower.heading_gain,
+                    &k1.sensors,
+                    &k1.fwd,
+                    d,
+                )
+                .rate,
+            ),
+            (None, None) => None,
+        };
+        if let Some(speed) = cmd.speed {
+            // The first stage saw the profile's speed: evaluated again under this one.
+            self.held_speed = Some(speed);
+            self.k1 = None;
+            row.speed = speed;
+        }
+        if let Some(rate) = rates {
+            self.held_rates = Some(rate);
+            if let Some(k1) = &mut self.k1 {
+                k1.dx.phi = rate;
+            }
+            row.steering_rate = rate;
+            row.plant.steering_rate = rate;
+        }
+        Ok(())
+    }
+
+    fn sensed(&self) -> Sensed<N, C> {
+        Sensed {
+            sensors: self.observed.map(|e| e.sensors),
+            reference: self.observed.map(|e| crate::control::Reference {
+                sp: self.state.sp,
+                dsp: self.state.dsp,
+                point: e.reference,
+            }),
+            direction: self.observed.map(|e| Direction {
+                tangent: self.state.tc,
+                curvature: e.kn,
+            }),
+            mode: crate::control::Mode::Path,
+        }
     }
 
     fn advance(&mut self, t: f64, dt: f64, sink: &mut dyn Sink<N, C>) -> Result<(), RunError> {
@@ -271,6 +355,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         self.state.sp = n.sp;
         self.state.dsp = n.dsp;
         self.state.tc = n.tc.normalize();
+        self.held_rates = None;
+        self.held_speed = None;
         let (sensors, fwd) = self.sense(t + dt, &self.x(), Some(&self.plant.forward));
         if self.follower.observe(&sensors, &fwd, &mut self.state) {
             sink.event(&Event::Reversal {

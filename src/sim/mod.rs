@@ -4,7 +4,8 @@
 mod kinematic_loop;
 mod sampled_loop;
 mod scenario;
-mod simulate;
+mod stepper;
+mod system;
 
 // The sinks a run writes to live in `crate::output`, beside the simulation.
 pub use crate::output::columns::{
@@ -16,7 +17,10 @@ pub use crate::output::{
 pub use kinematic_loop::KinematicLoop;
 pub use sampled_loop::{Machine, SampledLoop};
 pub use scenario::{AnyScenario, Scenario};
-pub use simulate::{simulate, System, Tracking};
+pub use stepper::{
+    simulate, Command, CommandError, Observation, Sensed, Simulation, Status, StepError,
+};
+pub use system::{System, Tracking};
 
 use nalgebra::SVector;
 use serde::Serialize;

@@ -5,7 +5,8 @@
 //! runs one control period under them. Faults are applied where they happen:
 //! servos, sensors, the human's force, the clock.
 
-use super::{Event, RunError, Sink, StepRow, System, Tracking};
+use super::{Command, CommandError, Event, RunError, Sensed, Sink, StepRow, System, Tracking};
+use crate::cobot::Forward;
 use crate::control::{
     ControlEvent, ControlEvents, ControlOutput, Controller, Mode, SteeringCommand, Supervisor,
     Verdict,
@@ -13,37 +14,48 @@ use crate::control::{
 use crate::faults::{FaultKind, FaultSchedule};
 use crate::operator::{ForceOperator, OperatorState};
 use crate::path::Path;
-use crate::plant::SampledPlant;
+use crate::plant::BoxedPlant;
 use crate::rng::SplitMix;
 use crate::sensors::SensorModel;
 use nalgebra::SVector;
+use std::sync::Arc;
 
 /// Everything between the plant and the controller's law.
-pub struct Machine<'a, const N: usize, const C: usize> {
+pub struct Machine<const N: usize, const C: usize> {
     pub sensors: SensorModel<N, C>,
     /// Standard deviation of the human's force wavering, N.
     pub operator_noise: f64,
-    pub faults: &'a FaultSchedule,
+    pub faults: FaultSchedule,
     pub supervisor: Supervisor<N, C>,
 }
 
 /// The diagram of Fig. 7 as a [`System`]: operator, plant, sensors, supervisor,
 /// controller, actuators.
-pub struct SampledLoop<'a, const N: usize, const C: usize> {
-    controller: &'a mut dyn Controller<N, C>,
+pub struct SampledLoop<const N: usize, const C: usize> {
+    controller: Box<dyn Controller<N, C> + Send>,
     /// The planned path the rows measure against (free mode's reference).
-    path: &'a dyn Path<N>,
-    plant: &'a mut dyn SampledPlant<N, C>,
+    path: Arc<dyn Path<N>>,
+    plant: BoxedPlant<N, C>,
     /// The human's force; `None` on the ideal plant, which the person moves at the
     /// speed of its own profile.
-    operator: Option<&'a ForceOperator<N>>,
-    machine: Machine<'a, N, C>,
+    operator: Option<ForceOperator<N>>,
+    machine: Machine<N, C>,
     travelled: f64,
     skidding: [bool; C],
     touching: f64,
     on_stop: bool,
     wavering: SplitMix,
     fault_on: Vec<bool>,
+    /// Which servos a fault holds this step (they take no command of a user's).
+    servo_faulted: [bool; C],
+    /// What the sensors read at the last update and the model's forward
+    /// transformation of it (`None` before the first).
+    reading: Option<(crate::control::Sensors<N, C>, Forward<N>)>,
+    /// The supervisor's last sent rate before this step's command: a user's
+    /// command is limited from it as the controller's was.
+    previous_rate: SVector<f64, C>,
+    /// The plant takes a speed, not a force (the ideal plant).
+    takes_speed: bool,
     /// What `output` decided for the step: the limited command, whether the law
     /// ran, and the force spike to add.
     command: SteeringCommand<C>,
@@ -58,8 +70,11 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
     /// and what it carries hold): the scale of its energy balance.
     stored_at_start: f64,
     energy_scale: f64,
-    /// The plant's speed at the step `output` saw, task units/s.
+    /// The plant's speed at the step `output` saw, task units/s, and its velocity.
     moving: f64,
+    velocity: SVector<f64, N>,
+    /// The task coordinate of the body's heading, where it has one.
+    heading: Option<usize>,
     /// The control period, s.
     dt: f64,
 }
@@ -72,7 +87,7 @@ pub struct SampledLoop<'a, const N: usize, const C: usize> {
 pub const DIVERGENCE_SHARE: f64 = 1e-3;
 pub const DIVERGENCE_FLOOR: f64 = 1e-6;
 
-impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
+impl<const N: usize, const C: usize> SampledLoop<N, C> {
     /// The person's work less the energy the cobot and what it carries or
     /// pushes gained since the start (docs/theory.md section 12).
     fn passivity_margin(&self, r: &crate::plant::PlantReport<N, C>) -> f64 {
@@ -80,17 +95,18 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
     }
 
     pub fn new(
-        controller: &'a mut dyn Controller<N, C>,
-        path: &'a dyn Path<N>,
-        plant: &'a mut dyn SampledPlant<N, C>,
-        operator: Option<&'a ForceOperator<N>>,
-        machine: Machine<'a, N, C>,
+        controller: Box<dyn Controller<N, C> + Send>,
+        path: Arc<dyn Path<N>>,
+        mut plant: BoxedPlant<N, C>,
+        operator: Option<ForceOperator<N>>,
+        machine: Machine<N, C>,
         dt: f64,
     ) -> Self {
+        let takes_speed = plant.set_speed(None);
         let wavering = SplitMix::stream(machine.sensors.seed(), 2);
         let fault_on = vec![false; machine.faults.faults.len()];
         let steering = plant.sensors(0.0).steering;
-        let person = operator.map(|op| op.start(&plant.view(0.0), dt));
+        let person = operator.as_ref().map(|op| op.start(&plant.view(0.0), dt));
         let stored_at_start = plant.report().stored_energy;
         SampledLoop {
             controller,
@@ -104,6 +120,10 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
             on_stop: false,
             wavering,
             fault_on,
+            servo_faulted: [false; C],
+            reading: None,
+            previous_rate: SVector::zeros(),
+            takes_speed,
             command: SteeringCommand::hold(&steering),
             ran: false,
             spike: [0.0; 3],
@@ -112,7 +132,19 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
             stored_at_start,
             energy_scale: 0.0,
             moving: 0.0,
+            velocity: SVector::zeros(),
+            heading: None,
             dt,
+        }
+    }
+
+    /// A force spike is `(fx, fy, tz)`: its torque goes to the heading, where the
+    /// task has one (a SCARA arm's third coordinate is its height, not a turn).
+    fn add_spike(&self, wrench: &mut SVector<f64, N>, heading: Option<usize>) {
+        wrench[0] += self.spike[0];
+        wrench[1] += self.spike[1];
+        if let Some(h) = heading {
+            wrench[h] += self.spike[2];
         }
     }
 
@@ -125,6 +157,7 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
         for i in 0..C {
             self.plant.set_servo_fault(i, None);
         }
+        self.servo_faulted = [false; C];
         for (j, f) in self.machine.faults.faults.iter().enumerate() {
             let on = f.active(t);
             if on != self.fault_on[j] {
@@ -140,7 +173,12 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
                 continue;
             }
             match f.kind {
-                FaultKind::Servo { cvt, fault } => self.plant.set_servo_fault(cvt, Some(fault)),
+                FaultKind::Servo { cvt, fault } => {
+                    self.plant.set_servo_fault(cvt, Some(fault));
+                    if let Some(f) = self.servo_faulted.get_mut(cvt) {
+                        *f = true;
+                    }
+                }
                 FaultKind::Sensor(s) => self.machine.sensors.fault = Some(s),
                 FaultKind::ForceSpike(v) => self.spike = v,
                 FaultKind::SkipUpdate => skip = true,
@@ -160,10 +198,11 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
         let sensors = self.machine.sensors.read(truth);
         // One forward transformation per step, for the supervisor and the controller.
         let fwd = self.controller.forward(&sensors);
+        self.reading = Some((sensors, fwd));
         // Holding: frozen when the readings cannot be trusted, else steering the CVTs
         // into agreement about the current direction (no curvature).
         let held = SteeringCommand::hold(&truth.steering);
-        let hold = |machine: &Machine<'_, N, C>, controller: &dyn Controller<N, C>| match machine
+        let hold = |machine: &Machine<N, C>, controller: &dyn Controller<N, C>| match machine
             .supervisor
             .reason()
         {
@@ -180,9 +219,9 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
                     time: t,
                     reason: reason.to_string(),
                 })?;
-                Ok((hold(&self.machine, self.controller), None))
+                Ok((hold(&self.machine, self.controller.as_ref()), None))
             }
-            Verdict::Holding => Ok((hold(&self.machine, self.controller), None)),
+            Verdict::Holding => Ok((hold(&self.machine, self.controller.as_ref()), None)),
             v @ (Verdict::Follow | Verdict::Resume) => {
                 if v == Verdict::Resume {
                     self.controller.reacquire(&sensors, &fwd);
@@ -214,7 +253,7 @@ impl<'a, const N: usize, const C: usize> SampledLoop<'a, N, C> {
     }
 }
 
-impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
+impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
     fn config(&self) -> SVector<f64, N> {
         self.plant.sensors(0.0).config
     }
@@ -251,6 +290,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         } else {
             self.decide(t, &truth, sink, dt)?
         };
+        self.previous_rate = self.machine.supervisor.last_rate();
         let cmd = self.machine.supervisor.limit(&wanted);
         if !cmd.rate.iter().all(|r| r.is_finite()) {
             return Err(RunError::NonFinite {
@@ -300,6 +340,8 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         // pathlength the coming period adds (the plant does not move before then).
         let view = self.plant.view(t);
         self.moving = view.velocity.norm();
+        self.velocity = view.velocity;
+        self.heading = view.frame.heading;
         // While holding (or skipping) the law did not run: report the plant's own
         // alignment with the path, which stays finite whatever the sensors say.
         let (speed, alignment) = match &output {
@@ -310,7 +352,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
             ),
         };
         // The person's force for the coming period, decided on the state now.
-        let mut wrench = match (self.operator, self.person.as_mut()) {
+        let mut wrench = match (&self.operator, self.person.as_mut()) {
             (Some(op), Some(state)) => op.wrench(state, &view, dt),
             _ => SVector::zeros(),
         };
@@ -319,13 +361,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
                 *v += self.machine.operator_noise * self.wavering.normal();
             }
         }
-        // A spike is `(fx, fy, tz)`: its torque goes to the heading, where the task
-        // has one (a SCARA arm's third coordinate is its height, not a turn).
-        wrench[0] += self.spike[0];
-        wrench[1] += self.spike[1];
-        if let Some(h) = view.frame.heading {
-            wrench[h] += self.spike[2];
-        }
+        self.add_spike(&mut wrench, view.frame.heading);
         self.wrench = wrench;
         let mut hand = self.person.as_ref().map(|p| p.hand).unwrap_or_default();
         hand.force = [wrench[0], wrench[1]];
@@ -359,17 +395,89 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<'_, N, C> {
         })
     }
 
+    fn command(
+        &mut self,
+        cmd: &Command<N, C>,
+        row: &mut StepRow<N, C>,
+    ) -> Result<(), CommandError> {
+        // Everything is checked before anything changes: a refused command leaves
+        // the step as the world's own controller and person made it.
+        let steers = cmd.steering_rates.is_some() || cmd.direction.is_some();
+        if steers {
+            if let Some(cvt) = (0..C).find(|&i| self.servo_faulted[i]) {
+                return Err(CommandError::ServoFaulted { cvt });
+            }
+        }
+        if cmd.force.is_some() && self.takes_speed {
+            return Err(CommandError::WrongPlant {
+                field: "force",
+                why: "the ideal plant moves at the person's speed, whatever the force: give speed",
+            });
+        }
+        if cmd.speed.is_some() && !self.takes_speed {
+            return Err(CommandError::WrongPlant {
+                field: "speed",
+                why: "the physics plant moves under the person's force: give force",
+            });
+        }
+        let wanted = match (cmd.steering_rates, &cmd.direction) {
+            (Some(rate), _) => Some(rate),
+            (None, Some(d)) => match &self.reading {
+                Some((sensors, fwd)) => Some(self.controller.steer_along(sensors, fwd, d).rate),
+                None => return Err(CommandError::NoReading),
+            },
+            (None, None) => None,
+        };
+        if let Some(rate) = wanted {
+            // The servos take it within the same limits as the controller's command.
+            let sent = self.machine.supervisor.limit_from(
+                &self.previous_rate,
+                &SteeringCommand {
+                    rate,
+                    angle: self.command.angle,
+                },
+            );
+            self.command = sent;
+            row.steering_rate = sent.rate;
+        }
+        if let Some(force) = cmd.force {
+            let mut wrench = force;
+            self.add_spike(&mut wrench, self.heading);
+            self.wrench = wrench;
+            row.hand.force = [wrench[0], wrench[1]];
+            row.hand.power = wrench.dot(&self.velocity);
+        }
+        if let Some(speed) = cmd.speed {
+            self.plant.set_speed(Some(speed));
+            row.speed = speed;
+        }
+        Ok(())
+    }
+
+    fn sensed(&self) -> Sensed<N, C> {
+        Sensed {
+            sensors: self.reading.map(|(s, _)| s),
+            reference: self.controller.reference(),
+            direction: self.controller.direction(),
+            mode: if self.machine.supervisor.holding() {
+                Mode::Hold
+            } else {
+                self.controller.mode()
+            },
+        }
+    }
+
     fn advance(&mut self, t: f64, dt: f64, _sink: &mut dyn Sink<N, C>) -> Result<(), RunError> {
         if self.ran {
             self.controller.advance(dt);
         }
         self.travelled += self.moving * dt;
-        self.plant
-            .step(&self.wrench, &self.command.rate, dt)
-            .map_err(|message| RunError::Plant {
-                time: t + dt,
-                message,
-            })?;
+        let stepped = self.plant.step(&self.wrench, &self.command.rate, dt);
+        self.plant.set_speed(None);
+        stepped.map_err(|message| RunError::Plant {
+            time: t + dt,
+            message,
+        })?;
         // A passive cobot gives back no more than the person put in: past the step's
         // accuracy by far, the run has diverged (a solve that made energy).
         let r = self.plant.report();

@@ -4,16 +4,17 @@
 //! [`System`](super::System) and hands that to [`simulate`](super::simulate).
 
 use super::{
-    simulate, KinematicLoop, Machine, Metrics, MetricsConfig, RunError, SampledLoop, SimSettings,
-    Sink, Summary,
+    KinematicLoop, Machine, Metrics, MetricsConfig, RunError, SampledLoop, SimSettings, Simulation,
+    Sink, Summary, System,
 };
 use crate::cobot::{Jib, Scooter, SerialArm, Unicycle};
 use crate::control::fixtures::FixtureSet;
 use crate::control::{Controller, FollowerState, PathControl, PathFollower, Supervisor};
 use crate::faults::FaultSchedule;
-use crate::plant::{KinematicPlant, Physical, PlantSetup, SampledPlant};
+use crate::plant::{KinematicPlant, Physical, PlantSetup};
 use crate::sensors::{SensorModel, SensorSpec};
 use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 /// Everything one run needs, for one architecture.
 #[derive(Clone, Debug)]
@@ -117,39 +118,52 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
     }
 
     /// A fresh plant of the true cobot at the initial state.
-    pub fn make_plant(&self) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+    pub fn make_plant(&self) -> Result<crate::plant::BoxedPlant<N, C>, String> {
         self.setup.make(&self.plant)
     }
 
-    /// Runs the scenario on its plant with `settings`.
+    /// Runs the scenario on its plant with `settings`, under the world's own
+    /// controller and person: a [`Simulation`] stepped to the end.
     pub fn run(
         &self,
         settings: &SimSettings,
         sink: &mut dyn Sink<N, C>,
         stop: Option<&AtomicBool>,
     ) -> Result<(), RunError> {
-        let path = &*self.follower.path;
+        Simulation::with_settings(Arc::new(self.clone()), *settings).run(sink, stop)
+    }
+
+    /// The scenario's blocks wired into the diagram that runs it (with `seed` in
+    /// place of the world's `sim.seed`), and the pathlength hint of its closest
+    /// point on the planned path.
+    pub fn system(
+        &self,
+        seed: Option<u64>,
+    ) -> Result<(Box<dyn System<N, C> + Send>, Option<f64>), RunError> {
+        let mut sensors = self.sensors.clone();
+        if let Some(seed) = seed {
+            sensors.seed = seed;
+        }
         if let (true, PlantSetup::Kinematic { operator }) = (self.continuous(), &self.setup) {
             // A copy, as the sampled loop's controller is: a model that keeps state
             // between calls (an arm's last joint solution) starts every run alike.
-            let follower = self.follower.clone();
-            let mut system = KinematicLoop::new(
-                &follower,
-                &self.sensors,
+            let system = KinematicLoop::new(
+                self.follower.clone(),
+                sensors,
                 self.plant.clone(),
-                operator,
+                operator.clone(),
                 self.state,
             );
-            return simulate(&mut system, path, Some(self.state.sp), settings, sink, stop);
+            return Ok((Box::new(system), Some(self.state.sp)));
         }
-        let mut plant = self.make_plant().map_err(RunError::Setup)?;
+        let plant = self.make_plant().map_err(RunError::Setup)?;
         let machine = Machine {
-            sensors: SensorModel::new(self.sensors.clone()),
+            sensors: SensorModel::new(sensors),
             operator_noise: self.operator_noise,
-            faults: &self.faults,
+            faults: self.faults.clone(),
             supervisor: self.supervisor.clone(),
         };
-        let mut controller: Box<dyn Controller<N, C>> = match &self.fixtures {
+        let controller: Box<dyn Controller<N, C> + Send> = match &self.fixtures {
             Some(f) => {
                 let mut f = f.clone();
                 f.free.inherit_inertia(&plant.task_inertia());
@@ -158,16 +172,15 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
             None => Box::new(PathControl::new(self.follower.clone(), self.state)),
         };
         let hint = controller.reference().map(|r| r.sp);
-        let operator = self.setup.force_operator();
-        let mut system = SampledLoop::new(
-            controller.as_mut(),
-            path,
-            plant.as_mut(),
-            operator,
+        let system = SampledLoop::new(
+            controller,
+            self.follower.path.clone(),
+            plant,
+            self.setup.force_operator().cloned(),
             machine,
-            settings.dt,
+            self.settings.dt,
         );
-        simulate(&mut system, path, hint, settings, sink, stop)
+        Ok((Box::new(system), hint))
     }
 
     /// The planned path as points 1 cm apart over the stretch a run starts on (from

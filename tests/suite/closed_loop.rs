@@ -362,8 +362,13 @@ fn sharing_the_forward_transformation_changes_no_bit() {
         let PlantSetup::Kinematic { operator } = &s.setup else {
             panic!("a kinematic world")
         };
-        let system =
-            KinematicLoop::new(&s.follower, &s.sensors, s.plant.clone(), operator, s.state);
+        let system = KinematicLoop::new(
+            s.follower.clone(),
+            s.sensors.clone(),
+            s.plant.clone(),
+            operator.clone(),
+            s.state,
+        );
         let shares = system.shares_forward();
         let mut system = if shared {
             system
@@ -421,8 +426,13 @@ fn sharing_the_forward_transformation_changes_no_bit() {
         let PlantSetup::Kinematic { operator } = &s.setup else {
             unreachable!()
         };
-        let system =
-            KinematicLoop::new(&s.follower, &s.sensors, s.plant.clone(), operator, s.state);
+        let system = KinematicLoop::new(
+            s.follower.clone(),
+            s.sensors.clone(),
+            s.plant.clone(),
+            operator.clone(),
+            s.state,
+        );
         assert!(!system.shares_forward(), "{set:?}");
     }
 }

@@ -8,7 +8,7 @@ use super::mechanism::{LinkMass, Mechanism, MechanismPlant, Settings};
 use super::{Contact, PayloadSpec, Stop};
 use crate::actuators::ServoSpec;
 use crate::cobot::{Jib, JointSpace};
-use crate::plant::{KinematicPlant, Physical, SampledPlant};
+use crate::plant::{KinematicPlant, Physical};
 use nalgebra::{SMatrix, SVector, Vector3};
 use rapier3d_f64::prelude::*;
 
@@ -194,7 +194,7 @@ impl Physical<2, 1> for Jib {
         &self,
         spec: &JibPhysicsSpec,
         initial: &KinematicPlant<Jib, 2, 1>,
-    ) -> Result<Box<dyn SampledPlant<2, 1>>, String> {
+    ) -> Result<crate::plant::BoxedPlant<2, 1>, String> {
         super::mechanism::physics_plant(self, spec, initial)
     }
     fn has_stops(_spec: &JibPhysicsSpec) -> bool {

@@ -70,7 +70,7 @@ pub trait Mechanism<const N: usize, const C: usize>:
     Architecture<N, C> + Clone + Sized + 'static
 {
     /// The physical description (masses, friction, servos, obstacles, payload).
-    type Spec: Clone;
+    type Spec: Clone + Send;
     /// The links' colliders (shape and mass), in order.
     fn links(&self, spec: &Self::Spec) -> Result<Vec<ColliderBuilder>, String>;
     /// Link `i`'s pose `(x, y, angle)` at the task configuration `r`.
@@ -638,7 +638,7 @@ pub fn physics_plant<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, cons
     arch: &A,
     spec: &A::Spec,
     initial: &KinematicPlant<A, N, C>,
-) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+) -> Result<crate::plant::BoxedPlant<N, C>, String> {
     let plant = MechanismPlant::new(
         arch.clone(),
         spec.clone(),

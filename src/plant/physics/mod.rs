@@ -37,7 +37,7 @@ pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 pub use serial::{ArmLink, ArmPhysicsSpec};
 
 use crate::cobot::Unicycle;
-use crate::plant::{KinematicPlant, Physical, SampledPlant};
+use crate::plant::{KinematicPlant, Physical};
 
 /// The mass matrix in planar twist coordinates `(x, y, theta)` taken at a point o,
 /// of a body of mass `m` and inertia `i_com` about its centre of mass at o + d:
@@ -71,7 +71,7 @@ impl Physical<2, 1> for Unicycle {
         &self,
         spec: &NoPhysics,
         _initial: &KinematicPlant<Unicycle, 2, 1>,
-    ) -> Result<Box<dyn SampledPlant<2, 1>>, String> {
+    ) -> Result<crate::plant::BoxedPlant<2, 1>, String> {
         match *spec {}
     }
 }

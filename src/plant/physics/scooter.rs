@@ -7,7 +7,7 @@ use super::mechanism::{LinkMass, Mechanism, MechanismPlant, Settings};
 use super::{Contact, PayloadSpec};
 use crate::actuators::ServoSpec;
 use crate::cobot::Scooter;
-use crate::plant::{KinematicPlant, Physical, SampledPlant};
+use crate::plant::{KinematicPlant, Physical};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use rapier3d_f64::prelude::*;
 
@@ -152,7 +152,7 @@ impl Physical<3, 3> for Scooter {
         &self,
         spec: &ScooterPhysicsSpec,
         initial: &KinematicPlant<Scooter, 3, 3>,
-    ) -> Result<Box<dyn SampledPlant<3, 3>>, String> {
+    ) -> Result<crate::plant::BoxedPlant<3, 3>, String> {
         super::mechanism::physics_plant(self, spec, initial)
     }
     fn obstacles(spec: &ScooterPhysicsSpec) -> &[super::Obstacle] {

@@ -11,7 +11,7 @@ use super::Contact;
 use crate::actuators::ServoSpec;
 use crate::cobot::serial::MIN_JOINT_CONDITIONING;
 use crate::cobot::{JointSpace, SerialArm};
-use crate::plant::{KinematicPlant, Physical, SampledPlant};
+use crate::plant::{KinematicPlant, Physical};
 use nalgebra::{SMatrix, SVector};
 use rapier3d_f64::prelude::*;
 
@@ -161,7 +161,7 @@ impl<const N: usize, const C: usize> Physical<N, C> for SerialArm<N, C> {
         &self,
         spec: &ArmPhysicsSpec,
         initial: &KinematicPlant<Self, N, C>,
-    ) -> Result<Box<dyn SampledPlant<N, C>>, String> {
+    ) -> Result<crate::plant::BoxedPlant<N, C>, String> {
         super::mechanism::physics_plant(self, spec, initial)
     }
     fn obstacles(spec: &ArmPhysicsSpec) -> &[super::Obstacle] {

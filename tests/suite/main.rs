@@ -21,6 +21,7 @@ mod reliability;
 mod schema;
 mod serial;
 mod slurm;
+mod step_api;
 mod sweep_cli;
 mod transformations;
 mod turning;

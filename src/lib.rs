@@ -23,6 +23,7 @@ pub mod plant;
 pub mod record;
 pub mod rng;
 pub mod sensors;
+pub mod session;
 pub mod sim;
 pub mod sweep;
 pub mod world;

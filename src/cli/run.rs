@@ -1,6 +1,6 @@
 //! `cobot run`.
 
-use super::outputs::{open_recorder, Progress};
+use super::outputs::Progress;
 use super::{load_world, RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
 use cobot::plant::Physical;
 use cobot::sim::{Background, CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
@@ -206,7 +206,8 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
         }
     };
     let mut recorder = if sinks.any() {
-        let opened = open_recorder(s, ctx, &settings, &sinks);
+        let opened =
+            cobot::record::open_run(s, ctx.world, &settings, &sinks).map_err(Failure::Setup);
         // The recording is built on a thread of its own.
         match opened
             .and_then(|r| Background::new(r).map_err(|e| Failure::Setup(format!("recording: {e}"))))

@@ -28,9 +28,11 @@
 //! - `events`: start, reversals, singularities, skids, holds, switches, end (text log)
 
 mod floor;
+mod open;
 pub mod rerun;
 mod viewer;
 
+pub use open::open_run;
 pub use viewer::{blueprint, Sinks, VIEWER_HINT};
 
 use crate::sim::{Event, Sink, StepRow};

@@ -502,7 +502,9 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
     }
 
     /// Sends the current step's command (`cmd` where it replaces the world's
-    /// own), hands the step's row to `sink`, and advances to the next step.
+    /// own), hands the step's row to `sink`, and advances to the next step. The
+    /// step that reaches the duration also hands out the last row and ends the
+    /// run ([`Status::Finished`]): a run of `n` steps takes `n` calls.
     pub fn step(
         &mut self,
         cmd: &Command<N, C>,
@@ -533,10 +535,16 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
             .clock
             .finish_step(run.system.as_mut(), &run.row, sink)
             .and_then(|status| {
-                if status == Status::Running {
-                    run.row = run.clock.output(run.system.as_mut(), path, sink, stop)?;
+                if status == Status::Finished {
+                    return Ok(status);
                 }
-                Ok(status)
+                run.row = run.clock.output(run.system.as_mut(), path, sink, stop)?;
+                // The last step's row ends the run: no command follows it, as
+                // nothing moves after it.
+                if run.clock.k == run.clock.steps {
+                    return run.clock.finish_step(run.system.as_mut(), &run.row, sink);
+                }
+                Ok(Status::Running)
             });
         match stepped {
             Ok(Status::Running) => Ok(Status::Running),

@@ -311,6 +311,55 @@ fn run_one<A: crate::plant::Physical<N, C>, const N: usize, const C: usize>(
     }
 }
 
+/// A whole sweep in memory, as `cobot sweep --csv` writes it: the header's
+/// columns and each case's cells, in case order. `vary` holds `--vary` values
+/// (`KEY=a:b:n`, ...); `design` is "random" or "lhs".
+#[allow(clippy::too_many_arguments)]
+pub fn cells(
+    world: &str,
+    set: Vec<(String, String)>,
+    vary: &[String],
+    samples: Option<u64>,
+    seed: u64,
+    design: &str,
+    threads: usize,
+) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
+    let sampling = match design {
+        "random" => Sampling::Random,
+        "lhs" => Sampling::Lhs,
+        _ => {
+            return Err(format!(
+                "design: {design:?}, expected \"random\" or \"lhs\""
+            ))
+        }
+    };
+    let vary = vary
+        .iter()
+        .map(|v| parse_vary(v))
+        .collect::<Result<Vec<_>, _>>()?;
+    let design = Design::new(vary, samples, seed, sampling)?;
+    let sweep = Sweep::new(world, set, design)?;
+    let identity = table::identity(&sweep, None);
+    let header = table::columns(&sweep, None)
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let mut rows = Vec::new();
+    sweep
+        .run(
+            Shard::ALL,
+            threads,
+            None,
+            &mut |i, values, o| {
+                rows.push(table::row(&identity, i, values, &o));
+                Ok(())
+            },
+            &|| {},
+        )
+        .map_err(|e| e.to_string())?;
+    Ok((header, rows))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

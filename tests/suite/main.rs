@@ -16,6 +16,7 @@ mod obstacles;
 mod payload;
 mod physics;
 mod plot;
+mod python;
 mod recording;
 mod reliability;
 mod schema;

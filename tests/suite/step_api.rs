@@ -304,7 +304,8 @@ fn a_user_s_person_replaces_the_world_s() {
     assert!((end.energy_in - at(1.001).energy_in).abs() < 1e-12);
     assert!(end.plant.kinetic_energy <= at(1.001).plant.kinetic_energy + 1e-9);
     assert!(rows.iter().all(|r| r.passivity_margin > -1e-6));
-    assert!(rows
+    // Every row a command was sent for (the last ends the run: none follows it).
+    assert!(rows[..rows.len() - 1]
         .iter()
         .filter(|r| r.time > 1.0)
         .all(|r| r.hand.force == [0.0, 0.0]));
@@ -323,9 +324,9 @@ fn a_user_s_person_replaces_the_world_s() {
     assert!(e.is_none(), "{e:?}");
     let still = rows.iter().filter(|r| r.time >= 1.0).collect::<Vec<_>>();
     assert!(still.len() > 5);
-    assert!(still
-        .iter()
-        .all(|r| r.config == still[0].config && r.speed == 0.0));
+    assert!(still.iter().all(|r| r.config == still[0].config));
+    // The speed of every row a command was sent for.
+    assert!(still[..still.len() - 1].iter().all(|r| r.speed == 0.0));
 }
 
 #[test]

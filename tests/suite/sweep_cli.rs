@@ -412,38 +412,8 @@ fn a_sweep_csv_reads_in_python_with_no_options() {
     assert!(o.status.success(), "{}", text(&o));
     let total: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
     assert!(total.is_finite() && total > 0.0, "{total}");
-    // And pandas, from a virtual environment of the test build's own (made and
-    // filled from the package registry where it is missing).
-    let env = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("pandas-env");
-    let python = env.join("bin/python");
-    if !python.exists() {
-        let o = std::process::Command::new("python3")
-            .args(["-m", "venv", env.to_str().unwrap()])
-            .output()
-            .expect("python3 -m venv");
-        assert!(
-            o.status.success(),
-            "a virtual environment for pandas: {}",
-            text(&o)
-        );
-    }
-    let has = |p: &std::path::Path| {
-        std::process::Command::new(p)
-            .args(["-c", "import pandas"])
-            .output()
-            .is_ok_and(|o| o.status.success())
-    };
-    if !has(&python) {
-        let o = std::process::Command::new(&python)
-            .args(["-m", "pip", "install", "-q", "pandas==3.1.2"])
-            .output()
-            .expect("pip");
-        assert!(
-            o.status.success(),
-            "pandas could not be installed: {}",
-            text(&o)
-        );
-    }
+    // And pandas, from the test environment (python/requirements-dev.txt).
+    let python = crate::common::python::python();
     let script = "import pandas, sys\n\
         t = pandas.read_csv(sys.argv[1])\n\
         assert list(t['case']) == list(range(12)), list(t.columns)\n\

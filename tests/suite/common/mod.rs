@@ -3,6 +3,7 @@
 
 pub mod cli;
 pub mod fixtures;
+pub mod python;
 
 use cobot::sim::{MemorySink, RunError, StepRow};
 use cobot::world::{AnyScenario, Scenario, World};

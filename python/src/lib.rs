@@ -1,0 +1,614 @@
+//! The Python package's extension module: a thin layer over `cobot::session`
+//! and `cobot::sweep`. Arrays go out as numpy arrays; the GIL is released
+//! while Rust runs (a run, a sweep, a batch of steps).
+
+use cobot::session::{FlatCommand, Outputs, Session};
+use cobot::sim::{Status, StepError};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+/// Raises one of the package's own exceptions (`cobot.errors`), built from `args`.
+fn raise<'py, A>(py: Python<'py>, class: &str, args: A) -> PyErr
+where
+    A: pyo3::call::PyCallArgs<'py>,
+{
+    let made = py
+        .import("cobot.errors")
+        .and_then(|m| m.getattr(class))
+        .and_then(|c| c.call1(args));
+    match made {
+        Ok(e) => PyErr::from_value(e),
+        Err(e) => e,
+    }
+}
+
+/// A numpy array Python gave that is not what the call needs (not contiguous).
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The lock's value. A panic inside a step would have poisoned it; the state is
+/// then the run's as far as it got, and the next reset makes a new run.
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// A world's problems as the CLI prints them, and one dict per problem.
+fn world_error(py: Python<'_>, e: &cobot::world::WorldError) -> PyErr {
+    let problems: Vec<String> = e
+        .problems
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "file": e.file,
+                "line": p.line,
+                "key": p.key,
+                "message": p.message,
+                "severity": p.severity,
+                "set_by": p.set_by,
+            })
+            .to_string()
+        })
+        .collect();
+    raise(py, "WorldError", (e.to_string(), problems))
+}
+
+fn run_error(py: Python<'_>, e: &cobot::sim::RunError, summary: Option<String>) -> PyErr {
+    raise(py, "RunError", (e.to_string(), e.kind(), summary))
+}
+
+fn step_error(py: Python<'_>, e: &StepError, summary: String) -> PyErr {
+    match e {
+        StepError::Command(c) => raise(py, "CommandError", (c.to_string(),)),
+        StepError::Run(r) => run_error(py, r, Some(summary)),
+        StepError::Over => raise(py, "RunOver", (e.to_string(),)),
+    }
+}
+
+/// The bundled worlds' names.
+#[pyfunction]
+fn worlds() -> Vec<&'static str> {
+    cobot::world::bundled::WORLDS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect()
+}
+
+/// A world file, loaded and checked (a bundled name or a path), with overrides.
+#[pyclass(module = "cobot._cobot", frozen)]
+struct World {
+    world: cobot::world::World,
+    /// The name or path and the overrides it was loaded with (a sweep loads it
+    /// again per case).
+    name: String,
+    set: Vec<(String, String)>,
+}
+
+#[pymethods]
+impl World {
+    #[new]
+    #[pyo3(signature = (world, set = Vec::new()))]
+    fn new(py: Python<'_>, world: &str, set: Vec<(String, String)>) -> PyResult<Self> {
+        let loaded = cobot::world::load(world, &set).map_err(|e| world_error(py, &e))?;
+        // Built once here, so that a world that cannot be built fails at load.
+        loaded.build().map_err(|e| world_error(py, &e))?;
+        Ok(World {
+            world: loaded,
+            name: world.to_string(),
+            set,
+        })
+    }
+
+    #[getter]
+    fn file(&self) -> &str {
+        &self.world.file
+    }
+
+    #[getter]
+    fn text(&self) -> &str {
+        &self.world.text
+    }
+
+    /// The warnings the world loaded with, as the CLI prints them.
+    #[getter]
+    fn warnings(&self) -> Option<String> {
+        self.world.warnings_display()
+    }
+
+    /// `cobot info --json`.
+    fn info_json(&self, py: Python<'_>) -> PyResult<String> {
+        let scenario = self.world.build().map_err(|e| world_error(py, &e))?;
+        let facts = cobot::world::info::Facts::of(&self.world, &scenario);
+        serde_json::to_string(&facts).map_err(value_error)
+    }
+
+    /// Runs to the end as `cobot run`; returns the column names, the logged
+    /// rows as an array of shape (columns, rows), the summary and events as JSON,
+    /// and the files kept under `.partial` names when the run failed.
+    #[pyo3(signature = (csv = None, recording = None, log_every = None))]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        csv: Option<PathBuf>,
+        recording: Option<PathBuf>,
+        log_every: Option<u64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let outputs = Outputs {
+            csv,
+            recording,
+            keep_rows: true,
+            log_every,
+        };
+        let world = &self.world;
+        let (session, result) = py
+            .detach(|| {
+                let mut session = Session::new(world, outputs).map_err(|e| e.to_string())?;
+                let result = session.run(None);
+                Ok::<_, String>((session, result))
+            })
+            .map_err(|e| raise(py, "OutputError", (e,)))?;
+        let mut session = session;
+        let kept = session
+            .close()
+            .map_err(|e| raise(py, "OutputError", (e,)))?;
+        let names = session.layout().columns.clone();
+        let columns = session.columns();
+        let rows = columns.first().map_or(0, |c| c.len());
+        let mut flat = Vec::with_capacity(rows * columns.len());
+        for c in columns {
+            flat.extend_from_slice(c);
+        }
+        let table = PyArray1::from_vec(py, flat).reshape([columns.len(), rows])?;
+        let out = PyDict::new(py);
+        out.set_item("names", names)?;
+        out.set_item("table", table)?;
+        out.set_item(
+            "summary",
+            serde_json::to_string(&session.summary()).unwrap_or_default(),
+        )?;
+        out.set_item(
+            "events",
+            serde_json::to_string(session.events()).unwrap_or_default(),
+        )?;
+        out.set_item(
+            "kept",
+            kept.iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>(),
+        )?;
+        match result {
+            Ok(()) => out.set_item("error", py.None())?,
+            Err(e) => out.set_item("error", (e.to_string(), e.kind()))?,
+        }
+        Ok(out)
+    }
+
+    /// `cobot sweep`: the header and the rows' cells, in case order.
+    #[pyo3(signature = (vary, samples = None, seed = 0, design = "random", threads = 1))]
+    fn sweep(
+        &self,
+        py: Python<'_>,
+        vary: Vec<String>,
+        samples: Option<u64>,
+        seed: u64,
+        design: &str,
+        threads: usize,
+    ) -> PyResult<(Vec<String>, Vec<Vec<String>>)> {
+        let (name, set) = (&self.name, self.set.clone());
+        py.detach(move || cobot::sweep::cells(name, set, &vary, samples, seed, design, threads))
+            .map_err(|e| raise(py, "SweepError", (e,)))
+    }
+}
+
+/// One simulation of a world, stepped from Python.
+#[pyclass(module = "cobot._cobot", frozen)]
+struct Simulation {
+    session: Mutex<Session>,
+    observation: usize,
+    width: usize,
+}
+
+impl Simulation {
+    fn session(&self) -> std::sync::MutexGuard<'_, Session> {
+        lock(&self.session)
+    }
+}
+
+/// The command's slices, from the arrays Python gave.
+fn command<'a>(
+    steering_rates: &'a Option<PyReadonlyArray1<'_, f64>>,
+    direction: &'a Option<PyReadonlyArray1<'_, f64>>,
+    curvature: &'a Option<PyReadonlyArray1<'_, f64>>,
+    force: &'a Option<PyReadonlyArray1<'_, f64>>,
+    speed: Option<f64>,
+) -> PyResult<FlatCommand<'a>> {
+    let slice = |a: &'a Option<PyReadonlyArray1<'_, f64>>| -> PyResult<Option<&'a [f64]>> {
+        a.as_ref()
+            .map(|a| a.as_slice().map_err(value_error))
+            .transpose()
+    };
+    Ok(FlatCommand {
+        steering_rates: slice(steering_rates)?,
+        direction: slice(direction)?,
+        curvature: slice(curvature)?,
+        force: slice(force)?,
+        speed,
+    })
+}
+
+#[pymethods]
+impl Simulation {
+    #[new]
+    #[pyo3(signature = (world, csv = None, recording = None, log_every = None))]
+    fn new(
+        py: Python<'_>,
+        world: &World,
+        csv: Option<PathBuf>,
+        recording: Option<PathBuf>,
+        log_every: Option<u64>,
+    ) -> PyResult<Self> {
+        let outputs = Outputs {
+            csv,
+            recording,
+            keep_rows: false,
+            log_every,
+        };
+        let session = Session::new(&world.world, outputs).map_err(|e| match e {
+            cobot::session::SessionError::World(w) => world_error(py, &w),
+            cobot::session::SessionError::Output(o) => raise(py, "OutputError", (o,)),
+        })?;
+        let layout = session.layout();
+        Ok(Simulation {
+            observation: layout.observation.len(),
+            width: layout.columns.len(),
+            session: Mutex::new(session),
+        })
+    }
+
+    /// The layout as a dict: cobot, coordinates, cvts, physics, observation
+    /// names, groups (name, start, length), columns, steps, dt.
+    fn layout<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.session();
+        let l = s.layout();
+        let d = PyDict::new(py);
+        d.set_item("cobot", l.cobot)?;
+        d.set_item("coordinates", l.coordinates.clone())?;
+        d.set_item("cvts", l.cvts)?;
+        d.set_item("physics", l.physics)?;
+        d.set_item("observation", l.observation.clone())?;
+        d.set_item("groups", l.groups.clone())?;
+        d.set_item("columns", l.columns.clone())?;
+        d.set_item("steps", l.steps)?;
+        d.set_item("dt", l.dt)?;
+        d.set_item("max_steering_rate", l.max_steering_rate)?;
+        d.set_item("scene", serde_json::to_string(&l.scene).unwrap_or_default())?;
+        Ok(d)
+    }
+
+    #[pyo3(signature = (seed = None))]
+    fn reset(&self, py: Python<'_>, seed: Option<u64>) -> PyResult<()> {
+        let mut s = self.session();
+        let session: &mut Session = &mut s;
+        let r = py.detach(|| session.reset(seed));
+        r.map_err(|e| run_error(py, &e, Some(summary_json(&s))))
+    }
+
+    /// Writes the observation into `obs` and the true row into `truth`.
+    fn observe_into(
+        &self,
+        mut obs: PyReadwriteArray1<'_, f64>,
+        mut truth: PyReadwriteArray1<'_, f64>,
+    ) -> PyResult<()> {
+        let mut s = self.session();
+        let o = obs.as_slice_mut().map_err(value_error)?;
+        let t = truth.as_slice_mut().map_err(value_error)?;
+        if o.len() != self.observation || t.len() != self.width {
+            return Err(PyValueError::new_err(format!(
+                "observe_into: arrays of {} and {} values, the layout has {} and {}",
+                o.len(),
+                t.len(),
+                self.observation,
+                self.width
+            )));
+        }
+        s.observe(o);
+        s.truth(t);
+        Ok(())
+    }
+
+    /// One step; then writes the new observation and true row into `obs` and
+    /// `truth` (when given). Returns whether the run finished.
+    #[pyo3(signature = (obs = None, truth = None, steering_rates = None, direction = None, curvature = None, force = None, speed = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &self,
+        py: Python<'_>,
+        obs: Option<PyReadwriteArray1<'_, f64>>,
+        truth: Option<PyReadwriteArray1<'_, f64>>,
+        steering_rates: Option<PyReadonlyArray1<'_, f64>>,
+        direction: Option<PyReadonlyArray1<'_, f64>>,
+        curvature: Option<PyReadonlyArray1<'_, f64>>,
+        force: Option<PyReadonlyArray1<'_, f64>>,
+        speed: Option<f64>,
+    ) -> PyResult<bool> {
+        let cmd = command(&steering_rates, &direction, &curvature, &force, speed)?;
+        let mut s = self.session();
+        let status = s
+            .step(&cmd)
+            .map_err(|e| step_error(py, &e, summary_json(&s)))?;
+        if let Some(mut obs) = obs {
+            let o = obs.as_slice_mut().map_err(value_error)?;
+            if o.len() == self.observation {
+                s.observe(o);
+            }
+        }
+        if let Some(mut truth) = truth {
+            let t = truth.as_slice_mut().map_err(value_error)?;
+            if t.len() == self.width {
+                s.truth(t);
+            }
+        }
+        Ok(status == Status::Finished)
+    }
+
+    /// Many steps, the GIL released: each row of `rates` (steps x CVTs) is one
+    /// step's steering rates (NaN rows: the world's own). Returns the steps taken
+    /// (fewer when the run finished).
+    fn step_many(&self, py: Python<'_>, rates: PyReadonlyArray2<'_, f64>) -> PyResult<usize> {
+        let a = rates.as_array();
+        let rows: Vec<Vec<f64>> = a.outer_iter().map(|r| r.to_vec()).collect();
+        let mut s = self.session();
+        let session: &mut Session = &mut s;
+        let r = py.detach(|| {
+            let mut taken = 0;
+            for r in &rows {
+                let own = r.iter().all(|v| v.is_nan());
+                let cmd = FlatCommand {
+                    steering_rates: (!own).then_some(&r[..]),
+                    ..FlatCommand::default()
+                };
+                let status = session.step(&cmd)?;
+                taken += 1;
+                if status == Status::Finished {
+                    break;
+                }
+            }
+            Ok::<_, StepError>(taken)
+        });
+        r.map_err(|e| step_error(py, &e, summary_json(&s)))
+    }
+
+    fn is_over(&self) -> bool {
+        self.session().is_over()
+    }
+
+    /// The steering angles the controller's model gives for `direction` at the
+    /// sensed configuration (the tangent transformation).
+    fn steering_for<'py>(
+        &self,
+        py: Python<'py>,
+        direction: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let s = self.session();
+        let d = direction.as_slice().map_err(value_error)?;
+        let mut out = vec![0.0; s.layout().cvts];
+        s.steering_for(d, &mut out)
+            .map_err(|e| raise(py, "CommandError", (e.to_string(),)))?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    fn summary_json(&self) -> String {
+        summary_json(&self.session())
+    }
+
+    fn events_json(&self) -> String {
+        serde_json::to_string(self.session().events()).unwrap_or_default()
+    }
+
+    /// Ends the outputs; returns the files kept under `.partial` names.
+    fn close(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        let kept = self
+            .session()
+            .close()
+            .map_err(|e| raise(py, "OutputError", (e,)))?;
+        Ok(kept.iter().map(|p| p.display().to_string()).collect())
+    }
+}
+
+fn summary_json(s: &Session) -> String {
+    serde_json::to_string(&s.summary()).unwrap_or_default()
+}
+
+/// Many simulations stepped together in Rust: one call steps them all, on
+/// `threads` threads, the GIL released.
+#[pyclass(module = "cobot._cobot", frozen)]
+struct Batch {
+    sessions: Mutex<Vec<Session>>,
+    observation: usize,
+    columns: usize,
+    threads: usize,
+}
+
+#[pymethods]
+impl Batch {
+    #[new]
+    #[pyo3(signature = (worlds, threads = 1))]
+    fn new(py: Python<'_>, worlds: Vec<PyRef<'_, World>>, threads: usize) -> PyResult<Self> {
+        let mut sessions = Vec::with_capacity(worlds.len());
+        for w in &worlds {
+            let s = Session::new(&w.world, Outputs::default()).map_err(|e| match e {
+                cobot::session::SessionError::World(w) => world_error(py, &w),
+                cobot::session::SessionError::Output(o) => raise(py, "OutputError", (o,)),
+            })?;
+            sessions.push(s);
+        }
+        let Some(first) = sessions.first() else {
+            return Err(PyValueError::new_err("Batch: no worlds"));
+        };
+        let (observation, columns) = (
+            first.layout().observation.clone(),
+            first.layout().columns.clone(),
+        );
+        if sessions
+            .iter()
+            .any(|s| s.layout().observation != observation || s.layout().columns != columns)
+        {
+            return Err(PyValueError::new_err(
+                "Batch: every world must have one layout (the same cobot, plant and columns)",
+            ));
+        }
+        Ok(Batch {
+            sessions: Mutex::new(sessions),
+            observation: observation.len(),
+            columns: columns.len(),
+            threads: threads.max(1),
+        })
+    }
+
+    /// Resets simulation `i` with `seeds[i]` where `mask[i]`.
+    fn reset(&self, py: Python<'_>, seeds: Vec<Option<u64>>, mask: Vec<bool>) -> PyResult<()> {
+        let mut guard = lock(&self.sessions);
+        let sessions: &mut Vec<Session> = &mut guard;
+        let r = py.detach(|| {
+            for ((s, seed), m) in sessions.iter_mut().zip(seeds).zip(mask) {
+                if m {
+                    s.reset(seed)?;
+                }
+            }
+            Ok::<_, cobot::sim::RunError>(())
+        });
+        r.map_err(|e| run_error(py, &e, None))
+    }
+
+    /// One step of every simulation where `active`: row `i` of `actions` is
+    /// simulation `i`'s steering rates (`kind` "steering_rates") or direction of
+    /// motion ("direction"), a row of NaN the world's own. Writes the
+    /// observations into `obs` (simulations x values) and the true rows into
+    /// `truth`, and returns, per simulation, 0 (running), 1 (finished) or 2
+    /// (failed: the message in `errors`).
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+        kind: &str,
+        mut obs: numpy::PyReadwriteArray2<'py, f64>,
+        mut truth: numpy::PyReadwriteArray2<'py, f64>,
+        active: Vec<bool>,
+    ) -> PyResult<(Vec<u8>, Vec<Option<String>>)> {
+        let direction = match kind {
+            "steering_rates" => false,
+            "direction" => true,
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "kind: {kind:?}, expected \"steering_rates\" or \"direction\""
+                )))
+            }
+        };
+        let actions = actions.as_slice().map_err(value_error)?;
+        let out = obs.as_slice_mut().map_err(value_error)?;
+        let rows = truth.as_slice_mut().map_err(value_error)?;
+        let mut guard = lock(&self.sessions);
+        let sessions: &mut Vec<Session> = &mut guard;
+        let n = sessions.len();
+        let width = actions.len() / n.max(1);
+        if actions.len() != n * width
+            || out.len() != n * self.observation
+            || rows.len() != n * self.columns
+            || active.len() != n
+        {
+            return Err(PyValueError::new_err(format!(
+                "Batch.step: {} actions and {} observation values for {n} simulations",
+                actions.len(),
+                out.len()
+            )));
+        }
+        let (observation, columns, threads) = (self.observation, self.columns, self.threads);
+        let result = py.detach(|| {
+            let mut status = vec![0u8; n];
+            let mut errors: Vec<Option<String>> = vec![None; n];
+            let chunk = n.div_ceil(threads);
+            std::thread::scope(|scope| {
+                for (((((sessions, out), rows), status), (errors, actions)), active) in sessions
+                    .chunks_mut(chunk)
+                    .zip(out.chunks_mut(chunk * observation))
+                    .zip(rows.chunks_mut(chunk * columns))
+                    .zip(status.chunks_mut(chunk))
+                    .zip(errors.chunks_mut(chunk).zip(actions.chunks(chunk * width)))
+                    .zip(active.chunks(chunk))
+                {
+                    scope.spawn(move || {
+                        for (i, s) in sessions.iter_mut().enumerate() {
+                            let a = &actions[i * width..(i + 1) * width];
+                            let cmd = if !active[i] {
+                                None
+                            } else if a.iter().all(|v| v.is_nan()) {
+                                Some(FlatCommand::default())
+                            } else if direction {
+                                Some(FlatCommand {
+                                    direction: Some(a),
+                                    ..FlatCommand::default()
+                                })
+                            } else {
+                                Some(FlatCommand {
+                                    steering_rates: Some(a),
+                                    ..FlatCommand::default()
+                                })
+                            };
+                            match cmd.map(|c| s.step(&c)) {
+                                None | Some(Ok(Status::Running)) => status[i] = 0,
+                                Some(Ok(Status::Finished)) => status[i] = 1,
+                                Some(Err(e)) => {
+                                    status[i] = 2;
+                                    errors[i] = Some(e.to_string());
+                                }
+                            }
+                            s.observe(&mut out[i * observation..(i + 1) * observation]);
+                            s.truth(&mut rows[i * columns..(i + 1) * columns]);
+                        }
+                    });
+                }
+            });
+            (status, errors)
+        });
+        Ok(result)
+    }
+
+    /// Writes every simulation's observation into `obs` and true row into `truth`.
+    fn observe_into(
+        &self,
+        mut obs: numpy::PyReadwriteArray2<'_, f64>,
+        mut truth: numpy::PyReadwriteArray2<'_, f64>,
+    ) -> PyResult<()> {
+        let out = obs.as_slice_mut().map_err(value_error)?;
+        let rows = truth.as_slice_mut().map_err(value_error)?;
+        let mut sessions = lock(&self.sessions);
+        if out.len() != sessions.len() * self.observation
+            || rows.len() != sessions.len() * self.columns
+        {
+            return Err(PyValueError::new_err("observe_into: wrong shape"));
+        }
+        for ((s, o), r) in sessions
+            .iter_mut()
+            .zip(out.chunks_mut(self.observation))
+            .zip(rows.chunks_mut(self.columns))
+        {
+            s.observe(o);
+            s.truth(r);
+        }
+        Ok(())
+    }
+}
+
+#[pymodule]
+fn _cobot(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(worlds, m)?)?;
+    m.add_class::<World>()?;
+    m.add_class::<Simulation>()?;
+    m.add_class::<Batch>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

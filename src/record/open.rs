@@ -1,0 +1,67 @@
+//! A run's recording, opened with the world's own drawings: the planned path,
+//! obstacles, fixtures, the person's intent, the world file and the settings it
+//! ran with.
+
+use super::{RerunSink, Sinks};
+use crate::plant::Physical;
+use crate::sim::{Scenario, SimSettings};
+use crate::world::World;
+
+/// The run's settings, as recorded beside it.
+fn settings_document(world: &World, settings: &SimSettings, physics: bool) -> String {
+    let sets: Vec<String> = world
+        .overrides
+        .iter()
+        .map(|(k, v)| format!("`{k}={v}`"))
+        .collect();
+    format!(
+        "# cobot run\n\n- world: `{}`\n- plant: {}\n- dt: {} s, duration: {} s, log every {} steps\n- seed: {}\n- overrides: {}\n- cobot {}\n",
+        world.file,
+        if physics { "physics (rapier)" } else { "kinematic" },
+        settings.dt,
+        settings.duration,
+        settings.log_every,
+        world.spec.sim.seed,
+        if sets.is_empty() { "none".to_string() } else { sets.join(", ") },
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
+/// Opens the recording `sinks` name for a run of `s` (built from `world`) with
+/// `settings`, and draws what stays fixed over the run.
+pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    world: &World,
+    settings: &SimSettings,
+    sinks: &Sinks,
+) -> Result<RerunSink<N, C>, String> {
+    let columns = s.coordinates();
+    let rec = sinks.open(
+        &world.file,
+        super::blueprint(&columns.coordinates, columns.physics, columns.human),
+    )?;
+    let planned = s.planned();
+    let doc = settings_document(world, settings, columns.physics);
+    let failed = |e: super::rerun::RecordingStreamError| format!("recording: {e}");
+    let mut sink = RerunSink::<N, C>::new(
+        rec,
+        &s.plant.arch,
+        columns.physics,
+        &planned,
+        &world.text,
+        &doc,
+    )
+    .map_err(failed)?;
+    if !s.obstacles().is_empty() {
+        let outlines = crate::plant::physics::Scene::outlines(s.obstacles(), 48);
+        sink.draw_obstacles(&outlines).map_err(failed)?;
+    }
+    if let Some(f) = &s.fixtures {
+        let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
+        sink.draw_fixtures(&walls, &guides).map_err(failed)?;
+    }
+    if let Some(intent) = s.intent_trace() {
+        sink.draw_person(&intent).map_err(failed)?;
+    }
+    Ok(sink)
+}

@@ -1,0 +1,680 @@
+//! A simulation of any cobot behind one face, with flat `f64` input and output:
+//! what the Python package and other callers that do not know the cobot's
+//! dimensions at compile time drive. It wraps the one stepper
+//! ([`crate::sim::Simulation`]) and owns the outputs a run writes beside it: the
+//! metrics and summary, the CSV, the recording, the rows kept in memory.
+//!
+//! ```
+//! use cobot::session::{FlatCommand, Outputs, Session};
+//! let world = cobot::world::load("jib_line", &[]).unwrap();
+//! let mut session = Session::new(&world, Outputs::default()).unwrap();
+//! session.reset(None).unwrap();
+//! let layout = session.layout().clone();
+//! let mut obs = vec![0.0; layout.observation.len()];
+//! session.step(&FlatCommand::default()).unwrap();
+//! session.observe(&mut obs);
+//! assert_eq!(obs[layout.index("time").unwrap()], 0.001);
+//! ```
+
+use crate::control::Direction;
+use crate::output::columns::Columns;
+use crate::plant::Physical;
+use crate::record::{RerunSink, Sinks};
+use crate::sim::{
+    Command, CommandError, CsvSink, Event, Metrics, Observation, PartialFile, RunError, Scenario,
+    SimSettings, Simulation, Sink, Status, StepError, StepRow, Summary,
+};
+use crate::world::{World, WorldError};
+use nalgebra::SVector;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What a session writes as it steps: named when it is built.
+#[derive(Clone, Debug, Default)]
+pub struct Outputs {
+    /// The per-step CSV (written under a `.partial` name until the run ends).
+    pub csv: Option<PathBuf>,
+    /// A Rerun recording (`.rrd`), also under a `.partial` name until the end.
+    pub recording: Option<PathBuf>,
+    /// Keep the logged rows in memory (their columns as [`Session::columns`]).
+    pub keep_rows: bool,
+    /// Log every n-th step (`None`: the world's `sim.log_every`).
+    pub log_every: Option<u64>,
+}
+
+/// How the flat observation and the rows are laid out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    /// The cobot's kind ("jib", "scooter", ...), its task coordinates' names
+    /// and its number of CVTs.
+    pub cobot: &'static str,
+    pub coordinates: Vec<&'static str>,
+    pub cvts: usize,
+    /// Whether the plant is the physics plant (takes a force) or the ideal one
+    /// (takes a speed).
+    pub physics: bool,
+    /// The observation's values, by name (`config.x`, `steering.0`, ...).
+    pub observation: Vec<String>,
+    /// The observation's groups: name, first index, length (`config`, 0, 2).
+    pub groups: Vec<(&'static str, usize, usize)>,
+    /// The CSV's columns: a row of the true state.
+    pub columns: Vec<String>,
+    /// Steps after the first, and the control period, s.
+    pub steps: u64,
+    pub dt: f64,
+    /// The servos' rate limit, rad/s: what a steering command is clamped to.
+    pub max_steering_rate: f64,
+    pub scene: Scene,
+}
+
+impl Layout {
+    /// The index of a named observation value.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.observation.iter().position(|n| n == name)
+    }
+}
+
+/// What stays fixed over a run, for drawing the floor plan: the same outlines
+/// the recording draws (the planned path, obstacles, walls and guides) and the
+/// cobot's body.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Scene {
+    /// The planned path in the floor plane, 1 cm apart over the stretch a run
+    /// starts on.
+    pub planned: Vec<[f64; 2]>,
+    pub obstacles: Vec<Vec<[f64; 2]>>,
+    pub walls: Vec<Vec<[f64; 2]>>,
+    pub guides: Vec<Vec<[f64; 2]>>,
+    /// "chassis" (posed by the configuration: `outline` in the body frame),
+    /// "boom" (from `pivot` to the end effector), "chain" or "point".
+    pub body: &'static str,
+    pub outline: Vec<[f64; 2]>,
+    pub pivot: Option<[f64; 2]>,
+    /// The task coordinate of the heading, where the body turns.
+    pub heading: Option<usize>,
+}
+
+impl Scene {
+    fn of<A: Physical<N, C>, const N: usize, const C: usize>(s: &Scenario<A, N, C>) -> Scene {
+        let planned = s.planned().iter().map(|p| [p[0], p[1]]).collect();
+        let (walls, guides) = match &s.fixtures {
+            Some(f) => f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0)),
+            None => (Vec::new(), Vec::new()),
+        };
+        let (body, outline, pivot) = match s.plant.arch.body() {
+            crate::cobot::Body::Chassis { outline } => ("chassis", outline, None),
+            crate::cobot::Body::Boom { pivot } => ("boom", Vec::new(), Some(pivot)),
+            crate::cobot::Body::Chain => ("chain", Vec::new(), None),
+            crate::cobot::Body::Point => ("point", Vec::new(), None),
+        };
+        Scene {
+            planned,
+            obstacles: crate::plant::physics::Scene::outlines(s.obstacles(), 48),
+            walls,
+            guides,
+            body,
+            outline,
+            pivot,
+            heading: A::FRAME.heading,
+        }
+    }
+}
+
+/// A command with its vectors as slices, checked against the cobot's dimensions.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FlatCommand<'a> {
+    pub steering_rates: Option<&'a [f64]>,
+    /// `T`, and `T'` with it (zero when not given).
+    pub direction: Option<&'a [f64]>,
+    pub curvature: Option<&'a [f64]>,
+    pub force: Option<&'a [f64]>,
+    pub speed: Option<f64>,
+}
+
+impl FlatCommand<'_> {
+    fn typed<const N: usize, const C: usize>(&self) -> Result<Command<N, C>, CommandError> {
+        fn vector<const M: usize>(
+            field: &'static str,
+            v: Option<&[f64]>,
+        ) -> Result<Option<SVector<f64, M>>, CommandError> {
+            match v {
+                None => Ok(None),
+                Some(v) if v.len() == M => Ok(Some(SVector::from_column_slice(v))),
+                Some(v) => Err(CommandError::Length {
+                    field,
+                    expected: M,
+                    got: v.len(),
+                }),
+            }
+        }
+        if self.curvature.is_some() && self.direction.is_none() {
+            return Err(CommandError::WrongPlant {
+                field: "curvature",
+                why: "a curvature goes with a direction: give both",
+            });
+        }
+        Ok(Command {
+            steering_rates: vector("steering_rates", self.steering_rates)?,
+            direction: match vector::<N>("direction", self.direction)? {
+                Some(tangent) => Some(Direction {
+                    tangent,
+                    curvature: vector("curvature", self.curvature)?.unwrap_or_else(SVector::zeros),
+                }),
+                None => None,
+            },
+            force: vector("force", self.force)?,
+            speed: self.speed,
+        })
+    }
+}
+
+/// Why a session could not be built.
+#[derive(Debug)]
+pub enum SessionError {
+    /// The world's problems, each with its file, line and key.
+    World(WorldError),
+    /// An output could not be opened.
+    Output(String),
+}
+
+impl std::fmt::Display for SessionError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SessionError::World(e) => write!(f, "{e}"),
+            SessionError::Output(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SessionError {}
+
+/// A simulation of any cobot, with its outputs.
+pub struct Session {
+    inner: Box<dyn Stepping>,
+}
+
+impl Session {
+    /// Builds `world` and opens `outputs`.
+    pub fn new(world: &World, outputs: Outputs) -> Result<Session, SessionError> {
+        let scenario = world.build().map_err(SessionError::World)?;
+        let inner: Box<dyn Stepping> = crate::each_scenario!(scenario, s => {
+            Box::new(Typed::new(s, world, &outputs)?)
+        });
+        Ok(Session { inner })
+    }
+
+    pub fn layout(&self) -> &Layout {
+        self.inner.layout()
+    }
+
+    /// Starts a run (with `seed` in place of the world's `sim.seed`). A run under
+    /// way is ended first, its outputs kept as far as it got.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<(), RunError> {
+        self.inner.reset(seed)
+    }
+
+    /// One step under `cmd` (empty: the world's own controller and person).
+    pub fn step(&mut self, cmd: &FlatCommand) -> Result<Status, StepError> {
+        self.inner.step(cmd)
+    }
+
+    /// A run to the end under the world's own controller and person, as `cobot run`.
+    pub fn run(&mut self, stop: Option<&AtomicBool>) -> Result<(), RunError> {
+        self.inner.run(stop)
+    }
+
+    /// Writes the current observation into `out` (laid out as
+    /// [`Layout::observation`]; NaN where a value does not exist at this step,
+    /// such as the reference in free mode).
+    pub fn observe(&self, out: &mut [f64]) {
+        self.inner.observe(out)
+    }
+
+    /// Writes the current step's true row into `out` (laid out as
+    /// [`Layout::columns`]).
+    pub fn truth(&mut self, out: &mut [f64]) {
+        self.inner.truth(out)
+    }
+
+    pub fn is_over(&self) -> bool {
+        self.inner.is_over()
+    }
+
+    /// The steering angles the controller's model gives for the direction of
+    /// motion `direction` at the sensed configuration (the tangent
+    /// transformation, each angle the one nearest the sensed angle), into `out`.
+    pub fn steering_for(&self, direction: &[f64], out: &mut [f64]) -> Result<(), CommandError> {
+        self.inner.steering_for(direction, out)
+    }
+
+    /// The metrics of the run so far.
+    pub fn summary(&self) -> Summary {
+        self.inner.summary()
+    }
+
+    /// The events of the run so far.
+    pub fn events(&self) -> &[Event] {
+        self.inner.events()
+    }
+
+    /// The logged rows kept in memory, one vector per column (with
+    /// [`Outputs::keep_rows`]).
+    pub fn columns(&self) -> &[Vec<f64>] {
+        self.inner.columns()
+    }
+
+    /// Ends the run's outputs: a run that reached its end renames its CSV and
+    /// recording to their names; otherwise they stay under their `.partial`
+    /// names. Returns the files kept under `.partial` names.
+    pub fn close(&mut self) -> Result<Vec<PathBuf>, String> {
+        self.inner.close()
+    }
+}
+
+/// The face every cobot's simulation shows the session.
+trait Stepping: Send {
+    fn layout(&self) -> &Layout;
+    fn reset(&mut self, seed: Option<u64>) -> Result<(), RunError>;
+    fn step(&mut self, cmd: &FlatCommand) -> Result<Status, StepError>;
+    fn run(&mut self, stop: Option<&AtomicBool>) -> Result<(), RunError>;
+    fn observe(&self, out: &mut [f64]);
+    fn truth(&mut self, out: &mut [f64]);
+    fn is_over(&self) -> bool;
+    fn steering_for(&self, direction: &[f64], out: &mut [f64]) -> Result<(), CommandError>;
+    fn summary(&self) -> Summary;
+    fn events(&self) -> &[Event];
+    fn columns(&self) -> &[Vec<f64>];
+    fn close(&mut self) -> Result<Vec<PathBuf>, String>;
+}
+
+/// What one run writes, beside the simulation.
+struct Writers<const N: usize, const C: usize> {
+    metrics: Metrics,
+    started: Instant,
+    csv: Option<(PartialFile, CsvSink<BufWriter<File>>)>,
+    recording: Option<(Sinks, RerunSink<N, C>)>,
+    /// The rows kept in memory, column by column, and one row's values.
+    store: Option<Vec<Vec<f64>>>,
+    values: Vec<f64>,
+    columns: Columns,
+    events: Vec<Event>,
+}
+
+impl<const N: usize, const C: usize> Sink<N, C> for Writers<N, C> {
+    fn row(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
+        self.metrics.row(row)?;
+        if let Some((_, csv)) = &mut self.csv {
+            csv.row(row)?;
+        }
+        if let Some((_, rec)) = &mut self.recording {
+            rec.row(row)?;
+        }
+        if let Some(store) = &mut self.store {
+            self.values.clear();
+            self.columns.push_values(row, &mut self.values);
+            for (column, v) in store.iter_mut().zip(&self.values) {
+                column.push(*v);
+            }
+        }
+        Ok(())
+    }
+
+    fn step(&mut self, row: &StepRow<N, C>) -> std::io::Result<()> {
+        self.metrics.step(row)?;
+        if let Some((_, rec)) = &mut self.recording {
+            rec.step(row)?;
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, event: &Event) -> std::io::Result<()> {
+        Sink::<N, C>::event(&mut self.metrics, event)?;
+        if let Some((_, rec)) = &mut self.recording {
+            rec.event(event)?;
+        }
+        self.events.push(event.clone());
+        Ok(())
+    }
+}
+
+struct Typed<A: Physical<N, C>, const N: usize, const C: usize> {
+    sim: Simulation<A, N, C>,
+    world: World,
+    outputs: Outputs,
+    layout: Layout,
+    writers: Writers<N, C>,
+    /// Whether the last run reached its end.
+    finished: bool,
+}
+
+impl<A: Physical<N, C>, const N: usize, const C: usize> Typed<A, N, C> {
+    fn new(s: Scenario<A, N, C>, world: &World, outputs: &Outputs) -> Result<Self, SessionError> {
+        let mut settings: SimSettings = s.settings;
+        if let Some(n) = outputs.log_every {
+            if n == 0 {
+                return Err(SessionError::Output(
+                    "log_every: must be at least 1".to_string(),
+                ));
+            }
+            settings.log_every = n;
+        }
+        let columns = s.coordinates();
+        let mut layout = layout::<A, N, C>(&columns, &settings);
+        layout.max_steering_rate = s.supervisor.max_rate;
+        layout.scene = Scene::of(&s);
+        let scenario = Arc::new(s);
+        let writers = open_writers(&scenario, world, &settings, outputs)?;
+        Ok(Typed {
+            sim: Simulation::with_settings(scenario, settings),
+            world: world.clone(),
+            outputs: outputs.clone(),
+            layout,
+            writers,
+            finished: false,
+        })
+    }
+
+    /// A new run's writers, the last run's closed first.
+    fn renew(&mut self) -> Result<(), RunError> {
+        self.close().map_err(RunError::Setup)?;
+        self.writers = open_writers(
+            &Arc::new(self.sim.scenario().clone()),
+            &self.world,
+            self.sim.settings(),
+            &self.outputs,
+        )
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+        self.finished = false;
+        Ok(())
+    }
+
+    fn observation(&self) -> Option<Observation<N, C>> {
+        self.sim.observe()
+    }
+}
+
+fn open_writers<A: Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    world: &World,
+    settings: &SimSettings,
+    outputs: &Outputs,
+) -> Result<Writers<N, C>, SessionError> {
+    let columns = s.coordinates();
+    let csv = match &outputs.csv {
+        Some(path) => {
+            let (file, w) = PartialFile::create(path).map_err(|e| {
+                SessionError::Output(format!(
+                    "csv {}: cannot create the file: {e}",
+                    path.display()
+                ))
+            })?;
+            let sink = CsvSink::new(w, &columns)
+                .map_err(|e| SessionError::Output(format!("csv {}: {e}", path.display())))?;
+            Some((file, sink))
+        }
+        None => None,
+    };
+    let recording = match &outputs.recording {
+        Some(path) => {
+            let sinks = Sinks {
+                save: Some(path.clone()),
+                spawn: false,
+                connect: None,
+                viewer_optional: false,
+            };
+            let rec = crate::record::open_run(s, world, settings, &sinks)
+                .map_err(SessionError::Output)?;
+            Some((sinks, rec))
+        }
+        None => None,
+    };
+    let width = columns.names().len();
+    Ok(Writers {
+        metrics: Metrics::new(s.metrics),
+        started: Instant::now(),
+        csv,
+        recording,
+        store: outputs.keep_rows.then(|| vec![Vec::new(); width]),
+        values: Vec::with_capacity(width),
+        columns,
+        events: Vec::new(),
+    })
+}
+
+/// The observation's names and groups for a cobot.
+fn layout<A: Physical<N, C>, const N: usize, const C: usize>(
+    columns: &Columns,
+    settings: &SimSettings,
+) -> Layout {
+    let coords = A::COORDINATES;
+    let mut names = Vec::new();
+    let mut groups = Vec::new();
+    let mut group = |name: &'static str, parts: Vec<String>| {
+        groups.push((name, names.len(), parts.len()));
+        names.extend(parts.into_iter().map(|p| {
+            if p.is_empty() {
+                name.to_string()
+            } else {
+                format!("{name}.{p}")
+            }
+        }));
+    };
+    let task = || coords.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+    let one = || vec![String::new()];
+    group("time", one());
+    group("config", task());
+    group("velocity", task());
+    group("steering", (0..C).map(|i| i.to_string()).collect());
+    group("force", task());
+    group("sp", one());
+    group("dsp", one());
+    group("reference", task());
+    group("tangent", task());
+    group("error", task());
+    group("direction", task());
+    group("curvature", task());
+    group("mode", one());
+    group("fixture", one());
+    group("contacts", one());
+    group("hand", vec!["x".into(), "y".into()]);
+    group("intent", vec!["x".into(), "y".into()]);
+    Layout {
+        cobot: A::NAME,
+        coordinates: coords.to_vec(),
+        cvts: C,
+        physics: columns.physics,
+        observation: names,
+        groups,
+        columns: columns.names(),
+        steps: settings.steps(),
+        dt: settings.dt,
+        max_steering_rate: f64::INFINITY,
+        scene: Scene::default(),
+    }
+}
+
+impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N, C> {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Result<(), RunError> {
+        if self.sim.row().is_some() {
+            self.renew()?;
+        }
+        self.sim.reset(seed, &mut self.writers)
+    }
+
+    fn step(&mut self, cmd: &FlatCommand) -> Result<Status, StepError> {
+        let cmd = cmd.typed::<N, C>().map_err(StepError::Command)?;
+        let status = self.sim.step(&cmd, &mut self.writers)?;
+        self.finished = status == Status::Finished;
+        Ok(status)
+    }
+
+    fn run(&mut self, stop: Option<&AtomicBool>) -> Result<(), RunError> {
+        if self.sim.row().is_some() {
+            self.renew()?;
+        }
+        self.sim.run(&mut self.writers, stop)?;
+        self.finished = true;
+        Ok(())
+    }
+
+    fn observe(&self, out: &mut [f64]) {
+        out.fill(f64::NAN);
+        let Some(o) = self.observation() else {
+            return;
+        };
+        let mut at = 0;
+        let mut put = |values: &[f64]| {
+            out[at..at + values.len()].copy_from_slice(values);
+            at += values.len();
+        };
+        let nan = [f64::NAN; N];
+        put(&[o.truth.time]);
+        match &o.sensed.sensors {
+            Some(s) => {
+                put(s.config.as_slice());
+                put(s.velocity.as_slice());
+                put(s.steering.as_slice());
+                put(s.force.as_slice());
+            }
+            None => {
+                put(&nan);
+                put(&nan);
+                put(&[f64::NAN; C]);
+                put(&nan);
+            }
+        }
+        match &o.sensed.reference {
+            Some(r) => {
+                put(&[r.sp, r.dsp]);
+                put(r.point.point.as_slice());
+                put(r.point.tangent.as_slice());
+                let error = o.sensed.sensors.map(|s| s.config - r.point.point);
+                put(error.as_ref().map_or(&nan[..], |e| e.as_slice()));
+            }
+            None => {
+                put(&[f64::NAN, f64::NAN]);
+                put(&nan);
+                put(&nan);
+                put(&nan);
+            }
+        }
+        match &o.sensed.direction {
+            Some(d) => {
+                put(d.tangent.as_slice());
+                put(d.curvature.as_slice());
+            }
+            None => {
+                put(&nan);
+                put(&nan);
+            }
+        }
+        put(&[
+            o.sensed.mode.code(),
+            o.sensed.mode.fixture(),
+            o.truth.plant.contacts,
+        ]);
+        put(&o.truth.hand.point);
+        put(&o.truth.hand.intent);
+    }
+
+    fn truth(&mut self, out: &mut [f64]) {
+        out.fill(f64::NAN);
+        if let Some(row) = self.sim.row() {
+            let w = &mut self.writers;
+            w.values.clear();
+            w.columns.push_values(row, &mut w.values);
+            for (o, v) in out.iter_mut().zip(&w.values) {
+                *o = *v;
+            }
+        }
+    }
+
+    fn is_over(&self) -> bool {
+        self.sim.is_over()
+    }
+
+    fn steering_for(&self, direction: &[f64], out: &mut [f64]) -> Result<(), CommandError> {
+        use crate::cobot::Kinematics;
+        let length = |field, expected, got| CommandError::Length {
+            field,
+            expected,
+            got,
+        };
+        if direction.len() != N {
+            return Err(length("direction", N, direction.len()));
+        }
+        if out.len() != C {
+            return Err(length("out", C, out.len()));
+        }
+        let t = SVector::<f64, N>::from_column_slice(direction);
+        if let Some(index) = t.iter().position(|v| !v.is_finite()) {
+            return Err(CommandError::NotFinite {
+                field: "direction",
+                index,
+                value: t[index],
+            });
+        }
+        let sensors = self
+            .observation()
+            .and_then(|o| o.sensed.sensors)
+            .ok_or(CommandError::NoReading)?;
+        let model = &self.sim.scenario().follower.model;
+        let angles = model.steering_for(&sensors.config, &t, &sensors.steering);
+        out.copy_from_slice(angles.as_slice());
+        Ok(())
+    }
+
+    fn summary(&self) -> Summary {
+        self.writers
+            .metrics
+            .summary(self.writers.started.elapsed().as_secs_f64())
+    }
+
+    fn events(&self) -> &[Event] {
+        &self.writers.events
+    }
+
+    fn columns(&self) -> &[Vec<f64>] {
+        self.writers.store.as_deref().unwrap_or(&[])
+    }
+
+    fn close(&mut self) -> Result<Vec<PathBuf>, String> {
+        let mut kept = Vec::new();
+        if let Some((file, csv)) = self.writers.csv.take() {
+            let w = csv.into_inner();
+            if self.finished {
+                file.commit(w)
+                    .map_err(|e| format!("csv {}: {e}", file.target.display()))?;
+            } else {
+                let _ = std::io::Write::flush(&mut { w });
+                kept.push(file.partial.clone());
+            }
+        }
+        if let Some((sinks, mut rec)) = self.writers.recording.take() {
+            let flushed = rec.finish();
+            if let (Some(partial), Some(target)) = (sinks.partial_path(), sinks.save.as_ref()) {
+                if self.finished && flushed.is_ok() {
+                    std::fs::rename(&partial, target)
+                        .map_err(|e| format!("recording {}: {e}", target.display()))?;
+                } else {
+                    kept.push(partial);
+                }
+            }
+        }
+        Ok(kept)
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        let _ = self.inner.close();
+    }
+}

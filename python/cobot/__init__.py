@@ -305,8 +305,6 @@ class Simulation:
         )
         self.world = world
         self.layout = _Layout(self._inner.layout())
-        self._width = len(self.layout.observation)
-        self._columns = len(self.layout.columns)
         self.done = True
 
     def reset(self, seed: int | None = None) -> Observation:
@@ -317,9 +315,8 @@ class Simulation:
         return self.observe()
 
     def observe(self) -> Observation:
-        obs = np.empty(self._width)
-        truth = np.empty(self._columns)
-        self._inner.observe_into(obs, truth)
+        """The current step's observation."""
+        obs, truth = self._inner.observe()
         return Observation(obs, truth, self.layout)
 
     def step(
@@ -334,17 +331,16 @@ class Simulation:
         the next step's observation. Raises :class:`CommandError` for a refused
         command (nothing changed), :class:`RunError` when the run fails and
         :class:`RunOver` past its end."""
-        obs = np.empty(self._width)
-        truth = np.empty(self._columns)
-        self.done = self._inner.step(
-            obs,
-            truth,
-            _vector(steering_rates),
-            _vector(direction),
-            _vector(curvature),
-            _vector(force),
-            None if speed is None else float(speed),
-        )
+        if steering_rates is None and direction is None and force is None and speed is None and curvature is None:
+            obs, truth, self.done = self._inner.step()
+        else:
+            obs, truth, self.done = self._inner.step(
+                _vector(steering_rates),
+                _vector(direction),
+                _vector(curvature),
+                _vector(force),
+                None if speed is None else float(speed),
+            )
         return Observation(obs, truth, self.layout)
 
     def steering_for(self, direction: Any) -> np.ndarray:

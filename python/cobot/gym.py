@@ -83,25 +83,22 @@ class _Spec:
         self.c_force = [col[k] for k in ("fx", "fy") if k in col]
 
     def observation(self, flat: np.ndarray) -> np.ndarray:
-        return np.nan_to_num(flat[..., self.index].astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+        """The agent's values, float32, what is not finite as 0 (as the Rust side
+        writes a single environment's)."""
+        x = flat[..., self.index]
+        return np.where(np.isfinite(x), x, 0.0).astype(np.float32)
 
     def reward(self, truth: np.ndarray) -> float:
         w = WEIGHTS
-        r = w["distance"] * truth[self.c_distance]
+        r = w["distance"] * float(truth[self.c_distance])
         if self.c_force:
-            r += w["effort"] * math.hypot(*(truth[i] for i in self.c_force)) / 100.0
+            fx, fy = self.c_force
+            r += w["effort"] * math.hypot(float(truth[fx]), float(truth[fy])) / 100.0
         if self.c_penetration is not None:
-            r += w["penetration"] * truth[self.c_penetration] * 100.0
+            r += w["penetration"] * float(truth[self.c_penetration]) * 100.0
         if self.c_contacts is not None and truth[self.c_contacts] > 0:
             r += w["contact"]
-        return -float(r)
-
-    def command(self, action: np.ndarray) -> dict[str, np.ndarray | None]:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if self.action == "steering_rates":
-            return {"steering_rates": a}
-        norm = float(np.linalg.norm(a))
-        return {"direction": a / norm if norm > 1e-9 else None}
+        return -r
 
     def left(self, truth: np.ndarray, start: float) -> bool:
         """Whether the cobot is more than ``leave`` m further off the path than
@@ -130,9 +127,11 @@ class CobotEnv(gymnasium.Env):
             raise ValueError(f"render_mode: {render_mode!r}")
         self.render_mode = render_mode
         self._sim = _cobot.Simulation(self._spec.world._inner, None, None, None)
+        self._sim.select(self._spec.index.tolist(), action)
         lay = self._spec.layout
-        self._flat = np.zeros(len(lay.observation))
+        self._obs = np.zeros(len(self._spec.index), dtype=np.float32)
         self._truth = np.zeros(len(lay.columns))
+        self._x = lay.column[lay.coordinates[0]]
         self._trace: list[tuple[float, float]] = []
         self._started = False
 
@@ -141,52 +140,36 @@ class CobotEnv(gymnasium.Env):
         # The world's noise seeded from the environment's generator: a seeded
         # reset gives the same episode.
         self._sim.reset(int(self.np_random.integers(0, 2**63 - 1)))
-        self._sim.observe_into(self._flat, self._truth)
+        self._sim.observe_agent(self._obs, self._truth)
         self._trace = [self._point()]
         self._start = float(self._truth[self._spec.c_distance])
         self._started = True
-        return self._spec.observation(self._flat), self._info()
+        return self._obs.copy(), {}
 
     def step(self, action):
         if not self._started:
             raise RunOver("reset the environment before stepping it")
-        cmd = self._spec.command(action)
         try:
-            finished = self._sim.step(
-                self._flat,
-                self._truth,
-                cmd.get("steering_rates"),
-                cmd.get("direction"),
-                None,
-                None,
-                None,
-            )
+            finished = self._sim.step_agent(action, self._obs, self._truth)
         except RunError as e:
             self._started = False
-            info = self._info()
-            info["failure"] = str(e)
-            return self._spec.observation(self._flat), -WEIGHTS["failure"], True, False, info
-        self._trace.append(self._point())
+            return self._obs.copy(), -WEIGHTS["failure"], True, False, {"failure": str(e)}
+        if self.render_mode is not None:
+            self._trace.append(self._point())
         reward = self._spec.reward(self._truth)
         terminated = self._spec.left(self._truth, self._start)
         if finished or terminated:
             self._started = False
-        return self._spec.observation(self._flat), reward, terminated, bool(finished), {}
+        return self._obs.copy(), reward, terminated, bool(finished), {}
 
     def _point(self) -> tuple[float, float]:
-        lay = self._spec.layout
-        x, y = lay.groups["config"][0], lay.groups["config"][0] + 1
-        return (float(self._flat[x]), float(self._flat[y]))
-
-    def _info(self) -> dict[str, Any]:
-        return {"time": float(self._flat[0])}
+        return (float(self._truth[self._x]), float(self._truth[self._x + 1]))
 
     def render(self):
         if self.render_mode != "rgb_array":
             return None
         lay = self._spec.layout
-        start = lay.groups["config"][0]
-        config = self._flat[start : start + len(lay.coordinates)]
+        config = np.array([self._truth[lay.column[c]] for c in lay.coordinates])
         return render_scene(lay.scene, config, self._trace)
 
 

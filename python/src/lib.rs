@@ -210,6 +210,17 @@ struct Simulation {
     session: Mutex<Session>,
     observation: usize,
     width: usize,
+    /// An agent's view (a Gymnasium environment's): which observation values
+    /// it sees, how its action steers, and a row of the observation kept.
+    agent: Mutex<Agent>,
+}
+
+#[derive(Default)]
+struct Agent {
+    selection: Vec<usize>,
+    direction: bool,
+    scratch: Vec<f64>,
+    action: Vec<f64>,
 }
 
 impl Simulation {
@@ -266,6 +277,7 @@ impl Simulation {
             observation: layout.observation.len(),
             width: layout.columns.len(),
             session: Mutex::new(session),
+            agent: Mutex::new(Agent::default()),
         })
     }
 
@@ -297,62 +309,30 @@ impl Simulation {
         r.map_err(|e| run_error(py, &e, Some(summary_json(&s))))
     }
 
-    /// Writes the observation into `obs` and the true row into `truth`.
-    fn observe_into(
-        &self,
-        mut obs: PyReadwriteArray1<'_, f64>,
-        mut truth: PyReadwriteArray1<'_, f64>,
-    ) -> PyResult<()> {
-        let mut s = self.session();
-        let o = obs.as_slice_mut().map_err(value_error)?;
-        let t = truth.as_slice_mut().map_err(value_error)?;
-        if o.len() != self.observation || t.len() != self.width {
-            return Err(PyValueError::new_err(format!(
-                "observe_into: arrays of {} and {} values, the layout has {} and {}",
-                o.len(),
-                t.len(),
-                self.observation,
-                self.width
-            )));
-        }
-        s.observe(o);
-        s.truth(t);
-        Ok(())
+    /// The current observation and true row, as new arrays.
+    fn observe<'py>(&self, py: Python<'py>) -> Observed<'py> {
+        observed(py, &mut self.session(), self.observation, self.width)
     }
 
-    /// One step; then writes the new observation and true row into `obs` and
-    /// `truth` (when given). Returns whether the run finished.
-    #[pyo3(signature = (obs = None, truth = None, steering_rates = None, direction = None, curvature = None, force = None, speed = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn step(
+    /// One step; returns the new observation, the true row (new arrays) and
+    /// whether the run finished.
+    #[pyo3(signature = (steering_rates = None, direction = None, curvature = None, force = None, speed = None))]
+    fn step<'py>(
         &self,
-        py: Python<'_>,
-        obs: Option<PyReadwriteArray1<'_, f64>>,
-        truth: Option<PyReadwriteArray1<'_, f64>>,
-        steering_rates: Option<PyReadonlyArray1<'_, f64>>,
-        direction: Option<PyReadonlyArray1<'_, f64>>,
-        curvature: Option<PyReadonlyArray1<'_, f64>>,
-        force: Option<PyReadonlyArray1<'_, f64>>,
+        py: Python<'py>,
+        steering_rates: Option<PyReadonlyArray1<'py, f64>>,
+        direction: Option<PyReadonlyArray1<'py, f64>>,
+        curvature: Option<PyReadonlyArray1<'py, f64>>,
+        force: Option<PyReadonlyArray1<'py, f64>>,
         speed: Option<f64>,
-    ) -> PyResult<bool> {
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, bool)> {
         let cmd = command(&steering_rates, &direction, &curvature, &force, speed)?;
         let mut s = self.session();
         let status = s
             .step(&cmd)
             .map_err(|e| step_error(py, &e, summary_json(&s)))?;
-        if let Some(mut obs) = obs {
-            let o = obs.as_slice_mut().map_err(value_error)?;
-            if o.len() == self.observation {
-                s.observe(o);
-            }
-        }
-        if let Some(mut truth) = truth {
-            let t = truth.as_slice_mut().map_err(value_error)?;
-            if t.len() == self.width {
-                s.truth(t);
-            }
-        }
-        Ok(status == Status::Finished)
+        let (obs, truth) = observed(py, &mut s, self.observation, self.width);
+        Ok((obs, truth, status == Status::Finished))
     }
 
     /// Many steps, the GIL released: each row of `rates` (steps x CVTs) is one
@@ -386,6 +366,91 @@ impl Simulation {
         self.session().is_over()
     }
 
+    /// Sets the agent's view: the observation values it sees (indices into the
+    /// layout's observation), and whether its action is a direction of motion
+    /// (normalised here; a zero vector leaves the step to the world) or
+    /// steering rates.
+    fn select(&self, index: Vec<usize>, kind: &str) -> PyResult<()> {
+        if let Some(i) = index.iter().find(|&&i| i >= self.observation) {
+            return Err(PyValueError::new_err(format!(
+                "select: index {i} past the observation's {} values",
+                self.observation
+            )));
+        }
+        let mut a = lock(&self.agent);
+        a.direction = match kind {
+            "steering_rates" => false,
+            "direction" => true,
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "kind: {kind:?}, expected \"steering_rates\" or \"direction\""
+                )))
+            }
+        };
+        a.selection = index;
+        a.scratch = vec![0.0; self.observation];
+        Ok(())
+    }
+
+    /// The agent's observation (its selection, as float32, NaN as 0) into `obs`
+    /// and the true row into `truth`.
+    fn observe_agent(
+        &self,
+        mut obs: PyReadwriteArray1<'_, f32>,
+        mut truth: PyReadwriteArray1<'_, f64>,
+    ) -> PyResult<()> {
+        let mut a = lock(&self.agent);
+        let mut s = self.session();
+        write_agent(&mut a, &mut s, &mut obs, &mut truth)
+    }
+
+    /// One step under the agent's action (float32 or float64), then its
+    /// observation into `obs` and the true row into `truth`. Returns whether the
+    /// run finished.
+    fn step_agent(
+        &self,
+        py: Python<'_>,
+        action: &Bound<'_, PyAny>,
+        mut obs: PyReadwriteArray1<'_, f32>,
+        mut truth: PyReadwriteArray1<'_, f64>,
+    ) -> PyResult<bool> {
+        let mut a = lock(&self.agent);
+        a.action.clear();
+        if let Ok(v) = action.extract::<PyReadonlyArray1<'_, f32>>() {
+            a.action
+                .extend(v.as_slice().map_err(value_error)?.iter().map(|&x| x as f64));
+        } else {
+            let v: PyReadonlyArray1<'_, f64> = action.extract()?;
+            a.action
+                .extend_from_slice(v.as_slice().map_err(value_error)?);
+        }
+        let mut s = self.session();
+        let status = {
+            let agent = &mut *a;
+            let cmd = if agent.direction {
+                let norm = agent.action.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if norm > 1e-9 {
+                    agent.action.iter_mut().for_each(|x| *x /= norm);
+                    FlatCommand {
+                        direction: Some(&agent.action),
+                        ..FlatCommand::default()
+                    }
+                } else {
+                    FlatCommand::default()
+                }
+            } else {
+                FlatCommand {
+                    steering_rates: Some(&agent.action),
+                    ..FlatCommand::default()
+                }
+            };
+            s.step(&cmd)
+        };
+        let status = status.map_err(|e| step_error(py, &e, summary_json(&s)))?;
+        write_agent(&mut a, &mut s, &mut obs, &mut truth)?;
+        Ok(status == Status::Finished)
+    }
+
     /// The steering angles the controller's model gives for `direction` at the
     /// sensed configuration (the tangent transformation).
     fn steering_for<'py>(
@@ -417,6 +482,51 @@ impl Simulation {
             .map_err(|e| raise(py, "OutputError", (e,)))?;
         Ok(kept.iter().map(|p| p.display().to_string()).collect())
     }
+}
+
+type Observed<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// The session's observation and true row, written into new arrays.
+fn observed<'py>(
+    py: Python<'py>,
+    s: &mut Session,
+    observation: usize,
+    width: usize,
+) -> Observed<'py> {
+    let obs = PyArray1::<f64>::zeros(py, observation, false);
+    let truth = PyArray1::<f64>::zeros(py, width, false);
+    // SAFETY: both arrays were made here and no other reference to them exists yet.
+    unsafe {
+        s.observe(obs.as_slice_mut().expect("a new array is contiguous"));
+        s.truth(truth.as_slice_mut().expect("a new array is contiguous"));
+    }
+    (obs, truth)
+}
+
+fn write_agent(
+    a: &mut Agent,
+    s: &mut Session,
+    obs: &mut PyReadwriteArray1<'_, f32>,
+    truth: &mut PyReadwriteArray1<'_, f64>,
+) -> PyResult<()> {
+    let o = obs.as_slice_mut().map_err(value_error)?;
+    let t = truth.as_slice_mut().map_err(value_error)?;
+    if o.len() != a.selection.len() || t.len() != s.layout().columns.len() {
+        return Err(PyValueError::new_err(format!(
+            "the agent's arrays: {} and {} values, its view has {} and the row {}",
+            o.len(),
+            t.len(),
+            a.selection.len(),
+            s.layout().columns.len()
+        )));
+    }
+    s.observe(&mut a.scratch);
+    for (o, &i) in o.iter_mut().zip(&a.selection) {
+        let v = a.scratch[i];
+        *o = if v.is_finite() { v as f32 } else { 0.0 };
+    }
+    s.truth(t);
+    Ok(())
 }
 
 fn summary_json(s: &Session) -> String {

@@ -325,7 +325,7 @@ impl Simulation {
         curvature: Option<PyReadonlyArray1<'py, f64>>,
         force: Option<PyReadonlyArray1<'py, f64>>,
         speed: Option<f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, bool)> {
+    ) -> PyResult<Stepped<'py>> {
         let cmd = command(&steering_rates, &direction, &curvature, &force, speed)?;
         let mut s = self.session();
         let status = s
@@ -484,7 +484,10 @@ impl Simulation {
     }
 }
 
+/// An observation and a true row.
 type Observed<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+/// The same and whether the run finished.
+type Stepped<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, bool);
 
 /// The session's observation and true row, written into new arrays.
 fn observed<'py>(

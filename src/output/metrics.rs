@@ -29,6 +29,8 @@ pub struct Metrics {
     cfg: MetricsConfig,
     pub steps: u64,
     pub last: Option<(f64, f64, f64)>, // (t, s, |dR|)
+    /// The distance to the planned path at the last step.
+    pub last_distance: f64,
     settle_s: Option<f64>,
     ss_count: u64,
     ss_sum_err2: f64,
@@ -123,6 +125,8 @@ pub struct Summary {
     pub wall_time: f64,
     pub real_time_factor: f64,
     pub final_error: f64,
+    /// The distance from `R` to the planned path at the last step.
+    pub final_distance: f64,
     /// First pathlength after which `|dR|` stays below the tolerance; `None` if never.
     pub settling_pathlength: Option<f64>,
     pub settle_tolerance: f64,
@@ -199,6 +203,7 @@ impl Metrics {
             cfg,
             steps: 0,
             last: None,
+            last_distance: f64::NAN,
             settle_s: None,
             ss_count: 0,
             ss_sum_err2: 0.0,
@@ -249,6 +254,7 @@ impl Metrics {
                 f64::INFINITY
             },
             final_error: e,
+            final_distance: self.last_distance,
             settling_pathlength: self.settle_s.filter(|_| settled),
             settle_tolerance: self.cfg.settle_tolerance,
             max_error_after_settling: settled.then_some(self.ss_max_err),
@@ -364,6 +370,7 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
         self.max_penetration = self.max_penetration.max(r.penetration);
         self.steps = r.step;
         self.last = Some((r.time, r.s, e));
+        self.last_distance = r.distance;
         if e >= self.cfg.settle_tolerance || !e.is_finite() {
             self.settle_s = None;
             self.ss_count = 0;

@@ -25,6 +25,10 @@ fn table(s: &Summary) -> String {
     line("wall time [s]", format!("{:.3}", s.wall_time));
     line("real-time factor", format!("{:.1}", s.real_time_factor));
     line("error at the end |dR|", format!("{:.3e}", s.final_error));
+    line(
+        "distance to the path at the end",
+        format!("{:.3e}", s.final_distance),
+    );
     // A fixture world follows no path: its fixtures' figures replace the settling.
     let [free, wall, guide] = s.fixture_time;
     if free + wall + guide > 0.0 {

@@ -18,7 +18,7 @@ pub use kinematic_loop::KinematicLoop;
 pub use sampled_loop::{Machine, SampledLoop};
 pub use scenario::{AnyScenario, Scenario};
 pub use stepper::{
-    simulate, Command, CommandError, Observation, Sensed, Simulation, Status, StepError,
+    simulate, Command, CommandError, Law, Observation, Sensed, Simulation, Status, StepError,
 };
 pub use system::{System, Tracking};
 

@@ -86,6 +86,16 @@ impl AnyScenario {
         crate::each_scenario!(self, s => points(&s.planned()))
     }
 
+    /// The scenario of architecture `A`, if it is one (`None` for another cobot).
+    pub fn into_typed<A: Physical<N, C>, const N: usize, const C: usize>(
+        self,
+    ) -> Option<Scenario<A, N, C>> {
+        crate::each_scenario!(self, s => {
+            let any: Box<dyn std::any::Any> = Box::new(s);
+            any.downcast::<Scenario<A, N, C>>().ok().map(|s| *s)
+        })
+    }
+
     /// Runs with only the metrics recorded; the summary holds what was reached even
     /// when the run fails.
     pub fn run_with_metrics(&self, stop: Option<&AtomicBool>) -> (Result<(), RunError>, Summary) {

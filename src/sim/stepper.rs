@@ -240,6 +240,44 @@ pub struct Observation<const N: usize, const C: usize> {
     pub truth: StepRow<N, C>,
 }
 
+/// A user's block in the diagram: it reads each step's observation and gives
+/// the step's command, replacing the world's controller, fixture or person for
+/// that step (or nothing, with [`Command::NONE`]). A closure is one.
+///
+/// ```
+/// use cobot::sim::{Command, MemorySink, Observation, Simulation};
+/// let world = cobot::world::load("jib_line", &[("sim.plant".into(), "\"physics\"".into())]).unwrap();
+/// let cobot::sim::AnyScenario::Jib(scenario) = world.build().unwrap() else {
+///     unreachable!()
+/// };
+/// // A fixture that asks for the path's own tangent: the line, no error feedback.
+/// let mut along = |o: &Observation<2, 1>| match o.sensed.reference {
+///     Some(r) => Command::along(cobot::control::Direction {
+///         tangent: r.point.tangent,
+///         curvature: nalgebra::Vector2::zeros(),
+///     }),
+///     None => Command::NONE,
+/// };
+/// let mut sink = MemorySink::default();
+/// Simulation::new(std::sync::Arc::new(scenario))
+///     .run_with(&mut along, &mut sink, None)
+///     .unwrap();
+/// assert!(sink.rows.len() > 100);
+/// ```
+pub trait Law<const N: usize, const C: usize>: Send {
+    /// The command for the step `obs` observes.
+    fn command(&mut self, obs: &Observation<N, C>) -> Command<N, C>;
+}
+
+impl<F, const N: usize, const C: usize> Law<N, C> for F
+where
+    F: FnMut(&Observation<N, C>) -> Command<N, C> + Send,
+{
+    fn command(&mut self, obs: &Observation<N, C>) -> Command<N, C> {
+        self(obs)
+    }
+}
+
 /// Whether the run goes on after a step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Status {
@@ -555,6 +593,26 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
             Err(e) => {
                 run.over = true;
                 Err(StepError::Run(failed(e, sink)))
+            }
+        }
+    }
+
+    /// Resets with the world's seed and steps to the end, each step's command
+    /// from `law`.
+    pub fn run_with(
+        &mut self,
+        law: &mut dyn Law<N, C>,
+        sink: &mut dyn Sink<N, C>,
+        stop: Option<&AtomicBool>,
+    ) -> Result<(), StepError> {
+        self.reset_until(None, sink, stop)?;
+        loop {
+            let Some(obs) = self.observe() else {
+                return Err(StepError::Over);
+            };
+            let cmd = law.command(&obs);
+            if self.step_until(&cmd, sink, stop)? == Status::Finished {
+                return Ok(());
             }
         }
     }

@@ -184,6 +184,50 @@ impl Sweep {
         on_case: &mut OnCase<'_>,
         progress: &(dyn Fn() + Sync),
     ) -> std::io::Result<()> {
+        let case = |values: &[f64]| self.run_case(values, trace_every);
+        self.run_cases(shard, threads, &case, on_case, progress)
+    }
+
+    /// [`Sweep::run`] with a user's law giving every step's command (a law
+    /// made afresh for each case by `law`): a fixture, controller or person of
+    /// the user's, over the sweep's cases. A case whose world is another
+    /// cobot's is rejected.
+    pub fn run_law<A: crate::plant::Physical<N, C>, const N: usize, const C: usize>(
+        &self,
+        shard: Shard,
+        threads: usize,
+        law: &(dyn Fn() -> Box<dyn crate::sim::Law<N, C>> + Sync),
+        on_case: &mut OnCase<'_>,
+        progress: &(dyn Fn() + Sync),
+    ) -> std::io::Result<()> {
+        let case = |values: &[f64]| match self.scenario(values) {
+            Ok(any) => match any.into_typed::<A, N, C>() {
+                Some(s) => run_law_one(s, law().as_mut()),
+                None => Outcome {
+                    status: Status::Rejected {
+                        message: format!("the law is for a {}, not this world's cobot", A::NAME),
+                    },
+                    summary: None,
+                    traced: Vec::new(),
+                },
+            },
+            Err(message) => Outcome {
+                status: Status::Rejected { message },
+                summary: None,
+                traced: Vec::new(),
+            },
+        };
+        self.run_cases(shard, threads, &case, on_case, progress)
+    }
+
+    fn run_cases(
+        &self,
+        shard: Shard,
+        threads: usize,
+        case: &(dyn Fn(&[f64]) -> Outcome + Sync),
+        on_case: &mut OnCase<'_>,
+        progress: &(dyn Fn() + Sync),
+    ) -> std::io::Result<()> {
         let threads = threads.max(1);
         let total = shard.len(self.design.len());
         let window = 16 * threads as u64;
@@ -211,7 +255,7 @@ impl Sweep {
                         break;
                     }
                     let values = self.design.case(shard.case(j));
-                    let outcome = self.run_case(&values, trace_every);
+                    let outcome = case(&values);
                     progress();
                     if tx.send((j, values, outcome)).is_err() {
                         break;
@@ -308,6 +352,31 @@ fn run_one<A: crate::plant::Physical<N, C>, const N: usize, const C: usize>(
         },
         summary: Some(m.summary(start.elapsed().as_secs_f64())),
         traced: t.points,
+    }
+}
+
+fn run_law_one<A: crate::plant::Physical<N, C>, const N: usize, const C: usize>(
+    s: crate::world::Scenario<A, N, C>,
+    law: &mut dyn crate::sim::Law<N, C>,
+) -> Outcome {
+    let start = std::time::Instant::now();
+    let mut m = crate::sim::Metrics::new(s.metrics);
+    let r = crate::sim::Simulation::new(std::sync::Arc::new(s)).run_with(law, &mut m, None);
+    let status = match r {
+        Ok(()) => Status::Ok,
+        Err(crate::sim::StepError::Run(e)) => Status::Failed {
+            kind: e.kind(),
+            message: e.to_string(),
+        },
+        Err(e) => Status::Failed {
+            kind: "command",
+            message: e.to_string(),
+        },
+    };
+    Outcome {
+        status,
+        summary: Some(m.summary(start.elapsed().as_secs_f64())),
+        traced: Vec::new(),
     }
 }
 

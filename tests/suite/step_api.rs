@@ -368,3 +368,108 @@ fn observations_sense_what_the_controller_senses() {
     // Free mode and the wall both seen.
     assert!(modes.contains(&2) && modes.contains(&3), "{modes:?}");
 }
+
+#[test]
+fn a_law_runs_over_a_sweep_as_it_runs_alone() {
+    use cobot::sweep::{parse_vary, Design, Sampling, Shard, Sweep};
+    let set = vec![("sim.plant".to_string(), "\"physics\"".to_string())];
+    let design = Design::new(
+        vec![parse_vary("model.rho=[0.95, 1.05]").unwrap()],
+        None,
+        0,
+        Sampling::Random,
+    )
+    .unwrap();
+    let sweep = Sweep::new("jib_line", set.clone(), design).unwrap();
+    // A law that lets the world's own controller act, but for a nudge at 1 s.
+    let law = || -> Box<dyn cobot::sim::Law<2, 1>> {
+        Box::new(|o: &Observation<2, 1>| {
+            if (1.0..1.05).contains(&o.truth.time) {
+                Command::steer(Vector1::new(0.5))
+            } else {
+                Command::NONE
+            }
+        })
+    };
+    let mut swept = Vec::new();
+    sweep
+        .run_law::<cobot::cobot::Jib, 2, 1>(
+            Shard::ALL,
+            2,
+            &law,
+            &mut |_, values, o| {
+                swept.push((values[0], o.summary.unwrap().final_distance));
+                Ok(())
+            },
+            &|| {},
+        )
+        .unwrap();
+    assert_eq!(swept.len(), 2);
+    for (rho, distance) in swept {
+        let s = jib(
+            "jib_line",
+            &[
+                ("sim.plant", "\"physics\""),
+                ("model.rho", &rho.to_string()),
+            ],
+        );
+        let (rows, e) = drive(&s, |o| law().command(o));
+        assert!(e.is_none());
+        assert_eq!(rows.last().unwrap().distance, distance, "rho {rho}");
+    }
+    // A law for another cobot's world is refused case by case.
+    let scooter_law =
+        || -> Box<dyn cobot::sim::Law<3, 3>> { Box::new(|_: &Observation<3, 3>| Command::NONE) };
+    let mut statuses = Vec::new();
+    sweep
+        .run_law::<cobot::cobot::Scooter, 3, 3>(
+            Shard::ALL,
+            1,
+            &scooter_law,
+            &mut |_, _, o| {
+                statuses.push(format!("{:?}", o.status));
+                Ok(())
+            },
+            &|| {},
+        )
+        .unwrap();
+    assert!(
+        statuses
+            .iter()
+            .all(|s| s.contains("not this world's cobot")),
+        "{statuses:?}"
+    );
+}
+
+#[test]
+fn the_funnel_example_draws_the_jib_onto_its_line() {
+    let exe = std::path::Path::new(env!("CARGO_BIN_EXE_cobot"))
+        .with_file_name("examples")
+        .join("funnel");
+    let o = std::process::Command::new(&exe)
+        .output()
+        .unwrap_or_else(|e| panic!("{}: {e}", exe.display()));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Every case of the sweep ends within 2 mm of the line.
+    let ends: Vec<f64> = out
+        .lines()
+        .filter(|l| l.trim_start().starts_with("rho = "))
+        .map(|l| {
+            l.split(": ")
+                .nth(1)
+                .unwrap()
+                .split(' ')
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(ends.len(), 5, "{out}");
+    assert!(ends.iter().all(|&d| d < 2e-3), "{out}");
+}

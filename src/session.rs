@@ -445,16 +445,103 @@ fn open_writers<A: Physical<N, C>, const N: usize, const C: usize>(
     })
 }
 
+/// How many values an observation group has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Size {
+    /// One number.
+    One,
+    /// One per task coordinate.
+    Task,
+    /// One per CVT.
+    Cvts,
+    /// A point in the floor plane (x, y).
+    Plane,
+}
+
+/// The observation's groups in their order: name, size, meaning. The layout,
+/// the Python package's attributes and docs/api.md's table all come from it.
+pub const GROUPS: &[(&str, Size, &str)] = &[
+    ("time", Size::One, "the step's time, s"),
+    ("config", Size::Task, "the sensed configuration `R`"),
+    ("velocity", Size::Task, "the sensed velocity `R'`"),
+    ("steering", Size::Cvts, "the sensed steering angles, rad"),
+    (
+        "force",
+        Size::Task,
+        "the sensed handle force (N, and N m for a heading)",
+    ),
+    (
+        "sp",
+        Size::One,
+        "the reference pathlength `s_p` of the path the world's controller follows",
+    ),
+    ("dsp", Size::One, "its rate per pathlength `s_p'`"),
+    ("reference", Size::Task, "the reference point `R_p(s_p)`"),
+    (
+        "tangent",
+        Size::Task,
+        "the path's unit tangent there, `T_p`",
+    ),
+    (
+        "error",
+        Size::Task,
+        "the sensed configuration less the reference, `R - R_p`",
+    ),
+    (
+        "direction",
+        Size::Task,
+        "the direction of motion the world's controller chose, `T_c`",
+    ),
+    ("curvature", Size::Task, "its rate per pathlength, `T_c'`"),
+    (
+        "mode",
+        Size::One,
+        "what the controller does: 0 path, 1 hold, 2 free, 3 wall, 4 guide",
+    ),
+    (
+        "fixture",
+        Size::One,
+        "the active wall's or guide's index, -1 for none",
+    ),
+    ("contacts", Size::One, "obstacles touching the cobot"),
+    ("hand", Size::Plane, "the person's hand on the handle, m"),
+    (
+        "intent",
+        Size::Plane,
+        "where the person means the hand to be, m",
+    ),
+];
+
+/// docs/api.md's table of the observation's groups.
+pub fn observation_table() -> String {
+    let mut t = String::from("| group | values | meaning |\n|---|---|---|\n");
+    for (name, size, meaning) in GROUPS {
+        let values = match size {
+            Size::One => "1",
+            Size::Task => "one per task coordinate",
+            Size::Cvts => "one per CVT",
+            Size::Plane => "x, y",
+        };
+        t.push_str(&format!("| `{name}` | {values} | {meaning} |\n"));
+    }
+    t
+}
+
 /// The observation's names and groups for a cobot.
 fn layout<A: Physical<N, C>, const N: usize, const C: usize>(
     columns: &Columns,
     settings: &SimSettings,
 ) -> Layout {
-    let coords = A::COORDINATES;
     let mut names = Vec::new();
     let mut groups = Vec::new();
-    let mut group = |name: &'static str, parts: Vec<String>| {
-        groups.push((name, names.len(), parts.len()));
+    for (name, size, _) in GROUPS {
+        let parts: Vec<String> = match size {
+            Size::One => vec![String::new()],
+            Size::Task => A::COORDINATES.iter().map(|c| c.to_string()).collect(),
+            Size::Cvts => (0..C).map(|i| i.to_string()).collect(),
+            Size::Plane => vec!["x".into(), "y".into()],
+        };
+        groups.push((*name, names.len(), parts.len()));
         names.extend(parts.into_iter().map(|p| {
             if p.is_empty() {
                 name.to_string()
@@ -462,29 +549,10 @@ fn layout<A: Physical<N, C>, const N: usize, const C: usize>(
                 format!("{name}.{p}")
             }
         }));
-    };
-    let task = || coords.iter().map(|c| c.to_string()).collect::<Vec<_>>();
-    let one = || vec![String::new()];
-    group("time", one());
-    group("config", task());
-    group("velocity", task());
-    group("steering", (0..C).map(|i| i.to_string()).collect());
-    group("force", task());
-    group("sp", one());
-    group("dsp", one());
-    group("reference", task());
-    group("tangent", task());
-    group("error", task());
-    group("direction", task());
-    group("curvature", task());
-    group("mode", one());
-    group("fixture", one());
-    group("contacts", one());
-    group("hand", vec!["x".into(), "y".into()]);
-    group("intent", vec!["x".into(), "y".into()]);
+    }
     Layout {
         cobot: A::NAME,
-        coordinates: coords.to_vec(),
+        coordinates: A::COORDINATES.to_vec(),
         cvts: C,
         physics: columns.physics,
         observation: names,
@@ -583,6 +651,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
         ]);
         put(&o.truth.hand.point);
         put(&o.truth.hand.intent);
+        debug_assert_eq!(at, out.len(), "the observation's values follow GROUPS");
     }
 
     fn truth(&mut self, out: &mut [f64]) {

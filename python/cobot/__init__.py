@@ -273,11 +273,8 @@ class _Layout:
         self.dt: float = d["dt"]
         self.max_steering_rate: float = d["max_steering_rate"]
         self.scene: dict[str, Any] = json.loads(d["scene"])
-        self.groups = {n: (s, l, n in _SCALARS) for n, s, l in d["groups"]}
+        self.groups = {n: (s, l, one) for n, s, l, one in d["groups"]}
         self.column = {n: i for i, n in enumerate(self.columns)}
-
-
-_SCALARS = {"time", "sp", "dsp", "mode", "fixture", "contacts"}
 
 
 class Simulation:

@@ -85,19 +85,35 @@ class _Spec:
     def observation(self, flat: np.ndarray) -> np.ndarray:
         """The agent's values, float32, what is not finite as 0 (as the Rust side
         writes a single environment's)."""
-        x = flat[..., self.index]
-        return np.where(np.isfinite(x), x, 0.0).astype(np.float32)
+        x = flat[..., self.index].astype(np.float32)
+        x[~np.isfinite(x)] = 0.0
+        return x
 
     def reward(self, truth: np.ndarray) -> float:
+        """Minus the weighted distance, effort, penetration and contact of a row:
+        :meth:`rewards`' arithmetic, in the same order, on one row's floats."""
         w = WEIGHTS
         r = w["distance"] * float(truth[self.c_distance])
         if self.c_force:
             fx, fy = self.c_force
-            r += w["effort"] * math.hypot(float(truth[fx]), float(truth[fy])) / 100.0
+            r = r + w["effort"] * float(np.hypot(truth[fx], truth[fy])) / 100.0
         if self.c_penetration is not None:
-            r += w["penetration"] * float(truth[self.c_penetration]) * 100.0
-        if self.c_contacts is not None and truth[self.c_contacts] > 0:
-            r += w["contact"]
+            r = r + w["penetration"] * float(truth[self.c_penetration]) * 100.0
+        if self.c_contacts is not None:
+            r = r + w["contact"] * float(truth[self.c_contacts] > 0)
+        return -r
+
+    def rewards(self, truth: np.ndarray) -> np.ndarray:
+        """:meth:`reward` of every row of ``truth`` at once (the one definition)."""
+        w = WEIGHTS
+        r = w["distance"] * truth[:, self.c_distance]
+        if self.c_force:
+            fx, fy = self.c_force
+            r = r + w["effort"] * np.hypot(truth[:, fx], truth[:, fy]) / 100.0
+        if self.c_penetration is not None:
+            r = r + w["penetration"] * truth[:, self.c_penetration] * 100.0
+        if self.c_contacts is not None:
+            r = r + w["contact"] * (truth[:, self.c_contacts] > 0)
         return -r
 
     def left(self, truth: np.ndarray, start: float) -> bool:
@@ -249,8 +265,10 @@ class CobotVectorEnv(VectorEnv):
             np.ascontiguousarray(a), self._spec.action, self._flat, self._truth, list(~was_done)
         )
         status = np.frombuffer(bytes(status), dtype=np.uint8)
-        rewards = np.array([self._spec.reward(t) for t in self._truth])
-        terminated = (status == 2) | np.array([self._spec.left(t, s) for t, s in zip(self._truth, self._start)])
+        rewards = self._spec.rewards(self._truth)
+        terminated = status == 2
+        if self._spec.leave is not None:
+            terminated |= self._truth[:, self._spec.c_distance] > self._start + self._spec.leave
         self._steps += 1
         truncated = (status == 1) | (
             (self._steps >= self._limit) if self._limit is not None else False
@@ -261,8 +279,11 @@ class CobotVectorEnv(VectorEnv):
         truncated[was_done] = False
         self._done = terminated | truncated
         infos: dict[str, Any] = {}
-        if any(e is not None for e in errors):
-            infos["failure"] = np.array([e or "" for e in errors], dtype=object)
+        if errors:
+            failure = np.full(self.num_envs, "", dtype=object)
+            for i, message in errors:
+                failure[i] = message
+            infos["failure"] = failure
         return self._spec.observation(self._flat), rewards, terminated, truncated, infos
 
 

@@ -292,7 +292,17 @@ impl Simulation {
         d.set_item("cvts", l.cvts)?;
         d.set_item("physics", l.physics)?;
         d.set_item("observation", l.observation.clone())?;
-        d.set_item("groups", l.groups.clone())?;
+        let scalar: Vec<bool> = cobot::session::GROUPS
+            .iter()
+            .map(|(_, size, _)| *size == cobot::session::Size::One)
+            .collect();
+        let groups: Vec<(&str, usize, usize, bool)> = l
+            .groups
+            .iter()
+            .zip(scalar)
+            .map(|(&(n, start, len), one)| (n, start, len, one))
+            .collect();
+        d.set_item("groups", groups)?;
         d.set_item("columns", l.columns.clone())?;
         d.set_item("steps", l.steps)?;
         d.set_item("dt", l.dt)?;
@@ -536,14 +546,150 @@ fn summary_json(s: &Session) -> String {
     serde_json::to_string(&s.summary()).unwrap_or_default()
 }
 
-/// Many simulations stepped together in Rust: one call steps them all, on
-/// `threads` threads, the GIL released.
+/// Many simulations stepped together in Rust: one call steps them all, the GIL
+/// released, the first share on the calling thread and each other share on a
+/// worker thread of its own that keeps its simulations (so that no thread is
+/// started per step).
 #[pyclass(module = "cobot._cobot", frozen)]
 struct Batch {
-    sessions: Mutex<Vec<Session>>,
+    /// The calling thread's share, and the workers (each with its share's size).
+    own: Mutex<Vec<Session>>,
+    workers: Vec<(Mutex<Worker>, usize)>,
     observation: usize,
     columns: usize,
-    threads: usize,
+}
+
+/// What a worker is asked to do with its share, and what it answers.
+enum Job {
+    Reset(Vec<Option<u64>>, Vec<bool>),
+    Step {
+        actions: Vec<f64>,
+        active: Vec<bool>,
+        direction: bool,
+    },
+    Observe,
+}
+
+struct Done {
+    obs: Vec<f64>,
+    truth: Vec<f64>,
+    status: Vec<u8>,
+    errors: Vec<(usize, String)>,
+    reset: Result<(), String>,
+}
+
+/// Per simulation 0 (running), 1 (finished) or 2 (failed), and the failures'
+/// messages by simulation.
+type BatchStatus = (Vec<u8>, Vec<(usize, String)>);
+
+struct Worker {
+    jobs: std::sync::mpsc::Sender<Job>,
+    done: std::sync::mpsc::Receiver<Done>,
+}
+
+/// A share's part of a job, on whichever thread holds it.
+fn work(sessions: &mut [Session], job: Job, observation: usize, columns: usize) -> Done {
+    let n = sessions.len();
+    let mut d = Done {
+        obs: vec![0.0; n * observation],
+        truth: vec![0.0; n * columns],
+        status: vec![0; n],
+        errors: Vec::new(),
+        reset: Ok(()),
+    };
+    match job {
+        Job::Reset(seeds, mask) => {
+            for ((s, seed), m) in sessions.iter_mut().zip(seeds).zip(mask) {
+                if m && d.reset.is_ok() {
+                    d.reset = s.reset(seed).map_err(|e| e.to_string());
+                }
+            }
+        }
+        Job::Step {
+            actions,
+            active,
+            direction,
+        } => {
+            let width = actions.len() / n.max(1);
+            for (i, s) in sessions.iter_mut().enumerate() {
+                if !active[i] {
+                    continue;
+                }
+                let a = &actions[i * width..(i + 1) * width];
+                let cmd = if a.iter().all(|v| v.is_nan()) {
+                    FlatCommand::default()
+                } else if direction {
+                    FlatCommand {
+                        direction: Some(a),
+                        ..FlatCommand::default()
+                    }
+                } else {
+                    FlatCommand {
+                        steering_rates: Some(a),
+                        ..FlatCommand::default()
+                    }
+                };
+                match s.step(&cmd) {
+                    Ok(Status::Running) => {}
+                    Ok(Status::Finished) => d.status[i] = 1,
+                    Err(e) => {
+                        d.status[i] = 2;
+                        d.errors.push((i, e.to_string()));
+                    }
+                }
+            }
+        }
+        Job::Observe => {}
+    }
+    for (i, s) in sessions.iter_mut().enumerate() {
+        s.observe(&mut d.obs[i * observation..(i + 1) * observation]);
+        s.truth(&mut d.truth[i * columns..(i + 1) * columns]);
+    }
+    d
+}
+
+impl Batch {
+    /// Runs `job` (split by `split` into each share's part) on every share and
+    /// gathers the answers in simulation order.
+    fn each(&self, split: impl Fn(usize, usize) -> Job) -> Vec<Done> {
+        let mut own = lock(&self.own);
+        let mut start = own.len();
+        for (w, len) in &self.workers {
+            let _ = lock(w).jobs.send(split(start, *len));
+            start += len;
+        }
+        let mine = split(0, own.len());
+        let mut done = vec![work(&mut own, mine, self.observation, self.columns)];
+        for (w, len) in &self.workers {
+            done.push(lock(w).done.recv().unwrap_or_else(|_| {
+                Done {
+                    obs: vec![f64::NAN; len * self.observation],
+                    truth: vec![f64::NAN; len * self.columns],
+                    status: vec![2; *len],
+                    errors: (0..*len)
+                        .map(|i| (i, "the worker thread stopped".to_string()))
+                        .collect(),
+                    reset: Err("the worker thread stopped".to_string()),
+                }
+            }));
+        }
+        done
+    }
+
+    fn len(&self) -> usize {
+        lock(&self.own).len() + self.workers.iter().map(|(_, n)| n).sum::<usize>()
+    }
+
+    /// The answers' observations and rows into the arrays Python gave.
+    fn gather(&self, done: &[Done], obs: &mut [f64], truth: &mut [f64]) {
+        let (mut o, mut t) = (0, 0);
+        for d in done {
+            obs[o..o + d.obs.len()].copy_from_slice(&d.obs);
+            truth[t..t + d.truth.len()].copy_from_slice(&d.truth);
+            o += d.obs.len();
+            t += d.truth.len();
+        }
+    }
 }
 
 #[pymethods]
@@ -574,27 +720,61 @@ impl Batch {
                 "Batch: every world must have one layout (the same cobot, plant and columns)",
             ));
         }
+        let (observation, columns) = (observation.len(), columns.len());
+        let chunk = sessions.len().div_ceil(threads.max(1));
+        let mut shares: Vec<Vec<Session>> = Vec::new();
+        while !sessions.is_empty() {
+            let rest = sessions.split_off(chunk.min(sessions.len()));
+            shares.push(std::mem::replace(&mut sessions, rest));
+        }
+        let own = shares.remove(0);
+        let workers = shares
+            .into_iter()
+            .map(|mut share| {
+                let len = share.len();
+                let (jobs, inbox) = std::sync::mpsc::channel::<Job>();
+                let (outbox, done) = std::sync::mpsc::channel::<Done>();
+                std::thread::spawn(move || {
+                    // Ends when the batch (the jobs' sender) is dropped.
+                    for job in inbox {
+                        if outbox
+                            .send(work(&mut share, job, observation, columns))
+                            .is_err()
+                        {
+                            break;
+                        }
+                    }
+                });
+                (Mutex::new(Worker { jobs, done }), len)
+            })
+            .collect();
         Ok(Batch {
-            sessions: Mutex::new(sessions),
-            observation: observation.len(),
-            columns: columns.len(),
-            threads: threads.max(1),
+            own: Mutex::new(own),
+            workers,
+            observation,
+            columns,
         })
     }
 
     /// Resets simulation `i` with `seeds[i]` where `mask[i]`.
     fn reset(&self, py: Python<'_>, seeds: Vec<Option<u64>>, mask: Vec<bool>) -> PyResult<()> {
-        let mut guard = lock(&self.sessions);
-        let sessions: &mut Vec<Session> = &mut guard;
-        let r = py.detach(|| {
-            for ((s, seed), m) in sessions.iter_mut().zip(seeds).zip(mask) {
-                if m {
-                    s.reset(seed)?;
-                }
-            }
-            Ok::<_, cobot::sim::RunError>(())
+        if seeds.len() != self.len() || mask.len() != self.len() {
+            return Err(PyValueError::new_err(
+                "Batch.reset: one seed and one mask value per simulation",
+            ));
+        }
+        let done = py.detach(|| {
+            self.each(|start, len| {
+                Job::Reset(
+                    seeds[start..start + len].to_vec(),
+                    mask[start..start + len].to_vec(),
+                )
+            })
         });
-        r.map_err(|e| run_error(py, &e, None))
+        match done.iter().find_map(|d| d.reset.clone().err()) {
+            Some(e) => Err(raise(py, "RunError", (e, "setup", py.None()))),
+            None => Ok(()),
+        }
     }
 
     /// One step of every simulation where `active`: row `i` of `actions` is
@@ -602,7 +782,7 @@ impl Batch {
     /// motion ("direction"), a row of NaN the world's own. Writes the
     /// observations into `obs` (simulations x values) and the true rows into
     /// `truth`, and returns, per simulation, 0 (running), 1 (finished) or 2
-    /// (failed: the message in `errors`).
+    /// (failed), and the failures' messages by simulation.
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -611,7 +791,7 @@ impl Batch {
         mut obs: numpy::PyReadwriteArray2<'py, f64>,
         mut truth: numpy::PyReadwriteArray2<'py, f64>,
         active: Vec<bool>,
-    ) -> PyResult<(Vec<u8>, Vec<Option<String>>)> {
+    ) -> PyResult<BatchStatus> {
         let direction = match kind {
             "steering_rates" => false,
             "direction" => true,
@@ -624,9 +804,7 @@ impl Batch {
         let actions = actions.as_slice().map_err(value_error)?;
         let out = obs.as_slice_mut().map_err(value_error)?;
         let rows = truth.as_slice_mut().map_err(value_error)?;
-        let mut guard = lock(&self.sessions);
-        let sessions: &mut Vec<Session> = &mut guard;
-        let n = sessions.len();
+        let n = self.len();
         let width = actions.len() / n.max(1);
         if actions.len() != n * width
             || out.len() != n * self.observation
@@ -639,79 +817,39 @@ impl Batch {
                 out.len()
             )));
         }
-        let (observation, columns, threads) = (self.observation, self.columns, self.threads);
-        let result = py.detach(|| {
-            let mut status = vec![0u8; n];
-            let mut errors: Vec<Option<String>> = vec![None; n];
-            let chunk = n.div_ceil(threads);
-            std::thread::scope(|scope| {
-                for (((((sessions, out), rows), status), (errors, actions)), active) in sessions
-                    .chunks_mut(chunk)
-                    .zip(out.chunks_mut(chunk * observation))
-                    .zip(rows.chunks_mut(chunk * columns))
-                    .zip(status.chunks_mut(chunk))
-                    .zip(errors.chunks_mut(chunk).zip(actions.chunks(chunk * width)))
-                    .zip(active.chunks(chunk))
-                {
-                    scope.spawn(move || {
-                        for (i, s) in sessions.iter_mut().enumerate() {
-                            let a = &actions[i * width..(i + 1) * width];
-                            let cmd = if !active[i] {
-                                None
-                            } else if a.iter().all(|v| v.is_nan()) {
-                                Some(FlatCommand::default())
-                            } else if direction {
-                                Some(FlatCommand {
-                                    direction: Some(a),
-                                    ..FlatCommand::default()
-                                })
-                            } else {
-                                Some(FlatCommand {
-                                    steering_rates: Some(a),
-                                    ..FlatCommand::default()
-                                })
-                            };
-                            match cmd.map(|c| s.step(&c)) {
-                                None | Some(Ok(Status::Running)) => status[i] = 0,
-                                Some(Ok(Status::Finished)) => status[i] = 1,
-                                Some(Err(e)) => {
-                                    status[i] = 2;
-                                    errors[i] = Some(e.to_string());
-                                }
-                            }
-                            s.observe(&mut out[i * observation..(i + 1) * observation]);
-                            s.truth(&mut rows[i * columns..(i + 1) * columns]);
-                        }
-                    });
-                }
-            });
-            (status, errors)
+        let done = py.detach(|| {
+            self.each(|start, len| Job::Step {
+                actions: actions[start * width..(start + len) * width].to_vec(),
+                active: active[start..start + len].to_vec(),
+                direction,
+            })
         });
-        Ok(result)
+        self.gather(&done, out, rows);
+        let mut status = Vec::with_capacity(n);
+        let mut errors = Vec::new();
+        let mut start = 0;
+        for d in done {
+            errors.extend(d.errors.into_iter().map(|(i, e)| (start + i, e)));
+            start += d.status.len();
+            status.extend(d.status);
+        }
+        Ok((status, errors))
     }
 
     /// Writes every simulation's observation into `obs` and true row into `truth`.
     fn observe_into(
         &self,
+        py: Python<'_>,
         mut obs: numpy::PyReadwriteArray2<'_, f64>,
         mut truth: numpy::PyReadwriteArray2<'_, f64>,
     ) -> PyResult<()> {
         let out = obs.as_slice_mut().map_err(value_error)?;
         let rows = truth.as_slice_mut().map_err(value_error)?;
-        let mut sessions = lock(&self.sessions);
-        if out.len() != sessions.len() * self.observation
-            || rows.len() != sessions.len() * self.columns
-        {
+        if out.len() != self.len() * self.observation || rows.len() != self.len() * self.columns {
             return Err(PyValueError::new_err("observe_into: wrong shape"));
         }
-        for ((s, o), r) in sessions
-            .iter_mut()
-            .zip(out.chunks_mut(self.observation))
-            .zip(rows.chunks_mut(self.columns))
-        {
-            s.observe(o);
-            s.truth(r);
-        }
+        let done = py.detach(|| self.each(|_, _| Job::Observe));
+        self.gather(&done, out, rows);
         Ok(())
     }
 }

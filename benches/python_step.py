@@ -59,9 +59,12 @@ def step_overhead(rounds: int, n: int = 5000) -> None:
 
 
 def run_against_cli(rounds: int, exe: str) -> None:
+    import tempfile
+
+    csv = os.path.join(tempfile.mkdtemp(), "run.csv")
     for name in ("scooter_helix", "scooter_push"):
         world = cobot.load(name, set={"sim.plant": "physics"})
-        py, cli = [], []
+        py, cli, cli_csv = [], [], []
         for _ in range(rounds):
             t = time.perf_counter()
             world.run()
@@ -69,8 +72,16 @@ def run_against_cli(rounds: int, exe: str) -> None:
             t = time.perf_counter()
             subprocess.run([exe, "run", name, "--plant", "physics", "--quiet"], check=True)
             cli.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            subprocess.run([exe, "run", name, "--plant", "physics", "--quiet", "--csv", csv], check=True)
+            cli_csv.append(time.perf_counter() - t)
         ratio = [a / b for a, b in zip(py, cli)]
-        print(f"{name} physics: world.run() {spread(py, 1e3, ' ms')}, cobot run {spread(cli, 1e3, ' ms')}, ratio {spread(ratio)} (target: within 1.1)")
+        ratio_csv = [a / b for a, b in zip(py, cli_csv)]
+        print(
+            f"{name} physics: world.run() {spread(py, 1e3, ' ms')}, cobot run {spread(cli, 1e3, ' ms')},"
+            f" with --csv {spread(cli_csv, 1e3, ' ms')}; world.run() over cobot run {spread(ratio)},"
+            f" over cobot run --csv {spread(ratio_csv)} (target: within 1.1)"
+        )
 
 
 def gym_rate(rounds: int, n: int = 20000) -> None:

@@ -261,10 +261,10 @@ impl Session {
         self.inner.events()
     }
 
-    /// The logged rows kept in memory, one vector per column (with
-    /// [`Outputs::keep_rows`]).
-    pub fn columns(&self) -> &[Vec<f64>] {
-        self.inner.columns()
+    /// The logged rows kept in memory (with [`Outputs::keep_rows`]), one after
+    /// another, each [`Layout::columns`] wide.
+    pub fn rows(&self) -> &[f64] {
+        self.inner.rows()
     }
 
     /// Ends the run's outputs: a run that reached its end renames its CSV and
@@ -287,7 +287,7 @@ trait Stepping: Send {
     fn steering_for(&self, direction: &[f64], out: &mut [f64]) -> Result<(), CommandError>;
     fn summary(&self) -> Summary;
     fn events(&self) -> &[Event];
-    fn columns(&self) -> &[Vec<f64>];
+    fn rows(&self) -> &[f64];
     fn close(&mut self) -> Result<Vec<PathBuf>, String>;
 }
 
@@ -297,8 +297,8 @@ struct Writers<const N: usize, const C: usize> {
     started: Instant,
     csv: Option<(PartialFile, CsvSink<BufWriter<File>>)>,
     recording: Option<(Sinks, RerunSink<N, C>)>,
-    /// The rows kept in memory, column by column, and one row's values.
-    store: Option<Vec<Vec<f64>>>,
+    /// The rows kept in memory, one after another, and one row's values.
+    store: Option<Vec<f64>>,
     values: Vec<f64>,
     columns: Columns,
     events: Vec<Event>,
@@ -314,11 +314,7 @@ impl<const N: usize, const C: usize> Sink<N, C> for Writers<N, C> {
             rec.row(row)?;
         }
         if let Some(store) = &mut self.store {
-            self.values.clear();
-            self.columns.push_values(row, &mut self.values);
-            for (column, v) in store.iter_mut().zip(&self.values) {
-                column.push(*v);
-            }
+            self.columns.push_values(row, store);
         }
         Ok(())
     }
@@ -438,7 +434,7 @@ fn open_writers<A: Physical<N, C>, const N: usize, const C: usize>(
         started: Instant::now(),
         csv,
         recording,
-        store: outputs.keep_rows.then(|| vec![Vec::new(); width]),
+        store: outputs.keep_rows.then(Vec::new),
         values: Vec::with_capacity(width),
         columns,
         events: Vec::new(),
@@ -711,7 +707,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
         &self.writers.events
     }
 
-    fn columns(&self) -> &[Vec<f64>] {
+    fn rows(&self) -> &[f64] {
         self.writers.store.as_deref().unwrap_or(&[])
     }
 

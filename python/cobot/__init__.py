@@ -106,12 +106,13 @@ def _vector(x: Any) -> np.ndarray | None:
 
 class Run:
     """A finished (or failed) run: the CSV's columns as numpy arrays, the summary
-    and the events. ``run["distance"]`` is a column; ``run.names`` their order."""
+    and the events. ``run["distance"]`` is a column; ``run.names`` their order;
+    ``run.table`` the rows (rows x columns, the CSV's numbers)."""
 
     def __init__(self, out: dict[str, Any]):
         self.names: list[str] = list(out["names"])
         self.table: np.ndarray = out["table"]
-        self.columns: dict[str, np.ndarray] = {n: self.table[i] for i, n in enumerate(self.names)}
+        self.columns: dict[str, np.ndarray] = {n: self.table[:, i] for i, n in enumerate(self.names)}
         self.summary: dict[str, Any] = json.loads(out["summary"])
         self.events: list[dict[str, Any]] = json.loads(out["events"])
         #: The files kept under ``.partial`` names, when the run failed.
@@ -121,7 +122,7 @@ class Run:
         return self.columns[name]
 
     def __len__(self) -> int:
-        return self.table.shape[1]
+        return self.table.shape[0]
 
     def __repr__(self) -> str:
         return f"Run({len(self)} rows x {len(self.names)} columns)"

@@ -127,7 +127,7 @@ impl World {
     }
 
     /// Runs to the end as `cobot run`; returns the column names, the logged
-    /// rows as an array of shape (columns, rows), the summary and events as JSON,
+    /// rows as an array of shape (rows, columns), the summary and events as JSON,
     /// and the files kept under `.partial` names when the run failed.
     #[pyo3(signature = (csv = None, recording = None, log_every = None))]
     fn run<'py>(
@@ -156,13 +156,10 @@ impl World {
             .close()
             .map_err(|e| raise(py, "OutputError", (e,)))?;
         let names = session.layout().columns.clone();
-        let columns = session.columns();
-        let rows = columns.first().map_or(0, |c| c.len());
-        let mut flat = Vec::with_capacity(rows * columns.len());
-        for c in columns {
-            flat.extend_from_slice(c);
-        }
-        let table = PyArray1::from_vec(py, flat).reshape([columns.len(), rows])?;
+        let width = names.len();
+        let values = session.rows();
+        let table =
+            PyArray1::from_slice(py, values).reshape([values.len() / width.max(1), width])?;
         let out = PyDict::new(py);
         out.set_item("names", names)?;
         out.set_item("table", table)?;

@@ -35,7 +35,7 @@ def test_every_bundled_world_runs_as_the_cli_does(cli, tmp_path, plant):
             assert e.value.kind, name
             header, table = read_csv(str(path) + ".partial")
         assert header == run.names, name
-        assert same(table, run.table.T), f"{name} {plant}: world.run() differs from the CLI's CSV"
+        assert same(table, run.table), f"{name} {plant}: world.run() differs from the CLI's CSV"
         compared += table.size
     assert compared > 1_000_000, compared
 

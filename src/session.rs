@@ -743,3 +743,54 @@ impl Drop for Session {
         let _ = self.inner.close();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// docs/api.md shows the observation's groups between its markers
+    /// (`COBOT_BLESS=1` rewrites them there).
+    #[test]
+    fn the_docs_table_is_the_groups() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md");
+        let doc = std::fs::read_to_string(path).unwrap();
+        let (start, end) = (
+            "<!-- observation: generated from cobot::session::GROUPS -->\n",
+            "<!-- end of observation -->",
+        );
+        let a = doc.find(start).expect("the start marker") + start.len();
+        let b = doc.find(end).expect("the end marker");
+        let table = observation_table();
+        if std::env::var_os("COBOT_BLESS").is_some() {
+            std::fs::write(path, format!("{}{table}{}", &doc[..a], &doc[b..])).unwrap();
+            return;
+        }
+        assert_eq!(doc[a..b], table, "docs/api.md is not GROUPS' table");
+    }
+
+    /// Every observation value is written, in the layout's order, on every cobot.
+    #[test]
+    fn the_observation_fills_its_layout() {
+        for name in ["jib_line", "scooter_helix", "arm4_paper", "scooter_wall"] {
+            let world = crate::world::load(name, &[]).unwrap();
+            let mut s = Session::new(&world, Outputs::default()).unwrap();
+            s.reset(None).unwrap();
+            s.step(&FlatCommand::default()).unwrap();
+            let layout = s.layout().clone();
+            let mut obs = vec![f64::NAN; layout.observation.len()];
+            s.observe(&mut obs);
+            let (config, n) = (layout.index("config.x").unwrap(), layout.coordinates.len());
+            assert_eq!(layout.index("time"), Some(0));
+            assert!(obs[0] > 0.0, "{name}");
+            assert!(
+                obs[config..config + n].iter().all(|v| v.is_finite()),
+                "{name}"
+            );
+            let last = layout.groups.last().unwrap();
+            assert_eq!(last.1 + last.2, obs.len(), "{name}");
+            let mut truth = vec![f64::NAN; layout.columns.len()];
+            s.truth(&mut truth);
+            assert!(truth.iter().all(|v| v.is_finite()), "{name}");
+        }
+    }
+}

@@ -27,3 +27,7 @@ pub mod session;
 pub mod sim;
 pub mod sweep;
 pub mod world;
+
+/// The linear algebra the API speaks (`SVector`, `Vector2`, ...), so that a
+/// crate using `cobot` needs no version of its own.
+pub use nalgebra;

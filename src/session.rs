@@ -33,12 +33,15 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
-/// What a session writes as it steps: named when it is built.
+/// What a session writes as it steps: named when it is built. Each run (each
+/// reset) writes its own files: the first under these names, the next with
+/// `-1`, `-2`, ... before the extension (`mine.csv`, `mine-1.csv`), each
+/// under a `.partial` name until its run ends, and left so when it does not.
 #[derive(Clone, Debug, Default)]
 pub struct Outputs {
-    /// The per-step CSV (written under a `.partial` name until the run ends).
+    /// The per-step CSV.
     pub csv: Option<PathBuf>,
-    /// A Rerun recording (`.rrd`), also under a `.partial` name until the end.
+    /// A Rerun recording (`.rrd`).
     pub recording: Option<PathBuf>,
     /// Keep the logged rows in memory (their columns as [`Session::columns`]).
     pub keep_rows: bool,
@@ -152,10 +155,7 @@ impl FlatCommand<'_> {
             }
         }
         if self.curvature.is_some() && self.direction.is_none() {
-            return Err(CommandError::WrongPlant {
-                field: "curvature",
-                why: "a curvature goes with a direction: give both",
-            });
+            return Err(CommandError::CurvatureAlone);
         }
         Ok(Command {
             steering_rates: vector("steering_rates", self.steering_rates)?,
@@ -211,8 +211,9 @@ impl Session {
         self.inner.layout()
     }
 
-    /// Starts a run (with `seed` in place of the world's `sim.seed`). A run under
-    /// way is ended first, its outputs kept as far as it got.
+    /// Starts a run (with `seed` in place of the world's `sim.seed`), with files
+    /// of its own ([`Outputs`]). A run under way is ended first, its files kept
+    /// under their `.partial` names as far as it got.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<(), RunError> {
         self.inner.reset(seed)
     }
@@ -230,13 +231,29 @@ impl Session {
     /// Writes the current observation into `out` (laid out as
     /// [`Layout::observation`]; NaN where a value does not exist at this step,
     /// such as the reference in free mode).
+    ///
+    /// # Panics
+    /// When `out` is not the layout's observation long: a caller's mistake.
     pub fn observe(&self, out: &mut [f64]) {
+        assert_eq!(
+            out.len(),
+            self.layout().observation.len(),
+            "Session::observe: the slice must be the layout's observation long"
+        );
         self.inner.observe(out)
     }
 
     /// Writes the current step's true row into `out` (laid out as
     /// [`Layout::columns`]).
+    ///
+    /// # Panics
+    /// When `out` is not the layout's row long: a caller's mistake.
     pub fn truth(&mut self, out: &mut [f64]) {
+        assert_eq!(
+            out.len(),
+            self.layout().columns.len(),
+            "Session::truth: the slice must be the layout's row long"
+        );
         self.inner.truth(out)
     }
 
@@ -343,7 +360,8 @@ struct Typed<A: Physical<N, C>, const N: usize, const C: usize> {
     outputs: Outputs,
     layout: Layout,
     writers: Writers<N, C>,
-    /// Whether the last run reached its end.
+    /// Runs started, and whether the last reached its end.
+    runs: u64,
     finished: bool,
 }
 
@@ -362,28 +380,37 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Typed<A, N, C> {
         let mut layout = layout::<A, N, C>(&columns, &settings);
         layout.max_steering_rate = s.supervisor.max_rate;
         layout.scene = Scene::of(&s);
+        for path in outputs.csv.iter().chain(&outputs.recording) {
+            writable(path).map_err(SessionError::Output)?;
+        }
         let scenario = Arc::new(s);
-        let writers = open_writers(&scenario, world, &settings, outputs)?;
+        // The files open when a run starts; until then only the metrics.
+        let writers = open_writers(&scenario, world, &settings, &Outputs::default(), 0, None)?;
         Ok(Typed {
             sim: Simulation::with_settings(scenario, settings),
             world: world.clone(),
             outputs: outputs.clone(),
             layout,
             writers,
+            runs: 0,
             finished: false,
         })
     }
 
-    /// A new run's writers, the last run's closed first.
-    fn renew(&mut self) -> Result<(), RunError> {
+    /// A new run's writers (its files numbered after the first run's), the last
+    /// run's closed first.
+    fn renew(&mut self, seed: Option<u64>) -> Result<(), RunError> {
         self.close().map_err(RunError::Setup)?;
         self.writers = open_writers(
-            &Arc::new(self.sim.scenario().clone()),
+            self.sim.scenario(),
             &self.world,
             self.sim.settings(),
             &self.outputs,
+            self.runs,
+            seed,
         )
         .map_err(|e| RunError::Setup(e.to_string()))?;
+        self.runs += 1;
         self.finished = false;
         Ok(())
     }
@@ -393,16 +420,54 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Typed<A, N, C> {
     }
 }
 
+/// Whether a file can be made at `path`: its folder exists and it is not a folder.
+fn writable(path: &std::path::Path) -> Result<(), String> {
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    if path.is_dir() {
+        return Err(format!("{}: is a folder", path.display()));
+    }
+    if !folder.is_dir() {
+        return Err(format!(
+            "{}: no folder {}",
+            path.display(),
+            folder.display()
+        ));
+    }
+    Ok(())
+}
+
+/// Run `run`'s name for an output named `path`: the name itself for the first
+/// run, `stem-run.ext` after it.
+fn numbered(path: &std::path::Path, run: u64) -> PathBuf {
+    if run == 0 {
+        return path.to_path_buf();
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}-{run}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{run}"),
+    };
+    path.with_file_name(name)
+}
+
 fn open_writers<A: Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
     world: &World,
     settings: &SimSettings,
     outputs: &Outputs,
+    run: u64,
+    seed: Option<u64>,
 ) -> Result<Writers<N, C>, SessionError> {
     let columns = s.coordinates();
-    let csv = match &outputs.csv {
+    let csv = match outputs.csv.as_ref().map(|p| numbered(p, run)) {
         Some(path) => {
-            let (file, w) = PartialFile::create(path).map_err(|e| {
+            let (file, w) = PartialFile::create(&path).map_err(|e| {
                 SessionError::Output(format!(
                     "csv {}: cannot create the file: {e}",
                     path.display()
@@ -414,15 +479,15 @@ fn open_writers<A: Physical<N, C>, const N: usize, const C: usize>(
         }
         None => None,
     };
-    let recording = match &outputs.recording {
+    let recording = match outputs.recording.as_ref().map(|p| numbered(p, run)) {
         Some(path) => {
             let sinks = Sinks {
-                save: Some(path.clone()),
+                save: Some(path),
                 spawn: false,
                 connect: None,
                 viewer_optional: false,
             };
-            let rec = crate::record::open_run(s, world, settings, &sinks)
+            let rec = crate::record::open_run(s, world, settings, seed, &sinks)
                 .map_err(SessionError::Output)?;
             Some((sinks, rec))
         }
@@ -567,9 +632,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
     }
 
     fn reset(&mut self, seed: Option<u64>) -> Result<(), RunError> {
-        if self.sim.row().is_some() {
-            self.renew()?;
-        }
+        self.renew(seed)?;
         self.sim.reset(seed, &mut self.writers)
     }
 
@@ -581,9 +644,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
     }
 
     fn run(&mut self, stop: Option<&AtomicBool>) -> Result<(), RunError> {
-        if self.sim.row().is_some() {
-            self.renew()?;
-        }
+        self.renew(None)?;
         self.sim.run(&mut self.writers, stop)?;
         self.finished = true;
         Ok(())
@@ -594,60 +655,52 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
         let Some(o) = self.observation() else {
             return;
         };
-        let mut at = 0;
-        let mut put = |values: &[f64]| {
-            out[at..at + values.len()].copy_from_slice(values);
-            at += values.len();
-        };
-        let nan = [f64::NAN; N];
-        put(&[o.truth.time]);
-        match &o.sensed.sensors {
-            Some(s) => {
-                put(s.config.as_slice());
-                put(s.velocity.as_slice());
-                put(s.steering.as_slice());
-                put(s.force.as_slice());
-            }
-            None => {
-                put(&nan);
-                put(&nan);
-                put(&[f64::NAN; C]);
-                put(&nan);
+        let sensors = o.sensed.sensors.as_ref();
+        let reference = o.sensed.reference.as_ref();
+        let direction = o.sensed.direction.as_ref();
+        // Each group by its name, where the layout puts it; what does not exist
+        // at this step stays NaN.
+        for &(name, start, len) in &self.layout.groups {
+            let slot = &mut out[start..start + len];
+            let one = |v: f64| [v];
+            let values: Option<&[f64]> = match name {
+                "config" => sensors.map(|s| s.config.as_slice()),
+                "velocity" => sensors.map(|s| s.velocity.as_slice()),
+                "steering" => sensors.map(|s| s.steering.as_slice()),
+                "force" => sensors.map(|s| s.force.as_slice()),
+                "reference" => reference.map(|r| r.point.point.as_slice()),
+                "tangent" => reference.map(|r| r.point.tangent.as_slice()),
+                "direction" => direction.map(|d| d.tangent.as_slice()),
+                "curvature" => direction.map(|d| d.curvature.as_slice()),
+                // The ideal plant is moved at a speed: no hand holds it.
+                "hand" => self.layout.physics.then_some(&o.truth.hand.point[..]),
+                "intent" => Some(&o.truth.hand.intent[..]),
+                "error" => {
+                    if let (Some(s), Some(r)) = (sensors, reference) {
+                        slot.copy_from_slice((s.config - r.point.point).as_slice());
+                    }
+                    None
+                }
+                _ => {
+                    let v = match name {
+                        "time" => Some(o.truth.time),
+                        "sp" => reference.map(|r| r.sp),
+                        "dsp" => reference.map(|r| r.dsp),
+                        "mode" => Some(o.sensed.mode.code()),
+                        "fixture" => Some(o.sensed.mode.fixture()),
+                        "contacts" => Some(o.truth.plant.contacts),
+                        _ => None,
+                    };
+                    if let Some(v) = v {
+                        slot.copy_from_slice(&one(v));
+                    }
+                    None
+                }
+            };
+            if let Some(values) = values {
+                slot.copy_from_slice(values);
             }
         }
-        match &o.sensed.reference {
-            Some(r) => {
-                put(&[r.sp, r.dsp]);
-                put(r.point.point.as_slice());
-                put(r.point.tangent.as_slice());
-                let error = o.sensed.sensors.map(|s| s.config - r.point.point);
-                put(error.as_ref().map_or(&nan[..], |e| e.as_slice()));
-            }
-            None => {
-                put(&[f64::NAN, f64::NAN]);
-                put(&nan);
-                put(&nan);
-                put(&nan);
-            }
-        }
-        match &o.sensed.direction {
-            Some(d) => {
-                put(d.tangent.as_slice());
-                put(d.curvature.as_slice());
-            }
-            None => {
-                put(&nan);
-                put(&nan);
-            }
-        }
-        put(&[
-            o.sensed.mode.code(),
-            o.sensed.mode.fixture(),
-            o.truth.plant.contacts,
-        ]);
-        put(&o.truth.hand.point);
-        put(&o.truth.hand.intent);
-        debug_assert_eq!(at, out.len(), "the observation's values follow GROUPS");
     }
 
     fn truth(&mut self, out: &mut [f64]) {
@@ -791,6 +844,36 @@ mod tests {
             let mut truth = vec![f64::NAN; layout.columns.len()];
             s.truth(&mut truth);
             assert!(truth.iter().all(|v| v.is_finite()), "{name}");
+            // Each group holds its own field (noise-free sensors: the truth's).
+            let group = |g: &str| {
+                let &(_, start, len) = layout.groups.iter().find(|(n, ..)| *n == g).unwrap();
+                obs[start..start + len].to_vec()
+            };
+            let column = |c: &str| truth[layout.columns.iter().position(|n| n == c).unwrap()];
+            assert_eq!(group("time"), vec![column("t")], "{name}");
+            let coords: Vec<f64> = layout.coordinates.iter().map(|c| column(c)).collect();
+            assert_eq!(group("config"), coords, "{name}");
+            assert_eq!(group("mode"), vec![column("mode")], "{name}");
+            if name != "scooter_wall" {
+                // Following the path: the reference and the error are the row's.
+                let refs: Vec<f64> = layout
+                    .coordinates
+                    .iter()
+                    .map(|c| column(&format!("ref_{c}")))
+                    .collect();
+                assert_eq!(group("reference"), refs, "{name}");
+                let err: Vec<f64> = layout
+                    .coordinates
+                    .iter()
+                    .map(|c| column(&format!("err_{c}")))
+                    .collect();
+                let e = group("error");
+                assert!(
+                    e.iter().zip(&err).all(|(a, b)| (a - b).abs() < 1e-12),
+                    "{name}: {e:?} {err:?}"
+                );
+                assert!(group("tangent").iter().map(|t| t * t).sum::<f64>().sqrt() - 1.0 < 1e-12);
+            }
         }
     }
 }

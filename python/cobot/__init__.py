@@ -84,18 +84,22 @@ def _toml(value: Any) -> str:
     raise TypeError(f"set: {value!r} has no TOML form")
 
 
-def _overrides(set: Mapping[str, Any] | None) -> list[tuple[str, str]]:
-    return [(k, _toml(v)) for k, v in (set or {}).items()]
+def _overrides(set: Mapping[str, Any] | Iterable[tuple[str, Any]] | None) -> list[tuple[str, str]]:
+    pairs = set.items() if isinstance(set, Mapping) else (set or [])
+    return [(k, _toml(v)) for k, v in pairs]
 
 
-def load(world: str | os.PathLike[str], set: Mapping[str, Any] | None = None) -> "World":
+def load(
+    world: str | os.PathLike[str], set: Mapping[str, Any] | Iterable[tuple[str, Any]] | None = None
+) -> "World":
     """Loads a world: a bundled name (``cobot.worlds()``) or a path to a world file,
     with ``set`` overriding keys as ``--set`` does (``{"controller.lambda": 3}``).
 
     Raises :class:`WorldError` with every problem (file, line, key, message).
     """
     name = os.fspath(world)
-    return World(_cobot.World(name, _overrides(set)), name, dict(set or {}))
+    pairs = _overrides(set)
+    return World(_cobot.World(name, pairs), name, dict(set.items() if isinstance(set, Mapping) else set or []))
 
 
 def _vector(x: Any) -> np.ndarray | None:
@@ -202,6 +206,11 @@ class World:
         columns: dict[str, np.ndarray | list[str]] = {}
         for i, name in enumerate(header):
             cells = [r[i] for r in rows]
+            try:
+                columns[name] = np.array([int(c) for c in cells], dtype=np.int64)
+                continue
+            except ValueError:
+                pass
             try:
                 columns[name] = np.array([float(c) if c != "" else np.nan for c in cells])
             except ValueError:
@@ -329,16 +338,21 @@ class Simulation:
         the next step's observation. Raises :class:`CommandError` for a refused
         command (nothing changed), :class:`RunError` when the run fails and
         :class:`RunOver` past its end."""
-        if steering_rates is None and direction is None and force is None and speed is None and curvature is None:
-            obs, truth, self.done = self._inner.step()
-        else:
-            obs, truth, self.done = self._inner.step(
-                _vector(steering_rates),
-                _vector(direction),
-                _vector(curvature),
-                _vector(force),
-                None if speed is None else float(speed),
-            )
+        try:
+            if steering_rates is None and direction is None and force is None and speed is None and curvature is None:
+                obs, truth, self.done = self._inner.step()
+            else:
+                obs, truth, self.done = self._inner.step(
+                    _vector(steering_rates),
+                    _vector(direction),
+                    _vector(curvature),
+                    _vector(force),
+                    None if speed is None else float(speed),
+                )
+        except RunError:
+            # The run failed on this step: it is over, its outputs kept.
+            self.done = True
+            raise
         return Observation(obs, truth, self.layout)
 
     def steering_for(self, direction: Any) -> np.ndarray:
@@ -351,9 +365,10 @@ class Simulation:
         """Steps once per row of ``rates`` (steps x CVTs; a row of NaN leaves the
         step to the world's controller), the GIL released. Returns the steps
         taken."""
-        taken = self._inner.step_many(np.ascontiguousarray(rates, dtype=np.float64))
-        self.done = self._inner.is_over()
-        return taken
+        try:
+            return self._inner.step_many(np.ascontiguousarray(rates, dtype=np.float64))
+        finally:
+            self.done = self._inner.is_over()
 
     def summary(self) -> dict[str, Any]:
         """The metrics of the run so far, as ``cobot run --json`` reports them."""

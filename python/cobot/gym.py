@@ -40,7 +40,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _cobot, load
-from .errors import RunError, RunOver
+from .errors import CommandError, RunError, RunOver
 
 __all__ = ["CobotEnv", "PathEnv", "WallEnv", "CobotVectorEnv", "PathVectorEnv", "WallVectorEnv", "render_scene", "save_png"]
 
@@ -82,39 +82,13 @@ class _Spec:
         self.c_contacts = col.get("contacts")
         self.c_force = [col[k] for k in ("fx", "fy") if k in col]
 
-    def observation(self, flat: np.ndarray) -> np.ndarray:
-        """The agent's values, float32, what is not finite as 0 (as the Rust side
-        writes a single environment's)."""
-        x = flat[..., self.index].astype(np.float32)
-        x[~np.isfinite(x)] = 0.0
-        return x
-
-    def reward(self, truth: np.ndarray) -> float:
-        """Minus the weighted distance, effort, penetration and contact of a row:
-        :meth:`rewards`' arithmetic, in the same order, on one row's floats."""
+    def reward_spec(self) -> tuple:
+        """The reward's columns and weights, as the Rust side computes it (one
+        definition for the single and the vectorised environment)."""
+        force = tuple(self.c_force) if len(self.c_force) == 2 else None
         w = WEIGHTS
-        r = w["distance"] * float(truth[self.c_distance])
-        if self.c_force:
-            fx, fy = self.c_force
-            r = r + w["effort"] * float(np.hypot(truth[fx], truth[fy])) / 100.0
-        if self.c_penetration is not None:
-            r = r + w["penetration"] * float(truth[self.c_penetration]) * 100.0
-        if self.c_contacts is not None:
-            r = r + w["contact"] * float(truth[self.c_contacts] > 0)
-        return -r
-
-    def rewards(self, truth: np.ndarray) -> np.ndarray:
-        """:meth:`reward` of every row of ``truth`` at once (the one definition)."""
-        w = WEIGHTS
-        r = w["distance"] * truth[:, self.c_distance]
-        if self.c_force:
-            fx, fy = self.c_force
-            r = r + w["effort"] * np.hypot(truth[:, fx], truth[:, fy]) / 100.0
-        if self.c_penetration is not None:
-            r = r + w["penetration"] * truth[:, self.c_penetration] * 100.0
-        if self.c_contacts is not None:
-            r = r + w["contact"] * (truth[:, self.c_contacts] > 0)
-        return -r
+        weights = [w["distance"], w["effort"], w["penetration"], w["contact"]]
+        return (self.c_distance, force, self.c_penetration, self.c_contacts, weights)
 
     def left(self, truth: np.ndarray, start: float) -> bool:
         """Whether the cobot is more than ``leave`` m further off the path than
@@ -143,7 +117,7 @@ class CobotEnv(gymnasium.Env):
             raise ValueError(f"render_mode: {render_mode!r}")
         self.render_mode = render_mode
         self._sim = _cobot.Simulation(self._spec.world._inner, None, None, None)
-        self._sim.select(self._spec.index.tolist(), action)
+        self._sim.select(self._spec.index.tolist(), action, self._spec.reward_spec())
         lay = self._spec.layout
         self._obs = np.zeros(len(self._spec.index), dtype=np.float32)
         self._truth = np.zeros(len(lay.columns))
@@ -166,17 +140,17 @@ class CobotEnv(gymnasium.Env):
         if not self._started:
             raise RunOver("reset the environment before stepping it")
         try:
-            finished = self._sim.step_agent(action, self._obs, self._truth)
+            finished, reward = self._sim.step_agent(action, self._obs, self._truth)
         except RunError as e:
             self._started = False
             return self._obs.copy(), -WEIGHTS["failure"], True, False, {"failure": str(e)}
         if self.render_mode is not None:
             self._trace.append(self._point())
-        reward = self._spec.reward(self._truth)
         terminated = self._spec.left(self._truth, self._start)
         if finished or terminated:
             self._started = False
-        return self._obs.copy(), reward, terminated, bool(finished), {}
+        info = {"left_path": True} if terminated else {}
+        return self._obs.copy(), reward, terminated, bool(finished), info
 
     def _point(self) -> tuple[float, float]:
         return (float(self._truth[self._x]), float(self._truth[self._x + 1]))
@@ -225,9 +199,11 @@ class CobotVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._batch = _cobot.Batch([self._spec.world._inner] * num_envs, threads)
+        self._batch.select(self._spec.index.tolist(), action, self._spec.reward_spec())
         lay = self._spec.layout
-        self._flat = np.zeros((num_envs, len(lay.observation)))
+        self._obs = np.zeros((num_envs, len(self._spec.index)), dtype=np.float32)
         self._truth = np.zeros((num_envs, len(lay.columns)))
+        self._rewards = np.zeros(num_envs)
         self._done = np.zeros(num_envs, dtype=bool)
         self._start = np.zeros(num_envs)
 
@@ -240,39 +216,37 @@ class CobotVectorEnv(VectorEnv):
             self._rngs = [gymnasium.utils.seeding.np_random()[0] for _ in range(self.num_envs)]
         mask = list((options or {}).get("reset_mask", [True] * self.num_envs))
         self._reset(mask)
-        return self._spec.observation(self._flat), {}
+        return self._obs.copy(), {}
 
     def _reset(self, mask: list[bool]) -> None:
         seeds = [int(r.integers(0, 2**63 - 1)) if m else None for r, m in zip(self._rngs, mask)]
-        self._batch.reset(seeds, mask)
-        self._batch.observe_into(self._flat, self._truth)
+        self._batch.reset(seeds, mask, self._obs, self._truth, self._rewards)
         m = np.asarray(mask, dtype=bool)
         self._done[m] = False
         self._steps[m] = 0
         self._start[m] = self._truth[m, self._spec.c_distance]
 
     def step(self, actions):
-        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
-        if self._spec.action == "direction":
-            norm = np.linalg.norm(a, axis=1, keepdims=True)
-            a = np.where(norm > 1e-9, a / np.maximum(norm, 1e-300), np.nan)
+        a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
         # Next-step autoreset: the copies that ended last step start again now,
         # their actions ignored.
         was_done = self._done.copy()
         if was_done.any():
             self._reset(list(was_done))
-        status, errors = self._batch.step(
-            np.ascontiguousarray(a), self._spec.action, self._flat, self._truth, list(~was_done)
-        )
+        status, errors = self._batch.step(a, self._obs, self._truth, self._rewards, list(~was_done))
         status = np.frombuffer(bytes(status), dtype=np.uint8)
-        rewards = self._spec.rewards(self._truth)
+        if (status == 3).any():
+            (i, message), *_ = [(i, m) for i, m in errors if status[i] == 3]
+            raise CommandError(f"environment {i}: {message}")
+        rewards = self._rewards.copy()
         terminated = status == 2
         if self._spec.leave is not None:
             terminated |= self._truth[:, self._spec.c_distance] > self._start + self._spec.leave
-        self._steps += 1
-        truncated = (status == 1) | (
-            (self._steps >= self._limit) if self._limit is not None else False
-        )
+        # The copies reset this step took no action: their steps start after it.
+        self._steps[~was_done] += 1
+        truncated = status == 1
+        if self._limit is not None:
+            truncated |= self._steps >= self._limit
         rewards[status == 2] = -WEIGHTS["failure"]
         rewards[was_done] = 0.0
         terminated[was_done] = False
@@ -284,7 +258,7 @@ class CobotVectorEnv(VectorEnv):
             for i, message in errors:
                 failure[i] = message
             infos["failure"] = failure
-        return self._spec.observation(self._flat), rewards, terminated, truncated, infos
+        return self._obs.copy(), rewards, terminated, truncated, infos
 
 
 class PathVectorEnv(CobotVectorEnv):

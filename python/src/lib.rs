@@ -3,7 +3,7 @@
 //! while Rust runs (a run, a sweep, a batch of steps).
 
 use cobot::session::{FlatCommand, Outputs, Session};
-use cobot::sim::{Status, StepError};
+use cobot::sim::{CommandError, Status, StepError};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -31,10 +31,19 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-/// The lock's value. A panic inside a step would have poisoned it; the state is
-/// then the run's as far as it got, and the next reset makes a new run.
+/// The lock's value, taken where Python is not attached (inside `detach`, on a
+/// worker). A panic inside a step would have poisoned it; the state is then the
+/// run's as far as it got, and the next reset makes a new run.
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The same, taken while attached to Python: it lets Python go while it waits,
+/// so that a thread holding the lock inside `detach` can attach again (no
+/// deadlock between the interpreter and the lock).
+fn held<'a, T>(py: Python<'_>, m: &'a Mutex<T>) -> std::sync::MutexGuard<'a, T> {
+    use pyo3::sync::MutexExt;
+    m.lock_py_attached(py).unwrap_or_else(|p| p.into_inner())
 }
 
 /// A world's problems as the CLI prints them, and one dict per problem.
@@ -212,17 +221,156 @@ struct Simulation {
     agent: Mutex<Agent>,
 }
 
-#[derive(Default)]
-struct Agent {
+/// An agent's view of a simulation (a Gymnasium environment's): which
+/// observation values it sees, how its action steers, and its reward. The one
+/// definition both the single and the batched environment step through.
+#[derive(Clone, Debug, Default)]
+struct View {
     selection: Vec<usize>,
     direction: bool,
+    reward: Reward,
+}
+
+/// Minus a weighted sum of a true row's values: the distance to the planned
+/// path (per task unit), the person's effort (|(fx, fy)| per 100 N), the
+/// penetration into a wall (per cm) and contact (1 per step touching).
+#[derive(Clone, Copy, Debug, Default)]
+struct Reward {
+    distance: usize,
+    force: Option<(usize, usize)>,
+    penetration: Option<usize>,
+    contacts: Option<usize>,
+    weights: [f64; 4],
+}
+
+impl Reward {
+    fn of(&self, truth: &[f64]) -> f64 {
+        let w = self.weights;
+        let mut r = w[0] * truth[self.distance];
+        if let Some((x, y)) = self.force {
+            r += w[1] * truth[x].hypot(truth[y]) / 100.0;
+        }
+        if let Some(p) = self.penetration {
+            r += w[2] * truth[p] * 100.0;
+        }
+        if let Some(c) = self.contacts {
+            if truth[c] > 0.0 {
+                r += w[3];
+            }
+        }
+        -r
+    }
+}
+
+impl View {
+    /// The command of an action (normalised in place when it is a direction; a
+    /// direction of zero length leaves the step to the world's own).
+    fn command<'a>(&self, action: &'a mut [f64]) -> Result<FlatCommand<'a>, CommandError> {
+        if let Some(index) = action.iter().position(|v| !v.is_finite()) {
+            return Err(CommandError::NotFinite {
+                field: "action",
+                index,
+                value: action[index],
+            });
+        }
+        if !self.direction {
+            return Ok(FlatCommand {
+                steering_rates: Some(action),
+                ..FlatCommand::default()
+            });
+        }
+        let norm = action.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm <= 1e-9 {
+            return Ok(FlatCommand::default());
+        }
+        action.iter_mut().for_each(|x| *x /= norm);
+        Ok(FlatCommand {
+            direction: Some(action),
+            ..FlatCommand::default()
+        })
+    }
+
+    /// The view's observation (float32, what is not finite as 0) and the true
+    /// row, from `scratch` (one observation) into `obs` and `truth`.
+    fn write(&self, s: &mut Session, scratch: &mut [f64], obs: &mut [f32], truth: &mut [f64]) {
+        s.observe(scratch);
+        for (o, &i) in obs.iter_mut().zip(&self.selection) {
+            let v = scratch[i];
+            *o = if v.is_finite() { v as f32 } else { 0.0 };
+        }
+        s.truth(truth);
+    }
+}
+
+/// A reward as Python gives it: the distance's column, the force's two, the
+/// penetration's and the contacts', and the four weights.
+type RewardSpec = (
+    usize,
+    Option<(usize, usize)>,
+    Option<usize>,
+    Option<usize>,
+    [f64; 4],
+);
+
+/// The view Python describes: `select(index, kind, reward)`.
+fn view(
+    index: Vec<usize>,
+    kind: &str,
+    reward: RewardSpec,
+    observation: usize,
+    columns: usize,
+) -> PyResult<View> {
+    if let Some(i) = index.iter().find(|&&i| i >= observation) {
+        return Err(PyValueError::new_err(format!(
+            "select: index {i} past the observation's {observation} values"
+        )));
+    }
+    let (distance, force, penetration, contacts, weights) = reward;
+    let columns_used = [
+        Some(distance),
+        force.map(|f| f.0),
+        force.map(|f| f.1),
+        penetration,
+        contacts,
+    ];
+    if columns_used.iter().flatten().any(|&c| c >= columns) {
+        return Err(PyValueError::new_err(format!(
+            "select: a reward column past the row's {columns} values"
+        )));
+    }
+    let direction = match kind {
+        "steering_rates" => false,
+        "direction" => true,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "kind: {kind:?}, expected \"steering_rates\" or \"direction\""
+            )))
+        }
+    };
+    Ok(View {
+        selection: index,
+        direction,
+        reward: Reward {
+            distance,
+            force,
+            penetration,
+            contacts,
+            weights,
+        },
+    })
+}
+
+/// A simulation's agent: its view and the buffers a step reuses.
+#[derive(Default)]
+struct Agent {
+    view: View,
     scratch: Vec<f64>,
     action: Vec<f64>,
 }
 
 impl Simulation {
-    fn session(&self) -> std::sync::MutexGuard<'_, Session> {
-        lock(&self.session)
+    fn session(&self, py: Python<'_>) -> std::sync::MutexGuard<'_, Session> {
+        held(py, &self.session)
     }
 }
 
@@ -281,7 +429,7 @@ impl Simulation {
     /// The layout as a dict: cobot, coordinates, cvts, physics, observation
     /// names, groups (name, start, length), columns, steps, dt.
     fn layout<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.session();
+        let s = self.session(py);
         let l = s.layout();
         let d = PyDict::new(py);
         d.set_item("cobot", l.cobot)?;
@@ -310,7 +458,7 @@ impl Simulation {
 
     #[pyo3(signature = (seed = None))]
     fn reset(&self, py: Python<'_>, seed: Option<u64>) -> PyResult<()> {
-        let mut s = self.session();
+        let mut s = self.session(py);
         let session: &mut Session = &mut s;
         let r = py.detach(|| session.reset(seed));
         r.map_err(|e| run_error(py, &e, Some(summary_json(&s))))
@@ -318,7 +466,7 @@ impl Simulation {
 
     /// The current observation and true row, as new arrays.
     fn observe<'py>(&self, py: Python<'py>) -> Observed<'py> {
-        observed(py, &mut self.session(), self.observation, self.width)
+        observed(py, &mut self.session(py), self.observation, self.width)
     }
 
     /// One step; returns the new observation, the true row (new arrays) and
@@ -334,7 +482,7 @@ impl Simulation {
         speed: Option<f64>,
     ) -> PyResult<Stepped<'py>> {
         let cmd = command(&steering_rates, &direction, &curvature, &force, speed)?;
-        let mut s = self.session();
+        let mut s = self.session(py);
         let status = s
             .step(&cmd)
             .map_err(|e| step_error(py, &e, summary_json(&s)))?;
@@ -348,7 +496,7 @@ impl Simulation {
     fn step_many(&self, py: Python<'_>, rates: PyReadonlyArray2<'_, f64>) -> PyResult<usize> {
         let a = rates.as_array();
         let rows: Vec<Vec<f64>> = a.outer_iter().map(|r| r.to_vec()).collect();
-        let mut s = self.session();
+        let mut s = self.session(py);
         let session: &mut Session = &mut s;
         let r = py.detach(|| {
             let mut taken = 0;
@@ -369,59 +517,55 @@ impl Simulation {
         r.map_err(|e| step_error(py, &e, summary_json(&s)))
     }
 
-    fn is_over(&self) -> bool {
-        self.session().is_over()
+    fn is_over(&self, py: Python<'_>) -> bool {
+        self.session(py).is_over()
     }
 
     /// Sets the agent's view: the observation values it sees (indices into the
-    /// layout's observation), and whether its action is a direction of motion
+    /// layout's observation), whether its action is a direction of motion
     /// (normalised here; a zero vector leaves the step to the world) or
-    /// steering rates.
-    fn select(&self, index: Vec<usize>, kind: &str) -> PyResult<()> {
-        if let Some(i) = index.iter().find(|&&i| i >= self.observation) {
-            return Err(PyValueError::new_err(format!(
-                "select: index {i} past the observation's {} values",
-                self.observation
-            )));
-        }
-        let mut a = lock(&self.agent);
-        a.direction = match kind {
-            "steering_rates" => false,
-            "direction" => true,
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "kind: {kind:?}, expected \"steering_rates\" or \"direction\""
-                )))
-            }
-        };
-        a.selection = index;
+    /// steering rates, and its reward's columns and weights.
+    fn select(
+        &self,
+        py: Python<'_>,
+        index: Vec<usize>,
+        kind: &str,
+        reward: RewardSpec,
+    ) -> PyResult<()> {
+        let v = view(index, kind, reward, self.observation, self.width)?;
+        let mut a = held(py, &self.agent);
+        a.view = v;
         a.scratch = vec![0.0; self.observation];
         Ok(())
     }
 
-    /// The agent's observation (its selection, as float32, NaN as 0) into `obs`
-    /// and the true row into `truth`.
+    /// The agent's observation into `obs` (float32) and the true row into `truth`.
     fn observe_agent(
         &self,
+        py: Python<'_>,
         mut obs: PyReadwriteArray1<'_, f32>,
         mut truth: PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
-        let mut a = lock(&self.agent);
-        let mut s = self.session();
-        write_agent(&mut a, &mut s, &mut obs, &mut truth)
+        let mut a = held(py, &self.agent);
+        let mut s = self.session(py);
+        let (o, t) = agent_arrays(&a, &s, &mut obs, &mut truth)?;
+        let a = &mut *a;
+        a.view.write(&mut s, &mut a.scratch, o, t);
+        Ok(())
     }
 
     /// One step under the agent's action (float32 or float64), then its
     /// observation into `obs` and the true row into `truth`. Returns whether the
-    /// run finished.
+    /// run finished, and the reward.
     fn step_agent(
         &self,
         py: Python<'_>,
         action: &Bound<'_, PyAny>,
         mut obs: PyReadwriteArray1<'_, f32>,
         mut truth: PyReadwriteArray1<'_, f64>,
-    ) -> PyResult<bool> {
-        let mut a = lock(&self.agent);
+    ) -> PyResult<(bool, f64)> {
+        let mut a = held(py, &self.agent);
+        let a = &mut *a;
         a.action.clear();
         if let Ok(v) = action.extract::<PyReadonlyArray1<'_, f32>>() {
             a.action
@@ -431,31 +575,17 @@ impl Simulation {
             a.action
                 .extend_from_slice(v.as_slice().map_err(value_error)?);
         }
-        let mut s = self.session();
-        let status = {
-            let agent = &mut *a;
-            let cmd = if agent.direction {
-                let norm = agent.action.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if norm > 1e-9 {
-                    agent.action.iter_mut().for_each(|x| *x /= norm);
-                    FlatCommand {
-                        direction: Some(&agent.action),
-                        ..FlatCommand::default()
-                    }
-                } else {
-                    FlatCommand::default()
-                }
-            } else {
-                FlatCommand {
-                    steering_rates: Some(&agent.action),
-                    ..FlatCommand::default()
-                }
-            };
-            s.step(&cmd)
-        };
-        let status = status.map_err(|e| step_error(py, &e, summary_json(&s)))?;
-        write_agent(&mut a, &mut s, &mut obs, &mut truth)?;
-        Ok(status == Status::Finished)
+        let mut s = self.session(py);
+        let (o, t) = agent_arrays(a, &s, &mut obs, &mut truth)?;
+        let cmd = a
+            .view
+            .command(&mut a.action)
+            .map_err(|e| raise(py, "CommandError", (e.to_string(),)))?;
+        let status = s
+            .step(&cmd)
+            .map_err(|e| step_error(py, &e, summary_json(&s)))?;
+        a.view.write(&mut s, &mut a.scratch, o, t);
+        Ok((status == Status::Finished, a.view.reward.of(t)))
     }
 
     /// The steering angles the controller's model gives for `direction` at the
@@ -465,7 +595,7 @@ impl Simulation {
         py: Python<'py>,
         direction: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let s = self.session();
+        let s = self.session(py);
         let d = direction.as_slice().map_err(value_error)?;
         let mut out = vec![0.0; s.layout().cvts];
         s.steering_for(d, &mut out)
@@ -473,18 +603,18 @@ impl Simulation {
         Ok(PyArray1::from_vec(py, out))
     }
 
-    fn summary_json(&self) -> String {
-        summary_json(&self.session())
+    fn summary_json(&self, py: Python<'_>) -> String {
+        summary_json(&self.session(py))
     }
 
-    fn events_json(&self) -> String {
-        serde_json::to_string(self.session().events()).unwrap_or_default()
+    fn events_json(&self, py: Python<'_>) -> String {
+        serde_json::to_string(self.session(py).events()).unwrap_or_default()
     }
 
     /// Ends the outputs; returns the files kept under `.partial` names.
     fn close(&self, py: Python<'_>) -> PyResult<Vec<String>> {
         let kept = self
-            .session()
+            .session(py)
             .close()
             .map_err(|e| raise(py, "OutputError", (e,)))?;
         Ok(kept.iter().map(|p| p.display().to_string()).collect())
@@ -513,30 +643,25 @@ fn observed<'py>(
     (obs, truth)
 }
 
-fn write_agent(
-    a: &mut Agent,
-    s: &mut Session,
-    obs: &mut PyReadwriteArray1<'_, f32>,
-    truth: &mut PyReadwriteArray1<'_, f64>,
-) -> PyResult<()> {
+/// The agent's arrays as slices, checked against its view and the row.
+fn agent_arrays<'a>(
+    a: &Agent,
+    s: &Session,
+    obs: &'a mut PyReadwriteArray1<'_, f32>,
+    truth: &'a mut PyReadwriteArray1<'_, f64>,
+) -> PyResult<(&'a mut [f32], &'a mut [f64])> {
     let o = obs.as_slice_mut().map_err(value_error)?;
     let t = truth.as_slice_mut().map_err(value_error)?;
-    if o.len() != a.selection.len() || t.len() != s.layout().columns.len() {
+    if o.len() != a.view.selection.len() || t.len() != s.layout().columns.len() {
         return Err(PyValueError::new_err(format!(
             "the agent's arrays: {} and {} values, its view has {} and the row {}",
             o.len(),
             t.len(),
-            a.selection.len(),
+            a.view.selection.len(),
             s.layout().columns.len()
         )));
     }
-    s.observe(&mut a.scratch);
-    for (o, &i) in o.iter_mut().zip(&a.selection) {
-        let v = a.scratch[i];
-        *o = if v.is_finite() { v as f32 } else { 0.0 };
-    }
-    s.truth(t);
-    Ok(())
+    Ok((o, t))
 }
 
 fn summary_json(s: &Session) -> String {
@@ -546,147 +671,204 @@ fn summary_json(s: &Session) -> String {
 /// Many simulations stepped together in Rust: one call steps them all, the GIL
 /// released, the first share on the calling thread and each other share on a
 /// worker thread of its own that keeps its simulations (so that no thread is
-/// started per step).
+/// started per step). Every simulation is seen through one agent's view.
 #[pyclass(module = "cobot._cobot", frozen)]
 struct Batch {
     /// The calling thread's share, and the workers (each with its share's size).
-    own: Mutex<Vec<Session>>,
+    own: Mutex<Share>,
     workers: Vec<(Mutex<Worker>, usize)>,
+    /// The buffers the shares' answers come in, and the actions' copy, kept
+    /// between calls.
+    spare: Mutex<Vec<Done>>,
+    actions: Mutex<Vec<f64>>,
     observation: usize,
     columns: usize,
+    len: usize,
 }
 
-/// What a worker is asked to do with its share, and what it answers.
+/// A share of the simulations, the view they are seen through, and a scratch
+/// observation.
+struct Share {
+    sessions: Vec<Session>,
+    view: View,
+    scratch: Vec<f64>,
+}
+
+/// What a worker is asked to do with its share, with the buffer to answer in.
 enum Job {
+    Select(View),
     Reset(Vec<Option<u64>>, Vec<bool>),
-    Step {
-        actions: Vec<f64>,
-        active: Vec<bool>,
-        direction: bool,
-    },
-    Observe,
+    /// Which simulations step (their actions in the answer's buffer).
+    Step(Vec<bool>),
 }
 
+/// A share's answer: its simulations' observations (the view's, float32), true
+/// rows, rewards, statuses (0 running, 1 finished, 2 failed, 3 command
+/// refused) and messages, and the actions it was given.
+#[derive(Default)]
 struct Done {
-    obs: Vec<f64>,
+    actions: Vec<f64>,
+    obs: Vec<f32>,
     truth: Vec<f64>,
+    rewards: Vec<f64>,
     status: Vec<u8>,
     errors: Vec<(usize, String)>,
-    reset: Result<(), String>,
 }
 
-/// Per simulation 0 (running), 1 (finished) or 2 (failed), and the failures'
-/// messages by simulation.
-type BatchStatus = (Vec<u8>, Vec<(usize, String)>);
-
 struct Worker {
-    jobs: std::sync::mpsc::Sender<Job>,
+    jobs: std::sync::mpsc::Sender<(Job, Done)>,
     done: std::sync::mpsc::Receiver<Done>,
 }
 
+/// Per simulation its status, and the failures' messages by simulation.
+type BatchStatus = (Vec<u8>, Vec<(usize, String)>);
+
 /// A share's part of a job, on whichever thread holds it.
-fn work(sessions: &mut [Session], job: Job, observation: usize, columns: usize) -> Done {
-    let n = sessions.len();
-    let mut d = Done {
-        obs: vec![0.0; n * observation],
-        truth: vec![0.0; n * columns],
-        status: vec![0; n],
-        errors: Vec::new(),
-        reset: Ok(()),
-    };
+fn work(share: &mut Share, job: Job, mut d: Done, columns: usize) -> Done {
+    let n = share.sessions.len();
+    let k = share.view.selection.len();
+    d.obs.resize(n * k, 0.0);
+    d.truth.resize(n * columns, 0.0);
+    d.rewards.resize(n, 0.0);
+    d.status.clear();
+    d.status.resize(n, 0);
+    d.errors.clear();
     match job {
+        Job::Select(view) => share.view = view,
         Job::Reset(seeds, mask) => {
-            for ((s, seed), m) in sessions.iter_mut().zip(seeds).zip(mask) {
-                if m && d.reset.is_ok() {
-                    d.reset = s.reset(seed).map_err(|e| e.to_string());
-                }
-            }
-        }
-        Job::Step {
-            actions,
-            active,
-            direction,
-        } => {
-            let width = actions.len() / n.max(1);
-            for (i, s) in sessions.iter_mut().enumerate() {
-                if !active[i] {
-                    continue;
-                }
-                let a = &actions[i * width..(i + 1) * width];
-                let cmd = if a.iter().all(|v| v.is_nan()) {
-                    FlatCommand::default()
-                } else if direction {
-                    FlatCommand {
-                        direction: Some(a),
-                        ..FlatCommand::default()
-                    }
-                } else {
-                    FlatCommand {
-                        steering_rates: Some(a),
-                        ..FlatCommand::default()
-                    }
-                };
-                match s.step(&cmd) {
-                    Ok(Status::Running) => {}
-                    Ok(Status::Finished) => d.status[i] = 1,
-                    Err(e) => {
+            for (i, ((s, seed), m)) in share.sessions.iter_mut().zip(seeds).zip(mask).enumerate() {
+                if m {
+                    if let Err(e) = s.reset(seed) {
                         d.status[i] = 2;
                         d.errors.push((i, e.to_string()));
                     }
                 }
             }
         }
-        Job::Observe => {}
+        Job::Step(active) => {
+            let width = d.actions.len() / n.max(1);
+            for (i, s) in share.sessions.iter_mut().enumerate() {
+                if !active[i] {
+                    continue;
+                }
+                let a = &mut d.actions[i * width..(i + 1) * width];
+                match share.view.command(a) {
+                    Ok(cmd) => match s.step(&cmd) {
+                        Ok(Status::Running) => {}
+                        Ok(Status::Finished) => d.status[i] = 1,
+                        Err(e) => {
+                            d.status[i] = 2;
+                            d.errors.push((i, e.to_string()));
+                        }
+                    },
+                    Err(e) => {
+                        d.status[i] = 3;
+                        d.errors.push((i, format!("command refused: {e}")));
+                    }
+                }
+            }
+        }
     }
-    for (i, s) in sessions.iter_mut().enumerate() {
-        s.observe(&mut d.obs[i * observation..(i + 1) * observation]);
-        s.truth(&mut d.truth[i * columns..(i + 1) * columns]);
+    let k = share.view.selection.len();
+    d.obs.resize(n * k, 0.0);
+    for (i, s) in share.sessions.iter_mut().enumerate() {
+        let t = &mut d.truth[i * columns..(i + 1) * columns];
+        share
+            .view
+            .write(s, &mut share.scratch, &mut d.obs[i * k..(i + 1) * k], t);
+        d.rewards[i] = share.view.reward.of(t);
     }
     d
 }
 
 impl Batch {
-    /// Runs `job` (split by `split` into each share's part) on every share and
-    /// gathers the answers in simulation order.
-    fn each(&self, split: impl Fn(usize, usize) -> Job) -> Vec<Done> {
+    /// Runs `job` (split by `split` into each share's part, the share's actions
+    /// from `actions`) on every share and gathers the answers in simulation
+    /// order. A worker that stopped answers with every simulation failed.
+    fn each(&self, actions: &[f64], split: impl Fn(usize, usize) -> Job) -> Vec<Done> {
+        let width = actions.len() / self.len.max(1);
+        let mut spare = std::mem::take(&mut *lock(&self.spare));
+        let mut buffer = |start: usize, len: usize| {
+            let mut d = spare.pop().unwrap_or_default();
+            d.actions.clear();
+            d.actions
+                .extend_from_slice(&actions[start * width..(start + len) * width]);
+            d
+        };
         let mut own = lock(&self.own);
-        let mut start = own.len();
+        let mut start = own.sessions.len();
+        let mut sent = Vec::with_capacity(self.workers.len());
         for (w, len) in &self.workers {
-            let _ = lock(w).jobs.send(split(start, *len));
+            let job = (split(start, *len), buffer(start, *len));
+            sent.push(lock(w).jobs.send(job).is_ok());
             start += len;
         }
-        let mine = split(0, own.len());
-        let mut done = vec![work(&mut own, mine, self.observation, self.columns)];
-        for (w, len) in &self.workers {
-            done.push(lock(w).done.recv().unwrap_or_else(|_| {
+        let n = own.sessions.len();
+        let mine = (split(0, n), buffer(0, n));
+        let mut done = vec![work(&mut own, mine.0, mine.1, self.columns)];
+        for ((w, len), sent) in self.workers.iter().zip(sent) {
+            let answer = if sent { lock(w).done.recv().ok() } else { None };
+            done.push(answer.unwrap_or_else(|| {
                 Done {
-                    obs: vec![f64::NAN; len * self.observation],
+                    obs: vec![0.0; len * own.view.selection.len()],
                     truth: vec![f64::NAN; len * self.columns],
+                    rewards: vec![f64::NAN; *len],
                     status: vec![2; *len],
                     errors: (0..*len)
                         .map(|i| (i, "the worker thread stopped".to_string()))
                         .collect(),
-                    reset: Err("the worker thread stopped".to_string()),
+                    ..Done::default()
                 }
             }));
         }
         done
     }
 
-    fn len(&self) -> usize {
-        lock(&self.own).len() + self.workers.iter().map(|(_, n)| n).sum::<usize>()
-    }
-
-    /// The answers' observations and rows into the arrays Python gave.
-    fn gather(&self, done: &[Done], obs: &mut [f64], truth: &mut [f64]) {
-        let (mut o, mut t) = (0, 0);
-        for d in done {
+    /// The answers into the arrays Python gave, the statuses and messages
+    /// returned; the buffers kept for the next call.
+    fn gather(
+        &self,
+        py: Python<'_>,
+        done: Vec<Done>,
+        obs: &mut [f32],
+        truth: &mut [f64],
+        rewards: &mut [f64],
+    ) -> BatchStatus {
+        let (mut o, mut t, mut r) = (0, 0, 0);
+        let mut status = Vec::with_capacity(self.len);
+        let mut errors = Vec::new();
+        let mut spare = held(py, &self.spare);
+        for mut d in done {
             obs[o..o + d.obs.len()].copy_from_slice(&d.obs);
             truth[t..t + d.truth.len()].copy_from_slice(&d.truth);
+            rewards[r..r + d.rewards.len()].copy_from_slice(&d.rewards);
+            errors.extend(d.errors.drain(..).map(|(i, e)| (r + i, e)));
+            status.extend_from_slice(&d.status);
             o += d.obs.len();
             t += d.truth.len();
+            r += d.rewards.len();
+            spare.push(d);
         }
+        (status, errors)
     }
+}
+
+/// A 2-D array Python gave, as one slice of `rows` x `width` values.
+fn rows_of<'a, T: numpy::Element>(
+    a: &'a mut numpy::PyReadwriteArray2<'_, T>,
+    what: &str,
+    rows: usize,
+    width: usize,
+) -> PyResult<&'a mut [T]> {
+    let s = a.as_slice_mut().map_err(value_error)?;
+    if s.len() != rows * width {
+        return Err(PyValueError::new_err(format!(
+            "Batch: {what} has {} values, {rows} simulations need {}",
+            s.len(),
+            rows * width
+        )));
+    }
+    Ok(s)
 }
 
 #[pymethods]
@@ -717,137 +899,145 @@ impl Batch {
                 "Batch: every world must have one layout (the same cobot, plant and columns)",
             ));
         }
-        let (observation, columns) = (observation.len(), columns.len());
-        let chunk = sessions.len().div_ceil(threads.max(1));
-        let mut shares: Vec<Vec<Session>> = Vec::new();
+        let (observation, columns, len) = (observation.len(), columns.len(), sessions.len());
+        let chunk = len.div_ceil(threads.max(1));
+        let mut shares: Vec<Share> = Vec::new();
         while !sessions.is_empty() {
             let rest = sessions.split_off(chunk.min(sessions.len()));
-            shares.push(std::mem::replace(&mut sessions, rest));
+            shares.push(Share {
+                sessions: std::mem::replace(&mut sessions, rest),
+                view: View::default(),
+                scratch: vec![0.0; observation],
+            });
         }
         let own = shares.remove(0);
         let workers = shares
             .into_iter()
             .map(|mut share| {
-                let len = share.len();
-                let (jobs, inbox) = std::sync::mpsc::channel::<Job>();
+                let n = share.sessions.len();
+                let (jobs, inbox) = std::sync::mpsc::channel::<(Job, Done)>();
                 let (outbox, done) = std::sync::mpsc::channel::<Done>();
                 std::thread::spawn(move || {
                     // Ends when the batch (the jobs' sender) is dropped.
-                    for job in inbox {
-                        if outbox
-                            .send(work(&mut share, job, observation, columns))
-                            .is_err()
-                        {
+                    for (job, buffer) in inbox {
+                        if outbox.send(work(&mut share, job, buffer, columns)).is_err() {
                             break;
                         }
                     }
                 });
-                (Mutex::new(Worker { jobs, done }), len)
+                (Mutex::new(Worker { jobs, done }), n)
             })
             .collect();
         Ok(Batch {
             own: Mutex::new(own),
             workers,
+            spare: Mutex::new(Vec::new()),
+            actions: Mutex::new(Vec::new()),
             observation,
             columns,
+            len,
         })
     }
 
-    /// Resets simulation `i` with `seeds[i]` where `mask[i]`.
-    fn reset(&self, py: Python<'_>, seeds: Vec<Option<u64>>, mask: Vec<bool>) -> PyResult<()> {
-        if seeds.len() != self.len() || mask.len() != self.len() {
+    /// Sets the agent's view every simulation is seen through (as
+    /// `Simulation.select`).
+    fn select(
+        &self,
+        py: Python<'_>,
+        index: Vec<usize>,
+        kind: &str,
+        reward: RewardSpec,
+    ) -> PyResult<()> {
+        let v = view(index, kind, reward, self.observation, self.columns)?;
+        py.detach(|| self.each(&[], |_, _| Job::Select(v.clone())));
+        Ok(())
+    }
+
+    /// Resets simulation `i` with `seeds[i]` where `mask[i]`; then every
+    /// observation into `obs`, true row into `truth` and reward into `rewards`.
+    #[allow(clippy::too_many_arguments)]
+    fn reset(
+        &self,
+        py: Python<'_>,
+        seeds: Vec<Option<u64>>,
+        mask: Vec<bool>,
+        mut obs: numpy::PyReadwriteArray2<'_, f32>,
+        mut truth: numpy::PyReadwriteArray2<'_, f64>,
+        mut rewards: PyReadwriteArray1<'_, f64>,
+    ) -> PyResult<()> {
+        if seeds.len() != self.len || mask.len() != self.len {
             return Err(PyValueError::new_err(
                 "Batch.reset: one seed and one mask value per simulation",
             ));
         }
+        let k = held(py, &self.own).view.selection.len();
+        let o = rows_of(&mut obs, "obs", self.len, k)?;
+        let t = rows_of(&mut truth, "truth", self.len, self.columns)?;
+        let r = rewards.as_slice_mut().map_err(value_error)?;
+        if r.len() != self.len {
+            return Err(PyValueError::new_err(
+                "Batch.reset: one reward per simulation",
+            ));
+        }
         let done = py.detach(|| {
-            self.each(|start, len| {
+            self.each(&[], |start, len| {
                 Job::Reset(
                     seeds[start..start + len].to_vec(),
                     mask[start..start + len].to_vec(),
                 )
             })
         });
-        match done.iter().find_map(|d| d.reset.clone().err()) {
-            Some(e) => Err(raise(py, "RunError", (e, "setup", py.None()))),
+        let (_, errors) = self.gather(py, done, o, t, r);
+        match errors.first() {
+            Some((i, e)) => Err(raise(
+                py,
+                "RunError",
+                (format!("simulation {i}: {e}"), "setup", py.None()),
+            )),
             None => Ok(()),
         }
     }
 
-    /// One step of every simulation where `active`: row `i` of `actions` is
-    /// simulation `i`'s steering rates (`kind` "steering_rates") or direction of
-    /// motion ("direction"), a row of NaN the world's own. Writes the
-    /// observations into `obs` (simulations x values) and the true rows into
-    /// `truth`, and returns, per simulation, 0 (running), 1 (finished) or 2
-    /// (failed), and the failures' messages by simulation.
-    fn step<'py>(
-        &self,
-        py: Python<'py>,
-        actions: PyReadonlyArray2<'py, f64>,
-        kind: &str,
-        mut obs: numpy::PyReadwriteArray2<'py, f64>,
-        mut truth: numpy::PyReadwriteArray2<'py, f64>,
-        active: Vec<bool>,
-    ) -> PyResult<BatchStatus> {
-        let direction = match kind {
-            "steering_rates" => false,
-            "direction" => true,
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "kind: {kind:?}, expected \"steering_rates\" or \"direction\""
-                )))
-            }
-        };
-        let actions = actions.as_slice().map_err(value_error)?;
-        let out = obs.as_slice_mut().map_err(value_error)?;
-        let rows = truth.as_slice_mut().map_err(value_error)?;
-        let n = self.len();
-        let width = actions.len() / n.max(1);
-        if actions.len() != n * width
-            || out.len() != n * self.observation
-            || rows.len() != n * self.columns
-            || active.len() != n
-        {
-            return Err(PyValueError::new_err(format!(
-                "Batch.step: {} actions and {} observation values for {n} simulations",
-                actions.len(),
-                out.len()
-            )));
-        }
-        let done = py.detach(|| {
-            self.each(|start, len| Job::Step {
-                actions: actions[start * width..(start + len) * width].to_vec(),
-                active: active[start..start + len].to_vec(),
-                direction,
-            })
-        });
-        self.gather(&done, out, rows);
-        let mut status = Vec::with_capacity(n);
-        let mut errors = Vec::new();
-        let mut start = 0;
-        for d in done {
-            errors.extend(d.errors.into_iter().map(|(i, e)| (start + i, e)));
-            start += d.status.len();
-            status.extend(d.status);
-        }
-        Ok((status, errors))
-    }
-
-    /// Writes every simulation's observation into `obs` and true row into `truth`.
-    fn observe_into(
+    /// One step of every simulation where `active`, row `i` of `actions` its
+    /// action through the view; then every observation into `obs`, true row into
+    /// `truth` and reward into `rewards`. Returns, per simulation, 0 (running),
+    /// 1 (finished), 2 (failed) or 3 (its command refused), and the messages.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
         &self,
         py: Python<'_>,
-        mut obs: numpy::PyReadwriteArray2<'_, f64>,
+        actions: PyReadonlyArray2<'_, f64>,
+        mut obs: numpy::PyReadwriteArray2<'_, f32>,
         mut truth: numpy::PyReadwriteArray2<'_, f64>,
-    ) -> PyResult<()> {
-        let out = obs.as_slice_mut().map_err(value_error)?;
-        let rows = truth.as_slice_mut().map_err(value_error)?;
-        if out.len() != self.len() * self.observation || rows.len() != self.len() * self.columns {
-            return Err(PyValueError::new_err("observe_into: wrong shape"));
+        mut rewards: PyReadwriteArray1<'_, f64>,
+        active: Vec<bool>,
+    ) -> PyResult<BatchStatus> {
+        let k = held(py, &self.own).view.selection.len();
+        let a = actions.as_slice().map_err(value_error)?;
+        let o = rows_of(&mut obs, "obs", self.len, k)?;
+        let t = rows_of(&mut truth, "truth", self.len, self.columns)?;
+        let r = rewards.as_slice_mut().map_err(value_error)?;
+        if a.len() % self.len.max(1) != 0 || r.len() != self.len || active.len() != self.len {
+            return Err(PyValueError::new_err(format!(
+                "Batch.step: {} actions, {} rewards and {} flags for {} simulations",
+                a.len(),
+                r.len(),
+                active.len(),
+                self.len
+            )));
         }
-        let done = py.detach(|| self.each(|_, _| Job::Observe));
-        self.gather(&done, out, rows);
-        Ok(())
+        // The actions are copied before Python is let go (another Python thread
+        // may write to the array once it is).
+        let mut copied = held(py, &self.actions);
+        copied.clear();
+        copied.extend_from_slice(a);
+        let copied: &[f64] = &copied;
+        let done = py.detach(|| {
+            self.each(copied, |start, len| {
+                Job::Step(active[start..start + len].to_vec())
+            })
+        });
+        Ok(self.gather(py, done, o, t, r))
     }
 }
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+import cobot
 import cobot.gym
 from cobot.gym import PathEnv, PathVectorEnv, WallEnv
 
@@ -37,23 +38,29 @@ def test_a_seed_repeats_an_episode():
 
 
 def test_the_episode_ends_with_the_run_or_off_the_path():
-    e = PathEnv(set={"sim.duration": 0.5})
+    # Fed the world's own direction, the cobot stays on the path: truncated at
+    # the run's end (500 steps of 1 ms).
+    e = PathEnv(set={"sim.duration": 0.5}, action="direction")
     e.reset(seed=0)
     steps, done = 0, False
     while not done:
-        _, _, terminated, truncated, _ = e.step(np.zeros(3, dtype=np.float32))
+        own = e._sim.observe()[0]
+        start, length, _ = e._spec.layout.groups["direction"]
+        _, _, terminated, truncated, info = e.step(own[start : start + length])
         steps += 1
         done = terminated or truncated
-    # Truncated at the run's end (500 steps of 1 ms), unless it left the path.
-    assert (truncated and steps == 500) or (terminated and steps < 500)
-    # Steering hard one way leaves the path and terminates.
-    e = PathEnv(leave=0.05)
-    e.reset(seed=0)
+    assert truncated and not terminated and steps == 500
+    # Moving along the path at 45 degrees away from it leaves it and terminates.
+    e = PathEnv(leave=0.05, action="direction")
+    obs, _ = e.reset(seed=0)
     for steps in range(1, 20000):
-        _, _, terminated, truncated, _ = e.step(np.array([20.0, 20.0, 20.0], dtype=np.float32))
+        error, tangent = obs[0:3], obs[3:6]
+        across = error - tangent * float(error @ tangent)
+        away = tangent + across / max(float(np.linalg.norm(across)), 1e-9)
+        obs, _, terminated, truncated, info = e.step(away.astype(np.float32))
         if terminated or truncated:
             break
-    assert terminated and not truncated
+    assert terminated and not truncated and info == {"left_path": True}, info
 
 
 def test_render_draws_the_floor_plan():
@@ -69,32 +76,59 @@ def test_render_draws_the_floor_plan():
     assert (40, 90, 220) in colours, "the trace"
 
 
-def test_the_vectorised_environment_equals_single_ones():
+@pytest.mark.parametrize("action", ["steering_rates", "direction"])
+def test_the_vectorised_environment_equals_single_ones(action):
     n, steps = 4, 400
-    vec = PathVectorEnv(n, set={"sim.duration": 0.3}, threads=2)
-    singles = [PathEnv(set={"sim.duration": 0.3}) for _ in range(n)]
+    vec = PathVectorEnv(n, set={"sim.duration": 0.3}, action=action, threads=2)
+    singles = [PathEnv(set={"sim.duration": 0.3}, action=action) for _ in range(n)]
     obs, _ = vec.reset(seed=10)
     for i, s in enumerate(singles):
         o, _ = s.reset(seed=10 + i)
         assert np.array_equal(obs[i], o)
     rng = np.random.default_rng(0)
+    over = [False] * n
     ended = 0
     for _ in range(steps):
-        actions = rng.uniform(-5, 5, (n, 3)).astype(np.float32)
+        actions = rng.uniform(-5, 5, (n, vec.single_action_space.shape[0])).astype(np.float32)
         obs, rewards, terminated, truncated, _ = vec.step(actions)
         for i, s in enumerate(singles):
-            if not hasattr(s, "_over") or not s._over:
+            if not over[i]:
                 o, r, te, tr, _ = s.step(actions[i])
-                s._over = te or tr
+                over[i] = te or tr
             else:
                 # Next-step autoreset: the single one resets as the vector's copy does.
                 o, _ = s.reset()
                 r, te, tr = 0.0, False, False
-                s._over = False
+                over[i] = False
             assert np.array_equal(obs[i], o), i
             assert rewards[i] == r and terminated[i] == te and truncated[i] == tr, i
             ended += te or tr
     assert ended >= n, "every copy ended at least once (the 300-step run)"
+
+
+def test_the_vectorised_environment_truncates_at_its_limit_after_a_reset():
+    v = gymnasium.make_vec("cobot/ScooterPath-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=50)
+    v.reset(seed=0)
+    lengths, steps = [], 0
+    scripted = np.zeros((2, 3), dtype=np.float32)
+    for _ in range(200):
+        _, _, terminated, truncated, _ = v.step(scripted)
+        steps += 1
+        if truncated[0] or terminated[0]:
+            lengths.append(steps)
+            steps = -1  # the next step is the reset one, which takes no action
+    assert lengths[:3] == [50, 50, 50], lengths
+
+
+def test_a_refused_action_raises_in_both():
+    e = PathEnv()
+    e.reset(seed=0)
+    with pytest.raises(cobot.CommandError, match="action"):
+        e.step(np.array([np.nan, 0.0, 0.0], dtype=np.float32))
+    v = PathVectorEnv(2)
+    v.reset(seed=0)
+    with pytest.raises(cobot.CommandError, match="action"):
+        v.step(np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]], dtype=np.float32))
 
 
 def test_make_vec_uses_the_rust_batch():

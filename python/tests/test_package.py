@@ -121,3 +121,43 @@ def test_bad_commands_raise_and_change_nothing():
     with pytest.raises(cobot.RunOver):
         s = w.simulation()
         s.step()
+
+
+def test_a_stepped_run_that_fails_keeps_its_csv(tmp_path):
+    csv = tmp_path / "arm.csv"
+    w = cobot.load("arm4_paper", set={"sim.plant": "physics", "plant.cvt_preload": 0.2})
+    sim = w.simulation(csv=csv)
+    sim.reset()
+    with pytest.raises(cobot.RunError) as e:
+        while not sim.done:
+            sim.step()
+    assert e.value.kind == "diverged" and sim.done
+    with pytest.raises(cobot.RunOver):
+        sim.step()
+    kept = sim.close()
+    assert kept == [str(csv) + ".partial"] and not csv.exists()
+    header, table = read_csv(kept[0])
+    t = table[:, header.index("t")]
+    assert 4.0 < t[-1] < 4.2
+
+
+def test_each_reset_writes_files_of_its_own(cli, tmp_path):
+    csv = tmp_path / "mine.csv"
+    sim = cobot.load("jib_line", set={"sim.duration": 0.5}).simulation(csv=csv)
+    sim.reset()
+    while not sim.done:
+        sim.step()
+    sim.reset()  # the first run's file is complete and stays
+    for _ in range(10):
+        sim.step()
+    sim.reset()  # the second stopped early: kept under its partial name
+    while not sim.done:
+        sim.step()
+    assert sim.close() == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine-1.csv.partial", "mine-2.csv", "mine.csv"]
+    whole = tmp_path / "cli.csv"
+    assert cli("run", "jib_line", "--set", "sim.duration=0.5", "--csv", str(whole), "-q").returncode == 0
+    assert csv.read_bytes() == whole.read_bytes() == (tmp_path / "mine-2.csv").read_bytes()
+    header, table = read_csv(tmp_path / "mine-1.csv.partial")
+    # The ten steps it took, steps 0 to 9, each logged.
+    assert list(table[:, header.index("step")]) == list(range(10))

@@ -207,7 +207,7 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
     };
     let mut recorder = if sinks.any() {
         let opened =
-            cobot::record::open_run(s, ctx.world, &settings, &sinks).map_err(Failure::Setup);
+            cobot::record::open_run(s, ctx.world, &settings, None, &sinks).map_err(Failure::Setup);
         // The recording is built on a thread of its own.
         match opened
             .and_then(|r| Background::new(r).map_err(|e| Failure::Setup(format!("recording: {e}"))))

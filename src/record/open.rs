@@ -8,7 +8,12 @@ use crate::sim::{Scenario, SimSettings};
 use crate::world::World;
 
 /// The run's settings, as recorded beside it.
-fn settings_document(world: &World, settings: &SimSettings, physics: bool) -> String {
+fn settings_document(
+    world: &World,
+    settings: &SimSettings,
+    physics: bool,
+    seed: Option<u64>,
+) -> String {
     let sets: Vec<String> = world
         .overrides
         .iter()
@@ -21,18 +26,20 @@ fn settings_document(world: &World, settings: &SimSettings, physics: bool) -> St
         settings.dt,
         settings.duration,
         settings.log_every,
-        world.spec.sim.seed,
+        seed.unwrap_or(world.spec.sim.seed),
         if sets.is_empty() { "none".to_string() } else { sets.join(", ") },
         env!("CARGO_PKG_VERSION")
     )
 }
 
 /// Opens the recording `sinks` name for a run of `s` (built from `world`) with
-/// `settings`, and draws what stays fixed over the run.
+/// `settings` (and `seed` in place of the world's, when the run was given one),
+/// and draws what stays fixed over the run.
 pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
     world: &World,
     settings: &SimSettings,
+    seed: Option<u64>,
     sinks: &Sinks,
 ) -> Result<RerunSink<N, C>, String> {
     let columns = s.coordinates();
@@ -41,7 +48,7 @@ pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
         super::blueprint(&columns.coordinates, columns.physics, columns.human),
     )?;
     let planned = s.planned();
-    let doc = settings_document(world, settings, columns.physics);
+    let doc = settings_document(world, settings, columns.physics, seed);
     let failed = |e: super::rerun::RecordingStreamError| format!("recording: {e}");
     let mut sink = RerunSink::<N, C>::new(
         rec,

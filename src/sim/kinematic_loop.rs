@@ -272,12 +272,27 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
                 why: "the ideal plant moves at the person's speed, whatever the force: give speed",
             });
         }
-        let Some(k1) = self.observed else {
+        let Some(mut k1) = self.observed else {
             return Err(CommandError::NoReading);
         };
+        if let Some(speed) = cmd.speed {
+            // The first stage saw the profile's speed: evaluated again under this
+            // one, so that the row, a direction and the step all see it.
+            self.held_speed = Some(speed);
+            match self.eval(k1.sensors.time, &self.x(), Some(&self.plant.forward)) {
+                Ok(e) => k1 = e,
+                Err(e) => {
+                    self.held_speed = None;
+                    return Err(CommandError::Unsteerable {
+                        field: "speed",
+                        why: e.to_string(),
+                    });
+                }
+            }
+        }
         let rates = match (cmd.steering_rates, &cmd.direction) {
-            (Some(rate), _) => Some(rate),
-            (None, Some(d)) => Some(
+            (Some(rate), _) => rate,
+            (None, Some(d)) => {
                 crate::control::steer_along(
                     &self.follower.model,
                     self.follower.heading_gain,
@@ -285,24 +300,18 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
                     &k1.fwd,
                     d,
                 )
-                .rate,
-            ),
-            (None, None) => None,
-        };
-        if let Some(speed) = cmd.speed {
-            // The first stage saw the profile's speed: evaluated again under this one.
-            self.held_speed = Some(speed);
-            self.k1 = None;
-            row.speed = speed;
-        }
-        if let Some(rate) = rates {
-            self.held_rates = Some(rate);
-            if let Some(k1) = &mut self.k1 {
-                k1.dx.phi = rate;
+                .rate
             }
-            row.steering_rate = rate;
-            row.plant.steering_rate = rate;
+            (None, None) => k1.dx.phi,
+        };
+        if cmd.steering_rates.is_some() || cmd.direction.is_some() {
+            self.held_rates = Some(rates);
+            k1.dx.phi = rates;
         }
+        self.k1 = Some(k1);
+        row.speed = k1.speed;
+        row.steering_rate = rates;
+        row.plant.steering_rate = rates;
         Ok(())
     }
 

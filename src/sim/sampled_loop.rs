@@ -73,8 +73,10 @@ pub struct SampledLoop<const N: usize, const C: usize> {
     /// The plant's speed at the step `output` saw, task units/s, and its velocity.
     moving: f64,
     velocity: SVector<f64, N>,
-    /// The task coordinate of the body's heading, where it has one.
+    /// The task coordinate of the body's heading, where it has one, and the
+    /// direction the plant allows (signed with the motion).
     heading: Option<usize>,
+    direction: SVector<f64, N>,
     /// The control period, s.
     dt: f64,
 }
@@ -134,6 +136,7 @@ impl<const N: usize, const C: usize> SampledLoop<N, C> {
             moving: 0.0,
             velocity: SVector::zeros(),
             heading: None,
+            direction: SVector::zeros(),
             dt,
         }
     }
@@ -342,6 +345,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
         self.moving = view.velocity.norm();
         self.velocity = view.velocity;
         self.heading = view.frame.heading;
+        self.direction = view.direction;
         // While holding (or skipping) the law did not run: report the plant's own
         // alignment with the path, which stays finite whatever the sensors say.
         let (speed, alignment) = match &output {
@@ -448,7 +452,11 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
             row.hand.power = wrench.dot(&self.velocity);
         }
         if let Some(speed) = cmd.speed {
+            // The ideal plant moves along the direction it allows at this speed:
+            // the pathlength the period adds is the new speed's.
             self.plant.set_speed(Some(speed));
+            self.velocity = self.direction * speed;
+            self.moving = self.velocity.norm();
             row.speed = speed;
         }
         Ok(())

@@ -148,6 +148,11 @@ pub enum CommandError {
     },
     /// A direction needs a reading to steer from, and none was taken yet.
     NoReading,
+    /// A curvature was given without the direction it goes with.
+    CurvatureAlone,
+    /// The controller's law cannot be evaluated under `field` (the command
+    /// would turn the motion across the path).
+    Unsteerable { field: &'static str, why: String },
 }
 
 impl fmt::Display for CommandError {
@@ -180,6 +185,10 @@ impl fmt::Display for CommandError {
                 f,
                 "direction: the controller has taken no reading to steer from yet"
             ),
+            CommandError::CurvatureAlone => {
+                write!(f, "curvature: it goes with a direction: give both")
+            }
+            CommandError::Unsteerable { field, why } => write!(f, "{field}: {why}"),
         }
     }
 }
@@ -204,7 +213,10 @@ impl fmt::Display for StepError {
         match self {
             StepError::Command(e) => write!(f, "command refused: {e}"),
             StepError::Run(e) => write!(f, "run failed: {e}"),
-            StepError::Over => write!(f, "the run is over: reset to start another"),
+            StepError::Over => write!(
+                f,
+                "no run under way (before the first reset, or after the run ended): reset starts one"
+            ),
         }
     }
 }

@@ -503,3 +503,27 @@ fn info_reports_the_path_the_steering_and_the_grip() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("plant.rho"));
 }
+
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    // The reader goes away before the listing is written (as `cobot worlds |
+    // head -1` does once it has its line): the process ends, without a panic.
+    use std::os::unix::process::ExitStatusExt;
+    for args in [["worlds"], ["schema"]] {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_cobot"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(
+            o.status.success() || o.status.signal() == Some(libc::SIGPIPE),
+            "{args:?}: {:?}",
+            o.status
+        );
+    }
+}

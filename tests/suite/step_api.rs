@@ -96,7 +96,8 @@ fn a_direction_fed_the_controller_s_own_reproduces_its_run() {
                 .map(|(a, b)| (a.config - b.config).amax())
                 .fold(0.0, f64::max)
         });
-        assert!(worst <= 1e-9, "{name}: {worst:e}");
+        // The same command by the same arithmetic: the same bits.
+        assert_eq!(worst, 0.0, "{name}: {worst:e}");
     }
     // The paper's continuous loop holds a command over the step: a direction and
     // the rates it gives are one command; against the loop that evaluates its law
@@ -472,4 +473,43 @@ fn the_funnel_example_draws_the_jib_onto_its_line() {
         .collect();
     assert_eq!(ends.len(), 5, "{out}");
     assert!(ends.iter().all(|&d| d < 2e-3), "{out}");
+}
+
+#[test]
+fn a_user_s_rates_pass_the_servos_limits_and_the_row_has_what_was_sent() {
+    // On the physics plant the supervisor limits a command's change per step
+    // and its size, the user's as the controller's: a step from the world's
+    // rate to 1000 rad/s is sent as the largest changes the servos follow, and
+    // each CSV row has the rate sent. (In free mode: turning hard away from a
+    // path would end the run where the world's follower can no longer steer.)
+    let s = jib("jib_free", &[("sim.log_every", "1")]);
+    let (max_rate, max_change) = (s.supervisor.max_rate, s.supervisor.max_rate_change);
+    assert!(max_change < max_rate);
+    let mut sink = MemorySink::default();
+    let mut sim = Simulation::new(Arc::new(s));
+    sim.reset(None, &mut sink).unwrap();
+    let mut wanted = Vec::new();
+    for _ in 0..100 {
+        wanted.push(sim.observe().unwrap().truth.steering_rate[0]);
+        sim.step(&Command::steer(Vector1::new(1000.0)), &mut sink)
+            .unwrap();
+    }
+    let sent: Vec<f64> = sink.rows.iter().map(|r| r.steering_rate[0]).collect();
+    assert_eq!(sent.len(), 100);
+    // The first row: one change above the rate sent before the run (none, 0).
+    assert!((sent[0] - max_change).abs() < 1e-12, "{}", sent[0]);
+    assert_ne!(
+        sent[0], wanted[0],
+        "the row has what was sent, not the world's own"
+    );
+    for w in sent.windows(2) {
+        assert!((w[1] - w[0]).abs() <= max_change * (1.0 + 1e-12), "{w:?}");
+        assert!(w[1] <= max_rate);
+    }
+    let steps = (max_rate / max_change).ceil() as usize;
+    assert!(
+        sent[steps..].iter().all(|&r| r == max_rate),
+        "{:?}",
+        &sent[..steps + 2]
+    );
 }

@@ -286,7 +286,8 @@ impl Session {
 
     /// Ends the run's outputs: a run that reached its end renames its CSV and
     /// recording to their names; otherwise they stay under their `.partial`
-    /// names. Returns the files kept under `.partial` names.
+    /// names. Returns the files kept under `.partial` names, this run's and
+    /// earlier runs'.
     pub fn close(&mut self) -> Result<Vec<PathBuf>, String> {
         self.inner.close()
     }
@@ -360,9 +361,11 @@ struct Typed<A: Physical<N, C>, const N: usize, const C: usize> {
     outputs: Outputs,
     layout: Layout,
     writers: Writers<N, C>,
-    /// Runs started, and whether the last reached its end.
+    /// Runs started, whether the last reached its end, and the files earlier
+    /// runs left under `.partial` names.
     runs: u64,
     finished: bool,
+    kept: Vec<PathBuf>,
 }
 
 impl<A: Physical<N, C>, const N: usize, const C: usize> Typed<A, N, C> {
@@ -394,13 +397,15 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Typed<A, N, C> {
             writers,
             runs: 0,
             finished: false,
+            kept: Vec::new(),
         })
     }
 
     /// A new run's writers (its files numbered after the first run's), the last
     /// run's closed first.
     fn renew(&mut self, seed: Option<u64>) -> Result<(), RunError> {
-        self.close().map_err(RunError::Setup)?;
+        let kept = self.close_run().map_err(RunError::Setup)?;
+        self.kept.extend(kept);
         self.writers = open_writers(
             self.sim.scenario(),
             &self.world,
@@ -765,6 +770,16 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
     }
 
     fn close(&mut self) -> Result<Vec<PathBuf>, String> {
+        let mut kept = std::mem::take(&mut self.kept);
+        kept.extend(self.close_run()?);
+        Ok(kept)
+    }
+}
+
+impl<A: Physical<N, C>, const N: usize, const C: usize> Typed<A, N, C> {
+    /// Ends the current run's files: renamed when it finished, else kept under
+    /// their `.partial` names (returned).
+    fn close_run(&mut self) -> Result<Vec<PathBuf>, String> {
         let mut kept = Vec::new();
         if let Some((file, csv)) = self.writers.csv.take() {
             let w = csv.into_inner();
@@ -872,7 +887,8 @@ mod tests {
                     e.iter().zip(&err).all(|(a, b)| (a - b).abs() < 1e-12),
                     "{name}: {e:?} {err:?}"
                 );
-                assert!(group("tangent").iter().map(|t| t * t).sum::<f64>().sqrt() - 1.0 < 1e-12);
+                let norm = group("tangent").iter().map(|t| t * t).sum::<f64>().sqrt();
+                assert!((norm - 1.0).abs() < 1e-12, "{name}: {norm}");
             }
         }
     }

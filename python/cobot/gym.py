@@ -40,7 +40,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _cobot, load
-from .errors import CommandError, RunError, RunOver
+from .errors import RunError, RunOver
 
 __all__ = ["CobotEnv", "PathEnv", "WallEnv", "CobotVectorEnv", "PathVectorEnv", "WallVectorEnv", "render_scene", "save_png"]
 
@@ -140,10 +140,15 @@ class CobotEnv(gymnasium.Env):
         if not self._started:
             raise RunOver("reset the environment before stepping it")
         try:
-            finished, reward = self._sim.step_agent(action, self._obs, self._truth)
+            status, reward, refused = self._sim.step_agent(action, self._obs, self._truth)
         except RunError as e:
             self._started = False
             return self._obs.copy(), -WEIGHTS["failure"], True, False, {"failure": str(e)}
+        if status == 3:
+            # The simulation refused the command (a faulted servo): a failure.
+            self._started = False
+            return self._obs.copy(), -WEIGHTS["failure"], True, False, {"failure": refused}
+        finished = status == 1
         if self.render_mode is not None:
             self._trace.append(self._point())
         terminated = self._spec.left(self._truth, self._start)
@@ -235,24 +240,27 @@ class CobotVectorEnv(VectorEnv):
             self._reset(list(was_done))
         status, errors = self._batch.step(a, self._obs, self._truth, self._rewards, list(~was_done))
         status = np.frombuffer(bytes(status), dtype=np.uint8)
-        if (status == 3).any():
-            (i, message), *_ = [(i, m) for i, m in errors if status[i] == 3]
-            raise CommandError(f"environment {i}: {message}")
         rewards = self._rewards.copy()
-        terminated = status == 2
+        # A failed run, or a command its simulation refused (a faulted servo).
+        failed = status >= 2
+        left = np.zeros(self.num_envs, dtype=bool)
         if self._spec.leave is not None:
-            terminated |= self._truth[:, self._spec.c_distance] > self._start + self._spec.leave
+            left = self._truth[:, self._spec.c_distance] > self._start + self._spec.leave
+        terminated = failed | left
         # The copies reset this step took no action: their steps start after it.
         self._steps[~was_done] += 1
         truncated = status == 1
         if self._limit is not None:
             truncated |= self._steps >= self._limit
-        rewards[status == 2] = -WEIGHTS["failure"]
+        truncated &= ~failed
+        rewards[failed] = -WEIGHTS["failure"]
         rewards[was_done] = 0.0
         terminated[was_done] = False
         truncated[was_done] = False
         self._done = terminated | truncated
         infos: dict[str, Any] = {}
+        if (left & ~failed & ~was_done).any():
+            infos["left_path"] = left & ~failed & ~was_done
         if errors:
             failure = np.full(self.num_envs, "", dtype=object)
             for i, message in errors:

@@ -2,7 +2,7 @@
 //! and `cobot::sweep`. Arrays go out as numpy arrays; the GIL is released
 //! while Rust runs (a run, a sweep, a batch of steps).
 
-use cobot::session::{FlatCommand, Outputs, Session};
+use cobot::session::{FlatCommand, Layout, Outputs, Session};
 use cobot::sim::{CommandError, Status, StepError};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1};
 use pyo3::exceptions::PyValueError;
@@ -228,6 +228,8 @@ struct Simulation {
 struct View {
     selection: Vec<usize>,
     direction: bool,
+    /// The action's length: the CVTs' count, or the task coordinates'.
+    width: usize,
     reward: Reward,
 }
 
@@ -266,13 +268,7 @@ impl View {
     /// The command of an action (normalised in place when it is a direction; a
     /// direction of zero length leaves the step to the world's own).
     fn command<'a>(&self, action: &'a mut [f64]) -> Result<FlatCommand<'a>, CommandError> {
-        if let Some(index) = action.iter().position(|v| !v.is_finite()) {
-            return Err(CommandError::NotFinite {
-                field: "action",
-                index,
-                value: action[index],
-            });
-        }
+        self.check(action)?;
         if !self.direction {
             return Ok(FlatCommand {
                 steering_rates: Some(action),
@@ -288,6 +284,26 @@ impl View {
             direction: Some(action),
             ..FlatCommand::default()
         })
+    }
+
+    /// Refuses an action no simulation can take: the wrong length, or a value
+    /// that is not finite (the agent's mistake, raised before anything steps).
+    fn check(&self, action: &[f64]) -> Result<(), CommandError> {
+        if action.len() != self.width {
+            return Err(CommandError::Length {
+                field: "action",
+                expected: self.width,
+                got: action.len(),
+            });
+        }
+        match action.iter().position(|v| !v.is_finite()) {
+            Some(index) => Err(CommandError::NotFinite {
+                field: "action",
+                index,
+                value: action[index],
+            }),
+            None => Ok(()),
+        }
     }
 
     /// The view's observation (float32, what is not finite as 0) and the true
@@ -313,13 +329,8 @@ type RewardSpec = (
 );
 
 /// The view Python describes: `select(index, kind, reward)`.
-fn view(
-    index: Vec<usize>,
-    kind: &str,
-    reward: RewardSpec,
-    observation: usize,
-    columns: usize,
-) -> PyResult<View> {
+fn view(index: Vec<usize>, kind: &str, reward: RewardSpec, layout: &Layout) -> PyResult<View> {
+    let (observation, columns) = (layout.observation.len(), layout.columns.len());
     if let Some(i) = index.iter().find(|&&i| i >= observation) {
         return Err(PyValueError::new_err(format!(
             "select: index {i} past the observation's {observation} values"
@@ -350,6 +361,11 @@ fn view(
     Ok(View {
         selection: index,
         direction,
+        width: if direction {
+            layout.coordinates.len()
+        } else {
+            layout.cvts
+        },
         reward: Reward {
             distance,
             force,
@@ -532,7 +548,7 @@ impl Simulation {
         kind: &str,
         reward: RewardSpec,
     ) -> PyResult<()> {
-        let v = view(index, kind, reward, self.observation, self.width)?;
+        let v = view(index, kind, reward, self.session(py).layout())?;
         let mut a = held(py, &self.agent);
         a.view = v;
         a.scratch = vec![0.0; self.observation];
@@ -547,6 +563,9 @@ impl Simulation {
         mut truth: PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
         let mut a = held(py, &self.agent);
+        if a.scratch.is_empty() {
+            return Err(PyValueError::new_err("observe_agent: select a view first"));
+        }
         let mut s = self.session(py);
         let (o, t) = agent_arrays(&a, &s, &mut obs, &mut truth)?;
         let a = &mut *a;
@@ -555,17 +574,23 @@ impl Simulation {
     }
 
     /// One step under the agent's action (float32 or float64), then its
-    /// observation into `obs` and the true row into `truth`. Returns whether the
-    /// run finished, and the reward.
+    /// observation into `obs` and the true row into `truth`. Returns 0
+    /// (running), 1 (finished) or 3 (the simulation refused the command: a
+    /// faulted servo; nothing stepped), the reward, and the refusal's message.
+    /// An action no simulation takes raises `CommandError`; a failed run
+    /// `RunError`.
     fn step_agent(
         &self,
         py: Python<'_>,
         action: &Bound<'_, PyAny>,
         mut obs: PyReadwriteArray1<'_, f32>,
         mut truth: PyReadwriteArray1<'_, f64>,
-    ) -> PyResult<(bool, f64)> {
+    ) -> PyResult<(u8, f64, Option<String>)> {
         let mut a = held(py, &self.agent);
         let a = &mut *a;
+        if a.scratch.is_empty() {
+            return Err(PyValueError::new_err("step_agent: select a view first"));
+        }
         a.action.clear();
         if let Ok(v) = action.extract::<PyReadonlyArray1<'_, f32>>() {
             a.action
@@ -581,11 +606,14 @@ impl Simulation {
             .view
             .command(&mut a.action)
             .map_err(|e| raise(py, "CommandError", (e.to_string(),)))?;
-        let status = s
-            .step(&cmd)
-            .map_err(|e| step_error(py, &e, summary_json(&s)))?;
+        let (status, message) = match s.step(&cmd) {
+            Ok(Status::Running) => (0, None),
+            Ok(Status::Finished) => (1, None),
+            Err(StepError::Command(e)) => (3, Some(format!("command refused: {e}"))),
+            Err(e) => return Err(step_error(py, &e, summary_json(&s))),
+        };
         a.view.write(&mut s, &mut a.scratch, o, t);
-        Ok((status == Status::Finished, a.view.reward.of(t)))
+        Ok((status, a.view.reward.of(t), message))
     }
 
     /// The steering angles the controller's model gives for `direction` at the
@@ -674,6 +702,8 @@ fn summary_json(s: &Session) -> String {
 /// started per step). Every simulation is seen through one agent's view.
 #[pyclass(module = "cobot._cobot", frozen)]
 struct Batch {
+    /// The simulations' one layout.
+    layout: Layout,
     /// The calling thread's share, and the workers (each with its share's size).
     own: Mutex<Share>,
     workers: Vec<(Mutex<Worker>, usize)>,
@@ -681,7 +711,6 @@ struct Batch {
     /// between calls.
     spare: Mutex<Vec<Done>>,
     actions: Mutex<Vec<f64>>,
-    observation: usize,
     columns: usize,
     len: usize,
 }
@@ -756,6 +785,10 @@ fn work(share: &mut Share, job: Job, mut d: Done, columns: usize) -> Done {
                     Ok(cmd) => match s.step(&cmd) {
                         Ok(Status::Running) => {}
                         Ok(Status::Finished) => d.status[i] = 1,
+                        Err(StepError::Command(e)) => {
+                            d.status[i] = 3;
+                            d.errors.push((i, format!("command refused: {e}")));
+                        }
                         Err(e) => {
                             d.status[i] = 2;
                             d.errors.push((i, e.to_string()));
@@ -805,12 +838,18 @@ impl Batch {
         }
         let n = own.sessions.len();
         let mine = (split(0, n), buffer(0, n));
-        let mut done = vec![work(&mut own, mine.0, mine.1, self.columns)];
+        // Every worker's answer is taken before a panic here goes on, so that
+        // no answer is left for the next call to read.
+        let first = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            work(&mut own, mine.0, mine.1, self.columns)
+        }));
+        let k = own.view.selection.len();
+        let mut done = Vec::with_capacity(self.workers.len() + 1);
         for ((w, len), sent) in self.workers.iter().zip(sent) {
             let answer = if sent { lock(w).done.recv().ok() } else { None };
             done.push(answer.unwrap_or_else(|| {
                 Done {
-                    obs: vec![0.0; len * own.view.selection.len()],
+                    obs: vec![0.0; len * k],
                     truth: vec![f64::NAN; len * self.columns],
                     rewards: vec![f64::NAN; *len],
                     status: vec![2; *len],
@@ -820,6 +859,10 @@ impl Batch {
                     ..Done::default()
                 }
             }));
+        }
+        match first {
+            Ok(d) => done.insert(0, d),
+            Err(panic) => std::panic::resume_unwind(panic),
         }
         done
     }
@@ -833,7 +876,16 @@ impl Batch {
         obs: &mut [f32],
         truth: &mut [f64],
         rewards: &mut [f64],
-    ) -> BatchStatus {
+    ) -> PyResult<BatchStatus> {
+        let total = |f: fn(&Done) -> usize| done.iter().map(f).sum::<usize>();
+        if total(|d| d.obs.len()) != obs.len()
+            || total(|d| d.truth.len()) != truth.len()
+            || total(|d| d.rewards.len()) != rewards.len()
+        {
+            return Err(PyValueError::new_err(
+                "Batch: the view changed while it stepped (select from one thread at a time)",
+            ));
+        }
         let (mut o, mut t, mut r) = (0, 0, 0);
         let mut status = Vec::with_capacity(self.len);
         let mut errors = Vec::new();
@@ -849,7 +901,7 @@ impl Batch {
             r += d.rewards.len();
             spare.push(d);
         }
-        (status, errors)
+        Ok((status, errors))
     }
 }
 
@@ -899,6 +951,7 @@ impl Batch {
                 "Batch: every world must have one layout (the same cobot, plant and columns)",
             ));
         }
+        let layout = first.layout().clone();
         let (observation, columns, len) = (observation.len(), columns.len(), sessions.len());
         let chunk = len.div_ceil(threads.max(1));
         let mut shares: Vec<Share> = Vec::new();
@@ -929,11 +982,11 @@ impl Batch {
             })
             .collect();
         Ok(Batch {
+            layout,
             own: Mutex::new(own),
             workers,
             spare: Mutex::new(Vec::new()),
             actions: Mutex::new(Vec::new()),
-            observation,
             columns,
             len,
         })
@@ -948,7 +1001,7 @@ impl Batch {
         kind: &str,
         reward: RewardSpec,
     ) -> PyResult<()> {
-        let v = view(index, kind, reward, self.observation, self.columns)?;
+        let v = view(index, kind, reward, &self.layout)?;
         py.detach(|| self.each(&[], |_, _| Job::Select(v.clone())));
         Ok(())
     }
@@ -987,7 +1040,7 @@ impl Batch {
                 )
             })
         });
-        let (_, errors) = self.gather(py, done, o, t, r);
+        let (_, errors) = self.gather(py, done, o, t, r)?;
         match errors.first() {
             Some((i, e)) => Err(raise(
                 py,
@@ -1001,7 +1054,10 @@ impl Batch {
     /// One step of every simulation where `active`, row `i` of `actions` its
     /// action through the view; then every observation into `obs`, true row into
     /// `truth` and reward into `rewards`. Returns, per simulation, 0 (running),
-    /// 1 (finished), 2 (failed) or 3 (its command refused), and the messages.
+    /// 1 (finished), 2 (failed) or 3 (its simulation refused the command, a
+    /// faulted servo: it did not step), and the messages. An action no
+    /// simulation takes (the wrong length, not finite) raises `CommandError`
+    /// before anything steps.
     #[allow(clippy::too_many_arguments)]
     fn step(
         &self,
@@ -1026,6 +1082,20 @@ impl Batch {
                 self.len
             )));
         }
+        // An action no simulation takes is refused before anything steps.
+        {
+            let own = held(py, &self.own);
+            let width = a.len() / self.len.max(1);
+            for (i, row) in a
+                .chunks(width.max(1))
+                .enumerate()
+                .filter(|(i, _)| active[*i])
+            {
+                own.view
+                    .check(row)
+                    .map_err(|e| raise(py, "CommandError", (format!("environment {i}: {e}"),)))?;
+            }
+        }
         // The actions are copied before Python is let go (another Python thread
         // may write to the array once it is).
         let mut copied = held(py, &self.actions);
@@ -1037,7 +1107,7 @@ impl Batch {
                 Job::Step(active[start..start + len].to_vec())
             })
         });
-        Ok(self.gather(py, done, o, t, r))
+        self.gather(py, done, o, t, r)
     }
 }
 

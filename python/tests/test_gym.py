@@ -126,9 +126,17 @@ def test_a_refused_action_raises_in_both():
     with pytest.raises(cobot.CommandError, match="action"):
         e.step(np.array([np.nan, 0.0, 0.0], dtype=np.float32))
     v = PathVectorEnv(2)
-    v.reset(seed=0)
+    obs, _ = v.reset(seed=0)
     with pytest.raises(cobot.CommandError, match="action"):
         v.step(np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]], dtype=np.float32))
+    with pytest.raises(cobot.CommandError, match="action: 2 values"):
+        v.step(np.zeros((2, 2), dtype=np.float32))
+    # Nothing stepped: the next step is the first one's.
+    again, *_ = v.step(np.zeros((2, 3), dtype=np.float32))
+    fresh = PathVectorEnv(2)
+    fresh.reset(seed=0)
+    first, *_ = fresh.step(np.zeros((2, 3), dtype=np.float32))
+    assert np.array_equal(again, first)
 
 
 def test_make_vec_uses_the_rust_batch():

@@ -153,7 +153,7 @@ def test_each_reset_writes_files_of_its_own(cli, tmp_path):
     sim.reset()  # the second stopped early: kept under its partial name
     while not sim.done:
         sim.step()
-    assert sim.close() == []
+    assert sim.close() == [str(tmp_path / "mine-1.csv.partial")]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine-1.csv.partial", "mine-2.csv", "mine.csv"]
     whole = tmp_path / "cli.csv"
     assert cli("run", "jib_line", "--set", "sim.duration=0.5", "--csv", str(whole), "-q").returncode == 0

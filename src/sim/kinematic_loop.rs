@@ -280,7 +280,15 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
             // one, so that the row, a direction and the step all see it.
             self.held_speed = Some(speed);
             match self.eval(k1.sensors.time, &self.x(), Some(&self.plant.forward)) {
-                Ok(e) => k1 = e,
+                // As `output` refuses it: a rate that is not finite reaches no row.
+                Ok(e) if e.dx.phi.iter().all(|v| v.is_finite()) => k1 = e,
+                Ok(_) => {
+                    self.held_speed = None;
+                    return Err(CommandError::Unsteerable {
+                        field: "speed",
+                        why: "the law's steering rate at this speed is not finite".to_string(),
+                    });
+                }
                 Err(e) => {
                     self.held_speed = None;
                     return Err(CommandError::Unsteerable {

@@ -43,7 +43,7 @@ pub enum Command {
     /// the steering its tightest point needs at the top speed against the servos, the grip
     /// against the largest force expected, and the fixtures.
     #[command(
-        after_help = "Examples:\n  cobot info scooter_helix\n  cobot info worlds/jib_wall.toml --json"
+        after_help = "Examples:\n  cobot info scooter_helix\n  cobot info jib_line --plant physics\n  cobot info worlds/jib_wall.toml --json"
     )]
     Info {
         /// A world file, or the name of a bundled world.
@@ -54,6 +54,10 @@ pub enum Command {
         /// Print the facts as one JSON object.
         #[arg(long)]
         json: bool,
+        /// The plant the facts are for: `physics` or `kinematic` (overrides
+        /// sim.plant, as for `run`).
+        #[arg(long, value_parser = ["physics", "kinematic"])]
+        plant: Option<String>,
     },
     /// List the bundled worlds.
     #[command(after_help = "Example:\n  cobot worlds")]
@@ -173,7 +177,17 @@ pub fn main() -> ExitCode {
             title,
         } => plot::plot(&csv, &out, panel.as_deref(), title.as_deref()),
         Command::Check { worlds, set } => check(&worlds, &set),
-        Command::Info { world, set, json } => info(&world, &set, json),
+        Command::Info {
+            world,
+            mut set,
+            json,
+            plant,
+        } => {
+            if let Some(p) = plant {
+                set.push(("sim.plant".into(), format!("\"{p}\"")));
+            }
+            info(&world, &set, json)
+        }
         Command::Schema { json } => {
             let entries = cobot::world::fields::schema();
             if json {

@@ -78,6 +78,24 @@ pub fn blueprint(coordinates: &[&str], physics: bool, person: bool) -> rerun::bl
     )
 }
 
+/// Whether something accepts connections at a viewer URL's host and port
+/// (`rerun+http://HOST:PORT/...`), within a second.
+fn viewer_listens(url: &str) -> Result<(), String> {
+    use std::net::ToSocketAddrs;
+    let rest = url.split_once("://").map_or(url, |(_, r)| r);
+    let authority = rest.split('/').next().unwrap_or_default();
+    let addrs: Vec<std::net::SocketAddr> = authority
+        .to_socket_addrs()
+        .map_err(|e| format!("cannot resolve {authority} ({e})"))?
+        .collect();
+    for addr in &addrs {
+        if std::net::TcpStream::connect_timeout(addr, std::time::Duration::from_secs(1)).is_ok() {
+            return Ok(());
+        }
+    }
+    Err(format!("no Rerun viewer listens at {authority}"))
+}
+
 /// Where a run's recording goes.
 #[derive(Clone, Debug, Default)]
 pub struct Sinks {
@@ -136,7 +154,14 @@ impl Sinks {
         }
         if let Some(url) = &self.connect {
             let uri = url.parse().map_err(|e| format!("--connect {url}: not a Rerun viewer URL ({e}); the default is rerun+http://127.0.0.1:9876/proxy"))?;
-            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri)));
+            // The stream connects lazily and drops what no viewer takes: ask
+            // first whether anything listens there, so that a run does not
+            // stream into nothing and say nothing.
+            match viewer_listens(url) {
+                Ok(()) => sinks.push(Box::new(rerun::sink::GrpcSink::new(uri))),
+                Err(why) if self.viewer_optional => eprintln!("warning: --connect {url}: {why}; running on without it; {VIEWER_HINT}"),
+                Err(why) => return Err(format!("--connect {url}: {why}; {VIEWER_HINT} (or add --viewer-optional to run without it)")),
+            }
         }
         let rec = rerun::RecordingStreamBuilder::new("cobot")
             .recording_name(name)

@@ -527,3 +527,55 @@ fn a_closed_pipe_ends_the_output_quietly() {
         );
     }
 }
+
+#[test]
+fn connect_to_no_viewer_is_refused_unless_optional() {
+    // A port nothing listens on: bound, then let go.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let csv = tmp("connect_nowhere.csv");
+    let o = cobot(&[
+        "run",
+        "jib_line",
+        "--connect",
+        &url,
+        "--csv",
+        csv.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("no Rerun viewer listens at 127.0.0.1:"),
+        "{}",
+        text(&o)
+    );
+    assert!(!csv.exists(), "nothing ran, nothing left");
+    let o = cobot(&[
+        "run",
+        "jib_line",
+        "--connect",
+        &url,
+        "--viewer-optional",
+        "--csv",
+        csv.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(text(&o).contains("warning: --connect"), "{}", text(&o));
+    assert!(csv.exists());
+    let _ = std::fs::remove_file(&csv);
+}
+
+#[test]
+fn info_takes_the_plant_as_run_does() {
+    for plant in ["physics", "kinematic"] {
+        let o = cobot(&["info", "jib_line", "--plant", plant, "--json"]);
+        assert!(o.status.success(), "{}", text(&o));
+        let facts: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(facts["plant"], plant);
+    }
+}

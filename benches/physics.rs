@@ -66,13 +66,17 @@ fn bench(c: &mut Criterion) {
             let rec = sinks
                 .open(
                     "bench",
-                    cobot::record::blueprint(&["x", "y", "theta"], true, false),
+                    cobot::record::blueprint(&cobot::record::Features {
+                        columns: run.coordinates(),
+                        fixtures: false,
+                        faults: false,
+                    }),
                 )
                 .unwrap();
             let r = cobot::record::RerunSink::<3, 3>::new(
                 rec,
                 &run.plant.arch,
-                true,
+                &run.coordinates(),
                 &planned,
                 "world",
                 "settings",

@@ -17,7 +17,9 @@
 //!   `plots/steering/rate_measured` (one per CVT), `plots/slip`, `plots/force` (one
 //!   per CVT), `plots/kinetic_energy`, `plots/disagreement`, `plots/mode` (mode: 0
 //!   following the path, 1 holding after a detected fault, 2 free, 3 on a wall, 4 on
-//!   a guide; and the active fixture's index), `plots/penetration` (m)
+//!   a guide; and the active fixture's index), `plots/penetration` (m);
+//!   `plots/payload` (a rope's angle or a box's slide), `plots/contact/force` and
+//!   `plots/contact/clearance` (real obstacles)
 //! - `floor/contacts`: where the strongest contact with an obstacle pushes
 //! - a person who reacts: `floor/intent` (the intended hand position, per step) and
 //!   `floor/intent/path` (static); `plots/person/x`, `plots/person/y` (handle and
@@ -33,7 +35,7 @@ pub mod rerun;
 mod viewer;
 
 pub use open::open_run;
-pub use viewer::{blueprint, Sinks, VIEWER_HINT};
+pub use viewer::{blueprint, Features, Sinks, VIEWER_HINT};
 
 use crate::sim::{Event, Sink, StepRow};
 use floor::FloorRows;
@@ -97,12 +99,13 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
     pub fn new<A: crate::cobot::Architecture<N, C>>(
         rec: RecordingStream,
         arch: &A,
-        physics: bool,
+        columns: &crate::output::columns::Columns,
         planned: &[nalgebra::SVector<f64, N>],
         world_text: &str,
         settings: &str,
     ) -> rerun::RecordingStreamResult<Self> {
         let (coordinates, body, frame) = (A::COORDINATES, arch.body(), A::FRAME);
+        let physics = columns.physics;
         rec.set_log_time_enabled(false);
         rec.log_static(
             "world/file",
@@ -186,6 +189,27 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         groups.push(("plots/penetration", one("penetration"), |r, v| {
             v.push(r.penetration)
         }));
+        match columns.payload {
+            Some(crate::output::columns::PayloadColumn::Swing) => {
+                groups.push(("plots/payload", one("rope angle"), |r, v| {
+                    v.push(r.plant.payload_swing)
+                }))
+            }
+            Some(crate::output::columns::PayloadColumn::Slide) => {
+                groups.push(("plots/payload", one("slide"), |r, v| {
+                    v.push(r.plant.payload_slide)
+                }))
+            }
+            None => {}
+        }
+        if columns.obstacles {
+            groups.push(("plots/contact/force", one("contact force"), |r, v| {
+                v.push(r.plant.contact_force)
+            }));
+            groups.push(("plots/contact/clearance", one("clearance"), |r, v| {
+                v.push(r.plant.clearance)
+            }));
+        }
         for (entity, names, _) in &groups {
             // Each series its own colour (the palette repeats past ten).
             let colors = (0..names.len()).map(|i| {

@@ -43,22 +43,18 @@ pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
     sinks: &Sinks,
 ) -> Result<RerunSink<N, C>, String> {
     let columns = s.coordinates();
-    let rec = sinks.open(
-        &world.file,
-        super::blueprint(&columns.coordinates, columns.physics, columns.human),
-    )?;
+    let features = super::Features {
+        columns: columns.clone(),
+        fixtures: s.fixtures.is_some(),
+        faults: !s.faults.faults.is_empty(),
+    };
+    let rec = sinks.open(&world.file, super::blueprint(&features))?;
     let planned = s.planned();
     let doc = settings_document(world, settings, columns.physics, seed);
     let failed = |e: super::rerun::RecordingStreamError| format!("recording: {e}");
-    let mut sink = RerunSink::<N, C>::new(
-        rec,
-        &s.plant.arch,
-        columns.physics,
-        &planned,
-        &world.text,
-        &doc,
-    )
-    .map_err(failed)?;
+    let mut sink =
+        RerunSink::<N, C>::new(rec, &s.plant.arch, &columns, &planned, &world.text, &doc)
+            .map_err(failed)?;
     if !s.obstacles().is_empty() {
         let outlines = crate::plant::physics::Scene::outlines(s.obstacles(), 48);
         sink.draw_obstacles(&outlines).map_err(failed)?;

@@ -3,23 +3,37 @@
 
 use super::rerun::{self, RecordingStream};
 
-/// The default layout: task space and floor side by side, error and steering plots
-/// under them (and, for a person who reacts, the handle against the intent, the
-/// person's effort and the passivity ledger), the event log beside.
-pub fn blueprint(coordinates: &[&str], physics: bool, person: bool) -> rerun::blueprint::Blueprint {
+/// What a world has that its default layout shows: its columns (the task
+/// coordinates, the physics plant, obstacles, a payload, a person who reacts),
+/// and whether it has fixtures or faults.
+#[derive(Clone, Debug)]
+pub struct Features {
+    pub columns: crate::output::columns::Columns,
+    pub fixtures: bool,
+    pub faults: bool,
+}
+
+/// The viewer's default layout, chosen from what the world has: the floor plan
+/// (beside a 3D view of the task space where it has three coordinates or more;
+/// two are the floor plan itself), the error and steering plots, the slip on
+/// the physics plant, then a row of what the world is about (the kinetic
+/// energy, a payload's swing or slide, obstacles' contact force and clearance,
+/// the mode with fixtures or faults, a wall's penetration), the person's row
+/// for a person who reacts, and the event log.
+pub fn blueprint(f: &Features) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{
         Blueprint, Horizontal, Spatial2DView, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
     };
+    let c = &f.columns;
+    let view = |name: &str, origin: &str| -> rerun::blueprint::ContainerLike {
+        TimeSeriesView::new(name).with_origin(origin).into()
+    };
     // The views name the task coordinates they show.
-    let named = coordinates.join(", ");
+    let named = c.coordinates.join(", ");
     let mut plots: Vec<rerun::blueprint::ContainerLike> = vec![
-        TimeSeriesView::new(format!("Error dR ({named})"))
-            .with_origin("plots/error")
-            .into(),
+        view(&format!("Error dR ({named})"), "plots/error"),
         // Angles (rad) and rates (rad/s) on separate axes.
-        TimeSeriesView::new("Steering angle")
-            .with_origin("plots/steering/phi")
-            .into(),
+        view("Steering angle", "plots/steering/phi"),
         TimeSeriesView::new("Steering rate, commanded and measured")
             .with_origin("plots/steering")
             .with_contents([
@@ -28,30 +42,57 @@ pub fn blueprint(coordinates: &[&str], physics: bool, person: bool) -> rerun::bl
             ])
             .into(),
     ];
-    if physics {
-        plots.push(
-            TimeSeriesView::new("Lateral slip")
-                .with_origin("plots/slip")
-                .into(),
-        );
+    if c.physics {
+        plots.push(view("Lateral slip", "plots/slip"));
     }
-    let mut rows: Vec<rerun::blueprint::ContainerLike> = vec![
+    // The plan's own flip (on `floor`) applies below the view's origin.
+    let floor: rerun::blueprint::ContainerLike = Spatial2DView::new("Floor plan (m, y up)")
+        .with_origin("/")
+        .with_contents(["+ /floor/**"])
+        .into();
+    let top: rerun::blueprint::ContainerLike = if c.coordinates.len() >= 3 {
         Horizontal::new([
             Spatial3DView::new(format!("Task space ({named})"))
                 .with_origin("task")
                 .into(),
-            // The plan's own flip (on `floor`) applies below the view's origin.
-            Spatial2DView::new("Floor plan (m, y up)")
-                .with_origin("/")
-                .with_contents(["+ /floor/**"])
-                .into(),
+            floor,
         ])
         .with_column_shares([2.0, 3.0])
-        .into(),
-        Horizontal::new(plots).into(),
-    ];
-    if person {
-        let view = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin).into();
+        .into()
+    } else {
+        floor
+    };
+    let mut rows: Vec<rerun::blueprint::ContainerLike> = vec![top, Horizontal::new(plots).into()];
+    let mut about: Vec<rerun::blueprint::ContainerLike> = Vec::new();
+    if c.physics {
+        about.push(view("Kinetic energy (J)", "plots/kinetic_energy"));
+    }
+    match c.payload {
+        Some(crate::output::columns::PayloadColumn::Swing) => {
+            about.push(view("The load's swing (rad)", "plots/payload"))
+        }
+        Some(crate::output::columns::PayloadColumn::Slide) => {
+            about.push(view("The box's slide on the deck (m)", "plots/payload"))
+        }
+        None => {}
+    }
+    if c.obstacles {
+        about.push(view("Contact force (N)", "plots/contact/force"));
+        about.push(view(
+            "Clearance to the obstacles (m)",
+            "plots/contact/clearance",
+        ));
+    }
+    if f.fixtures || f.faults {
+        about.push(view("Mode and fixture", "plots/mode"));
+    }
+    if f.fixtures {
+        about.push(view("Penetration into a wall (m)", "plots/penetration"));
+    }
+    if !about.is_empty() {
+        rows.push(Horizontal::new(about).into());
+    }
+    if c.human {
         rows.push(
             Horizontal::new([
                 view("Handle and intent, x (m)", "plots/person/x"),

@@ -688,3 +688,108 @@ fn an_arm_run_draws_its_links_on_the_floor() {
     }
     assert_eq!(compared, arms.len());
 }
+
+/// The views of a recording's default layout: (kind, origin, name), decoded
+/// from its blueprint.
+fn views(rrd: &std::path::Path) -> Vec<(String, String, String)> {
+    let reader = std::io::BufReader::new(std::fs::File::open(rrd).unwrap());
+    let text = |chunk: &Chunk, component: &'static str| -> String {
+        let id = re_chunk::ComponentIdentifier::from_static_str(component);
+        chunk
+            .iter_slices::<String>(id)
+            .flatten()
+            .map(|s| s.as_str().to_string())
+            .last()
+            .unwrap_or_default()
+    };
+    let mut views = Vec::new();
+    for msg in re_log_encoding::DecoderApp::decode_lazy(reader) {
+        let msg = msg.unwrap();
+        if msg.store_id().kind() != StoreKind::Blueprint {
+            continue;
+        }
+        if let LogMsg::ArrowMsg(_, arrow) = &msg {
+            let chunk = Chunk::from_arrow_msg(arrow).unwrap();
+            let path = chunk.entity_path().to_string();
+            if path.starts_with("/view/") && !path.ends_with("/ViewContents") {
+                views.push((
+                    text(&chunk, "ViewBlueprint:class_identifier"),
+                    text(&chunk, "ViewBlueprint:space_origin"),
+                    text(&chunk, "ViewBlueprint:display_name"),
+                ));
+            }
+        }
+    }
+    views
+}
+
+#[test]
+fn each_world_s_layout_shows_what_it_is_about() {
+    // (world, what its layout must show beyond every world's plots)
+    let cases: [(&str, &[&str]); 7] = [
+        ("jib_line", &[]),
+        ("scooter_helix", &["/task"]),
+        ("arm4_paper", &["/task"]),
+        ("jib_load", &["/plots/kinetic_energy", "/plots/payload"]),
+        (
+            "scooter_obstacle",
+            &[
+                "/plots/contact/force",
+                "/plots/contact/clearance",
+                "/plots/mode",
+                "/plots/penetration",
+            ],
+        ),
+        (
+            "study_walls",
+            &[
+                "/plots/person/x",
+                "/plots/person/passivity",
+                "/plots/penetration",
+            ],
+        ),
+        ("fault_servo_stuck", &["/plots/mode", "/plots/slip"]),
+    ];
+    for (world, must) in cases {
+        let (rrd, _) = run_saved(world, &format!("layout_{world}"));
+        let views = views(&rrd);
+        let origins: Vec<&str> = views.iter().map(|(_, o, _)| o.as_str()).collect();
+        for o in [
+            "/plots/error",
+            "/plots/steering/phi",
+            "/plots/steering",
+            "/events",
+            "/",
+        ] {
+            assert!(origins.contains(&o), "{world}: no view of {o}: {origins:?}");
+        }
+        for o in must {
+            assert!(origins.contains(o), "{world}: no view of {o}: {origins:?}");
+        }
+        // Two task coordinates are the floor plan: no 3D view of a flat line.
+        let three_d = views.iter().filter(|(k, ..)| k == "3D").count();
+        let coordinates = if world.starts_with("jib") { 2 } else { 3 };
+        assert_eq!(three_d, usize::from(coordinates >= 3), "{world}: {views:?}");
+        // A world without a payload, obstacles or a person has no view of them.
+        for (o, has) in [
+            ("/plots/payload", world == "jib_load"),
+            // study_walls' box is a real obstacle too.
+            (
+                "/plots/contact/force",
+                matches!(world, "scooter_obstacle" | "study_walls"),
+            ),
+            ("/plots/person/x", world == "study_walls"),
+        ] {
+            assert_eq!(origins.contains(&o), has, "{world}: {o}");
+        }
+        // No view is empty: something is logged under every view's origin.
+        let d = decode(&rrd);
+        for o in &origins {
+            let under = |p: &String| p.starts_with(o) || *o == "/";
+            assert!(
+                d.chunks.keys().any(under),
+                "{world}: nothing logged under {o}"
+            );
+        }
+    }
+}

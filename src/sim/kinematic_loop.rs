@@ -40,14 +40,23 @@ impl<const N: usize, const C: usize> X<N, C> {
 struct Eval<const N: usize, const C: usize> {
     dx: X<N, C>,
     speed: f64,
-    reference: crate::path::PathPoint<N>,
+    reference: SVector<f64, N>,
     error: SVector<f64, N>,
-    /// What the sensors read, its forward transformation, and the law's `kN`.
+    alignment: f64,
+    singular_cvt: bool,
+    /// At a step's first stage only: what an observation and a command need.
+    seen: Option<Seen<N, C>>,
+}
+
+/// What the sensors read at a step, its forward transformation, the law's `kN`
+/// and the reference point (kept for the observation and a user's command; the
+/// other RK4 stages do not write it).
+#[derive(Clone, Copy)]
+struct Seen<const N: usize, const C: usize> {
     sensors: Sensors<N, C>,
     fwd: Forward<N>,
     kn: SVector<f64, N>,
-    alignment: f64,
-    singular_cvt: bool,
+    reference: crate::path::PathPoint<N>,
 }
 
 /// The paper's loop as a [`System`]: the ideal plant, the calibrated sensors and
@@ -58,10 +67,9 @@ pub struct KinematicLoop<A, const N: usize, const C: usize> {
     pub plant: KinematicPlant<A, N, C>,
     pub operator: SpeedOperator,
     pub state: FollowerState<N>,
-    /// The first RK4 stage, evaluated by `output`, reused by `advance`; and the
-    /// same kept for what the step observed.
+    /// The first RK4 stage, evaluated by `output` (what the step observes),
+    /// reused by `advance`.
     k1: Option<Eval<N, C>>,
-    observed: Option<Eval<N, C>>,
     /// A user's command, held over every RK4 stage of the coming step: steering
     /// rates, and the person's speed.
     held_rates: Option<SVector<f64, C>>,
@@ -93,7 +101,6 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
             operator,
             state,
             k1: None,
-            observed: None,
             held_rates: None,
             held_speed: None,
             was_singular: false,
@@ -155,6 +162,9 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
         (sensors, fwd)
     }
 
+    /// One evaluation of the loop; `here` is the plant's forward transformation
+    /// when `x` is its current state (a step's first stage), which also keeps
+    /// what the step observes.
     #[inline]
     fn eval(&self, t: f64, x: &X<N, C>, here: Option<&Forward<N>>) -> Result<Eval<N, C>, RunError> {
         let (sensors, fwd) = self.sense(t, x, here);
@@ -183,13 +193,16 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
         Ok(Eval {
             dx,
             speed: self.speed(t),
-            reference: law.reference,
+            reference: law.reference.point,
             error: law.error,
-            sensors,
-            fwd,
-            kn: law.kn,
             alignment: law.alignment,
             singular_cvt,
+            seen: here.map(|_| Seen {
+                sensors,
+                fwd,
+                kn: law.kn,
+                reference: law.reference,
+            }),
         })
     }
 
@@ -201,7 +214,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
             sp: self.state.sp,
             dsp: self.state.dsp,
             config: self.plant.config,
-            reference: e.reference.point,
+            reference: e.reference,
             error: e.error,
             distance: tracking.distance,
             planar_distance: tracking.planar_distance,
@@ -237,7 +250,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         t: f64,
         tracking: &Tracking,
         sink: &mut dyn Sink<N, C>,
-    ) -> Result<StepRow<N, C>, RunError> {
+        row: &mut StepRow<N, C>,
+    ) -> Result<(), RunError> {
         let k1 = self.eval(t, &self.x(), Some(&self.plant.forward))?;
         self.state
             .cross_check(k1.alignment)
@@ -257,8 +271,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         }
         self.was_singular = k1.singular_cvt;
         self.k1 = Some(k1);
-        self.observed = Some(k1);
-        Ok(self.row(k, t, &k1, tracking))
+        *row = self.row(k, t, &k1, tracking);
+        Ok(())
     }
 
     fn command(
@@ -272,14 +286,14 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
                 why: "the ideal plant moves at the person's speed, whatever the force: give speed",
             });
         }
-        let Some(mut k1) = self.observed else {
+        let Some((mut k1, seen)) = self.k1.and_then(|k| k.seen.map(|s| (k, s))) else {
             return Err(CommandError::NoReading);
         };
         if let Some(speed) = cmd.speed {
             // The first stage saw the profile's speed: evaluated again under this
             // one, so that the row, a direction and the step all see it.
             self.held_speed = Some(speed);
-            match self.eval(k1.sensors.time, &self.x(), Some(&self.plant.forward)) {
+            match self.eval(seen.sensors.time, &self.x(), Some(&self.plant.forward)) {
                 // As `output` refuses it: a rate that is not finite reaches no row.
                 Ok(e) if e.dx.phi.iter().all(|v| v.is_finite()) => k1 = e,
                 Ok(_) => {
@@ -298,14 +312,16 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
                 }
             }
         }
+        // The direction is steered from what the (re-evaluated) stage saw.
+        let seen = k1.seen.unwrap_or(seen);
         let rates = match (cmd.steering_rates, &cmd.direction) {
             (Some(rate), _) => rate,
             (None, Some(d)) => {
                 crate::control::steer_along(
                     &self.follower.model,
                     self.follower.heading_gain,
-                    &k1.sensors,
-                    &k1.fwd,
+                    &seen.sensors,
+                    &seen.fwd,
                     d,
                 )
                 .rate
@@ -324,16 +340,17 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
     }
 
     fn sensed(&self) -> Sensed<N, C> {
+        let seen = self.k1.and_then(|k| k.seen);
         Sensed {
-            sensors: self.observed.map(|e| e.sensors),
-            reference: self.observed.map(|e| crate::control::Reference {
+            sensors: seen.map(|s| s.sensors),
+            reference: seen.map(|s| crate::control::Reference {
                 sp: self.state.sp,
                 dsp: self.state.dsp,
-                point: e.reference,
+                point: s.reference,
             }),
-            direction: self.observed.map(|e| Direction {
+            direction: seen.map(|s| Direction {
                 tangent: self.state.tc,
-                curvature: e.kn,
+                curvature: s.kn,
             }),
             mode: crate::control::Mode::Path,
         }

@@ -70,6 +70,34 @@ pub struct StepRow<const N: usize, const C: usize> {
     pub passivity_margin: f64,
 }
 
+impl<const N: usize, const C: usize> StepRow<N, C> {
+    /// A row of zeros: the place a step's row is written into.
+    pub fn zero() -> Self {
+        StepRow {
+            step: 0,
+            time: 0.0,
+            s: 0.0,
+            sp: 0.0,
+            dsp: 0.0,
+            config: SVector::zeros(),
+            reference: SVector::zeros(),
+            error: SVector::zeros(),
+            distance: 0.0,
+            planar_distance: 0.0,
+            steering: SVector::zeros(),
+            steering_rate: SVector::zeros(),
+            speed: 0.0,
+            alignment: 0.0,
+            plant: Default::default(),
+            mode: crate::control::Mode::Path,
+            penetration: 0.0,
+            hand: Default::default(),
+            energy_in: 0.0,
+            passivity_margin: 0.0,
+        }
+    }
+}
+
 /// Tracks the closest point of the path from the previous one (Newton), and the
 /// distances to it: in task units and in the floor plane.
 #[inline]

@@ -267,7 +267,8 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
         t: f64,
         tracking: &Tracking,
         sink: &mut dyn Sink<N, C>,
-    ) -> Result<StepRow<N, C>, RunError> {
+        row: &mut StepRow<N, C>,
+    ) -> Result<(), RunError> {
         let dt = self.dt;
         let skip = self.inject_faults(t, sink)?;
         let truth = self.plant.sensors(t);
@@ -375,7 +376,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
         } else {
             self.controller.mode()
         };
-        Ok(StepRow {
+        *row = StepRow {
             step: k,
             time: t,
             s: self.travelled,
@@ -396,7 +397,8 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
             hand,
             energy_in: report.human_work,
             passivity_margin: self.passivity_margin(&report),
-        })
+        };
+        Ok(())
     }
 
     fn command(

@@ -332,14 +332,15 @@ impl Clock {
         self.k as f64 * self.dt
     }
 
-    /// The diagram's outputs at the current step.
+    /// The diagram's outputs at the current step, its row written into `row`.
     fn output<const N: usize, const C: usize>(
         &mut self,
         system: &mut dyn System<N, C>,
         path: &dyn Path<N>,
         sink: &mut dyn Sink<N, C>,
         stop: Option<&AtomicBool>,
-    ) -> Result<StepRow<N, C>, RunError> {
+        row: &mut StepRow<N, C>,
+    ) -> Result<(), RunError> {
         let t = self.time();
         if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Err(RunError::Interrupted { time: t });
@@ -352,7 +353,7 @@ impl Clock {
             distance,
             planar_distance,
         };
-        let row = system.output(self.k, t, &tracking, sink)?;
+        system.output(self.k, t, &tracking, sink, row)?;
         if let Some(end) = self.end {
             // Only while following the path or holding: on a wall or guide `sp` is
             // that fixture's.
@@ -364,7 +365,7 @@ impl Clock {
             }
         }
         self.last_sp = Some(row.sp);
-        Ok(row)
+        Ok(())
     }
 
     /// Hands the current step's row to the sinks and advances the state over one
@@ -426,8 +427,9 @@ pub fn simulate<const N: usize, const C: usize>(
     let mut clock = Clock::new(system, path, hint, settings);
     let mut run = |clock: &mut Clock, sink: &mut dyn Sink<N, C>| -> Result<(), RunError> {
         sink.event(&Event::Start { time: 0.0 })?;
+        let mut row = StepRow::zero();
         loop {
-            let row = clock.output(system, path, sink, stop)?;
+            clock.output(system, path, sink, stop, &mut row)?;
             if clock.finish_step(system, &row, sink)? == Status::Finished {
                 return Ok(());
             }
@@ -518,10 +520,10 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
         let (mut system, hint) = self.scenario.system(seed)?;
         let path = &*self.scenario.follower.path;
         let mut clock = Clock::new(system.as_ref(), path, hint, &self.settings);
-        let row = sink
-            .event(&Event::Start { time: 0.0 })
+        let mut row = StepRow::zero();
+        sink.event(&Event::Start { time: 0.0 })
             .map_err(RunError::Io)
-            .and_then(|_| clock.output(system.as_mut(), path, sink, stop))
+            .and_then(|_| clock.output(system.as_mut(), path, sink, stop, &mut row))
             .map_err(|e| failed(e, sink))?;
         self.run = Some(Run {
             system,
@@ -588,7 +590,8 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
                 if status == Status::Finished {
                     return Ok(status);
                 }
-                run.row = run.clock.output(run.system.as_mut(), path, sink, stop)?;
+                run.clock
+                    .output(run.system.as_mut(), path, sink, stop, &mut run.row)?;
                 // The last step's row ends the run: no command follows it, as
                 // nothing moves after it.
                 if run.clock.k == run.clock.steps {

@@ -24,14 +24,16 @@ pub trait System<const N: usize, const C: usize> {
     /// The true configuration now.
     fn config(&self) -> SVector<f64, N>;
     /// Evaluates the blocks at step `k` (time `t`), reports their events, and
-    /// returns the row of the state at `t`.
+    /// writes the row of the state at `t` into `row` (in place: a row is large,
+    /// and a step would otherwise move it several times).
     fn output(
         &mut self,
         k: u64,
         t: f64,
         tracking: &Tracking,
         sink: &mut dyn Sink<N, C>,
-    ) -> Result<StepRow<N, C>, RunError>;
+        row: &mut StepRow<N, C>,
+    ) -> Result<(), RunError>;
     /// Replaces, for the period after the last `output`, what `cmd` gives (the
     /// steering, the person's push), and writes what will be sent into `row`, the
     /// last output's row. A refused command changes nothing.

@@ -70,6 +70,7 @@ fn bench(c: &mut Criterion) {
                         columns: run.coordinates(),
                         fixtures: false,
                         faults: false,
+                        joints: 0,
                     }),
                 )
                 .unwrap();

@@ -115,6 +115,14 @@ pub trait Architecture<const N: usize, const C: usize>:
         }
     }
 
+    /// How many joints it has (0 for a cobot without a joint space of its own).
+    fn joint_count(&self) -> usize {
+        0
+    }
+
+    /// Its joint angles at `r`, appended to `out` (nothing where it has none).
+    fn joint_angles(&self, _r: &SVector<f64, N>, _out: &mut Vec<f64>) {}
+
     /// For a body drawn as a [`Body::Chain`]: its points in the floor plane at
     /// `r`, from the base through each joint to the end effector, written to
     /// `out` (cleared first).

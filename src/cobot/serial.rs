@@ -309,6 +309,14 @@ impl<const N: usize, const C: usize> Architecture<N, C> for SerialArm<N, C> {
         super::Body::Chain
     }
 
+    fn joint_count(&self) -> usize {
+        N
+    }
+
+    fn joint_angles(&self, r: &SVector<f64, N>, out: &mut Vec<f64>) {
+        out.extend(self.joints(r).iter());
+    }
+
     fn chain_points(&self, r: &SVector<f64, N>, out: &mut Vec<[f64; 2]>) {
         out.clear();
         let w = self.chain.walk::<f64>(&self.joints(r).into());

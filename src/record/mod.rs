@@ -19,7 +19,7 @@
 //!   following the path, 1 holding after a detected fault, 2 free, 3 on a wall, 4 on
 //!   a guide; and the active fixture's index), `plots/penetration` (m);
 //!   `plots/payload` (a rope's angle or a box's slide), `plots/contact/force` and
-//!   `plots/contact/clearance` (real obstacles)
+//!   `plots/contact/clearance` (real obstacles), `plots/joints` (an arm's joints)
 //! - `floor/contacts`: where the strongest contact with an obstacle pushes
 //! - a person who reacts: `floor/intent` (the intended hand position, per step) and
 //!   `floor/intent/path` (static); `plots/person/x`, `plots/person/y` (handle and
@@ -81,9 +81,12 @@ type ChainPoints<const N: usize> =
 struct Group<const N: usize, const C: usize> {
     entity: String,
     width: usize,
-    fill: fn(&StepRow<N, C>, &mut Vec<f64>),
+    fill: Filler<N, C>,
     values: Vec<f64>,
 }
+
+/// How a row fills a group's values (appending one per series).
+type Filler<const N: usize, const C: usize> = Box<dyn FnMut(&StepRow<N, C>, &mut Vec<f64>) + Send>;
 
 fn p3<const N: usize>(v: &nalgebra::SVector<f64, N>) -> [f32; 3] {
     [
@@ -223,16 +226,37 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
                     .with_colors(colors),
             )?;
         }
-        let series = groups
+        let mut series: Vec<Group<N, C>> = groups
             .into_iter()
             .map(|(e, names, fill)| Group {
                 entity: e.to_string(),
                 width: names.len(),
-                fill,
+                fill: Box::new(fill),
                 values: Vec::with_capacity(BATCH * names.len()),
             })
             .collect();
         let chained = matches!(body, Body::Chain);
+        // An arm's joint angles, from its own joint solution (on a copy).
+        let joints = arch.joint_count();
+        if joints > 0 {
+            let names: Vec<String> = (0..joints).map(|j| format!("joint {j}")).collect();
+            rec.log_static(
+                "plots/joints",
+                &rerun::SeriesLines::new()
+                    .with_names(names.iter().map(|n| n.as_str()))
+                    .with_colors((0..joints).map(|i| {
+                        let [r, g, b] = PALETTE[i % PALETTE.len()];
+                        rerun::Color::from_rgb(r, g, b)
+                    })),
+            )?;
+            let arch = arch.clone();
+            series.push(Group {
+                entity: "plots/joints".to_string(),
+                width: joints,
+                fill: Box::new(move |r, v| arch.joint_angles(&r.config, v)),
+                values: Vec::with_capacity(BATCH * joints),
+            });
+        }
         Ok(RerunSink {
             rec,
             body,
@@ -367,7 +391,7 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
             self.series.push(Group {
                 entity: entity.to_string(),
                 width: 2,
-                fill,
+                fill: Box::new(fill),
                 values: Vec::with_capacity(BATCH * 2),
             });
         }

@@ -47,6 +47,7 @@ pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
         columns: columns.clone(),
         fixtures: s.fixtures.is_some(),
         faults: !s.faults.faults.is_empty(),
+        joints: crate::cobot::Architecture::joint_count(&s.plant.arch),
     };
     let rec = sinks.open(&world.file, super::blueprint(&features))?;
     let planned = s.planned();

@@ -11,13 +11,15 @@ pub struct Features {
     pub columns: crate::output::columns::Columns,
     pub fixtures: bool,
     pub faults: bool,
+    /// An arm's joint count (0 for a cobot without joints of its own).
+    pub joints: usize,
 }
 
 /// The viewer's default layout, chosen from what the world has: the floor plan
 /// (beside a 3D view of the task space where it has three coordinates or more;
 /// two are the floor plan itself), the error and steering plots, the slip on
-/// the physics plant, then a row of what the world is about (the kinetic
-/// energy, a payload's swing or slide, obstacles' contact force and clearance,
+/// the physics plant, then a row of what the world is about (an arm's joint
+/// angles, the kinetic energy, a payload's swing or slide, obstacles' contact force and clearance,
 /// the mode with fixtures or faults, a wall's penetration), the person's row
 /// for a person who reacts, and the event log.
 pub fn blueprint(f: &Features) -> rerun::blueprint::Blueprint {
@@ -64,6 +66,9 @@ pub fn blueprint(f: &Features) -> rerun::blueprint::Blueprint {
     };
     let mut rows: Vec<rerun::blueprint::ContainerLike> = vec![top, Horizontal::new(plots).into()];
     let mut about: Vec<rerun::blueprint::ContainerLike> = Vec::new();
+    if f.joints > 0 {
+        about.push(view("Joint angles (rad; m for a slide)", "plots/joints"));
+    }
     if c.physics {
         about.push(view("Kinetic energy (J)", "plots/kinetic_energy"));
     }

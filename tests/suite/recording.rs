@@ -729,7 +729,7 @@ fn each_world_s_layout_shows_what_it_is_about() {
     let cases: [(&str, &[&str]); 7] = [
         ("jib_line", &[]),
         ("scooter_helix", &["/task"]),
-        ("arm4_paper", &["/task"]),
+        ("arm4_paper", &["/task", "/plots/joints"]),
         ("jib_load", &["/plots/kinetic_energy", "/plots/payload"]),
         (
             "scooter_obstacle",
@@ -779,6 +779,7 @@ fn each_world_s_layout_shows_what_it_is_about() {
                 matches!(world, "scooter_obstacle" | "study_walls"),
             ),
             ("/plots/person/x", world == "study_walls"),
+            ("/plots/joints", world == "arm4_paper"),
         ] {
             assert_eq!(origins.contains(&o), has, "{world}: {o}");
         }

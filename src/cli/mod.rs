@@ -104,8 +104,9 @@ pub enum Command {
         /// The figure: FIG.svg or FIG.png.
         #[arg(short = 'o', long = "out", value_name = "FIG.svg")]
         out: PathBuf,
-        /// Draw one chart only: floor, error, components, person, steering, rates, slip or
-        /// task for a run; a metric's name for a sweep.
+        /// Draw one chart only, by its name (a run's: floor, error, components,
+        /// steering, rates, and what its CSV has, such as slip or payload; a
+        /// sweep's: a metric's name). An unknown name lists the CSV's charts.
         #[arg(long)]
         panel: Option<String>,
         /// The figure's title (default: the CSV's file name).

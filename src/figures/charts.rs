@@ -145,6 +145,41 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
             marks: false,
         });
     }
+    // What the world is about, where its CSV has it: a payload's swing or
+    // slide, the obstacles' contact force and the clearance to them.
+    for (name, column, title, unit) in [
+        (
+            "payload",
+            "payload_swing",
+            "The load's swing from the vertical",
+            "rad",
+        ),
+        (
+            "payload",
+            "payload_slide",
+            "The box's slide on the deck",
+            "m",
+        ),
+        (
+            "contact",
+            "contact_force",
+            "Contact force of the obstacles",
+            "N",
+        ),
+        ("clearance", "clearance", "Clearance to the obstacles", "m"),
+    ] {
+        if let Some(c) = t.column(column) {
+            charts.push(Chart::Plane {
+                name: name.into(),
+                title: title.into(),
+                x_label: "t [s]".into(),
+                y_label: unit.into(),
+                series: vec![series(column, time, c)],
+                equal: false,
+                marks: false,
+            });
+        }
+    }
     // The task path in three coordinates, where the heading turns at all.
     let turns = theta.is_some_and(|th| {
         let (lo, hi) = padded(th.iter().copied());

@@ -454,3 +454,65 @@ fn several_runs_draw_over_each_other_with_what_they_share_drawn_once() {
         text(&o)
     );
 }
+
+#[test]
+fn a_world_s_own_panels_draw_its_columns() {
+    // (world, an override, panel, the CSV column it draws). Without its wall
+    // scooter_obstacle is pushed onto its box: a contact force to draw.
+    let no_wall = "fixtures.walls=[]";
+    for (world, set, panel, column) in [
+        ("jib_load", "sim.seed=0", "payload", "payload_swing"),
+        ("scooter_payload", "sim.seed=0", "payload", "payload_slide"),
+        ("scooter_obstacle", no_wall, "contact", "contact_force"),
+        ("scooter_obstacle", "sim.seed=0", "clearance", "clearance"),
+    ] {
+        let (csv, svg) = (
+            tmp(&format!("own_{world}_{panel}.csv")),
+            tmp(&format!("own_{world}_{panel}.svg")),
+        );
+        cobot_ok(&[
+            "run",
+            world,
+            "--set",
+            set,
+            "--csv",
+            csv.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let (s, l) = plot_panel(&csv, &svg, panel);
+        assert!(
+            l.iter().any(|t| t.body == column),
+            "{world} {panel}: no legend {column}"
+        );
+        let [t, v] = &csv_columns(&csv, &["t", column])[..] else {
+            unreachable!()
+        };
+        let lines = polylines(&s);
+        // A chart of one series draws it in the palette's first colour.
+        let drawn = series(&lines, &hex(cobot::figures::colour(0, false)));
+        assert_eq!(drawn.len(), 1, "{world} {panel}");
+        let p = drawn[0];
+        assert_eq!(
+            p.len(),
+            cobot::figures::kept(t.len()).count(),
+            "{world} {panel}"
+        );
+        // The drawn extent, back in the column's unit, is the CSV's to a pixel.
+        let (ay, by, _) = axis(&l, false);
+        let py = range(&p.iter().map(|q| (q.1 - ay) / by).collect::<Vec<_>>());
+        // Of the rows drawn (every k-th past 4000, and the last).
+        let dv = range(
+            &cobot::figures::kept(v.len())
+                .map(|i| v[i])
+                .collect::<Vec<_>>(),
+        );
+        let pixel = 1.0 / by.abs();
+        assert!(dv.1 > dv.0, "{world} {column}: flat");
+        for (a, b) in [(py.0, dv.0), (py.1, dv.1)] {
+            assert!(
+                (a - b).abs() < 1.5 * pixel,
+                "{world} {panel}: drawn {a}, CSV {b}"
+            );
+        }
+    }
+}

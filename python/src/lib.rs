@@ -66,6 +66,14 @@ fn world_error(py: Python<'_>, e: &cobot::world::WorldError) -> PyErr {
     raise(py, "WorldError", (e.to_string(), problems))
 }
 
+/// A session that could not be built: the world's problems, or an output's.
+fn session_error(py: Python<'_>, e: cobot::session::SessionError) -> PyErr {
+    match e {
+        cobot::session::SessionError::World(w) => world_error(py, &w),
+        cobot::session::SessionError::Output(o) => raise(py, "OutputError", (o,)),
+    }
+}
+
 fn run_error(py: Python<'_>, e: &cobot::sim::RunError, summary: Option<String>) -> PyErr {
     raise(py, "RunError", (e.to_string(), e.kind(), summary))
 }
@@ -153,14 +161,13 @@ impl World {
             log_every,
         };
         let world = &self.world;
-        let (session, result) = py
+        let (mut session, result) = py
             .detach(|| {
-                let mut session = Session::new(world, outputs).map_err(|e| e.to_string())?;
+                let mut session = Session::new(world, outputs)?;
                 let result = session.run(None);
-                Ok::<_, String>((session, result))
+                Ok((session, result))
             })
-            .map_err(|e| raise(py, "OutputError", (e,)))?;
-        let mut session = session;
+            .map_err(|e| session_error(py, e))?;
         let kept = session
             .close()
             .map_err(|e| raise(py, "OutputError", (e,)))?;
@@ -429,10 +436,7 @@ impl Simulation {
             keep_rows: false,
             log_every,
         };
-        let session = Session::new(&world.world, outputs).map_err(|e| match e {
-            cobot::session::SessionError::World(w) => world_error(py, &w),
-            cobot::session::SessionError::Output(o) => raise(py, "OutputError", (o,)),
-        })?;
+        let session = Session::new(&world.world, outputs).map_err(|e| session_error(py, e))?;
         let layout = session.layout();
         Ok(Simulation {
             observation: layout.observation.len(),
@@ -930,10 +934,7 @@ impl Batch {
     fn new(py: Python<'_>, worlds: Vec<PyRef<'_, World>>, threads: usize) -> PyResult<Self> {
         let mut sessions = Vec::with_capacity(worlds.len());
         for w in &worlds {
-            let s = Session::new(&w.world, Outputs::default()).map_err(|e| match e {
-                cobot::session::SessionError::World(w) => world_error(py, &w),
-                cobot::session::SessionError::Output(o) => raise(py, "OutputError", (o,)),
-            })?;
+            let s = Session::new(&w.world, Outputs::default()).map_err(|e| session_error(py, e))?;
             sessions.push(s);
         }
         let Some(first) = sessions.first() else {

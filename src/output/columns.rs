@@ -351,31 +351,13 @@ mod tests {
             names[at..at + 5],
             ["fx", "fy", "fz", "tz", "kinetic_energy"]
         );
-        let z = nalgebra::SVector::<f64, 4>::zeros();
         let row = StepRow::<4, 3> {
             step: 7,
-            time: 0.0,
-            s: 0.0,
-            sp: 0.0,
-            dsp: 0.0,
-            config: z,
-            reference: z,
-            error: z,
-            distance: 0.0,
-            planar_distance: 0.0,
-            steering: nalgebra::SVector::zeros(),
-            steering_rate: nalgebra::SVector::zeros(),
-            speed: 0.0,
-            alignment: 0.0,
             plant: crate::plant::PlantReport {
                 wrench: nalgebra::SVector::from([1.0, 2.0, 3.0, 4.0]),
                 ..Default::default()
             },
-            mode: crate::control::Mode::Path,
-            penetration: 0.0,
-            hand: Default::default(),
-            energy_in: 0.0,
-            passivity_margin: 0.0,
+            ..StepRow::zero()
         };
         let mut v = Vec::new();
         c.push_values(&row, &mut v);

@@ -228,11 +228,8 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
                 steering_rate: e.dx.phi,
                 ..Default::default()
             },
-            mode: crate::control::Mode::Path,
-            penetration: 0.0,
-            hand: Default::default(),
-            energy_in: 0.0,
-            passivity_margin: 0.0,
+            // No fixtures, no person's hand, no energy ledger on the ideal plant.
+            ..StepRow::zero()
         }
     }
 }
@@ -280,12 +277,6 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         cmd: &Command<N, C>,
         row: &mut StepRow<N, C>,
     ) -> Result<(), CommandError> {
-        if cmd.force.is_some() {
-            return Err(CommandError::WrongPlant {
-                field: "force",
-                why: "the ideal plant moves at the person's speed, whatever the force: give speed",
-            });
-        }
         let Some((mut k1, seen)) = self.k1.and_then(|k| k.seen.map(|s| (k, s))) else {
             return Err(CommandError::NoReading);
         };
@@ -337,6 +328,10 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         row.steering_rate = rates;
         row.plant.steering_rate = rates;
         Ok(())
+    }
+
+    fn takes_speed(&self) -> bool {
+        true
     }
 
     fn sensed(&self) -> Sensed<N, C> {

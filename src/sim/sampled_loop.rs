@@ -414,18 +414,6 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
                 return Err(CommandError::ServoFaulted { cvt });
             }
         }
-        if cmd.force.is_some() && self.takes_speed {
-            return Err(CommandError::WrongPlant {
-                field: "force",
-                why: "the ideal plant moves at the person's speed, whatever the force: give speed",
-            });
-        }
-        if cmd.speed.is_some() && !self.takes_speed {
-            return Err(CommandError::WrongPlant {
-                field: "speed",
-                why: "the physics plant moves under the person's force: give force",
-            });
-        }
         let wanted = match (cmd.steering_rates, &cmd.direction) {
             (Some(rate), _) => Some(rate),
             (None, Some(d)) => match &self.reading {
@@ -462,6 +450,10 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
             row.speed = speed;
         }
         Ok(())
+    }
+
+    fn takes_speed(&self) -> bool {
+        self.takes_speed
     }
 
     fn sensed(&self) -> Sensed<N, C> {

@@ -117,6 +117,24 @@ impl<const N: usize, const C: usize> Command<N, C> {
         }
         Ok(())
     }
+
+    /// Refuses the person's push a plant cannot take: a force on the ideal
+    /// plant (moved at a speed), a speed on the physics plant (moved by a force).
+    pub fn check_plant(&self, takes_speed: bool) -> Result<(), CommandError> {
+        if self.force.is_some() && takes_speed {
+            return Err(CommandError::WrongPlant {
+                field: "force",
+                why: "the ideal plant moves at the person's speed, whatever the force: give speed",
+            });
+        }
+        if self.speed.is_some() && !takes_speed {
+            return Err(CommandError::WrongPlant {
+                field: "speed",
+                why: "the physics plant moves under the person's force: give force",
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Why a command was refused. The step did not happen; the simulation is as it
@@ -575,7 +593,9 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
             return Err(StepError::Over);
         };
         if !cmd.is_empty() {
-            cmd.check().map_err(StepError::Command)?;
+            cmd.check()
+                .and_then(|_| cmd.check_plant(run.system.takes_speed()))
+                .map_err(StepError::Command)?;
             let mut row = run.row;
             run.system
                 .command(cmd, &mut row)

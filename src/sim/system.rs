@@ -39,6 +39,9 @@ pub trait System<const N: usize, const C: usize> {
     /// last output's row. A refused command changes nothing.
     fn command(&mut self, cmd: &Command<N, C>, row: &mut StepRow<N, C>)
         -> Result<(), CommandError>;
+    /// Whether the plant is moved at the person's speed (the ideal plant) rather
+    /// than by their force.
+    fn takes_speed(&self) -> bool;
     /// What the controller sensed at the last `output` and made of it.
     fn sensed(&self) -> Sensed<N, C>;
     /// Advances the state from `t` to `t + dt` with what `output` computed (and a

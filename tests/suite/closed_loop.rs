@@ -355,20 +355,26 @@ fn a_closed_waypoint_loop_is_followed_lap_after_lap() {
 fn sharing_the_forward_transformation_changes_no_bit() {
     use cobot::plant::PlantSetup;
     use cobot::sim::{simulate, KinematicLoop, MemorySink};
-    fn rows<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    /// The paper's continuous loop of a kinematic world's scenario.
+    fn kinematic_loop<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
         s: &Scenario<A, N, C>,
-        shared: bool,
-    ) -> (bool, Vec<cobot::sim::StepRow<N, C>>) {
+    ) -> KinematicLoop<A, N, C> {
         let PlantSetup::Kinematic { operator } = &s.setup else {
             panic!("a kinematic world")
         };
-        let system = KinematicLoop::new(
+        KinematicLoop::new(
             s.follower.clone(),
             s.sensors.clone(),
             s.plant.clone(),
             operator.clone(),
             s.state,
-        );
+        )
+    }
+    fn rows<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+        s: &Scenario<A, N, C>,
+        shared: bool,
+    ) -> (bool, Vec<cobot::sim::StepRow<N, C>>) {
+        let system = kinematic_loop(s);
         let shares = system.shares_forward();
         let mut system = if shared {
             system
@@ -423,16 +429,6 @@ fn sharing_the_forward_transformation_changes_no_bit() {
         let AnyScenario::Scooter(s) = scenario("scooter_helix", &[set]) else {
             unreachable!()
         };
-        let PlantSetup::Kinematic { operator } = &s.setup else {
-            unreachable!()
-        };
-        let system = KinematicLoop::new(
-            s.follower.clone(),
-            s.sensors.clone(),
-            s.plant.clone(),
-            operator.clone(),
-            s.state,
-        );
-        assert!(!system.shares_forward(), "{set:?}");
+        assert!(!kinematic_loop(&s).shares_forward(), "{set:?}");
     }
 }

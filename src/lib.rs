@@ -15,6 +15,7 @@ pub mod cobot;
 pub mod control;
 pub mod faults;
 pub mod figures;
+pub mod live;
 pub mod math;
 pub mod operator;
 pub mod output;

@@ -47,6 +47,36 @@ pub struct Outputs {
     pub keep_rows: bool,
     /// Log every n-th step (`None`: the world's `sim.log_every`).
     pub log_every: Option<u64>,
+    /// Stream the recording to a Rerun viewer: one spawned (or the one already
+    /// listening, for later runs), or one at this address.
+    pub spawn: bool,
+    pub connect: Option<String>,
+    /// Go on without the recording's stream when no viewer listens.
+    pub viewer_optional: bool,
+}
+
+/// Where the cobot is at the current step, for drawing it over the
+/// [`Scene`]: the true state, as the row has it.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Pose {
+    pub time: f64,
+    pub config: Vec<f64>,
+    pub steering: Vec<f64>,
+    /// An arm's points from the base through each joint to the end effector.
+    pub links: Vec<[f64; 2]>,
+    /// The person's hand on the handle: where it is, how it moves, the force
+    /// on it (N), and where a person who reacts means it to be.
+    pub hand: [f64; 2],
+    pub hand_velocity: [f64; 2],
+    pub force: [f64; 2],
+    /// The speed along the allowed direction, task units/s.
+    pub speed: f64,
+    /// What the controller does ("free", "wall 0", ...), and how deep the
+    /// cobot is inside a forbidden region, m.
+    pub mode: String,
+    pub penetration: f64,
+    pub payload: Option<[f64; 2]>,
+    pub contact: Option<[f64; 2]>,
 }
 
 /// How the flat observation and the rows are laid out.
@@ -135,6 +165,8 @@ pub struct FlatCommand<'a> {
     pub direction: Option<&'a [f64]>,
     pub curvature: Option<&'a [f64]>,
     pub force: Option<&'a [f64]>,
+    /// The person's force on the handle in the floor plane, N (x, y).
+    pub hand: Option<[f64; 2]>,
     pub speed: Option<f64>,
 }
 
@@ -167,6 +199,7 @@ impl FlatCommand<'_> {
                 None => None,
             },
             force: vector("force", self.force)?,
+            hand: self.hand,
             speed: self.speed,
         })
     }
@@ -284,6 +317,24 @@ impl Session {
         self.inner.rows()
     }
 
+    /// Ends the run at the current step, as if its duration ended here (the
+    /// step's row is the last, with the end event): a run of a person's own
+    /// length. Its files keep their names at [`Session::close`] or the next reset.
+    pub fn finish(&mut self) -> Result<(), RunError> {
+        self.inner.finish()
+    }
+
+    /// Switches the fixture set off or on from the next step's decision on;
+    /// returns that step's time (`None`: no fixture set, or no run under way).
+    pub fn switch_fixtures(&mut self, on: bool) -> Option<f64> {
+        self.inner.switch_fixtures(on)
+    }
+
+    /// The current step's pose, written into `out` (its vectors reused).
+    pub fn pose(&mut self, out: &mut Pose) {
+        self.inner.pose(out)
+    }
+
     /// Ends the run's outputs: a run that reached its end renames its CSV and
     /// recording to their names; otherwise they stay under their `.partial`
     /// names. Returns the files kept under `.partial` names, this run's and
@@ -307,6 +358,9 @@ trait Stepping: Send {
     fn events(&self) -> &[Event];
     fn rows(&self) -> &[f64];
     fn close(&mut self) -> Result<Vec<PathBuf>, String>;
+    fn finish(&mut self) -> Result<(), RunError>;
+    fn switch_fixtures(&mut self, on: bool) -> Option<f64>;
+    fn pose(&mut self, out: &mut Pose);
 }
 
 /// What one run writes, beside the simulation.
@@ -484,19 +538,24 @@ fn open_writers<A: Physical<N, C>, const N: usize, const C: usize>(
         }
         None => None,
     };
-    let recording = match outputs.recording.as_ref().map(|p| numbered(p, run)) {
-        Some(path) => {
+    let streams = outputs.spawn || outputs.connect.is_some();
+    let recording = match (
+        outputs.recording.as_ref().map(|p| numbered(p, run)),
+        streams,
+    ) {
+        (None, false) => None,
+        (save, _) => {
             let sinks = Sinks {
-                save: Some(path),
-                spawn: false,
-                connect: None,
-                viewer_optional: false,
+                save,
+                // A viewer already listening (the first run's) takes later runs.
+                spawn: outputs.spawn,
+                connect: outputs.connect.clone(),
+                viewer_optional: outputs.viewer_optional,
             };
             let rec = crate::record::open_run(s, world, settings, seed, &sinks)
                 .map_err(SessionError::Output)?;
             Some((sinks, rec))
         }
-        None => None,
     };
     let width = columns.names().len();
     Ok(Writers {
@@ -773,6 +832,46 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
         let mut kept = std::mem::take(&mut self.kept);
         kept.extend(self.close_run()?);
         Ok(kept)
+    }
+
+    fn finish(&mut self) -> Result<(), RunError> {
+        if self.sim.is_over() {
+            return Ok(());
+        }
+        self.sim.finish(&mut self.writers)?;
+        self.finished = true;
+        Ok(())
+    }
+
+    fn switch_fixtures(&mut self, on: bool) -> Option<f64> {
+        self.sim.switch_fixtures(on)
+    }
+
+    fn pose(&mut self, out: &mut Pose) {
+        let Some(row) = self.sim.row() else { return };
+        out.time = row.time;
+        out.config.clear();
+        out.config.extend_from_slice(row.config.as_slice());
+        out.steering.clear();
+        out.steering.extend_from_slice(row.steering.as_slice());
+        out.links.clear();
+        self.sim
+            .scenario()
+            .plant
+            .arch
+            .chain_points(&row.config, &mut out.links);
+        out.hand = row.hand.point;
+        out.hand_velocity = row.hand.velocity;
+        out.force = row.hand.force;
+        out.speed = row.speed;
+        out.mode.clear();
+        {
+            use std::fmt::Write;
+            let _ = write!(out.mode, "{}", row.mode);
+        }
+        out.penetration = row.penetration;
+        out.payload = row.plant.payload_position.map(|p| [p[0], p[1]]);
+        out.contact = row.plant.contact_point;
     }
 }
 

@@ -333,13 +333,16 @@ class Simulation:
         curvature: Any = None,
         force: Any = None,
         speed: float | None = None,
+        hand: Any = None,
     ) -> Observation:
         """Sends this step's command, advances one control period, and returns
-        the next step's observation. Raises :class:`CommandError` for a refused
+        the next step's observation. ``hand`` is the person's force on the
+        handle in the floor plane (N, world frame), applied where the world's
+        person applies theirs; ``force`` the generalised force itself. Raises :class:`CommandError` for a refused
         command (nothing changed), :class:`RunError` when the run fails and
         :class:`RunOver` past its end."""
         try:
-            if steering_rates is None and direction is None and force is None and speed is None and curvature is None:
+            if all(v is None for v in (steering_rates, direction, curvature, force, speed, hand)):
                 obs, truth, self.done = self._inner.step()
             else:
                 obs, truth, self.done = self._inner.step(
@@ -348,6 +351,7 @@ class Simulation:
                     _vector(curvature),
                     _vector(force),
                     None if speed is None else float(speed),
+                    None if hand is None else (float(hand[0]), float(hand[1])),
                 )
         except RunError:
             # The run failed on this step: it is over, its outputs kept.

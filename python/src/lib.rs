@@ -159,6 +159,7 @@ impl World {
             recording,
             keep_rows: true,
             log_every,
+            ..Outputs::default()
         };
         let world = &self.world;
         let (mut session, result) = py
@@ -403,6 +404,7 @@ fn command<'a>(
     direction: &'a Option<PyReadonlyArray1<'_, f64>>,
     curvature: &'a Option<PyReadonlyArray1<'_, f64>>,
     force: &'a Option<PyReadonlyArray1<'_, f64>>,
+    hand: Option<[f64; 2]>,
     speed: Option<f64>,
 ) -> PyResult<FlatCommand<'a>> {
     let slice = |a: &'a Option<PyReadonlyArray1<'_, f64>>| -> PyResult<Option<&'a [f64]>> {
@@ -415,6 +417,7 @@ fn command<'a>(
         direction: slice(direction)?,
         curvature: slice(curvature)?,
         force: slice(force)?,
+        hand,
         speed,
     })
 }
@@ -435,6 +438,7 @@ impl Simulation {
             recording,
             keep_rows: false,
             log_every,
+            ..Outputs::default()
         };
         let session = Session::new(&world.world, outputs).map_err(|e| session_error(py, e))?;
         let layout = session.layout();
@@ -491,7 +495,8 @@ impl Simulation {
 
     /// One step; returns the new observation, the true row (new arrays) and
     /// whether the run finished.
-    #[pyo3(signature = (steering_rates = None, direction = None, curvature = None, force = None, speed = None))]
+    #[pyo3(signature = (steering_rates = None, direction = None, curvature = None, force = None, speed = None, hand = None))]
+    #[allow(clippy::too_many_arguments)]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -500,8 +505,9 @@ impl Simulation {
         curvature: Option<PyReadonlyArray1<'py, f64>>,
         force: Option<PyReadonlyArray1<'py, f64>>,
         speed: Option<f64>,
+        hand: Option<[f64; 2]>,
     ) -> PyResult<Stepped<'py>> {
-        let cmd = command(&steering_rates, &direction, &curvature, &force, speed)?;
+        let cmd = command(&steering_rates, &direction, &curvature, &force, hand, speed)?;
         let mut s = self.session(py);
         let status = s
             .step(&cmd)

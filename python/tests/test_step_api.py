@@ -83,3 +83,23 @@ def test_many_steps_at_once_equal_single_steps():
     for r in rates:
         obs = b.step(steering_rates=None if np.isnan(r[0]) else r)
     assert np.array_equal(a.observe().flat, obs.flat, equal_nan=True)
+
+
+def test_a_hand_pushes_where_the_world_s_person_does():
+    # The hand's force on Scooter's handle, step by step, moves it as a script
+    # operator giving that force does: to the bit, the turn its offset makes too.
+    def world(key):
+        return cobot.load("scooter_free", set={"operator.keys": [key], "operator.frame": "world", "plant.handle": [0.3, 0.1], "sim.duration": 1.0})
+
+    scripted = world([0.0, 6.0, 2.5, 0.0]).run()
+    sim = world([0.0, 0.0, 0.0, 0.0]).simulation()
+    sim.reset()
+    while not sim.done:
+        obs = sim.step(hand=(6.0, 2.5))
+    for name in ("x", "y", "theta"):
+        assert obs.truth[name] == scripted[name][-1], name
+    assert abs(obs.truth["theta"]) > 1e-3
+    s = world([0.0, 0.0, 0.0, 0.0]).simulation()
+    s.reset()
+    with pytest.raises(cobot.CommandError, match="give one"):
+        s.step(hand=(1.0, 0.0), force=np.zeros(3))

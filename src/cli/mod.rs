@@ -1,6 +1,7 @@
 //! The `cobot` command line. `main.rs` only calls [`main`]; everything here is
 //! testable without the binary.
 
+mod live;
 mod outputs;
 mod plot;
 mod run;
@@ -29,6 +30,12 @@ pub enum Command {
         after_help = "Examples:\n  cobot run worlds/scooter_helix.toml\n  cobot run jib_line --csv jib.csv --json\n  cobot run worlds/jib_circle.toml --set controller.lambda=3\n  cobot run scooter_helix --plant physics --csv helix.csv\n  cobot run scooter_shove --save shove.rrd --spawn"
     )]
     Run(RunArgs),
+    /// Push a world's cobot yourself: a page on 127.0.0.1 where the mouse drags
+    /// the handle, paced to the clock, recorded as a force log and a replay world.
+    #[command(
+        after_help = "Examples:\n  cobot live study_walls\n  cobot live study_guide --out pilot --csv pilot.csv\n  cobot live jib_wall --stiffness 200 --rate 0.5\n\nThe printed URL carries the session's token; only a page opened from it may drive.\nCtrl-C ends the session and keeps what it recorded (docs/live.md)."
+    )]
+    Live(live::LiveArgs),
     /// Validate world files without running them; one line per problem.
     #[command(after_help = "Example:\n  cobot check worlds/*.toml")]
     Check {
@@ -141,18 +148,36 @@ pub struct RunArgs {
     /// Log every N-th step (overrides sim.log_every).
     #[arg(long, value_name = "N")]
     pub log_every: Option<u64>,
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
+}
+
+/// Where a run's Rerun recording goes: a file, a viewer spawned, one running.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct ViewerArgs {
     /// Save a Rerun recording (written as NAME.partial.rrd until the run completes).
     #[arg(long, value_name = "FILE.rrd")]
     pub save: Option<PathBuf>,
     /// Spawn a Rerun viewer (a `rerun` executable of version 0.36.3 on PATH) and stream to it.
     #[arg(long)]
     pub spawn: bool,
-    /// With --spawn: when no viewer can be started, warn and run on (saving, if --save).
+    /// With --spawn or --connect: when no viewer answers, warn and run on (saving, if --save).
     #[arg(long)]
     pub viewer_optional: bool,
     /// Stream to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
     pub connect: Option<String>,
+}
+
+impl ViewerArgs {
+    pub fn sinks(&self) -> cobot::record::Sinks {
+        cobot::record::Sinks {
+            save: self.save.clone(),
+            spawn: self.spawn,
+            connect: self.connect.clone(),
+            viewer_optional: self.viewer_optional,
+        }
+    }
 }
 
 use cobot::world::bundled::WORLDS as BUNDLED;
@@ -169,6 +194,7 @@ pub fn main() -> ExitCode {
     };
     match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Live(args) => live::live(&args),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Merge { out, shards } => sweep::merge(&out, &shards),
         Command::Plot {
@@ -241,6 +267,26 @@ fn info(world: &str, set: &[(String, String)], json: bool) -> ExitCode {
         }
     }
     ExitCode::SUCCESS
+}
+
+/// Loads a world as a command needs it: its problems printed and exit code 2
+/// when it cannot be read, its warnings printed when it can.
+pub(crate) fn load_checked(
+    world: &str,
+    set: &[(String, String)],
+) -> Result<cobot::world::World, ExitCode> {
+    match load_world(world, set) {
+        Ok(w) => {
+            if let Some(warn) = w.warnings_display() {
+                eprintln!("{warn}");
+            }
+            Ok(w)
+        }
+        Err(e) => {
+            eprintln!("{e}");
+            Err(ExitCode::from(EXIT_BAD_INPUT))
+        }
+    }
 }
 
 /// Refuses outputs that name the world file or each other, before anything runs.

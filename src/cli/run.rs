@@ -1,7 +1,7 @@
 //! `cobot run`.
 
 use super::outputs::Progress;
-use super::{load_world, RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
+use super::{RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
 use cobot::plant::Physical;
 use cobot::sim::{Background, CsvSink, Fanout, Metrics, PartialFile, RunError, Sink, Summary};
 use cobot::world::Scenario;
@@ -19,7 +19,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
             &args.world,
             &[
                 ("--csv", &args.csv),
-                ("--save", &args.save),
+                ("--save", &args.viewer.save),
                 ("--plot", &args.plot),
             ],
         )
@@ -63,22 +63,17 @@ fn run_only(args: &RunArgs) -> ExitCode {
     if let Some(p) = &args.plant {
         set.push(("sim.plant".into(), format!("\"{p}\"")));
     }
-    if let Err(e) =
-        super::check_outputs(&args.world, &[("--csv", &args.csv), ("--save", &args.save)])
-    {
+    if let Err(e) = super::check_outputs(
+        &args.world,
+        &[("--csv", &args.csv), ("--save", &args.viewer.save)],
+    ) {
         eprintln!("{e}");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    let world = match load_world(&args.world, &set) {
+    let world = match super::load_checked(&args.world, &set) {
         Ok(w) => w,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
+        Err(code) => return code,
     };
-    if let Some(w) = world.warnings_display() {
-        eprintln!("{w}");
-    }
     let scenario = match world.build() {
         Ok(s) => s,
         Err(e) => {
@@ -191,12 +186,7 @@ fn execute<A: Physical<N, C>, const N: usize, const C: usize>(
         }
         None => None,
     };
-    let sinks = cobot::record::Sinks {
-        save: args.save.clone(),
-        spawn: args.spawn,
-        connect: args.connect.clone(),
-        viewer_optional: args.viewer_optional,
-    };
+    let sinks = args.viewer.sinks();
     // A setup failure after the CSV was created leaves nothing behind (exit 2).
     type Csv<const N: usize, const C: usize> =
         Background<CsvSink<std::io::BufWriter<std::fs::File>>, N, C>;

@@ -133,10 +133,10 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
             quiet: args.quiet,
             plant: None,
             log_every: None,
-            save: args.save.clone(),
-            spawn: false,
-            viewer_optional: false,
-            connect: None,
+            viewer: super::ViewerArgs {
+                save: args.save.clone(),
+                ..Default::default()
+            },
         };
         return super::run::run(&run);
     }

@@ -75,6 +75,8 @@ pub enum Why {
     /// Round an obstacle's corner the wall would have asked `accel` (m/s^2) of the
     /// grip, more than it allows: the cobot goes on straight, off the boundary.
     Corner { accel: f64 },
+    /// The fixture set was switched off: free motion until it is on again.
+    Off,
 }
 
 impl fmt::Display for Why {
@@ -103,6 +105,7 @@ impl fmt::Display for Why {
                 f,
                 "the corner asks {accel:.1} m/s^2 sideways, more than the wall allows: on straight, off the boundary"
             ),
+            Why::Off => write!(f, "the fixtures were switched off"),
         }
     }
 }
@@ -188,6 +191,15 @@ pub trait Controller<const N: usize, const C: usize> {
     /// chose one (what a user's fixture could start from).
     fn direction(&self) -> Option<Direction<N>> {
         None
+    }
+    /// Whether it is a fixture set, which [`Controller::set_fixtures`] switches.
+    fn has_fixtures(&self) -> bool {
+        false
+    }
+    /// Switches the fixtures on or off (off: free mode, whatever the walls and
+    /// guides); `false` when the controller has no fixtures to switch.
+    fn set_fixtures(&mut self, _on: bool) -> bool {
+        false
     }
     /// The steering that realises a direction chosen outside the controller (a
     /// user's fixture), through the controller's model: [`steer_along`].

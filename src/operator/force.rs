@@ -159,7 +159,7 @@ impl<const N: usize> ForceOperator<N> {
                 } else {
                     (f[0], f[1])
                 };
-                self.at_handle(v, fx, fy, f[2])
+                at_handle(v, fx, fy, f[2])
             }
             ForceOperator::Goal {
                 goal,
@@ -169,7 +169,7 @@ impl<const N: usize> ForceOperator<N> {
                 let hv = hand.velocity;
                 let fx = stiffness * (goal[0] - v.handle[0]) - damping * hv[0];
                 let fy = stiffness * (goal[1] - v.handle[1]) - damping * hv[1];
-                self.at_handle(v, fx, fy, 0.0)
+                at_handle(v, fx, fy, 0.0)
             }
             ForceOperator::Human(h) => {
                 let Some(s) = state.human.as_mut() else {
@@ -187,22 +187,29 @@ impl<const N: usize> ForceOperator<N> {
                 hand.reached = s.reached;
                 hand.targets = h.targets.len();
                 hand.arrived = s.arrived;
-                self.at_handle(v, p.force[0], p.force[1], p.torque)
+                at_handle(v, p.force[0], p.force[1], p.torque)
             }
         }
     }
+}
 
-    fn at_handle(&self, v: &OperatorView<N>, fx: f64, fy: f64, tz: f64) -> SVector<f64, N> {
-        let mut q = SVector::<f64, N>::zeros();
-        q[0] = fx;
-        q[1] = fy;
-        // A force at the handle off the reference point also turns the body.
-        if let Some(h) = v.frame.heading {
-            let (dx, dy) = (v.handle[0] - v.config[0], v.handle[1] - v.config[1]);
-            q[h] = tz + dx * fy - dy * fx;
-        }
-        q
+/// The generalised force of a force `(fx, fy)` and a torque `tz` on the handle,
+/// in the world's floor plane.
+pub fn at_handle<const N: usize>(
+    v: &OperatorView<N>,
+    fx: f64,
+    fy: f64,
+    tz: f64,
+) -> SVector<f64, N> {
+    let mut q = SVector::<f64, N>::zeros();
+    q[0] = fx;
+    q[1] = fy;
+    // A force at the handle off the reference point also turns the body.
+    if let Some(h) = v.frame.heading {
+        let (dx, dy) = (v.handle[0] - v.config[0], v.handle[1] - v.config[1]);
+        q[h] = tz + dx * fy - dy * fx;
     }
+    q
 }
 
 /// Linear (or held) interpolation of keyframes sorted by time; constant outside.

@@ -98,5 +98,5 @@ mod tests {
 
 pub mod force;
 pub mod human;
-pub use force::{ForceOperator, Frame, Hand, OperatorState, OperatorView};
+pub use force::{at_handle, ForceOperator, Frame, Hand, OperatorState, OperatorView};
 pub use human::{Human, Intent, Target, Timing};

@@ -187,6 +187,12 @@ pub enum Event {
         time: f64,
         force: f64,
     },
+    /// The fixture set was switched on or off (by the world's `fixtures.switches`
+    /// or a person in a live session): off, the cobot moves freely.
+    Fixtures {
+        time: f64,
+        on: bool,
+    },
     /// The reference point passed the end of an open planned path at pathlength
     /// `s_p`: past it the path continues straight along its end tangent.
     PathEnd {
@@ -216,6 +222,7 @@ impl Event {
             Event::Contact { .. } => "contact",
             Event::Release { .. } => "release",
             Event::Stop { .. } => "stop",
+            Event::Fixtures { .. } => "fixtures",
             Event::PathEnd { .. } => "path_end",
             Event::End { .. } => "end",
         }
@@ -237,6 +244,7 @@ impl Event {
             | Event::Contact { time, .. }
             | Event::Release { time }
             | Event::Stop { time, .. }
+            | Event::Fixtures { time, .. }
             | Event::PathEnd { time, .. }
             | Event::End { time } => *time,
         }
@@ -284,6 +292,11 @@ impl fmt::Display for Event {
             Event::Stop { time, force } => write!(
                 f,
                 "t={time:.3}s onto an end stop, which holds it ({force:.2} N)"
+            ),
+            Event::Fixtures { time, on } => write!(
+                f,
+                "t={time:.3}s fixtures {}",
+                if *on { "on" } else { "off: free motion" }
             ),
             Event::PathEnd { time, sp } => write!(
                 f,

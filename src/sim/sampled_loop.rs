@@ -27,6 +27,8 @@ pub struct Machine<const N: usize, const C: usize> {
     pub operator_noise: f64,
     pub faults: FaultSchedule,
     pub supervisor: Supervisor<N, C>,
+    /// When the fixture set is switched off or on, `(at, on)` in time order.
+    pub switches: Vec<(f64, bool)>,
 }
 
 /// The diagram of Fig. 7 as a [`System`]: operator, plant, sensors, supervisor,
@@ -65,6 +67,12 @@ pub struct SampledLoop<const N: usize, const C: usize> {
     /// (the person's, with the faults' spike and the wavering).
     person: Option<OperatorState>,
     wrench: SVector<f64, N>,
+    /// What the person felt at the step `output` saw, and the wavering it drew
+    /// for the step: where a user's hand force is applied, as the operator's.
+    view: Option<crate::operator::OperatorView<N>>,
+    noise: SVector<f64, N>,
+    /// The next of the machine's fixture switches to apply.
+    next_switch: usize,
     /// The energy stored at the start, J, and the largest energy the run has
     /// handled so far (the person's work, what was gained, the energy the cobot
     /// and what it carries hold): the scale of its energy balance.
@@ -131,6 +139,9 @@ impl<const N: usize, const C: usize> SampledLoop<N, C> {
             spike: [0.0; 3],
             person,
             wrench: SVector::zeros(),
+            view: None,
+            noise: SVector::zeros(),
+            next_switch: 0,
             stored_at_start,
             energy_scale: 0.0,
             moving: 0.0,
@@ -188,6 +199,20 @@ impl<const N: usize, const C: usize> SampledLoop<N, C> {
             }
         }
         Ok(skip)
+    }
+
+    /// Switches the fixture set as the schedule says it is at `t`.
+    fn apply_switches(&mut self, t: f64, sink: &mut dyn Sink<N, C>) -> Result<(), RunError> {
+        while let Some(&(at, on)) = self.machine.switches.get(self.next_switch) {
+            if at > t {
+                break;
+            }
+            self.next_switch += 1;
+            if self.controller.set_fixtures(on) {
+                sink.event(&Event::Fixtures { time: t, on })?;
+            }
+        }
+        Ok(())
     }
 
     /// The supervisor's verdict and the controller's update on the sensed state.
@@ -271,6 +296,7 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
     ) -> Result<(), RunError> {
         let dt = self.dt;
         let skip = self.inject_faults(t, sink)?;
+        self.apply_switches(t, sink)?;
         let truth = self.plant.sensors(t);
         if !(truth
             .config
@@ -361,11 +387,14 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
             (Some(op), Some(state)) => op.wrench(state, &view, dt),
             _ => SVector::zeros(),
         };
-        for v in wrench.iter_mut() {
-            if self.machine.operator_noise > 0.0 {
-                *v += self.machine.operator_noise * self.wavering.normal();
+        self.noise = SVector::zeros();
+        if self.machine.operator_noise > 0.0 {
+            for v in self.noise.iter_mut() {
+                *v = self.machine.operator_noise * self.wavering.normal();
             }
+            wrench += self.noise;
         }
+        self.view = Some(view);
         self.add_spike(&mut wrench, view.frame.heading);
         self.wrench = wrench;
         let mut hand = self.person.as_ref().map(|p| p.hand).unwrap_or_default();
@@ -434,7 +463,22 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
             self.command = sent;
             row.steering_rate = sent.rate;
         }
-        if let Some(force) = cmd.force {
+        let pushed = match (cmd.force, cmd.hand) {
+            (Some(force), _) => Some(force),
+            // A hand's force goes where the operator's does, wavering and all.
+            (None, Some(hand)) => match &self.view {
+                Some(v) => {
+                    let mut q = crate::operator::at_handle(v, hand[0], hand[1], 0.0);
+                    if self.machine.operator_noise > 0.0 {
+                        q += self.noise;
+                    }
+                    Some(q)
+                }
+                None => return Err(CommandError::NoReading),
+            },
+            (None, None) => None,
+        };
+        if let Some(force) = pushed {
             let mut wrench = force;
             self.add_spike(&mut wrench, self.heading);
             self.wrench = wrench;
@@ -454,6 +498,16 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
 
     fn takes_speed(&self) -> bool {
         self.takes_speed
+    }
+
+    fn schedule_fixtures(&mut self, at: f64, on: bool) -> bool {
+        if !self.controller.has_fixtures() {
+            return false;
+        }
+        let switches = &mut self.machine.switches;
+        let i = self.next_switch + switches[self.next_switch..].partition_point(|s| s.0 <= at);
+        switches.insert(i, (at, on));
+        true
     }
 
     fn sensed(&self) -> Sensed<N, C> {

@@ -37,6 +37,8 @@ pub struct Scenario<A: Physical<N, C>, const N: usize, const C: usize> {
     pub supervisor: Supervisor<N, C>,
     /// The virtual fixtures, when the world has them: then they steer, not the follower.
     pub fixtures: Option<FixtureSet<A, N, C>>,
+    /// When the fixture set is switched off or on, `(at, on)` in time order.
+    pub switches: Vec<(f64, bool)>,
 }
 
 /// A scenario of any architecture (built once per run: its size does not matter).
@@ -172,6 +174,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
             operator_noise: self.operator_noise,
             faults: self.faults.clone(),
             supervisor: self.supervisor.clone(),
+            switches: self.switches.clone(),
         };
         let controller: Box<dyn Controller<N, C> + Send> = match &self.fixtures {
             Some(f) => {

@@ -40,6 +40,11 @@ pub struct Command<const N: usize, const C: usize> {
     /// The person's generalised force on the physics plant, N (and N m for a
     /// heading), in place of the world's person.
     pub force: Option<SVector<f64, N>>,
+    /// The person's force on the handle in the floor plane, N (world frame), in
+    /// place of the world's person: applied where a force operator applies its
+    /// force, so that it also turns a body whose handle is off its reference
+    /// point, with the world's wavering added (what a live session sends).
+    pub hand: Option<[f64; 2]>,
     /// The person's speed along the allowed direction on the ideal plant, task
     /// units/s, in place of the world's speed profile.
     pub speed: Option<f64>,
@@ -51,6 +56,7 @@ impl<const N: usize, const C: usize> Command<N, C> {
         steering_rates: None,
         direction: None,
         force: None,
+        hand: None,
         speed: None,
     };
 
@@ -74,6 +80,14 @@ impl<const N: usize, const C: usize> Command<N, C> {
     pub fn push(force: SVector<f64, N>) -> Self {
         Command {
             force: Some(force),
+            ..Self::NONE
+        }
+    }
+
+    /// The person's hand pushing the handle with `force` (N, world frame) alone.
+    pub fn hand(force: [f64; 2]) -> Self {
+        Command {
+            hand: Some(force),
             ..Self::NONE
         }
     }
@@ -109,11 +123,17 @@ impl<const N: usize, const C: usize> Command<N, C> {
         if let Some(f) = &self.force {
             finite("force", f.as_slice())?;
         }
+        if let Some(h) = &self.hand {
+            finite("hand", h)?;
+        }
         if let Some(s) = self.speed {
             finite("speed", &[s])?;
         }
         if self.steering_rates.is_some() && self.direction.is_some() {
             return Err(CommandError::Both);
+        }
+        if self.force.is_some() && self.hand.is_some() {
+            return Err(CommandError::TwoPushes);
         }
         Ok(())
     }
@@ -121,11 +141,16 @@ impl<const N: usize, const C: usize> Command<N, C> {
     /// Refuses the person's push a plant cannot take: a force on the ideal
     /// plant (moved at a speed), a speed on the physics plant (moved by a force).
     pub fn check_plant(&self, takes_speed: bool) -> Result<(), CommandError> {
-        if self.force.is_some() && takes_speed {
-            return Err(CommandError::WrongPlant {
-                field: "force",
-                why: "the ideal plant moves at the person's speed, whatever the force: give speed",
-            });
+        for (field, given) in [
+            ("force", self.force.is_some()),
+            ("hand", self.hand.is_some()),
+        ] {
+            if given && takes_speed {
+                return Err(CommandError::WrongPlant {
+                    field,
+                    why: "the ideal plant moves at the person's speed, whatever the force: give speed",
+                });
+            }
         }
         if self.speed.is_some() && !takes_speed {
             return Err(CommandError::WrongPlant {
@@ -157,6 +182,8 @@ pub enum CommandError {
     NotUnit { norm: f64 },
     /// Steering rates and a direction at once: they are two ways to steer.
     Both,
+    /// A generalised force and a hand's force at once: they are two pushes.
+    TwoPushes,
     /// CVT `cvt`'s servo is faulted this step: it takes no command.
     ServoFaulted { cvt: usize },
     /// This plant cannot take `field`.
@@ -194,6 +221,9 @@ impl fmt::Display for CommandError {
                 f,
                 "steering_rates and direction: give one (both steer the CVTs)"
             ),
+            CommandError::TwoPushes => {
+                write!(f, "force and hand: give one (both are the person's push)")
+            }
             CommandError::ServoFaulted { cvt } => write!(
                 f,
                 "steering_rates: the servo of CVT {cvt} is faulted this step and takes no command"
@@ -630,6 +660,30 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
                 Err(StepError::Run(failed(e, sink)))
             }
         }
+    }
+
+    /// Switches the fixture set off or on from the next step's decision on (the
+    /// current step's was made): returns that step's time, where a world's
+    /// `fixtures.switches` entry does the same; `None` when the controller has no
+    /// fixture set or no run is under way.
+    pub fn switch_fixtures(&mut self, on: bool) -> Option<f64> {
+        let run = self.run.as_mut().filter(|r| !r.over)?;
+        let at = (run.clock.k + 1) as f64 * run.clock.dt;
+        run.system.schedule_fixtures(at, on).then_some(at)
+    }
+
+    /// Ends the run at the current step, as if its duration ended here: the
+    /// step's row is the last one handed out, with the end event (what a world
+    /// whose `sim.duration` is this step's time writes).
+    pub fn finish(&mut self, sink: &mut dyn Sink<N, C>) -> Result<(), RunError> {
+        let Some(run) = self.run.as_mut().filter(|r| !r.over) else {
+            return Ok(());
+        };
+        run.over = true;
+        run.clock.steps = run.clock.k;
+        run.clock
+            .finish_step(run.system.as_mut(), &run.row, sink)
+            .map(|_| ())
     }
 
     /// Resets with the world's seed and steps to the end, each step's command

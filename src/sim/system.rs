@@ -47,4 +47,10 @@ pub trait System<const N: usize, const C: usize> {
     /// Advances the state from `t` to `t + dt` with what `output` computed (and a
     /// command replaced).
     fn advance(&mut self, t: f64, dt: f64, sink: &mut dyn Sink<N, C>) -> Result<(), RunError>;
+    /// Switches the fixture set off or on from the first `output` at or after
+    /// time `at`, as a world's `fixtures.switches` do; `false` (and nothing
+    /// scheduled) when the controller has no fixture set.
+    fn schedule_fixtures(&mut self, _at: f64, _on: bool) -> bool {
+        false
+    }
 }

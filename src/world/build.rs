@@ -359,6 +359,11 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
     };
     let state = follower.initial_state(&config, &direction, spec.initial.sp);
     let tp = path.eval(state.sp).tangent;
+    let switches = spec
+        .fixtures
+        .as_ref()
+        .map(|fx| super::fixtures::switches(c, fx))
+        .unwrap_or_default();
     let fixtures = match &spec.fixtures {
         Some(fx) => {
             // Free mode's apparent mass defaults to the mass the person pushes.
@@ -421,6 +426,7 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         faults: machine::fault_schedule(c, spec, physics, N, C),
         supervisor: machine::supervisor::<N, C>(c, spec),
         fixtures,
+        switches,
     })
 }
 

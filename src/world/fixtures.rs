@@ -10,6 +10,28 @@ use crate::control::Gains;
 use crate::path::{Contour, ContourError};
 use nalgebra::SVector;
 
+/// The world's switches of the fixture set, `(at, on)` in time order.
+pub(super) fn switches(c: &mut Check, fx: &FixturesSpec) -> Vec<(f64, bool)> {
+    let mut out: Vec<(f64, bool)> = Vec::with_capacity(fx.switches.len());
+    for (i, sw) in fx.switches.iter().enumerate() {
+        let key = format!("fixtures.switches.{i}.at");
+        if !c.non_negative(&key, "a time in seconds", sw.at) {
+            continue;
+        }
+        if let Some(&(last, _)) = out.last() {
+            if sw.at < last {
+                c.err(
+                    &key,
+                    format!("switches go in time order ({} is before {last})", sw.at),
+                );
+                continue;
+            }
+        }
+        out.push((sw.at, sw.on));
+    }
+    out
+}
+
 /// The fixture set a world asks for, starting in free mode along `direction`.
 /// `mass` is the plant's, the default of free mode's apparent mass; the apparent
 /// rotational inertia defaults to the plant's own, taken when the run starts.

@@ -243,6 +243,23 @@ impl World {
         Ok(world)
     }
 
+    /// The world's TOML document with its overrides applied: what `spec` was
+    /// read from (`None` only if the text no longer parses).
+    pub fn document(&self) -> Option<toml::Table> {
+        let mut doc = toml::Value::Table(self.text.parse::<toml::Table>().ok()?);
+        for (k, _) in &self.overrides {
+            default_wheels(&mut doc, k);
+            model_entries(&mut doc, k);
+        }
+        for (k, v) in &self.overrides {
+            apply_override(&mut doc, k, v).ok()?;
+        }
+        match doc {
+            toml::Value::Table(t) => Some(t),
+            _ => None,
+        }
+    }
+
     pub fn warnings_display(&self) -> Option<String> {
         (!self.warnings.is_empty()).then(|| {
             WorldError {

@@ -11,6 +11,7 @@ mod free_mode;
 mod fuzz_worlds;
 mod golden;
 mod human;
+mod live;
 mod mismatch;
 mod obstacles;
 mod payload;

@@ -513,3 +513,51 @@ fn a_user_s_rates_pass_the_servos_limits_and_the_row_has_what_was_sent() {
         &sent[..steps + 2]
     );
 }
+
+/// A hand's force is a force operator's: pushed at the handle, off Scooter's
+/// reference point (so it turns the chassis too), with the world's wavering,
+/// step for step the rows of a script operator giving the same force.
+#[test]
+fn a_hand_force_is_the_script_operator_s_force_at_the_handle() {
+    let set = |op: &'static str| {
+        [
+            ("operator", op),
+            ("noise.operator", "0.5"),
+            ("plant.handle", "[0.3, 0.1]"),
+            ("sim.duration", "1.5"),
+            ("sim.plant", "\"physics\""),
+        ]
+    };
+    let scripted = scooter(
+        "scooter_free",
+        &set(r#"{kind = "script", keys = [[0.0, 6.0, 2.5, 0.0]]}"#),
+    );
+    let idle = scooter(
+        "scooter_free",
+        &set(r#"{kind = "script", keys = [[0.0, 0.0, 0.0, 0.0]]}"#),
+    );
+    let (by_script, e1) = drive(&scripted, |_| Command::NONE);
+    let (by_hand, e2) = drive(&idle, |_| Command::hand([6.0, 2.5]));
+    assert!(e1.is_none() && e2.is_none(), "{e1:?} {e2:?}");
+    assert_eq!(by_script.len(), by_hand.len());
+    let turned = by_hand.last().unwrap().config[2];
+    assert!(
+        turned.abs() > 1e-3,
+        "the handle's offset turns the chassis: {turned}"
+    );
+    // Every field, to the last bit (Debug prints each f64 exactly), but the
+    // last row's push: no command follows the last row, which shows the
+    // world's own (idle) person there.
+    let n = by_hand.len() - 1;
+    for (a, b) in by_script[..n].iter().zip(&by_hand[..n]) {
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "step {}", a.step);
+    }
+    assert_eq!(by_script[n].config, by_hand[n].config);
+    // Both pushes at once are refused.
+    let both = Command::<3, 3> {
+        force: Some(SVector::zeros()),
+        hand: Some([1.0, 0.0]),
+        ..Command::NONE
+    };
+    assert_eq!(both.check(), Err(CommandError::TwoPushes));
+}

@@ -19,6 +19,19 @@ pub struct FixturesSpec {
     pub walls: Vec<WallSpec>,
     #[serde(default)]
     pub guides: Vec<GuideSpec>,
+    /// The fixture set switched off or on at given times, in time order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub switches: Vec<SwitchSpec>,
+}
+
+/// The fixture set switched off (free motion) or on at a time.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SwitchSpec {
+    /// When, s: the first step at or after it decides with the fixtures so.
+    pub at: f64,
+    /// Whether walls and guides act from then on.
+    pub on: bool,
 }
 
 fn default_fixture_lambda() -> f64 {

@@ -3,6 +3,7 @@
 
 pub mod cli;
 pub mod fixtures;
+pub mod live;
 pub mod python;
 
 use cobot::sim::{MemorySink, RunError, StepRow};

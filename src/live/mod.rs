@@ -261,6 +261,15 @@ pub fn replay_world(
     ))
 }
 
+/// A world's name as a person reads it: a bundled world's own, else its file.
+fn world_name(world: &World) -> &str {
+    world
+        .file
+        .strip_prefix("<bundled ")
+        .and_then(|n| n.strip_suffix('>'))
+        .unwrap_or(&world.file)
+}
+
 /// The hand's settings: the flags', else the world's person's, else an arm's
 /// from the literature (the simulated person's defaults).
 pub fn hand_of(world: &World, opts: &LiveOptions) -> Result<Hand, LiveError> {
@@ -590,9 +599,13 @@ pub fn run(
         .map_err(|e| LiveError::Setup(e.to_string()))?;
     let server = server::Server::start(opts.addr).map_err(LiveError::Setup)?;
     let switchable = live_world.spec.fixtures.is_some();
-    server
-        .hub
-        .set_scene(protocol::scene(&layout, &world.file, &hand, switchable, dt));
+    server.hub.set_scene(protocol::scene(
+        &layout,
+        world_name(world),
+        &hand,
+        switchable,
+        dt,
+    ));
     let mut live = Live {
         session,
         world: &live_world,

@@ -32,6 +32,28 @@ pub(super) fn switches(c: &mut Check, fx: &FixturesSpec) -> Vec<(f64, bool)> {
     out
 }
 
+/// The most a guarded outline's points are apart, m: a wall's rounded corner
+/// (radius `r`, the margin round an obstacle's corner) pokes at most
+/// `d^2 / (8 r)` between two of them, 6 mm at 5 cm apart round a 5 cm margin.
+const OUTLINE_SPACING: f64 = 0.05;
+
+/// An outline's corners and points along its edges at most
+/// [`OUTLINE_SPACING`] apart: what a wall guarding the outline guards, so that
+/// an edge between two corners cannot slide onto a corner of the wall.
+fn guarded_outline(corners: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut points = Vec::new();
+    for (i, a) in corners.iter().enumerate() {
+        let b = corners[(i + 1) % corners.len()];
+        let length = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let n = (length / OUTLINE_SPACING).ceil().max(1.0) as usize;
+        for j in 0..n {
+            let t = j as f64 / n as f64;
+            points.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    points
+}
+
 /// The fixture set a world asks for, starting in free mode along `direction`.
 /// `mass` is the plant's, the default of free mode's apparent mass; the apparent
 /// rotational inertia defaults to the plant's own, taken when the run starts.
@@ -97,7 +119,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                 ok = false;
                 continue;
             }
-            (None, None, true) => model.outline(),
+            (None, None, true) => guarded_outline(&model.outline()),
             _ => {
                 c.err(
                     &key("point"),

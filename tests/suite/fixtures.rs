@@ -316,3 +316,53 @@ fn a_head_on_push_turns_along_the_wall_within_the_grip() {
     assert_rates_continuous("head-on", &s, &sink.rows);
     eprintln!("head-on at {speed:.3} m/s: deepest {deepest:.2e} m, no skid");
 }
+
+/// A pull that slides the chassis's lower edge onto the wall's corner round
+/// the box (recorded live): the wall guards the outline's edges as well as its
+/// corners, so the chassis never reaches the box, 5 cm inside the wall.
+#[test]
+fn a_wall_guards_the_chassis_edges_not_only_its_corners() {
+    let text = common::bundled("study_walls");
+    let keys: Vec<String> = include_str!("../data/edge_push.csv")
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .map(|l| format!("[{l}, 0.0]"))
+        .collect();
+    let set = [
+        (
+            "operator".to_string(),
+            format!("{{kind = \"script\", keys = [{}]}}", keys.join(", ")),
+        ),
+        ("sim.duration".to_string(), "4.5".to_string()),
+    ];
+    let world = cobot::world::World::from_text("study_walls", text, &set).unwrap();
+    let AnyScenario::Scooter(s) = world.build().unwrap() else {
+        unreachable!()
+    };
+    let sink = run(&s);
+    let touched = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.contacts)
+        .fold(0.0, f64::max);
+    let inside = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+    let on_wall = sink
+        .rows
+        .iter()
+        .filter(|r| matches!(r.mode, Mode::Wall(_)))
+        .count();
+    let nearest = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.clearance)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "edges: {on_wall} rows on the wall, deepest guarded point {:.3} mm inside, the chassis at least {:.1} mm from the box",
+        inside * 1e3,
+        nearest * 1e3
+    );
+    assert!(on_wall > 50, "{on_wall}");
+    assert_eq!(touched, 0.0, "the chassis touched the box");
+    assert!(inside <= 1e-3, "{inside}");
+    assert!(nearest > 0.02, "{nearest} m from the box");
+}

@@ -97,9 +97,7 @@ fn handle(c: &mut Client) -> [f64; 2] {
 #[test]
 fn a_drag_past_the_box_is_held_to_the_guide_and_replays_to_the_same_rows() {
     // Straight for B through the box: the guide takes the cobot round it.
-    let (dir, r, csv) = dragged("live-guide", "study_guide", |h, s| {
-        [h[0] + 0.1 + 0.7 * s, h[1]]
-    });
+    let (dir, r, csv) = dragged("live-guide", "study_guide", |h, s| [h[0] + 0.7 * s, h[1]]);
     let (mode, x, y) = (column(&csv, "mode"), column(&csv, "x"), column(&csv, "y"));
     let (ex, ey) = (column(&csv, "err_x"), column(&csv, "err_y"));
     let t = column(&csv, "t");
@@ -140,10 +138,11 @@ fn a_drag_past_the_box_is_held_to_the_guide_and_replays_to_the_same_rows() {
 
 #[test]
 fn the_wall_holds_a_drag_through_the_box_and_its_log_replays() {
-    // The pointer runs for B past the box, through the wall's margin and the
-    // box's top edge: the wall takes the cobot round, the hand pulls into it.
+    // The pointer walks for B past the box at 0.45 m/s, through the wall's
+    // margin and the box's top edge: the wall takes the cobot round, the hand
+    // pulling into it.
     let (dir, r, csv) = dragged("live-wall", "study_walls", |h, s| {
-        [h[0] + 0.1 + 0.7 * s, h[1] + 0.08 * s]
+        [h[0] + 0.45 * s, h[1] + 0.06 * s]
     });
     let inside = column(&csv, "penetration").into_iter().fold(0.0, f64::max);
     let on_wall = column(&csv, "mode").iter().filter(|&&m| m == 3.0).count();
@@ -187,13 +186,13 @@ fn switches_and_resets_are_segments_that_replay() {
     let h = handle(&mut c);
     // Fixtures off: the drag takes the cobot into the wall's margin.
     c.send(json!({"type": "fixtures", "on": false}));
-    c.drag(3.0, |s| [h[0] + 0.1 + 0.6 * s, h[1]]);
+    c.drag(3.0, |s| [h[0] + 0.5 * s, h[1]]);
     c.send(json!({"type": "fixtures", "on": true}));
     c.drag(0.5, |_| [h[0], h[1]]);
     c.send(json!({"type": "reset"}));
     std::thread::sleep(Duration::from_millis(300));
     c.drain();
-    c.drag(3.0, |s| [h[0] + 0.1 + 0.6 * s, h[1]]);
+    c.drag(3.0, |s| [h[0] + 0.5 * s, h[1]]);
     live.interrupt();
     let (out, code) = live.wait();
     assert_eq!(code, Some(0), "{out}");

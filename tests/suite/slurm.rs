@@ -51,41 +51,7 @@ fn installed() -> bool {
 
 /// Installs Slurm and munge from Debian's packages where they are missing.
 fn install() {
-    if installed() {
-        return;
-    }
-    let root = Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| o.stdout == b"0\n");
-    assert!(
-        root.unwrap_or(false),
-        "Slurm is not installed and this test is not root: install slurmctld slurmd slurm-client munge"
-    );
-    for args in [
-        vec!["update", "-qq"],
-        vec![
-            "install",
-            "-y",
-            "-qq",
-            "--no-install-recommends",
-            "slurmctld",
-            "slurmd",
-            "slurm-client",
-            "munge",
-        ],
-    ] {
-        let o = Command::new("apt-get")
-            .args(&args)
-            .env("DEBIAN_FRONTEND", "noninteractive")
-            .output()
-            .expect("apt-get, to install Slurm");
-        assert!(o.status.success(), "apt-get {args:?} failed: {}", text(&o));
-    }
-    assert!(
-        installed(),
-        "Slurm's binaries are missing after the install"
-    );
+    crate::common::apt::install(&["slurmctld", "slurmd", "slurm-client", "munge"], installed);
 }
 
 /// A port nobody listens on now.

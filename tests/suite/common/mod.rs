@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod apt;
 pub mod cli;
 pub mod fixtures;
 pub mod live;

@@ -58,6 +58,15 @@ impl Piece {
         }
     }
 
+    /// A lower bound on the distance from `r` to the piece: to an arc's whole
+    /// circle (no trigonometry), to a straight piece 0.
+    fn bound(&self, r: &Vector2<f64>) -> f64 {
+        match *self {
+            Piece::Straight { .. } => 0.0,
+            Piece::Arc { center, radius, .. } => ((r - center).norm() - radius).abs(),
+        }
+    }
+
     /// The piece's point closest to `r`, as `(u, squared distance)`.
     fn closest(&self, r: &Vector2<f64>) -> (f64, f64) {
         let u = match *self {
@@ -303,14 +312,30 @@ impl<const N: usize> Contour<N> {
     /// Signed distance of the planar point `r` (positive outside), the pathlength of
     /// the closest point, and the outward unit normal there.
     pub fn signed_distance(&self, r: &Vector2<f64>) -> (f64, f64, Vector2<f64>) {
-        let mut best = (f64::INFINITY, 0.0);
+        let (d, s, outward, _) = self.signed_distance_curving(r);
+        (d, s, outward)
+    }
+
+    /// The same, with the curvature vector at the closest point.
+    pub fn signed_distance_curving(
+        &self,
+        r: &Vector2<f64>,
+    ) -> (f64, f64, Vector2<f64>, Vector2<f64>) {
+        let (mut best, mut nearest) = ((f64::INFINITY, 0.0), f64::INFINITY);
         for (i, p) in self.pieces.iter().enumerate() {
+            // A piece that cannot come nearer is not searched (an arc's search
+            // takes an arctangent). The bound is widened by a nanometre, far past
+            // its rounding, so the nearest piece is the one a full search finds.
+            if p.bound(r) > nearest + 1e-9 {
+                continue;
+            }
             let (u, d2) = p.closest(r);
             if d2 < best.0 {
                 best = (d2, self.starts[i] + u);
+                nearest = d2.sqrt();
             }
         }
-        let (q, t, _) = self.planar(best.1);
+        let (q, t, k) = self.planar(best.1);
         // For a counter-clockwise C1 curve the outward normal is the tangent turned right.
         let outward = Vector2::new(t.y, -t.x);
         let d = best.0.sqrt();
@@ -319,7 +344,7 @@ impl<const N: usize> Contour<N> {
         } else {
             -1.0
         };
-        (sign * d, best.1, outward)
+        (sign * d, best.1, outward, k)
     }
 
     /// Points along the curve for drawing, spacing at most `step`.
@@ -401,6 +426,37 @@ mod tests {
         Contour::rounded_polygon(&[[0.0, 0.0], [0.0, 1.0], [2.0, 1.0], [2.0, 0.0]], 0.1)
             .unwrap()
             .moved([0.0, 0.0], 0.3)
+    }
+
+    /// Skipping the arcs that cannot be nearer finds, to the bit, the piece
+    /// and point a search of every piece finds: near the contour, on it, far
+    /// from it, inside and out.
+    #[test]
+    fn the_bounded_search_is_the_full_search() {
+        let c = rounded_square();
+        let full = |r: &Vector2<f64>| {
+            let mut best = (f64::INFINITY, 0.0);
+            for (i, p) in c.pieces.iter().enumerate() {
+                let (u, d2) = p.closest(r);
+                if d2 < best.0 {
+                    best = (d2, c.starts[i] + u);
+                }
+            }
+            best
+        };
+        let mut rng = crate::rng::SplitMix::new(7);
+        for k in 0..20_000 {
+            let spread = [0.05, 0.5, 5.0][k % 3];
+            let s = rng.unit() * c.length();
+            let (q, t, _) = c.planar(s);
+            let r = q
+                + Vector2::new(t.y, -t.x) * spread * (2.0 * rng.unit() - 1.0)
+                + t * 1e-3 * rng.normal();
+            let (d, at, _, _) = c.signed_distance_curving(&r);
+            let (d2, want) = full(&r);
+            assert_eq!(at.to_bits(), want.to_bits(), "{r:?}");
+            assert_eq!(d.abs().to_bits(), d2.sqrt().to_bits(), "{r:?}");
+        }
     }
 
     #[test]

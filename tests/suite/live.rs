@@ -177,6 +177,8 @@ fn switches_and_resets_are_segments_that_replay() {
             "--json",
             "--out",
             "pilot",
+            "--save",
+            "live.rrd",
             "--max-force",
             "40",
         ],
@@ -223,6 +225,13 @@ fn switches_and_resets_are_segments_that_replay() {
     assert!(on <= 1e-3, "{on}");
     replays_the_same_rows(&dir, &segments[0], "live.csv");
     replays_the_same_rows(&dir, &segments[1], "live-1.csv");
+    // Each segment's recording, complete under its own name.
+    for rrd in ["live.rrd", "live-1.rrd"] {
+        let size = std::fs::metadata(dir.join(rrd))
+            .map(|m| m.len())
+            .unwrap_or(0);
+        assert!(size > 10_000, "{rrd}: {size} bytes");
+    }
 }
 
 /// An HTTP request by hand: the status line of the answer.

@@ -320,3 +320,84 @@ fn a_real_browser_drags_the_cobot_and_shows_the_floor_plan() {
     assert!(pull > 5.0, "the drag pulled with {pull} N");
     assert!(x > 0.5, "the cobot moved to x = {x}");
 }
+
+/// The page draws each cobot's body where the session's state puts it: the
+/// jib's boom from its pivot to the cart, an arm's links, a payload on its rope.
+#[test]
+fn the_page_draws_the_jib_an_arm_and_a_payload() {
+    crate::common::apt::install(&["chromium"], || chromium().is_some());
+    let exe = chromium().unwrap();
+    for world in ["jib_wall", "arm3_line", "jib_load"] {
+        let dir = tmp(&format!("live-browser-{world}"));
+        let live = Live::start(&dir, &[world], Duration::from_secs(120));
+        let mut b = Browser::start(&exe, dir.join("profile"));
+        b.open(&format!(
+            "http://127.0.0.1:{}/?token={}",
+            live.port, live.token
+        ));
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while b.eval("!!(window.cobotView && cobotView.state())") != json!(true) {
+            assert!(
+                Instant::now() < deadline,
+                "{world}: the page never showed a state"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        // Paused, so that the state drawn is the state read.
+        b.eval("document.getElementById('pause').click()");
+        std::thread::sleep(Duration::from_millis(400));
+        let state = b.eval("cobotView.state()");
+        let scene = b.eval("cobotView.scene()");
+        let shot = b.call("Page.captureScreenshot", json!({"format": "png"}));
+        use base64::Engine;
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(shot["data"].as_str().unwrap())
+            .unwrap();
+        std::fs::write(dir.join("page.png"), &bytes).unwrap();
+        let img = decode(&bytes);
+        let point = |v: &Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()];
+        let body: Vec<[f64; 2]> = match scene["body"].as_str().unwrap() {
+            "boom" => vec![point(&scene["pivot"]), point(&state["config"])],
+            "chain" => state["links"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(point)
+                .collect(),
+            other => panic!("{world}: a {other} body"),
+        };
+        // The joints (the handle's dot, 6 px, covers the last: its rim is
+        // looked for) and the strokes between them, at their midpoints.
+        let mids: Vec<[f64; 2]> = body
+            .windows(2)
+            .map(|w| [(w[0][0] + w[1][0]) / 2.0, (w[0][1] + w[1][1]) / 2.0])
+            .collect();
+        let dark = |p: &[u8]| p[0] < 90 && p[1] < 90 && p[2] < 90;
+        for (q, r) in body
+            .iter()
+            .map(|q| (q, 8))
+            .chain(mids.iter().map(|q| (q, 2)))
+        {
+            let at = pixel(&mut b, *q);
+            assert!(
+                near(&img, at, r, dark),
+                "{world}: nothing drawn at {q:?} ({at:?})"
+            );
+        }
+        if world == "jib_load" {
+            let load = point(&state["payload"]);
+            let at = pixel(&mut b, load);
+            let brown = |p: &[u8]| p[0] > 150 && p[1] > 90 && p[1] < 150 && p[2] < 90;
+            assert!(near(&img, at, 3, brown), "{world}: no payload at {load:?}");
+        }
+        println!(
+            "browser: {world}: {} joints and {} strokes drawn",
+            body.len(),
+            mids.len()
+        );
+        drop(b);
+        live.interrupt();
+        let (out, code) = live.wait();
+        assert_eq!(code, Some(0), "{world}: {out}");
+    }
+}

@@ -129,6 +129,19 @@ impl Browser {
         self.call("Runtime.enable", json!({}));
     }
 
+    /// Opens a live session's page and waits until it has drawn a state.
+    fn show(&mut self, live: &Live) {
+        self.open(&format!(
+            "http://127.0.0.1:{}/?token={}",
+            live.port, live.token
+        ));
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while self.eval("!!(window.cobotView && cobotView.state())") != json!(true) {
+            assert!(Instant::now() < deadline, "the page never showed a state");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
     /// Evaluates a JavaScript expression in the page; its JSON value.
     fn eval(&mut self, expr: &str) -> Value {
         let r = self.call(
@@ -200,16 +213,7 @@ fn a_real_browser_drags_the_cobot_and_shows_the_floor_plan() {
         Duration::from_secs(150),
     );
     let mut b = Browser::start(&exe, dir.join("profile"));
-    b.open(&format!(
-        "http://127.0.0.1:{}/?token={}",
-        live.port, live.token
-    ));
-    // The page is up once it has drawn a state.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while b.eval("!!(window.cobotView && cobotView.state())") != json!(true) {
-        assert!(Instant::now() < deadline, "the page never showed a state");
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    b.show(&live);
     let state = b.eval("cobotView.state()");
     let hand = [
         state["hand"][0].as_f64().unwrap(),
@@ -331,18 +335,7 @@ fn the_page_draws_the_jib_an_arm_and_a_payload() {
         let dir = tmp(&format!("live-browser-{world}"));
         let live = Live::start(&dir, &[world], Duration::from_secs(120));
         let mut b = Browser::start(&exe, dir.join("profile"));
-        b.open(&format!(
-            "http://127.0.0.1:{}/?token={}",
-            live.port, live.token
-        ));
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while b.eval("!!(window.cobotView && cobotView.state())") != json!(true) {
-            assert!(
-                Instant::now() < deadline,
-                "{world}: the page never showed a state"
-            );
-            std::thread::sleep(Duration::from_millis(100));
-        }
+        b.show(&live);
         // Paused, so that the state drawn is the state read.
         b.eval("document.getElementById('pause').click()");
         std::thread::sleep(Duration::from_millis(400));

@@ -63,21 +63,19 @@ fn bench(c: &mut Criterion) {
                 save: Some(path.clone()),
                 ..Default::default()
             };
+            let features = cobot::record::Features {
+                columns: run.coordinates(),
+                fixtures: false,
+                faults: false,
+                joints: 0,
+            };
             let rec = sinks
-                .open(
-                    "bench",
-                    cobot::record::blueprint(&cobot::record::Features {
-                        columns: run.coordinates(),
-                        fixtures: false,
-                        faults: false,
-                        joints: 0,
-                    }),
-                )
+                .open("bench", cobot::record::blueprint(&features))
                 .unwrap();
             let r = cobot::record::RerunSink::<3, 3>::new(
                 rec,
                 &run.plant.arch,
-                &run.coordinates(),
+                &features,
                 &planned,
                 "world",
                 "settings",

@@ -56,6 +56,10 @@ pub struct Column {
     pub unit: &'static str,
     pub meaning: &'static str,
     pub presence: Presence,
+    /// The recording's time-series entity that plots it (`plots/error`), if one
+    /// does, and in which runs: the recording's series are read from it, and a
+    /// test holds the default layout's views to it.
+    pub plot: Option<(&'static str, Shown)>,
     field: Field,
 }
 
@@ -166,7 +170,37 @@ const fn column(
         unit,
         meaning,
         presence,
+        plot: None,
         field,
+    }
+}
+
+/// In which runs a column that has a plot is plotted: where it can change.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shown {
+    /// Every run that has the column.
+    Always,
+    /// Runs with virtual fixtures (a wall's penetration).
+    Fixtures,
+    /// Runs with fixtures or faults (the mode: fixtures switch it, the
+    /// supervisor holds).
+    Switching,
+    /// Runs with faults (the CVTs' disagreement the supervisor watches).
+    Faults,
+}
+
+impl Column {
+    /// The same column, plotted under `entity` in every run that has it.
+    const fn plotted(self, entity: &'static str) -> Column {
+        self.plotted_in(entity, Shown::Always)
+    }
+
+    /// The same column, plotted under `entity` in the runs `shown` says.
+    const fn plotted_in(self, entity: &'static str, shown: Shown) -> Column {
+        Column {
+            plot: Some((entity, shown)),
+            ..self
+        }
     }
 }
 
@@ -178,34 +212,34 @@ pub const COLUMNS: &[Column] = &[
     column("step", Once, "-", Always, Field::Step, "the integration step (an integer)"),
     column("t", Once, "s", Always, Field::Time, "simulated time"),
     column("s", Once, "task units", Always, Field::S, "pathlength travelled, `integral of abs(s_dot) dt`"),
-    column("sp", Once, "task units", Always, Field::Sp, "the reference pathlength `s_p` on the planned path (with fixtures, the active wall's or guide's; 0 in free mode)"),
-    column("dsp", Once, "-", Always, Field::Dsp, "the reference's rate `s_p' = ds_p/ds` (0 in free mode)"),
+    column("sp", Once, "task units", Always, Field::Sp, "the reference pathlength `s_p` on the planned path (with fixtures, the active wall's or guide's; 0 in free mode)").plotted("plots/path"),
+    column("dsp", Once, "-", Always, Field::Dsp, "the reference's rate `s_p' = ds_p/ds` (0 in free mode)").plotted("plots/path"),
     column("<coordinate>", Coordinate, "m or rad", Always, Field::Config, "the task coordinates `R` (`x`, `y`; `theta` for Scooter and a planar arm with its heading; `z` for a SCARA arm)"),
     column("ref_<coordinate>", Coordinate, "m or rad", Always, Field::Reference, "the reference point `R_p(s_p)` (in free mode the closest point of `path`)"),
-    column("err_norm", Once, "task units", Always, Field::ErrorNorm, "`abs(dR)`, `dR = R - R_p(s_p)`"),
-    column("err_<coordinate>", Coordinate, "m or rad", Always, Field::Error, "the components of `dR`"),
+    column("err_norm", Once, "task units", Always, Field::ErrorNorm, "`abs(dR)`, `dR = R - R_p(s_p)`").plotted("plots/error"),
+    column("err_<coordinate>", Coordinate, "m or rad", Always, Field::Error, "the components of `dR`").plotted("plots/error"),
     column("distance", Once, "task units", Always, Field::Distance, "from `R` to the closest point of the planned path"),
     column("planar_distance", Once, "m", Always, Field::PlanarDistance, "the same in the floor plane (at Scooter's chassis reference point)"),
-    column("phi_<i>", Cvt, "rad", Always, Field::Steering, "each CVT's steering angle"),
-    column("phi_rate_<i>", Cvt, "rad/s", Always, Field::SteeringRate, "each CVT's commanded steering rate"),
-    column("phi_rate_measured_<i>", Cvt, "rad/s", Always, Field::MeasuredSteeringRate, "each servo's steering rate at the end of the step"),
-    column("speed", Once, "task units/s", Always, Field::Speed, "signed speed along the allowed direction `T` (kinematic plant: the operator's, negative while rolling backwards; physics plant: `T` turns with the motion at a reversal, so it is positive but for the residue of a stop)"),
+    column("phi_<i>", Cvt, "rad", Always, Field::Steering, "each CVT's steering angle").plotted("plots/steering/phi"),
+    column("phi_rate_<i>", Cvt, "rad/s", Always, Field::SteeringRate, "each CVT's commanded steering rate").plotted("plots/steering/rate"),
+    column("phi_rate_measured_<i>", Cvt, "rad/s", Always, Field::MeasuredSteeringRate, "each servo's steering rate at the end of the step").plotted("plots/steering/rate_measured"),
+    column("speed", Once, "task units/s", Always, Field::Speed, "signed speed along the allowed direction `T` (kinematic plant: the operator's, negative while rolling backwards; physics plant: `T` turns with the motion at a reversal, so it is positive but for the residue of a stop)").plotted("plots/path"),
     column("alignment", Once, "-", Always, Field::Alignment, "`T . T_p` (in free mode the cosine between the motion and the free body's acceleration)"),
-    column("disagreement", Once, "-", Always, Field::Disagreement, "the CVTs' disagreement on one allowed motion: the smallest singular value of their rows (docs/theory.md section 5)"),
-    column("mode", Once, "-", Always, Field::Mode, "0 following the path, 1 the supervisor holding the steering, 2 free mode, 3 on a wall, 4 on a guide"),
-    column("fixture", Once, "-", Always, Field::Fixture, "the active wall's or guide's index, -1 for none"),
-    column("penetration", Once, "m", Always, Field::Penetration, "how deep the true configuration is inside a forbidden region (0 outside)"),
-    column("slip_<i>", Cvt, "m/s", Physics, Field::Slip, "each CVT's lateral slip speed at its contact, at the pose the row reports"),
-    column("force_<i>", Cvt, "N", Physics, Field::Force, "each CVT's constraint force"),
+    column("disagreement", Once, "-", Always, Field::Disagreement, "the CVTs' disagreement on one allowed motion: the smallest singular value of their rows (docs/theory.md section 5)").plotted_in("plots/disagreement", Shown::Faults),
+    column("mode", Once, "-", Always, Field::Mode, "0 following the path, 1 the supervisor holding the steering, 2 free mode, 3 on a wall, 4 on a guide").plotted_in("plots/mode", Shown::Switching),
+    column("fixture", Once, "-", Always, Field::Fixture, "the active wall's or guide's index, -1 for none").plotted_in("plots/mode", Shown::Switching),
+    column("penetration", Once, "m", Always, Field::Penetration, "how deep the true configuration is inside a forbidden region (0 outside)").plotted_in("plots/penetration", Shown::Fixtures),
+    column("slip_<i>", Cvt, "m/s", Physics, Field::Slip, "each CVT's lateral slip speed at its contact, at the pose the row reports").plotted("plots/slip"),
+    column("force_<i>", Cvt, "N", Physics, Field::Force, "each CVT's constraint force").plotted("plots/force"),
     column("skid_<i>", Cvt, "-", Physics, Field::Skid, "1 while the CVT's friction limit holds it (it skids), else 0"),
     column("f<coordinate>", Repeat::Wrench, "N or N m", Physics, Field::Wrench, "the person's generalised force: `fx`, `fy` (`fz` for a SCARA arm), and `tz` about the vertical for a task with a heading"),
-    column("kinetic_energy", Once, "J", Physics, Field::KineticEnergy, "the cobot's kinetic energy"),
+    column("kinetic_energy", Once, "J", Physics, Field::KineticEnergy, "the cobot's kinetic energy").plotted("plots/kinetic_energy"),
     column("contact", Once, "-", Obstacles, Field::Contacts, "obstacles touching the cobot"),
-    column("contact_force", Once, "N", Obstacles, Field::ContactForce, "their total normal force on the cobot"),
-    column("clearance", Once, "m", Obstacles, Field::Clearance, "the least distance between the cobot's shapes and any obstacle"),
+    column("contact_force", Once, "N", Obstacles, Field::ContactForce, "their total normal force on the cobot").plotted("plots/contact/force"),
+    column("clearance", Once, "m", Obstacles, Field::Clearance, "the least distance between the cobot's shapes and any obstacle").plotted("plots/contact/clearance"),
     column("stop_force", Once, "N", Presence::Stops, Field::StopForce, "the force the end stops or joint limits carry (the jib's cart at the pivot or at the boom's end); 0 off them"),
-    column("payload_swing", Once, "rad", Presence::Payload(PayloadColumn::Swing), Field::PayloadSwing, "a suspended load's rope angle from the vertical"),
-    column("payload_slide", Once, "m", Presence::Payload(PayloadColumn::Slide), Field::PayloadSlide, "how far a box payload has slid on the deck from where it started"),
+    column("payload_swing", Once, "rad", Presence::Payload(PayloadColumn::Swing), Field::PayloadSwing, "a suspended load's rope angle from the vertical").plotted("plots/payload"),
+    column("payload_slide", Once, "m", Presence::Payload(PayloadColumn::Slide), Field::PayloadSlide, "how far a box payload has slid on the deck from where it started").plotted("plots/payload"),
     column("hand_x", Once, "m", Human, Field::HandX, "the handle, where the person's hand holds it"),
     column("hand_y", Once, "m", Human, Field::HandY, "the same, y"),
     column("intent_x", Once, "m", Human, Field::IntentX, "where the hand means to be (the minimum-jerk intent)"),
@@ -256,21 +290,61 @@ impl Columns {
     pub fn names(&self) -> Vec<String> {
         let mut names = Vec::with_capacity(64);
         for c in self.present() {
-            match c.repeat {
-                Once => names.push(c.name.to_string()),
-                Coordinate => names.extend(
-                    self.coordinates
-                        .iter()
-                        .map(|x| c.name.replace("<coordinate>", x)),
-                ),
-                Repeat::Wrench => names.extend(self.coordinates.iter().map(|&x| match x {
-                    "theta" => "tz".to_string(),
-                    x => format!("f{x}"),
-                })),
-                Cvt => names.extend((0..self.cvts).map(|i| c.name.replace("<i>", &i.to_string()))),
-            }
+            self.cells_of(c, &mut names);
         }
         names
+    }
+
+    /// A column's cells' names, appended to `out`.
+    fn cells_of(&self, c: &Column, out: &mut Vec<String>) {
+        match c.repeat {
+            Once => out.push(c.name.to_string()),
+            Coordinate => out.extend(
+                self.coordinates
+                    .iter()
+                    .map(|x| c.name.replace("<coordinate>", x)),
+            ),
+            Repeat::Wrench => out.extend(self.coordinates.iter().map(|&x| match x {
+                "theta" => "tz".to_string(),
+                x => format!("f{x}"),
+            })),
+            Cvt => out.extend((0..self.cvts).map(|i| c.name.replace("<i>", &i.to_string()))),
+        }
+    }
+
+    /// The recording's plots in a run with (or without) fixtures and faults:
+    /// each entity it plots, with its series' names (the columns' cells) and its
+    /// columns, in the order they first appear.
+    pub fn plots(&self, fixtures: bool, faults: bool) -> Vec<Plot> {
+        let mut plots: Vec<Plot> = Vec::new();
+        for c in self.present() {
+            let Some((entity, shown)) = c.plot else {
+                continue;
+            };
+            let here = match shown {
+                Shown::Always => true,
+                Shown::Fixtures => fixtures,
+                Shown::Switching => fixtures || faults,
+                Shown::Faults => faults,
+            };
+            if !here {
+                continue;
+            }
+            let i = match plots.iter().position(|p| p.entity == entity) {
+                Some(i) => i,
+                None => {
+                    plots.push(Plot {
+                        entity,
+                        names: Vec::new(),
+                        columns: Vec::new(),
+                    });
+                    plots.len() - 1
+                }
+            };
+            self.cells_of(c, &mut plots[i].names);
+            plots[i].columns.push(c);
+        }
+        plots
     }
 
     /// Appends a row's cells in the order of [`Columns::names`]. The row's own
@@ -283,11 +357,32 @@ impl Columns {
     ) {
         debug_assert_eq!((self.coordinates.len(), self.cvts), (N, C));
         for c in self.present() {
-            match c.repeat {
-                Once => out.push(c.field.value(r, 0)),
-                Coordinate | Repeat::Wrench => out.extend((0..N).map(|k| c.field.value(r, k))),
-                Cvt => out.extend((0..C).map(|k| c.field.value(r, k))),
-            }
+            c.push_values(r, out);
+        }
+    }
+}
+
+/// One entity of the recording's plots and the columns it plots.
+#[derive(Clone, Debug)]
+pub struct Plot {
+    pub entity: &'static str,
+    /// One a series: the columns' cells, in order.
+    pub names: Vec<String>,
+    pub columns: Vec<&'static Column>,
+}
+
+impl Column {
+    /// Appends a row's cells of this column.
+    #[inline]
+    pub fn push_values<const N: usize, const C: usize>(
+        &self,
+        r: &StepRow<N, C>,
+        out: &mut Vec<f64>,
+    ) {
+        match self.repeat {
+            Once => out.push(self.field.value(r, 0)),
+            Coordinate | Repeat::Wrench => out.extend((0..N).map(|k| self.field.value(r, k))),
+            Cvt => out.extend((0..C).map(|k| self.field.value(r, k))),
         }
     }
 }
@@ -295,7 +390,8 @@ impl Columns {
 /// The Markdown table of docs/columns.md: every column with its unit, meaning
 /// and which runs have it.
 pub fn markdown_table() -> String {
-    let mut t = String::from("| column | unit | present | meaning |\n|---|---|---|---|\n");
+    let mut t =
+        String::from("| column | unit | present | plotted | meaning |\n|---|---|---|---|---|\n");
     for c in COLUMNS {
         let present = match c.presence {
             Always => "always",
@@ -310,8 +406,20 @@ pub fn markdown_table() -> String {
             Once | Repeat::Wrench | Coordinate => "",
             Cvt => " (one a CVT)",
         };
+        let plotted = match c.plot {
+            None => String::new(),
+            Some((e, shown)) => {
+                let when = match shown {
+                    Shown::Always => "",
+                    Shown::Fixtures => ", with fixtures",
+                    Shown::Switching => ", with fixtures or faults",
+                    Shown::Faults => ", with faults",
+                };
+                format!("`{e}`{when}")
+            }
+        };
         t.push_str(&format!(
-            "| `{}`{per} | {} | {present} | {} |\n",
+            "| `{}`{per} | {} | {present} | {plotted} | {} |\n",
             c.name, c.unit, c.meaning
         ));
     }

@@ -11,15 +11,15 @@
 //!   transform): the cobot (Scooter's chassis and wheels, or the jib's boom and
 //!   cart), `floor/handle_force`, `floor/traced` and `floor/planned` (the path and
 //!   the planned path where the reference went)
-//! - plots, one entity per group with one named series per scalar:
-//!   `plots/error` (each coordinate of dR, then its norm), `plots/path` (s_p, s_p',
-//!   speed), `plots/steering/phi`, `plots/steering/rate` (commanded),
-//!   `plots/steering/rate_measured` (one per CVT), `plots/slip`, `plots/force` (one
-//!   per CVT), `plots/kinetic_energy`, `plots/disagreement`, `plots/mode` (mode: 0
-//!   following the path, 1 holding after a detected fault, 2 free, 3 on a wall, 4 on
-//!   a guide; and the active fixture's index), `plots/penetration` (m);
-//!   `plots/payload` (a rope's angle or a box's slide), `plots/contact/force` and
-//!   `plots/contact/clearance` (real obstacles), `plots/joints` (an arm's joints)
+//! - plots, one entity per group with one named series per scalar, each a CSV
+//!   column under its CSV name, as the registry of columns says
+//!   (`output::columns`, a column's `plot`): `plots/error`, `plots/path`,
+//!   `plots/steering/phi`, `plots/steering/rate`, `plots/steering/rate_measured`,
+//!   `plots/slip`, `plots/force`, `plots/kinetic_energy` (physics),
+//!   `plots/disagreement` (with faults), `plots/mode` (with fixtures or faults),
+//!   `plots/penetration` (with fixtures), `plots/payload`, `plots/contact/force`
+//!   and `plots/contact/clearance` (real obstacles); `plots/joints` (an arm's
+//!   joints, from its joint solution)
 //! - `floor/contacts`: where the strongest contact with an obstacle pushes
 //! - a person who reacts: `floor/intent` (the intended hand position, per step) and
 //!   `floor/intent/path` (static); `plots/person/x`, `plots/person/y` (handle and
@@ -102,12 +102,13 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
     pub fn new<A: crate::cobot::Architecture<N, C>>(
         rec: RecordingStream,
         arch: &A,
-        columns: &crate::output::columns::Columns,
+        features: &Features,
         planned: &[nalgebra::SVector<f64, N>],
         world_text: &str,
         settings: &str,
     ) -> rerun::RecordingStreamResult<Self> {
-        let (coordinates, body, frame) = (A::COORDINATES, arch.body(), A::FRAME);
+        let (body, frame) = (arch.body(), A::FRAME);
+        let columns = &features.columns;
         let physics = columns.physics;
         rec.set_log_time_enabled(false);
         rec.log_static(
@@ -137,104 +138,33 @@ impl<const N: usize, const C: usize> RerunSink<N, C> {
         }
         // Series are grouped by what they plot together: one entity per group with one
         // scalar per series each row, which keeps the per-row overhead (row ids) of
-        // the recording small.
-        // Each group names its series and says how a row fills them, side by side, so
-        // that names and values cannot fall out of step.
-        let per_cvt = |p: &str| (0..C).map(|i| format!("{p}{i}")).collect::<Vec<String>>();
-        let one = |n: &str| vec![n.to_string()];
-        let mut error: Vec<String> = coordinates.iter().map(|c| c.to_string()).collect();
-        error.push("norm".into());
-        type Fill<const N: usize, const C: usize> = fn(&StepRow<N, C>, &mut Vec<f64>);
-        let mut groups: Vec<(&str, Vec<String>, Fill<N, C>)> = vec![
-            ("plots/error", error, |r, v| {
-                v.extend(r.error.iter().copied());
-                v.push(r.error.norm());
-            }),
-            (
-                "plots/path",
-                vec!["s_p".into(), "s_p'".into(), "speed".into()],
-                |r, v| v.extend([r.sp, r.dsp, r.speed]),
-            ),
-            ("plots/steering/phi", per_cvt("phi_"), |r, v| {
-                v.extend(r.steering.iter().copied())
-            }),
-            ("plots/steering/rate", per_cvt("commanded rate "), |r, v| {
-                v.extend(r.steering_rate.iter().copied())
-            }),
-            (
-                "plots/steering/rate_measured",
-                per_cvt("measured rate "),
-                |r, v| v.extend(r.plant.steering_rate.iter().copied()),
-            ),
-        ];
-        if physics {
-            groups.push(("plots/slip", per_cvt("slip "), |r, v| {
-                v.extend(r.plant.slip.iter().copied())
-            }));
-            groups.push(("plots/force", per_cvt("force "), |r, v| {
-                v.extend(r.plant.force.iter().copied())
-            }));
-            groups.push(("plots/kinetic_energy", one("kinetic energy"), |r, v| {
-                v.push(r.plant.kinetic_energy)
-            }));
-        }
-        groups.push(("plots/disagreement", one("disagreement"), |r, v| {
-            v.push(r.plant.disagreement)
-        }));
-        groups.push((
-            "plots/mode",
-            vec![
-                "mode (0 path, 1 hold, 2 free, 3 wall, 4 guide)".into(),
-                "fixture".into(),
-            ],
-            |r, v| v.extend([r.mode.code(), r.mode.fixture()]),
-        ));
-        groups.push(("plots/penetration", one("penetration"), |r, v| {
-            v.push(r.penetration)
-        }));
-        match columns.payload {
-            Some(crate::output::columns::PayloadColumn::Swing) => {
-                groups.push(("plots/payload", one("rope angle"), |r, v| {
-                    v.push(r.plant.payload_swing)
-                }))
-            }
-            Some(crate::output::columns::PayloadColumn::Slide) => {
-                groups.push(("plots/payload", one("slide"), |r, v| {
-                    v.push(r.plant.payload_slide)
-                }))
-            }
-            None => {}
-        }
-        if columns.obstacles {
-            groups.push(("plots/contact/force", one("contact force"), |r, v| {
-                v.push(r.plant.contact_force)
-            }));
-            groups.push(("plots/contact/clearance", one("clearance"), |r, v| {
-                v.push(r.plant.clearance)
-            }));
-        }
-        for (entity, names, _) in &groups {
+        // the recording small. The groups are the registry of columns' plots: each
+        // series is a CSV column, named as the CSV names it.
+        let mut series: Vec<Group<N, C>> = Vec::new();
+        for plot in columns.plots(features.fixtures, features.faults) {
             // Each series its own colour (the palette repeats past ten).
-            let colors = (0..names.len()).map(|i| {
+            let colors = (0..plot.names.len()).map(|i| {
                 let [r, g, b] = PALETTE[i % PALETTE.len()];
                 rerun::Color::from_rgb(r, g, b)
             });
             rec.log_static(
-                *entity,
+                plot.entity,
                 &rerun::SeriesLines::new()
-                    .with_names(names.iter().map(|n| n.as_str()))
+                    .with_names(plot.names.iter().map(|n| n.as_str()))
                     .with_colors(colors),
             )?;
+            let cols = plot.columns;
+            series.push(Group {
+                entity: plot.entity.to_string(),
+                width: plot.names.len(),
+                fill: Box::new(move |r, v| {
+                    for c in &cols {
+                        c.push_values(r, v);
+                    }
+                }),
+                values: Vec::with_capacity(BATCH * plot.names.len()),
+            });
         }
-        let mut series: Vec<Group<N, C>> = groups
-            .into_iter()
-            .map(|(e, names, fill)| Group {
-                entity: e.to_string(),
-                width: names.len(),
-                fill: Box::new(fill),
-                values: Vec::with_capacity(BATCH * names.len()),
-            })
-            .collect();
         let chained = matches!(body, Body::Chain);
         // An arm's joint angles, from its own joint solution (on a copy).
         let joints = arch.joint_count();

@@ -54,7 +54,7 @@ pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
     let doc = settings_document(world, settings, columns.physics, seed);
     let failed = |e: super::rerun::RecordingStreamError| format!("recording: {e}");
     let mut sink =
-        RerunSink::<N, C>::new(rec, &s.plant.arch, &columns, &planned, &world.text, &doc)
+        RerunSink::<N, C>::new(rec, &s.plant.arch, &features, &planned, &world.text, &doc)
             .map_err(failed)?;
     if !s.obstacles().is_empty() {
         let outlines = crate::plant::physics::Scene::outlines(s.obstacles(), 48);

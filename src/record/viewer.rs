@@ -18,10 +18,13 @@ pub struct Features {
 /// The viewer's default layout, chosen from what the world has: the floor plan
 /// (beside a 3D view of the task space where it has three coordinates or more;
 /// two are the floor plan itself), the error and steering plots, the slip on
-/// the physics plant, then a row of what the world is about (an arm's joint
-/// angles, the kinetic energy, a payload's swing or slide, obstacles' contact force and clearance,
-/// the mode with fixtures or faults, a wall's penetration), the person's row
-/// for a person who reacts, and the event log.
+/// the physics plant, then a row of what the world is about (the progress along
+/// the path, an arm's joint angles, the kinetic energy and the CVTs' forces, a
+/// payload's swing or slide, obstacles' contact force and clearance, the mode
+/// with fixtures or faults, the CVTs' disagreement with faults, a wall's
+/// penetration), the person's row for a person who reacts, and the event log.
+/// Every series the registry of columns plots in such a world has a view here
+/// (tests/suite/recording.rs holds the two to each other).
 pub fn blueprint(f: &Features) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{
         Blueprint, Horizontal, Spatial2DView, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
@@ -65,12 +68,14 @@ pub fn blueprint(f: &Features) -> rerun::blueprint::Blueprint {
         floor
     };
     let mut rows: Vec<rerun::blueprint::ContainerLike> = vec![top, Horizontal::new(plots).into()];
-    let mut about: Vec<rerun::blueprint::ContainerLike> = Vec::new();
+    let mut about: Vec<rerun::blueprint::ContainerLike> =
+        vec![view("Along the path: s_p, s_p', speed", "plots/path")];
     if f.joints > 0 {
         about.push(view("Joint angles (rad; m for a slide)", "plots/joints"));
     }
     if c.physics {
         about.push(view("Kinetic energy (J)", "plots/kinetic_energy"));
+        about.push(view("The CVTs' constraint forces (N)", "plots/force"));
     }
     match c.payload {
         Some(crate::output::columns::PayloadColumn::Swing) => {
@@ -91,12 +96,13 @@ pub fn blueprint(f: &Features) -> rerun::blueprint::Blueprint {
     if f.fixtures || f.faults {
         about.push(view("Mode and fixture", "plots/mode"));
     }
+    if f.faults {
+        about.push(view("The CVTs' disagreement", "plots/disagreement"));
+    }
     if f.fixtures {
         about.push(view("Penetration into a wall (m)", "plots/penetration"));
     }
-    if !about.is_empty() {
-        rows.push(Horizontal::new(about).into());
-    }
+    rows.push(Horizontal::new(about).into());
     if c.human {
         rows.push(
             Horizontal::new([

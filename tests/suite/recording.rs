@@ -169,8 +169,6 @@ fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
         "/plots/slip",
         "/plots/force",
         "/plots/kinetic_energy",
-        "/plots/disagreement",
-        "/plots/mode",
         "/events",
     ] {
         assert!(
@@ -210,7 +208,8 @@ fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
             (v[i_step].parse().unwrap(), v[i_err].parse().unwrap())
         })
         .collect();
-    // plots/error holds (err_x, err_y, err_theta, norm) per step.
+    // plots/error holds (err_norm, err_x, err_y, err_theta) per step, the
+    // registry's order.
     let rec = scalars(&d.chunks["/plots/error"]);
     assert_eq!(
         rec.len(),
@@ -220,7 +219,7 @@ fn a_saved_recording_holds_the_documented_entities_and_the_csv_values() {
     for ((s1, e1), (s2, e2)) in rec.iter().zip(&rows) {
         assert_eq!(s1, s2);
         assert_eq!(e1.len(), 4);
-        assert!((e1[3] - e2).abs() <= 1e-9, "step {s1}: {} vs {e2}", e1[3]);
+        assert!((e1[0] - e2).abs() <= 1e-9, "step {s1}: {} vs {e2}", e1[0]);
     }
 }
 
@@ -793,4 +792,79 @@ fn each_world_s_layout_shows_what_it_is_about() {
             );
         }
     }
+}
+
+/// Every entity the registry of columns plots in a world is shown by a view of
+/// its default layout, on every bundled world and both plants (a tenth of a
+/// second of each where that is a valid run, enough to write the blueprint
+/// and the plots).
+#[test]
+fn every_plotted_column_has_a_view_in_each_world_s_layout() {
+    let mut checked = 0;
+    for (world, _) in cobot::world::bundled::WORLDS {
+        let mut plants = 0;
+        for plant in ["kinematic", "physics"] {
+            let plant_set = ("sim.plant".to_string(), format!("\"{plant}\""));
+            let short = ("sim.duration".to_string(), "0.1".to_string());
+            // A tenth of a second, or the whole run where a fault starts later.
+            let (w, duration) = match cobot::world::load(world, &[plant_set.clone(), short.clone()])
+            {
+                Ok(w) => (w, "0.1".to_string()),
+                Err(_) => match cobot::world::load(world, std::slice::from_ref(&plant_set)) {
+                    Ok(w) => {
+                        let d = w.spec.sim.duration.to_string();
+                        (w, d)
+                    }
+                    Err(_) => continue, // a world this plant cannot run
+                },
+            };
+            let Ok(scenario) = w.build() else { continue };
+            let plotted: Vec<&str> = cobot::each_scenario!(scenario, s => {
+                s.coordinates()
+                    .plots(s.fixtures.is_some(), !s.faults.faults.is_empty())
+                    .iter()
+                    .map(|p| p.entity)
+                    .collect()
+            });
+            let rrd = tmp(&format!("plotted-{world}-{plant}.rrd"));
+            let o = Command::new(env!("CARGO_BIN_EXE_cobot"))
+                .args(["run", world, "--plant", plant, "--set"])
+                .arg(format!("sim.duration={duration}"))
+                .args(["--save", rrd.to_str().unwrap(), "--quiet"])
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{world} {plant}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let views = views(&rrd);
+            let logged = decode(&rrd);
+            for e in &plotted {
+                let path = format!("/{e}");
+                assert!(
+                    views.iter().any(|(kind, origin, _)| kind == "TimeSeries"
+                        && (path == *origin || path.starts_with(&format!("{origin}/")))),
+                    "{world} {plant}: {e} is plotted but in no view: {views:?}"
+                );
+                assert!(
+                    logged.chunks.contains_key(&path),
+                    "{world} {plant}: {e} not logged"
+                );
+            }
+            // And every time-series view shows something the world plots.
+            for (kind, origin, name) in &views {
+                if kind == "TimeSeries" {
+                    assert!(
+                        logged.chunks.keys().any(|k| k.starts_with(origin.as_str())),
+                        "{world} {plant}: the view {name} ({origin}) is empty"
+                    );
+                }
+            }
+            checked += 1;
+            plants += 1;
+        }
+        assert!(plants > 0, "{world} runs on neither plant");
+    }
+    println!("plotted columns: {checked} world and plant pairs checked");
 }

@@ -53,6 +53,9 @@ pub struct Outputs {
     pub connect: Option<String>,
     /// Go on without the recording's stream when no viewer listens.
     pub viewer_optional: bool,
+    /// The number the first run's files take (0: the names themselves; `n`:
+    /// `mine-n.csv`), the next runs' counting on from it.
+    pub first: u64,
 }
 
 /// Where the cobot is at the current step, for drawing it over the
@@ -77,6 +80,8 @@ pub struct Pose {
     pub penetration: f64,
     pub payload: Option<[f64; 2]>,
     pub contact: Option<[f64; 2]>,
+    /// Whether the world's fixtures are on (`None`: it has none).
+    pub fixtures: Option<bool>,
 }
 
 /// How the flat observation and the rows are laid out.
@@ -465,7 +470,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Typed<A, N, C> {
             &self.world,
             self.sim.settings(),
             &self.outputs,
-            self.runs,
+            self.outputs.first + self.runs,
             seed,
         )
         .map_err(|e| RunError::Setup(e.to_string()))?;
@@ -498,9 +503,9 @@ fn writable(path: &std::path::Path) -> Result<(), String> {
     Ok(())
 }
 
-/// Run `run`'s name for an output named `path`: the name itself for the first
-/// run, `stem-run.ext` after it.
-fn numbered(path: &std::path::Path, run: u64) -> PathBuf {
+/// Run `run`'s name for an output named `path`: the name itself for run 0,
+/// `stem-run.ext` after it.
+pub fn numbered(path: &std::path::Path, run: u64) -> PathBuf {
     if run == 0 {
         return path.to_path_buf();
     }
@@ -872,6 +877,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
         out.penetration = row.penetration;
         out.payload = row.plant.payload_position.map(|p| [p[0], p[1]]);
         out.contact = row.plant.contact_point;
+        out.fixtures = self.sim.fixtures_on();
     }
 }
 

@@ -351,7 +351,7 @@ class Simulation:
                     _vector(curvature),
                     _vector(force),
                     None if speed is None else float(speed),
-                    None if hand is None else (float(hand[0]), float(hand[1])),
+                    None if hand is None else [float(v) for v in hand],
                 )
         except RunError:
             # The run failed on this step: it is over, its outputs kept.

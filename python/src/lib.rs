@@ -505,8 +505,20 @@ impl Simulation {
         curvature: Option<PyReadonlyArray1<'py, f64>>,
         force: Option<PyReadonlyArray1<'py, f64>>,
         speed: Option<f64>,
-        hand: Option<[f64; 2]>,
+        hand: Option<Vec<f64>>,
     ) -> PyResult<Stepped<'py>> {
+        let hand = match hand.as_deref() {
+            None => None,
+            Some(&[x, y]) => Some([x, y]),
+            Some(h) => {
+                let e = cobot::sim::CommandError::Length {
+                    field: "hand",
+                    expected: 2,
+                    got: h.len(),
+                };
+                return Err(step_error(py, &StepError::Command(e), String::new()));
+            }
+        };
         let cmd = command(&steering_rates, &direction, &curvature, &force, hand, speed)?;
         let mut s = self.session(py);
         let status = s

@@ -103,3 +103,6 @@ def test_a_hand_pushes_where_the_world_s_person_does():
     s.reset()
     with pytest.raises(cobot.CommandError, match="give one"):
         s.step(hand=(1.0, 0.0), force=np.zeros(3))
+    for wrong in [(1.0,), (1.0, 2.0, 3.0)]:
+        with pytest.raises(cobot.CommandError, match="hand: .* the cobot takes 2"):
+            s.step(hand=wrong)

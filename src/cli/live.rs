@@ -26,22 +26,27 @@ pub struct LiveArgs {
     pub bind: IpAddr,
     /// The hand's spring from the pointer to the handle, N/m (default: the
     /// world's person's, else 400).
-    #[arg(long, value_name = "N/m")]
+    #[arg(long, value_name = "N/m", allow_negative_numbers = true)]
     pub stiffness: Option<f64>,
     /// The hand's damping, N s/m (default: the world's person's, else 20).
-    #[arg(long, value_name = "N s/m")]
+    #[arg(long, value_name = "N s/m", allow_negative_numbers = true)]
     pub damping: Option<f64>,
     /// The largest force the hand gives, N (default: the world's person's, else 200).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub max_force: Option<f64>,
     /// The arrow keys' push, N.
-    #[arg(long, value_name = "N", default_value_t = 20.0)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 20.0,
+        allow_negative_numbers = true
+    )]
     pub key_force: f64,
     /// Time's rate at the start, 0.1 to 1 (the page changes it).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub rate: f64,
     /// End the session after this much simulated time, s (default: at Ctrl-C).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// The force logs' and replay worlds' names: PREFIX.force.csv and
     /// PREFIX.toml, a reset's PREFIX-1.force.csv, ... (never over earlier ones).
@@ -62,13 +67,6 @@ pub struct LiveArgs {
 }
 
 pub fn live(args: &LiveArgs) -> ExitCode {
-    if let Err(e) = super::check_outputs(
-        &args.world,
-        &[("--csv", &args.csv), ("--save", &args.viewer.save)],
-    ) {
-        eprintln!("{e}");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
     let world = match super::load_checked(&args.world, &args.set) {
         Ok(w) => w,
         Err(code) => return code,
@@ -86,6 +84,39 @@ pub fn live(args: &LiveArgs) -> ExitCode {
             eprintln!("--out {}: no folder {}", prefix.display(), dir.display());
             return ExitCode::from(EXIT_BAD_INPUT);
         }
+    }
+    // The force log and the replay world are outputs too: no other may be one.
+    let log = Some(prefix.with_file_name(format!(
+        "{}.force.csv",
+        prefix.file_name().unwrap_or_default().to_string_lossy()
+    )));
+    let replay = Some(prefix.with_file_name(format!(
+        "{}.toml",
+        prefix.file_name().unwrap_or_default().to_string_lossy()
+    )));
+    if let Err(e) = super::check_outputs(
+        &args.world,
+        &[
+            ("--out (the force log)", &log),
+            ("--out (the replay world)", &replay),
+            ("--csv", &args.csv),
+            ("--save", &args.viewer.save),
+        ],
+    ) {
+        eprintln!("{e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    // Refused first, where the physics plant cannot run it; warned, where the
+    // world asks for the other plant.
+    if let Err(e) = cobot::live::session_world(&world, args.duration) {
+        eprintln!("{e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if world.spec.sim.plant == Some(cobot::world::schema::PlantKind::Kinematic) {
+        eprintln!(
+            "warning: {}: sim.plant = \"kinematic\" is set, but a live session runs the physics plant (a person's force moves it)",
+            world.file
+        );
     }
     if !args.bind.is_loopback() {
         eprintln!(
@@ -117,12 +148,11 @@ pub fn live(args: &LiveArgs) -> ExitCode {
         let stop = stop.clone();
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
+    // On stderr, as a notebook server's address: stdout is the report's.
     let mut announce = |url: &str| {
-        println!("cobot live: {} on the physics plant", world.file);
-        println!("open {url}");
-        println!("(Ctrl-C ends the session and keeps what it recorded)");
-        use std::io::Write;
-        let _ = std::io::stdout().flush();
+        eprintln!("cobot live: {} on the physics plant", world.file);
+        eprintln!("open {url}");
+        eprintln!("(Ctrl-C ends the session and keeps what it recorded)");
     };
     match cobot::live::run(&world, &opts, &stop, &mut announce) {
         Ok(report) => {

@@ -49,11 +49,15 @@ impl BodyFrame {
     /// A body-fixed offset `l` in world axes.
     #[inline]
     pub fn rotate<const N: usize>(&self, r: &SVector<f64, N>, l: &[f64; 2]) -> Vector2<f64> {
-        match self.heading {
-            Some(h) => {
-                let (s, c) = r[h].sin_cos();
-                Vector2::new(c * l[0] - s * l[1], s * l[0] + c * l[1])
-            }
+        self.rotate_by(self.heading.map(|h| r[h].sin_cos()), l)
+    }
+
+    /// The same with the heading's sine and cosine given (`None`: a body that
+    /// does not turn), for many offsets at one configuration.
+    #[inline]
+    pub fn rotate_by(&self, sin_cos: Option<(f64, f64)>, l: &[f64; 2]) -> Vector2<f64> {
+        match sin_cos {
+            Some((s, c)) => Vector2::new(c * l[0] - s * l[1], s * l[0] + c * l[1]),
             None => Vector2::zeros(),
         }
     }

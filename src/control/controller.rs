@@ -196,6 +196,10 @@ pub trait Controller<const N: usize, const C: usize> {
     fn has_fixtures(&self) -> bool {
         false
     }
+    /// Whether its fixtures are on (`None`: it has none).
+    fn fixtures_on(&self) -> Option<bool> {
+        None
+    }
     /// Switches the fixtures on or off (off: free mode, whatever the walls and
     /// guides); `false` when the controller has no fixtures to switch.
     fn set_fixtures(&mut self, _on: bool) -> bool {

@@ -46,7 +46,7 @@ pub struct LiveOptions {
 }
 
 /// The hand's spring, damper and cap, and the keys' push.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Hand {
     pub stiffness: f64,
     pub damping: f64,
@@ -94,8 +94,10 @@ pub struct Pacing {
     /// Simulated time and the wall time it took while running (not paused), s.
     pub simulated: f64,
     pub wall: f64,
-    /// Times the loop could not keep up and slowed time.
+    /// Times the loop could not keep up and slowed time, and times it fell
+    /// more than half a second behind (a stall) and restarted the clock.
     pub slowed: u64,
+    pub stalls: u64,
 }
 
 /// One segment (from a start or reset to the next): its files and length.
@@ -159,7 +161,15 @@ pub fn session_world(world: &World, duration: Option<f64>) -> Result<World, Live
     // The world itself on the physics plant first: its problems name its lines.
     let mut set = world.overrides.clone();
     set.push(("sim.plant".into(), "\"physics\"".into()));
-    World::from_text(&world.file, &world.text, &set).map_err(|e| {
+    World::from_text(&world.file, &world.text, &set).map_err(|mut e| {
+        // The session set the plant, not the person: a problem of it is the
+        // world's own.
+        let user_set = world.overrides.iter().any(|(k, _)| k == "sim.plant");
+        for p in e.problems.iter_mut() {
+            if !user_set && p.set_by.as_deref() == Some("sim.plant") {
+                p.set_by = None;
+            }
+        }
         LiveError::Setup(format!(
             "a live session runs the physics plant, and this world cannot:\n{e}"
         ))
@@ -187,6 +197,15 @@ pub fn session_world(world: &World, duration: Option<f64>) -> Result<World, Live
     let text = toml::to_string(&doc).map_err(|e| LiveError::Setup(e.to_string()))?;
     World::from_text(&world.file, &text, &[])
         .map_err(|e| LiveError::Setup(format!("the live person in place of the world's: {e}")))
+}
+
+/// A table's number `key`, written as an integer or a float (NaN if neither).
+fn number(v: &toml::Value, key: &str) -> f64 {
+    match v.get(key) {
+        Some(toml::Value::Float(x)) => *x,
+        Some(toml::Value::Integer(i)) => *i as f64,
+        _ => f64::NAN,
+    }
 }
 
 fn sim_table(doc: &mut toml::Table) -> &mut toml::Table {
@@ -254,6 +273,11 @@ pub fn replay_world(
             }
         }
     }
+    // A fault the session ended before never happened in it: the replay, as
+    // long as the session, has none of those.
+    if let Some(faults) = doc.get_mut("faults").and_then(|f| f.as_array_mut()) {
+        faults.retain(|f| number(f, "start") < duration);
+    }
     let body = toml::to_string(&doc).map_err(|e| LiveError::Io(e.to_string()))?;
     Ok(format!(
         "# A live session on {}, replayed: `cobot run` of this file gives the\n# session's rows again. The person's force is {log_name}.\n\n{body}",
@@ -270,9 +294,10 @@ fn world_name(world: &World) -> &str {
         .unwrap_or(&world.file)
 }
 
-/// The hand's settings: the flags', else the world's person's, else an arm's
-/// from the literature (the simulated person's defaults).
-pub fn hand_of(world: &World, opts: &LiveOptions) -> Result<Hand, LiveError> {
+/// Checks every option, and gives the hand's settings: the flags', else the
+/// world's person's, else an arm's from the literature (the simulated person's
+/// defaults).
+pub fn check_options(world: &World, opts: &LiveOptions) -> Result<Hand, LiveError> {
     use crate::world::schema::{self, OperatorSpec};
     let (k, b, cap) = match &world.spec.operator {
         OperatorSpec::Human(h) => (h.stiffness, h.damping, h.max_force),
@@ -310,6 +335,13 @@ pub fn hand_of(world: &World, opts: &LiveOptions) -> Result<Hand, LiveError> {
             opts.rate
         )));
     }
+    if opts.seed.is_some_and(|s| s > i64::MAX as u64) {
+        return Err(LiveError::Setup(format!(
+            "--seed {}: a world's seed is at most {}",
+            opts.seed.unwrap_or(0),
+            i64::MAX
+        )));
+    }
     if let Some(d) = opts.duration {
         if !d.is_finite() || d <= 0.0 {
             return Err(LiveError::Setup(format!(
@@ -334,16 +366,27 @@ fn segment_path(prefix: &Path, n: u64, ext: &str) -> PathBuf {
     prefix.with_file_name(name)
 }
 
-/// The first segment number whose log and world are both free: a session never
-/// writes over an earlier one's.
-fn first_free(prefix: &Path) -> u64 {
-    (0..)
-        .find(|&n| {
-            !segment_path(prefix, n, ".force.csv").exists()
-                && !segment_path(prefix, n, ".toml").exists()
-        })
-        .unwrap_or(0)
+/// The first segment number past every one an earlier session used (its log,
+/// world, CSV or recording): a session never writes over an earlier one's
+/// files, and its segments' files share their numbers.
+fn first_free(prefix: &Path, outputs: &Outputs) -> u64 {
+    let used = |n: u64| {
+        segment_path(prefix, n, ".force.csv").exists()
+            || segment_path(prefix, n, ".toml").exists()
+            || outputs
+                .csv
+                .iter()
+                .chain(&outputs.recording)
+                .any(|p| crate::session::numbered(p, n).exists())
+    };
+    (0..=MAX_SEGMENTS)
+        .rev()
+        .find(|&n| used(n))
+        .map_or(0, |n| n + 1)
 }
+
+/// The most segment numbers a prefix's files are looked for under.
+const MAX_SEGMENTS: u64 = 9999;
 
 /// The segment under way: its force log as it is written.
 struct Open {
@@ -390,8 +433,6 @@ struct Live<'a> {
     keys: [f64; 2],
     last_force: [f64; 2],
     paused: bool,
-    fixtures_on: bool,
-    switchable: bool,
     /// Time's rate asked for, and the rate the loop runs at (lower when it could
     /// not keep up).
     rate: f64,
@@ -438,6 +479,8 @@ impl Live<'_> {
             Message::Drag { x, y } => self.pointer = Some([x, y]),
             Message::Release => self.pointer = None,
             Message::Keys { x, y } => self.keys = [x, y],
+            // A failed run waits for a reset: it cannot go on.
+            Message::Pause(false) if self.segment.failed.is_some() => self.stats.ignored += 1,
             Message::Pause(on) => {
                 self.paused = on;
                 self.anchor();
@@ -449,10 +492,10 @@ impl Live<'_> {
                 self.anchor();
             }
             Message::Fixtures(on) => {
-                if on != self.fixtures_on {
+                // The set's own state, which the world's switches also change.
+                if self.pose.fixtures.is_some_and(|now| now != on) {
                     if let Some(at) = self.session.switch_fixtures(on) {
                         self.segment.switches.push((at, on));
-                        self.fixtures_on = on;
                     }
                 }
             }
@@ -468,14 +511,24 @@ impl Live<'_> {
     /// replay world.
     fn end_segment(&mut self) -> Result<(), LiveError> {
         let t = self.time();
+        let io = |e: std::io::Error, p: &Path| LiveError::Io(format!("{}: {e}", p.display()));
+        if t == 0.0 && self.segment.failed.is_none() {
+            // Not one step: nothing to replay. Its files go.
+            for partial in self.session.close().map_err(LiveError::Io)? {
+                let _ = std::fs::remove_file(partial);
+            }
+            std::fs::remove_file(&self.segment.log_path)
+                .map_err(|e| io(e, &self.segment.log_path))?;
+            return Ok(());
+        }
         if self.segment.failed.is_none() {
             if let Err(e) = self.session.finish() {
                 self.segment.failed = Some(e.to_string());
             }
         }
         // The last row's force is the one the session's own (null) person gives:
-        // nothing. The replay's log ends on it too.
-        let io = |e: std::io::Error, p: &Path| LiveError::Io(format!("{}: {e}", p.display()));
+        // nothing (and the world's wavering, which the replay adds alike). The
+        // replay's log ends on it too.
         if self.segment.failed.is_none() {
             writeln!(self.segment.log, "{t},0,0").map_err(|e| io(e, &self.segment.log_path))?;
         }
@@ -515,7 +568,6 @@ impl Live<'_> {
             .map_err(|e| LiveError::Setup(e.to_string()))?;
         self.session.pose(&mut self.pose);
         self.pointer = None;
-        self.fixtures_on = true;
         self.paused = false;
         self.error = None;
         self.anchor();
@@ -545,11 +597,16 @@ impl Live<'_> {
                 true
             }
             Err(e) => {
-                // The run failed (or cannot go on): keep what it recorded, and
-                // wait for a reset.
-                let _ = writeln!(self.segment.log, "{t},{},{}", f[0], f[1]);
+                // The run failed on this step (the force was applied: it is
+                // logged), or cannot go on: keep what it recorded, and wait for a
+                // reset.
+                if matches!(e, crate::sim::StepError::Run(_)) {
+                    let _ = writeln!(self.segment.log, "{t},{},{}", f[0], f[1]);
+                }
                 eprintln!("cobot live: segment {}: {e}", self.segment.index);
-                self.segment.failed = Some(e.to_string());
+                if self.segment.failed.is_none() {
+                    self.segment.failed = Some(e.to_string());
+                }
                 self.error = Some(format!("{e}; reset starts a new segment"));
                 self.paused = true;
                 false
@@ -558,22 +615,24 @@ impl Live<'_> {
     }
 
     fn state(&self, lag: f64) -> String {
-        protocol::state(&protocol::StateView {
+        protocol::State {
+            kind: "state",
             pose: &self.pose,
             pointer: self.pointer,
-            force: self.last_force,
+            push: self.last_force,
             paused: self.paused,
             rate: self.running_rate,
             asked_rate: self.rate,
-            fixtures: self.fixtures_on,
-            switchable: self.switchable,
+            fixtures: self.pose.fixtures.unwrap_or(false),
+            switchable: self.pose.fixtures.is_some(),
             segment: self.segment.index,
             driver: self.driver,
             lag,
             slowed: self.slowed.as_deref(),
             error: self.error.as_deref(),
             bad: self.stats.bad,
-        })
+        }
+        .to_json()
     }
 }
 
@@ -585,14 +644,18 @@ pub fn run(
     stop: &AtomicBool,
     announce: &mut dyn FnMut(&str),
 ) -> Result<Report, LiveError> {
-    let hand = hand_of(world, opts)?;
+    let hand = check_options(world, opts)?;
     let live_world = session_world(world, opts.duration)?;
-    let mut session = Session::new(&live_world, opts.outputs.clone())
-        .map_err(|e| LiveError::Setup(e.to_string()))?;
+    let first = first_free(&opts.prefix, &opts.outputs);
+    let outputs = Outputs {
+        first,
+        ..opts.outputs.clone()
+    };
+    let mut session =
+        Session::new(&live_world, outputs).map_err(|e| LiveError::Setup(e.to_string()))?;
     let layout = session.layout().clone();
     let dt = layout.dt;
     let seed = opts.seed.unwrap_or(live_world.spec.sim.seed);
-    let first = first_free(&opts.prefix);
     let segment = Open::start(&opts.prefix, first)?;
     session
         .reset(Some(seed))
@@ -622,8 +685,6 @@ pub fn run(
         keys: [0.0; 2],
         last_force: [0.0; 2],
         paused: false,
-        fixtures_on: true,
-        switchable,
         rate: opts.rate,
         running_rate: opts.rate,
         slowed: None,
@@ -665,7 +726,7 @@ pub fn run(
                 server::Input::Bad(_, why) => live.stats.count_bad(why),
                 server::Input::Text(id, text) => match protocol::parse(&text) {
                     Ok(msg) => live.handle(msg, id),
-                    Err(_) => live.stats.count_bad("malformed"),
+                    Err(_) => live.stats.count_bad(server::Bad::Malformed),
                 },
             }
         }
@@ -721,6 +782,7 @@ pub fn run(
             if behind > MAX_BEHIND {
                 // Far behind after a stall: the clock starts again from here
                 // (the lag is reported; every step is still taken).
+                live.pacing.stalls += 1;
                 live.anchor();
             }
             if let Some(d) = opts.duration {
@@ -750,6 +812,7 @@ pub fn run(
     live.end_segment()?;
     live.stats.refused = server.hub.refused.load(Ordering::Relaxed);
     live.stats.dropped = server.hub.dropped.load(Ordering::Relaxed);
+    live.stats.flood = server.hub.flood.load(Ordering::Relaxed);
     Ok(Report {
         segments: live.done,
         pacing: live.pacing,
@@ -787,7 +850,7 @@ impl std::fmt::Display for Report {
         };
         writeln!(
             f,
-            "pacing: {:.3} s simulated in {:.3} s of wall time running; largest lag {:.1} ms; {} of {} frames late ({share:.2} %)",
+            "pacing: {:.3} s simulated in {:.3} s of wall time (not counting pauses); largest lag {:.1} ms; {} of {} frames late ({share:.2} %)",
             p.simulated,
             p.wall,
             p.max_lag * 1e3,
@@ -801,11 +864,18 @@ impl std::fmt::Display for Report {
                 p.slowed
             )?;
         }
+        if p.stalls > 0 {
+            writeln!(
+                f,
+                "  it stalled {} times (more than {MAX_BEHIND} s behind) and restarted the clock",
+                p.stalls
+            )?;
+        }
         let s = &self.stats;
         writeln!(
             f,
-            "clients: {} connected, {} refused; messages: {} bad ({} malformed, {} oversized, {} flood), {} from watchers ignored, {} dropped",
-            s.clients, s.refused, s.bad, s.malformed, s.oversized, s.flood, s.ignored, s.dropped
+            "clients: {} connected, {} refused; messages: {} bad ({} malformed, {} binary, {} oversized, {} broken frames), {} past the rate dropped, {} from watchers ignored, {} with no room in the queue",
+            s.clients, s.refused, s.bad, s.malformed, s.binary, s.oversized, s.protocol, s.flood, s.ignored, s.dropped
         )
     }
 }

@@ -77,26 +77,33 @@ pub fn parse(text: &str) -> Result<Message, String> {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Stats {
     pub clients: u64,
-    /// Connections refused (token, Origin, path, too many).
+    /// Connections refused: a missing or wrong token, a foreign Origin, too
+    /// many clients.
     pub refused: u64,
-    /// Messages refused, by why.
+    /// Messages refused, in all, and by why: not a message of the page's (or a
+    /// value out of range), binary, over the size allowed, a broken frame.
     pub bad: u64,
     pub malformed: u64,
+    pub binary: u64,
     pub oversized: u64,
+    pub protocol: u64,
+    /// Messages past a page's rate, dropped (not in `bad`).
     pub flood: u64,
-    /// Inputs from pages that watch, not drive.
+    /// Inputs from pages that watch, not drive (and a resume of a failed run).
     pub ignored: u64,
-    /// Messages the loop could not take in time.
+    /// Messages the loop's queue had no room for.
     pub dropped: u64,
 }
 
 impl Stats {
-    pub fn count_bad(&mut self, why: &str) {
+    pub fn count_bad(&mut self, why: super::server::Bad) {
+        use super::server::Bad;
         self.bad += 1;
         match why {
-            "oversized" => self.oversized += 1,
-            "flood" => self.flood += 1,
-            _ => self.malformed += 1,
+            Bad::Malformed => self.malformed += 1,
+            Bad::Binary => self.binary += 1,
+            Bad::Oversized => self.oversized += 1,
+            Bad::Protocol => self.protocol += 1,
         }
     }
 }
@@ -109,16 +116,8 @@ struct Scene<'a> {
     dt: f64,
     #[serde(flatten)]
     scene: &'a crate::session::Scene,
-    hand: Hand,
+    hand: super::Hand,
     switchable: bool,
-}
-
-#[derive(Serialize)]
-struct Hand {
-    stiffness: f64,
-    damping: f64,
-    max_force: f64,
-    key_force: f64,
 }
 
 /// The scene message's body: the fixed drawing, the hand's settings.
@@ -135,23 +134,25 @@ pub fn scene(
         coordinates: &layout.coordinates,
         dt,
         scene: &layout.scene,
-        hand: Hand {
-            stiffness: hand.stiffness,
-            damping: hand.damping,
-            max_force: hand.max_force,
-            key_force: hand.key_force,
-        },
+        hand: *hand,
         switchable,
     })
     .unwrap_or_else(|_| "null".into())
 }
 
-/// What a state message shows.
-pub struct StateView<'a> {
+/// A state message: the pose and what the session is doing. Values that are
+/// not finite (a payload the cobot does not carry) go out as `null`.
+#[derive(Serialize)]
+pub struct State<'a> {
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    #[serde(flatten)]
     pub pose: &'a Pose,
     pub pointer: Option<[f64; 2]>,
-    pub force: [f64; 2],
+    /// The hand's force on the handle, N.
+    pub push: [f64; 2],
     pub paused: bool,
+    /// Time's rate the loop runs at, and the rate asked for.
     pub rate: f64,
     pub asked_rate: f64,
     pub fixtures: bool,
@@ -164,48 +165,10 @@ pub struct StateView<'a> {
     pub bad: u64,
 }
 
-#[derive(Serialize)]
-struct State<'a> {
-    #[serde(rename = "type")]
-    kind: &'static str,
-    #[serde(flatten)]
-    pose: &'a Pose,
-    pointer: Option<[f64; 2]>,
-    push: [f64; 2],
-    paused: bool,
-    rate: f64,
-    asked_rate: f64,
-    fixtures: bool,
-    switchable: bool,
-    segment: u64,
-    driver: Option<u64>,
-    lag: f64,
-    slowed: Option<&'a str>,
-    error: Option<&'a str>,
-    bad: u64,
-}
-
-/// A state message. Values that are not finite (a payload the cobot does not
-/// carry) go out as `null`.
-pub fn state(v: &StateView) -> String {
-    serde_json::to_string(&State {
-        kind: "state",
-        pose: v.pose,
-        pointer: v.pointer,
-        push: v.force,
-        paused: v.paused,
-        rate: v.rate,
-        asked_rate: v.asked_rate,
-        fixtures: v.fixtures,
-        switchable: v.switchable,
-        segment: v.segment,
-        driver: v.driver,
-        lag: v.lag,
-        slowed: v.slowed,
-        error: v.error,
-        bad: v.bad,
-    })
-    .unwrap_or_default()
+impl State<'_> {
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
 }
 
 #[cfg(test)]

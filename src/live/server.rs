@@ -34,10 +34,23 @@ pub enum Input {
     Joined(u64),
     /// A text message from a client.
     Text(u64, String),
-    /// A message that was not text, or too large, or a flood's excess.
-    Bad(u64, &'static str),
+    /// A message refused before it was read.
+    Bad(u64, Bad),
     /// A client left (closed, or its connection broke).
     Left(u64),
+}
+
+/// Why a message was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bad {
+    /// Not one of the page's messages, or a value out of range.
+    Malformed,
+    /// A binary message (the page sends text).
+    Binary,
+    /// Larger than [`MAX_MESSAGE`]: the connection is closed.
+    Oversized,
+    /// A frame that breaks the WebSocket protocol: the connection is closed.
+    Protocol,
 }
 
 /// What every client's thread shares with the loop.
@@ -52,6 +65,9 @@ pub struct Hub {
     /// Connections refused: a missing or wrong token, a foreign Origin, another
     /// path, too many clients.
     pub refused: AtomicU64,
+    /// Messages past a client's rate, dropped in its own thread.
+    pub flood: AtomicU64,
+    /// Messages the loop's queue had no room for.
     pub dropped: AtomicU64,
     pub stop: AtomicBool,
 }
@@ -75,6 +91,14 @@ impl Hub {
         match self.state.lock() {
             Ok(s) => (s.0, s.1.clone()),
             Err(_) => (0, Arc::from("")),
+        }
+    }
+
+    /// A client's arrival or departure: the loop must hear it (a hand that left
+    /// lets go), so the client's thread waits for room.
+    fn send_surely(&self, input: Input) {
+        if self.inputs.send(input).is_err() {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
         }
     }
 
@@ -126,6 +150,7 @@ impl Server {
             clients: AtomicU64::new(0),
             next_id: AtomicU64::new(1),
             refused: AtomicU64::new(0),
+            flood: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
             stop: AtomicBool::new(false),
         });
@@ -142,14 +167,14 @@ impl Server {
         })
     }
 
-    /// The URL to open: the page with the session's token.
+    /// The URL to open: the page with the session's token (on this machine's
+    /// loopback when the server listens on every address).
     pub fn url(&self) -> String {
-        let host = if self.addr.ip().is_unspecified() {
-            "127.0.0.1".to_string()
-        } else {
-            self.addr.ip().to_string()
-        };
-        format!("http://{host}:{}/?token={}", self.addr.port(), self.token)
+        let mut at = self.addr;
+        if at.ip().is_unspecified() {
+            at.set_ip(std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST));
+        }
+        format!("http://{at}/?token={}", self.token)
     }
 }
 
@@ -158,7 +183,11 @@ fn accept(listener: TcpListener, addr: SocketAddr, token: &str, hub: Arc<Hub>) {
         if hub.stop.load(Ordering::Relaxed) {
             return;
         }
-        let Ok(stream) = stream else { continue };
+        let Ok(stream) = stream else {
+            // Out of descriptors, say: wait rather than spin.
+            std::thread::sleep(Duration::from_millis(20));
+            continue;
+        };
         if hub.clients.load(Ordering::Relaxed) as usize >= MAX_CLIENTS {
             refuse(
                 &hub,
@@ -168,16 +197,16 @@ fn accept(listener: TcpListener, addr: SocketAddr, token: &str, hub: Arc<Hub>) {
             );
             continue;
         }
-        let (hub, token) = (hub.clone(), token.to_string());
         hub.clients.fetch_add(1, Ordering::Relaxed);
+        let (h, token) = (hub.clone(), token.to_string());
         let spawned = std::thread::Builder::new()
             .name("live-client".into())
             .spawn(move || {
-                serve(stream, addr, &token, &hub);
-                hub.clients.fetch_sub(1, Ordering::Relaxed);
+                serve(stream, addr, &token, &h);
+                h.clients.fetch_sub(1, Ordering::Relaxed);
             });
         if spawned.is_err() {
-            continue;
+            hub.clients.fetch_sub(1, Ordering::Relaxed);
         }
     }
 }
@@ -269,9 +298,11 @@ fn query_value<'a>(query: &'a str, name: &str) -> Option<&'a str> {
         .map(|(_, v)| v)
 }
 
-/// Whether `origin` is this server's own page: `http://` and the host the
-/// request came to (the browser sends the page's origin; another site's page
-/// sends its own).
+/// Whether `origin` is this server's own page: `http://` and this server's
+/// address (the browser sends the page's origin; another site's page sends its
+/// own). Off the loopback, the address the page was reached at, when it is an
+/// address and not a name: a name can be pointed here by another site (DNS
+/// rebinding), an address cannot.
 fn own_origin(origin: &str, host: Option<&str>, addr: SocketAddr) -> bool {
     let Some(rest) = origin.strip_prefix("http://") else {
         return false;
@@ -281,15 +312,16 @@ fn own_origin(origin: &str, host: Option<&str>, addr: SocketAddr) -> bool {
         format!("127.0.0.1:{port}"),
         format!("localhost:{port}"),
         format!("[::1]:{port}"),
-        format!("{}:{port}", addr.ip()),
+        addr.to_string(),
     ];
-    // The Host header is the browser's view of this server only when it names
-    // this server's port (a DNS name pointed here by another site would not).
-    let named = host.is_some_and(|h| h == rest && h.ends_with(&format!(":{port}")));
-    ours.iter().any(|o| o == rest) || (named && !addr.ip().is_loopback())
+    let reached =
+        host.is_some_and(|h| h == rest && h.parse::<SocketAddr>().is_ok_and(|a| a.port() == port));
+    ours.iter().any(|o| o == rest) || (reached && !addr.ip().is_loopback())
 }
 
 fn serve(mut stream: TcpStream, addr: SocketAddr, token: &str, hub: &Hub) {
+    // A client that never reads its answer holds its thread this long at most.
+    let _ = stream.set_write_timeout(Some(Duration::from_secs(5)));
     let Some((head, rest)) = read_head(&mut stream) else {
         let _ = respond(&stream, "400 Bad Request", "text/plain", b"bad request\n");
         return;
@@ -304,6 +336,10 @@ fn serve(mut stream: TcpStream, addr: SocketAddr, token: &str, hub: &Hub) {
                 "text/html; charset=utf-8",
                 PAGE.as_bytes(),
             );
+        }
+        // A browser asks for an icon; there is none, and that is no refusal.
+        ("GET", "/favicon.ico", false) => {
+            let _ = respond(&stream, "204 No Content", "text/plain", b"");
         }
         ("GET", "/", false) => {
             refuse(
@@ -341,7 +377,9 @@ fn serve(mut stream: TcpStream, addr: SocketAddr, token: &str, hub: &Hub) {
             let ws = WebSocket::from_partially_read(stream, rest, Role::Server, Some(config));
             client(ws, hub);
         }
-        _ => refuse(hub, &stream, "404 Not Found", b"not found\n"),
+        _ => {
+            let _ = respond(&stream, "404 Not Found", "text/plain", b"not found\n");
+        }
     }
 }
 
@@ -371,7 +409,7 @@ fn client(mut ws: WebSocket<TcpStream>, hub: &Hub) {
     if ws.send(Message::text(hello)).is_err() {
         return;
     }
-    hub.send(Input::Joined(id));
+    hub.send_surely(Input::Joined(id));
     let mut sent = 0u64;
     // A token bucket: MAX_RATE messages a second, a second's worth at most.
     let mut allowance = MAX_RATE;
@@ -383,32 +421,36 @@ fn client(mut ws: WebSocket<TcpStream>, hub: &Hub) {
             break None;
         }
         match ws.read() {
-            Ok(Message::Text(t)) => {
+            Ok(Message::Close(_)) => break None,
+            Ok(msg) => {
                 let now = Instant::now();
                 allowance =
                     (allowance + now.duration_since(last).as_secs_f64() * MAX_RATE).min(MAX_RATE);
                 last = now;
-                if allowance >= 1.0 {
-                    allowance -= 1.0;
-                    hub.send(Input::Text(id, t.as_str().to_string()));
+                if allowance < 1.0 {
+                    // Past the rate: counted here, never queued.
+                    hub.flood.fetch_add(1, Ordering::Relaxed);
                 } else {
-                    hub.send(Input::Bad(id, "flood"));
+                    allowance -= 1.0;
+                    match msg {
+                        Message::Text(t) => hub.send(Input::Text(id, t.as_str().to_string())),
+                        Message::Binary(_) => hub.send(Input::Bad(id, Bad::Binary)),
+                        _ => {}
+                    }
                 }
             }
-            Ok(Message::Binary(_)) => hub.send(Input::Bad(id, "binary")),
-            Ok(Message::Close(_)) => break None,
-            Ok(_) => {}
             Err(tungstenite::Error::Io(e))
                 if matches!(
                     e.kind(),
                     std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
                 ) => {}
-            Err(tungstenite::Error::Capacity(_)) => break Some("oversized"),
-            Err(tungstenite::Error::ConnectionClosed | tungstenite::Error::AlreadyClosed) => {
-                break None
-            }
+            Err(tungstenite::Error::Capacity(_)) => break Some(Bad::Oversized),
+            // A page that went away without closing is no bad message.
+            Err(tungstenite::Error::Protocol(
+                tungstenite::error::ProtocolError::ResetWithoutClosingHandshake,
+            )) => break None,
             Err(tungstenite::Error::Protocol(_) | tungstenite::Error::Utf8(_)) => {
-                break Some("malformed frame")
+                break Some(Bad::Protocol)
             }
             Err(_) => break None,
         }
@@ -427,9 +469,9 @@ fn client(mut ws: WebSocket<TcpStream>, hub: &Hub) {
         }
     };
     if let Some(why) = why {
-        hub.send(Input::Bad(id, why));
+        hub.send_surely(Input::Bad(id, why));
     }
-    hub.send(Input::Left(id));
+    hub.send_surely(Input::Left(id));
 }
 
 #[cfg(test)]
@@ -450,6 +492,18 @@ mod tests {
             ("null", None, false),
         ] {
             assert_eq!(own_origin(origin, host, addr), ours, "{origin}");
+        }
+        // Bound to every address: the page as reached at this machine's
+        // address, but not at a name (which another site could point here).
+        let every: SocketAddr = "0.0.0.0:8123".parse().unwrap();
+        for (origin, host, ours) in [
+            ("http://192.168.1.5:8123", Some("192.168.1.5:8123"), true),
+            ("http://127.0.0.1:8123", Some("127.0.0.1:8123"), true),
+            ("http://192.168.1.5:8123", Some("192.168.1.6:8123"), false),
+            ("http://evil.example:8123", Some("evil.example:8123"), false),
+            ("http://[fe80::1]:8123", Some("[fe80::1]:8123"), true),
+        ] {
+            assert_eq!(own_origin(origin, host, every), ours, "{origin}");
         }
     }
 

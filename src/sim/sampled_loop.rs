@@ -500,6 +500,10 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
         self.takes_speed
     }
 
+    fn fixtures_on(&self) -> Option<bool> {
+        self.controller.fixtures_on()
+    }
+
     fn schedule_fixtures(&mut self, at: f64, on: bool) -> bool {
         if !self.controller.has_fixtures() {
             return false;

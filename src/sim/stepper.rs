@@ -672,6 +672,12 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Simulation<A, N, C> {
         run.system.schedule_fixtures(at, on).then_some(at)
     }
 
+    /// Whether the fixture set is on at the current step (`None`: none, or no
+    /// run under way).
+    pub fn fixtures_on(&self) -> Option<bool> {
+        self.run.as_ref().and_then(|r| r.system.fixtures_on())
+    }
+
     /// Ends the run at the current step, as if its duration ended here: the
     /// step's row is the last one handed out, with the end event (what a world
     /// whose `sim.duration` is this step's time writes).

@@ -53,4 +53,8 @@ pub trait System<const N: usize, const C: usize> {
     fn schedule_fixtures(&mut self, _at: f64, _on: bool) -> bool {
         false
     }
+    /// Whether the fixture set is on now (`None`: there is none).
+    fn fixtures_on(&self) -> Option<bool> {
+        None
+    }
 }

@@ -34,7 +34,8 @@ pub(super) fn switches(c: &mut Check, fx: &FixturesSpec) -> Vec<(f64, bool)> {
 
 /// The most a guarded outline's points are apart, m: a wall's rounded corner
 /// (radius `r`, the margin round an obstacle's corner) pokes at most
-/// `d^2 / (8 r)` between two of them, 6 mm at 5 cm apart round a 5 cm margin.
+/// `r - sqrt(r^2 - d^2 / 4)` between two of them, 6.7 mm at 5 cm apart round
+/// a 5 cm margin.
 const OUTLINE_SPACING: f64 = 0.05;
 
 /// An outline's corners and points along its edges at most

@@ -232,8 +232,10 @@ fn a_real_browser_drags_the_cobot_and_shows_the_floor_plan() {
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(500));
-    // The screenshot, mid-drag, shows the wall (red) and the cobot (dark)
-    // where they are.
+    // Paused mid-drag, so that the state read is the state drawn: the
+    // screenshot shows the wall (red) and the cobot (dark) where they are.
+    b.eval("document.getElementById('pause').click()");
+    std::thread::sleep(Duration::from_millis(300));
     let shot = b.call("Page.captureScreenshot", json!({"format": "png"}));
     let end = to(1.0);
     b.mouse("mouseReleased", end[0], end[1]);

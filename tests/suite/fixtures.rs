@@ -366,3 +366,48 @@ fn a_wall_guards_the_chassis_edges_not_only_its_corners() {
     assert!(inside <= 1e-3, "{inside}");
     assert!(nearest > 0.02, "{nearest} m from the box");
 }
+
+/// `fixtures.switches`: off from the start, a push at 30 degrees goes through
+/// the wall (free motion), each switch an event; switched on again, the wall
+/// takes the cobot, which is inside it, back out. Switches out of time order
+/// are refused with their key.
+#[test]
+fn a_world_s_switches_turn_its_fixtures_off_and_on() {
+    let on_at = 1.5;
+    let switches = format!("[{{at = 0.0, on = false}}, {{at = {on_at}, on = true}}]");
+    let s = common::scooter("scooter_wall", &[("fixtures.switches", &switches)]);
+    let sink = run(&s);
+    let fixtures: Vec<(f64, bool)> = sink
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Fixtures { time, on } => Some((*time, *on)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(fixtures, vec![(0.0, false), (on_at, true)]);
+    let off: Vec<&StepRow<3, 3>> = sink.rows.iter().filter(|r| r.time < on_at).collect();
+    assert!(
+        off.iter().all(|r| r.mode == Mode::Free),
+        "a wall acted while off"
+    );
+    let deepest = off.iter().map(|r| r.penetration).fold(0.0, f64::max);
+    assert!(
+        deepest > 0.01,
+        "off, the push stayed out of the wall: {deepest}"
+    );
+    let on_wall = sink
+        .rows
+        .iter()
+        .filter(|r| r.time >= on_at && matches!(r.mode, Mode::Wall(_)))
+        .count();
+    assert!(on_wall > 0, "the wall never took over once on");
+    // Out of order: refused, the key named.
+    let set = [(
+        "fixtures.switches".to_string(),
+        "[{at = 1.0, on = false}, {at = 0.5, on = true}]".to_string(),
+    )];
+    let bad = cobot::world::World::from_text("scooter_wall", common::bundled("scooter_wall"), &set);
+    let err = bad.expect_err("switches out of order").to_string();
+    assert!(err.contains("fixtures.switches.1.at"), "{err}");
+}

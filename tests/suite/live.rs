@@ -190,7 +190,13 @@ fn switches_and_resets_are_segments_that_replay() {
     c.send(json!({"type": "fixtures", "on": false}));
     c.drag(3.0, |s| [h[0] + 0.5 * s, h[1]]);
     c.send(json!({"type": "fixtures", "on": true}));
+    // A pause and a slower time in the segment: the replay is of simulated time.
+    c.send(json!({"type": "pause", "on": true}));
+    std::thread::sleep(Duration::from_millis(300));
+    c.send(json!({"type": "pause", "on": false}));
+    c.send(json!({"type": "rate", "value": 0.5}));
     c.drag(0.5, |_| [h[0], h[1]]);
+    c.send(json!({"type": "rate", "value": 1.0}));
     c.send(json!({"type": "reset"}));
     std::thread::sleep(Duration::from_millis(300));
     c.drain();
@@ -344,11 +350,18 @@ fn untrusted_pages_and_messages_are_refused_counted_and_the_session_goes_on() {
     let r = report(&out);
     let stats = &r["stats"];
     println!("untrusted: {stats}");
-    assert!(stats["refused"].as_u64().unwrap() >= 6, "{stats}");
-    assert!(stats["malformed"].as_u64().unwrap() >= 5, "{stats}");
-    assert!(stats["oversized"].as_u64().unwrap() >= 1, "{stats}");
+    // Four sockets and a page without the token (the missing page and the
+    // garbage are no refusals); four bad texts, one binary, one oversized.
+    for (what, n) in [
+        ("refused", 5),
+        ("malformed", 4),
+        ("binary", 1),
+        ("oversized", 1),
+        ("ignored", 1),
+    ] {
+        assert_eq!(stats[what].as_u64(), Some(n), "{what}: {stats}");
+    }
     assert!(stats["flood"].as_u64().unwrap() >= 1, "{stats}");
-    assert!(stats["ignored"].as_u64().unwrap() >= 1, "{stats}");
     // What it recorded is kept: a log of capped forces, and a world that loads.
     let log = std::fs::read_to_string(dir.join("study_walls-live.force.csv")).unwrap();
     let forces: Vec<f64> = log

@@ -34,38 +34,29 @@ impl Live {
             .stderr(Stdio::piped())
             .spawn()
             .expect("cobot live starts");
-        let mut out = BufReader::new(child.stdout.take().unwrap());
+        let out = BufReader::new(child.stdout.take().unwrap());
+        // The URL comes on stderr; the rest of stderr is kept as it comes (a
+        // full pipe would stall the session).
         let err = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+        let (tx, rx) = std::sync::mpsc::channel();
         {
-            let (err, mut pipe) = (err.clone(), child.stderr.take().unwrap());
+            let (err, pipe) = (err.clone(), child.stderr.take().unwrap());
             std::thread::spawn(move || {
-                let mut buf = [0u8; 4096];
-                while let Ok(n) = pipe.read(&mut buf) {
-                    if n == 0 {
-                        break;
+                for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                    if let Some(u) = line.trim().strip_prefix("open ") {
+                        let _ = tx.send(u.to_string());
                     }
-                    err.lock()
-                        .unwrap()
-                        .push_str(&String::from_utf8_lossy(&buf[..n]));
+                    let mut e = err.lock().unwrap();
+                    e.push_str(&line);
+                    e.push('\n');
                 }
             });
         }
         let started = Instant::now();
-        let mut line = String::new();
-        let url = loop {
-            line.clear();
-            if out.read_line(&mut line).unwrap() == 0 {
-                let _ = child.wait();
-                std::thread::sleep(Duration::from_millis(100));
-                panic!(
-                    "cobot live ended before it printed its URL: {}",
-                    err.lock().unwrap()
-                );
-            }
-            if let Some(u) = line.trim().strip_prefix("open ") {
-                break u.to_string();
-            }
-            assert!(started.elapsed() < bound, "no URL within {bound:?}");
+        let Ok(url) = rx.recv_timeout(bound) else {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("cobot live printed no URL: {}", err.lock().unwrap());
         };
         let rest = url
             .strip_prefix("http://127.0.0.1:")

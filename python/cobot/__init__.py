@@ -345,13 +345,20 @@ class Simulation:
             if all(v is None for v in (steering_rates, direction, curvature, force, speed, hand)):
                 obs, truth, self.done = self._inner.step()
             else:
+                pushes = [
+                    (kind, value)
+                    for kind, value in (
+                        ("force", _vector(force)),
+                        ("speed", None if speed is None else float(speed)),
+                        ("hand", None if hand is None else [float(v) for v in hand]),
+                    )
+                    if value is not None
+                ]
                 obs, truth, self.done = self._inner.step(
                     _vector(steering_rates),
                     _vector(direction),
                     _vector(curvature),
-                    _vector(force),
-                    None if speed is None else float(speed),
-                    None if hand is None else [float(v) for v in hand],
+                    pushes,
                 )
         except RunError:
             # The run failed on this step: it is over, its outputs kept.

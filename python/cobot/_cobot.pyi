@@ -43,9 +43,7 @@ class Simulation:
         steering_rates: npt.NDArray[np.float64] | None = None,
         direction: npt.NDArray[np.float64] | None = None,
         curvature: npt.NDArray[np.float64] | None = None,
-        force: npt.NDArray[np.float64] | None = None,
-        speed: float | None = None,
-        hand: list[float] | None = None,
+        pushes: list[tuple[str, Any]] = ...,
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]: ...
     def step_many(self, rates: npt.NDArray[np.float64]) -> int: ...
     def is_over(self) -> bool: ...

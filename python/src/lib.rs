@@ -495,30 +495,41 @@ impl Simulation {
 
     /// One step; returns the new observation, the true row (new arrays) and
     /// whether the run finished.
-    #[pyo3(signature = (steering_rates = None, direction = None, curvature = None, force = None, speed = None, hand = None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (steering_rates = None, direction = None, curvature = None, pushes = Vec::new()))]
     fn step<'py>(
         &self,
         py: Python<'py>,
         steering_rates: Option<PyReadonlyArray1<'py, f64>>,
         direction: Option<PyReadonlyArray1<'py, f64>>,
         curvature: Option<PyReadonlyArray1<'py, f64>>,
-        force: Option<PyReadonlyArray1<'py, f64>>,
-        speed: Option<f64>,
-        hand: Option<Vec<f64>>,
+        pushes: Vec<(String, Bound<'py, PyAny>)>,
     ) -> PyResult<Stepped<'py>> {
-        let hand = match hand.as_deref() {
-            None => None,
-            Some(&[x, y]) => Some([x, y]),
-            Some(h) => {
-                let e = cobot::sim::CommandError::Length {
-                    field: "hand",
-                    expected: 2,
-                    got: h.len(),
-                };
-                return Err(step_error(py, &StepError::Command(e), String::new()));
+        // The person's push, named: `("force", array)`, `("speed", x)`,
+        // `("hand", [fx, fy])`; more than one is the command's to refuse.
+        let (mut force, mut speed, mut hand) = (None, None, None);
+        for (kind, value) in &pushes {
+            match kind.as_str() {
+                "force" => force = Some(value.extract::<PyReadonlyArray1<'py, f64>>()?),
+                "speed" => speed = Some(value.extract::<f64>()?),
+                "hand" => {
+                    let h: Vec<f64> = value.extract()?;
+                    let &[x, y] = h.as_slice() else {
+                        let e = cobot::sim::CommandError::Length {
+                            field: "hand",
+                            expected: 2,
+                            got: h.len(),
+                        };
+                        return Err(step_error(py, &StepError::Command(e), String::new()));
+                    };
+                    hand = Some([x, y]);
+                }
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "step: a push is force, speed or hand, not {other}"
+                    )))
+                }
             }
-        };
+        }
         let cmd = command(&steering_rates, &direction, &curvature, &force, hand, speed)?;
         let mut s = self.session(py);
         let status = s

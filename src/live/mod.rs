@@ -146,6 +146,46 @@ impl std::fmt::Display for LiveError {
 /// world may ask for).
 const UNBOUNDED_STEPS: f64 = 5e8;
 
+/// The loop's own time keeping: when the next state goes out, the lag since
+/// the last, the time paused, and how busy stepping kept it over the last
+/// second.
+struct Clock {
+    started: Instant,
+    last: Instant,
+    paused_for: f64,
+    next_frame: Instant,
+    frame_lag: f64,
+    window_start: Instant,
+    busy: f64,
+}
+
+impl Clock {
+    fn new() -> Clock {
+        let now = Instant::now();
+        Clock {
+            started: now,
+            last: now,
+            paused_for: 0.0,
+            next_frame: now,
+            frame_lag: 0.0,
+            window_start: now,
+            busy: 0.0,
+        }
+    }
+
+    /// A state goes out at `now`: counted, late or not, and the next one due.
+    fn frame(&mut self, pacing: &mut Pacing, now: Instant) {
+        pacing.frames += 1;
+        if self.frame_lag > FRAME.as_secs_f64() {
+            pacing.late_frames += 1;
+        }
+        self.next_frame += FRAME;
+        if self.next_frame < now {
+            self.next_frame = now + FRAME;
+        }
+    }
+}
+
 /// A state update about 60 times a second.
 const FRAME: Duration = Duration::from_micros(16_667);
 /// How often the loop wakes to step what is due and read the clients.
@@ -574,6 +614,91 @@ impl Live<'_> {
         Ok(())
     }
 
+    /// What a client's thread handed the loop.
+    fn hear(&mut self, input: server::Input) {
+        match input {
+            server::Input::Joined(id) => {
+                self.stats.clients += 1;
+                if self.driver.is_none() {
+                    self.driver = Some(id);
+                } else {
+                    self.watchers.push(id);
+                }
+            }
+            server::Input::Left(id) => {
+                self.watchers.retain(|&w| w != id);
+                if self.driver == Some(id) {
+                    // A hand that left lets go.
+                    self.pointer = None;
+                    self.keys = [0.0; 2];
+                    self.driver = (!self.watchers.is_empty()).then(|| self.watchers.remove(0));
+                }
+            }
+            server::Input::Bad(_, why) => self.stats.count_bad(why),
+            server::Input::Text(id, text) => match protocol::parse(&text) {
+                Ok(msg) => self.handle(msg, id),
+                Err(_) => self.stats.count_bad(server::Bad::Malformed),
+            },
+        }
+    }
+
+    /// Steps what the clock says is due at `now` (never skipping one), and
+    /// slows time where the loop cannot keep up; `false` when the session is
+    /// over (its duration reached, or a failure ends a session of set length).
+    fn keep_pace(&mut self, clock: &mut Clock, now: Instant, dt: f64) -> bool {
+        if self.paused {
+            clock.paused_for += now.duration_since(clock.last).as_secs_f64();
+            clock.last = now;
+            return true;
+        }
+        clock.last = now;
+        let ended = |t: f64| self.opts.duration.is_some_and(|d| t + 0.5 * dt >= d);
+        let due = self.due(now);
+        // At most a tenth of a second's worth per wake-up, so that the clients
+        // are heard; the rest waits for the next.
+        let most = ((0.1 / dt).ceil() as u64).max(1);
+        let mut n = 0;
+        while self.time() + 0.5 * dt < due && n < most && !self.paused && !ended(self.time()) {
+            if !self.step() && self.opts.duration.is_some() {
+                // A session of a set length cannot go on past a failure.
+                return false;
+            }
+            n += 1;
+        }
+        clock.busy += now.elapsed().as_secs_f64();
+        let behind = ((self.due(Instant::now()) - self.time()) / self.running_rate).max(0.0);
+        clock.frame_lag = clock.frame_lag.max(behind);
+        self.pacing.max_lag = self.pacing.max_lag.max(behind);
+        let window = now.duration_since(clock.window_start).as_secs_f64();
+        if window >= 1.0 {
+            // Stepping took nearly all the wall time and the loop is still
+            // behind: it cannot keep up, so time slows (no step is skipped)
+            // and says so. A stall alone (the machine busy elsewhere) is
+            // caught up by stepping faster, not by slowing.
+            if clock.busy > 0.9 * window && behind > FRAME.as_secs_f64() {
+                let slower = (self.running_rate * 0.8).max(0.01);
+                let msg = format!(
+                    "the simulation could not keep up at x{:.2}: time slowed to x{slower:.2}",
+                    self.running_rate
+                );
+                eprintln!("cobot live: {msg}");
+                self.slowed = Some(msg);
+                self.running_rate = slower;
+                self.pacing.slowed += 1;
+                self.anchor();
+            }
+            clock.window_start = now;
+            clock.busy = 0.0;
+        }
+        if behind > MAX_BEHIND {
+            // Far behind after a stall: the clock starts again from here
+            // (the lag is reported; every step is still taken).
+            self.pacing.stalls += 1;
+            self.anchor();
+        }
+        !ended(self.time())
+    }
+
     /// One control period under the hand's force, logged.
     fn step(&mut self) -> bool {
         let f = self.hand.force(
@@ -697,115 +822,25 @@ pub fn run(
     live.session.pose(&mut live.pose);
     announce(&server.url());
     live.anchor();
-    let mut next_frame = Instant::now();
-    let mut frame_lag: f64 = 0.0;
-    let (started, mut last, mut paused_for) = (Instant::now(), Instant::now(), 0.0);
-    let (mut window_start, mut busy) = (Instant::now(), 0.0);
-    let mut stop_now = false;
-    while !stop.load(Ordering::Relaxed) && !stop_now {
+    let mut clock = Clock::new();
+    while !stop.load(Ordering::Relaxed) {
         // What the clients sent: never waited for.
         while let Ok(input) = server.inputs.try_recv() {
-            match input {
-                server::Input::Joined(id) => {
-                    live.stats.clients += 1;
-                    if live.driver.is_none() {
-                        live.driver = Some(id);
-                    } else {
-                        live.watchers.push(id);
-                    }
-                }
-                server::Input::Left(id) => {
-                    live.watchers.retain(|&w| w != id);
-                    if live.driver == Some(id) {
-                        // A hand that left lets go.
-                        live.pointer = None;
-                        live.keys = [0.0; 2];
-                        live.driver = (!live.watchers.is_empty()).then(|| live.watchers.remove(0));
-                    }
-                }
-                server::Input::Bad(_, why) => live.stats.count_bad(why),
-                server::Input::Text(id, text) => match protocol::parse(&text) {
-                    Ok(msg) => live.handle(msg, id),
-                    Err(_) => live.stats.count_bad(server::Bad::Malformed),
-                },
-            }
+            live.hear(input);
         }
         let now = Instant::now();
-        if live.paused {
-            paused_for += now.duration_since(last).as_secs_f64();
+        if !live.keep_pace(&mut clock, now, dt) {
+            break;
         }
-        last = now;
-        if !live.paused {
-            let due = live.due(now);
-            // Steps never skipped: at most a tenth of a second's worth per tick,
-            // so that the clients are heard; the rest waits for the next.
-            let most = ((0.1 / dt).ceil() as u64).max(1);
-            let mut n = 0;
-            while live.time() + 0.5 * dt < due && n < most && !live.paused {
-                if let Some(d) = opts.duration {
-                    if live.time() + 0.5 * dt >= d {
-                        break;
-                    }
-                }
-                if !live.step() && opts.duration.is_some() {
-                    // A session of a set length cannot go on past a failure.
-                    stop_now = true;
-                    break;
-                }
-                n += 1;
-            }
-            busy += now.elapsed().as_secs_f64();
-            let behind = ((live.due(Instant::now()) - live.time()) / live.running_rate).max(0.0);
-            frame_lag = frame_lag.max(behind);
-            live.pacing.max_lag = live.pacing.max_lag.max(behind);
-            let window = now.duration_since(window_start).as_secs_f64();
-            if window >= 1.0 {
-                // Stepping took nearly all the wall time and the loop is still
-                // behind: it cannot keep up, so time slows (no step is skipped)
-                // and says so. A stall alone (the machine busy elsewhere) is
-                // caught up by stepping faster, not by slowing.
-                if busy > 0.9 * window && behind > FRAME.as_secs_f64() {
-                    let slower = (live.running_rate * 0.8).max(0.01);
-                    let msg = format!(
-                        "the simulation could not keep up at x{:.2}: time slowed to x{slower:.2}",
-                        live.running_rate
-                    );
-                    eprintln!("cobot live: {msg}");
-                    live.slowed = Some(msg);
-                    live.running_rate = slower;
-                    live.pacing.slowed += 1;
-                    live.anchor();
-                }
-                window_start = now;
-                busy = 0.0;
-            }
-            if behind > MAX_BEHIND {
-                // Far behind after a stall: the clock starts again from here
-                // (the lag is reported; every step is still taken).
-                live.pacing.stalls += 1;
-                live.anchor();
-            }
-            if let Some(d) = opts.duration {
-                if live.time() + 0.5 * dt >= d {
-                    break;
-                }
-            }
-        }
-        if now >= next_frame {
-            live.pacing.frames += 1;
-            if frame_lag > FRAME.as_secs_f64() {
-                live.pacing.late_frames += 1;
-            }
-            server.hub.publish(live.state(frame_lag));
-            frame_lag = 0.0;
-            next_frame += FRAME;
-            if next_frame < now {
-                next_frame = now + FRAME;
-            }
+        if now >= clock.next_frame {
+            clock.frame(&mut live.pacing, now);
+            server.hub.publish(live.state(clock.frame_lag));
+            clock.frame_lag = 0.0;
             let _ = live.segment.log.flush();
         }
         std::thread::sleep(TICK);
     }
+    let (started, paused_for) = (clock.started, clock.paused_for);
     live.pacing.wall = started.elapsed().as_secs_f64() - paused_for;
     live.pacing.simulated = live.done.iter().map(|s| s.duration).sum::<f64>() + live.time();
     server.hub.stop.store(true, Ordering::Relaxed);

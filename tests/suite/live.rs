@@ -425,3 +425,39 @@ fn a_world_the_physics_plant_cannot_run_is_refused() {
         "{err}"
     );
 }
+
+/// A control period too short for this machine to step in real time (10 us):
+/// the loop slows time and says so, and takes every step.
+#[test]
+fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
+    let dir = tmp("live-slow");
+    let live = Live::start(
+        &dir,
+        &[
+            "study_walls",
+            "--set",
+            "sim.dt=0.00001",
+            "--duration",
+            "1.2",
+            "--csv",
+            "live.csv",
+            "--json",
+        ],
+        Duration::from_secs(120),
+    );
+    let (out, code) = live.wait();
+    assert_eq!(code, Some(0), "{out}");
+    let r = report(&out);
+    let p = &r["pacing"];
+    println!("slow: {p}");
+    assert!(p["slowed"].as_u64().unwrap() >= 1, "{p}");
+    assert!(out.contains("could not keep up"), "{out}");
+    // No step skipped: a row for each of the 120 000 periods, and the first.
+    let rows = std::fs::read_to_string(dir.join("live.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert_eq!(rows, 120_001);
+    replays_the_same_rows(&dir, &r["segments"][0], "live.csv");
+}

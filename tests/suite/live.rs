@@ -238,6 +238,34 @@ fn switches_and_resets_are_segments_that_replay() {
             .unwrap_or(0);
         assert!(size > 10_000, "{rrd}: {size} bytes");
     }
+    // A second session with the same names writes over none of these: its
+    // segment, and its CSV and recording, are number 2.
+    let before = std::fs::read(dir.join("live.csv")).unwrap();
+    let again = Live::start(
+        &dir,
+        &[
+            "study_walls",
+            "--csv",
+            "live.csv",
+            "--save",
+            "live.rrd",
+            "--out",
+            "pilot",
+            "--duration",
+            "0.5",
+            "--json",
+        ],
+        Duration::from_secs(60),
+    );
+    let (out, code) = again.wait();
+    assert_eq!(code, Some(0), "{out}");
+    let second = report(&out);
+    assert_eq!(second["segments"][0]["world"], "pilot-2.toml", "{second}");
+    assert_eq!(std::fs::read(dir.join("live.csv")).unwrap(), before);
+    for f in ["live-2.csv", "live-2.rrd", "pilot-2.force.csv"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    replays_the_same_rows(&dir, &second["segments"][0], "live-2.csv");
 }
 
 /// An HTTP request by hand: the status line of the answer.

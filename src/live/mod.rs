@@ -157,6 +157,9 @@ struct Clock {
     frame_lag: f64,
     window_start: Instant,
     busy: f64,
+    /// The furthest behind the loop was over the window (before any restart
+    /// of the clock).
+    worst: f64,
 }
 
 impl Clock {
@@ -170,6 +173,7 @@ impl Clock {
             frame_lag: 0.0,
             window_start: now,
             busy: 0.0,
+            worst: 0.0,
         }
     }
 
@@ -668,14 +672,15 @@ impl Live<'_> {
         clock.busy += now.elapsed().as_secs_f64();
         let behind = ((self.due(Instant::now()) - self.time()) / self.running_rate).max(0.0);
         clock.frame_lag = clock.frame_lag.max(behind);
+        clock.worst = clock.worst.max(behind);
         self.pacing.max_lag = self.pacing.max_lag.max(behind);
         let window = now.duration_since(clock.window_start).as_secs_f64();
         if window >= 1.0 {
-            // Stepping took nearly all the wall time and the loop is still
-            // behind: it cannot keep up, so time slows (no step is skipped)
-            // and says so. A stall alone (the machine busy elsewhere) is
-            // caught up by stepping faster, not by slowing.
-            if clock.busy > 0.9 * window && behind > FRAME.as_secs_f64() {
+            // Stepping took nearly all the wall time and the loop fell behind
+            // over it: it cannot keep up, so time slows (no step is skipped)
+            // and says so. A stall alone (the machine busy elsewhere, the
+            // stepping quick) is caught up by stepping faster, not by slowing.
+            if clock.busy > 0.9 * window && clock.worst > FRAME.as_secs_f64() {
                 let slower = (self.running_rate * 0.8).max(0.01);
                 let msg = format!(
                     "the simulation could not keep up at x{:.2}: time slowed to x{slower:.2}",
@@ -689,6 +694,7 @@ impl Live<'_> {
             }
             clock.window_start = now;
             clock.busy = 0.0;
+            clock.worst = 0.0;
         }
         if behind > MAX_BEHIND {
             // Far behind after a stall: the clock starts again from here

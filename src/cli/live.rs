@@ -86,14 +86,8 @@ pub fn live(args: &LiveArgs) -> ExitCode {
         }
     }
     // The force log and the replay world are outputs too: no other may be one.
-    let log = Some(prefix.with_file_name(format!(
-        "{}.force.csv",
-        prefix.file_name().unwrap_or_default().to_string_lossy()
-    )));
-    let replay = Some(prefix.with_file_name(format!(
-        "{}.toml",
-        prefix.file_name().unwrap_or_default().to_string_lossy()
-    )));
+    let log = Some(cobot::live::segment_path(&prefix, 0, ".force.csv"));
+    let replay = Some(cobot::live::segment_path(&prefix, 0, ".toml"));
     if let Err(e) = super::check_outputs(
         &args.world,
         &[
@@ -105,18 +99,6 @@ pub fn live(args: &LiveArgs) -> ExitCode {
     ) {
         eprintln!("{e}");
         return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    // Refused first, where the physics plant cannot run it; warned, where the
-    // world asks for the other plant.
-    if let Err(e) = cobot::live::session_world(&world, args.duration) {
-        eprintln!("{e}");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    if world.spec.sim.plant == Some(cobot::world::schema::PlantKind::Kinematic) {
-        eprintln!(
-            "warning: {}: sim.plant = \"kinematic\" is set, but a live session runs the physics plant (a person's force moves it)",
-            world.file
-        );
     }
     if !args.bind.is_loopback() {
         eprintln!(
@@ -148,8 +130,18 @@ pub fn live(args: &LiveArgs) -> ExitCode {
         let stop = stop.clone();
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
-    // On stderr, as a notebook server's address: stdout is the report's.
+    // On stderr, as a notebook server's address: stdout is the report's. The
+    // session announces itself once it has the world on the physics plant (a
+    // world it cannot run there is refused before): then a world that asked
+    // for the other plant is warned about.
+    let kinematic = world.spec.sim.plant == Some(cobot::world::schema::PlantKind::Kinematic);
     let mut announce = |url: &str| {
+        if kinematic {
+            eprintln!(
+                "warning: {}: sim.plant = \"kinematic\" is set, but a live session runs the physics plant (a person's force moves it)",
+                world.file
+            );
+        }
         eprintln!("cobot live: {} on the physics plant", world.file);
         eprintln!("open {url}");
         eprintln!("(Ctrl-C ends the session and keeps what it recorded)");

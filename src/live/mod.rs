@@ -396,8 +396,9 @@ pub fn check_options(world: &World, opts: &LiveOptions) -> Result<Hand, LiveErro
     Ok(hand)
 }
 
-/// `prefix` with `-n` after it for segment `n` (none for 0), and `ext`.
-fn segment_path(prefix: &Path, n: u64, ext: &str) -> PathBuf {
+/// `prefix` with `-n` after it for segment `n` (none for 0), and `ext`
+/// (`.force.csv` for the force log, `.toml` for the replay world).
+pub fn segment_path(prefix: &Path, n: u64, ext: &str) -> PathBuf {
     let name = prefix
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
@@ -798,7 +799,6 @@ pub fn run(
         world_name(world),
         &hand,
         switchable,
-        dt,
     ));
     let mut live = Live {
         session,

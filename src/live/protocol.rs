@@ -121,18 +121,12 @@ struct Scene<'a> {
 }
 
 /// The scene message's body: the fixed drawing, the hand's settings.
-pub fn scene(
-    layout: &Layout,
-    world: &str,
-    hand: &super::Hand,
-    switchable: bool,
-    dt: f64,
-) -> String {
+pub fn scene(layout: &Layout, world: &str, hand: &super::Hand, switchable: bool) -> String {
     serde_json::to_string(&Scene {
         world,
         cobot: layout.cobot,
         coordinates: &layout.coordinates,
-        dt,
+        dt: layout.dt,
         scene: &layout.scene,
         hand: *hand,
         switchable,

@@ -98,7 +98,7 @@ def test_a_failed_run_raises_with_what_it_got_to():
     with pytest.raises(cobot.RunError) as e:
         w.run()
     assert e.value.kind == "diverged"
-    assert 4.0 < e.value.run["t"][-1] < 4.2
+    assert 4.5 < e.value.run["t"][-1] < 4.6
     assert e.value.summary["simulated_time"] > 4.0
 
 
@@ -138,7 +138,7 @@ def test_a_stepped_run_that_fails_keeps_its_csv(tmp_path):
     assert kept == [str(csv) + ".partial"] and not csv.exists()
     header, table = read_csv(kept[0])
     t = table[:, header.index("t")]
-    assert 4.0 < t[-1] < 4.2
+    assert 4.5 < t[-1] < 4.6
 
 
 def test_each_reset_writes_files_of_its_own(cli, tmp_path):

@@ -56,6 +56,45 @@ fn every_bundled_physics_world_balances_its_energy() {
     );
 }
 
+/// Nothing sets the energy: the step's residual and its passivity margin are its
+/// own accuracy, and they shrink as second order (or faster) when the step
+/// halves, on the worlds whose inertia changes with the configuration (the jib
+/// circling, the four-joint arm on its helix). Measured (docs/performance.md,
+/// "Energy and passivity"): jib_circle's residual 8.0e-6, 7.9e-7, 4.9e-8 and its
+/// margin -1.8e-3, -4.1e-5, -1.1e-7 J at 2, 1 and 0.5 ms; arm4_paper's residual
+/// 1.37e-5, 3.42e-6, 8.57e-7.
+#[test]
+fn the_energy_error_shrinks_as_second_order_in_the_step() {
+    for name in ["jib_circle", "arm4_paper"] {
+        let at = |dt: &str| {
+            let s = common::scenario(name, &[("sim.plant", "physics"), ("sim.dt", dt)]);
+            let (result, summary) = s.run_with_metrics(None);
+            result.unwrap_or_else(|e| panic!("{name} at {dt}: {e}"));
+            (
+                summary.energy_residual.unwrap(),
+                summary.min_passivity_margin,
+            )
+        };
+        let runs = [at("0.002"), at("0.001"), at("0.0005")];
+        eprintln!("{name}: (residual, margin) at 2, 1, 0.5 ms: {runs:?}");
+        for pair in runs.windows(2) {
+            let (coarse, fine) = (pair[0], pair[1]);
+            assert!(
+                fine.0.abs() * 3.5 <= coarse.0.abs(),
+                "{name}: residual {:.3e} then {:.3e}",
+                coarse.0,
+                fine.0
+            );
+            assert!(
+                fine.1 >= 0.0 || fine.1.abs() * 3.5 <= coarse.1.abs(),
+                "{name}: margin {:.3e} then {:.3e}",
+                coarse.1,
+                fine.1
+            );
+        }
+    }
+}
+
 /// The serial arms on the physics plant (`sim.plant = "physics"`, a person
 /// holding the bundled worlds' speed): the ledger balances as on the other
 /// cobots, with the SCARA arm's links riding its vertical slide.

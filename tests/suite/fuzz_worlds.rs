@@ -509,11 +509,12 @@ fn random_people_are_refused_by_key_or_run_passively() {
                         &sink.rows
                     }
                 };
-                // Passive: the margin stays at or above zero, but for what a stop
-                // costs the bookkeeping. Where the motion stops and turns back within
-                // a step (a reversal), the step's work at its mean velocity can miss
-                // by up to the kinetic energy one step of the pull gives the chassis,
-                // (F dt)^2 / (2 m); seen: 5.2e-6 J against that bound's 4.5e-3 J.
+                // Passive within the step's accuracy (docs/physics.md,
+                // "Invariants": 1e-6 of the largest kinetic energy so far, nothing
+                // rescales the energy), plus what a stop costs the bookkeeping: where
+                // the motion stops and turns back within a step (a reversal), the
+                // step's work at its mean velocity can miss by up to the kinetic
+                // energy one step of the pull gives the chassis, (F dt)^2 / (2 m).
                 let events = match &run {
                     Ok(sink) => &sink.events,
                     Err((_, sink)) => &sink.events,
@@ -526,8 +527,11 @@ fn random_people_are_refused_by_key_or_run_passively() {
                     .iter()
                     .map(|r| r.hand.force[0].hypot(r.hand.force[1]))
                     .fold(0.0, f64::max);
-                let bound = 1e-9 + stops as f64 * (pull * 1e-3).powi(2) / (2.0 * 20.0);
+                let reversals = stops as f64 * (pull * 1e-3).powi(2) / (2.0 * 20.0);
+                let mut largest = 0.0f64;
                 for r in rows {
+                    largest = largest.max(r.plant.kinetic_energy);
+                    let bound = 1e-9 + 1e-6 * largest + reversals;
                     let f = r.hand.force[0].hypot(r.hand.force[1]);
                     prop_assert!(r.config.iter().all(|v| v.is_finite()) && f.is_finite());
                     prop_assert!(f <= max_force * (1.0 + 1e-12), "{f} N over {max_force}");

@@ -19,9 +19,11 @@
 //! The step is the leapfrog of docs/theory.md section 13 in `R`: each step's velocity is its
 //! midpoint's, the CVTs' rows are taken at the midpoint pose and steering
 //! (McLachlan and Perlmutter, "Integrators for nonholonomic mechanical systems",
-//! 2006), the velocity terms at the node velocity (`(3 v_{k-1/2} - v_{k-3/2}) / 2`),
-//! the energies at the steps' midpoints, and the first step from rest kicks for
-//! half a step. The links are kinematic bodies in rapier, placed at the new
+//! 2006) and their impulses act along the node's rows (the mean of two steps'),
+//! the velocity terms at the node velocity (`(3 v_{k-1/2} - v_{k-3/2}) / 2`),
+//! the kinetic energy at the steps' midpoints, and the first step from rest kicks
+//! for half a step. Nothing rescales the velocity: the energy ledger is the
+//! step's own. The links are kinematic bodies in rapier, placed at the new
 //! coordinates each substep, so that rapier solves a payload against the cobot's
 //! true motion; obstacles' contacts enter the solve as one-sided rows, mapped from
 //! the touching link's twist through its `B_i`.
@@ -172,6 +174,7 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     node_velocity: SVector<f64, N>,
     /// Whether a step was taken (the first starts from the built state, at rest).
     stepped: bool,
+    last_rows: Option<SMatrix<f64, C, N>>,
     scene: Scene,
     payload: Option<(Payload, usize)>,
     stops: [Stop<N>; MAX_STOPS],
@@ -264,6 +267,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             step_velocity: SVector::zeros(),
             node_velocity: SVector::zeros(),
             stepped: false,
+            last_rows: None,
             scene,
             payload,
             stops: [Stop::NONE; MAX_STOPS],
@@ -473,6 +477,16 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             } else {
                 self.arch.constraint_rows(&r, &phi_start)
             };
+            // The impulses act along the node's rows, the mean of the last step's
+            // and this one's: a velocity turned from one step's allowed direction
+            // to the next by an impulse normal to their bisector keeps its energy,
+            // so workless rows stay workless to second order (docs/theory.md
+            // section 13). The first step from rest has only its own.
+            let impulse_rows = match (&self.last_rows, midpoint) {
+                (Some(last), true) => (last + rows) * 0.5,
+                _ => rows,
+            };
+            self.last_rows = midpoint.then_some(rows);
             let n_stops = if self.scene.is_empty() {
                 0
             } else {
@@ -494,12 +508,12 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                     .arch
                     .limits(&self.spec, &r, h, &mut self.stops[n_stops..]);
             self.n_stops = n_stops;
-            // The energies before and after at their steps' midpoints: the coming
-            // step's velocity extrapolated, `2 v_k - v_{k-1/2}` (the last step's
-            // there would leave an O(h^2) mismatch a step, first order over a run).
-            // The cobot's own part of `after` is apart: a payload's energy is its
-            // body's, as rapier moves it.
-            let (before, after, own_after) = if midpoint {
+            // The mass matrix the step's velocity is measured with, at its midpoint:
+            // the coming step's velocity extrapolated, `2 v_k - v_{k-1/2}` (the last
+            // step's there would leave an O(h^2) mismatch a step, first order over a
+            // run). The cobot's own part is apart: a payload's energy is its body's,
+            // as rapier moves it.
+            let (after, own_after) = if midpoint {
                 let e = |x: &SVector<f64, N>| {
                     let own = self.mass_matrix(x);
                     let mut m = own;
@@ -509,17 +523,16 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                     }
                     (m, own)
                 };
-                let (after, own_after) = e(&(r + (node * 2.0 - v_before) * (0.5 * h)));
-                (e(&(r - v_before * (0.5 * h))).0, after, own_after)
+                e(&(r + (node * 2.0 - v_before) * (0.5 * h)))
             } else {
-                (total, total, mass)
+                (total, mass)
             };
             let mut v = v_before;
             self.scene.prepare(h, A::settings(&self.spec).gravity);
             let inputs = StepInputs {
                 rows: &rows,
+                impulse_rows: &impulse_rows,
                 mass: &total,
-                energy: (&before, &after),
                 force: &(applied + bias),
                 applied: &applied,
                 human: wrench,

@@ -23,6 +23,8 @@ pub struct Projection<const C: usize> {
     pub slip: SVector<f64, C>,
     /// Rows whose impulse reached the friction bound.
     pub skid: [bool; C],
+    /// Whether the impulses act along the rows themselves (a skid's solve).
+    pub symmetric: bool,
     /// The stops' friction impulses along their tangents, N s.
     pub friction: [f64; MAX_STOPS],
     /// The energy ledger of a [`constrained_step`]: the applied forces' work over
@@ -33,15 +35,27 @@ pub struct Projection<const C: usize> {
     pub human_work: f64,
 }
 
-/// The CVT rows of one step as the solve sees them: the rows `A`, the inverse
-/// mass matrix they are weighed with, the step `h`, and each row's friction and
-/// creep.
+/// The CVT rows of one step as the solve sees them: the rows `a` the velocity
+/// must satisfy, the rows `b` their impulses act along (`b = a` is the
+/// minimum-kinetic-energy projection; docs/theory.md section 13 says why the
+/// step takes them apart), the inverse mass matrix, the step `h`, and each
+/// row's friction and creep.
 #[derive(Clone, Copy)]
 pub struct CvtRows<'a, const N: usize, const C: usize> {
     pub a: &'a SMatrix<f64, C, N>,
+    pub b: &'a SMatrix<f64, C, N>,
     pub minv: &'a SMatrix<f64, N, N>,
     pub h: f64,
     pub contacts: &'a [Contact; C],
+}
+
+impl<'a, const N: usize, const C: usize> CvtRows<'a, N, C> {
+    /// The same rows with the impulses along `a` itself: `W = A M^-1 A^T` is
+    /// then symmetric, and a bounded solve from zero impulse only takes energy
+    /// out (docs/theory.md section 15).
+    fn symmetric(&self) -> Self {
+        CvtRows { b: self.a, ..*self }
+    }
 }
 
 /// The impulses a Gauss-Seidel solve updates in place: one per CVT row, and per
@@ -52,38 +66,48 @@ struct Impulses<'a, const C: usize> {
     friction: &'a mut [f64],
 }
 
-/// Projects `v` (the velocity the free body would have at the end of the step)
-/// onto the constraints `A v = -creep * f`, with `|f_i| <= mu_i N_i`: first the
-/// exact minimum-kinetic-energy projection (a pseudo-inverse, since consistent
-/// redundant CVTs give a rank-deficient A); when that needs more than friction
-/// allows, projected Gauss-Seidel with the bounds (the wheels skid).
+/// Imposes the constraints `A v = -creep * f` on `v` (the velocity the free body
+/// would have at the end of the step) with impulses `f` along the rows `B`,
+/// `|f_i| <= mu_i N_i h`: first the exact solve (a pseudo-inverse where
+/// consistent redundant CVTs make it rank-deficient); when that needs more than
+/// friction allows, projected Gauss-Seidel from zero impulse with the bounds and
+/// the impulses along `A` itself, so that the skid only takes energy out.
 pub fn project<const N: usize, const C: usize>(
     cvts: &CvtRows<'_, N, C>,
     v: &mut SVector<f64, N>,
 ) -> Projection<C> {
     let CvtRows {
         a,
+        b,
         minv,
         h,
         contacts,
     } = *cvts;
-    let mut k = a * minv * a.transpose();
+    let mut k = a * minv * b.transpose();
     for i in 0..C {
         k[(i, i)] += contacts[i].creep / h;
     }
     // With creep the matrix is positive definite (Cholesky, some 14 ns for three
     // rows); rigid redundant rows make it singular: the pseudo-inverse then.
     let rhs = -(a * *v);
+    // `K` is symmetric when `b = a`; otherwise the least-squares solution
+    // through `K^T K`, symmetric again.
+    let (k, rhs) = if a == b {
+        (k, rhs)
+    } else {
+        (k.transpose() * k, k.transpose() * rhs)
+    };
     let mut lambda = match k.cholesky() {
         Some(ch) => ch.solve(&rhs),
         None => sym_pinv(&k) * rhs,
     };
     let mut skid = [false; C];
+    let mut symmetric = a == b;
     if (0..C).any(|i| lambda[i].abs() > friction_bound(&contacts[i], h)) {
-        // Projected Gauss-Seidel from zero impulse, rows bounded by friction.
         lambda = SVector::zeros();
+        symmetric = true;
         skid = gauss_seidel(
-            cvts,
+            &cvts.symmetric(),
             &[],
             v,
             Impulses {
@@ -94,13 +118,14 @@ pub fn project<const N: usize, const C: usize>(
             &mut [],
         );
     } else {
-        *v += minv * a.transpose() * lambda;
+        *v += minv * b.transpose() * lambda;
     }
     let slip = a * *v;
     Projection {
         impulse: lambda,
         slip,
         skid,
+        symmetric,
         friction: [0.0; MAX_STOPS],
         work: 0.0,
         dissipated: 0.0,
@@ -248,8 +273,9 @@ pub fn project_with_stops<const N: usize, const C: usize>(
         return p;
     }
     let mut lambda = p.impulse;
+    let sym = cvts.symmetric();
     p.skid = gauss_seidel(
-        cvts,
+        if p.symmetric { &sym } else { cvts },
         &stops[..n],
         v,
         Impulses {
@@ -281,6 +307,7 @@ fn gauss_seidel<const N: usize, const C: usize>(
 ) -> [bool; C] {
     let CvtRows {
         a,
+        b,
         minv,
         h,
         contacts,
@@ -292,7 +319,7 @@ fn gauss_seidel<const N: usize, const C: usize>(
     } = impulses;
     let bound: [f64; C] = std::array::from_fn(|i| friction_bound(&contacts[i], h));
     let diag: [f64; C] = std::array::from_fn(|i| {
-        (a.row(i) * minv * a.row(i).transpose())[0] + contacts[i].creep / h
+        (a.row(i) * minv * b.row(i).transpose())[0] + contacts[i].creep / h
     });
     let (mut stop_diag, mut tangent_diag) = ([0.0; MAX_STOPS], [0.0; MAX_STOPS]);
     for (j, s) in stops.iter().enumerate() {
@@ -315,7 +342,7 @@ fn gauss_seidel<const N: usize, const C: usize>(
             let new = (lambda[i] - lat / diag[i]).clamp(-bound[i], bound[i]);
             let d = new - lambda[i];
             if d != 0.0 {
-                *vel += minv * row.transpose() * d;
+                *vel += minv * b.row(i).transpose() * d;
                 lambda[i] = new;
                 change = change.max(d.abs());
             }
@@ -361,15 +388,15 @@ fn gauss_seidel<const N: usize, const C: usize>(
 /// less than 1e-14 of the largest).
 const GAUSS_SEIDEL_ITERATIONS: usize = 1000;
 
-/// One constrained velocity update's inputs: the CVT rows and the stops, the
-/// mass matrix `mass` at the step's node (the kick and the projection's metric),
-/// the matrices the kinetic energy before and after is measured with, the
-/// generalised force `force` (applied forces plus velocity terms) of which
-/// `applied` is the applied part and `human` the person's share, and the step.
+/// One constrained velocity update's inputs: the CVT rows the velocity must
+/// satisfy and the rows their impulses act along ([`CvtRows`]), the stops, the
+/// mass matrix `mass` at the step's node, the generalised force `force` (applied
+/// forces plus velocity terms) of which `applied` is the applied part and
+/// `human` the person's share, and the step.
 pub struct StepInputs<'a, const N: usize, const C: usize> {
     pub rows: &'a SMatrix<f64, C, N>,
+    pub impulse_rows: &'a SMatrix<f64, C, N>,
     pub mass: &'a SMatrix<f64, N, N>,
-    pub energy: (&'a SMatrix<f64, N, N>, &'a SMatrix<f64, N, N>),
     pub force: &'a SVector<f64, N>,
     pub applied: &'a SVector<f64, N>,
     pub human: &'a SVector<f64, N>,
@@ -381,19 +408,14 @@ pub struct StepInputs<'a, const N: usize, const C: usize> {
     pub stops: &'a [Stop<N>],
 }
 
-/// One constrained velocity update of a plant with generalised velocity `v`, mass
-/// matrix `mass` and generalised force `force` over a step `h` ([`StepInputs`]): the free update, the
-/// constraint projection, and, while every row grips, the energy balance of
-/// workless constraints restored (docs/theory.md section 10): projecting the end-of-step
-/// velocity removes the energy of its turned part, an O(h) loss per unit time; the
-/// kinetic energy is set to the human's work along the allowed motion, less what
-/// creep dissipates. `m` is the mass matrix at the step's node (the kick and the
-/// projection's metric); `energy` holds the ones the velocities before and after
-/// are measured with, at the midpoints of the steps they belong to (they differ
-/// from `m` when the inertia depends on the configuration, as the jib's does).
-/// `kick` is how long the forces act in this step: `h`, or `h / 2` for a first step
-/// that starts from a state's own velocity (a node) rather than a step's. A
-/// singular `m` is an error (a body without mass or inertia), never a silent zero.
+/// One constrained velocity update of a plant with generalised velocity `v`
+/// ([`StepInputs`]): the free update `v += M^-1 force kick`, then the CVTs and
+/// stops in one solve, and the step's energy ledger: the applied forces' work and
+/// what the impulses took, both at the step's mean velocity. The kinetic energy
+/// is never adjusted to the ledger; the plant measures it from its mass matrix,
+/// so the residual is the step's own accuracy (docs/theory.md section 13). A
+/// singular mass matrix is an error (a body without mass or inertia), never a
+/// silent zero.
 pub fn constrained_step<const N: usize, const C: usize>(
     inputs: &StepInputs<'_, N, C>,
     v: &mut SVector<f64, N>,
@@ -402,8 +424,8 @@ pub fn constrained_step<const N: usize, const C: usize>(
 ) -> Result<Projection<C>, String> {
     let StepInputs {
         rows: a,
+        impulse_rows: b,
         mass: m,
-        energy,
         force: q,
         applied,
         human,
@@ -415,10 +437,11 @@ pub fn constrained_step<const N: usize, const C: usize>(
     let minv = m
         .try_inverse()
         .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
-    let (v_before, ke_before) = (*v, 0.5 * v.dot(&(energy.0 * *v)));
+    let v_before = *v;
     *v += minv * q * kick;
     let cvts = CvtRows {
         a,
+        b,
         minv: &minv,
         h,
         contacts,
@@ -427,36 +450,15 @@ pub fn constrained_step<const N: usize, const C: usize>(
     let mean = 0.5 * (v_before + *v);
     p.work = kick * applied.dot(&mean);
     p.human_work = kick * human.dot(&mean);
-    // A contact with an obstacle dissipates: only workless constraints keep the balance.
-    if !p.skid.iter().any(|s| *s) && stop_impulse.iter().all(|l| *l == 0.0) {
-        let creep_loss: f64 = (0..C).map(|i| (p.impulse[i] * p.slip[i]).abs()).sum();
-        let target = ke_before + p.work - creep_loss;
-        let ke_after = 0.5 * v.dot(&(energy.1 * *v));
-        if ke_after > 1e-12 && target > 0.0 {
-            *v *= (target / ke_after).sqrt();
-            p.dissipated = creep_loss;
-            return Ok(p);
-        }
-    }
-    // Otherwise what the constraints took is the work of their impulses at the step's
-    // mean velocity (exact for a constant mass matrix: the kinetic energy changes by
-    // each impulse times the mean of the velocities before and after).
-    let mut impulse = a.transpose() * p.impulse;
+    // What the constraints took is the work of their impulses at the step's mean
+    // velocity (for a constant mass matrix the kinetic energy changes by each
+    // impulse times the mean of the velocities before and after). Nothing sets
+    // the energy: the ledger's residual is the step's own accuracy.
+    let mut impulse = if p.symmetric { a } else { b }.transpose() * p.impulse;
     for ((s, normal), along) in stops.iter().zip(stop_impulse.iter()).zip(p.friction.iter()) {
         impulse += s.row * *normal + s.tangent * *along;
     }
     p.dissipated = -impulse.dot(&mean);
-    // Friction and contacts only take energy. Measured with the step's metrics
-    // (the node's for the impulse, the midpoints' for the energies), a skid's
-    // first step can come out a little ahead of the work done: the velocity is
-    // held to the work, so the cobot never gives back more than the person put
-    // in (tests/suite/human.rs, random people).
-    let ke_after = 0.5 * v.dot(&(energy.1 * *v));
-    let ceiling = ke_before + p.work;
-    if ke_after > ceiling && ke_after > 1e-12 {
-        *v *= (ceiling.max(0.0) / ke_after).sqrt();
-        p.dissipated = ceiling - 0.5 * v.dot(&(energy.1 * *v));
-    }
     Ok(p)
 }
 
@@ -471,6 +473,136 @@ mod tests {
             normal: 50.0,
             creep: 0.0,
         }; 3]
+    }
+
+    /// Scooter-like rows: three wheels at the corners of a triangle, steered at
+    /// `phi`, as rows of `(v_x, v_y, omega)` at the centre.
+    fn wheel_rows(phi: [f64; 3]) -> SMatrix<f64, 3, 3> {
+        let at = [(0.3, 0.0), (-0.15, 0.26), (-0.15, -0.26)];
+        SMatrix::<f64, 3, 3>::from_fn(|i, j| {
+            let (x, y) = at[i];
+            // The wheel's lateral direction n = (-sin, cos); its point moves at
+            // (v_x - omega y, v_y + omega x).
+            let (s, c) = phi[i].sin_cos();
+            [-s, c, s * y + c * x][j]
+        })
+    }
+
+    /// The step keeps its momentum balance: `M (v+ - v-)` is the applied
+    /// impulse plus the constraints' impulses along the rows they act on, and
+    /// nothing rescales the velocity afterwards (the energy is what that gives).
+    #[test]
+    fn a_step_changes_the_momentum_by_the_impulses_it_reports_and_nothing_else() {
+        let m = Matrix3::from_diagonal(&Vector3::new(20.0, 20.0, 0.6));
+        let mut rng = crate::rng::SplitMix::new(7);
+        for _ in 0..200 {
+            let phi = [0.0; 3].map(|_: f64| 0.6 * rng.normal());
+            let turn = 0.02 * rng.normal();
+            let a = wheel_rows(phi.map(|p| p + turn));
+            let b = (wheel_rows(phi) + a) * 0.5;
+            let q = Vector3::new(30.0 * rng.normal(), 30.0 * rng.normal(), rng.normal());
+            let contacts = [Contact {
+                mu: 0.8,
+                normal: 60.0,
+                creep: 1e-4,
+            }; 3];
+            let v0 = Vector3::new(rng.normal(), rng.normal(), rng.normal());
+            let mut v = v0;
+            let p = constrained_step(
+                &StepInputs {
+                    rows: &a,
+                    impulse_rows: &b,
+                    mass: &m,
+                    force: &q,
+                    applied: &q,
+                    human: &q,
+                    h: 1e-3,
+                    kick: 1e-3,
+                    contacts: &contacts,
+                    stops: &[],
+                },
+                &mut v,
+                &mut [0.0; MAX_STOPS],
+                &mut [],
+            )
+            .unwrap();
+            let along = if p.symmetric { a } else { b };
+            let balance = m * (v - v0) - (q * 1e-3 + along.transpose() * p.impulse);
+            assert!(balance.amax() < 1e-12, "{balance}");
+            // The rows hold to the creep's slip, `A v = -creep f`, or skid.
+            for (i, c) in contacts.iter().enumerate() {
+                let want = -c.creep * p.impulse[i] / 1e-3;
+                assert!(
+                    p.skid[i] || (p.slip[i] - want).abs() < 1e-9,
+                    "{} vs {want}",
+                    p.slip[i]
+                );
+            }
+            // The ledger: the kinetic energy changes by the work less what was taken.
+            let de = 0.5 * v.dot(&(m * v)) - 0.5 * v0.dot(&(m * v0));
+            assert!((de - (p.work - p.dissipated)).abs() < 1e-12 * (1.0 + de.abs()));
+        }
+    }
+
+    /// CVTs coupled through the body (`W = A M^-1 A^T` off-diagonal) at their
+    /// friction limits only take energy out: the bounded solve from zero impulse
+    /// lowers the kinetic energy the free step gave, and its result is the
+    /// friction law (a row below its bound grips; one at its bound slips against
+    /// its impulse).
+    #[test]
+    fn coupled_rows_at_their_friction_limits_only_take_energy_out() {
+        let m = Matrix3::from_diagonal(&Vector3::new(20.0, 20.0, 0.6));
+        let minv = m.try_inverse().unwrap();
+        let mut rng = crate::rng::SplitMix::new(11);
+        let mut skidded = 0;
+        for _ in 0..500 {
+            let phi = [0.0; 3].map(|_: f64| 1.5 * rng.normal());
+            let a = wheel_rows(phi);
+            let b = wheel_rows(phi.map(|p| p + 0.01));
+            let contacts = [0.0; 3].map(|_: f64| Contact {
+                mu: 0.8,
+                normal: 5.0 + 50.0 * rng.unit(),
+                creep: 0.0,
+            });
+            let v_free = Vector3::new(2.0 * rng.normal(), 2.0 * rng.normal(), 3.0 * rng.normal());
+            let mut v = v_free;
+            let p = project(
+                &CvtRows {
+                    a: &a,
+                    b: &b,
+                    minv: &minv,
+                    h: 1e-3,
+                    contacts: &contacts,
+                },
+                &mut v,
+            );
+            if !p.skid.iter().any(|s| *s) {
+                continue;
+            }
+            skidded += 1;
+            assert!(p.symmetric);
+            let ke = |v: &Vector3<f64>| 0.5 * v.dot(&(m * v));
+            assert!(
+                ke(&v) <= ke(&v_free) * (1.0 + 1e-12),
+                "{} > {}",
+                ke(&v),
+                ke(&v_free)
+            );
+            for (i, c) in contacts.iter().enumerate() {
+                let bound = c.mu * c.normal * 1e-3;
+                let slip = (a * v)[i];
+                if p.skid[i] {
+                    assert!(
+                        p.impulse[i] * slip <= 1e-12,
+                        "row {i} skids with its impulse"
+                    );
+                } else {
+                    assert!(p.impulse[i].abs() < bound);
+                    assert!(slip.abs() < 1e-9 * (1.0 + v.amax()), "row {i} slips {slip}");
+                }
+            }
+        }
+        assert!(skidded > 100, "{skidded}");
     }
 
     #[test]
@@ -493,6 +625,7 @@ mod tests {
         let mut v = v0;
         let p = project(
             &CvtRows {
+                b: &a,
                 a: &a,
                 minv: &minv,
                 h: 1e-3,
@@ -517,6 +650,7 @@ mod tests {
         }];
         let p = project(
             &CvtRows {
+                b: &a,
                 a: &a,
                 minv: &minv,
                 h: 1e-3,
@@ -555,6 +689,7 @@ mod tests {
             let mut normal = [0.0; MAX_STOPS];
             let cvts = CvtRows {
                 a: &no_cvt,
+                b: &no_cvt,
                 minv: &minv,
                 h: 1e-3,
                 contacts: &free,
@@ -592,6 +727,7 @@ mod tests {
         let h = 1e-3;
         let p = project(
             &CvtRows {
+                b: &a,
                 a: &a,
                 minv: &minv,
                 h,

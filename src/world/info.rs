@@ -171,13 +171,7 @@ impl Facts {
                     )
                 }
             }),
-            stops: (physics && spec.cobot == CobotKind::Jib).then(|| {
-                format!(
-                    "the cart from r = {} m (the pivot) to r = {} m (the boom's end)",
-                    crate::plant::physics::PIVOT_STOP,
-                    crate::plant::physics::outer_stop(spec.plant.boom_length())
-                )
-            }),
+            stops: physics.then(|| stops(spec)).flatten(),
             faults: spec.faults.len(),
         }
     }
@@ -332,5 +326,39 @@ impl fmt::Display for Facts {
             row(f, "faults", self.faults.to_string())?;
         }
         Ok(())
+    }
+}
+
+/// The end stops and joint limits the physics plant holds the mechanism with.
+fn stops(spec: &super::schema::WorldFile) -> Option<String> {
+    match spec.cobot {
+        CobotKind::Jib => Some(format!(
+            "the cart from r = {} m (the pivot) to r = {} m (the boom's end)",
+            crate::plant::physics::PIVOT_STOP,
+            crate::plant::physics::outer_stop(spec.plant.boom_length())
+        )),
+        CobotKind::Serial => {
+            let limits: Vec<String> = spec
+                .joints
+                .iter()
+                .enumerate()
+                .filter(|(_, j)| j.min.is_some() || j.max.is_some())
+                .map(|(k, j)| {
+                    let unit = match j.kind {
+                        super::schema::JointKindSpec::Prismatic => "m",
+                        _ => "rad",
+                    };
+                    let end =
+                        |v: Option<f64>, none: &str| v.map_or(none.to_string(), |v| v.to_string());
+                    format!(
+                        "joint {k} from {} to {} {unit}",
+                        end(j.min, "-inf"),
+                        end(j.max, "inf")
+                    )
+                })
+                .collect();
+            (!limits.is_empty()).then(|| limits.join("; "))
+        }
+        _ => None,
     }
 }

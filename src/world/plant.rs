@@ -190,6 +190,7 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
         substeps: substeps?,
         gravity,
         obstacles: obstacles(c, spec)?,
+        limits: spec.joints.iter().map(|j| [j.min, j.max]).collect(),
     })
     .filter(|_| ok)
 }

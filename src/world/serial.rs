@@ -188,6 +188,33 @@ pub(super) fn arms<const N: usize, const C: usize>(
         if let Some(w) = j.width {
             bodies &= c.positive(&format!("joints.{k}.width"), w);
         }
+        for (key, limit) in [("min", j.min), ("max", j.max)] {
+            if let Some(v) = limit {
+                bodies &= c.finite(&format!("joints.{k}.{key}"), v);
+            }
+        }
+        if let (Some(lo), Some(hi)) = (j.min, j.max) {
+            if !(lo < hi) {
+                c.err(
+                    &format!("joints.{k}.max"),
+                    format!("must be above joints.{k}.min ({lo}; got {hi})"),
+                );
+                bodies = false;
+            }
+        }
+        let outside = j.min.is_some_and(|lo| j.start < lo) || j.max.is_some_and(|hi| j.start > hi);
+        if outside {
+            c.err(
+                &format!("joints.{k}.start"),
+                format!(
+                    "{} is outside the joint's limits [{}, {}]",
+                    j.start,
+                    j.min.map_or("-inf".into(), |v| v.to_string()),
+                    j.max.map_or("inf".into(), |v| v.to_string())
+                ),
+            );
+            bodies = false;
+        }
     }
     let plant_chain = chain::<N>(c, spec, None);
     let (true, Some(plant_chain)) = (bodies, plant_chain) else {

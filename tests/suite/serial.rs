@@ -217,6 +217,7 @@ fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
         substeps: 4,
         gravity: 9.81,
         obstacles: Vec::new(),
+        limits: vec![[None, None]; 3],
     };
     let mut plant = MechanismPlant::new(arm.clone(), spec, r0, phi, direction).unwrap();
     // Along the end effector's first motion, 0.03 N and 0.01 N m.
@@ -412,4 +413,104 @@ fn an_arm_scenario_run_twice_gives_the_same_bits() {
         compared += first.len();
     }
     assert!(compared > 20_000);
+}
+
+/// The joint angles of an arm's run, row by row.
+fn joint_angles<const N: usize, const C: usize>(
+    s: &cobot::sim::Scenario<SerialArm<N, C>, N, C>,
+    rows: &[cobot::sim::StepRow<N, C>],
+) -> Vec<Vec<f64>> {
+    use cobot::cobot::Architecture;
+    rows.iter()
+        .map(|r| {
+            let mut q = Vec::new();
+            s.plant.arch.joint_angles(&r.config, &mut q);
+            q
+        })
+        .collect()
+}
+
+/// An arm pushed past a joint's limit rests at the limit: the limit is a
+/// one-sided row of the step's solve, the run logs one `stop` event when the
+/// joint comes onto it (when the free arm's joint crossed it, to the control
+/// step) and goes on held by it, with `stop_force` carrying what holds it. The
+/// elbow of arm3_line, limited halfway along its travel: measured 1.8e-10 rad
+/// past the limit at worst, onto it at 3.221 s with 110.8 N, held at the end
+/// with 3.77 N and 4e-7 m/s left.
+#[test]
+fn an_arm_pushed_past_a_joint_limit_rests_at_the_limit() {
+    let arm = |set: &[(&str, &str)]| match common::scenario("arm3_line", set) {
+        cobot::sim::AnyScenario::Serial3(s) => s,
+        _ => unreachable!(),
+    };
+    let free = arm(&[("sim.plant", "physics")]);
+    let rows = common::run(&free).unwrap().rows;
+    let q = joint_angles(&free, &rows);
+    let k = 1;
+    let (first, last) = (q[0][k], q[q.len() - 1][k]);
+    // The elbow folds: its limit from below, halfway.
+    assert!(last < first - 1.0, "{first} to {last}");
+    let limit = 0.5 * (first + last);
+    let crossed = rows[q.iter().position(|q| q[k] < limit).unwrap()].time;
+    let held = arm(&[
+        ("sim.plant", "physics"),
+        ("joints.1.min", &limit.to_string()),
+    ]);
+    let sink = common::run(&held).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let q = joint_angles(&held, &sink.rows);
+    let worst = q.iter().map(|q| limit - q[k]).fold(f64::MIN, f64::max);
+    assert!(worst < 2e-9, "{worst:.3e} rad past the limit");
+    let stops: Vec<(f64, f64)> = sink
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            cobot::sim::Event::Stop { time, force } => Some((*time, *force)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(stops.len(), 1, "{stops:?}");
+    assert!(
+        (stops[0].0 - crossed).abs() <= 1.5e-3,
+        "onto it at {} s, the free arm crossed at {crossed} s",
+        stops[0].0
+    );
+    let end = &sink.rows[sink.rows.len() - 1];
+    assert!(
+        end.speed.abs() < 1e-5 && end.plant.stop_force > 1.0,
+        "{} m/s, {} N",
+        end.speed,
+        end.plant.stop_force
+    );
+    assert!((q[q.len() - 1][k] - limit).abs() < 2e-9);
+    // Until the limit holds it the arm moves as the free arm did (to rounding:
+    // the limit's rows call the joint solve, whose warm start then differs).
+    let before = sink
+        .rows
+        .iter()
+        .position(|r| r.time >= crossed - 0.1)
+        .unwrap();
+    let apart = (sink.rows[before].config - rows[before].config).amax();
+    assert!(apart < 1e-12, "{apart:.3e}");
+}
+
+#[test]
+fn joint_limits_are_checked_by_key() {
+    refused(
+        "arm3_line",
+        &[("joints.1.min", "1.0"), ("joints.1.max", "0.5")],
+        "joints.1.max",
+        "must be above joints.1.min",
+    );
+    refused(
+        "arm3_line",
+        &[("joints.1.max", "2.0")],
+        "joints.1.start",
+        "outside the joint's limits [-inf, 2]",
+    );
+    refused(
+        "arm3_line",
+        &[("joints.0.min", "nan")],
+        "joints.0.min",
+        "finite",
+    );
 }

@@ -125,13 +125,7 @@ impl Mechanism<2, 1> for Jib {
             if gap > 0.05 || n >= out.len() {
                 continue;
             }
-            out[n] = Stop {
-                row: d * (sign / radius),
-                // A gap may close within the step; a stop passed is pushed back at a
-                // fifth a step, as an obstacle's contact is.
-                rhs: if gap >= 0.0 { -gap / h } else { -0.2 * gap / h },
-                ..Stop::NONE
-            };
+            out[n] = Stop::limit(d * (sign / radius), gap, h);
             n += 1;
         }
         n

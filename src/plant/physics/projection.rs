@@ -173,6 +173,17 @@ impl<const N: usize> Stop<N> {
         sides: [None, None],
     };
 
+    /// An end stop or joint limit `gap` away along `row` (negative: passed), for a
+    /// step `h`: the gap may close within the step, and a stop passed is pushed
+    /// back at a fifth of the gap a step, as an obstacle's contact is.
+    pub fn limit(row: SVector<f64, N>, gap: f64, h: f64) -> Self {
+        Stop {
+            row,
+            rhs: if gap >= 0.0 { -gap / h } else { -0.2 * gap / h },
+            ..Stop::NONE
+        }
+    }
+
     /// The contact's normal velocity (the cobot's side less the moving obstacles').
     fn normal_velocity(&self, v: &SVector<f64, N>, movers: &[Mover]) -> f64 {
         self.row.dot(v)

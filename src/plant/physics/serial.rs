@@ -7,7 +7,7 @@
 //! counterbalanced, as such arms are.
 
 use super::mechanism::{LinkMass, Mechanism, Settings};
-use super::Contact;
+use super::{Contact, Stop};
 use crate::actuators::ServoSpec;
 use crate::cobot::serial::MIN_JOINT_CONDITIONING;
 use crate::cobot::{JointSpace, SerialArm};
@@ -35,7 +35,12 @@ pub struct ArmPhysicsSpec {
     pub gravity: f64,
     /// Real obstacles the links can hit.
     pub obstacles: Vec<super::Obstacle>,
+    /// Per joint, its limits `[min, max]` (rad or m; `None` for none).
+    pub limits: Vec<[Option<f64>; 2]>,
 }
+
+/// How near its limit (rad or m) a joint's row joins the solve.
+const LIMIT_REACH: f64 = 0.05;
 
 impl<const N: usize, const C: usize> SerialArm<N, C> {
     /// Link `i`'s twist `(v_x, v_y, v_z, omega)` at its origin per joint rate, 4 x N.
@@ -142,6 +147,37 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         })
     }
 
+    /// A joint within [`LIMIT_REACH`] of a limit is a one-sided row on the task
+    /// velocity, `+-(dq_k/dR) R_dot >= rhs` ([`Stop::limit`]), as the jib's end
+    /// stops are: it carries what would take the joint past the limit.
+    fn limits(
+        &self,
+        spec: &ArmPhysicsSpec,
+        r: &SVector<f64, N>,
+        h: f64,
+        out: &mut [Stop<N>],
+    ) -> usize {
+        if spec.limits.iter().all(|l| l == &[None, None]) {
+            return 0;
+        }
+        let q = self.joints(r);
+        let dq = self.joint_jacobian(r);
+        let mut n = 0;
+        for (k, [min, max]) in spec.limits.iter().enumerate().take(N) {
+            for (gap, sign) in [(min.map(|m| q[k] - m), 1.0), (max.map(|m| m - q[k]), -1.0)] {
+                let Some(gap) = gap.filter(|g| *g <= LIMIT_REACH) else {
+                    continue;
+                };
+                if n >= out.len() {
+                    return n;
+                }
+                out[n] = Stop::limit(dq.row(k).transpose() * sign, gap, h);
+                n += 1;
+            }
+        }
+        n
+    }
+
     fn settings(spec: &ArmPhysicsSpec) -> Settings {
         Settings {
             servo: spec.servo,
@@ -166,5 +202,8 @@ impl<const N: usize, const C: usize> Physical<N, C> for SerialArm<N, C> {
     }
     fn obstacles(spec: &ArmPhysicsSpec) -> &[super::Obstacle] {
         <Self as Mechanism<N, C>>::obstacles(spec)
+    }
+    fn has_stops(spec: &ArmPhysicsSpec) -> bool {
+        spec.limits.iter().any(|l| l != &[None, None])
     }
 }

@@ -202,6 +202,10 @@ pub struct JointSpec {
     /// (default 0.05).
     pub mass: Option<f64>,
     pub width: Option<f64>,
+    /// Physics plant: the joint's limits, rad or m (none by default). Each is a
+    /// one-sided row of the step's solve that holds the joint there.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]

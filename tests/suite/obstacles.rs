@@ -93,9 +93,17 @@ fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push()
     eprintln!(
         "at rest against the box: contact force {mean:.4} N (push 10 N; worst {worst:.2e} N off), deepest {deepest:.2e} m, fastest {speed:.2e} m/s, first contact at {first:.3} s, turned {turned:.4} rad by the impact ({skids} skid events)"
     );
-    assert!(resting
-        .iter()
-        .all(|r| r.plant.contacts == 1.0 && r.plant.clearance == 0.0));
+    // Touching: the contact's rows hold the chassis at the surface (to 3e-11 m
+    // measured), where a single deepest point let it sink to zero clearance.
+    for r in &resting {
+        assert!(
+            r.plant.contacts == 1.0 && r.plant.clearance < 1e-9,
+            "t = {}: {} touching, clearance {}",
+            r.time,
+            r.plant.contacts,
+            r.plant.clearance
+        );
+    }
     assert!(
         (mean - 10.0).abs() <= 0.2,
         "contact force {mean} N against a 10 N push"
@@ -468,4 +476,33 @@ fn the_cart_pushed_into_the_pivot_rests_at_its_end_stop() {
     );
     assert!(nearest > 0.1 - 1e-3 && (last.config.norm() - 0.1).abs() < 1e-3);
     assert!(speed < 1e-3, "still moving at {speed} m/s");
+}
+
+/// A box pushed centred and face on by Scooter's front face moves straight: the
+/// contact is the pair's manifold (both ends of the face, in one solve), not one
+/// deepest point, so the impulses are equal and neither body turns. Over 1 m
+/// of the box's travel its heading changes by less than 1e-6 rad.
+#[test]
+fn a_box_pushed_centred_and_face_on_moves_straight() {
+    let s = scooter(
+        PUSH_INTO_BOX,
+        &[
+            ("obstacles.0.mass", "5.0"),
+            ("obstacles.0.floor_mu", "0.05"),
+            ("sim.duration", "4.0"),
+            // The chassis's front edge flat against the box's face, centred.
+            ("initial.config", "[0.0, 0.0, 0.5235987755982988]"),
+        ],
+    );
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let last = sink.rows.last().unwrap();
+    let (_, pose) = last.plant.moved[0].expect("the box moves");
+    let travel = pose[1] - 0.75;
+    let turned = (last.config[2] - std::f64::consts::FRAC_PI_6).abs();
+    eprintln!("box at {pose:?} (travel {travel:.4} m), chassis turned {turned:.3e} rad");
+    // Measured: 8.8e-24 rad, 8.5e-9 m aside, the chassis 0 rad, over 1.77 m.
+    assert!(travel > 1.0, "the box travelled {travel} m");
+    assert!(pose[2].abs() < 1e-6, "the box turned {} rad", pose[2]);
+    assert!(pose[0].abs() < 1e-6, "the box went {} m aside", pose[0]);
+    assert!(turned < 1e-6, "the chassis turned {turned} rad");
 }

@@ -1,6 +1,7 @@
 //! Real obstacles: fixed rapier bodies that the cobot's bodies collide with.
-//! Rapier's narrow phase finds the contacts (points, normals, depths); the plant
-//! takes them as one-sided rows of its own constraint solve, beside the CVTs'
+//! Parry's contact manifolds give the contacts (a face against a face gives its
+//! corners, each with its normal and depth); the plant takes every point as a
+//! one-sided row of its own constraint solve, beside the CVTs'
 //! rows (rapier's solver, which does not know the CVTs, is told to leave the
 //! cobot's contacts alone: solved apart, a contact stops a free body, and the
 //! wheels' reaction is missed). Each step the scene reports how many obstacles
@@ -10,6 +11,9 @@
 use super::{Mover, Side, Stop, MAX_STOPS};
 use nalgebra::Vector3;
 use rapier3d_f64::parry::query;
+use rapier3d_f64::parry::query::{
+    ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher,
+};
 use rapier3d_f64::prelude::*;
 
 /// The solver groups: obstacles take rapier's solver only with a payload, never
@@ -89,6 +93,9 @@ pub struct Scene {
     pub motion: Vec<Mover>,
     cobot: Vec<ColliderHandle>,
     touching: usize,
+    /// Each pair's contact manifolds, kept between steps: the cobot's links
+    /// against each obstacle, then each obstacle against each other.
+    manifolds: Vec<Vec<ContactManifold<(), ()>>>,
 }
 
 /// What the scene measured at the end of a step.
@@ -132,23 +139,60 @@ impl Obstacle {
     }
 }
 
-/// The deepest point of `part` within `PREDICTION` of `obstacle` (parry's contact
-/// query): the normal out of the obstacle toward the part, the point on the part,
-/// and the distance (negative inside).
-fn near(part: &Collider, obstacle: &Collider) -> Option<([f64; 2], [f64; 2], f64)> {
-    let ct = query::contact(
-        part.position(),
-        part.shape(),
-        obstacle.position(),
-        obstacle.shape(),
-        PREDICTION,
-    )
-    .ok()??;
-    Some((
-        [ct.normal2.x, ct.normal2.y],
-        [ct.point1.x, ct.point1.y],
-        ct.dist,
-    ))
+/// Points a pair's manifold gives at most (a box's face on a face: its two ends
+/// in the floor plane, which the top and bottom edges share).
+const MANIFOLD_POINTS: usize = 4;
+
+/// One contact point: the normal out of the obstacle toward the part, the point
+/// on the part, and the distance (negative inside).
+type Point = ([f64; 2], [f64; 2], f64);
+
+/// The points where `part` is within `PREDICTION` of `obstacle`: parry's contact
+/// manifold of the pair, each point with its own distance, points that coincide
+/// in the floor plane (an extruded face's top and bottom) taken once. `manifolds`
+/// is the pair's own, kept from step to step so that nothing is allocated.
+fn near(
+    part: &Collider,
+    obstacle: &Collider,
+    manifolds: &mut Vec<ContactManifold<(), ()>>,
+    out: &mut [Point; MANIFOLD_POINTS],
+) -> usize {
+    let (p1, p2) = (part.position(), obstacle.position());
+    let pos12 = p1.inv_mul(p2);
+    if DefaultQueryDispatcher
+        .contact_manifolds(
+            &pos12,
+            part.shape(),
+            obstacle.shape(),
+            PREDICTION,
+            manifolds,
+            &mut None,
+        )
+        .is_err()
+    {
+        return 0;
+    }
+    let mut n = 0;
+    for m in manifolds.iter() {
+        let away = -p1.transform_vector(m.local_n1);
+        let away = [away.x, away.y];
+        for c in &m.points {
+            let at = p1.transform_point(c.local_p1);
+            let at = [at.x, at.y];
+            let seen = out[..n]
+                .iter_mut()
+                .find(|(_, q, _)| (q[0] - at[0]).abs() < 1e-9 && (q[1] - at[1]).abs() < 1e-9);
+            match seen {
+                Some(o) => o.2 = o.2.min(c.dist),
+                None if n < MANIFOLD_POINTS => {
+                    out[n] = (away, at, c.dist);
+                    n += 1;
+                }
+                None => {}
+            }
+        }
+    }
+    n
 }
 
 impl Scene {
@@ -218,11 +262,12 @@ impl Scene {
             handles.push(c);
         }
         Ok(Scene {
-            obstacles: handles,
+            obstacles: handles.clone(),
             mus: obstacles.iter().map(|o| o.mu).collect(),
             mover_of,
             movers,
             motion,
+            manifolds: vec![Vec::new(); handles.len() * (cobot.len() + handles.len())],
             cobot,
             touching: 0,
         })
@@ -252,19 +297,21 @@ impl Scene {
     }
 
     /// The contacts of the cobot's links as one-sided rows in its task coordinates
-    /// for a step of length `h`: the deepest point of each pair of shapes within
-    /// `PREDICTION` of each other (parry's contact query at the step's start); with
+    /// for a step of length `h`: every point of each pair's contact manifold
+    /// within `PREDICTION` (parry's, at the step's start), all in one solve; with
     /// a gap the point may close it within the step, inside an obstacle it is pushed
     /// out. `link(i)` gives link i's origin in the floor plane and its Jacobian `B_i`
     /// (its twist `(v_x, v_y, omega)` at the origin per task rate).
     pub fn stops<const N: usize>(
-        &self,
+        &mut self,
         world: &PhysicsWorld,
         h: f64,
         link: &dyn Fn(usize) -> ([f64; 2], nalgebra::SMatrix<f64, 3, N>),
         out: &mut [Stop<N>; MAX_STOPS],
-        points: &mut [[f64; 2]; MAX_STOPS],
+        at: &mut [[f64; 2]; MAX_STOPS],
     ) -> usize {
+        // The pairs' manifolds, taken out while the rows borrow the scene.
+        let mut manifolds = std::mem::take(&mut self.manifolds);
         let allowed = world.integration_parameters.allowed_linear_error();
         let rhs = |dist: f64| {
             if dist >= 0.0 {
@@ -293,63 +340,78 @@ impl Scene {
             }
         };
         let mut n = 0;
-        for (k, (&o, &mu)) in self.obstacles.iter().zip(&self.mus).enumerate() {
-            let obstacle = &world.colliders[o];
-            let mover = self.mover_of[k];
-            for (i, &c) in self.cobot.iter().enumerate() {
-                let Some((away, p, dist)) = near(&world.colliders[c], obstacle) else {
-                    continue;
-                };
-                if n == MAX_STOPS {
-                    return n;
+        let mut points = [([0.0; 2], [0.0; 2], 0.0); MANIFOLD_POINTS];
+        let pairs = self.cobot.len() + self.obstacles.len();
+        'all: {
+            for (k, (&o, &mu)) in self.obstacles.iter().zip(&self.mus).enumerate() {
+                let obstacle = &world.colliders[o];
+                let mover = self.mover_of[k];
+                for (i, &c) in self.cobot.iter().enumerate() {
+                    let found = near(
+                        &world.colliders[c],
+                        obstacle,
+                        &mut manifolds[k * pairs + i],
+                        &mut points,
+                    );
+                    for &(away, p, dist) in &points[..found] {
+                        if n == MAX_STOPS {
+                            break 'all;
+                        }
+                        let (origin, b) = link(i);
+                        let (normal, along) = rows(p, origin, away);
+                        let side = mover.map(|m| side(m, p, away));
+                        out[n] = Stop {
+                            row: b.transpose() * normal,
+                            rhs: rhs(dist),
+                            tangent: b.transpose() * along,
+                            mu,
+                            on_cobot: true,
+                            sides: [side, None],
+                        };
+                        at[n] = p;
+                        n += 1;
+                    }
                 }
-                let (origin, b) = link(i);
-                let (normal, along) = rows(p, origin, away);
-                let side = mover.map(|m| side(m, p, away));
-                out[n] = Stop {
-                    row: b.transpose() * normal,
-                    rhs: rhs(dist),
-                    tangent: b.transpose() * along,
-                    mu,
-                    on_cobot: true,
-                    sides: [side, None],
-                };
-                points[n] = p;
-                n += 1;
+            }
+            // A moving obstacle against a fixed one (only its side moves) or against a
+            // moving one later in the list (both sides move).
+            for (m, body) in self.movers.iter().enumerate() {
+                let moving = &world.colliders[self.obstacles[body.obstacle]];
+                for (k, &o) in self.obstacles.iter().enumerate() {
+                    let other = self.mover_of[k];
+                    if other.is_some_and(|q| q <= m) {
+                        continue;
+                    }
+                    let found = near(
+                        moving,
+                        &world.colliders[o],
+                        &mut manifolds[body.obstacle * pairs + self.cobot.len() + k],
+                        &mut points,
+                    );
+                    for &(away, p, dist) in &points[..found] {
+                        if n == MAX_STOPS {
+                            break 'all;
+                        }
+                        let (normal, along) = rows(p, self.mover_com(m), away);
+                        let this = Side {
+                            mover: m,
+                            row: -normal,
+                            tangent: -along,
+                        };
+                        let that = other.map(|q| side(q, p, away));
+                        out[n] = Stop {
+                            rhs: rhs(dist),
+                            mu: self.mus[k],
+                            sides: [Some(this), that],
+                            ..Stop::NONE
+                        };
+                        at[n] = p;
+                        n += 1;
+                    }
+                }
             }
         }
-        // A moving obstacle against a fixed one (only its side moves) or against a
-        // moving one later in the list (both sides move).
-        for (m, body) in self.movers.iter().enumerate() {
-            let moving = &world.colliders[self.obstacles[body.obstacle]];
-            for (k, &o) in self.obstacles.iter().enumerate() {
-                let other = self.mover_of[k];
-                if other.is_some_and(|q| q <= m) {
-                    continue;
-                }
-                let Some((away, p, dist)) = near(moving, &world.colliders[o]) else {
-                    continue;
-                };
-                if n == MAX_STOPS {
-                    return n;
-                }
-                let (normal, along) = rows(p, self.mover_com(m), away);
-                let this = Side {
-                    mover: m,
-                    row: -normal,
-                    tangent: -along,
-                };
-                let that = other.map(|q| side(q, p, away));
-                out[n] = Stop {
-                    rhs: rhs(dist),
-                    mu: self.mus[k],
-                    sides: [Some(this), that],
-                    ..Stop::NONE
-                };
-                points[n] = p;
-                n += 1;
-            }
-        }
+        self.manifolds = manifolds;
         n
     }
 

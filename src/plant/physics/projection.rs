@@ -258,9 +258,9 @@ impl Mover {
     }
 }
 
-/// The most contact points a step takes (the rest are dropped: a flat face of a
-/// convex obstacle has at most four).
-pub const MAX_STOPS: usize = 8;
+/// The most contact points and stops a step takes (the rest are dropped: a face
+/// on a face is two points in the floor plane, a corner in a corner four).
+pub const MAX_STOPS: usize = 16;
 
 /// [`project`] together with one-sided `stops`: the CVT rows and the contacts in one
 /// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact

@@ -290,6 +290,22 @@ fn payload(
             for (i, e) in half_extents.iter().enumerate() {
                 ok &= c.positive(&format!("payload.half_extents.{i}"), *e);
             }
+            // The deck is the wheels' triangle: a box whose centre is off it has
+            // nothing under it.
+            let deck: Vec<[f64; 2]> = spec
+                .plant
+                .wheels
+                .iter()
+                .flatten()
+                .map(|w| [w.x, w.y])
+                .collect();
+            if ok && deck.len() >= 3 && !inside_convex(&deck, offset) {
+                c.err(
+                    "payload.offset",
+                    format!("{offset:?} is off the deck (the wheels' triangle in the chassis frame): the box would have nothing under it"),
+                );
+                ok = false;
+            }
             PayloadSpec::Box {
                 mass: p.mass,
                 half_extents,
@@ -449,7 +465,29 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
             None => ok = false,
         }
     }
+    if ok {
+        for (i, j) in crate::plant::physics::overlapping(&out) {
+            let moving = if out[j].mass.is_some() { j } else { i };
+            c.err(
+                &format!("obstacles.{moving}.center"),
+                format!("obstacle {moving} moves and starts overlapping obstacle {}: a moving obstacle must start clear of the others", i + j - moving),
+            );
+            ok = false;
+        }
+    }
     ok.then_some(out)
+}
+
+/// Whether `p` is inside the convex polygon `v` (either winding) or on its edge.
+fn inside_convex(v: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let n = v.len();
+    let sides: Vec<f64> = (0..n)
+        .map(|i| {
+            let (a, b) = (v[i], v[(i + 1) % n]);
+            (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+        })
+        .collect();
+    sides.iter().all(|s| *s >= 0.0) || sides.iter().all(|s| *s <= 0.0)
 }
 
 /// At least three finite vertices turning one way (rapier and the wall around it

@@ -234,11 +234,20 @@ fn obstacle_mistakes_are_named() {
             "fixtures.walls.0.margin",
             "positive",
         ),
+        (
+            // Two moving boxes, the second's corner inside the first.
+            Box::new(|t: &str| {
+                t.replace("center = [0.0, 0.75]", "center = [0.0, 0.75]\nmass = 5.0")
+                    + "[[obstacles]]\nshape = \"box\"\nhalf_extents = [0.2, 0.2]\ncenter = [1.1, 1.1]\nmass = 5.0\n"
+            }),
+            "obstacles.1.center",
+            "starts overlapping obstacle 0",
+        ),
     ] {
         bad(&*edit, key, words);
         refused += 1;
     }
-    assert_eq!(refused, 7);
+    assert_eq!(refused, 8);
 }
 
 /// The jib in free mode, its cart at (1.5, 0) pushed outward along the boom with

@@ -377,6 +377,13 @@ fn payload_mistakes_are_named() {
             "payload.half_extents.1",
             "positive",
         ),
+        (
+            scooter,
+            "offset = [0.05, 0.0] ",
+            "offset = [3.0, 0.0] ",
+            "payload.offset",
+            "off the deck",
+        ),
     ] {
         assert!(text.contains(from), "{key}: {from}");
         let edited = text.replacen(from, to, 1);
@@ -390,7 +397,7 @@ fn payload_mistakes_are_named() {
         assert!(err.contains(key) && err.contains(words), "{key}: {err}");
         refused += 1;
     }
-    assert_eq!(refused, 9);
+    assert_eq!(refused, 10);
 }
 
 /// A load swinging across the boom into a wall beside the cart: rapier stops it at

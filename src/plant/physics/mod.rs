@@ -27,7 +27,7 @@ mod serial;
 
 pub use jib::{outer_stop, JibPhysics, JibPhysicsSpec, PIVOT_STOP};
 pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
-pub use obstacles::{ContactReport, Obstacle, ObstacleShape, Scene, MAX_MOVERS};
+pub use obstacles::{overlapping, ContactReport, Obstacle, ObstacleShape, Scene, MAX_MOVERS};
 pub use payload::{Payload, PayloadSpec};
 pub use projection::{
     constrained_step, project, project_with_stops, Contact, CvtRows, Mover, Projection, Side,

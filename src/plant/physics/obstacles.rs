@@ -112,6 +112,44 @@ pub struct ContactReport {
     pub depth: f64,
 }
 
+/// The pairs `(i, j)`, `i < j`, of obstacles inside each other where they start and
+/// of which one or both move (fixed ones may overlap: a room built of boxes). A
+/// moving obstacle inside another starts with a contact the solve can only push
+/// out at once, a force no push made.
+pub fn overlapping(obstacles: &[Obstacle]) -> Vec<(usize, usize)> {
+    let placed: Vec<Option<(Pose, SharedShape)>> = obstacles
+        .iter()
+        .map(|o| {
+            let c = o.collider().ok()?.build();
+            let pose = Pose::new(
+                Vector::new(o.center[0], o.center[1], 0.0),
+                Vector::new(0.0, 0.0, o.angle),
+            );
+            Some((pose * *c.position(), c.shared_shape().clone()))
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (i, a) in placed.iter().enumerate() {
+        for (j, b) in placed.iter().enumerate().skip(i + 1) {
+            let (Some((pa, sa)), Some((pb, sb))) = (a, b) else {
+                continue;
+            };
+            if obstacles[i].mass.is_none() && obstacles[j].mass.is_none() {
+                continue;
+            }
+            // Touching is allowed; inside by more than rounding is not.
+            let depth = query::contact(pa, sa.as_ref(), pb, sb.as_ref(), 0.0)
+                .ok()
+                .flatten()
+                .map_or(0.0, |c| -c.dist);
+            if depth > 1e-9 {
+                out.push((i, j));
+            }
+        }
+    }
+    out
+}
+
 impl Obstacle {
     fn collider(&self) -> Result<ColliderBuilder, String> {
         let half = self.height / 2.0;

@@ -426,6 +426,17 @@ fn hold_within_grip<const N: usize, const C: usize>(
         skidded || deepest < 2e-2,
         "{deepest} m into a wall without a skid"
     );
+    // No chatter on random walls either (the bundled worlds' invariant).
+    if let Some(w) = common::chatter::of_rows(&sink.rows) {
+        assert!(
+            !w.breaks(),
+            "chatter on CVT {}: {:.3} of its changes alternate, 95th-percentile change {:.3} rad/s, from t = {:.3} s",
+            w.column,
+            w.share,
+            w.p95,
+            w.from
+        );
+    }
 }
 
 /// Random people on the fixture study: stiffness, damping, growth, hand, force
@@ -638,4 +649,83 @@ fn random_arm_overrides_are_accepted_or_refused_never_a_panic() {
     assert!(tally.refused.get() >= 60, "{tally:?}");
     assert!(tally.accepted.get() >= 60, "{tally:?}");
     assert_eq!(tally.ran.get(), tally.accepted.get());
+}
+
+/// Random obstacles (boxes and balls, fixed or moving, anywhere ahead) and a
+/// random push on Scooter in free mode: a world is refused with its reasons
+/// (a start inside an obstacle, moving obstacles inside each other), or runs to
+/// the end with every value finite, passively within the step's accuracy
+/// (docs/physics.md, "Invariants"), and without chatter.
+#[test]
+fn random_obstacles_and_pushes_run_passively_and_without_chatter() {
+    let tally = Tally::default();
+    let obstacle = (
+        any::<bool>(),
+        (-1.5..1.5f64, 0.2..2.0f64, -1.0..1.0f64),
+        (0.05..0.5f64, 0.05..0.5f64),
+        prop::option::of(0.5..50.0f64),
+        0.0..0.8f64,
+    );
+    let strategy = (
+        prop::collection::vec(obstacle, 1..4),
+        (-20.0..20.0f64, 0.0..30.0f64, -2.0..2.0f64),
+    );
+    runner(60)
+        .run(&strategy, |(obstacles, push)| {
+            let mut text = common::PUSH_INTO_BOX.replace(
+                "[[obstacles]]\nshape = \"box\"\nhalf_extents = [1.0, 0.25]\ncenter = [0.0, 0.75]\n",
+                "",
+            );
+            for (ball, (x, y, angle), (a, b), mass, mu) in &obstacles {
+                let shape = if *ball {
+                    format!("shape = \"ball\"\nradius = {a}")
+                } else {
+                    format!("shape = \"box\"\nhalf_extents = [{a}, {b}]\nangle = {angle}")
+                };
+                let mass = mass.map_or(String::new(), |m| format!("mass = {m}\nfloor_mu = 0.1\n"));
+                text.push_str(&format!(
+                    "\n[[obstacles]]\n{shape}\ncenter = [{x}, {y}]\nmu = {mu}\n{mass}"
+                ));
+            }
+            let keys = format!(
+                "[[0.0, {}, {}, {}], [2.0, {}, {}, {}]]",
+                push.0, push.1, push.2, push.0, push.1, push.2
+            );
+            let set = vec![
+                ("operator.keys".to_string(), keys),
+                ("sim.duration".to_string(), "2.0".to_string()),
+            ];
+            let s = match World::from_text("obstacles.toml", &text, &set).and_then(|w| w.build()) {
+                Ok(cobot::world::AnyScenario::Scooter(s)) => s,
+                Ok(_) => unreachable!("a Scooter world"),
+                Err(e) => {
+                    prop_assert!(!e.problems.is_empty());
+                    Tally::bump(&tally.refused);
+                    return Ok(());
+                }
+            };
+            Tally::bump(&tally.accepted);
+            let sink = common::run(&s).map_err(|(e, _)| TestCaseError::fail(format!("{e}")))?;
+            let mut largest = 0.0f64;
+            for r in &sink.rows {
+                prop_assert!(r.config.iter().chain(r.steering_rate.iter()).all(|v| v.is_finite()));
+                largest = largest.max(r.plant.kinetic_energy);
+                prop_assert!(
+                    r.passivity_margin >= -(1e-9 + 1e-6 * largest),
+                    "margin {} J at t = {} (largest kinetic energy {largest} J)",
+                    r.passivity_margin,
+                    r.time
+                );
+            }
+            if let Some(w) = common::chatter::of_rows(&sink.rows) {
+                prop_assert!(!w.breaks(), "chatter on CVT {}: {:.3} alternate, p95 {:.3} rad/s from t = {:.3} s", w.column, w.share, w.p95, w.from);
+            }
+            Ok(())
+        })
+        .unwrap();
+    eprintln!("random obstacles: {tally:?}");
+    assert!(
+        tally.accepted.get() >= 20 && tally.refused.get() >= 1,
+        "{tally:?}"
+    );
 }

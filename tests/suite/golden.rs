@@ -12,6 +12,7 @@
 //! with no negative dissipation, the passivity margin within its bound, and the
 //! same bytes from a second run (docs/physics.md, "Invariants").
 
+use crate::common;
 use crate::common::cli::{cobot, text, tmp};
 use std::fmt::Write as _;
 use std::sync::OnceLock;
@@ -147,19 +148,11 @@ const KNOWN: &[(&str, &str, &str)] = &[(
     "passivity margin", // the load's pull reaches the cobot one substep late
 )];
 
-/// Chatter: away from switches and events, at most this share of a commanded
-/// steering rate's successive changes may alternate in sign, or else its
-/// 95th-percentile change from one logged step to the next must stay within
-/// [`CHATTER_JUMP`] rad/s (docs/physics.md, "Invariants").
-const CHATTER_SHARE: f64 = 0.1;
-const CHATTER_JUMP: f64 = 0.05;
-/// Rows either side of a switch, a skid, a contact or a stop left out.
-const CHATTER_MARGIN: usize = 20;
-
-/// The worst chatter of a run's commanded steering rates: the column, the share
-/// of its changes that alternate in sign, its 95th-percentile change (rad/s),
-/// and when four changes in a row first alternated (s; NaN if never).
-fn chatter(csv: &str) -> Option<(String, f64, f64, f64)> {
+/// The worst chatter of a run's commanded steering rates (common::chatter, the
+/// measure the fuzz suite holds its runs to): the column's name, the share of
+/// its changes that alternate in sign, its 95th-percentile change (rad/s), and
+/// when four changes in a row first alternated (s; NaN if never).
+fn chatter(csv: &str) -> Option<(String, common::chatter::Chatter)> {
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next()?.split(',').collect();
     let rows: Vec<Vec<f64>> = lines
@@ -173,54 +166,31 @@ fn chatter(csv: &str) -> Option<(String, f64, f64, f64)> {
     if rows.iter().any(|r| r.len() != header.len()) {
         return None;
     }
-    // A change of mode or fixture, a skid, a contact or a stop starting or ending.
-    let marks: Vec<usize> = (0..header.len())
-        .filter(|&j| {
-            ["mode", "fixture", "contact", "stop_force"].contains(&header[j])
-                || header[j].starts_with("skid_")
+    let pick = |keep: &dyn Fn(&str) -> bool| -> Vec<usize> {
+        (0..header.len()).filter(|&j| keep(header[j])).collect()
+    };
+    // A change of mode or fixture, a skid or a contact, a stop starting or ending.
+    let marked = pick(&|h| ["mode", "fixture", "contact"].contains(&h) || h.starts_with("skid_"));
+    let stop = pick(&|h| h == "stop_force");
+    let rate = pick(&|h| h.starts_with("phi_rate_") && !h.starts_with("phi_rate_measured"));
+    let t = header.iter().position(|h| *h == "t")?;
+    let time: Vec<f64> = rows.iter().map(|r| r[t]).collect();
+    let rates: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| rate.iter().map(|&j| r[j]).collect())
+        .collect();
+    let marks: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| {
+            marked
+                .iter()
+                .map(|&j| r[j])
+                .chain(stop.iter().map(|&j| f64::from(u8::from(r[j] > 0.0))))
+                .collect()
         })
         .collect();
-    let n = rows.len();
-    let mut near = vec![false; n];
-    for i in 1..n {
-        if marks.iter().any(|&j| {
-            (rows[i][j] > 0.0) != (rows[i - 1][j] > 0.0)
-                || (header[j] != "stop_force" && rows[i][j] != rows[i - 1][j])
-        }) {
-            near[i.saturating_sub(CHATTER_MARGIN)..(i + CHATTER_MARGIN + 1).min(n)].fill(true);
-        }
-    }
-    let t = header.iter().position(|h| *h == "t")?;
-    let mut worst: Option<(String, f64, f64, f64)> = None;
-    for (j, name) in header.iter().enumerate() {
-        if !name.starts_with("phi_rate_") || name.starts_with("phi_rate_measured") {
-            continue;
-        }
-        let (mut alternating, mut jumps, mut run, mut from) = (0usize, Vec::new(), 0, f64::NAN);
-        for i in (2..n).filter(|&i| !(near[i] || near[i - 1] || near[i - 2])) {
-            let (a, b) = (rows[i - 1][j] - rows[i - 2][j], rows[i][j] - rows[i - 1][j]);
-            jumps.push(b.abs());
-            if a * b < 0.0 && a.abs() > 1e-12 && b.abs() > 1e-12 {
-                alternating += 1;
-                run += 1;
-                if run == 4 && from.is_nan() {
-                    from = rows[i][t];
-                }
-            } else {
-                run = 0;
-            }
-        }
-        if jumps.is_empty() {
-            continue;
-        }
-        let share = alternating as f64 / jumps.len() as f64;
-        jumps.sort_by(f64::total_cmp);
-        let p95 = jumps[(0.95 * (jumps.len() - 1) as f64) as usize];
-        if worst.as_ref().is_none_or(|w| share > w.1) {
-            worst = Some((name.to_string(), share, p95, from));
-        }
-    }
-    worst
+    let w = common::chatter::worst(&time, &rates, &marks)?;
+    Some((header[rate[w.column]].to_string(), w))
 }
 
 /// What breaks an invariant in one run, in words.
@@ -254,9 +224,9 @@ fn broken(r: &Run) -> Vec<String> {
             break;
         }
     }
-    if let Some((column, share, p95, at)) = chatter(&text) {
-        if share > CHATTER_SHARE && p95 > CHATTER_JUMP {
-            out.push(format!("chatter on {column}: {share:.3} of its changes alternate in sign and its 95th-percentile change is {p95:.3} rad/s (alternating from t = {at:.3} s)"));
+    if let Some((column, w)) = chatter(&text) {
+        if w.breaks() {
+            out.push(format!("chatter on {column}: {:.3} of its changes alternate in sign and its 95th-percentile change is {:.3} rad/s (alternating from t = {:.3} s)", w.share, w.p95, w.from));
         }
     }
     if r.code != 0 {
@@ -358,12 +328,12 @@ fn every_bundled_world_holds_the_invariants_on_each_plant() {
         }
     }
     // The worst chatter of them all, for the record (docs/performance.md).
-    if let Some((r, (column, share, p95, at))) = runs()
+    if let Some((r, (column, w))) = runs()
         .iter()
         .filter_map(|r| Some((r, chatter(&String::from_utf8_lossy(r.csv.as_ref()?))?)))
-        .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+        .max_by(|a, b| a.1 .1.share.total_cmp(&b.1 .1.share))
     {
-        eprintln!("worst chatter: {} --plant {}, {column}: {share:.4} of its changes alternate, 95th-percentile change {p95:.4} rad/s, four alternating changes from t = {at:.3} s", r.world, r.plant);
+        eprintln!("worst chatter: {} --plant {}, {column}: {:.4} of its changes alternate, 95th-percentile change {:.4} rad/s, four alternating changes from t = {:.3} s", r.world, r.plant, w.share, w.p95, w.from);
     }
     assert!(
         problems.is_empty(),

@@ -509,7 +509,7 @@ fn a_box_pushed_centred_and_face_on_moves_straight() {
     let travel = pose[1] - 0.75;
     let turned = (last.config[2] - std::f64::consts::FRAC_PI_6).abs();
     eprintln!("box at {pose:?} (travel {travel:.4} m), chassis turned {turned:.3e} rad");
-    // Measured: 8.8e-24 rad, 8.5e-9 m aside, the chassis 0 rad, over 1.77 m.
+    // Measured: 1.2e-24 rad, 8.5e-9 m aside, the chassis 1.2e-8 rad, over 1.77 m.
     assert!(travel > 1.0, "the box travelled {travel} m");
     assert!(pose[2].abs() < 1e-6, "the box turned {} rad", pose[2]);
     assert!(pose[0].abs() < 1e-6, "the box went {} m aside", pose[0]);

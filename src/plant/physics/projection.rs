@@ -274,6 +274,14 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     movers: &mut [Mover],
 ) -> Projection<C> {
     let mut p = project(cvts, v);
+    // The floor's friction on each moving obstacle first, as the joint sweep's
+    // start: whether a contact holds is judged on the velocities the floor
+    // leaves. (Judged before it, a contact that seemed to open was closed by
+    // the floor's braking after the solve, and the next step hit it: a contact
+    // that made and broke every other step.)
+    for m in movers.iter_mut() {
+        m.floor_friction();
+    }
     let n = stops.len().min(MAX_STOPS);
     *stop_impulse = [0.0; MAX_STOPS];
     if n == 0

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod apt;
+pub mod chatter;
 pub mod cli;
 pub mod fixtures;
 pub mod live;

@@ -62,9 +62,14 @@ impl fmt::Display for Mode {
 /// Why the fixture set switched.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Why {
-    /// The chassis point came within `distance` (m, negative inside) of a wall while
-    /// moving into it.
-    Reached { distance: f64 },
+    /// A guarded point moving into a wall came `distance` m from it (negative:
+    /// inside), within its engagement distance `reach` for the point's approach
+    /// at `speed` m/s along the wall's normal.
+    Reached {
+        distance: f64,
+        reach: f64,
+        speed: f64,
+    },
     /// The handle force points back into the allowed side by `force` N, `after` s
     /// after the sensed force first turned that way.
     Released { force: f64, after: f64 },
@@ -82,9 +87,16 @@ pub enum Why {
 impl fmt::Display for Why {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Why::Reached { distance } => {
-                write!(f, "reached the wall ({:.1} mm from it)", distance * 1e3)
-            }
+            Why::Reached {
+                distance,
+                reach,
+                speed,
+            } => write!(
+                f,
+                "reached the wall ({:.1} mm from it, within the {:.1} mm a stop from {speed:.3} m/s toward it needs)",
+                distance * 1e3,
+                reach * 1e3
+            ),
             Why::Released { force, after } => write!(
                 f,
                 "the handle force points back into the allowed side ({force:.2} N, {:.0} ms after it turned)",

@@ -411,3 +411,37 @@ fn a_world_s_switches_turn_its_fixtures_off_and_on() {
     let err = bad.expect_err("switches out of order").to_string();
     assert!(err.contains("fixtures.switches.1.at"), "{err}");
 }
+
+/// A switch to a wall names where it happened against what engaged it: at speed
+/// the wall takes over as far out as a stop within `max_accel` needs,
+/// `v^2 / max_accel` for a point approaching at `v` along its normal (plus a
+/// step's travel and the steering's lag). The study's person, 0.05 s slow,
+/// reaches the wall at 1.178 m/s: it engages 480.9 mm out, inside its 481.5 mm.
+#[test]
+fn a_wall_switch_names_its_distance_within_the_stopping_distance_it_needs() {
+    for delay in ["0.0", "0.05"] {
+        let s = common::scooter("study_walls", &[("operator.delay", delay)]);
+        let sink = common::fixtures::run(&s);
+        let (time, _, to, why) = common::fixtures::switches(&sink)
+            .into_iter()
+            .find(|(_, _, to, _)| to.starts_with("wall"))
+            .expect("the person reaches the wall");
+        // "reached the wall (D mm from it, within the R mm a stop from V m/s ...)"
+        let numbers: Vec<f64> = why
+            .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+            .filter_map(|w| w.parse().ok())
+            .collect();
+        let [distance, reach, speed] = numbers[..] else {
+            panic!("{why}");
+        };
+        let stop = speed * speed / 3.0 * 1e3;
+        eprintln!("delay {delay}: t = {time:.3} s -> {to}: {why} (v^2 / max_accel = {stop:.1} mm)");
+        assert!(why.starts_with("reached the wall"), "{why}");
+        assert!(distance <= reach, "{why}");
+        assert!(
+            reach >= stop && reach - stop < 50.0,
+            "{why}: v^2/a is {stop:.1} mm"
+        );
+        assert!(speed > 0.5, "{why}");
+    }
+}

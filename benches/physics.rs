@@ -4,13 +4,23 @@
 //! scheme) and at its start (the first-order scheme it replaced), in one run.
 //! Targets: the run at least 100 times faster than real time on one core; the
 //! midpoint plant no slower than 1.5 times the start-row one.
+//!
+//! Then one control period of the physics plant at the states the bundled
+//! physics runs visit: each run's plant inputs (the person's wrench and the
+//! commanded rates) replayed into a fresh plant, every period timed in order
+//! (the best of 5 replays), the distribution printed, and the whole replay as a
+//! criterion benchmark: Scooter, the jib with its load, an obstacle world, both
+//! arms.
 
-use cobot::sim::{Metrics, MetricsConfig};
-use cobot::world::AnyScenario;
+use cobot::plant::Physical;
+use cobot::sim::{MemorySink, Metrics, MetricsConfig};
+use cobot::world::{AnyScenario, Scenario};
 
 mod common;
+use criterion::measurement::WallTime;
+use criterion::BenchmarkGroup;
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::Vector3;
+use nalgebra::{SVector, Vector3};
 use std::hint::black_box;
 
 fn scooter(set: &[(&str, &str)]) -> cobot::world::Scenario<cobot::cobot::Scooter, 3, 3> {
@@ -95,5 +105,99 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// A run's plant inputs, period by period: the wrench of the step that row
+/// `k + 1` reports and the rates row `k` sent.
+type Inputs<const N: usize, const C: usize> = Vec<(SVector<f64, N>, SVector<f64, C>)>;
+
+fn inputs<A: Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+) -> Inputs<N, C> {
+    let mut sink = MemorySink::default();
+    s.run(&s.settings, &mut sink, None).unwrap();
+    sink.rows
+        .windows(2)
+        .map(|w| (w[1].plant.wrench, w[0].steering_rate))
+        .collect()
+}
+
+/// Replays `inputs` into a fresh plant; returns each period's time (s, less the
+/// clock's own cost) and the final configuration.
+fn replay<A: Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    inputs: &Inputs<N, C>,
+    clock: f64,
+) -> (Vec<f64>, SVector<f64, N>) {
+    let mut plant = s.make_plant().unwrap();
+    let dt = s.settings.dt;
+    let times = inputs
+        .iter()
+        .map(|(wrench, rates)| {
+            let start = std::time::Instant::now();
+            plant.step(black_box(wrench), black_box(rates), dt).unwrap();
+            start.elapsed().as_secs_f64() - clock
+        })
+        .collect();
+    (times, plant.sensors(0.0).config)
+}
+
+fn over_run<A: Physical<N, C>, const N: usize, const C: usize>(
+    g: &mut BenchmarkGroup<WallTime>,
+    name: &str,
+    s: &Scenario<A, N, C>,
+) {
+    let inputs = inputs(s);
+    let clock = (0..10_000)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            black_box(start.elapsed().as_secs_f64())
+        })
+        .fold(f64::INFINITY, f64::min);
+    let mut best = vec![f64::INFINITY; inputs.len()];
+    let mut end = None;
+    for _ in 0..5 {
+        let (times, config) = replay(s, &inputs, clock);
+        for (b, t) in best.iter_mut().zip(times) {
+            *b = b.min(t);
+        }
+        end = Some(config);
+    }
+    // The replay is the run's plant: it ends where the run did.
+    let mut sink = MemorySink::default();
+    s.run(&s.settings, &mut sink, None).unwrap();
+    let want = sink.rows.last().unwrap().config;
+    let off = (end.unwrap() - want).amax();
+    let mut ns: Vec<f64> = best.iter().map(|t| t * 1e9).collect();
+    ns.sort_by(f64::total_cmp);
+    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
+    println!(
+        "{name}: {} periods in order: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns; mean {:.0} ns (the replay ends {off:.1e} from the run)",
+        ns.len(),
+        at(0.5),
+        at(0.9),
+        at(1.0),
+        at(0.0),
+        ns.iter().sum::<f64>() / ns.len() as f64
+    );
+    g.bench_function(format!("{name}_periods_in_order"), |b| {
+        b.iter(|| black_box(replay(s, &inputs, 0.0).1))
+    });
+}
+
+fn periods(c: &mut Criterion) {
+    let mut g = c.benchmark_group("physics_period");
+    g.sample_size(10);
+    let physics = [("sim.plant", "physics")];
+    for name in [
+        "scooter_push",
+        "jib_load",
+        "scooter_obstacle",
+        "arm3_line",
+        "arm4_paper",
+    ] {
+        cobot::each_scenario!(common::bundled(name, &physics), s => over_run(&mut g, name, &s));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, periods);
 criterion_main!(benches);

@@ -1,6 +1,7 @@
 //! The energy ledger of the physics plant over every bundled physics world: the
 //! work done on the cobot (by the human, and by a payload's pull) equals its
-//! kinetic energy plus what creep, skids and contacts took, within 1e-3.
+//! kinetic energy plus what creep, skids and contacts took, to the step's own
+//! accuracy (nothing in the step sets one to the others).
 
 use crate::common;
 
@@ -38,6 +39,11 @@ fn every_bundled_physics_world_balances_its_energy() {
             "{name}: the constraints made energy ({} J)",
             summary.energy_dissipated
         );
+        // Measured at 1 ms: at most 3.4e-6 (arm4_paper), and 2.0e-4 on jib_load,
+        // whose load's pull reaches the cobot a substep late; held to about ten
+        // times that.
+        let bound = if *name == "jib_load" { 2e-3 } else { 4e-5 };
+        assert!(residual.abs() < bound, "{name}: residual {residual:.3e}");
         if residual.abs() > worst.0 {
             worst = (residual.abs(), name);
         }
@@ -112,7 +118,8 @@ fn the_arms_balance_their_energy_on_the_physics_plant() {
         );
         assert!(summary.energy_work > 0.0 && summary.final_kinetic_energy > 0.0);
         assert!(summary.energy_dissipated >= -1e-9 * summary.energy_work);
-        assert!(residual.abs() < 1e-3, "{name}: {residual:.3e}");
+        // Measured: 5.2e-8 (arm3_line) and 3.4e-6 (arm4_paper).
+        assert!(residual.abs() < 4e-5, "{name}: {residual:.3e}");
         assert!(
             summary.min_passivity_margin >= -1e-9,
             "{name}: {}",

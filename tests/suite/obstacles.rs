@@ -134,7 +134,9 @@ fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push()
         summary.energy_work, summary.energy_dissipated
     );
     assert!(summary.energy_dissipated > 0.5 * summary.energy_work);
-    assert!(residual.abs() < 1e-3, "energy residual {residual:.3e}");
+    // Measured 1.2e-14: Scooter's mass matrix is constant, so the kinetic energy
+    // changes by the impulses' work on the mean velocity to rounding.
+    assert!(residual.abs() < 1e-12, "energy residual {residual:.3e}");
 }
 
 fn summary(s: &cobot::world::Scenario<cobot::cobot::Scooter, 3, 3>) -> cobot::sim::Summary {
@@ -303,7 +305,8 @@ fn friction_against_the_box_holds_at_rest_and_its_work_is_counted() {
             r.mean, r.worst, summary.skids
         );
         assert!(r.worst <= 0.2, "the contact force strayed {} N", r.worst);
-        assert!(r.speed < 1e-3 && residual.abs() < 1e-3);
+        // Measured: 1.2e-14 and 3.4e-14.
+        assert!(r.speed < 1e-3 && residual.abs() < 1e-12, "{residual:.3e}");
         turns.push(turned.abs());
     }
     // Friction at the struck corner resists the twist the impact gives the chassis.
@@ -369,7 +372,8 @@ fn a_ball_with_a_mass_is_pushed_along_at_the_pair_s_acceleration() {
             gap.abs() < 2e-3 && moved[1].abs() < 1e-9,
             "gap {gap}, {moved:?}"
         );
-        assert!(residual.abs() < 1e-3);
+        // Measured: 7.4e-14 and 5.6e-14.
+        assert!(residual.abs() < 1e-12, "{residual:.3e}");
         compared += 1;
     }
     assert_eq!(compared, 2);

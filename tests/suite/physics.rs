@@ -68,10 +68,11 @@ fn scooter_matches_the_exact_reduced_model_about_a_fixed_centre_of_rotation() {
     let ke_err = (ke - ke_exact).abs() / ke_exact;
     let energy_residual = (ke - work).abs() / ke_exact;
     eprintln!("after 10 s at 1 kHz: kinetic energy {ke:.6} J vs exact {ke_exact:.6} J (rel. error {ke_err:.2e}); position error {pos_err:.2e} m; theta error {:.2e} rad; energy balance residual {energy_residual:.2e}", (got.z - pose_exact.z).abs());
-    assert!(ke_err < 0.01, "kinetic energy off by {ke_err:.3e}");
-    assert!(pos_err < 0.005, "final position off by {pos_err:.3e} m");
+    // Measured: 1.51e-6, 1.67e-7 m and 1.46e-6; held to about ten times that.
+    assert!(ke_err < 2e-5, "kinetic energy off by {ke_err:.3e}");
+    assert!(pos_err < 2e-6, "final position off by {pos_err:.3e} m");
     assert!(
-        energy_residual < 0.01,
+        energy_residual < 2e-5,
         "KE - work residual {energy_residual:.3e}"
     );
 }

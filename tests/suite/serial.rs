@@ -305,8 +305,9 @@ fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
         s.abs() > 0.5 && reduced > 1e-3,
         "sigma {s}, energy {reduced}"
     );
-    assert!(relative < 1e-4, "{relative:.3e}");
-    assert!((where_plant - where_reduced).norm() < 1e-4);
+    // Measured: 6.0e-9 and 1.7e-9 m; held to about ten times that.
+    assert!(relative < 6e-8, "{relative:.3e}");
+    assert!((where_plant - where_reduced).norm() < 2e-8);
     // The joints stayed on the line: the CVTs held.
     let q = {
         use cobot::cobot::JointSpace;

@@ -1038,7 +1038,6 @@ impl Batch {
 
     /// Resets simulation `i` with `seeds[i]` where `mask[i]`; then every
     /// observation into `obs`, true row into `truth` and reward into `rewards`.
-    #[allow(clippy::too_many_arguments)]
     fn reset(
         &self,
         py: Python<'_>,
@@ -1088,7 +1087,6 @@ impl Batch {
     /// faulted servo: it did not step), and the messages. An action no
     /// simulation takes (the wrong length, not finite) raises `CommandError`
     /// before anything steps.
-    #[allow(clippy::too_many_arguments)]
     fn step(
         &self,
         py: Python<'_>,

@@ -383,7 +383,6 @@ fn run_law_one<A: crate::plant::Physical<N, C>, const N: usize, const C: usize>(
 /// A whole sweep in memory, as `cobot sweep --csv` writes it: the header's
 /// columns and each case's cells, in case order. `vary` holds `--vary` values
 /// (`KEY=a:b:n`, ...); `design` is "random" or "lhs".
-#[allow(clippy::too_many_arguments)]
 pub fn cells(
     world: &str,
     set: Vec<(String, String)>,

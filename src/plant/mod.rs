@@ -89,6 +89,9 @@ pub struct PlantReport<const N: usize, const C: usize> {
     pub payload_swing: f64,
     /// How far a payload box has slid on the deck from where it started, m.
     pub payload_slide: f64,
+    /// Whether a payload box has slid off the deck (its centre past the
+    /// carrier's footprint): it goes on, on the floor.
+    pub payload_off: bool,
     /// Where the payload's centre is (world frame, m), if there is one.
     pub payload_position: Option<[f64; 3]>,
     /// The energy ledger since the start, J: the work of the human's force (and of
@@ -130,6 +133,7 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             moved: [None; physics::MAX_MOVERS],
             payload_swing: 0.0,
             payload_slide: 0.0,
+            payload_off: false,
             payload_position: None,
             work: 0.0,
             dissipated: 0.0,

@@ -187,6 +187,12 @@ pub enum Event {
         time: f64,
         force: f64,
     },
+    /// A box payload slid off its deck, `slide` m from where it started on it:
+    /// the run goes on, the box on the floor.
+    OffDeck {
+        time: f64,
+        slide: f64,
+    },
     /// The fixture set was switched on or off (by the world's `fixtures.switches`
     /// or a person in a live session): off, the cobot moves freely.
     Fixtures {
@@ -222,6 +228,7 @@ impl Event {
             Event::Contact { .. } => "contact",
             Event::Release { .. } => "release",
             Event::Stop { .. } => "stop",
+            Event::OffDeck { .. } => "off_deck",
             Event::Fixtures { .. } => "fixtures",
             Event::PathEnd { .. } => "path_end",
             Event::End { .. } => "end",
@@ -244,6 +251,7 @@ impl Event {
             | Event::Contact { time, .. }
             | Event::Release { time }
             | Event::Stop { time, .. }
+            | Event::OffDeck { time, .. }
             | Event::Fixtures { time, .. }
             | Event::PathEnd { time, .. }
             | Event::End { time } => *time,
@@ -292,6 +300,10 @@ impl fmt::Display for Event {
             Event::Stop { time, force } => write!(
                 f,
                 "t={time:.3}s onto an end stop, which holds it ({force:.2} N)"
+            ),
+            Event::OffDeck { time, slide } => write!(
+                f,
+                "t={time:.3}s the payload slid off the deck ({slide:.3} m from where it started); it goes on, on the floor"
             ),
             Event::Fixtures { time, on } => write!(
                 f,

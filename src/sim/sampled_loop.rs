@@ -46,6 +46,7 @@ pub struct SampledLoop<const N: usize, const C: usize> {
     skidding: [bool; C],
     touching: f64,
     on_stop: bool,
+    off_deck: bool,
     wavering: SplitMix,
     fault_on: Vec<bool>,
     /// Which servos a fault holds this step (they take no command of a user's).
@@ -128,6 +129,7 @@ impl<const N: usize, const C: usize> SampledLoop<N, C> {
             skidding: [false; C],
             touching: 0.0,
             on_stop: false,
+            off_deck: false,
             wavering,
             fault_on,
             servo_faulted: [false; C],
@@ -360,6 +362,13 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
             })?;
         }
         self.on_stop = report.stop_force > 0.0;
+        if report.payload_off && !self.off_deck {
+            sink.event(&Event::OffDeck {
+                time: t,
+                slide: report.payload_slide,
+            })?;
+        }
+        self.off_deck = report.payload_off;
         // Metrics and logs are of the plant's true state, not of what the sensors say:
         // the controller's reference, or (free mode) the closest point of the path.
         let (sp, dsp, reference) = match self.controller.reference() {

@@ -484,3 +484,39 @@ fn a_payload_far_heavier_than_its_carrier_is_warned_about() {
     );
     assert!(warned("20.0").is_none());
 }
+
+/// A box that slides off the deck logs it once and the run goes on, the box
+/// then on the floor (level with the chassis's bottom face): Scooter's box with
+/// almost no friction on the deck (`payload.mu = 0.02`).
+#[test]
+fn a_box_that_slides_off_the_deck_says_so_and_lands_on_the_floor() {
+    let s = common::scooter(
+        "scooter_payload",
+        &[("payload.mu", "0.02"), ("sim.duration", "3.0")],
+    );
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let off: Vec<(f64, f64)> = sink
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            cobot::sim::Event::OffDeck { time, slide } => Some((*time, *slide)),
+            _ => None,
+        })
+        .collect();
+    let last = sink.rows.last().unwrap();
+    let z = last.plant.payload_position.unwrap()[2];
+    // The floor is the chassis's bottom face, half its 5 cm thickness down; the
+    // box's half height is 8 cm.
+    let resting = -0.025 + 0.08;
+    eprintln!("off the deck: {off:?}; at the end the box is at z = {z:.5} m (resting on the floor: {resting})");
+    assert_eq!(off.len(), 1, "{off:?}");
+    assert!(off[0].1 > 0.0 && last.time > 2.999);
+    assert!(last.plant.payload_off);
+    assert!((z - resting).abs() < 2e-3, "the box at z = {z}");
+    // On the deck it never says so: the bundled world keeps its box.
+    let kept = common::run(&common::scooter("scooter_payload", &[])).unwrap();
+    assert!(!kept
+        .events
+        .iter()
+        .any(|e| matches!(e, cobot::sim::Event::OffDeck { .. })));
+}

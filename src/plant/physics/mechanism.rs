@@ -627,6 +627,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
         if let Some((p, _)) = &self.payload {
             report.payload_swing = p.swing(&self.world);
             report.payload_slide = p.slide(&self.world);
+            report.payload_off = !p.on_deck(&self.world);
             report.payload_position = Some(p.position(&self.world));
         }
         report.steering_rate = SVector::<f64, C>::from_fn(|i, _| self.servos[i].rate);

@@ -70,7 +70,14 @@ pub struct Payload {
     pull: Vector3<f64>,
     /// Where the box started in the carrier's frame.
     start_offset: Vector2<f64>,
+    /// The floor a box lands on once it slides off the deck (the carrier's
+    /// bottom face's plane), and the deck it rode on (the carrier's collider).
+    floor: Option<ColliderHandle>,
+    deck: Option<ColliderHandle>,
 }
+
+/// The floor's half thickness, m (a slab under the carrier's bottom face).
+const FLOOR_DEPTH: f64 = 0.5;
 
 fn v3(v: Vector) -> Vector3<f64> {
     Vector3::new(v.x, v.y, v.z)
@@ -145,6 +152,15 @@ impl Payload {
                 (body, collider, Vector2::new(offset[0], offset[1]))
             }
         };
+        // A box that slides off the deck lands on the floor, level with the
+        // carrier's bottom face, with the box's own friction.
+        let floor = matches!(spec, PayloadSpec::Box { .. }).then(|| {
+            let slab = ColliderBuilder::cuboid(1e4, 1e4, FLOOR_DEPTH)
+                .translation(Vector::new(0.0, 0.0, -deck - FLOOR_DEPTH))
+                .friction(f64::MAX)
+                .friction_combine_rule(CoefficientCombineRule::Min);
+            world.colliders.insert(slab)
+        });
         let mut p = Payload {
             spec: spec.clone(),
             body,
@@ -154,6 +170,8 @@ impl Payload {
             carried: (Vector2::zeros(), Vector3::zeros()),
             pull: Vector3::zeros(),
             start_offset,
+            floor,
+            deck: carrier_collider.filter(|_| floor.is_some()),
         };
         p.before = p.momentum(world);
         Ok(p)
@@ -222,12 +240,47 @@ impl Payload {
         let (p0, l0, c0) = self.before;
         let (p1, l1, _) = self.momentum(world);
         // What rapier's joint or contacts gave the payload: its momentum change less
-        // gravity's impulse (vertical, so only the floor-plane part is kept).
-        let impulse = p1 - p0 - Vector3::new(struck[0], struck[1], 0.0);
+        // gravity's impulse (vertical, so only the floor-plane part is kept) and
+        // the floor's, which is not the carrier's either.
+        let floor = self
+            .floor
+            .map_or(Vector::ZERO, |f| self.impulse_from(world, f));
+        let impulse = p1 - p0 - Vector3::new(struck[0] + floor.x, struck[1] + floor.y, 0.0);
         let (o, rigid) = self.carried;
         let d = Vector2::new(c0.x - o.x, c0.y - o.y);
         let moment = d.x * impulse.y - d.y * impulse.x + (l1.z - l0.z);
         self.pull = -(Vector3::new(impulse.x, impulse.y, moment) - rigid) / h;
+    }
+
+    /// The contact impulse (N s, world) collider `other` gave the payload in the
+    /// last rapier step.
+    fn impulse_from(&self, world: &PhysicsWorld, other: ColliderHandle) -> Vector {
+        world
+            .narrow_phase
+            .contact_pair(self.collider, other)
+            .map_or(Vector::ZERO, |pair| {
+                let t = pair.total_impulse();
+                // The manifold's normal points from collider 1 to collider 2.
+                if pair.collider1 == self.collider {
+                    -t
+                } else {
+                    t
+                }
+            })
+    }
+
+    /// Whether a box payload's centre is still over its deck (the carrier's
+    /// footprint); always for a rope.
+    pub fn on_deck(&self, world: &PhysicsWorld) -> bool {
+        let Some(deck) = self.deck else {
+            return true;
+        };
+        let d = &world.colliders[deck];
+        let c = world.bodies[self.body].translation();
+        let at = d.position().translation;
+        // The footprint: the point at the deck's own height.
+        d.shape()
+            .contains_point(d.position(), Vector::new(c.x, c.y, at.z))
     }
 
     /// The reaction of the last step, in carrier twist coordinates: `B^T pull` is

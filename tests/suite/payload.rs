@@ -513,6 +513,13 @@ fn a_box_that_slides_off_the_deck_says_so_and_lands_on_the_floor() {
     assert!(off[0].1 > 0.0 && last.time > 2.999);
     assert!(last.plant.payload_off);
     assert!((z - resting).abs() < 2e-3, "the box at z = {z}");
+    // The cobot's ledger hands the box's kinetic energy over when it leaves its
+    // solve (before it did, the residual was 0.14 over 8 s).
+    let mut m = cobot::sim::Metrics::new(s.metrics);
+    s.run(&s.settings, &mut m, None).unwrap();
+    let residual = m.summary(0.0).energy_residual.unwrap();
+    eprintln!("energy residual {residual:.3e}");
+    assert!(residual.abs() < 5e-9, "residual {residual:.3e}");
     // On the deck it never says so: the bundled world keeps its box.
     let kept = common::run(&common::scooter("scooter_payload", &[])).unwrap();
     assert!(!kept

@@ -184,6 +184,9 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     n_stops: usize,
     /// Work done on the cobot and energy its constraints took since the start, J.
     ledger: (f64, f64),
+    /// The kinetic energy of a box payload's rigid inertia in the last step's
+    /// solve: the energy the ledger hands to the box when it leaves the deck.
+    rigid_energy: f64,
     /// The person's work since the start, J.
     human_work: f64,
     direction: SVector<f64, N>,
@@ -275,6 +278,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             stop_points: [[0.0; 2]; MAX_STOPS],
             n_stops: 0,
             ledger: (0.0, 0.0),
+            rigid_energy: 0.0,
             human_work: 0.0,
             direction,
             report: PlantReport::default(),
@@ -548,6 +552,13 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 &mut self.scene.motion,
             )?;
             self.ledger.0 += p.work;
+            // A box that left the deck takes its kinetic energy out of the
+            // cobot's solve: work done on it, as far as the cobot's ledger goes.
+            if rigid.0 == Matrix3::zeros() && self.rigid_energy > 0.0 {
+                self.ledger.0 -= self.rigid_energy;
+            }
+            let twist = rigid.2 * v;
+            self.rigid_energy = 0.5 * twist.dot(&(rigid.0 * twist));
             self.ledger.1 += p.dissipated;
             self.human_work += p.human_work;
             report.ledger_energy = 0.5 * v.dot(&(after * v));
@@ -627,7 +638,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
         if let Some((p, _)) = &self.payload {
             report.payload_swing = p.swing(&self.world);
             report.payload_slide = p.slide(&self.world);
-            report.payload_off = !p.on_deck(&self.world);
+            report.payload_off = p.off_deck();
             report.payload_position = Some(p.position(&self.world));
         }
         report.steering_rate = SVector::<f64, C>::from_fn(|i, _| self.servos[i].rate);

@@ -74,6 +74,8 @@ pub struct Payload {
     /// bottom face's plane), and the deck it rode on (the carrier's collider).
     floor: Option<ColliderHandle>,
     deck: Option<ColliderHandle>,
+    /// Whether the box has left the deck (for good: it is on the floor below).
+    off: bool,
 }
 
 /// The floor's half thickness, m (a slab under the carrier's bottom face).
@@ -172,6 +174,7 @@ impl Payload {
             start_offset,
             floor,
             deck: carrier_collider.filter(|_| floor.is_some()),
+            off: false,
         };
         p.before = p.momentum(world);
         Ok(p)
@@ -196,6 +199,8 @@ impl Payload {
     pub fn rigid_inertia(&self, world: &PhysicsWorld, point: Vector2<f64>) -> Matrix3<f64> {
         match self.spec {
             PayloadSpec::Suspended { .. } => Matrix3::zeros(),
+            // Off the deck the box no longer rides with the carrier.
+            PayloadSpec::Box { .. } if self.off => Matrix3::zeros(),
             PayloadSpec::Box { .. } => {
                 let b = &world.bodies[self.body];
                 let mp = b.mass_properties().local_mprops;
@@ -211,6 +216,7 @@ impl Payload {
     pub fn rigid_bias(&self, world: &PhysicsWorld, point: Vector2<f64>, w: f64) -> Vector3<f64> {
         match self.spec {
             PayloadSpec::Suspended { .. } => Vector3::zeros(),
+            PayloadSpec::Box { .. } if self.off => Vector3::zeros(),
             PayloadSpec::Box { mass, .. } => {
                 let c = world.bodies[self.body].center_of_mass();
                 let d = Vector2::new(c.x, c.y) - point;
@@ -250,6 +256,7 @@ impl Payload {
         let d = Vector2::new(c0.x - o.x, c0.y - o.y);
         let moment = d.x * impulse.y - d.y * impulse.x + (l1.z - l0.z);
         self.pull = -(Vector3::new(impulse.x, impulse.y, moment) - rigid) / h;
+        self.off = self.off || !self.over_deck(world);
     }
 
     /// The contact impulse (N s, world) collider `other` gave the payload in the
@@ -269,9 +276,14 @@ impl Payload {
             })
     }
 
-    /// Whether a box payload's centre is still over its deck (the carrier's
+    /// Whether a box payload has slid off its deck (never for a rope).
+    pub fn off_deck(&self) -> bool {
+        self.off
+    }
+
+    /// Whether a box payload's centre is over its deck (the carrier's
     /// footprint); always for a rope.
-    pub fn on_deck(&self, world: &PhysicsWorld) -> bool {
+    fn over_deck(&self, world: &PhysicsWorld) -> bool {
         let Some(deck) = self.deck else {
             return true;
         };

@@ -519,3 +519,57 @@ fn a_box_pushed_centred_and_face_on_moves_straight() {
     assert!(pose[0].abs() < 1e-6, "the box went {} m aside", pose[0]);
     assert!(turned < 1e-6, "the chassis turned {turned} rad");
 }
+
+/// A box pushed off its centre line turns the way and by the amount the reduced
+/// model of a point push gives: the chassis's corner at `x = -0.125` strikes a
+/// free box (no floor friction, a frictionless contact) centred at `x = 0`, so
+/// the push `F` along the face's normal `+y` at lever `d = -0.125` m gives the
+/// box's centre `dv = F dt / m` and its turn `domega = d F dt / I`: in its first
+/// motion `omega / v = m d / I = 3 d / (a^2 + b^2)` for half extents `(a, b)`
+/// (`I = m (a^2 + b^2) / 3`), clockwise. Measured over the first 10 ms of the
+/// push: -2.205882 against -2.205882, 1.8e-13 relative (later the contact point
+/// slides along the face as the box turns: 0.6 % off over 5 to 30 ms).
+#[test]
+fn a_box_pushed_off_centre_turns_as_a_point_push_gives() {
+    let (a, b) = (0.4, 0.1);
+    let s = scooter(
+        PUSH_INTO_BOX,
+        &[
+            ("obstacles.0.half_extents", &format!("[{a}, {b}]")),
+            ("obstacles.0.center", "[0.0, 0.5]"),
+            ("obstacles.0.mass", "5.0"),
+            ("obstacles.0.floor_mu", "0.0"),
+            ("sim.duration", "2.0"),
+        ],
+    );
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let first = sink
+        .events
+        .iter()
+        .find_map(|e| match e {
+            Event::Contact { time, .. } => Some(*time),
+            _ => None,
+        })
+        .expect("the chassis reaches the box");
+    // The box's centre and heading at `t` (`moved` is the rigid motion from its
+    // start: a turn about the world origin, then a translation).
+    let centre = |t: f64| {
+        let r = sink.rows.iter().find(|r| r.time >= t).unwrap();
+        let [x, y, turn] = r.plant.moved[0].map_or([0.0; 3], |(_, p)| p);
+        let (sn, c) = turn.sin_cos();
+        [x - 0.5 * sn, y + 0.5 * c, turn]
+    };
+    let (p0, p1) = (centre(first + 0.002), centre(first + 0.012));
+    let dt = 0.01;
+    let (v, omega) = ((p1[1] - p0[1]) / dt, (p1[2] - p0[2]) / dt);
+    let want = 3.0 * -0.125 / (a * a + b * b);
+    let ratio = omega / v;
+    eprintln!("box pushed off centre: v {v:.4} m/s, omega {omega:.4} rad/s, omega / v {ratio:.6} (reduced model {want:.6}, {:.1e} relative)", (ratio - want) / want);
+    assert!(v > 1e-3, "the box moves at {v} m/s");
+    assert!(
+        ((ratio - want) / want).abs() < 1e-9,
+        "omega / v {ratio} against {want}"
+    );
+    // Sideways the centre hardly moves: the push is along the face's normal.
+    assert!(((p1[0] - p0[0]) / dt).abs() < 0.05 * v);
+}

@@ -86,6 +86,8 @@ fn every_fault_world_completes_reports_the_fault_and_recovers() {
             "{name}: commanded rate jumped by {worst} > {}",
             s.supervisor.max_rate_change
         );
+        // Within those bounds, no limit cycle either (the chatter invariant).
+        common::chatter::assert_none(&name, &sink.rows);
         // Back on the path by the end.
         let last = sink.rows.last().unwrap();
         assert!(

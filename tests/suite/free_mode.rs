@@ -6,7 +6,7 @@ use crate::common;
 
 use cobot::control::Mode;
 use cobot::sim::{Event, StepRow};
-use common::fixtures::{assert_rates_continuous, run, switches};
+use common::fixtures::{assert_rates_bounded, assert_rates_continuous, run, switches};
 
 /// The free body's velocity under the force the plant felt: `integral F dt / m`
 /// (trapezoid over the rows), beside the cobot's velocity (central differences).
@@ -222,6 +222,9 @@ fn a_noisy_force_sensor_is_ridden_through_with_the_force_filter() {
         heading_error < 5.0,
         "heading error {heading_error} degrees after 0.5 m"
     );
-    assert_rates_continuous("noisy free", &s, &sink.rows);
+    // Bounded, but not held to the chatter measure: white sensor noise makes
+    // successive changes alternate by nature (0.65 of them here, the 95th
+    // percentile 0.078 rad/s a step through the 0.1 s filter), not a cycle.
+    assert_rates_bounded("noisy free", &s, &sink.rows);
     eprintln!("noisy force (1 N), 0.1 s filter: heading error {heading_error:.3} degrees after 0.5 m, no hold, no skid");
 }

@@ -427,16 +427,7 @@ fn hold_within_grip<const N: usize, const C: usize>(
         "{deepest} m into a wall without a skid"
     );
     // No chatter on random walls either (the bundled worlds' invariant).
-    if let Some(w) = common::chatter::of_rows(&sink.rows) {
-        assert!(
-            !w.breaks(),
-            "chatter on CVT {}: {:.3} of its changes alternate, 95th-percentile change {:.3} rad/s, from t = {:.3} s",
-            w.column,
-            w.share,
-            w.p95,
-            w.from
-        );
-    }
+    common::chatter::assert_none("a random wall", &sink.rows);
 }
 
 /// Random people on the fixture study: stiffness, damping, growth, hand, force

@@ -76,6 +76,8 @@ fn resting<const N: usize, const C: usize>(
 fn pushed_into_a_fixed_box_the_chassis_stops_and_the_contact_balances_the_push() {
     let s = scooter(PUSH_INTO_BOX, &[]);
     let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    // Through the impact and at rest against the box, the steering does not chatter.
+    common::chatter::assert_none("the push into a fixed box", &sink.rows);
     let r = resting(&sink, 10.0);
     let (first, rows, mean, worst) = (r.first, r.rows, r.mean, r.worst);
     let (deepest, speed) = (r.deepest, r.speed);

@@ -101,3 +101,17 @@ pub fn of_rows<const N: usize, const C: usize>(rows: &[StepRow<N, C>]) -> Option
         .collect();
     worst(&time, &rates, &marks)
 }
+
+/// Panics, naming `name` and the worst case, if the run's rows chatter.
+pub fn assert_none<const N: usize, const C: usize>(name: &str, rows: &[StepRow<N, C>]) {
+    if let Some(w) = of_rows(rows) {
+        assert!(
+            !w.breaks(),
+            "{name}: chatter on CVT {}: {:.3} of its changes alternate, 95th-percentile change {:.3} rad/s, from t = {:.3} s",
+            w.column,
+            w.share,
+            w.p95,
+            w.from
+        );
+    }
+}

@@ -33,7 +33,7 @@ pub fn switches<const N: usize, const C: usize>(
 
 /// The commanded rates never change by more than the servo's acceleration allows
 /// in one step, nor exceed its rate limit, through every switch.
-pub fn assert_rates_continuous<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+pub fn assert_rates_bounded<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     name: &str,
     s: &Scenario<A, N, C>,
     rows: &[StepRow<N, C>],
@@ -56,5 +56,18 @@ pub fn assert_rates_continuous<A: cobot::plant::Physical<N, C>, const N: usize, 
         "{name}: commanded {fastest} rad/s beyond the servo's {}",
         s.supervisor.max_rate
     );
+    worst
+}
+
+/// [`assert_rates_bounded`], and, what those bounds cannot see (a rate-change
+/// limit saturating every step is within them), no chatter: the run holds the
+/// chatter invariant ([`super::chatter`], docs/physics.md "Invariants").
+pub fn assert_rates_continuous<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    name: &str,
+    s: &Scenario<A, N, C>,
+    rows: &[StepRow<N, C>],
+) -> f64 {
+    let worst = assert_rates_bounded(name, s, rows);
+    super::chatter::assert_none(name, rows);
     worst
 }

@@ -239,7 +239,7 @@ pub const COLUMNS: &[Column] = &[
     column("clearance", Once, "m", Obstacles, Field::Clearance, "the least distance between the cobot's shapes and any obstacle").plotted("plots/contact/clearance"),
     column("stop_force", Once, "N", Presence::Stops, Field::StopForce, "the force the end stops or joint limits carry (the jib's cart at the pivot or at the boom's end); 0 off them"),
     column("payload_swing", Once, "rad", Presence::Payload(PayloadColumn::Swing), Field::PayloadSwing, "a suspended load's rope angle from the vertical").plotted("plots/payload"),
-    column("payload_slide", Once, "m", Presence::Payload(PayloadColumn::Slide), Field::PayloadSlide, "how far a box payload has slid on the deck from where it started").plotted("plots/payload"),
+    column("payload_slide", Once, "m", Presence::Payload(PayloadColumn::Slide), Field::PayloadSlide, "how far a box payload is from where it started on the deck (chassis frame; off the deck it goes on counting)").plotted("plots/payload"),
     column("hand_x", Once, "m", Human, Field::HandX, "the handle, where the person's hand holds it"),
     column("hand_y", Once, "m", Human, Field::HandY, "the same, y"),
     column("intent_x", Once, "m", Human, Field::IntentX, "where the hand means to be (the minimum-jerk intent)"),

@@ -299,7 +299,7 @@ impl fmt::Display for Event {
             Event::Release { time } => write!(f, "t={time:.3}s clear of every obstacle"),
             Event::Stop { time, force } => write!(
                 f,
-                "t={time:.3}s onto an end stop, which holds it ({force:.2} N)"
+                "t={time:.3}s onto an end stop or a joint limit, which holds it ({force:.2} N)"
             ),
             Event::OffDeck { time, slide } => write!(
                 f,

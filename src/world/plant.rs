@@ -292,13 +292,14 @@ fn payload(
             }
             // The deck is the wheels' triangle: a box whose centre is off it has
             // nothing under it.
-            let deck: Vec<[f64; 2]> = spec
-                .plant
-                .wheels
-                .iter()
-                .flatten()
-                .map(|w| [w.x, w.y])
-                .collect();
+            let deck: Vec<[f64; 2]> = match &spec.plant.wheels {
+                Some(w) => w.iter().map(|w| [w.x, w.y]).collect(),
+                None => crate::cobot::Scooter::default()
+                    .wheels
+                    .iter()
+                    .map(|w| [w.x, w.y])
+                    .collect(),
+            };
             if ok && deck.len() >= 3 && !inside_convex(&deck, offset) {
                 c.err(
                     "payload.offset",

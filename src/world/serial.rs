@@ -188,33 +188,32 @@ pub(super) fn arms<const N: usize, const C: usize>(
         if let Some(w) = j.width {
             bodies &= c.positive(&format!("joints.{k}.width"), w);
         }
+        let mut limits = true;
         for (key, limit) in [("min", j.min), ("max", j.max)] {
             if let Some(v) = limit {
-                bodies &= c.finite(&format!("joints.{k}.{key}"), v);
+                limits &= c.finite(&format!("joints.{k}.{key}"), v);
             }
         }
-        if let (Some(lo), Some(hi)) = (j.min, j.max) {
+        if let (true, Some(lo), Some(hi)) = (limits, j.min, j.max) {
             if !(lo < hi) {
                 c.err(
                     &format!("joints.{k}.max"),
                     format!("must be above joints.{k}.min ({lo}; got {hi})"),
                 );
-                bodies = false;
+                limits = false;
             }
         }
-        let outside = j.min.is_some_and(|lo| j.start < lo) || j.max.is_some_and(|hi| j.start > hi);
-        if outside {
-            c.err(
-                &format!("joints.{k}.start"),
-                format!(
-                    "{} is outside the joint's limits [{}, {}]",
-                    j.start,
-                    j.min.map_or("-inf".into(), |v| v.to_string()),
-                    j.max.map_or("inf".into(), |v| v.to_string())
-                ),
-            );
-            bodies = false;
-        }
+        bodies &= limits;
+    }
+    let limited = spec
+        .joints
+        .iter()
+        .any(|j| j.min.is_some() || j.max.is_some());
+    if limited && spec.sim.plant != Some(super::schema::PlantKind::Physics) {
+        c.warn(
+            "joints",
+            "joint limits act on the physics plant only (`sim.plant = \"physics\"`); the kinematic plant moves as the controller steers".into(),
+        );
     }
     let plant_chain = chain::<N>(c, spec, None);
     let (true, Some(plant_chain)) = (bodies, plant_chain) else {
@@ -237,6 +236,9 @@ pub(super) fn arms<const N: usize, const C: usize>(
             "initial.config",
         )
     };
+    if bodies && !start_within_limits(c, spec, &plant, &config, key) {
+        return None;
+    }
     for (arm, whose) in [
         (&plant, "the arm"),
         (&model, "the controller's model of the arm"),
@@ -258,6 +260,48 @@ pub(super) fn arms<const N: usize, const C: usize>(
         }
     }
     Some((plant, model, config))
+}
+
+/// Whether every joint starts within its limits: at the joints' `start`, or
+/// where the joint solve puts the arm for `initial.config` (`key` says which).
+fn start_within_limits<const N: usize, const C: usize>(
+    c: &mut Check,
+    spec: &WorldFile,
+    arm: &SerialArm<N, C>,
+    config: &SVector<f64, N>,
+    key: &str,
+) -> bool {
+    let q = if key == "joints" {
+        SVector::<f64, N>::from_fn(|k, _| spec.joints[k].start)
+    } else {
+        arm.joints(config)
+    };
+    let mut ok = true;
+    for (k, j) in spec.joints.iter().enumerate().take(N) {
+        let below = j.min.is_some_and(|lo| q[k] < lo);
+        let above = j.max.is_some_and(|hi| q[k] > hi);
+        if below || above {
+            let end = |v: Option<f64>, none: &str| v.map_or(none.to_string(), |v| v.to_string());
+            let (at, what) = if key == "joints" {
+                (format!("joints.{k}.start"), format!("{}", q[k]))
+            } else {
+                (
+                    "initial.config".to_string(),
+                    format!("puts joint {k} at {:.6}, which", q[k]),
+                )
+            };
+            c.err(
+                &at,
+                format!(
+                    "{what} is outside the joint's limits [{}, {}]",
+                    end(j.min, "-inf"),
+                    end(j.max, "inf")
+                ),
+            );
+            ok = false;
+        }
+    }
+    ok
 }
 
 /// The stretch `[a, b]` of the path the run can reach must keep the model arm

@@ -515,3 +515,26 @@ fn joint_limits_are_checked_by_key() {
         "finite",
     );
 }
+
+#[test]
+fn an_initial_config_that_puts_a_joint_outside_its_limits_is_refused() {
+    // Where the joint solve puts the elbow for this end-effector pose: 2.5 rad.
+    refused(
+        "arm3_line",
+        &[
+            ("joints.1.min", "2.55"),
+            (
+                "initial.config",
+                "[0.49834321741979754, 0.023105808811421213, 0.0]",
+            ),
+        ],
+        "initial.config",
+        "puts joint 1 at 2.500000, which is outside the joint's limits [2.55, inf]",
+    );
+    // Limits that are wrong themselves say that alone, not also that the start is outside them.
+    let p = problems(
+        "arm3_line",
+        &[("joints.1.min", "1.0"), ("joints.1.max", "0.5")],
+    );
+    assert_eq!(p.len(), 1, "{p:?}");
+}

@@ -470,18 +470,14 @@ impl Scene {
             motion.floor = m.floor_mu * g * h / motion.inverse_mass.x;
             motion.spin = motion.floor * m.gyration;
             motion.floor_impulse = Vector3::zeros();
-            motion.solved = false;
         }
     }
 
-    /// Moves the obstacles that move over a step `h`: one the solve did not take
-    /// (nothing touched it) gets the floor's friction here; then its pose follows
-    /// its twist, and rapier places it there in the coming step.
+    /// Moves the obstacles that move over a step `h` (the solve has applied the
+    /// floor's friction to each): its pose follows its twist, and rapier places
+    /// it there in the coming step.
     pub fn advance(&mut self, world: &mut PhysicsWorld, h: f64) {
         for (m, motion) in self.movers.iter_mut().zip(self.motion.iter_mut()) {
-            if !motion.solved {
-                motion.floor_friction();
-            }
             let u = &motion.velocity;
             // The frame moves with the centre of mass's velocity and turns about it.
             let (s, c) = m.pose[2].sin_cos();

@@ -244,6 +244,19 @@ impl Payload {
     /// struck off its centre line passes that turn to the carrier).
     pub fn after_step(&mut self, world: &PhysicsWorld, h: f64, struck: [f64; 2]) {
         let (p0, l0, c0) = self.before;
+        if self.off {
+            // On the floor the box touches the carrier only where the carrier
+            // runs into it: the reaction is that contact's impulse (its normal
+            // part, through the box's centre), not the box's momentum change,
+            // which the floor's friction is part of.
+            let j = self
+                .deck
+                .map_or(Vector::ZERO, |d| self.impulse_from(world, d));
+            let (o, _) = self.carried;
+            let d = Vector2::new(c0.x - o.x, c0.y - o.y);
+            self.pull = Vector3::new(-j.x, -j.y, -(d.x * j.y - d.y * j.x)) / h;
+            return;
+        }
         let (p1, l1, _) = self.momentum(world);
         // What rapier's joint or contacts gave the payload: its momentum change less
         // gravity's impulse (vertical, so only the floor-plane part is kept) and

@@ -228,16 +228,14 @@ pub struct Mover {
     pub velocity: Vector3<f64>,
     pub floor: f64,
     pub spin: f64,
-    /// The floor's impulse so far in this step's solve, and whether a solve took it.
+    /// The floor's impulse so far in this step's solve.
     pub floor_impulse: Vector3<f64>,
-    pub solved: bool,
 }
 
 impl Mover {
     /// One Gauss-Seidel update of the floor's friction: the impulse that stops the
     /// mover, within the friction's bounds. Returns the largest change.
     pub fn floor_friction(&mut self) -> f64 {
-        self.solved = true;
         let (m, i) = (1.0 / self.inverse_mass.x, 1.0 / self.inverse_mass.z);
         let old = self.floor_impulse;
         let mut new = old
@@ -273,6 +271,10 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     stop_impulse: &mut [f64; MAX_STOPS],
     movers: &mut [Mover],
 ) -> Projection<C> {
+    let v_free = *v;
+    let mut held = [Mover::default(); super::MAX_MOVERS];
+    let movers_at_start = movers.len().min(held.len());
+    held[..movers_at_start].copy_from_slice(&movers[..movers_at_start]);
     let mut p = project(cvts, v);
     // The floor's friction on each moving obstacle first, as the joint sweep's
     // start: whether a contact holds is judged on the velocities the floor
@@ -293,17 +295,33 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     }
     let mut lambda = p.impulse;
     let sym = cvts.symmetric();
-    p.skid = gauss_seidel(
-        if p.symmetric { &sym } else { cvts },
-        &stops[..n],
-        v,
-        Impulses {
-            cvt: &mut lambda,
-            stop: &mut stop_impulse[..n],
-            friction: &mut p.friction[..n],
-        },
-        movers,
-    );
+    loop {
+        p.skid = gauss_seidel(
+            if p.symmetric { &sym } else { cvts },
+            &stops[..n],
+            v,
+            Impulses {
+                cvt: &mut lambda,
+                stop: &mut stop_impulse[..n],
+                friction: &mut p.friction[..n],
+            },
+            movers,
+        );
+        if p.symmetric || !p.skid.iter().any(|s| *s) {
+            break;
+        }
+        // A contact drove a CVT to its friction limit: the skid's solve is the
+        // symmetric one, from zero, whose every iterate takes energy out.
+        *v = v_free;
+        movers[..movers_at_start].copy_from_slice(&held[..movers_at_start]);
+        for m in movers.iter_mut() {
+            m.floor_friction();
+        }
+        lambda = SVector::zeros();
+        *stop_impulse = [0.0; MAX_STOPS];
+        p.friction = [0.0; MAX_STOPS];
+        p.symmetric = true;
+    }
     p.impulse = lambda;
     p.slip = cvts.a * *v;
     p

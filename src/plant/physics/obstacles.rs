@@ -188,7 +188,8 @@ type Point = ([f64; 2], [f64; 2], f64);
 /// The points where `part` is within `PREDICTION` of `obstacle`: parry's contact
 /// manifold of the pair, each point with its own distance, points that coincide
 /// in the floor plane (an extruded face's top and bottom) taken once. `manifolds`
-/// is the pair's own, kept from step to step so that nothing is allocated.
+/// is the pair's own, kept from step to step (parry reuses it, though its
+/// convex-convex routines still clone the points they track).
 fn near(
     part: &Collider,
     obstacle: &Collider,

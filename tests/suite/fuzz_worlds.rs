@@ -709,6 +709,10 @@ fn random_obstacles_and_pushes_run_passively_and_without_chatter() {
                 );
             }
             if let Some(w) = common::chatter::of_rows(&sink.rows) {
+                // A contact that makes and breaks every few steps marks every row
+                // as near an event and hides from the measure: most of a run must
+                // be measurable (the least of these cases: 0.69 of its steps).
+                prop_assert!(w.measured >= 0.3, "only {:.3} of the steps measurable: events every few steps", w.measured);
                 prop_assert!(!w.breaks(), "chatter on CVT {}: {:.3} alternate, p95 {:.3} rad/s from t = {:.3} s", w.column, w.share, w.p95, w.from);
             }
             Ok(())

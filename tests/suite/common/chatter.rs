@@ -24,6 +24,8 @@ pub struct Chatter {
     pub share: f64,
     pub p95: f64,
     pub from: f64,
+    /// The share of the run's steps the measure could read (away from events).
+    pub measured: f64,
 }
 
 impl Chatter {
@@ -74,6 +76,7 @@ pub fn worst(time: &[f64], rates: &[Vec<f64>], marks: &[Vec<f64>]) -> Option<Cha
                 share,
                 p95,
                 from,
+                measured: jumps.len() as f64 / n as f64,
             });
         }
     }

@@ -172,8 +172,8 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     /// at its end, `(3 v_{k-1/2} - v_{k-3/2}) / 2`: what the sensors read.
     step_velocity: SVector<f64, N>,
     node_velocity: SVector<f64, N>,
-    /// Whether a step was taken (the first starts from the built state, at rest).
-    stepped: bool,
+    /// The last step's midpoint rows (none before the first step, which starts
+    /// from the built state, at rest).
     last_rows: Option<SMatrix<f64, C, N>>,
     scene: Scene,
     payload: Option<(Payload, usize)>,
@@ -269,7 +269,6 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             r: config,
             step_velocity: SVector::zeros(),
             node_velocity: SVector::zeros(),
-            stepped: false,
             last_rows: None,
             scene,
             payload,
@@ -471,9 +470,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             for (i, s) in self.servos.iter_mut().enumerate() {
                 s.step(rates[i], h);
             }
-            let first = !self.stepped && midpoint;
+            let first = midpoint && self.last_rows.is_none();
             let kick = if first { 0.5 * h } else { h };
-            self.stepped = true;
             let rows = if midpoint {
                 let phi_mid = 0.5 * (phi_start + self.steering());
                 self.arch

@@ -348,13 +348,8 @@ fn stops(spec: &super::schema::WorldFile) -> Option<String> {
                         super::schema::JointKindSpec::Prismatic => "m",
                         _ => "rad",
                     };
-                    let end =
-                        |v: Option<f64>, none: &str| v.map_or(none.to_string(), |v| v.to_string());
-                    format!(
-                        "joint {k} from {} to {} {unit}",
-                        end(j.min, "-inf"),
-                        end(j.max, "inf")
-                    )
+                    let (min, max) = j.limits_text();
+                    format!("joint {k} from {min} to {max} {unit}")
                 })
                 .collect();
             (!limits.is_empty()).then(|| limits.join("; "))

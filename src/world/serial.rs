@@ -281,7 +281,6 @@ fn start_within_limits<const N: usize, const C: usize>(
         let below = j.min.is_some_and(|lo| q[k] < lo);
         let above = j.max.is_some_and(|hi| q[k] > hi);
         if below || above {
-            let end = |v: Option<f64>, none: &str| v.map_or(none.to_string(), |v| v.to_string());
             let (at, what) = if key == "joints" {
                 (format!("joints.{k}.start"), format!("{}", q[k]))
             } else {
@@ -290,13 +289,10 @@ fn start_within_limits<const N: usize, const C: usize>(
                     format!("puts joint {k} at {:.6}, which", q[k]),
                 )
             };
+            let (min, max) = j.limits_text();
             c.err(
                 &at,
-                format!(
-                    "{what} is outside the joint's limits [{}, {}]",
-                    end(j.min, "-inf"),
-                    end(j.max, "inf")
-                ),
+                format!("{what} is outside the joint's limits [{min}, {max}]"),
             );
             ok = false;
         }

@@ -208,6 +208,14 @@ pub struct JointSpec {
     pub max: Option<f64>,
 }
 
+impl JointSpec {
+    /// The joint's limits in words, `(min, max)`, `-inf` and `inf` where it has none.
+    pub fn limits_text(&self) -> (String, String) {
+        let end = |v: Option<f64>, none: &str| v.map_or(none.to_string(), |v| v.to_string());
+        (end(self.min, "-inf"), end(self.max, "inf"))
+    }
+}
+
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum CvtKindSpec {

@@ -20,6 +20,8 @@ use cobot::control::{ControlEvents, Controller, Mode, Sensors};
 use cobot::world::{AnyScenario, Scenario};
 
 mod common;
+#[path = "common/timing.rs"]
+mod timing;
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use nalgebra::SVector;
@@ -128,20 +130,6 @@ fn one<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     }
 }
 
-/// Prints the distribution of per-state times (ns).
-fn distribution(name: &str, what: &str, ns: &mut [f64]) {
-    ns.sort_by(f64::total_cmp);
-    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
-    println!(
-        "{name}: {} {what}: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns",
-        ns.len(),
-        at(0.5),
-        at(0.9),
-        at(1.0),
-        at(0.0)
-    );
-}
-
 /// Each visited state timed alone (the best of 5 rounds of 2000 calls), and the
 /// distribution printed; then all of them in one criterion benchmark.
 fn over_visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
@@ -164,7 +152,7 @@ fn over_visited<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>
                 .fold(f64::INFINITY, f64::min)
         })
         .collect();
-    distribution(name, "visited states", &mut ns);
+    timing::distribution(name, "visited states", &mut ns);
     g.bench_function(format!("{name}_visited_states_each"), |b| {
         let mut k = 0;
         b.iter(|| {
@@ -182,12 +170,7 @@ fn over_run<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
 ) {
     let states = visited(s, 1);
-    let clock = (0..10_000)
-        .map(|_| {
-            let start = std::time::Instant::now();
-            black_box(start.elapsed().as_secs_f64())
-        })
-        .fold(f64::INFINITY, f64::min);
+    let clock = timing::clock_cost();
     let mut best = vec![f64::INFINITY; states.len()];
     for _ in 0..5 {
         let run = s.clone();
@@ -198,7 +181,7 @@ fn over_run<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
         }
     }
     let mut ns: Vec<f64> = best.iter().map(|t| t * 1e9).collect();
-    distribution(name, "states in order", &mut ns);
+    timing::distribution(name, "states in order", &mut ns);
     let run = s.clone();
     g.bench_function(format!("{name}_states_in_order"), |b| {
         let mut k = 0;

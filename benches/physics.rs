@@ -17,6 +17,8 @@ use cobot::sim::{MemorySink, Metrics, MetricsConfig};
 use cobot::world::{AnyScenario, Scenario};
 
 mod common;
+#[path = "common/timing.rs"]
+mod timing;
 use criterion::measurement::WallTime;
 use criterion::BenchmarkGroup;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -146,12 +148,7 @@ fn over_run<A: Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
 ) {
     let inputs = inputs(s);
-    let clock = (0..10_000)
-        .map(|_| {
-            let start = std::time::Instant::now();
-            black_box(start.elapsed().as_secs_f64())
-        })
-        .fold(f64::INFINITY, f64::min);
+    let clock = timing::clock_cost();
     let mut best = vec![f64::INFINITY; inputs.len()];
     let mut end = None;
     for _ in 0..5 {
@@ -167,15 +164,9 @@ fn over_run<A: Physical<N, C>, const N: usize, const C: usize>(
     let want = sink.rows.last().unwrap().config;
     let off = (end.unwrap() - want).amax();
     let mut ns: Vec<f64> = best.iter().map(|t| t * 1e9).collect();
-    ns.sort_by(f64::total_cmp);
-    let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize];
+    timing::distribution(name, "periods in order", &mut ns);
     println!(
-        "{name}: {} periods in order: median {:.0} ns, 90th percentile {:.0} ns, largest {:.0} ns, least {:.0} ns; mean {:.0} ns (the replay ends {off:.1e} from the run)",
-        ns.len(),
-        at(0.5),
-        at(0.9),
-        at(1.0),
-        at(0.0),
+        "{name}: mean {:.0} ns a period; the replay ends {off:.1e} from the run",
         ns.iter().sum::<f64>() / ns.len() as f64
     );
     g.bench_function(format!("{name}_periods_in_order"), |b| {

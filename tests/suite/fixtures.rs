@@ -434,7 +434,8 @@ fn a_wall_switch_names_its_distance_within_the_stopping_distance_it_needs() {
         let [distance, reach, speed] = numbers[..] else {
             panic!("{why}");
         };
-        let stop = speed * speed / 3.0 * 1e3;
+        let max_accel = s.fixtures.as_ref().unwrap().walls[0].max_accel;
+        let stop = speed * speed / max_accel * 1e3;
         eprintln!("delay {delay}: t = {time:.3} s -> {to}: {why} (v^2 / max_accel = {stop:.1} mm)");
         assert!(why.starts_with("reached the wall"), "{why}");
         assert!(distance <= reach, "{why}");

@@ -533,7 +533,7 @@ fn random_people_are_refused_by_key_or_run_passively() {
                 let mut largest = 0.0f64;
                 for r in rows {
                     largest = largest.max(r.plant.kinetic_energy);
-                    let bound = 1e-9 + 1e-6 * largest + reversals;
+                    let bound = 1e-9 + common::MARGIN_SHARE * largest + reversals;
                     let f = r.hand.force[0].hypot(r.hand.force[1]);
                     prop_assert!(r.config.iter().all(|v| v.is_finite()) && f.is_finite());
                     prop_assert!(f <= max_force * (1.0 + 1e-12), "{f} N over {max_force}");
@@ -702,7 +702,7 @@ fn random_obstacles_and_pushes_run_passively_and_without_chatter() {
                 prop_assert!(r.config.iter().chain(r.steering_rate.iter()).all(|v| v.is_finite()));
                 largest = largest.max(r.plant.kinetic_energy);
                 prop_assert!(
-                    r.passivity_margin >= -(1e-9 + 1e-6 * largest),
+                    r.passivity_margin >= -(1e-9 + common::MARGIN_SHARE * largest),
                     "margin {} J at t = {} (largest kinetic energy {largest} J)",
                     r.passivity_margin,
                     r.time

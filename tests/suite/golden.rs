@@ -136,9 +136,6 @@ fn every_bundled_world_gives_its_golden_csv_on_each_plant() {
 /// The bounds the invariants hold every run to (docs/physics.md, "Invariants").
 /// The energy ledger's residual, `(work - kinetic energy - dissipated) / work`.
 const RESIDUAL_BOUND: f64 = 1e-3;
-/// The least passivity margin, as a share of the largest kinetic energy of the
-/// run: the step's own accuracy at 1 ms.
-const MARGIN_SHARE: f64 = 1e-6;
 
 /// Runs known to break a bound, with what they break and why: each must still
 /// break it (so the entry goes when the fix lands), and nothing else may.
@@ -253,7 +250,7 @@ fn broken(r: &Run) -> Vec<String> {
         }
     }
     if let Some(m) = num("min_passivity_margin") {
-        let bound = MARGIN_SHARE * largest(&text, "kinetic_energy");
+        let bound = common::MARGIN_SHARE * largest(&text, "kinetic_energy");
         if m < -bound {
             out.push(format!("passivity margin {m:e} J below -{bound:e}"));
         }

@@ -40,18 +40,22 @@ struct Resting {
     speed: f64,
 }
 
-fn resting<const N: usize, const C: usize>(
-    sink: &cobot::sim::MemorySink<N, C>,
-    push: f64,
-) -> Resting {
-    let first = sink
-        .events
+/// When the cobot first touched an obstacle (its first `contact` event).
+fn first_contact<const N: usize, const C: usize>(sink: &cobot::sim::MemorySink<N, C>) -> f64 {
+    sink.events
         .iter()
         .find_map(|e| match e {
             Event::Contact { time, .. } => Some(*time),
             _ => None,
         })
-        .expect("the cobot reaches the obstacle");
+        .expect("the cobot reaches the obstacle")
+}
+
+fn resting<const N: usize, const C: usize>(
+    sink: &cobot::sim::MemorySink<N, C>,
+    push: f64,
+) -> Resting {
+    let first = first_contact(sink);
     let resting: Vec<_> = sink.rows.iter().filter(|r| r.time >= first + 1.0).collect();
     let n = resting.len().max(1) as f64;
     Resting {
@@ -545,14 +549,7 @@ fn a_box_pushed_off_centre_turns_as_a_point_push_gives() {
         ],
     );
     let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
-    let first = sink
-        .events
-        .iter()
-        .find_map(|e| match e {
-            Event::Contact { time, .. } => Some(*time),
-            _ => None,
-        })
-        .expect("the chassis reaches the box");
+    let first = first_contact(&sink);
     // The box's centre and heading at `t` (`moved` is the rigid motion from its
     // start: a turn about the world origin, then a translation).
     let centre = |t: f64| {

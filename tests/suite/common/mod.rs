@@ -13,6 +13,11 @@ use cobot::world::{AnyScenario, Scenario, World};
 
 /// Scooter in free mode (no wall, no guide) moving sideways (+y, heading 0) into a
 /// fixed box whose face is at y = 0.5, pushed along its motion with 10 N.
+/// The least passivity margin every run keeps, as a share of the largest
+/// kinetic energy it had so far: the step's own accuracy at 1 ms
+/// (docs/physics.md, "Invariants").
+pub const MARGIN_SHARE: f64 = 1e-6;
+
 pub const PUSH_INTO_BOX: &str = r#"
 cobot = "scooter"
 [path]

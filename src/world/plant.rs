@@ -195,9 +195,14 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
     .filter(|_| ok)
 }
 
-/// Above this many times the carrier's mass a payload's one-substep-late coupling
-/// nears its stability limit: the world gets a warning.
+/// Above this many times the carrier's mass a box payload's one-substep-late
+/// coupling nears its stability limit: the world gets a warning.
 const MAX_PAYLOAD_RATIO: f64 = 1000.0;
+
+/// The most radians of the load-and-cart swing a step may take: at 0.5 the
+/// step's swing frequency is within about 1 % of the true one
+/// (`(omega h)^2 / 24`), and at 2 the step can no longer follow it.
+const MAX_SWING_STEP: f64 = 0.5;
 
 /// The `[payload]`, checked: a positive mass, and what its kind needs (a rope on
 /// the jib, a box on Scooter); `None` inside means no payload.
@@ -211,10 +216,10 @@ fn payload(
         return Some(None);
     };
     let mut ok = c.mass("payload.mass", p.mass);
-    if ok && p.mass > MAX_PAYLOAD_RATIO * carrier_mass {
+    if ok && p.kind == PayloadKindSpec::Box && p.mass > MAX_PAYLOAD_RATIO * carrier_mass {
         c.0.push(Problem::warning(
             "payload.mass",
-            format!("the payload is over {MAX_PAYLOAD_RATIO} times the mass of what carries it ({} kg against {carrier_mass} kg): its reaction reaches the cobot one substep late, and that coupling grows unstable near such ratios (measured on jib_load: steady at 3000 times, diverging at 10000)", p.mass),
+            format!("the payload is over {MAX_PAYLOAD_RATIO} times the mass of what carries it ({} kg against {carrier_mass} kg): a box's reaction reaches the cobot one substep late, and that coupling grows unstable near such ratios", p.mass),
         ));
     }
     let misplaced = |c: &mut Check, key: &str, kind: &str| {
@@ -251,6 +256,16 @@ fn payload(
                 return None;
             };
             let swing = p.swing.unwrap_or([0.0, 0.0]);
+            // The load swings with the cart at most at sqrt((g/L)(1 + m/M)),
+            // M the least mass the cart moves with (its own, radially).
+            let step = spec.sim.dt / f64::from(spec.sim.substeps.max(1));
+            let omega = (spec.plant.gravity() / rope * (1.0 + p.mass / carrier_mass)).sqrt();
+            if ok && rope > 0.0 && omega * step > MAX_SWING_STEP {
+                c.0.push(Problem::warning(
+                    "payload.mass",
+                    format!("the load and the cart swing together at up to {omega:.1} rad/s, faster than a step of {step} s follows (omega dt = {:.2}; below {MAX_SWING_STEP} the swing's frequency is within about 1 %): a lighter load, a longer rope or a shorter sim.dt", omega * step),
+                ));
+            }
             ok &= c.positive("payload.rope", rope)
                 & c.finite("payload.swing.0", swing[0])
                 & c.finite("payload.swing.1", swing[1]);

@@ -137,14 +137,6 @@ fn every_bundled_world_gives_its_golden_csv_on_each_plant() {
 /// The energy ledger's residual, `(work - kinetic energy - dissipated) / work`.
 const RESIDUAL_BOUND: f64 = 1e-3;
 
-/// Runs known to break a bound, with what they break and why: each must still
-/// break it (so the entry goes when the fix lands), and nothing else may.
-const KNOWN: &[(&str, &str, &str)] = &[(
-    "jib_load",
-    "physics",
-    "passivity margin", // the load's pull reaches the cobot one substep late
-)];
-
 /// The worst chatter of a run's commanded steering rates (common::chatter, the
 /// measure the fuzz suite holds its runs to): the column's name, the share of
 /// its changes that alternate in sign, its 95th-percentile change (rad/s), and
@@ -277,23 +269,7 @@ fn every_bundled_world_holds_the_invariants_on_each_plant() {
     let mut problems = Vec::new();
     let plotted = tmp("invariants.svg");
     for r in runs() {
-        let known = KNOWN
-            .iter()
-            .find(|k| (k.0, k.1) == (r.world, r.plant))
-            .map(|k| k.2);
-        let found = broken(r);
-        if let Some(what) = known {
-            if !found.iter().any(|p| p.starts_with(what)) {
-                problems.push(format!(
-                    "{} --plant {}: known to break its {what}, now holds it: drop it from KNOWN",
-                    r.world, r.plant
-                ));
-            }
-        }
-        for p in found
-            .iter()
-            .filter(|p| known.is_none_or(|w| !p.starts_with(w)))
-        {
+        for p in broken(r) {
             problems.push(format!("{} --plant {}: {p}", r.world, r.plant));
         }
         let Some(csv) = &r.csv else { continue };

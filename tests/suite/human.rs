@@ -229,12 +229,8 @@ fn a_longer_reaction_delay_increases_the_path_error() {
 
 /// The passivity check's tolerance. The margin is the person's work less the
 /// energy gained, both as the plant's step measures them: a passive cobot keeps
-/// it at or above zero up to rounding (1e-9 J) ...
+/// it at or above zero up to rounding (1e-9 J), a swinging load included.
 const PASSIVITY_TOLERANCE: f64 = 1e-9;
-/// ... except where a suspended load swings: its pull reaches the cobot one
-/// substep late, an O(h) error in the energy the two exchange, bounded by this
-/// fraction of the most work the person has put in.
-const SUSPENDED_LOAD_TOLERANCE: f64 = 1e-3;
 
 /// The least margin of a run and the most work the person had put in by then.
 fn margins<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
@@ -260,52 +256,30 @@ fn margins<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
 fn no_bundled_physics_world_pushes_its_person() {
     let (mut compared, mut skipped, mut steps) = (0, 0, 0u64);
     let mut worst: (f64, &str) = (f64::INFINITY, "");
-    for (name, text) in cobot::world::bundled::WORLDS {
+    for (name, _) in cobot::world::bundled::WORLDS {
         let s = common::scenario(name, &[]);
         if !cobot::each_scenario!(&s, s => s.is_physics()) {
             skipped += 1;
             continue;
         }
         let (least, relative, n) = cobot::each_scenario!(&s, s => margins(s, name));
-        let suspended = text.contains("kind = \"suspended\"");
         eprintln!("{name}: least margin {least:.3e} J ({relative:.2e} of the most work put in)");
-        if suspended {
-            assert!(
-                relative >= -SUSPENDED_LOAD_TOLERANCE,
-                "{name}: the cobot gave back {:.3e} of the person's work",
-                -relative
-            );
-        } else {
-            assert!(
-                least >= -PASSIVITY_TOLERANCE,
-                "{name}: the cobot gave back {:.3e} J more than the person put in",
-                -least
-            );
-            if least < worst.0 {
-                worst = (least, name);
-            }
+        assert!(
+            least >= -PASSIVITY_TOLERANCE,
+            "{name}: the cobot gave back {:.3e} J more than the person put in",
+            -least
+        );
+        if least < worst.0 {
+            worst = (least, name);
         }
         steps += n;
         compared += 1;
     }
     eprintln!(
-        "{compared} physics worlds ({steps} rows), {skipped} kinematic; least margin without a suspended load {:.3e} J ({})",
+        "{compared} physics worlds ({steps} rows), {skipped} kinematic; least margin {:.3e} J ({})",
         worst.0, worst.1
     );
     assert!(compared >= 23 && skipped >= 3, "{compared} / {skipped}");
-}
-
-#[test]
-fn the_suspended_loads_passivity_error_halves_with_the_step() {
-    let least = |dt: &str| {
-        let s = common::jib("jib_load", &[("sim.dt", dt)]);
-        margins(&s, "jib_load").0
-    };
-    let (coarse, fine) = (least("0.001"), least("0.0005"));
-    eprintln!("jib_load least margin: {coarse:.4e} J at dt 1 ms, {fine:.4e} J at 0.5 ms");
-    assert!(coarse < 0.0 && fine < 0.0, "{coarse} {fine}");
-    let order = (coarse / fine).log2();
-    assert!(order > 0.9, "order {order}");
 }
 
 #[test]

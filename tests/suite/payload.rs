@@ -1,5 +1,5 @@
-//! Payloads the controller does not know, solved by rapier against the cobot's
-//! constrained motion: a load on a rope from the jib's cart swings at the exact
+//! Payloads the controller does not know, solved with the cobot's constrained
+//! motion: a load on a rope from the jib's cart swings at the exact
 //! frequencies of docs/theory.md section 14; a box on Scooter's deck rides with it or
 //! slides at the exact accelerations of a friction-limited contact.
 
@@ -52,6 +52,16 @@ fn jib_with_load(
     load: f64,
     along: bool,
 ) -> (JibPhysics, Vector2<f64>, f64) {
+    jib_hanging(phi, masses, (load, 1.0, 0.02), along)
+}
+
+/// [`jib_with_load`] with the load `(mass, rope, tilt)`: kg, m and rad.
+fn jib_hanging(
+    phi: f64,
+    masses: (f64, f64),
+    (load, rope, tilt): (f64, f64, f64),
+    along: bool,
+) -> (JibPhysics, Vector2<f64>, f64) {
     let arch = Jib {
         rho: 0.8,
         pivot: Vector2::zeros(),
@@ -64,10 +74,9 @@ fn jib_with_load(
     } else {
         Vector2::new(-dir.y, dir.x)
     };
-    let tilt = 0.02;
     let load = PayloadSpec::Suspended {
         mass: load,
-        rope: 1.0,
+        rope,
         swing: [swing_dir.x * tilt, swing_dir.y * tilt],
     };
     let spec = rigid_jib(masses, load, Vec::new());
@@ -80,13 +89,29 @@ fn jib_with_load(
 /// its upward zero crossings over `seconds` (linear interpolation between steps).
 /// Returns the frequency and how many periods it spans.
 fn swing_frequency(p: &mut JibPhysics, e: Vector2<f64>, seconds: f64) -> (f64, usize) {
-    let dt = 1e-3;
+    let s = swing(p, e, seconds, 1e-3);
+    (s.omega, s.periods)
+}
+
+/// The swing of a load from its cart, measured over a run.
+struct Swing {
+    /// Angular frequency, rad/s, over `periods` whole periods.
+    omega: f64,
+    periods: usize,
+    /// The largest offset from the cart in the first period and in the last, m.
+    first: f64,
+    last: f64,
+}
+
+/// [`swing_frequency`] at a step `dt`, with the swing's amplitude per period.
+fn swing(p: &mut JibPhysics, e: Vector2<f64>, seconds: f64, dt: f64) -> Swing {
     let offset = |p: &JibPhysics| {
         let l = p.payload_position().unwrap();
         let c = p.config();
         (l[0] - c.x) * e.x + (l[1] - c.y) * e.y
     };
     let mut crossings = Vec::new();
+    let mut amplitude = vec![0.0f64];
     let mut prev = offset(p);
     let steps = (seconds / dt) as usize;
     for k in 0..steps {
@@ -95,12 +120,22 @@ fn swing_frequency(p: &mut JibPhysics, e: Vector2<f64>, seconds: f64) -> (f64, u
         let now = offset(p);
         if prev < 0.0 && now >= 0.0 {
             crossings.push((k as f64 + prev / (prev - now)) * dt);
+            amplitude.push(0.0);
         }
+        let a = amplitude.last_mut().unwrap();
+        *a = a.max(now.abs());
         prev = now;
     }
     let periods = crossings.len() - 1;
     let period = (crossings[periods] - crossings[0]) / periods as f64;
-    (2.0 * std::f64::consts::PI / period, periods)
+    // Whole periods only: between the first crossing and the next, and the
+    // last two.
+    Swing {
+        omega: 2.0 * std::f64::consts::PI / period,
+        periods,
+        first: amplitude[1],
+        last: amplitude[periods],
+    }
 }
 
 #[test]
@@ -148,6 +183,114 @@ fn across_the_allowed_direction_the_cvt_holds_the_cart() {
     // Across it the load's pull has no component along the allowed motion to first
     // order: the cart stays within a small fraction of the 2 cm swing.
     assert!(moved < 2e-3, "the cart moved {moved:.3e} m");
+}
+
+/// A point load on ropes from 0.2 m to 2 m swings at `sqrt(g/L)` under a cart
+/// held fixed (a cobot ten million times heavier) and at `sqrt((g/L)(1 + m/M))`
+/// with a cart free along its allowed direction (`M` the cobot's mass along it).
+/// The load is a point: no ball's inertia shortens a short rope's period.
+#[test]
+fn a_hanging_load_swings_at_the_exact_frequencies_for_ropes_from_0_2_to_2_m() {
+    let mut worst = (0.0f64, 0.0f64);
+    for rope in [0.2, 0.5, 1.0, 2.0] {
+        let seconds = 8.5 * std::f64::consts::TAU * (rope / G).sqrt();
+        let (mut held, e, m_held) = jib_hanging(0.9, (1e7, 1e7), (2.0, rope, 0.02), true);
+        let w_held = swing_frequency(&mut held, e, seconds).0;
+        let exact_held = (G / rope * (1.0 + 2.0 / m_held)).sqrt();
+        let (mut free, e, m_eff) = jib_hanging(0.9, (15.0, 10.0), (5.0, rope, 0.02), true);
+        let w_free = swing_frequency(&mut free, e, seconds).0;
+        let exact_free = (G / rope * (1.0 + 5.0 / m_eff)).sqrt();
+        let errs = (
+            (w_held / exact_held - 1.0).abs(),
+            (w_free / exact_free - 1.0).abs(),
+        );
+        eprintln!("rope {rope} m: held {w_held:.6} against {exact_held:.6} rad/s ({:.2e}); free along M = {m_eff:.3} kg: {w_free:.6} against {exact_free:.6} ({:.2e})", errs.0, errs.1);
+        worst = (worst.0.max(errs.0), worst.1.max(errs.1));
+    }
+    assert!(worst.0 < 3e-4 && worst.1 < 7e-4, "{worst:?}");
+}
+
+/// From a load a thousandth of the cart's mass to a million times it, the load
+/// and its cart swing at `sqrt((g/L)(1 + m/M))` and keep their amplitude: the
+/// rope is solved with the CVT in one direct step, whatever the ratio. Each
+/// ratio runs at a step its frequency allows (`omega dt = 0.02`; a heavy load
+/// on a light cart swings fast), with a tilt that keeps the swing linear.
+#[test]
+fn the_load_and_its_cart_swing_true_from_a_thousandth_to_a_million_times_its_mass() {
+    let m_eff = jib_hanging(0.9, (15.0, 10.0), (1.0, 1.0, 0.02), true).2;
+    let mut checked = 0;
+    for ratio in [1e-3, 1.0, 1e3, 1e6] {
+        let load = ratio * m_eff;
+        // The linear swing: the cart's speed well below sqrt(g L), so that the
+        // rope's tension stays the load's weight (at 0.02 rad a light cart under
+        // a heavy load would swing at 2 m/s).
+        let tilt = 0.02 / (1.0 + ratio).sqrt();
+        let (mut p, e, m) = jib_hanging(0.9, (15.0, 10.0), (load, 1.0, tilt), true);
+        let exact = (G * (1.0 + load / m)).sqrt();
+        let dt = 0.02 / exact;
+        let s = swing(&mut p, e, 10.5 * std::f64::consts::TAU / exact, dt);
+        let err = (s.omega / exact - 1.0).abs();
+        let drift = (s.last / s.first - 1.0).abs() / (s.periods - 1) as f64;
+        eprintln!("load {ratio:.0e} times the cart's {m:.3} kg: {:.6} against {exact:.6} rad/s ({err:.2e}) over {} periods at dt = {dt:.2e} s; amplitude {:.4e} then {:.4e} m ({drift:.2e} a period)", s.omega, s.periods, s.first, s.last);
+        assert!(err < 5e-4, "ratio {ratio}: frequency off by {err:.3e}");
+        assert!(
+            drift < 5e-5,
+            "ratio {ratio}: amplitude changes {drift:.3e} a period"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 4);
+}
+
+/// With no creep and nothing pushing, a cart and its load swinging 0.3 rad
+/// exchange energy and keep the sum: its largest departure shrinks as the
+/// square of the step, the rope's tension taking none of it.
+#[test]
+fn a_swinging_load_and_its_cart_keep_their_energy_to_second_order() {
+    let drift = |dt: f64| {
+        let (mut p, _, _) = jib_hanging(0.9, (15.0, 10.0), (5.0, 1.0, 0.3), true);
+        let e0 = p.report().stored_energy;
+        let mut worst = 0.0f64;
+        for _ in 0..(4.0 / dt) as usize {
+            p.step(&Vector2::zeros(), &SVector::<f64, 1>::zeros(), dt)
+                .unwrap();
+            worst = worst.max((p.report().stored_energy - e0).abs());
+        }
+        // The swing's energy: the height the tilt lifted the load by.
+        (worst, 5.0 * G * (1.0 - 0.3f64.cos()))
+    };
+    let runs: Vec<(f64, f64)> = [2e-3, 1e-3, 5e-4].iter().map(|&dt| drift(dt)).collect();
+    eprintln!(
+        "energy drift of a 0.3 rad swing: {:?} J at 2, 1, 0.5 ms (of {:.4} J)",
+        runs.iter().map(|r| r.0).collect::<Vec<_>>(),
+        runs[0].1
+    );
+    assert!(runs[1].0 < 2e-4, "{runs:?}");
+    for w in runs.windows(2) {
+        assert!(w[0].0 / w[1].0 > 3.5, "not second order: {runs:?}");
+    }
+}
+
+/// `jib_load`, the bundled world: the person's work covers what the cobot and
+/// its load gain at every step (the passivity margin) within 1e-5 J at 1 ms, and
+/// the cobot's ledger closes to second order in the step.
+#[test]
+fn jib_load_stays_passive_with_its_load_in_the_solve() {
+    let text = common::bundled("jib_load");
+    let mut out = Vec::new();
+    for dt in ["0.002", "0.001", "0.0005"] {
+        let s = jib_world(text, &[("sim.dt", dt)]);
+        let m = metrics(&s);
+        out.push((m.min_passivity_margin, m.energy_residual.unwrap()));
+    }
+    eprintln!("jib_load: (worst margin J, residual) at 2, 1, 0.5 ms: {out:?}");
+    assert!(out[1].0 >= -1e-5, "{out:?}");
+    for w in out.windows(2) {
+        assert!(
+            w[0].1 / w[1].1 > 3.5,
+            "the residual is not second order: {out:?}"
+        );
+    }
 }
 
 /// Scooter rolling straight along x (every wheel steered along x), pushed along x,
@@ -464,25 +607,32 @@ fn a_swinging_load_strikes_a_wall_and_the_cart_feels_only_its_rope() {
     assert!(nearest < 1e-3, "never reached the wall ({nearest} m)");
 }
 
-/// A load thousands of times heavier than the cart still builds and runs, with a
-/// warning naming the key and the ratio where the late coupling diverges.
+/// A load the step cannot follow swinging with its cart (`omega dt` above 0.5)
+/// still builds and runs, with a warning naming the key and the figure.
 #[test]
-fn a_payload_far_heavier_than_its_carrier_is_warned_about() {
-    let warned = |mass: &str| {
+fn a_load_that_swings_faster_than_the_step_follows_is_warned_about() {
+    let warned = |mass: &str, dt: &str| {
         cobot::world::World::from_text(
             "jib_load.toml",
             common::bundled("jib_load"),
-            &[("payload.mass".to_string(), mass.to_string())],
+            &[
+                ("payload.mass".to_string(), mass.to_string()),
+                ("sim.dt".to_string(), dt.to_string()),
+            ],
         )
         .unwrap()
         .warnings_display()
     };
-    let heavy = warned("1e5").expect("a warning");
+    // 1e6 kg on the 10 kg cart and a 1 m rope: sqrt(9.81 (1 + 1e5)) = 990 rad/s.
+    let heavy = warned("1e6", "0.001").expect("a warning");
     assert!(
-        heavy.contains("payload.mass") && heavy.contains("1000 times"),
+        heavy.contains("payload.mass") && heavy.contains("990.5 rad/s"),
         "{heavy}"
     );
-    assert!(warned("20.0").is_none());
+    // 1e5 kg: 313 rad/s, 0.31 of a radian a step at 1 ms, 0.63 at 2 ms.
+    assert!(warned("1e5", "0.001").is_none());
+    assert!(warned("1e5", "0.002").is_some());
+    assert!(warned("20.0", "0.001").is_none());
 }
 
 /// A box that slides off the deck logs it once and the run goes on, the box

@@ -175,6 +175,8 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     /// The last step's midpoint rows (none before the first step, which starts
     /// from the built state, at rest).
     last_rows: Option<SMatrix<f64, C, N>>,
+    /// A hanging load's rope rows of the last step, the cobot's and the load's.
+    last_rope: Option<(SVector<f64, N>, Vector3<f64>)>,
     scene: Scene,
     payload: Option<(Payload, usize)>,
     stops: [Stop<N>; MAX_STOPS],
@@ -241,6 +243,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             parts.push(c);
         }
         let scene = Scene::build(&mut world, A::obstacles(&spec), parts.clone())?;
+        let mut scene = scene;
         let payload = match A::payload(&spec) {
             Some((p, carrier, deck)) => Some((
                 Payload::build(
@@ -255,6 +258,13 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             )),
             None => None,
         };
+        let mut payload = payload;
+        if let Some((p, _)) = &mut payload {
+            let collider = p.collider();
+            if let Some(l) = &mut p.hanging {
+                l.mover = scene.hang(collider, l.mass);
+            }
+        }
         let contacts = arch.cvt_contacts(&spec, &masses)?;
         let servo = A::settings(&spec).servo;
         let servos = std::array::from_fn(|i| Servo::new(servo, steering[i]));
@@ -270,6 +280,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             step_velocity: SVector::zeros(),
             node_velocity: SVector::zeros(),
             last_rows: None,
+            last_rope: None,
             scene,
             payload,
             stops: [Stop::NONE; MAX_STOPS],
@@ -360,7 +371,13 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
     fn stored_energy(&self, cobot: f64) -> f64 {
         let g = self.world.gravity;
         let h = self.world.integration_parameters.dt;
+        let hanging = self
+            .payload
+            .as_ref()
+            .and_then(|(p, _)| p.hanging.as_ref())
+            .map_or(0.0, |l| l.energy(-g.z, h));
         cobot
+            + hanging
             + self
                 .world
                 .bodies
@@ -369,6 +386,57 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
                 // The height half a step back, where rapier's velocity is.
                 .map(|(_, b)| b.kinetic_energy() + b.gravitational_potential_energy(h, g))
                 .sum::<f64>()
+    }
+
+    /// A hanging load's rope as a row of the step from `r` whose last velocity
+    /// was `v_before` (`h` long, its forces acting for `kick`), and the load's
+    /// free velocity under gravity `g` put into its mover. The rows are taken
+    /// at the step's midpoint as the CVTs' are, the tension along the mean of
+    /// the last step's and these; the rate asked of the rope's length takes it
+    /// back to its length at the step's end (none when it is exactly taut).
+    fn rope_row(
+        &mut self,
+        r: &SVector<f64, N>,
+        v_before: &SVector<f64, N>,
+        h: f64,
+        kick: f64,
+        g: f64,
+        midpoint: bool,
+    ) -> Option<super::RopeRow<N>> {
+        let (p, carrier) = self.payload.as_ref()?;
+        let l = p.hanging?;
+        let anchor = |x: &SVector<f64, N>| {
+            let pose = self.arch.link_pose(*carrier, x);
+            Vector3::new(pose[0], pose[1], 0.0)
+        };
+        let (r_mid, x_mid) = if midpoint {
+            (
+                r + v_before * (0.5 * h),
+                l.position + l.velocity * (0.5 * h),
+            )
+        } else {
+            (*r, l.position)
+        };
+        let d = x_mid - anchor(&r_mid);
+        let length = d.norm();
+        let n = d / length;
+        let b = self.arch.link_jacobian(*carrier, &r_mid);
+        let row = b.row(0).transpose() * n.x + b.row(1).transpose() * n.y;
+        let now = (l.position - anchor(r)).norm_squared();
+        let (push, load_push) = match self.last_rope {
+            Some((last, last_load)) => ((last + row) * 0.5, (last_load + n) * 0.5),
+            None => (row, n),
+        };
+        self.scene.motion[l.mover].velocity = l.velocity - Vector3::new(0.0, 0.0, g * kick);
+        Some(super::RopeRow {
+            load: l.mover,
+            mass: l.mass,
+            row,
+            load_row: n,
+            push,
+            load_push,
+            rhs: (l.rope * l.rope - now) / (2.0 * h * length),
+        })
     }
 
     /// The links' mass properties, as rapier computed them.
@@ -529,8 +597,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             } else {
                 (total, mass)
             };
+            let gravity = A::settings(&self.spec).gravity;
+            let rope = self.rope_row(&r, &v_before, h, kick, gravity, midpoint);
             let mut v = v_before;
-            self.scene.prepare(h, A::settings(&self.spec).gravity);
+            self.scene.prepare(h, gravity);
             let inputs = StepInputs {
                 rows: &rows,
                 impulse_rows: &impulse_rows,
@@ -542,6 +612,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 kick,
                 contacts: &self.contacts,
                 stops: &self.stops[..n_stops],
+                rope: rope.as_ref(),
             };
             let p = constrained_step(
                 &inputs,
@@ -549,6 +620,11 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 &mut self.stop_impulse,
                 &mut self.scene.motion,
             )?;
+            if let Some(l) = self.payload.as_mut().and_then(|(p, _)| p.hanging.as_mut()) {
+                l.velocity = self.scene.motion[l.mover].velocity;
+                l.position += l.velocity * h;
+            }
+            self.last_rope = rope.filter(|_| midpoint).map(|r| (r.row, r.load_row));
             self.ledger.0 += p.work;
             // A box that left the deck takes its kinetic energy out of the
             // cobot's solve: work done on it, as far as the cobot's ledger goes.
@@ -578,6 +654,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             if let Some((p, _)) = &mut self.payload {
                 let (m_p, beta, b, o) = rigid;
                 p.before_step(&self.world, o, m_p * (b * (v - v_before)) - beta * kick);
+                p.place(&mut self.world);
             }
             self.world.step();
             if let Some((p, _)) = &mut self.payload {

@@ -96,6 +96,10 @@ pub struct Scene {
     /// Each pair's contact manifolds, kept between steps: the cobot's links
     /// against each obstacle, then each obstacle against each other.
     manifolds: Vec<Vec<ContactManifold<(), ()>>>,
+    /// A hanging load: its collider, its index among the movers, and its
+    /// manifolds against each obstacle.
+    load: Option<(ColliderHandle, usize)>,
+    load_manifolds: Vec<Vec<ContactManifold<(), ()>>>,
 }
 
 /// What the scene measured at the end of a step.
@@ -309,7 +313,23 @@ impl Scene {
             manifolds: vec![Vec::new(); handles.len() * (cobot.len() + handles.len())],
             cobot,
             touching: 0,
+            load: None,
+            load_manifolds: Vec::new(),
         })
+    }
+
+    /// Adds a point load of `mass` (kg) whose contacts with the obstacles are
+    /// found with `collider`: a mover of the solve, its twist its velocity
+    /// `(v_x, v_y, v_z)`. Returns its index among the movers.
+    pub fn hang(&mut self, collider: ColliderHandle, mass: f64) -> usize {
+        let m = self.motion.len();
+        self.motion.push(Mover {
+            inverse_mass: Vector3::repeat(1.0 / mass),
+            ..Mover::default()
+        });
+        self.load = Some((collider, m));
+        self.load_manifolds = vec![Vec::new(); self.obstacles.len()];
+        m
     }
 
     /// The impulse (N s, world) the obstacles gave `collider` (a payload) in the
@@ -351,6 +371,7 @@ impl Scene {
     ) -> usize {
         // The pairs' manifolds, taken out while the rows borrow the scene.
         let mut manifolds = std::mem::take(&mut self.manifolds);
+        let mut load_manifolds = std::mem::take(&mut self.load_manifolds);
         let allowed = world.integration_parameters.allowed_linear_error();
         let rhs = |dist: f64| {
             if dist >= 0.0 {
@@ -377,6 +398,14 @@ impl Scene {
                 row,
                 tangent,
             }
+        };
+        // A free body's side `this` of a contact `(away, p, dist)` with obstacle
+        // `k`, which moves too if it is a mover.
+        let between = |this: Side, k: usize, (away, p, dist): Point| Stop {
+            rhs: rhs(dist),
+            mu: self.mus[k],
+            sides: [Some(this), self.mover_of[k].map(|q| side(q, p, away))],
+            ..Stop::NONE
         };
         let mut n = 0;
         let mut points = [([0.0; 2], [0.0; 2], 0.0); MANIFOLD_POINTS];
@@ -437,13 +466,32 @@ impl Scene {
                             row: -normal,
                             tangent: -along,
                         };
-                        let that = other.map(|q| side(q, p, away));
-                        out[n] = Stop {
-                            rhs: rhs(dist),
-                            mu: self.mus[k],
-                            sides: [Some(this), that],
-                            ..Stop::NONE
+                        out[n] = between(this, k, (away, p, dist));
+                        at[n] = p;
+                        n += 1;
+                    }
+                }
+            }
+            // A hanging load against any obstacle: a point, its side moves
+            // along the floor-plane normal (a wall's face) without turning.
+            if let Some((load, m)) = self.load {
+                for (k, &o) in self.obstacles.iter().enumerate() {
+                    let found = near(
+                        &world.colliders[load],
+                        &world.colliders[o],
+                        &mut load_manifolds[k],
+                        &mut points,
+                    );
+                    for &(away, p, dist) in &points[..found] {
+                        if n == MAX_STOPS {
+                            break 'all;
+                        }
+                        let this = Side {
+                            mover: m,
+                            row: -Vector3::new(away[0], away[1], 0.0),
+                            tangent: -Vector3::new(-away[1], away[0], 0.0),
                         };
+                        out[n] = between(this, k, (away, p, dist));
                         at[n] = p;
                         n += 1;
                     }
@@ -451,6 +499,7 @@ impl Scene {
             }
         }
         self.manifolds = manifolds;
+        self.load_manifolds = load_manifolds;
         n
     }
 

@@ -1,20 +1,26 @@
 //! Payloads the controller does not know: a load hanging from the jib's cart on a
-//! rope, a box riding on Scooter's deck. Each is a dynamic rapier body under
-//! gravity; rapier solves its joint (the rope, a spherical joint) or its contacts
-//! with the deck (with friction, so the box can slide), against the cobot's body,
-//! which is kinematic in rapier: its motion is the plant's constrained solve.
+//! rope, a box riding on Scooter's deck.
 //!
-//! The coupling back to the cobot is partitioned, one substep behind: the impulse
-//! rapier gave the payload over a step (its momentum change in the floor plane;
-//! gravity's is vertical) is the reaction on the carrier in the next solve. A box
-//! that sticks to the deck would make that lag ring (the reaction of a
+//! A hanging load is a point mass in the plant's own solve: the rope is one
+//! row beside the CVTs' (`RopeRow`), taut or slack, solved with them in the
+//! same step, so the cobot feels the load's inertia as it moves, not a step
+//! later. Its rapier body is kinematic, a small ball placed where the solve
+//! takes the load, so that its contacts with obstacles are found (and solved as
+//! the load's own rows).
+//!
+//! A box is a dynamic rapier body under gravity; rapier solves its contacts
+//! with the deck (with friction, so the box can slide) against the cobot's
+//! body, which is kinematic in rapier: its motion is the plant's constrained
+//! solve. The coupling back is partitioned, one substep behind: the impulse
+//! rapier gave the box over a step (its momentum change in the floor plane;
+//! gravity's is vertical) is the reaction on the carrier in the next solve. A
+//! box that sticks to the deck would make that lag ring (the reaction of a
 //! velocity-matching contact, fed back late, alternates in sign when the box is
 //! heavy against the cobot), so a box's rigid inertia rides with the carrier in
 //! the solve ([`Payload::rigid_inertia`]) and only the impulse beyond what that
 //! solve gave it is fed back: nothing while the box sticks, the friction force
 //! less the box's own inertia while it slides. Both sides count the same
-//! momentum, so nothing is lost or made over a run. A rope's load hangs; its pull
-//! is a smooth function of the swing, fed back as it is.
+//! momentum, so nothing is lost or made over a run.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use rapier3d_f64::prelude::*;
@@ -48,9 +54,32 @@ impl PayloadSpec {
     }
 }
 
-/// The load of a rope, a small ball (its rotational inertia is negligible beside
-/// the rope's lever).
-const LOAD_RADIUS: f64 = 0.05;
+/// A hanging load's radius, m, for its contacts with obstacles only: its
+/// dynamics are a point mass's.
+pub const LOAD_RADIUS: f64 = 0.05;
+
+/// A load hanging on a rope, as the plant's solve moves it: a point mass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hanging {
+    pub mass: f64,
+    /// The rope's length, m.
+    pub rope: f64,
+    /// Where the load is (world frame, m), and its velocity over the last step (m/s).
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    /// Its index among the solve's movers.
+    pub mover: usize,
+}
+
+impl Hanging {
+    /// Kinetic energy and height under gravity `g` (J), the height taken at the
+    /// mean of the last step's two ends, `h` long: the energy the step's
+    /// leapfrog keeps (docs/theory.md section 13).
+    pub fn energy(&self, g: f64, h: f64) -> f64 {
+        let z = self.position.z - 0.5 * h * self.velocity.z;
+        0.5 * self.mass * self.velocity.norm_squared() + self.mass * g * z
+    }
+}
 
 /// A payload in one rapier world.
 #[derive(Clone, Debug)]
@@ -76,6 +105,8 @@ pub struct Payload {
     deck: Option<ColliderHandle>,
     /// Whether the box has left the deck (for good: it is on the floor below).
     off: bool,
+    /// A hanging load's state, which the plant's solve moves.
+    pub hanging: Option<Hanging>,
 }
 
 /// The floor's half thickness, m (a slab under the carrier's bottom face).
@@ -104,7 +135,7 @@ impl Payload {
         world.integration_parameters.num_solver_iterations = 1;
         let pose = *world.bodies[carrier].position();
         let (body, collider, start_offset) = match spec {
-            PayloadSpec::Suspended { mass, rope, swing } => {
+            PayloadSpec::Suspended { rope, swing, .. } => {
                 let tilt = swing[0].hypot(swing[1]);
                 let toward = if tilt > 0.0 {
                     Vector::new(swing[0] / tilt, swing[1] / tilt, 0.0)
@@ -114,16 +145,10 @@ impl Payload {
                 let hang = (toward * tilt.sin() - Vector::Z * tilt.cos()) * *rope;
                 let at = pose.translation + hang;
                 let (body, collider) = world.insert(
-                    RigidBodyBuilder::dynamic().translation(at).can_sleep(false),
-                    ColliderBuilder::ball(LOAD_RADIUS).mass(*mass),
-                );
-                world.insert_impulse_joint(
-                    carrier,
-                    body,
-                    SphericalJointBuilder::new()
-                        .local_anchor1(Vector::ZERO)
-                        .local_anchor2(-hang)
-                        .contacts_enabled(false),
+                    RigidBodyBuilder::kinematic_position_based()
+                        .translation(at)
+                        .can_sleep(false),
+                    ColliderBuilder::ball(LOAD_RADIUS),
                 );
                 (body, collider, Vector2::zeros())
             }
@@ -175,6 +200,16 @@ impl Payload {
             floor,
             deck: carrier_collider.filter(|_| floor.is_some()),
             off: false,
+            hanging: match spec {
+                PayloadSpec::Suspended { mass, rope, .. } => Some(Hanging {
+                    mass: *mass,
+                    rope: *rope,
+                    position: v3(world.bodies[body].translation()),
+                    velocity: Vector3::zeros(),
+                    mover: 0,
+                }),
+                PayloadSpec::Box { .. } => None,
+            },
         };
         p.before = p.momentum(world);
         Ok(p)
@@ -243,6 +278,10 @@ impl Payload {
     /// carrier's, and is taken out (its moment about a box's centre is not: a box
     /// struck off its centre line passes that turn to the carrier).
     pub fn after_step(&mut self, world: &PhysicsWorld, h: f64, struck: [f64; 2]) {
+        if self.hanging.is_some() {
+            // The plant's solve moved it.
+            return;
+        }
         let (p0, l0, c0) = self.before;
         if self.off {
             // On the floor the box touches the carrier only where the carrier
@@ -321,14 +360,13 @@ impl Payload {
 
     /// The rope's angle from the vertical, rad (0 for a box).
     pub fn swing(&self, world: &PhysicsWorld) -> f64 {
-        match self.spec {
-            PayloadSpec::Suspended { .. } => {
-                let top = world.bodies[self.carrier].translation();
-                let load = world.bodies[self.body].translation();
-                let d = top - load;
+        match &self.hanging {
+            Some(l) => {
+                let top = v3(world.bodies[self.carrier].translation());
+                let d = top - l.position;
                 (d.x.hypot(d.y)).atan2(d.z)
             }
-            PayloadSpec::Box { .. } => 0.0,
+            None => 0.0,
         }
     }
 
@@ -351,7 +389,20 @@ impl Payload {
 
     /// Where the payload is: its centre, m (world frame).
     pub fn position(&self, world: &PhysicsWorld) -> [f64; 3] {
+        if let Some(l) = &self.hanging {
+            return [l.position.x, l.position.y, l.position.z];
+        }
         let t = world.bodies[self.body].translation();
         [t.x, t.y, t.z]
+    }
+
+    /// Moves a hanging load's body to where the solve took it, for the coming
+    /// rapier step (which finds its contacts there).
+    pub fn place(&self, world: &mut PhysicsWorld) {
+        if let Some(l) = &self.hanging {
+            let p = l.position;
+            world.bodies[self.body]
+                .set_next_kinematic_position(Pose::new(Vector::new(p.x, p.y, p.z), Vector::ZERO));
+        }
     }
 }

@@ -26,7 +26,9 @@ pub struct Projection<const C: usize> {
     /// Whether the impulses act along the rows themselves (a skid's solve).
     pub symmetric: bool,
     /// The stops' friction impulses along their tangents, N s.
-    pub friction: [f64; MAX_STOPS],
+    pub friction: [f64; SOLVE_STOPS],
+    /// A rope's tension impulse over the step, N s (zero without one, or slack).
+    pub rope: f64,
     /// The energy ledger of a [`constrained_step`]: the applied forces' work over
     /// the step, and what the constraints took (creep, skids, contacts), J.
     pub work: f64,
@@ -126,7 +128,8 @@ pub fn project<const N: usize, const C: usize>(
         slip,
         skid,
         symmetric,
-        friction: [0.0; MAX_STOPS],
+        friction: [0.0; SOLVE_STOPS],
+        rope: 0.0,
         work: 0.0,
         dissipated: 0.0,
         human_work: 0.0,
@@ -236,6 +239,10 @@ impl Mover {
     /// One Gauss-Seidel update of the floor's friction: the impulse that stops the
     /// mover, within the friction's bounds. Returns the largest change.
     pub fn floor_friction(&mut self) -> f64 {
+        // No floor under it (a hanging load): nothing to solve.
+        if self.floor == 0.0 && self.spin == 0.0 {
+            return 0.0;
+        }
         let (m, i) = (1.0 / self.inverse_mass.x, 1.0 / self.inverse_mass.z);
         let old = self.floor_impulse;
         let mut new = old
@@ -260,6 +267,9 @@ impl Mover {
 /// on a face is two points in the floor plane, a corner in a corner four).
 pub const MAX_STOPS: usize = 16;
 
+/// The one-sided rows one solve takes: the stops, and a slack rope's row.
+const SOLVE_STOPS: usize = MAX_STOPS + 1;
+
 /// [`project`] together with one-sided `stops`: the CVT rows and the contacts in one
 /// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact
 /// and the no-slip constraint act at once (an obstacle stops the cobot only along
@@ -268,11 +278,11 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     cvts: &CvtRows<'_, N, C>,
     stops: &[Stop<N>],
     v: &mut SVector<f64, N>,
-    stop_impulse: &mut [f64; MAX_STOPS],
+    stop_impulse: &mut [f64],
     movers: &mut [Mover],
 ) -> Projection<C> {
     let v_free = *v;
-    let mut held = [Mover::default(); super::MAX_MOVERS];
+    let mut held = [Mover::default(); super::MAX_MOVERS + 1];
     let movers_at_start = movers.len().min(held.len());
     held[..movers_at_start].copy_from_slice(&movers[..movers_at_start]);
     let mut p = project(cvts, v);
@@ -284,8 +294,8 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     for m in movers.iter_mut() {
         m.floor_friction();
     }
-    let n = stops.len().min(MAX_STOPS);
-    *stop_impulse = [0.0; MAX_STOPS];
+    let n = stops.len().min(SOLVE_STOPS).min(stop_impulse.len());
+    stop_impulse.fill(0.0);
     if n == 0
         || stops[..n]
             .iter()
@@ -318,8 +328,8 @@ pub fn project_with_stops<const N: usize, const C: usize>(
             m.floor_friction();
         }
         lambda = SVector::zeros();
-        *stop_impulse = [0.0; MAX_STOPS];
-        p.friction = [0.0; MAX_STOPS];
+        stop_impulse.fill(0.0);
+        p.friction = [0.0; SOLVE_STOPS];
         p.symmetric = true;
     }
     p.impulse = lambda;
@@ -358,7 +368,7 @@ fn gauss_seidel<const N: usize, const C: usize>(
     let diag: [f64; C] = std::array::from_fn(|i| {
         (a.row(i) * minv * b.row(i).transpose())[0] + contacts[i].creep / h
     });
-    let (mut stop_diag, mut tangent_diag) = ([0.0; MAX_STOPS], [0.0; MAX_STOPS]);
+    let (mut stop_diag, mut tangent_diag) = ([0.0; SOLVE_STOPS], [0.0; SOLVE_STOPS]);
     for (j, s) in stops.iter().enumerate() {
         stop_diag[j] = s.row.dot(&(minv * s.row));
         tangent_diag[j] = s.tangent.dot(&(minv * s.tangent));
@@ -443,6 +453,160 @@ pub struct StepInputs<'a, const N: usize, const C: usize> {
     pub kick: f64,
     pub contacts: &'a [Contact; C],
     pub stops: &'a [Stop<N>],
+    /// A load hanging from the cobot on a rope, solved with it.
+    pub rope: Option<&'a RopeRow<N>>,
+}
+
+/// A rope from a point of the cobot to a point load, as one row of the step's
+/// solve: the load is mover `load` (its twist is its velocity `(v_x, v_y,
+/// v_z)`, its inverse mass `1/m` on each), and the rope's length may not grow,
+/// `load_row . u - row . v <= rhs`, its tension impulse `>= 0`. The velocity
+/// satisfies the rows at the step's midpoint (`row`, `load_row`); the tension acts
+/// along the node's (`push`, `load_push`: the mean of the last step's and this
+/// one's), so that a taut rope stays workless to second order, as the CVTs' rows
+/// do (docs/theory.md section 13). A taut rope is solved exactly with the CVTs,
+/// the load eliminated (any mass ratio); a rope that goes slack, or a load that
+/// strikes an obstacle, takes the bounded solve with the stops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RopeRow<const N: usize> {
+    pub load: usize,
+    pub mass: f64,
+    pub row: SVector<f64, N>,
+    pub load_row: Vector3<f64>,
+    pub push: SVector<f64, N>,
+    pub load_push: Vector3<f64>,
+    /// The rate of lengthening that takes the rope back to its length by the
+    /// step's end (m/s; zero when it is exactly taut).
+    pub rhs: f64,
+}
+
+impl<const N: usize> RopeRow<N> {
+    /// The rope's rows with its tension along the midpoint rows themselves.
+    fn symmetric(&self) -> Self {
+        RopeRow {
+            push: self.row,
+            load_push: self.load_row,
+            ..*self
+        }
+    }
+
+    /// The rope as a stop of the bounded solve (along its own rows).
+    fn stop(&self) -> Stop<N> {
+        Stop {
+            row: self.row,
+            rhs: -self.rhs,
+            sides: [
+                Some(Side {
+                    mover: self.load,
+                    row: self.load_row,
+                    tangent: Vector3::zeros(),
+                }),
+                None,
+            ],
+            ..Stop::NONE
+        }
+    }
+
+    /// How fast the rope lengthens beyond `rhs` at cobot velocity `v` and load
+    /// velocity `u` (positive: it would stretch).
+    fn stretch(&self, v: &SVector<f64, N>, u: &Vector3<f64>) -> f64 {
+        self.load_row.dot(u) - self.row.dot(v) - self.rhs
+    }
+}
+
+/// The CVTs, the stops and a rope in one solve, from the free velocities `v`
+/// and `movers` (the load's among them). A taut rope first: the load's velocity
+/// follows from the cobot's through the rope's row, `u = u_free - load_push
+/// lambda / m` with `lambda = k stretch(v, u_free)`, `k = m / (load_row .
+/// load_push)`, so the cobot sees the mass matrix `M + k push row^T` and the
+/// free velocity that gives, and the CVTs' exact solve (or their bounded one
+/// with the stops) runs on that: a direct solve, whatever the load's mass
+/// against the cobot's (Gauss-Seidel across a heavy load and a light carrier
+/// would crawl). A step that skids takes the rope along its own rows, whose
+/// mass matrix is symmetric. A tension that would push means the rope is
+/// slack: the step without it, unless the load would then pass the rope's
+/// length; and a load that touches an obstacle needs its own rows: then the
+/// rope is a stop of the bounded solve. Returns the projection, with
+/// `rope` the tension's impulse, and the cobot's row it acted along.
+fn solve_with_rope<const N: usize, const C: usize>(
+    cvts: &CvtRows<'_, N, C>,
+    mass: &SMatrix<f64, N, N>,
+    rope: &RopeRow<N>,
+    stops: &[Stop<N>],
+    v: &mut SVector<f64, N>,
+    stop_impulse: &mut [f64],
+    movers: &mut [Mover],
+) -> Result<(Projection<C>, SVector<f64, N>), String> {
+    let v_free = *v;
+    let u_free = movers[rope.load].velocity;
+    let mut held = [Mover::default(); super::MAX_MOVERS + 1];
+    let count = movers.len().min(held.len());
+    held[..count].copy_from_slice(&movers[..count]);
+    let restore = |movers: &mut [Mover], held: &[Mover]| {
+        movers[..count].copy_from_slice(&held[..count]);
+    };
+    let touches_load = stops
+        .iter()
+        .any(|s| s.sides.iter().flatten().any(|side| side.mover == rope.load));
+    if !touches_load {
+        // Rows taken apart only together with the CVTs' (the first step from
+        // rest takes each at its own midpoint).
+        let mut r = if cvts.a == cvts.b {
+            rope.symmetric()
+        } else {
+            *rope
+        };
+        loop {
+            let k = r.mass / r.load_row.dot(&r.load_push);
+            let m_eff = mass + r.push * r.row.transpose() * k;
+            let minv = m_eff
+                .try_inverse()
+                .ok_or_else(|| format!("the mass matrix with the load is singular: {m_eff}"))?;
+            let mut w = minv * (mass * v_free + r.push * (k * (r.load_row.dot(&u_free) - r.rhs)));
+            let eliminated = CvtRows {
+                minv: &minv,
+                ..*cvts
+            };
+            let mut p = project_with_stops(&eliminated, stops, &mut w, stop_impulse, movers);
+            let lambda = k * r.stretch(&w, &u_free);
+            if lambda < 0.0 {
+                restore(movers, &held);
+                break;
+            }
+            if p.symmetric && r != r.symmetric() {
+                // A skid: its bounded solve only takes energy out when every
+                // row's impulse is along the row itself, the rope's too.
+                restore(movers, &held);
+                r = r.symmetric();
+                continue;
+            }
+            *v = w;
+            movers[rope.load].velocity = u_free - r.load_push * (lambda / r.mass);
+            p.rope = lambda;
+            return Ok((p, r.push));
+        }
+        // Slack: the load falls free, unless that would stretch the rope.
+        *v = v_free;
+        let p = project_with_stops(cvts, stops, v, stop_impulse, movers);
+        if rope.stretch(v, &movers[rope.load].velocity) <= 0.0 {
+            return Ok((p, rope.row));
+        }
+        restore(movers, &held);
+        *v = v_free;
+    }
+    // The load touches an obstacle: the rope is a stop of the bounded solve.
+    let mut all = [Stop::NONE; SOLVE_STOPS];
+    let n = stops.len().min(MAX_STOPS);
+    all[0] = rope.stop();
+    all[1..=n].copy_from_slice(&stops[..n]);
+    let mut impulses = [0.0; SOLVE_STOPS];
+    let mut p = project_with_stops(cvts, &all[..=n], v, &mut impulses, movers);
+    p.rope = impulses[0];
+    stop_impulse[..n].copy_from_slice(&impulses[1..=n]);
+    let mut friction = [0.0; SOLVE_STOPS];
+    friction[..n].copy_from_slice(&p.friction[1..=n]);
+    p.friction = friction;
+    Ok((p, rope.row))
 }
 
 /// One constrained velocity update of a plant with generalised velocity `v`
@@ -470,6 +634,7 @@ pub fn constrained_step<const N: usize, const C: usize>(
         kick,
         contacts,
         stops,
+        rope,
     } = *inputs;
     let minv = m
         .try_inverse()
@@ -483,10 +648,19 @@ pub fn constrained_step<const N: usize, const C: usize>(
         h,
         contacts,
     };
-    let mut p = project_with_stops(&cvts, stops, v, stop_impulse, movers);
+    let (mut p, pulled) = match rope {
+        None => (
+            project_with_stops(&cvts, stops, v, stop_impulse, movers),
+            SVector::zeros(),
+        ),
+        Some(r) => solve_with_rope(&cvts, m, r, stops, v, stop_impulse, movers)?,
+    };
     let mean = 0.5 * (v_before + *v);
     p.work = kick * applied.dot(&mean);
     p.human_work = kick * human.dot(&mean);
+    // A rope's tension on the cobot is work done on it by the load, as the
+    // person's force is; the load's own energy is measured from its motion.
+    p.work += p.rope * pulled.dot(&mean);
     // What the constraints took is the work of their impulses at the step's mean
     // velocity (for a constant mass matrix the kinetic energy changes by each
     // impulse times the mean of the velocities before and after). Nothing sets
@@ -557,6 +731,7 @@ mod tests {
                     kick: 1e-3,
                     contacts: &contacts,
                     stops: &[],
+                    rope: None,
                 },
                 &mut v,
                 &mut [0.0; MAX_STOPS],

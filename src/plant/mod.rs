@@ -41,6 +41,11 @@ pub trait SampledPlant<const N: usize, const C: usize> {
     /// The mass matrix in task coordinates at the current state (the inertia the
     /// person would feel with every CVT free).
     fn task_inertia(&self) -> nalgebra::SMatrix<f64, N, N>;
+    /// The lateral force the CVTs grip with, N (friction times normal load,
+    /// summed), on a plant whose CVTs can skid; `None` where they cannot.
+    fn grip(&self) -> Option<f64> {
+        None
+    }
     /// For the next step, the person's speed along the allowed direction in place
     /// of their profile's (`None`: the profile's). Returns whether the plant is
     /// moved by a speed at all: the ideal plant is; a plant under force is not,

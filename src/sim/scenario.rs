@@ -180,6 +180,10 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
             Some(f) => {
                 let mut f = f.clone();
                 f.free.inherit_inertia(&plant.task_inertia());
+                f.free.grip = plant.grip().map(|force| crate::control::fixtures::Grip {
+                    inertia: plant.task_inertia(),
+                    force,
+                });
                 Box::new(f)
             }
             None => Box::new(PathControl::new(self.follower.clone(), self.state)),

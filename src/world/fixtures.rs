@@ -324,6 +324,7 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
         frame.heading.map(|h| (h, f.inertia.unwrap_or(1.0))),
         f.rest_speed,
         f.max_turn_rate,
+        servo,
     );
     if f.inertia.is_none() {
         free.inherit = frame.heading;

@@ -446,3 +446,53 @@ fn a_wall_switch_names_its_distance_within_the_stopping_distance_it_needs() {
         assert!(speed > 0.5, "{why}");
     }
 }
+
+/// Free mode within the grip: Scooter (20 kg, mu 0.8: 157 N of grip) rolled to
+/// 1 m/s, then pushed sideways at 400 N (reached over 0.1 s, held 0.3 s). The
+/// free-body law turns the motion at `F / (m_a v)`; with an apparent mass
+/// `m_a` lighter than the chassis's that turn is faster than the push alone
+/// gives the real body, and the wheels must push the difference sideways (at
+/// 5 kg, 1200 N). The turn is slowed to what the grip's share gives
+/// (`control::fixtures::GRIP_SHARE`): nothing skids, and the wheels' largest
+/// force stays within their grip. (Before, at 10, 5 and 2 kg: 31, 102 and 113
+/// skid steps.)
+#[test]
+fn free_mode_turns_within_the_wheels_grip() {
+    let keys = "[[0.0, 20.0, 0.0, 0.0], [1.0, 20.0, 0.0, 0.0], [1.001, 0.0, 0.0, 0.0], \
+                [1.1, 0.0, 400.0, 0.0], [1.4, 0.0, 400.0, 0.0], [1.401, 0.0, 0.0, 0.0], \
+                [1.6, 0.0, 0.0, 0.0]]";
+    let grip = 0.8 * 20.0 * 9.81;
+    let mut checked = 0;
+    for mass in ["20.0", "10.0", "5.0", "2.0"] {
+        let s = common::scooter(
+            "scooter_free",
+            &[
+                ("operator.keys", keys),
+                ("operator.interpolation", "\"linear\""),
+                ("fixtures.free.mass", mass),
+                ("sim.duration", "1.6"),
+            ],
+        );
+        let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+        let mut m = cobot::sim::Metrics::new(s.metrics);
+        s.run(&s.settings, &mut m, None).unwrap();
+        let m = m.summary(0.0);
+        let rows = &sink.rows[sink.rows.len() - 2..];
+        let d = rows[1].config - rows[0].config;
+        let turned = d[1].atan2(d[0]);
+        eprintln!(
+            "free mode at {mass} kg: {} skids ({} steps), largest CVT force {:.1} N (grip {grip:.0} N in all), the motion turned {turned:.3} rad",
+            m.skids, m.skid_steps, m.max_constraint_force
+        );
+        assert_eq!((m.skids, m.skid_steps), (0, 0), "{mass} kg");
+        assert!(
+            m.max_constraint_force < grip / 3.0,
+            "{mass} kg: {}",
+            m.max_constraint_force
+        );
+        // The push turned the motion toward it.
+        assert!(turned > 0.5, "{mass} kg: turned {turned}");
+        checked += 1;
+    }
+    assert_eq!(checked, 4);
+}

@@ -730,6 +730,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
     fn task_inertia(&self) -> SMatrix<f64, N, N> {
         self.mass_matrix(&self.r)
     }
+
+    fn grip(&self) -> Option<f64> {
+        Some(self.contacts.iter().map(|c| c.mu * c.normal).sum())
+    }
 }
 
 /// The physics plant of a mechanism, built at the state of the run's initial

@@ -458,19 +458,63 @@ fn info_reports_the_path_the_steering_and_the_grip() {
     );
     assert!(c["path_length"].is_null());
     assert!((c["lap_length"].as_f64().unwrap() - std::f64::consts::TAU).abs() < 1e-12);
-    // The spline's length is its span, and its tightest radius its curvature's.
+    // The spline's length and tightest radius against its geometry: the chords
+    // of 20000 points along it from its first waypoint to its last, and the
+    // least circle through three neighbouring points.
     let u = json("unicycle_waypoints");
     let s = match common::scenario("unicycle_waypoints", &[]) {
         cobot::world::AnyScenario::Unicycle(s) => s,
         _ => unreachable!(),
     };
-    assert_eq!(
-        u["path_length"].as_f64().unwrap(),
-        s.follower.path.span().unwrap().1
+    let path = &s.follower.path;
+    let (start, end) = path.span().unwrap();
+    let n = 20_000;
+    let points: Vec<_> = (0..=n)
+        .map(|k| path.eval(start + (end - start) * k as f64 / n as f64).point)
+        .collect();
+    let chords: f64 = points.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    // The circle through the points `h` either side of `s`.
+    let circle = |s: f64, h: f64| {
+        let w = [s - h, s, s + h].map(|s| path.eval(s).point);
+        let (a, b, c) = (
+            (w[1] - w[0]).norm(),
+            (w[2] - w[1]).norm(),
+            (w[2] - w[0]).norm(),
+        );
+        let (p, q) = (w[1] - w[0], w[2] - w[0]);
+        a * b * c / (2.0 * (p.x * q.y - p.y * q.x).abs()).max(1e-300)
+    };
+    // The least over the samples, then refined between the samples beside it
+    // (a spline's curvature may peak at a knot, between two samples).
+    let step = (end - start) / n as f64;
+    let (at, _) = (1..n)
+        .map(|k| (k, circle(start + step * k as f64, step)))
+        .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
+    let least_circle = (0..=2000)
+        .map(|j| circle(start + step * (at as f64 - 1.0 + j as f64 / 1000.0), 1e-5))
+        .fold(f64::INFINITY, f64::min);
+    let waypoints: Vec<nalgebra::Vector2<f64>> =
+        match &common::world("unicycle_waypoints", &[]).spec.path {
+            cobot::world::schema::PathSpec::Waypoints { points, .. } => points
+                .iter()
+                .map(|p| nalgebra::Vector2::new(p[0], p[1]))
+                .collect(),
+            other => panic!("{other:?}"),
+        };
+    assert!(
+        (points[0] - waypoints[0]).norm() < 1e-9
+            && (points[n] - waypoints[waypoints.len() - 1]).norm() < 1e-9
     );
-    assert_eq!(
-        u["tightest_radius"].as_f64().unwrap(),
-        1.0 / s.follower.path.max_curvature()
+    let length = u["path_length"].as_f64().unwrap();
+    let radius = u["tightest_radius"].as_f64().unwrap();
+    eprintln!("unicycle_waypoints: length {length} against {chords} of chords; tightest radius {radius} against {least_circle}");
+    assert!(
+        (length - chords).abs() < 1e-7 * length,
+        "{length} vs {chords}"
+    );
+    assert!(
+        (radius - least_circle).abs() < 6e-5 * radius,
+        "{radius} vs {least_circle}"
     );
     // scooter_shove: a 150 N shove against the least wheel friction times the weight.
     let w = common::world("scooter_shove", &[]);

@@ -417,14 +417,26 @@ fn hold_within_grip<const N: usize, const C: usize>(
             .all(|v| v.is_finite())),
         "a NaN was logged"
     );
-    let skidded = sink
+    // A wall holds within the grip: until the wheels first skid, nothing goes
+    // more than 1 cm into it (the worst seen, 5.9 mm, circles a small obstacle
+    // faster than the wall's max_accel turns).
+    let first_skid = sink
         .events
         .iter()
-        .any(|e| matches!(e, cobot::sim::Event::Skid { .. }));
-    let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+        .filter_map(|e| match e {
+            cobot::sim::Event::Skid { time, .. } => Some(*time),
+            _ => None,
+        })
+        .fold(f64::INFINITY, f64::min);
+    let deepest = sink
+        .rows
+        .iter()
+        .filter(|r| r.time < first_skid)
+        .map(|r| r.penetration)
+        .fold(0.0, f64::max);
     assert!(
-        skidded || deepest < 2e-2,
-        "{deepest} m into a wall without a skid"
+        deepest < 1e-2,
+        "{deepest} m into a wall before any skid (first at {first_skid} s)"
     );
     // No chatter on random walls either (the bundled worlds' invariant).
     common::chatter::assert_none("a random wall", &sink.rows);

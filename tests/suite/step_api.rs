@@ -33,18 +33,29 @@ fn drive<A: Physical<N, C>, const N: usize, const C: usize>(
     }
 }
 
-/// The CSV bytes of a run of `s`, by `Scenario::run` and by stepping it.
+/// The CSV bytes of a run of `s`, by `Scenario::run` and by stepping it, each
+/// with the error that ended it (`None`: it ran to its end).
+type Ended = (Vec<u8>, Option<String>);
+
 fn csv_both<A: Physical<N, C>, const N: usize, const C: usize>(
     s: &Scenario<A, N, C>,
-) -> (Vec<u8>, Vec<u8>) {
+) -> (Ended, Ended) {
     let mut run = CsvSink::new(Vec::new(), &s.coordinates()).unwrap();
-    let _ = s.run(&s.settings, &mut run, None);
+    let ran = s
+        .run(&s.settings, &mut run, None)
+        .err()
+        .map(|e| e.to_string());
     let mut stepped = CsvSink::new(Vec::new(), &s.coordinates()).unwrap();
     let mut sim = Simulation::new(Arc::new(s.clone()));
-    if sim.reset(None, &mut stepped).is_ok() {
-        while let Ok(Status::Running) = sim.step(&Command::NONE, &mut stepped) {}
-    }
-    (run.into_inner(), stepped.into_inner())
+    sim.reset(None, &mut stepped).unwrap();
+    let stopped = loop {
+        match sim.step(&Command::NONE, &mut stepped) {
+            Ok(Status::Running) => {}
+            Ok(_) => break None,
+            Err(e) => break Some(e.to_string()),
+        }
+    };
+    ((run.into_inner(), ran), (stepped.into_inner(), stopped))
 }
 
 #[test]
@@ -60,12 +71,14 @@ fn stepping_with_empty_commands_writes_the_run_s_csv() {
     ] {
         let plant = format!("\"{plant}\"");
         let any = scenario(name, &[("sim.plant", &plant)]);
-        let (a, b) = cobot::each_scenario!(&any, s => csv_both(s));
+        let ((a, ran), (b, stopped)) = cobot::each_scenario!(&any, s => csv_both(s));
         assert!(a.len() > 10_000, "{name} {plant}: {} bytes", a.len());
         assert!(
             a == b,
             "{name} {plant}: the stepped CSV differs from the run's"
         );
+        // Every one of these runs to its end, both ways.
+        assert_eq!((&ran, &stopped), (&None, &None), "{name} {plant}");
     }
 }
 

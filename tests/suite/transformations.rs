@@ -113,15 +113,27 @@ fn check_joint<A: JointSpace<N, C, J>, const N: usize, const C: usize, const J: 
         (kj - kj_fd).norm() < 2e-5 * kj.norm().max(1.0),
         "(9): {kj} vs {kj_fd}"
     );
+    // Each CVT's coupling coordinates are its transmission times the joints:
+    // both routes to their tangent and curvature against finite differences of
+    // those along the curve.
     for i in 0..C {
-        let (ti, kni) = coupling_from_joint::<A, N, C, J>(a, i, &tj, &kj);
-        let (ti_d, _) = a.coupling_tangent(&r0, &t, i);
-        let kni_d = a.coupling_curvature(&r0, &t, &kn, i);
-        assert!((ti - ti_d).norm() < 1e-12, "(14) vs (17), cvt {i}");
-        assert!(
-            (kni - kni_d).norm() < 1e-9 * kni_d.norm().max(1.0),
-            "(15) vs (18), cvt {i}: {kni} vs {kni_d}"
+        let d = a.transmission(i);
+        let (ti_fd, kni_fd, _) = fd_tangent_curvature(|s| d * a.joints(&curve(&r0, &t, &kn, s)));
+        let joint = coupling_from_joint::<A, N, C, J>(a, i, &tj, &kj);
+        let direct = (
+            a.coupling_tangent(&r0, &t, i).0,
+            a.coupling_curvature(&r0, &t, &kn, i),
         );
+        for (route, (ti, kni)) in [("(14), (15)", joint), ("(17), (18)", direct)] {
+            assert!(
+                (ti - ti_fd).norm() < 1e-7,
+                "{route} cvt {i}: {ti} vs {ti_fd}"
+            );
+            assert!(
+                (kni - kni_fd).norm() < 2e-5 * kni.norm().max(1.0),
+                "{route} cvt {i}: {kni} vs {kni_fd}"
+            );
+        }
     }
 }
 

@@ -191,6 +191,8 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     rigid_energy: f64,
     /// The person's work since the start, J.
     human_work: f64,
+    /// Whether rapier has a dynamic body to step (a box payload).
+    rapier_steps: bool,
     direction: SVector<f64, N>,
     report: PlantReport<N, C>,
 }
@@ -290,9 +292,11 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             ledger: (0.0, 0.0),
             rigid_energy: 0.0,
             human_work: 0.0,
+            rapier_steps: false,
             direction,
             report: PlantReport::default(),
         };
+        p.rapier_steps = p.world.bodies.iter().any(|(_, b)| b.is_dynamic());
         p.direction = p.signed_direction();
         p.report.moved = p.scene.moved();
         // Where the cobot starts among the obstacles: the first row's clearance and
@@ -386,6 +390,26 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
                 // The height half a step back, where rapier's velocity is.
                 .map(|(_, b)| b.kinetic_energy() + b.gravitational_potential_energy(h, g))
                 .sum::<f64>()
+    }
+
+    /// Rapier's step: it solves a box payload's contacts; in a world with no
+    /// dynamic body it would only place the kinematic bodies where they were
+    /// sent and their colliders with them, so that is done directly (rapier's
+    /// broad phase and island solver took about a quarter of a Scooter step).
+    fn advance_world(&mut self) {
+        if self.rapier_steps {
+            self.world.step();
+            return;
+        }
+        for (_, b) in self.world.bodies.iter_mut() {
+            if b.is_kinematic() {
+                let next = *b.next_position();
+                b.set_position(next, false);
+            }
+        }
+        self.world
+            .bodies
+            .propagate_modified_body_positions_to_colliders(&mut self.world.colliders);
     }
 
     /// A hanging load's rope as a row of the step from `r` whose last velocity
@@ -656,7 +680,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 p.before_step(&self.world, o, m_p * (b * (v - v_before)) - beta * kick);
                 p.place(&mut self.world);
             }
-            self.world.step();
+            self.advance_world();
             if let Some((p, _)) = &mut self.payload {
                 let struck = self.scene.impulse_on(&self.world, p.collider());
                 p.after_step(&self.world, h, [struck.x, struck.y]);

@@ -67,6 +67,26 @@ impl LinkMass {
     }
 }
 
+/// A link's pose `(x, y, angle)`, its Jacobian `B_i` (twist per task rate) and
+/// its lift (vertical velocity per task rate) at one configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkFrame<const N: usize> {
+    pub pose: [f64; 3],
+    pub jacobian: SMatrix<f64, 3, N>,
+    pub lift: SVector<f64, N>,
+}
+
+impl<const N: usize> LinkFrame<N> {
+    /// A frame at the origin that does not move (the placeholder of an array).
+    pub fn at_rest() -> Self {
+        LinkFrame {
+            pose: [0.0; 3],
+            jacobian: SMatrix::zeros(),
+            lift: SVector::zeros(),
+        }
+    }
+}
+
 /// What a cobot's rigid-body description gives the generic plant.
 pub trait Mechanism<const N: usize, const C: usize>:
     Architecture<N, C> + Clone + Sized + 'static
@@ -105,6 +125,40 @@ pub trait Mechanism<const N: usize, const C: usize>:
         let e = 1e-6 * (1.0 + r.amax()) / speed;
         let d = v * e;
         (self.link_lift(i, &(r + d)) - self.link_lift(i, &(r - d))).dot(v) / (2.0 * e)
+    }
+    /// Each of the first `n` links' frame at `r`, handed to `each` in order. By
+    /// default link by link; a mechanism whose links share a costly evaluation
+    /// at `r` (an arm's joint solve and chain walk) does it once.
+    fn link_frames(
+        &self,
+        r: &SVector<f64, N>,
+        n: usize,
+        each: &mut impl FnMut(usize, &LinkFrame<N>),
+    ) {
+        for i in 0..n {
+            let f = LinkFrame {
+                pose: self.link_pose(i, r),
+                jacobian: self.link_jacobian(i, r),
+                lift: self.link_lift(i, r),
+            };
+            each(i, &f);
+        }
+    }
+    /// [`Mechanism::link_frames`] with each link's `B_i_dot v` and, where it
+    /// lifts, its lift bias ([`Mechanism::link_bias`], [`Mechanism::lift_bias`])
+    /// at `r` moving at `v`.
+    fn link_motions(
+        &self,
+        r: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        n: usize,
+        each: &mut impl FnMut(usize, &LinkFrame<N>, Vector3<f64>, f64),
+    ) {
+        self.link_frames(r, n, &mut |i, f| {
+            let lifts = f.lift != SVector::<f64, N>::zeros();
+            let lift_bias = if lifts { self.lift_bias(i, r, v) } else { 0.0 };
+            each(i, f, self.link_bias(i, r, v), lift_bias);
+        });
     }
     /// Each CVT's friction, normal load and creep, from the links' mass properties.
     fn cvt_contacts(&self, spec: &Self::Spec, links: &[LinkMass]) -> Result<[Contact; C], String>;
@@ -316,12 +370,12 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
     /// The mass matrix in task coordinates at `r`.
     pub fn mass_matrix(&self, r: &SVector<f64, N>) -> SMatrix<f64, N, N> {
         let mut m = SMatrix::<f64, N, N>::zeros();
-        for (i, link) in self.masses.iter().enumerate() {
-            let b = self.arch.link_jacobian(i, r);
-            m += b.transpose() * link.about_origin(self.arch.link_pose(i, r)[2]) * b;
-            let lift = self.arch.link_lift(i, r);
-            m += lift * lift.transpose() * link.mass;
-        }
+        self.arch.link_frames(r, self.masses.len(), &mut |i, f| {
+            let link = &self.masses[i];
+            let b = f.jacobian;
+            m += b.transpose() * link.about_origin(f.pose[2]) * b;
+            m += f.lift * f.lift.transpose() * link.mass;
+        });
         m
     }
 
@@ -329,19 +383,20 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
     /// `sum_i B_i^T (beta_i - M_i B_i_dot v)`.
     fn velocity_terms(&self, r: &SVector<f64, N>, v: &SVector<f64, N>) -> SVector<f64, N> {
         let mut q = SVector::<f64, N>::zeros();
-        for (i, link) in self.masses.iter().enumerate() {
-            let b = self.arch.link_jacobian(i, r);
-            let angle = self.arch.link_pose(i, r)[2];
-            let w = (b * v)[2];
-            let d = link.com_offset(angle);
-            let beta = Vector3::new(link.mass * w * w * d.x, link.mass * w * w * d.y, 0.0);
-            let own = link.about_origin(angle) * self.arch.link_bias(i, r, v);
-            q += b.transpose() * (beta - own);
-            let lift = self.arch.link_lift(i, r);
-            if lift != SVector::<f64, N>::zeros() {
-                q -= lift * (link.mass * self.arch.lift_bias(i, r, v));
-            }
-        }
+        self.arch
+            .link_motions(r, v, self.masses.len(), &mut |i, f, bias, lift_bias| {
+                let link = &self.masses[i];
+                let b = f.jacobian;
+                let angle = f.pose[2];
+                let w = (b * v)[2];
+                let d = link.com_offset(angle);
+                let beta = Vector3::new(link.mass * w * w * d.x, link.mass * w * w * d.y, 0.0);
+                let own = link.about_origin(angle) * bias;
+                q += b.transpose() * (beta - own);
+                if f.lift != SVector::<f64, N>::zeros() {
+                    q -= f.lift * (link.mass * lift_bias);
+                }
+            });
         q
     }
 
@@ -670,10 +725,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             // The end stops' rows follow the obstacles' in the same solve.
             report.stop_force = self.stop_impulse[n_contacts..n_stops].iter().sum::<f64>() / h;
             let next = r + v * h;
-            for (i, body) in self.bodies.iter().enumerate() {
-                self.world.bodies[*body]
-                    .set_next_kinematic_position(planar_pose(self.arch.link_pose(i, &next)));
-            }
+            let (bodies, world) = (&self.bodies, &mut self.world);
+            self.arch.link_frames(&next, bodies.len(), &mut |i, f| {
+                world.bodies[bodies[i]].set_next_kinematic_position(planar_pose(f.pose));
+            });
             self.scene.advance(&mut self.world, h);
             if let Some((p, _)) = &mut self.payload {
                 let (m_p, beta, b, o) = rigid;

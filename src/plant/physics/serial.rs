@@ -6,13 +6,13 @@
 //! Gravity does not act along a SCARA arm's vertical slide: it is taken as
 //! counterbalanced, as such arms are.
 
-use super::mechanism::{LinkMass, Mechanism, Settings};
+use super::mechanism::{LinkFrame, LinkMass, Mechanism, Settings, MAX_LINKS};
 use super::{Contact, Stop};
 use crate::actuators::ServoSpec;
 use crate::cobot::serial::MIN_JOINT_CONDITIONING;
 use crate::cobot::{JointSpace, SerialArm};
 use crate::plant::{KinematicPlant, Physical};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{SMatrix, SVector, Vector3};
 use rapier3d_f64::prelude::*;
 
 /// One link's bar.
@@ -45,10 +45,14 @@ const LIMIT_REACH: f64 = 0.05;
 impl<const N: usize, const C: usize> SerialArm<N, C> {
     /// Link `i`'s twist `(v_x, v_y, v_z, omega)` at its origin per joint rate, 4 x N.
     fn link_twists(&self, i: usize, q: &SVector<f64, N>) -> SMatrix<f64, 4, N> {
-        let w = self.chain.walk::<f64>(&(*q).into());
+        self.twists_of(&self.chain.walk::<f64>(&(*q).into()), i)
+    }
+
+    /// [`Self::link_twists`] from a walk of the chain already made.
+    fn twists_of(&self, w: &crate::cobot::chain::Walk<f64, N>, i: usize) -> SMatrix<f64, 4, N> {
         let mut t = SMatrix::<f64, 4, N>::zeros();
         for k in 0..=i {
-            let twist = self.chain.joint_twist(&w, k, &w.link_origin[i]);
+            let twist = self.chain.joint_twist(w, k, &w.link_origin[i]);
             for (row, v) in twist.iter().enumerate() {
                 t[(row, k)] = *v;
             }
@@ -103,6 +107,64 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
     fn link_lift(&self, i: usize, r: &SVector<f64, N>) -> SVector<f64, N> {
         let t = self.link_twists(i, &self.joints(r)) * self.joint_jacobian(r);
         t.row(2).transpose()
+    }
+
+    /// One joint solve and one walk of the chain for every link.
+    fn link_frames(
+        &self,
+        r: &SVector<f64, N>,
+        n: usize,
+        each: &mut impl FnMut(usize, &LinkFrame<N>),
+    ) {
+        let w = self.chain.walk::<f64>(&self.joints(r).into());
+        let dq = self.joint_jacobian(r);
+        for i in 0..n {
+            let t = self.twists_of(&w, i) * dq;
+            let f = LinkFrame {
+                pose: [w.link_origin[i][0], w.link_origin[i][1], w.link_angle[i]],
+                jacobian: SMatrix::<f64, 3, N>::from_fn(|row, col| t[([0, 1, 3][row], col)]),
+                lift: t.row(2).transpose(),
+            };
+            each(i, &f);
+        }
+    }
+
+    /// The default's central differences, every link's from one joint solve
+    /// either side (link by link the solve went back and forth between the two
+    /// configurations).
+    fn link_motions(
+        &self,
+        r: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        n: usize,
+        each: &mut impl FnMut(usize, &LinkFrame<N>, Vector3<f64>, f64),
+    ) {
+        let mut at = [LinkFrame::at_rest(); MAX_LINKS];
+        self.link_frames(r, n, &mut |i, f| at[i] = *f);
+        let speed = v.amax();
+        if speed == 0.0 {
+            for (i, f) in at.iter().enumerate().take(n) {
+                each(i, f, Vector3::zeros(), 0.0);
+            }
+            return;
+        }
+        let e = 1e-6 * (1.0 + r.amax()) / speed;
+        let d = v * e;
+        let (mut ahead, mut behind) = (
+            [LinkFrame::at_rest(); MAX_LINKS],
+            [LinkFrame::at_rest(); MAX_LINKS],
+        );
+        self.link_frames(&(r + d), n, &mut |i, f| ahead[i] = *f);
+        self.link_frames(&(r - d), n, &mut |i, f| behind[i] = *f);
+        for i in 0..n {
+            let (a, b) = (&ahead[i], &behind[i]);
+            each(
+                i,
+                &at[i],
+                (a.jacobian - b.jacobian) * v / (2.0 * e),
+                (a.lift - b.lift).dot(v) / (2.0 * e),
+            );
+        }
     }
 
     fn cvt_contacts(

@@ -3,7 +3,7 @@
 machine is shared: turns keep the ratios honest), best and median of the
 rounds. How the speed-ups in docs/performance.md were measured:
 
-    git worktree add /tmp/old d48f623 && (cd /tmp/old && cargo build --release)
+    git worktree add /tmp/old OLD_COMMIT && (cd /tmp/old && cargo build --release)
     cp "$CARGO_TARGET_DIR"/release/cobot /tmp/cobot-old
     cargo build --release && cp "$CARGO_TARGET_DIR"/release/cobot /tmp/cobot-new
     python3 benches/compare_builds.py /tmp/cobot-old /tmp/cobot-new

@@ -110,6 +110,9 @@ pub struct PlantReport<const N: usize, const C: usize> {
     /// kinetic (the cobot's as the ledger measures it), and a payload's height
     /// under gravity. What the person's work is weighed against for passivity.
     pub stored_energy: f64,
+    /// The kinetic energy of a payload (a hanging load, a box), J: part of
+    /// `stored_energy` that, unlike a height, has no arbitrary zero.
+    pub payload_kinetic_energy: f64,
     /// The person's work since the start, J: the held force times each step's
     /// mean velocity, as the step applies it.
     pub human_work: f64,
@@ -144,6 +147,7 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
             dissipated: 0.0,
             ledger_energy: 0.0,
             stored_energy: 0.0,
+            payload_kinetic_energy: 0.0,
             human_work: 0.0,
         }
     }

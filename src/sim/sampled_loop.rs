@@ -97,6 +97,10 @@ pub struct SampledLoop<const N: usize, const C: usize> {
 /// the accuracy the invariants hold the bundled worlds to.
 pub const DIVERGENCE_SHARE: f64 = 1e-3;
 pub const DIVERGENCE_FLOOR: f64 = 1e-6;
+/// ... plus this share of the stored energy itself: a height's energy is only
+/// known to its position's rounding (a 1e6 kg load a metre below its cart holds
+/// 1e7 J, and a picometre of it is 1e-5 J).
+pub const DIVERGENCE_ROUNDING: f64 = 1e-9;
 
 impl<const N: usize, const C: usize> SampledLoop<N, C> {
     /// The person's work less the energy the cobot and what it carries or
@@ -553,15 +557,19 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
         let gained = r.stored_energy - self.stored_at_start;
         let margin = self.passivity_margin(r);
         // The scale is the most energy in play: the person's work, what was gained,
-        // and what the cobot carries as it moves (a load that swings from the
-        // start, a cobot already rolling).
+        // and what moves (a cobot already rolling, a load that swings from the
+        // start). Not the stored energy itself: a height's zero is arbitrary (a
+        // load hanging a metre below the cart would make the check blind in
+        // proportion to its weight).
         self.energy_scale = self
             .energy_scale
             .max(r.human_work.abs())
             .max(gained.abs())
-            .max(r.kinetic_energy)
-            .max(r.stored_energy.abs());
-        if margin < -(DIVERGENCE_SHARE * self.energy_scale + DIVERGENCE_FLOOR) {
+            .max(r.kinetic_energy + r.payload_kinetic_energy);
+        let bound = DIVERGENCE_SHARE * self.energy_scale
+            + DIVERGENCE_FLOOR
+            + DIVERGENCE_ROUNDING * r.stored_energy.abs();
+        if margin < -bound {
             return Err(RunError::EnergyDiverged {
                 time: t + dt,
                 gained,

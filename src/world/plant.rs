@@ -199,10 +199,13 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
 /// coupling nears its stability limit: the world gets a warning.
 const MAX_PAYLOAD_RATIO: f64 = 1000.0;
 
-/// The most radians of the load-and-cart swing a step may take: at 0.5 the
-/// step's swing frequency is within about 1 % of the true one
-/// (`(omega h)^2 / 24`), and at 2 the step can no longer follow it.
-const MAX_SWING_STEP: f64 = 0.5;
+/// The radians of the load-and-cart swing a step takes above which the world
+/// gets a warning: at 0.5 the step's swing frequency is about 1 % off
+/// (`(omega h)^2 / 24`) and its energy no longer kept to the invariants'
+/// bounds. From 1 (about 4 % off; at 2 the step cannot follow the swing at
+/// all) the world is refused.
+const SWING_STEP_WARNED: f64 = 0.5;
+const SWING_STEP_REFUSED: f64 = 1.0;
 
 /// The `[payload]`, checked: a positive mass, and what its kind needs (a rope on
 /// the jib, a box on Scooter); `None` inside means no payload.
@@ -260,11 +263,22 @@ fn payload(
             // M the least mass the cart moves with (its own, radially).
             let step = spec.sim.dt / f64::from(spec.sim.substeps.max(1));
             let omega = (spec.plant.gravity() / rope * (1.0 + p.mass / carrier_mass)).sqrt();
-            if ok && rope > 0.0 && omega * step > MAX_SWING_STEP {
-                c.0.push(Problem::warning(
-                    "payload.mass",
-                    format!("the load and the cart swing together at up to {omega:.1} rad/s, faster than a step of {step} s follows (omega dt = {:.2}; below {MAX_SWING_STEP} the swing's frequency is within about 1 %): a lighter load, a longer rope or a shorter sim.dt", omega * step),
-                ));
+            let angle = omega * step;
+            if ok && rope > 0.0 && angle >= SWING_STEP_WARNED {
+                let what = format!("the load and the cart swing together at up to {omega:.1} rad/s (from payload.mass, payload.rope and plant.cart_mass), {angle:.2} rad a step of {step} s");
+                let fix = format!(
+                    "a lighter load, a longer rope, or sim.dt at most {:.2e} s",
+                    SWING_STEP_WARNED / omega * f64::from(spec.sim.substeps.max(1))
+                );
+                if angle >= SWING_STEP_REFUSED {
+                    c.err("payload.rope", format!("{what}: the step cannot follow it (at most {SWING_STEP_REFUSED} rad a step); {fix}"));
+                    ok = false;
+                } else {
+                    c.0.push(Problem::warning(
+                        "payload.rope",
+                        format!("{what}: its frequency is about {:.1} % off and its energy not kept to the invariants' bounds (below {SWING_STEP_WARNED} rad a step it is); {fix}", 100.0 * angle * angle / 24.0),
+                    ));
+                }
             }
             ok &= c.positive("payload.rope", rope)
                 & c.finite("payload.swing.0", swing[0])

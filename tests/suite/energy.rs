@@ -40,8 +40,9 @@ fn every_bundled_physics_world_balances_its_energy() {
             summary.energy_dissipated
         );
         // Measured at 1 ms: at most 3.4e-6 (arm4_paper), and 2.0e-4 on jib_load,
-        // whose load's pull reaches the cobot a substep late; held to about ten
-        // times that.
+        // whose cobot's ledger carries the rope's work on it (a swinging load
+        // trades its energy with the cart; the residual is second order in the
+        // step, tests/suite/payload.rs); held to about ten times that.
         let bound = if *name == "jib_load" { 2e-3 } else { 4e-5 };
         assert!(residual.abs() < bound, "{name}: residual {residual:.3e}");
         if residual.abs() > worst.0 {

@@ -454,8 +454,8 @@ fn a_wall_switch_names_its_distance_within_the_stopping_distance_it_needs() {
 /// gives the real body, and the wheels must push the difference sideways (at
 /// 5 kg, 1200 N). The turn is slowed to what the grip's share gives
 /// (`control::fixtures::GRIP_SHARE`): nothing skids, and the wheels' largest
-/// force stays within their grip. (Before, at 10, 5 and 2 kg: 31, 102 and 113
-/// skid steps.)
+/// force stays within their grip (the free law unbounded by the grip skids at
+/// 10, 5 and 2 kg).
 #[test]
 fn free_mode_turns_within_the_wheels_grip() {
     let keys = "[[0.0, 20.0, 0.0, 0.0], [1.0, 20.0, 0.0, 0.0], [1.001, 0.0, 0.0, 0.0], \

@@ -224,8 +224,8 @@ fn obstacle_mistakes_are_named() {
         ),
         (
             Box::new(|t: &str| t.replace("center = [0.0, 0.75]", "center = [0.0, 0.3]")),
-            "plant",
-            "starts inside obstacle 0",
+            "obstacles.0:",
+            "the cobot starts inside obstacle 0",
         ),
         (
             Box::new(|t: &str| t.replace("plant = \"physics\"", "plant = \"kinematic\"")),

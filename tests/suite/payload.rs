@@ -59,9 +59,10 @@ fn jib_with_load(
 fn jib_hanging(
     phi: f64,
     masses: (f64, f64),
-    (load, rope, tilt): (f64, f64, f64),
+    load: (f64, f64, f64),
     along: bool,
 ) -> (JibPhysics, Vector2<f64>, f64) {
+    let (load, rope, tilt) = load;
     let arch = Jib {
         rho: 0.8,
         pivot: Vector2::zeros(),
@@ -188,7 +189,7 @@ fn across_the_allowed_direction_the_cvt_holds_the_cart() {
 /// A point load on ropes from 0.2 m to 2 m swings at `sqrt(g/L)` under a cart
 /// held fixed (a cobot ten million times heavier) and at `sqrt((g/L)(1 + m/M))`
 /// with a cart free along its allowed direction (`M` the cobot's mass along it).
-/// The load is a point: no ball's inertia shortens a short rope's period.
+/// The load is a point: no ball's inertia lengthens a short rope's period.
 #[test]
 fn a_hanging_load_swings_at_the_exact_frequencies_for_ropes_from_0_2_to_2_m() {
     let mut worst = (0.0f64, 0.0f64);
@@ -272,7 +273,7 @@ fn a_swinging_load_and_its_cart_keep_their_energy_to_second_order() {
 }
 
 /// `jib_load`, the bundled world: the person's work covers what the cobot and
-/// its load gain at every step (the passivity margin) within 1e-5 J at 1 ms, and
+/// its load gain at every step (the passivity margin) at 2, 1 and 0.5 ms, and
 /// the cobot's ledger closes to second order in the step.
 #[test]
 fn jib_load_stays_passive_with_its_load_in_the_solve() {
@@ -284,7 +285,8 @@ fn jib_load_stays_passive_with_its_load_in_the_solve() {
         out.push((m.min_passivity_margin, m.energy_residual.unwrap()));
     }
     eprintln!("jib_load: (worst margin J, residual) at 2, 1, 0.5 ms: {out:?}");
-    assert!(out[1].0 >= -1e-5, "{out:?}");
+    // At every step the margin stays at zero or above, to rounding.
+    assert!(out.iter().all(|o| o.0 >= -1e-9), "{out:?}");
     for w in out.windows(2) {
         assert!(
             w[0].1 / w[1].1 > 3.5,
@@ -543,11 +545,11 @@ fn payload_mistakes_are_named() {
     assert_eq!(refused, 10);
 }
 
-/// A load swinging across the boom into a wall beside the cart: rapier stops it at
-/// the wall, and the wall's impulse is the wall's: the CVT, which holds the cart
-/// across its allowed motion, feels only the rope (56 N at most, 20 N without the
-/// wall), not the load's lost momentum (5 kg at 0.89 m/s stopped in a step: 4400 N;
-/// taking the wall's impulse for the cart's, the CVT took 5700 N).
+/// A load swinging across the boom into a wall beside the cart: its contact rows
+/// stop it at the wall, and the wall's impulse is the wall's: the CVT, which holds
+/// the cart across its allowed motion, feels only the rope (51 N at most, 20 N
+/// without the wall), not the load's lost momentum (5 kg at 0.89 m/s stopped in
+/// a step: 4400 N).
 #[test]
 fn a_swinging_load_strikes_a_wall_and_the_cart_feels_only_its_rope() {
     use cobot::plant::physics::{Obstacle, ObstacleShape};
@@ -607,11 +609,12 @@ fn a_swinging_load_strikes_a_wall_and_the_cart_feels_only_its_rope() {
     assert!(nearest < 1e-3, "never reached the wall ({nearest} m)");
 }
 
-/// A load the step cannot follow swinging with its cart (`omega dt` above 0.5)
-/// still builds and runs, with a warning naming the key and the figure.
+/// A load that swings with its cart faster than the step follows (`omega dt`
+/// from 0.5) builds and runs with a warning naming the rope and the figure;
+/// from 1 it is refused.
 #[test]
-fn a_load_that_swings_faster_than_the_step_follows_is_warned_about() {
-    let warned = |mass: &str, dt: &str| {
+fn a_load_that_swings_faster_than_the_step_follows_is_warned_about_or_refused() {
+    let world = |mass: &str, dt: &str| {
         cobot::world::World::from_text(
             "jib_load.toml",
             common::bundled("jib_load"),
@@ -620,19 +623,30 @@ fn a_load_that_swings_faster_than_the_step_follows_is_warned_about() {
                 ("sim.dt".to_string(), dt.to_string()),
             ],
         )
-        .unwrap()
-        .warnings_display()
     };
-    // 1e6 kg on the 10 kg cart and a 1 m rope: sqrt(9.81 (1 + 1e5)) = 990 rad/s.
+    let warned = |mass: &str, dt: &str| world(mass, dt).unwrap().warnings_display();
+    // 1e6 kg on the 10 kg cart and a 1 m rope: sqrt(9.81 (1 + 1e5)) = 990.5 rad/s,
+    // 0.99 of a radian a step at 1 ms.
     let heavy = warned("1e6", "0.001").expect("a warning");
     assert!(
-        heavy.contains("payload.mass") && heavy.contains("990.5 rad/s"),
+        heavy.contains("jib_load.toml:14: warning: payload.rope:") && heavy.contains("990.5 rad/s"),
         "{heavy}"
     );
     // 1e5 kg: 313 rad/s, 0.31 of a radian a step at 1 ms, 0.63 at 2 ms.
     assert!(warned("1e5", "0.001").is_none());
     assert!(warned("1e5", "0.002").is_some());
     assert!(warned("20.0", "0.001").is_none());
+    // 1e6 kg at 2 ms: 1.98 of a radian a step.
+    let Err(refused) = world("1e6", "0.002") else {
+        panic!("1e6 kg at 2 ms was not refused");
+    };
+    let refused = refused.to_string();
+    assert!(
+        refused.contains("payload.rope:")
+            && refused.contains("cannot follow")
+            && refused.contains("sim.dt at most"),
+        "{refused}"
+    );
 }
 
 /// A box that slides off the deck logs it once and the run goes on, the box
@@ -676,4 +690,48 @@ fn a_box_that_slides_off_the_deck_says_so_and_lands_on_the_floor() {
         .events
         .iter()
         .any(|e| matches!(e, cobot::sim::Event::OffDeck { .. })));
+}
+
+/// A load that would start inside an obstacle is refused by name, as a cobot
+/// that starts inside one is: the load tilted 1.2 rad across the boom (0.93 m
+/// beside the cart, 0.36 m below it), a post 1 m tall through that point, and
+/// the same post moved 10 cm off (beyond the ball's 5 cm).
+#[test]
+fn a_load_that_starts_inside_an_obstacle_is_refused() {
+    use cobot::plant::physics::{Obstacle, ObstacleShape};
+    let beside = 1.2f64.sin();
+    let post = |off: f64| Obstacle {
+        shape: ObstacleShape::Box {
+            half_extents: [0.05, 0.02],
+        },
+        center: [1.5, beside + off],
+        angle: 0.0,
+        height: 1.0,
+        mass: None,
+        mu: 0.0,
+        floor_mu: 0.3,
+    };
+    let build = |off: f64| {
+        let load = PayloadSpec::Suspended {
+            mass: 5.0,
+            rope: 1.0,
+            swing: [0.0, 1.2],
+        };
+        JibPhysics::new(
+            Jib {
+                rho: 0.8,
+                pivot: Vector2::zeros(),
+            },
+            rigid_jib((15.0, 10.0), load, vec![post(off)]),
+            Vector2::new(1.5, 0.0),
+            SVector::<f64, 1>::new(0.9),
+            Vector2::new(1.0, 0.0),
+        )
+    };
+    let err = build(0.0).err().unwrap_or_default();
+    assert!(
+        err.contains("the payload starts inside obstacle 0"),
+        "{err}"
+    );
+    assert!(build(0.1).is_ok());
 }

@@ -24,9 +24,10 @@
 //! the kinetic energy at the steps' midpoints, and the first step from rest kicks
 //! for half a step. Nothing rescales the velocity: the energy ledger is the
 //! step's own. The links are kinematic bodies in rapier, placed at the new
-//! coordinates each substep, so that rapier solves a payload against the cobot's
-//! true motion; obstacles' contacts enter the solve as one-sided rows, mapped from
-//! the touching link's twist through its `B_i`.
+//! coordinates each substep, so that rapier solves a box payload against the
+//! cobot's true motion; a hanging load's rope and obstacles' contacts enter the
+//! solve as rows, a contact mapped from the touching link's twist through its
+//! `B_i`.
 
 use super::payload::{Payload, PayloadSpec};
 use super::{constrained_step, Contact, Obstacle, RowPose, Scene, StepInputs, Stop, MAX_STOPS};
@@ -298,9 +299,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             bodies.push(b);
             parts.push(c);
         }
-        let scene = Scene::build(&mut world, A::obstacles(&spec), parts.clone())?;
-        let mut scene = scene;
-        let payload = match A::payload(&spec) {
+        let mut scene = Scene::build(&mut world, A::obstacles(&spec), parts.clone())?;
+        let mut payload = match A::payload(&spec) {
             Some((p, carrier, deck)) => Some((
                 Payload::build(
                     &mut world,
@@ -314,11 +314,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             )),
             None => None,
         };
-        let mut payload = payload;
         if let Some((p, _)) = &mut payload {
             let collider = p.collider();
             if let Some(l) = &mut p.hanging {
-                l.mover = scene.hang(collider, l.mass);
+                l.mover = scene.hang(&world, collider, l.mass)?;
             }
         }
         let contacts = arch.cvt_contacts(&spec, &masses)?;
@@ -449,8 +448,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
 
     /// Rapier's step: it solves a box payload's contacts; in a world with no
     /// dynamic body it would only place the kinematic bodies where they were
-    /// sent and their colliders with them, so that is done directly (rapier's
-    /// broad phase and island solver took about a quarter of a Scooter step).
+    /// sent and their colliders with them, so that is done directly (its broad
+    /// phase and island solver cost more than the rest of a Scooter step).
     fn advance_world(&mut self) {
         if self.rapier_steps {
             self.world.step();
@@ -467,13 +466,13 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             .propagate_modified_body_positions_to_colliders(&mut self.world.colliders);
     }
 
-    /// A hanging load's rope as a row of the step from `r` whose last velocity
-    /// was `v_before` (`h` long, its forces acting for `kick`), and the load's
-    /// free velocity under gravity `g` put into its mover. The rows are taken
+    /// Puts a hanging load's free velocity under gravity `g` into its mover,
+    /// and gives its rope as a row of the step from `r` whose last velocity was
+    /// `v_before` (`h` long, its forces acting for `kick`). The rows are taken
     /// at the step's midpoint as the CVTs' are, the tension along the mean of
     /// the last step's and these; the rate asked of the rope's length takes it
     /// back to its length at the step's end (none when it is exactly taut).
-    fn rope_row(
+    fn prepare_rope(
         &mut self,
         r: &SVector<f64, N>,
         v_before: &SVector<f64, N>,
@@ -496,17 +495,27 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         } else {
             (*r, l.position)
         };
+        self.scene.motion[l.mover].velocity = l.velocity - Vector3::new(0.0, 0.0, g * kick);
         let d = x_mid - anchor(&r_mid);
         let length = d.norm();
+        // Nearer the cart than half its length a rope cannot go taut within a
+        // step: the load falls free (and the row's direction is undefined at
+        // the anchor).
+        if !(length > 0.5 * l.rope) {
+            return None;
+        }
         let n = d / length;
         let b = self.arch.link_jacobian(*carrier, &r_mid);
         let row = b.row(0).transpose() * n.x + b.row(1).transpose() * n.y;
         let now = (l.position - anchor(r)).norm_squared();
+        // The node's row, while the rope stays taut from one step to the next
+        // (the mean of a slack step's direction and this one's is no node's).
         let (push, load_push) = match self.last_rope {
-            Some((last, last_load)) => ((last + row) * 0.5, (last_load + n) * 0.5),
-            None => (row, n),
+            Some((last, last_load)) if last_load.dot(&n) > 0.5 => {
+                ((last + row) * 0.5, (last_load + n) * 0.5)
+            }
+            _ => (row, n),
         };
-        self.scene.motion[l.mover].velocity = l.velocity - Vector3::new(0.0, 0.0, g * kick);
         Some(super::RopeRow {
             load: l.mover,
             mass: l.mass,
@@ -677,7 +686,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 (total, mass)
             };
             let gravity = A::settings(&self.spec).gravity;
-            let rope = self.rope_row(&r, &v_before, h, kick, gravity, midpoint);
+            let rope = self.prepare_rope(&r, &v_before, h, kick, gravity, midpoint);
             let mut v = v_before;
             self.scene.prepare(h, gravity);
             let inputs = StepInputs {
@@ -703,7 +712,9 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 l.velocity = self.scene.motion[l.mover].velocity;
                 l.position += l.velocity * h;
             }
-            self.last_rope = rope.filter(|_| midpoint).map(|r| (r.row, r.load_row));
+            self.last_rope = rope
+                .filter(|_| midpoint && p.rope > 0.0)
+                .map(|r| (r.row, r.load_row));
             self.ledger.0 += p.work;
             // A box that left the deck takes its kinetic energy out of the
             // cobot's solve: work done on it, as far as the cobot's ledger goes.
@@ -794,6 +805,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             report.payload_slide = p.slide(&self.world);
             report.payload_off = p.off_deck();
             report.payload_position = Some(p.position(&self.world));
+            report.payload_kinetic_energy = p.kinetic_energy(&self.world);
         }
         report.steering_rate = SVector::<f64, C>::from_fn(|i, _| self.servos[i].rate);
         self.report = report;

@@ -105,7 +105,7 @@ pub struct Scene {
 /// What the scene measured at the end of a step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactReport {
-    /// Obstacles in contact with the cobot.
+    /// Obstacles in contact with the cobot or a load it carries.
     pub touching: usize,
     /// Total normal contact force on the cobot, N.
     pub force: f64,
@@ -321,7 +321,26 @@ impl Scene {
     /// Adds a point load of `mass` (kg) whose contacts with the obstacles are
     /// found with `collider`: a mover of the solve, its twist its velocity
     /// `(v_x, v_y, v_z)`. Returns its index among the movers.
-    pub fn hang(&mut self, collider: ColliderHandle, mass: f64) -> usize {
+    pub fn hang(
+        &mut self,
+        world: &PhysicsWorld,
+        collider: ColliderHandle,
+        mass: f64,
+    ) -> Result<usize, String> {
+        let load = &world.colliders[collider];
+        for (i, &o) in self.obstacles.iter().enumerate() {
+            let obstacle = &world.colliders[o];
+            let d = query::distance(
+                load.position(),
+                load.shape(),
+                obstacle.position(),
+                obstacle.shape(),
+            )
+            .map_or(f64::INFINITY, |d| d.distance);
+            if d <= 0.0 {
+                return Err(format!("the payload starts inside obstacle {i}: the load, a ball of {} m radius a rope's length below the cart, must start clear of it", super::payload::LOAD_RADIUS));
+            }
+        }
         let m = self.motion.len();
         self.motion.push(Mover {
             inverse_mass: Vector3::repeat(1.0 / mass),
@@ -329,7 +348,7 @@ impl Scene {
         });
         self.load = Some((collider, m));
         self.load_manifolds = vec![Vec::new(); self.obstacles.len()];
-        m
+        Ok(m)
     }
 
     /// The impulse (N s, world) the obstacles gave `collider` (a payload) in the
@@ -491,7 +510,10 @@ impl Scene {
                             row: -Vector3::new(away[0], away[1], 0.0),
                             tangent: -Vector3::new(-away[1], away[0], 0.0),
                         };
-                        out[n] = between(this, k, (away, p, dist));
+                        out[n] = Stop {
+                            on_cobot: true,
+                            ..between(this, k, (away, p, dist))
+                        };
                         at[n] = p;
                         n += 1;
                     }
@@ -589,7 +611,8 @@ impl Scene {
         for &o in &self.obstacles {
             let obstacle = &world.colliders[o];
             let mut touches = false;
-            for &c in &self.cobot {
+            // The cobot's links and a load it carries.
+            for &c in self.cobot.iter().chain(self.load.as_ref().map(|(l, _)| l)) {
                 let part = &world.colliders[c];
                 let d = query::distance(
                     part.position(),

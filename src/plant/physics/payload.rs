@@ -297,7 +297,7 @@ impl Payload {
             return;
         }
         let (p1, l1, _) = self.momentum(world);
-        // What rapier's joint or contacts gave the payload: its momentum change less
+        // What rapier's contacts gave the box: its momentum change less
         // gravity's impulse (vertical, so only the floor-plane part is kept) and
         // the floor's, which is not the carrier's either.
         let floor = self
@@ -394,6 +394,14 @@ impl Payload {
         }
         let t = world.bodies[self.body].translation();
         [t.x, t.y, t.z]
+    }
+
+    /// The payload's kinetic energy, J (a hanging load's over the last step).
+    pub fn kinetic_energy(&self, world: &PhysicsWorld) -> f64 {
+        match &self.hanging {
+            Some(l) => 0.5 * l.mass * l.velocity.norm_squared(),
+            None => world.bodies[self.body].kinetic_energy(),
+        }
     }
 
     /// Moves a hanging load's body to where the solve took it, for the coming

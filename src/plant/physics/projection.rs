@@ -146,7 +146,8 @@ pub struct Stop<const N: usize> {
     /// friction that bounds its impulse by `mu` times the normal one.
     pub tangent: SVector<f64, N>,
     pub mu: f64,
-    /// Whether the cobot is one side (otherwise a moving obstacle against a fixed one).
+    /// Whether the cobot, or a load it carries, is one side (otherwise a moving
+    /// obstacle against another): what the run reports as the cobot's contacts.
     pub on_cobot: bool,
     /// The sides that are obstacles that move (one against the cobot or a fixed
     /// obstacle, two against each other): the contact holds
@@ -270,6 +271,9 @@ pub const MAX_STOPS: usize = 16;
 /// The one-sided rows one solve takes: the stops, and a slack rope's row.
 const SOLVE_STOPS: usize = MAX_STOPS + 1;
 
+/// The free bodies one solve moves: the obstacles that move, and a hanging load.
+const MOVERS: usize = super::MAX_MOVERS + 1;
+
 /// [`project`] together with one-sided `stops`: the CVT rows and the contacts in one
 /// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact
 /// and the no-slip constraint act at once (an obstacle stops the cobot only along
@@ -282,7 +286,7 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     movers: &mut [Mover],
 ) -> Projection<C> {
     let v_free = *v;
-    let mut held = [Mover::default(); super::MAX_MOVERS + 1];
+    let mut held = [Mover::default(); MOVERS];
     let movers_at_start = movers.len().min(held.len());
     held[..movers_at_start].copy_from_slice(&movers[..movers_at_start]);
     let mut p = project(cvts, v);
@@ -539,7 +543,7 @@ fn solve_with_rope<const N: usize, const C: usize>(
 ) -> Result<(Projection<C>, SVector<f64, N>), String> {
     let v_free = *v;
     let u_free = movers[rope.load].velocity;
-    let mut held = [Mover::default(); super::MAX_MOVERS + 1];
+    let mut held = [Mover::default(); MOVERS];
     let count = movers.len().min(held.len());
     held[..count].copy_from_slice(&movers[..count]);
     let restore = |movers: &mut [Mover], held: &[Mover]| {
@@ -559,9 +563,17 @@ fn solve_with_rope<const N: usize, const C: usize>(
         loop {
             let k = r.mass / r.load_row.dot(&r.load_push);
             let m_eff = mass + r.push * r.row.transpose() * k;
-            let minv = m_eff
-                .try_inverse()
-                .ok_or_else(|| format!("the mass matrix with the load is singular: {m_eff}"))?;
+            let Some(minv) = m_eff.try_inverse() else {
+                // Rows taken apart can make it singular; along the rope's own
+                // row it is positive definite.
+                if r != r.symmetric() {
+                    r = r.symmetric();
+                    continue;
+                }
+                return Err(format!(
+                    "the mass matrix with the load is singular: {m_eff}"
+                ));
+            };
             let mut w = minv * (mass * v_free + r.push * (k * (r.load_row.dot(&u_free) - r.rhs)));
             let eliminated = CvtRows {
                 minv: &minv,
@@ -699,6 +711,33 @@ mod tests {
         })
     }
 
+    /// One 1 ms step from `v` under the applied force `q` (all of it the
+    /// person's), the CVT rows `(a, b)`, without stops.
+    fn step_of<const N: usize, const C: usize>(
+        (a, b): &(SMatrix<f64, C, N>, SMatrix<f64, C, N>),
+        m: &SMatrix<f64, N, N>,
+        q: &SVector<f64, N>,
+        contacts: &[Contact; C],
+        rope: Option<&RopeRow<N>>,
+        v: &mut SVector<f64, N>,
+        movers: &mut [Mover],
+    ) -> Projection<C> {
+        let inputs = StepInputs {
+            rows: a,
+            impulse_rows: b,
+            mass: m,
+            force: q,
+            applied: q,
+            human: q,
+            h: 1e-3,
+            kick: 1e-3,
+            contacts,
+            stops: &[],
+            rope,
+        };
+        constrained_step(&inputs, v, &mut [0.0; MAX_STOPS], movers).unwrap()
+    }
+
     /// The step keeps its momentum balance: `M (v+ - v-)` is the applied
     /// impulse plus the constraints' impulses along the rows they act on, and
     /// nothing rescales the velocity afterwards (the energy is what that gives).
@@ -719,25 +758,7 @@ mod tests {
             }; 3];
             let v0 = Vector3::new(rng.normal(), rng.normal(), rng.normal());
             let mut v = v0;
-            let p = constrained_step(
-                &StepInputs {
-                    rows: &a,
-                    impulse_rows: &b,
-                    mass: &m,
-                    force: &q,
-                    applied: &q,
-                    human: &q,
-                    h: 1e-3,
-                    kick: 1e-3,
-                    contacts: &contacts,
-                    stops: &[],
-                    rope: None,
-                },
-                &mut v,
-                &mut [0.0; MAX_STOPS],
-                &mut [],
-            )
-            .unwrap();
+            let p = step_of(&(a, b), &m, &q, &contacts, None, &mut v, &mut []);
             let along = if p.symmetric { a } else { b };
             let balance = m * (v - v0) - (q * 1e-3 + along.transpose() * p.impulse);
             assert!(balance.amax() < 1e-12, "{balance}");
@@ -754,6 +775,85 @@ mod tests {
             let de = 0.5 * v.dot(&(m * v)) - 0.5 * v0.dot(&(m * v0));
             assert!((de - (p.work - p.dissipated)).abs() < 1e-12 * (1.0 + de.abs()));
         }
+    }
+
+    /// A cart on one CVT row with a load on a rope, over random masses (the load
+    /// 1e-3 to 1e4 times the cart's), velocities and rope directions: the step
+    /// changes the cart's momentum by the applied impulse, the CVT's and the
+    /// rope's tension along the row it acts on, and the load's by the tension
+    /// alone; the tension never pushes; a taut rope keeps its length's rate at
+    /// what was asked, a slack one does not stretch.
+    #[test]
+    fn a_rope_step_balances_momentum_on_both_ends_and_never_pushes() {
+        let mut rng = crate::rng::SplitMix::new(13);
+        let (mut taut, mut slack) = (0, 0);
+        for _ in 0..400 {
+            let cart = 5.0 + 20.0 * rng.unit();
+            let m = nalgebra::Matrix2::from_diagonal(&nalgebra::Vector2::new(cart, 1.5 * cart));
+            let load = cart * 10f64.powf(-3.0 + 7.0 * rng.unit());
+            let phi = rng.normal();
+            let a = SMatrix::<f64, 1, 2>::new(-phi.sin(), phi.cos());
+            let b = SMatrix::<f64, 1, 2>::new(-(phi + 0.01).sin(), (phi + 0.01).cos());
+            // The rope near the vertical, its last direction a little apart.
+            let tilt = |rng: &mut crate::rng::SplitMix| {
+                Vector3::new(0.2 * rng.normal(), 0.2 * rng.normal(), -1.0).normalize()
+            };
+            let (n, n_last) = (tilt(&mut rng), tilt(&mut rng));
+            let n_b = (n + n_last * 0.02 + n * 0.98) * 0.5;
+            let row = nalgebra::Vector2::new(n.x, n.y);
+            let push = nalgebra::Vector2::new(n_b.x, n_b.y);
+            let rope = RopeRow {
+                load: 0,
+                mass: load,
+                row,
+                load_row: n,
+                push,
+                load_push: n_b,
+                rhs: 1e-3 * rng.normal(),
+            };
+            let mu = if rng.unit() < 0.2 { 0.01 } else { 10.0 };
+            let contacts = [Contact {
+                mu,
+                normal: 9.81 * cart,
+                creep: 1e-4,
+            }];
+            let q = nalgebra::Vector2::new(20.0 * rng.normal(), 20.0 * rng.normal());
+            let v0 = nalgebra::Vector2::new(rng.normal(), rng.normal());
+            let u_free = Vector3::new(rng.normal(), rng.normal(), rng.normal());
+            let mut movers = [Mover {
+                inverse_mass: Vector3::repeat(1.0 / load),
+                velocity: u_free,
+                ..Mover::default()
+            }];
+            let mut v = v0;
+            let p = step_of(&(a, b), &m, &q, &contacts, Some(&rope), &mut v, &mut movers);
+            let u = movers[0].velocity;
+            // A skid's solve takes every row along itself, the rope's too.
+            let (cvt_row, rope_push, load_push) = if p.symmetric {
+                (a, row, n)
+            } else {
+                (b, push, n_b)
+            };
+            let scale = cart * (1.0 + v0.amax()) + load * (1.0 + u_free.amax());
+            let cart_balance =
+                m * (v - v0) - (q * 1e-3 + cvt_row.transpose() * p.impulse + rope_push * p.rope);
+            assert!(cart_balance.amax() < 1e-11 * scale, "{cart_balance}");
+            let load_balance = (u - u_free) * load + load_push * p.rope;
+            assert!(load_balance.amax() < 1e-11 * scale, "{load_balance}");
+            assert!(p.rope >= 0.0, "the rope pushed: {}", p.rope);
+            let stretch = n.dot(&u) - row.dot(&v) - rope.rhs;
+            if p.rope > 0.0 {
+                assert!(
+                    stretch.abs() < 1e-9 * (1.0 + u.amax() + v.amax()),
+                    "taut, off by {stretch}"
+                );
+                taut += 1;
+            } else {
+                assert!(stretch <= 1e-12, "slack, stretching at {stretch}");
+                slack += 1;
+            }
+        }
+        assert!(taut > 50 && slack > 50, "{taut} taut, {slack} slack");
     }
 
     /// CVTs coupled through the body (`W = A M^-1 A^T` off-diagonal) at their

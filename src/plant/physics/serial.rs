@@ -130,8 +130,8 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
     }
 
     /// The default's central differences, every link's from one joint solve
-    /// either side (link by link the solve went back and forth between the two
-    /// configurations).
+    /// either side (link by link, the solve would go back and forth between the
+    /// two configurations).
     fn link_motions(
         &self,
         r: &SVector<f64, N>,

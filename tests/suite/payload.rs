@@ -197,7 +197,8 @@ fn a_hanging_load_swings_at_the_exact_frequencies_for_ropes_from_0_2_to_2_m() {
         let seconds = 8.5 * std::f64::consts::TAU * (rope / G).sqrt();
         let (mut held, e, m_held) = jib_hanging(0.9, (1e7, 1e7), (2.0, rope, 0.02), true);
         let w_held = swing_frequency(&mut held, e, seconds).0;
-        let exact_held = (G / rope * (1.0 + 2.0 / m_held)).sqrt();
+        // A pendulum's frequency at amplitude theta: sqrt(g/L) (1 - theta^2 / 16).
+        let exact_held = (G / rope * (1.0 + 2.0 / m_held)).sqrt() * (1.0 - 0.02f64.powi(2) / 16.0);
         let (mut free, e, m_eff) = jib_hanging(0.9, (15.0, 10.0), (5.0, rope, 0.02), true);
         let w_free = swing_frequency(&mut free, e, seconds).0;
         let exact_free = (G / rope * (1.0 + 5.0 / m_eff)).sqrt();
@@ -208,7 +209,7 @@ fn a_hanging_load_swings_at_the_exact_frequencies_for_ropes_from_0_2_to_2_m() {
         eprintln!("rope {rope} m: held {w_held:.6} against {exact_held:.6} rad/s ({:.2e}); free along M = {m_eff:.3} kg: {w_free:.6} against {exact_free:.6} ({:.2e})", errs.0, errs.1);
         worst = (worst.0.max(errs.0), worst.1.max(errs.1));
     }
-    assert!(worst.0 < 3e-4 && worst.1 < 7e-4, "{worst:?}");
+    assert!(worst.0 < 1e-4 && worst.1 < 7e-4, "{worst:?}");
 }
 
 /// From a load a thousandth of the cart's mass to a million times it, the load

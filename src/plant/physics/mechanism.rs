@@ -741,13 +741,17 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 world.bodies[bodies[i]].set_next_kinematic_position(planar_pose(f.pose));
             });
             self.scene.advance(&mut self.world, h);
-            if let Some((p, _)) = &mut self.payload {
-                let (m_p, beta, b, o) = rigid;
-                p.before_step(&self.world, o, m_p * (b * (v - v_before)) - beta * kick);
-                p.place(&mut self.world);
+            // A hanging load's motion is the solve's; a box's is rapier's.
+            match &mut self.payload {
+                Some((p, _)) if p.hanging.is_some() => p.place(&mut self.world),
+                Some((p, _)) => {
+                    let (m_p, beta, b, o) = rigid;
+                    p.before_step(&self.world, o, m_p * (b * (v - v_before)) - beta * kick);
+                }
+                None => {}
             }
             self.advance_world();
-            if let Some((p, _)) = &mut self.payload {
+            if let Some((p, _)) = self.payload.as_mut().filter(|(p, _)| p.hanging.is_none()) {
                 let struck = self.scene.impulse_on(&self.world, p.collider());
                 p.after_step(&self.world, h, [struck.x, struck.y]);
             }

@@ -501,7 +501,12 @@ impl Scene {
                         &mut load_manifolds[k],
                         &mut points,
                     );
-                    for &(away, p, dist) in &points[..found] {
+                    // A point under or over a face has no floor-plane normal:
+                    // the load's rows move it in the plane only.
+                    for &(away, p, dist) in points[..found]
+                        .iter()
+                        .filter(|(away, _, _)| away[0].hypot(away[1]) > 1e-6)
+                    {
                         if n == MAX_STOPS {
                             break 'all;
                         }

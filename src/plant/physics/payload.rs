@@ -278,10 +278,6 @@ impl Payload {
     /// carrier's, and is taken out (its moment about a box's centre is not: a box
     /// struck off its centre line passes that turn to the carrier).
     pub fn after_step(&mut self, world: &PhysicsWorld, h: f64, struck: [f64; 2]) {
-        if self.hanging.is_some() {
-            // The plant's solve moved it.
-            return;
-        }
         let (p0, l0, c0) = self.before;
         if self.off {
             // On the floor the box touches the carrier only where the carrier

@@ -88,6 +88,14 @@ impl<const N: usize> LinkFrame<N> {
     }
 }
 
+/// The time step of the central differences the link biases are taken with
+/// at `r` moving at `v`: `r` moves by `1e-6` of its scale either side; `None`
+/// at rest, where the biases are zero.
+pub(super) fn bias_step<const N: usize>(r: &SVector<f64, N>, v: &SVector<f64, N>) -> Option<f64> {
+    let speed = v.amax();
+    (speed != 0.0).then(|| 1e-6 * (1.0 + r.amax()) / speed)
+}
+
 /// What a cobot's rigid-body description gives the generic plant.
 pub trait Mechanism<const N: usize, const C: usize>:
     Architecture<N, C> + Clone + Sized + 'static
@@ -103,11 +111,9 @@ pub trait Mechanism<const N: usize, const C: usize>:
     /// `B_i_dot(r, v) v`: the twist rate of link i that the motion `v` alone makes.
     /// By default a central difference of `B_i` along `v`.
     fn link_bias(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> Vector3<f64> {
-        let speed = v.amax();
-        if speed == 0.0 {
+        let Some(e) = bias_step(r, v) else {
             return Vector3::zeros();
-        }
-        let e = 1e-6 * (1.0 + r.amax()) / speed;
+        };
         let d = v * e;
         (self.link_jacobian(i, &(r + d)) - self.link_jacobian(i, &(r - d))) * v / (2.0 * e)
     }
@@ -119,11 +125,9 @@ pub trait Mechanism<const N: usize, const C: usize>:
     /// The vertical acceleration of link `i` that the motion `v` alone makes,
     /// `d/dt (link_lift) . v`; by default a central difference along `v`.
     fn lift_bias(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
-        let speed = v.amax();
-        if speed == 0.0 {
+        let Some(e) = bias_step(r, v) else {
             return 0.0;
-        }
-        let e = 1e-6 * (1.0 + r.amax()) / speed;
+        };
         let d = v * e;
         (self.link_lift(i, &(r + d)) - self.link_lift(i, &(r - d))).dot(v) / (2.0 * e)
     }
@@ -321,6 +325,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             }
         }
         let contacts = arch.cvt_contacts(&spec, &masses)?;
+        let rapier_steps = world.bodies.iter().any(|(_, b)| b.is_dynamic());
         let servo = A::settings(&spec).servo;
         let servos = std::array::from_fn(|i| Servo::new(servo, steering[i]));
         let mut p = MechanismPlant {
@@ -345,11 +350,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             ledger: (0.0, 0.0),
             rigid_energy: 0.0,
             human_work: 0.0,
-            rapier_steps: false,
+            rapier_steps,
             direction,
             report: PlantReport::default(),
         };
-        p.rapier_steps = p.world.bodies.iter().any(|(_, b)| b.is_dynamic());
         p.direction = p.signed_direction();
         p.report.moved = p.scene.moved();
         // Where the cobot starts among the obstacles: the first row's clearance and

@@ -238,6 +238,13 @@ fn near(
     n
 }
 
+/// How far apart two colliders are, m (0 touching or inside; unbounded where
+/// parry cannot say).
+fn gap(a: &Collider, b: &Collider) -> f64 {
+    query::distance(a.position(), a.shape(), b.position(), b.shape())
+        .map_or(f64::INFINITY, |d| d.distance)
+}
+
 impl Scene {
     /// Puts `obstacles` into `world` beside the cobot's `cobot` colliders.
     pub fn build(
@@ -292,13 +299,8 @@ impl Scene {
                     ..Mover::default()
                 });
             }
-            let shape = world.colliders[c].shape();
-            let pose = world.colliders[c].position();
             for &part in &cobot {
-                let p = &world.colliders[part];
-                let d = query::distance(p.position(), p.shape(), pose, shape)
-                    .map_or(f64::INFINITY, |d| d.distance);
-                if d <= 0.0 {
+                if gap(&world.colliders[part], &world.colliders[c]) <= 0.0 {
                     return Err(format!("the cobot starts inside obstacle {i}"));
                 }
             }
@@ -327,17 +329,8 @@ impl Scene {
         collider: ColliderHandle,
         mass: f64,
     ) -> Result<usize, String> {
-        let load = &world.colliders[collider];
         for (i, &o) in self.obstacles.iter().enumerate() {
-            let obstacle = &world.colliders[o];
-            let d = query::distance(
-                load.position(),
-                load.shape(),
-                obstacle.position(),
-                obstacle.shape(),
-            )
-            .map_or(f64::INFINITY, |d| d.distance);
-            if d <= 0.0 {
+            if gap(&world.colliders[collider], &world.colliders[o]) <= 0.0 {
                 return Err(format!("the payload starts inside obstacle {i}: the load, a ball of {} m radius a rope's length below the cart, must start clear of it", super::payload::LOAD_RADIUS));
             }
         }
@@ -619,13 +612,7 @@ impl Scene {
             // The cobot's links and a load it carries.
             for &c in self.cobot.iter().chain(self.load.as_ref().map(|(l, _)| l)) {
                 let part = &world.colliders[c];
-                let d = query::distance(
-                    part.position(),
-                    part.shape(),
-                    obstacle.position(),
-                    obstacle.shape(),
-                )
-                .map_or(f64::INFINITY, |d| d.distance);
+                let d = gap(part, obstacle);
                 report.clearance = report.clearance.min(d.max(0.0));
                 touches |= d <= allowed;
                 if d <= 0.0 {

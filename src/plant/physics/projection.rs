@@ -274,6 +274,27 @@ const SOLVE_STOPS: usize = MAX_STOPS + 1;
 /// The free bodies one solve moves: the obstacles that move, and a hanging load.
 const MOVERS: usize = super::MAX_MOVERS + 1;
 
+/// The movers' state at a solve's start, to begin it again from.
+struct Held {
+    movers: [Mover; MOVERS],
+    count: usize,
+}
+
+impl Held {
+    fn of(movers: &[Mover]) -> Self {
+        let mut held = Held {
+            movers: [Mover::default(); MOVERS],
+            count: movers.len().min(MOVERS),
+        };
+        held.movers[..held.count].copy_from_slice(&movers[..held.count]);
+        held
+    }
+
+    fn restore(&self, movers: &mut [Mover]) {
+        movers[..self.count].copy_from_slice(&self.movers[..self.count]);
+    }
+}
+
 /// [`project`] together with one-sided `stops`: the CVT rows and the contacts in one
 /// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact
 /// and the no-slip constraint act at once (an obstacle stops the cobot only along
@@ -286,9 +307,7 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     movers: &mut [Mover],
 ) -> Projection<C> {
     let v_free = *v;
-    let mut held = [Mover::default(); MOVERS];
-    let movers_at_start = movers.len().min(held.len());
-    held[..movers_at_start].copy_from_slice(&movers[..movers_at_start]);
+    let held = Held::of(movers);
     let mut p = project(cvts, v);
     // The floor's friction on each moving obstacle first, as the joint sweep's
     // start: whether a contact holds is judged on the velocities the floor
@@ -327,7 +346,7 @@ pub fn project_with_stops<const N: usize, const C: usize>(
         // A contact drove a CVT to its friction limit: the skid's solve is the
         // symmetric one, from zero, whose every iterate takes energy out.
         *v = v_free;
-        movers[..movers_at_start].copy_from_slice(&held[..movers_at_start]);
+        held.restore(movers);
         for m in movers.iter_mut() {
             m.floor_friction();
         }
@@ -543,12 +562,7 @@ fn solve_with_rope<const N: usize, const C: usize>(
 ) -> Result<(Projection<C>, SVector<f64, N>), String> {
     let v_free = *v;
     let u_free = movers[rope.load].velocity;
-    let mut held = [Mover::default(); MOVERS];
-    let count = movers.len().min(held.len());
-    held[..count].copy_from_slice(&movers[..count]);
-    let restore = |movers: &mut [Mover], held: &[Mover]| {
-        movers[..count].copy_from_slice(&held[..count]);
-    };
+    let held = Held::of(movers);
     let touches_load = stops
         .iter()
         .any(|s| s.sides.iter().flatten().any(|side| side.mover == rope.load));
@@ -582,13 +596,13 @@ fn solve_with_rope<const N: usize, const C: usize>(
             let mut p = project_with_stops(&eliminated, stops, &mut w, stop_impulse, movers);
             let lambda = k * r.stretch(&w, &u_free);
             if lambda < 0.0 {
-                restore(movers, &held);
+                held.restore(movers);
                 break;
             }
             if p.symmetric && r != r.symmetric() {
                 // A skid: its bounded solve only takes energy out when every
                 // row's impulse is along the row itself, the rope's too.
-                restore(movers, &held);
+                held.restore(movers);
                 r = r.symmetric();
                 continue;
             }
@@ -603,7 +617,7 @@ fn solve_with_rope<const N: usize, const C: usize>(
         if rope.stretch(v, &movers[rope.load].velocity) <= 0.0 {
             return Ok((p, rope.row));
         }
-        restore(movers, &held);
+        held.restore(movers);
         *v = v_free;
     }
     // The load touches an obstacle: the rope is a stop of the bounded solve.

@@ -43,13 +43,15 @@ pub struct ArmPhysicsSpec {
 const LIMIT_REACH: f64 = 0.05;
 
 impl<const N: usize, const C: usize> SerialArm<N, C> {
-    /// Link `i`'s twist `(v_x, v_y, v_z, omega)` at its origin per joint rate, 4 x N.
-    fn link_twists(&self, i: usize, q: &SVector<f64, N>) -> SMatrix<f64, 4, N> {
-        self.twists_of(&self.chain.walk::<f64>(&(*q).into()), i)
-    }
-
-    /// [`Self::link_twists`] from a walk of the chain already made.
-    fn twists_of(&self, w: &crate::cobot::chain::Walk<f64, N>, i: usize) -> SMatrix<f64, 4, N> {
+    /// Link `i`'s frame from a walk `w` of the chain at the joints and the joint
+    /// Jacobian `dq` there: its twist `(v_x, v_y, v_z, omega)` per joint rate,
+    /// mapped to task rates, split into the floor-plane twist and the lift.
+    fn frame_of(
+        &self,
+        w: &crate::cobot::chain::Walk<f64, N>,
+        dq: &SMatrix<f64, N, N>,
+        i: usize,
+    ) -> LinkFrame<N> {
         let mut t = SMatrix::<f64, 4, N>::zeros();
         for k in 0..=i {
             let twist = self.chain.joint_twist(w, k, &w.link_origin[i]);
@@ -57,7 +59,18 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
                 t[(row, k)] = *v;
             }
         }
-        t
+        let t = t * dq;
+        LinkFrame {
+            pose: [w.link_origin[i][0], w.link_origin[i][1], w.link_angle[i]],
+            jacobian: SMatrix::<f64, 3, N>::from_fn(|row, col| t[([0, 1, 3][row], col)]),
+            lift: t.row(2).transpose(),
+        }
+    }
+
+    /// Link `i`'s frame at the task configuration `r`.
+    fn frame_at(&self, i: usize, r: &SVector<f64, N>) -> LinkFrame<N> {
+        let w = self.chain.walk::<f64>(&self.joints(r).into());
+        self.frame_of(&w, &self.joint_jacobian(r), i)
     }
 }
 
@@ -100,13 +113,11 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
     }
 
     fn link_jacobian(&self, i: usize, r: &SVector<f64, N>) -> SMatrix<f64, 3, N> {
-        let t = self.link_twists(i, &self.joints(r)) * self.joint_jacobian(r);
-        SMatrix::<f64, 3, N>::from_fn(|row, col| t[([0, 1, 3][row], col)])
+        self.frame_at(i, r).jacobian
     }
 
     fn link_lift(&self, i: usize, r: &SVector<f64, N>) -> SVector<f64, N> {
-        let t = self.link_twists(i, &self.joints(r)) * self.joint_jacobian(r);
-        t.row(2).transpose()
+        self.frame_at(i, r).lift
     }
 
     /// One joint solve and one walk of the chain for every link.
@@ -119,13 +130,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         let w = self.chain.walk::<f64>(&self.joints(r).into());
         let dq = self.joint_jacobian(r);
         for i in 0..n {
-            let t = self.twists_of(&w, i) * dq;
-            let f = LinkFrame {
-                pose: [w.link_origin[i][0], w.link_origin[i][1], w.link_angle[i]],
-                jacobian: SMatrix::<f64, 3, N>::from_fn(|row, col| t[([0, 1, 3][row], col)]),
-                lift: t.row(2).transpose(),
-            };
-            each(i, &f);
+            each(i, &self.frame_of(&w, &dq, i));
         }
     }
 
@@ -141,14 +146,12 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
     ) {
         let mut at = [LinkFrame::at_rest(); MAX_LINKS];
         self.link_frames(r, n, &mut |i, f| at[i] = *f);
-        let speed = v.amax();
-        if speed == 0.0 {
+        let Some(e) = super::mechanism::bias_step(r, v) else {
             for (i, f) in at.iter().enumerate().take(n) {
                 each(i, f, Vector3::zeros(), 0.0);
             }
             return;
-        }
-        let e = 1e-6 * (1.0 + r.amax()) / speed;
+        };
         let d = v * e;
         let (mut ahead, mut behind) = (
             [LinkFrame::at_rest(); MAX_LINKS],

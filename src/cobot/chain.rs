@@ -185,6 +185,15 @@ impl<const J: usize> SerialChain<J> {
         &self,
         q: &SVector<f64, J>,
     ) -> (SVector<f64, N>, SMatrix<f64, N, J>) {
+        let (_, r, f) = self.walk_and_jacobian(q);
+        (r, f)
+    }
+
+    /// The same with the walk they come from (for the links' frames there).
+    pub fn walk_and_jacobian<const N: usize>(
+        &self,
+        q: &SVector<f64, J>,
+    ) -> (Walk<f64, J>, SVector<f64, N>, SMatrix<f64, N, J>) {
         let w = self.walk(&(*q).into());
         let r: [f64; N] = Self::task_of(&w);
         let mut f = SMatrix::<f64, N, J>::zeros();
@@ -199,7 +208,7 @@ impl<const J: usize> SerialChain<J> {
                 f[(N - 1, k)] = t[3];
             }
         }
-        (SVector::from(r), f)
+        (w, SVector::from(r), f)
     }
 
     /// `F = df/dq`.

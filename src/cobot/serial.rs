@@ -11,7 +11,7 @@
 //! started from the last solution, so the arm stays on the branch (elbow up or
 //! down) its home pose chose.
 
-use super::chain::{task_coordinates, SerialChain};
+use super::chain::{task_coordinates, SerialChain, Walk};
 use super::{Architecture, BodyFrame, Cvt, JointSpace};
 use crate::math::small_determinant;
 use nalgebra::{SMatrix, SVector, Vector2};
@@ -121,6 +121,8 @@ struct Solved<const N: usize> {
     /// The sign of `det F` there: the branch.
     branch: f64,
     valid: bool,
+    /// The chain's walk at `q` (the links' frames come from it).
+    walk: Walk<f64, N>,
 }
 
 /// A serial arm with `N` joints, `N` task coordinates and `C` CVTs.
@@ -152,6 +154,7 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
             });
         }
         check_network(N, &couplings)?;
+        let walk = chain.walk(&home.into());
         Ok(SerialArm {
             chain,
             couplings,
@@ -163,6 +166,7 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
                 conditioning: 0.0,
                 branch: 0.0,
                 valid: false,
+                walk,
             }),
         })
     }
@@ -180,8 +184,8 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
             return *s;
         }
         let warm = s.valid && s.conditioning > 0.0;
-        let eval = |q: &SVector<f64, N>| self.chain.task_and_jacobian::<N>(q);
-        let (mut q, (mut x, mut f), branch) = if warm {
+        let eval = |q: &SVector<f64, N>| self.chain.walk_and_jacobian::<N>(q);
+        let (mut q, (mut walk, mut x, mut f), branch) = if warm {
             let ahead = s.f_inv * (r - s.r);
             let q = if ahead.amax() <= 0.25 {
                 s.q + ahead
@@ -189,14 +193,14 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
                 s.q
             };
             let at = eval(&q);
-            if small_determinant(&at.1) * s.branch > 0.0 {
+            if small_determinant(&at.2) * s.branch > 0.0 {
                 (q, at, s.branch)
             } else {
                 (s.q, eval(&s.q), s.branch)
             }
         } else {
             let at = eval(&self.home);
-            let branch = small_determinant(&at.1).signum();
+            let branch = small_determinant(&at.2).signum();
             (self.home, at, branch)
         };
         let scale = 1.0 + r.amax();
@@ -222,9 +226,9 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
             let mut accepted = false;
             for _ in 0..30 {
                 let trial = q + dq;
-                let (xt, ft) = eval(&trial);
+                let (wt, xt, ft) = eval(&trial);
                 if small_determinant(&ft) * branch > 0.0 && (r - xt).amax() < residual {
-                    (q, x, f) = (trial, xt, ft);
+                    (q, walk, x, f) = (trial, wt, xt, ft);
                     accepted = true;
                     break;
                 }
@@ -242,6 +246,7 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
             conditioning: 0.0,
             branch,
             valid: true,
+            walk,
         };
         if let Some(inv) = f.try_inverse().filter(|_| converged) {
             out.f_inv = inv;
@@ -252,6 +257,16 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
         }
         *s = out;
         out
+    }
+
+    /// The chain's walk at the joints of `r` and the joint Jacobian `dq/dR`
+    /// there, from one joint solve.
+    pub(crate) fn walk_and_joint_jacobian(
+        &self,
+        r: &SVector<f64, N>,
+    ) -> (Walk<f64, N>, SMatrix<f64, N, N>) {
+        let s = self.solve(r);
+        (s.walk, s.f_inv)
     }
 
     /// The reciprocal condition of `F` at `r` (0 out of reach).

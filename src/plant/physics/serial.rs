@@ -69,8 +69,8 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
 
     /// Link `i`'s frame at the task configuration `r`.
     fn frame_at(&self, i: usize, r: &SVector<f64, N>) -> LinkFrame<N> {
-        let w = self.chain.walk::<f64>(&self.joints(r).into());
-        self.frame_of(&w, &self.joint_jacobian(r), i)
+        let (w, dq) = self.walk_and_joint_jacobian(r);
+        self.frame_of(&w, &dq, i)
     }
 }
 
@@ -108,7 +108,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
     }
 
     fn link_pose(&self, i: usize, r: &SVector<f64, N>) -> [f64; 3] {
-        let w = self.chain.walk::<f64>(&self.joints(r).into());
+        let (w, _) = self.walk_and_joint_jacobian(r);
         [w.link_origin[i][0], w.link_origin[i][1], w.link_angle[i]]
     }
 
@@ -127,8 +127,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         n: usize,
         each: &mut impl FnMut(usize, &LinkFrame<N>),
     ) {
-        let w = self.chain.walk::<f64>(&self.joints(r).into());
-        let dq = self.joint_jacobian(r);
+        let (w, dq) = self.walk_and_joint_jacobian(r);
         for i in 0..n {
             each(i, &self.frame_of(&w, &dq, i));
         }

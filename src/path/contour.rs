@@ -17,17 +17,32 @@ enum Piece {
         length: f64,
     },
     /// Arc about `center` from angle `start` through `sweep` (> 0) radians,
-    /// counter-clockwise for `turn = 1`, clockwise for `turn = -1`.
+    /// counter-clockwise for `turn = 1`, clockwise for `turn = -1`; `ends` are
+    /// the unit radials at its start and end (for the search without
+    /// trigonometry).
     Arc {
         center: Vector2<f64>,
         radius: f64,
         start: f64,
         sweep: f64,
         turn: f64,
+        ends: [Vector2<f64>; 2],
     },
 }
 
 impl Piece {
+    fn arc(center: Vector2<f64>, radius: f64, start: f64, sweep: f64, turn: f64) -> Piece {
+        let radial = |a: f64| Vector2::new(a.cos(), a.sin());
+        Piece::Arc {
+            center,
+            radius,
+            start,
+            sweep,
+            turn,
+            ends: [radial(start), radial(start + turn * sweep)],
+        }
+    }
+
     fn length(&self) -> f64 {
         match *self {
             Piece::Straight { length, .. } => length,
@@ -58,12 +73,15 @@ impl Piece {
         }
     }
 
-    /// A lower bound on the distance from `r` to the piece: to an arc's whole
-    /// circle (no trigonometry), to a straight piece 0.
-    fn bound(&self, r: &Vector2<f64>) -> f64 {
+    /// Whether the piece lies farther than `reach` from `r`, told without a
+    /// square root: an arc's whole circle does (never a straight piece).
+    fn beyond(&self, r: &Vector2<f64>, reach: f64) -> bool {
         match *self {
-            Piece::Straight { .. } => 0.0,
-            Piece::Arc { center, radius, .. } => ((r - center).norm() - radius).abs(),
+            Piece::Straight { .. } => false,
+            Piece::Arc { center, radius, .. } => {
+                let d2 = (r - center).norm_squared();
+                d2 > (radius + reach).powi(2) || (radius > reach && d2 < (radius - reach).powi(2))
+            }
         }
     }
 
@@ -77,6 +95,7 @@ impl Piece {
                 start,
                 sweep,
                 turn,
+                ..
             } => {
                 let d = r - center;
                 // Angle past the arc's start in its own sense, in [0, 2 pi); beyond the
@@ -94,6 +113,45 @@ impl Piece {
         };
         (u, (self.at(u).0 - r).norm_squared())
     }
+
+    /// The squared distance from `r` to the piece, without trigonometry: on an
+    /// arc, to its circle where `r` lies within its sweep, else to the nearer
+    /// end. It is [`Piece::closest`]'s distance to within rounding; the search
+    /// ranks pieces by it and takes the winner's point from `closest`.
+    fn distance2(&self, r: &Vector2<f64>) -> f64 {
+        match *self {
+            Piece::Straight { from, dir, length } => {
+                let w = r - from;
+                (w - dir * w.dot(&dir).clamp(0.0, length)).norm_squared()
+            }
+            Piece::Arc {
+                center,
+                radius,
+                sweep,
+                turn,
+                ends: [first, last],
+                ..
+            } => {
+                let d = r - center;
+                // Past the start and short of the end, in the arc's own sense.
+                let past = turn * crate::math::cross2(&first, &d) >= 0.0;
+                let short = turn * crate::math::cross2(&d, &last) >= 0.0;
+                let within = if sweep >= TAU {
+                    true
+                } else if sweep <= std::f64::consts::PI {
+                    past && short
+                } else {
+                    past || short
+                };
+                if within {
+                    (d.norm() - radius).powi(2)
+                } else {
+                    let end = |e: Vector2<f64>| (center + e * radius - r).norm_squared();
+                    end(first).min(end(last))
+                }
+            }
+        }
+    }
 }
 
 /// A closed counter-clockwise curve in the floor plane, parameterised by its
@@ -107,6 +165,8 @@ pub struct Contour<const N: usize> {
     /// The third task coordinate along the curve (Scooter's heading), for N >= 3.
     pub height: f64,
     max_curvature: f64,
+    /// Whether the curve bounds a convex region (it turns left everywhere).
+    convex: bool,
 }
 
 /// Why a contour cannot be built.
@@ -150,13 +210,29 @@ impl<const N: usize> Contour<N> {
                 max_curvature = max_curvature.max(1.0 / radius);
             }
         }
+        // Counter-clockwise and simple, the curve is convex where it never turns
+        // right: no clockwise arc and no right turn between two straight pieces.
+        let convex = (0..pieces.len()).all(|i| match (pieces[i], pieces[(i + 1) % pieces.len()]) {
+            (Piece::Arc { turn, .. }, _) => turn > 0.0,
+            (Piece::Straight { dir: a, .. }, Piece::Straight { dir: b, .. }) => {
+                crate::math::cross2(&a, &b) >= 0.0
+            }
+            _ => true,
+        });
         Contour {
             pieces,
             starts,
             length,
             height,
             max_curvature,
+            convex,
         }
+    }
+
+    /// Whether the curve bounds a convex region: then the tangent line at the
+    /// point nearest any outside point has the whole region on its inner side.
+    pub fn convex(&self) -> bool {
+        self.convex
     }
 
     /// A circle about `center`, counter-clockwise from angle 0.
@@ -165,13 +241,7 @@ impl<const N: usize> Contour<N> {
             return Err(ContourError::Degenerate);
         }
         Ok(Self::from_pieces(
-            vec![Piece::Arc {
-                center: Vector2::from(center),
-                radius,
-                start: 0.0,
-                sweep: TAU,
-                turn: 1.0,
-            }],
+            vec![Piece::arc(Vector2::from(center), radius, 0.0, TAU, 1.0)],
             0.0,
         ))
     }
@@ -244,13 +314,13 @@ impl<const N: usize> Contour<N> {
                 let from = v[i] - a * cut_i;
                 let center = from + side;
                 let radial = -side;
-                pieces.push(Piece::Arc {
+                pieces.push(Piece::arc(
                     center,
-                    radius: corner_radius,
-                    start: radial.y.atan2(radial.x),
-                    sweep: turn.abs(),
-                    turn: turn.signum(),
-                });
+                    corner_radius,
+                    radial.y.atan2(radial.x),
+                    turn.abs(),
+                    turn.signum(),
+                ));
             }
             if room > 0.0 {
                 pieces.push(Piece::Straight {
@@ -269,25 +339,13 @@ impl<const N: usize> Contour<N> {
         let pieces = self
             .pieces
             .iter()
-            .map(|p| match *p {
-                Piece::Straight { from, dir, length } => Piece::Straight {
-                    from: from + d,
-                    dir,
-                    length,
-                },
-                Piece::Arc {
-                    center,
-                    radius,
-                    start,
-                    sweep,
-                    turn,
-                } => Piece::Arc {
-                    center: center + d,
-                    radius,
-                    start,
-                    sweep,
-                    turn,
-                },
+            .map(|p| {
+                let mut p = *p;
+                match &mut p {
+                    Piece::Straight { from, .. } => *from += d,
+                    Piece::Arc { center, .. } => *center += d,
+                }
+                p
             })
             .collect();
         Self::from_pieces(pieces, height)
@@ -298,7 +356,12 @@ impl<const N: usize> Contour<N> {
     }
 
     fn locate(&self, s: f64) -> (usize, f64) {
-        let s = s.rem_euclid(self.length);
+        // `rem_euclid` leaves a pathlength within one turn as it is.
+        let s = if (0.0..self.length).contains(&s) {
+            s
+        } else {
+            s.rem_euclid(self.length)
+        };
         let i = self.starts.partition_point(|&a| a <= s).saturating_sub(1);
         (i, (s - self.starts[i]).min(self.pieces[i].length()))
     }
@@ -321,20 +384,34 @@ impl<const N: usize> Contour<N> {
         &self,
         r: &Vector2<f64>,
     ) -> (f64, f64, Vector2<f64>, Vector2<f64>) {
-        let (mut best, mut nearest) = ((f64::INFINITY, 0.0), f64::INFINITY);
-        for (i, p) in self.pieces.iter().enumerate() {
-            // A piece that cannot come nearer is not searched (an arc's search
-            // takes an arctangent). The bound is widened by a nanometre, far past
-            // its rounding, so the nearest piece is the one a full search finds.
-            if p.bound(r) > nearest + 1e-9 {
-                continue;
+        // The nearest piece (the first of equals), ranked without trigonometry:
+        // the straight pieces first, so that the arcs' circle bounds start from a
+        // near distance and skip the arcs that cannot be nearer. The bound is
+        // widened by a nanometre, far past its rounding.
+        let mut best = (f64::INFINITY, 0);
+        let rank = |best: &mut (f64, usize), i: usize, d2: f64| {
+            if d2 < best.0 || (d2 == best.0 && i < best.1) {
+                *best = (d2, i);
             }
-            let (u, d2) = p.closest(r);
-            if d2 < best.0 {
-                best = (d2, self.starts[i] + u);
-                nearest = d2.sqrt();
+        };
+        for (i, p) in self.pieces.iter().enumerate() {
+            if matches!(p, Piece::Straight { .. }) {
+                rank(&mut best, i, p.distance2(r));
             }
         }
+        let mut reach = best.0.sqrt() + 1e-9;
+        for (i, p) in self.pieces.iter().enumerate() {
+            if matches!(p, Piece::Arc { .. }) && !p.beyond(r, reach) {
+                let d2 = p.distance2(r);
+                if d2 < best.0 {
+                    reach = d2.sqrt() + 1e-9;
+                }
+                rank(&mut best, i, d2);
+            }
+        }
+        let winner = best.1;
+        let (u, d2) = self.pieces[winner].closest(r);
+        let best = (d2, self.starts[winner] + u);
         let (q, t, k) = self.planar(best.1);
         // For a counter-clockwise C1 curve the outward normal is the tangent turned right.
         let outward = Vector2::new(t.y, -t.x);
@@ -421,6 +498,22 @@ mod tests {
     use super::*;
     use crate::path::testing::check_differential;
 
+    /// An L shape: one reflex corner, rounded by a clockwise arc.
+    fn l_shape<const N: usize>() -> Contour<N> {
+        Contour::rounded_polygon(
+            &[
+                [0.0, 0.0],
+                [2.0, 0.0],
+                [2.0, 1.0],
+                [1.0, 1.0],
+                [1.0, 2.0],
+                [0.0, 2.0],
+            ],
+            0.2,
+        )
+        .unwrap()
+    }
+
     fn rounded_square() -> Contour<3> {
         // Clockwise on purpose: the constructor orients it.
         Contour::rounded_polygon(&[[0.0, 0.0], [0.0, 1.0], [2.0, 1.0], [2.0, 0.0]], 0.1)
@@ -428,12 +521,25 @@ mod tests {
             .moved([0.0, 0.0], 0.3)
     }
 
-    /// Skipping the arcs that cannot be nearer finds, to the bit, the piece
-    /// and point a search of every piece finds: near the contour, on it, far
-    /// from it, inside and out.
+    /// Ranking the pieces without trigonometry and skipping the arcs that
+    /// cannot be nearer finds, to the bit, the piece and point a search of
+    /// every piece with its arctangent finds: near the contour, on it, far from
+    /// it, inside and out, on convex and reflex corners (arcs of either sense,
+    /// a sharp corner's sweep up to 3 rad) and a circle.
     #[test]
     fn the_bounded_search_is_the_full_search() {
-        let c = rounded_square();
+        let shapes = [
+            rounded_square(),
+            l_shape(),
+            Contour::rounded_polygon(&[[0.0, 0.0], [3.0, 0.2], [0.0, 0.4]], 0.05).unwrap(),
+            Contour::circle([0.5, -0.5], 0.7).unwrap(),
+        ];
+        for c in &shapes {
+            bounded_search_is_full_search(c);
+        }
+    }
+
+    fn bounded_search_is_full_search(c: &Contour<3>) {
         let full = |r: &Vector2<f64>| {
             let mut best = (f64::INFINITY, 0.0);
             for (i, p) in c.pieces.iter().enumerate() {
@@ -507,19 +613,7 @@ mod tests {
 
     #[test]
     fn concave_corners_round_outward_and_circles_close() {
-        // An L shape: one reflex corner, rounded by a clockwise arc.
-        let l = Contour::<2>::rounded_polygon(
-            &[
-                [0.0, 0.0],
-                [2.0, 0.0],
-                [2.0, 1.0],
-                [1.0, 1.0],
-                [1.0, 2.0],
-                [0.0, 2.0],
-            ],
-            0.2,
-        )
-        .unwrap();
+        let l = l_shape::<2>();
         for k in 0..300 {
             let s = l.length() * (k as f64 + 0.5) / 300.0;
             if !l.starts.iter().any(|&a| (s - a).abs() < 2e-4) {

@@ -454,8 +454,9 @@ fn a_world_the_physics_plant_cannot_run_is_refused() {
     );
 }
 
-/// A control period too short for this machine to step in real time (10 us):
-/// the loop slows time and says so, and takes every step.
+/// A control period too short for this machine to step in real time (1 us,
+/// where a period of this world costs a few): the loop slows time and says
+/// so, and takes every step (every tenth logged).
 #[test]
 fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
     let dir = tmp("live-slow");
@@ -464,9 +465,11 @@ fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
         &[
             "study_walls",
             "--set",
-            "sim.dt=0.00001",
+            "sim.dt=0.000001",
+            "--set",
+            "sim.log_every=10",
             "--duration",
-            "1.2",
+            "0.4",
             "--csv",
             "live.csv",
             "--json",
@@ -480,12 +483,14 @@ fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
     println!("slow: {p}");
     assert!(p["slowed"].as_u64().unwrap() >= 1, "{p}");
     assert!(out.contains("could not keep up"), "{out}");
-    // No step skipped: a row for each of the 120 000 periods, and the first.
-    let rows = std::fs::read_to_string(dir.join("live.csv"))
-        .unwrap()
+    // No step skipped: a row for every tenth of the 400 000 periods, and the
+    // first, each with its own step number.
+    let text = std::fs::read_to_string(dir.join("live.csv")).unwrap();
+    let steps: Vec<u64> = text
         .lines()
-        .count()
-        - 1;
-    assert_eq!(rows, 120_001);
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(steps, (0..=40_000).map(|k| 10 * k).collect::<Vec<u64>>());
     replays_the_same_rows(&dir, &r["segments"][0], "live.csv");
 }

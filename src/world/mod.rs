@@ -434,36 +434,35 @@ fn explain_serde(msg: &str) -> String {
 }
 
 /// The override a problem at `key` comes from: one that set the key or a table
-/// holding it, the key's own field of a value it set, or one that created the
-/// table the key belongs to (a table the file does not have).
+/// holding it, one that set a field of a key the file does not have (the
+/// override made it), or one that created the table the key belongs to (a
+/// table the file does not have). A field set inside a table the file has is
+/// not where a problem with the whole table comes from.
 fn set_by(overrides: &[(String, String)], key: &str, file: &toml::Value) -> Option<String> {
+    let made = !key.is_empty() && lookup(file, key).is_none();
     let own = overrides.iter().find(|(k, _)| {
-        key == k
-            || key.starts_with(&format!("{k}."))
-            || (!key.is_empty() && k.starts_with(&format!("{key}.")))
+        key == k || key.starts_with(&format!("{k}.")) || (made && k.starts_with(&format!("{key}.")))
     });
     if let Some((k, _)) = own {
         return Some(k.clone());
     }
     let (parent, _) = key.rsplit_once('.')?;
-    let mut at = file;
-    for part in parent.split('.') {
-        let next = match at {
-            toml::Value::Table(t) => t.get(part),
-            toml::Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get(i)),
-            _ => None,
-        };
-        match next {
-            Some(v) => at = v,
-            None => {
-                return overrides
-                    .iter()
-                    .find(|(k, _)| k.starts_with(&format!("{parent}.")))
-                    .map(|(k, _)| k.clone())
-            }
-        }
+    match lookup(file, parent) {
+        Some(_) => None,
+        None => overrides
+            .iter()
+            .find(|(k, _)| k.starts_with(&format!("{parent}.")))
+            .map(|(k, _)| k.clone()),
     }
-    None
+}
+
+/// The value at the dotted `path` of a parsed file (list items by index).
+fn lookup<'a>(file: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
+    path.split('.').try_fold(file, |at, part| match at {
+        toml::Value::Table(t) => t.get(part),
+        toml::Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get(i)),
+        _ => None,
+    })
 }
 
 /// The list a `--set` by index (`SECTION.LIST.i...`) on a world of `cobot`

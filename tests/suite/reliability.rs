@@ -303,6 +303,23 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
         t.contains("fixtures.walls.0.shape") && t.contains("(from --set fixtures.walls.0.radius)"),
         "{t}"
     );
+    // A field set inside a table the file has is not where a problem with the
+    // whole table comes from: the table's own line is named.
+    let o = cobot(&[
+        "check",
+        "scooter_wall",
+        "--set",
+        "sim.plant=\"kinematic\"",
+        "--set",
+        "fixtures.free.mass=10",
+    ]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("scooter_wall>:14: error: fixtures: virtual fixtures")
+            && !t.contains("(from --set fixtures.free.mass)"),
+        "{t}"
+    );
 }
 
 /// `--log-every` thins what is written, never what is measured: the summary of a

@@ -115,7 +115,7 @@ fn a_nominal_run_never_holds() {
 
 #[test]
 fn faults_are_in_the_csv_and_the_summary() {
-    let csv = std::env::temp_dir().join(format!("cobot-fault-{}.csv", std::process::id()));
+    let csv = crate::common::cli::tmp("fault.csv");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot"))
         .args([
             "run",

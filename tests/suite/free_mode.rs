@@ -116,8 +116,7 @@ fn free_mode_reverses_with_the_push_and_fixture_runs_are_deterministic() {
     );
     // The same world twice gives the same CSV, byte for byte.
     let out = |i: usize| {
-        let csv =
-            std::env::temp_dir().join(format!("cobot-fixture-{}-{i}.csv", std::process::id()));
+        let csv = crate::common::cli::tmp(&format!("fixture-{i}.csv"));
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot"))
             .args([
                 "run",

@@ -15,7 +15,11 @@ fn the_python_package_passes_its_tests() {
             "no:cacheprovider",
             "-W",
             "error::DeprecationWarning",
+            // pytest's own temporary folders under the build's (it empties
+            // them at the start), not one more in /tmp each run.
+            "--basetemp",
         ])
+        .arg(crate::common::cli::scratch("pytest"))
         .arg(repo.join("python/tests"))
         .env("COBOT_BIN", env!("CARGO_BIN_EXE_cobot"))
         .current_dir(repo)

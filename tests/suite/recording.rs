@@ -10,9 +10,7 @@ use std::collections::BTreeMap;
 use std::process::Command;
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("cobot-rec-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    common::cli::scratch("recording").join(name)
 }
 
 struct Decoded {

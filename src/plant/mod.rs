@@ -153,6 +153,51 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
     }
 }
 
+/// Why a plant cannot be made, and which part of the world it is about (so
+/// that a world's check names that part's key).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantError {
+    pub part: Part,
+    pub message: String,
+}
+
+/// The part of a world a [`PlantError`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// The cobot's own description (its mechanism, CVTs, start).
+    Cobot,
+    /// The obstacles as a whole.
+    Obstacles,
+    /// Obstacle `i`.
+    Obstacle(usize),
+    /// The payload.
+    Payload,
+}
+
+impl PlantError {
+    pub fn new(part: Part, message: impl Into<String>) -> Self {
+        PlantError {
+            part,
+            message: message.into(),
+        }
+    }
+}
+
+/// An error of the cobot's own description.
+impl From<String> for PlantError {
+    fn from(message: String) -> Self {
+        PlantError::new(Part::Cobot, message)
+    }
+}
+
+impl std::fmt::Display for PlantError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for PlantError {}
+
 /// An architecture that has a rigid-body model: its physical description is plain
 /// data (`Spec`), and the plant is made from it at the initial state.
 pub trait Physical<const N: usize, const C: usize>: Architecture<N, C> {
@@ -164,7 +209,7 @@ pub trait Physical<const N: usize, const C: usize>: Architecture<N, C> {
         &self,
         spec: &Self::Spec,
         initial: &KinematicPlant<Self, N, C>,
-    ) -> Result<BoxedPlant<N, C>, String>;
+    ) -> Result<BoxedPlant<N, C>, PlantError>;
     /// Whether the mechanism has end stops or joint limits (rows that may hold it).
     fn has_stops(_spec: &Self::Spec) -> bool {
         false
@@ -199,7 +244,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> PlantSetup<A, N, C> {
     }
 
     /// A fresh plant at `initial`, stepped at the control rate.
-    pub fn make(&self, initial: &KinematicPlant<A, N, C>) -> Result<BoxedPlant<N, C>, String> {
+    pub fn make(&self, initial: &KinematicPlant<A, N, C>) -> Result<BoxedPlant<N, C>, PlantError> {
         match self {
             PlantSetup::Kinematic { operator } => {
                 Ok(Box::new(IdealPlant::new(initial.clone(), operator.clone())))

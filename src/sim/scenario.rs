@@ -130,7 +130,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
     }
 
     /// A fresh plant of the true cobot at the initial state.
-    pub fn make_plant(&self) -> Result<crate::plant::BoxedPlant<N, C>, String> {
+    pub fn make_plant(&self) -> Result<crate::plant::BoxedPlant<N, C>, crate::plant::PlantError> {
         self.setup.make(&self.plant)
     }
 
@@ -168,7 +168,9 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
             );
             return Ok((Box::new(system), Some(self.state.sp)));
         }
-        let plant = self.make_plant().map_err(RunError::Setup)?;
+        let plant = self
+            .make_plant()
+            .map_err(|e| RunError::Setup(e.to_string()))?;
         let machine = Machine {
             sensors: SensorModel::new(sensors),
             operator_noise: self.operator_noise,

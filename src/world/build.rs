@@ -165,26 +165,17 @@ fn tried<A: Physical<N, C>, const N: usize, const C: usize>(
 ) -> Option<Scenario<A, N, C>> {
     if s.is_physics() {
         if let Err(e) = s.make_plant() {
-            c.err(&plant_error_key(&e, key), e);
+            let at = match e.part {
+                crate::plant::Part::Cobot => key.to_string(),
+                crate::plant::Part::Obstacles => "obstacles".to_string(),
+                crate::plant::Part::Obstacle(i) => format!("obstacles.{i}"),
+                crate::plant::Part::Payload => "payload".to_string(),
+            };
+            c.err(&at, e.message);
             return None;
         }
     }
     Some(s)
-}
-
-/// The key a physics plant's build error belongs to: the obstacle or the
-/// payload it names (the plant says "obstacle 2", "the payload"), or else
-/// `key`, the cobot's own description.
-fn plant_error_key(message: &str, key: &str) -> String {
-    if message.starts_with("the payload") {
-        return "payload".into();
-    }
-    message
-        .split("obstacle ")
-        .nth(1)
-        .and_then(|rest| rest.split(|ch: char| !ch.is_ascii_digit()).next())
-        .filter(|i| !i.is_empty())
-        .map_or_else(|| key.to_string(), |i| format!("obstacles.{i}"))
 }
 
 fn gains<const N: usize>(c: &mut Check, spec: &ControllerSpec) -> Option<Gains<N>> {

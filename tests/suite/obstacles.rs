@@ -251,11 +251,23 @@ fn obstacle_mistakes_are_named() {
             "obstacles.1.center",
             "starts overlapping obstacle 0",
         ),
+        (
+            // More moving obstacles than the solve takes: the obstacles as a
+            // whole, not the cobot's description.
+            Box::new(|t: &str| {
+                t.to_string()
+                    + &(0..5)
+                        .map(|k| format!("[[obstacles]]\nshape = \"ball\"\nradius = 0.1\ncenter = [{}, 3.0]\nmass = 1.0\n", -3.0 - k as f64))
+                        .collect::<String>()
+            }),
+            "obstacles:",
+            "at most 4 obstacles may move",
+        ),
     ] {
         bad(&*edit, key, words);
         refused += 1;
     }
-    assert_eq!(refused, 8);
+    assert_eq!(refused, 9);
 }
 
 /// The jib in free mode, its cart at (1.5, 0) pushed outward along the boom with

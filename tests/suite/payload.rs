@@ -729,10 +729,11 @@ fn a_load_that_starts_inside_an_obstacle_is_refused() {
             Vector2::new(1.0, 0.0),
         )
     };
-    let err = build(0.0).err().unwrap_or_default();
+    let err = build(0.0).err().expect("refused");
     assert!(
-        err.contains("the payload starts inside obstacle 0"),
-        "{err}"
+        err.part == cobot::plant::Part::Payload
+            && err.message.contains("the payload starts inside obstacle 0"),
+        "{err:?}"
     );
     assert!(build(0.1).is_ok());
 }

@@ -188,7 +188,7 @@ impl Physical<2, 1> for Jib {
         &self,
         spec: &JibPhysicsSpec,
         initial: &KinematicPlant<Jib, 2, 1>,
-    ) -> Result<crate::plant::BoxedPlant<2, 1>, String> {
+    ) -> Result<crate::plant::BoxedPlant<2, 1>, crate::plant::PlantError> {
         super::mechanism::physics_plant(self, spec, initial)
     }
     fn has_stops(_spec: &JibPhysicsSpec) -> bool {

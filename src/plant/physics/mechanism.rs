@@ -272,14 +272,15 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         config: SVector<f64, N>,
         steering: SVector<f64, C>,
         direction: SVector<f64, N>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, crate::plant::PlantError> {
         arch.check(&spec, &config, true)?;
         let colliders = arch.links(&spec)?;
         if colliders.is_empty() || colliders.len() > MAX_LINKS {
             return Err(format!(
                 "a mechanism has 1 to {MAX_LINKS} links (this one {})",
                 colliders.len()
-            ));
+            )
+            .into());
         }
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
@@ -293,7 +294,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             let mp = world.bodies[b].mass_properties().local_mprops;
             let inertia = mp.reconstruct_inertia_matrix().z_axis.z;
             if !(mp.mass() > 0.0 && inertia > 0.0) {
-                return Err(format!("link {i} has no mass or no inertia"));
+                return Err(format!("link {i} has no mass or no inertia").into());
             }
             masses.push(LinkMass {
                 mass: mp.mass(),
@@ -841,7 +842,7 @@ pub fn physics_plant<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, cons
     arch: &A,
     spec: &A::Spec,
     initial: &KinematicPlant<A, N, C>,
-) -> Result<crate::plant::BoxedPlant<N, C>, String> {
+) -> Result<crate::plant::BoxedPlant<N, C>, crate::plant::PlantError> {
     let plant = MechanismPlant::new(
         arch.clone(),
         spec.clone(),

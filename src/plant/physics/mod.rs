@@ -71,7 +71,7 @@ impl Physical<2, 1> for Unicycle {
         &self,
         spec: &NoPhysics,
         _initial: &KinematicPlant<Unicycle, 2, 1>,
-    ) -> Result<crate::plant::BoxedPlant<2, 1>, String> {
+    ) -> Result<crate::plant::BoxedPlant<2, 1>, crate::plant::PlantError> {
         match *spec {}
     }
 }

@@ -9,6 +9,7 @@
 //! between the cobot's shapes and any obstacle (a parry distance query).
 
 use super::{Mover, Side, Stop, MAX_STOPS};
+use crate::plant::{Part, PlantError};
 use nalgebra::Vector3;
 use rapier3d_f64::parry::query;
 use rapier3d_f64::parry::query::{
@@ -251,14 +252,19 @@ impl Scene {
         world: &mut PhysicsWorld,
         obstacles: &[Obstacle],
         cobot: Vec<ColliderHandle>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, PlantError> {
         let mut handles = Vec::with_capacity(obstacles.len());
         let (mut mover_of, mut movers, mut motion) = (Vec::new(), Vec::new(), Vec::new());
         if obstacles.iter().filter(|o| o.mass.is_some()).count() > MAX_MOVERS {
-            return Err(format!("at most {MAX_MOVERS} obstacles may move"));
+            return Err(PlantError::new(
+                Part::Obstacles,
+                format!("at most {MAX_MOVERS} obstacles may move"),
+            ));
         }
         for (i, o) in obstacles.iter().enumerate() {
-            let collider = o.collider().map_err(|e| format!("obstacle {i}: {e}"))?;
+            let collider = o
+                .collider()
+                .map_err(|e| PlantError::new(Part::Obstacle(i), format!("obstacle {i}: {e}")))?;
             let at = Vector::new(o.center[0], o.center[1], 0.0);
             let rotation = Vector::new(0.0, 0.0, o.angle);
             let body = match o.mass {
@@ -301,7 +307,10 @@ impl Scene {
             }
             for &part in &cobot {
                 if gap(&world.colliders[part], &world.colliders[c]) <= 0.0 {
-                    return Err(format!("the cobot starts inside obstacle {i}"));
+                    return Err(PlantError::new(
+                        Part::Obstacle(i),
+                        format!("the cobot starts inside obstacle {i}"),
+                    ));
                 }
             }
             handles.push(c);
@@ -328,10 +337,10 @@ impl Scene {
         world: &PhysicsWorld,
         collider: ColliderHandle,
         mass: f64,
-    ) -> Result<usize, String> {
+    ) -> Result<usize, PlantError> {
         for (i, &o) in self.obstacles.iter().enumerate() {
             if gap(&world.colliders[collider], &world.colliders[o]) <= 0.0 {
-                return Err(format!("the payload starts inside obstacle {i}: the load, a ball of {} m radius a rope's length below the cart, must start clear of it", super::payload::LOAD_RADIUS));
+                return Err(PlantError::new(Part::Payload, format!("the payload starts inside obstacle {i}: the load, a ball of {} m radius a rope's length below the cart, must start clear of it", super::payload::LOAD_RADIUS)));
             }
         }
         let m = self.motion.len();

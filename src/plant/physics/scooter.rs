@@ -152,7 +152,7 @@ impl Physical<3, 3> for Scooter {
         &self,
         spec: &ScooterPhysicsSpec,
         initial: &KinematicPlant<Scooter, 3, 3>,
-    ) -> Result<crate::plant::BoxedPlant<3, 3>, String> {
+    ) -> Result<crate::plant::BoxedPlant<3, 3>, crate::plant::PlantError> {
         super::mechanism::physics_plant(self, spec, initial)
     }
     fn obstacles(spec: &ScooterPhysicsSpec) -> &[super::Obstacle] {

@@ -261,7 +261,7 @@ impl<const N: usize, const C: usize> Physical<N, C> for SerialArm<N, C> {
         &self,
         spec: &ArmPhysicsSpec,
         initial: &KinematicPlant<Self, N, C>,
-    ) -> Result<crate::plant::BoxedPlant<N, C>, String> {
+    ) -> Result<crate::plant::BoxedPlant<N, C>, crate::plant::PlantError> {
         super::mechanism::physics_plant(self, spec, initial)
     }
     fn obstacles(spec: &ArmPhysicsSpec) -> &[super::Obstacle] {

@@ -120,10 +120,9 @@ impl Piece {
     /// ranks pieces by it and takes the winner's point from `closest`.
     fn distance2(&self, r: &Vector2<f64>) -> f64 {
         match *self {
-            Piece::Straight { from, dir, length } => {
-                let w = r - from;
-                (w - dir * w.dot(&dir).clamp(0.0, length)).norm_squared()
-            }
+            // A straight piece's own distance, the very bits the full search
+            // ranks by (a sharp corner's two edges tie at their vertex).
+            Piece::Straight { .. } => self.closest(r).1,
             Piece::Arc {
                 center,
                 radius,
@@ -409,9 +408,14 @@ impl<const N: usize> Contour<N> {
                 rank(&mut best, i, d2);
             }
         }
-        let winner = best.1;
-        let (u, d2) = self.pieces[winner].closest(r);
-        let best = (d2, self.starts[winner] + u);
+        // Nothing ranked (a point that is not finite): the search's start, at
+        // infinity from the curve's start, as a full search leaves it.
+        let best = if best.0 < f64::INFINITY {
+            let (u, d2) = self.pieces[best.1].closest(r);
+            (d2, self.starts[best.1] + u)
+        } else {
+            (f64::INFINITY, 0.0)
+        };
         let (q, t, k) = self.planar(best.1);
         // For a counter-clockwise C1 curve the outward normal is the tangent turned right.
         let outward = Vector2::new(t.y, -t.x);
@@ -525,7 +529,8 @@ mod tests {
     /// cannot be nearer finds, to the bit, the piece and point a search of
     /// every piece with its arctangent finds: near the contour, on it, far from
     /// it, inside and out, on convex and reflex corners (arcs of either sense,
-    /// a sharp corner's sweep up to 3 rad) and a circle.
+    /// a narrow tip's sweep near 3 rad), a circle, sharp corners, and at a
+    /// point that is not a number.
     #[test]
     fn the_bounded_search_is_the_full_search() {
         let shapes = [
@@ -533,6 +538,9 @@ mod tests {
             l_shape(),
             Contour::rounded_polygon(&[[0.0, 0.0], [3.0, 0.2], [0.0, 0.4]], 0.05).unwrap(),
             Contour::circle([0.5, -0.5], 0.7).unwrap(),
+            // Sharp corners: two edges tie at each vertex.
+            Contour::rounded_polygon(&[[0.0, 0.0], [3.0, 0.2], [1.0, 1.5], [0.0, 0.4]], 0.0)
+                .unwrap(),
         ];
         for c in &shapes {
             bounded_search_is_full_search(c);
@@ -563,6 +571,13 @@ mod tests {
             assert_eq!(at.to_bits(), want.to_bits(), "{r:?}");
             assert_eq!(d.abs().to_bits(), d2.sqrt().to_bits(), "{r:?}");
         }
+        let nan = Vector2::new(f64::NAN, 0.5);
+        let (d, at, _, _) = c.signed_distance_curving(&nan);
+        let (d2, want) = full(&nan);
+        assert!(
+            at.to_bits() == want.to_bits() && d.abs() == d2.sqrt(),
+            "{d} {at}"
+        );
     }
 
     #[test]

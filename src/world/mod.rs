@@ -100,6 +100,8 @@ impl fmt::Display for WorldError {
             write!(f, "{}", p.message)?;
             match &p.set_by {
                 Some(k) if *k == p.key => write!(f, " (value set by --set {k})")?,
+                // A field set inside a table the file has: the file's line and the override.
+                Some(k) if p.line.is_some() => write!(f, " (with --set {k})")?,
                 Some(k) => write!(f, " (from --set {k})")?,
                 None => {}
             }
@@ -212,13 +214,10 @@ impl World {
                     (Some(f), false) if !key.ends_with(f.as_str()) => format!("{key}.{f}"),
                     _ => key.clone(),
                 };
-                let mut p = Problem::error(full.clone(), explain_serde(&msg));
+                let mut p = Problem::error(full, explain_serde(&msg));
                 // An override names the field, a table holding it, or a sibling field
                 // (a `--set` that created the table the missing field belongs to).
-                p.set_by = set_by(overrides, &full, &original);
-                if p.set_by.is_none() {
-                    p.line = locator.line(&full).map(|l| l.0);
-                }
+                place(&mut p, overrides, &original, &locator);
                 return Err(fail(vec![p]));
             }
         };
@@ -231,10 +230,7 @@ impl World {
         };
         let mut problems = build::validate(&world.spec, world.base_dir().as_deref());
         for p in problems.iter_mut() {
-            p.set_by = set_by(overrides, &p.key, &original);
-            if p.set_by.is_none() {
-                p.line = locator.line(&p.key).map(|l| l.0);
-            }
+            place(p, overrides, &original, &locator);
         }
         if problems.iter().any(|p| p.severity == Severity::Error) {
             return Err(fail(problems));
@@ -434,26 +430,39 @@ fn explain_serde(msg: &str) -> String {
 }
 
 /// The override a problem at `key` comes from: one that set the key or a table
-/// holding it, one that set a field of a key the file does not have (the
-/// override made it), or one that created the table the key belongs to (a
-/// table the file does not have). A field set inside a table the file has is
-/// not where a problem with the whole table comes from.
-fn set_by(overrides: &[(String, String)], key: &str, file: &toml::Value) -> Option<String> {
-    let made = !key.is_empty() && lookup(file, key).is_none();
+/// holding it, one that set a field of the key, or one that set a field beside
+/// it (in a table it made, or in one the file has). The flag says the override
+/// set a field inside or beside a key of the file: the problem may be the
+/// file's as much as the override's, so the file's line is named too.
+fn set_by(overrides: &[(String, String)], key: &str, file: &toml::Value) -> Option<(String, bool)> {
     let own = overrides.iter().find(|(k, _)| {
-        key == k || key.starts_with(&format!("{k}.")) || (made && k.starts_with(&format!("{key}.")))
+        key == k
+            || key.starts_with(&format!("{k}."))
+            || (!key.is_empty() && k.starts_with(&format!("{key}.")))
     });
     if let Some((k, _)) = own {
-        return Some(k.clone());
+        let within = k.len() > key.len() && lookup(file, key).is_some();
+        return Some((k.clone(), within));
     }
     let (parent, _) = key.rsplit_once('.')?;
-    match lookup(file, parent) {
-        Some(_) => None,
-        None => overrides
-            .iter()
-            .find(|(k, _)| k.starts_with(&format!("{parent}.")))
-            .map(|(k, _)| k.clone()),
+    let sibling = overrides
+        .iter()
+        .find(|(k, _)| k.starts_with(&format!("{parent}.")))
+        .map(|(k, _)| k.clone())?;
+    // In a table the file has, a field set beside the key (a shape that asks
+    // for other fields, say) may be the cause; a table the override made is
+    // its own.
+    Some((sibling, lookup(file, parent).is_some()))
+}
+
+/// Where a problem at `key` is shown: the override it comes from
+/// ([`set_by`]), and the file's line unless the override alone is its source.
+fn place(p: &mut Problem, overrides: &[(String, String)], file: &toml::Value, locator: &Locator) {
+    let source = set_by(overrides, &p.key, file);
+    if source.as_ref().is_none_or(|(_, within)| *within) {
+        p.line = locator.line(&p.key).map(|l| l.0);
     }
+    p.set_by = source.map(|(k, _)| k);
 }
 
 /// The value at the dotted `path` of a parsed file (list items by index).

@@ -303,23 +303,45 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
         t.contains("fixtures.walls.0.shape") && t.contains("(from --set fixtures.walls.0.radius)"),
         "{t}"
     );
-    // A field set inside a table the file has is not where a problem with the
-    // whole table comes from: the table's own line is named.
-    let o = cobot(&[
-        "check",
-        "scooter_wall",
-        "--set",
-        "sim.plant=\"kinematic\"",
-        "--set",
-        "fixtures.free.mass=10",
-    ]);
-    let t = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{t}");
-    assert!(
-        t.contains("scooter_wall>:14: error: fixtures: virtual fixtures")
-            && !t.contains("(from --set fixtures.free.mass)"),
-        "{t}"
-    );
+    // A field set inside or beside a key of the file: the problem names the
+    // file's line and the override, which may or may not be its cause.
+    for (world, sets, line, words) in [
+        // The whole table's problem, caused by the plant, not the override.
+        (
+            "scooter_wall",
+            vec!["sim.plant=\"kinematic\"", "fixtures.free.mass=10"],
+            14,
+            "fixtures: virtual fixtures",
+        ),
+        // The override's: the obstacle moved onto the cobot.
+        (
+            "study_free",
+            vec!["obstacles.0.center=[0.0, 0.0]"],
+            19,
+            "obstacles.0: the cobot starts inside obstacle 0",
+        ),
+        // A field set beside the one named: a box made a ball.
+        (
+            "scooter_obstacle",
+            vec!["obstacles.0.shape=\"ball\""],
+            11,
+            "obstacles.0.radius: a ball obstacle needs `radius`",
+        ),
+    ] {
+        let mut args = vec!["check", world];
+        for set in &sets {
+            args.extend(["--set", set]);
+        }
+        let o = cobot(&args);
+        let t = text(&o);
+        let with = sets.last().unwrap().split('=').next().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{t}");
+        assert!(
+            t.contains(&format!("{world}>:{line}: error: {words}"))
+                && t.contains(&format!("(with --set {with})")),
+            "{t}"
+        );
+    }
 }
 
 /// `--log-every` thins what is written, never what is measured: the summary of a

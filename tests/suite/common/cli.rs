@@ -16,19 +16,26 @@ pub fn tmp(name: &str) -> PathBuf {
 }
 
 /// The scratch folder of a group of tests, under the build's own temporary
-/// folder (`target/tmp`): emptied the first time this run asks for it, so
-/// that runs do not pile up files, and what the last run wrote stays there
-/// to look at.
+/// folder (`target/tmp/suite/PID/GROUP`), so that runs do not pile up files in
+/// the system's: each run starts by removing the folders of runs whose
+/// process has ended, and what the last run wrote stays there to look at.
+/// Runs at the same time keep to their own folders.
 pub fn scratch(group: &str) -> PathBuf {
-    static MADE: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("suite")
-        .join(group);
-    let mut made = MADE.lock().unwrap_or_else(|p| p.into_inner());
-    if !made.iter().any(|g| g == group) {
-        let _ = std::fs::remove_dir_all(&dir);
-        made.push(group.to_string());
-    }
+    static PRUNED: std::sync::Once = std::sync::Once::new();
+    let suite = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("suite");
+    PRUNED.call_once(|| {
+        let alive = |pid: &str| std::path::Path::new("/proc").join(pid).exists();
+        if !std::path::Path::new("/proc/self").exists() {
+            return; // no way to tell an ended run here: keep everything
+        }
+        for entry in std::fs::read_dir(&suite).into_iter().flatten().flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.parse::<u32>().is_ok() && !alive(&name) {
+                let _ = std::fs::remove_dir_all(entry.path());
+            }
+        }
+    });
+    let dir = suite.join(std::process::id().to_string()).join(group);
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }

@@ -305,20 +305,14 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             parts.push(c);
         }
         let mut scene = Scene::build(&mut world, A::obstacles(&spec), parts.clone())?;
-        let mut payload = match A::payload(&spec) {
-            Some((p, carrier, deck)) => Some((
-                Payload::build(
-                    &mut world,
-                    bodies[carrier],
-                    p,
-                    A::settings(&spec).gravity,
-                    deck,
-                    Some(parts[carrier]),
-                )?,
+        let mut payload = A::payload(&spec).map(|(p, carrier, deck)| {
+            let gravity = A::settings(&spec).gravity;
+            let at = Some(parts[carrier]);
+            (
+                Payload::build(&mut world, bodies[carrier], p, gravity, deck, at),
                 carrier,
-            )),
-            None => None,
-        };
+            )
+        });
         if let Some((p, _)) = &mut payload {
             let collider = p.collider();
             if let Some(l) = &mut p.hanging {

@@ -127,7 +127,7 @@ impl Payload {
         gravity: f64,
         deck: f64,
         carrier_collider: Option<ColliderHandle>,
-    ) -> Result<Self, String> {
+    ) -> Self {
         world.gravity = Vector::new(0.0, 0.0, -gravity);
         // One solver substep: rapier's further substeps end with a relaxation pass
         // whose velocity the payload has not moved with, and the momentum balance
@@ -212,7 +212,7 @@ impl Payload {
             },
         };
         p.before = p.momentum(world);
-        Ok(p)
+        p
     }
 
     /// Linear momentum, angular momentum about the centre of mass, centre of mass.

@@ -166,8 +166,6 @@ pub struct PlantError {
 pub enum Part {
     /// The cobot's own description (its mechanism, CVTs, start).
     Cobot,
-    /// The obstacles as a whole.
-    Obstacles,
     /// Obstacle `i`.
     Obstacle(usize),
     /// The payload.

@@ -167,7 +167,6 @@ fn tried<A: Physical<N, C>, const N: usize, const C: usize>(
         if let Err(e) = s.make_plant() {
             let at = match e.part {
                 crate::plant::Part::Cobot => key.to_string(),
-                crate::plant::Part::Obstacles => "obstacles".to_string(),
                 crate::plant::Part::Obstacle(i) => format!("obstacles.{i}"),
                 crate::plant::Part::Payload => "payload".to_string(),
             };

@@ -252,15 +252,15 @@ fn obstacle_mistakes_are_named() {
             "starts overlapping obstacle 0",
         ),
         (
-            // More moving obstacles than the solve takes: the obstacles as a
-            // whole, not the cobot's description.
+            // More moving obstacles than the solve takes: named at the first
+            // past the limit (the fifth here, obstacles.5), not at the cobot.
             Box::new(|t: &str| {
                 t.to_string()
                     + &(0..5)
                         .map(|k| format!("[[obstacles]]\nshape = \"ball\"\nradius = 0.1\ncenter = [{}, 3.0]\nmass = 1.0\n", -3.0 - k as f64))
                         .collect::<String>()
             }),
-            "obstacles:",
+            "obstacles.5:",
             "at most 4 obstacles may move",
         ),
     ] {

@@ -255,9 +255,15 @@ impl Scene {
     ) -> Result<Self, PlantError> {
         let mut handles = Vec::with_capacity(obstacles.len());
         let (mut mover_of, mut movers, mut motion) = (Vec::new(), Vec::new(), Vec::new());
-        if obstacles.iter().filter(|o| o.mass.is_some()).count() > MAX_MOVERS {
+        // Named at the first moving obstacle past the limit.
+        if let Some((i, _)) = obstacles
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.mass.is_some())
+            .nth(MAX_MOVERS)
+        {
             return Err(PlantError::new(
-                Part::Obstacles,
+                Part::Obstacle(i),
                 format!("at most {MAX_MOVERS} obstacles may move"),
             ));
         }

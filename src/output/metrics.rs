@@ -45,6 +45,7 @@ pub struct Metrics {
     sum_slip2: f64,
     slip_samples: u64,
     max_force: f64,
+    max_stop_force: f64,
     skid_steps: u64,
     last_kinetic_energy: f64,
     hold_steps: u64,
@@ -150,6 +151,8 @@ pub struct Summary {
     pub rms_slip: f64,
     /// Largest constraint force, N.
     pub max_constraint_force: f64,
+    /// Physics plant: the largest force an end stop or a joint limit carried, N.
+    pub max_stop_force: f64,
     /// Times a CVT started to skid, and steps with any CVT skidding.
     pub skids: usize,
     pub skid_steps: u64,
@@ -218,6 +221,7 @@ impl Metrics {
             sum_slip2: 0.0,
             slip_samples: 0,
             max_force: 0.0,
+            max_stop_force: 0.0,
             skid_steps: 0,
             last_kinetic_energy: 0.0,
             hold_steps: 0,
@@ -274,6 +278,7 @@ impl Metrics {
                 0.0
             },
             max_constraint_force: self.max_force,
+            max_stop_force: self.max_stop_force,
             skids: self.count("skid"),
             skid_steps: self.skid_steps,
             final_kinetic_energy: self.last_kinetic_energy,
@@ -399,6 +404,7 @@ impl<const N: usize, const C: usize> Sink<N, C> for Metrics {
         self.sum_slip2 += p.slip.norm_squared();
         self.slip_samples += C as u64;
         self.max_force = self.max_force.max(p.force.amax());
+        self.max_stop_force = self.max_stop_force.max(p.stop_force);
         if p.skid.amax() > 0.0 {
             self.skid_steps += 1;
         }

@@ -157,6 +157,9 @@ fn table(s: &Summary) -> String {
             format!("{:.3e} / {:.3e}", p.rms_intent_error, p.max_intent_error),
         );
     }
+    if s.max_stop_force > 0.0 {
+        line("largest stop force [N]", format!("{:.2}", s.max_stop_force));
+    }
     if let Some(clearance) = s.min_clearance {
         line("contacts with obstacles", s.contacts.to_string());
         line(

@@ -391,4 +391,14 @@ fn the_jib_cart_stops_at_the_boom_end_and_is_held_there() {
         "held to the end"
     );
     assert!(after.last().unwrap().time > 7.99);
+    // The summary's largest stop force is the rows' (the impact's 9.1 kN).
+    let o = crate::common::cli::cobot(&["run", "jib_line", "--plant", "physics", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("a JSON summary");
+    let largest = sink
+        .rows
+        .iter()
+        .map(|r| r.plant.stop_force)
+        .fold(0.0, f64::max);
+    assert!(largest > 5e3, "{largest}");
+    assert_eq!(v["max_stop_force"].as_f64(), Some(largest), "{v}");
 }

@@ -166,3 +166,36 @@ fn cobot_schema_prints_every_field_with_its_documentation() {
     eprintln!("{} fields, {documented} with a meaning", entries.len());
     assert!(documented >= 150, "{documented}");
 }
+
+/// docs/metrics.md's table names every field of the `--json` summary, and
+/// only those: the summaries of worlds that between them fill every optional
+/// field (obstacles, a person, a payload, faults, a path that settles).
+#[test]
+fn the_metrics_table_names_every_summary_field() {
+    let mut fields = std::collections::BTreeSet::new();
+    for world in [
+        "scooter_obstacle",
+        "study_walls",
+        "jib_load",
+        "scooter_helix",
+        "fault_servo_stuck",
+    ] {
+        let o = crate::common::cli::cobot(&["run", world, "--json"]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("a JSON summary");
+        fields.extend(v.as_object().unwrap().keys().cloned());
+    }
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/metrics.md")).unwrap();
+    // The table's first column: one or more `field` names a row.
+    let mut documented = std::collections::BTreeSet::new();
+    for row in text.lines().filter(|l| l.starts_with("| `")) {
+        let first = row.split('|').nth(1).unwrap();
+        documented.extend(first.split('`').skip(1).step_by(2).map(str::to_string));
+    }
+    let undocumented: Vec<_> = fields.difference(&documented).collect();
+    let unknown: Vec<_> = documented.difference(&fields).collect();
+    assert!(
+        undocumented.is_empty() && unknown.is_empty(),
+        "in the summary, not in docs/metrics.md: {undocumented:?}; in docs/metrics.md, not in any summary: {unknown:?}"
+    );
+}

@@ -100,8 +100,6 @@ impl fmt::Display for WorldError {
             write!(f, "{}", p.message)?;
             match &p.set_by {
                 Some(k) if *k == p.key => write!(f, " (value set by --set {k})")?,
-                // A field set inside a table the file has: the file's line and the override.
-                Some(k) if p.line.is_some() => write!(f, " (with --set {k})")?,
                 Some(k) => write!(f, " (from --set {k})")?,
                 None => {}
             }
@@ -152,6 +150,34 @@ impl World {
         file: &str,
         text: &str,
         overrides: &[(String, String)],
+    ) -> Result<World, WorldError> {
+        Self::checked(file, text, overrides, true)
+    }
+
+    /// The problems of `text` with `overrides`, as `(key, message)`: what
+    /// [`World::from_text`] finds, without naming overrides.
+    fn problems_with(
+        file: &str,
+        text: &str,
+        overrides: &[(String, String)],
+    ) -> Vec<(String, String)> {
+        match Self::checked(file, text, overrides, false) {
+            Ok(w) => w.warnings,
+            Err(e) => e.problems,
+        }
+        .into_iter()
+        .map(|p| (p.key, p.message))
+        .collect()
+    }
+
+    /// [`World::from_text`]; with `trace`, a problem of the checks that the
+    /// file alone does not have is put down to the override without which it
+    /// goes away (checked by running the checks again without each).
+    fn checked(
+        file: &str,
+        text: &str,
+        overrides: &[(String, String)],
+        trace: bool,
     ) -> Result<World, WorldError> {
         let fail = |problems: Vec<Problem>| WorldError {
             file: file.to_string(),
@@ -231,6 +257,43 @@ impl World {
         let mut problems = build::validate(&world.spec, world.base_dir().as_deref());
         for p in problems.iter_mut() {
             place(p, overrides, &original, &locator);
+        }
+        let failed = problems.iter().any(|p| p.severity == Severity::Error);
+        if trace && failed && !overrides.is_empty() {
+            // The file's own problems name no override; another is the first
+            // override's without which it goes away (a cause in another table,
+            // such as the plant, included); the key's rules are the fallback.
+            let own = Self::problems_with(file, text, &[]);
+            let without: Vec<Vec<(String, String)>> = (0..overrides.len())
+                .map(|i| {
+                    let mut rest = overrides.to_vec();
+                    rest.remove(i);
+                    Self::problems_with(file, text, &rest)
+                })
+                .collect();
+            for p in problems.iter_mut() {
+                let this = (p.key.clone(), p.message.clone());
+                if own.contains(&this) {
+                    p.set_by = None;
+                    p.line = locator.line(&p.key).map(|l| l.0);
+                } else if let Some(i) = without.iter().position(|w| !w.contains(&this)) {
+                    let k = &overrides[i].0;
+                    // Set at the key, a table holding it, or a table it made:
+                    // the file has no line for it.
+                    let made = p.key == *k
+                        || p.key.starts_with(&format!("{k}."))
+                        || lookup(&original, &p.key).is_none()
+                            && p.key
+                                .rsplit_once('.')
+                                .is_none_or(|(parent, _)| lookup(&original, parent).is_none());
+                    p.set_by = Some(k.clone());
+                    p.line = if made {
+                        None
+                    } else {
+                        locator.line(&p.key).map(|l| l.0)
+                    };
+                }
+            }
         }
         if problems.iter().any(|p| p.severity == Severity::Error) {
             return Err(fail(problems));

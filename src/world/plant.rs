@@ -219,7 +219,11 @@ fn payload(
         return Some(None);
     };
     let mut ok = c.mass("payload.mass", p.mass);
-    if ok && p.kind == PayloadKindSpec::Box && p.mass > MAX_PAYLOAD_RATIO * carrier_mass {
+    if ok
+        && p.kind == PayloadKindSpec::Box
+        && carrier_mass > 0.0
+        && p.mass > MAX_PAYLOAD_RATIO * carrier_mass
+    {
         c.0.push(Problem::warning(
             "payload.mass",
             format!("the payload is over {MAX_PAYLOAD_RATIO} times the mass of what carries it ({} kg against {carrier_mass} kg): a box's reaction reaches the cobot one substep late, and that coupling grows unstable near such ratios", p.mass),

@@ -253,10 +253,10 @@ fn obstacle_mistakes_are_named() {
         ),
         (
             // More moving obstacles than the solve takes: named at the first
-            // past the limit (the fifth here, obstacles.5), not at the cobot.
+            // past the limit (of six, the fifth: obstacles.5), not at the cobot.
             Box::new(|t: &str| {
                 t.to_string()
-                    + &(0..5)
+                    + &(0..6)
                         .map(|k| format!("[[obstacles]]\nshape = \"ball\"\nradius = 0.1\ncenter = [{}, 3.0]\nmass = 1.0\n", -3.0 - k as f64))
                         .collect::<String>()
             }),

@@ -303,29 +303,31 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
         t.contains("fixtures.walls.0.shape") && t.contains("(from --set fixtures.walls.0.radius)"),
         "{t}"
     );
-    // A field set inside or beside a key of the file: the problem names the
-    // file's line and the override, which may or may not be its cause.
-    for (world, sets, line, words) in [
-        // The whole table's problem, caused by the plant, not the override.
+    // A problem the file alone does not have is put down to the override
+    // without which it goes away, with the file's line where the file has
+    // the key: the plant for the fixtures (not the field set inside them), an
+    // obstacle moved onto the cobot, a box made a ball.
+    for (world, sets, line, words, from) in [
         (
             "scooter_wall",
             vec!["sim.plant=\"kinematic\"", "fixtures.free.mass=10"],
             14,
             "fixtures: virtual fixtures",
+            "sim.plant",
         ),
-        // The override's: the obstacle moved onto the cobot.
         (
             "study_free",
             vec!["obstacles.0.center=[0.0, 0.0]"],
             19,
             "obstacles.0: the cobot starts inside obstacle 0",
+            "obstacles.0.center",
         ),
-        // A field set beside the one named: a box made a ball.
         (
             "scooter_obstacle",
-            vec!["obstacles.0.shape=\"ball\""],
+            vec!["obstacles.0.mass=1", "obstacles.0.shape=\"ball\""],
             11,
             "obstacles.0.radius: a ball obstacle needs `radius`",
+            "obstacles.0.shape",
         ),
     ] {
         let mut args = vec!["check", world];
@@ -334,14 +336,34 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
         }
         let o = cobot(&args);
         let t = text(&o);
-        let with = sets.last().unwrap().split('=').next().unwrap();
         assert_eq!(o.status.code(), Some(2), "{t}");
+        let want = format!("{world}>:{line}: error: {words}");
+        let row = t.lines().find(|l| l.contains(&want));
         assert!(
-            t.contains(&format!("{world}>:{line}: error: {words}"))
-                && t.contains(&format!("(with --set {with})")),
+            row.is_some_and(|r| r.ends_with(&format!("(from --set {from})"))),
             "{t}"
         );
     }
+    // The file's own problem names no override, whatever is set beside it.
+    let file = tmp("negative_mass.toml");
+    let negative = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/worlds/scooter_payload.toml"
+    ))
+    .unwrap()
+    .replacen("mass = 20.0", "mass = -20.0", 1);
+    std::fs::write(&file, negative).unwrap();
+    let o = cobot(&[
+        "check",
+        file.to_str().unwrap(),
+        "--set",
+        "plant.thickness=0.1",
+    ]);
+    let t = text(&o);
+    assert!(
+        t.contains(":5: error: plant.mass: must be positive (got -20)") && !t.contains("--set"),
+        "{t}"
+    );
 }
 
 /// `--log-every` thins what is written, never what is measured: the summary of a

@@ -18,8 +18,8 @@ pub fn tmp(name: &str) -> PathBuf {
 /// The scratch folder of a group of tests, under the build's own temporary
 /// folder (`target/tmp/suite/PID/GROUP`), so that runs do not pile up files in
 /// the system's: each run starts by removing the folders of runs whose
-/// process has ended, and what the last run wrote stays there to look at.
-/// Runs at the same time keep to their own folders.
+/// process has ended and empties its own, and what the last run wrote stays
+/// there to look at. Runs at the same time keep to their own folders.
 pub fn scratch(group: &str) -> PathBuf {
     static PRUNED: std::sync::Once = std::sync::Once::new();
     let suite = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("suite");
@@ -36,6 +36,13 @@ pub fn scratch(group: &str) -> PathBuf {
         }
     });
     let dir = suite.join(std::process::id().to_string()).join(group);
+    // Emptied at this run's first use: a process id can come round again.
+    static MADE: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    let mut made = MADE.lock().unwrap_or_else(|p| p.into_inner());
+    if !made.iter().any(|g| g == group) {
+        let _ = std::fs::remove_dir_all(&dir);
+        made.push(group.to_string());
+    }
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }

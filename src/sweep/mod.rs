@@ -138,16 +138,23 @@ impl Sweep {
     }
 
     pub fn scenario(&self, values: &[f64]) -> Result<AnyScenario, String> {
-        World::from_text(&self.world.file, &self.world.text, &self.case_set(values))
-            .and_then(|w| w.build())
-            .map_err(|e| {
-                // A varied key's value came from --vary, not --set.
-                let mut msg = e.to_string();
-                for k in self.design.keys() {
-                    msg = msg.replace(&format!("by --set {k})"), &format!("by --vary {k})"));
-                }
-                msg
-            })
+        // Untraced: a rejected case names the key; tracing which override
+        // caused it would check the world again per override, per case.
+        World::checked(
+            &self.world.file,
+            &self.world.text,
+            &self.case_set(values),
+            false,
+        )
+        .and_then(|w| w.build())
+        .map_err(|e| {
+            // A varied key's value came from --vary, not --set.
+            let mut msg = e.to_string();
+            for k in self.design.keys() {
+                msg = msg.replace(&format!("by --set {k})"), &format!("by --vary {k})"));
+            }
+            msg
+        })
     }
 
     /// The `cobot run` command that replays a case.

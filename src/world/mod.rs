@@ -173,7 +173,7 @@ impl World {
     /// [`World::from_text`]; with `trace`, a problem of the checks that the
     /// file alone does not have is put down to the override without which it
     /// goes away (checked by running the checks again without each).
-    fn checked(
+    pub(crate) fn checked(
         file: &str,
         text: &str,
         overrides: &[(String, String)],

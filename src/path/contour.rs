@@ -153,6 +153,19 @@ impl Piece {
     }
 }
 
+/// The closest point of a [`Contour`] to a planar point.
+#[derive(Clone, Copy, Debug)]
+pub struct Nearest {
+    /// The point's signed distance to the curve, positive outside, m.
+    pub distance: f64,
+    /// The closest point's pathlength, and the point.
+    pub s: f64,
+    pub point: Vector2<f64>,
+    /// The outward unit normal and the curvature vector there.
+    pub outward: Vector2<f64>,
+    pub curvature: Vector2<f64>,
+}
+
 /// A closed counter-clockwise curve in the floor plane, parameterised by its
 /// pathlength (periodic with period `length`).
 #[derive(Clone, Debug)]
@@ -383,6 +396,13 @@ impl<const N: usize> Contour<N> {
         &self,
         r: &Vector2<f64>,
     ) -> (f64, f64, Vector2<f64>, Vector2<f64>) {
+        let n = self.nearest(r);
+        (n.distance, n.s, n.outward, n.curvature)
+    }
+
+    /// The closest point of the curve to the planar point `r`, with `r`'s
+    /// signed distance (positive outside).
+    pub fn nearest(&self, r: &Vector2<f64>) -> Nearest {
         // The nearest piece (the first of equals), ranked without trigonometry:
         // the straight pieces first, so that the arcs' circle bounds start from a
         // near distance and skip the arcs that cannot be nearer. The bound is
@@ -425,7 +445,13 @@ impl<const N: usize> Contour<N> {
         } else {
             -1.0
         };
-        (sign * d, best.1, outward, k)
+        Nearest {
+            distance: sign * d,
+            s: best.1,
+            point: q,
+            outward,
+            curvature: k,
+        }
     }
 
     /// Points along the curve for drawing, spacing at most `step`.

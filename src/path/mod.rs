@@ -7,7 +7,7 @@ mod helix;
 mod line;
 pub mod spline;
 
-pub use contour::{Contour, ContourError};
+pub use contour::{Contour, ContourError, Nearest};
 pub use helix::Helix;
 pub use line::Line;
 pub use spline::Spline;

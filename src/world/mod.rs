@@ -274,24 +274,9 @@ impl World {
             for p in problems.iter_mut() {
                 let this = (p.key.clone(), p.message.clone());
                 if own.contains(&this) {
-                    p.set_by = None;
-                    p.line = locator.line(&p.key).map(|l| l.0);
+                    attribute(p, None, &original, &locator);
                 } else if let Some(i) = without.iter().position(|w| !w.contains(&this)) {
-                    let k = &overrides[i].0;
-                    // Set at the key, a table holding it, or a table it made:
-                    // the file has no line for it.
-                    let made = p.key == *k
-                        || p.key.starts_with(&format!("{k}."))
-                        || lookup(&original, &p.key).is_none()
-                            && p.key
-                                .rsplit_once('.')
-                                .is_none_or(|(parent, _)| lookup(&original, parent).is_none());
-                    p.set_by = Some(k.clone());
-                    p.line = if made {
-                        None
-                    } else {
-                        locator.line(&p.key).map(|l| l.0)
-                    };
+                    attribute(p, Some(overrides[i].0.clone()), &original, &locator);
                 }
             }
         }
@@ -492,40 +477,56 @@ fn explain_serde(msg: &str) -> String {
     }
 }
 
-/// The override a problem at `key` comes from: one that set the key or a table
-/// holding it, one that set a field of the key, or one that set a field beside
-/// it (in a table it made, or in one the file has). The flag says the override
-/// set a field inside or beside a key of the file: the problem may be the
-/// file's as much as the override's, so the file's line is named too.
-fn set_by(overrides: &[(String, String)], key: &str, file: &toml::Value) -> Option<(String, bool)> {
+/// The override a problem at `key` comes from, by key alone: one that set
+/// the key or a table holding it, one that set a field of the key, or one
+/// that set a field beside it.
+fn set_by(overrides: &[(String, String)], key: &str) -> Option<String> {
     let own = overrides.iter().find(|(k, _)| {
         key == k
             || key.starts_with(&format!("{k}."))
             || (!key.is_empty() && k.starts_with(&format!("{key}.")))
     });
     if let Some((k, _)) = own {
-        let within = k.len() > key.len() && lookup(file, key).is_some();
-        return Some((k.clone(), within));
+        return Some(k.clone());
     }
     let (parent, _) = key.rsplit_once('.')?;
-    let sibling = overrides
+    overrides
         .iter()
         .find(|(k, _)| k.starts_with(&format!("{parent}.")))
-        .map(|(k, _)| k.clone())?;
-    // In a table the file has, a field set beside the key (a shape that asks
-    // for other fields, say) may be the cause; a table the override made is
-    // its own.
-    Some((sibling, lookup(file, parent).is_some()))
+        .map(|(k, _)| k.clone())
 }
 
-/// Where a problem at `key` is shown: the override it comes from
-/// ([`set_by`]), and the file's line unless the override alone is its source.
+/// Whether the file has a line for a problem at `key` that override `k`
+/// caused: not where `k` set the key or a table holding it, made the key, or
+/// made the table the key belongs to.
+fn file_line_for(key: &str, k: &str, file: &toml::Value) -> bool {
+    let in_file = |path: &str| lookup(file, path).is_some();
+    let set_it = key == k || key.starts_with(&format!("{k}."));
+    let made_it = !in_file(key)
+        && (k.starts_with(&format!("{key}."))
+            || key
+                .rsplit_once('.')
+                .is_none_or(|(parent, _)| !in_file(parent)));
+    !(set_it || made_it)
+}
+
+/// Puts a problem down to override `source` (none: the file's own), with
+/// the file's line where the file has one for it.
+fn attribute(p: &mut Problem, source: Option<String>, file: &toml::Value, locator: &Locator) {
+    let line = source
+        .as_ref()
+        .is_none_or(|k| file_line_for(&p.key, k, file));
+    p.line = if line {
+        locator.line(&p.key).map(|l| l.0)
+    } else {
+        None
+    };
+    p.set_by = source;
+}
+
+/// Where a problem is shown by key alone: the override [`set_by`] names.
 fn place(p: &mut Problem, overrides: &[(String, String)], file: &toml::Value, locator: &Locator) {
-    let source = set_by(overrides, &p.key, file);
-    if source.as_ref().is_none_or(|(_, within)| *within) {
-        p.line = locator.line(&p.key).map(|l| l.0);
-    }
-    p.set_by = source.map(|(k, _)| k);
+    attribute(p, set_by(overrides, &p.key), file, locator);
 }
 
 /// The value at the dotted `path` of a parsed file (list items by index).

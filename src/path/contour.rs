@@ -345,6 +345,121 @@ impl<const N: usize> Contour<N> {
         Ok(Self::from_pieces(pieces, 0.0))
     }
 
+    /// The radius of the tightest corner that turns in the sense `turn` (1
+    /// counter-clockwise, -1 clockwise), a corner [`Contour::eased`] can widen;
+    /// `None` without one.
+    pub fn tightest(&self, turn: f64) -> Option<f64> {
+        self.pieces
+            .iter()
+            .filter_map(|p| match *p {
+                Piece::Arc {
+                    radius,
+                    turn: t,
+                    sweep,
+                    ..
+                } if t == turn && sweep < TAU => Some(radius),
+                _ => None,
+            })
+            .reduce(f64::min)
+    }
+
+    /// The same curve with every corner that turns in the sense `turn` (1
+    /// counter-clockwise, -1 clockwise) rounded to at least `radius`, as far as
+    /// its straight neighbours have room (two widened corners share an edge in
+    /// proportion to what each asks). The wider arc is tangent to the same two
+    /// edges, so it cuts the corner on the side it bends toward: seen from
+    /// there, a corner a cobot moving at `v` can follow within a sideways
+    /// acceleration `a` needs a radius of `v^2 / a` (docs/theory.md, walls).
+    pub fn eased(&self, turn: f64, radius: f64) -> Self {
+        let n = self.pieces.len();
+        let straight = |i: usize| match self.pieces[i % n] {
+            Piece::Straight { dir, length, .. } => Some((dir, length)),
+            Piece::Arc { .. } => None,
+        };
+        // What each corner asks of its edges: the tangent points' travel, `(R -
+        // r) tan(sweep / 2)`.
+        let asks: Vec<f64> = (0..n)
+            .map(|i| match self.pieces[i] {
+                Piece::Arc {
+                    radius: r,
+                    sweep,
+                    turn: t,
+                    ..
+                } if t == turn
+                    && radius > r
+                    && straight(i + n - 1).is_some()
+                    && straight(i + 1).is_some() =>
+                {
+                    (radius - r) * (sweep / 2.0).tan()
+                }
+                _ => 0.0,
+            })
+            .collect();
+        // What each straight piece grants the corner at its start and at its end.
+        let grants: Vec<(f64, f64)> = (0..n)
+            .map(|i| match straight(i) {
+                Some((_, length)) => {
+                    let (a, b) = (asks[(i + n - 1) % n], asks[(i + 1) % n]);
+                    let scale = if a + b > length {
+                        length / (a + b)
+                    } else {
+                        1.0
+                    };
+                    (a * scale, b * scale)
+                }
+                None => (0.0, 0.0),
+            })
+            .collect();
+        let moved = |i: usize| {
+            if asks[i] > 0.0 {
+                grants[(i + n - 1) % n].1.min(grants[(i + 1) % n].0)
+            } else {
+                0.0
+            }
+        };
+        let mut pieces = Vec::with_capacity(n);
+        for (i, piece) in self.pieces.iter().enumerate() {
+            match *piece {
+                Piece::Straight { from, dir, length } => {
+                    let (start, end) = (moved((i + n - 1) % n), moved((i + 1) % n));
+                    let length = length - start - end;
+                    if length > 1e-12 {
+                        pieces.push(Piece::Straight {
+                            from: from + dir * start,
+                            dir,
+                            length,
+                        });
+                    }
+                }
+                Piece::Arc {
+                    radius: r,
+                    sweep,
+                    turn: t,
+                    ..
+                } if asks[i] > 0.0 => {
+                    let g = moved(i);
+                    let tan = (sweep / 2.0).tan();
+                    // The curve is C1: the arc starts along its incoming edge.
+                    let (start, a, _) = piece.at(0.0);
+                    let vertex = start + a * (r * tan);
+                    let wide = r + g / tan;
+                    let from = vertex - a * (wide * tan);
+                    let side = Vector2::new(-a.y, a.x) * wide * t;
+                    let radial = -side;
+                    pieces.push(Piece::arc(
+                        from + side,
+                        wide,
+                        radial.y.atan2(radial.x),
+                        sweep,
+                        t,
+                    ));
+                }
+                p => pieces.push(p),
+            }
+        }
+        Self::from_pieces(pieces, self.height)
+    }
+
     /// The same curve moved by `offset` in the plane and placed at `height`.
     pub fn moved(&self, offset: [f64; 2], height: f64) -> Self {
         let d = Vector2::from(offset);
@@ -542,6 +657,57 @@ mod tests {
             0.2,
         )
         .unwrap()
+    }
+
+    /// Widening the L's reflex corner from 0.2 to 0.5 m: the same curve as the L
+    /// rounded by 0.5 at that corner (its arc tangent to the same edges, so the
+    /// length falls by (2 tan 45 deg - pi / 2)(0.5 - 0.2)), C1, outside the
+    /// original everywhere, with its convex corners as they were; asked past its
+    /// edges' room, the corner takes all of the shorter edge and no more.
+    #[test]
+    fn eased_corners_are_tangent_to_the_same_edges() {
+        let l = l_shape::<2>();
+        assert_eq!((l.tightest(-1.0), l.tightest(1.0)), (Some(0.2), Some(0.2)));
+        assert_eq!(
+            Contour::<2>::circle([0.0, 0.0], 1.0).unwrap().tightest(1.0),
+            None
+        );
+        let e = l.eased(-1.0, 0.5);
+        let shorter = (2.0 - std::f64::consts::FRAC_PI_2) * 0.3;
+        assert!((l.length() - e.length() - shorter).abs() < 1e-12);
+        assert_eq!(reflex_radii(&e), [0.5]);
+        for k in 0..400 {
+            let s = e.length() * (k as f64 + 0.5) / 400.0;
+            if !e.starts.iter().any(|&a| (s - a).abs() < 2e-4) {
+                check_differential(&e, s, 1e-6);
+            }
+            let (q, _, _) = e.planar(s);
+            assert!(l.signed_distance(&q).0 > -1e-12, "{q:?} inside the L");
+        }
+        // The wide arc's middle: 0.5 (sqrt 2 - 1) from the vertex (1, 1) along
+        // the diagonal into the outside.
+        let mid =
+            Vector2::new(1.0, 1.0) + Vector2::new(1.0, 1.0).normalize() * 0.5 * (2f64.sqrt() - 1.0);
+        assert!(e.signed_distance(&mid).0.abs() < 1e-12);
+        // The convex corners keep their 0.2 m: the unchanged counter-clockwise turn.
+        assert_eq!(l.eased(1.0, 0.2).length().to_bits(), l.length().to_bits());
+        // The reflex corner's edges are 0.6 m long between their fillets: a
+        // radius of 5 m asks 4.8 m of each and gets 0.6, a radius of 0.8 m,
+        // and the two edges are gone.
+        let wide = l.eased(-1.0, 5.0);
+        assert_eq!(reflex_radii(&wide), [0.8]);
+        assert_eq!(wide.pieces.len(), l.pieces.len() - 2);
+    }
+
+    /// The radii of the clockwise arcs, to a nanometre.
+    fn reflex_radii<const N: usize>(c: &Contour<N>) -> Vec<f64> {
+        c.pieces
+            .iter()
+            .filter_map(|p| match *p {
+                Piece::Arc { radius, turn, .. } if turn < 0.0 => Some((radius * 1e9).round() / 1e9),
+                _ => None,
+            })
+            .collect()
     }
 
     fn rounded_square() -> Contour<3> {

@@ -5,7 +5,7 @@ use super::schema::{
     FixturesSpec, ForbidSpec, ObstacleShapeSpec, ObstacleSpec, ShapeSpec, WorldFile,
 };
 use crate::cobot::Architecture;
-use crate::control::fixtures::{FixtureSet, Forbid, FreeMode, Guide, Wall};
+use crate::control::fixtures::{FixtureSet, Forbid, FreeMode, Guide, Wall, WallLaw};
 use crate::control::Gains;
 use crate::path::{Contour, ContourError};
 use nalgebra::SVector;
@@ -264,17 +264,14 @@ pub(super) fn fixture_set<A: Architecture<N, C>, const N: usize, const C: usize>
                     ForbidSpec::Inside => Forbid::Inside,
                     ForbidSpec::Outside => Forbid::Outside,
                 };
-                let wall = Wall {
-                    contour,
-                    forbid,
-                    points,
+                let law = WallLaw {
                     lambda,
                     max_accel: w.max_accel,
                     lag,
                     release_force: w.release_force,
                     mass,
-                    frame,
                 };
+                let wall = Wall::new(contour, forbid, points, law, frame);
                 let depth = wall.penetration(config);
                 if depth > 0.0 {
                     let at = wall.clearance(config, &SVector::zeros());

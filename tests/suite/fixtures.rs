@@ -434,7 +434,7 @@ fn a_wall_switch_names_its_distance_within_the_stopping_distance_it_needs() {
         let [distance, reach, speed] = numbers[..] else {
             panic!("{why}");
         };
-        let max_accel = s.fixtures.as_ref().unwrap().walls[0].max_accel;
+        let max_accel = s.fixtures.as_ref().unwrap().walls[0].law().max_accel;
         let stop = speed * speed / max_accel * 1e3;
         eprintln!("delay {delay}: t = {time:.3} s -> {to}: {why} (v^2 / max_accel = {stop:.1} mm)");
         assert!(why.starts_with("reached the wall"), "{why}");
@@ -495,4 +495,103 @@ fn free_mode_turns_within_the_wheels_grip() {
         checked += 1;
     }
     assert_eq!(checked, 4);
+}
+
+/// Pushed at 45 degrees into a corner where two edges both bound the motion
+/// (an obstacle's reflex corner, a room's corner), a wall guarding one point
+/// rounds the corner to the radius its speed can turn within `max_accel`
+/// (`Wall::boundary_path`): a cobot cannot slow down, and the drawn 5 cm
+/// corner asks 13 m/s^2 at 0.8 m/s. Measured (deepest, m): notch 1.5e-5 and
+/// 5.7e-3, room 5.1e-7 and 0 at max_accel 3 and 1; following the drawn
+/// corner, 0.128, 0.259, 0.117 and 0.096, with skids in every case. The room
+/// at max_accel 3, met nearly head-on at 0.98 m/s, still skids for 34 ms.
+#[test]
+fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
+    let notch =
+        "[[1.95, -1.05], [2.45, -1.05], [2.45, 1.05], [0.75, 1.05], [0.75, 0.55], [1.95, 0.55]]";
+    let room = "[[-0.5, -0.5], [3.0, -0.5], [3.0, 1.6], [-0.5, 1.6]]";
+    let cases = [
+        (
+            "notch",
+            notch,
+            "\"inside\"",
+            "[1.2, -0.5, 0.0]",
+            "3.0",
+            2e-4,
+            true,
+        ),
+        (
+            "notch",
+            notch,
+            "\"inside\"",
+            "[1.2, -0.5, 0.0]",
+            "1.0",
+            1e-2,
+            true,
+        ),
+        (
+            "room",
+            room,
+            "\"outside\"",
+            "[1.8, 0.4, 0.0]",
+            "3.0",
+            1e-5,
+            false,
+        ),
+        (
+            "room",
+            room,
+            "\"outside\"",
+            "[1.8, 0.4, 0.0]",
+            "1.0",
+            1e-5,
+            true,
+        ),
+    ];
+    for (name, vertices, forbid, start, accel, bound, grips) in cases {
+        let s = common::scooter(
+            "scooter_wall",
+            &[
+                ("fixtures.walls.0.vertices", vertices),
+                ("fixtures.walls.0.forbid", forbid),
+                ("fixtures.walls.0.max_accel", accel),
+                (
+                    "operator.keys",
+                    "[[0.0, 6.0, 6.0, 0.0], [6.0, 6.0, 6.0, 0.0]]",
+                ),
+                ("sim.duration", "6.0"),
+                ("initial.config", start),
+            ],
+        );
+        let sink = run(&s);
+        let name = format!("{name} at max_accel {accel}");
+        let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+        let skids = sink
+            .events
+            .iter()
+            .filter(|e| matches!(e, Event::Skid { .. }))
+            .count();
+        // It went into the corner: the point came within 0.75 m of the
+        // vertex it was pushed toward (at max_accel 1 and about 1 m/s the
+        // room's corner is eased to a radius near 0.9 m).
+        let corner = if name.starts_with("notch") {
+            [1.95, 0.55]
+        } else {
+            [3.0, 1.6]
+        };
+        let nearest = sink
+            .rows
+            .iter()
+            .map(|r| (r.config[0] - corner[0]).hypot(r.config[1] - corner[1]))
+            .fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "{name}: deepest {deepest:.2e} m, {skids} skids, came {nearest:.3} m from the corner"
+        );
+        assert!(deepest < bound, "{name}: {deepest} m into the wall");
+        assert!(nearest < 0.75, "{name}: came {nearest} m from the corner");
+        if grips {
+            assert_eq!(skids, 0, "{name}: {:?}", sink.events);
+            assert_rates_continuous(&name, &s, &sink.rows);
+        }
+    }
 }

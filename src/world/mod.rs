@@ -132,6 +132,38 @@ pub fn parse_override(s: &str) -> Result<(String, String), String> {
     Ok((k.to_string(), v.trim().to_string()))
 }
 
+/// A TOML syntax error's line and message. A missing comma is found at the
+/// token after it; where that token starts its line, the comma (or the
+/// bracket that closes the value) belongs to the line before, which is
+/// named, with the line the parser stopped at.
+fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<usize>, String) {
+    let message = format!("TOML syntax error: {}", e.message().trim());
+    let Some(start) = e.span().map(|s| s.start.min(text.len())) else {
+        return (None, message);
+    };
+    let line = locator.line_of_offset(start);
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let starts_line = text[line_start..start].trim().is_empty();
+    let before = text[..line_start]
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| {
+            let l = l.trim();
+            !l.is_empty() && !l.starts_with('#')
+        })
+        .last();
+    match before {
+        Some((i, _)) if starts_line && message.contains("missing comma") => {
+            let stopped = text[line_start..].lines().next().unwrap_or("").trim();
+            (
+                Some(i + 1),
+                format!("{message}: a comma, or the bracket that closes the value, is missing at the end of this line (the parser stopped at line {line}: `{stopped}`)"),
+            )
+        }
+        _ => (Some(line), message),
+    }
+}
+
 impl World {
     /// Reads, overrides, validates. Every problem found is reported at once.
     pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<World, WorldError> {
@@ -187,9 +219,8 @@ impl World {
         let mut doc = match text.parse::<toml::Table>() {
             Ok(t) => toml::Value::Table(t),
             Err(e) => {
-                let line = e.span().map(|s| locator.line_of_offset(s.start));
-                let mut p =
-                    Problem::error("", format!("TOML syntax error: {}", e.message().trim()));
+                let (line, message) = syntax_error(text, &locator, &e);
+                let mut p = Problem::error("", message);
                 p.line = line;
                 return Err(fail(vec![p]));
             }

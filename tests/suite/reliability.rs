@@ -747,3 +747,25 @@ fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
     }
     assert_eq!(refused, 9);
 }
+
+/// A missing comma (or closing bracket) at a line's end is found by the
+/// parser at the next line's first token: the message names the line that
+/// lacks it, and the line the parser stopped at. On the same line, the line
+/// is the parser's.
+#[test]
+fn a_missing_comma_is_named_at_the_line_that_lacks_it() {
+    for (text, line, stopped) in [
+        ("cobot = \"scooter\"\n[path]\nkind = \"line\"\npoint = [0.0, 0.0, 0.0\n\n# the next key\ndirection = [1.0, 0.0, 0.0]\n", 4, Some("line 7: `direction = [1.0, 0.0, 0.0]`")),
+        ("cobot = \"scooter\"\n[initial]\nconfig = [1.0,\n  2.0\n  3.0]\n", 4, Some("line 5: `3.0]`")),
+        ("cobot = \"scooter\"\n[initial]\nconfig = { a = 1\ndirection = [1.0]\n", 3, Some("line 4: `direction = [1.0]`")),
+        ("cobot = \"scooter\"\n[initial]\nconfig = [\"a\" \"b\"]\n", 3, None),
+    ] {
+        let e = cobot::world::World::from_text("w.toml", text, &[]).unwrap_err();
+        let shown = e.to_string();
+        assert!(shown.starts_with(&format!("w.toml:{line}: error: TOML syntax error: missing comma")), "{shown}");
+        match stopped {
+            Some(s) => assert!(shown.contains(&format!("the parser stopped at {s}")), "{shown}"),
+            None => assert!(!shown.contains("stopped"), "{shown}"),
+        }
+    }
+}

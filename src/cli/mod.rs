@@ -119,6 +119,14 @@ pub enum Command {
         /// The figure's title (default: the CSV's file name).
         #[arg(long)]
         title: Option<String>,
+        /// The world the runs ran in (a file or a bundled world's name): the
+        /// floor chart draws its obstacles, walls and guides.
+        #[arg(long, value_name = "WORLD")]
+        world: Option<String>,
+        /// Overrides of that world, as for `run` (the plant, say, whose
+        /// obstacles to draw).
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override, requires = "world")]
+        set: Vec<(String, String)>,
     },
 }
 
@@ -202,7 +210,16 @@ pub fn main() -> ExitCode {
             out,
             panel,
             title,
-        } => plot::plot(&csv, &out, panel.as_deref(), title.as_deref()),
+            world,
+            set,
+        } => plot::plot(
+            &csv,
+            &out,
+            panel.as_deref(),
+            title.as_deref(),
+            world.as_deref(),
+            &set,
+        ),
         Command::Check { worlds, set } => check(&worlds, &set),
         Command::Info {
             world,

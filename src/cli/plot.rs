@@ -10,8 +10,27 @@ pub fn plot(
     out: &Path,
     panel: Option<&str>,
     title: Option<&str>,
+    world: Option<&str>,
+    set: &[(String, String)],
 ) -> ExitCode {
-    match write_figure(csvs, out, panel, title) {
+    // The world the runs ran in, for the floor's obstacles, walls and guides.
+    let scenery = match world {
+        Some(w) => {
+            let world = match super::load_checked(w, set) {
+                Ok(w) => w,
+                Err(code) => return code,
+            };
+            match world.build() {
+                Ok(s) => s.scenery(),
+                Err(e) => {
+                    eprintln!("{e}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            }
+        }
+        None => cobot::figures::Scenery::default(),
+    };
+    match write_figure(csvs, out, panel, title, &scenery) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{e}");
@@ -34,6 +53,7 @@ pub(crate) fn write_figure(
     out: &Path,
     panel: Option<&str>,
     title: Option<&str>,
+    scenery: &cobot::figures::Scenery,
 ) -> Result<(), String> {
     let format = check_figure_path(out)?;
     let stem = |p: &Path| {
@@ -56,7 +76,7 @@ pub(crate) fn write_figure(
         [one] => one.display().to_string(),
         _ => "the runs".to_string(),
     };
-    let bytes = cobot::figures::figure(&runs, &title, panel, format)
+    let bytes = cobot::figures::figure(&runs, &title, panel, format, scenery)
         .map_err(|e| format!("{named}: {e}"))?;
     // Whole or not at all: written beside it, renamed when complete.
     let fail = |e: std::io::Error| format!("{}: cannot write the figure: {e}", out.display());

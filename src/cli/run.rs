@@ -12,7 +12,7 @@ use std::time::Instant;
 
 pub fn run(args: &RunArgs) -> ExitCode {
     let Some(figure) = &args.plot else {
-        return run_only(args);
+        return run_only(args, None);
     };
     if let Err(e) = super::plot::check_figure_path(figure).and_then(|_| {
         super::check_outputs(
@@ -43,12 +43,17 @@ pub fn run(args: &RunArgs) -> ExitCode {
         plot: None,
         ..args.clone()
     };
-    let mut code = run_only(&with_csv);
+    let mut scenery = cobot::figures::Scenery::default();
+    let mut code = run_only(&with_csv, Some(&mut scenery));
     if csv.exists() {
         // A figure that cannot be drawn fails the command: the CSV stays.
-        if let Err(e) =
-            super::plot::write_figure(std::slice::from_ref(&csv), figure, None, Some(&args.world))
-        {
+        if let Err(e) = super::plot::write_figure(
+            std::slice::from_ref(&csv),
+            figure,
+            None,
+            Some(&args.world),
+            &scenery,
+        ) {
             eprintln!("--plot: {e}");
             code = ExitCode::from(EXIT_RUN_FAILED);
         } else if temporary {
@@ -58,7 +63,9 @@ pub fn run(args: &RunArgs) -> ExitCode {
     code
 }
 
-fn run_only(args: &RunArgs) -> ExitCode {
+/// Runs the world; `scenery`, when asked, receives what its floor holds for
+/// the figure.
+fn run_only(args: &RunArgs, scenery: Option<&mut cobot::figures::Scenery>) -> ExitCode {
     let mut set = args.set.clone();
     if let Some(p) = &args.plant {
         set.push(("sim.plant".into(), format!("\"{p}\"")));
@@ -81,6 +88,9 @@ fn run_only(args: &RunArgs) -> ExitCode {
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
+    if let Some(scenery) = scenery {
+        *scenery = scenario.scenery();
+    }
     if args.log_every == Some(0) {
         eprintln!("--log-every: must be at least 1");
         return ExitCode::from(EXIT_BAD_INPUT);

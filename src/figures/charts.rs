@@ -24,6 +24,8 @@ pub enum Chart {
         equal: bool,
         /// A mark at each point (a sweep's cases).
         marks: bool,
+        /// What the floor holds besides the runs (the floor chart's).
+        scenery: Scenery,
     },
     /// A path in three task coordinates.
     Space {
@@ -39,6 +41,22 @@ impl Chart {
         match self {
             Chart::Plane { name, .. } | Chart::Space { name, .. } => name,
         }
+    }
+}
+
+/// What the floor holds besides the runs, as outlines in the plane, m: the
+/// real obstacles, the virtual walls' boundaries and the guides.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Scenery {
+    pub obstacles: Vec<Vec<[f64; 2]>>,
+    pub walls: Vec<Vec<[f64; 2]>>,
+    pub guides: Vec<Vec<[f64; 2]>>,
+}
+
+impl Scenery {
+    /// Whether it holds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.obstacles.is_empty() && self.walls.is_empty() && self.guides.is_empty()
     }
 }
 
@@ -80,6 +98,7 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
         series: vec![series("planned (visited)", rx, ry), series("traced", x, y)],
         equal: true,
         marks: false,
+        scenery: Scenery::default(),
     }];
     charts.push(Chart::Plane {
         name: "error".into(),
@@ -89,6 +108,7 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
         series: vec![series("|dR|", s, need("err_norm")?)],
         equal: false,
         marks: false,
+        scenery: Scenery::default(),
     });
     let mut components = vec![
         series("dx", s, need("err_x")?),
@@ -108,6 +128,7 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
         series: components,
         equal: false,
         marks: false,
+        scenery: Scenery::default(),
     });
     // A person who reacts: where the hand meant to go against where it went.
     if let (Some(hx), Some(hy), Some(ix), Some(iy)) = (
@@ -124,6 +145,7 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
             series: vec![series("intent", ix, iy), series("handle", hx, hy)],
             equal: true,
             marks: false,
+            scenery: Scenery::default(),
         });
     }
     for (name, prefix, title, unit) in [
@@ -143,6 +165,7 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
             series: columns.iter().map(|(n, c)| series(n, time, c)).collect(),
             equal: false,
             marks: false,
+            scenery: Scenery::default(),
         });
     }
     // What the world is about, where its CSV has it: a payload's swing or
@@ -177,6 +200,7 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
                 series: vec![series(column, time, c)],
                 equal: false,
                 marks: false,
+                scenery: Scenery::default(),
             });
         }
     }
@@ -266,6 +290,7 @@ pub fn sweep_charts(t: &Table) -> Result<Vec<Chart>, String> {
             series,
             equal: false,
             marks: true,
+            scenery: Scenery::default(),
         });
     }
     if charts.is_empty() {

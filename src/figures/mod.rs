@@ -14,22 +14,39 @@ mod charts;
 mod render;
 mod table;
 
-pub use charts::{charts, kept, overlay, run_charts, sweep_charts, Chart, Series, MAX_POINTS};
-pub use render::{colour, padded, render, render_png, tick, Format, PANEL};
+pub use charts::{
+    charts, kept, overlay, run_charts, sweep_charts, Chart, Scenery, Series, MAX_POINTS,
+};
+pub use render::{
+    colour, padded, render, render_png, tick, Format, GUIDE_STROKE, OBSTACLE_FILL, PANEL,
+    WALL_STROKE,
+};
 pub use table::Table;
 
 /// The figure of one CSV (a run's or a sweep's) or of several runs' over each
-/// other, or of its one chart `panel`, as the file's bytes.
+/// other, or of its one chart `panel`, as the file's bytes; the floor chart
+/// draws `scenery` under the runs.
 pub fn figure(
     runs: &[(String, Table)],
     title: &str,
     panel: Option<&str>,
     format: Format,
+    scenery: &Scenery,
 ) -> Result<Vec<u8>, String> {
-    let charts = match runs {
+    let mut charts = match runs {
         [(_, t)] => charts(t, panel)?,
         _ => overlay(runs, panel)?,
     };
+    for chart in &mut charts {
+        if let Chart::Plane {
+            name, scenery: s, ..
+        } = chart
+        {
+            if name == "floor" {
+                *s = scenery.clone();
+            }
+        }
+    }
     let columns = if charts.len() > 4 { 3 } else { 2 };
     match format {
         Format::Svg => render(&charts, title, columns).map(String::into_bytes),

@@ -184,9 +184,18 @@ where
             series,
             equal,
             marks,
+            scenery,
             ..
         } => {
-            let all = || series.iter().flat_map(|s| s.points.iter());
+            // The view holds the runs and the obstacles; walls and guides
+            // (a room, a long guide) are cut at its edge.
+            let obstacles = scenery.obstacles.iter().flatten().map(|p| (p[0], p[1]));
+            let all = || {
+                series
+                    .iter()
+                    .flat_map(|s| s.points.iter().copied())
+                    .chain(obstacles.clone())
+            };
             let mut xr = padded(all().map(|p| p.0));
             let mut yr = padded(all().map(|p| p.1));
             // The caption drawn apart, so that the plotting area is exactly the
@@ -224,6 +233,53 @@ where
                 .y_label_formatter(&|v| tick_on(*v, yr.1 - yr.0))
                 .draw()
                 .map_err(e)?;
+            let inside =
+                |p: &[f64; 2]| p[0] >= xr.0 && p[0] <= xr.1 && p[1] >= yr.0 && p[1] <= yr.1;
+            // Outlines cut into the runs of points inside the view.
+            let runs = |outline: &[[f64; 2]]| -> Vec<Vec<(f64, f64)>> {
+                let mut runs = vec![Vec::new()];
+                for p in outline {
+                    if inside(p) {
+                        runs.last_mut().unwrap().push((p[0], p[1]));
+                    } else if !runs.last().unwrap().is_empty() {
+                        runs.push(Vec::new());
+                    }
+                }
+                runs.retain(|r| r.len() > 1);
+                runs
+            };
+            for o in &scenery.obstacles {
+                let points: Vec<(f64, f64)> = o.iter().map(|p| (p[0], p[1])).collect();
+                let (r, g, b) = OBSTACLE_FILL;
+                c.draw_series(std::iter::once(Polygon::new(
+                    points.clone(),
+                    RGBColor(r, g, b).filled(),
+                )))
+                .map_err(e)?;
+                c.draw_series(LineSeries::new(
+                    points,
+                    RGBColor(120, 120, 120).stroke_width(1),
+                ))
+                .map_err(e)?;
+            }
+            for (outlines, (r, g, b), label) in [
+                (&scenery.walls, WALL_STROKE, "virtual wall"),
+                (&scenery.guides, GUIDE_STROKE, "guide"),
+            ] {
+                let style = RGBColor(r, g, b).stroke_width(1);
+                let mut labelled = false;
+                for run in outlines.iter().flat_map(|o| runs(o)) {
+                    let drawn = c
+                        .draw_series(DashedLineSeries::new(run, 6, 4, style))
+                        .map_err(e)?;
+                    if !labelled {
+                        drawn.label(label).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], style)
+                        });
+                        labelled = true;
+                    }
+                }
+            }
             let grey_first = series
                 .first()
                 .is_some_and(|s| s.name.starts_with("planned"));
@@ -301,6 +357,13 @@ where
     }
     Ok(())
 }
+
+/// The floor's real obstacles, filled.
+pub const OBSTACLE_FILL: (u8, u8, u8) = (200, 200, 200);
+/// The floor's virtual walls, dashed.
+pub const WALL_STROKE: (u8, u8, u8) = (170, 40, 40);
+/// The floor's guides, dashed.
+pub const GUIDE_STROKE: (u8, u8, u8) = (40, 130, 60);
 
 /// A tick label on an axis spanning `span`: a rounding's residue of zero is zero.
 fn tick_on(v: f64, span: f64) -> String {

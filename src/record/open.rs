@@ -56,13 +56,13 @@ pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
     let mut sink =
         RerunSink::<N, C>::new(rec, &s.plant.arch, &features, &planned, &world.text, &doc)
             .map_err(failed)?;
-    if !s.obstacles().is_empty() {
-        let outlines = crate::plant::physics::Scene::outlines(s.obstacles(), 48);
-        sink.draw_obstacles(&outlines).map_err(failed)?;
+    let scenery = s.scenery();
+    if !scenery.obstacles.is_empty() {
+        sink.draw_obstacles(&scenery.obstacles).map_err(failed)?;
     }
-    if let Some(f) = &s.fixtures {
-        let (walls, guides) = f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0));
-        sink.draw_fixtures(&walls, &guides).map_err(failed)?;
+    if s.fixtures.is_some() {
+        sink.draw_fixtures(&scenery.walls, &scenery.guides)
+            .map_err(failed)?;
     }
     if let Some(intent) = s.intent_trace() {
         sink.draw_person(&intent).map_err(failed)?;

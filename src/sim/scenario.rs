@@ -88,6 +88,11 @@ impl AnyScenario {
         crate::each_scenario!(self, s => points(&s.planned()))
     }
 
+    /// [`Scenario::scenery`].
+    pub fn scenery(&self) -> crate::figures::Scenery {
+        crate::each_scenario!(self, s => s.scenery())
+    }
+
     /// The scenario of architecture `A`, if it is one (`None` for another cobot).
     pub fn into_typed<A: Physical<N, C>, const N: usize, const C: usize>(
         self,
@@ -216,6 +221,24 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Scenario<A, N, C> {
         let plant = self.make_plant().ok()?;
         let state = op.start(&plant.view(0.0), self.settings.dt);
         state.human.map(|h| h.intent.trace(0.01))
+    }
+
+    /// What the floor holds besides the run, for drawing: the real
+    /// obstacles, the walls' boundaries, and the guides over the stretch
+    /// [`Scenario::planned`] draws.
+    pub fn scenery(&self) -> crate::figures::Scenery {
+        let sp = self.state.sp;
+        let (walls, guides) = self
+            .fixtures
+            .as_ref()
+            .map_or((Vec::new(), Vec::new()), |f| {
+                f.outlines(0.01, (sp - 1.0, sp + 20.0))
+            });
+        crate::figures::Scenery {
+            obstacles: crate::plant::physics::Scene::outlines(self.obstacles(), 48),
+            walls,
+            guides,
+        }
     }
 
     /// The real obstacles in the plant's world (none on the kinematic plant).

@@ -128,14 +128,26 @@ fn series<'a>(lines: &'a [(String, Vec<(f64, f64)>)], stroke: &str) -> Vec<&'a V
 
 /// `cobot plot CSV -o SVG --panel PANEL`: the figure's text and its labels.
 fn plot_panel(csv: &std::path::Path, svg: &std::path::Path, panel: &str) -> (String, Vec<Label>) {
-    cobot_ok(&[
+    plot_panel_with(csv, svg, panel, &[])
+}
+
+/// The same with more arguments.
+fn plot_panel_with(
+    csv: &std::path::Path,
+    svg: &std::path::Path,
+    panel: &str,
+    more: &[&str],
+) -> (String, Vec<Label>) {
+    let mut args = vec![
         "plot",
         csv.to_str().unwrap(),
         "-o",
         svg.to_str().unwrap(),
         "--panel",
         panel,
-    ]);
+    ];
+    args.extend_from_slice(more);
+    cobot_ok(&args);
     let s = std::fs::read_to_string(svg).unwrap();
     let l = labels(&s);
     (s, l)
@@ -515,4 +527,87 @@ fn a_world_s_own_panels_draw_its_columns() {
             );
         }
     }
+}
+
+/// With the world the run ran in, the floor chart draws its real obstacle
+/// (a filled polygon at the box's corners) and its virtual wall (dashes 5 cm
+/// outside the box, on every side), each to a pixel and a half; without it,
+/// neither.
+#[test]
+fn the_floor_plan_draws_the_world_s_obstacles_and_walls() {
+    let (csv, svg) = (tmp("plot_scenery.csv"), tmp("plot_scenery.svg"));
+    cobot_ok(&[
+        "run",
+        "study_walls",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let (bare, _) = plot_panel(&csv, &svg, "floor");
+    let (fill, wall) = (
+        hex(cobot::figures::OBSTACLE_FILL),
+        hex(cobot::figures::WALL_STROKE),
+    );
+    let filled = format!("fill=\"{fill}\"");
+    assert!(!bare.contains(&filled) && !bare.contains(&wall));
+    let (s, l) = plot_panel_with(&csv, &svg, "floor", &["--world", "study_walls"]);
+    assert!(l.iter().any(|t| t.body == "virtual wall"));
+    let (ax, bx, _) = axis(&l, true);
+    let (ay, by, _) = axis(&l, false);
+    let metres = |q: &(f64, f64)| ((q.0 - ax) / bx, (q.1 - ay) / by);
+    let pixel = 1.5 / bx.abs();
+    // The box: centre (1.5, 0), half extents 0.2.
+    let polygons: Vec<&str> = s
+        .split("<polygon")
+        .skip(1)
+        .filter(|p| p.contains(&filled))
+        .collect();
+    assert_eq!(polygons.len(), 1);
+    let corners: Vec<(f64, f64)> = attribute(polygons[0], "points")
+        .unwrap()
+        .split_whitespace()
+        .map(|xy| {
+            let (x, y) = xy.split_once(',').unwrap();
+            metres(&(x.parse().unwrap(), y.parse().unwrap()))
+        })
+        .collect();
+    for (x, y) in &corners {
+        assert!(
+            ((x - 1.5).abs() - 0.2).abs() < pixel && (y.abs() - 0.2).abs() < pixel,
+            "({x}, {y}) is not a corner of the box"
+        );
+    }
+    // The wall: the box grown by its 5 cm margin (corners rounded by it), so
+    // each point lies 5 cm from the box; all but the legend's one dash.
+    let from_box = |(x, y): (f64, f64)| {
+        let (dx, dy) = (((x - 1.5).abs() - 0.2).max(0.0), (y.abs() - 0.2).max(0.0));
+        dx.hypot(dy)
+    };
+    let points: Vec<(f64, f64)> = polylines(&s)
+        .into_iter()
+        .filter(|(stroke, _)| *stroke == wall)
+        .flat_map(|(_, p)| p.iter().map(metres).collect::<Vec<_>>())
+        .collect();
+    let on: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|p| (from_box(*p) - 0.05).abs() < pixel)
+        .collect();
+    assert_eq!(
+        points.len() - on.len(),
+        2,
+        "{} of {} points on the wall",
+        on.len(),
+        points.len()
+    );
+    let (xs, ys): (Vec<f64>, Vec<f64>) = on.iter().copied().unzip();
+    let ((x0, x1), (y0, y1)) = (range(&xs), range(&ys));
+    for (a, b) in [(x0, 1.25), (x1, 1.75), (y0, -0.25), (y1, 0.25)] {
+        assert!((a - b).abs() < 0.02, "the wall's dashes reach {a}, not {b}");
+    }
+    eprintln!(
+        "{} wall points on the grown box, the box's {} corners to {pixel:.4} m",
+        on.len(),
+        corners.len()
+    );
 }

@@ -47,6 +47,32 @@ pub fn continuing<const N: usize>(
     }
 }
 
+/// The convex hull of planar points, counter-clockwise from the leftmost
+/// (then lowest), without collinear points (Andrew's monotone chain).
+pub fn convex_hull(points: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
+    let mut p: Vec<Vector2<f64>> = points.to_vec();
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let turn = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| cross2(&(a - o), &(b - o));
+    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(2 * p.len());
+    for pass in [p.clone(), p.iter().rev().copied().collect()] {
+        let floor = hull.len();
+        for q in pass {
+            while hull.len() >= floor + 2
+                && turn(&hull[hull.len() - 2], &hull[hull.len() - 1], &q) <= 1e-12
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    hull
+}
+
 /// Wraps an angle to (-pi, pi].
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {

@@ -460,6 +460,223 @@ impl<const N: usize> Contour<N> {
         Self::from_pieces(pieces, self.height)
     }
 
+    /// The boundary the reference point of a rigid body follows while every
+    /// point of the convex polygon `hull` (offsets from the reference point,
+    /// counter-clockwise) stays on the allowed side of this curve: the side
+    /// of the outward normal (`outside`, an obstacle) or of the inward one (a
+    /// workspace). It is this curve swept by the hull (a Minkowski sum):
+    /// each straight piece moved by the offset deepest toward it, each corner
+    /// that bends away from the allowed side followed round by one arc per
+    /// hull vertex that leads there, joined by the hull's edges (where the body
+    /// turns its edge along the corner). A corner that bends round the allowed
+    /// side, where two different offsets are deepest toward its two edges,
+    /// closes to where the two moved edges cross, rounded there by its own
+    /// radius (on the allowed side of both). Placed at `height`. `None` where
+    /// that does not close into one smooth curve (a corner between two arcs,
+    /// a notch the body does not fit), or for an empty hull.
+    pub fn swept(&self, hull: &[Vector2<f64>], outside: bool, height: f64) -> Option<Self> {
+        const TOL: f64 = 1e-9;
+        if hull.is_empty() {
+            return None;
+        }
+        let sigma = if outside { 1.0 } else { -1.0 };
+        let m = hull.len();
+        // The hull vertex deepest toward a boundary of allowed normal `nu` (the
+        // first of equals).
+        let support = |nu: &Vector2<f64>| {
+            (0..m).fold(0, |best, k| {
+                if hull[k].dot(nu) < hull[best].dot(nu) - TOL {
+                    k
+                } else {
+                    best
+                }
+            })
+        };
+        let normal_of = |tangent: &Vector2<f64>| Vector2::new(tangent.y, -tangent.x) * sigma;
+        let n = self.pieces.len();
+        let mut pieces: Vec<Piece> = Vec::with_capacity(2 * n + 2 * m);
+        // Corners to close where the moved edges cross: (index in `pieces` of
+        // the straight before, the original arc).
+        let mut closes: Vec<(usize, Piece)> = Vec::new();
+        for piece in &self.pieces {
+            match *piece {
+                Piece::Straight { from, dir, length } => {
+                    let k = support(&normal_of(&dir));
+                    pieces.push(Piece::Straight {
+                        from: from - hull[k],
+                        dir,
+                        length,
+                    });
+                }
+                Piece::Arc {
+                    center,
+                    radius,
+                    start,
+                    sweep,
+                    turn,
+                    ..
+                } => {
+                    let (_, t0, _) = piece.at(0.0);
+                    let (_, t1, _) = piece.at(piece.length());
+                    let (first, last) = (support(&normal_of(&t0)), support(&normal_of(&t1)));
+                    // The allowed normal is the outward radial where the
+                    // curve bends away from the allowed side.
+                    let radial0 = Vector2::new(start.cos(), start.sin());
+                    let away = normal_of(&t0).dot(&radial0) > 0.0;
+                    if !away {
+                        if first == last {
+                            pieces.push(Piece::arc(
+                                center - hull[first],
+                                radius,
+                                start,
+                                sweep,
+                                turn,
+                            ));
+                        } else {
+                            closes.push((pieces.len().wrapping_sub(1), *piece));
+                        }
+                        continue;
+                    }
+                    // The normal turns with the radial, in the arc's sense; the
+                    // deepest vertex moves round the hull the same way.
+                    let step = if turn > 0.0 { 1 } else { m - 1 };
+                    let (mut k, mut at) = (first, 0.0);
+                    for _ in 0..=m {
+                        let j = (k + step) % m;
+                        if j == k {
+                            break;
+                        }
+                        // The normal at which `j` becomes as deep as `k`.
+                        let edge = if turn > 0.0 {
+                            hull[j] - hull[k]
+                        } else {
+                            hull[k] - hull[j]
+                        };
+                        let star = Vector2::new(-edge.y, edge.x);
+                        let mut delta =
+                            (turn * (star.y.atan2(star.x) - (start + turn * at))).rem_euclid(TAU);
+                        if delta > TAU - TOL {
+                            delta = 0.0;
+                        }
+                        let left = sweep - at;
+                        if delta > left + TOL || (delta > left - TOL && k == last) {
+                            break;
+                        }
+                        let delta = delta.min(left);
+                        if delta > 0.0 {
+                            pieces.push(Piece::arc(
+                                center - hull[k],
+                                radius,
+                                start + turn * at,
+                                delta,
+                                turn,
+                            ));
+                        }
+                        at += delta;
+                        let a = start + turn * at;
+                        let from = center - hull[k] + Vector2::new(a.cos(), a.sin()) * radius;
+                        let to = center - hull[j] + Vector2::new(a.cos(), a.sin()) * radius;
+                        let length = (to - from).norm();
+                        if length > TOL {
+                            pieces.push(Piece::Straight {
+                                from,
+                                dir: (to - from) / length,
+                                length,
+                            });
+                        }
+                        k = j;
+                    }
+                    if k != last {
+                        return None;
+                    }
+                    if sweep - at > 0.0 {
+                        pieces.push(Piece::arc(
+                            center - hull[k],
+                            radius,
+                            start + turn * at,
+                            sweep - at,
+                            turn,
+                        ));
+                    }
+                }
+            }
+        }
+        // Close the corners: the straight before and the one after moved to
+        // where they cross, less the corner's own cut.
+        for (before, corner) in closes.iter().rev() {
+            let Piece::Arc {
+                radius,
+                sweep,
+                turn,
+                ..
+            } = *corner
+            else {
+                return None;
+            };
+            let after = (before.wrapping_add(1)) % pieces.len();
+            let before = if *before == usize::MAX {
+                pieces.len() - 1
+            } else {
+                *before
+            };
+            let (
+                Piece::Straight {
+                    from: pa, dir: a, ..
+                },
+                Piece::Straight {
+                    from: pb,
+                    dir: b,
+                    length: lb,
+                },
+            ) = (pieces[before], pieces[after])
+            else {
+                return None;
+            };
+            // pa + a u = pb + b w.
+            let det = crate::math::cross2(&a, &b);
+            if det.abs() < TOL {
+                return None;
+            }
+            let d = pb - pa;
+            let u = crate::math::cross2(&d, &b) / det;
+            let w = crate::math::cross2(&d, &a) / det;
+            let cut = radius * (sweep / 2.0).tan();
+            let (la2, lb2) = (u - cut, lb - (w + cut));
+            if !(la2 > TOL && lb2 > TOL) {
+                return None;
+            }
+            let cross = pa + a * u;
+            let start = cross - a * cut;
+            let side = Vector2::new(-a.y, a.x) * radius * turn;
+            let radial = -side;
+            pieces[before] = Piece::Straight {
+                from: pa,
+                dir: a,
+                length: la2,
+            };
+            pieces[after] = Piece::Straight {
+                from: cross + b * cut,
+                dir: b,
+                length: lb2,
+            };
+            pieces.insert(
+                before + 1,
+                Piece::arc(start + side, radius, radial.y.atan2(radial.x), sweep, turn),
+            );
+        }
+        let swept = Self::from_pieces(pieces, height);
+        // One smooth closed curve, or none.
+        let k = swept.pieces.len();
+        for i in 0..k {
+            let (p, t, _) = swept.pieces[i].at(swept.pieces[i].length());
+            let (q, u, _) = swept.pieces[(i + 1) % k].at(0.0);
+            if (p - q).norm() > 1e-7 || (t - u).norm() > 1e-6 {
+                return None;
+            }
+        }
+        Some(swept)
+    }
+
     /// The same curve moved by `offset` in the plane and placed at `height`.
     pub fn moved(&self, offset: [f64; 2], height: f64) -> Self {
         let d = Vector2::from(offset);
@@ -708,6 +925,94 @@ mod tests {
                 _ => None,
             })
             .collect()
+    }
+
+    /// A body's swept boundary: where its reference point may be for every
+    /// point of its hull to be allowed. Held point by point at 20 000 places
+    /// round an obstacle's L (a reflex corner the moved edges close), a box,
+    /// and a room (a workspace, whose corners close), for a triangle at two
+    /// headings and a single point: where the swept curve allows the reference
+    /// point, every point of the hull (its vertices and points along its
+    /// edges) is allowed; round the box (no corner to close) the converse
+    /// too, beyond a micrometre.
+    #[test]
+    fn a_swept_boundary_keeps_every_point_of_the_body_allowed() {
+        let triangle = [[0.3, 0.0], [-0.2, 0.25], [-0.2, -0.25]];
+        let l = Contour::<3>::rounded_polygon(
+            &[
+                [0.0, 0.0],
+                [3.0, 0.0],
+                [3.0, 1.0],
+                [1.0, 1.0],
+                [1.0, 3.0],
+                [0.0, 3.0],
+            ],
+            0.05,
+        )
+        .unwrap();
+        let square =
+            Contour::<3>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], 0.05)
+                .unwrap();
+        let room = Contour::<3>::rounded_polygon(
+            &[[-2.0, -2.0], [4.0, -2.0], [4.0, 3.0], [-2.0, 3.0]],
+            0.05,
+        )
+        .unwrap();
+        let mut rng = crate::rng::SplitMix::new(5);
+        for (shape, outside, exact) in [
+            (&l, true, false),
+            (&square, true, true),
+            (&room, false, false),
+        ] {
+            for heading in [0.0, 0.7] {
+                let (s, c) = f64::sin_cos(heading);
+                let hull: Vec<Vector2<f64>> = triangle
+                    .iter()
+                    .map(|p| Vector2::new(c * p[0] - s * p[1], s * p[0] + c * p[1]))
+                    .collect();
+                let swept = shape.swept(&hull, outside, heading).expect("the body fits");
+                let sign = if outside { 1.0 } else { -1.0 };
+                let allowed = |c: &Contour<3>, p: &Vector2<f64>| sign * c.signed_distance(p).0;
+                let mut body = hull.clone();
+                for k in 0..3 {
+                    for i in 1..10 {
+                        body.push(hull[k] + (hull[(k + 1) % 3] - hull[k]) * (i as f64 / 10.0));
+                    }
+                }
+                let (mut inside, mut outside_count) = (0, 0);
+                for _ in 0..3_000 {
+                    let q = Vector2::new(-2.5 + 7.0 * rng.unit(), -2.5 + 6.0 * rng.unit());
+                    let worst = body
+                        .iter()
+                        .map(|h| allowed(shape, &(q + h)))
+                        .fold(f64::INFINITY, f64::min);
+                    let d = allowed(&swept, &q);
+                    if d > 1e-9 {
+                        assert!(
+                            worst > -1e-9,
+                            "{q:?} at {heading}: a body point {worst} inside"
+                        );
+                        outside_count += 1;
+                    } else {
+                        inside += 1;
+                    }
+                    if exact && worst > 1e-6 {
+                        assert!(d > 0.0, "{q:?} at {heading}: the body is clear by {worst}, the swept curve says {d}");
+                    }
+                }
+                assert!(
+                    inside > 100 && outside_count > 100,
+                    "{inside} {outside_count}"
+                );
+            }
+        }
+        // One point: the curve moved by it.
+        let point = [Vector2::new(0.2, -0.1)];
+        let one = l.swept(&point, true, 0.0).unwrap();
+        assert!((one.length() - l.length()).abs() < 1e-12);
+        let q = Vector2::new(1.5, 1.5);
+        let moved = l.moved([-0.2, 0.1], 0.0);
+        assert!((one.signed_distance(&q).0 - moved.signed_distance(&q).0).abs() < 1e-12);
     }
 
     fn rounded_square() -> Contour<3> {

@@ -595,3 +595,102 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
         }
     }
 }
+
+/// The same with the chassis outline guarded, where the two edges of a corner
+/// bound two different points of the chassis: the reference point follows
+/// the boundary swept by the outline (`Contour::swept`), which keeps every
+/// point clear of both. An L of two boxes inside a wall 5 cm outside them,
+/// and a room's corner, pushed into at 45 degrees. Measured: at most 1.6e-5 m
+/// past either wall, no contact, at max_accel 3 and 1, and no skid but in
+/// the room at max_accel 3 (three wheels for 10 ms); following one
+/// point at a time, the L went 41 mm and 50 mm into its wall (the box struck
+/// at 2822 N at max_accel 1), the room 45 mm and 467 mm, skidding.
+#[test]
+fn an_outline_pushed_into_an_inner_corner_keeps_every_point_clear() {
+    let ell = r#"
+cobot = "scooter"
+[path]
+kind = "line"
+point = [0.0, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]
+[[obstacles]]
+shape = "box"
+half_extents = [0.2, 1.0]
+center = [2.2, 0.0]
+[[obstacles]]
+shape = "box"
+half_extents = [0.6, 0.2]
+center = [1.4, 0.8]
+[fixtures.free]
+mass = 20.0
+[[fixtures.walls]]
+shape = "polygon"
+vertices = [[1.95, -1.05], [2.45, -1.05], [2.45, 1.05], [0.75, 1.05], [0.75, 0.55], [1.95, 0.55]]
+corner_radius = 0.05
+outline = true
+[operator]
+kind = "script"
+frame = "world"
+keys = [[0.0, 6.0, 6.0, 0.0], [6.0, 6.0, 6.0, 0.0]]
+[sim]
+plant = "physics"
+duration = 6.0
+[initial]
+config = [1.2, -0.5, 0.0]
+direction = [1.0, 0.0, 0.0]
+"#;
+    let room = common::bundled("scooter_wall");
+    let room_set = [
+        (
+            "fixtures.walls.0.vertices",
+            "[[-0.5, -0.5], [3.0, -0.5], [3.0, 1.6], [-0.5, 1.6]]",
+        ),
+        ("fixtures.walls.0.forbid", "\"outside\""),
+        ("fixtures.walls.0.outline", "true"),
+        (
+            "operator.keys",
+            "[[0.0, 6.0, 6.0, 0.0], [6.0, 6.0, 6.0, 0.0]]",
+        ),
+        ("sim.duration", "6.0"),
+        ("initial.config", "[1.5, 0.4, 0.0]"),
+    ];
+    for (name, text, set) in [("L", ell, &[][..]), ("room", room, &room_set[..])] {
+        for accel in ["3.0", "1.0"] {
+            let mut set: Vec<(String, String)> = set
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect();
+            set.push(("fixtures.walls.0.max_accel".into(), accel.into()));
+            let s = match cobot::world::World::from_text(name, text, &set)
+                .and_then(|w| w.build())
+                .unwrap_or_else(|e| panic!("{e}"))
+            {
+                AnyScenario::Scooter(s) => s,
+                _ => unreachable!(),
+            };
+            let sink = run(&s);
+            let name = format!("{name} at max_accel {accel}");
+            let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+            let bad: Vec<&Event> = sink
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::Skid { .. } | Event::Contact { .. }))
+                .collect();
+            eprintln!(
+                "{name}: deepest {deepest:.2e} m, {} skids or contacts",
+                bad.len()
+            );
+            assert!(deepest < 2e-4, "{name}: {deepest} m into the wall");
+            assert!(
+                !bad.iter().any(|e| matches!(e, Event::Contact { .. })),
+                "{name}: {bad:?}"
+            );
+            // The room at max_accel 3 is met nearly head-on at 1.0 m/s (as
+            // with one point): the turn along it skids for 10 ms.
+            if name != "room at max_accel 3.0" {
+                assert!(bad.is_empty(), "{name}: {bad:?}");
+                assert_rates_continuous(&name, &s, &sink.rows);
+            }
+        }
+    }
+}

@@ -98,9 +98,17 @@ impl fmt::Display for WorldError {
                 write!(f, "{}: ", p.key)?;
             }
             write!(f, "{}", p.message)?;
+            // `--plant P` is `--set sim.plant="P"`: either may have set it.
+            let by = |k: &str| {
+                if k == "sim.plant" {
+                    "--plant or --set sim.plant".to_string()
+                } else {
+                    format!("--set {k}")
+                }
+            };
             match &p.set_by {
-                Some(k) if *k == p.key => write!(f, " (value set by --set {k})")?,
-                Some(k) => write!(f, " (from --set {k})")?,
+                Some(k) if *k == p.key => write!(f, " (value set by {})", by(k))?,
+                Some(k) => write!(f, " (from {})", by(k))?,
                 None => {}
             }
         }

@@ -339,11 +339,26 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
         assert_eq!(o.status.code(), Some(2), "{t}");
         let want = format!("{world}>:{line}: error: {words}");
         let row = t.lines().find(|l| l.contains(&want));
+        let by = if from == "sim.plant" {
+            "--plant or --set sim.plant".to_string()
+        } else {
+            format!("--set {from}")
+        };
         assert!(
-            row.is_some_and(|r| r.ends_with(&format!("(from --set {from})"))),
+            row.is_some_and(|r| r.ends_with(&format!("(from {by})"))),
             "{t}"
         );
     }
+    // `--plant` is an override of sim.plant: named as either.
+    let o = cobot(&["run", "scooter_wall", "--plant", "kinematic"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.lines()
+            .find(|l| l.contains(">:14: error: fixtures: "))
+            .is_some_and(|l| l.ends_with("(from --plant or --set sim.plant)")),
+        "{t}"
+    );
     // The file's own problem names no override, whatever is set beside it.
     let file = tmp("negative_mass.toml");
     let negative = std::fs::read_to_string(concat!(

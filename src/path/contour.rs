@@ -43,6 +43,20 @@ impl Piece {
         }
     }
 
+    /// The arc of `radius` through `sweep` that starts at `from` along the
+    /// unit `incoming` and turns in the sense `turn`: a corner's fillet,
+    /// tangent to the edge it leaves.
+    fn fillet(
+        from: Vector2<f64>,
+        incoming: Vector2<f64>,
+        radius: f64,
+        sweep: f64,
+        turn: f64,
+    ) -> Piece {
+        let side = Vector2::new(-incoming.y, incoming.x) * radius * turn;
+        Piece::arc(from + side, radius, (-side.y).atan2(-side.x), sweep, turn)
+    }
+
     fn length(&self) -> f64 {
         match *self {
             Piece::Straight { length, .. } => length,
@@ -322,14 +336,10 @@ impl<const N: usize> Contour<N> {
                 // The fillet at vertex i: from edge i-1's end to edge i's start, turning
                 // left about a centre on the left (a convex corner) or right.
                 let (a, turn, _) = corners[i];
-                let side = Vector2::new(-a.y, a.x) * corner_radius * turn.signum();
-                let from = v[i] - a * cut_i;
-                let center = from + side;
-                let radial = -side;
-                pieces.push(Piece::arc(
-                    center,
+                pieces.push(Piece::fillet(
+                    v[i] - a * cut_i,
+                    a,
                     corner_radius,
-                    radial.y.atan2(radial.x),
                     turn.abs(),
                     turn.signum(),
                 ));
@@ -443,16 +453,7 @@ impl<const N: usize> Contour<N> {
                     let (start, a, _) = piece.at(0.0);
                     let vertex = start + a * (r * tan);
                     let wide = r + g / tan;
-                    let from = vertex - a * (wide * tan);
-                    let side = Vector2::new(-a.y, a.x) * wide * t;
-                    let radial = -side;
-                    pieces.push(Piece::arc(
-                        from + side,
-                        wide,
-                        radial.y.atan2(radial.x),
-                        sweep,
-                        t,
-                    ));
+                    pieces.push(Piece::fillet(vertex - a * (wide * tan), a, wide, sweep, t));
                 }
                 p => pieces.push(p),
             }
@@ -540,6 +541,31 @@ impl<const N: usize> Contour<N> {
                     // The normal turns with the radial, in the arc's sense; the
                     // deepest vertex moves round the hull the same way.
                     let step = if turn > 0.0 { 1 } else { m - 1 };
+                    // Round the corner about vertex `k` through `delta` from
+                    // `at`, then along the hull's edge to vertex `j` there.
+                    let advance =
+                        |pieces: &mut Vec<Piece>, k: usize, j: usize, at: f64, delta: f64| {
+                            if delta > 0.0 {
+                                pieces.push(Piece::arc(
+                                    center - hull[k],
+                                    radius,
+                                    start + turn * at,
+                                    delta,
+                                    turn,
+                                ));
+                            }
+                            let a = start + turn * (at + delta);
+                            let radial = Vector2::new(a.cos(), a.sin()) * radius;
+                            let (from, to) = (center - hull[k] + radial, center - hull[j] + radial);
+                            let length = (to - from).norm();
+                            if length > TOL {
+                                pieces.push(Piece::Straight {
+                                    from,
+                                    dir: (to - from) / length,
+                                    length,
+                                });
+                            }
+                        };
                     let (mut k, mut at) = (first, 0.0);
                     for _ in 0..=m {
                         let j = (k + step) % m;
@@ -563,31 +589,20 @@ impl<const N: usize> Contour<N> {
                             break;
                         }
                         let delta = delta.min(left);
-                        if delta > 0.0 {
-                            pieces.push(Piece::arc(
-                                center - hull[k],
-                                radius,
-                                start + turn * at,
-                                delta,
-                                turn,
-                            ));
-                        }
+                        advance(&mut pieces, k, j, at, delta);
                         at += delta;
-                        let a = start + turn * at;
-                        let from = center - hull[k] + Vector2::new(a.cos(), a.sin()) * radius;
-                        let to = center - hull[j] + Vector2::new(a.cos(), a.sin()) * radius;
-                        let length = (to - from).norm();
-                        if length > TOL {
-                            pieces.push(Piece::Straight {
-                                from,
-                                dir: (to - from) / length,
-                                length,
-                            });
-                        }
                         k = j;
                     }
+                    // The walk ends on a vertex as deep as the next piece's
+                    // (a hull edge parallel to it within the tolerances):
+                    // the edge between them joins the two.
                     if k != last {
-                        return None;
+                        if (hull[k] - hull[last]).dot(&normal_of(&t1)).abs() > TOL {
+                            return None;
+                        }
+                        advance(&mut pieces, k, last, at, sweep - at);
+                        at = sweep;
+                        k = last;
                     }
                     if sweep - at > 0.0 {
                         pieces.push(Piece::arc(
@@ -647,8 +662,6 @@ impl<const N: usize> Contour<N> {
             }
             let cross = pa + a * u;
             let start = cross - a * cut;
-            let side = Vector2::new(-a.y, a.x) * radius * turn;
-            let radial = -side;
             pieces[before] = Piece::Straight {
                 from: pa,
                 dir: a,
@@ -659,10 +672,7 @@ impl<const N: usize> Contour<N> {
                 dir: b,
                 length: lb2,
             };
-            pieces.insert(
-                before + 1,
-                Piece::arc(start + side, radius, radial.y.atan2(radial.x), sweep, turn),
-            );
+            pieces.insert(before + 1, Piece::fillet(start, a, radius, sweep, turn));
         }
         let swept = Self::from_pieces(pieces, height);
         // One smooth closed curve, or none.
@@ -674,7 +684,35 @@ impl<const N: usize> Contour<N> {
                 return None;
             }
         }
-        Some(swept)
+        swept.simple().then_some(swept)
+    }
+
+    /// Whether the curve does not cross itself, told on a polygon through its
+    /// pieces' ends and points along its arcs every 7.5 degrees (moved
+    /// edges that are not neighbours, a corridor the body does not fit).
+    fn simple(&self) -> bool {
+        let mut points: Vec<Vector2<f64>> = Vec::new();
+        for p in &self.pieces {
+            let steps = match *p {
+                Piece::Straight { .. } => 1,
+                Piece::Arc { sweep, .. } => (sweep / (TAU / 48.0)).ceil().max(1.0) as usize,
+            };
+            for j in 0..steps {
+                points.push(p.at(p.length() * j as f64 / steps as f64).0);
+            }
+        }
+        let n = points.len();
+        (0..n).all(|i| {
+            (i + 2..n).all(|j| {
+                (i == 0 && j == n - 1)
+                    || !segments_cross(
+                        &points[i],
+                        &points[(i + 1) % n],
+                        &points[j],
+                        &points[(j + 1) % n],
+                    )
+            })
+        })
     }
 
     /// The same curve moved by `offset` in the plane and placed at `height`.
@@ -933,8 +971,10 @@ mod tests {
     /// and a room (a workspace, whose corners close), for a triangle at two
     /// headings and a single point: where the swept curve allows the reference
     /// point, every point of the hull (its vertices and points along its
-    /// edges) is allowed; round the box (no corner to close) the converse
-    /// too, beyond a micrometre.
+    /// edges) is allowed; conversely a body clear by more than 3 cm (what a
+    /// closed corner's rounding may give away) is allowed, and round the box
+    /// (no corner to close) one clear by a micrometre. A corridor the body
+    /// does not fit has no swept curve.
     #[test]
     fn a_swept_boundary_keeps_every_point_of_the_body_allowed() {
         let triangle = [[0.3, 0.0], [-0.2, 0.25], [-0.2, -0.25]];
@@ -996,7 +1036,10 @@ mod tests {
                     } else {
                         inside += 1;
                     }
-                    if exact && worst > 1e-6 {
+                    // Clear of the body by more than the closed corners'
+                    // rounding gives away (exactly, round the box).
+                    let margin = if exact { 1e-6 } else { 0.03 };
+                    if worst > margin {
                         assert!(d > 0.0, "{q:?} at {heading}: the body is clear by {worst}, the swept curve says {d}");
                     }
                 }
@@ -1006,6 +1049,29 @@ mod tests {
                 );
             }
         }
+        // A corridor 0.3 m wide between two rooms: the triangle (0.5 m
+        // across) does not fit, and its moved walls cross away from any
+        // corner: no swept curve.
+        let dumbbell = Contour::<3>::rounded_polygon(
+            &[
+                [0.0, 0.0],
+                [2.0, 0.0],
+                [2.0, 0.85],
+                [3.0, 0.85],
+                [3.0, 0.0],
+                [5.0, 0.0],
+                [5.0, 2.0],
+                [3.0, 2.0],
+                [3.0, 1.15],
+                [2.0, 1.15],
+                [2.0, 2.0],
+                [0.0, 2.0],
+            ],
+            0.05,
+        )
+        .unwrap();
+        let hull: Vec<Vector2<f64>> = triangle.iter().map(|p| Vector2::new(p[0], p[1])).collect();
+        assert!(dumbbell.swept(&hull, false, 0.0).is_none());
         // One point: the curve moved by it.
         let point = [Vector2::new(0.2, -0.1)];
         let one = l.swept(&point, true, 0.0).unwrap();

@@ -497,19 +497,41 @@ fn free_mode_turns_within_the_wheels_grip() {
     assert_eq!(checked, 4);
 }
 
+/// How long any wheel skidded over a run, s.
+fn skid_time<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
+    s: &Scenario<A, N, C>,
+    rows: &[StepRow<N, C>],
+) -> f64 {
+    rows.iter()
+        .filter(|r| r.plant.skid.iter().any(|k| *k != 0.0))
+        .count() as f64
+        * s.settings.dt
+}
+
+/// How near the reference point came to `corner`, m.
+fn nearest_to<const N: usize, const C: usize>(rows: &[StepRow<N, C>], corner: [f64; 2]) -> f64 {
+    rows.iter()
+        .map(|r| (r.config[0] - corner[0]).hypot(r.config[1] - corner[1]))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Pushed at 45 degrees into a corner where two edges both bound the motion
 /// (an obstacle's reflex corner, a room's corner), a wall guarding one point
 /// rounds the corner to the radius its speed can turn within `max_accel`
 /// (`Wall::boundary_path`): a cobot cannot slow down, and the drawn 5 cm
-/// corner asks 13 m/s^2 at 0.8 m/s. Measured (deepest, m): notch 1.5e-5 and
-/// 5.7e-3, room 5.1e-7 and 0 at max_accel 3 and 1; following the drawn
-/// corner, 0.128, 0.259, 0.117 and 0.096, with skids in every case. The room
-/// at max_accel 3, met nearly head-on at 0.98 m/s, still skids for 34 ms.
+/// corner asks 13 m/s^2 at 0.8 m/s. Each case's bounds: how deep (about ten
+/// times the measured depth, or a millimetre's tenth where it is none), how
+/// long the wheels may skid, and how near the corner the point must come
+/// (it went in, not round it far off). Measured: 1.1e-5 m deep in the
+/// notch at max_accel 3, nothing past the wall otherwise, no skid.
+/// Following the drawn corner the four went 0.128, 0.259, 0.117 and
+/// 0.096 m in, skidding in each.
 #[test]
 fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
     let notch =
         "[[1.95, -1.05], [2.45, -1.05], [2.45, 1.05], [0.75, 1.05], [0.75, 0.55], [1.95, 0.55]]";
     let room = "[[-0.5, -0.5], [3.0, -0.5], [3.0, 1.6], [-0.5, 1.6]]";
+    // (name, vertices, forbid, start, max_accel, corner, deepest, skid time, nearest)
     let cases = [
         (
             "notch",
@@ -517,8 +539,10 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
             "\"inside\"",
             "[1.2, -0.5, 0.0]",
             "3.0",
-            2e-4,
-            true,
+            [1.95, 0.55],
+            1.5e-4,
+            0.0,
+            0.25,
         ),
         (
             "notch",
@@ -526,17 +550,22 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
             "\"inside\"",
             "[1.2, -0.5, 0.0]",
             "1.0",
-            1e-2,
-            true,
+            [1.95, 0.55],
+            1e-5,
+            0.0,
+            0.45,
         ),
+        // Met nearly head-on at 0.98 m/s.
         (
             "room",
             room,
             "\"outside\"",
             "[1.8, 0.4, 0.0]",
             "3.0",
+            [3.0, 1.6],
             1e-5,
-            false,
+            0.0,
+            0.45,
         ),
         (
             "room",
@@ -544,11 +573,13 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
             "\"outside\"",
             "[1.8, 0.4, 0.0]",
             "1.0",
-            1e-5,
-            true,
+            [3.0, 1.6],
+            1e-4,
+            0.0,
+            0.75,
         ),
     ];
-    for (name, vertices, forbid, start, accel, bound, grips) in cases {
+    for (name, vertices, forbid, start, accel, corner, bound, skidding, near) in cases {
         let s = common::scooter(
             "scooter_wall",
             &[
@@ -566,31 +597,12 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
         let sink = run(&s);
         let name = format!("{name} at max_accel {accel}");
         let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
-        let skids = sink
-            .events
-            .iter()
-            .filter(|e| matches!(e, Event::Skid { .. }))
-            .count();
-        // It went into the corner: the point came within 0.75 m of the
-        // vertex it was pushed toward (at max_accel 1 and about 1 m/s the
-        // room's corner is eased to a radius near 0.9 m).
-        let corner = if name.starts_with("notch") {
-            [1.95, 0.55]
-        } else {
-            [3.0, 1.6]
-        };
-        let nearest = sink
-            .rows
-            .iter()
-            .map(|r| (r.config[0] - corner[0]).hypot(r.config[1] - corner[1]))
-            .fold(f64::INFINITY, f64::min);
-        eprintln!(
-            "{name}: deepest {deepest:.2e} m, {skids} skids, came {nearest:.3} m from the corner"
-        );
+        let (skid, nearest) = (skid_time(&s, &sink.rows), nearest_to(&sink.rows, corner));
+        eprintln!("{name}: deepest {deepest:.2e} m, skidding {skid:.3} s, came {nearest:.3} m from the corner");
         assert!(deepest < bound, "{name}: {deepest} m into the wall");
-        assert!(nearest < 0.75, "{name}: came {nearest} m from the corner");
-        if grips {
-            assert_eq!(skids, 0, "{name}: {:?}", sink.events);
+        assert!(skid <= skidding, "{name}: skidding {skid} s");
+        assert!(nearest < near, "{name}: came {nearest} m from the corner");
+        if skidding == 0.0 {
             assert_rates_continuous(&name, &s, &sink.rows);
         }
     }
@@ -599,98 +611,174 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
 /// The same with the chassis outline guarded, where the two edges of a corner
 /// bound two different points of the chassis: the reference point follows
 /// the boundary swept by the outline (`Contour::swept`), which keeps every
-/// point clear of both. An L of two boxes inside a wall 5 cm outside them,
-/// and a room's corner, pushed into at 45 degrees. Measured: at most 1.6e-5 m
-/// past either wall, no contact, at max_accel 3 and 1, and no skid but in
-/// the room at max_accel 3 (three wheels for 10 ms); following one
-/// point at a time, the L went 41 mm and 50 mm into its wall (the box struck
-/// at 2822 N at max_accel 1), the room 45 mm and 467 mm, skidding.
+/// point clear of both, and free mode engages by it. An L of two boxes inside
+/// a wall 5 cm outside them, pushed into at 45 degrees from two sides, and
+/// rooms' corners. Measured: 1.6e-5 m past the first L's wall at max_accel
+/// 3, 3.9e-8 m at 1, nothing past the other walls, no contact; no skid but
+/// in the square room (0.16 s, 6.2e-4 m past its wall). Following one point
+/// at a time, the L went 41 and 50 mm
+/// into its wall (the box struck at 2.8 kN at max_accel 1), the other L
+/// struck its box at 11.7 kN, the rooms went 45 mm, 467 mm and 1.13 m in,
+/// skidding.
 #[test]
 fn an_outline_pushed_into_an_inner_corner_keeps_every_point_clear() {
-    let ell = r#"
+    let ell = |vertices: &str, boxes: &str, keys: &str, start: &str, accel: &str| {
+        format!(
+            r#"
 cobot = "scooter"
 [path]
 kind = "line"
 point = [0.0, 0.0, 0.0]
 direction = [1.0, 0.0, 0.0]
-[[obstacles]]
-shape = "box"
-half_extents = [0.2, 1.0]
-center = [2.2, 0.0]
-[[obstacles]]
-shape = "box"
-half_extents = [0.6, 0.2]
-center = [1.4, 0.8]
+{boxes}
 [fixtures.free]
 mass = 20.0
 [[fixtures.walls]]
 shape = "polygon"
-vertices = [[1.95, -1.05], [2.45, -1.05], [2.45, 1.05], [0.75, 1.05], [0.75, 0.55], [1.95, 0.55]]
+vertices = {vertices}
 corner_radius = 0.05
 outline = true
+max_accel = {accel}
 [operator]
 kind = "script"
 frame = "world"
-keys = [[0.0, 6.0, 6.0, 0.0], [6.0, 6.0, 6.0, 0.0]]
+keys = {keys}
 [sim]
 plant = "physics"
 duration = 6.0
 [initial]
-config = [1.2, -0.5, 0.0]
+config = {start}
 direction = [1.0, 0.0, 0.0]
-"#;
+"#
+        )
+    };
+    let boxes = |b: [([f64; 2], [f64; 2]); 2]| {
+        b.iter()
+            .map(|(half, c)| {
+                format!(
+                    "[[obstacles]]\nshape = \"box\"\nhalf_extents = [{}, {}]\ncenter = [{}, {}]\n",
+                    half[0], half[1], c[0], c[1]
+                )
+            })
+            .collect::<String>()
+    };
+    let push = "[[0.0, 6.0, 6.0, 0.0], [6.0, 6.0, 6.0, 0.0]]";
+    let l1 = boxes([([0.2, 1.0], [2.2, 0.0]), ([0.6, 0.2], [1.4, 0.8])]);
+    let l1v =
+        "[[1.95, -1.05], [2.45, -1.05], [2.45, 1.05], [0.75, 1.05], [0.75, 0.55], [1.95, 0.55]]";
+    let l2 = boxes([([1.0, 0.25], [2.0, 1.25]), ([0.25, 1.0], [2.75, 0.5])]);
+    let l2v =
+        "[[0.95, 0.95], [2.45, 0.95], [2.45, -0.55], [3.05, -0.55], [3.05, 1.55], [0.95, 1.55]]";
+    let l2push = "[[0.0, 3.5355, 3.5355, 0.0], [6.0, 3.5355, 3.5355, 0.0]]";
+    let l2start = "[1.068629150101524, -0.43137084989847607, 0.0]";
     let room = common::bundled("scooter_wall");
-    let room_set = [
+    let room_set = |vertices: &str, start: &str, accel: &str| {
+        vec![
+            (
+                "fixtures.walls.0.vertices".to_string(),
+                vertices.to_string(),
+            ),
+            ("fixtures.walls.0.forbid".into(), "\"outside\"".into()),
+            ("fixtures.walls.0.outline".into(), "true".into()),
+            ("fixtures.walls.0.max_accel".into(), accel.into()),
+            ("operator.keys".into(), push.into()),
+            ("sim.duration".into(), "6.0".into()),
+            ("initial.config".into(), start.into()),
+        ]
+    };
+    let big = "[[-0.5, -0.5], [3.0, -0.5], [3.0, 1.6], [-0.5, 1.6]]";
+    let square = "[[-1.5, -1.5], [1.5, -1.5], [1.5, 1.5], [-1.5, 1.5]]";
+    // (name, text, overrides, corner, deepest, skid time, nearest)
+    type Case = (
+        &'static str,
+        String,
+        Vec<(String, String)>,
+        [f64; 2],
+        f64,
+        f64,
+        f64,
+    );
+    let cases: Vec<Case> = vec![
         (
-            "fixtures.walls.0.vertices",
-            "[[-0.5, -0.5], [3.0, -0.5], [3.0, 1.6], [-0.5, 1.6]]",
+            "L at max_accel 3",
+            ell(l1v, &l1, push, "[1.2, -0.5, 0.0]", "3.0"),
+            vec![],
+            [1.95, 0.55],
+            2e-4,
+            0.0,
+            0.5,
         ),
-        ("fixtures.walls.0.forbid", "\"outside\""),
-        ("fixtures.walls.0.outline", "true"),
         (
-            "operator.keys",
-            "[[0.0, 6.0, 6.0, 0.0], [6.0, 6.0, 6.0, 0.0]]",
+            "L at max_accel 1",
+            ell(l1v, &l1, push, "[1.2, -0.5, 0.0]", "1.0"),
+            vec![],
+            [1.95, 0.55],
+            1e-6,
+            0.0,
+            0.75,
         ),
-        ("sim.duration", "6.0"),
-        ("initial.config", "[1.5, 0.4, 0.0]"),
+        (
+            "the other L",
+            ell(l2v, &l2, l2push, l2start, "1.0"),
+            vec![],
+            [2.45, 0.95],
+            1e-5,
+            0.0,
+            0.9,
+        ),
+        // Met nearly head-on at 1.0 m/s.
+        (
+            "room at max_accel 3",
+            room.to_string(),
+            room_set(big, "[1.5, 0.4, 0.0]", "3.0"),
+            [3.0, 1.6],
+            1e-5,
+            0.0,
+            0.6,
+        ),
+        (
+            "room at max_accel 1",
+            room.to_string(),
+            room_set(big, "[1.5, 0.4, 0.0]", "1.0"),
+            [3.0, 1.6],
+            1e-5,
+            0.0,
+            0.9,
+        ),
+        // Its wheels skid for 0.16 s on the way into the corner: not met.
+        (
+            "the square room",
+            room.to_string(),
+            room_set(square, "[0.0, 0.0, 0.0]", "1.0"),
+            [1.5, 1.5],
+            6e-3,
+            0.2,
+            0.9,
+        ),
     ];
-    for (name, text, set) in [("L", ell, &[][..]), ("room", room, &room_set[..])] {
-        for accel in ["3.0", "1.0"] {
-            let mut set: Vec<(String, String)> = set
-                .iter()
-                .map(|(k, v)| (k.to_string(), v.to_string()))
-                .collect();
-            set.push(("fixtures.walls.0.max_accel".into(), accel.into()));
-            let s = match cobot::world::World::from_text(name, text, &set)
-                .and_then(|w| w.build())
-                .unwrap_or_else(|e| panic!("{e}"))
-            {
-                AnyScenario::Scooter(s) => s,
-                _ => unreachable!(),
-            };
-            let sink = run(&s);
-            let name = format!("{name} at max_accel {accel}");
-            let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
-            let bad: Vec<&Event> = sink
-                .events
-                .iter()
-                .filter(|e| matches!(e, Event::Skid { .. } | Event::Contact { .. }))
-                .collect();
-            eprintln!(
-                "{name}: deepest {deepest:.2e} m, {} skids or contacts",
-                bad.len()
-            );
-            assert!(deepest < 2e-4, "{name}: {deepest} m into the wall");
-            assert!(
-                !bad.iter().any(|e| matches!(e, Event::Contact { .. })),
-                "{name}: {bad:?}"
-            );
-            // The room at max_accel 3 is met nearly head-on at 1.0 m/s (as
-            // with one point): the turn along it skids for 10 ms.
-            if name != "room at max_accel 3.0" {
-                assert!(bad.is_empty(), "{name}: {bad:?}");
-                assert_rates_continuous(&name, &s, &sink.rows);
-            }
+    for (name, text, set, corner, bound, skidding, near) in cases {
+        let s = match cobot::world::World::from_text(name, &text, &set)
+            .and_then(|w| w.build())
+            .unwrap_or_else(|e| panic!("{e}"))
+        {
+            AnyScenario::Scooter(s) => s,
+            _ => unreachable!(),
+        };
+        let sink = run(&s);
+        let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+        let contacts = sink
+            .events
+            .iter()
+            .filter(|e| matches!(e, Event::Contact { .. }))
+            .count();
+        let (skid, nearest) = (skid_time(&s, &sink.rows), nearest_to(&sink.rows, corner));
+        eprintln!("{name}: deepest {deepest:.2e} m, {contacts} contacts, skidding {skid:.3} s, came {nearest:.3} m from the corner");
+        assert!(deepest < bound, "{name}: {deepest} m into the wall");
+        assert_eq!(contacts, 0, "{name}: {:?}", sink.events);
+        assert!(skid <= skidding, "{name}: skidding {skid} s");
+        assert!(nearest < near, "{name}: came {nearest} m from the corner");
+        if skidding == 0.0 {
+            assert_rates_continuous(name, &s, &sink.rows);
         }
     }
 }

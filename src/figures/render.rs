@@ -115,6 +115,7 @@ fn draw_all<DB: DrawingBackend>(
     charts: &[Chart],
     title: &str,
     grid: (usize, usize),
+    unfold: bool,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -127,7 +128,7 @@ where
     let root = root.titled(title, ("sans-serif", size)).map_err(e)?;
     let areas = root.split_evenly(grid);
     for (chart, area) in charts.iter().zip(areas.iter()) {
-        draw(chart, area).map_err(|m| format!("drawing {}: {m}", chart.name()))?;
+        draw(chart, area, unfold).map_err(|m| format!("drawing {}: {m}", chart.name()))?;
     }
     root.present().map_err(e)
 }
@@ -142,6 +143,7 @@ pub fn render(charts: &[Chart], title: &str, columns: usize) -> Result<String, S
         charts,
         title,
         (rows, columns),
+        false,
     )?;
     Ok(out)
 }
@@ -156,6 +158,7 @@ pub fn render_png(charts: &[Chart], title: &str, columns: usize) -> Result<Vec<u
         charts,
         title,
         (rows, columns),
+        true,
     )?;
     let mut out = Vec::new();
     let mut encoder = png::Encoder::new(&mut out, w, h);
@@ -168,9 +171,40 @@ pub fn render_png(charts: &[Chart], title: &str, columns: usize) -> Result<Vec<u
     Ok(out)
 }
 
+/// A polyline cut where, on the screen, it turns by more than a right angle:
+/// the bitmap backend joins a wide stroke's segments by mitres whose one side
+/// has no limit, so a near reversal (a run pushed back along its track) would
+/// draw a spike far past the turn, out of the frame. Each piece keeps the
+/// turn's point.
+fn unfolded(
+    points: &[(f64, f64)],
+    pixel: impl Fn(&(f64, f64)) -> (i32, i32),
+) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = vec![Vec::new()];
+    // The last two distinct pixels.
+    let (mut a, mut b) = (None::<(i32, i32)>, None::<(i32, i32)>);
+    for p in points {
+        let q = pixel(p);
+        if let (Some(a), Some(b)) = (a, b) {
+            let along = i64::from(b.0 - a.0) * i64::from(q.0 - b.0)
+                + i64::from(b.1 - a.1) * i64::from(q.1 - b.1);
+            if q != b && along < 0 {
+                let turn = runs.last().and_then(|r: &Vec<_>| r.last().copied());
+                runs.push(turn.into_iter().collect());
+            }
+        }
+        runs.last_mut().expect("one run at least").push(*p);
+        if Some(q) != b {
+            (a, b) = (b, Some(q));
+        }
+    }
+    runs
+}
+
 fn draw<DB: DrawingBackend>(
     chart: &Chart,
     area: &DrawingArea<DB, plotters::coord::Shift>,
+    unfold: bool,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -286,10 +320,19 @@ where
             for (i, s) in series.iter().enumerate() {
                 let (r, g, b) = colour(i, grey_first);
                 let style = RGBColor(r, g, b).stroke_width(2);
-                c.draw_series(LineSeries::new(s.points.iter().copied(), style))
-                    .map_err(e)?
-                    .label(s.name.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                let pieces = if unfold {
+                    unfolded(&s.points, |p| c.backend_coord(p))
+                } else {
+                    vec![s.points.clone()]
+                };
+                for (k, piece) in pieces.into_iter().enumerate() {
+                    let drawn = c.draw_series(LineSeries::new(piece, style)).map_err(e)?;
+                    if k == 0 {
+                        drawn.label(s.name.as_str()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], style)
+                        });
+                    }
+                }
                 if *marks {
                     c.draw_series(
                         s.points
@@ -386,6 +429,78 @@ pub fn tick(v: f64) -> String {
             "0".into()
         } else {
             s.to_string()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::figures::charts::{Scenery, Series};
+
+    /// The columns (least, most) of the pixels of colour `c` in rows
+    /// `rows` of a PNG.
+    fn columns_of(png: &[u8], c: (u8, u8, u8), rows: std::ops::Range<u32>) -> (u32, u32) {
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .unwrap();
+        let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut pixels).unwrap();
+        let mut span = (u32::MAX, 0);
+        for y in rows {
+            for x in 0..info.width {
+                let i = 3 * (y * info.width + x) as usize;
+                if (pixels[i], pixels[i + 1], pixels[i + 2]) == c {
+                    span = (span.0.min(x), span.1.max(x));
+                }
+            }
+        }
+        span
+    }
+
+    /// A track pushed out and back along itself (a pixel or two apart on
+    /// the way back) ends in the PNG where its points do, as the same track
+    /// drawn one way does: no mitre spike past the turn.
+    #[test]
+    fn a_png_track_that_turns_back_ends_where_its_points_do() {
+        let png = |points: Vec<(f64, f64)>| {
+            let frame = vec![(0.0, -1.0), (1.0, 1.0)];
+            let chart = Chart::Plane {
+                name: "floor".into(),
+                title: "a turn".into(),
+                x_label: "x".into(),
+                y_label: "y".into(),
+                series: vec![
+                    Series {
+                        name: "track".into(),
+                        points,
+                    },
+                    Series {
+                        name: "frame".into(),
+                        points: frame,
+                    },
+                ],
+                equal: false,
+                marks: false,
+                scenery: Scenery::default(),
+            };
+            render_png(&[chart], "t", 1).unwrap()
+        };
+        // Below the legend, above the x labels.
+        let rows = 160..400;
+        let track = colour(0, false);
+        let one_way = columns_of(&png(vec![(0.0, 0.0), (1.0, 0.0)]), track, rows.clone());
+        // About 165 pixels a unit up the chart: back 0.5 to 2 pixels off.
+        for back in [
+            0.003, 0.005, 0.007, 0.009, 0.012, -0.003, -0.005, -0.007, -0.009, -0.012,
+        ] {
+            let points = vec![(0.0, 0.0), (1.0, 0.0), (0.0, back)];
+            let drawn = columns_of(&png(points), track, rows.clone());
+            eprintln!("one way {one_way:?}, out and back {drawn:?} ({back})");
+            assert!(
+                drawn.1 <= one_way.1 + 2 && drawn.0 + 2 >= one_way.0,
+                "the track drawn out and back spans columns {drawn:?}, one way {one_way:?}"
+            );
         }
     }
 }

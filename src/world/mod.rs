@@ -106,8 +106,15 @@ impl fmt::Display for WorldError {
                     format!("--set {k}")
                 }
             };
+            // A key inside the value set (an element of an array, a field of
+            // a table) was set by it too.
+            let within = |k: &str| {
+                p.key
+                    .strip_prefix(k)
+                    .is_some_and(|rest| rest.is_empty() || rest.starts_with('.'))
+            };
             match &p.set_by {
-                Some(k) if *k == p.key => write!(f, " (value set by {})", by(k))?,
+                Some(k) if within(k) => write!(f, " (value set by {})", by(k))?,
                 Some(k) => write!(f, " (from {})", by(k))?,
                 None => {}
             }
@@ -161,6 +168,17 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
         })
         .last();
     match before {
+        // A key inside an array: the array above it was not closed.
+        Some((i, _)) if message.contains("`=` in array") => {
+            let stopped = text[line_start..].lines().next().unwrap_or("").trim();
+            let opened = unclosed_bracket(&text[..start]).map_or(String::new(), |at| {
+                format!(" (opened at line {})", locator.line_of_offset(at))
+            });
+            (
+                Some(i + 1),
+                format!("{message}: the array{opened} is not closed: its `]` is missing at the end of this line (the parser stopped at line {line}: `{stopped}`)"),
+            )
+        }
         Some((i, _)) if starts_line && message.contains("missing comma") => {
             let stopped = text[line_start..].lines().next().unwrap_or("").trim();
             (
@@ -170,6 +188,39 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
         }
         _ => (Some(line), message),
     }
+}
+
+/// The offset of the outermost `[` or `{` still open at the end of `text`,
+/// strings and comments skipped.
+fn unclosed_bracket(text: &str) -> Option<usize> {
+    let mut open: Vec<usize> = Vec::new();
+    let mut chars = text.char_indices().peekable();
+    while let Some((i, ch)) = chars.next() {
+        match ch {
+            '#' => {
+                for (_, c) in chars.by_ref() {
+                    if c == '\n' {
+                        break;
+                    }
+                }
+            }
+            '"' | '\'' => {
+                let mut escaped = false;
+                for (_, c) in chars.by_ref() {
+                    if c == '\n' || (c == ch && !escaped) {
+                        break;
+                    }
+                    escaped = ch == '"' && c == '\\' && !escaped;
+                }
+            }
+            '[' | '{' => open.push(i),
+            ']' | '}' => {
+                open.pop();
+            }
+            _ => {}
+        }
+    }
+    open.first().copied()
 }
 
 impl World {

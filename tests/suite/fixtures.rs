@@ -614,12 +614,10 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
 /// point clear of both, and free mode engages by it. An L of two boxes inside
 /// a wall 5 cm outside them, pushed into at 45 degrees from two sides, and
 /// rooms' corners. Measured: 1.6e-5 m past the first L's wall at max_accel
-/// 3, 3.9e-8 m at 1, nothing past the other walls, no contact; no skid but
-/// in the square room (0.16 s, 6.2e-4 m past its wall). Following one point
-/// at a time, the L went 41 and 50 mm
-/// into its wall (the box struck at 2.8 kN at max_accel 1), the other L
-/// struck its box at 11.7 kN, the rooms went 45 mm, 467 mm and 1.13 m in,
-/// skidding.
+/// 3, 3.9e-8 m at 1, nothing past the other walls, no contact, no skid.
+/// Following one point at a time, the L went 41 and 50 mm into its wall (the
+/// box struck at 2.8 kN at max_accel 1), the other L struck its box at 11.7
+/// kN, the rooms went 45 mm, 467 mm and 1.13 m in, skidding.
 #[test]
 fn an_outline_pushed_into_an_inner_corner_keeps_every_point_clear() {
     let ell = |vertices: &str, boxes: &str, keys: &str, start: &str, accel: &str| {
@@ -745,15 +743,18 @@ direction = [1.0, 0.0, 0.0]
             0.0,
             0.9,
         ),
-        // Its wheels skid for 0.16 s on the way into the corner: not met.
+        // Pushed from the centre at 45 degrees, the two walls nearly tied: it
+        // rounds the corner's eased arc at about 1 m/s (radius 1.5 m at
+        // max_accel 1), which passes 0.6 m inside the swept corner, itself
+        // 0.4 m from the drawn one.
         (
             "the square room",
             room.to_string(),
             room_set(square, "[0.0, 0.0, 0.0]", "1.0"),
             [1.5, 1.5],
-            6e-3,
-            0.2,
-            0.9,
+            1e-5,
+            0.0,
+            1.1,
         ),
     ];
     for (name, text, set, corner, bound, skidding, near) in cases {

@@ -642,6 +642,14 @@ fn messages_name_key_value_and_rule_once() {
         checked += 1;
     }
     assert_eq!(checked, 4);
+    // An element of an array set whole was set by that --set.
+    let o = cobot(&["check", "jib_free", "--set", "operator.keys=[[0, nan, 0]]"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("operator.keys.0: must be finite numbers (value set by --set operator.keys)"),
+        "{t}"
+    );
     // The jib's one CVT cannot disagree with itself: exactly zero, not 1e-157.
     let o = cobot(&["run", "jib_line", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -783,4 +791,18 @@ fn a_missing_comma_is_named_at_the_line_that_lacks_it() {
             None => assert!(!shown.contains("stopped"), "{shown}"),
         }
     }
+    // An array left open over lines, its last element followed by a comma:
+    // the key after it is named as inside the array, opened where it was.
+    let text = "cobot = \"scooter\"\n[path]\nkind = \"line\"\npoint = [ # the start\n  0.0,\n  0.0, \"[\",\n  0.0,\n\ndirection = [1.0, 0.0, 0.0]\n";
+    let shown = cobot::world::World::from_text("w.toml", text, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        shown.starts_with("w.toml:7: error: TOML syntax error: unexpected `=` in array"),
+        "{shown}"
+    );
+    assert!(
+        shown.contains("the array (opened at line 4) is not closed: its `]` is missing at the end of this line (the parser stopped at line 9: `direction = [1.0, 0.0, 0.0]`)"),
+        "{shown}"
+    );
 }

@@ -616,6 +616,11 @@ impl<const N: usize> Contour<N> {
                 }
             }
         }
+        // Every piece a corner to close (a room rounded into a circle): no
+        // straight is left to close them on.
+        if pieces.is_empty() {
+            return None;
+        }
         // Close the corners: the straight before and the one after moved to
         // where they cross, less the corner's own cut.
         for (before, corner) in closes.iter().rev() {
@@ -1072,6 +1077,25 @@ mod tests {
         .unwrap();
         let hull: Vec<Vector2<f64>> = triangle.iter().map(|p| Vector2::new(p[0], p[1])).collect();
         assert!(dumbbell.swept(&hull, false, 0.0).is_none());
+        // A square room rounded into a circle (its straights shorter than
+        // the tolerance) under a four-point body: no piece but corners to
+        // close, and no swept curve, either side.
+        let circle = Contour::<3>::rounded_polygon(
+            &[[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]],
+            1.0000000000004,
+        )
+        .unwrap();
+        let body: Vec<Vector2<f64>> = [[0.2, 0.15], [-0.2, 0.15], [-0.2, -0.15], [0.2, -0.15]]
+            .iter()
+            .map(|p| Vector2::new(p[0], p[1]))
+            .collect();
+        // Inside it (a room): every piece a corner to close, no swept curve.
+        assert!(circle.swept(&body, false, 0.0).is_none());
+        // Round it (an obstacle): its arcs moved out by the body, one each.
+        let round = circle
+            .swept(&body, true, 0.0)
+            .expect("a curve round the circle");
+        assert!(round.pieces.len() >= circle.pieces.len());
         // One point: the curve moved by it.
         let point = [Vector2::new(0.2, -0.1)];
         let one = l.swept(&point, true, 0.0).unwrap();

@@ -169,9 +169,13 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
         .last();
     match before {
         // A key inside an array: the array above it was not closed.
-        Some((i, _)) if message.contains("`=` in array") => {
+        Some((i, _))
+            if message.contains("`=` in array")
+                && key_only(&text[line_start..start])
+                && unclosed_bracket(&text[..line_start]).is_some() =>
+        {
             let stopped = text[line_start..].lines().next().unwrap_or("").trim();
-            let opened = unclosed_bracket(&text[..start]).map_or(String::new(), |at| {
+            let opened = unclosed_bracket(&text[..line_start]).map_or(String::new(), |at| {
                 format!(" (opened at line {})", locator.line_of_offset(at))
             });
             (
@@ -190,30 +194,43 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
     }
 }
 
+/// Whether `text` (a line up to an `=`) is a key alone: bare or quoted parts
+/// and dots, no value before it.
+fn key_only(text: &str) -> bool {
+    let t = text.trim();
+    !t.is_empty()
+        && t.chars()
+            .all(|c| c.is_ascii_alphanumeric() || " \t_-.\"'".contains(c))
+}
+
 /// The offset of the outermost `[` or `{` still open at the end of `text`,
-/// strings and comments skipped.
+/// strings (one-line and multi-line) and comments skipped.
 fn unclosed_bracket(text: &str) -> Option<usize> {
     let mut open: Vec<usize> = Vec::new();
-    let mut chars = text.char_indices().peekable();
-    while let Some((i, ch)) = chars.next() {
+    let mut i = 0;
+    while let Some(ch) = text[i..].chars().next() {
+        let (at, rest) = (i, &text[i..]);
+        i += ch.len_utf8();
         match ch {
-            '#' => {
-                for (_, c) in chars.by_ref() {
-                    if c == '\n' {
-                        break;
-                    }
-                }
-            }
+            '#' => i += rest.find('\n').unwrap_or(rest.len()) - 1,
             '"' | '\'' => {
+                let triple = if ch == '"' { "\"\"\"" } else { "'''" };
+                if rest.starts_with(triple) {
+                    // To the closing three (a multi-line string).
+                    let body = &text[i + 2..];
+                    i += 2 + body.find(triple).map_or(body.len(), |e| e + 3);
+                    continue;
+                }
                 let mut escaped = false;
-                for (_, c) in chars.by_ref() {
+                for c in text[i..].chars() {
+                    i += c.len_utf8();
                     if c == '\n' || (c == ch && !escaped) {
                         break;
                     }
                     escaped = ch == '"' && c == '\\' && !escaped;
                 }
             }
-            '[' | '{' => open.push(i),
+            '[' | '{' => open.push(at),
             ']' | '}' => {
                 open.pop();
             }

@@ -608,6 +608,57 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
     }
 }
 
+/// Pulled out of the wall near an inner corner, the point is let go once,
+/// when the pull is told against the boundary it follows (its corner eased):
+/// while the motion still runs into that boundary, or on the eased arc
+/// where the pull is less than the turn needs, it is held. The notch at
+/// max_accel 1, pulled at (-7, -7) N from several times along the way in.
+/// Measured: one release each, 0.02 to 1.08 s after the pull begins, nothing
+/// past the wall. Told against the drawn edges, a pull during the turn in
+/// was let go and taken again every step, and the point went 0.149 m into
+/// the wall.
+#[test]
+fn a_pull_out_near_an_inner_corner_lets_go_once_and_keeps_out() {
+    let notch =
+        "[[1.95, -1.05], [2.45, -1.05], [2.45, 1.05], [0.75, 1.05], [0.75, 0.55], [1.95, 0.55]]";
+    for pull in [1.9, 2.1, 2.3, 2.5, 3.0] {
+        let keys = format!(
+            "[[0.0, 6.0, 6.0, 0.0], [{pull}, 6.0, 6.0, 0.0], [{}, -7.0, -7.0, 0.0], [6.0, -7.0, -7.0, 0.0]]",
+            pull + 0.01
+        );
+        let s = common::scooter(
+            "scooter_wall",
+            &[
+                ("fixtures.walls.0.vertices", notch),
+                ("fixtures.walls.0.forbid", "\"inside\""),
+                ("fixtures.walls.0.max_accel", "1.0"),
+                ("operator.keys", &keys),
+                ("sim.duration", "4.0"),
+                ("initial.config", "[1.2, -0.5, 0.0]"),
+            ],
+        );
+        let sink = run(&s);
+        let after: Vec<_> = sink.rows.iter().filter(|r| r.time >= pull).collect();
+        assert!(
+            matches!(after[0].mode, Mode::Wall(_)),
+            "pulled at {pull} s: not on the wall"
+        );
+        let changes: Vec<(f64, Mode)> = after
+            .windows(2)
+            .filter(|w| w[0].mode != w[1].mode)
+            .map(|w| (w[1].time, w[1].mode))
+            .collect();
+        let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+        eprintln!("pulled at {pull} s: {changes:?}, deepest {deepest:.2e} m");
+        assert_eq!(changes.len(), 1, "pulled at {pull} s: {changes:?}");
+        assert_eq!(changes[0].1, Mode::Free, "pulled at {pull} s: {changes:?}");
+        assert!(
+            deepest < 1e-5,
+            "pulled at {pull} s: {deepest} m into the wall"
+        );
+    }
+}
+
 /// The same with the chassis outline guarded, where the two edges of a corner
 /// bound two different points of the chassis: the reference point follows
 /// the boundary swept by the outline (`Contour::swept`), which keeps every

@@ -791,18 +791,31 @@ fn a_missing_comma_is_named_at_the_line_that_lacks_it() {
             None => assert!(!shown.contains("stopped"), "{shown}"),
         }
     }
-    // An array left open over lines, its last element followed by a comma:
-    // the key after it is named as inside the array, opened where it was.
-    let text = "cobot = \"scooter\"\n[path]\nkind = \"line\"\npoint = [ # the start\n  0.0,\n  0.0, \"[\",\n  0.0,\n\ndirection = [1.0, 0.0, 0.0]\n";
-    let shown = cobot::world::World::from_text("w.toml", text, &[])
-        .unwrap_err()
-        .to_string();
-    assert!(
-        shown.starts_with("w.toml:7: error: TOML syntax error: unexpected `=` in array"),
-        "{shown}"
-    );
-    assert!(
-        shown.contains("the array (opened at line 4) is not closed: its `]` is missing at the end of this line (the parser stopped at line 9: `direction = [1.0, 0.0, 0.0]`)"),
-        "{shown}"
-    );
+    // A key inside an array: named at the line that lacks the `]` where the
+    // array is open over lines, with the line it opened at (a bracket in a
+    // string, one-line or multi-line, opens nothing); on the array's own
+    // line, that line, as the parser has it.
+    for (text, line, says) in [
+        (
+            "cobot = \"scooter\"\n[path]\nkind = \"line\"\npoint = [ # the start\n  0.0,\n  0.0, \"[\",\n  0.0,\n\ndirection = [1.0, 0.0, 0.0]\n",
+            7,
+            Some("the array (opened at line 4) is not closed: its `]` is missing at the end of this line (the parser stopped at line 9: `direction = [1.0, 0.0, 0.0]`)"),
+        ),
+        (
+            "cobot = \"scooter\"\ndescription = \"\"\"a [note\nover lines\"\"\"\n[path]\nkind = \"line\"\npoint = [\n  0.0,\ndirection = [1.0]\n",
+            7,
+            Some("(opened at line 6)"),
+        ),
+        ("cobot = \"scooter\"\n[initial]\nconfig = [1.0, a = 2]\n", 3, None),
+    ] {
+        let shown = cobot::world::World::from_text("w.toml", text, &[])
+            .unwrap_err()
+            .to_string();
+        let head = format!("w.toml:{line}: error: TOML syntax error: unexpected `=` in array");
+        assert!(shown.starts_with(&head), "{shown}");
+        match says {
+            Some(s) => assert!(shown.contains(s), "{shown}"),
+            None => assert!(!shown.contains("opened at"), "{shown}"),
+        }
+    }
 }

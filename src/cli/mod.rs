@@ -228,7 +228,7 @@ pub fn main() -> ExitCode {
             plant,
         } => {
             if let Some(p) = plant {
-                set.push(("sim.plant".into(), format!("\"{p}\"")));
+                set.push((cobot::world::PLANT_KEY.into(), format!("\"{p}\"")));
             }
             info(&world, &set, json)
         }

@@ -68,7 +68,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
 fn run_only(args: &RunArgs, scenery: Option<&mut cobot::figures::Scenery>) -> ExitCode {
     let mut set = args.set.clone();
     if let Some(p) = &args.plant {
-        set.push(("sim.plant".into(), format!("\"{p}\"")));
+        set.push((cobot::world::PLANT_KEY.into(), format!("\"{p}\"")));
     }
     if let Err(e) = super::check_outputs(
         &args.world,

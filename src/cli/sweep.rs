@@ -71,7 +71,7 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
     };
     let mut set = args.set.clone();
     if let Some(p) = &args.plant {
-        set.push(("sim.plant".into(), format!("\"{p}\"")));
+        set.push((cobot::world::PLANT_KEY.into(), format!("\"{p}\"")));
     }
     let design = match Design::new(args.vary.clone(), args.samples, args.seed, args.design) {
         Ok(d) => d,

@@ -204,13 +204,16 @@ const MAX_BEHIND: f64 = 0.5;
 pub fn session_world(world: &World, duration: Option<f64>) -> Result<World, LiveError> {
     // The world itself on the physics plant first: its problems name its lines.
     let mut set = world.overrides.clone();
-    set.push(("sim.plant".into(), "\"physics\"".into()));
+    set.push((crate::world::PLANT_KEY.into(), "\"physics\"".into()));
     World::from_text(&world.file, &world.text, &set).map_err(|mut e| {
         // The session set the plant, not the person: a problem of it is the
         // world's own.
-        let user_set = world.overrides.iter().any(|(k, _)| k == "sim.plant");
+        let user_set = world
+            .overrides
+            .iter()
+            .any(|(k, _)| k == crate::world::PLANT_KEY);
         for p in e.problems.iter_mut() {
-            if !user_set && p.set_by.as_deref() == Some("sim.plant") {
+            if !user_set && p.set_by.as_deref() == Some(crate::world::PLANT_KEY) {
                 p.set_by = None;
             }
         }

@@ -100,7 +100,7 @@ impl fmt::Display for WorldError {
             write!(f, "{}", p.message)?;
             // `--plant P` is `--set sim.plant="P"`: either may have set it.
             let by = |k: &str| {
-                if k == "sim.plant" {
+                if k == PLANT_KEY {
                     "--plant or --set sim.plant".to_string()
                 } else {
                     format!("--set {k}")
@@ -134,6 +134,9 @@ pub struct World {
     pub spec: WorldFile,
     pub warnings: Vec<Problem>,
 }
+
+/// The key that picks the plant: what `--plant P` sets (`--set sim.plant="P"`).
+pub const PLANT_KEY: &str = "sim.plant";
 
 /// Parses `key=value` as given to `--set`.
 pub fn parse_override(s: &str) -> Result<(String, String), String> {

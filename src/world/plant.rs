@@ -19,7 +19,7 @@ pub(super) fn resolve_plant(c: &mut Check, spec: &WorldFile) -> bool {
     match spec.sim.plant {
         Some(PlantKind::Physics) if !has_physics => {
             c.err(
-                "sim.plant",
+                super::PLANT_KEY,
                 format!(
                     "the {} has no physics model yet: use plant = \"kinematic\"",
                     spec.cobot.name()

@@ -659,6 +659,54 @@ fn a_pull_out_near_an_inner_corner_lets_go_once_and_keeps_out() {
     }
 }
 
+/// Pushed into a notch the chassis fits (0.6 m wide, the outline guarded),
+/// free mode engages by the swept boundary the wall then follows, not by a
+/// guarded point that sees the notch's mouth otherwise: it does not take the
+/// wall and let it go for the corner the next step. Measured: 5 and 3
+/// switches, none within 10 ms of another; by the points one by one the
+/// wall was taken and let go every step, 238 and 105 switches.
+#[test]
+fn a_push_into_a_notch_the_body_fits_does_not_switch_every_step() {
+    let notch = "[[-2, 0.5], [0.7, 0.5], [0.7, 1.3], [1.3, 1.3], [1.3, 0.5], [4, 0.5], [4, 2.5], [-2, 2.5]]";
+    for (start, keys, accel) in [
+        (
+            "[0.692, -0.6, 0.0]",
+            "[[0.0, 2.736161, 7.517541, 0.0], [4.0, 2.736161, 7.517541, 0.0]]",
+            "1.0",
+        ),
+        (
+            "[1.0, -0.6, 0.0]",
+            "[[0.0, 0.0, 8.0, 0.0], [4.0, 0.0, 8.0, 0.0]]",
+            "3.0",
+        ),
+    ] {
+        let s = common::scooter(
+            "scooter_wall",
+            &[
+                ("fixtures.walls.0.vertices", notch),
+                ("fixtures.walls.0.forbid", "\"inside\""),
+                ("fixtures.walls.0.outline", "true"),
+                ("fixtures.walls.0.max_accel", accel),
+                ("operator.keys", keys),
+                ("sim.duration", "4.0"),
+                ("initial.config", start),
+            ],
+        );
+        let sink = run(&s);
+        let times: Vec<f64> = switches(&sink).iter().map(|s| s.0).collect();
+        let closest = times
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "from {start} at max_accel {accel}: {} switches, closest {closest:.3} s apart",
+            times.len()
+        );
+        assert!(times.len() <= 8, "{} switches: {times:?}", times.len());
+        assert!(closest > 0.01, "switches {closest} s apart: {times:?}");
+    }
+}
+
 /// The same with the chassis outline guarded, where the two edges of a corner
 /// bound two different points of the chassis: the reference point follows
 /// the boundary swept by the outline (`Contour::swept`), which keeps every

@@ -101,7 +101,7 @@ impl fmt::Display for WorldError {
             // `--plant P` is `--set sim.plant="P"`: either may have set it.
             let by = |k: &str| {
                 if k == PLANT_KEY {
-                    "--plant or --set sim.plant".to_string()
+                    format!("--plant or --set {PLANT_KEY}")
                 } else {
                     format!("--set {k}")
                 }

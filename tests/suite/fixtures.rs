@@ -520,9 +520,9 @@ fn nearest_to<const N: usize, const C: usize>(rows: &[StepRow<N, C>], corner: [f
 /// rounds the corner to the radius its speed can turn within `max_accel`
 /// (`Wall::boundary_path`): a cobot cannot slow down, and the drawn 5 cm
 /// corner asks 13 m/s^2 at 0.8 m/s. Each case's bounds: how deep (about ten
-/// times the measured depth, or a millimetre's tenth where it is none), how
+/// times the measured depth, or at most 0.1 mm where it is none), how
 /// long the wheels may skid, and how near the corner the point must come
-/// (it went in, not round it far off). Measured: 1.1e-5 m deep in the
+/// (it went in, not round it far off). Measured: 3.9e-7 m deep in the
 /// notch at max_accel 3, nothing past the wall otherwise, no skid.
 /// Following the drawn corner the four went 0.128, 0.259, 0.117 and
 /// 0.096 m in, skidding in each.
@@ -540,7 +540,7 @@ fn a_push_into_an_inner_corner_rounds_it_within_the_grip() {
             "[1.2, -0.5, 0.0]",
             "3.0",
             [1.95, 0.55],
-            1.5e-4,
+            4e-6,
             0.0,
             0.25,
         ),
@@ -659,12 +659,62 @@ fn a_pull_out_near_an_inner_corner_lets_go_once_and_keeps_out() {
     }
 }
 
+/// Turning toward a wall that follows a swept boundary (a room's floor, the
+/// outline guarded) engages it in time: the turn moves the points, and the
+/// swept boundary with them, toward the reference point at up to the turn
+/// rate times the spread. Spun in place by 1 N m beside the floor, and
+/// pushed along it at 8 N while spun. Measured: nothing past the wall and
+/// no skid spun in place; 6.1e-6 m and the wheels skidding 79 ms (on the
+/// way in, the spin's torque beyond the grip) pushed along. Engaging by the
+/// reference point's motion alone, the first went 7.1 mm past the wall
+/// (engaged inside it, at 0.6 s) and the second 21 mm.
+#[test]
+fn a_body_turning_toward_a_swept_wall_engages_it_in_time() {
+    for (vertices, start, keys, bound, skidding) in [
+        (
+            "[[0, 0], [4, 0], [4, 3], [0, 3]]",
+            "[2.0, 0.24, 0.0]",
+            "[[0, 0, 0, 1.0], [3, 0, 0, 1.0]]",
+            1e-5,
+            0.0,
+        ),
+        (
+            "[[-1, 0], [6, 0], [6, 3], [-1, 3]]",
+            "[0.0, 0.24, 0.0]",
+            "[[0, 8, 0, 1.0], [3, 8, 0, 1.0]]",
+            6e-5,
+            0.1,
+        ),
+    ] {
+        let s = common::scooter(
+            "scooter_wall",
+            &[
+                ("fixtures.walls.0.vertices", vertices),
+                ("fixtures.walls.0.forbid", "\"outside\""),
+                ("fixtures.walls.0.outline", "true"),
+                ("operator.keys", keys),
+                ("sim.duration", "3.0"),
+                ("initial.config", start),
+            ],
+        );
+        let sink = run(&s);
+        let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+        let skid = skid_time(&s, &sink.rows);
+        eprintln!("{keys}: deepest {deepest:.2e} m, skidding {skid:.3} s");
+        assert!(deepest < bound, "{keys}: {deepest} m past the wall");
+        assert!(skid <= skidding, "{keys}: skidding {skid} s");
+    }
+}
+
 /// Pushed into a notch the chassis fits (0.6 m wide, the outline guarded),
 /// free mode engages by the swept boundary the wall then follows, not by a
 /// guarded point that sees the notch's mouth otherwise: it does not take the
 /// wall and let it go for the corner the next step. Measured: 5 and 3
 /// switches, none within 10 ms of another; by the points one by one the
-/// wall was taken and let go every step, 238 and 105 switches.
+/// wall was taken and let go every step, 238 and 105 switches. Both meet
+/// the notch's end faster than its width lets them turn, and go 27 and 32
+/// mm into it, skidding: what the wall cannot keep out is told by the
+/// skids, not hidden by a switch every step.
 #[test]
 fn a_push_into_a_notch_the_body_fits_does_not_switch_every_step() {
     let notch = "[[-2, 0.5], [0.7, 0.5], [0.7, 1.3], [1.3, 1.3], [1.3, 0.5], [4, 0.5], [4, 2.5], [-2, 2.5]]";
@@ -712,8 +762,8 @@ fn a_push_into_a_notch_the_body_fits_does_not_switch_every_step() {
 /// the boundary swept by the outline (`Contour::swept`), which keeps every
 /// point clear of both, and free mode engages by it. An L of two boxes inside
 /// a wall 5 cm outside them, pushed into at 45 degrees from two sides, and
-/// rooms' corners. Measured: 1.6e-5 m past the first L's wall at max_accel
-/// 3, 3.9e-8 m at 1, nothing past the other walls, no contact, no skid.
+/// rooms' corners. Measured: 1.9e-5 m past the first L's wall at max_accel
+/// 3, nothing past it at 1 nor past the other walls, no contact, no skid.
 /// Following one point at a time, the L went 41 and 50 mm into its wall (the
 /// box struck at 2.8 kN at max_accel 1), the other L struck its box at 11.7
 /// kN, the rooms went 45 mm, 467 mm and 1.13 m in, skidding.

@@ -456,7 +456,9 @@ fn a_world_the_physics_plant_cannot_run_is_refused() {
 
 /// A control period too short for this machine to step in real time (1 us,
 /// where a period of this world costs a few): the loop slows time and says
-/// so, and takes every step (every tenth logged).
+/// so, and takes every step (every tenth logged). Long enough for two of the
+/// pacing's one-second windows, so that a stall from a machine busy
+/// elsewhere in the first does not leave it untold.
 #[test]
 fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
     let dir = tmp("live-slow");
@@ -469,7 +471,7 @@ fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
             "--set",
             "sim.log_every=10",
             "--duration",
-            "0.4",
+            "0.8",
             "--csv",
             "live.csv",
             "--json",
@@ -483,7 +485,7 @@ fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
     println!("slow: {p}");
     assert!(p["slowed"].as_u64().unwrap() >= 1, "{p}");
     assert!(out.contains("could not keep up"), "{out}");
-    // No step skipped: a row for every tenth of the 400 000 periods, and the
+    // No step skipped: a row for every tenth of the 800 000 periods, and the
     // first, each with its own step number.
     let text = std::fs::read_to_string(dir.join("live.csv")).unwrap();
     let steps: Vec<u64> = text
@@ -491,6 +493,6 @@ fn a_loop_that_cannot_keep_up_slows_time_and_says_so() {
         .skip(1)
         .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
-    assert_eq!(steps, (0..=40_000).map(|k| 10 * k).collect::<Vec<u64>>());
+    assert_eq!(steps, (0..=80_000).map(|k| 10 * k).collect::<Vec<u64>>());
     replays_the_same_rows(&dir, &r["segments"][0], "live.csv");
 }

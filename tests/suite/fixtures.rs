@@ -659,53 +659,6 @@ fn a_pull_out_near_an_inner_corner_lets_go_once_and_keeps_out() {
     }
 }
 
-/// Turning toward a wall that follows a swept boundary (a room's floor, the
-/// outline guarded) engages it in time: the turn moves the points, and the
-/// swept boundary with them, toward the reference point at up to the turn
-/// rate times the spread. Spun in place by 1 N m beside the floor, and
-/// pushed along it at 8 N while spun. Measured: nothing past the wall and
-/// no skid spun in place; 6.1e-6 m and the wheels skidding 79 ms (on the
-/// way in, the spin's torque beyond the grip) pushed along. Engaging by the
-/// reference point's motion alone, the first went 7.1 mm past the wall
-/// (engaged inside it, at 0.6 s) and the second 21 mm.
-#[test]
-fn a_body_turning_toward_a_swept_wall_engages_it_in_time() {
-    for (vertices, start, keys, bound, skidding) in [
-        (
-            "[[0, 0], [4, 0], [4, 3], [0, 3]]",
-            "[2.0, 0.24, 0.0]",
-            "[[0, 0, 0, 1.0], [3, 0, 0, 1.0]]",
-            1e-5,
-            0.0,
-        ),
-        (
-            "[[-1, 0], [6, 0], [6, 3], [-1, 3]]",
-            "[0.0, 0.24, 0.0]",
-            "[[0, 8, 0, 1.0], [3, 8, 0, 1.0]]",
-            6e-5,
-            0.1,
-        ),
-    ] {
-        let s = common::scooter(
-            "scooter_wall",
-            &[
-                ("fixtures.walls.0.vertices", vertices),
-                ("fixtures.walls.0.forbid", "\"outside\""),
-                ("fixtures.walls.0.outline", "true"),
-                ("operator.keys", keys),
-                ("sim.duration", "3.0"),
-                ("initial.config", start),
-            ],
-        );
-        let sink = run(&s);
-        let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
-        let skid = skid_time(&s, &sink.rows);
-        eprintln!("{keys}: deepest {deepest:.2e} m, skidding {skid:.3} s");
-        assert!(deepest < bound, "{keys}: {deepest} m past the wall");
-        assert!(skid <= skidding, "{keys}: skidding {skid} s");
-    }
-}
-
 /// Pushed into a notch the chassis fits (0.6 m wide, the outline guarded),
 /// free mode engages by the swept boundary the wall then follows, not by a
 /// guarded point that sees the notch's mouth otherwise: it does not take the

@@ -162,6 +162,11 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
     let line = locator.line_of_offset(start);
     let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
     let starts_line = text[line_start..start].trim().is_empty();
+    if message.ends_with("duplicate key") {
+        if let Some(what) = duplicated(text, line_start) {
+            return (Some(line), format!("{message}: {what}"));
+        }
+    }
     let before = text[..line_start]
         .lines()
         .enumerate()
@@ -195,6 +200,44 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
         }
         _ => (Some(line), message),
     }
+}
+
+/// What a duplicate key at the line starting at `line_start` repeats: a
+/// table header given twice, or a key set twice in one table, with the line
+/// of the first.
+fn duplicated(text: &str, line_start: usize) -> Option<String> {
+    let here = text[line_start..].lines().next()?.trim();
+    let before: Vec<&str> = text[..line_start].lines().collect();
+    let key_of = |l: &str| {
+        let (k, _) = l.split_once('=')?;
+        let k = k.trim();
+        key_only(k).then(|| k.to_string())
+    };
+    if here.starts_with('[') && !here.starts_with("[[") {
+        let header = here.split('#').next()?.trim();
+        let first = before.iter().position(|l| l.trim() == header)?;
+        return Some(format!(
+            "the table `{header}` is given twice (first at line {}): put its keys under one",
+            first + 1
+        ));
+    }
+    let key = key_of(here)?;
+    // Back to the table's header: the first setting of the key is below it.
+    let header = before
+        .iter()
+        .rposition(|l| l.trim_start().starts_with('['))
+        .map_or(0, |i| i + 1);
+    let first = before[header..]
+        .iter()
+        .position(|l| key_of(l.trim()).as_deref() == Some(key.as_str()))?;
+    let table = header
+        .checked_sub(1)
+        .map(|i| format!(" in `{}`", before[i].split('#').next().unwrap_or("").trim()))
+        .unwrap_or_default();
+    Some(format!(
+        "`{key}` is set twice{table} (first at line {})",
+        header + first + 1
+    ))
 }
 
 /// Whether `text` (a line up to an `=`) is a key alone: bare or quoted parts
@@ -580,10 +623,57 @@ fn explain_serde(msg: &str) -> String {
         .map(|(given, _)| given)
     {
         format!("is a table of fields (a [section] or {{ key = value }}), not {given}")
+    } else if let Some((what, given, expected)) = [
+        ("invalid type: ", "wrong type"),
+        ("invalid value: ", "invalid value"),
+    ]
+    .into_iter()
+    .find_map(|(prefix, what)| {
+        let (given, expected) = msg.strip_prefix(prefix)?.split_once(", expected ")?;
+        Some((what, given, expected))
+    }) {
+        format!(
+            "{what}: expected {}, found {}",
+            expected_in_words(expected),
+            given_in_words(given)
+        )
     } else if msg.starts_with("invalid type") {
         format!("wrong type: {msg}")
     } else {
         msg.to_string()
+    }
+}
+
+/// What a serde type error says it expected, in the world file's words.
+fn expected_in_words(expected: &str) -> String {
+    match expected.trim() {
+        "f64" | "f32" => "a number".into(),
+        "u8" | "u16" | "u32" | "u64" | "usize" => "a whole number, 0 or more".into(),
+        "i8" | "i16" | "i32" | "i64" | "isize" => "a whole number".into(),
+        "a boolean" => "true or false".into(),
+        "a string" => "a string in quotes".into(),
+        e if e.starts_with("a sequence") || e.starts_with("an array") => {
+            format!(
+                "an array [...]{}",
+                e.split_once(" of length ")
+                    .map_or(String::new(), |(_, n)| format!(" of {n} values"))
+            )
+        }
+        e => e.into(),
+    }
+}
+
+/// What a serde type error says it found, in the world file's words.
+fn given_in_words(given: &str) -> String {
+    let value = |rest: &str| rest.trim_matches('`').to_string();
+    match given.trim() {
+        "sequence" => "an array".into(),
+        "map" => "a table".into(),
+        g if g.starts_with("string ") => format!("the string {}", &g[7..]),
+        g if g.starts_with("boolean ") => value(&g[8..]),
+        g if g.starts_with("integer ") => format!("the whole number {}", value(&g[8..])),
+        g if g.starts_with("floating point ") => format!("the number {}", value(&g[15..])),
+        g => g.into(),
     }
 }
 

@@ -716,7 +716,7 @@ fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
             replace(&person, "to = [1.5, 0.55]", "to = \"a\""),
             vec![],
             "operator.targets.0.to",
-            "expected a sequence",
+            "expected an array [...], found the string \"a\"",
             Some("to = \"a\""),
         ),
         (
@@ -724,7 +724,7 @@ fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
             replace(&person, "duration = 3.0", "duration = \"x\""),
             vec![],
             "operator.targets.0.duration",
-            "expected f64",
+            "expected a number, found the string",
             Some("duration = \"x\""),
         ),
         (
@@ -736,7 +736,7 @@ fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
             ),
             vec![],
             "path.radius",
-            "expected f64",
+            "expected a number, found the string",
             Some("radius = \"big\""),
         ),
         (
@@ -748,7 +748,7 @@ fn accepted_nonsense_is_refused_under_its_own_key_and_line() {
             ),
             vec![],
             "operator.stiffness",
-            "expected f64",
+            "expected a number, found the string",
             Some("stiffness = \"twenty\""),
         ),
     ] {
@@ -817,5 +817,55 @@ fn a_missing_comma_is_named_at_the_line_that_lacks_it() {
             Some(s) => assert!(shown.contains(s), "{shown}"),
             None => assert!(!shown.contains("opened at"), "{shown}"),
         }
+    }
+}
+
+/// A table given twice, or a key set twice in one table, is named with the
+/// line of the first: the parser's own "duplicate key" names neither.
+#[test]
+fn a_duplicate_names_what_is_repeated_and_where_first() {
+    for (text, line, says) in [
+        (
+            "cobot = \"scooter\"\n[sim]\nduration = 1.0\n\n[sim] # again\nseed = 2\n",
+            5,
+            "the table `[sim]` is given twice (first at line 2)",
+        ),
+        (
+            "cobot = \"scooter\"\n[sim]\nduration = 1.0\nseed = 1\nduration = 2.0\n",
+            5,
+            "`duration` is set twice in `[sim]` (first at line 3)",
+        ),
+        (
+            "cobot = \"scooter\"\n[[obstacles]]\nshape = \"box\"\n[[obstacles]]\nshape = \"box\"\nshape = \"circle\"\n",
+            6,
+            "`shape` is set twice in `[[obstacles]]` (first at line 5)",
+        ),
+    ] {
+        let shown = cobot::world::World::from_text("w.toml", text, &[])
+            .unwrap_err()
+            .to_string();
+        let head = format!("w.toml:{line}: error: TOML syntax error: duplicate key: {says}");
+        assert!(shown.starts_with(&head), "{shown}");
+    }
+}
+
+/// A value of the wrong type is told in the world file's words, what was
+/// expected and what was found, not in the parser's (`expected f64`).
+#[test]
+fn a_wrong_type_is_told_in_the_files_words() {
+    let base = "cobot = \"scooter\"\n[operator]\nkind = \"script\"\nkeys = [[0.0, 1.0, 0.0, 0.0]]\n[sim]\n";
+    for (line, says) in [
+        ("duration = true", "sim.duration: wrong type: expected a number, found true"),
+        ("duration = [1.0]", "sim.duration: wrong type: expected a number, found an array"),
+        ("duration = { a = 1 }", "sim.duration: wrong type: expected a number, found a table"),
+        ("seed = 1.5", "sim.seed: wrong type: expected a whole number, 0 or more, found the number 1.5"),
+        ("seed = -3", "sim.seed: invalid value: expected a whole number, 0 or more, found the whole number -3"),
+        ("seed = \"x\"", "sim.seed: wrong type: expected a whole number, 0 or more, found the string \"x\""),
+    ] {
+        let text = format!("{base}{line}\n");
+        let shown = cobot::world::World::from_text("w.toml", &text, &[])
+            .unwrap_err()
+            .to_string();
+        assert!(shown.contains(&format!("w.toml:6: error: {says}")), "{line}: {shown}");
     }
 }

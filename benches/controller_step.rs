@@ -38,9 +38,9 @@ fn step<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
 ) {
     let sensors = Sensors {
         time: 0.0,
-        config: s.plant.config,
+        config: *s.plant.config(),
         velocity: s.state.heading * 0.5,
-        steering: s.plant.steering,
+        steering: *s.plant.steering(),
         force: SVector::zeros(),
     };
     g.bench_function(name, |b| {
@@ -226,9 +226,9 @@ fn bench(c: &mut Criterion) {
             &s,
             Sensors {
                 time: 0.0,
-                config: s.plant.config,
+                config: *s.plant.config(),
                 velocity: v,
-                steering: s.plant.steering,
+                steering: *s.plant.steering(),
                 force,
             },
             Mode::Free,
@@ -243,7 +243,7 @@ fn bench(c: &mut Criterion) {
                 time: 0.0,
                 config: on,
                 velocity: v,
-                steering: s.plant.steering,
+                steering: *s.plant.steering(),
                 force,
             },
             Mode::Wall(0),

@@ -86,7 +86,7 @@ fn bench(c: &mut Criterion) {
                 .unwrap();
             let r = cobot::record::RerunSink::<3, 3>::new(
                 rec,
-                &run.plant.arch,
+                run.plant.arch(),
                 &features,
                 &planned,
                 "world",

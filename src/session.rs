@@ -143,7 +143,7 @@ impl Scene {
             Some(f) => f.outlines(0.01, (s.state.sp - 1.0, s.state.sp + 20.0)),
             None => (Vec::new(), Vec::new()),
         };
-        let (body, outline, pivot) = match s.plant.arch.body() {
+        let (body, outline, pivot) = match s.plant.arch().body() {
             crate::cobot::Body::Chassis { outline } => ("chassis", outline, None),
             crate::cobot::Body::Boom { pivot } => ("boom", Vec::new(), Some(pivot)),
             crate::cobot::Body::Chain => ("chain", Vec::new(), None),
@@ -863,7 +863,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> Stepping for Typed<A, N,
         self.sim
             .scenario()
             .plant
-            .arch
+            .arch()
             .chain_points(&row.config, &mut out.links);
         out.hand = row.hand.point;
         out.hand_velocity = row.hand.velocity;

@@ -3,27 +3,28 @@
 //! transformation, the human sets the speed along it, and ideal servos turn at the
 //! commanded rates.
 
+use super::StepError;
 use crate::cobot::{Architecture, Forward, Kinematics};
 use nalgebra::SVector;
 
+/// The true cobot on the paper's ideal plant: its configuration and steering,
+/// with the forward transformation, the signed allowed direction and the CVTs'
+/// disagreement kept at that state. The state changes only through
+/// [`KinematicPlant::move_to`], which renews them, so they are never stale.
 #[derive(Clone, Debug)]
 pub struct KinematicPlant<A, const N: usize, const C: usize> {
-    /// The true cobot.
-    pub arch: A,
-    pub config: SVector<f64, N>,
-    pub steering: SVector<f64, C>,
-    /// Pathlength travelled.
-    pub travelled: f64,
-    /// The allowed direction at the last step, to keep its sign continuous.
-    pub direction: SVector<f64, N>,
-    pub disagreement: f64,
-    /// The forward transformation at `(config, steering)`, as computed (sign not
-    /// fixed): whoever evaluates at the current state reads it instead of
-    /// computing it again.
-    pub forward: Forward<N>,
+    arch: A,
+    config: SVector<f64, N>,
+    steering: SVector<f64, C>,
+    travelled: f64,
+    direction: SVector<f64, N>,
+    disagreement: f64,
+    forward: Forward<N>,
 }
 
 impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N, C> {
+    /// The cobot `arch` at `config` and `steering`, the allowed direction
+    /// signed like `direction`.
     pub fn new(
         arch: A,
         config: SVector<f64, N>,
@@ -44,6 +45,43 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
         p
     }
 
+    /// The true cobot.
+    pub fn arch(&self) -> &A {
+        &self.arch
+    }
+
+    /// The configuration, task coordinates.
+    pub fn config(&self) -> &SVector<f64, N> {
+        &self.config
+    }
+
+    /// The steering angles, rad.
+    pub fn steering(&self) -> &SVector<f64, C> {
+        &self.steering
+    }
+
+    /// The pathlength travelled.
+    pub fn travelled(&self) -> f64 {
+        self.travelled
+    }
+
+    /// The allowed direction at the state, its sign continuous along the run.
+    pub fn direction(&self) -> &SVector<f64, N> {
+        &self.direction
+    }
+
+    /// The CVTs' disagreement at the state.
+    pub fn disagreement(&self) -> f64 {
+        self.disagreement
+    }
+
+    /// The forward transformation at the state, as computed (sign not fixed):
+    /// whoever evaluates at the current state reads it instead of computing it
+    /// again.
+    pub fn forward(&self) -> &Forward<N> {
+        &self.forward
+    }
+
     /// The allowed direction at `(config, steering)`, signed like the remembered one.
     #[inline]
     pub fn allowed_direction(
@@ -60,30 +98,45 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicPlant<A, N,
         crate::math::continuing(&d, &self.direction)
     }
 
-    /// Ends a step: remembers the forward transformation at the new state, the new
-    /// direction and the CVTs' disagreement.
-    pub fn settle(&mut self) {
+    /// Ends a step at a new state: remembers the forward transformation there,
+    /// the new direction and the CVTs' disagreement, and refuses a pose the
+    /// true cobot cannot take (the state is the new one either way).
+    pub fn move_to(
+        &mut self,
+        config: SVector<f64, N>,
+        steering: SVector<f64, C>,
+        travelled: f64,
+    ) -> Result<(), StepError> {
+        self.config = config;
+        self.steering = steering;
+        self.travelled = travelled;
         self.forward = self.arch.forward(&self.config, &self.steering);
         self.direction = self.signed(self.forward.direction);
         self.disagreement = self.forward.disagreement;
+        self.check()
     }
 
     /// Refuses a configuration the true cobot cannot take: an arm carried past
     /// full stretch or fold, where its allowed direction is undefined (the
     /// controller, which refuses 1e3 times earlier, reports first when its model
     /// is the cobot).
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), StepError> {
         let k = self.arch.joint_conditioning(&self.config);
-        if k >= crate::cobot::serial::MIN_JOINT_CONDITIONING * 1e-3 {
+        let least = crate::cobot::serial::MIN_JOINT_CONDITIONING * 1e-3;
+        if k >= least {
             return Ok(());
         }
         Err(if k == 0.0 {
-            format!(
-                "the arm was carried out of its reach (no joint angles put the end effector at {:?})",
-                self.config.as_slice()
-            )
+            StepError::OutOfReach {
+                config: self.config.as_slice().to_vec(),
+                at_start: false,
+            }
         } else {
-            format!("the arm reached a pose stretched or folded (df/dq has reciprocal condition {k:.2e}): its allowed direction is undefined there")
+            StepError::Stretched {
+                conditioning: k,
+                least,
+                at_start: false,
+            }
         })
     }
 }
@@ -169,7 +222,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
         _wrench: &SVector<f64, N>,
         rates: &SVector<f64, C>,
         dt: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), StepError> {
         let mut rates = *rates;
         for (i, f) in self.servo_fault.iter().enumerate() {
             match f {
@@ -189,11 +242,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
         let (k2, s2) = f(dt / 2.0, &(r0 + k1 * (dt / 2.0)));
         let (k3, s3) = f(dt / 2.0, &(r0 + k2 * (dt / 2.0)));
         let (k4, s4) = f(dt, &(r0 + k3 * dt));
-        self.plant.config = r0 + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
-        self.plant.steering = phi0 + rates * dt;
-        self.plant.travelled += (s1 + 2.0 * (s2 + s3) + s4) * dt / 6.0;
-        self.plant.settle();
-        self.plant.check()?;
+        self.plant.move_to(
+            r0 + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0),
+            phi0 + rates * dt,
+            self.plant.travelled + (s1 + 2.0 * (s2 + s3) + s4) * dt / 6.0,
+        )?;
         self.time = t0 + dt;
         self.report.disagreement = self.plant.disagreement;
         self.report.steering_rate = rates;

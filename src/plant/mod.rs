@@ -34,7 +34,7 @@ pub trait SampledPlant<const N: usize, const C: usize> {
         wrench: &SVector<f64, N>,
         rates: &SVector<f64, C>,
         dt: f64,
-    ) -> Result<(), String>;
+    ) -> Result<(), StepError>;
     fn report(&self) -> &PlantReport<N, C>;
     /// Injects (or clears) a fault of CVT `i`'s servo.
     fn set_servo_fault(&mut self, i: usize, fault: Option<ServoFault>);
@@ -153,6 +153,87 @@ impl<const N: usize, const C: usize> Default for PlantReport<N, C> {
     }
 }
 
+/// Why the mechanism cannot take a step (or start where it is): a pose it
+/// cannot take, or a solve it cannot do. Never a silent fallback.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    /// An arm with no joint angles that put its end effector at `config`.
+    OutOfReach { config: Vec<f64>, at_start: bool },
+    /// An arm stretched or folded: `df/dq` has reciprocal condition
+    /// `conditioning`, under `least`.
+    Stretched {
+        conditioning: f64,
+        least: f64,
+        at_start: bool,
+    },
+    /// The jib's cart at its pivot (r = `radius`, m), where the jib is singular.
+    CartAtPivot { radius: f64 },
+    /// The jib's cart starts at `radius` (m), nearer the pivot than its end
+    /// stop at `stop`.
+    CartInsideStop { radius: f64, stop: f64 },
+    /// The jib's cart starts at `radius` (m), beyond its end stop at `stop`,
+    /// the boom's length `boom_length` less the cart's half-length.
+    CartBeyondStop {
+        radius: f64,
+        stop: f64,
+        boom_length: f64,
+    },
+    /// The mass matrix (with the load's rope row, when `load`) is singular.
+    SingularMass { load: bool, matrix: String },
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let starts = |at_start: bool| if at_start { "starts" } else { "was carried" };
+        match self {
+            StepError::OutOfReach { config, at_start } => write!(
+                f,
+                "the arm {} out of its reach (no joint angles put the end effector at {config:?})",
+                starts(*at_start)
+            ),
+            StepError::Stretched {
+                conditioning,
+                least,
+                at_start,
+            } => write!(
+                f,
+                "the arm {} stretched or folded (df/dq has reciprocal condition {conditioning:.2e}, under {least:.0e}): its allowed direction and task-space inertia are undefined there",
+                if *at_start { "starts" } else { "reached a pose" }
+            ),
+            StepError::CartAtPivot { radius } => write!(
+                f,
+                "the cart reached the pivot (r = {radius:.2e} m): the jib is singular there"
+            ),
+            StepError::CartInsideStop { radius, stop } => write!(
+                f,
+                "the cart starts at r = {radius:.3} m, nearer the pivot than its end stop at {stop} m"
+            ),
+            StepError::CartBeyondStop {
+                radius,
+                stop,
+                boom_length,
+            } => write!(
+                f,
+                "the cart starts at r = {radius:.3} m, beyond its end stop at {stop} m (the boom's length {boom_length} m less the cart's half-length)"
+            ),
+            StepError::SingularMass { load, matrix } => write!(
+                f,
+                "the mass matrix{} is singular: {matrix}",
+                if *load { " with the load" } else { "" }
+            ),
+        }
+    }
+}
+
+impl std::error::Error for StepError {}
+
+/// A start the mechanism cannot take is an error of the cobot's own description.
+impl From<StepError> for PlantError {
+    fn from(e: StepError) -> Self {
+        PlantError::new(Part::Cobot, e.to_string())
+    }
+}
+
 /// Why a plant cannot be made, and which part of the world it is about (so
 /// that a world's check names that part's key).
 #[derive(Clone, Debug, PartialEq)]
@@ -179,11 +260,9 @@ impl PlantError {
             message: message.into(),
         }
     }
-}
 
-/// An error of the cobot's own description.
-impl From<String> for PlantError {
-    fn from(message: String) -> Self {
+    /// An error of the cobot's own description.
+    pub fn cobot(message: impl Into<String>) -> Self {
         PlantError::new(Part::Cobot, message)
     }
 }
@@ -247,7 +326,7 @@ impl<A: Physical<N, C>, const N: usize, const C: usize> PlantSetup<A, N, C> {
             PlantSetup::Kinematic { operator } => {
                 Ok(Box::new(IdealPlant::new(initial.clone(), operator.clone())))
             }
-            PlantSetup::Physics { spec, .. } => initial.arch.physics_plant(spec, initial),
+            PlantSetup::Physics { spec, .. } => initial.arch().physics_plant(spec, initial),
         }
     }
 

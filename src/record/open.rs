@@ -47,14 +47,14 @@ pub fn open_run<A: Physical<N, C>, const N: usize, const C: usize>(
         columns: columns.clone(),
         fixtures: s.fixtures.is_some(),
         faults: !s.faults.faults.is_empty(),
-        joints: crate::cobot::Architecture::joint_count(&s.plant.arch),
+        joints: crate::cobot::Architecture::joint_count(s.plant.arch()),
     };
     let rec = sinks.open(&world.file, super::blueprint(&features))?;
     let planned = s.planned();
     let doc = settings_document(world, settings, columns.physics, seed);
     let failed = |e: super::rerun::RecordingStreamError| format!("recording: {e}");
     let mut sink =
-        RerunSink::<N, C>::new(rec, &s.plant.arch, &features, &planned, &world.text, &doc)
+        RerunSink::<N, C>::new(rec, s.plant.arch(), &features, &planned, &world.text, &doc)
             .map_err(failed)?;
     let scenery = s.scenery();
     if !scenery.obstacles.is_empty() {

@@ -86,12 +86,11 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
     pub fn new(
         follower: PathFollower<A, N, C>,
         calibration: crate::sensors::SensorSpec<C>,
-        mut plant: KinematicPlant<A, N, C>,
+        plant: KinematicPlant<A, N, C>,
         operator: SpeedOperator,
         state: FollowerState<N>,
     ) -> Self {
-        plant.settle(); // the remembered forward is the state's, whoever built the plant
-        let shared_forward = follower.model == plant.arch
+        let shared_forward = follower.model == *plant.arch()
             && calibration.steering_offset.iter().all(|&o| o == 0.0)
             && calibration.model_offset.iter().all(|&o| o == 0.0);
         KinematicLoop {
@@ -128,9 +127,9 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
 
     fn x(&self) -> X<N, C> {
         X {
-            r: self.plant.config,
-            phi: self.plant.steering,
-            s: self.plant.travelled,
+            r: *self.plant.config(),
+            phi: *self.plant.steering(),
+            s: self.plant.travelled(),
             sp: self.state.sp,
             dsp: self.state.dsp,
             tc: self.state.tc,
@@ -144,7 +143,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
     fn sense(&self, t: f64, x: &X<N, C>, here: Option<&Forward<N>>) -> (Sensors<N, C>, Forward<N>) {
         let plant_fwd = match here {
             Some(f) => *f,
-            None => self.plant.arch.forward(&x.r, &x.phi),
+            None => self.plant.arch().forward(&x.r, &x.phi),
         };
         let truth = Sensors {
             time: t,
@@ -210,21 +209,21 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> KinematicLoop<A, N, 
         StepRow {
             step,
             time: t,
-            s: self.plant.travelled,
+            s: self.plant.travelled(),
             sp: self.state.sp,
             dsp: self.state.dsp,
-            config: self.plant.config,
+            config: *self.plant.config(),
             reference: e.reference,
             error: e.error,
             distance: tracking.distance,
             planar_distance: tracking.planar_distance,
-            steering: self.plant.steering,
+            steering: *self.plant.steering(),
             steering_rate: e.dx.phi,
             speed: e.speed,
             alignment: e.alignment,
             // Ideal servos: the measured rate is the command.
             plant: crate::plant::PlantReport {
-                disagreement: self.plant.disagreement,
+                disagreement: self.plant.disagreement(),
                 steering_rate: e.dx.phi,
                 ..Default::default()
             },
@@ -238,7 +237,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
     for KinematicLoop<A, N, C>
 {
     fn config(&self) -> SVector<f64, N> {
-        self.plant.config
+        *self.plant.config()
     }
 
     fn output(
@@ -249,7 +248,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         sink: &mut dyn Sink<N, C>,
         row: &mut StepRow<N, C>,
     ) -> Result<(), RunError> {
-        let k1 = self.eval(t, &self.x(), Some(&self.plant.forward))?;
+        let k1 = self.eval(t, &self.x(), Some(self.plant.forward()))?;
         self.state
             .cross_check(k1.alignment)
             .map_err(|error| RunError::Control { time: t, error })?;
@@ -263,7 +262,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         if k1.singular_cvt && !self.was_singular {
             sink.event(&Event::CvtSingular {
                 time: t,
-                s: self.plant.travelled,
+                s: self.plant.travelled(),
             })?;
         }
         self.was_singular = k1.singular_cvt;
@@ -284,7 +283,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
             // The first stage saw the profile's speed: evaluated again under this
             // one, so that the row, a direction and the step all see it.
             self.held_speed = Some(speed);
-            match self.eval(seen.sensors.time, &self.x(), Some(&self.plant.forward)) {
+            match self.eval(seen.sensors.time, &self.x(), Some(self.plant.forward())) {
                 // As `output` refuses it: a rate that is not finite reaches no row.
                 Ok(e) if e.dx.phi.iter().all(|v| v.is_finite()) => k1 = e,
                 Ok(_) => {
@@ -355,7 +354,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
         let x = self.x();
         let k1 = match self.k1.take() {
             Some(k1) => k1,
-            None => self.eval(t, &x, Some(&self.plant.forward))?,
+            None => self.eval(t, &x, Some(self.plant.forward()))?,
         };
         let k2 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k1.dx), None)?;
         let k3 = self.eval(t + dt / 2.0, &x.axpy(dt / 2.0, &k2.dx), None)?;
@@ -373,24 +372,22 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> System<N, C>
                 what: "state",
             });
         }
-        self.plant.config = n.r;
-        self.plant.steering = n.phi;
-        self.plant.travelled = n.s;
-        self.plant.settle();
-        self.plant.check().map_err(|message| RunError::Plant {
-            time: t + dt,
-            message,
-        })?;
+        self.plant
+            .move_to(n.r, n.phi, n.s)
+            .map_err(|error| RunError::Plant {
+                time: t + dt,
+                error,
+            })?;
         self.state.sp = n.sp;
         self.state.dsp = n.dsp;
         self.state.tc = n.tc.normalize();
         self.held_rates = None;
         self.held_speed = None;
-        let (sensors, fwd) = self.sense(t + dt, &self.x(), Some(&self.plant.forward));
+        let (sensors, fwd) = self.sense(t + dt, &self.x(), Some(self.plant.forward()));
         if self.follower.observe(&sensors, &fwd, &mut self.state) {
             sink.event(&Event::Reversal {
                 time: t + dt,
-                s: self.plant.travelled,
+                s: self.plant.travelled(),
             })?;
         }
         Ok(())

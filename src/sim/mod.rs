@@ -412,7 +412,7 @@ pub enum RunError {
     /// The plant could not take a step (a singular mechanism).
     Plant {
         time: f64,
-        message: String,
+        error: crate::plant::StepError,
     },
     /// The cobot and what it carries gained more energy than the person's work
     /// by more than the divergence threshold (a passive cobot cannot).
@@ -434,7 +434,7 @@ impl fmt::Display for RunError {
             RunError::Io(e) => write!(f, "writing output: {e}"),
             RunError::Interrupted { time } => write!(f, "interrupted at t = {time:.4} s"),
             RunError::Setup(e) => write!(f, "building the plant: {e}"),
-            RunError::Plant { time, message } => write!(f, "at t = {time:.4} s: {message}"),
+            RunError::Plant { time, error } => write!(f, "at t = {time:.4} s: {error}"),
             RunError::EnergyDiverged { time, gained, work } => write!(
                 f,
                 "at t = {time:.4} s: the cobot gained {gained:.4} J from {work:.4} J of the person's work, {:.3e} J more than it was given (the energy balance broke: the run diverged)",

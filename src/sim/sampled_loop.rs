@@ -547,9 +547,9 @@ impl<const N: usize, const C: usize> System<N, C> for SampledLoop<N, C> {
         self.travelled += self.moving * dt;
         let stepped = self.plant.step(&self.wrench, &self.command.rate, dt);
         self.plant.set_speed(None);
-        stepped.map_err(|message| RunError::Plant {
+        stepped.map_err(|error| RunError::Plant {
             time: t + dt,
-            message,
+            error,
         })?;
         // A passive cobot gives back no more than the person put in: past the step's
         // accuracy by far, the run has diverged (a solve that made energy).

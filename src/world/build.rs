@@ -141,13 +141,13 @@ fn arm<const N: usize, const C: usize>(
             &s.setup,
             &*s.follower.path,
             &s.state,
-            &s.plant.direction,
+            s.plant.direction(),
         ) {
             // The arm must reach the path, and so must the controller's model of it.
             let path = &*s.follower.path;
             let (sp, model) = (s.state.sp, &s.follower.model);
-            super::serial::check_reach(c, "the arm", &s.plant.arch, path, sp, stretch, &config);
-            if *model != s.plant.arch && !c.0.iter().any(|p| p.key == "path") {
+            super::serial::check_reach(c, "the arm", s.plant.arch(), path, sp, stretch, &config);
+            if *model != *s.plant.arch() && !c.0.iter().any(|p| p.key == "path") {
                 let whose = "the controller's model of the arm";
                 super::serial::check_reach(c, whose, model, path, sp, stretch, &config);
             }

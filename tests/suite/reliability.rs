@@ -273,7 +273,7 @@ fn per_wheel_overrides_fall_back_to_the_default_wheels() {
     assert!(model[0].x.is_none() && model[2].y.is_none());
     match w.build().unwrap() {
         cobot::world::AnyScenario::Scooter(s) => {
-            assert_eq!(s.plant.arch.wheels, default.wheels);
+            assert_eq!(s.plant.arch().wheels, default.wheels);
         }
         _ => unreachable!(),
     }

@@ -374,8 +374,11 @@ fn the_kinematic_plant_refuses_a_pose_out_of_the_arms_reach() {
         ([1.1, 0.0, 0.0], "stretched or folded"),
     ] {
         let mut plant = s.plant.clone();
-        plant.config = SVector::from(config);
-        let e = plant.check().unwrap_err();
+        let steering = *plant.steering();
+        let e = plant
+            .move_to(SVector::from(config), steering, 0.0)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(words), "{config:?}: {e}");
         compared += 1;
     }
@@ -425,7 +428,7 @@ fn joint_angles<const N: usize, const C: usize>(
     rows.iter()
         .map(|r| {
             let mut q = Vec::new();
-            s.plant.arch.joint_angles(&r.config, &mut q);
+            s.plant.arch().joint_angles(&r.config, &mut q);
             q
         })
         .collect()

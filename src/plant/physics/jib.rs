@@ -60,7 +60,10 @@ const CART: usize = 1;
 impl Mechanism<2, 1> for Jib {
     type Spec = JibPhysicsSpec;
 
-    fn links(&self, spec: &JibPhysicsSpec) -> Result<Vec<ColliderBuilder>, String> {
+    fn links(
+        &self,
+        spec: &JibPhysicsSpec,
+    ) -> Result<Vec<ColliderBuilder>, crate::plant::PlantError> {
         Ok(vec![
             ColliderBuilder::cuboid(spec.boom_length / 2.0, 0.03, 0.03)
                 .translation(Vector::new(spec.boom_length / 2.0, 0.0, BOOM_HEIGHT))
@@ -92,7 +95,7 @@ impl Mechanism<2, 1> for Jib {
         &self,
         spec: &JibPhysicsSpec,
         _links: &[LinkMass],
-    ) -> Result<[Contact; 1], String> {
+    ) -> Result<[Contact; 1], crate::plant::PlantError> {
         Ok([Contact {
             mu: spec.cvt_mu,
             normal: spec.cvt_preload,
@@ -136,24 +139,24 @@ impl Mechanism<2, 1> for Jib {
         spec: &JibPhysicsSpec,
         r: &SVector<f64, 2>,
         at_start: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), crate::plant::StepError> {
+        use crate::plant::StepError;
         let radius = self.joints(r)[0];
         if at_start && radius < PIVOT_STOP {
-            return Err(format!(
-                "the cart starts at r = {radius:.3} m, nearer the pivot than its end stop at {PIVOT_STOP} m"
-            ));
+            return Err(StepError::CartInsideStop {
+                radius,
+                stop: PIVOT_STOP,
+            });
         }
         if at_start && radius > outer_stop(spec.boom_length) {
-            return Err(format!(
-                "the cart starts at r = {radius:.3} m, beyond its end stop at {} m (the boom's length {} m less the cart's half-length)",
-                outer_stop(spec.boom_length),
-                spec.boom_length
-            ));
+            return Err(StepError::CartBeyondStop {
+                radius,
+                stop: outer_stop(spec.boom_length),
+                boom_length: spec.boom_length,
+            });
         }
         if !(radius > 1e-9) {
-            return Err(format!(
-                "the cart reached the pivot (r = {radius:.2e} m): the jib is singular there"
-            ));
+            return Err(StepError::CartAtPivot { radius });
         }
         Ok(())
     }

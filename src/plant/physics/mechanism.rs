@@ -103,7 +103,7 @@ pub trait Mechanism<const N: usize, const C: usize>:
     /// The physical description (masses, friction, servos, obstacles, payload).
     type Spec: Clone + Send;
     /// The links' colliders (shape and mass), in order.
-    fn links(&self, spec: &Self::Spec) -> Result<Vec<ColliderBuilder>, String>;
+    fn links(&self, spec: &Self::Spec) -> Result<Vec<ColliderBuilder>, crate::plant::PlantError>;
     /// Link `i`'s pose `(x, y, angle)` at the task configuration `r`.
     fn link_pose(&self, i: usize, r: &SVector<f64, N>) -> [f64; 3];
     /// Link `i`'s twist per task rate: `B_i(r)`, 3 x N.
@@ -166,7 +166,11 @@ pub trait Mechanism<const N: usize, const C: usize>:
         });
     }
     /// Each CVT's friction, normal load and creep, from the links' mass properties.
-    fn cvt_contacts(&self, spec: &Self::Spec, links: &[LinkMass]) -> Result<[Contact; C], String>;
+    fn cvt_contacts(
+        &self,
+        spec: &Self::Spec,
+        links: &[LinkMass],
+    ) -> Result<[Contact; C], crate::plant::PlantError>;
     /// Where the human holds the cobot at `r` (world frame).
     fn handle(&self, spec: &Self::Spec, r: &SVector<f64, N>) -> [f64; 2];
     /// Refuses a configuration the mechanism cannot take (at the start, or reached
@@ -176,7 +180,7 @@ pub trait Mechanism<const N: usize, const C: usize>:
         _spec: &Self::Spec,
         _r: &SVector<f64, N>,
         _at_start: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), crate::plant::StepError> {
         Ok(())
     }
     /// The mechanism's end stops near `r` as one-sided rows for a step `h` (a
@@ -276,11 +280,10 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         arch.check(&spec, &config, true)?;
         let colliders = arch.links(&spec)?;
         if colliders.is_empty() || colliders.len() > MAX_LINKS {
-            return Err(format!(
+            return Err(crate::plant::PlantError::cobot(format!(
                 "a mechanism has 1 to {MAX_LINKS} links (this one {})",
                 colliders.len()
-            )
-            .into());
+            )));
         }
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
@@ -294,7 +297,9 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             let mp = world.bodies[b].mass_properties().local_mprops;
             let inertia = mp.reconstruct_inertia_matrix().z_axis.z;
             if !(mp.mass() > 0.0 && inertia > 0.0) {
-                return Err(format!("link {i} has no mass or no inertia").into());
+                return Err(crate::plant::PlantError::cobot(format!(
+                    "link {i} has no mass or no inertia"
+                )));
             }
             masses.push(LinkMass {
                 mass: mp.mass(),
@@ -579,7 +584,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
         wrench: &SVector<f64, N>,
         rates: &SVector<f64, C>,
         dt: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), crate::plant::StepError> {
         let n = A::settings(&self.spec).substeps.max(1);
         let h = dt / n as f64;
         self.world.integration_parameters.dt = h;
@@ -840,9 +845,9 @@ pub fn physics_plant<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, cons
     let plant = MechanismPlant::new(
         arch.clone(),
         spec.clone(),
-        initial.config,
-        initial.steering,
-        initial.direction,
+        *initial.config(),
+        *initial.steering(),
+        *initial.direction(),
     )?;
     Ok(Box::new(plant))
 }

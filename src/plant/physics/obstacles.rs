@@ -125,7 +125,7 @@ pub fn overlapping(obstacles: &[Obstacle]) -> Vec<(usize, usize)> {
     let placed: Vec<Option<(Pose, SharedShape)>> = obstacles
         .iter()
         .map(|o| {
-            let c = o.collider().ok()?.build();
+            let c = o.collider()?.build();
             let pose = Pose::new(
                 Vector::new(o.center[0], o.center[1], 0.0),
                 Vector::new(0.0, 0.0, o.angle),
@@ -156,9 +156,10 @@ pub fn overlapping(obstacles: &[Obstacle]) -> Vec<(usize, usize)> {
 }
 
 impl Obstacle {
-    fn collider(&self) -> Result<ColliderBuilder, String> {
+    /// The obstacle's collider; `None` for a degenerate polygon.
+    fn collider(&self) -> Option<ColliderBuilder> {
         let half = self.height / 2.0;
-        Ok(match &self.shape {
+        Some(match &self.shape {
             ObstacleShape::Box { half_extents } => {
                 ColliderBuilder::cuboid(half_extents[0], half_extents[1], half)
             }
@@ -176,7 +177,7 @@ impl Obstacle {
                         ]
                     })
                     .collect();
-                ColliderBuilder::convex_hull(&pts).ok_or("the polygon is degenerate")?
+                ColliderBuilder::convex_hull(&pts)?
             }
         })
     }
@@ -268,9 +269,12 @@ impl Scene {
             ));
         }
         for (i, o) in obstacles.iter().enumerate() {
-            let collider = o
-                .collider()
-                .map_err(|e| PlantError::new(Part::Obstacle(i), format!("obstacle {i}: {e}")))?;
+            let collider = o.collider().ok_or_else(|| {
+                PlantError::new(
+                    Part::Obstacle(i),
+                    format!("obstacle {i}: the polygon is degenerate"),
+                )
+            })?;
             let at = Vector::new(o.center[0], o.center[1], 0.0);
             let rotation = Vector::new(0.0, 0.0, o.angle);
             let body = match o.mass {

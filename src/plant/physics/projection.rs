@@ -559,7 +559,7 @@ fn solve_with_rope<const N: usize, const C: usize>(
     v: &mut SVector<f64, N>,
     stop_impulse: &mut [f64],
     movers: &mut [Mover],
-) -> Result<(Projection<C>, SVector<f64, N>), String> {
+) -> Result<(Projection<C>, SVector<f64, N>), crate::plant::StepError> {
     let v_free = *v;
     let u_free = movers[rope.load].velocity;
     let held = Held::of(movers);
@@ -584,9 +584,10 @@ fn solve_with_rope<const N: usize, const C: usize>(
                     r = r.symmetric();
                     continue;
                 }
-                return Err(format!(
-                    "the mass matrix with the load is singular: {m_eff}"
-                ));
+                return Err(crate::plant::StepError::SingularMass {
+                    load: true,
+                    matrix: m_eff.to_string(),
+                });
             };
             let mut w = minv * (mass * v_free + r.push * (k * (r.load_row.dot(&u_free) - r.rhs)));
             let eliminated = CvtRows {
@@ -648,7 +649,7 @@ pub fn constrained_step<const N: usize, const C: usize>(
     v: &mut SVector<f64, N>,
     stop_impulse: &mut [f64; MAX_STOPS],
     movers: &mut [Mover],
-) -> Result<Projection<C>, String> {
+) -> Result<Projection<C>, crate::plant::StepError> {
     let StepInputs {
         rows: a,
         impulse_rows: b,
@@ -664,7 +665,10 @@ pub fn constrained_step<const N: usize, const C: usize>(
     } = *inputs;
     let minv = m
         .try_inverse()
-        .ok_or_else(|| format!("the mass matrix is singular: {m}"))?;
+        .ok_or_else(|| crate::plant::StepError::SingularMass {
+            load: false,
+            matrix: m.to_string(),
+        })?;
     let v_before = *v;
     *v += minv * q * kick;
     let cvts = CvtRows {

@@ -7,7 +7,7 @@ use super::mechanism::{LinkMass, Mechanism, MechanismPlant, Settings};
 use super::{Contact, PayloadSpec};
 use crate::actuators::ServoSpec;
 use crate::cobot::Scooter;
-use crate::plant::{KinematicPlant, Physical};
+use crate::plant::{KinematicPlant, Physical, PlantError};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use rapier3d_f64::prelude::*;
 
@@ -58,7 +58,7 @@ pub type ScooterPhysics = MechanismPlant<Scooter, 3, 3>;
 impl Mechanism<3, 3> for Scooter {
     type Spec = ScooterPhysicsSpec;
 
-    fn links(&self, spec: &ScooterPhysicsSpec) -> Result<Vec<ColliderBuilder>, String> {
+    fn links(&self, spec: &ScooterPhysicsSpec) -> Result<Vec<ColliderBuilder>, PlantError> {
         let half = spec.thickness / 2.0;
         let mut pts = Vec::with_capacity(6);
         for w in &self.wheels {
@@ -66,7 +66,9 @@ impl Mechanism<3, 3> for Scooter {
             pts.push(Vector::new(w.x, w.y, half));
         }
         let chassis = ColliderBuilder::convex_hull(&pts)
-            .ok_or("the chassis shape (the wheel triangle) is degenerate")?
+            .ok_or_else(|| {
+                PlantError::cobot("the chassis shape (the wheel triangle) is degenerate")
+            })?
             .mass(spec.mass);
         Ok(vec![chassis])
     }
@@ -87,7 +89,7 @@ impl Mechanism<3, 3> for Scooter {
         &self,
         spec: &ScooterPhysicsSpec,
         links: &[LinkMass],
-    ) -> Result<[Contact; 3], String> {
+    ) -> Result<[Contact; 3], PlantError> {
         let normals = normal_loads(self, &links[0].com, spec.mass * spec.gravity)?;
         Ok(std::array::from_fn(|i| Contact {
             mu: spec.wheels[i].mu,
@@ -133,15 +135,19 @@ impl ScooterPhysics {
 }
 
 /// Static normal loads of three wheels carrying `weight` at the centre of mass.
-fn normal_loads(arch: &Scooter, com: &Vector2<f64>, weight: f64) -> Result<[f64; 3], String> {
+fn normal_loads(arch: &Scooter, com: &Vector2<f64>, weight: f64) -> Result<[f64; 3], PlantError> {
     let w = &arch.wheels;
     let a = Matrix3::new(
         1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y,
     );
-    let n = a.try_inverse().ok_or("the wheels stand on one line")?
+    let n = a
+        .try_inverse()
+        .ok_or_else(|| PlantError::cobot("the wheels stand on one line"))?
         * Vector3::new(weight, weight * com.x, weight * com.y);
     if n.iter().any(|v| *v <= 0.0) {
-        return Err("the centre of mass is outside the wheel triangle: a wheel would lift".into());
+        return Err(PlantError::cobot(
+            "the centre of mass is outside the wheel triangle: a wheel would lift",
+        ));
     }
     Ok([n[0], n[1], n[2]])
 }

@@ -11,7 +11,7 @@ use super::{Contact, Stop};
 use crate::actuators::ServoSpec;
 use crate::cobot::serial::MIN_JOINT_CONDITIONING;
 use crate::cobot::{JointSpace, SerialArm};
-use crate::plant::{KinematicPlant, Physical};
+use crate::plant::{KinematicPlant, Physical, PlantError};
 use nalgebra::{SMatrix, SVector, Vector3};
 use rapier3d_f64::prelude::*;
 
@@ -77,17 +77,19 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
 impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
     type Spec = ArmPhysicsSpec;
 
-    fn links(&self, spec: &ArmPhysicsSpec) -> Result<Vec<ColliderBuilder>, String> {
+    fn links(&self, spec: &ArmPhysicsSpec) -> Result<Vec<ColliderBuilder>, PlantError> {
         if spec.links.len() != N {
-            return Err(format!(
+            return Err(PlantError::cobot(format!(
                 "{N} joints need {N} links (got {})",
                 spec.links.len()
-            ));
+            )));
         }
         let mut out = Vec::with_capacity(N);
         for (k, (joint, link)) in self.chain.joints.iter().zip(&spec.links).enumerate() {
             if !(link.mass > 0.0 && link.width > 0.0) {
-                return Err(format!("link {k} needs a positive mass and width"));
+                return Err(PlantError::cobot(format!(
+                    "link {k} needs a positive mass and width"
+                )));
             }
             let l = joint.link;
             let h = 0.5 * link.width;
@@ -173,7 +175,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         &self,
         spec: &ArmPhysicsSpec,
         _links: &[LinkMass],
-    ) -> Result<[Contact; C], String> {
+    ) -> Result<[Contact; C], PlantError> {
         Ok([spec.cvt; C])
     }
 
@@ -189,7 +191,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         _spec: &ArmPhysicsSpec,
         r: &SVector<f64, N>,
         at_start: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), crate::plant::StepError> {
         let c = self.conditioning(r);
         let least = if at_start {
             MIN_JOINT_CONDITIONING
@@ -199,15 +201,17 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         if c >= least {
             return Ok(());
         }
-        let when = if at_start { "starts" } else { "reached a pose" };
         Err(if c == 0.0 {
-            format!(
-                "the arm {when} out of its reach (no joint angles put the end effector at {r:?})"
-            )
+            crate::plant::StepError::OutOfReach {
+                config: r.as_slice().to_vec(),
+                at_start,
+            }
         } else {
-            format!(
-                "the arm {when} stretched or folded (df/dq has reciprocal condition {c:.2e}, under {least:.0e}): its task-space inertia is unbounded there"
-            )
+            crate::plant::StepError::Stretched {
+                conditioning: c,
+                least,
+                at_start,
+            }
         })
     }
 

@@ -8,12 +8,15 @@ rounds. How the speed-ups in docs/performance.md were measured:
     cargo build --release && cp "$CARGO_TARGET_DIR"/release/cobot /tmp/cobot-new
     python3 benches/compare_builds.py /tmp/cobot-old /tmp/cobot-new
     python3 benches/compare_builds.py --physics /tmp/cobot-old /tmp/cobot-new
+    python3 benches/compare_builds.py --physics --worlds arm3_line,arm4_paper \
+        --rounds 12 /tmp/cobot-old /tmp/cobot-new
 
 Kinematic worlds run 100 simulated seconds (start-up is then a few per cent of
 a run); `--physics` runs the bundled physics worlds of the speed targets as
 they are, on the physics plant, timed by the run itself (`wall_time /
 simulated_time` of `--json`). The last build named is the one the others are
-compared with.
+compared with. `--worlds A,B` runs those worlds only and `--rounds K` sets the
+rounds; each round runs the builds in turn, in reverse order every other round.
 """
 
 import json
@@ -59,18 +62,37 @@ def physics(build, world):
     return 1e3 * d["wall_time"] / d["simulated_time"]
 
 
+def option(args, name):
+    """The value after `name` in `args`, both taken out of `args`; None without it."""
+    if name not in args:
+        return None
+    i = args.index(name)
+    if i + 1 >= len(args):
+        sys.exit(f"{name} needs a value")
+    value = args[i + 1]
+    del args[i : i + 2]
+    return value
+
+
 def main():
     args = sys.argv[1:]
     on_physics = "--physics" in args
-    builds = [a for a in args if a != "--physics"]
+    args = [a for a in args if a != "--physics"]
+    chosen = option(args, "--worlds")
+    rounds = option(args, "--rounds")
+    builds = args
     if len(builds) < 2:
-        sys.exit("usage: compare_builds.py [--physics] OLD_COBOT... NEW_COBOT")
+        sys.exit(
+            "usage: compare_builds.py [--physics] [--worlds A,B] [--rounds K] OLD_COBOT... NEW_COBOT"
+        )
     worlds, measure = (PHYSICS, physics) if on_physics else (WORLDS, kinematic)
-    rounds = 7 if on_physics else ROUNDS
+    if chosen:
+        worlds = chosen.split(",")
+    rounds = int(rounds) if rounds else (7 if on_physics else ROUNDS)
     times = {}
-    for _ in range(rounds):
+    for r in range(rounds):
         for world in worlds:
-            for b in builds:
+            for b in builds if r % 2 == 0 else builds[::-1]:
                 times.setdefault((world, b), []).append(measure(b, world))
     new = builds[-1]
     for world in worlds:

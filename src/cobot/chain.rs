@@ -223,14 +223,25 @@ impl<const J: usize> SerialChain<J> {
         q: &SVector<f64, J>,
         v: &SVector<f64, J>,
     ) -> SVector<f64, N> {
+        self.second_walk(q, v).1
+    }
+
+    /// The hyper-dual walk seeded with `e1 = e2 = v` at `q`: every frame's
+    /// `v^T (d^2 .) v` in its `d12` parts, with the tip's `v^T (d^2 f) v`.
+    pub fn second_walk<const N: usize>(
+        &self,
+        q: &SVector<f64, J>,
+        v: &SVector<f64, J>,
+    ) -> (Walk<HyperDual, J>, SVector<f64, N>) {
         let seeded: [HyperDual; J] = std::array::from_fn(|j| HyperDual {
             re: q[j],
             d1: v[j],
             d2: v[j],
             d12: 0.0,
         });
-        let r: [HyperDual; N] = Self::task_of(&self.walk(&seeded));
-        SVector::from_fn(|i, _| r[i].d12)
+        let w = self.walk(&seeded);
+        let r: [HyperDual; N] = Self::task_of(&w);
+        (w, SVector::from_fn(|i, _| r[i].d12))
     }
 }
 

@@ -269,6 +269,15 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
         (s.walk, s.f_inv)
     }
 
+    /// The same with the joints `q` themselves.
+    pub(crate) fn joint_solution(
+        &self,
+        r: &SVector<f64, N>,
+    ) -> (Walk<f64, N>, SMatrix<f64, N, N>, SVector<f64, N>) {
+        let s = self.solve(r);
+        (s.walk, s.f_inv, s.q)
+    }
+
     /// The reciprocal condition of `F` at `r` (0 out of reach).
     pub fn conditioning(&self, r: &SVector<f64, N>) -> f64 {
         self.solve(r).conditioning

@@ -541,3 +541,64 @@ fn an_initial_config_that_puts_a_joint_outside_its_limits_is_refused() {
     );
     assert_eq!(p.len(), 1, "{p:?}");
 }
+
+/// An arm's link twist rates `B_i_dot v` (and its links' lift rates) come
+/// from the joint solve at `r` and one hyper-dual walk: at the poses and
+/// velocities `arm3_line` and `arm4_paper` visit on the physics plant, they are
+/// the derivatives of the links' twists `B_i` along `v`, each side its own
+/// joint solve, by central differences Richardson-extrapolated (error of order
+/// h^4, h the step in the largest coordinate). Measured at h = 3e-4: at most
+/// 2.6e-10 and 4.2e-10 of `|v|^2`, the differences' own noise (the joint
+/// solves each side converge to 1e-14 of the scale); from h = 3e-2 to 1e-3
+/// the gap falls as h^4 (2.8e-4, 3.3e-6, 2.7e-8, 3.3e-10 on `arm3_line`), as
+/// it must where the rates are the derivatives. Held to about ten times.
+#[test]
+fn an_arms_link_twist_rates_are_the_derivatives_of_its_twists() {
+    use cobot::plant::physics::Mechanism;
+    fn worst<const N: usize, const C: usize>(
+        name: &str,
+        s: &cobot::world::Scenario<SerialArm<N, C>, N, C>,
+    ) -> f64 {
+        let sink = common::run(s).unwrap_or_else(|(e, _)| panic!("{name}: {e}"));
+        let arch = s.plant.arch();
+        let rows = &sink.rows;
+        let (mut worst, mut compared) = (0.0f64, 0);
+        for k in (1..rows.len() - 1).step_by(rows.len() / 12) {
+            let r = rows[k].config;
+            let v =
+                (rows[k + 1].config - rows[k - 1].config) / (rows[k + 1].time - rows[k - 1].time);
+            let mut exact = vec![(Vector3::zeros(), 0.0); N];
+            arch.link_motions(&r, &v, N, &mut |i, _, b, l| exact[i] = (b, l));
+            let central = |i: usize, e: f64| {
+                let d = v * e;
+                let b = (arch.link_jacobian(i, &(r + d)) - arch.link_jacobian(i, &(r - d))) * v
+                    / (2.0 * e);
+                let l =
+                    (arch.link_lift(i, &(r + d)) - arch.link_lift(i, &(r - d))).dot(&v) / (2.0 * e);
+                (b, l)
+            };
+            let e = 3e-4 / v.amax().max(1e-9);
+            let scale = v.norm_squared().max(1e-12);
+            for (i, (b, l)) in exact.iter().enumerate() {
+                let (b1, l1) = central(i, e);
+                let (b2, l2) = central(i, e / 2.0);
+                let (rb, rl) = ((b2 * 4.0 - b1) / 3.0, (4.0 * l2 - l1) / 3.0);
+                worst = worst
+                    .max((b - rb).amax() / scale)
+                    .max((l - rl).abs() / scale);
+                compared += 1;
+            }
+        }
+        assert!(compared >= 12 * N, "{name}: {compared} compared");
+        eprintln!("{name}: worst {worst:.2e} of v^2 over {compared} links and poses");
+        worst
+    }
+    let cobot::world::AnyScenario::Serial3(a3) = common::scenario("arm3_line", &[]) else {
+        unreachable!()
+    };
+    let cobot::world::AnyScenario::Serial4(a4) = common::scenario("arm4_paper", &[]) else {
+        unreachable!()
+    };
+    assert!(worst("arm3_line", &a3) < 3e-9);
+    assert!(worst("arm4_paper", &a4) < 4e-9);
+}

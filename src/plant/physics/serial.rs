@@ -6,7 +6,7 @@
 //! Gravity does not act along a SCARA arm's vertical slide: it is taken as
 //! counterbalanced, as such arms are.
 
-use super::mechanism::{LinkFrame, LinkMass, Mechanism, Settings, MAX_LINKS};
+use super::mechanism::{LinkFrame, LinkMass, Mechanism, Settings};
 use super::{Contact, Stop};
 use crate::actuators::ServoSpec;
 use crate::cobot::serial::MIN_JOINT_CONDITIONING;
@@ -135,9 +135,14 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         }
     }
 
-    /// The default's central differences, every link's from one joint solve
-    /// either side (link by link, the solve would go back and forth between the
-    /// two configurations).
+    /// Each link's twist rate `B_i_dot v` and lift rate, exactly, from the
+    /// joint solve at `r` and one hyper-dual walk (docs/theory.md section 11).
+    /// Along `R(t) = r + v t` the joints move at `q_dot = F^-1 v` and, since
+    /// `R_ddot = 0`, accelerate at `q_ddot = -F^-1 (q_dot^T (d^2 f) q_dot)`; a
+    /// link's pose `p_i(q)` then accelerates at `q_dot^T (d^2 p_i) q_dot + T_i
+    /// q_ddot`, where `T_i F^-1 = B_i`. The walk seeded with `q_dot` gives both
+    /// second derivatives in its `d12` parts, so `B_i_dot v = d12(p_i) - B_i
+    /// d12(f)`: no joint solve either side of `r`, and no step to round.
     fn link_motions(
         &self,
         r: &SVector<f64, N>,
@@ -145,30 +150,25 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         n: usize,
         each: &mut impl FnMut(usize, &LinkFrame<N>, Vector3<f64>, f64),
     ) {
-        let mut at = [LinkFrame::at_rest(); MAX_LINKS];
-        self.link_frames(r, n, &mut |i, f| at[i] = *f);
-        let Some(e) = super::mechanism::bias_step(r, v) else {
-            for (i, f) in at.iter().enumerate().take(n) {
-                each(i, f, Vector3::zeros(), 0.0);
-            }
-            return;
-        };
-        let d = v * e;
-        let (mut ahead, mut behind) = (
-            [LinkFrame::at_rest(); MAX_LINKS],
-            [LinkFrame::at_rest(); MAX_LINKS],
-        );
-        self.link_frames(&(r + d), n, &mut |i, f| ahead[i] = *f);
-        self.link_frames(&(r - d), n, &mut |i, f| behind[i] = *f);
+        let (w, dq, q) = self.joint_solution(r);
+        let (second, tip) = self.chain.second_walk::<N>(&q, &(dq * v));
         for i in 0..n {
-            let (a, b) = (&ahead[i], &behind[i]);
-            each(
-                i,
-                &at[i],
-                (a.jacobian - b.jacobian) * v / (2.0 * e),
-                (a.lift - b.lift).dot(v) / (2.0 * e),
-            );
+            let f = self.frame_of(&w, &dq, i);
+            let o = &second.link_origin[i];
+            let own = Vector3::new(o[0].d12, o[1].d12, second.link_angle[i].d12);
+            each(i, &f, own - f.jacobian * tip, o[2].d12 - f.lift.dot(&tip));
         }
+    }
+
+    /// Link `i`'s alone, as [`Mechanism::link_motions`] gives it.
+    fn link_bias(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> Vector3<f64> {
+        let mut bias = Vector3::zeros();
+        self.link_motions(r, v, i + 1, &mut |k, _, b, _| {
+            if k == i {
+                bias = b;
+            }
+        });
+        bias
     }
 
     fn cvt_contacts(

@@ -3,11 +3,57 @@
 use super::render::{padded, tick};
 use super::table::{Table, TEXT_COLUMNS};
 
-/// One line of a plot, in data coordinates.
+/// One line of a plot, in data coordinates; a point that is not a number
+/// breaks the line there.
 #[derive(Clone, Debug)]
 pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
+}
+
+impl Series {
+    /// Whether two series draw the same points (breaks equal to breaks).
+    fn same_points(&self, other: &Series) -> bool {
+        let bits = |p: &(f64, f64)| (p.0.to_bits(), p.1.to_bits());
+        self.points.len() == other.points.len()
+            && self
+                .points
+                .iter()
+                .map(bits)
+                .eq(other.points.iter().map(bits))
+    }
+}
+
+/// How much further than the cobot the reference must move between two drawn
+/// rows to count as a jump, and at least how far (m).
+const JUMP: (f64, f64) = (10.0, 1e-3);
+
+/// The reference the run visited, `(rx, ry)`, broken where it jumped: between
+/// two drawn rows it moved more than [`JUMP`] times as far as the cobot did,
+/// `(x, y)` (a closest point that crossed to another part of the path, a
+/// follower taking the path up again), which a line would join as if
+/// travelled.
+fn visited(name: &str, rx: &[f64], ry: &[f64], x: &[f64], y: &[f64]) -> Series {
+    let mut points = Vec::new();
+    let mut last: Option<usize> = None;
+    for i in kept(rx.len()) {
+        if !(rx[i].is_finite() && ry[i].is_finite()) {
+            continue;
+        }
+        if let Some(j) = last {
+            let moved = (rx[i] - rx[j]).hypot(ry[i] - ry[j]);
+            let travelled = (x[i] - x[j]).hypot(y[i] - y[j]);
+            if moved > JUMP.1 && !(moved <= JUMP.0 * travelled) {
+                points.push((f64::NAN, f64::NAN));
+            }
+        }
+        points.push((rx[i], ry[i]));
+        last = Some(i);
+    }
+    Series {
+        name: name.to_string(),
+        points,
+    }
 }
 
 /// One plot of a figure.
@@ -95,7 +141,10 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
         title: "The traced path over the planned one (Figs. 8, 9)".into(),
         x_label: "x [m]".into(),
         y_label: "y [m]".into(),
-        series: vec![series("planned (visited)", rx, ry), series("traced", x, y)],
+        series: vec![
+            visited("planned (visited)", rx, ry, x, y),
+            series("traced", x, y),
+        ],
         equal: true,
         marks: false,
         scenery: Scenery::default(),
@@ -349,7 +398,7 @@ pub fn overlay(runs: &[(String, Table)], panel: Option<&str>) -> Result<Vec<Char
                     for (s, mut n) in series.iter().zip(named) {
                         // A series every run shares (the same intent, the same
                         // planned path) is drawn once, under its own name.
-                        match all.iter_mut().find(|a| a.points == n.points) {
+                        match all.iter_mut().find(|a| a.same_points(&n)) {
                             Some(a) => a.name = s.name.clone(),
                             None => {
                                 n.points.shrink_to_fit();

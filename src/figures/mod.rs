@@ -77,6 +77,17 @@ mod tests {
         assert!(y0 < 0.0 && y1 > 1.0);
     }
 
+    /// One value alone gets an axis about it, zero alone -1 to 1 (not the
+    /// 1e-10 that 5 % of nothing gives).
+    #[test]
+    fn a_constant_series_gets_a_readable_range() {
+        assert_eq!(padded([0.0, 0.0].into_iter()), (-1.0, 1.0));
+        assert_eq!(padded([5.0].into_iter()), (4.75, 5.25));
+        assert_eq!(padded([-2.0, -2.0].into_iter()), (-2.1, -1.9));
+        assert_eq!(padded([0.0, 2.0].into_iter()), (-0.1, 2.1));
+        assert_eq!(padded([f64::NAN].into_iter()), (-1.0, 1.0));
+    }
+
     #[test]
     fn a_bad_csv_names_its_line() {
         let e = Table::parse("f.csv", "t,x\n0,1\n1,zz\n").unwrap_err();

@@ -28,7 +28,9 @@ pub fn colour(i: usize, grey_first: bool) -> (u8, u8, u8) {
     }
 }
 
-/// A range padded by 5 %, never empty.
+/// A range padded by 5 %, never empty: one value alone is padded by 5 % of
+/// itself, and zero alone (a column that stayed at zero, a contact force never
+/// met) spans -1 to 1, where 5 % of nothing would give an axis of 1e-10.
 pub fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
@@ -41,8 +43,10 @@ pub fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let span = hi - lo;
     let pad = if span > 0.0 {
         0.05 * span
+    } else if lo != 0.0 {
+        0.05 * lo.abs()
     } else {
-        0.05 * lo.abs().max(1e-9)
+        1.0
     };
     (lo - pad, hi + pad)
 }
@@ -201,6 +205,58 @@ fn unfolded(
     runs
 }
 
+/// The runs of a series' points between the points that are not numbers (a
+/// series breaks its line there).
+fn drawn_runs(points: &[(f64, f64)]) -> impl Iterator<Item = &[(f64, f64)]> {
+    points
+        .split(|p| !(p.0.is_finite() && p.1.is_finite()))
+        .filter(|run| !run.is_empty())
+}
+
+/// The corner of the plotting area (pixel ranges `xs`, `ys`) where a legend
+/// of `size` pixels covers the least of the lines (polylines in pixels,
+/// sampled every 4 pixels along): the upper right unless another is clearer.
+fn legend_corner(
+    lines: &[Vec<(i32, i32)>],
+    (xs, ys): (std::ops::Range<i32>, std::ops::Range<i32>),
+    size: (i32, i32),
+) -> SeriesLabelPosition {
+    use SeriesLabelPosition::*;
+    // The legend's box as plotters places it, 5 pixels in from the corner.
+    let (w, h) = (size.0 + 5, size.1 + 5);
+    let corners = [
+        (UpperRight, xs.end - w..xs.end, ys.start..ys.start + h),
+        (UpperLeft, xs.start..xs.start + w, ys.start..ys.start + h),
+        (LowerRight, xs.end - w..xs.end, ys.end - h..ys.end),
+        (LowerLeft, xs.start..xs.start + w, ys.end - h..ys.end),
+    ];
+    let mut covered = [0usize; 4];
+    for line in lines {
+        let mut sample = |x: f64, y: f64| {
+            let (x, y) = (x.round() as i32, y.round() as i32);
+            for (k, (_, cx, cy)) in corners.iter().enumerate() {
+                if cx.contains(&x) && cy.contains(&y) {
+                    covered[k] += 1;
+                }
+            }
+        };
+        if let [only] = line.as_slice() {
+            sample(only.0 as f64, only.1 as f64);
+        }
+        for pair in line.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            let (dx, dy) = (f64::from(b.0 - a.0), f64::from(b.1 - a.1));
+            let n = (dx.hypot(dy) / 4.0).ceil().clamp(1.0, 1e4) as usize;
+            for k in 0..n {
+                let t = k as f64 / n as f64;
+                sample(f64::from(a.0) + t * dx, f64::from(a.1) + t * dy);
+            }
+        }
+    }
+    let best = (0..4).min_by_key(|&k| covered[k]).unwrap_or(0);
+    corners.into_iter().nth(best).map_or(UpperRight, |c| c.0)
+}
+
 fn draw<DB: DrawingBackend>(
     chart: &Chart,
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -320,11 +376,15 @@ where
             for (i, s) in series.iter().enumerate() {
                 let (r, g, b) = colour(i, grey_first);
                 let style = RGBColor(r, g, b).stroke_width(2);
-                let pieces = if unfold {
-                    unfolded(&s.points, |p| c.backend_coord(p))
-                } else {
-                    vec![s.points.clone()]
-                };
+                let pieces: Vec<Vec<(f64, f64)>> = drawn_runs(&s.points)
+                    .flat_map(|run| {
+                        if unfold {
+                            unfolded(run, |p| c.backend_coord(p))
+                        } else {
+                            vec![run.to_vec()]
+                        }
+                    })
+                    .collect();
                 for (k, piece) in pieces.into_iter().enumerate() {
                     let drawn = c.draw_series(LineSeries::new(piece, style)).map_err(e)?;
                     if k == 0 {
@@ -335,15 +395,41 @@ where
                 }
                 if *marks {
                     c.draw_series(
-                        s.points
-                            .iter()
+                        drawn_runs(&s.points)
+                            .flatten()
                             .map(|p| Circle::new(*p, 3, RGBColor(r, g, b).filled())),
                     )
                     .map_err(e)?;
                 }
             }
+            // The legend in the corner the lines cross least.
+            let labels = series.iter().map(|s| s.name.as_str()).chain(
+                [
+                    (!scenery.walls.is_empty()).then_some("virtual wall"),
+                    (!scenery.guides.is_empty()).then_some("guide"),
+                ]
+                .into_iter()
+                .flatten(),
+            );
+            let (count, longest) =
+                labels.fold((0, 0), |(n, w), l| (n + 1, w.max(l.chars().count())));
+            let legend = (40 + 7 * longest as i32, 10 + 20 * count);
+            let mut pixels: Vec<Vec<(i32, i32)>> = series
+                .iter()
+                .flat_map(|s| drawn_runs(&s.points))
+                .map(|run| run.iter().map(|p| c.backend_coord(p)).collect())
+                .collect();
+            for o in scenery
+                .obstacles
+                .iter()
+                .chain(&scenery.walls)
+                .chain(&scenery.guides)
+            {
+                pixels.push(o.iter().map(|p| c.backend_coord(&(p[0], p[1]))).collect());
+            }
+            let (xs, ys) = c.plotting_area().get_pixel_range();
             c.configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
+                .position(legend_corner(&pixels, (xs, ys), legend))
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK.mix(0.3))
                 .draw()
@@ -456,6 +542,29 @@ mod tests {
             }
         }
         span
+    }
+
+    /// The legend goes to the corner the lines cross least: the upper right
+    /// when it is clear or no corner is clearer, else the clearest.
+    #[test]
+    fn the_legend_takes_the_clearest_corner() {
+        use SeriesLabelPosition::*;
+        let plot = (0..400, 0..300);
+        let size = (100, 50);
+        let at = |lines: &[Vec<(i32, i32)>]| legend_corner(lines, plot.clone(), size);
+        assert!(matches!(at(&[]), UpperRight));
+        // A line rising to the upper right corner, along the top.
+        let rising = vec![(0, 299), (300, 20), (399, 10)];
+        assert!(matches!(at(&[rising]), UpperLeft | LowerRight));
+        // Along the top and the bottom, and up the right side: the lower left is clear.
+        let around = vec![(0, 5), (399, 5), (399, 295), (150, 295)];
+        assert!(matches!(at(&[around]), LowerLeft));
+        // Every corner crossed the same (a box round the edge): the upper right.
+        let frame = vec![(0, 2), (399, 2), (399, 297), (0, 297), (0, 2)];
+        assert!(matches!(at(&[frame]), UpperRight));
+        // A line segment crossing a corner without a point inside it counts.
+        let diagonal = vec![(250, -10), (410, 60)];
+        assert!(!matches!(at(&[diagonal]), UpperRight));
     }
 
     /// A track pushed out and back along itself (a pixel or two apart on

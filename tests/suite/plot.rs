@@ -126,6 +126,11 @@ fn series<'a>(lines: &'a [(String, Vec<(f64, f64)>)], stroke: &str) -> Vec<&'a V
         .collect()
 }
 
+/// `cobot run WORLD --csv CSV --quiet`.
+fn run_to_csv(world: &str, csv: &std::path::Path) {
+    cobot_ok(&["run", world, "--csv", csv.to_str().unwrap(), "--quiet"]);
+}
+
 /// `cobot plot CSV -o SVG --panel PANEL`: the figure's text and its labels.
 fn plot_panel(csv: &std::path::Path, svg: &std::path::Path, panel: &str) -> (String, Vec<Label>) {
     plot_panel_with(csv, svg, panel, &[])
@@ -536,13 +541,7 @@ fn a_world_s_own_panels_draw_its_columns() {
 #[test]
 fn the_floor_plan_draws_the_world_s_obstacles_and_walls() {
     let (csv, svg) = (tmp("plot_scenery.csv"), tmp("plot_scenery.svg"));
-    cobot_ok(&[
-        "run",
-        "study_walls",
-        "--csv",
-        csv.to_str().unwrap(),
-        "--quiet",
-    ]);
+    run_to_csv("study_walls", &csv);
     let (bare, _) = plot_panel(&csv, &svg, "floor");
     let (fill, wall) = (
         hex(cobot::figures::OBSTACLE_FILL),
@@ -610,4 +609,27 @@ fn the_floor_plan_draws_the_world_s_obstacles_and_walls() {
         on.len(),
         corners.len()
     );
+}
+
+/// `scooter_room`'s reference jumps three times (the room's wall takes the
+/// cobot off its path and the follower takes it up again): the floor draws
+/// the visited reference in four pieces, none with a step longer than the
+/// reference ever travels between two drawn rows (at most 2 cm here), where
+/// a single line joined the jumps with straight segments up to 0.31 m long.
+#[test]
+fn the_visited_reference_is_broken_where_it_jumps() {
+    let (csv, svg) = (tmp("plot_jumps.csv"), tmp("plot_jumps.svg"));
+    run_to_csv("scooter_room", &csv);
+    let (s, l) = plot_panel(&csv, &svg, "floor");
+    let (_, bx, _) = axis(&l, true);
+    let lines = polylines(&s);
+    let pieces = series(&lines, &hex(cobot::figures::colour(0, true)));
+    let longest = pieces
+        .iter()
+        .flat_map(|p| p.windows(2))
+        .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1) / bx.abs())
+        .fold(0.0, f64::max);
+    eprintln!("{} pieces, the longest step {longest:.4} m", pieces.len());
+    assert_eq!(pieces.len(), 4);
+    assert!(longest < 0.02, "a step of {longest} m");
 }

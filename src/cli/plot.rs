@@ -63,7 +63,10 @@ pub(crate) fn write_figure(
     };
     let mut runs = Vec::with_capacity(csvs.len());
     for csv in csvs {
-        runs.push((stem(csv), cobot::figures::Table::read(csv)?));
+        runs.push((
+            stem(csv),
+            cobot::figures::Table::read(csv).map_err(|e| e.to_string())?,
+        ));
     }
     let title = title.map(str::to_string).unwrap_or_else(|| {
         csvs.iter()

@@ -2,6 +2,7 @@
 
 use super::render::{padded, tick};
 use super::table::{Table, TEXT_COLUMNS};
+use super::FigureError;
 
 /// One line of a plot, in data coordinates; a point that is not a number
 /// breaks the line there.
@@ -128,10 +129,11 @@ fn series(name: &str, x: &[f64], y: &[f64]) -> Series {
 }
 
 /// The charts of a run's CSV.
-pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
+pub fn run_charts(t: &Table) -> Result<Vec<Chart>, FigureError> {
     let need = |n: &str| {
-        t.column(n)
-            .ok_or_else(|| format!("no `{n}` column: not a cobot run CSV"))
+        t.column(n).ok_or_else(|| FigureError::NotARun {
+            column: n.to_string(),
+        })
     };
     let (time, s, x, y) = (need("t")?, need("s")?, need("x")?, need("y")?);
     let (rx, ry) = (need("ref_x")?, need("ref_y")?);
@@ -275,12 +277,12 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, String> {
 /// The charts of a sweep's CSV: each metric that varies against the first varied
 /// value, one line per combination of the other varied values (sorted by the
 /// first), a mark at each case.
-pub fn sweep_charts(t: &Table) -> Result<Vec<Chart>, String> {
+pub fn sweep_charts(t: &Table) -> Result<Vec<Chart>, FigureError> {
     let keys = t.sweep.clone().unwrap_or_default();
-    let key = keys
-        .first()
-        .ok_or_else(|| "the sweep CSV names no varied key".to_string())?;
-    let x = t.column(key).ok_or_else(|| format!("no `{key}` column"))?;
+    let key = keys.first().ok_or(FigureError::NoVariedKey)?;
+    let x = t.column(key).ok_or_else(|| FigureError::NoColumn {
+        column: key.clone(),
+    })?;
     let others: Vec<(&String, &[f64])> = keys[1..]
         .iter()
         .filter_map(|k| t.column(k).map(|c| (k, c)))
@@ -343,13 +345,13 @@ pub fn sweep_charts(t: &Table) -> Result<Vec<Chart>, String> {
         });
     }
     if charts.is_empty() {
-        return Err("no metric changes across the sweep's cases".into());
+        return Err(FigureError::NothingVaries);
     }
     Ok(charts)
 }
 
 /// The charts of a CSV (a run's or a sweep's), or its one chart `panel`.
-pub fn charts(t: &Table, panel: Option<&str>) -> Result<Vec<Chart>, String> {
+pub fn charts(t: &Table, panel: Option<&str>) -> Result<Vec<Chart>, FigureError> {
     let mut charts = if t.sweep.is_some() {
         sweep_charts(t)?
     } else {
@@ -359,10 +361,10 @@ pub fn charts(t: &Table, panel: Option<&str>) -> Result<Vec<Chart>, String> {
         let names: Vec<String> = charts.iter().map(|c| c.name().to_string()).collect();
         charts.retain(|c| c.name() == p);
         if charts.is_empty() {
-            return Err(format!(
-                "no chart `{p}` in this figure (it has: {})",
-                names.join(", ")
-            ));
+            return Err(FigureError::NoPanel {
+                panel: p.to_string(),
+                has: names,
+            });
         }
     }
     Ok(charts)
@@ -372,13 +374,19 @@ pub fn charts(t: &Table, panel: Option<&str>) -> Result<Vec<Chart>, String> {
 /// with the same chart of every other run added to it, its series named by the
 /// run (`label: series`). A chart one of them lacks is drawn from those that
 /// have it.
-pub fn overlay(runs: &[(String, Table)], panel: Option<&str>) -> Result<Vec<Chart>, String> {
+pub fn overlay(runs: &[(String, Table)], panel: Option<&str>) -> Result<Vec<Chart>, FigureError> {
     let mut merged: Vec<Chart> = Vec::new();
     for (label, t) in runs {
         if t.sweep.is_some() {
-            return Err(format!("{label}: a sweep's CSV is drawn alone"));
+            return Err(FigureError::SweepAmongRuns {
+                label: label.clone(),
+            });
         }
-        for chart in charts(t, panel).map_err(|e| format!("{label}: {e}"))? {
+        let drawn = charts(t, panel).map_err(|e| FigureError::Of {
+            label: label.clone(),
+            error: Box::new(e),
+        })?;
+        for chart in drawn {
             let Chart::Plane { name, series, .. } = &chart else {
                 // The task path in (x, y, theta): the first run's.
                 if !merged.iter().any(|c| c.name() == chart.name()) {

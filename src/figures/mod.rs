@@ -8,11 +8,15 @@
 //! gives each metric against the first varied value.
 //!
 //! Three rooms: [`table`] reads a CSV into columns, [`charts`] chooses what to
-//! draw from them, [`render`] draws charts to SVG or PNG.
+//! draw from them, [`render`] draws charts to SVG or PNG; [`FigureError`] says
+//! why a figure cannot be drawn.
 
 mod charts;
+mod error;
 mod render;
 mod table;
+
+pub use error::FigureError;
 
 pub use charts::{
     charts, kept, overlay, run_charts, sweep_charts, Chart, Scenery, Series, MAX_POINTS,
@@ -32,7 +36,7 @@ pub fn figure(
     panel: Option<&str>,
     format: Format,
     scenery: &Scenery,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, FigureError> {
     let mut charts = match runs {
         [(_, t)] => charts(t, panel)?,
         _ => overlay(runs, panel)?,
@@ -91,10 +95,28 @@ mod tests {
     #[test]
     fn a_bad_csv_names_its_line() {
         let e = Table::parse("f.csv", "t,x\n0,1\n1,zz\n").unwrap_err();
-        assert_eq!(e, "f.csv:3: `zz` under `x` is not a number");
+        assert_eq!(e.to_string(), "f.csv:3: `zz` under `x` is not a number");
+        assert_eq!(
+            e,
+            FigureError::NotANumber {
+                file: "f.csv".into(),
+                line: 3,
+                text: "zz".into(),
+                column: "x".into()
+            }
+        );
         let e = Table::parse("f.csv", "t,x\n0,1,2\n").unwrap_err();
-        assert_eq!(e, "f.csv:2: 3 cells, the header has 2");
-        assert!(Table::parse("f.csv", "").unwrap_err().contains("no header"));
+        assert_eq!(e.to_string(), "f.csv:2: 3 cells, the header has 2");
+        assert_eq!(
+            Table::parse("f.csv", "").unwrap_err(),
+            FigureError::NoHeader {
+                file: "f.csv".into()
+            }
+        );
+        assert_eq!(
+            Table::parse("f.csv", "t,x\n").unwrap_err().to_string(),
+            "f.csv: no rows"
+        );
         let t = Table::parse(
             "s.csv",
             "sweep,cases,case,a,status,x,failure\nab,2,0,1,ok,2,\nab,2,1,2,failed,,plant\n",

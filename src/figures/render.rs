@@ -2,6 +2,7 @@
 //! SVG or as PNG in an embedded font (the same bytes on every machine).
 
 use super::charts::Chart;
+use super::FigureError;
 use plotters::prelude::*;
 
 /// Ten distinct colours (Tableau 10), the recording's; a planned path is grey.
@@ -93,12 +94,12 @@ impl Format {
 /// layout is the same on every machine and a PNG needs no system fonts.
 const FONT: &[u8] = include_bytes!("DejaVuSans.ttf");
 
-fn register_font() -> Result<(), String> {
-    static REGISTERED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+fn register_font() -> Result<(), FigureError> {
+    static REGISTERED: std::sync::OnceLock<Result<(), FigureError>> = std::sync::OnceLock::new();
     REGISTERED
         .get_or_init(|| {
             plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-                .map_err(|_| "the embedded font does not load".to_string())
+                .map_err(|_| FigureError::Font)
         })
         .clone()
 }
@@ -120,11 +121,14 @@ fn draw_all<DB: DrawingBackend>(
     title: &str,
     grid: (usize, usize),
     unfold: bool,
-) -> Result<(), String>
+) -> Result<(), FigureError>
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing: {e}");
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| FigureError::Drawing {
+        chart: None,
+        error: e.to_string(),
+    };
     root.fill(&WHITE).map_err(e)?;
     // A title fits the figure's width (about 0.55 em a character).
     let width = root.dim_in_pixel().0 as f64;
@@ -132,13 +136,13 @@ where
     let root = root.titled(title, ("sans-serif", size)).map_err(e)?;
     let areas = root.split_evenly(grid);
     for (chart, area) in charts.iter().zip(areas.iter()) {
-        draw(chart, area, unfold).map_err(|m| format!("drawing {}: {m}", chart.name()))?;
+        draw(chart, area, unfold)?;
     }
     root.present().map_err(e)
 }
 
 /// The charts as one SVG, `columns` to a row, under `title`.
-pub fn render(charts: &[Chart], title: &str, columns: usize) -> Result<String, String> {
+pub fn render(charts: &[Chart], title: &str, columns: usize) -> Result<String, FigureError> {
     register_font()?;
     let (rows, columns, size) = layout(charts.len(), columns);
     let mut out = String::new();
@@ -153,7 +157,7 @@ pub fn render(charts: &[Chart], title: &str, columns: usize) -> Result<String, S
 }
 
 /// The charts as one PNG (8-bit RGB), laid out as [`render`] does.
-pub fn render_png(charts: &[Chart], title: &str, columns: usize) -> Result<Vec<u8>, String> {
+pub fn render_png(charts: &[Chart], title: &str, columns: usize) -> Result<Vec<u8>, FigureError> {
     register_font()?;
     let (rows, columns, (w, h)) = layout(charts.len(), columns);
     let mut pixels = vec![0u8; w as usize * h as usize * 3];
@@ -171,7 +175,7 @@ pub fn render_png(charts: &[Chart], title: &str, columns: usize) -> Result<Vec<u
     encoder
         .write_header()
         .and_then(|mut wr| wr.write_image_data(&pixels))
-        .map_err(|e| format!("encoding the PNG: {e}"))?;
+        .map_err(|e| FigureError::Png(e.to_string()))?;
     Ok(out)
 }
 
@@ -261,11 +265,14 @@ fn draw<DB: DrawingBackend>(
     chart: &Chart,
     area: &DrawingArea<DB, plotters::coord::Shift>,
     unfold: bool,
-) -> Result<(), String>
+) -> Result<(), FigureError>
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| FigureError::Drawing {
+        chart: Some(chart.name().to_string()),
+        error: e.to_string(),
+    };
     match chart {
         Chart::Plane {
             title,

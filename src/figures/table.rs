@@ -1,5 +1,6 @@
 //! A CSV read as columns: a run's or a sweep's.
 
+use super::FigureError;
 use std::path::Path;
 
 /// A CSV read as columns of numbers (empty and text cells are NaN).
@@ -16,13 +17,15 @@ pub(super) const TEXT_COLUMNS: [&str; 4] = ["sweep", "shard", "status", "failure
 
 impl Table {
     /// Reads `path`; errors name the file and line.
-    pub fn read(path: &Path) -> Result<Table, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    pub fn read(path: &Path) -> Result<Table, FigureError> {
+        let text = std::fs::read_to_string(path).map_err(|e| FigureError::Read {
+            file: path.display().to_string(),
+            error: e.to_string(),
+        })?;
         Table::parse(&path.display().to_string(), &text)
     }
 
-    pub fn parse(name: &str, text: &str) -> Result<Table, String> {
+    pub fn parse(name: &str, text: &str) -> Result<Table, FigureError> {
         let mut lines = text.lines().enumerate();
         let header = loop {
             match lines.next() {
@@ -34,7 +37,11 @@ impl Table {
                         .map(|s| s.trim().to_string())
                         .collect::<Vec<_>>()
                 }
-                None => return Err(format!("{name}: no header line (is it a cobot CSV?)")),
+                None => {
+                    return Err(FigureError::NoHeader {
+                        file: name.to_string(),
+                    })
+                }
             }
         };
         let text_column: Vec<bool> = header
@@ -48,31 +55,32 @@ impl Table {
             }
             let cells: Vec<&str> = line.split(',').collect();
             if cells.len() != header.len() {
-                return Err(format!(
-                    "{name}:{}: {} cells, the header has {}",
-                    n + 1,
-                    cells.len(),
-                    header.len()
-                ));
+                return Err(FigureError::Width {
+                    file: name.to_string(),
+                    line: n + 1,
+                    cells: cells.len(),
+                    header: header.len(),
+                });
             }
             for (i, c) in cells.iter().enumerate() {
                 let c = c.trim();
                 let v = if c.is_empty() || text_column[i] {
                     f64::NAN
                 } else {
-                    c.parse::<f64>().map_err(|_| {
-                        format!(
-                            "{name}:{}: `{c}` under `{}` is not a number",
-                            n + 1,
-                            header[i]
-                        )
+                    c.parse::<f64>().map_err(|_| FigureError::NotANumber {
+                        file: name.to_string(),
+                        line: n + 1,
+                        text: c.to_string(),
+                        column: header[i].clone(),
                     })?
                 };
                 columns[i].push(v);
             }
         }
         if columns.first().is_none_or(|c| c.is_empty()) {
-            return Err(format!("{name}: no rows"));
+            return Err(FigureError::NoRows {
+                file: name.to_string(),
+            });
         }
         // A sweep's varied keys sit between `case` and `status`.
         let sweep = header

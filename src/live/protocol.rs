@@ -26,27 +26,84 @@ pub enum Message {
 /// How far from the origin a pointer may be, m: past it a position is absurd.
 const FAR: f64 = 1e4;
 
+/// What is wrong with a page's message.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ProtocolError {
+    /// Not JSON (the parser's words).
+    NotJson(String),
+    /// JSON, but not an object.
+    NotAnObject,
+    /// An object with no `type` string.
+    NoType,
+    /// A `type` no page sends.
+    UnknownType(String),
+    /// Field `field` of a `kind` message is missing or not a finite number.
+    NotANumber { kind: String, field: &'static str },
+    /// Field `field` of a `kind` message is missing or not true or false.
+    NotAFlag { kind: String, field: &'static str },
+    /// A pointer further than [`FAR`] from the origin.
+    TooFar { x: f64, y: f64 },
+    /// Arrow keys outside -1..1.
+    KeysOutside { x: f64, y: f64 },
+    /// A rate outside 0.1..1.
+    RateOutside(f64),
+}
+
+impl std::fmt::Display for ProtocolError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ProtocolError::NotJson(e) => f.write_str(e),
+            ProtocolError::NotAnObject => f.write_str("not an object"),
+            ProtocolError::NoType => f.write_str("no type"),
+            ProtocolError::UnknownType(t) => write!(f, "unknown type `{t}`"),
+            ProtocolError::NotANumber { kind, field } => {
+                write!(f, "{kind}: `{field}` must be a finite number")
+            }
+            ProtocolError::NotAFlag { kind, field } => {
+                write!(f, "{kind}: `{field}` must be true or false")
+            }
+            ProtocolError::TooFar { x, y } => {
+                write!(f, "drag: ({x}, {y}) is further than {FAR} m")
+            }
+            ProtocolError::KeysOutside { x, y } => write!(f, "keys: ({x}, {y}) is outside -1..1"),
+            ProtocolError::RateOutside(r) => write!(f, "rate: {r} is outside 0.1..1"),
+        }
+    }
+}
+
+impl std::error::Error for ProtocolError {}
+
 /// Reads one message; `Err` names what is wrong with it.
-pub fn parse(text: &str) -> Result<Message, String> {
-    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-    let obj = v.as_object().ok_or("not an object")?;
-    let kind = obj.get("type").and_then(|t| t.as_str()).ok_or("no type")?;
-    let num = |k: &str| -> Result<f64, String> {
-        obj.get(k)
+pub fn parse(text: &str) -> Result<Message, ProtocolError> {
+    let v: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| ProtocolError::NotJson(e.to_string()))?;
+    let obj = v.as_object().ok_or(ProtocolError::NotAnObject)?;
+    let kind = obj
+        .get("type")
+        .and_then(|t| t.as_str())
+        .ok_or(ProtocolError::NoType)?;
+    let num = |field: &'static str| {
+        obj.get(field)
             .and_then(|x| x.as_f64())
             .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("{kind}: `{k}` must be a finite number"))
+            .ok_or_else(|| ProtocolError::NotANumber {
+                kind: kind.to_string(),
+                field,
+            })
     };
-    let flag = |k: &str| -> Result<bool, String> {
-        obj.get(k)
+    let flag = |field: &'static str| {
+        obj.get(field)
             .and_then(|x| x.as_bool())
-            .ok_or_else(|| format!("{kind}: `{k}` must be true or false"))
+            .ok_or_else(|| ProtocolError::NotAFlag {
+                kind: kind.to_string(),
+                field,
+            })
     };
     Ok(match kind {
         "drag" => {
             let (x, y) = (num("x")?, num("y")?);
             if x.abs() > FAR || y.abs() > FAR {
-                return Err(format!("drag: ({x}, {y}) is further than {FAR} m"));
+                return Err(ProtocolError::TooFar { x, y });
             }
             Message::Drag { x, y }
         }
@@ -54,7 +111,7 @@ pub fn parse(text: &str) -> Result<Message, String> {
         "keys" => {
             let (x, y) = (num("x")?, num("y")?);
             if x.abs() > 1.0 || y.abs() > 1.0 {
-                return Err(format!("keys: ({x}, {y}) is outside -1..1"));
+                return Err(ProtocolError::KeysOutside { x, y });
             }
             Message::Keys { x, y }
         }
@@ -63,13 +120,13 @@ pub fn parse(text: &str) -> Result<Message, String> {
         "rate" => {
             let r = num("value")?;
             if !(0.1..=1.0).contains(&r) {
-                return Err(format!("rate: {r} is outside 0.1..1"));
+                return Err(ProtocolError::RateOutside(r));
             }
             Message::Rate(r)
         }
         "reset" => Message::Reset,
         "take" => Message::Take,
-        other => return Err(format!("unknown type `{other}`")),
+        other => return Err(ProtocolError::UnknownType(other.to_string())),
     })
 }
 
@@ -184,20 +241,51 @@ mod tests {
             parse(r#"{"type":"rate","value":0.5}"#),
             Ok(Message::Rate(0.5))
         );
-        for bad in [
-            "",
-            "[]",
-            "{}",
-            r#"{"type":"drag","x":1}"#,
-            r#"{"type":"drag","x":"1","y":0}"#,
-            r#"{"type":"drag","x":1e300,"y":0}"#,
-            r#"{"type":"drag","x":1e999,"y":0}"#,
-            r#"{"type":"keys","x":2,"y":0}"#,
-            r#"{"type":"rate","value":5}"#,
-            r#"{"type":"pause","on":1}"#,
-            r#"{"type":"fly"}"#,
+        let number = |kind: &str, field| ProtocolError::NotANumber {
+            kind: kind.into(),
+            field,
+        };
+        for (bad, why) in [
+            ("[]", ProtocolError::NotAnObject),
+            ("{}", ProtocolError::NoType),
+            (r#"{"type":"drag","x":1}"#, number("drag", "y")),
+            (r#"{"type":"drag","x":"1","y":0}"#, number("drag", "x")),
+            (
+                r#"{"type":"drag","x":1e300,"y":0}"#,
+                ProtocolError::TooFar { x: 1e300, y: 0.0 },
+            ),
+            (
+                r#"{"type":"keys","x":2,"y":0}"#,
+                ProtocolError::KeysOutside { x: 2.0, y: 0.0 },
+            ),
+            (
+                r#"{"type":"rate","value":5}"#,
+                ProtocolError::RateOutside(5.0),
+            ),
+            (
+                r#"{"type":"pause","on":1}"#,
+                ProtocolError::NotAFlag {
+                    kind: "pause".into(),
+                    field: "on",
+                },
+            ),
+            (
+                r#"{"type":"fly"}"#,
+                ProtocolError::UnknownType("fly".into()),
+            ),
         ] {
-            assert!(parse(bad).is_err(), "{bad}");
+            assert_eq!(parse(bad), Err(why), "{bad}");
         }
+        // Not JSON: an empty text, a number past f64's range.
+        for bad in ["", r#"{"type":"drag","x":1e999,"y":0}"#] {
+            assert!(
+                matches!(parse(bad), Err(ProtocolError::NotJson(_))),
+                "{bad}"
+            );
+        }
+        assert_eq!(
+            number("drag", "x").to_string(),
+            "drag: `x` must be a finite number"
+        );
     }
 }

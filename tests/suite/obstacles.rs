@@ -154,7 +154,11 @@ fn summary(s: &cobot::world::Scenario<cobot::cobot::Scooter, 3, 3>) -> cobot::si
 
 /// `scooter_obstacle`: the same kind of box with a wall 2 cm around it, pushed at
 /// 30 degrees to its face: the wall takes the chassis outline along the box, which
-/// it never touches.
+/// it never touches. While on the wall the rows report its reference, the
+/// closest point of the boundary the wall keeps the reference point outside
+/// (the box swept by the chassis's hull, 2 cm out): so the error from it is the
+/// chassis's clearance to the box, measured by the contact queries, less the
+/// wall's 2 cm. Measured: equal to 1.6e-16 m on all 2650 rows on the wall.
 #[test]
 fn a_wall_around_the_box_keeps_the_chassis_off_it() {
     let s = common::scooter("scooter_obstacle", &[]);
@@ -172,6 +176,16 @@ fn a_wall_around_the_box_keeps_the_chassis_off_it() {
     let slid = sink.rows.last().unwrap().config.x;
     eprintln!("scooter_obstacle: closest to the box {closest:.4} m, {on_wall} steps on the wall, slid to x = {slid:.2} m");
     assert!(closest >= 0.015, "came within {closest} m of the box");
+    for r in sink.rows.iter().filter(|r| matches!(r.mode, Mode::Wall(_))) {
+        let gap = r.plant.clearance - 0.02;
+        assert!(
+            r.sp > 0.0 && (r.error.norm() - gap).abs() < 1e-9,
+            "at {} s: s_p {}, |dR| {} m from the wall's reference, {gap} m from the wall",
+            r.time,
+            r.sp,
+            r.error.norm()
+        );
+    }
     assert!(
         on_wall > 1000 && slid > 3.0,
         "{on_wall} steps on the wall, x = {slid}"

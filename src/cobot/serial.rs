@@ -259,17 +259,8 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
         out
     }
 
-    /// The chain's walk at the joints of `r` and the joint Jacobian `dq/dR`
-    /// there, from one joint solve.
-    pub(crate) fn walk_and_joint_jacobian(
-        &self,
-        r: &SVector<f64, N>,
-    ) -> (Walk<f64, N>, SMatrix<f64, N, N>) {
-        let s = self.solve(r);
-        (s.walk, s.f_inv)
-    }
-
-    /// The same with the joints `q` themselves.
+    /// The chain's walk at the joints `q` of `r`, the joint Jacobian `dq/dR`
+    /// there and `q`, from one joint solve.
     pub(crate) fn joint_solution(
         &self,
         r: &SVector<f64, N>,

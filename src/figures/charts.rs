@@ -1,6 +1,6 @@
 //! What a figure shows: the charts chosen from a run's or a sweep's columns.
 
-use super::render::{padded, tick};
+use super::render::tick;
 use super::table::{Table, TEXT_COLUMNS};
 use super::FigureError;
 
@@ -255,9 +255,15 @@ pub fn run_charts(t: &Table) -> Result<Vec<Chart>, FigureError> {
             });
         }
     }
-    // The task path in three coordinates, where the heading turns at all.
+    // The task path in three coordinates, where the heading turns at all (by
+    // its own spread, not a padded axis's).
     let turns = theta.is_some_and(|th| {
-        let (lo, hi) = padded(th.iter().copied());
+        let (lo, hi) = th
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
         hi - lo > 1e-3
     });
     if let (Some(th), true) = (theta, turns) {

@@ -41,7 +41,7 @@ pub enum FigureError {
         label: String,
         error: Box<FigureError>,
     },
-    /// Drawing (chart `chart`, where one) or encoding failed.
+    /// Drawing (chart `chart`, where one) failed.
     Drawing {
         chart: Option<String>,
         error: String,

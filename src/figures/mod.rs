@@ -81,6 +81,46 @@ mod tests {
         assert!(y0 < 0.0 && y1 > 1.0);
     }
 
+    /// The visited reference breaks where it moved more than ten times as far
+    /// as the cobot between two rows, and more than 1 mm; not where it moved
+    /// with the cobot, nor by less than 1 mm with the cobot at rest.
+    #[test]
+    fn the_visited_reference_breaks_where_it_jumps() {
+        let table = |rows: &[[f64; 4]]| {
+            let mut text = String::from("t,s,x,y,ref_x,ref_y,err_norm,err_x,err_y\n");
+            for (i, r) in rows.iter().enumerate() {
+                text += &format!("{i},0,{},{},{},{},0,0,0\n", r[0], r[1], r[2], r[3]);
+            }
+            Table::parse("t.csv", &text).unwrap()
+        };
+        let floor = |t: &Table| match &run_charts(t).unwrap()[0] {
+            Chart::Plane { series, .. } => series[0].points.clone(),
+            _ => unreachable!(),
+        };
+        let breaks = |p: &[(f64, f64)]| p.iter().filter(|q| q.0.is_nan()).count();
+        // Following: the reference moves with the cobot.
+        let along = table(&[
+            [0.0, 0.0, 0.0, 0.0],
+            [0.1, 0.0, 0.1, 0.0],
+            [0.2, 0.0, 0.2, 0.0],
+        ]);
+        assert_eq!(breaks(&floor(&along)), 0);
+        // At rest, the reference creeps by half a millimetre: no break.
+        let creep = table(&[[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0005, 0.0]]);
+        assert_eq!(breaks(&floor(&creep)), 0);
+        // Two jumps, of 0.5 m with the cobot 1 cm on, then back.
+        let jumps = table(&[
+            [0.0, 0.0, 0.0, 0.0],
+            [0.01, 0.0, 0.01, 0.5],
+            [0.02, 0.0, 0.02, 0.5],
+            [0.03, 0.0, 0.03, 0.0],
+        ]);
+        let p = floor(&jumps);
+        assert_eq!(breaks(&p), 2);
+        assert_eq!(p.len(), 6);
+        assert!(p[1].0.is_nan() && p[4].0.is_nan());
+    }
+
     /// One value alone gets an axis about it, zero alone -1 to 1 (not the
     /// 1e-10 that 5 % of nothing gives).
     #[test]

@@ -359,6 +359,8 @@ where
                 ))
                 .map_err(e)?;
             }
+            // The legend's entries, as they are labelled (for its size).
+            let mut labels: Vec<&str> = Vec::new();
             for (outlines, (r, g, b), label) in [
                 (&scenery.walls, WALL_STROKE, "virtual wall"),
                 (&scenery.guides, GUIDE_STROKE, "guide"),
@@ -373,6 +375,7 @@ where
                         drawn.label(label).legend(move |(x, y)| {
                             PathElement::new(vec![(x, y), (x + 20, y)], style)
                         });
+                        labels.push(label);
                         labelled = true;
                     }
                 }
@@ -398,6 +401,7 @@ where
                         drawn.label(s.name.as_str()).legend(move |(x, y)| {
                             PathElement::new(vec![(x, y), (x + 20, y)], style)
                         });
+                        labels.push(s.name.as_str());
                     }
                 }
                 if *marks {
@@ -409,18 +413,11 @@ where
                     .map_err(e)?;
                 }
             }
-            // The legend in the corner the lines cross least.
-            let labels = series.iter().map(|s| s.name.as_str()).chain(
-                [
-                    (!scenery.walls.is_empty()).then_some("virtual wall"),
-                    (!scenery.guides.is_empty()).then_some("guide"),
-                ]
-                .into_iter()
-                .flatten(),
-            );
-            let (count, longest) =
-                labels.fold((0, 0), |(n, w), l| (n + 1, w.max(l.chars().count())));
-            let legend = (40 + 7 * longest as i32, 10 + 20 * count);
+            // The legend in the corner the lines cross least; its size as
+            // plotters lays it out (the sample and the text, 10 pixels of margin
+            // about them), at about 7 pixels a character of the 12-pixel font.
+            let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+            let legend = (50 + 7 * longest as i32, 20 + 16 * labels.len() as i32);
             let mut pixels: Vec<Vec<(i32, i32)>> = series
                 .iter()
                 .flat_map(|s| drawn_runs(&s.points))

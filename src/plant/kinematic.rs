@@ -197,7 +197,7 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> super::SampledPlant<
         crate::control::Sensors {
             time,
             config: p.config,
-            // At the current state the allowed direction is the one `settle` signed.
+            // At the current state the allowed direction is the one `new` or `move_to` signed.
             velocity: p.direction * self.operator.speed(time),
             steering: p.steering,
             force: SVector::zeros(),

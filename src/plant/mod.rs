@@ -197,7 +197,7 @@ impl std::fmt::Display for StepError {
                 at_start,
             } => write!(
                 f,
-                "the arm {} stretched or folded (df/dq has reciprocal condition {conditioning:.2e}, under {least:.0e}): its allowed direction and task-space inertia are undefined there",
+                "the arm {} stretched or folded (df/dq has reciprocal condition {conditioning:.2e}, under {least:.0e}): its joint rates for a task motion are unbounded there",
                 if *at_start { "starts" } else { "reached a pose" }
             ),
             StepError::CartAtPivot { radius } => write!(

@@ -206,33 +206,40 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
 /// table header given twice, or a key set twice in one table, with the line
 /// of the first.
 fn duplicated(text: &str, line_start: usize) -> Option<String> {
-    let here = text[line_start..].lines().next()?.trim();
-    let before: Vec<&str> = text[..line_start].lines().collect();
+    let uncommented = |l: &str| l.split('#').next().unwrap_or("").trim().to_string();
+    let here = uncommented(text[line_start..].lines().next()?);
+    // The lines above, each with whether it stands outside every bracket (a
+    // row of a multi-line array starts with `[` too, and is no header).
+    let mut before: Vec<(&str, bool)> = Vec::new();
+    let mut at = 0;
+    for l in text[..line_start].lines() {
+        before.push((l, unclosed_bracket(&text[..at]).is_none()));
+        at += l.len() + 1;
+    }
     let key_of = |l: &str| {
         let (k, _) = l.split_once('=')?;
         let k = k.trim();
         key_only(k).then(|| k.to_string())
     };
+    let is_header = |&(l, top): &(&str, bool)| top && l.trim_start().starts_with('[');
     if here.starts_with('[') && !here.starts_with("[[") {
-        let header = here.split('#').next()?.trim();
-        let first = before.iter().position(|l| l.trim() == header)?;
+        let first = before
+            .iter()
+            .position(|b| is_header(b) && uncommented(b.0) == here)?;
         return Some(format!(
-            "the table `{header}` is given twice (first at line {}): put its keys under one",
+            "the table `{here}` is given twice (first at line {}): put its keys under one",
             first + 1
         ));
     }
-    let key = key_of(here)?;
+    let key = key_of(&here)?;
     // Back to the table's header: the first setting of the key is below it.
-    let header = before
-        .iter()
-        .rposition(|l| l.trim_start().starts_with('['))
-        .map_or(0, |i| i + 1);
+    let header = before.iter().rposition(is_header).map_or(0, |i| i + 1);
     let first = before[header..]
         .iter()
-        .position(|l| key_of(l.trim()).as_deref() == Some(key.as_str()))?;
+        .position(|&(l, top)| top && key_of(l.trim()).as_deref() == Some(key.as_str()))?;
     let table = header
         .checked_sub(1)
-        .map(|i| format!(" in `{}`", before[i].split('#').next().unwrap_or("").trim()))
+        .map(|i| format!(" in `{}`", uncommented(before[i].0)))
         .unwrap_or_default();
     Some(format!(
         "`{key}` is set twice{table} (first at line {})",
@@ -629,7 +636,7 @@ fn explain_serde(msg: &str) -> String {
     ]
     .into_iter()
     .find_map(|(prefix, what)| {
-        let (given, expected) = msg.strip_prefix(prefix)?.split_once(", expected ")?;
+        let (given, expected) = msg.strip_prefix(prefix)?.rsplit_once(", expected ")?;
         Some((what, given, expected))
     }) {
         format!(
@@ -648,7 +655,10 @@ fn explain_serde(msg: &str) -> String {
 fn expected_in_words(expected: &str) -> String {
     match expected.trim() {
         "f64" | "f32" => "a number".into(),
-        "u8" | "u16" | "u32" | "u64" | "usize" => "a whole number, 0 or more".into(),
+        "u8" => "a whole number from 0 to 255".into(),
+        "u16" => "a whole number from 0 to 65535".into(),
+        "u32" => "a whole number from 0 to 4294967295".into(),
+        "u64" | "usize" => "a whole number from 0 to 18446744073709551615".into(),
         "i8" | "i16" | "i32" | "i64" | "isize" => "a whole number".into(),
         "a boolean" => "true or false".into(),
         "a string" => "a string in quotes".into(),

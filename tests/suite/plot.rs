@@ -613,17 +613,24 @@ fn the_floor_plan_draws_the_world_s_obstacles_and_walls() {
 
 /// `scooter_room`'s reference jumps three times (the room's wall takes the
 /// cobot off its path and the follower takes it up again): the floor draws
-/// the visited reference in four pieces, none with a step longer than the
-/// reference ever travels between two drawn rows (at most 2 cm here), where
-/// a single line joined the jumps with straight segments up to 0.31 m long.
+/// the visited reference in four pieces (every polyline of its colour but the
+/// legend's sample), none with a step longer than 2 cm (measured: 1.3 cm).
 #[test]
 fn the_visited_reference_is_broken_where_it_jumps() {
     let (csv, svg) = (tmp("plot_jumps.csv"), tmp("plot_jumps.svg"));
     run_to_csv("scooter_room", &csv);
     let (s, l) = plot_panel(&csv, &svg, "floor");
     let (_, bx, _) = axis(&l, true);
+    let stroke = hex(cobot::figures::colour(0, true));
     let lines = polylines(&s);
-    let pieces = series(&lines, &hex(cobot::figures::colour(0, true)));
+    let pieces: Vec<_> = lines
+        .iter()
+        .filter(|(c, _)| *c == stroke)
+        .map(|(_, p)| p)
+        .collect();
+    let legend = pieces.iter().filter(|p| p.len() == 2).count();
+    assert_eq!(legend, 1, "one legend sample, and no piece of two points");
+    let pieces: Vec<_> = pieces.into_iter().filter(|p| p.len() > 2).collect();
     let longest = pieces
         .iter()
         .flat_map(|p| p.windows(2))

@@ -840,6 +840,18 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
             6,
             "`shape` is set twice in `[[obstacles]]` (first at line 5)",
         ),
+        // Rows of a multi-line array start with `[` and are no header; a
+        // header's comment is not part of it.
+        (
+            "cobot = \"scooter\"\n[[fixtures.walls]] # the room\nmargin = 0.05\nvertices = [\n  [0.0, 0.0],\n  [1.0, 0.0],\n]\nmargin = 0.1\n",
+            8,
+            "`margin` is set twice in `[[fixtures.walls]]` (first at line 3)",
+        ),
+        (
+            "cobot = \"scooter\"\n[sim] # first\nduration = 1.0\n[initial]\nconfig = [\n  [0.0],\n]\n[sim]\n",
+            8,
+            "the table `[sim]` is given twice (first at line 2)",
+        ),
     ] {
         let shown = cobot::world::World::from_text("w.toml", text, &[])
             .unwrap_err()
@@ -858,9 +870,11 @@ fn a_wrong_type_is_told_in_the_files_words() {
         ("duration = true", "sim.duration: wrong type: expected a number, found true"),
         ("duration = [1.0]", "sim.duration: wrong type: expected a number, found an array"),
         ("duration = { a = 1 }", "sim.duration: wrong type: expected a number, found a table"),
-        ("seed = 1.5", "sim.seed: wrong type: expected a whole number, 0 or more, found the number 1.5"),
-        ("seed = -3", "sim.seed: invalid value: expected a whole number, 0 or more, found the whole number -3"),
-        ("seed = \"x\"", "sim.seed: wrong type: expected a whole number, 0 or more, found the string \"x\""),
+        ("seed = 1.5", "sim.seed: wrong type: expected a whole number from 0 to 18446744073709551615, found the number 1.5"),
+        ("seed = -3", "sim.seed: invalid value: expected a whole number from 0 to 18446744073709551615, found the whole number -3"),
+        ("seed = \"x\"", "sim.seed: wrong type: expected a whole number from 0 to 18446744073709551615, found the string \"x\""),
+        ("substeps = 5000000000", "sim.substeps: invalid value: expected a whole number from 0 to 4294967295, found the whole number 5000000000"),
+        ("duration = \"a, expected b\"", "sim.duration: wrong type: expected a number, found the string \"a, expected b\""),
     ] {
         let text = format!("{base}{line}\n");
         let shown = cobot::world::World::from_text("w.toml", &text, &[])

@@ -176,6 +176,14 @@ fn a_run_into_a_singular_pose_stops_with_the_reason() {
 /// for the constant end-effector wrench `F`. Every joint moves (an elbow held
 /// still by both CVTs would leave two directions free), and the force is small
 /// enough that in 10 s the elbow stays far from straight or folded.
+/// CVT `k` on joints `k` and `k + 1`, both at advantage 1: a chain's network.
+fn chained<const C: usize>() -> [Coupling; C] {
+    std::array::from_fn(|k| Coupling {
+        joints: [k, k + 1],
+        advantage: [1.0, 1.0],
+    })
+}
+
 #[test]
 fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
     let lengths = [0.5, 0.4, 0.2];
@@ -187,18 +195,8 @@ fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
         link: Vector3::new(lengths[k], 0.0, 0.0),
     });
     let chain = SerialChain::new(joints, Vector3::zeros()).unwrap();
-    let couplings = [
-        Coupling {
-            joints: [0, 1],
-            advantage: [1.0, 1.0],
-        },
-        Coupling {
-            joints: [1, 2],
-            advantage: [1.0, 1.0],
-        },
-    ];
     let q0 = SVector::<f64, 3>::new(-0.4, 1.7, -0.8);
-    let arm = SerialArm::<3, 2>::new(chain, couplings, q0).unwrap();
+    let arm = SerialArm::<3, 2>::new(chain, chained(), q0).unwrap();
     let u = SVector::<f64, 3>::new(1.0, 0.3, -0.5).normalize();
     let phi = SVector::<f64, 2>::new(
         Cvt::Tetrahedral.angle_of(&Vector2::new(u[0], u[1])),
@@ -543,38 +541,38 @@ fn an_initial_config_that_puts_a_joint_outside_its_limits_is_refused() {
 }
 
 /// An arm's link twist rates `B_i_dot v` (and its links' lift rates) come
-/// from the joint solve at `r` and one hyper-dual walk: at the poses and
-/// velocities `arm3_line` and `arm4_paper` visit on the physics plant, they are
-/// the derivatives of the links' twists `B_i` along `v`, each side its own
-/// joint solve, by central differences Richardson-extrapolated (error of order
-/// h^4, h the step in the largest coordinate). Measured at h = 3e-4: at most
-/// 2.6e-10 and 4.2e-10 of `|v|^2`, the differences' own noise (the joint
-/// solves each side converge to 1e-14 of the scale); from h = 3e-2 to 1e-3
+/// from the joint solve at `r` and one hyper-dual walk. They are the
+/// derivatives of the links' twists `B_i` along `v`, each side its own joint
+/// solve, by central differences Richardson-extrapolated (error of order h^4,
+/// h the step in the largest coordinate): at the poses and velocities
+/// `arm3_line` and `arm4_paper` visit on the physics plant, and on an arm of
+/// two slides (one tilted, at its base) at random poses and velocities of
+/// every component, where the links' lift rates are not zero (a SCARA arm's
+/// one slide sets z alone, so its lift rates are; here they reach 4.4 `|v|^2`).
+/// Measured at h = 3e-4: at most 2.7e-10, 1.6e-9 and 5.8e-11 of `|v|^2` (the
+/// differences' own noise:
+/// their joint solves converge to 1e-14 of the scale); from h = 3e-2 to 1e-3
 /// the gap falls as h^4 (2.8e-4, 3.3e-6, 2.7e-8, 3.3e-10 on `arm3_line`), as
 /// it must where the rates are the derivatives. Held to about ten times.
 #[test]
 fn an_arms_link_twist_rates_are_the_derivatives_of_its_twists() {
     use cobot::plant::physics::Mechanism;
+    /// The worst gap over the samples `(r, v)`, of `|v|^2`, and the largest
+    /// lift rate seen.
     fn worst<const N: usize, const C: usize>(
-        name: &str,
-        s: &cobot::world::Scenario<SerialArm<N, C>, N, C>,
-    ) -> f64 {
-        let sink = common::run(s).unwrap_or_else(|(e, _)| panic!("{name}: {e}"));
-        let arch = s.plant.arch();
-        let rows = &sink.rows;
-        let (mut worst, mut compared) = (0.0f64, 0);
-        for k in (1..rows.len() - 1).step_by(rows.len() / 12) {
-            let r = rows[k].config;
-            let v =
-                (rows[k + 1].config - rows[k - 1].config) / (rows[k + 1].time - rows[k - 1].time);
+        arch: &SerialArm<N, C>,
+        samples: &[(SVector<f64, N>, SVector<f64, N>)],
+    ) -> (f64, f64) {
+        let (mut worst, mut lifts) = (0.0f64, 0.0f64);
+        for (r, v) in samples {
             let mut exact = vec![(Vector3::zeros(), 0.0); N];
-            arch.link_motions(&r, &v, N, &mut |i, _, b, l| exact[i] = (b, l));
+            arch.link_motions(r, v, N, &mut |i, _, b, l| exact[i] = (b, l));
             let central = |i: usize, e: f64| {
                 let d = v * e;
                 let b = (arch.link_jacobian(i, &(r + d)) - arch.link_jacobian(i, &(r - d))) * v
                     / (2.0 * e);
                 let l =
-                    (arch.link_lift(i, &(r + d)) - arch.link_lift(i, &(r - d))).dot(&v) / (2.0 * e);
+                    (arch.link_lift(i, &(r + d)) - arch.link_lift(i, &(r - d))).dot(v) / (2.0 * e);
                 (b, l)
             };
             let e = 3e-4 / v.amax().max(1e-9);
@@ -586,19 +584,78 @@ fn an_arms_link_twist_rates_are_the_derivatives_of_its_twists() {
                 worst = worst
                     .max((b - rb).amax() / scale)
                     .max((l - rl).abs() / scale);
-                compared += 1;
+                lifts = lifts.max(rl.abs() / scale);
             }
         }
-        assert!(compared >= 12 * N, "{name}: {compared} compared");
-        eprintln!("{name}: worst {worst:.2e} of v^2 over {compared} links and poses");
-        worst
+        (worst, lifts)
     }
-    let cobot::world::AnyScenario::Serial3(a3) = common::scenario("arm3_line", &[]) else {
+    /// Twelve poses and velocities a physics run of a bundled arm visits.
+    fn visited<const N: usize, const C: usize>(
+        name: &str,
+        s: &cobot::world::Scenario<SerialArm<N, C>, N, C>,
+    ) -> Vec<(SVector<f64, N>, SVector<f64, N>)> {
+        let sink = common::run(s).unwrap_or_else(|(e, _)| panic!("{name}: {e}"));
+        let rows = &sink.rows;
+        (1..rows.len() - 1)
+            .step_by(rows.len() / 12)
+            .map(|k| {
+                let v = (rows[k + 1].config - rows[k - 1].config)
+                    / (rows[k + 1].time - rows[k - 1].time);
+                (rows[k].config, v)
+            })
+            .collect()
+    }
+    let physics = [("sim.plant", "\"physics\"")];
+    let cobot::world::AnyScenario::Serial3(a3) = common::scenario("arm3_line", &physics) else {
         unreachable!()
     };
-    let cobot::world::AnyScenario::Serial4(a4) = common::scenario("arm4_paper", &[]) else {
+    let cobot::world::AnyScenario::Serial4(a4) = common::scenario("arm4_paper", &physics) else {
         unreachable!()
     };
-    assert!(worst("arm3_line", &a3) < 3e-9);
-    assert!(worst("arm4_paper", &a4) < 4e-9);
+    assert!(a3.is_physics() && a4.is_physics());
+    let (w3, _) = worst(a3.plant.arch(), &visited("arm3_line", &a3));
+    let (w4, _) = worst(a4.plant.arch(), &visited("arm4_paper", &a4));
+    // Two slides, the first tilted: the links beyond it rise as it slides, and
+    // the task's z is the sum of both, so neither slide's rate is fixed by z.
+    let joint = |kind, axis: [f64; 3], link: [f64; 3]| ChainJoint {
+        kind,
+        axis: Vector3::from(axis),
+        link: Vector3::from(link),
+    };
+    let chain = SerialChain::new(
+        [
+            joint(JointKind::Prismatic, [0.6, 0.0, 0.8], [0.0, 0.0, 0.0]),
+            joint(JointKind::Revolute, [0.0, 0.0, 1.0], [0.5, 0.0, 0.0]),
+            joint(JointKind::Prismatic, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
+            joint(JointKind::Revolute, [0.0, 0.0, 1.0], [0.3, 0.1, 0.0]),
+        ],
+        Vector3::zeros(),
+    )
+    .unwrap();
+    let home = SVector::<f64, 4>::new(0.2, 0.7, 0.1, -0.9);
+    let slides = SerialArm::<4, 3>::new(chain, chained(), home).unwrap();
+    let mut seed = 7u64;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let samples: Vec<_> = (0..12)
+        .map(|_| {
+            let q = home + SVector::<f64, 4>::from_fn(|_, _| 0.2 * uniform());
+            let v = SVector::<f64, 4>::from_fn(|_, _| uniform());
+            (slides.chain.task::<4>(&q), v)
+        })
+        .collect();
+    let (ws, lifts) = worst(&slides, &samples);
+    eprintln!("worst of |v|^2: arm3_line {w3:.2e}, arm4_paper {w4:.2e}, two slides {ws:.2e} (lift rates up to {lifts:.2e})");
+    assert!(
+        lifts > 0.05,
+        "the lift rates tested are {lifts:.2e} of |v|^2"
+    );
+    assert!(
+        w3 < 3e-9 && w4 < 1.6e-8 && ws < 6e-10,
+        "{w3:.2e} {w4:.2e} {ws:.2e}"
+    );
 }

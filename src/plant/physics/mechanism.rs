@@ -77,17 +77,6 @@ pub struct LinkFrame<const N: usize> {
     pub lift: SVector<f64, N>,
 }
 
-impl<const N: usize> LinkFrame<N> {
-    /// A frame at the origin that does not move (the placeholder of an array).
-    pub fn at_rest() -> Self {
-        LinkFrame {
-            pose: [0.0; 3],
-            jacobian: SMatrix::zeros(),
-            lift: SVector::zeros(),
-        }
-    }
-}
-
 /// The time step of the central differences the link biases are taken with
 /// at `r` moving at `v`: `r` moves by `1e-6` of its scale either side; `None`
 /// at rest, where the biases are zero.

@@ -67,9 +67,22 @@ impl<const N: usize, const C: usize> SerialArm<N, C> {
         }
     }
 
+    /// Link `i`'s twist rate and lift rate at `r` moving at `v`, from
+    /// [`Mechanism::link_motions`] (the frames before it come with it: one
+    /// walk gives them all).
+    fn motion_of(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> (Vector3<f64>, f64) {
+        let mut out = (Vector3::zeros(), 0.0);
+        self.link_motions(r, v, i + 1, &mut |k, _, b, l| {
+            if k == i {
+                out = (b, l);
+            }
+        });
+        out
+    }
+
     /// Link `i`'s frame at the task configuration `r`.
     fn frame_at(&self, i: usize, r: &SVector<f64, N>) -> LinkFrame<N> {
-        let (w, dq) = self.walk_and_joint_jacobian(r);
+        let (w, dq, _) = self.joint_solution(r);
         self.frame_of(&w, &dq, i)
     }
 }
@@ -110,7 +123,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
     }
 
     fn link_pose(&self, i: usize, r: &SVector<f64, N>) -> [f64; 3] {
-        let (w, _) = self.walk_and_joint_jacobian(r);
+        let (w, _, _) = self.joint_solution(r);
         [w.link_origin[i][0], w.link_origin[i][1], w.link_angle[i]]
     }
 
@@ -129,7 +142,7 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
         n: usize,
         each: &mut impl FnMut(usize, &LinkFrame<N>),
     ) {
-        let (w, dq) = self.walk_and_joint_jacobian(r);
+        let (w, dq, _) = self.joint_solution(r);
         for i in 0..n {
             each(i, &self.frame_of(&w, &dq, i));
         }
@@ -162,13 +175,12 @@ impl<const N: usize, const C: usize> Mechanism<N, C> for SerialArm<N, C> {
 
     /// Link `i`'s alone, as [`Mechanism::link_motions`] gives it.
     fn link_bias(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> Vector3<f64> {
-        let mut bias = Vector3::zeros();
-        self.link_motions(r, v, i + 1, &mut |k, _, b, _| {
-            if k == i {
-                bias = b;
-            }
-        });
-        bias
+        self.motion_of(i, r, v).0
+    }
+
+    /// Link `i`'s alone, as [`Mechanism::link_motions`] gives it.
+    fn lift_bias(&self, i: usize, r: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
+        self.motion_of(i, r, v).1
     }
 
     fn cvt_contacts(

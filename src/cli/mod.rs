@@ -45,6 +45,10 @@ pub enum Command {
         /// Overrides applied before validation, as for `run`.
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override)]
         set: Vec<(String, String)>,
+        /// The plant to check the worlds for: `physics` or `kinematic`
+        /// (overrides sim.plant, as for `run`).
+        #[arg(long, value_parser = ["physics", "kinematic"])]
+        plant: Option<String>,
     },
     /// The facts of a world before a run: the path's length and tightest radius,
     /// the steering its tightest point needs at the top speed against the servos, the grip
@@ -220,16 +224,21 @@ pub fn main() -> ExitCode {
             world.as_deref(),
             &set,
         ),
-        Command::Check { worlds, set } => check(&worlds, &set),
+        Command::Check {
+            worlds,
+            mut set,
+            plant,
+        } => {
+            with_plant(&mut set, plant.as_deref());
+            check(&worlds, &set)
+        }
         Command::Info {
             world,
             mut set,
             json,
             plant,
         } => {
-            if let Some(p) = plant {
-                set.push((cobot::world::PLANT_KEY.into(), format!("\"{p}\"")));
-            }
+            with_plant(&mut set, plant.as_deref());
             info(&world, &set, json)
         }
         Command::Schema { json } => {
@@ -332,6 +341,13 @@ pub(crate) fn check_outputs(
         }
     }
     Ok(())
+}
+
+/// `--plant P` as the override it stands for, `--set sim.plant="P"`, last.
+pub(crate) fn with_plant(set: &mut Vec<(String, String)>, plant: Option<&str>) {
+    if let Some(p) = plant {
+        set.push((cobot::world::PLANT_KEY.into(), format!("\"{p}\"")));
+    }
 }
 
 fn check(worlds: &[String], set: &[(String, String)]) -> ExitCode {

@@ -67,9 +67,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
 /// the figure.
 fn run_only(args: &RunArgs, scenery: Option<&mut cobot::figures::Scenery>) -> ExitCode {
     let mut set = args.set.clone();
-    if let Some(p) = &args.plant {
-        set.push((cobot::world::PLANT_KEY.into(), format!("\"{p}\"")));
-    }
+    super::with_plant(&mut set, args.plant.as_deref());
     if let Err(e) = super::check_outputs(
         &args.world,
         &[("--csv", &args.csv), ("--save", &args.viewer.save)],

@@ -70,9 +70,7 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         ExitCode::from(EXIT_BAD_INPUT)
     };
     let mut set = args.set.clone();
-    if let Some(p) = &args.plant {
-        set.push((cobot::world::PLANT_KEY.into(), format!("\"{p}\"")));
-    }
+    super::with_plant(&mut set, args.plant.as_deref());
     let design = match Design::new(args.vary.clone(), args.samples, args.seed, args.design) {
         Ok(d) => d,
         Err(e) => return bad(e),

@@ -162,6 +162,12 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
     let line = locator.line_of_offset(start);
     let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
     let starts_line = text[line_start..start].trim().is_empty();
+    if message.contains("string values must be quoted") {
+        let end = e.span().map_or(start, |s| s.end.min(text.len()));
+        if let Some(what) = unquoted(&text[start..end.max(start)], text, start) {
+            return (Some(line), format!("{message}: {what}"));
+        }
+    }
     if message.ends_with("duplicate key") {
         if let Some(what) = duplicated(text, line_start) {
             return (Some(line), format!("{message}: {what}"));
@@ -200,6 +206,33 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
         }
         _ => (Some(line), message),
     }
+}
+
+/// What the bare text `bare` at `start` is: values with no comma between
+/// them in an array, a second value after a key's, or a string without its
+/// quotes.
+fn unquoted(bare: &str, text: &str, start: usize) -> Option<String> {
+    let words: Vec<&str> = bare.split_whitespace().collect();
+    let value = |w: &str| w.parse::<f64>().is_ok() || w == "true" || w == "false";
+    let (first, second) = match words.as_slice() {
+        [] => return None,
+        [one] => {
+            return Some(format!(
+                "`{one}` is not a number, true or false: a string goes in quotes, \"{one}\""
+            ))
+        }
+        [first, second, ..] => (*first, *second),
+    };
+    if !value(first) {
+        return Some(format!(
+            "`{bare}` is not a number, true or false: a string goes in quotes, \"{bare}\""
+        ));
+    }
+    Some(if unclosed_bracket(&text[..start]).is_some() {
+        format!("a comma is missing between `{first}` and `{second}` (values in an array are separated by commas)")
+    } else {
+        format!("`{second}` follows the value `{first}`: one value to a key (a comment starts with `#`)")
+    })
 }
 
 /// What a duplicate key at the line starting at `line_start` repeats: a

@@ -861,6 +861,13 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
     }
 }
 
+/// What `w.toml` of `text` is refused with.
+fn refusal(text: &str) -> String {
+    cobot::world::World::from_text("w.toml", text, &[])
+        .unwrap_err()
+        .to_string()
+}
+
 /// A value of the wrong type is told in the world file's words, what was
 /// expected and what was found, not in the parser's (`expected f64`).
 #[test]
@@ -876,10 +883,25 @@ fn a_wrong_type_is_told_in_the_files_words() {
         ("substeps = 5000000000", "sim.substeps: invalid value: expected a whole number from 0 to 4294967295, found the whole number 5000000000"),
         ("duration = \"a, expected b\"", "sim.duration: wrong type: expected a number, found the string \"a, expected b\""),
     ] {
-        let text = format!("{base}{line}\n");
-        let shown = cobot::world::World::from_text("w.toml", &text, &[])
-            .unwrap_err()
-            .to_string();
+        let shown = refusal(&format!("{base}{line}\n"));
         assert!(shown.contains(&format!("w.toml:6: error: {says}")), "{line}: {shown}");
+    }
+}
+
+/// A bare word where a value goes is told for what it is: values in an array
+/// with no comma between, a second value after a key's, or a string without
+/// its quotes (the parser says only "string values must be quoted").
+#[test]
+fn a_bare_word_is_told_for_what_it_is() {
+    for (line, says) in [
+        ("config = [1.5 0.0, 0.0]", "a comma is missing between `1.5` and `0.0` (values in an array are separated by commas)"),
+        ("config = [0.0, 1.5 true]", "a comma is missing between `1.5` and `true`"),
+        ("lambda = 2.0 extra", "`extra` follows the value `2.0`: one value to a key (a comment starts with `#`)"),
+        ("lambda = big", "`big` is not a number, true or false: a string goes in quotes, \"big\""),
+        ("lambda = big one", "`big one` is not a number, true or false: a string goes in quotes, \"big one\""),
+    ] {
+        let shown = refusal(&format!("cobot = \"scooter\"\n[controller]\n{line}\n"));
+        assert!(shown.starts_with("w.toml:3: error: TOML syntax error: string values must be quoted"), "{line}: {shown}");
+        assert!(shown.contains(says), "{line}: {shown}");
     }
 }

@@ -414,6 +414,16 @@ impl World {
                             e.inner().message().trim().to_string(),
                         )
                     });
+                // `[[x]]` where `[x]` goes: the array's first table in its place
+                // moves the problem off the array.
+                if let Some(table) = one_table_wanted(&doc, &key) {
+                    let mut p = Problem::error(
+                        table.clone(),
+                        format!("is one table, `[{table}]`, not an array of tables `[[{table}]]`"),
+                    );
+                    place(&mut p, overrides, &original, &locator);
+                    return Err(fail(vec![p]));
+                }
                 // Any other tagged table (`[path]`, another operator): the one value
                 // of the type serde names inside it.
                 if let Some(inner) = wrong_value_in(&doc, &key, &msg) {
@@ -636,6 +646,44 @@ fn field_in_message(msg: &str) -> Option<String> {
     None
 }
 
+/// The key of an array of tables where one table goes, from the key of the
+/// first problem serde met (`x.0...`): with the array's first table in its
+/// place, the problem is gone or elsewhere.
+fn one_table_wanted(doc: &toml::Value, key: &str) -> Option<String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let at = parts.iter().position(|p| p.parse::<usize>().is_ok())?;
+    let table = parts[..at].join(".");
+    let mut probe = doc.clone();
+    let mut value = &mut probe;
+    for part in &parts[..at] {
+        value = value.as_table_mut()?.get_mut(*part)?;
+    }
+    let first = match value {
+        toml::Value::Array(a) if !a.is_empty() && a.iter().all(|v| v.is_table()) => a[0].clone(),
+        _ => return None,
+    };
+    *value = first;
+    // The table in its place must leave no problem of its own: none at all,
+    // a field missing elsewhere, one inside the table's fields, or one in
+    // another table. At the key, at an index under it, or at a table holding
+    // it (a tagged table, which serde names whole), it may be what was wanted.
+    let settled = match serde_path_to_error::deserialize::<_, WorldFile>(probe) {
+        Ok(_) => true,
+        Err(e) => {
+            let k = path_to_key(e.path());
+            let inside = k
+                .strip_prefix(&format!("{table}."))
+                .and_then(|rest| rest.split('.').next())
+                .is_some_and(|n| n.parse::<usize>().is_err());
+            let holds = k.is_empty() || table == k || table.starts_with(&format!("{k}."));
+            e.inner().message().starts_with("missing field") && !k.starts_with(&table)
+                || inside
+                || !holds && !k.starts_with(&format!("{table}."))
+        }
+    };
+    (!table.is_empty() && settled).then_some(table)
+}
+
 /// The names an enum field takes, read from the error of a name it does not know.
 fn enum_names(doc: &toml::Value, key: &str) -> Option<String> {
     let mut probe = doc.clone();
@@ -691,7 +739,7 @@ fn expected_in_words(expected: &str) -> String {
         "u8" => "a whole number from 0 to 255".into(),
         "u16" => "a whole number from 0 to 65535".into(),
         "u32" => "a whole number from 0 to 4294967295".into(),
-        "u64" | "usize" => "a whole number from 0 to 18446744073709551615".into(),
+        "u64" | "usize" => "a whole number, 0 or more".into(),
         "i8" | "i16" | "i32" | "i64" | "isize" => "a whole number".into(),
         "a boolean" => "true or false".into(),
         "a string" => "a string in quotes".into(),

@@ -877,9 +877,9 @@ fn a_wrong_type_is_told_in_the_files_words() {
         ("duration = true", "sim.duration: wrong type: expected a number, found true"),
         ("duration = [1.0]", "sim.duration: wrong type: expected a number, found an array"),
         ("duration = { a = 1 }", "sim.duration: wrong type: expected a number, found a table"),
-        ("seed = 1.5", "sim.seed: wrong type: expected a whole number from 0 to 18446744073709551615, found the number 1.5"),
-        ("seed = -3", "sim.seed: invalid value: expected a whole number from 0 to 18446744073709551615, found the whole number -3"),
-        ("seed = \"x\"", "sim.seed: wrong type: expected a whole number from 0 to 18446744073709551615, found the string \"x\""),
+        ("seed = 1.5", "sim.seed: wrong type: expected a whole number, 0 or more, found the number 1.5"),
+        ("seed = -3", "sim.seed: invalid value: expected a whole number, 0 or more, found the whole number -3"),
+        ("seed = \"x\"", "sim.seed: wrong type: expected a whole number, 0 or more, found the string \"x\""),
         ("substeps = 5000000000", "sim.substeps: invalid value: expected a whole number from 0 to 4294967295, found the whole number 5000000000"),
         ("duration = \"a, expected b\"", "sim.duration: wrong type: expected a number, found the string \"a, expected b\""),
     ] {
@@ -903,5 +903,22 @@ fn a_bare_word_is_told_for_what_it_is() {
         let shown = refusal(&format!("cobot = \"scooter\"\n[controller]\n{line}\n"));
         assert!(shown.starts_with("w.toml:3: error: TOML syntax error: string values must be quoted"), "{line}: {shown}");
         assert!(shown.contains(says), "{line}: {shown}");
+    }
+}
+
+/// `[[x]]` where one table `[x]` goes is named as that, at the key, where
+/// the parser's own words spoke of a number or a variant under `x.0`; a
+/// problem inside an array of tables that is one stays where it is.
+#[test]
+fn an_array_of_tables_where_one_table_goes_is_named() {
+    for (text, says) in [
+        ("cobot = \"scooter\"\n[[controller]]\nlambda = 2.0\n", "w.toml:2: error: controller: is one table, `[controller]`, not an array of tables `[[controller]]`"),
+        ("cobot = \"scooter\"\n[[controller]]\nlambda = \"x\"\n", "w.toml:2: error: controller: is one table"),
+        ("cobot = \"scooter\"\n[[sim]]\nduration = 2.0\n", "w.toml:2: error: sim: is one table, `[sim]`"),
+        ("cobot = \"scooter\"\n[[fixtures.free]]\nmass = 2.0\n", "w.toml:2: error: fixtures.free: is one table, `[fixtures.free]`"),
+        ("cobot = \"scooter\"\n[[obstacles]]\nshape = \"box\"\nhalf_extents = \"x\"\ncenter = [0, 0]\n", "w.toml:4: error: obstacles.0.half_extents: wrong type: expected an array [...] of 2 values, found the string \"x\""),
+    ] {
+        let shown = refusal(text);
+        assert!(shown.contains(says), "{text}: {shown}");
     }
 }

@@ -47,7 +47,7 @@ pub enum Command {
         set: Vec<(String, String)>,
         /// The plant to check the worlds for: `physics` or `kinematic`
         /// (overrides sim.plant, as for `run`).
-        #[arg(long, value_parser = ["physics", "kinematic"])]
+        #[arg(long, value_parser = PLANTS)]
         plant: Option<String>,
     },
     /// The facts of a world before a run: the path's length and tightest radius,
@@ -67,7 +67,7 @@ pub enum Command {
         json: bool,
         /// The plant the facts are for: `physics` or `kinematic` (overrides
         /// sim.plant, as for `run`).
-        #[arg(long, value_parser = ["physics", "kinematic"])]
+        #[arg(long, value_parser = PLANTS)]
         plant: Option<String>,
     },
     /// List the bundled worlds.
@@ -155,7 +155,7 @@ pub struct RunArgs {
     pub quiet: bool,
     /// The plant: `physics` (rapier rigid bodies; the default where the cobot has a
     /// physics model) or `kinematic` (the paper's ideal simulation). Overrides sim.plant.
-    #[arg(long, value_parser = ["physics", "kinematic"])]
+    #[arg(long, value_parser = PLANTS)]
     pub plant: Option<String>,
     /// Log every N-th step (overrides sim.log_every).
     #[arg(long, value_name = "N")]
@@ -342,6 +342,9 @@ pub(crate) fn check_outputs(
     }
     Ok(())
 }
+
+/// The plants `--plant` takes.
+pub(crate) const PLANTS: [&str; 2] = ["physics", "kinematic"];
 
 /// `--plant P` as the override it stands for, `--set sim.plant="P"`, last.
 pub(crate) fn with_plant(set: &mut Vec<(String, String)>, plant: Option<&str>) {

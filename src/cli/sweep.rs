@@ -1,6 +1,6 @@
 //! `cobot sweep` and `cobot merge`.
 
-use super::{RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED};
+use super::{RunArgs, EXIT_BAD_INPUT, EXIT_RUN_FAILED, PLANTS};
 use cobot::record::rerun;
 use cobot::sweep::table;
 use cobot::sweep::{Design, Outcome, Sampling, Shard, Status, Sweep, Vary};
@@ -32,7 +32,7 @@ pub struct SweepArgs {
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = cobot::world::parse_override)]
     pub set: Vec<(String, String)>,
     /// The plant for every case: `physics` or `kinematic`.
-    #[arg(long, value_parser = ["physics", "kinematic"])]
+    #[arg(long, value_parser = PLANTS)]
     pub plant: Option<String>,
     /// Worker threads (default: one per core).
     #[arg(long)]

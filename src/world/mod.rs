@@ -228,7 +228,11 @@ fn unquoted(bare: &str, text: &str, start: usize) -> Option<String> {
             "`{bare}` is not a number, true or false: a string goes in quotes, \"{bare}\""
         ));
     }
-    Some(if unclosed_bracket(&text[..start]).is_some() {
+    let innermost = brackets(&text[..start])
+        .open
+        .last()
+        .map(|&at| &text[at..=at]);
+    Some(if innermost == Some("[") {
         format!("a comma is missing between `{first}` and `{second}` (values in an array are separated by commas)")
     } else {
         format!("`{second}` follows the value `{first}`: one value to a key (a comment starts with `#`)")
@@ -241,13 +245,17 @@ fn unquoted(bare: &str, text: &str, start: usize) -> Option<String> {
 fn duplicated(text: &str, line_start: usize) -> Option<String> {
     let uncommented = |l: &str| l.split('#').next().unwrap_or("").trim().to_string();
     let here = uncommented(text[line_start..].lines().next()?);
-    // The lines above, each with whether it stands outside every bracket (a
+    // The lines above, each with whether it starts outside every bracket (a
     // row of a multi-line array starts with `[` too, and is no header).
+    let top: std::collections::HashSet<usize> = brackets(&text[..line_start])
+        .top_lines
+        .into_iter()
+        .collect();
     let mut before: Vec<(&str, bool)> = Vec::new();
     let mut at = 0;
-    for l in text[..line_start].lines() {
-        before.push((l, unclosed_bracket(&text[..at]).is_none()));
-        at += l.len() + 1;
+    for l in text[..line_start].split_inclusive('\n') {
+        before.push((l.trim_end_matches(['\n', '\r']), top.contains(&at)));
+        at += l.len();
     }
     let key_of = |l: &str| {
         let (k, _) = l.split_once('=')?;
@@ -292,12 +300,26 @@ fn key_only(text: &str) -> bool {
 /// The offset of the outermost `[` or `{` still open at the end of `text`,
 /// strings (one-line and multi-line) and comments skipped.
 fn unclosed_bracket(text: &str) -> Option<usize> {
+    brackets(text).open.first().copied()
+}
+
+/// What one pass over `text` finds of its brackets, strings and comments
+/// skipped: the `[` and `{` still open at its end (outermost first), and the
+/// offsets of the lines that start outside every bracket and string.
+struct Brackets {
+    open: Vec<usize>,
+    top_lines: Vec<usize>,
+}
+
+fn brackets(text: &str) -> Brackets {
     let mut open: Vec<usize> = Vec::new();
+    let mut top_lines = vec![0];
     let mut i = 0;
     while let Some(ch) = text[i..].chars().next() {
         let (at, rest) = (i, &text[i..]);
         i += ch.len_utf8();
         match ch {
+            '\n' if open.is_empty() => top_lines.push(i),
             '#' => i += rest.find('\n').unwrap_or(rest.len()) - 1,
             '"' | '\'' => {
                 let triple = if ch == '"' { "\"\"\"" } else { "'''" };
@@ -310,7 +332,14 @@ fn unclosed_bracket(text: &str) -> Option<usize> {
                 let mut escaped = false;
                 for c in text[i..].chars() {
                     i += c.len_utf8();
-                    if c == '\n' || (c == ch && !escaped) {
+                    if c == '\n' {
+                        // A string left open ends with its line.
+                        if open.is_empty() {
+                            top_lines.push(i);
+                        }
+                        break;
+                    }
+                    if c == ch && !escaped {
                         break;
                     }
                     escaped = ch == '"' && c == '\\' && !escaped;
@@ -323,7 +352,7 @@ fn unclosed_bracket(text: &str) -> Option<usize> {
             _ => {}
         }
     }
-    open.first().copied()
+    Brackets { open, top_lines }
 }
 
 impl World {
@@ -671,14 +700,20 @@ fn one_table_wanted(doc: &toml::Value, key: &str) -> Option<String> {
         Ok(_) => true,
         Err(e) => {
             let k = path_to_key(e.path());
-            let inside = k
-                .strip_prefix(&format!("{table}."))
+            let under = k.strip_prefix(&format!("{table}."));
+            let msg = e.inner().message();
+            // A field of the table's own: missing, unknown or of the wrong type.
+            let own_field = under
                 .and_then(|rest| rest.split('.').next())
-                .is_some_and(|n| n.parse::<usize>().is_err());
-            let holds = k.is_empty() || table == k || table.starts_with(&format!("{k}."));
-            e.inner().message().starts_with("missing field") && !k.starts_with(&table)
-                || inside
-                || !holds && !k.starts_with(&format!("{table}."))
+                .is_some_and(|n| n.parse::<usize>().is_err())
+                || (k == table
+                    && (msg.starts_with("missing field") || msg.starts_with("unknown field")));
+            // A field missing from a table holding it (the world's `path`).
+            let holds = k.is_empty() || table.starts_with(&format!("{k}."));
+            let missing_elsewhere = msg.starts_with("missing field") && holds;
+            // A problem in another table altogether.
+            let elsewhere = k != table && under.is_none() && !holds;
+            own_field || missing_elsewhere || elsewhere
         }
     };
     (!table.is_empty() && settled).then_some(table)
@@ -707,7 +742,7 @@ fn explain_serde(msg: &str) -> String {
         msg.to_string()
     } else if let Some(given) = msg
         .strip_prefix("invalid type: ")
-        .and_then(|m| m.split_once(", expected struct "))
+        .and_then(|m| m.rsplit_once(", expected struct "))
         .map(|(given, _)| given)
     {
         format!("is a table of fields (a [section] or {{ key = value }}), not {given}")

@@ -852,6 +852,12 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
             8,
             "the table `[sim]` is given twice (first at line 2)",
         ),
+        // Windows line ends, and a character of two bytes before the key.
+        (
+            "cobot = \"scooter\"\r\n[sim]\r\nduration = 1.0 # 10 s, 1\u{b0}\r\ndt = 0.001\r\nduration = 2.0\r\n",
+            5,
+            "`duration` is set twice in `[sim]` (first at line 3)",
+        ),
     ] {
         let shown = cobot::world::World::from_text("w.toml", text, &[])
             .unwrap_err()
@@ -899,6 +905,7 @@ fn a_bare_word_is_told_for_what_it_is() {
         ("lambda = 2.0 extra", "`extra` follows the value `2.0`: one value to a key (a comment starts with `#`)"),
         ("lambda = big", "`big` is not a number, true or false: a string goes in quotes, \"big\""),
         ("lambda = big one", "`big one` is not a number, true or false: a string goes in quotes, \"big one\""),
+        ("free = { mass = 2.0 extra }", "`extra` follows the value `2.0`: one value to a key"),
     ] {
         let shown = refusal(&format!("cobot = \"scooter\"\n[controller]\n{line}\n"));
         assert!(shown.starts_with("w.toml:3: error: TOML syntax error: string values must be quoted"), "{line}: {shown}");
@@ -915,6 +922,7 @@ fn an_array_of_tables_where_one_table_goes_is_named() {
         ("cobot = \"scooter\"\n[[controller]]\nlambda = 2.0\n", "w.toml:2: error: controller: is one table, `[controller]`, not an array of tables `[[controller]]`"),
         ("cobot = \"scooter\"\n[[controller]]\nlambda = \"x\"\n", "w.toml:2: error: controller: is one table"),
         ("cobot = \"scooter\"\n[[sim]]\nduration = 2.0\n", "w.toml:2: error: sim: is one table, `[sim]`"),
+        ("cobot = \"scooter\"\n[[controller]]\nlambada = 2.0\n", "w.toml:2: error: controller: is one table"),
         ("cobot = \"scooter\"\n[[fixtures.free]]\nmass = 2.0\n", "w.toml:2: error: fixtures.free: is one table, `[fixtures.free]`"),
         ("cobot = \"scooter\"\n[[obstacles]]\nshape = \"box\"\nhalf_extents = \"x\"\ncenter = [0, 0]\n", "w.toml:4: error: obstacles.0.half_extents: wrong type: expected an array [...] of 2 values, found the string \"x\""),
     ] {

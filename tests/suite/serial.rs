@@ -169,13 +169,6 @@ fn a_run_into_a_singular_pose_stops_with_the_reason() {
     assert!(last.distance < 1e-3, "{} off the line", last.distance);
 }
 
-/// A planar three-revolute arm with its CVTs held: their rows in joint space are
-/// constant, so the arm moves on the line `q = q0 + sigma u`. Its exact reduced
-/// model: `m(sigma) sigma'' + m'(sigma) sigma'^2 / 2 = Q(sigma)`, `m = u^T M_q u`
-/// with the bars' joint-space mass matrix written out here, `Q = F . (df/dq u)`
-/// for the constant end-effector wrench `F`. Every joint moves (an elbow held
-/// still by both CVTs would leave two directions free), and the force is small
-/// enough that in 10 s the elbow stays far from straight or folded.
 /// CVT `k` on joints `k` and `k + 1`, both at advantage 1: a chain's network.
 fn chained<const C: usize>() -> [Coupling; C] {
     std::array::from_fn(|k| Coupling {
@@ -184,6 +177,13 @@ fn chained<const C: usize>() -> [Coupling; C] {
     })
 }
 
+/// A planar three-revolute arm with its CVTs held: their rows in joint space are
+/// constant, so the arm moves on the line `q = q0 + sigma u`. Its exact reduced
+/// model: `m(sigma) sigma'' + m'(sigma) sigma'^2 / 2 = Q(sigma)`, `m = u^T M_q u`
+/// with the bars' joint-space mass matrix written out here, `Q = F . (df/dq u)`
+/// for the constant end-effector wrench `F`. Every joint moves (an elbow held
+/// still by both CVTs would leave two directions free), and the force is small
+/// enough that in 10 s the elbow stays far from straight or folded.
 #[test]
 fn an_arm_with_its_cvts_held_matches_its_reduced_model() {
     let lengths = [0.5, 0.4, 0.2];
@@ -563,6 +563,7 @@ fn an_arms_link_twist_rates_are_the_derivatives_of_its_twists() {
         arch: &SerialArm<N, C>,
         samples: &[(SVector<f64, N>, SVector<f64, N>)],
     ) -> (f64, f64) {
+        assert!(samples.len() >= 12, "{} samples", samples.len());
         let (mut worst, mut lifts) = (0.0f64, 0.0f64);
         for (r, v) in samples {
             let mut exact = vec![(Vector3::zeros(), 0.0); N];
@@ -581,9 +582,12 @@ fn an_arms_link_twist_rates_are_the_derivatives_of_its_twists() {
                 let (b1, l1) = central(i, e);
                 let (b2, l2) = central(i, e / 2.0);
                 let (rb, rl) = ((b2 * 4.0 - b1) / 3.0, (4.0 * l2 - l1) / 3.0);
-                worst = worst
-                    .max((b - rb).amax() / scale)
-                    .max((l - rl).abs() / scale);
+                let gap = ((b - rb).amax() / scale).max((l - rl).abs() / scale);
+                assert!(
+                    gap.is_finite() && b.iter().all(|x| x.is_finite()),
+                    "{b} {l}"
+                );
+                worst = worst.max(gap);
                 lifts = lifts.max(rl.abs() / scale);
             }
         }

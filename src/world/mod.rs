@@ -162,6 +162,12 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
     let line = locator.line_of_offset(start);
     let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
     let starts_line = text[line_start..start].trim().is_empty();
+    if message.contains(" as i128") {
+        return (
+            Some(line),
+            format!("{message}: the number is too large (whole numbers go up to 9223372036854775807; one with a decimal point may be larger)"),
+        );
+    }
     if message.contains("string values must be quoted") {
         let end = e.span().map_or(start, |s| s.end.min(text.len()));
         if let Some(what) = unquoted(&text[start..end.max(start)], text, start) {
@@ -465,6 +471,16 @@ impl World {
                         msg = format!("takes one of the names {names}, as a quoted string");
                     }
                 }
+                // An array too long: the length it takes, from asking again
+                // with an empty one.
+                if msg.contains("expected fewer elements") {
+                    if let Some(n) = array_length(&doc, &key) {
+                        msg = format!(
+                            "{}, expected {n} values",
+                            msg.split(", expected").next().unwrap_or(&msg)
+                        );
+                    }
+                }
                 // A missing or unknown field is named in the message; the path is its table.
                 let field = field_in_message(&msg);
                 let full = match (&field, key.is_empty()) {
@@ -717,6 +733,20 @@ fn one_table_wanted(doc: &toml::Value, key: &str) -> Option<String> {
         }
     };
     (!table.is_empty() && settled).then_some(table)
+}
+
+/// How many values the fixed array at `key` takes, read from the error of an
+/// empty one.
+fn array_length(doc: &toml::Value, key: &str) -> Option<usize> {
+    let mut probe = doc.clone();
+    apply_override(&mut probe, key, "[]").ok()?;
+    let e = serde_path_to_error::deserialize::<_, WorldFile>(probe).err()?;
+    (path_to_key(e.path()) == key)
+        .then(|| e.inner().message().trim().to_string())?
+        .rsplit_once("an array of length ")?
+        .1
+        .parse()
+        .ok()
 }
 
 /// The names an enum field takes, read from the error of a name it does not know.

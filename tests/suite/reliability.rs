@@ -930,3 +930,23 @@ fn an_array_of_tables_where_one_table_goes_is_named() {
         assert!(shown.contains(says), "{text}: {shown}");
     }
 }
+
+/// A fixed array too long says how many values it takes (the parser says only
+/// "expected fewer elements"), and a whole number past the file's range says
+/// so (the parser speaks of i128).
+#[test]
+fn an_array_too_long_and_a_number_too_large_say_what_fits() {
+    let long = refusal("cobot = \"scooter\"\n[[obstacles]]\nshape = \"box\"\nhalf_extents = [3.0, 0.5, 1.0]\ncenter = [0, 0]\n");
+    assert!(
+        long.contains(
+            "w.toml:4: error: obstacles.0.half_extents: invalid length 3, expected 2 values"
+        ),
+        "{long}"
+    );
+    let big = refusal("cobot = \"scooter\"\n[sim]\nseed = 99999999999999999999\n");
+    assert!(
+        big.contains("w.toml:3: error: TOML syntax error:")
+            && big.contains("the number is too large (whole numbers go up to 9223372036854775807"),
+        "{big}"
+    );
+}

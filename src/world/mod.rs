@@ -189,15 +189,12 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
         .last();
     match before {
         // A key inside an array: the array above it was not closed.
-        Some((i, _))
-            if message.contains("`=` in array")
-                && key_only(&text[line_start..start])
-                && unclosed_bracket(&text[..line_start]).is_some() =>
-        {
+        Some((i, _)) if message.contains("`=` in array") && key_only(&text[line_start..start]) => {
+            let Some(at) = unclosed_bracket(&text[..line_start]) else {
+                return (Some(line), message);
+            };
             let stopped = text[line_start..].lines().next().unwrap_or("").trim();
-            let opened = unclosed_bracket(&text[..line_start]).map_or(String::new(), |at| {
-                format!(" (opened at line {})", locator.line_of_offset(at))
-            });
+            let opened = format!(" (opened at line {})", locator.line_of_offset(at));
             (
                 Some(i + 1),
                 format!("{message}: the array{opened} is not closed: its `]` is missing at the end of this line (the parser stopped at line {line}: `{stopped}`)"),
@@ -738,23 +735,30 @@ fn one_table_wanted(doc: &toml::Value, key: &str) -> Option<String> {
 /// How many values the fixed array at `key` takes, read from the error of an
 /// empty one.
 fn array_length(doc: &toml::Value, key: &str) -> Option<usize> {
-    let mut probe = doc.clone();
-    apply_override(&mut probe, key, "[]").ok()?;
-    let e = serde_path_to_error::deserialize::<_, WorldFile>(probe).err()?;
-    (path_to_key(e.path()) == key)
-        .then(|| e.inner().message().trim().to_string())?
+    let (at, m) = asked(doc, key, "[]")?;
+    (at == key)
+        .then_some(m)?
         .rsplit_once("an array of length ")?
         .1
         .parse()
         .ok()
 }
 
+/// The first problem serde finds in `doc` with `key` set to `value`: its key
+/// and message (`None` where it takes it, or the value cannot be set there).
+fn asked(doc: &toml::Value, key: &str, value: &str) -> Option<(String, String)> {
+    let mut probe = doc.clone();
+    apply_override(&mut probe, key, value).ok()?;
+    let e = serde_path_to_error::deserialize::<_, WorldFile>(probe).err()?;
+    Some((
+        path_to_key(e.path()),
+        e.inner().message().trim().to_string(),
+    ))
+}
+
 /// The names an enum field takes, read from the error of a name it does not know.
 fn enum_names(doc: &toml::Value, key: &str) -> Option<String> {
-    let mut probe = doc.clone();
-    apply_override(&mut probe, key, "\"\u{1}\"").ok()?;
-    let e = serde_path_to_error::deserialize::<_, WorldFile>(probe).err()?;
-    let m = e.inner().message().trim().to_string();
+    let (_, m) = asked(doc, key, "\"\u{1}\"")?;
     m.starts_with("unknown variant")
         .then(|| {
             m.split_once(", expected ")

@@ -259,9 +259,8 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         );
     }
     let sim_ok = c.positive("sim.dt", spec.sim.dt) & c.positive("sim.duration", spec.sim.duration);
-    if spec.sim.log_every == 0 {
-        c.err("sim.log_every", "must be at least 1".into());
-    }
+    c.count("sim.log_every", spec.sim.log_every);
+    c.count("sim.delay", spec.sim.delay);
     if sim_ok && spec.sim.duration / spec.sim.dt > 1e9 {
         c.err(
             "sim.duration",
@@ -420,7 +419,7 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         settings: SimSettings {
             dt: spec.sim.dt,
             duration: spec.sim.duration,
-            log_every: spec.sim.log_every.max(1),
+            log_every: spec.sim.log_every.get(),
         },
         metrics: MetricsConfig {
             settle_tolerance: spec.metrics.settle_tolerance,

@@ -37,6 +37,20 @@ impl Check {
         }
         v.is_finite()
     }
+    /// A whole number within its range.
+    pub(super) fn count<const MIN: u64, const MAX: u64>(
+        &mut self,
+        key: &str,
+        n: super::schema::Count<MIN, MAX>,
+    ) -> bool {
+        match n.problem() {
+            Some(why) => {
+                self.err(key, why);
+                false
+            }
+            None => true,
+        }
+    }
     /// A body's mass, kg: positive and at most [`MAX_MASS`].
     pub(super) fn mass(&mut self, key: &str, v: f64) -> bool {
         if !self.positive(key, v) {

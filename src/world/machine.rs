@@ -256,16 +256,10 @@ pub(super) fn sensor_spec<const C: usize>(
             c.err(key, "force noise needs the physics plant (the ideal plant is moved at the person's speed and has no force to sense)".into());
         }
     }
-    if spec.sim.delay > 10_000 {
-        c.err(
-            "sim.delay",
-            format!("at most 10000 steps (got {})", spec.sim.delay),
-        );
-    }
     s.config_noise = n.config.max(0.0);
     s.steering_noise = n.steering.max(0.0);
     s.force_noise = n.force.max(0.0);
-    s.delay = spec.sim.delay.min(10_000) as usize;
+    s.delay = spec.sim.delay.get() as usize;
     s.seed = spec.sim.seed;
     s
 }

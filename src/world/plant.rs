@@ -265,14 +265,14 @@ fn payload(
             let swing = p.swing.unwrap_or([0.0, 0.0]);
             // The load swings with the cart at most at sqrt((g/L)(1 + m/M)),
             // M the least mass the cart moves with (its own, radially).
-            let step = spec.sim.dt / f64::from(spec.sim.substeps.max(1));
+            let step = spec.sim.dt / spec.sim.substeps.get() as f64;
             let omega = (spec.plant.gravity() / rope * (1.0 + p.mass / carrier_mass)).sqrt();
             let angle = omega * step;
             if ok && rope > 0.0 && angle >= SWING_STEP_WARNED {
                 let what = format!("the load and the cart swing together at up to {omega:.1} rad/s (from payload.mass, payload.rope and plant.cart_mass), {angle:.2} rad a step of {step} s");
                 let fix = format!(
                     "a lighter load, a longer rope, or sim.dt at most {:.2e} s",
-                    SWING_STEP_WARNED / omega * f64::from(spec.sim.substeps.max(1))
+                    SWING_STEP_WARNED / omega * spec.sim.substeps.get() as f64
                 );
                 if angle >= SWING_STEP_REFUSED {
                     c.err("payload.rope", format!("{what}: the step cannot follow it (at most {SWING_STEP_REFUSED} rad a step); {fix}"));
@@ -363,15 +363,10 @@ pub(super) fn servo_warning<const N: usize>(
     (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3} per task unit: 1/m for a planar path) at the operator's top speed ({v:.3} task units/s) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
 }
 
+/// The physics plant's substeps (the kinematic plant has none to check).
 fn substeps(c: &mut Check, spec: &WorldFile) -> Option<u32> {
-    if spec.sim.substeps == 0 || spec.sim.substeps > 1000 {
-        c.err(
-            "sim.substeps",
-            format!("must be between 1 and 1000 (got {})", spec.sim.substeps),
-        );
-        return None;
-    }
-    Some(spec.sim.substeps)
+    c.count("sim.substeps", spec.sim.substeps)
+        .then(|| spec.sim.substeps.get() as u32)
 }
 
 fn servo_spec(c: &mut Check, spec: &WorldFile) -> Option<ServoSpec> {

@@ -886,11 +886,64 @@ fn a_wrong_type_is_told_in_the_files_words() {
         ("seed = 1.5", "sim.seed: wrong type: expected a whole number, 0 or more, found the number 1.5"),
         ("seed = -3", "sim.seed: invalid value: expected a whole number, 0 or more, found the whole number -3"),
         ("seed = \"x\"", "sim.seed: wrong type: expected a whole number, 0 or more, found the string \"x\""),
-        ("substeps = 5000000000", "sim.substeps: invalid value: expected a whole number from 0 to 4294967295, found the whole number 5000000000"),
+        ("substeps = 2.5", "sim.substeps: wrong type: expected a whole number from 1 to 1000, found the number 2.5"),
+        ("log_every = \"x\"", "sim.log_every: wrong type: expected a whole number, 1 or more, found the string \"x\""),
         ("duration = \"a, expected b\"", "sim.duration: wrong type: expected a number, found the string \"a, expected b\""),
     ] {
         let shown = refusal(&format!("{base}{line}\n"));
         assert!(shown.contains(&format!("w.toml:6: error: {says}")), "{line}: {shown}");
+    }
+}
+
+/// A whole number with a range says the range, whether it is negative, zero
+/// or too large, and is told with the file's other problems, all at once.
+#[test]
+fn a_whole_number_out_of_its_range_says_the_range() {
+    let base = "cobot = \"scooter\"\n[path]\nkind = \"line\"\npoint = [0.0, 0.0, 0.0]\ndirection = [1.0, 0.0, 0.0]\n[initial]\nconfig = [0.0, 0.0, 0.0]\ndirection = [1.0, 0.0, 0.0]\n[operator]\nkind = \"script\"\nkeys = [[0.0, 1.0, 0.0, 0.0]]\n[sim]\nplant = \"physics\"\n";
+    for (line, says) in [
+        ("log_every = 0", "sim.log_every: must be at least 1 (got 0)"),
+        (
+            "log_every = -1",
+            "sim.log_every: must be at least 1 (got -1)",
+        ),
+        (
+            "substeps = 0",
+            "sim.substeps: must be between 1 and 1000 (got 0)",
+        ),
+        (
+            "substeps = -3",
+            "sim.substeps: must be between 1 and 1000 (got -3)",
+        ),
+        (
+            "substeps = 5000000000",
+            "sim.substeps: must be between 1 and 1000 (got 5000000000)",
+        ),
+        (
+            "delay = 10001",
+            "sim.delay: must be between 0 and 10000 (got 10001)",
+        ),
+        (
+            "delay = -1",
+            "sim.delay: must be between 0 and 10000 (got -1)",
+        ),
+    ] {
+        let shown = refusal(&format!("{base}{line}\n"));
+        assert!(
+            shown.contains(&format!("w.toml:14: error: {says}")),
+            "{line}: {shown}"
+        );
+    }
+    let shown = refusal(&format!("{base}log_every = -1\nsubsteps = 0\ndt = -1.0\n"));
+    for says in [
+        "w.toml:14: error: sim.log_every: must be at least 1 (got -1)",
+        "w.toml:15: error: sim.substeps: must be between 1 and 1000 (got 0)",
+        "w.toml:16: error: sim.dt: must be positive (got -1)",
+    ] {
+        assert!(shown.contains(says), "{says}: {shown}");
+    }
+    let fine = format!("{base}log_every = 1\nsubsteps = 1000\ndelay = 10000\n");
+    if let Err(e) = cobot::world::World::from_text("w.toml", &fine, &[]) {
+        panic!("the range's ends are refused: {e}");
     }
 }
 

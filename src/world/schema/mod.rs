@@ -654,12 +654,13 @@ pub enum PlantKind {
 pub struct SimSpec {
     /// Default: physics where the cobot has a physics model, else kinematic.
     pub plant: Option<PlantKind>,
-    /// Physics substeps per control step.
-    #[serde(default = "default_substeps")]
-    pub substeps: u32,
-    /// Control delay, whole steps: the controller sees readings this old (physics).
+    /// Physics substeps per control step, 1 (the default) to 1000.
     #[serde(default)]
-    pub delay: u32,
+    pub substeps: Count<1, 1000>,
+    /// Control delay, whole steps (0, the default, to 10000): the controller
+    /// sees readings this old (physics).
+    #[serde(default)]
+    pub delay: Count<0, 10_000>,
     /// Step, s.
     #[serde(default = "default_dt")]
     pub dt: f64,
@@ -668,34 +669,28 @@ pub struct SimSpec {
     pub duration: f64,
     #[serde(default)]
     pub seed: u64,
-    /// Log every n-th step.
-    #[serde(default = "default_log_every")]
-    pub log_every: u64,
+    /// Log every n-th step (1, the default, or more).
+    #[serde(default)]
+    pub log_every: Count<1, { u64::MAX }>,
 }
 
-fn default_substeps() -> u32 {
-    1
-}
 fn default_dt() -> f64 {
     1e-3
 }
 fn default_duration() -> f64 {
     10.0
 }
-fn default_log_every() -> u64 {
-    1
-}
 
 impl Default for SimSpec {
     fn default() -> Self {
         SimSpec {
             plant: None,
-            substeps: 1,
-            delay: 0,
+            substeps: Count::default(),
+            delay: Count::default(),
             dt: default_dt(),
             duration: default_duration(),
             seed: 0,
-            log_every: 1,
+            log_every: Count::default(),
         }
     }
 }
@@ -810,4 +805,76 @@ pub enum ObstacleShapeSpec {
 
 fn default_obstacle_height() -> f64 {
     1.0
+}
+
+/// A whole number that must lie from `MIN` to `MAX`. Any whole number is read
+/// (so that the range is checked with every other problem of the file, all at
+/// once); what is not a whole number is refused as it is read, with the range
+/// in the file's words ("a whole number from 1 to 1000").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(transparent)]
+pub struct Count<const MIN: u64, const MAX: u64>(i64);
+
+impl<const MIN: u64, const MAX: u64> Count<MIN, MAX> {
+    /// `n` as given, in range or not.
+    pub const fn given(n: i64) -> Self {
+        Count(n)
+    }
+
+    /// Why the number is out of range, if it is.
+    pub fn problem(self) -> Option<String> {
+        let n = self.0;
+        let inside = u64::try_from(n).is_ok_and(|n| (MIN..=MAX).contains(&n));
+        (!inside).then(|| {
+            if MAX == u64::MAX {
+                format!("must be at least {MIN} (got {n})")
+            } else {
+                format!("must be between {MIN} and {MAX} (got {n})")
+            }
+        })
+    }
+
+    /// The number, brought into the range (the checks have said so where it
+    /// was not).
+    pub fn get(self) -> u64 {
+        u64::try_from(self.0).unwrap_or(0).clamp(MIN, MAX)
+    }
+}
+
+/// The least the range allows.
+impl<const MIN: u64, const MAX: u64> Default for Count<MIN, MAX> {
+    fn default() -> Self {
+        Count(MIN as i64)
+    }
+}
+
+impl<'de, const MIN: u64, const MAX: u64> Deserialize<'de> for Count<MIN, MAX> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit<const MIN: u64, const MAX: u64>;
+        impl<const MIN: u64, const MAX: u64> serde::de::Visitor<'_> for Visit<MIN, MAX> {
+            type Value = Count<MIN, MAX>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                if MAX == u64::MAX {
+                    write!(f, "a whole number, {MIN} or more")
+                } else {
+                    write!(f, "a whole number from {MIN} to {MAX}")
+                }
+            }
+            fn visit_i64<E: serde::de::Error>(self, n: i64) -> Result<Self::Value, E> {
+                Ok(Count(n))
+            }
+            fn visit_u64<E: serde::de::Error>(self, n: u64) -> Result<Self::Value, E> {
+                i64::try_from(n)
+                    .map(Count)
+                    .map_err(|_| E::invalid_value(serde::de::Unexpected::Unsigned(n), &self))
+            }
+        }
+        d.deserialize_i64(Visit::<MIN, MAX>)
+    }
+}
+
+impl<const MIN: u64, const MAX: u64> std::fmt::Display for Count<MIN, MAX> {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
 }

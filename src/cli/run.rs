@@ -90,7 +90,7 @@ fn run_only(args: &RunArgs, scenery: Option<&mut cobot::figures::Scenery>) -> Ex
         *scenery = scenario.scenery();
     }
     if args.log_every == Some(0) {
-        eprintln!("--log-every: must be at least 1");
+        eprintln!("error: --log-every: must be at least 1 (got 0)");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     let stop = Arc::new(AtomicBool::new(false));

@@ -189,8 +189,14 @@ impl Sinks {
         use rerun::sink::LogSink;
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         if let Some(path) = self.partial_path() {
-            let file = rerun::sink::FileSink::new(&path)
-                .map_err(|e| format!("--save {}: {e}", path.display()))?;
+            let given = self.save.as_deref().unwrap_or(&path);
+            let file = rerun::sink::FileSink::new(&path).map_err(|e| {
+                format!(
+                    "--save {}: cannot write {} while the run goes ({e})",
+                    given.display(),
+                    path.display()
+                )
+            })?;
             sinks.push(Box::new(file));
         }
         if self.spawn {

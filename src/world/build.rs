@@ -260,6 +260,7 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
     }
     let sim_ok = c.positive("sim.dt", spec.sim.dt) & c.positive("sim.duration", spec.sim.duration);
     c.count("sim.log_every", spec.sim.log_every);
+    c.count("sim.substeps", spec.sim.substeps);
     c.count("sim.delay", spec.sim.delay);
     if sim_ok && spec.sim.duration / spec.sim.dt > 1e9 {
         c.err(
@@ -276,9 +277,25 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
             "sim.dt",
             format!(
                 "is longer than sim.duration ({} s against {} s): the run would take no step",
-                spec.sim.dt, spec.sim.duration
+                short(spec.sim.dt),
+                short(spec.sim.duration)
             ),
         );
+    } else if sim_ok {
+        // The run takes the nearest whole number of steps.
+        let ratio = spec.sim.duration / spec.sim.dt;
+        let steps = ratio.round();
+        if (ratio - steps).abs() > 1e-6 * steps.max(1.0) {
+            c.warn(
+                "sim.duration",
+                format!(
+                    "{} s is not a whole number of {} s steps (sim.dt): the run takes {steps} steps, {} s",
+                    short(spec.sim.duration),
+                    short(spec.sim.dt),
+                    short(steps * spec.sim.dt)
+                ),
+            );
+        }
     }
     if !(spec.metrics.settle_tolerance.is_finite() && spec.metrics.settle_tolerance > 0.0) {
         c.err(
@@ -506,5 +523,16 @@ fn check_jib_reach<const N: usize>(
             c.err("path", format!("the path passes within {r:.3} m of the jib's pivot at s = {s:.3}, inside the stretch this run can reach; the jib is singular at r = 0 (keep the path at least {JIB_MIN_RADIUS} m away)"));
             return;
         }
+    }
+}
+
+/// A number as the file would give it, or in exponent form where that is
+/// long (1e308 has 309 digits).
+fn short(x: f64) -> String {
+    let plain = x.to_string();
+    if plain.len() > 12 {
+        format!("{x:e}")
+    } else {
+        plain
     }
 }

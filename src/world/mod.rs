@@ -162,10 +162,13 @@ fn syntax_error(text: &str, locator: &Locator, e: &toml::de::Error) -> (Option<u
     let line = locator.line_of_offset(start);
     let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
     let starts_line = text[line_start..start].trim().is_empty();
-    if message.contains(" as i128") {
+    // The parser tells a whole number past its range in its own types'
+    // words (`as i128`, `u64 value`): say it in the file's.
+    if message.contains(" as i128") || message.contains("u64 value was too large") {
+        let this = text[line_start..].lines().next().unwrap_or("").trim();
         return (
             Some(line),
-            format!("{message}: the number is too large (whole numbers go up to 9223372036854775807; one with a decimal point may be larger)"),
+            format!("`{this}`: the whole number is too large (whole numbers go up to 9223372036854775807; one with a decimal point may be larger)"),
         );
     }
     if message.contains("string values must be quoted") {

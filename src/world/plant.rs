@@ -80,7 +80,7 @@ pub(super) fn scooter_physics(c: &mut Check, spec: &WorldFile) -> Option<Scooter
         }
     }
     let servo = servo_spec(c, spec);
-    let substeps = substeps(c, spec);
+    let substeps = substeps(spec);
     let payload = payload(c, spec, CobotKind::Scooter, mass);
     Some(ScooterPhysicsSpec {
         rows: Default::default(),
@@ -116,7 +116,7 @@ pub(super) fn jib_physics(c: &mut Check, spec: &WorldFile) -> Option<JibPhysicsS
     ok &= c.non_negative("plant.cvt_mu", "friction", cvt_mu)
         & c.non_negative("plant.cvt_creep", "creep", cvt_creep);
     let servo = servo_spec(c, spec);
-    let substeps = substeps(c, spec);
+    let substeps = substeps(spec);
     let payload = payload(c, spec, CobotKind::Jib, cart_mass);
     let gravity = p.gravity();
     ok &= c.positive("plant.gravity", gravity);
@@ -182,7 +182,7 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
         ok = false;
     }
     let servo = servo_spec(c, spec);
-    let substeps = substeps(c, spec);
+    let substeps = substeps(spec);
     Some(ArmPhysicsSpec {
         links,
         cvt,
@@ -268,7 +268,7 @@ fn payload(
             let step = spec.sim.dt / spec.sim.substeps.get() as f64;
             let omega = (spec.plant.gravity() / rope * (1.0 + p.mass / carrier_mass)).sqrt();
             let angle = omega * step;
-            if ok && rope > 0.0 && angle >= SWING_STEP_WARNED {
+            if ok && rope > 0.0 && angle >= SWING_STEP_WARNED && substeps(spec).is_some() {
                 let what = format!("the load and the cart swing together at up to {omega:.1} rad/s (from payload.mass, payload.rope and plant.cart_mass), {angle:.2} rad a step of {step} s");
                 let fix = format!(
                     "a lighter load, a longer rope, or sim.dt at most {:.2e} s",
@@ -363,9 +363,13 @@ pub(super) fn servo_warning<const N: usize>(
     (need > servo.rate_limit).then(|| format!("following the path's tightest curvature ({:.3} per task unit: 1/m for a planar path) at the operator's top speed ({v:.3} task units/s) needs about {need:.2} rad/s of steering, more than this servo's rate limit ({} rad/s): expect the cobot to leave the path there", path.max_curvature(), servo.rate_limit))
 }
 
-/// The physics plant's substeps (the kinematic plant has none to check).
-fn substeps(c: &mut Check, spec: &WorldFile) -> Option<u32> {
-    c.count("sim.substeps", spec.sim.substeps)
+/// The physics plant's substeps (checked with the rest of `[sim]`, on
+/// either plant).
+fn substeps(spec: &WorldFile) -> Option<u32> {
+    spec.sim
+        .substeps
+        .problem()
+        .is_none()
         .then(|| spec.sim.substeps.get() as u32)
 }
 

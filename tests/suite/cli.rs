@@ -625,11 +625,11 @@ fn info_takes_the_plant_as_run_does() {
 }
 
 /// `check --plant P` checks a world for that plant, as `--set
-/// sim.plant="P"` does (the messages name either): a substep count the
-/// kinematic plant ignores is refused on the physics plant.
+/// sim.plant="P"` does (the messages name either): a CVT preload the
+/// kinematic plant has no use for is refused on the physics plant.
 #[test]
 fn check_takes_the_plant_as_run_does() {
-    let set = ["--set", "sim.substeps=0"];
+    let set = ["--set", "plant.cvt_preload=-1"];
     let kinematic = cobot(&["check", "jib_line", set[0], set[1]]);
     assert_eq!(kinematic.status.code(), Some(0), "{}", text(&kinematic));
     let by_flag = cobot(&["check", "jib_line", set[0], set[1], "--plant", "physics"]);
@@ -643,7 +643,11 @@ fn check_takes_the_plant_as_run_does() {
     ]);
     for o in [&by_flag, &by_set] {
         assert_eq!(o.status.code(), Some(2), "{}", text(o));
-        assert!(text(o).contains("sim.substeps: must be between 1 and 1000 (got 0)"));
+        assert!(
+            text(o).contains("plant.cvt_preload: must be positive (got -1)"),
+            "{}",
+            text(o)
+        );
     }
     assert_eq!(text(&by_flag), text(&by_set));
 }

@@ -895,11 +895,15 @@ fn a_wrong_type_is_told_in_the_files_words() {
     }
 }
 
+/// A Scooter world whole but for its `[sim]` table, which it opens last
+/// (line 13): a test appends the keys it checks.
+const SCOOTER_TO_SIM: &str = "cobot = \"scooter\"\n[path]\nkind = \"line\"\npoint = [0.0, 0.0, 0.0]\ndirection = [1.0, 0.0, 0.0]\n[initial]\nconfig = [0.0, 0.0, 0.0]\ndirection = [1.0, 0.0, 0.0]\n[operator]\nkind = \"script\"\nkeys = [[0.0, 1.0, 0.0, 0.0]]\n[sim]\n";
+
 /// A whole number with a range says the range, whether it is negative, zero
 /// or too large, and is told with the file's other problems, all at once.
 #[test]
 fn a_whole_number_out_of_its_range_says_the_range() {
-    let base = "cobot = \"scooter\"\n[path]\nkind = \"line\"\npoint = [0.0, 0.0, 0.0]\ndirection = [1.0, 0.0, 0.0]\n[initial]\nconfig = [0.0, 0.0, 0.0]\ndirection = [1.0, 0.0, 0.0]\n[operator]\nkind = \"script\"\nkeys = [[0.0, 1.0, 0.0, 0.0]]\n[sim]\nplant = \"physics\"\n";
+    let base = format!("{SCOOTER_TO_SIM}plant = \"physics\"\n");
     for (line, says) in [
         ("log_every = 0", "sim.log_every: must be at least 1 (got 0)"),
         (
@@ -941,10 +945,62 @@ fn a_whole_number_out_of_its_range_says_the_range() {
     ] {
         assert!(shown.contains(says), "{says}: {shown}");
     }
-    let fine = format!("{base}log_every = 1\nsubsteps = 1000\ndelay = 10000\n");
-    if let Err(e) = cobot::world::World::from_text("w.toml", &fine, &[]) {
-        panic!("the range's ends are refused: {e}");
+    for ends in [
+        "log_every = 1\nsubsteps = 1\ndelay = 0\n",
+        "substeps = 1000\ndelay = 10000\n",
+    ] {
+        let fine = format!("{base}{ends}");
+        if let Err(e) = cobot::world::World::from_text("w.toml", &fine, &[]) {
+            panic!("the range's ends are refused: {e}");
+        }
     }
+    // The kinematic plant ignores the substeps, but not a count out of range.
+    let kinematic = base.replace("plant = \"physics\"", "plant = \"kinematic\"");
+    let shown = refusal(&format!("{kinematic}substeps = -3\n"));
+    assert!(
+        shown.contains("w.toml:14: error: sim.substeps: must be between 1 and 1000 (got -3)"),
+        "{shown}"
+    );
+}
+
+/// A duration that is not a whole number of steps is run to the nearest
+/// whole number, and the check says so (a warning: the world runs); a step
+/// longer than the duration says both in a form that reads (1e308, not 309
+/// digits).
+#[test]
+fn a_duration_between_whole_steps_is_told() {
+    let base = SCOOTER_TO_SIM;
+    let world =
+        cobot::world::World::from_text("w.toml", &format!("{base}dt = 2.0\nduration = 3.0\n"), &[])
+            .expect("a duration between whole steps still runs");
+    let said: Vec<String> = world
+        .warnings
+        .iter()
+        .map(|w| format!("{}: {}", w.key, w.message))
+        .collect();
+    assert!(
+        said.iter().any(|w| w.contains("sim.duration: 3 s is not a whole number of 2 s steps (sim.dt): the run takes 2 steps, 4 s")),
+        "{said:?}"
+    );
+    let whole = cobot::world::World::from_text(
+        "w.toml",
+        &format!("{base}dt = 0.001\nduration = 8.0\n"),
+        &[],
+    )
+    .unwrap();
+    assert!(
+        whole
+            .warnings
+            .iter()
+            .all(|w| !w.message.contains("whole number of")),
+        "{:?}",
+        whole.warnings
+    );
+    let long = refusal(&format!("{base}dt = 1e308\nduration = 3.0\n"));
+    assert!(
+        long.contains("sim.dt: is longer than sim.duration (1e308 s against 3 s)"),
+        "{long}"
+    );
 }
 
 /// A bare word where a value goes is told for what it is: values in an array
@@ -986,7 +1042,7 @@ fn an_array_of_tables_where_one_table_goes_is_named() {
 
 /// A fixed array too long says how many values it takes (the parser says only
 /// "expected fewer elements"), and a whole number past the file's range says
-/// so (the parser speaks of i128).
+/// so (the parser speaks of i128 or u64).
 #[test]
 fn an_array_too_long_and_a_number_too_large_say_what_fits() {
     let long = refusal("cobot = \"scooter\"\n[[obstacles]]\nshape = \"box\"\nhalf_extents = [3.0, 0.5, 1.0]\ncenter = [0, 0]\n");
@@ -996,10 +1052,14 @@ fn an_array_too_long_and_a_number_too_large_say_what_fits() {
         ),
         "{long}"
     );
-    let big = refusal("cobot = \"scooter\"\n[sim]\nseed = 99999999999999999999\n");
-    assert!(
-        big.contains("w.toml:3: error: TOML syntax error:")
-            && big.contains("the number is too large (whole numbers go up to 9223372036854775807"),
-        "{big}"
-    );
+    // Past i64 the parser says `as i128`; past u64's half, `u64 value`: both
+    // are told alike, with the line, in the file's words.
+    for number in ["99999999999999999999", "18446744073709551615"] {
+        let big = refusal(&format!("cobot = \"scooter\"\n[sim]\nseed = {number}\n"));
+        assert!(
+            big.contains(&format!("w.toml:3: error: `seed = {number}`: the whole number is too large (whole numbers go up to 9223372036854775807")),
+            "{big}"
+        );
+        assert!(!big.contains("i128") && !big.contains("u64"), "{big}");
+    }
 }

@@ -807,20 +807,16 @@ fn default_obstacle_height() -> f64 {
     1.0
 }
 
-/// A whole number that must lie from `MIN` to `MAX`. Any whole number is read
-/// (so that the range is checked with every other problem of the file, all at
-/// once); what is not a whole number is refused as it is read, with the range
-/// in the file's words ("a whole number from 1 to 1000").
+/// A whole number that must lie from `MIN` to `MAX`. Any whole number the
+/// file can hold is read, so that the range is checked with the file's other
+/// values' problems, all at once; what is not a whole number is refused as it
+/// is read, with the range in the file's words ("a whole number from 1 to
+/// 1000").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(transparent)]
 pub struct Count<const MIN: u64, const MAX: u64>(i64);
 
 impl<const MIN: u64, const MAX: u64> Count<MIN, MAX> {
-    /// `n` as given, in range or not.
-    pub const fn given(n: i64) -> Self {
-        Count(n)
-    }
-
     /// Why the number is out of range, if it is.
     pub fn problem(self) -> Option<String> {
         let n = self.0;

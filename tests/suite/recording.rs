@@ -866,3 +866,21 @@ fn every_plotted_column_has_a_view_in_each_world_s_layout() {
     }
     println!("plotted columns: {checked} world and plant pairs checked");
 }
+
+/// docs/performance.md measures the recording before any byte is encoded
+/// with a build of `benches/recording_discard_sink.patch`: the patch still
+/// applies to the code it names.
+#[test]
+fn the_discard_sink_patch_applies() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = std::process::Command::new("git")
+        .args(["apply", "--check", "benches/recording_discard_sink.patch"])
+        .current_dir(root)
+        .output()
+        .expect("git runs");
+    assert!(
+        out.status.success(),
+        "the patch no longer applies: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -240,19 +240,21 @@ impl<A: Architecture<N, C>, const N: usize, const C: usize> PathFollower<A, N, C
         )
     }
 
-    /// The passive hold's steering: no curvature, only the heading loop bringing
-    /// every CVT into agreement about the current direction of motion (the least
-    /// squares one), so that the cobot rolls straight on without scrubbing.
+    /// The passive hold's steering: no curvature, every CVT brought into
+    /// agreement about the current direction of motion (the least squares
+    /// one), so that the cobot rolls straight on without scrubbing. [`align`]
+    /// steers along it.
     pub fn align(
         &self,
         sensors: &Sensors<N, C>,
         fwd: &Forward<N>,
         state: &FollowerState<N>,
     ) -> SteeringCommand<C> {
-        align_to(
+        align(
             &self.model,
             self.heading_gain,
             sensors,
+            fwd,
             &Self::sensed_tangent(fwd, state),
         )
     }
@@ -326,18 +328,22 @@ pub fn steer_along<A: Architecture<N, C>, const N: usize, const C: usize>(
     steer_with(model, heading_gain, sensors, &t, direction, s_dot).0
 }
 
-/// The heading loop alone: every CVT toward its angle for the direction `t`,
-/// with no curvature (the passive hold's steering).
-pub fn align_to<A: Architecture<N, C>, const N: usize, const C: usize>(
+/// The passive hold's steering: along the direction `t` with no curvature,
+/// every CVT toward its angle for `t` by the heading loop, its rate led by
+/// how that angle changes as the cobot moves along `t` (for a body that turns
+/// as it goes the angles move even on a straight line in task space; the
+/// heading loop alone would trail them by their rate over its gain, and the
+/// CVTs would disagree by that for as long as the hold lasts).
+pub fn align<A: Architecture<N, C>, const N: usize, const C: usize>(
     model: &A,
     heading_gain: f64,
     sensors: &Sensors<N, C>,
+    fwd: &Forward<N>,
     t: &SVector<f64, N>,
 ) -> SteeringCommand<C> {
-    let angle = model.steering_for(&sensors.config, t, &sensors.steering);
-    let mut rate = SVector::<f64, C>::zeros();
-    for i in 0..C {
-        rate[i] = heading_gain * wrap_half_pi(angle[i] - sensors.steering[i]);
-    }
-    SteeringCommand { rate, angle }
+    let straight = Direction {
+        tangent: *t,
+        curvature: SVector::zeros(),
+    };
+    steer_along(model, heading_gain, sensors, fwd, &straight)
 }

@@ -12,7 +12,7 @@ pub use controller::{
     ControlEvent, ControlEvents, ControlOutput, Controller, Mode, PathControl, Reference, Why,
 };
 pub use follower::{
-    align_to, continuing, runs_against, steer_along, steer_with, FollowerState, LawOutput,
+    align, continuing, runs_against, steer_along, steer_with, FollowerState, LawOutput,
     PathFollower,
 };
 pub use gains::Gains;

@@ -291,3 +291,39 @@ fn a_force_spike_on_a_scara_arm_turns_it_and_does_not_lift_it() {
         spiked[k].time
     );
 }
+
+/// A hold near a wall keeps the chassis off it, and ends. Scooter is pushed
+/// into `scooter_wall`'s wall at 30 degrees (with a torque too, so that it
+/// turns as it goes) and one wheel's servo sticks for 0.5 s as it arrives or
+/// slides along: the supervisor holds the steering. The hold aligns the CVTs
+/// with the motion kept off the wall (its part into the wall removed), their
+/// rates led as the chassis turns. Measured: at most 28 mm into the wall and
+/// holds of 0.55 to 1.29 s; aligned with the motion itself the chassis went
+/// 7 to 875 mm in, and with the heading loop alone the holds lasted to the
+/// end of the run (2.5 to 3.1 s).
+#[test]
+fn a_hold_on_a_wall_keeps_the_chassis_off_it_and_ends() {
+    let text = common::bundled("scooter_wall");
+    let keys = "keys = [[0.0, 8.660254, 5.0, 0.0], [2.5, 8.660254, -5.0, 0.0], [4.0, 8.660254, -5.0, 0.0]]";
+    assert!(text.contains(keys), "scooter_wall's push changed");
+    for torque in [0.0, 0.5] {
+        for start in [0.9, 1.2, 1.4] {
+            let pushed = text.replace(keys, &keys.replace(", 0.0]", &format!(", {torque}]")));
+            let world = format!(
+                "{pushed}\n[[faults]]\nkind = \"servo_stuck\"\nstart = {start}\nduration = 0.5\ncvt = 1\n"
+            );
+            let s = cobot::world::World::from_text("w.toml", &world, &[])
+                .and_then(|w| w.build())
+                .unwrap_or_else(|e| panic!("{e}"));
+            let (_, m) = s.run_with_metrics(None);
+            let case = format!("torque {torque} N m, stuck at {start} s");
+            assert!(m.holds >= 1, "{case}: no hold");
+            assert!(
+                m.max_penetration <= 0.03,
+                "{case}: {} m into the wall",
+                m.max_penetration
+            );
+            assert!(m.hold_time <= 1.5, "{case}: held {} s", m.hold_time);
+        }
+    }
+}

@@ -279,6 +279,11 @@ fn duplicated(text: &str, line_start: usize) -> Option<String> {
         ));
     }
     let key = key_of(&here)?;
+    if let Some(twice) = inline_twice(&here) {
+        return Some(format!(
+            "`{twice}` is set twice in the inline table of `{key}`: one value to a key"
+        ));
+    }
     // Back to the table's header: the first setting of the key is below it.
     let header = before.iter().rposition(is_header).map_or(0, |i| i + 1);
     let first = before[header..]
@@ -292,6 +297,46 @@ fn duplicated(text: &str, line_start: usize) -> Option<String> {
         "`{key}` is set twice{table} (first at line {})",
         header + first + 1
     ))
+}
+
+/// The first key set twice in the inline table a line's value opens (`k =
+/// { a = 1, a = 2 }`; `a.c` in a table inside it), strings skipped.
+fn inline_twice(line: &str) -> Option<String> {
+    let (_, value) = line.split_once('=')?;
+    let body = value.trim_start().strip_prefix('{')?;
+    let (mut depth, mut quote, mut start) = (0usize, None, 0usize);
+    let mut keys: Vec<String> = Vec::new();
+    let entry = |piece: &str, keys: &mut Vec<String>| -> Option<String> {
+        let (k, _) = piece.split_once('=')?;
+        let k = k.trim().to_string();
+        if let Some(inner) = inline_twice(piece) {
+            return Some(format!("{k}.{inner}"));
+        }
+        if keys.contains(&k) {
+            return Some(k);
+        }
+        keys.push(k);
+        None
+    };
+    for (i, c) in body.char_indices() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '[' | '{') => depth += 1,
+            (None, ']') => depth = depth.saturating_sub(1),
+            (None, '}') if depth == 0 => return entry(&body[start..i], &mut keys),
+            (None, '}') => depth -= 1,
+            (None, ',') if depth == 0 => {
+                if let Some(k) = entry(&body[start..i], &mut keys) {
+                    return Some(k);
+                }
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 /// Whether `text` (a line up to an `=`) is a key alone: bare or quoted parts

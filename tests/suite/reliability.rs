@@ -821,7 +821,8 @@ fn a_missing_comma_is_named_at_the_line_that_lacks_it() {
 }
 
 /// A table given twice, or a key set twice in one table, is named with the
-/// line of the first: the parser's own "duplicate key" names neither.
+/// line of the first, and a key set twice in an inline table with the table's
+/// key: the parser's own "duplicate key" names neither.
 #[test]
 fn a_duplicate_names_what_is_repeated_and_where_first() {
     for (text, line, says) in [
@@ -857,6 +858,18 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
             "cobot = \"scooter\"\r\n[sim]\r\nduration = 1.0 # 10 s, 1\u{b0}\r\ndt = 0.001\r\nduration = 2.0\r\n",
             5,
             "`duration` is set twice in `[sim]` (first at line 3)",
+        ),
+        // Inside an inline table, past a string holding `, a =` and an
+        // array, and in a table inside one.
+        (
+            "cobot = \"scooter\"\n[plant]\nservo = { rate_limit = [1, 2], b = \"x, rate_limit = 3\", rate_limit = 4 }\n",
+            3,
+            "`rate_limit` is set twice in the inline table of `servo`: one value to a key",
+        ),
+        (
+            "cobot = \"scooter\"\nplant = { servo = { bandwidth = 1, bandwidth = 2 } }\n",
+            2,
+            "`servo.bandwidth` is set twice in the inline table of `plant`: one value to a key",
         ),
     ] {
         let shown = cobot::world::World::from_text("w.toml", text, &[])

@@ -977,9 +977,9 @@ fn a_whole_number_out_of_its_range_says_the_range() {
 }
 
 /// A duration that is not a whole number of steps is run to the nearest
-/// whole number, and the check says so (a warning: the world runs); a step
-/// longer than the duration says both in a form that reads (1e308, not 309
-/// digits).
+/// whole number, and the check says so (a warning: the world runs), as it
+/// does of a log step or a delay as long as the run; a step longer than the
+/// duration says both in a form that reads (1e308, not 309 digits).
 #[test]
 fn a_duration_between_whole_steps_is_told() {
     let base = SCOOTER_TO_SIM;
@@ -1009,6 +1009,24 @@ fn a_duration_between_whole_steps_is_told() {
         "{:?}",
         whole.warnings
     );
+    // A log step or a delay the run never reaches.
+    let world = cobot::world::World::from_text(
+        "w.toml",
+        &format!("{base}dt = 0.01\nduration = 1.0\nlog_every = 101\ndelay = 100\n"),
+        &[],
+    )
+    .expect("they still run");
+    let said: Vec<String> = world
+        .warnings
+        .iter()
+        .map(|w| format!("{}: {}", w.key, w.message))
+        .collect();
+    for says in [
+        "sim.log_every: 101 is more than the run's 100 steps: the CSV and the recording log its first step only",
+        "sim.delay: 100 steps is the whole run (100 steps) or more: the controller sees no reading taken after the start",
+    ] {
+        assert!(said.iter().any(|w| w == says), "{says}: {said:?}");
+    }
     let long = refusal(&format!("{base}dt = 1e308\nduration = 3.0\n"));
     assert!(
         long.contains("sim.dt: is longer than sim.duration (1e308 s against 3 s)"),

@@ -17,7 +17,8 @@ pub struct Field {
     /// The kind of its tagged table it belongs to (`path.kind = "circle"`).
     pub when: Option<String>,
     /// What the parser takes: `f64`, `a sequence`, `a boolean`, `u64`, `string`,
-    /// `one of "a", "b"`, or a table.
+    /// a whole number in its range (`a whole number from 1 to 1000`), `one of
+    /// "a", "b"`, or a table.
     pub ty: String,
     /// The value a minimal world takes when the field is left out, if the parser
     /// has one without further fields.
@@ -44,19 +45,10 @@ fn base() -> toml::Value {
     toml::Value::Table(BASE.parse::<toml::Table>().expect("the probe's base world"))
 }
 
-/// The parser's complaint about `doc`, if it has one.
-fn complaint(doc: &toml::Value) -> Option<String> {
-    serde_path_to_error::deserialize::<_, WorldFile>(doc.clone())
-        .err()
-        .map(|e| e.inner().message().trim().to_string())
-}
-
-fn with(doc: &toml::Value, sets: &[(&str, &str)]) -> toml::Value {
-    let mut d = doc.clone();
-    for (k, v) in sets {
-        let _ = super::apply_override(&mut d, k, v);
-    }
-    d
+/// The parser's complaint about `doc` with `key` set to `value`, if it has one
+/// (the world's own probe of the parser, [`super::asked`]).
+fn ask(doc: &toml::Value, key: &str, value: &str) -> Option<String> {
+    super::asked(doc, key, value).map(|(_, message)| message)
 }
 
 /// The backquoted names after `expected` in a serde message.
@@ -114,8 +106,7 @@ fn explore(
     defaults: Option<&toml::Value>,
     out: &mut Vec<Field>,
 ) {
-    let probe = with(doc, &[(&join(table, PROBE), "1")]);
-    let Some(msg) = complaint(&probe) else {
+    let Some(msg) = ask(doc, &join(table, PROBE), "1") else {
         return;
     };
     if msg.starts_with("missing field `kind`") {
@@ -146,8 +137,8 @@ fn explore(
         } else if ty == "a sequence" {
             // A list of tables: its entries' fields.
             let entry = format!("{key}.0");
-            let probe = with(doc, &[(&join(&entry, PROBE), "1")]);
-            if complaint(&probe).is_some_and(|m| m.starts_with(&format!("unknown field `{PROBE}`")))
+            if ask(doc, &join(&entry, PROBE), "1")
+                .is_some_and(|m| m.starts_with(&format!("unknown field `{PROBE}`")))
             {
                 explore(doc, &entry, when, defaults, out);
             }
@@ -158,7 +149,7 @@ fn explore(
 /// A table tagged by `kind`: the kinds the parser names, and each one's fields.
 fn tagged(doc: &toml::Value, table: &str, defaults: Option<&toml::Value>, out: &mut Vec<Field>) {
     let key = join(table, "kind");
-    let msg = complaint(&with(doc, &[(&key, &format!("\"{PROBE}\""))])).unwrap_or_default();
+    let msg = ask(doc, &key, &format!("\"{PROBE}\"")).unwrap_or_default();
     let kinds = expected_names(&msg);
     out.push(Field {
         key: generic(&key),
@@ -173,7 +164,7 @@ fn tagged(doc: &toml::Value, table: &str, defaults: Option<&toml::Value>, out: &
         if let Some(toml::Value::Table(t)) = lookup_mut(&mut d, table) {
             t.clear();
         }
-        let d = with(&d, &[(&key, &format!("\"{k}\""))]);
+        let _ = super::apply_override(&mut d, &key, &format!("\"{k}\""));
         let when = format!("{} = \"{k}\"", generic(&key));
         // A kind's defaults: the base's when it is the base's kind.
         let same = defaults
@@ -205,7 +196,7 @@ fn one_of(names: &[String]) -> String {
 
 /// What the parser wants at `key`: asked by giving it a string it cannot take.
 fn type_of(doc: &toml::Value, key: &str) -> String {
-    let msg = complaint(&with(doc, &[(key, &format!("\"{PROBE}\""))]));
+    let msg = ask(doc, key, &format!("\"{PROBE}\""));
     match msg {
         Some(m) if m.starts_with("invalid type: string") => {
             m.split("expected ").nth(1).unwrap_or("").trim().to_string()

@@ -304,7 +304,7 @@ fn duplicated(text: &str, line_start: usize) -> Option<String> {
 fn inline_twice(line: &str) -> Option<String> {
     let (_, value) = line.split_once('=')?;
     let body = value.trim_start().strip_prefix('{')?;
-    let (mut depth, mut quote, mut start) = (0usize, None, 0usize);
+    let (mut depth, mut quote, mut start, mut escaped) = (0usize, None, 0usize, false);
     let mut keys: Vec<String> = Vec::new();
     let entry = |piece: &str, keys: &mut Vec<String>| -> Option<String> {
         let (k, _) = piece.split_once('=')?;
@@ -320,6 +320,10 @@ fn inline_twice(line: &str) -> Option<String> {
     };
     for (i, c) in body.char_indices() {
         match (quote, c) {
+            // A basic string's `\"` does not close it; a literal string has
+            // no escapes.
+            (Some('"'), _) if escaped => escaped = false,
+            (Some('"'), '\\') => escaped = true,
             (Some(q), c) if c == q => quote = None,
             (Some(_), _) => {}
             (None, '"' | '\'') => quote = Some(c),

@@ -867,6 +867,11 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
             "`rate_limit` is set twice in the inline table of `servo`: one value to a key",
         ),
         (
+            "cobot = \"scooter\"\n[initial]\nsteering = { a = \"x\\\", b = }\", b = 'y\\', c = 2, c = 3 }\n",
+            3,
+            "`c` is set twice in the inline table of `steering`: one value to a key",
+        ),
+        (
             "cobot = \"scooter\"\nplant = { servo = { bandwidth = 1, bandwidth = 2 } }\n",
             2,
             "`servo.bandwidth` is set twice in the inline table of `plant`: one value to a key",

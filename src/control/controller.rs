@@ -87,6 +87,13 @@ pub enum Why {
 impl fmt::Display for Why {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            // Inside the wall already (a hold or a skid let it in): taken where
+            // it is, not reached.
+            Why::Reached { distance, .. } if *distance < 0.0 => write!(
+                f,
+                "inside the wall ({:.1} mm in): taken at once",
+                -distance * 1e3
+            ),
             Why::Reached {
                 distance,
                 reach,

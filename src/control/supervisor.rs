@@ -1,8 +1,9 @@
 //! The supervisor: the controller's fault detection and its passive response.
 //! It watches the readings for what a sound machine cannot produce (non-finite or
 //! stale values, CVTs that disagree, a servo that does not follow its command),
-//! and then holds the steering: the cobot keeps its current allowed direction and,
-//! being passive, cannot push the person. It resumes once the readings have been
+//! and then holds the steering: still, where the readings of the motion cannot
+//! be used, or brought into agreement on the motion (kept off the walls)
+//! where they can; being passive, the cobot cannot push the person. It resumes once the readings have been
 //! sound for a while, and it limits every change of the commanded steering rate to
 //! what the servos can follow in one step, so switching never jumps.
 
@@ -12,6 +13,9 @@ use nalgebra::SVector;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Reason {
     NonFinite,
+    /// Only the handle force's reading is not a number: the motion's readings
+    /// are sound.
+    ForceNonFinite,
     Stale,
     /// The configuration reading jumped further than the sensed velocity allows.
     Jump(f64),
@@ -23,7 +27,10 @@ impl Reason {
     /// Whether the hold may still steer the CVTs back into agreement about the
     /// current direction of motion (the readings themselves are usable).
     pub fn may_align(&self) -> bool {
-        matches!(self, Reason::Disagreement(_) | Reason::ServoNotFollowing(_))
+        matches!(
+            self,
+            Reason::Disagreement(_) | Reason::ServoNotFollowing(_) | Reason::ForceNonFinite
+        )
     }
 }
 
@@ -31,6 +38,7 @@ impl std::fmt::Display for Reason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Reason::NonFinite => write!(f, "a sensed value is not finite"),
+            Reason::ForceNonFinite => write!(f, "the sensed handle force is not finite"),
             Reason::Stale => write!(
                 f,
                 "the configuration reading is stale (unchanged while moving)"
@@ -110,7 +118,8 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
         self.holding.is_some()
     }
 
-    /// Why the steering is held, if it is.
+    /// Why the steering is held, if it is: the fault of the last suspect
+    /// reading (the hold's response follows it).
     pub fn reason(&self) -> Option<Reason> {
         self.holding
     }
@@ -118,15 +127,17 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
     /// Looks at this step's readings; `disagreement` from the forward transformation.
     pub fn check(&mut self, s: &Sensors<N, C>, disagreement: f64, dt: f64) -> Verdict {
         let mut fault = None;
-        let finite = s
+        let motion = s
             .config
             .iter()
             .chain(s.velocity.iter())
             .chain(s.steering.iter())
-            .chain(s.force.iter())
             .all(|v| v.is_finite());
-        if !finite || !disagreement.is_finite() {
+        let finite = motion && s.force.iter().all(|v| v.is_finite());
+        if !motion || !disagreement.is_finite() {
             fault = Some(Reason::NonFinite);
+        } else if !finite {
+            fault = Some(Reason::ForceNonFinite);
         } else if let Some(p) = &self.prev {
             // Time since the last reading the supervisor saw (updates may be skipped).
             let elapsed = (s.time - p.time).max(dt);
@@ -161,7 +172,7 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
         }
         // Debounce everything but non-finite readings and jumps.
         let fault = match fault {
-            Some(Reason::NonFinite) | Some(Reason::Jump(_)) => fault,
+            Some(Reason::NonFinite | Reason::ForceNonFinite | Reason::Jump(_)) => fault,
             Some(r) => {
                 self.suspect += 1;
                 (self.suspect >= self.confirm_steps || self.holding.is_some()).then_some(r)
@@ -177,7 +188,12 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
                 self.clean = 0;
                 Verdict::Hold(r)
             }
-            (Some(_), Some(_)) => {
+            (Some(r), Some(_)) => {
+                // The response follows what is wrong now: a hold begun on a
+                // reading that was not a number goes on aligning the CVTs
+                // (and keeping off the walls) once the readings are numbers
+                // again but the CVTs still disagree.
+                self.holding = Some(r);
                 self.clean = 0;
                 Verdict::Holding
             }

@@ -286,16 +286,18 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         let ratio = spec.sim.duration / spec.sim.dt;
         let steps = ratio.round();
         let (every, delay) = (spec.sim.log_every.get(), spec.sim.delay.get());
-        if spec.sim.log_every.problem().is_none() && every as f64 > steps {
+        if spec.sim.log_every.problem().is_none() && every as f64 >= steps {
             c.warn(
                 "sim.log_every",
-                format!("{every} is more than the run's {steps} steps: the CSV and the recording log its first step only"),
+                format!("{every} is the run's {steps} steps or more: the CSV and the recording log its first and last steps only"),
             );
         }
-        if spec.sim.delay.problem().is_none() && delay > 0 && delay as f64 >= steps {
+        // The controller at the last step sees the reading `delay` steps old;
+        // from `steps - 1` on that is the start's.
+        if spec.sim.delay.problem().is_none() && delay > 0 && delay as f64 + 1.0 >= steps {
             c.warn(
                 "sim.delay",
-                format!("{delay} steps is the whole run ({steps} steps) or more: the controller sees no reading taken after the start"),
+                format!("a delay of {delay} steps in a run of {steps}: the controller sees no reading taken after the start"),
             );
         }
         if (ratio - steps).abs() > 1e-6 * steps.max(1.0) {

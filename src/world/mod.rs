@@ -308,7 +308,8 @@ fn inline_twice(line: &str) -> Option<String> {
     let mut keys: Vec<String> = Vec::new();
     let entry = |piece: &str, keys: &mut Vec<String>| -> Option<String> {
         let (k, _) = piece.split_once('=')?;
-        let k = k.trim().to_string();
+        // `a` and `"a"` are one key.
+        let k = k.trim().trim_matches(['"', '\'']).to_string();
         if let Some(inner) = inline_twice(piece) {
             return Some(format!("{k}.{inner}"));
         }

@@ -872,7 +872,7 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
             "`c` is set twice in the inline table of `steering`: one value to a key",
         ),
         (
-            "cobot = \"scooter\"\nplant = { servo = { bandwidth = 1, bandwidth = 2 } }\n",
+            "cobot = \"scooter\"\nplant = { servo = { bandwidth = 1, \"bandwidth\" = 2 } }\n",
             2,
             "`servo.bandwidth` is set twice in the inline table of `plant`: one value to a key",
         ),
@@ -1017,7 +1017,7 @@ fn a_duration_between_whole_steps_is_told() {
     // A log step or a delay the run never reaches.
     let world = cobot::world::World::from_text(
         "w.toml",
-        &format!("{base}dt = 0.01\nduration = 1.0\nlog_every = 101\ndelay = 100\n"),
+        &format!("{base}dt = 0.01\nduration = 1.0\nlog_every = 100\ndelay = 99\n"),
         &[],
     )
     .expect("they still run");
@@ -1027,8 +1027,8 @@ fn a_duration_between_whole_steps_is_told() {
         .map(|w| format!("{}: {}", w.key, w.message))
         .collect();
     for says in [
-        "sim.log_every: 101 is more than the run's 100 steps: the CSV and the recording log its first step only",
-        "sim.delay: 100 steps is the whole run (100 steps) or more: the controller sees no reading taken after the start",
+        "sim.log_every: 100 is the run's 100 steps or more: the CSV and the recording log its first and last steps only",
+        "sim.delay: a delay of 99 steps in a run of 100: the controller sees no reading taken after the start",
     ] {
         assert!(said.iter().any(|w| w == says), "{says}: {said:?}");
     }

@@ -404,3 +404,45 @@ fn a_nan_during_a_hold_holds_the_steering_still_and_the_run_goes_on() {
         assert!(!held(7.5), "{sensor}: still holding at 7.5 s");
     }
 }
+
+/// A wall does not let go while the cobot is inside it. `jib_wall` with the
+/// cart's one servo stuck for 0.5 s from 1.5 s: no steering can keep the cart
+/// off the wall meanwhile, and it goes 67 mm in. The wall takes it there
+/// when the hold ends, brings it out, and only then lets the person's pull
+/// release it (it had let go 64 mm inside).
+#[test]
+fn a_wall_lets_go_only_once_the_cobot_is_out_of_it() {
+    let world = format!(
+        "{}\n[[faults]]\nkind = \"servo_stuck\"\nstart = 1.5\nduration = 0.5\n",
+        common::bundled("jib_wall")
+    );
+    let s = match cobot::world::World::from_text("w.toml", &world, &[]).and_then(|w| w.build()) {
+        Ok(cobot::sim::AnyScenario::Jib(s)) => s,
+        other => panic!("{other:?}"),
+    };
+    let sink = common::run(&s).unwrap_or_else(|(e, _)| panic!("{e}"));
+    let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+    assert!(
+        deepest > 0.01,
+        "the stuck servo let the cart in only {deepest} m"
+    );
+    let releases: Vec<f64> = sink
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Switch { time, from, to, .. } if from.starts_with("wall") && to == "free" => {
+                Some(*time)
+            }
+            _ => None,
+        })
+        .collect();
+    assert!(!releases.is_empty(), "the pull out never released the wall");
+    for t in releases {
+        let r = sink.rows.iter().find(|r| r.time >= t - 1e-9).unwrap();
+        assert!(
+            r.penetration <= 1e-4,
+            "let go at {t} s with the cart {} m inside",
+            r.penetration
+        );
+    }
+}

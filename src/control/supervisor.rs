@@ -167,7 +167,9 @@ impl<const N: usize, const C: usize> Supervisor<N, C> {
         if fault.is_none() && disagreement > self.disagreement_limit {
             fault = Some(Reason::Disagreement(disagreement));
         }
-        if finite {
+        // The motion's readings are what the next step is checked against
+        // (a handle force that is not a number leaves them sound).
+        if motion {
             self.prev = Some(*s);
         }
         // Debounce everything but non-finite readings and jumps.

@@ -396,11 +396,26 @@ fn a_nan_during_a_hold_holds_the_steering_still_and_the_run_goes_on() {
                 .all(|r| r.steering_rate.iter().all(|x| x.is_finite())),
             "{sensor}: a steering rate that is not a number"
         );
-        let held = |t: f64| {
-            let r = sink.rows.iter().find(|r| r.time >= t - 1e-9).unwrap();
-            r.mode == Mode::Hold
-        };
-        assert!(held(6.25), "{sensor}: not holding during the NaN");
-        assert!(!held(7.5), "{sensor}: still holding at 7.5 s");
+        let at = |t: f64| sink.rows.iter().find(|r| r.time >= t - 1e-9).unwrap();
+        assert!(
+            at(6.15).mode == Mode::Hold,
+            "{sensor}: no hold for the stuck servo before the NaN"
+        );
+        let during = at(6.25);
+        assert!(
+            during.mode == Mode::Hold,
+            "{sensor}: not holding during the NaN"
+        );
+        // Still: the rates brought to zero within the servo's acceleration
+        // limit (2 rad/s a step) in the 50 ms since the NaN began.
+        assert!(
+            during.steering_rate.iter().all(|x| x.abs() < 1e-12),
+            "{sensor}: steering at {:?} rad/s during the NaN",
+            during.steering_rate
+        );
+        assert!(
+            at(7.5).mode != Mode::Hold,
+            "{sensor}: still holding at 7.5 s"
+        );
     }
 }

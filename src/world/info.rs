@@ -61,21 +61,29 @@ impl Facts {
             Some((f, how)) => (Some(f), Some(how)),
             None => (None, None),
         };
-        let grip = physics
-            .then(|| match spec.cobot {
-                CobotKind::Scooter => Some(
-                    spec.plant.least_wheel_mu() * spec.plant.chassis_mass() * spec.plant.gravity(),
+        // The grip's lateral force, N, and for a body the grip carries whole
+        // (Scooter's chassis on its wheels) the sideways acceleration it gives.
+        let (grip, grip_accel) = if !physics {
+            (None, None)
+        } else {
+            match spec.cobot {
+                CobotKind::Scooter => {
+                    let accel = spec.plant.least_wheel_mu() * spec.plant.gravity();
+                    (Some(accel * spec.plant.chassis_mass()), Some(accel))
+                }
+                CobotKind::Jib | CobotKind::Serial => (
+                    Some(
+                        spec.plant.cvt_mu.unwrap_or(DEFAULT_MU)
+                            * spec
+                                .plant
+                                .cvt_preload
+                                .unwrap_or(super::schema::DEFAULT_CVT_PRELOAD),
+                    ),
+                    None,
                 ),
-                CobotKind::Jib | CobotKind::Serial => Some(
-                    spec.plant.cvt_mu.unwrap_or(DEFAULT_MU)
-                        * spec
-                            .plant
-                            .cvt_preload
-                            .unwrap_or(super::schema::DEFAULT_CVT_PRELOAD),
-                ),
-                CobotKind::Unicycle => None,
-            })
-            .flatten();
+                CobotKind::Unicycle => (None, None),
+            }
+        };
         let fx = spec.fixtures.as_ref();
         let mut fixtures = Vec::new();
         if let Some(f) = fx {
@@ -92,8 +100,13 @@ impl Facts {
                     ),
                     (None, None) => "no shape".into(),
                 };
+                let over = grip_accel
+                    .filter(|&g| w.max_accel > g)
+                    .map_or(String::new(), |g| {
+                        format!(", more than the grip gives ({g:.2} m/s^2, the least wheel mu times g): its turns will skid")
+                    });
                 fixtures.push(format!(
-                    "wall {i}: {shape}, forbidding the {}; at most {} m/s^2 sideways",
+                    "wall {i}: {shape}, forbidding the {}; at most {} m/s^2 sideways{over}",
                     match w.forbid {
                         super::schema::ForbidSpec::Inside => "inside",
                         super::schema::ForbidSpec::Outside => "outside",

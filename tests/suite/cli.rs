@@ -542,6 +542,22 @@ fn info_reports_the_path_the_steering_and_the_grip() {
             && t.contains("wall 1: a polygon of 4 vertices"),
         "{t}"
     );
+    // A wall that asks more sideways than the grip gives says so (mu g with
+    // the wheels' least mu, 0.8 here: 7.85 m/s^2); within it, nothing.
+    let skid =
+        "more than the grip gives (7.85 m/s^2, the least wheel mu times g): its turns will skid";
+    assert!(!t.contains(skid), "{t}");
+    let o = cobot(&[
+        "info",
+        "scooter_wall",
+        "--set",
+        "fixtures.walls.0.max_accel=50",
+    ]);
+    assert!(
+        text(&o).contains(&format!("at most 50 m/s^2 sideways, {skid}")),
+        "{}",
+        text(&o)
+    );
     // A bad world is refused as `check` refuses it.
     let o = cobot(&["info", "jib_line", "--set", "plant.rho=-1"]);
     assert_eq!(o.status.code(), Some(2));

@@ -259,9 +259,14 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         );
     }
     let sim_ok = c.positive("sim.dt", spec.sim.dt) & c.positive("sim.duration", spec.sim.duration);
-    c.count("sim.log_every", spec.sim.log_every);
+    let every_ok = c.count("sim.log_every", spec.sim.log_every);
     c.count("sim.substeps", spec.sim.substeps);
-    c.count("sim.delay", spec.sim.delay);
+    let delay_ok = c.count("sim.delay", spec.sim.delay);
+    let settings = SimSettings {
+        dt: spec.sim.dt,
+        duration: spec.sim.duration,
+        log_every: spec.sim.log_every.get(),
+    };
     if sim_ok && spec.sim.duration / spec.sim.dt > 1e9 {
         c.err(
             "sim.duration",
@@ -282,11 +287,8 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
             ),
         );
     } else if sim_ok {
-        // The run takes the nearest whole number of steps.
-        let ratio = spec.sim.duration / spec.sim.dt;
-        let steps = ratio.round();
-        let (every, delay) = (spec.sim.log_every.get(), spec.sim.delay.get());
-        if spec.sim.log_every.problem().is_none() && every as f64 >= steps {
+        let (steps, every, delay) = (settings.steps(), settings.log_every, spec.sim.delay.get());
+        if every_ok && every >= steps {
             c.warn(
                 "sim.log_every",
                 format!("{every} is the run's {steps} steps or more: the CSV and the recording log its first and last steps only"),
@@ -294,20 +296,22 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         }
         // The controller at the last step sees the reading `delay` steps old;
         // from `steps - 1` on that is the start's.
-        if spec.sim.delay.problem().is_none() && delay > 0 && delay as f64 + 1.0 >= steps {
+        if delay_ok && delay > 0 && delay + 1 >= steps {
             c.warn(
                 "sim.delay",
                 format!("a delay of {delay} steps in a run of {steps}: the controller sees no reading taken after the start"),
             );
         }
-        if (ratio - steps).abs() > 1e-6 * steps.max(1.0) {
+        // The run takes the nearest whole number of steps.
+        let ratio = spec.sim.duration / spec.sim.dt;
+        if (ratio - steps as f64).abs() > 1e-6 * (steps as f64).max(1.0) {
             c.warn(
                 "sim.duration",
                 format!(
                     "{} s is not a whole number of {} s steps (sim.dt): the run takes {steps} steps, {} s",
                     short(spec.sim.duration),
                     short(spec.sim.dt),
-                    short(steps * spec.sim.dt)
+                    short(steps as f64 * spec.sim.dt)
                 ),
             );
         }
@@ -448,11 +452,7 @@ fn assemble<A: Physical<N, C>, const N: usize, const C: usize>(
         plant,
         setup,
         state,
-        settings: SimSettings {
-            dt: spec.sim.dt,
-            duration: spec.sim.duration,
-            log_every: spec.sim.log_every.get(),
-        },
+        settings,
         metrics: MetricsConfig {
             settle_tolerance: spec.metrics.settle_tolerance,
             steering_rate_limit: physics.then(|| spec.plant.servo.unwrap_or_default().rate_limit),

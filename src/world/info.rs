@@ -53,8 +53,11 @@ pub struct Facts {
 impl Facts {
     pub fn of(world: &World, scenario: &AnyScenario) -> Facts {
         let spec = &world.spec;
-        let (physics, (span, kappa, lap)) =
-            crate::each_scenario!(scenario, s => (s.is_physics(), path_facts(&*s.follower.path)));
+        let (physics, steps, (span, kappa, lap)) = crate::each_scenario!(scenario, s => (
+            s.is_physics(),
+            s.settings.steps(),
+            path_facts(&*s.follower.path)
+        ));
         let top_speed = spec.operator.top_speed();
         let servo = physics.then(|| spec.plant.servo.unwrap_or_default().rate_limit);
         let (largest_force, force_from) = match largest_force(world, physics) {
@@ -133,7 +136,7 @@ impl Facts {
             plant: if physics { "physics" } else { "kinematic" },
             dt: spec.sim.dt,
             duration: spec.sim.duration,
-            steps: (spec.sim.duration / spec.sim.dt).round() as u64,
+            steps,
             path: path_kind(&spec.path),
             path_length: span.map(|(a, b)| b - a),
             lap_length: lap,

@@ -885,6 +885,16 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
     }
 }
 
+/// What `w.toml` of `text`, which must be taken, warns of: `key: message`.
+fn warnings(text: &str) -> Vec<String> {
+    cobot::world::World::from_text("w.toml", text, &[])
+        .unwrap_or_else(|e| panic!("refused: {e}"))
+        .warnings
+        .iter()
+        .map(|w| format!("{}: {}", w.key, w.message))
+        .collect()
+}
+
 /// What `w.toml` of `text` is refused with.
 fn refusal(text: &str) -> String {
     cobot::world::World::from_text("w.toml", text, &[])
@@ -988,44 +998,20 @@ fn a_whole_number_out_of_its_range_says_the_range() {
 #[test]
 fn a_duration_between_whole_steps_is_told() {
     let base = SCOOTER_TO_SIM;
-    let world =
-        cobot::world::World::from_text("w.toml", &format!("{base}dt = 2.0\nduration = 3.0\n"), &[])
-            .expect("a duration between whole steps still runs");
-    let said: Vec<String> = world
-        .warnings
-        .iter()
-        .map(|w| format!("{}: {}", w.key, w.message))
-        .collect();
+    let said = warnings(&format!("{base}dt = 2.0\nduration = 3.0\n"));
     assert!(
         said.iter().any(|w| w.contains("sim.duration: 3 s is not a whole number of 2 s steps (sim.dt): the run takes 2 steps, 4 s")),
         "{said:?}"
     );
-    let whole = cobot::world::World::from_text(
-        "w.toml",
-        &format!("{base}dt = 0.001\nduration = 8.0\n"),
-        &[],
-    )
-    .unwrap();
+    let whole = warnings(&format!("{base}dt = 0.001\nduration = 8.0\n"));
     assert!(
-        whole
-            .warnings
-            .iter()
-            .all(|w| !w.message.contains("whole number of")),
-        "{:?}",
-        whole.warnings
+        whole.iter().all(|w| !w.contains("whole number of")),
+        "{whole:?}"
     );
     // A log step or a delay the run never reaches.
-    let world = cobot::world::World::from_text(
-        "w.toml",
-        &format!("{base}dt = 0.01\nduration = 1.0\nlog_every = 100\ndelay = 99\n"),
-        &[],
-    )
-    .expect("they still run");
-    let said: Vec<String> = world
-        .warnings
-        .iter()
-        .map(|w| format!("{}: {}", w.key, w.message))
-        .collect();
+    let said = warnings(&format!(
+        "{base}dt = 0.01\nduration = 1.0\nlog_every = 100\ndelay = 99\n"
+    ));
     for says in [
         "sim.log_every: 100 is the run's 100 steps or more: the CSV and the recording log its first and last steps only",
         "sim.delay: a delay of 99 steps in a run of 100: the controller sees no reading taken after the start",

@@ -658,7 +658,7 @@ pub struct SimSpec {
     #[serde(default)]
     pub substeps: Count<1, 1000>,
     /// Control delay, whole steps (0, the default, to 10000): the controller
-    /// sees readings this old (physics).
+    /// sees readings this old (on either plant).
     #[serde(default)]
     pub delay: Count<0, 10_000>,
     /// Step, s.
@@ -866,11 +866,5 @@ impl<'de, const MIN: u64, const MAX: u64> Deserialize<'de> for Count<MIN, MAX> {
             }
         }
         d.deserialize_i64(Visit::<MIN, MAX>)
-    }
-}
-
-impl<const MIN: u64, const MAX: u64> std::fmt::Display for Count<MIN, MAX> {
-    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        self.0.fmt(f)
     }
 }

@@ -73,6 +73,24 @@ impl BodyFrame {
         let w = self.heading.map_or(0.0, |h| v[h]);
         Vector2::new(v[0] - d.y * w, v[1] + d.x * w)
     }
+
+    /// The transpose of [`BodyFrame::point_velocity`]: the task covector `g`
+    /// with `g . v = n . point_velocity(v, d)`, how fast a task motion moves
+    /// the point at `d` along the floor direction `n`.
+    #[inline]
+    pub fn along_gradient<const N: usize>(
+        &self,
+        n: &Vector2<f64>,
+        d: &Vector2<f64>,
+    ) -> SVector<f64, N> {
+        let mut g = SVector::<f64, N>::zeros();
+        g[0] = n.x;
+        g[1] = n.y;
+        if let Some(h) = self.heading {
+            g[h] = n.y * d.x - n.x * d.y;
+        }
+        g
+    }
 }
 
 /// What the floor view draws of a cobot.

@@ -195,10 +195,6 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
     .filter(|_| ok)
 }
 
-/// Above this many times the carrier's mass a box payload's one-substep-late
-/// coupling nears its stability limit: the world gets a warning.
-const MAX_PAYLOAD_RATIO: f64 = 1000.0;
-
 /// The radians of the load-and-cart swing a step takes above which the world
 /// gets a warning: at 0.5 the step's swing frequency is about 1 % off
 /// (`(omega h)^2 / 24`) and its energy no longer kept to the invariants'
@@ -219,16 +215,6 @@ fn payload(
         return Some(None);
     };
     let mut ok = c.mass("payload.mass", p.mass);
-    if ok
-        && p.kind == PayloadKindSpec::Box
-        && carrier_mass > 0.0
-        && p.mass > MAX_PAYLOAD_RATIO * carrier_mass
-    {
-        c.0.push(Problem::warning(
-            "payload.mass",
-            format!("the payload is over {MAX_PAYLOAD_RATIO} times the mass of what carries it ({} kg against {carrier_mass} kg): a box's reaction reaches the cobot one substep late, and that coupling grows unstable near such ratios", p.mass),
-        ));
-    }
     let misplaced = |c: &mut Check, key: &str, kind: &str| {
         c.err(
             &format!("payload.{key}"),

@@ -299,10 +299,15 @@ fn jib_load_stays_passive_with_its_load_in_the_solve() {
 /// Scooter rolling straight along x (every wheel steered along x), pushed along x,
 /// with a box of 15 kg (10 cm cube) on its deck held by friction `mu`.
 fn scooter_with_box(mu: f64) -> ScooterPhysics {
+    scooter_with_box_of(15.0, mu)
+}
+
+/// The same with a box of `mass` kg.
+fn scooter_with_box_of(mass: f64, mu: f64) -> ScooterPhysics {
     let arch = Scooter::default();
     let mut spec = common::rigid_scooter(RowPose::Midpoint);
     spec.payload = Some(PayloadSpec::Box {
-        mass: 15.0,
+        mass,
         half_extents: [0.05, 0.05, 0.05],
         offset: [0.0, 0.0],
         mu,
@@ -359,6 +364,80 @@ fn a_box_on_a_slippery_deck_slides_back_under_kinetic_friction() {
     eprintln!("box sliding: chassis speed {v:.6} m/s vs {exact:.6} ({err:.2e} relative); slid {slide:.5} m vs {slid_exact:.5} ({slide_err:.2e})");
     assert!(err < 5e-3, "chassis speed off by {err:.3e}");
     assert!(slide_err < 5e-3, "slide off by {slide_err:.3e}");
+}
+
+/// The deck's grip is solved with the CVTs, the box eliminated while it
+/// sticks: a box from a thousandth to a million times the chassis's 20 kg
+/// rides as one body with it, pushed at `(20 + m) * 1 N` for 1 s (1 m/s^2,
+/// below the grip's mu g = 7.8 m/s^2), its speed 1 m/s and its place on the
+/// deck kept.
+#[test]
+fn a_gripping_box_rides_true_from_a_thousandth_to_a_million_times_the_chassis_mass() {
+    for ratio in [1e-3, 1.0, 1e3, 1e6] {
+        let mass = 20.0 * ratio;
+        let mut p = scooter_with_box_of(mass, 0.8);
+        let (v, slide, _) = push(&mut p, 20.0 + mass, 1.0);
+        let err = (v - 1.0).abs();
+        eprintln!("a box {ratio:e} times the chassis: speed {v:.12} m/s ({err:.1e} off 1), slid {slide:.1e} m");
+        assert!(err < 1e-9, "speed off by {err:.3e} at {ratio:e}");
+        assert!(slide < 1e-9, "slid {slide:.3e} m at {ratio:e}");
+    }
+}
+
+/// Sliding on the deck is a loss of the cobot's own: a box pulled along by
+/// kinetic friction takes `mu m g` times how far it slid on the deck, counted
+/// as dissipated, and the work done is the person's alone. The step's loss is
+/// taken at its mean velocity and its positions move at the step's own, half
+/// a step ahead: over the run the slide it counts is the measured one less
+/// `h / 2` times the sliding speed at the end, `(a_chassis - mu g) t`.
+#[test]
+fn a_box_sliding_on_the_deck_loses_mu_m_g_times_its_slide() {
+    let (mu, f, t, h) = (0.05, 40.0, 0.3, 1e-3);
+    let mut p = scooter_with_box(mu);
+    let (_, slide, _) = push(&mut p, f, t);
+    let r = p.report();
+    let sliding = ((f - mu * 15.0 * G) / 20.0 - mu * G) * t;
+    let loss = mu * 15.0 * G * (slide - 0.5 * h * sliding);
+    eprintln!(
+        "box sliding {slide:.5} m: dissipated {:.6} J against mu m g slide {loss:.6} J; work {:.9} J, the person's {:.9} J",
+        r.dissipated, r.work, r.human_work
+    );
+    assert!(
+        (r.dissipated - loss).abs() < 1e-4 * loss,
+        "dissipated {} J, the slide's loss {loss} J",
+        r.dissipated
+    );
+    assert!((r.work - r.human_work).abs() < 1e-12 * r.work);
+}
+
+/// A box gripping a deck that turns stays where it was put: Scooter round the
+/// helix (its heading turning with the circle, up to 1.5 m/s on 1 m, so the
+/// box needs about v^2 / r = 2.3 m/s^2, half the grip's mu g = 4.9), with 15 kg
+/// 11 cm off its centre, slides less than a micrometre, and the energy balance
+/// closes to rounding.
+#[test]
+fn a_box_gripping_a_turning_deck_stays_where_it_was_put() {
+    let s = common::scooter(
+        "scooter_helix",
+        &[
+            ("sim.plant", "physics"),
+            ("payload.kind", "box"),
+            ("payload.mass", "15"),
+            ("payload.offset", "[0.1, 0.05]"),
+            ("payload.half_extents", "[0.1, 0.1, 0.08]"),
+            ("payload.mu", "0.5"),
+        ],
+    );
+    let m = metrics(&s);
+    let (residual, margin) = (m.energy_residual.unwrap(), m.min_passivity_margin);
+    eprintln!(
+        "helix with a box: slid {:.2e} m, final error {:.2e}, residual {residual:.2e}, least margin {margin:.2e} J",
+        m.max_payload_slide, m.final_error
+    );
+    assert!(m.max_payload_slide < 1e-6, "slid {}", m.max_payload_slide);
+    assert!(m.final_error < 1e-3 && m.skids == 0);
+    assert!(residual.abs() < 1e-10, "residual {residual:.3e}");
+    assert!(margin > -1e-9, "margin {margin:.3e}");
 }
 
 fn metrics<A: cobot::plant::Physical<N, C>, const N: usize, const C: usize>(
@@ -691,6 +770,54 @@ fn a_box_that_slides_off_the_deck_says_so_and_lands_on_the_floor() {
         .events
         .iter()
         .any(|e| matches!(e, cobot::sim::Event::OffDeck { .. })));
+}
+
+/// Off the deck the box is an obstacle that moves: Scooter pushed along x
+/// leaves its slippery box (`mu = 0.02`) behind on the floor, then pushed back
+/// runs into it, and the box is shoved back with it, the chassis's contact
+/// passing it momentum: afterwards the two move back together.
+#[test]
+fn a_box_on_the_floor_is_shoved_by_the_chassis_it_fell_from() {
+    let mut p = scooter_with_box(0.02);
+    let dt = 1e-3;
+    let mut steps = 0;
+    while !p.report().payload_off {
+        p.step(&Vector3::new(40.0, 0.0, 0.0), &Vector3::zeros(), dt)
+            .unwrap();
+        steps += 1;
+        assert!(steps < 3000, "the box never left the deck");
+    }
+    let left = p.payload_position().unwrap();
+    let (mut touched, mut most) = (None, 0.0f64);
+    for k in 0..3000 {
+        p.step(&Vector3::new(-60.0, 0.0, 0.0), &Vector3::zeros(), dt)
+            .unwrap();
+        let r = p.report();
+        most = most.max(r.contact_force);
+        if touched.is_none() && r.contact_force > 0.0 {
+            touched = Some(k);
+        }
+    }
+    let at = p.payload_position().unwrap();
+    let (v_chassis, v_box) = (p.velocity().x, p.report().payload_kinetic_energy);
+    eprintln!(
+        "box off the deck at {:.3} s, x = {:.4} m; chassis met it {:?} ms later (most {most:.1} N); box then at x = {:.4} m, chassis speed {v_chassis:.3} m/s, box energy {v_box:.3} J",
+        steps as f64 * dt, left[0], touched, at[0]
+    );
+    assert!(touched.is_some(), "the chassis never met the box");
+    assert!(
+        at[0] < left[0] - 0.05,
+        "the box was not shoved: {} to {}",
+        left[0],
+        at[0]
+    );
+    // Shoved ahead of the chassis at its speed: the box's energy is its
+    // 15 kg at about that speed.
+    let shoved = 0.5 * 15.0 * v_chassis * v_chassis;
+    assert!(
+        v_chassis < 0.0 && (v_box - shoved).abs() < 1e-2 * shoved,
+        "{v_box} J against {shoved} J"
+    );
 }
 
 /// A load that would start inside an obstacle is refused by name, as a cobot

@@ -24,13 +24,15 @@
 //! the kinetic energy at the steps' midpoints, and the first step from rest kicks
 //! for half a step. Nothing rescales the velocity: the energy ledger is the
 //! step's own. The links are kinematic bodies in rapier, placed at the new
-//! coordinates each substep, so that rapier solves a box payload against the
-//! cobot's true motion; a hanging load's rope and obstacles' contacts enter the
+//! coordinates each substep, where parry finds their contacts; a hanging
+//! load's rope, a box's grip on the deck and obstacles' contacts enter the
 //! solve as rows, a contact mapped from the touching link's twist through its
 //! `B_i`.
 
 use super::payload::{Payload, PayloadSpec};
-use super::{constrained_step, Contact, Obstacle, RowPose, Scene, StepInputs, Stop, MAX_STOPS};
+use super::{
+    constrained_step, Contact, Deck, Obstacle, RowPose, Scene, StepInputs, Stop, MAX_STOPS,
+};
 use crate::actuators::{Servo, ServoFault, ServoSpec};
 use crate::cobot::{Architecture, Kinematics};
 use crate::control::Sensors;
@@ -236,15 +238,11 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     /// Where the last substep's contacts are (floor plane, m), and how many.
     stop_points: [[f64; 2]; MAX_STOPS],
     n_stops: usize,
-    /// Work done on the cobot and energy its constraints took since the start, J.
+    /// Work done on the cobot (and a box it carries) and energy its constraints
+    /// took since the start, J.
     ledger: (f64, f64),
-    /// The kinetic energy of a box payload's rigid inertia in the last step's
-    /// solve: the energy the ledger hands to the box when it leaves the deck.
-    rigid_energy: f64,
     /// The person's work since the start, J.
     human_work: f64,
-    /// Whether rapier has a dynamic body to step (a box payload).
-    rapier_steps: bool,
     direction: SVector<f64, N>,
     report: PlantReport<N, C>,
 }
@@ -310,11 +308,14 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         if let Some((p, _)) = &mut payload {
             let collider = p.collider();
             if let Some(l) = &mut p.hanging {
-                l.mover = scene.hang(&world, collider, l.mass)?;
+                l.mover =
+                    scene.carry(&world, collider, Vector3::repeat(1.0 / l.mass), false, 0.0)?;
+            }
+            if let Some(b) = &mut p.riding {
+                b.mover = scene.carry(&world, collider, b.inverse_mass(), true, b.mu)?;
             }
         }
         let contacts = arch.cvt_contacts(&spec, &masses)?;
-        let rapier_steps = world.bodies.iter().any(|(_, b)| b.is_dynamic());
         let servo = A::settings(&spec).servo;
         let servos = std::array::from_fn(|i| Servo::new(servo, steering[i]));
         let mut p = MechanismPlant {
@@ -337,9 +338,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             stop_points: [[0.0; 2]; MAX_STOPS],
             n_stops: 0,
             ledger: (0.0, 0.0),
-            rigid_energy: 0.0,
             human_work: 0.0,
-            rapier_steps,
             direction,
             report: PlantReport::default(),
         };
@@ -354,7 +353,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         p.report.stored_energy = p.stored_energy(0.0);
         if let Some((l, _)) = &p.payload {
             p.report.payload_swing = l.swing(&p.world);
-            p.report.payload_position = Some(l.position(&p.world));
+            p.report.payload_position = Some(l.position());
         }
         Ok(p)
     }
@@ -417,37 +416,25 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
     }
 
     /// The energy the cobot (`cobot`: its kinetic energy as the ledger measures it)
-    /// and the free bodies of its world (a payload, obstacles that move) hold:
-    /// kinetic, and height under the world's gravity.
+    /// and the payload hold: kinetic, and height under the world's gravity.
     fn stored_energy(&self, cobot: f64) -> f64 {
-        let g = self.world.gravity;
+        let g = -self.world.gravity.z;
         let h = self.world.integration_parameters.dt;
-        let hanging = self
-            .payload
-            .as_ref()
-            .and_then(|(p, _)| p.hanging.as_ref())
-            .map_or(0.0, |l| l.energy(-g.z, h));
-        cobot
-            + hanging
-            + self
-                .world
-                .bodies
-                .iter()
-                .filter(|(_, b)| b.is_dynamic())
-                // The height half a step back, where rapier's velocity is.
-                .map(|(_, b)| b.kinetic_energy() + b.gravitational_potential_energy(h, g))
-                .sum::<f64>()
+        let payload = match self.payload.as_ref() {
+            Some((p, _)) => match (&p.hanging, &p.riding) {
+                (Some(l), _) => l.energy(g, h),
+                (_, Some(b)) => b.kinetic_energy() + b.mass * g * b.height,
+                _ => 0.0,
+            },
+            None => 0.0,
+        };
+        cobot + payload
     }
 
-    /// Rapier's step: it solves a box payload's contacts; in a world with no
-    /// dynamic body it would only place the kinematic bodies where they were
-    /// sent and their colliders with them, so that is done directly (its broad
-    /// phase and island solver cost more than the rest of a Scooter step).
+    /// Places every body where the step sent it, and its colliders with it:
+    /// every body is kinematic (the plant's solve moves them all), so rapier's
+    /// own step, its broad phase and island solver, has nothing to do.
     fn advance_world(&mut self) {
-        if self.rapier_steps {
-            self.world.step();
-            return;
-        }
         for (_, b) in self.world.bodies.iter_mut() {
             if b.is_kinematic() {
                 let next = *b.next_position();
@@ -520,6 +507,50 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         })
     }
 
+    /// Puts a box's twist into its mover and, while it rides on the deck, gives
+    /// the deck's grip on it as rows of the step from `r` whose last velocity
+    /// was `v_before` (`h` long): the deck's twist under the box's centre, both
+    /// taken at the step's midpoint as the CVTs' rows are, and the friction's
+    /// bounds under gravity `g`. Off the deck the floor's friction holds it.
+    fn prepare_deck(
+        &mut self,
+        r: &SVector<f64, N>,
+        v_before: &SVector<f64, N>,
+        h: f64,
+        g: f64,
+        midpoint: bool,
+    ) -> Option<Deck<N>> {
+        let (p, carrier) = self.payload.as_ref()?;
+        let b = p.riding?;
+        let grip = b.mu * b.mass * g * h;
+        let mover = &mut self.scene.motion[b.mover];
+        mover.velocity = b.velocity;
+        mover.floor_impulse = Vector3::zeros();
+        (mover.floor, mover.spin) = if b.off {
+            (grip, grip * b.gyration())
+        } else {
+            (0.0, 0.0)
+        };
+        if b.off {
+            return None;
+        }
+        let half = if midpoint { 0.5 * h } else { 0.0 };
+        let r_mid = r + v_before * half;
+        let pose = self.arch.link_pose(*carrier, &r_mid);
+        let d = Vector2::new(
+            b.pose[0] + b.velocity.x * half - pose[0],
+            b.pose[1] + b.velocity.y * half - pose[1],
+        );
+        // The deck's twist at the box's centre from the carrier's at its origin.
+        let shift = Matrix3::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x, 0.0, 0.0, 1.0);
+        Some(Deck {
+            mover: b.mover,
+            rows: shift * self.arch.link_jacobian(*carrier, &r_mid),
+            slide: grip,
+            spin: grip * b.gyration(),
+        })
+    }
+
     /// The links' mass properties, as rapier computed them.
     pub fn link_masses(&self) -> &[LinkMass] {
         &self.masses
@@ -527,7 +558,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
 
     /// Where the payload's centre is (world frame, m), if there is one.
     pub fn payload_position(&self) -> Option<[f64; 3]> {
-        self.payload.as_ref().map(|(p, _)| p.position(&self.world))
+        self.payload.as_ref().map(|(p, _)| p.position())
     }
 
     /// How far a payload box has slid on its deck (m), if there is a payload.
@@ -589,32 +620,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             let v_before = self.step_velocity;
             let node = self.node_velocity;
             let mass = self.mass_matrix(&r);
-            let mut applied = *wrench;
-            let mut bias = self.velocity_terms(&r, &node);
-            // A payload's pull of the last step on its carrier; a box's rigid inertia
-            // rides in the solve (src/plant/physics/payload.rs says why).
-            let mut total = mass;
-            // The payload's rigid inertia and velocity terms, its carrier's Jacobian
-            // and origin, for the impulse the solve gives it.
-            let mut rigid = (
-                Matrix3::zeros(),
-                Vector3::zeros(),
-                SMatrix::<f64, 3, N>::zeros(),
-                Vector2::zeros(),
-            );
-            if let Some((p, carrier)) = &self.payload {
-                let b = self.arch.link_jacobian(*carrier, &r);
-                let pose = self.arch.link_pose(*carrier, &r);
-                let o = Vector2::new(pose[0], pose[1]);
-                let m_p = p.rigid_inertia(&self.world, o);
-                let w = (b * node)[2];
-                let beta = p.rigid_bias(&self.world, o, w)
-                    - m_p * self.arch.link_bias(*carrier, &r, &node);
-                total += b.transpose() * m_p * b;
-                bias += b.transpose() * beta;
-                applied += p.generalised(&b);
-                rigid = (m_p, beta, b, o);
-            }
+            let applied = *wrench;
+            let bias = self.velocity_terms(&r, &node);
             let phi_start = self.steering();
             for (i, s) in self.servos.iter_mut().enumerate() {
                 s.step(rates[i], h);
@@ -662,30 +669,21 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             // The mass matrix the step's velocity is measured with, at its midpoint:
             // the coming step's velocity extrapolated, `2 v_k - v_{k-1/2}` (the last
             // step's there would leave an O(h^2) mismatch a step, first order over a
-            // run). The cobot's own part is apart: a payload's energy is its body's,
-            // as rapier moves it.
-            let (after, own_after) = if midpoint {
-                let e = |x: &SVector<f64, N>| {
-                    let own = self.mass_matrix(x);
-                    let mut m = own;
-                    if let Some((_, c)) = &self.payload {
-                        let b = self.arch.link_jacobian(*c, x);
-                        m += b.transpose() * rigid.0 * b;
-                    }
-                    (m, own)
-                };
-                e(&(r + (node * 2.0 - v_before) * (0.5 * h)))
+            // run).
+            let after = if midpoint {
+                self.mass_matrix(&(r + (node * 2.0 - v_before) * (0.5 * h)))
             } else {
-                (total, mass)
+                mass
             };
             let gravity = A::settings(&self.spec).gravity;
             let rope = self.prepare_rope(&r, &v_before, h, kick, gravity, midpoint);
             let mut v = v_before;
             self.scene.prepare(h, gravity);
+            let deck = self.prepare_deck(&r, &v_before, h, gravity, midpoint);
             let inputs = StepInputs {
                 rows: &rows,
                 impulse_rows: &impulse_rows,
-                mass: &total,
+                mass: &mass,
                 force: &(applied + bias),
                 applied: &applied,
                 human: wrench,
@@ -694,6 +692,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 contacts: &self.contacts,
                 stops: &self.stops[..n_stops],
                 rope: rope.as_ref(),
+                deck: deck.as_ref(),
             };
             let p = constrained_step(
                 &inputs,
@@ -701,25 +700,28 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 &mut self.stop_impulse,
                 &mut self.scene.motion,
             )?;
-            if let Some(l) = self.payload.as_mut().and_then(|(p, _)| p.hanging.as_mut()) {
-                l.velocity = self.scene.motion[l.mover].velocity;
-                l.position += l.velocity * h;
+            let mut carried = 0.0;
+            if let Some((p, _)) = self.payload.as_mut() {
+                if let Some(l) = p.hanging.as_mut() {
+                    l.velocity = self.scene.motion[l.mover].velocity;
+                    l.position += l.velocity * h;
+                }
+                if let Some(b) = p.riding.as_mut() {
+                    b.velocity = self.scene.motion[b.mover].velocity;
+                    b.advance(h);
+                    if !b.off {
+                        carried = b.kinetic_energy();
+                    }
+                }
             }
             self.last_rope = rope
                 .filter(|_| midpoint && p.rope > 0.0)
                 .map(|r| (r.row, r.load_row));
             self.ledger.0 += p.work;
-            // A box that left the deck takes its kinetic energy out of the
-            // cobot's solve: work done on it, as far as the cobot's ledger goes.
-            if rigid.0 == Matrix3::zeros() && self.rigid_energy > 0.0 {
-                self.ledger.0 -= self.rigid_energy;
-            }
-            let twist = rigid.2 * v;
-            self.rigid_energy = 0.5 * twist.dot(&(rigid.0 * twist));
             self.ledger.1 += p.dissipated;
             self.human_work += p.human_work;
-            report.ledger_energy = 0.5 * v.dot(&(after * v));
-            own_energy = 0.5 * v.dot(&(own_after * v));
+            own_energy = 0.5 * v.dot(&(after * v));
+            report.ledger_energy = own_energy + carried;
             for i in 0..C {
                 report.force[i] = p.impulse[i] / h;
                 if p.skid[i] {
@@ -734,19 +736,20 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 world.bodies[bodies[i]].set_next_kinematic_position(planar_pose(f.pose));
             });
             self.scene.advance(&mut self.world, h);
-            // A hanging load's motion is the solve's; a box's is rapier's.
-            match &mut self.payload {
-                Some((p, _)) if p.hanging.is_some() => p.place(&mut self.world),
-                Some((p, _)) => {
-                    let (m_p, beta, b, o) = rigid;
-                    p.before_step(&self.world, o, m_p * (b * (v - v_before)) - beta * kick);
-                }
-                None => {}
+            if let Some((p, _)) = &self.payload {
+                p.place(&mut self.world);
             }
             self.advance_world();
-            if let Some((p, _)) = self.payload.as_mut().filter(|(p, _)| p.hanging.is_none()) {
-                let struck = self.scene.impulse_on(&self.world, p.collider());
-                p.after_step(&self.world, h, [struck.x, struck.y]);
+            // A box whose centre left the deck leaves the cobot: its kinetic
+            // energy is work done on it, as far as the cobot's ledger goes.
+            if let Some(gone) = self
+                .payload
+                .as_mut()
+                .and_then(|(p, _)| p.leave_deck(&self.world))
+            {
+                self.ledger.0 -= gone;
+                self.scene.drop_load();
+                report.ledger_energy -= gone;
             }
             self.r = next;
             if first {
@@ -801,8 +804,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             report.payload_swing = p.swing(&self.world);
             report.payload_slide = p.slide(&self.world);
             report.payload_off = p.off_deck();
-            report.payload_position = Some(p.position(&self.world));
-            report.payload_kinetic_energy = p.kinetic_energy(&self.world);
+            report.payload_position = Some(p.position());
+            report.payload_kinetic_energy = p.kinetic_energy();
         }
         report.steering_rate = SVector::<f64, C>::from_fn(|i, _| self.servos[i].rate);
         self.report = report;

@@ -30,8 +30,8 @@ pub use mechanism::{LinkMass, Mechanism, MechanismPlant, Settings, MAX_LINKS};
 pub use obstacles::{overlapping, ContactReport, Obstacle, ObstacleShape, Scene, MAX_MOVERS};
 pub use payload::{Payload, PayloadSpec};
 pub use projection::{
-    constrained_step, project, project_with_stops, Contact, CvtRows, Mover, Projection, RopeRow,
-    Side, StepInputs, Stop, MAX_STOPS,
+    constrained_step, project, project_with_stops, Contact, CvtRows, Deck, Mover, Projection,
+    RopeRow, Side, StepInputs, Stop, MAX_STOPS,
 };
 pub use scooter::{RowPose, ScooterPhysics, ScooterPhysicsSpec, WheelPhysics};
 pub use serial::{ArmLink, ArmPhysicsSpec};

@@ -97,10 +97,25 @@ pub struct Scene {
     /// Each pair's contact manifolds, kept between steps: the cobot's links
     /// against each obstacle, then each obstacle against each other.
     manifolds: Vec<Vec<ContactManifold<(), ()>>>,
-    /// A hanging load: its collider, its index among the movers, and its
-    /// manifolds against each obstacle.
-    load: Option<(ColliderHandle, usize)>,
+    /// A payload the cobot carries, and its manifolds against each obstacle,
+    /// then against each of the cobot's links.
+    load: Option<Load>,
     load_manifolds: Vec<Vec<ContactManifold<(), ()>>>,
+}
+
+/// A payload as the contacts see it: its collider and its index among the
+/// movers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Load {
+    collider: ColliderHandle,
+    mover: usize,
+    /// A body that turns (a box), or a point (a hanging load, whose twist is
+    /// its velocity `(v_x, v_y, v_z)`).
+    turns: bool,
+    /// A box that slid off the deck: the cobot's links meet it as an obstacle,
+    /// with friction `mu`.
+    on_floor: bool,
+    mu: f64,
 }
 
 /// What the scene measured at the end of a step.
@@ -339,51 +354,65 @@ impl Scene {
         })
     }
 
-    /// Adds a point load of `mass` (kg) whose contacts with the obstacles are
-    /// found with `collider`: a mover of the solve, its twist its velocity
-    /// `(v_x, v_y, v_z)`. Returns its index among the movers.
-    pub fn hang(
+    /// Adds a payload whose contacts with the obstacles are found with
+    /// `collider`: a mover of the solve of inverse mass `inverse_mass`, a body
+    /// that `turns` (its twist `(v_x, v_y, omega)` at its centre) or a point
+    /// (its velocity `(v_x, v_y, v_z)`), with friction `mu` against the cobot's
+    /// links should it meet them. Returns its index among the movers.
+    pub fn carry(
         &mut self,
         world: &PhysicsWorld,
         collider: ColliderHandle,
-        mass: f64,
+        inverse_mass: Vector3<f64>,
+        turns: bool,
+        mu: f64,
     ) -> Result<usize, PlantError> {
         for (i, &o) in self.obstacles.iter().enumerate() {
             if gap(&world.colliders[collider], &world.colliders[o]) <= 0.0 {
-                return Err(PlantError::new(Part::Payload, format!("the payload starts inside obstacle {i}: the load, a ball of {} m radius a rope's length below the cart, must start clear of it", super::payload::LOAD_RADIUS)));
+                let what = if turns {
+                    "the box, on the deck,".to_string()
+                } else {
+                    format!(
+                        "the load, a ball of {} m radius a rope's length below the cart,",
+                        super::payload::LOAD_RADIUS
+                    )
+                };
+                return Err(PlantError::new(
+                    Part::Payload,
+                    format!(
+                        "the payload starts inside obstacle {i}: {what} must start clear of it"
+                    ),
+                ));
             }
         }
-        let m = self.motion.len();
+        let mover = self.motion.len();
         self.motion.push(Mover {
-            inverse_mass: Vector3::repeat(1.0 / mass),
+            inverse_mass,
             ..Mover::default()
         });
-        self.load = Some((collider, m));
-        self.load_manifolds = vec![Vec::new(); self.obstacles.len()];
-        Ok(m)
+        self.load = Some(Load {
+            collider,
+            mover,
+            turns,
+            on_floor: false,
+            mu,
+        });
+        self.load_manifolds = vec![Vec::new(); self.obstacles.len() + self.cobot.len()];
+        Ok(mover)
     }
 
-    /// The impulse (N s, world) the obstacles gave `collider` (a payload) in the
-    /// last rapier step: their contacts' normal impulses (frictionless).
-    pub fn impulse_on(&self, world: &PhysicsWorld, collider: ColliderHandle) -> Vector {
-        let mut j = Vector::ZERO;
-        for pair in world.narrow_phase.contact_pairs_with(collider) {
-            let other = if pair.collider1 == collider {
-                pair.collider2
-            } else {
-                pair.collider1
-            };
-            if self.obstacles.contains(&other) {
-                let t = pair.total_impulse();
-                // The manifold's normal points from collider 1 to collider 2.
-                j += if pair.collider1 == collider { -t } else { t };
-            }
+    /// The carried box has slid off the deck: from now on the cobot's links
+    /// meet it as an obstacle that moves.
+    pub fn drop_load(&mut self) {
+        if let Some(l) = &mut self.load {
+            l.on_floor = true;
         }
-        j
     }
 
+    /// Whether nothing can touch the cobot or its payload: no obstacles, and no
+    /// box on the floor.
     pub fn is_empty(&self) -> bool {
-        self.obstacles.is_empty()
+        self.obstacles.is_empty() && !self.load.is_some_and(|l| l.on_floor)
     }
 
     /// The contacts of the cobot's links as one-sided rows in its task coordinates
@@ -438,6 +467,20 @@ impl Scene {
             sides: [Some(this), self.mover_of[k].map(|q| side(q, p, away))],
             ..Stop::NONE
         };
+        // Link `i`'s side of a contact `(away, p, dist)` with friction `mu`
+        // against a body whose side is `other` if it moves.
+        let on_link = |i: usize, (away, p, dist): Point, mu: f64, other: Option<Side>| {
+            let (origin, b) = link(i);
+            let (normal, along) = rows(p, origin, away);
+            Stop {
+                row: b.transpose() * normal,
+                rhs: rhs(dist),
+                tangent: b.transpose() * along,
+                mu,
+                on_cobot: true,
+                sides: [other, None],
+            }
+        };
         let mut n = 0;
         let mut points = [([0.0; 2], [0.0; 2], 0.0); MANIFOLD_POINTS];
         let pairs = self.cobot.len() + self.obstacles.len();
@@ -456,17 +499,8 @@ impl Scene {
                         if n == MAX_STOPS {
                             break 'all;
                         }
-                        let (origin, b) = link(i);
-                        let (normal, along) = rows(p, origin, away);
                         let side = mover.map(|m| side(m, p, away));
-                        out[n] = Stop {
-                            row: b.transpose() * normal,
-                            rhs: rhs(dist),
-                            tangent: b.transpose() * along,
-                            mu,
-                            on_cobot: true,
-                            sides: [side, None],
-                        };
+                        out[n] = on_link(i, (away, p, dist), mu, side);
                         at[n] = p;
                         n += 1;
                     }
@@ -503,16 +537,35 @@ impl Scene {
                     }
                 }
             }
-            // A hanging load against any obstacle: a point, its side moves
-            // along the floor-plane normal (a wall's face) without turning.
-            if let Some((load, m)) = self.load {
-                for (k, &o) in self.obstacles.iter().enumerate() {
-                    let found = near(
-                        &world.colliders[load],
-                        &world.colliders[o],
-                        &mut load_manifolds[k],
-                        &mut points,
-                    );
+            // A payload against any obstacle: a hanging load is a point, its
+            // side moves along the floor-plane normal (a wall's face) without
+            // turning; a box's turns about its centre.
+            if let Some(load) = self.load {
+                let shape = &world.colliders[load.collider];
+                let centre = shape.position().translation;
+                let centre = [centre.x, centre.y];
+                let side_of = |away: [f64; 2], p: [f64; 2]| {
+                    if load.turns {
+                        rows(p, centre, away)
+                    } else {
+                        (
+                            Vector3::new(away[0], away[1], 0.0),
+                            Vector3::new(-away[1], away[0], 0.0),
+                        )
+                    }
+                };
+                // The obstacles, then (a box on the floor, which the cobot no
+                // longer carries) the cobot's links, which meet it as an
+                // obstacle that moves, with its own friction.
+                let links = if load.on_floor { self.cobot.len() } else { 0 };
+                let partners = self.obstacles.len() + links;
+                for (j, manifold) in load_manifolds.iter_mut().enumerate().take(partners) {
+                    let link = j.checked_sub(self.obstacles.len());
+                    let other = match link {
+                        None => self.obstacles[j],
+                        Some(i) => self.cobot[i],
+                    };
+                    let found = near(shape, &world.colliders[other], manifold, &mut points);
                     // A point under or over a face has no floor-plane normal:
                     // the load's rows move it in the plane only.
                     for &(away, p, dist) in points[..found]
@@ -522,14 +575,20 @@ impl Scene {
                         if n == MAX_STOPS {
                             break 'all;
                         }
+                        let (normal, along) = side_of(away, p);
                         let this = Side {
-                            mover: m,
-                            row: -Vector3::new(away[0], away[1], 0.0),
-                            tangent: -Vector3::new(-away[1], away[0], 0.0),
+                            mover: load.mover,
+                            row: -normal,
+                            tangent: -along,
                         };
-                        out[n] = Stop {
-                            on_cobot: true,
-                            ..between(this, k, (away, p, dist))
+                        out[n] = match link {
+                            None => Stop {
+                                on_cobot: !load.on_floor,
+                                ..between(this, j, (away, p, dist))
+                            },
+                            Some(i) => {
+                                on_link(i, ([-away[0], -away[1]], p, dist), load.mu, Some(this))
+                            }
                         };
                         at[n] = p;
                         n += 1;
@@ -629,7 +688,8 @@ impl Scene {
             let obstacle = &world.colliders[o];
             let mut touches = false;
             // The cobot's links and a load it carries.
-            for &c in self.cobot.iter().chain(self.load.as_ref().map(|(l, _)| l)) {
+            let carried = self.load.filter(|l| !l.on_floor).map(|l| l.collider);
+            for &c in self.cobot.iter().chain(carried.as_ref()) {
                 let part = &world.colliders[c];
                 let d = gap(part, obstacle);
                 report.clearance = report.clearance.min(d.max(0.0));

@@ -8,21 +8,17 @@
 //! takes the load, so that its contacts with obstacles are found (and solved as
 //! the load's own rows).
 //!
-//! A box is a dynamic rapier body under gravity; rapier solves its contacts
-//! with the deck (with friction, so the box can slide) against the cobot's
-//! body, which is kinematic in rapier: its motion is the plant's constrained
-//! solve. The coupling back is partitioned, one substep behind: the impulse
-//! rapier gave the box over a step (its momentum change in the floor plane;
-//! gravity's is vertical) is the reaction on the carrier in the next solve. A
-//! box that sticks to the deck would make that lag ring (the reaction of a
-//! velocity-matching contact, fed back late, alternates in sign when the box is
-//! heavy against the cobot), so a box's rigid inertia rides with the carrier in
-//! the solve ([`Payload::rigid_inertia`]) and only the impulse beyond what that
-//! solve gave it is fed back: nothing while the box sticks, the friction force
-//! less the box's own inertia while it slides. Both sides count the same
-//! momentum, so nothing is lost or made over a run.
+//! A box on the deck is a planar rigid body of the same solve ([`Riding`]):
+//! the deck's Coulomb friction is three rows between it and the cobot
+//! ([`super::projection::Deck`]), so it sticks while the grip holds it and
+//! slides where it cannot, and the cobot feels it in the step it pulls. Its
+//! rapier body is kinematic too, placed where the solve takes it, so that its
+//! contacts with obstacles are found and solved as its own rows. A box that
+//! slides off the deck lands on the floor below and goes on as an obstacle
+//! that moves, with the floor's friction.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
+use rapier3d_f64::parry::query;
 use rapier3d_f64::prelude::*;
 
 /// A payload as the world file describes it.
@@ -81,6 +77,56 @@ impl Hanging {
     }
 }
 
+/// A box riding on the carrier's deck, as the plant's solve moves it: a planar
+/// rigid body whose twist `(v_x, v_y, omega)` is taken at its centre, held by
+/// the deck's friction while it is on it, by the floor's once it slid off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Riding {
+    pub mass: f64,
+    /// Its inertia about the vertical through its centre, kg m^2.
+    pub inertia: f64,
+    /// Coulomb friction against the deck (and the floor, once off it).
+    pub mu: f64,
+    /// Its centre in the floor plane (m, world frame) and its rotation (rad).
+    pub pose: [f64; 3],
+    /// Its centre's height, m.
+    pub height: f64,
+    pub velocity: Vector3<f64>,
+    /// Its index among the solve's movers.
+    pub mover: usize,
+    /// Whether it has left the deck (for good: it is on the floor below).
+    pub off: bool,
+}
+
+impl Riding {
+    /// `(1/m, 1/m, 1/I)`: its twist's inverse mass.
+    pub fn inverse_mass(&self) -> Vector3<f64> {
+        Vector3::new(1.0 / self.mass, 1.0 / self.mass, 1.0 / self.inertia)
+    }
+
+    /// The lever of the friction under it against its turning: its radius of
+    /// gyration, as for an obstacle that moves on the floor.
+    pub fn gyration(&self) -> f64 {
+        (self.inertia / self.mass).sqrt()
+    }
+
+    pub fn kinetic_energy(&self) -> f64 {
+        let u = self.velocity;
+        0.5 * (self.mass * (u.x * u.x + u.y * u.y) + self.inertia * u.z * u.z)
+    }
+
+    /// Moves it over a step `h` at its twist: the centre along its velocity,
+    /// the rotation about it.
+    pub fn advance(&mut self, h: f64) {
+        let u = self.velocity;
+        self.pose = [
+            self.pose[0] + u.x * h,
+            self.pose[1] + u.y * h,
+            self.pose[2] + u.z * h,
+        ];
+    }
+}
+
 /// A payload in one rapier world.
 #[derive(Clone, Debug)]
 pub struct Payload {
@@ -88,29 +134,17 @@ pub struct Payload {
     body: RigidBodyHandle,
     collider: ColliderHandle,
     carrier: RigidBodyHandle,
-    /// Momentum before the step under way: linear, and angular about the centre
-    /// of mass (world frame), with the centre of mass then.
-    before: (Vector3<f64>, Vector3<f64>, Vector3<f64>),
-    /// The point the carrier's twist is taken at over that step, and the impulse its
-    /// solve gave the payload's rigid inertia.
-    carried: (Vector2<f64>, Vector3<f64>),
-    /// The reaction on the carrier over the last step, in carrier twist
-    /// coordinates at the point given to [`Payload::after_step`]: (Fx, Fy, Mz), N and N m.
-    pull: Vector3<f64>,
     /// Where the box started in the carrier's frame.
     start_offset: Vector2<f64>,
-    /// The floor a box lands on once it slides off the deck (the carrier's
-    /// bottom face's plane), and the deck it rode on (the carrier's collider).
-    floor: Option<ColliderHandle>,
+    /// The deck a box rides on (the carrier's collider: its footprint), and the
+    /// floor's height below it (the carrier's bottom face).
     deck: Option<ColliderHandle>,
-    /// Whether the box has left the deck (for good: it is on the floor below).
-    off: bool,
+    floor: f64,
     /// A hanging load's state, which the plant's solve moves.
     pub hanging: Option<Hanging>,
+    /// A box's state, which the plant's solve moves.
+    pub riding: Option<Riding>,
 }
-
-/// The floor's half thickness, m (a slab under the carrier's bottom face).
-const FLOOR_DEPTH: f64 = 0.5;
 
 fn v3(v: Vector) -> Vector3<f64> {
     Vector3::new(v.x, v.y, v.z)
@@ -118,8 +152,9 @@ fn v3(v: Vector) -> Vector3<f64> {
 
 impl Payload {
     /// Adds the payload to `world`, attached to (or resting on) `carrier`, whose
-    /// top face is at height `deck` (m) for a box. World gravity becomes `-g z`;
-    /// the cobot's own bodies are kinematic and do not feel it.
+    /// top face is at height `deck` (m) for a box, its collider `carrier_collider`.
+    /// World gravity becomes `-g z`; every body in rapier is kinematic, placed
+    /// where the plant's solve takes it.
     pub fn build(
         world: &mut PhysicsWorld,
         carrier: RigidBodyHandle,
@@ -129,12 +164,8 @@ impl Payload {
         carrier_collider: Option<ColliderHandle>,
     ) -> Self {
         world.gravity = Vector::new(0.0, 0.0, -gravity);
-        // One solver substep: rapier's further substeps end with a relaxation pass
-        // whose velocity the payload has not moved with, and the momentum balance
-        // below needs the velocity the step moved it by.
-        world.integration_parameters.num_solver_iterations = 1;
         let pose = *world.bodies[carrier].position();
-        let (body, collider, start_offset) = match spec {
+        let (shape, at, rotation, start_offset) = match spec {
             PayloadSpec::Suspended { rope, swing, .. } => {
                 let tilt = swing[0].hypot(swing[1]);
                 let toward = if tilt > 0.0 {
@@ -143,215 +174,132 @@ impl Payload {
                     Vector::ZERO
                 };
                 let hang = (toward * tilt.sin() - Vector::Z * tilt.cos()) * *rope;
-                let at = pose.translation + hang;
-                let (body, collider) = world.insert(
-                    RigidBodyBuilder::kinematic_position_based()
-                        .translation(at)
-                        .can_sleep(false),
+                (
                     ColliderBuilder::ball(LOAD_RADIUS),
-                );
-                (body, collider, Vector2::zeros())
+                    pose.translation + hang,
+                    Vector::ZERO,
+                    Vector2::zeros(),
+                )
             }
             PayloadSpec::Box {
-                mass,
                 half_extents: e,
                 offset,
-                mu,
-            } => {
-                let local = Vector::new(offset[0], offset[1], deck + e[2]);
-                let at = pose.transform_point(local);
-                let collider = ColliderBuilder::cuboid(e[0], e[1], e[2])
-                    .mass(*mass)
-                    .friction(*mu)
-                    .friction_combine_rule(CoefficientCombineRule::Min)
-                    .restitution(0.0);
-                let (body, collider) = world.insert(
-                    RigidBodyBuilder::dynamic()
-                        .translation(at)
-                        .rotation(pose.rotation.to_scaled_axis())
-                        .can_sleep(false),
-                    collider,
-                );
-                if let Some(c) = carrier_collider {
-                    // The deck's own friction is the box's: the combine rule takes the least.
-                    world.colliders[c].set_friction(f64::MAX);
-                }
-                (body, collider, Vector2::new(offset[0], offset[1]))
-            }
+                ..
+            } => (
+                ColliderBuilder::cuboid(e[0], e[1], e[2]),
+                pose.transform_point(Vector::new(offset[0], offset[1], deck + e[2])),
+                pose.rotation.to_scaled_axis(),
+                Vector2::new(offset[0], offset[1]),
+            ),
         };
-        // A box that slides off the deck lands on the floor, level with the
-        // carrier's bottom face, with the box's own friction.
-        let floor = matches!(spec, PayloadSpec::Box { .. }).then(|| {
-            let slab = ColliderBuilder::cuboid(1e4, 1e4, FLOOR_DEPTH)
-                .translation(Vector::new(0.0, 0.0, -deck - FLOOR_DEPTH))
-                .friction(f64::MAX)
-                .friction_combine_rule(CoefficientCombineRule::Min);
-            world.colliders.insert(slab)
-        });
-        let mut p = Payload {
+        let (body, collider) = world.insert(
+            RigidBodyBuilder::kinematic_position_based()
+                .translation(at)
+                .rotation(rotation)
+                .can_sleep(false),
+            shape,
+        );
+        Payload {
             spec: spec.clone(),
             body,
             collider,
             carrier,
-            before: (Vector3::zeros(), Vector3::zeros(), Vector3::zeros()),
-            carried: (Vector2::zeros(), Vector3::zeros()),
-            pull: Vector3::zeros(),
             start_offset,
-            floor,
-            deck: carrier_collider.filter(|_| floor.is_some()),
-            off: false,
+            deck: carrier_collider.filter(|_| matches!(spec, PayloadSpec::Box { .. })),
+            floor: -deck,
             hanging: match spec {
                 PayloadSpec::Suspended { mass, rope, .. } => Some(Hanging {
                     mass: *mass,
                     rope: *rope,
-                    position: v3(world.bodies[body].translation()),
+                    position: v3(at),
                     velocity: Vector3::zeros(),
                     mover: 0,
                 }),
                 PayloadSpec::Box { .. } => None,
             },
-        };
-        p.before = p.momentum(world);
-        p
-    }
-
-    /// Linear momentum, angular momentum about the centre of mass, centre of mass.
-    fn momentum(&self, world: &PhysicsWorld) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-        let b = &world.bodies[self.body];
-        let mp = b.mass_properties().local_mprops;
-        let inertia = mp.reconstruct_inertia_matrix();
-        let rot = *b.rotation();
-        let l_local = inertia * (rot.inverse() * b.angvel());
-        (
-            v3(b.linvel()) * mp.mass(),
-            v3(rot * l_local),
-            v3(b.center_of_mass()),
-        )
-    }
-
-    /// Rigid inertia the carrier's solve carries, about `point` in carrier twist
-    /// coordinates `(x, y, theta)`: the box's (it rides the deck), none for a rope.
-    pub fn rigid_inertia(&self, world: &PhysicsWorld, point: Vector2<f64>) -> Matrix3<f64> {
-        match self.spec {
-            PayloadSpec::Suspended { .. } => Matrix3::zeros(),
-            // Off the deck the box no longer rides with the carrier.
-            PayloadSpec::Box { .. } if self.off => Matrix3::zeros(),
-            PayloadSpec::Box { .. } => {
-                let b = &world.bodies[self.body];
-                let mp = b.mass_properties().local_mprops;
-                let c = b.center_of_mass();
-                let d = Vector2::new(c.x, c.y) - point;
-                super::planar_mass_matrix(mp.mass(), mp.reconstruct_inertia_matrix().z_axis.z, d)
-            }
+            riding: match spec {
+                PayloadSpec::Box {
+                    mass,
+                    half_extents: e,
+                    mu,
+                    ..
+                } => Some(Riding {
+                    mass: *mass,
+                    inertia: mass * (e[0] * e[0] + e[1] * e[1]) / 3.0,
+                    mu: *mu,
+                    pose: [at.x, at.y, rotation.z],
+                    height: at.z,
+                    velocity: Vector3::zeros(),
+                    mover: 0,
+                    off: false,
+                }),
+                PayloadSpec::Suspended { .. } => None,
+            },
         }
-    }
-
-    /// The centripetal force the rigid inertia needs at the carrier's turning rate
-    /// `w` (the term a solve with [`Payload::rigid_inertia`] adds to its forces).
-    pub fn rigid_bias(&self, world: &PhysicsWorld, point: Vector2<f64>, w: f64) -> Vector3<f64> {
-        match self.spec {
-            PayloadSpec::Suspended { .. } => Vector3::zeros(),
-            PayloadSpec::Box { .. } if self.off => Vector3::zeros(),
-            PayloadSpec::Box { mass, .. } => {
-                let c = world.bodies[self.body].center_of_mass();
-                let d = Vector2::new(c.x, c.y) - point;
-                Vector3::new(mass * w * w * d.x, mass * w * w * d.y, 0.0)
-            }
-        }
-    }
-
-    /// Call before `world.step()`, with the point the carrier's twist coordinates
-    /// are taken at and the impulse the carrier's solve gave the payload's rigid
-    /// inertia over the step (`M_p (v_k - v_{k-1}) - kick * bias_p`; zero for a rope).
-    pub fn before_step(&mut self, world: &PhysicsWorld, point: Vector2<f64>, rigid: Vector3<f64>) {
-        self.before = self.momentum(world);
-        self.carried = (point, rigid);
-    }
-
-    /// Call after `world.step()`: the reaction on the carrier over the step `h`, as a
-    /// wrench at the point given to `before_step`, less what the carrier's solve
-    /// already gave the payload's rigid inertia. Both sides count the same momentum,
-    /// so over many steps their difference telescopes: nothing is lost or made.
-    ///
-    /// `struck` is the floor-plane impulse obstacles gave the payload over the
-    /// step (rapier solves those contacts too): it is the obstacles', not the
-    /// carrier's, and is taken out (its moment about a box's centre is not: a box
-    /// struck off its centre line passes that turn to the carrier).
-    pub fn after_step(&mut self, world: &PhysicsWorld, h: f64, struck: [f64; 2]) {
-        let (p0, l0, c0) = self.before;
-        if self.off {
-            // On the floor the box touches the carrier only where the carrier
-            // runs into it: the reaction is that contact's impulse (its normal
-            // part, through the box's centre), not the box's momentum change,
-            // which the floor's friction is part of.
-            let j = self
-                .deck
-                .map_or(Vector::ZERO, |d| self.impulse_from(world, d));
-            let (o, _) = self.carried;
-            let d = Vector2::new(c0.x - o.x, c0.y - o.y);
-            self.pull = Vector3::new(-j.x, -j.y, -(d.x * j.y - d.y * j.x)) / h;
-            return;
-        }
-        let (p1, l1, _) = self.momentum(world);
-        // What rapier's contacts gave the box: its momentum change less
-        // gravity's impulse (vertical, so only the floor-plane part is kept) and
-        // the floor's, which is not the carrier's either.
-        let floor = self
-            .floor
-            .map_or(Vector::ZERO, |f| self.impulse_from(world, f));
-        let impulse = p1 - p0 - Vector3::new(struck[0] + floor.x, struck[1] + floor.y, 0.0);
-        let (o, rigid) = self.carried;
-        let d = Vector2::new(c0.x - o.x, c0.y - o.y);
-        let moment = d.x * impulse.y - d.y * impulse.x + (l1.z - l0.z);
-        self.pull = -(Vector3::new(impulse.x, impulse.y, moment) - rigid) / h;
-        self.off = self.off || !self.over_deck(world);
-    }
-
-    /// The contact impulse (N s, world) collider `other` gave the payload in the
-    /// last rapier step.
-    fn impulse_from(&self, world: &PhysicsWorld, other: ColliderHandle) -> Vector {
-        world
-            .narrow_phase
-            .contact_pair(self.collider, other)
-            .map_or(Vector::ZERO, |pair| {
-                let t = pair.total_impulse();
-                // The manifold's normal points from collider 1 to collider 2.
-                if pair.collider1 == self.collider {
-                    -t
-                } else {
-                    t
-                }
-            })
     }
 
     /// Whether a box payload has slid off its deck (never for a rope).
     pub fn off_deck(&self) -> bool {
-        self.off
+        self.riding.is_some_and(|b| b.off)
     }
 
-    /// Whether a box payload's centre is over its deck (the carrier's
-    /// footprint); always for a rope.
-    fn over_deck(&self, world: &PhysicsWorld) -> bool {
-        let Some(deck) = self.deck else {
-            return true;
+    /// After a step: whether a box still on the deck has its centre past the
+    /// carrier's footprint. If so it lands on the floor below, level with the
+    /// carrier's bottom face (the fall taken as inelastic and instant), beside
+    /// the carrier: moved straight out from the carrier's centre until it is
+    /// clear of it, as a box tipping over the deck's edge falls. This returns
+    /// its kinetic energy, which leaves the cobot with it.
+    pub fn leave_deck(&mut self, world: &PhysicsWorld) -> Option<f64> {
+        let (Some(b), Some(deck)) = (&mut self.riding, self.deck) else {
+            return None;
         };
+        if b.off {
+            return None;
+        }
         let d = &world.colliders[deck];
-        let c = world.bodies[self.body].translation();
         let at = d.position().translation;
         // The footprint: the point at the deck's own height.
-        d.shape()
-            .contains_point(d.position(), Vector::new(c.x, c.y, at.z))
-    }
-
-    /// The reaction of the last step, in carrier twist coordinates: `B^T pull` is
-    /// the generalised force for a carrier whose twist is `B q_dot`.
-    pub fn pull(&self) -> Vector3<f64> {
-        self.pull
-    }
-
-    /// The generalised force on coordinates whose carrier twist is `b q_dot`.
-    pub fn generalised<const N: usize>(&self, b: &SMatrix<f64, 3, N>) -> SVector<f64, N> {
-        b.transpose() * self.pull
+        if d.shape()
+            .contains_point(d.position(), Vector::new(b.pose[0], b.pose[1], at.z))
+        {
+            return None;
+        }
+        b.off = true;
+        if let PayloadSpec::Box { half_extents, .. } = self.spec {
+            b.height = self.floor + half_extents[2];
+        }
+        let shape = world.colliders[self.collider].shape();
+        let out = Vector::new(b.pose[0] - at.x, b.pose[1] - at.y, 0.0).normalize();
+        let placed = |s: f64| {
+            Pose::new(
+                Vector::new(b.pose[0], b.pose[1], b.height) + out * s,
+                Vector::new(0.0, 0.0, b.pose[2]),
+            )
+        };
+        let clear = |s: f64| {
+            query::distance(d.position(), d.shape(), &placed(s), shape)
+                .is_ok_and(|x| x.distance > 0.0)
+        };
+        // The least move out that clears it, to a micrometre: it was on the
+        // deck, so a move by both shapes' sizes does.
+        let size = |a: Aabb| a.half_extents().length();
+        let (mut lo, mut hi) = (
+            0.0,
+            2.0 * (size(d.compute_aabb()) + size(shape.compute_local_aabb())),
+        );
+        if out.x.is_finite() && !clear(lo) && clear(hi) {
+            while hi - lo > 1e-6 {
+                let mid = 0.5 * (lo + hi);
+                if clear(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            b.pose[0] += out.x * hi;
+            b.pose[1] += out.y * hi;
+        }
+        Some(b.kinetic_energy())
     }
 
     /// The rope's angle from the vertical, rad (0 for a box).
@@ -372,7 +320,8 @@ impl Payload {
             PayloadSpec::Suspended { .. } => 0.0,
             PayloadSpec::Box { .. } => {
                 let carrier = world.bodies[self.carrier].position();
-                let at = carrier.inverse_transform_point(world.bodies[self.body].translation());
+                let c = self.position();
+                let at = carrier.inverse_transform_point(Vector::new(c[0], c[1], c[2]));
                 (Vector2::new(at.x, at.y) - self.start_offset).norm()
             }
         }
@@ -384,29 +333,39 @@ impl Payload {
     }
 
     /// Where the payload is: its centre, m (world frame).
-    pub fn position(&self, world: &PhysicsWorld) -> [f64; 3] {
+    pub fn position(&self) -> [f64; 3] {
         if let Some(l) = &self.hanging {
             return [l.position.x, l.position.y, l.position.z];
         }
-        let t = world.bodies[self.body].translation();
-        [t.x, t.y, t.z]
+        match &self.riding {
+            Some(b) => [b.pose[0], b.pose[1], b.height],
+            None => [0.0; 3],
+        }
     }
 
     /// The payload's kinetic energy, J (a hanging load's over the last step).
-    pub fn kinetic_energy(&self, world: &PhysicsWorld) -> f64 {
-        match &self.hanging {
-            Some(l) => 0.5 * l.mass * l.velocity.norm_squared(),
-            None => world.bodies[self.body].kinetic_energy(),
+    pub fn kinetic_energy(&self) -> f64 {
+        match (&self.hanging, &self.riding) {
+            (Some(l), _) => 0.5 * l.mass * l.velocity.norm_squared(),
+            (_, Some(b)) => b.kinetic_energy(),
+            _ => 0.0,
         }
     }
 
-    /// Moves a hanging load's body to where the solve took it, for the coming
-    /// rapier step (which finds its contacts there).
+    /// Moves the payload's body to where the solve took it, for the coming
+    /// step's contacts.
     pub fn place(&self, world: &mut PhysicsWorld) {
-        if let Some(l) = &self.hanging {
-            let p = l.position;
-            world.bodies[self.body]
-                .set_next_kinematic_position(Pose::new(Vector::new(p.x, p.y, p.z), Vector::ZERO));
-        }
+        let pose = match (&self.hanging, &self.riding) {
+            (Some(l), _) => Pose::new(
+                Vector::new(l.position.x, l.position.y, l.position.z),
+                Vector::ZERO,
+            ),
+            (_, Some(b)) => Pose::new(
+                Vector::new(b.pose[0], b.pose[1], b.height),
+                Vector::new(0.0, 0.0, b.pose[2]),
+            ),
+            _ => return,
+        };
+        world.bodies[self.body].set_next_kinematic_position(pose);
     }
 }

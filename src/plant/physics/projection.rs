@@ -2,7 +2,7 @@
 //! row's lateral velocity, bounded by friction, softened by creep.
 
 use crate::math::sym_pinv;
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Friction and creep of one CVT's contact.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,6 +29,9 @@ pub struct Projection<const C: usize> {
     pub friction: [f64; SOLVE_STOPS],
     /// A rope's tension impulse over the step, N s (zero without one, or slack).
     pub rope: f64,
+    /// A deck's friction impulse on the body riding it over the step, `(x, y,
+    /// turn)`, N s and N m s (zero without one).
+    pub deck: Vector3<f64>,
     /// The energy ledger of a [`constrained_step`]: the applied forces' work over
     /// the step, and what the constraints took (creep, skids, contacts), J.
     pub work: f64,
@@ -60,12 +63,81 @@ impl<'a, const N: usize, const C: usize> CvtRows<'a, N, C> {
     }
 }
 
-/// The impulses a Gauss-Seidel solve updates in place: one per CVT row, and per
-/// stop its normal and its friction impulse.
+/// The impulses a Gauss-Seidel solve updates in place: one per CVT row, per
+/// stop its normal and its friction impulse, and a deck's friction on the body
+/// riding it.
 struct Impulses<'a, const C: usize> {
     cvt: &'a mut SVector<f64, C>,
     stop: &'a mut [f64],
     friction: &'a mut [f64],
+    deck: &'a mut Vector3<f64>,
+}
+
+/// A body riding on a part of the cobot (a box on Scooter's deck), held there by
+/// Coulomb friction: a row triple of the step's solve between mover `mover`
+/// (its twist `(v_x, v_y, omega)` at its centre of mass) and the cobot, whose
+/// deck moves at `rows * v` under the body's centre (the same twist
+/// coordinates). The friction impulse `f` on the body (`-rows^T f` on the
+/// cobot) drives the relative twist `u - rows * v` to zero within `|(f_x,
+/// f_y)| <= slide` and `|f_turn| <= spin`: the body sticks while the deck's
+/// grip holds it and slides, losing energy, where it cannot (docs/theory.md
+/// section 14).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Deck<const N: usize> {
+    pub mover: usize,
+    pub rows: SMatrix<f64, 3, N>,
+    /// The friction's bounds over the step: sliding (N s) and turning (N m s).
+    pub slide: f64,
+    pub spin: f64,
+}
+
+impl<const N: usize> Deck<N> {
+    /// One Gauss-Seidel sweep of the deck's three rows on the cobot's velocity
+    /// `vel` (inverse mass `minv`) and the rider's, each row the exact minimum
+    /// of the kinetic energy along it within the friction's bounds (the sliding
+    /// bound is a disc: each row within what the other leaves). Returns the
+    /// largest change.
+    fn sweep(
+        &self,
+        diag: &[f64; 3],
+        minv: &SMatrix<f64, N, N>,
+        vel: &mut SVector<f64, N>,
+        movers: &mut [Mover],
+        f: &mut Vector3<f64>,
+    ) -> f64 {
+        let mut change = 0.0f64;
+        for k in 0..3 {
+            if diag[k] <= 0.0 {
+                continue;
+            }
+            let rider = &mut movers[self.mover];
+            let rel = rider.velocity[k] - (self.rows.row(k) * *vel)[0];
+            let bound = match k {
+                0 => (self.slide * self.slide - f.y * f.y).max(0.0).sqrt(),
+                1 => (self.slide * self.slide - f.x * f.x).max(0.0).sqrt(),
+                _ => self.spin,
+            };
+            let new = (f[k] - rel / diag[k]).clamp(-bound, bound);
+            let d = new - f[k];
+            if d != 0.0 {
+                rider.velocity[k] += rider.inverse_mass[k] * d;
+                *vel -= minv * self.rows.row(k).transpose() * d;
+                f[k] = new;
+                change = change.max(d.abs());
+            }
+        }
+        change
+    }
+
+    /// Each row's diagonal of `W`: the rider's inverse mass and the cobot's
+    /// along the row.
+    fn diagonal(&self, minv: &SMatrix<f64, N, N>, movers: &[Mover]) -> [f64; 3] {
+        let w = movers[self.mover].inverse_mass;
+        std::array::from_fn(|k| {
+            let row = self.rows.row(k);
+            w[k] + (row * minv * row.transpose())[0]
+        })
+    }
 }
 
 /// Imposes the constraints `A v = -creep * f` on `v` (the velocity the free body
@@ -111,11 +183,13 @@ pub fn project<const N: usize, const C: usize>(
         skid = gauss_seidel(
             &cvts.symmetric(),
             &[],
+            None,
             v,
             Impulses {
                 cvt: &mut lambda,
                 stop: &mut [],
                 friction: &mut [],
+                deck: &mut Vector3::zeros(),
             },
             &mut [],
         );
@@ -130,6 +204,7 @@ pub fn project<const N: usize, const C: usize>(
         symmetric,
         friction: [0.0; SOLVE_STOPS],
         rope: 0.0,
+        deck: Vector3::zeros(),
         work: 0.0,
         dissipated: 0.0,
         human_work: 0.0,
@@ -298,10 +373,12 @@ impl Held {
 /// [`project`] together with one-sided `stops`: the CVT rows and the contacts in one
 /// projected Gauss-Seidel solve, from the CVTs' own solution, so that a contact
 /// and the no-slip constraint act at once (an obstacle stops the cobot only along
-/// its allowed motion; the wheels take the rest). Returns the stops' impulses.
+/// its allowed motion; the wheels take the rest), a rider's `deck` among them.
+/// Returns the stops' impulses.
 pub fn project_with_stops<const N: usize, const C: usize>(
     cvts: &CvtRows<'_, N, C>,
     stops: &[Stop<N>],
+    deck: Option<&Deck<N>>,
     v: &mut SVector<f64, N>,
     stop_impulse: &mut [f64],
     movers: &mut [Mover],
@@ -319,10 +396,11 @@ pub fn project_with_stops<const N: usize, const C: usize>(
     }
     let n = stops.len().min(SOLVE_STOPS).min(stop_impulse.len());
     stop_impulse.fill(0.0);
-    if n == 0
-        || stops[..n]
-            .iter()
-            .all(|s| s.normal_velocity(v, movers) >= s.rhs)
+    if deck.is_none()
+        && (n == 0
+            || stops[..n]
+                .iter()
+                .all(|s| s.normal_velocity(v, movers) >= s.rhs))
     {
         return p;
     }
@@ -332,11 +410,13 @@ pub fn project_with_stops<const N: usize, const C: usize>(
         p.skid = gauss_seidel(
             if p.symmetric { &sym } else { cvts },
             &stops[..n],
+            deck,
             v,
             Impulses {
                 cvt: &mut lambda,
                 stop: &mut stop_impulse[..n],
                 friction: &mut p.friction[..n],
+                deck: &mut p.deck,
             },
             movers,
         );
@@ -353,6 +433,7 @@ pub fn project_with_stops<const N: usize, const C: usize>(
         lambda = SVector::zeros();
         stop_impulse.fill(0.0);
         p.friction = [0.0; SOLVE_STOPS];
+        p.deck = Vector3::zeros();
         p.symmetric = true;
     }
     p.impulse = lambda;
@@ -371,6 +452,7 @@ fn friction_bound(c: &Contact, h: f64) -> f64 {
 fn gauss_seidel<const N: usize, const C: usize>(
     cvts: &CvtRows<'_, N, C>,
     stops: &[Stop<N>],
+    deck: Option<&Deck<N>>,
     vel: &mut SVector<f64, N>,
     impulses: Impulses<'_, C>,
     movers: &mut [Mover],
@@ -386,7 +468,9 @@ fn gauss_seidel<const N: usize, const C: usize>(
         cvt: lambda,
         stop: stop_impulse,
         friction,
+        deck: deck_impulse,
     } = impulses;
+    let deck_diag = deck.map(|d| d.diagonal(minv, movers));
     let bound: [f64; C] = std::array::from_fn(|i| friction_bound(&contacts[i], h));
     let diag: [f64; C] = std::array::from_fn(|i| {
         (a.row(i) * minv * b.row(i).transpose())[0] + contacts[i].creep / h
@@ -444,6 +528,9 @@ fn gauss_seidel<const N: usize, const C: usize>(
                 }
             }
         }
+        if let (Some(d), Some(diag)) = (deck, &deck_diag) {
+            change = change.max(d.sweep(diag, minv, vel, movers, deck_impulse));
+        }
         for m in movers.iter_mut() {
             change = change.max(m.floor_friction());
         }
@@ -478,6 +565,8 @@ pub struct StepInputs<'a, const N: usize, const C: usize> {
     pub stops: &'a [Stop<N>],
     /// A load hanging from the cobot on a rope, solved with it.
     pub rope: Option<&'a RopeRow<N>>,
+    /// A body riding on the cobot, solved with it.
+    pub deck: Option<&'a Deck<N>>,
 }
 
 /// A rope from a point of the cobot to a point load, as one row of the step's
@@ -594,7 +683,7 @@ fn solve_with_rope<const N: usize, const C: usize>(
                 minv: &minv,
                 ..*cvts
             };
-            let mut p = project_with_stops(&eliminated, stops, &mut w, stop_impulse, movers);
+            let mut p = project_with_stops(&eliminated, stops, None, &mut w, stop_impulse, movers);
             let lambda = k * r.stretch(&w, &u_free);
             if lambda < 0.0 {
                 held.restore(movers);
@@ -614,7 +703,7 @@ fn solve_with_rope<const N: usize, const C: usize>(
         }
         // Slack: the load falls free, unless that would stretch the rope.
         *v = v_free;
-        let p = project_with_stops(cvts, stops, v, stop_impulse, movers);
+        let p = project_with_stops(cvts, stops, None, v, stop_impulse, movers);
         if rope.stretch(v, &movers[rope.load].velocity) <= 0.0 {
             return Ok((p, rope.row));
         }
@@ -627,13 +716,65 @@ fn solve_with_rope<const N: usize, const C: usize>(
     all[0] = rope.stop();
     all[1..=n].copy_from_slice(&stops[..n]);
     let mut impulses = [0.0; SOLVE_STOPS];
-    let mut p = project_with_stops(cvts, &all[..=n], v, &mut impulses, movers);
+    let mut p = project_with_stops(cvts, &all[..=n], None, v, &mut impulses, movers);
     p.rope = impulses[0];
     stop_impulse[..n].copy_from_slice(&impulses[1..=n]);
     let mut friction = [0.0; SOLVE_STOPS];
     friction[..n].copy_from_slice(&p.friction[1..=n]);
     p.friction = friction;
     Ok((p, rope.row))
+}
+
+/// The CVTs, the stops and a rider's deck in one solve, from the free
+/// velocities `v` and `movers` (the rider's among them). The rider sticking
+/// first: its twist follows the cobot's, `u = rows * v`, so the cobot sees the
+/// mass matrix `M + rows^T M_u rows` and the free velocity that gives, and the
+/// CVTs' exact solve (or their bounded one with the stops) runs on that: a
+/// direct solve, whatever the rider's mass against the cobot's. Where the
+/// friction that needs is beyond the deck's grip, or the rider touches an
+/// obstacle, the deck's rows go into the bounded solve with the stops, where
+/// the rider slides.
+fn solve_with_deck<const N: usize, const C: usize>(
+    cvts: &CvtRows<'_, N, C>,
+    mass: &SMatrix<f64, N, N>,
+    deck: &Deck<N>,
+    stops: &[Stop<N>],
+    v: &mut SVector<f64, N>,
+    stop_impulse: &mut [f64],
+    movers: &mut [Mover],
+) -> Projection<C> {
+    let touches = stops.iter().any(|s| {
+        s.sides
+            .iter()
+            .flatten()
+            .any(|side| side.mover == deck.mover)
+    });
+    if !touches {
+        let v_free = *v;
+        let held = Held::of(movers);
+        let rider = movers[deck.mover];
+        let m_u = Matrix3::from_diagonal(&rider.inverse_mass.map(|w| 1.0 / w));
+        let m_eff = mass + deck.rows.transpose() * m_u * deck.rows;
+        if let Some(minv) = m_eff.try_inverse() {
+            let mut w = minv * (mass * v_free + deck.rows.transpose() * (m_u * rider.velocity));
+            let eliminated = CvtRows {
+                minv: &minv,
+                ..*cvts
+            };
+            let mut p = project_with_stops(&eliminated, stops, None, &mut w, stop_impulse, movers);
+            let u = deck.rows * w;
+            let f = m_u * (u - rider.velocity);
+            if f.x.hypot(f.y) <= deck.slide && f.z.abs() <= deck.spin {
+                *v = w;
+                movers[deck.mover].velocity = u;
+                p.deck = f;
+                return p;
+            }
+            held.restore(movers);
+        }
+        *v = v_free;
+    }
+    project_with_stops(cvts, stops, Some(deck), v, stop_impulse, movers)
 }
 
 /// One constrained velocity update of a plant with generalised velocity `v`
@@ -662,6 +803,7 @@ pub fn constrained_step<const N: usize, const C: usize>(
         contacts,
         stops,
         rope,
+        deck,
     } = *inputs;
     let minv = m
         .try_inverse()
@@ -678,12 +820,20 @@ pub fn constrained_step<const N: usize, const C: usize>(
         h,
         contacts,
     };
-    let (mut p, pulled) = match rope {
-        None => (
-            project_with_stops(&cvts, stops, v, stop_impulse, movers),
+    // A rider's twist before the solve: no force acts on it in the floor plane
+    // but the solve's, so its kinetic energy changes by what the solve did.
+    let rider = deck.map(|d| (movers[d.mover].velocity, movers[d.mover].inverse_mass));
+    // A cobot carries one payload: a rope's or a deck's.
+    let (mut p, pulled) = match (rope, deck) {
+        (Some(r), _) => solve_with_rope(&cvts, m, r, stops, v, stop_impulse, movers)?,
+        (None, Some(d)) => (
+            solve_with_deck(&cvts, m, d, stops, v, stop_impulse, movers),
             SVector::zeros(),
         ),
-        Some(r) => solve_with_rope(&cvts, m, r, stops, v, stop_impulse, movers)?,
+        (None, None) => (
+            project_with_stops(&cvts, stops, None, v, stop_impulse, movers),
+            SVector::zeros(),
+        ),
     };
     let mean = 0.5 * (v_before + *v);
     p.work = kick * applied.dot(&mean);
@@ -700,6 +850,17 @@ pub fn constrained_step<const N: usize, const C: usize>(
         impulse += s.row * *normal + s.tangent * *along;
     }
     p.dissipated = -impulse.dot(&mean);
+    // A rider is part of what the cobot carries: the deck's reaction on the
+    // cobot is one of its constraints, and the impulses on the rider (the deck's,
+    // an obstacle's) take what its kinetic energy lost. Its mass matrix in twist
+    // coordinates at its centre is constant, so that is its impulse times its
+    // mean twist, exactly.
+    if let (Some(d), Some((before, w))) = (deck, rider) {
+        p.dissipated += p.deck.dot(&(d.rows * mean));
+        let after = movers[d.mover].velocity;
+        let kinetic = |u: &Vector3<f64>| 0.5 * u.dot(&u.component_div(&w));
+        p.dissipated -= kinetic(&after) - kinetic(&before);
+    }
     Ok(p)
 }
 
@@ -752,6 +913,7 @@ mod tests {
             contacts,
             stops: &[],
             rope,
+            deck: None,
         };
         constrained_step(&inputs, v, &mut [0.0; MAX_STOPS], movers).unwrap()
     }
@@ -1024,7 +1186,7 @@ mod tests {
                 h: 1e-3,
                 contacts: &free,
             };
-            let p = project_with_stops(&cvts, &[stop], &mut v, &mut normal, &mut []);
+            let p = project_with_stops(&cvts, &[stop], None, &mut v, &mut normal, &mut []);
             assert!(
                 (normal[0] - 1.0).abs() < 1e-12,
                 "normal impulse {}",

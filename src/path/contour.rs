@@ -199,7 +199,11 @@ pub struct Contour<const N: usize> {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ContourError {
     TooFewVertices,
-    NotSimple,
+    /// Edges `edges[0]` and `edges[1]` (edge `i` from vertex `i` to the next)
+    /// cross: the polygon crosses itself.
+    NotSimple {
+        edges: [usize; 2],
+    },
     /// The corner radius does not fit on the edges at vertex `index`.
     RadiusTooLarge {
         index: usize,
@@ -212,7 +216,10 @@ impl std::fmt::Display for ContourError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ContourError::TooFewVertices => write!(f, "a polygon needs at least 3 vertices"),
-            ContourError::NotSimple => write!(f, "the polygon's edges cross (it must be simple)"),
+            ContourError::NotSimple { edges: [i, j] } => write!(
+                f,
+                "the polygon crosses itself: edge {i} (from vertex {i}) crosses edge {j} (it must be simple)"
+            ),
             ContourError::RadiusTooLarge { index, largest } => {
                 write!(f, "the corner radius does not fit at vertex {index}: its edges allow at most {largest:.4} m")
             }
@@ -284,6 +291,16 @@ impl<const N: usize> Contour<N> {
             return Err(ContourError::TooFewVertices);
         }
         let mut v: Vec<Vector2<f64>> = vertices.iter().map(|p| Vector2::from(*p)).collect();
+        // Crossing edges first, in the order given: a figure of eight has no
+        // area, and would be told as a zero size.
+        for i in 0..n {
+            for j in i + 1..n {
+                let adjacent = j == i + 1 || (i == 0 && j == n - 1);
+                if !adjacent && segments_cross(&v[i], &v[(i + 1) % n], &v[j], &v[(j + 1) % n]) {
+                    return Err(ContourError::NotSimple { edges: [i, j] });
+                }
+            }
+        }
         let area: f64 = (0..n)
             .map(|i| crate::math::cross2(&v[i], &v[(i + 1) % n]))
             .sum::<f64>()
@@ -293,14 +310,6 @@ impl<const N: usize> Contour<N> {
         }
         if area < 0.0 {
             v.reverse();
-        }
-        for i in 0..n {
-            for j in i + 1..n {
-                let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-                if !adjacent && segments_cross(&v[i], &v[(i + 1) % n], &v[j], &v[(j + 1) % n]) {
-                    return Err(ContourError::NotSimple);
-                }
-            }
         }
         // At each corner: the turn angle and the cut, the distance from the vertex to
         // the arc's tangent points on both edges.
@@ -1245,7 +1254,13 @@ mod tests {
         assert_eq!(
             Contour::<2>::rounded_polygon(&[[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.5]], 0.0)
                 .unwrap_err(),
-            ContourError::NotSimple
+            ContourError::NotSimple { edges: [0, 2] }
+        );
+        // A figure of eight, whose area is zero, is told by its crossing.
+        assert_eq!(
+            Contour::<2>::rounded_polygon(&[[1.0, -1.0], [2.0, 1.0], [2.0, -1.0], [1.0, 1.0]], 0.0)
+                .unwrap_err(),
+            ContourError::NotSimple { edges: [0, 2] }
         );
         assert!(matches!(
             Contour::<2>::rounded_polygon(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], 0.8),

@@ -64,6 +64,7 @@ fn worlds_that_make_no_sense_are_refused_naming_key_and_rule() {
     let stuck = common::bundled("fault_servo_stuck");
     let jib = common::bundled("jib_line");
     let unicycle = common::bundled("unicycle_waypoints");
+    let wall = common::bundled("scooter_wall");
     let mut refused = 0;
     for (base, set, needles) in [
         (
@@ -114,6 +115,15 @@ fn worlds_that_make_no_sense_are_refused_naming_key_and_rule() {
             vec!["faults.0.cvt=1"],
             vec!["faults.0.cvt", "does not apply to a force_spike fault"],
         ),
+        // A figure of eight: no area, told by its crossing, not as a zero size.
+        (
+            wall,
+            vec!["fixtures.walls.0.vertices=[[1.0, -1.0], [2.0, 1.0], [2.0, -1.0], [1.0, 1.0]]"],
+            vec![
+                "fixtures.walls.0.vertices",
+                "crosses itself: edge 0 (from vertex 0) crosses edge 2",
+            ],
+        ),
     ] {
         let mut args = vec![];
         for s in &set {
@@ -149,7 +159,7 @@ fn worlds_that_make_no_sense_are_refused_naming_key_and_rule() {
         text(&o)
     );
     refused += 1;
-    assert_eq!(refused, 10);
+    assert_eq!(refused, 11);
 }
 
 /// Every output is checked before the first step; an output that is an input or

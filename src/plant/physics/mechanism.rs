@@ -280,7 +280,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             let body = RigidBodyBuilder::kinematic_position_based()
                 .pose(planar_pose(arch.link_pose(i, &config)))
                 .can_sleep(false);
-            let (b, c) = world.insert(body, collider.solver_groups(super::obstacles::LINKS));
+            let (b, c) = world.insert(body, collider);
             let mp = world.bodies[b].mass_properties().local_mprops;
             let inertia = mp.reconstruct_inertia_matrix().z_axis.z;
             if !(mp.mass() > 0.0 && inertia > 0.0) {

@@ -14,8 +14,8 @@
 //! (docs/performance.md, "The physics plant against exact references"): 2.6e-7
 //! against 1.7e-3 m/s of slip in the turning case,
 //! second order against first. Rapier holds the links (kinematic bodies placed at
-//! the coordinates), gives their mass properties, finds the obstacles' contacts
-//! and solves a payload against the cobot's motion.
+//! the coordinates), gives their mass properties and, through parry, the
+//! contacts; every body in it is kinematic, moved by the plant's own solve.
 
 mod jib;
 mod mechanism;

@@ -1,10 +1,10 @@
-//! Real obstacles: fixed rapier bodies that the cobot's bodies collide with.
-//! Parry's contact manifolds give the contacts (a face against a face gives its
-//! corners, each with its normal and depth); the plant takes every point as a
-//! one-sided row of its own constraint solve, beside the CVTs'
-//! rows (rapier's solver, which does not know the CVTs, is told to leave the
-//! cobot's contacts alone: solved apart, a contact stops a free body, and the
-//! wheels' reaction is missed). Each step the scene reports how many obstacles
+//! Real obstacles: rapier bodies that the cobot's bodies collide with, fixed or
+//! moved by the plant's solve. Parry's contact manifolds give the contacts (a
+//! face against a face gives its corners, each with its normal and depth); the
+//! plant takes every point as a one-sided row of its own constraint solve,
+//! beside the CVTs' rows (solved apart, as rapier's solver would, a contact
+//! stops a free body and the wheels' reaction is missed; rapier's own step
+//! never runs). Each step the scene reports how many obstacles
 //! touch the cobot, the total normal contact force, and the least clearance
 //! between the cobot's shapes and any obstacle (a parry distance query).
 
@@ -16,13 +16,6 @@ use rapier3d_f64::parry::query::{
     ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher,
 };
 use rapier3d_f64::prelude::*;
-
-/// The solver groups: obstacles take rapier's solver only with a payload, never
-/// with the cobot's links, whose contacts the plant solves.
-pub const OBSTACLES: InteractionGroups =
-    InteractionGroups::new(Group::GROUP_2, Group::GROUP_2, InteractionTestMode::And);
-pub const LINKS: InteractionGroups =
-    InteractionGroups::new(Group::GROUP_1, Group::ALL, InteractionTestMode::And);
 
 /// How much of a penetration beyond rapier's allowed error a step pushes out
 /// (Baumgarte stabilisation of the contact rows).
@@ -303,13 +296,6 @@ impl Scene {
                 Some(m) => collider.mass(m),
                 None => collider,
             };
-            // Rapier finds the contacts; the plant solves them with the CVTs. Rapier's
-            // solver takes only a payload's (frictionless: the obstacle's friction
-            // 0 under the least-of rule), which the plant then reads back apart.
-            let collider = collider
-                .solver_groups(OBSTACLES)
-                .friction(0.0)
-                .friction_combine_rule(CoefficientCombineRule::Min);
             let (b, c) = world.insert(body, collider);
             mover_of.push(o.mass.map(|_| movers.len()));
             if o.mass.is_some() {

@@ -200,7 +200,7 @@ pub struct Contour<const N: usize> {
 pub enum ContourError {
     TooFewVertices,
     /// Edges `edges[0]` and `edges[1]` (edge `i` from vertex `i` to the next)
-    /// cross: the polygon crosses itself.
+    /// cross or touch: the polygon crosses or touches itself.
     NotSimple {
         edges: [usize; 2],
     },
@@ -218,7 +218,7 @@ impl std::fmt::Display for ContourError {
             ContourError::TooFewVertices => write!(f, "a polygon needs at least 3 vertices"),
             ContourError::NotSimple { edges: [i, j] } => write!(
                 f,
-                "the polygon crosses itself: edge {i} (from vertex {i}) crosses edge {j} (it must be simple)"
+                "the polygon crosses or touches itself: edge {i} (from vertex {i}) meets edge {j} (it must be simple)"
             ),
             ContourError::RadiusTooLarge { index, largest } => {
                 write!(f, "the corner radius does not fit at vertex {index}: its edges allow at most {largest:.4} m")
@@ -291,12 +291,20 @@ impl<const N: usize> Contour<N> {
             return Err(ContourError::TooFewVertices);
         }
         let mut v: Vec<Vector2<f64>> = vertices.iter().map(|p| Vector2::from(*p)).collect();
-        // Crossing edges first, in the order given: a figure of eight has no
-        // area, and would be told as a zero size.
+        // Edges that cross or touch first, in the order given: a figure of
+        // eight has no area, and would be told as a zero size. Touching is
+        // told to a billionth of the polygon's size.
+        let size = v
+            .iter()
+            .map(|p| p.amax())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
         for i in 0..n {
             for j in i + 1..n {
                 let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-                if !adjacent && segments_cross(&v[i], &v[(i + 1) % n], &v[j], &v[(j + 1) % n]) {
+                if !adjacent
+                    && segments_meet(&v[i], &v[(i + 1) % n], &v[j], &v[(j + 1) % n], 1e-9 * size)
+                {
                     return Err(ContourError::NotSimple { edges: [i, j] });
                 }
             }
@@ -855,6 +863,31 @@ fn segments_cross(a: &Vector2<f64>, b: &Vector2<f64>, c: &Vector2<f64>, d: &Vect
     d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
 
+/// Whether segments `ab` and `cd` cross, or come within `eps` of each other
+/// (an end on the other segment, a shared point, an overlap).
+fn segments_meet(
+    a: &Vector2<f64>,
+    b: &Vector2<f64>,
+    c: &Vector2<f64>,
+    d: &Vector2<f64>,
+    eps: f64,
+) -> bool {
+    let to_segment = |p: &Vector2<f64>, from: &Vector2<f64>, to: &Vector2<f64>| {
+        let e = to - from;
+        let t = if e.norm_squared() > 0.0 {
+            ((p - from).dot(&e) / e.norm_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p - (from + e * t)).norm()
+    };
+    segments_cross(a, b, c, d)
+        || to_segment(a, c, d) <= eps
+        || to_segment(b, c, d) <= eps
+        || to_segment(c, a, b) <= eps
+        || to_segment(d, a, b) <= eps
+}
+
 impl<const N: usize> Path<N> for Contour<N> {
     fn eval(&self, s: f64) -> PathPoint<N> {
         let (p, t, k) = self.planar(s);
@@ -1253,6 +1286,28 @@ mod tests {
         );
         assert_eq!(
             Contour::<2>::rounded_polygon(&[[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.5]], 0.0)
+                .unwrap_err(),
+            ContourError::NotSimple { edges: [0, 2] }
+        );
+        // A bow tie that touches itself at a vertex, and a side folded back
+        // onto another.
+        assert_eq!(
+            Contour::<2>::rounded_polygon(
+                &[
+                    [0.0, 0.5],
+                    [1.0, 1.0],
+                    [2.0, 0.5],
+                    [2.0, 1.5],
+                    [1.0, 1.0],
+                    [0.0, 1.5]
+                ],
+                0.0
+            )
+            .unwrap_err(),
+            ContourError::NotSimple { edges: [0, 3] }
+        );
+        assert_eq!(
+            Contour::<2>::rounded_polygon(&[[0.0, 1.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0]], 0.0)
                 .unwrap_err(),
             ContourError::NotSimple { edges: [0, 2] }
         );

@@ -100,15 +100,18 @@ pub struct PlantReport<const N: usize, const C: usize> {
     /// Where the payload's centre is (world frame, m), if there is one.
     pub payload_position: Option<[f64; 3]>,
     /// The energy ledger since the start, J: the work of the human's force (and of
-    /// a payload's pull on the cobot), and what creep, skids and contacts took; and
-    /// the kinetic energy the step's own velocity carries at its end (the scheme's
-    /// energy, which the work less the losses must equal).
+    /// a hanging load's pull on the cobot; less what a box takes with it when it
+    /// slides off the deck), and what creep, skids, contacts and a box's grip
+    /// took; and the kinetic energy the step's own velocity carries at its end,
+    /// a box's on the deck with it (the scheme's energy, which the work less the
+    /// losses must equal).
     pub work: f64,
     pub dissipated: f64,
     pub ledger_energy: f64,
-    /// The energy the cobot and every free body it carries or pushes hold, J:
-    /// kinetic (the cobot's as the ledger measures it), and a payload's height
-    /// under gravity. What the person's work is weighed against for passivity.
+    /// The energy the cobot and its payload hold, J: kinetic (the cobot's as the
+    /// ledger measures it), and a payload's height under gravity (obstacles that
+    /// move are not counted). What the person's work is weighed against for
+    /// passivity.
     pub stored_energy: f64,
     /// The kinetic energy of a payload (a hanging load, a box), J: part of
     /// `stored_energy` that, unlike a height, has no arbitrary zero.

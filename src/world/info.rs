@@ -71,8 +71,17 @@ impl Facts {
         } else {
             match spec.cobot {
                 CobotKind::Scooter => {
+                    // A box on the deck rests on the wheels too.
+                    let carried = spec
+                        .payload
+                        .as_ref()
+                        .filter(|p| p.kind == super::schema::PayloadKindSpec::Box)
+                        .map_or(0.0, |p| p.mass);
                     let accel = spec.plant.least_wheel_mu() * spec.plant.gravity();
-                    (Some(accel * spec.plant.chassis_mass()), Some(accel))
+                    (
+                        Some(accel * (spec.plant.chassis_mass() + carried)),
+                        Some(accel),
+                    )
                 }
                 CobotKind::Jib | CobotKind::Serial => (
                     Some(

@@ -195,6 +195,10 @@ pub(super) fn arm_physics(c: &mut Check, spec: &WorldFile) -> Option<ArmPhysicsS
     .filter(|_| ok)
 }
 
+/// How far inside the deck's edge a box's centre must start, m: on the edge it
+/// would leave the deck at the first rounding.
+const DECK_EDGE: f64 = 1e-3;
+
 /// The radians of the load-and-cart swing a step takes above which the world
 /// gets a warning: at 0.5 the step's swing frequency is about 1 % off
 /// (`(omega h)^2 / 24`) and its energy no longer kept to the invariants'
@@ -319,10 +323,10 @@ fn payload(
                     .map(|w| [w.x, w.y])
                     .collect(),
             };
-            if ok && deck.len() >= 3 && !inside_convex(&deck, offset) {
+            if ok && deck.len() >= 3 && !inside_convex(&deck, offset, DECK_EDGE) {
                 c.err(
                     "payload.offset",
-                    format!("{offset:?} is off the deck (the wheels' triangle in the chassis frame): the box would have nothing under it"),
+                    format!("{offset:?} is off the deck or on its edge (the wheels' triangle in the chassis frame; a box's centre stands at least {} mm inside it): the box would have nothing under it", DECK_EDGE * 1e3),
                 );
                 ok = false;
             }
@@ -498,15 +502,18 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
 }
 
 /// Whether `p` is inside the convex polygon `v` (either winding) or on its edge.
-fn inside_convex(v: &[[f64; 2]], p: [f64; 2]) -> bool {
+/// Whether `p` lies inside the convex polygon `v` (either orientation), at
+/// least `margin` from each of its edges.
+fn inside_convex(v: &[[f64; 2]], p: [f64; 2], margin: f64) -> bool {
     let n = v.len();
-    let sides: Vec<f64> = (0..n)
+    let heights: Vec<f64> = (0..n)
         .map(|i| {
             let (a, b) = (v[i], v[(i + 1) % n]);
-            (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+            let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+            cross / (b[0] - a[0]).hypot(b[1] - a[1])
         })
         .collect();
-    sides.iter().all(|s| *s >= 0.0) || sides.iter().all(|s| *s <= 0.0)
+    heights.iter().all(|s| *s >= margin) || heights.iter().all(|s| *s <= -margin)
 }
 
 /// At least three finite vertices turning one way (rapier and the wall around it

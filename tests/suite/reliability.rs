@@ -121,7 +121,7 @@ fn worlds_that_make_no_sense_are_refused_naming_key_and_rule() {
             vec!["fixtures.walls.0.vertices=[[1.0, -1.0], [2.0, 1.0], [2.0, -1.0], [1.0, 1.0]]"],
             vec![
                 "fixtures.walls.0.vertices",
-                "crosses itself: edge 0 (from vertex 0) crosses edge 2",
+                "crosses or touches itself: edge 0 (from vertex 0) meets edge 2",
             ],
         ),
     ] {

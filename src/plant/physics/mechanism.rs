@@ -162,6 +162,12 @@ pub trait Mechanism<const N: usize, const C: usize>:
         spec: &Self::Spec,
         links: &[LinkMass],
     ) -> Result<[Contact; C], crate::plant::PlantError>;
+    /// The share of a `weight` (N) resting on the carrier at `at` (its own
+    /// frame, m) that each CVT's contact carries: a box on Scooter's deck
+    /// loads its wheels (none where the CVTs do not bear the carrier's weight).
+    fn carried_loads(&self, _at: [f64; 2], _weight: f64) -> [f64; C] {
+        [0.0; C]
+    }
     /// Where the human holds the cobot at `r` (world frame).
     fn handle(&self, spec: &Self::Spec, r: &SVector<f64, N>) -> [f64; 2];
     /// Refuses a configuration the mechanism cannot take (at the start, or reached
@@ -231,6 +237,8 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     last_rows: Option<SMatrix<f64, C, N>>,
     /// A hanging load's rope rows of the last step, the cobot's and the load's.
     last_rope: Option<(SVector<f64, N>, Vector3<f64>)>,
+    /// A box's deck rows of the last step, while it grips.
+    last_deck: Option<SMatrix<f64, 3, N>>,
     scene: Scene,
     payload: Option<(Payload, usize)>,
     stops: [Stop<N>; MAX_STOPS],
@@ -331,6 +339,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             node_velocity: SVector::zeros(),
             last_rows: None,
             last_rope: None,
+            last_deck: None,
             scene,
             payload,
             stops: [Stop::NONE; MAX_STOPS],
@@ -509,20 +518,23 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
 
     /// Puts a box's twist into its mover and, while it rides on the deck, gives
     /// the deck's grip on it as rows of the step from `r` whose last velocity
-    /// was `v_before` (`h` long): the deck's twist under the box's centre, both
-    /// taken at the step's midpoint as the CVTs' rows are, and the friction's
-    /// bounds under gravity `g`. Off the deck the floor's friction holds it.
+    /// was `v_before` (`h` long, its forces acting for `kick`): the deck's twist
+    /// under the box's centre, both taken at the step's midpoint as the CVTs'
+    /// rows are, pushing along the mean of the last step's rows and these while
+    /// it grips, and the friction's bounds under gravity `g`. Off the deck the
+    /// floor's friction holds it.
     fn prepare_deck(
         &mut self,
         r: &SVector<f64, N>,
         v_before: &SVector<f64, N>,
         h: f64,
+        kick: f64,
         g: f64,
         midpoint: bool,
     ) -> Option<Deck<N>> {
         let (p, carrier) = self.payload.as_ref()?;
         let b = p.riding?;
-        let grip = b.mu * b.mass * g * h;
+        let grip = b.mu * b.mass * g * kick;
         let mover = &mut self.scene.motion[b.mover];
         mover.velocity = b.velocity;
         mover.floor_impulse = Vector3::zeros();
@@ -543,12 +555,38 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         );
         // The deck's twist at the box's centre from the carrier's at its origin.
         let shift = Matrix3::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x, 0.0, 0.0, 1.0);
+        let rows = shift * self.arch.link_jacobian(*carrier, &r_mid);
         Some(Deck {
             mover: b.mover,
-            rows: shift * self.arch.link_jacobian(*carrier, &r_mid),
+            rows,
+            push: self.last_deck.map_or(rows, |last| (last + rows) * 0.5),
             slide: grip,
             spin: grip * b.gyration(),
         })
+    }
+
+    /// The CVTs' contacts at `r`, a box riding on the deck adding its weight to
+    /// their normal loads where it stands.
+    fn loaded_contacts(&self, r: &SVector<f64, N>) -> [Contact; C] {
+        let mut contacts = self.contacts;
+        let riding = self
+            .payload
+            .as_ref()
+            .and_then(|(p, carrier)| Some((p.riding?, *carrier)));
+        if let Some((b, carrier)) = riding.filter(|(b, _)| !b.off) {
+            let pose = self.arch.link_pose(carrier, r);
+            let (s, c) = pose[2].sin_cos();
+            let (dx, dy) = (b.pose[0] - pose[0], b.pose[1] - pose[1]);
+            let at = [c * dx + s * dy, -s * dx + c * dy];
+            let g = A::settings(&self.spec).gravity;
+            for (contact, share) in contacts
+                .iter_mut()
+                .zip(self.arch.carried_loads(at, b.mass * g))
+            {
+                contact.normal += share;
+            }
+        }
+        contacts
     }
 
     /// The links' mass properties, as rapier computed them.
@@ -679,7 +717,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             let rope = self.prepare_rope(&r, &v_before, h, kick, gravity, midpoint);
             let mut v = v_before;
             self.scene.prepare(h, gravity);
-            let deck = self.prepare_deck(&r, &v_before, h, gravity, midpoint);
+            let deck = self.prepare_deck(&r, &v_before, h, kick, gravity, midpoint);
             let inputs = StepInputs {
                 rows: &rows,
                 impulse_rows: &impulse_rows,
@@ -689,7 +727,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 human: wrench,
                 h,
                 kick,
-                contacts: &self.contacts,
+                contacts: &self.loaded_contacts(&r),
                 stops: &self.stops[..n_stops],
                 rope: rope.as_ref(),
                 deck: deck.as_ref(),
@@ -717,6 +755,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             self.last_rope = rope
                 .filter(|_| midpoint && p.rope > 0.0)
                 .map(|r| (r.row, r.load_row));
+            self.last_deck = deck.filter(|_| midpoint && p.gripped).map(|d| d.rows);
             self.ledger.0 += p.work;
             self.ledger.1 += p.dissipated;
             self.human_work += p.human_work;
@@ -823,7 +862,8 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
     }
 
     fn grip(&self) -> Option<f64> {
-        Some(self.contacts.iter().map(|c| c.mu * c.normal).sum())
+        let loaded = self.loaded_contacts(&self.r);
+        Some(loaded.iter().map(|c| c.mu * c.normal).sum())
     }
 }
 

@@ -670,7 +670,10 @@ impl Scene {
             depth: 0.0,
         };
         let allowed = world.integration_parameters.allowed_linear_error();
-        for &o in &self.obstacles {
+        // The obstacles, and a box that slid off the deck, which is one of them
+        // from then on.
+        let dropped = self.load.filter(|l| l.on_floor).map(|l| l.collider);
+        for &o in self.obstacles.iter().chain(dropped.as_ref()) {
             let obstacle = &world.colliders[o];
             let mut touches = false;
             // The cobot's links and a load it carries.

@@ -2,7 +2,7 @@
 //! row's lateral velocity, bounded by friction, softened by creep.
 
 use crate::math::sym_pinv;
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 /// Friction and creep of one CVT's contact.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,8 +30,10 @@ pub struct Projection<const C: usize> {
     /// A rope's tension impulse over the step, N s (zero without one, or slack).
     pub rope: f64,
     /// A deck's friction impulse on the body riding it over the step, `(x, y,
-    /// turn)`, N s and N m s (zero without one).
+    /// turn)`, N s and N m s (zero without one), and whether the body stuck
+    /// to it.
     pub deck: Vector3<f64>,
+    pub gripped: bool,
     /// The energy ledger of a [`constrained_step`]: the applied forces' work over
     /// the step, and what the constraints took (creep, skids, contacts), J.
     pub work: f64,
@@ -77,66 +79,117 @@ struct Impulses<'a, const C: usize> {
 /// Coulomb friction: a row triple of the step's solve between mover `mover`
 /// (its twist `(v_x, v_y, omega)` at its centre of mass) and the cobot, whose
 /// deck moves at `rows * v` under the body's centre (the same twist
-/// coordinates). The friction impulse `f` on the body (`-rows^T f` on the
-/// cobot) drives the relative twist `u - rows * v` to zero within `|(f_x,
-/// f_y)| <= slide` and `|f_turn| <= spin`: the body sticks while the deck's
-/// grip holds it and slides, losing energy, where it cannot (docs/theory.md
-/// section 14).
+/// coordinates), taken at the step's midpoint. The friction impulse `f` on the
+/// body drives the relative twist `u - rows * v` to zero within `|(f_x, f_y)|
+/// <= slide` and `|f_turn| <= spin`: the body sticks while the deck's grip
+/// holds it and slides, losing energy, where it cannot (docs/theory.md section
+/// 14). On the cobot it acts as `-push^T f`: sticking, along the mean of the
+/// last step's rows and these (as the CVTs' and a rope's impulses act, so that
+/// the grip stays workless to second order); sliding, along `rows` itself.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Deck<const N: usize> {
     pub mover: usize,
     pub rows: SMatrix<f64, 3, N>,
+    pub push: SMatrix<f64, 3, N>,
     /// The friction's bounds over the step: sliding (N s) and turning (N m s).
     pub slide: f64,
     pub spin: f64,
 }
 
+/// The minimum of `(f - g)^T W (f - g) / 2` over the disc `|f| <= bound`, `W`
+/// symmetric positive definite: `g` where it lies inside, else the point of the
+/// circle where `W (f - g) + mu f = 0`, `f = (W + mu I)^-1 W g`, with the `mu
+/// >= 0` that puts it there (`|f|` falls as `mu` grows, from `|g|` at 0 to below
+/// `bound` at `|W g| / bound`), found by bisection.
+fn onto_disc(w: &Matrix2<f64>, g: Vector2<f64>, bound: f64) -> Vector2<f64> {
+    if g.norm() <= bound {
+        return g;
+    }
+    if !(bound > 0.0) {
+        return Vector2::zeros();
+    }
+    let wg = w * g;
+    let at = |mu: f64| {
+        let m = w + Matrix2::identity() * mu;
+        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        Vector2::new(
+            m[(1, 1)] * wg.x - m[(0, 1)] * wg.y,
+            m[(0, 0)] * wg.y - m[(1, 0)] * wg.x,
+        ) / det
+    };
+    let (mut lo, mut hi) = (0.0, wg.norm() / bound);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if at(mid).norm() > bound {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let f = at(hi);
+    let n = f.norm();
+    if n > 0.0 {
+        f * (bound / n).min(1.0)
+    } else {
+        f
+    }
+}
+
 impl<const N: usize> Deck<N> {
-    /// One Gauss-Seidel sweep of the deck's three rows on the cobot's velocity
-    /// `vel` (inverse mass `minv`) and the rider's, each row the exact minimum
-    /// of the kinetic energy along it within the friction's bounds (the sliding
-    /// bound is a disc: each row within what the other leaves). Returns the
-    /// largest change.
+    /// One Gauss-Seidel sweep of the deck's rows on the cobot's velocity `vel`
+    /// (inverse mass `minv`) and the rider's, along `rows` both ways: the two
+    /// sliding rows together, at the exact minimum of the kinetic energy over
+    /// the sliding disc (so that the friction opposes the slip whichever way the
+    /// axes point), then the turning row within its bound. Every update only
+    /// takes energy out (docs/theory.md section 15). Returns the largest change.
     fn sweep(
         &self,
-        diag: &[f64; 3],
         minv: &SMatrix<f64, N, N>,
         vel: &mut SVector<f64, N>,
         movers: &mut [Mover],
         f: &mut Vector3<f64>,
     ) -> f64 {
+        let w = movers[self.mover].inverse_mass;
+        let cobot = self.rows * minv * self.rows.transpose();
+        let block = Matrix2::new(
+            w.x + cobot[(0, 0)],
+            cobot[(0, 1)],
+            cobot[(1, 0)],
+            w.y + cobot[(1, 1)],
+        );
+        let rel = |vel: &SVector<f64, N>, movers: &[Mover]| {
+            movers[self.mover].velocity - self.rows * *vel
+        };
+        let r = rel(vel, movers);
         let mut change = 0.0f64;
-        for k in 0..3 {
-            if diag[k] <= 0.0 {
-                continue;
+        let old = Vector2::new(f.x, f.y);
+        if let Some(inv) = block.try_inverse() {
+            let free = old - inv * Vector2::new(r.x, r.y);
+            let d = onto_disc(&block, free, self.slide) - old;
+            if d != Vector2::zeros() {
+                let d3 = Vector3::new(d.x, d.y, 0.0);
+                movers[self.mover].velocity += d3.component_mul(&w);
+                *vel -= minv * self.rows.transpose() * d3;
+                (f.x, f.y) = (old.x + d.x, old.y + d.y);
+                change = d.amax();
             }
-            let rider = &mut movers[self.mover];
-            let rel = rider.velocity[k] - (self.rows.row(k) * *vel)[0];
-            let bound = match k {
-                0 => (self.slide * self.slide - f.y * f.y).max(0.0).sqrt(),
-                1 => (self.slide * self.slide - f.x * f.x).max(0.0).sqrt(),
-                _ => self.spin,
-            };
-            let new = (f[k] - rel / diag[k]).clamp(-bound, bound);
-            let d = new - f[k];
+        }
+        let diag = w.z + cobot[(2, 2)];
+        if diag > 0.0 {
+            let r = rel(vel, movers);
+            let new = (f.z - r.z / diag).clamp(-self.spin, self.spin);
+            let d = new - f.z;
             if d != 0.0 {
-                rider.velocity[k] += rider.inverse_mass[k] * d;
-                *vel -= minv * self.rows.row(k).transpose() * d;
-                f[k] = new;
+                movers[self.mover].velocity.z += w.z * d;
+                *vel -= minv * self.rows.row(2).transpose() * d;
+                f.z = new;
                 change = change.max(d.abs());
             }
         }
         change
-    }
-
-    /// Each row's diagonal of `W`: the rider's inverse mass and the cobot's
-    /// along the row.
-    fn diagonal(&self, minv: &SMatrix<f64, N, N>, movers: &[Mover]) -> [f64; 3] {
-        let w = movers[self.mover].inverse_mass;
-        std::array::from_fn(|k| {
-            let row = self.rows.row(k);
-            w[k] + (row * minv * row.transpose())[0]
-        })
     }
 }
 
@@ -205,6 +258,7 @@ pub fn project<const N: usize, const C: usize>(
         friction: [0.0; SOLVE_STOPS],
         rope: 0.0,
         deck: Vector3::zeros(),
+        gripped: false,
         work: 0.0,
         dissipated: 0.0,
         human_work: 0.0,
@@ -470,7 +524,7 @@ fn gauss_seidel<const N: usize, const C: usize>(
         friction,
         deck: deck_impulse,
     } = impulses;
-    let deck_diag = deck.map(|d| d.diagonal(minv, movers));
+
     let bound: [f64; C] = std::array::from_fn(|i| friction_bound(&contacts[i], h));
     let diag: [f64; C] = std::array::from_fn(|i| {
         (a.row(i) * minv * b.row(i).transpose())[0] + contacts[i].creep / h
@@ -528,13 +582,13 @@ fn gauss_seidel<const N: usize, const C: usize>(
                 }
             }
         }
-        if let (Some(d), Some(diag)) = (deck, &deck_diag) {
-            change = change.max(d.sweep(diag, minv, vel, movers, deck_impulse));
+        if let Some(d) = deck {
+            change = change.max(d.sweep(minv, vel, movers, deck_impulse));
         }
         for m in movers.iter_mut() {
             change = change.max(m.floor_friction());
         }
-        if change <= 1e-14 * (1.0 + lambda.amax()) {
+        if change <= 1e-14 * (1.0 + lambda.amax().max(deck_impulse.amax())) {
             break;
         }
     }
@@ -727,13 +781,16 @@ fn solve_with_rope<const N: usize, const C: usize>(
 
 /// The CVTs, the stops and a rider's deck in one solve, from the free
 /// velocities `v` and `movers` (the rider's among them). The rider sticking
-/// first: its twist follows the cobot's, `u = rows * v`, so the cobot sees the
-/// mass matrix `M + rows^T M_u rows` and the free velocity that gives, and the
-/// CVTs' exact solve (or their bounded one with the stops) runs on that: a
-/// direct solve, whatever the rider's mass against the cobot's. Where the
-/// friction that needs is beyond the deck's grip, or the rider touches an
-/// obstacle, the deck's rows go into the bounded solve with the stops, where
-/// the rider slides.
+/// first: its twist follows the cobot's, `u = rows * v`, and the grip's
+/// impulse `f = M_u (u - u_free)` acts on the cobot as `-push^T f`, so the
+/// cobot sees the mass matrix `M + push^T M_u rows` and the free velocity that
+/// gives, and the CVTs' exact solve (or their bounded one with the stops) runs
+/// on that: a direct solve, whatever the rider's mass against the cobot's. The
+/// rider's own contacts must stay open in it. Where the friction that needs is
+/// beyond the deck's grip, or a contact of the rider's closes, the deck's rows
+/// go into the bounded solve with the stops, along their own rows, where the
+/// rider slides; so does a step whose CVTs skid. Returns the projection and
+/// the rows the grip's reaction acted along on the cobot.
 fn solve_with_deck<const N: usize, const C: usize>(
     cvts: &CvtRows<'_, N, C>,
     mass: &SMatrix<f64, N, N>,
@@ -742,39 +799,79 @@ fn solve_with_deck<const N: usize, const C: usize>(
     v: &mut SVector<f64, N>,
     stop_impulse: &mut [f64],
     movers: &mut [Mover],
-) -> Projection<C> {
-    let touches = stops.iter().any(|s| {
+) -> (Projection<C>, SMatrix<f64, 3, N>) {
+    let rider_in = |s: &Stop<N>| {
         s.sides
             .iter()
             .flatten()
             .any(|side| side.mover == deck.mover)
-    });
-    if !touches {
-        let v_free = *v;
-        let held = Held::of(movers);
-        let rider = movers[deck.mover];
-        let m_u = Matrix3::from_diagonal(&rider.inverse_mass.map(|w| 1.0 / w));
-        let m_eff = mass + deck.rows.transpose() * m_u * deck.rows;
-        if let Some(minv) = m_eff.try_inverse() {
-            let mut w = minv * (mass * v_free + deck.rows.transpose() * (m_u * rider.velocity));
-            let eliminated = CvtRows {
-                minv: &minv,
-                ..*cvts
-            };
-            let mut p = project_with_stops(&eliminated, stops, None, &mut w, stop_impulse, movers);
-            let u = deck.rows * w;
-            let f = m_u * (u - rider.velocity);
-            if f.x.hypot(f.y) <= deck.slide && f.z.abs() <= deck.spin {
-                *v = w;
-                movers[deck.mover].velocity = u;
-                p.deck = f;
-                return p;
-            }
-            held.restore(movers);
+    };
+    // The stops without the rider's, which its own velocity, following the
+    // cobot's, must leave open.
+    let n = stops.len().min(SOLVE_STOPS);
+    let mut others = [Stop::NONE; SOLVE_STOPS];
+    for (o, s) in others.iter_mut().zip(&stops[..n]) {
+        if !rider_in(s) {
+            *o = *s;
         }
-        *v = v_free;
     }
-    project_with_stops(cvts, stops, Some(deck), v, stop_impulse, movers)
+    let v_free = *v;
+    let held = Held::of(movers);
+    let rider = movers[deck.mover];
+    let m_u = Matrix3::from_diagonal(&rider.inverse_mass.map(|w| 1.0 / w));
+    // Rows taken apart only together with the CVTs' (the first step from rest
+    // takes each at its own midpoint).
+    let mut push = if cvts.a == cvts.b {
+        deck.rows
+    } else {
+        deck.push
+    };
+    loop {
+        let m_eff = mass + push.transpose() * m_u * deck.rows;
+        let Some(minv) = m_eff.try_inverse() else {
+            break;
+        };
+        let mut w = minv * (mass * v_free + push.transpose() * (m_u * rider.velocity));
+        let eliminated = CvtRows {
+            minv: &minv,
+            ..*cvts
+        };
+        let mut p = project_with_stops(
+            &eliminated,
+            &others[..n],
+            None,
+            &mut w,
+            stop_impulse,
+            movers,
+        );
+        if p.symmetric && push != deck.rows {
+            // A skid: its bounded solve only takes energy out when every row's
+            // impulse is along the row itself, the grip's too.
+            held.restore(movers);
+            push = deck.rows;
+            continue;
+        }
+        let u = deck.rows * w;
+        let f = m_u * (u - rider.velocity);
+        movers[deck.mover].velocity = u;
+        let open = stops[..n]
+            .iter()
+            .filter(|s| rider_in(s))
+            .all(|s| s.normal_velocity(&w, movers) >= s.rhs);
+        if open && f.x.hypot(f.y) <= deck.slide && f.z.abs() <= deck.spin {
+            *v = w;
+            p.deck = f;
+            p.gripped = true;
+            return (p, push);
+        }
+        held.restore(movers);
+        break;
+    }
+    *v = v_free;
+    (
+        project_with_stops(cvts, stops, Some(deck), v, stop_impulse, movers),
+        deck.rows,
+    )
 }
 
 /// One constrained velocity update of a plant with generalised velocity `v`
@@ -823,13 +920,15 @@ pub fn constrained_step<const N: usize, const C: usize>(
     // A rider's twist before the solve: no force acts on it in the floor plane
     // but the solve's, so its kinetic energy changes by what the solve did.
     let rider = deck.map(|d| (movers[d.mover].velocity, movers[d.mover].inverse_mass));
+    let mut deck_push = SMatrix::<f64, 3, N>::zeros();
     // A cobot carries one payload: a rope's or a deck's.
     let (mut p, pulled) = match (rope, deck) {
         (Some(r), _) => solve_with_rope(&cvts, m, r, stops, v, stop_impulse, movers)?,
-        (None, Some(d)) => (
-            solve_with_deck(&cvts, m, d, stops, v, stop_impulse, movers),
-            SVector::zeros(),
-        ),
+        (None, Some(d)) => {
+            let (p, pushed) = solve_with_deck(&cvts, m, d, stops, v, stop_impulse, movers);
+            deck_push = pushed;
+            (p, SVector::zeros())
+        }
         (None, None) => (
             project_with_stops(&cvts, stops, None, v, stop_impulse, movers),
             SVector::zeros(),
@@ -856,7 +955,7 @@ pub fn constrained_step<const N: usize, const C: usize>(
     // coordinates at its centre is constant, so that is its impulse times its
     // mean twist, exactly.
     if let (Some(d), Some((before, w))) = (deck, rider) {
-        p.dissipated += p.deck.dot(&(d.rows * mean));
+        p.dissipated += p.deck.dot(&(deck_push * mean));
         let after = movers[d.mover].velocity;
         let kinetic = |u: &Vector3<f64>| 0.5 * u.dot(&u.component_div(&w));
         p.dissipated -= kinetic(&after) - kinetic(&before);

@@ -98,6 +98,15 @@ impl Mechanism<3, 3> for Scooter {
         }))
     }
 
+    /// A weight on the deck at `at` shares out over the three wheels as the
+    /// statics of a three-legged table give (its barycentric coordinates in the
+    /// wheel triangle; none below zero, at the triangle's edge where a box
+    /// leaves the deck).
+    fn carried_loads(&self, at: [f64; 2], weight: f64) -> [f64; 3] {
+        normal_shares(self, &Vector2::new(at[0], at[1]), weight)
+            .map_or([0.0; 3], |n| n.map(|v| v.max(0.0)))
+    }
+
     fn handle(&self, spec: &ScooterPhysicsSpec, r: &SVector<f64, 3>) -> [f64; 2] {
         let (s, c) = r.z.sin_cos();
         let h = spec.handle;
@@ -136,20 +145,26 @@ impl ScooterPhysics {
 
 /// Static normal loads of three wheels carrying `weight` at the centre of mass.
 fn normal_loads(arch: &Scooter, com: &Vector2<f64>, weight: f64) -> Result<[f64; 3], PlantError> {
-    let w = &arch.wheels;
-    let a = Matrix3::new(
-        1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y,
-    );
-    let n = a
-        .try_inverse()
-        .ok_or_else(|| PlantError::cobot("the wheels stand on one line"))?
-        * Vector3::new(weight, weight * com.x, weight * com.y);
+    let n = normal_shares(arch, com, weight)
+        .ok_or_else(|| PlantError::cobot("the wheels stand on one line"))?;
     if n.iter().any(|v| *v <= 0.0) {
         return Err(PlantError::cobot(
             "the centre of mass is outside the wheel triangle: a wheel would lift",
         ));
     }
-    Ok([n[0], n[1], n[2]])
+    Ok(n)
+}
+
+/// The three wheels' shares of a `weight` at `at` (chassis frame): the forces
+/// and moments of a three-legged table balanced (`None` with the wheels on one
+/// line); a share below zero means the weight stands outside the triangle.
+fn normal_shares(arch: &Scooter, at: &Vector2<f64>, weight: f64) -> Option<[f64; 3]> {
+    let w = &arch.wheels;
+    let a = Matrix3::new(
+        1.0, 1.0, 1.0, w[0].x, w[1].x, w[2].x, w[0].y, w[1].y, w[2].y,
+    );
+    let n = a.try_inverse()? * Vector3::new(weight, weight * at.x, weight * at.y);
+    Some([n[0], n[1], n[2]])
 }
 
 impl Physical<3, 3> for Scooter {

@@ -291,14 +291,18 @@ impl<const N: usize> Contour<N> {
             return Err(ContourError::TooFewVertices);
         }
         let mut v: Vec<Vector2<f64>> = vertices.iter().map(|p| Vector2::from(*p)).collect();
-        // Edges that cross or touch first, in the order given: a figure of
-        // eight has no area, and would be told as a zero size. Touching is
-        // told to a billionth of the polygon's size.
+        // A repeated vertex first (told as such), then edges that cross or
+        // touch, in the order given: a figure of eight has no area, and would
+        // be told as a zero size. Touching is told to a billionth of the
+        // largest coordinate.
         let size = v
             .iter()
             .map(|p| p.amax())
             .fold(0.0, f64::max)
             .max(f64::MIN_POSITIVE);
+        if (0..n).any(|i| (v[(i + 1) % n] - v[i]).amax() <= 1e-9 * size) {
+            return Err(ContourError::Degenerate);
+        }
         for i in 0..n {
             for j in i + 1..n {
                 let adjacent = j == i + 1 || (i == 0 && j == n - 1);

@@ -109,6 +109,28 @@ pub const METRICS: &[Metric] = &[
         name: "min_passivity_margin",
         cell: |o| summary_cell(o, |s| number(s.min_passivity_margin)),
     },
+    Metric {
+        name: "energy_residual",
+        cell: |o| summary_cell(o, |s| optional(s.energy_residual)),
+    },
+    // Real obstacles and a payload, for studies of what the cobot meets and
+    // carries (0 where a world has neither).
+    Metric {
+        name: "contacts",
+        cell: |o| summary_cell(o, |s| s.contacts.to_string()),
+    },
+    Metric {
+        name: "max_contact_force",
+        cell: |o| summary_cell(o, |s| number(s.max_contact_force)),
+    },
+    Metric {
+        name: "max_payload_swing",
+        cell: |o| summary_cell(o, |s| number(s.max_payload_swing)),
+    },
+    Metric {
+        name: "max_payload_slide",
+        cell: |o| summary_cell(o, |s| number(s.max_payload_slide)),
+    },
     // A person who reacts: what the run cost them (empty for other operators).
     Metric {
         name: "task_time",

@@ -163,7 +163,10 @@ fn tried<A: Physical<N, C>, const N: usize, const C: usize>(
     s: Scenario<A, N, C>,
     key: &str,
 ) -> Option<Scenario<A, N, C>> {
-    if s.is_physics() {
+    // With the file's problems already told, a plant built from it would only
+    // fail for one of them again (coinciding wheels leave no chassis).
+    let told = c.0.iter().any(|p| p.severity == super::Severity::Error);
+    if s.is_physics() && !told {
         if let Err(e) = s.make_plant() {
             let at = match e.part {
                 crate::plant::Part::Cobot => key.to_string(),

@@ -501,7 +501,6 @@ pub(super) fn obstacles(c: &mut Check, spec: &WorldFile) -> Option<Vec<Obstacle>
     ok.then_some(out)
 }
 
-/// Whether `p` is inside the convex polygon `v` (either winding) or on its edge.
 /// Whether `p` lies inside the convex polygon `v` (either orientation), at
 /// least `margin` from each of its edges.
 fn inside_convex(v: &[[f64; 2]], p: [f64; 2], margin: f64) -> bool {

@@ -295,6 +295,22 @@ fn bad_input_is_rejected_with_exit_code_2_and_the_problem_named() {
         );
         assert!(!msg.contains("panicked"), "{what}: {msg}");
     }
+    // Coinciding wheels on the physics plant are told once, not again as the
+    // chassis without mass they would leave (tried as a new user would).
+    let path = tmp("bad_coinciding_physics.toml");
+    std::fs::write(
+        &path,
+        push.replace("x = -0.125\ny = -0.2165", "x = -0.125\ny = 0.2165"),
+    )
+    .unwrap();
+    let o = cobot(&["check", path.to_str().unwrap()]);
+    let msg = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert!(
+        msg.contains("coincide") && !msg.contains("no mass"),
+        "{msg}"
+    );
+    assert_eq!(msg.matches("error:").count(), 1, "{msg}");
     // A missing file and an unknown subcommand.
     let o = cobot(&["run", "no/such/world.toml"]);
     assert_eq!(o.status.code(), Some(2));

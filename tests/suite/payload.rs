@@ -409,6 +409,11 @@ fn a_box_on_the_deck_adds_its_weight_to_the_wheels_grip() {
     eprintln!("grip: bare {g0:.3} N, with the 15 kg box {g1:.3} N (mu (m_c + m_b) g = {want:.3})");
     assert!((g0 - 100.0 * 20.0 * G).abs() < 1e-9 * g0);
     assert!((g1 - want).abs() < 1e-9 * want, "grip {g1} N");
+    // The inertia the grip carries is the whole load's too, so the sideways
+    // acceleration the grip allows (what free mode's turns keep within) is
+    // still mu g.
+    let carried = loaded.task_inertia()[(0, 0)];
+    assert!((carried - 35.0).abs() < 1e-9, "inertia {carried} kg");
     // `cobot info` says so: a 1000 kg box on the bundled world's 20 kg chassis
     // (mu 0.8) grips at 0.8 * 1020 * 9.81 = 8005.0 N, not the chassis's 157 N.
     let o = common::cli::cobot(&[
@@ -423,11 +428,40 @@ fn a_box_on_the_deck_adds_its_weight_to_the_wheels_grip() {
         .find(|l| l.trim_start().starts_with("grip"))
         .unwrap_or("");
     assert!(grip.contains("8005.0 N"), "{text}");
+    // Each wheel's share, against the areas of the triangles the box's centre
+    // cuts the wheel triangle into (a three-legged table's statics): the wheel
+    // opposite the larger cut carries more.
+    let arch = Scooter::default();
+    let w = arch.wheels;
+    let area = |a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>| {
+        0.5 * ((b - a).x * (c - a).y - (b - a).y * (c - a).x)
+    };
+    let whole = area(w[0], w[1], w[2]);
+    for at in [[0.0, 0.0], [0.1, 0.05], [-0.1, -0.15], [0.2, 0.0]] {
+        let p = Vector2::new(at[0], at[1]);
+        let want = [
+            area(p, w[1], w[2]) / whole,
+            area(w[0], p, w[2]) / whole,
+            area(w[0], w[1], p) / whole,
+        ];
+        let shares =
+            <Scooter as cobot::plant::physics::Mechanism<3, 3>>::carried_loads(&arch, at, 100.0);
+        eprintln!(
+            "a 100 N weight at {at:?}: {shares:.6?} N against {:.6?}",
+            want.map(|x| 100.0 * x)
+        );
+        for i in 0..3 {
+            assert!(
+                (shares[i] - 100.0 * want[i]).abs() < 1e-12,
+                "{at:?}: {shares:?}"
+            );
+        }
+    }
 }
 
 /// Sliding on the deck is a loss of the cobot's own: a box pulled along by
 /// kinetic friction takes `mu m g` times how far it slid on the deck, counted
-/// as dissipated, and the work done is the person's alone. The step's loss is
+/// as dissipated. The step's loss is
 /// taken at its mean velocity and its positions move at the step's own, half
 /// a step ahead: over the run the slide it counts is the measured one less
 /// `h / 2` times the sliding speed at the end, `(a_chassis - mu g) t`.
@@ -493,7 +527,7 @@ fn a_box_slides_the_same_whichever_way_it_is_pushed() {
 /// mu g = 4.9), with 15 kg 11 cm off its centre, at 2, 1 and 0.5 ms. It slides
 /// less than a micrometre, the energy balance closes to rounding, the margin
 /// never falls below zero, and what the run dissipates (the wheels' creep) is
-/// the same at each step to 1 %: the grip's impulse acts along the mean of two
+/// the same at each step within 2 % (1.1 % apart): the grip's impulse acts along the mean of two
 /// steps' rows, as the CVTs' do. (Along one step's rows the grip did work of
 /// first order: 0.80, 1.47 and 1.80 mJ dissipated, and a margin of -0.2 mJ at
 /// 2 ms.)
@@ -519,7 +553,7 @@ fn a_box_gripping_a_turning_deck_stays_where_it_was_put_and_does_no_work() {
             "helix with a box at {dt} s: slid {:.2e} m, final error {:.2e}, residual {residual:.2e}, least margin {margin:.2e} J, dissipated {:.6e} J",
             m.max_payload_slide, m.final_error, m.energy_dissipated
         );
-        assert!(m.max_payload_slide < 1e-5, "slid {}", m.max_payload_slide);
+        assert!(m.max_payload_slide < 1e-6, "slid {}", m.max_payload_slide);
         assert!(m.final_error < 1e-3 && m.skids == 0);
         assert!(residual.abs() < 3e-12, "residual {residual:.3e}");
         assert!(margin >= 0.0, "margin {margin:.3e}");
@@ -986,8 +1020,8 @@ fn a_box_struck_off_the_centre_line_passes_the_blows_moment_to_the_chassis() {
         (blow - lost).abs() < 1e-9 * lost,
         "the post took {blow} N s of {lost}"
     );
-    // Parry puts the contact within 5 um of the post's centre line across
-    // the two steps of the blow: 2e-6 of the moment.
+    // Parry puts the contact 0.2 and 4 um off the post's centre line in the
+    // blow's two steps: 2e-6 of the moment.
     assert!(
         (moment - want).abs() < 2e-5 * want.abs(),
         "moment {moment} against {want}"

@@ -199,3 +199,46 @@ fn the_metrics_table_names_every_summary_field() {
         "in the summary, not in docs/metrics.md: {undocumented:?}; in docs/metrics.md, not in any summary: {unknown:?}"
     );
 }
+
+/// docs/metrics.md's paragraph on `cobot sweep` names its metric columns in
+/// the table's order, every one of them and only those (besides the statuses
+/// and failure kinds it explains).
+#[test]
+fn the_sweep_paragraph_names_every_sweep_column_in_order() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/metrics.md")).unwrap();
+    let start = text
+        .find("`cobot sweep` prints, per case,")
+        .expect("the paragraph");
+    let end = start + text[start..].find("\n\n").expect("its end");
+    let explained = [
+        "cobot sweep",
+        "case",
+        "ok",
+        "failed",
+        "rejected",
+        "singular",
+        "diverged",
+        "plant",
+        "sensed_non_finite",
+        "sweep",
+        "cases",
+        "shard",
+        "K/N",
+        "pandas.read_csv(f)",
+    ];
+    let named: Vec<&str> = text[start..end]
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .filter(|w| !explained.contains(w))
+        .collect();
+    let columns: Vec<&str> = cobot::sweep::table::METRICS
+        .iter()
+        .map(|m| m.name)
+        .collect();
+    assert_eq!(
+        named, columns,
+        "docs/metrics.md's sweep paragraph against the table"
+    );
+}

@@ -857,8 +857,24 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
         }
     }
 
+    /// The inertia the wheels' grip carries: the links', and a box riding on
+    /// the deck (with its weight in the grip, so that what the grip allows a
+    /// turn is the whole load's).
     fn task_inertia(&self) -> SMatrix<f64, N, N> {
-        self.mass_matrix(&self.r)
+        let mut m = self.mass_matrix(&self.r);
+        let riding = self
+            .payload
+            .as_ref()
+            .and_then(|(p, carrier)| Some((p.riding?, *carrier)));
+        if let Some((b, carrier)) = riding.filter(|(b, _)| !b.off) {
+            let pose = self.arch.link_pose(carrier, &self.r);
+            let d = Vector2::new(b.pose[0] - pose[0], b.pose[1] - pose[1]);
+            let shift = Matrix3::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x, 0.0, 0.0, 1.0);
+            let rows = shift * self.arch.link_jacobian(carrier, &self.r);
+            let m_b = Matrix3::from_diagonal(&Vector3::new(b.mass, b.mass, b.inertia));
+            m += rows.transpose() * m_b * rows;
+        }
+        m
     }
 
     fn grip(&self) -> Option<f64> {

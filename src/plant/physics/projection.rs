@@ -30,9 +30,9 @@ pub struct Projection<const C: usize> {
     /// A rope's tension impulse over the step, N s (zero without one, or slack).
     pub rope: f64,
     /// A deck's friction impulse on the body riding it over the step, `(x, y,
-    /// turn)`, N s and N m s (zero without one), and whether the body stuck
-    /// to it.
+    /// turn)`, N s and N m s (zero without one).
     pub deck: Vector3<f64>,
+    /// Whether the body riding a deck stuck to it over the step.
     pub gripped: bool,
     /// The energy ledger of a [`constrained_step`]: the applied forces' work over
     /// the step, and what the constraints took (creep, skids, contacts), J.
@@ -102,7 +102,8 @@ pub struct Deck<const N: usize> {
 /// >= 0` that puts it there (`|f|` falls as `mu` grows, from `|g|` at 0 to below
 /// `bound` at `|W g| / bound`), found by bisection.
 fn onto_disc(w: &Matrix2<f64>, g: Vector2<f64>, bound: f64) -> Vector2<f64> {
-    if g.norm() <= bound {
+    // Not a number: left as it is, for the solve to report.
+    if !(g.norm() > bound) {
         return g;
     }
     if !(bound > 0.0) {
@@ -118,7 +119,8 @@ fn onto_disc(w: &Matrix2<f64>, g: Vector2<f64>, bound: f64) -> Vector2<f64> {
         ) / det
     };
     let (mut lo, mut hi) = (0.0, wg.norm() / bound);
-    for _ in 0..200 {
+    // Sixty halvings bring the bracket to the last bit of `hi`.
+    for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
         if mid <= lo || mid >= hi {
             break;
@@ -786,11 +788,13 @@ fn solve_with_rope<const N: usize, const C: usize>(
 /// cobot sees the mass matrix `M + push^T M_u rows` and the free velocity that
 /// gives, and the CVTs' exact solve (or their bounded one with the stops) runs
 /// on that: a direct solve, whatever the rider's mass against the cobot's. The
-/// rider's own contacts must stay open in it. Where the friction that needs is
-/// beyond the deck's grip, or a contact of the rider's closes, the deck's rows
-/// go into the bounded solve with the stops, along their own rows, where the
-/// rider slides; so does a step whose CVTs skid. Returns the projection and
-/// the rows the grip's reaction acted along on the cobot.
+/// rider's own contacts must stay open in it. A step whose CVTs skid keeps the
+/// rider eliminated, its grip along the rows themselves (the bounded solve is
+/// then symmetric). Where the friction that needs is beyond the deck's grip,
+/// or a contact of the rider's closes, the deck's rows go into the bounded
+/// solve with the stops, along their own rows, where the rider slides.
+/// Returns the projection and the rows the grip's reaction acted along on
+/// the cobot.
 fn solve_with_deck<const N: usize, const C: usize>(
     cvts: &CvtRows<'_, N, C>,
     mass: &SMatrix<f64, N, N>,
@@ -829,6 +833,12 @@ fn solve_with_deck<const N: usize, const C: usize>(
     loop {
         let m_eff = mass + push.transpose() * m_u * deck.rows;
         let Some(minv) = m_eff.try_inverse() else {
+            // Rows taken apart can make it singular; along the rows
+            // themselves it is positive definite.
+            if push != deck.rows {
+                push = deck.rows;
+                continue;
+            }
             break;
         };
         let mut w = minv * (mass * v_free + push.transpose() * (m_u * rider.velocity));
@@ -967,6 +977,51 @@ pub fn constrained_step<const N: usize, const C: usize>(
 mod tests {
     use super::*;
     use nalgebra::{Matrix3, Vector3};
+
+    /// The disc's minimum against a brute search of the circle: for random
+    /// positive definite `W` and points outside the disc, `onto_disc` lies on
+    /// the circle, meets the optimality condition `W (f - g) = -mu f`, `mu >=
+    /// 0`, and no point of 100 000 round the circle is lower; inside, `g`
+    /// itself; a zero bound, zero.
+    #[test]
+    fn onto_disc_is_the_least_energy_point_of_the_disc() {
+        let mut rng = crate::rng::SplitMix::new(11);
+        for _ in 0..200 {
+            let a = Matrix2::new(rng.normal(), rng.normal(), rng.normal(), rng.normal());
+            let w = a * a.transpose() + Matrix2::identity() * 0.01;
+            let g = Vector2::new(rng.normal(), rng.normal()) * 3.0;
+            let bound = 0.1 + rng.unit();
+            let f = onto_disc(&w, g, bound);
+            let energy = |f: &Vector2<f64>| 0.5 * (f - g).dot(&(w * (f - g)));
+            if g.norm() <= bound {
+                assert_eq!(f, g);
+                continue;
+            }
+            assert!(
+                (f.norm() - bound).abs() < 1e-12 * bound,
+                "|f| {} of {bound}",
+                f.norm()
+            );
+            let r = w * (f - g);
+            // Along -f: no part across it, and a non-negative multiplier.
+            assert!(
+                r.perp(&f).abs() < 1e-9 * r.norm().max(1.0),
+                "{r} against {f}"
+            );
+            assert!(r.dot(&f) <= 1e-12, "multiplier {}", -r.dot(&f));
+            let least = (0..100_000)
+                .map(|k| {
+                    let t = k as f64 * std::f64::consts::TAU / 100_000.0;
+                    energy(&(Vector2::new(t.cos(), t.sin()) * bound))
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(energy(&f) <= least + 1e-12 * least.max(1.0));
+        }
+        assert_eq!(
+            onto_disc(&Matrix2::identity(), Vector2::new(1.0, 1.0), 0.0),
+            Vector2::zeros()
+        );
+    }
 
     fn rigid(mu: f64) -> [Contact; 3] {
         [Contact {

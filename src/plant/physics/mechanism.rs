@@ -547,15 +547,11 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             return None;
         }
         let half = if midpoint { 0.5 * h } else { 0.0 };
-        let r_mid = r + v_before * half;
-        let pose = self.arch.link_pose(*carrier, &r_mid);
-        let d = Vector2::new(
-            b.pose[0] + b.velocity.x * half - pose[0],
-            b.pose[1] + b.velocity.y * half - pose[1],
-        );
-        // The deck's twist at the box's centre from the carrier's at its origin.
-        let shift = Matrix3::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x, 0.0, 0.0, 1.0);
-        let rows = shift * self.arch.link_jacobian(*carrier, &r_mid);
+        let centre = [
+            b.pose[0] + b.velocity.x * half,
+            b.pose[1] + b.velocity.y * half,
+        ];
+        let rows = self.deck_rows(*carrier, &(r + v_before * half), centre);
         Some(Deck {
             mover: b.mover,
             rows,
@@ -563,6 +559,20 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             slide: grip,
             spin: grip * b.gyration(),
         })
+    }
+
+    /// The deck's twist at the floor point `centre` (a box's centre) per task
+    /// rate at `r`: the carrier link's twist at its origin, shifted there.
+    fn deck_rows(
+        &self,
+        carrier: usize,
+        r: &SVector<f64, N>,
+        centre: [f64; 2],
+    ) -> SMatrix<f64, 3, N> {
+        let pose = self.arch.link_pose(carrier, r);
+        let d = Vector2::new(centre[0] - pose[0], centre[1] - pose[1]);
+        let shift = Matrix3::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x, 0.0, 0.0, 1.0);
+        shift * self.arch.link_jacobian(carrier, r)
     }
 
     /// The CVTs' contacts at `r`, a box riding on the deck adding its weight to
@@ -867,10 +877,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
             .as_ref()
             .and_then(|(p, carrier)| Some((p.riding?, *carrier)));
         if let Some((b, carrier)) = riding.filter(|(b, _)| !b.off) {
-            let pose = self.arch.link_pose(carrier, &self.r);
-            let d = Vector2::new(b.pose[0] - pose[0], b.pose[1] - pose[1]);
-            let shift = Matrix3::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x, 0.0, 0.0, 1.0);
-            let rows = shift * self.arch.link_jacobian(carrier, &self.r);
+            let rows = self.deck_rows(carrier, &self.r, [b.pose[0], b.pose[1]]);
             let m_b = Matrix3::from_diagonal(&Vector3::new(b.mass, b.mass, b.inertia));
             m += rows.transpose() * m_b * rows;
         }

@@ -317,6 +317,50 @@ fn a_head_on_push_turns_along_the_wall_within_the_grip() {
     eprintln!("head-on at {speed:.3} m/s: deepest {deepest:.2e} m, no skid");
 }
 
+/// A push steep at a wall, turned along it while still some way off: the
+/// boundary's follower takes over nearly parallel, and its pole is kept so that
+/// the offset left (its curvature starts at `pole^2 d`) asks no more than the
+/// wall's `max_accel`. Tried as a new user would: 10 N at 18 to 20 degrees off
+/// the normal of a long wall 1 m from the start skidded all three wheels at the
+/// handover, the steering rate at the servos' 20 rad/s; other angles did not.
+#[test]
+fn a_steep_push_turned_along_a_wall_far_off_takes_it_within_the_grip() {
+    for degrees in [15.0f64, 17.0, 18.0, 19.0, 20.0, 21.0, 30.0] {
+        let (fx, fy) = (
+            10.0 * degrees.to_radians().sin(),
+            10.0 * degrees.to_radians().cos(),
+        );
+        let keys = format!("[[0.0, {fx}, {fy}, 0.0], [4.0, {fx}, {fy}, 0.0]]");
+        let s = common::scooter(
+            "scooter_wall",
+            &[
+                ("operator.keys", &keys),
+                (
+                    "fixtures.walls.0.vertices",
+                    "[[-6.0, 1.0], [12.0, 1.0], [12.0, 3.0], [-6.0, 3.0]]",
+                ),
+                ("path.point", "[0.0, 1.0, 0.0]"),
+            ],
+        );
+        let sink = run(&s);
+        let deepest = sink.rows.iter().map(|r| r.penetration).fold(0.0, f64::max);
+        let skidded = skid_time(&s, &sink.rows);
+        let fastest = sink
+            .rows
+            .iter()
+            .flat_map(|r| r.steering_rate.iter().map(|w| w.abs()))
+            .fold(0.0, f64::max);
+        eprintln!("{degrees} degrees: deepest {deepest:.2e} m, skidding {skidded:.3} s, fastest steering {fastest:.2} rad/s");
+        assert_eq!(skidded, 0.0, "{degrees} degrees: skidded {skidded} s");
+        assert!(deepest < 1e-5, "{degrees} degrees: {deepest} m in");
+        assert!(
+            fastest < 19.0,
+            "{degrees} degrees: steering at {fastest} rad/s"
+        );
+        assert_eq!(switches(&sink).len(), 1, "{degrees} degrees");
+    }
+}
+
 /// A pull that slides the chassis's lower edge onto the wall's corner round
 /// the box (recorded live): the wall guards the outline's edges as well as its
 /// corners, so the chassis never reaches the box, 5 cm inside the wall.

@@ -17,9 +17,9 @@ use rapier3d_f64::parry::query::{
 };
 use rapier3d_f64::prelude::*;
 
-/// The least floor-plane part of a box payload's contact normal that the
-/// floor plane's rows take (45 degrees from the vertical).
-const FLATTEST: f64 = std::f64::consts::FRAC_1_SQRT_2;
+/// The overlap a box payload's contacts close to, m (not to exactly touching,
+/// where parry's normal between two faces is not to be trusted).
+const BOX_OVERLAP: f64 = 1e-4;
 
 /// How much of a penetration beyond rapier's allowed error a step pushes out
 /// (Baumgarte stabilisation of the contact rows).
@@ -557,16 +557,10 @@ impl Scene {
                     };
                     let found = near(shape, &world.colliders[other], manifold, &mut points);
                     // A point under or over a face has no floor-plane normal:
-                    // the load's rows move it in the plane only. A box's
-                    // contact steeper than 45 degrees is one body resting on
-                    // the other's edge (a box on the floor beside the chassis
-                    // shares its bottom face's plane), which the floor
-                    // plane's rows cannot take: moving it in the plane would
-                    // take a push as large as the contact is steep.
-                    let flattest = if load.turns { FLATTEST } else { 1e-6 };
+                    // the load's rows move it in the plane only.
                     for &(away, p, dist) in points[..found]
                         .iter()
-                        .filter(|(away, _, _)| away[0].hypot(away[1]) > flattest)
+                        .filter(|(away, _, _)| away[0].hypot(away[1]) > 1e-6)
                     {
                         if n == MAX_STOPS {
                             break 'all;
@@ -575,12 +569,9 @@ impl Scene {
                         // a wall's): closed to exactly touching, parry's
                         // normal there can come out reversed, and a face on
                         // the far side is taken for a deep contact. Its
-                        // contacts close to half the allowed overlap instead.
-                        let dist = if load.turns {
-                            dist + 0.5 * allowed
-                        } else {
-                            dist
-                        };
+                        // contacts close to a tenth of a millimetre's overlap
+                        // instead.
+                        let dist = if load.turns { dist + BOX_OVERLAP } else { dist };
                         let (normal, along) = side_of(away, p);
                         let this = Side {
                             mover: load.mover,

@@ -247,7 +247,7 @@ impl Payload {
     /// carrier's footprint. If so it lands on the floor below, level with the
     /// carrier's bottom face (the fall taken as inelastic and instant), beside
     /// the carrier: moved straight out from the carrier's centre until it is
-    /// clear of it (by twice a contact's allowed error), as a box tipping over
+    /// clear of it (by a millimetre more than a contact's allowed error), as a box tipping over
     /// the deck's edge falls. This returns
     /// its kinetic energy, which leaves the cobot with it.
     pub fn leave_deck(&mut self, world: &PhysicsWorld) -> Option<f64> {
@@ -297,9 +297,9 @@ impl Payload {
                     lo = mid;
                 }
             }
-            // Clear of it by more than a contact's allowed error, so that the
-            // landing is no contact of its own.
-            let moved = hi + 2.0 * world.integration_parameters.allowed_linear_error();
+            // Clear of it by a millimetre more than a contact's allowed error,
+            // so that the landing is no contact of its own.
+            let moved = hi + world.integration_parameters.allowed_linear_error() + 1e-3;
             b.pose[0] += out.x * moved;
             b.pose[1] += out.y * moved;
         }

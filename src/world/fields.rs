@@ -403,6 +403,19 @@ pub fn schema() -> Vec<Entry> {
         .collect()
 }
 
+/// What a field takes in the world file's words: a section is a table (its
+/// serde type is the code's name, not the user's), one chosen by its `kind`
+/// a table with that key.
+fn shown(ty: &str) -> &str {
+    if ty.starts_with("struct ") {
+        "a table"
+    } else if ty.starts_with("internally tagged enum ") {
+        "a table chosen by its `kind`"
+    } else {
+        ty
+    }
+}
+
 /// The schema for a terminal: a block per field.
 pub fn print(entries: &[Entry]) -> String {
     let mut out = String::new();
@@ -413,7 +426,7 @@ pub fn print(entries: &[Entry]) -> String {
             out.push_str(&format!("  (with {w})"));
         }
         out.push('\n');
-        out.push_str(&format!("    takes    {}\n", f.ty));
+        out.push_str(&format!("    takes    {}\n", shown(&f.ty)));
         if let Some(r) = e.rule.as_ref().filter(|r| !r.is_empty()) {
             out.push_str(&format!("    rule     {r}\n"));
         }
@@ -438,7 +451,7 @@ pub fn table(fields: &[Field]) -> String {
         out.push_str(&format!(
             "{:<w$}  {}{}{}\n",
             f.key,
-            f.ty,
+            shown(&f.ty),
             f.default
                 .as_ref()
                 .map(|d| format!("  (default {d})"))

@@ -278,6 +278,30 @@ fn duplicated(text: &str, line_start: usize) -> Option<String> {
             first + 1
         ));
     }
+    if here.starts_with('[') {
+        // `[[plant.wheels]]` (or `[plant.wheels]`) after `wheels = 3` under
+        // `[plant]`: a key set as a value, then opened as a table.
+        let path = here.trim_matches(['[', ']']).trim();
+        let (parent, leaf) = path.rsplit_once('.').unwrap_or(("", path));
+        let start = if parent.is_empty() {
+            0
+        } else {
+            before.iter().position(|b| {
+                is_header(b) && uncommented(b.0).trim_matches(['[', ']']).trim() == parent
+            })? + 1
+        };
+        let end = before[start..]
+            .iter()
+            .position(is_header)
+            .map_or(before.len(), |i| start + i);
+        let first = before[start..end]
+            .iter()
+            .position(|&(l, top)| top && key_of(l.trim()).as_deref() == Some(leaf))?;
+        return Some(format!(
+            "`{path}` is set as a value at line {} and opened as a table here: one or the other",
+            start + first + 1
+        ));
+    }
     let key = key_of(&here)?;
     if let Some(twice) = inline_twice(&here) {
         return Some(format!(

@@ -846,6 +846,13 @@ fn a_duplicate_names_what_is_repeated_and_where_first() {
             5,
             "`duration` is set twice in `[sim]` (first at line 3)",
         ),
+        // A key set as a value, then opened as an array of tables (tried as
+        // a new user would: it was told as a bare duplicate key).
+        (
+            "cobot = \"scooter\"\n[plant]\nmass = 20.0\nwheels = 3\n\n[[plant.wheels]]\nx = 0.25\n",
+            6,
+            "`plant.wheels` is set as a value at line 4 and opened as a table here: one or the other",
+        ),
         (
             "cobot = \"scooter\"\n[[obstacles]]\nshape = \"box\"\n[[obstacles]]\nshape = \"box\"\nshape = \"circle\"\n",
             6,

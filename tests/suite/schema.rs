@@ -165,6 +165,14 @@ fn cobot_schema_prints_every_field_with_its_documentation() {
     let documented = entries.iter().filter(|e| !e["meaning"].is_null()).count();
     eprintln!("{} fields, {documented} with a meaning", entries.len());
     assert!(documented >= 150, "{documented}");
+    // The text speaks of tables, not of the code's types.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cobot"))
+        .arg("schema")
+        .output()
+        .unwrap();
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("plant\n    takes    a table\n"), "{text}");
+    assert!(!text.contains("struct ") && !text.contains("internally tagged"));
 }
 
 /// docs/metrics.md's table names every field of the `--json` summary, and

@@ -255,6 +255,19 @@ pub struct MechanismPlant<A: Mechanism<N, C>, const N: usize, const C: usize> {
     report: PlantReport<N, C>,
 }
 
+/// Where one substep starts and how it is taken: the configuration `r` and the
+/// last step's velocity `v_before`, its length `h` and how long its forces act
+/// (`kick`), gravity, and whether rows are taken at the step's midpoint.
+#[derive(Clone, Copy, Debug)]
+struct Substep<const N: usize> {
+    r: SVector<f64, N>,
+    v_before: SVector<f64, N>,
+    h: f64,
+    kick: f64,
+    gravity: f64,
+    midpoint: bool,
+}
+
 /// Rapier pose of a link at `(x, y, angle)`.
 fn planar_pose(p: [f64; 3]) -> Pose {
     Pose::new(Vector::new(p[0], p[1], 0.0), Vector::new(0.0, 0.0, p[2]))
@@ -455,21 +468,21 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
             .propagate_modified_body_positions_to_colliders(&mut self.world.colliders);
     }
 
-    /// Puts a hanging load's free velocity under gravity `g` into its mover,
-    /// and gives its rope as a row of the step from `r` whose last velocity was
-    /// `v_before` (`h` long, its forces acting for `kick`). The rows are taken
-    /// at the step's midpoint as the CVTs' are, the tension along the mean of
-    /// the last step's and these; the rate asked of the rope's length takes it
+    /// Puts a hanging load's free velocity under gravity into its mover, and
+    /// gives its rope as a row of the substep `at`. The rows are taken at the
+    /// step's midpoint as the CVTs' are, the tension along the mean of the
+    /// last step's and these; the rate asked of the rope's length takes it
     /// back to its length at the step's end (none when it is exactly taut).
-    fn prepare_rope(
-        &mut self,
-        r: &SVector<f64, N>,
-        v_before: &SVector<f64, N>,
-        h: f64,
-        kick: f64,
-        g: f64,
-        midpoint: bool,
-    ) -> Option<super::RopeRow<N>> {
+    fn prepare_rope(&mut self, at: &Substep<N>) -> Option<super::RopeRow<N>> {
+        let Substep {
+            r,
+            v_before,
+            h,
+            kick,
+            gravity: g,
+            midpoint,
+        } = *at;
+        let r = &r;
         let (p, carrier) = self.payload.as_ref()?;
         let l = p.hanging?;
         let anchor = |x: &SVector<f64, N>| {
@@ -517,24 +530,15 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
     }
 
     /// Puts a box's twist into its mover and, while it rides on the deck, gives
-    /// the deck's grip on it as rows of the step from `r` whose last velocity
-    /// was `v_before` (`h` long, its forces acting for `kick`): the deck's twist
+    /// the deck's grip on it as rows of the substep `at`: the deck's twist
     /// under the box's centre, both taken at the step's midpoint as the CVTs'
     /// rows are, pushing along the mean of the last step's rows and these while
-    /// it grips, and the friction's bounds under gravity `g`. Off the deck the
-    /// floor's friction holds it.
-    fn prepare_deck(
-        &mut self,
-        r: &SVector<f64, N>,
-        v_before: &SVector<f64, N>,
-        h: f64,
-        kick: f64,
-        g: f64,
-        midpoint: bool,
-    ) -> Option<Deck<N>> {
+    /// it grips, and the friction's bounds under gravity over the time the
+    /// step's forces act. Off the deck the floor's friction holds it.
+    fn prepare_deck(&mut self, at: &Substep<N>) -> Option<Deck<N>> {
         let (p, carrier) = self.payload.as_ref()?;
         let b = p.riding?;
-        let grip = b.mu * b.mass * g * kick;
+        let grip = b.mu * b.mass * at.gravity * at.kick;
         let mover = &mut self.scene.motion[b.mover];
         mover.velocity = b.velocity;
         mover.floor_impulse = Vector3::zeros();
@@ -546,12 +550,12 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         if b.off {
             return None;
         }
-        let half = if midpoint { 0.5 * h } else { 0.0 };
+        let half = if at.midpoint { 0.5 * at.h } else { 0.0 };
         let centre = [
             b.pose[0] + b.velocity.x * half,
             b.pose[1] + b.velocity.y * half,
         ];
-        let rows = self.deck_rows(*carrier, &(r + v_before * half), centre);
+        let rows = self.deck_rows(*carrier, &(at.r + at.v_before * half), centre);
         Some(Deck {
             mover: b.mover,
             rows,
@@ -575,15 +579,17 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize>
         shift * self.arch.link_jacobian(carrier, r)
     }
 
+    /// A box riding on the deck (not slid off it), and the link that carries it.
+    fn on_deck(&self) -> Option<(super::payload::Riding, usize)> {
+        let (p, carrier) = self.payload.as_ref()?;
+        p.riding.filter(|b| !b.off).map(|b| (b, *carrier))
+    }
+
     /// The CVTs' contacts at `r`, a box riding on the deck adding its weight to
     /// their normal loads where it stands.
     fn loaded_contacts(&self, r: &SVector<f64, N>) -> [Contact; C] {
         let mut contacts = self.contacts;
-        let riding = self
-            .payload
-            .as_ref()
-            .and_then(|(p, carrier)| Some((p.riding?, *carrier)));
-        if let Some((b, carrier)) = riding.filter(|(b, _)| !b.off) {
+        if let Some((b, carrier)) = self.on_deck() {
             let pose = self.arch.link_pose(carrier, r);
             let (s, c) = pose[2].sin_cos();
             let (dx, dy) = (b.pose[0] - pose[0], b.pose[1] - pose[1]);
@@ -724,10 +730,18 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
                 mass
             };
             let gravity = A::settings(&self.spec).gravity;
-            let rope = self.prepare_rope(&r, &v_before, h, kick, gravity, midpoint);
+            let at = Substep {
+                r,
+                v_before,
+                h,
+                kick,
+                gravity,
+                midpoint,
+            };
+            let rope = self.prepare_rope(&at);
             let mut v = v_before;
             self.scene.prepare(h, gravity);
-            let deck = self.prepare_deck(&r, &v_before, h, kick, gravity, midpoint);
+            let deck = self.prepare_deck(&at);
             let inputs = StepInputs {
                 rows: &rows,
                 impulse_rows: &impulse_rows,
@@ -872,11 +886,7 @@ impl<A: Mechanism<N, C> + Kinematics<N, C>, const N: usize, const C: usize> Samp
     /// turn is the whole load's).
     fn task_inertia(&self) -> SMatrix<f64, N, N> {
         let mut m = self.mass_matrix(&self.r);
-        let riding = self
-            .payload
-            .as_ref()
-            .and_then(|(p, carrier)| Some((p.riding?, *carrier)));
-        if let Some((b, carrier)) = riding.filter(|(b, _)| !b.off) {
+        if let Some((b, carrier)) = self.on_deck() {
             let rows = self.deck_rows(carrier, &self.r, [b.pose[0], b.pose[1]]);
             let m_b = Matrix3::from_diagonal(&Vector3::new(b.mass, b.mass, b.inertia));
             m += rows.transpose() * m_b * rows;

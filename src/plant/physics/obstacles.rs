@@ -684,11 +684,11 @@ impl Scene {
         // The obstacles, and a box that slid off the deck, which is one of them
         // from then on.
         let dropped = self.load.filter(|l| l.on_floor).map(|l| l.collider);
+        // The cobot's links and a load it carries.
+        let carried = self.load.filter(|l| !l.on_floor).map(|l| l.collider);
         for &o in self.obstacles.iter().chain(dropped.as_ref()) {
             let obstacle = &world.colliders[o];
             let mut touches = false;
-            // The cobot's links and a load it carries.
-            let carried = self.load.filter(|l| !l.on_floor).map(|l| l.collider);
             for &c in self.cobot.iter().chain(carried.as_ref()) {
                 let part = &world.colliders[c];
                 let d = gap(part, obstacle);

@@ -247,9 +247,9 @@ impl Payload {
     /// carrier's footprint. If so it lands on the floor below, level with the
     /// carrier's bottom face (the fall taken as inelastic and instant), beside
     /// the carrier: moved straight out from the carrier's centre until it is
-    /// clear of it (by a millimetre more than a contact's allowed error), as a box tipping over
-    /// the deck's edge falls. This returns
-    /// its kinetic energy, which leaves the cobot with it.
+    /// clear of it (by a millimetre more than a contact's allowed error), as a
+    /// box tipping over the deck's edge falls. This returns its kinetic
+    /// energy, which leaves the cobot with it.
     pub fn leave_deck(&mut self, world: &PhysicsWorld) -> Option<f64> {
         let (Some(b), Some(deck)) = (&mut self.riding, self.deck) else {
             return None;
